@@ -1,0 +1,30 @@
+"""HAOR workbench: uncertainty quantification for the high-altitude ozone ramjet.
+
+Public entry points::
+
+    workbench.evaluate(outputs, **inputs)   # vectorised physics core -> xarray.Dataset
+    workbench.load_study(path)              # validated TOML study
+    workbench.run_study(path_or_study)      # sample, evaluate, analyse -> xarray.Dataset
+    workbench.open_archive(path)            # a NetCDF archive written by `haor run`
+"""
+
+from importlib import import_module
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "evaluate": "workbench.core",
+    "load_study": "workbench.study",
+    "parse_study": "workbench.study",
+    "run_study": "workbench.runner",
+    "open_archive": "workbench.archive",
+    "write_archive": "workbench.archive",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name):
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'workbench' has no attribute {name!r}")

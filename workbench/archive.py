@@ -1,0 +1,119 @@
+"""NetCDF archives: atomic writing, reading and provenance.
+
+The core knows nothing of I/O; this module is the edge where Datasets become files.
+An archive is written to a temporary file in the target's folder and renamed over the target
+only once complete (``os.replace`` is atomic on POSIX and Windows), so a crash or a kill never
+leaves a half-written archive at the output path.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+__all__ = ["write_archive", "open_archive", "provenance"]
+
+_PACKAGES = ("haor-workbench", "numpy", "scipy", "SALib", "chaospy", "xarray", "netCDF4",
+             "dask")
+
+
+def provenance() -> dict[str, str]:
+    """Versions of the workbench and its numerical libraries, the creation time, Conventions."""
+    attrs = {"Conventions": "CF-1.10"}
+    for pkg in _PACKAGES:
+        try:
+            version = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            version = "not installed"
+        key = "workbench_version" if pkg == "haor-workbench" else f"{pkg.lower()}_version"
+        attrs[key] = version
+    attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+    return attrs
+
+
+def _encoding(ds: xr.Dataset) -> dict[str, dict]:
+    enc = {}
+    for name, var in ds.variables.items():
+        if var.dtype.kind in "fiub" and var.ndim > 0:
+            enc[name] = {"zlib": True, "complevel": 4}
+    return enc
+
+
+def _clean_attrs(ds: xr.Dataset) -> xr.Dataset:
+    """NetCDF attributes must be numbers, strings or 1-D arrays: encode the rest as text."""
+    def fix(attrs):
+        out = {}
+        for k, v in attrs.items():
+            if isinstance(v, bool):
+                out[k] = int(v)
+            elif v is None:
+                out[k] = "none"
+            elif isinstance(v, (dict, list, tuple)) and not (
+                isinstance(v, (list, tuple)) and v and all(
+                    isinstance(e, (int, float)) and not isinstance(e, bool) for e in v)):
+                out[k] = repr(v)
+            else:
+                out[k] = v
+        return out
+
+    ds = ds.copy()
+    ds.attrs = fix(ds.attrs)
+    for name in ds.variables:
+        ds[name].attrs = fix(ds[name].attrs)
+    return ds
+
+
+def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The run's results.
+    path : path-like
+        Target file; its folder is created if missing.
+
+    Returns
+    -------
+    pathlib.Path
+        The written path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds = _clean_attrs(ds)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def open_archive(path: str | os.PathLike) -> xr.Dataset:
+    """Open an archive fully into memory (the file is closed afterwards).
+
+    Raises
+    ------
+    FileNotFoundError
+        With the path, when it does not exist.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no archive at {path}")
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        out = ds.load()
+    if "status" in out and "flag_values" in out["status"].attrs:
+        out["status"].attrs["flag_values"] = np.asarray(out["status"].attrs["flag_values"])
+    return out

@@ -1,0 +1,212 @@
+"""The ``haor`` command line: the edge where the workbench meets a terminal.
+
+Subcommands: ``parameters``, ``outputs``, ``envelope``, ``validate``, ``run``, ``show``,
+``report``. Errors the user can fix are printed as one clear message with exit code 2, never
+as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from workbench import registry
+
+__all__ = ["main"]
+
+
+def _table(rows, headers) -> str:
+    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths))
+    out = [line, "  ".join("-" * w for w in widths)]
+    out += ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def _cmd_parameters(args) -> int:
+    rows = []
+    for spec in registry.INPUTS.values():
+        default = "(model)" if spec.default is None else spec.default
+        rows.append((spec.name, spec.units or "-", default, spec.range_text(), spec.group,
+                     spec.description))
+    print(_table(rows, ("name", "units", "default", "valid", "group", "meaning")))
+    return 0
+
+
+def _cmd_outputs(args) -> int:
+    rows = [(o.name, o.units, ",".join(("sample",) + o.dims), o.group, o.description)
+            for o in registry.OUTPUTS.values()]
+    print(_table(rows, ("name", "units", "dims", "group", "meaning")))
+    print("\nsample status codes:")
+    print(_table([(v, k, registry.STATUS_MEANINGS[k]) for k, v in registry.STATUS.items()],
+                 ("code", "status", "meaning")))
+    return 0
+
+
+def _input_value(spec: registry.Input, text: str):
+    if isinstance(spec.default, bool):
+        if text.lower() in ("true", "1", "yes", "on"):
+            return True
+        if text.lower() in ("false", "0", "no", "off"):
+            return False
+        raise ValueError(f"--{spec.name.replace('_', '-')} takes true or false, got {text!r}")
+    if spec.choices is not None:
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"--{spec.name.replace('_', '-')} takes a number, got {text!r}") from None
+
+
+def _cmd_envelope(args) -> int:
+    from workbench.archive import write_archive
+    from workbench.core import evaluate
+
+    inputs = {}
+    for name, spec in registry.INPUTS.items():
+        if spec.group != "steady":
+            continue
+        text = getattr(args, name, None)
+        if text is not None:
+            inputs[name] = _input_value(spec, text)
+    outputs = ["sustainable_speed", "sustainable_mach", "min_speed", "min_mach",
+               "speed_of_sound", "energy_density", "specific_energy", "density",
+               "excess_thrust_curve"]
+    speeds = np.arange(args.speed_step, args.max_speed + 0.5 * args.speed_step, args.speed_step)
+    ds = evaluate(outputs, curve_speeds=speeds, **inputs)
+    code = int(ds.status[0])
+    label = next(k for k, v in registry.STATUS.items() if v == code)
+    settings = {k: inputs.get(k, registry.INPUTS[k].default) for k in
+                ("atmosphere", "thrust", "altitude_km")}
+    print(f"HAOR level-flight envelope: atmosphere {settings['atmosphere']}, "
+          f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}'")
+    print(f"  air density {float(ds.density[0]):.5g} kg/m^3, speed of sound "
+          f"{float(ds.speed_of_sound[0]):.1f} m/s")
+    print(f"  ozone energy density {float(ds.energy_density[0]):.4g} J/m^3 "
+          f"({float(ds.specific_energy[0]):.4g} J/kg of air)")
+    print(f"  status: {label}")
+    print(f"  sustainable speed {float(ds.sustainable_speed[0]):.1f} m/s = Mach "
+          f"{float(ds.sustainable_mach[0]):.3f}")
+    print(f"  minimum speed     {float(ds.min_speed[0]):.1f} m/s = Mach "
+          f"{float(ds.min_mach[0]):.3f}")
+    curve = ds.excess_thrust_curve[0].values
+    a = float(ds.speed_of_sound[0])
+    rows = [(f"{v:.0f}", f"{v / a:.2f}", f"{c:.4g}") for v, c in zip(speeds, curve)]
+    print("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
+    print(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
+    if args.output:
+        ds.attrs.update({"title": "HAOR level-flight envelope",
+                         "inputs": repr(inputs)})
+        from workbench.archive import provenance
+        ds.attrs.update(provenance())
+        write_archive(ds, args.output)
+        print(f"\nwrote {args.output}")
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from workbench.study import load_study
+
+    study = load_study(args.study)
+    print(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
+          f"outputs {', '.join(o.label for o in study.outputs)})")
+    return 0
+
+
+def _cmd_run(args) -> int:
+    from workbench.runner import default_output_path, run_study
+    from workbench.study import load_study
+    from workbench.summary import summarize
+
+    study = load_study(args.study)
+    overrides = {k: v for k, v in (("chunk_size", args.chunk_size), ("workers", args.workers),
+                                   ("scheduler", args.scheduler)) if v is not None}
+    out = Path(args.output) if args.output else default_output_path(args.study, study)
+    ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet, **overrides)
+    print(summarize(ds))
+    print(f"\nwrote {out}")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    from workbench.archive import open_archive
+    from workbench.summary import summarize
+
+    print(summarize(open_archive(args.archive)))
+    return 0
+
+
+def _cmd_report(args) -> int:
+    from workbench.archive import open_archive
+    from workbench.report import write_report
+
+    ds = open_archive(args.archive)
+    out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
+    page = write_report(ds, out)
+    print(f"wrote {page}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``haor`` argument parser."""
+    p = argparse.ArgumentParser(prog="haor", description="HAOR uncertainty workbench")
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("parameters", help="table of model inputs").set_defaults(func=_cmd_parameters)
+    sub.add_parser("outputs", help="table of model outputs").set_defaults(func=_cmd_outputs)
+
+    env = sub.add_parser("envelope", help="sustainable Mach and excess thrust for one vehicle")
+    for name, spec in registry.INPUTS.items():
+        if spec.group == "steady":
+            env.add_argument(f"--{name.replace('_', '-')}", dest=name, metavar="VALUE",
+                             help=f"{spec.description} [{spec.units or spec.range_text()}]")
+    env.add_argument("--max-speed", type=float, default=3000.0,
+                     help="top of the excess-thrust table [m/s] (default 3000)")
+    env.add_argument("--speed-step", type=float, default=250.0,
+                     help="step of the excess-thrust table [m/s] (default 250)")
+    env.add_argument("-o", "--output", help="also write the results to this NetCDF file")
+    env.set_defaults(func=_cmd_envelope)
+
+    val = sub.add_parser("validate", help="check a study file")
+    val.add_argument("study")
+    val.set_defaults(func=_cmd_validate)
+
+    run = sub.add_parser("run", help="run a study to a NetCDF archive")
+    run.add_argument("study")
+    run.add_argument("-o", "--output", help="archive path (default results/<name>.nc beside "
+                                            "the study)")
+    run.add_argument("--chunk-size", type=int, help="samples per chunk")
+    run.add_argument("--workers", type=int, help="start a local dask cluster with N workers")
+    run.add_argument("--scheduler", help="address of an existing dask scheduler")
+    run.add_argument("--fresh", action="store_true", help="discard checkpointed chunks")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+
+    show = sub.add_parser("show", help="print an archive's summary and index tables")
+    show.add_argument("archive")
+    show.set_defaults(func=_cmd_show)
+
+    rep = sub.add_parser("report", help="figures and an HTML report from an archive")
+    rep.add_argument("archive")
+    rep.add_argument("-o", "--output", help="output folder")
+    rep.set_defaults(func=_cmd_report)
+    return p
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``haor`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"haor: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

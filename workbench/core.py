@@ -1,0 +1,309 @@
+"""The one entry point of the physics core: ``evaluate(outputs, **inputs) -> xarray.Dataset``.
+
+Validation happens here, at the boundary (every input against its registry entry); the
+physics modules below trust their arrays. Numbers are scalars or 1-D arrays broadcast along a
+``sample`` dimension; settings (``atmosphere``, ``thrust``, ...) are scalars.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from workbench import registry
+from workbench.atmosphere import get_atmosphere, ozone_energy_density
+from workbench.physics import flight
+from workbench.physics.constants import GAS_CONSTANT_AIR
+
+__all__ = ["evaluate", "resolve_inputs", "ResolvedInputs", "local_atmosphere",
+           "DEFAULT_CURVE_SPEEDS"]
+
+#: Speed grid [m/s] of ``excess_thrust_curve`` (the paper's Fig. 4 spans 0-2500 m/s).
+DEFAULT_CURVE_SPEEDS = np.arange(50.0, 3001.0, 50.0)
+
+
+@dataclass(frozen=True)
+class ResolvedInputs:
+    """Validated inputs: ``settings`` (str/bool scalars), ``numbers`` (float arrays (n,)),
+    ``invalid`` (bool (n,): samples with an out-of-range input, only with ``on_invalid="flag"``)
+    and ``n`` samples."""
+
+    settings: dict[str, object]
+    numbers: dict[str, np.ndarray]
+    invalid: np.ndarray
+    n: int
+
+    def __getitem__(self, name):
+        return self.settings[name] if name in self.settings else self.numbers[name]
+
+
+def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> ResolvedInputs:
+    """Validate user inputs against the registry and broadcast numbers along ``sample``.
+
+    Parameters
+    ----------
+    inputs : mapping
+        Input name -> value. Settings take scalars; numbers take scalars or 1-D arrays
+        (all arrays of length > 1 must have the same length). ``None`` (or NaN) is allowed
+        for optional inputs and means "computed by the model".
+    on_invalid : {"raise", "flag"}
+        ``"raise"``: any out-of-range value raises ValueError naming the input, its range and
+        how many samples violate it. ``"flag"``: such samples are marked ``invalid`` (the
+        status ``invalid-input``) and evaluated at the input's default instead.
+
+    Raises
+    ------
+    ValueError
+        Unknown input names (with the nearest valid name), bad settings, mismatched lengths,
+        out-of-range values with ``on_invalid="raise"``.
+    """
+    if on_invalid not in ("raise", "flag"):
+        raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
+    for name in inputs:
+        registry.get_input(name)  # raises with a suggestion
+
+    settings: dict[str, object] = {}
+    raw: dict[str, np.ndarray] = {}
+    for name, spec in registry.INPUTS.items():
+        value = inputs.get(name, spec.default)
+        if spec.is_setting:
+            settings[name] = _check_setting(spec, value)
+            continue
+        arr = np.asarray(np.nan if value is None else value, dtype=float)
+        if arr.ndim > 1:
+            raise ValueError(f"input {name!r} must be a scalar or a 1-D array, got shape "
+                             f"{arr.shape}")
+        raw[name] = arr
+
+    lengths = {name: a.size for name, a in raw.items() if a.ndim == 1 and a.size != 1}
+    if len(set(lengths.values())) > 1:
+        detail = ", ".join(f"{k} ({v})" for k, v in lengths.items())
+        raise ValueError(f"sample arrays must all have the same length; got {detail}")
+    n = next(iter(lengths.values()), 1)
+
+    invalid = np.zeros(n, dtype=bool)
+    numbers = {}
+    for name, arr in raw.items():
+        spec = registry.INPUTS[name]
+        arr = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)).astype(float)
+        bad = spec.violations(arr)
+        if bad.any():
+            if on_invalid == "raise":
+                raise ValueError(_range_message(spec, arr, bad))
+            invalid |= bad
+            arr = np.where(bad, np.nan if spec.default is None else spec.default, arr)
+        numbers[name] = arr
+
+    # Altitudes must also lie inside the chosen atmosphere's data (us76 stops at 81 km).
+    atm = get_atmosphere(settings["atmosphere"])
+    lo, hi = (x / 1e3 for x in atm.altitude_range_m)
+    for name in ("altitude_km", "initial_altitude_km"):
+        arr = numbers[name]
+        bad = (arr < lo) | (arr > hi)
+        if bad.any():
+            if on_invalid == "raise":
+                raise ValueError(
+                    f"input {name!r}: atmosphere {atm.name!r} has data for {lo:g}-{hi:g} km; "
+                    f"{bad.sum()} of {n} samples are outside (min {arr.min():g}, "
+                    f"max {arr.max():g} km)")
+            invalid |= bad
+            numbers[name] = np.where(bad, min(max(registry.INPUTS[name].default, lo), hi), arr)
+    return ResolvedInputs(settings, numbers, invalid, n)
+
+
+def _check_setting(spec: registry.Input, value):
+    if isinstance(spec.default, bool):
+        if not isinstance(value, (bool, np.bool_)):
+            raise ValueError(f"input {spec.name!r} must be true or false, got {value!r}")
+        return bool(value)
+    if not isinstance(value, str):
+        raise ValueError(f"input {spec.name!r} is a setting and takes one string "
+                         f"({spec.range_text()}), got {value!r}")
+    if value not in spec.choices:
+        raise ValueError(f"input {spec.name!r}: {value!r} is not {spec.range_text()}"
+                         f"{registry.suggest(value, spec.choices)}")
+    return value
+
+
+def _range_message(spec: registry.Input, arr: np.ndarray, bad: np.ndarray) -> str:
+    vals = arr[bad]
+    finite = vals[np.isfinite(vals)]
+    extent = (f" (offending values from {finite.min():g} to {finite.max():g})"
+              if finite.size else " (offending values are NaN)")
+    return (f"input {spec.name!r} must be in {spec.range_text()} {spec.units}".rstrip()
+            + f"; {bad.sum()} of {arr.size} samples are outside{extent}")
+
+
+def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_scale=1.0,
+                     energy_density=np.nan, air_density=np.nan) -> dict[str, np.ndarray]:
+    """Atmosphere state at ``altitude_m`` with the ozone scale and paper-mode overrides.
+
+    Returns a dict with ``temperature`` [K], ``pressure`` [Pa], ``density`` [kg/m^3],
+    ``speed_of_sound`` [m/s], ``ozone_number_density`` [m^-3], ``energy_density`` e [J/m^3]
+    and ``specific_energy`` q = e / rho [J/kg].
+
+    Notes
+    -----
+    * ``n_O3 = ozone_scale * n_O3,profile(h)``; ``e = n_O3 dH / N_A`` (dH = 142.67 kJ/mol).
+    * Paper mode (``docs/physics.md`` section 3): a finite ``energy_density`` e0 or
+      ``air_density`` rho0 replaces the local value at the reference altitude h0 and scales
+      with the profile's shape elsewhere: ``e(h) = e0 e_prof(h) / e_prof(h0)``,
+      ``rho(h) = rho0 rho_prof(h) / rho_prof(h0)``. Temperature is kept from the profile and
+      the pressure follows the ideal gas ``p = rho R T``.
+    """
+    atm = get_atmosphere(atmosphere)
+    st = atm.state(altitude_m)
+    n_o3 = st.ozone_number_density * ozone_scale
+    e = ozone_energy_density(n_o3)
+    rho = st.density
+    pressure = st.pressure
+    e0 = np.asarray(energy_density, dtype=float)
+    rho0 = np.asarray(air_density, dtype=float)
+    if np.isfinite(e0).any() or np.isfinite(rho0).any():
+        ref = atm.state(reference_altitude_m)
+        e_ref = ozone_energy_density(ref.ozone_number_density)
+        e_shape = ozone_energy_density(st.ozone_number_density) / e_ref
+        e = np.where(np.isfinite(e0), e0 * e_shape, e)
+        rho = np.where(np.isfinite(rho0), rho0 * st.density / ref.density, rho)
+        pressure = np.where(np.isfinite(rho0), rho * GAS_CONSTANT_AIR * st.temperature,
+                            pressure)
+    return {
+        "temperature": st.temperature,
+        "pressure": pressure,
+        "density": rho,
+        "speed_of_sound": st.speed_of_sound,
+        "ozone_number_density": n_o3,
+        "energy_density": e,
+        "specific_energy": e / rho,
+    }
+
+
+def flight_condition(x: ResolvedInputs, atmosphere_state: Mapping[str, np.ndarray],
+                     altitude_m) -> flight.FlightCondition:
+    """Build the steady :class:`~workbench.physics.flight.FlightCondition` from inputs."""
+    s = atmosphere_state
+    return flight.FlightCondition(
+        thrust=x["thrust"], centrifugal_relief=x["centrifugal_relief"],
+        altitude=np.asarray(altitude_m, dtype=float), density=s["density"],
+        temperature=s["temperature"], pressure=s["pressure"],
+        speed_of_sound=s["speed_of_sound"], energy_density=s["energy_density"],
+        specific_energy=s["specific_energy"], mass=x["mass_kg"],
+        reference_area=x["reference_area_m2"], capture_area=x["capture_area_m2"],
+        drag_coefficient=x["drag_coefficient"],
+        induced_drag_factor=x["induced_drag_factor"], efficiency=x["efficiency"],
+        inlet_recovery=x["inlet_recovery"], combustion_efficiency=x["combustion_efficiency"],
+        nozzle_efficiency=x["nozzle_efficiency"],
+    )
+
+
+_ATMOSPHERE_OUTPUTS = ("temperature", "pressure", "density", "speed_of_sound",
+                       "ozone_number_density", "energy_density", "specific_energy")
+_POINT_OUTPUTS = ("flight_speed", "thrust", "drag", "lift_coefficient_trim", "excess_thrust",
+                  "thrust_to_drag")
+_ENVELOPE_OUTPUTS = ("sustainable_speed", "sustainable_mach", "min_speed", "min_mach")
+
+
+def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=None,
+             **inputs) -> xr.Dataset:
+    """Evaluate HAOR model outputs for arrays of samples.
+
+    Parameters
+    ----------
+    outputs : list of str
+        Output names (``haor outputs`` lists them), e.g. ``["sustainable_mach"]``.
+    on_invalid : {"raise", "flag"}
+        What to do with out-of-range inputs (see :func:`resolve_inputs`).
+    curve_speeds : array_like, optional
+        Speed grid [m/s] of ``excess_thrust_curve`` (default :data:`DEFAULT_CURVE_SPEEDS`).
+    **inputs
+        Model inputs by name (``haor parameters`` lists them): settings as scalars, numbers as
+        scalars or 1-D arrays broadcast along ``sample``.
+
+    Returns
+    -------
+    xarray.Dataset
+        One variable per requested output (dims ``sample`` and, for curves, ``speed``), with
+        ``units`` and ``long_name``; and ``status(sample)`` (CF flags, ``registry.STATUS``).
+
+    Examples
+    --------
+    >>> ds = evaluate(["sustainable_speed"], energy_density=33.532, air_density=0.01204,
+    ...               efficiency=0.9, drag_coefficient=0.001)
+    >>> round(float(ds.sustainable_speed[0]))  # the paper's eq. 23
+    2239
+    """
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    specs = [registry.get_output(name) for name in outputs]
+    x = resolve_inputs(inputs, on_invalid=on_invalid)
+    n = x.n
+    status = np.where(x.invalid, registry.STATUS["invalid-input"], registry.STATUS["ok"])
+    status = status.astype(np.int8)
+    names = {s.name for s in specs}
+    results: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
+
+    h = x["altitude_km"] * 1e3
+    atm = local_atmosphere(x["atmosphere"], h, h, x["ozone_scale"], x["energy_density"],
+                           x["air_density"])
+    for name in names.intersection(_ATMOSPHERE_OUTPUTS):
+        results[name] = (("sample",), atm[name])
+
+    cond = flight_condition(x, atm, h)
+    if names.intersection(_POINT_OUTPUTS):
+        speed = np.where(np.isfinite(x["speed"]), x["speed"], x["mach"] * atm["speed_of_sound"])
+        with np.errstate(all="ignore"):
+            thrust = cond.thrust_at(speed)
+            drag = cond.drag_at(speed)
+        point = {"flight_speed": speed, "thrust": thrust, "drag": drag,
+                 "lift_coefficient_trim": cond.lift_coefficient_at(speed),
+                 "excess_thrust": thrust - drag, "thrust_to_drag": thrust / drag}
+        for name in names.intersection(_POINT_OUTPUTS):
+            results[name] = (("sample",), np.broadcast_to(point[name], (n,)))
+
+    if names.intersection(_ENVELOPE_OUTPUTS):
+        env = flight.envelope(cond)
+        a = atm["speed_of_sound"]
+        values = {"sustainable_speed": env.max_speed, "sustainable_mach": env.max_speed / a,
+                  "min_speed": env.min_speed, "min_mach": env.min_speed / a}
+        for name in names.intersection(_ENVELOPE_OUTPUTS):
+            results[name] = (("sample",), values[name])
+        for label in ("no-equilibrium", "beyond-search-range"):
+            hit = (env.status == label) & (status == registry.STATUS["ok"])
+            status[hit] = registry.STATUS[label]
+
+    coords = {"sample": np.arange(n)}
+    if "excess_thrust_curve" in names:
+        speeds = np.asarray(DEFAULT_CURVE_SPEEDS if curve_speeds is None else curve_speeds,
+                            dtype=float)
+        with np.errstate(all="ignore"):
+            curve = _curve(cond, speeds)
+        results["excess_thrust_curve"] = (("sample", "speed"), curve)
+        coords["speed"] = ("speed", speeds, {"units": "m/s", "long_name": "flight speed"})
+
+    # A requested scalar output that is NaN/inf on an otherwise fine sample is a failure.
+    for spec in specs:
+        dims, values = results[spec.name]
+        if dims == ("sample",) and spec.name not in ("min_speed", "min_mach"):
+            bad = ~np.isfinite(values) & (status == registry.STATUS["ok"])
+            status[bad] = registry.STATUS["non-finite"]
+
+    data_vars = {}
+    for spec in specs:
+        dims, values = results[spec.name]
+        values = np.where(x.invalid.reshape((-1,) + (1,) * (len(dims) - 1)), np.nan, values)
+        data_vars[spec.name] = (dims, values,
+                                {"units": spec.units, "long_name": spec.long_name})
+    data_vars["status"] = (("sample",), status, registry.status_attrs())
+    return xr.Dataset(data_vars, coords=coords)
+
+
+def _curve(cond: flight.FlightCondition, speeds: np.ndarray) -> np.ndarray:
+    """Excess thrust on a (sample, speed) grid."""
+    col = flight.FlightCondition(
+        cond.thrust, cond.centrifugal_relief,
+        *(np.asarray(a, dtype=float).reshape(-1, 1) for a in cond.arrays()),
+    )
+    return np.asarray(col.excess_thrust_at(speeds[None, :]))

@@ -1,0 +1,78 @@
+"""UQ methods: one module per method, sampler and analyser paired over one problem.
+
+Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
+:mod:`.montecarlo`) has the same call shape::
+
+    OPTIONS: dict[str, object]                       # accepted options and their defaults
+    sample(problem, n, seed, **options) -> Design
+    analyse(design, outputs, status=None, *, on_failure="error", fill_value=None) -> xarray.Dataset
+    n_evaluations(num_vars, n, **options) -> int
+
+The layer knows nothing about the model: it samples the unit cube, maps points to input
+values with :meth:`Problem.transform`, and analyses plain arrays of outputs.
+
+Examples
+--------
+>>> from workbench.methods import Problem, get_method
+>>> from workbench.verification import ishigami, ishigami_problem
+>>> sobol = get_method("sobol")
+>>> design = sobol.sample(ishigami_problem(), 1024, seed=1)
+>>> y = ishigami(**design.inputs())
+>>> result = sobol.analyse(design, {"y": y})
+>>> result["S1"].dims
+('output', 'parameter')
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+from . import fast, montecarlo, morris, pce, sobol
+from ._design import Design
+from ._failures import FailedSamplesError
+from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
+
+__all__ = [
+    "METHODS",
+    "DISTRIBUTIONS",
+    "Design",
+    "FailedSamplesError",
+    "ParameterSpec",
+    "Problem",
+    "get_method",
+    "make_distribution",
+    "support",
+]
+
+#: Method name -> module with ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
+METHODS: dict[str, ModuleType] = {
+    "sobol": sobol,
+    "morris": morris,
+    "fast": fast,
+    "pce": pce,
+    "montecarlo": montecarlo,
+}
+
+
+def get_method(name: str) -> ModuleType:
+    """Return the module of a UQ method.
+
+    Parameters
+    ----------
+    name : str
+        One of ``METHODS``.
+
+    Returns
+    -------
+    module
+        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations``.
+
+    Raises
+    ------
+    ValueError
+        Unknown name; the message suggests the nearest valid one.
+    """
+    try:
+        return METHODS[name]
+    except (KeyError, TypeError):
+        raise ValueError(unknown_name_message("method", name, METHODS)) from None

@@ -1,0 +1,333 @@
+"""The :class:`Design` carried from a sampler to its analyser, and shared helpers.
+
+The design (unit-cube points, input values, method, N, seed, resolved options and the
+sample-group of every row) travels with the samples, so an analyser can never be handed
+outputs in an order or a layout that the sampler did not produce (the silent
+sample/analyse mismatch of SALib issues #172 and #397).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import warnings
+import zlib
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import xarray as xr
+
+from .distributions import Problem, unknown_name_message
+
+__all__ = ["Design"]
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A sampled experimental design, fully determined by ``(problem, n, seed, options)``.
+
+    Parameters
+    ----------
+    method : str
+        Name of the method that made it (``"sobol"``, ``"morris"``, ``"fast"``, ``"pce"``,
+        ``"montecarlo"``).
+    problem : Problem
+        The uncertain inputs.
+    unit : numpy.ndarray, shape (n_samples, d)
+        Points in the unit cube (quantiles of the inputs).
+    values : numpy.ndarray, shape (n_samples, d)
+        Input values, ``problem.transform(unit)``; column ``j`` feeds ``problem.names[j]``.
+    seed : int
+        Seed of the sampler.
+    n : int
+        The user's N: base samples for ``sobol``, trajectories for ``morris``, samples per
+        parameter for ``fast``, design points for ``pce``, total samples for
+        ``montecarlo``.
+    options : dict
+        Resolved method options (defaults filled in).
+    group : numpy.ndarray of int, shape (n_samples,)
+        Group of every row for the ``on_failure="drop"`` policy: the Saltelli base sample
+        (``sobol``), the trajectory (``morris``), the row itself otherwise.
+
+    Notes
+    -----
+    The arrays are made read-only. Rows are in the order the analyser expects; evaluate the
+    model on ``values`` (or :meth:`inputs`) and pass outputs in the same row order.
+    """
+
+    method: str
+    problem: Problem
+    unit: np.ndarray
+    values: np.ndarray
+    seed: int
+    n: int
+    options: dict = field(default_factory=dict)
+    group: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        unit = np.array(self.unit, dtype=float)
+        values = np.array(self.values, dtype=float)
+        d = self.problem.num_vars
+        if unit.ndim != 2 or unit.shape[1] != d or values.shape != unit.shape:
+            raise ValueError(
+                f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, values {values.shape}"
+            )
+        group = np.arange(unit.shape[0]) if self.group is None else np.array(self.group, dtype=np.int64)
+        if group.shape != (unit.shape[0],):
+            raise ValueError(f"group must have shape ({unit.shape[0]},); got {group.shape}")
+        for arr in (unit, values, group):
+            arr.setflags(write=False)
+        object.__setattr__(self, "unit", unit)
+        object.__setattr__(self, "values", values)
+        object.__setattr__(self, "group", group)
+        object.__setattr__(self, "options", dict(self.options))
+
+    @property
+    def n_samples(self) -> int:
+        """int: number of model evaluations (rows)."""
+        return int(self.unit.shape[0])
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """tuple of str: parameter names (columns)."""
+        return self.problem.names
+
+    def inputs(self) -> dict[str, np.ndarray]:
+        """Return the input values as ``{name: array (n_samples,)}`` for ``model(**inputs)``."""
+        return {name: self.values[:, j] for j, name in enumerate(self.problem.names)}
+
+    def attrs(self) -> dict[str, Any]:
+        """Return flat, NetCDF-safe metadata of the design.
+
+        Returns
+        -------
+        dict
+            ``method``, ``N``, ``seed``, ``num_vars``, ``n_samples``, ``parameters``
+            (comma-separated names), ``distribution_<name>`` (e.g.
+            ``"uniform(low=-3.14159, high=3.14159)"``) and every resolved option under its
+            own name. Booleans become 0/1, ``None`` becomes ``"none"``, lists become float
+            arrays and mappings become JSON strings, so the dict can be written as NetCDF
+            attributes as it is.
+        """
+        out: dict[str, Any] = {
+            "method": self.method,
+            "N": int(self.n),
+            "seed": int(self.seed),
+            "num_vars": int(self.problem.num_vars),
+            "n_samples": self.n_samples,
+            "parameters": ",".join(self.problem.names),
+        }
+        for p in self.problem.parameters:
+            out[f"distribution_{p.name}"] = str(p)
+        for key, value in self.options.items():
+            out[key] = netcdf_attr(value)
+        return out
+
+
+def netcdf_attr(value: Any) -> Any:
+    """Return ``value`` in a form NetCDF attributes accept (see :meth:`Design.attrs`)."""
+    if value is None:
+        return "none"
+    if isinstance(value, (bool, np.bool_)):
+        return int(value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return float(value)
+    if isinstance(value, str):
+        return value
+    if isinstance(value, Mapping):
+        return json.dumps({str(k): _jsonable(v) for k, v in value.items()}, sort_keys=True)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return np.asarray(value, dtype=float)
+    return str(value)
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+# ---------------------------------------------------------------------------------------
+# argument checks shared by the methods
+# ---------------------------------------------------------------------------------------
+
+
+def check_problem(problem: object) -> Problem:
+    """Return ``problem`` if it is a :class:`Problem`, else raise ``TypeError``."""
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a workbench.methods.Problem, got {type(problem).__name__}")
+    return problem
+
+
+def check_int(name: str, value: object, minimum: int, method: str) -> int:
+    """Return ``value`` as an ``int >= minimum`` or raise ``ValueError``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ValueError(f"{method}: {name} must be an integer, got {value!r}")
+    value = int(value)
+    if value < minimum:
+        raise ValueError(f"{method}: {name} must be >= {minimum}, got {value}")
+    return value
+
+
+def check_seed(seed: object, method: str) -> int:
+    """Return ``seed`` as a non-negative ``int`` or raise ``ValueError``."""
+    return check_int("seed", seed, 0, method)
+
+
+def check_conf_level(value: object, method: str) -> float:
+    """Return ``conf_level`` as a float in (0, 1) or raise ``ValueError``."""
+    try:
+        level = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{method}: conf_level must be a number in (0, 1), got {value!r}") from None
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"{method}: conf_level must be in (0, 1), got {value!r}")
+    return level
+
+
+def check_bool(name: str, value: object, method: str) -> bool:
+    """Return ``value`` as a ``bool`` or raise ``ValueError``."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{method}: {name} must be true or false, got {value!r}")
+
+
+def resolve_options(
+    method: str,
+    defaults: Mapping[str, object],
+    options: Mapping[str, object],
+    validate: Callable[[dict], dict] | None = None,
+) -> dict:
+    """Fill in defaults and reject unknown option names.
+
+    Parameters
+    ----------
+    method : str
+        Method name, for messages.
+    defaults : mapping
+        The method's ``OPTIONS``.
+    options : mapping
+        The options the user gave.
+    validate : callable, optional
+        Checks and normalises the merged options; returns them.
+
+    Returns
+    -------
+    dict
+        The resolved options, in the order of ``defaults``.
+
+    Raises
+    ------
+    ValueError
+        An unknown option (naming the method, the nearest option and the valid ones) or
+        an invalid value.
+    """
+    unknown = [k for k in options if k not in defaults]
+    if unknown:
+        msg = unknown_name_message("option", unknown[0], defaults)
+        raise ValueError(f"{method}: {msg}")
+    resolved = {k: options.get(k, v) for k, v in defaults.items()}
+    if validate is not None:
+        resolved = validate(resolved)
+    return resolved
+
+
+def check_design(design: object, method: str) -> Design:
+    """Return ``design`` if it was made by ``method``'s sampler, else raise."""
+    if not isinstance(design, Design):
+        raise TypeError(f"{method}.analyse needs the Design returned by {method}.sample, got {type(design).__name__}")
+    if design.method != method:
+        raise ValueError(
+            f"{method}.analyse was given a {design.method!r} design; analyse it with "
+            f"workbench.methods.{design.method}.analyse"
+        )
+    return design
+
+
+def derived_seed(seed: int, tag: str) -> int:
+    """Return a positive seed derived from ``(seed, tag)`` (for the analysers' bootstraps).
+
+    SALib's analysers treat ``seed=0`` as "no seed"; the derived seed is never 0.
+    """
+    state = np.random.SeedSequence([int(seed), zlib.crc32(tag.encode())]).generate_state(1)[0]
+    return int(state) | 1
+
+
+def warn_not_power_of_two(method: str, n: int, what: str) -> None:
+    """Warn when a Sobol'-sequence size is not a power of 2."""
+    if n & (n - 1):
+        lo = 1 << (n.bit_length() - 1)
+        warnings.warn(
+            f"{method}: N={n} {what} is not a power of 2; scrambled Sobol' points keep their "
+            f"balance (and convergence rate) only for N = 2^k, e.g. N={lo} or N={2 * lo}",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
+def sobol_unit_points(d: int, n: int, seed: int) -> np.ndarray:
+    """Return ``n`` scrambled Sobol' points in ``[0, 1)^d`` (scipy's own warning silenced)."""
+    from scipy.stats import qmc
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
+        return qmc.Sobol(d, scramble=True, seed=seed).random(n)
+
+
+# ---------------------------------------------------------------------------------------
+# result Datasets
+# ---------------------------------------------------------------------------------------
+
+INDEX = "1"
+AS_OUTPUT = "as output"
+
+
+def base_dataset(design: Design, output_names: list[str]) -> xr.Dataset:
+    """Return an empty result Dataset with the ``output`` and ``parameter`` coordinates."""
+    ds = xr.Dataset(
+        coords={
+            "output": ("output", np.array(output_names, dtype=object)),
+            "parameter": ("parameter", np.array(design.problem.names, dtype=object)),
+        }
+    )
+    ds["output"].attrs.update(long_name="model output")
+    ds["parameter"].attrs.update(long_name="uncertain input parameter")
+    ds.attrs.update(design.attrs())
+    return ds
+
+
+def put(ds: xr.Dataset, name: str, dims: tuple[str, ...], data: Any, units: str, long_name: str, **attrs: Any) -> None:
+    """Add a variable with its ``units`` and ``long_name`` attributes."""
+    ds[name] = (dims, np.asarray(data))
+    ds[name].attrs.update(units=units, long_name=long_name, **attrs)
+
+
+def normal_quantile(conf_level: float) -> float:
+    """Return :math:`z = \\Phi^{-1}(1/2 + \\gamma/2)` for the confidence level :math:`\\gamma`."""
+    from scipy.stats import norm
+
+    return float(norm.ppf(0.5 + conf_level / 2.0))
+
+
+def is_constant(y: np.ndarray) -> bool:
+    """True when ``y`` has (numerically) zero spread."""
+    if y.size == 0:
+        return True
+    scale = max(1.0, float(np.max(np.abs(y))))
+    return bool(np.ptp(y) <= 1e-13 * scale)
+
+
+def isfinite_float(x: object) -> bool:
+    """True when ``x`` is a finite real number."""
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(float(x))

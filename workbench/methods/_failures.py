@@ -1,0 +1,228 @@
+"""Failed samples: detection and the ``on_failure`` policies shared by every analyser.
+
+A sample *fails* for an output when its status code is not 0 or when the output value is
+NaN or infinite. Per-sample failures are data, never exceptions, until an analyser is asked
+to use them; then the policy decides:
+
+``"error"`` (default)
+    raise :class:`FailedSamplesError` with the counts per status code, the first failed
+    sample indices and the two other policies;
+``"drop"``
+    leave out the failed samples in a way that keeps the estimator valid: whole groups of
+    rows (``Design.group``: a Saltelli base sample for Sobol', a trajectory for Morris, the
+    point itself for PCE and Monte Carlo). FAST cannot drop (its estimator is a Fourier
+    transform of the full periodic search curve);
+``"fill"``
+    replace failed values by ``fill_value`` (a number, or ``{output: number}``).
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from ._design import Design
+
+__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "POLICIES"]
+
+POLICIES = ("error", "drop", "fill")
+_SHOW = 10
+
+
+class FailedSamplesError(ValueError):
+    """Some samples failed and ``on_failure="error"`` (the default) was in force.
+
+    Attributes
+    ----------
+    status_counts : dict of int to int
+        Number of samples per non-zero status code.
+    nonfinite_counts : dict of str to int
+        Per output, samples with status 0 but a NaN or infinite value.
+    indices : numpy.ndarray of int
+        All failed sample (row) indices, sorted.
+    """
+
+    def __init__(self, message: str, status_counts: dict, nonfinite_counts: dict, indices: np.ndarray):
+        super().__init__(message)
+        self.status_counts = status_counts
+        self.nonfinite_counts = nonfinite_counts
+        self.indices = indices
+
+
+@dataclass
+class Cleaned:
+    """One output after the failure policy.
+
+    Attributes
+    ----------
+    name : str
+        Output name.
+    y : numpy.ndarray, shape (n_samples,)
+        Values; failed values replaced by the fill value (``"fill"``) or NaN (``"drop"``).
+    failed : numpy.ndarray of bool
+        Rows that failed for this output.
+    keep : numpy.ndarray of bool
+        Rows the estimator uses (all rows unless ``"drop"``).
+    n_failed : int
+        Number of failed rows.
+    """
+
+    name: str
+    y: np.ndarray
+    failed: np.ndarray
+    keep: np.ndarray
+    n_failed: int
+
+
+def clean_outputs(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None,
+    on_failure: str,
+    fill_value: object,
+    *,
+    method: str,
+    drop_help: str | None,
+) -> list[Cleaned]:
+    """Validate outputs and status against the design and apply the failure policy.
+
+    Parameters
+    ----------
+    design : Design
+        The design the outputs were computed on.
+    outputs : mapping of str to array (n_samples,)
+        Model outputs, rows in design order.
+    status : array of int (n_samples,) or None
+        Per-sample status; 0 is success. ``None`` means all 0.
+    on_failure : {"error", "drop", "fill"}
+        The policy.
+    fill_value : float or mapping of str to float or None
+        Needed for ``"fill"``.
+    method : str
+        Method name, for messages.
+    drop_help : str or None
+        What ``"drop"`` does for this method; ``None`` when the method cannot drop.
+
+    Returns
+    -------
+    list of Cleaned
+        One per output, in the order of ``outputs``.
+
+    Raises
+    ------
+    FailedSamplesError
+        ``on_failure="error"`` and at least one sample failed.
+    ValueError
+        Bad shapes, unknown policy, ``"drop"`` for a method that cannot drop, ``"fill"``
+        without a finite ``fill_value``.
+    """
+    if on_failure not in POLICIES:
+        raise ValueError(f"{method}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
+    if on_failure == "drop" and drop_help is None:
+        raise ValueError(
+            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier transform '
+            'of the complete periodic search curve, so no sample can be left out. Use on_failure="fill" '
+            'with a fill_value, or on_failure="error" (and fix or re-run the failed samples).'
+        )
+    if not isinstance(outputs, Mapping) or not outputs:
+        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
+    n = design.n_samples
+    if status is None:
+        st = np.zeros(n, dtype=np.int64)
+    else:
+        st_raw = np.asarray(status)
+        if st_raw.shape != (n,):
+            raise ValueError(f"{method}: status must have shape ({n},) like the design; got {st_raw.shape}")
+        if st_raw.dtype.kind not in "iub" and not np.all(np.isfinite(st_raw) & (st_raw == np.round(st_raw))):
+            raise ValueError(f"{method}: status must hold integer codes (0 = ok)")
+        st = st_raw.astype(np.int64)
+    bad_status = st != 0
+
+    arrays: dict[str, np.ndarray] = {}
+    for name, values in outputs.items():
+        if not isinstance(name, str):
+            raise ValueError(f"{method}: output names must be strings, got {name!r}")
+        y = np.asarray(values)
+        if y.shape != (n,):
+            hint = " (one value per design row, in design order)" if y.ndim == 1 else ""
+            raise ValueError(f"{method}: output {name!r} must have shape ({n},){hint}; got {y.shape}")
+        if y.dtype.kind not in "iufb":
+            raise ValueError(f"{method}: output {name!r} must be numeric, got dtype {y.dtype}")
+        arrays[name] = y.astype(float)
+
+    failed = {name: bad_status | ~np.isfinite(y) for name, y in arrays.items()}
+    any_failed = np.zeros(n, dtype=bool)
+    for f in failed.values():
+        any_failed |= f
+
+    if on_failure == "error" and any_failed.any():
+        raise _error(method, n, st, arrays, any_failed, drop_help)
+
+    if on_failure == "fill":
+        fills = _fill_values(method, fill_value, arrays, failed)
+
+    cleaned = []
+    for name, y in arrays.items():
+        f = failed[name]
+        y = y.copy()
+        keep = np.ones(n, dtype=bool)
+        if f.any():
+            if on_failure == "fill":
+                y[f] = fills[name]
+            else:  # drop
+                hit = np.unique(design.group[f])
+                keep = ~np.isin(design.group, hit)
+                y[f] = np.nan
+        cleaned.append(Cleaned(name=name, y=y, failed=f, keep=keep, n_failed=int(f.sum())))
+    return cleaned
+
+
+def _fill_values(method: str, fill_value: object, arrays: dict, failed: dict) -> dict[str, float]:
+    """Resolve ``fill_value`` into one finite number per output that needs one."""
+    need = [name for name in arrays if failed[name].any()]
+    if isinstance(fill_value, Mapping):
+        missing = [name for name in need if name not in fill_value]
+        if missing:
+            raise ValueError(f'{method}: on_failure="fill": fill_value has no entry for output(s) {", ".join(missing)}')
+        values = {name: fill_value[name] for name in need}
+    else:
+        values = {name: fill_value for name in need}
+    out = {}
+    for name, v in values.items():
+        if v is None or isinstance(v, bool) or not isinstance(v, numbers.Real) or not np.isfinite(float(v)):
+            raise ValueError(
+                f'{method}: on_failure="fill" needs a finite number as fill_value '
+                f"(or a mapping output -> number); got {v!r} for output {name!r}"
+            )
+        out[name] = float(v)
+    return out
+
+
+def _error(method, n, st, arrays, any_failed, drop_help) -> FailedSamplesError:
+    """Build the ``FailedSamplesError`` for ``on_failure="error"``."""
+    codes, counts = np.unique(st[st != 0], return_counts=True)
+    status_counts = {int(c): int(k) for c, k in zip(codes, counts)}
+    nonfinite = {name: int((~np.isfinite(y) & (st == 0)).sum()) for name, y in arrays.items()}
+    nonfinite = {k: v for k, v in nonfinite.items() if v}
+    parts = [f"status {c}: {k}" for c, k in status_counts.items()]
+    parts += [f"NaN/inf in output {name!r} (status 0): {k}" for name, k in nonfinite.items()]
+    idx = np.flatnonzero(any_failed)
+    shown = ", ".join(str(i) for i in idx[:_SHOW]) + (", ..." if idx.size > _SHOW else "")
+    if drop_help is None:
+        policies = (
+            'on_failure="fill" with fill_value=<number> replaces the failed values '
+            '(on_failure="drop" is not possible for FAST)'
+        )
+    else:
+        policies = (
+            f'on_failure="drop" {drop_help}; on_failure="fill" with fill_value=<number> '
+            "replaces the failed values"
+        )
+    msg = (
+        f"{method}: {idx.size} of {n} samples failed ({'; '.join(parts)}). "
+        f"First failed sample indices: {shown}. Choose a failure policy: {policies}."
+    )
+    return FailedSamplesError(msg, status_counts, nonfinite, idx)

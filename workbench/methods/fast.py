@@ -1,0 +1,222 @@
+"""Extended Fourier Amplitude Sensitivity Test (eFAST).
+
+Sampler: :func:`SALib.sample.fast_sampler.sample`. Analyser:
+:func:`SALib.analyze.fast.analyze`.
+
+Design (Saltelli, Tarantola & Chan 1999)
+---------------------------------------
+For each parameter :math:`i` a search curve of :math:`N` points
+:math:`s_k = 2\\pi k / N` is run with
+
+.. math:: u_j(s) = \\tfrac12 + \\tfrac1\\pi \\arcsin(\\sin(\\omega_j s + \\varphi_i))
+
+in the unit cube, where parameter :math:`i` gets the high frequency
+:math:`\\omega_i = \\lfloor (N - 1)/(2M) \\rfloor` and the others low frequencies
+:math:`\\le \\omega_i / (2M)`; :math:`\\varphi_i` is a random phase. :math:`N d` rows in
+total; :math:`N > 4M^2` is required.
+
+Estimators
+----------
+With the Fourier spectrum :math:`\\Lambda_p = |\\hat f_p|^2` of the curve of parameter
+:math:`i`, :math:`V = 2 \\sum_{p \\ge 1} \\Lambda_p`:
+
+.. math::
+
+    S_i = \\frac{2 \\sum_{q=1}^{M} \\Lambda_{q\\omega_i}}{V}, \\qquad
+    S_{Ti} = 1 - \\frac{2 \\sum_{p=1}^{\\omega_i / 2} \\Lambda_p}{V}
+
+The confidence half-widths are SALib's bootstrap over sub-curves; SALib itself warns that
+they are indicative only (SALib issue #649).
+
+Failed samples cannot be dropped: the estimator is a discrete Fourier transform of the
+complete periodic curve. Use ``on_failure="fill"`` or fix the failed samples.
+
+References
+----------
+Saltelli, A., Tarantola, S., Chan, K. P.-S. (1999). A quantitative model-independent method
+for global sensitivity analysis of model output. Technometrics 41, 39-56.
+
+Cukier, R. I. et al. (1973). Study of the sensitivity of coupled reaction systems to
+uncertainties in rate coefficients. I Theory. J. Chem. Phys. 59, 3873-3878.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from ._design import (
+    INDEX,
+    Design,
+    base_dataset,
+    check_conf_level,
+    check_design,
+    check_int,
+    check_problem,
+    check_seed,
+    derived_seed,
+    is_constant,
+    put,
+    resolve_options,
+)
+from ._failures import clean_outputs
+from .distributions import Problem
+
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+
+METHOD = "fast"
+
+#: Options and their defaults.
+OPTIONS: dict[str, object] = {
+    "M": 4,
+    "num_resamples": 100,
+    "conf_level": 0.95,
+}
+
+
+def _validate(o: dict) -> dict:
+    o["M"] = check_int("M", o["M"], 1, METHOD)
+    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
+    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
+    return o
+
+
+def _check_n(n: object, M: int) -> int:
+    n = check_int("N", n, 1, METHOD)
+    if n <= 4 * M * M:
+        raise ValueError(f"fast: N (samples per parameter) must be > 4*M^2 = {4 * M * M} for M={M}; got {n}")
+    return n
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations of an eFAST design.
+
+    Parameters
+    ----------
+    num_vars : int
+        Number of uncertain parameters :math:`d`.
+    n : int
+        Points per search curve :math:`N` (> 4 M^2).
+    **options
+        As for :func:`sample`.
+
+    Returns
+    -------
+    int
+        :math:`N d`.
+    """
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    d = check_int("num_vars", num_vars, 1, METHOD)
+    return _check_n(n, o["M"]) * d
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate the eFAST search curves.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+    n : int
+        Points per search curve (per parameter), > 4 M^2.
+    seed : int
+        Seed of the random phases; the design is a pure function of the arguments.
+    **options
+        ``M`` (interference factor, 4), ``num_resamples`` (100), ``conf_level`` (0.95).
+
+    Returns
+    -------
+    Design
+        ``N d`` rows; rows ``i N .. (i + 1) N - 1`` are the curve of parameter ``i``.
+    """
+    from SALib.sample import fast_sampler
+
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    n = _check_n(n, o["M"])
+    seed = check_seed(seed, METHOD)
+    unit = fast_sampler.sample(problem.salib_problem(), n, M=o["M"], seed=seed)
+    return Design(
+        method=METHOD,
+        problem=problem,
+        unit=unit,
+        values=problem.transform(unit),
+        seed=seed,
+        n=n,
+        options=o,
+        group=np.arange(unit.shape[0]),
+    )
+
+
+def analyse(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None = None,
+    *,
+    on_failure: str = "error",
+    fill_value=None,
+) -> xr.Dataset:
+    """Estimate first- and total-order indices by eFAST.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to numpy.ndarray (n_samples,)
+        Model outputs in design row order.
+    status : numpy.ndarray of int (n_samples,), optional
+        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+    on_failure : {"error", "fill"}
+        ``"drop"`` raises ``ValueError`` (see the module notes).
+    fill_value : float or mapping, optional
+        Replacement value for ``"fill"``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1, S1_conf, ST, ST_conf (output, parameter)``, ``n_effective(output)`` (= N) and
+        ``n_failed(output)``.
+    """
+    from SALib.analyze import fast as salib_fast
+
+    design = check_design(design, METHOD)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=None)
+    o = design.options
+    d = design.problem.num_vars
+    names = [c.name for c in cleaned]
+    S1, S1c, ST, STc = (np.full((len(cleaned), d), np.nan) for _ in range(4))
+    for k, c in enumerate(cleaned):
+        if is_constant(c.y):
+            warnings.warn(f"fast: output {c.name!r} is constant; its indices are undefined (NaN)")
+            continue
+        # SALib's FAST bootstrap draws from numpy's global generator (np.random.seed);
+        # seed it deterministically and restore the caller's state afterwards.
+        state = np.random.get_state()
+        try:
+            np.random.seed(derived_seed(design.seed, f"fast-bootstrap-{c.name}") % (2**32))
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="FAST confidence intervals are estimated")
+                res = salib_fast.analyze(
+                    design.problem.salib_problem(), c.y, M=o["M"], num_resamples=o["num_resamples"],
+                    conf_level=o["conf_level"], seed=None,
+                )
+        finally:
+            np.random.set_state(state)
+        S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
+
+    ds = base_dataset(design, names)
+    dims = ("output", "parameter")
+    caveat = "indicative only: bootstrap over sub-curves is unreliable for eFAST (SALib issue #649)"
+    put(ds, "S1", dims, S1, INDEX, "first-order index (eFAST, Saltelli 1999)")
+    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S1",
+        comment=caveat)
+    put(ds, "ST", dims, ST, INDEX, "total-order index (eFAST, Saltelli 1999)")
+    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of ST",
+        comment=caveat)
+    put(ds, "n_effective", ("output",), np.full(len(cleaned), design.n, dtype=np.int64), INDEX,
+        "points per search curve used")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    return ds

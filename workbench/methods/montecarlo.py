@@ -1,0 +1,303 @@
+"""Monte Carlo (quasi-Monte Carlo) propagation: moments, quantiles, exceedance probabilities.
+
+Design
+------
+``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) in the unit cube,
+mapped to input values by the inverse CDF of each marginal.
+
+Estimators (:math:`m` usable samples :math:`y_1..y_m`, confidence level :math:`\\gamma`,
+:math:`z = \\Phi^{-1}((1 + \\gamma)/2)`)
+--------------------------------------------------------------------------------------
+* mean :math:`\\bar y`, standard deviation :math:`s` (``ddof=1``), and the CLT half-width
+  ``mean_conf`` :math:`= z\\, s / \\sqrt m`;
+* quantile :math:`\\hat q_p` = ``numpy.quantile(y, p)`` (linear interpolation), with the
+  distribution-free order-statistic interval :math:`[y_{(l)}, y_{(u)}]`: with
+  :math:`K \\sim \\mathrm{Binomial}(m, p)` the number of samples below the true
+  quantile :math:`q_p`, :math:`P(y_{(l)} \\le q_p < y_{(u)}) = P(l \\le K \\le u - 1)`, so
+
+  .. math:: l = F_K^{-1}\\left(\\tfrac{1-\\gamma}{2}\\right), \\qquad
+            u = F_K^{-1}\\left(\\tfrac{1+\\gamma}{2}\\right) + 1
+
+  give coverage :math:`\\ge \\gamma` for any continuous output distribution (e.g. Hahn &
+  Meeker 1991, *Statistical Intervals*, sec. 5.2). When :math:`l < 1` (or :math:`u > m`)
+  the sample is too small for a bound on that side, which is reported as -inf (+inf);
+* exceedance probability :math:`\\hat P(Y > t) = k / m` for each declared threshold
+  :math:`t`, with the Wilson (1927) score interval
+
+  .. math:: \\frac{\\hat P + z^2/(2m)}{1 + z^2/m} \\pm
+            \\frac{z}{1 + z^2/m}\\sqrt{\\frac{\\hat P(1 - \\hat P)}{m} + \\frac{z^2}{4m^2}}
+
+The intervals assume independent samples; for scrambled Sobol' points they are
+conservative (randomised QMC has no larger variance than MC for these estimators in
+practice).
+
+Thresholds differ per output: option ``thresholds = {output: [t1, t2, ...]}``. The result has
+a ``threshold`` dimension (index ``0 .. K-1``, ``K`` = the largest number declared for one
+output) and ``threshold_value(output, threshold)`` holding the thresholds, NaN-padded; the
+exceedance variables are NaN where ``threshold_value`` is NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from ._design import (
+    AS_OUTPUT,
+    INDEX,
+    Design,
+    base_dataset,
+    check_conf_level,
+    check_design,
+    check_int,
+    check_problem,
+    check_seed,
+    normal_quantile,
+    put,
+    resolve_options,
+    sobol_unit_points,
+    warn_not_power_of_two,
+)
+from ._failures import clean_outputs
+from .distributions import Problem, unknown_name_message
+
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "quantile_interval", "wilson_interval"]
+
+METHOD = "montecarlo"
+
+#: Options and their defaults.
+OPTIONS: dict[str, object] = {
+    "thresholds": {},
+    "quantiles": [0.05, 0.5, 0.95],
+    "conf_level": 0.95,
+}
+
+DROP_HELP = "drops the failed samples (statistics over the remaining ones; n_effective reports how many)"
+
+
+def _floats(name: str, values: object, where: str) -> list[float]:
+    if isinstance(values, numbers.Real) and not isinstance(values, bool):
+        values = [values]
+    try:
+        out = [float(v) for v in values]  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise ValueError(f"montecarlo: {name}{where} must be a list of numbers, got {values!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError(f"montecarlo: {name}{where} must be finite, got {out}")
+    return out
+
+
+def _validate(o: dict) -> dict:
+    th = o["thresholds"] if o["thresholds"] is not None else {}
+    if not isinstance(th, Mapping):
+        raise ValueError(f"montecarlo: thresholds must be a mapping output -> list of numbers, got {th!r}")
+    o["thresholds"] = {str(k): _floats("thresholds", v, f" of output {k!r}") for k, v in th.items()}
+    q = _floats("quantiles", o["quantiles"], "")
+    if not q or not all(0.0 < p < 1.0 for p in q) or len(set(q)) != len(q):
+        raise ValueError(f"montecarlo: quantiles must be distinct probabilities in (0, 1), got {q}")
+    o["quantiles"] = q
+    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
+    return o
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations of a Monte Carlo design (``n``).
+
+    Parameters
+    ----------
+    num_vars : int
+        Number of uncertain parameters.
+    n : int
+        Number of samples.
+    **options
+        As for :func:`sample`.
+
+    Returns
+    -------
+    int
+        ``n``.
+    """
+    resolve_options(METHOD, OPTIONS, options, _validate)
+    check_int("num_vars", num_vars, 1, METHOD)
+    return check_int("N", n, 2, METHOD)
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate ``n`` scrambled Sobol' samples of the inputs.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+    n : int
+        Number of samples (a power of 2 is recommended).
+    seed : int
+        Seed of the scrambling.
+    **options
+        ``thresholds`` ({output: [numbers]}, {}), ``quantiles`` ([0.05, 0.5, 0.95]),
+        ``conf_level`` (0.95).
+
+    Returns
+    -------
+    Design
+    """
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    n = check_int("N", n, 2, METHOD)
+    seed = check_seed(seed, METHOD)
+    warn_not_power_of_two(METHOD, n, "(samples)")
+    unit = sobol_unit_points(problem.num_vars, n, seed)
+    return Design(
+        method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o
+    )
+
+
+def quantile_interval(sorted_y: np.ndarray, p: float, conf_level: float) -> tuple[float, float]:
+    """Return the distribution-free order-statistic interval of the ``p``-quantile.
+
+    Parameters
+    ----------
+    sorted_y : numpy.ndarray
+        The sample, sorted ascending.
+    p : float
+        Probability of the quantile.
+    conf_level : float
+        Confidence level :math:`\\gamma`.
+
+    Returns
+    -------
+    tuple of float
+        :math:`(y_{(l)}, y_{(u)})` (see the module notes); -inf / +inf when the sample is
+        too small for that bound.
+    """
+    from scipy.stats import binom
+
+    m = sorted_y.size
+    a = (1.0 - conf_level) / 2.0
+    lo_rank = int(binom.ppf(a, m, p))
+    hi_rank = int(binom.ppf(1.0 - a, m, p)) + 1
+    low = float(sorted_y[lo_rank - 1]) if lo_rank >= 1 else -math.inf
+    high = float(sorted_y[hi_rank - 1]) if hi_rank <= m else math.inf
+    return low, high
+
+
+def wilson_interval(k: int, m: int, conf_level: float) -> tuple[float, float]:
+    """Return the Wilson score interval of a binomial proportion ``k / m``.
+
+    Parameters
+    ----------
+    k, m : int
+        Successes and trials.
+    conf_level : float
+        Confidence level.
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)`` within [0, 1].
+    """
+    z = normal_quantile(conf_level)
+    p = k / m
+    den = 1.0 + z * z / m
+    centre = (p + z * z / (2 * m)) / den
+    half = z / den * math.sqrt(p * (1 - p) / m + z * z / (4 * m * m))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def analyse(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None = None,
+    *,
+    on_failure: str = "error",
+    fill_value=None,
+) -> xr.Dataset:
+    """Estimate moments, quantiles and exceedance probabilities of every output.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to numpy.ndarray (n_samples,)
+        Model outputs in design row order.
+    status : numpy.ndarray of int (n_samples,), optional
+        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+    on_failure : {"error", "drop", "fill"}
+        Failure policy; ``"drop"`` removes the failed samples.
+    fill_value : float or mapping, optional
+        Replacement value for ``"fill"``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``mean, mean_conf, std (output)``; ``quantile_value, quantile_low, quantile_high
+        (output, quantile)`` with coordinate ``quantile`` = the probabilities; when
+        thresholds were declared, ``threshold_value, exceedance_probability,
+        exceedance_low, exceedance_high (output, threshold)``; ``n_effective`` (samples
+        used) and ``n_failed (output)``.
+
+    Raises
+    ------
+    ValueError
+        A threshold was declared for an output that is not in ``outputs``.
+    """
+    design = check_design(design, METHOD)
+    o = design.options
+    unknown = [k for k in o["thresholds"] if k not in outputs]
+    if unknown:
+        raise ValueError("montecarlo: thresholds: " + unknown_name_message("output", unknown[0], outputs))
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    gamma = o["conf_level"]
+    z = normal_quantile(gamma)
+    qs = o["quantiles"]
+    n_out = len(cleaned)
+    n_th = max([len(v) for v in o["thresholds"].values()], default=0)
+    mean, mean_conf, std = (np.full(n_out, np.nan) for _ in range(3))
+    qv, qlo, qhi = (np.full((n_out, len(qs)), np.nan) for _ in range(3))
+    tv, pe, plo, phi = (np.full((n_out, n_th), np.nan) for _ in range(4))
+    n_eff = np.zeros(n_out, dtype=np.int64)
+    for k, c in enumerate(cleaned):
+        y = np.sort(c.y[c.keep])
+        m = n_eff[k] = y.size
+        if m == 0:
+            warnings.warn(f"montecarlo: output {c.name!r} has no usable samples; statistics are NaN")
+            continue
+        mean[k] = y.mean()
+        if m >= 2:
+            std[k] = y.std(ddof=1)
+            mean_conf[k] = z * std[k] / math.sqrt(m)
+        qv[k] = np.quantile(y, qs)
+        for j, p in enumerate(qs):
+            qlo[k, j], qhi[k, j] = quantile_interval(y, p, gamma)
+        for j, t in enumerate(o["thresholds"].get(c.name, [])):
+            hits = int(m - np.searchsorted(y, t, side="right"))
+            tv[k, j] = t
+            pe[k, j] = hits / m
+            plo[k, j], phi[k, j] = wilson_interval(hits, m, gamma)
+
+    ds = base_dataset(design, [c.name for c in cleaned])
+    ds = ds.assign_coords(quantile=("quantile", np.array(qs, dtype=float)))
+    ds["quantile"].attrs.update(units="1", long_name="probability of the quantile")
+    put(ds, "mean", ("output",), mean, AS_OUTPUT, "sample mean")
+    put(ds, "mean_conf", ("output",), mean_conf, AS_OUTPUT, f"half-width of the {gamma:g} CLT interval of the mean")
+    put(ds, "std", ("output",), std, AS_OUTPUT, "sample standard deviation (ddof=1)")
+    dims = ("output", "quantile")
+    put(ds, "quantile_value", dims, qv, AS_OUTPUT, "sample quantile (linear interpolation)")
+    put(ds, "quantile_low", dims, qlo, AS_OUTPUT, f"lower bound of the {gamma:g} order-statistic interval")
+    put(ds, "quantile_high", dims, qhi, AS_OUTPUT, f"upper bound of the {gamma:g} order-statistic interval")
+    if n_th:
+        ds = ds.assign_coords(threshold=("threshold", np.arange(n_th)))
+        ds["threshold"].attrs.update(long_name="index of the declared threshold of each output")
+        dims = ("output", "threshold")
+        put(ds, "threshold_value", dims, tv, AS_OUTPUT, "declared threshold (NaN padded)")
+        put(ds, "exceedance_probability", dims, pe, INDEX, "estimated P(output > threshold_value)")
+        put(ds, "exceedance_low", dims, plo, INDEX, f"lower bound of the {gamma:g} Wilson interval")
+        put(ds, "exceedance_high", dims, phi, INDEX, f"upper bound of the {gamma:g} Wilson interval")
+    put(ds, "n_effective", ("output",), n_eff, INDEX, "samples used")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples")
+    return ds

@@ -1,0 +1,273 @@
+"""Morris elementary-effects screening.
+
+Sampler: :func:`SALib.sample.morris.sample` (``levels``-level grid, one-at-a-time
+trajectories, optionally Campolongo's optimal trajectories). Analyser:
+:func:`SALib.analyze.morris.analyze`.
+
+Where the effects are measured (the unit cube)
+----------------------------------------------
+The trajectories live on the grid :math:`\\{0, 1/(p-1), \\dots, 1\\}^d` of the unit cube
+(quantile space) and the elementary effects are computed there:
+
+.. math::
+
+    EE_i^{(t)} = \\frac{f(\\mathbf{x}(\\mathbf{u} + \\Delta \\mathbf{e}_i)) - f(\\mathbf{x}(\\mathbf{u}))}{\\Delta},
+    \\qquad \\Delta = \\frac{p}{2(p - 1)},
+
+i.e. an effect is the output change per unit of the input's quantile range, whatever the
+input's distribution and units (Saltelli et al. 2008, *Global Sensitivity Analysis: The
+Primer*, sec. 3.4), so effects of inputs with different units are comparable. For a
+``uniform(low, high)`` input the grid spans [low, high] exactly as in classical Morris; the
+model is evaluated at ``problem.transform`` of the points.
+
+Inputs with an unbounded side (``normal``, the upper side of ``lognormal``) would put the
+extreme grid levels at the :math:`10^{-10}` quantile; the option ``tail`` (default 0.01)
+maps the grid of those inputs linearly onto the quantiles ``[tail, 1 - tail]`` on the
+unbounded side(s) instead (the unit points stored in the design are these quantiles; the
+effect is then per unit of that quantile span).
+
+Statistics (Morris 1991; Campolongo et al. 2007)
+------------------------------------------------
+Over the :math:`r` trajectories:
+
+.. math::
+
+    \\mu_i = \\frac{1}{r}\\sum_t EE_i^{(t)}, \\quad
+    \\mu_i^* = \\frac{1}{r}\\sum_t |EE_i^{(t)}|, \\quad
+    \\sigma_i = \\sqrt{\\frac{1}{r-1}\\sum_t (EE_i^{(t)} - \\mu_i)^2}
+
+``mu_star_conf`` is the bootstrap half-width of the ``conf_level`` interval of
+:math:`\\mu_i^*`. A large :math:`\\mu^*` marks an influential input, a large
+:math:`\\sigma` a non-linear or interacting one.
+
+References
+----------
+Morris, M. D. (1991). Factorial sampling plans for preliminary computational experiments.
+Technometrics 33, 161-174.
+
+Campolongo, F., Cariboni, J., Saltelli, A. (2007). An effective screening design for
+sensitivity analysis of large models. Environmental Modelling & Software 22, 1509-1518.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from ._design import (
+    AS_OUTPUT,
+    Design,
+    base_dataset,
+    check_conf_level,
+    check_design,
+    check_int,
+    check_problem,
+    check_seed,
+    derived_seed,
+    put,
+    resolve_options,
+)
+from ._failures import clean_outputs
+from .distributions import Problem
+
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+
+METHOD = "morris"
+
+#: Options and their defaults.
+OPTIONS: dict[str, object] = {
+    "levels": 4,
+    "optimal_trajectories": None,
+    "num_resamples": 1000,
+    "conf_level": 0.95,
+    "tail": 0.01,
+}
+
+DROP_HELP = "drops every trajectory that holds a failed sample (n_effective trajectories are used)"
+
+
+def _validate(o: dict) -> dict:
+    o["levels"] = check_int("levels", o["levels"], 2, METHOD)
+    if o["levels"] % 2:
+        raise ValueError(f"morris: levels must be even (4, 6, 8, ...), got {o['levels']}")
+    if o["optimal_trajectories"] is not None:
+        o["optimal_trajectories"] = check_int("optimal_trajectories", o["optimal_trajectories"], 2, METHOD)
+    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
+    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
+    try:
+        tail = float(o["tail"])
+    except (TypeError, ValueError):
+        raise ValueError(f"morris: tail must be a number in [0, 0.5), got {o['tail']!r}") from None
+    if not 0.0 <= tail < 0.5:
+        raise ValueError(f"morris: tail must be in [0, 0.5), got {o['tail']!r}")
+    o["tail"] = tail
+    return o
+
+
+def _trajectories(n: int, o: dict) -> int:
+    return o["optimal_trajectories"] if o["optimal_trajectories"] is not None else n
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations of a Morris design.
+
+    Parameters
+    ----------
+    num_vars : int
+        Number of uncertain parameters :math:`d`.
+    n : int
+        Number of trajectories :math:`r` (candidates, with ``optimal_trajectories``).
+    **options
+        As for :func:`sample`.
+
+    Returns
+    -------
+    int
+        :math:`r(d + 1)`, with :math:`r` = ``optimal_trajectories`` when given.
+    """
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    d = check_int("num_vars", num_vars, 1, METHOD)
+    n = check_int("N", n, 2, METHOD)
+    return _trajectories(n, o) * (d + 1)
+
+
+def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-parameter quantiles ``(lo, hi)`` that the grid's 0 and 1 map to."""
+    sup = problem.support()
+    lo = np.where(np.isinf(sup[:, 0]), tail, 0.0)
+    hi = np.where(np.isinf(sup[:, 1]), 1.0 - tail, 1.0)
+    return lo, hi
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate Morris trajectories on the unit-cube grid.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+    n : int
+        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set).
+    seed : int
+        Seed; the design is a pure function of the arguments.
+    **options
+        ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
+        of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
+        ``num_resamples`` (1000), ``conf_level`` (0.95), ``tail`` (0.01, see the module
+        notes).
+
+    Returns
+    -------
+    Design
+        ``r (d + 1)`` rows; ``group`` is the trajectory index.
+    """
+    from SALib.sample import morris as salib_morris
+
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    n = check_int("N", n, 2, METHOD)
+    seed = check_seed(seed, METHOD)
+    if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:
+        raise ValueError(
+            f"morris: optimal_trajectories ({o['optimal_trajectories']}) must not exceed N ({n}), "
+            "the number of candidate trajectories"
+        )
+    grid = salib_morris.sample(
+        problem.salib_problem(),
+        n,
+        num_levels=o["levels"],
+        optimal_trajectories=o["optimal_trajectories"],
+        local_optimization=True,
+        seed=seed,
+    )
+    lo, hi = _quantile_span(problem, o["tail"])
+    unit = lo + (hi - lo) * grid
+    return Design(
+        method=METHOD,
+        problem=problem,
+        unit=unit,
+        values=problem.transform(unit),
+        seed=seed,
+        n=n,
+        options=o,
+        group=np.arange(unit.shape[0]) // (problem.num_vars + 1),
+    )
+
+
+def analyse(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None = None,
+    *,
+    on_failure: str = "error",
+    fill_value=None,
+) -> xr.Dataset:
+    """Compute the Morris statistics of the elementary effects.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to numpy.ndarray (n_samples,)
+        Model outputs in design row order.
+    status : numpy.ndarray of int (n_samples,), optional
+        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+    on_failure : {"error", "drop", "fill"}
+        Failure policy; ``"drop"`` removes whole trajectories.
+    fill_value : float or mapping, optional
+        Replacement value for ``"fill"``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``mu, mu_star, sigma, mu_star_conf (output, parameter)`` (in output units per unit
+        of input quantile), ``n_effective(output)`` (trajectories used) and
+        ``n_failed(output)``.
+    """
+    from SALib.analyze import morris as salib_morris
+
+    design = check_design(design, METHOD)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    o = design.options
+    d = design.problem.num_vars
+    lo, hi = _quantile_span(design.problem, o["tail"])
+    grid = (np.asarray(design.unit) - lo) / (hi - lo)
+    names = [c.name for c in cleaned]
+    stats = {k: np.full((len(cleaned), d), np.nan) for k in ("mu", "mu_star", "sigma", "mu_star_conf")}
+    n_eff = np.zeros(len(cleaned), dtype=np.int64)
+    for k, c in enumerate(cleaned):
+        n_eff[k] = int(c.keep.sum()) // (d + 1)
+        if n_eff[k] < 2:
+            warnings.warn(f"morris: output {c.name!r} has {n_eff[k]} complete trajectories left; statistics are NaN")
+            continue
+        res = salib_morris.analyze(
+            design.problem.salib_problem(),
+            grid[c.keep],
+            c.y[c.keep],
+            num_resamples=o["num_resamples"],
+            conf_level=o["conf_level"],
+            num_levels=o["levels"],
+            seed=derived_seed(design.seed, f"morris-bootstrap-{c.name}"),
+        )
+        for key, arr in stats.items():
+            arr[k] = np.ma.filled(np.ma.asarray(res[key], dtype=float), np.nan)
+
+    delta = o["levels"] / (2.0 * (o["levels"] - 1))
+    ds = base_dataset(design, names)
+    ds.attrs["delta"] = delta
+    dims = ("output", "parameter")
+    unit_note = "output change per unit of input quantile (unit-cube elementary effect)"
+    put(ds, "mu", dims, stats["mu"], AS_OUTPUT, "mean elementary effect (Morris 1991)", comment=unit_note)
+    put(ds, "mu_star", dims, stats["mu_star"], AS_OUTPUT,
+        "mean absolute elementary effect (Campolongo 2007)", comment=unit_note)
+    put(ds, "sigma", dims, stats["sigma"], AS_OUTPUT, "standard deviation of the elementary effects",
+        comment=unit_note)
+    put(ds, "mu_star_conf", dims, stats["mu_star_conf"], AS_OUTPUT,
+        f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=unit_note)
+    put(ds, "n_effective", ("output",), n_eff, "1", "trajectories used")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), "1", "failed samples (rows)")
+    return ds
+

@@ -1,0 +1,441 @@
+"""Polynomial chaos expansion (PCE) by regression, and Sobol' indices from its coefficients.
+
+Design
+------
+``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) in the unit cube,
+mapped to input values by the inverse CDF of the joint distribution.
+
+Surrogate
+---------
+The model is expanded on the orthonormal polynomial basis of the (independent) joint input
+distribution, total degree :math:`\\le p` (``chaospy.generate_expansion(p, joint,
+normed=True)``, Wiener-Askey type polynomials built by three-term recurrence):
+
+.. math:: f(\\mathbf{x}) \\approx \\sum_{\\boldsymbol\\alpha \\in \\mathcal A} c_{\\boldsymbol\\alpha}
+          \\Psi_{\\boldsymbol\\alpha}(\\mathbf{x}), \\qquad
+          \\mathbb E[\\Psi_{\\boldsymbol\\alpha}\\Psi_{\\boldsymbol\\beta}] = \\delta_{\\boldsymbol\\alpha\\boldsymbol\\beta},
+
+with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms. The coefficients are fitted with
+``chaospy.fit_regression``:
+
+* ``regression="lstsq"``: ordinary least squares :math:`c = (\\Psi^T\\Psi)^{-1}\\Psi^T y`;
+* ``regression="lars"``: sparse PCE by least-angle regression
+  (``sklearn.linear_model.LarsCV(fit_intercept=False)``, 5-fold CV of the path) to select
+  the active terms, then ordinary least squares on the active terms ("hybrid LAR",
+  Blatman & Sudret 2011), so the kept coefficients are not shrunk.
+
+Accuracy: leave-one-out (LOO)
+-----------------------------
+For least squares the LOO residuals are exact from the hat matrix
+:math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (computed by QR):
+
+.. math:: e_i = \\frac{y_i - \\hat f(\\mathbf x_i)}{1 - h_{ii}}, \\qquad
+          Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2}
+
+(for ``"lars"`` the same on the active terms; slightly optimistic since the terms were
+selected on all the data). ``pce_q2`` is reported per output and a warning is issued when
+:math:`Q^2` < ``q2_warn``.
+
+Order selection: with ``order=None`` every total degree :math:`p = 1 .. \\text{max\\_order}`
+whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le 3m` for ``"lars"``) is
+fitted and the one with the smallest LOO error is kept, per output.
+
+Moments and Sobol' indices (Sudret 2008)
+----------------------------------------
+.. math::
+
+    \\mu = c_{\\mathbf 0}, \\qquad V = \\sum_{\\boldsymbol\\alpha \\ne \\mathbf 0} c_{\\boldsymbol\\alpha}^2,
+
+    S_i = \\frac{1}{V}\\sum_{\\boldsymbol\\alpha \\in \\mathcal A_i} c_{\\boldsymbol\\alpha}^2, \\quad
+    \\mathcal A_i = \\{\\alpha_i > 0,\\ \\alpha_{j \\ne i} = 0\\}, \\qquad
+    S_{Ti} = \\frac{1}{V}\\sum_{\\alpha_i > 0} c_{\\boldsymbol\\alpha}^2, \\qquad
+    S_{ij} = \\frac{1}{V}\\sum_{\\{k: \\alpha_k > 0\\} = \\{i, j\\}} c_{\\boldsymbol\\alpha}^2
+
+References
+----------
+Sudret, B. (2008). Global sensitivity analysis using polynomial chaos expansions. Reliability
+Engineering & System Safety 93, 964-979.
+
+Blatman, G., Sudret, B. (2011). Adaptive sparse polynomial chaos expansion based on least
+angle regression. Journal of Computational Physics 230, 2345-2367.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from ._design import (
+    AS_OUTPUT,
+    INDEX,
+    Design,
+    base_dataset,
+    check_design,
+    check_int,
+    check_problem,
+    check_seed,
+    is_constant,
+    put,
+    resolve_options,
+    sobol_unit_points,
+    warn_not_power_of_two,
+)
+from ._failures import clean_outputs
+from .distributions import Problem
+
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
+
+METHOD = "pce"
+
+#: Options and their defaults.
+OPTIONS: dict[str, object] = {
+    "order": None,
+    "max_order": 8,
+    "regression": "lstsq",
+    "q2_warn": 0.99,
+}
+
+REGRESSIONS = ("lstsq", "lars")
+DROP_HELP = "drops the failed design points (the regression uses the remaining ones)"
+_POINTS_PER_TERM = 1.5
+_LARS_TERMS_PER_POINT = 3.0
+
+
+def _validate(o: dict) -> dict:
+    if o["order"] is not None:
+        o["order"] = check_int("order", o["order"], 1, METHOD)
+    o["max_order"] = check_int("max_order", o["max_order"], 1, METHOD)
+    if o["regression"] not in REGRESSIONS:
+        raise ValueError(f"pce: regression must be one of {', '.join(map(repr, REGRESSIONS))}; got {o['regression']!r}")
+    try:
+        o["q2_warn"] = float(o["q2_warn"])
+    except (TypeError, ValueError):
+        raise ValueError(f"pce: q2_warn must be a number, got {o['q2_warn']!r}") from None
+    return o
+
+
+def n_terms(num_vars: int, order: int) -> int:
+    """Return :math:`P = \\binom{p + d}{d}`, the size of a total-degree basis."""
+    return math.comb(order + num_vars, num_vars)
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations of a PCE design (``n``).
+
+    Parameters
+    ----------
+    num_vars : int
+        Number of uncertain parameters.
+    n : int
+        Number of design points.
+    **options
+        As for :func:`sample`.
+
+    Returns
+    -------
+    int
+        ``n``.
+    """
+    resolve_options(METHOD, OPTIONS, options, _validate)
+    check_int("num_vars", num_vars, 1, METHOD)
+    return check_int("N", n, 2, METHOD)
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+    n : int
+        Number of design points (a power of 2 is recommended). An order-``p`` basis needs
+        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``.
+    seed : int
+        Seed of the scrambling.
+    **options
+        ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
+        (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).
+
+    Returns
+    -------
+    Design
+    """
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    n = check_int("N", n, 2, METHOD)
+    seed = check_seed(seed, METHOD)
+    warn_not_power_of_two(METHOD, n, "(design points)")
+    if o["order"] is not None and o["regression"] == "lstsq" and n_terms(problem.num_vars, o["order"]) > n:
+        raise ValueError(
+            f"pce: order {o['order']} has {n_terms(problem.num_vars, o['order'])} terms for "
+            f"{problem.num_vars} parameters, more than the N={n} design points; use more points, "
+            'a lower order, or regression="lars"'
+        )
+    unit = sobol_unit_points(problem.num_vars, n, seed)
+    return Design(
+        method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o
+    )
+
+
+class _Basis:
+    """Orthonormal basis of one total degree, evaluated on the design (cached)."""
+
+    def __init__(self, problem: Problem, order: int, values: np.ndarray):
+        import chaospy
+
+        self.order = order
+        self.expansion = chaospy.generate_expansion(order, problem.joint, normed=True)
+        self.multi_index = np.array(
+            [np.asarray(p.exponents).max(axis=0) for p in self.expansion], dtype=np.int64
+        ).reshape(len(self.expansion), problem.num_vars)
+        self.matrix = np.asarray(self.expansion(*values.T), dtype=float).T  # (n, P)
+
+
+def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Return ``(coefficients, LOO residuals)`` of the least-squares fit, or None if singular."""
+    q, r = np.linalg.qr(psi, mode="reduced")
+    diag = np.abs(np.diag(r))
+    if diag.size == 0 or diag.min() <= 1e-10 * diag.max():
+        return None
+    coef = np.linalg.solve(r, q.T @ y)
+    resid = y - psi @ coef
+    h = np.einsum("ij,ij->i", q, q)
+    if np.any(h >= 1.0 - 1e-10):
+        return None
+    return coef, resid / (1.0 - h)
+
+
+def _fit(basis: _Basis, values: np.ndarray, y: np.ndarray, mask: np.ndarray, regression: str):
+    """Fit one output on one basis; return ``(coefficients (P,), LOO residuals)`` or None."""
+    import chaospy
+
+    psi = basis.matrix[mask]
+    if regression == "lstsq":
+        loo = _loo(psi, y)
+        if loo is None:
+            return None
+        _, coef = chaospy.fit_regression(basis.expansion, values[mask].T, y, model=None, retall=1)
+        return np.asarray(coef, dtype=float).reshape(-1), loo[1]
+    from sklearn.linear_model import LarsCV
+
+    model = LarsCV(fit_intercept=False, cv=min(5, max(2, y.size // 10)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _, coef = chaospy.fit_regression(basis.expansion, values[mask].T, y, model=model, retall=1)
+    coef = np.abs(np.asarray(coef, dtype=float).reshape(-1))
+    coef[0] = np.inf  # always keep the mean term
+    ranked = np.argsort(-coef, kind="stable")
+    keep = min(int(np.count_nonzero(coef)), max(1, int(y.size / _POINTS_PER_TERM)))
+    active = np.sort(ranked[:keep])
+    loo = _loo(psi[:, active], y)
+    if loo is None:
+        return None
+    full = np.zeros(psi.shape[1])
+    full[active] = loo[0]
+    return full, loo[1]
+
+
+def _sobol_from_coefficients(coef: np.ndarray, alpha: np.ndarray):
+    """Mean, variance, S1, ST, S2 from orthonormal-basis coefficients (Sudret 2008)."""
+    d = alpha.shape[1]
+    nonconst = alpha.sum(axis=1) > 0
+    c2 = coef**2
+    var = float(c2[nonconst].sum())
+    involved = alpha > 0
+    n_inv = involved.sum(axis=1)
+    s1 = np.array([c2[involved[:, i] & (n_inv == 1)].sum() for i in range(d)])
+    st = np.array([c2[involved[:, i]].sum() for i in range(d)])
+    s2 = np.full((d, d), np.nan)
+    for i in range(d):
+        for j in range(i + 1, d):
+            s2[i, j] = s2[j, i] = c2[involved[:, i] & involved[:, j] & (n_inv == 2)].sum()
+    if var <= 0:
+        return float(coef[0]), 0.0, s1 * np.nan, st * np.nan, s2 * np.nan
+    return float(coef[0]), var, s1 / var, st / var, s2 / var
+
+
+def analyse(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None = None,
+    *,
+    on_failure: str = "error",
+    fill_value=None,
+) -> xr.Dataset:
+    """Fit a PCE per output and derive its moments and Sobol' indices.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to numpy.ndarray (n_samples,)
+        Model outputs in design row order.
+    status : numpy.ndarray of int (n_samples,), optional
+        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+    on_failure : {"error", "drop", "fill"}
+        Failure policy; ``"drop"`` removes the failed points from the regression.
+    fill_value : float or mapping, optional
+        Replacement value for ``"fill"``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1, ST (output, parameter)``, ``S2 (output, parameter, parameter_j)`` (symmetric,
+        NaN diagonal), ``pce_mean, pce_variance, pce_q2, pce_order, pce_n_terms (output)``,
+        ``pce_loo_prediction (output, sample)`` (LOO prediction :math:`y_i - e_i` at every
+        design point, NaN at dropped points), ``pce_coefficients (output, term)`` and
+        ``pce_multi_index (output, term, parameter)`` (NaN / -1 padded beyond
+        ``pce_n_terms``; the basis is ``chaospy.generate_expansion(pce_order, joint,
+        normed=True)`` in that term order, see :func:`predict`), ``n_effective`` (points
+        used) and ``n_failed (output)``.
+
+    Raises
+    ------
+    ValueError
+        Too few usable points for the requested (or the lowest) order.
+    """
+    design = check_design(design, METHOD)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    o = design.options
+    problem = design.problem
+    d = problem.num_vars
+    values = np.asarray(design.values)
+    n = design.n_samples
+    bases: dict[int, _Basis] = {}
+
+    def basis(order: int) -> _Basis:
+        if order not in bases:
+            bases[order] = _Basis(problem, order, values)
+        return bases[order]
+
+    results = []
+    for c in cleaned:
+        mask = c.keep
+        y = c.y[mask]
+        m = y.size
+        if is_constant(y):
+            warnings.warn(f"pce: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
+            const = float(y[0]) if m else np.nan
+            results.append(dict(order=0, coef=np.array([const]), alpha=np.zeros((1, d), int), loo=np.zeros(m),
+                                q2=np.nan, mean=const, var=0.0, s1=np.full(d, np.nan), st=np.full(d, np.nan),
+                                s2=np.full((d, d), np.nan), mask=mask, y=y))
+            continue
+        cap = m / _POINTS_PER_TERM if o["regression"] == "lstsq" else m * _LARS_TERMS_PER_POINT
+        if o["order"] is not None:
+            orders = [o["order"]]
+            if o["regression"] == "lstsq" and n_terms(d, o["order"]) >= m:
+                raise ValueError(
+                    f"pce: output {c.name!r}: order {o['order']} needs more than {n_terms(d, o['order'])} "
+                    f"points for least squares; only {m} usable points"
+                )
+        else:
+            orders = [p for p in range(1, o["max_order"] + 1) if n_terms(d, p) <= cap]
+            if not orders:
+                raise ValueError(
+                    f"pce: output {c.name!r}: {m} usable points are too few even for order 1 "
+                    f"({n_terms(d, 1)} terms need about {math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)"
+                )
+        best = None
+        for p in orders:
+            fit = _fit(basis(p), values, y, mask, o["regression"])
+            if fit is None:
+                continue
+            err = float(np.mean(fit[1] ** 2))
+            if best is None or err < best[0]:
+                best = (err, p, fit)
+        if best is None:
+            raise ValueError(f"pce: output {c.name!r}: the regression matrix is singular for every order tried")
+        _, p, (coef, loo) = best
+        alpha = basis(p).multi_index
+        q2 = 1.0 - float(np.sum(loo**2) / np.sum((y - y.mean()) ** 2))
+        mean, var, s1, st, s2 = _sobol_from_coefficients(coef, alpha)
+        if q2 < o["q2_warn"]:
+            warnings.warn(
+                f"pce: output {c.name!r}: leave-one-out Q2 = {q2:.4f} < q2_warn = {o['q2_warn']:g} "
+                f"(order {p}, {m} points); the surrogate and its Sobol' indices may be inaccurate: add "
+                'design points, change the order, or use regression="lars"',
+                UserWarning,
+                stacklevel=2,
+            )
+        results.append(dict(order=p, coef=coef, alpha=alpha, loo=loo, q2=q2, mean=mean, var=var,
+                            s1=s1, st=st, s2=s2, mask=mask, y=y))
+
+    n_out = len(cleaned)
+    n_term = max(r["coef"].size for r in results)
+    coefs = np.full((n_out, n_term), np.nan)
+    alphas = np.full((n_out, n_term, d), -1, dtype=np.int64)
+    loo_pred = np.full((n_out, n), np.nan)
+    for k, r in enumerate(results):
+        coefs[k, : r["coef"].size] = r["coef"]
+        alphas[k, : r["coef"].size] = r["alpha"]
+        loo_pred[k, r["mask"]] = r["y"] - r["loo"]
+
+    ds = base_dataset(design, [c.name for c in cleaned])
+    ds = ds.assign_coords(
+        parameter_j=("parameter_j", np.array(problem.names, dtype=object)),
+        sample=("sample", np.arange(n)),
+        term=("term", np.arange(n_term)),
+    )
+    ds["parameter_j"].attrs.update(long_name="second uncertain input parameter")
+    ds["sample"].attrs.update(long_name="design row")
+    ds["term"].attrs.update(long_name="polynomial term (chaospy.generate_expansion order)")
+    dims = ("output", "parameter")
+    stack = lambda key: np.array([r[key] for r in results])  # noqa: E731
+    put(ds, "S1", dims, stack("s1"), INDEX, "first-order Sobol' index from the PCE (Sudret 2008)")
+    put(ds, "ST", dims, stack("st"), INDEX, "total-order Sobol' index from the PCE (Sudret 2008)")
+    put(ds, "S2", ("output", "parameter", "parameter_j"), stack("s2"), INDEX,
+        "second-order Sobol' index from the PCE (Sudret 2008), symmetric")
+    put(ds, "pce_mean", ("output",), stack("mean"), AS_OUTPUT, "mean of the output from the PCE (c_0)")
+    put(ds, "pce_variance", ("output",), stack("var"), "as output squared",
+        "variance of the output from the PCE (sum of squared non-constant coefficients)")
+    put(ds, "pce_q2", ("output",), stack("q2"), INDEX, "leave-one-out coefficient of determination Q2")
+    put(ds, "pce_order", ("output",), stack("order").astype(np.int64), INDEX, "total polynomial degree")
+    put(ds, "pce_n_terms", ("output",), np.array([r["coef"].size for r in results]), INDEX,
+        "terms in the basis of that degree")
+    put(ds, "pce_loo_prediction", ("output", "sample"), loo_pred, AS_OUTPUT,
+        "leave-one-out PCE prediction at each design point")
+    put(ds, "pce_coefficients", ("output", "term"), coefs, AS_OUTPUT,
+        "coefficients on the orthonormal basis (NaN padded)")
+    put(ds, "pce_multi_index", ("output", "term", "parameter"), alphas, INDEX,
+        "degree of each parameter in each term (-1 padded)")
+    put(ds, "n_effective", ("output",), np.array([int(r["mask"].sum()) for r in results]), INDEX,
+        "design points used")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    ds.attrs["regression"] = o["regression"]
+    return ds
+
+
+def predict(problem: Problem, result: xr.Dataset, output: str, values: np.ndarray) -> np.ndarray:
+    """Evaluate the fitted PCE of one output at new input values.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem of the design the PCE was fitted on.
+    result : xarray.Dataset
+        Returned by :func:`analyse`.
+    output : str
+        Output name.
+    values : numpy.ndarray, shape (n, d)
+        Input values (not unit-cube points).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        Surrogate predictions.
+    """
+    import chaospy
+
+    r = result.sel(output=output)
+    order = int(r["pce_order"])
+    coef = np.asarray(r["pce_coefficients"])[: int(r["pce_n_terms"])]
+    x = np.asarray(values, dtype=float)
+    if order == 0:
+        return np.full(x.shape[0], coef[0])
+    expansion = chaospy.generate_expansion(order, problem.joint, normed=True)
+    return np.asarray(expansion(*x.T), dtype=float).T @ coef

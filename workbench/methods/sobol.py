@@ -1,0 +1,273 @@
+"""Variance-based (Sobol') sensitivity indices with the Saltelli design.
+
+Sampler: :func:`SALib.sample.sobol.sample` (scrambled Sobol' sequence of dimension 2d,
+Saltelli's cross-sampling). Analyser: :func:`SALib.analyze.sobol.analyze`.
+
+Design
+------
+For every base sample :math:`k = 1..N` the design holds the rows
+
+.. math::
+
+    A_k,\\; (A_B^{(1)})_k, \\dots, (A_B^{(d)})_k,\\; [(B_A^{(1)})_k, \\dots, (B_A^{(d)})_k,]\\; B_k
+
+where :math:`A_B^{(i)}` is :math:`A` with column :math:`i` taken from :math:`B` (and
+:math:`B_A^{(i)}` the reverse, only with ``second_order=True``): :math:`N(d + 2)` rows, or
+:math:`N(2d + 2)` rows with second order. These :math:`d + 2` (or :math:`2d + 2`) rows are one
+*group*: ``on_failure="drop"`` removes whole groups, which leaves a valid Saltelli design with
+``n_effective`` base samples.
+
+Estimators
+----------
+With :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` estimated over the A and B rows
+(SALib standardises the output first):
+
+* first order, Saltelli et al. (2010), eq. (b) of Table 2:
+
+  .. math:: S_i = \\frac{1}{V} \\frac{1}{N} \\sum_k f(B)_k \\left(f(A_B^{(i)})_k - f(A)_k\\right)
+
+* total order, Jansen (1999), Saltelli et al. (2010), eq. (f) of Table 2:
+
+  .. math:: S_{Ti} = \\frac{1}{V} \\frac{1}{2N} \\sum_k \\left(f(A)_k - f(A_B^{(i)})_k\\right)^2
+
+* second order, Saltelli (2002):
+
+  .. math::
+
+      S_{ij} = \\frac{1}{V} \\frac{1}{N} \\sum_k \\left(f(B_A^{(i)})_k f(A_B^{(j)})_k - f(A)_k f(B)_k\\right)
+               - S_i - S_j
+
+Confidence intervals are bootstrap half-widths :math:`z_{(1+\\gamma)/2}\\,\\hat\\sigma_{boot}` at
+``conf_level`` :math:`\\gamma` over ``num_resamples`` resamples of the base samples.
+
+References
+----------
+Saltelli, A. (2002). Making best use of model evaluations to compute sensitivity indices.
+Computer Physics Communications 145, 280-297.
+
+Saltelli, A., Annoni, P., Azzini, I., Campolongo, F., Ratto, M., Tarantola, S. (2010).
+Variance based sensitivity analysis of model output. Design and estimator for the total
+sensitivity index. Computer Physics Communications 181, 259-270.
+
+Jansen, M. J. W. (1999). Analysis of variance designs for model output. Computer Physics
+Communications 117, 35-43.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from ._design import (
+    INDEX,
+    Design,
+    base_dataset,
+    check_bool,
+    check_conf_level,
+    check_design,
+    check_int,
+    check_problem,
+    check_seed,
+    derived_seed,
+    is_constant,
+    put,
+    resolve_options,
+    warn_not_power_of_two,
+)
+from ._failures import clean_outputs
+from .distributions import Problem
+
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+
+METHOD = "sobol"
+
+#: Options and their defaults.
+OPTIONS: dict[str, object] = {
+    "second_order": False,
+    "num_resamples": 1000,
+    "conf_level": 0.95,
+}
+
+DROP_HELP = (
+    "drops every Saltelli base-sample group (its A, AB_i, [BA_i,] B rows) that holds a failed "
+    "sample, so the estimator stays valid with a smaller effective N (reported as n_effective)"
+)
+
+
+def _validate(o: dict) -> dict:
+    o["second_order"] = check_bool("second_order", o["second_order"], METHOD)
+    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
+    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
+    return o
+
+
+def _rows_per_group(num_vars: int, second_order: bool) -> int:
+    return 2 * num_vars + 2 if second_order else num_vars + 2
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations of a Sobol' design.
+
+    Parameters
+    ----------
+    num_vars : int
+        Number of uncertain parameters :math:`d`.
+    n : int
+        Base sample size :math:`N`.
+    **options
+        As for :func:`sample`.
+
+    Returns
+    -------
+    int
+        :math:`N(d + 2)`, or :math:`N(2d + 2)` with ``second_order=True``.
+    """
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    d = check_int("num_vars", num_vars, 1, METHOD)
+    n = check_int("N", n, 2, METHOD)
+    return n * _rows_per_group(d, o["second_order"])
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate the Saltelli design from a scrambled Sobol' sequence.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+    n : int
+        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
+    seed : int
+        Seed of the scrambling; the design is a pure function of the arguments.
+    **options
+        ``second_order`` (bool, default False), ``num_resamples`` (int, 1000),
+        ``conf_level`` (float, 0.95).
+
+    Returns
+    -------
+    Design
+        ``n_evaluations(d, n, ...)`` rows; ``group`` is the base-sample index.
+
+    Raises
+    ------
+    ValueError
+        Unknown option or invalid value.
+    """
+    from SALib.sample import sobol as salib_sobol
+
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    n = check_int("N", n, 2, METHOD)
+    seed = check_seed(seed, METHOD)
+    warn_not_power_of_two(METHOD, n, "(base samples)")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
+        unit = salib_sobol.sample(
+            problem.salib_problem(), n, calc_second_order=o["second_order"], scramble=True, seed=seed
+        )
+    step = _rows_per_group(problem.num_vars, o["second_order"])
+    return Design(
+        method=METHOD,
+        problem=problem,
+        unit=unit,
+        values=problem.transform(unit),
+        seed=seed,
+        n=n,
+        options=o,
+        group=np.arange(unit.shape[0]) // step,
+    )
+
+
+def analyse(
+    design: Design,
+    outputs: Mapping[str, np.ndarray],
+    status: np.ndarray | None = None,
+    *,
+    on_failure: str = "error",
+    fill_value=None,
+) -> xr.Dataset:
+    """Estimate first-, total- (and second-) order Sobol' indices.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to numpy.ndarray (n_samples,)
+        Model outputs in design row order.
+    status : numpy.ndarray of int (n_samples,), optional
+        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+    on_failure : {"error", "drop", "fill"}
+        Failure policy; ``"drop"`` removes whole base-sample groups.
+    fill_value : float or mapping, optional
+        Replacement value for ``"fill"``.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1, S1_conf, ST, ST_conf (output, parameter)``; with ``second_order`` also
+        ``S2, S2_conf (output, parameter, parameter_j)``, symmetric with NaN on the
+        diagonal; ``n_effective(output)`` (base samples used) and ``n_failed(output)``.
+        The ``*_conf`` variables are half-widths of the ``conf_level`` interval. Indices of
+        a constant output (or of one with fewer than 2 groups left) are NaN, with a warning.
+
+    Raises
+    ------
+    FailedSamplesError
+        Failed samples and ``on_failure="error"``.
+    """
+    from SALib.analyze import sobol as salib_sobol
+
+    design = check_design(design, METHOD)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    o = design.options
+    d = design.problem.num_vars
+    so = o["second_order"]
+    step = _rows_per_group(d, so)
+    names = [c.name for c in cleaned]
+    n_out = len(cleaned)
+    S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
+    S2, S2c = (np.full((n_out, d, d), np.nan) for _ in range(2))
+    n_eff = np.zeros(n_out, dtype=np.int64)
+    for k, c in enumerate(cleaned):
+        y = c.y[c.keep]
+        n_eff[k] = y.size // step
+        if n_eff[k] < 2:
+            warnings.warn(f"sobol: output {c.name!r} has {n_eff[k]} complete base samples left; indices are NaN")
+            continue
+        if is_constant(y):
+            warnings.warn(f"sobol: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
+            continue
+        res = salib_sobol.analyze(
+            design.problem.salib_problem(),
+            y,
+            calc_second_order=so,
+            num_resamples=o["num_resamples"],
+            conf_level=o["conf_level"],
+            seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"),
+        )
+        S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
+        if so:
+            s2, s2c = np.asarray(res["S2"], float), np.asarray(res["S2_conf"], float)
+            iu = np.triu_indices(d, 1)
+            for m, src in ((S2, s2), (S2c, s2c)):
+                m[k][iu] = src[iu]
+                m[k][(iu[1], iu[0])] = src[iu]
+
+    ds = base_dataset(design, names)
+    dims = ("output", "parameter")
+    put(ds, "S1", dims, S1, INDEX, "first-order Sobol' index (Saltelli 2010)")
+    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S1")
+    put(ds, "ST", dims, ST, INDEX, "total-order Sobol' index (Jansen 1999)")
+    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of ST")
+    if so:
+        ds = ds.assign_coords(parameter_j=("parameter_j", np.array(design.problem.names, dtype=object)))
+        ds["parameter_j"].attrs.update(long_name="second uncertain input parameter")
+        dims3 = ("output", "parameter", "parameter_j")
+        put(ds, "S2", dims3, S2, INDEX, "second-order Sobol' index (Saltelli 2002), symmetric")
+        put(ds, "S2_conf", dims3, S2c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S2")
+    put(ds, "n_effective", ("output",), n_eff, INDEX, "base samples N used (complete Saltelli groups)")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    return ds

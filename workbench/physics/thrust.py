@@ -1,0 +1,319 @@
+"""The three HAOR thrust models (``paper``, ``energy``, ``ramjet``) as pure array functions.
+
+All quantities are SI. Every function takes numpy arrays (or scalars) that broadcast against
+each other -- e.g. ``(n_samples, 1)`` against ``(1, n_speeds)`` gives ``(n_samples, n_speeds)``
+-- and never loops in Python. Scalar inputs give a numpy scalar back.
+
+Validation is deliberately minimal: this is the inner core, and values are range-checked at the
+boundary (``workbench/core.py``). Out-of-domain values are not exceptions here; they propagate as
+``nan`` (e.g. a recovery ``<= 0`` or a negative temperature) so the caller can turn them into
+per-sample status codes.
+
+Models
+------
+``thrust_paper``
+    T = eta e A_c, the paper's thrust read as a force (what its eq. 23 follows from).
+``thrust_energy``
+    Energy-balance jet: the fraction ``eta`` of the heat ``q`` per kg of captured air becomes
+    jet kinetic energy, T = m_dot (v_e - v) with v_e^2 = v^2 + 2 eta q.
+``thrust_ramjet``
+    1-D ideal-gas heat-addition ramjet (no fuel mass) with inlet total-pressure recovery,
+    combustion efficiency and nozzle kinetic-energy efficiency.
+
+The heat available from ozone is tiny (q ~ 35 J/kg of air against v^2/2 ~ 1.7 MJ/kg at
+Mach 6; ``docs/physics.md`` section 5), so every ``v_e - v`` below is computed from an
+analytic expression for ``v_e^2 - v^2`` divided by ``v_e + v``, never by subtracting two
+nearly equal speeds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.physics.constants import GAMMA, GAS_CONSTANT_AIR
+
+__all__ = [
+    "brayton_efficiency",
+    "mil_e_5008b_recovery",
+    "thrust_paper",
+    "thrust_energy",
+    "thrust_ramjet",
+]
+
+
+def _out(x):
+    """Return a 0-d array as a numpy scalar, anything else unchanged."""
+    return x[()] if isinstance(x, np.ndarray) and x.ndim == 0 else x
+
+
+def _jet_speed_gain(speed_sq_gain, speed):
+    """v_e - v [m/s] from d = v_e^2 - v^2 [m^2/s^2] and v [m/s], without cancellation.
+
+    v_e - v = d / (v_e + v) with v_e = sqrt(max(v^2 + d, 0)). Where v^2 + d < 0 the jet cannot
+    exist and v_e is taken as 0, so the result is -v. Where v_e + v = 0 (no flow, no heat) the
+    result is 0. ``nan`` propagates.
+    """
+    exit_sq = speed * speed + speed_sq_gain
+    exit_speed = np.sqrt(np.maximum(exit_sq, 0.0))
+    denom = exit_speed + speed
+    no_flow = denom == 0.0  # nan compares False, so nan inputs stay nan
+    gain = np.where(no_flow, 0.0, speed_sq_gain / np.where(no_flow, 1.0, denom))
+    # Nozzle cannot expand (or negative jet energy): v_e = 0 exactly.
+    return np.where(exit_sq < 0.0, -speed, gain)
+
+
+def brayton_efficiency(mach, gamma=GAMMA):
+    """Thermal efficiency of the ideal Brayton (ram) cycle at flight Mach number ``mach``.
+
+        eta_th = 1 - T0/Tt0 = ((gamma-1)/2 M^2) / (1 + (gamma-1)/2 M^2)     [-]
+
+    with Tt0/T0 = 1 + (gamma-1)/2 M^2 the isentropic stagnation-temperature ratio. Standard
+    ideal-cycle result (heat added at the ram stagnation pressure, isentropic compression and
+    expansion to ambient pressure); ``docs/physics.md`` section 5. Written as a/(1+a) so it is
+    accurate at small M.
+
+    Parameters
+    ----------
+    mach : array_like
+        Flight Mach number M [-].
+    gamma : array_like
+        Ratio of specific heats [-].
+
+    Returns
+    -------
+    eta_th : ndarray or scalar
+        Cycle efficiency in [0, 1) [-].
+    """
+    mach = np.asarray(mach, dtype=float)
+    a = 0.5 * (np.asarray(gamma, dtype=float) - 1.0) * mach * mach
+    return _out(a / (1.0 + a))
+
+
+def mil_e_5008b_recovery(mach):
+    """Inlet total-pressure recovery pi_d = pt2/pt0 of the MIL-E-5008B schedule [-].
+
+        pi_d = 1                          for M <= 1
+        pi_d = 1 - 0.075 (M - 1)^1.35     for 1 < M <= 5
+        pi_d = 800 / (M^4 + 935)          for M > 5
+
+    Source: military specification MIL-E-5008B, as given in J. D. Mattingly, *Elements of
+    Propulsion: Gas Turbines and Rockets*, AIAA Education Series (2006) (inlet recovery
+    ``eta_r``). The two supersonic branches meet almost continuously at M = 5 (0.51271 from
+    the first, 0.51282 from the second); M = 5 itself uses the first branch. ``nan`` in, ``nan``
+    out.
+
+    Parameters
+    ----------
+    mach : array_like
+        Flight Mach number M [-].
+
+    Returns
+    -------
+    pi_d : ndarray or scalar
+        Total-pressure recovery in (0, 1] [-].
+    """
+    mach = np.asarray(mach, dtype=float)
+    supersonic = 1.0 - 0.075 * np.maximum(mach - 1.0, 0.0) ** 1.35
+    hypersonic = 800.0 / (mach**4 + 935.0)
+    pi_d = np.where(mach <= 1.0, 1.0, np.where(mach <= 5.0, supersonic, hypersonic))
+    return _out(np.where(np.isnan(mach), np.nan, pi_d))
+
+
+def thrust_paper(efficiency, energy_density, capture_area):
+    """Thrust of the paper's model, read as a force [N].
+
+        T = eta e A_c
+
+    The paper's eq. (5), T = eta e rho v S dt, has units J/m^3 * kg/m^3 * m/s * m^2 * s and is
+    not a force (eq. 4 is the energy dW captured in dt if e is per unit volume). Its eq. (23),
+    v = sqrt(2 e eta / (rho Cx)), follows from setting T = eta e S equal to the drag
+    1/2 rho v^2 S Cx, so T = eta e A_c (S = A_c, the capture area) is the dimensionally right
+    form the paper actually uses. It is also the v^2 >> 2 eta q limit of :func:`thrust_energy`
+    (``docs/physics.md`` sections 4 and 5).
+
+    Parameters
+    ----------
+    efficiency : array_like
+        Overall efficiency eta [-] (paper: 0.9).
+    energy_density : array_like
+        Chemical energy per unit volume of air e [J/m^3].
+    capture_area : array_like
+        Inlet capture area A_c [m^2].
+
+    Returns
+    -------
+    thrust : ndarray or scalar
+        T [N].
+    """
+    efficiency = np.asarray(efficiency, dtype=float)
+    energy_density = np.asarray(energy_density, dtype=float)
+    capture_area = np.asarray(capture_area, dtype=float)
+    return _out(efficiency * energy_density * capture_area)
+
+
+def thrust_energy(density, speed, capture_area, efficiency, specific_energy):
+    """Energy-balance thrust of a jet that turns a fraction of the captured heat into kinetic energy [N].
+
+        m_dot = rho v A_c                                  [kg/s]   (paper eq. 3, no fuel mass)
+        v_e^2 = v^2 + 2 eta q                              [m^2/s^2]
+        T     = m_dot (v_e - v) = rho v A_c (sqrt(v^2 + 2 eta q) - v)
+              = rho v A_c * 2 eta q / (sqrt(v^2 + 2 eta q) + v)      (computed form)
+
+    The last, algebraically identical form has no cancellation (q ~ 35 J/kg against
+    v^2 ~ 3.4e6 m^2/s^2 at Mach 6). For v^2 >> 2 eta q, T -> eta rho q A_c = eta e A_c
+    (:func:`thrust_paper`), with relative difference (s - 1)/(s + 1) <= eta q / (2 v^2),
+    s = sqrt(1 + 2 eta q / v^2). With eta = :func:`brayton_efficiency` (M) this is the ideal
+    ramjet (``docs/physics.md`` section 5).
+
+    Parameters
+    ----------
+    density : array_like
+        Freestream density rho [kg/m^3].
+    speed : array_like
+        Flight speed v >= 0 [m/s].
+    capture_area : array_like
+        Inlet capture area A_c [m^2].
+    efficiency : array_like
+        Fraction eta of the heat that becomes jet kinetic energy [-].
+    specific_energy : array_like
+        Heat released per kg of air q = e / rho [J/kg].
+
+    Returns
+    -------
+    thrust : ndarray or scalar
+        T [N]; zero at v = 0 (no mass flow).
+    """
+    density = np.asarray(density, dtype=float)
+    speed = np.asarray(speed, dtype=float)
+    capture_area = np.asarray(capture_area, dtype=float)
+    heat_to_jet = 2.0 * np.asarray(efficiency, dtype=float) * np.asarray(specific_energy, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gain = _jet_speed_gain(heat_to_jet, speed)
+    return _out(density * speed * capture_area * gain)
+
+
+def thrust_ramjet(
+    temperature,
+    pressure,
+    density,
+    mach,
+    capture_area,
+    specific_energy,
+    inlet_recovery=None,
+    combustion_efficiency=1.0,
+    nozzle_efficiency=1.0,
+    gamma=GAMMA,
+    gas_constant=GAS_CONSTANT_AIR,
+):
+    """Net internal thrust of a 1-D ideal-gas heat-addition ramjet with no fuel mass [N].
+
+    Cycle (stations 0 freestream, 2 inlet exit, 4 burner exit, e nozzle exit; ideal gas with
+    constant gamma, R and c_p = gamma R/(gamma-1), = CP_AIR for the defaults):
+
+        v       = M sqrt(gamma R T0)                           [m/s]
+        m_dot   = rho v A_c                                    [kg/s]   (no fuel mass added)
+        Tt0     = T0 (1 + (gamma-1)/2 M^2)                     [K]
+        pt0     = p0 (Tt0/T0)^(gamma/(gamma-1))                [Pa]
+        pt2     = pi_d pt0,   Tt2 = Tt0                        (adiabatic inlet, recovery pi_d)
+        Tt4     = Tt0 + eta_b q / c_p,   pt4 = pt2             (heat added at constant pressure)
+        v_e^2   = eta_n 2 c_p Tt4 (1 - (p0/pt4)^((gamma-1)/gamma))   (expansion to p0,
+                                                                 kinetic-energy efficiency eta_n)
+        T       = m_dot (v_e - v)                              [N]
+
+    Computed form (no cancellation). With k = (gamma-1)/gamma, a = (gamma-1)/2 M^2,
+    dT = eta_b q / c_p and x = (p0/pt4)^k = (T0/Tt0) pi_d^(-k), and using v^2 = 2 c_p (Tt0 - T0),
+
+        v_e^2 - v^2 = eta_n 2 c_p [dT (1 - x) - T0 expm1(-k ln pi_d)] - (1 - eta_n) v^2
+        1 - x       = (a - expm1(-k ln pi_d)) / (1 + a)
+        v_e - v     = (v_e^2 - v^2) / (v_e + v)
+
+    Ideal limit (pi_d = eta_b = eta_n = 1): v_e^2 - v^2 = 2 eta_th q with
+    eta_th = :func:`brayton_efficiency` (M), i.e. exactly :func:`thrust_energy` with
+    eta = eta_th, and T -> eta_th e A_c for v^2 >> 2 eta_th q (``docs/physics.md`` section 5).
+
+    With realistic recovery the total-pressure loss costs far more jet energy than the ozone
+    heat supplies and T is negative -- the engine is a drag device (``docs/physics.md``
+    section 5: break-even pi_d ~ 0.9995; MIL-E-5008B gives 0.36 at M6). That is the physics,
+    not an error, and is returned as is.
+
+    Stagnated nozzle: if pt4 < p0 (x > 1) the nozzle cannot expand the flow to ambient pressure
+    and the 1-D model has no jet. The flow is then taken to stagnate, v_e = 0, so T = -m_dot v
+    (the whole captured momentum is lost). This is a modelling convention, not a prediction.
+
+    Parameters
+    ----------
+    temperature : array_like
+        Freestream static temperature T0 [K].
+    pressure : array_like
+        Freestream static pressure p0 [Pa]. Enters only through (p0/pt4), which is a function
+        of M and pi_d alone, so the thrust value does not depend on it; it is kept so that the
+        cycle is stated in full, takes part in broadcasting, and ``nan`` in it gives ``nan``.
+    density : array_like
+        Freestream density rho [kg/m^3].
+    mach : array_like
+        Flight Mach number M >= 0 [-].
+    capture_area : array_like
+        Inlet capture area A_c [m^2].
+    specific_energy : array_like
+        Heat released per kg of air q [J/kg].
+    inlet_recovery : array_like or None
+        Inlet total-pressure recovery pi_d = pt2/pt0 [-]. ``None``, or ``nan`` entries, use
+        :func:`mil_e_5008b_recovery` of the flight Mach number (elementwise).
+    combustion_efficiency : array_like
+        eta_b, fraction of q released as heat [-].
+    nozzle_efficiency : array_like
+        eta_n, nozzle kinetic-energy efficiency (v_e^2 relative to the isentropic value) [-].
+    gamma : array_like
+        Ratio of specific heats [-].
+    gas_constant : array_like
+        Specific gas constant R [J/(kg K)].
+
+    Returns
+    -------
+    thrust : ndarray or scalar
+        Net internal thrust T [N]; negative when losses exceed the heat added.
+
+    Notes
+    -----
+    c_p = gamma R / (gamma - 1) is formed from the ``gamma`` and ``gas_constant`` passed in, which
+    is exactly ``constants.CP_AIR`` for the defaults. Using one c_p for both the heat addition
+    and the kinetic terms keeps the cycle self-consistent (v^2 = 2 c_p (Tt0 - T0) holds exactly)
+    for any gamma, R, so the ideal limit equals :func:`thrust_energy` with
+    eta = :func:`brayton_efficiency` (M, gamma) for every gamma.
+    """
+    t0 = np.asarray(temperature, dtype=float)
+    p0 = np.asarray(pressure, dtype=float)  # cancels out of the thrust (see docstring)
+    rho = np.asarray(density, dtype=float)
+    mach = np.asarray(mach, dtype=float)
+    area = np.asarray(capture_area, dtype=float)
+    q = np.asarray(specific_energy, dtype=float)
+    eta_b = np.asarray(combustion_efficiency, dtype=float)
+    eta_n = np.asarray(nozzle_efficiency, dtype=float)
+    gamma = np.asarray(gamma, dtype=float)
+    r_gas = np.asarray(gas_constant, dtype=float)
+
+    if inlet_recovery is None:
+        pi_d = np.asarray(mil_e_5008b_recovery(mach), dtype=float)
+    else:
+        pi_d = np.asarray(inlet_recovery, dtype=float)
+        pi_d = np.where(np.isnan(pi_d), mil_e_5008b_recovery(mach), pi_d)
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = (gamma - 1.0) / gamma
+        cp = gamma * r_gas / (gamma - 1.0)  # = CP_AIR for the default gamma, R
+        speed = mach * np.sqrt(gamma * r_gas * t0)
+        a = 0.5 * (gamma - 1.0) * mach * mach  # Tt0/T0 - 1
+        loss = np.expm1(-k * np.log(pi_d))  # pi_d^(-k) - 1 >= 0 for pi_d <= 1
+        one_minus_x = (a - loss) / (1.0 + a)  # 1 - (p0/pt4)^k
+        d_tt = eta_b * q / cp  # Tt4 - Tt0 [K]
+        speed_sq_gain = (
+            eta_n * 2.0 * cp * (d_tt * one_minus_x - t0 * loss)
+            - (1.0 - eta_n) * speed * speed
+        )
+        gain = _jet_speed_gain(speed_sq_gain, speed)
+        # pt4 < p0: no expansion to ambient possible, the flow stagnates (v_e = 0).
+        gain = np.where(one_minus_x < 0.0, -speed, gain)
+        thrust = rho * speed * area * gain
+    # p0 still sets the output shape and propagates nan (a failed atmosphere sample).
+    thrust = np.where(np.isnan(p0), np.nan, thrust)
+    return _out(thrust)

@@ -1,0 +1,317 @@
+"""The single registry of every model input, output and per-sample status code.
+
+Everything the user can set (in ``workbench.evaluate``, on the ``haor`` command line or in a
+study file) is declared here once: its units, default, valid range and a one-line meaning.
+``haor parameters`` and ``haor outputs`` print these tables, and the study validator checks
+study files against them.
+
+Defaults are the paper's vehicle where the paper gives a value (20 kg, eta = 0.9,
+C_x = 0.001, 30 km; see ``docs/physics.md``), otherwise a stated, documented choice.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
+
+__all__ = [
+    "Input",
+    "Output",
+    "INPUTS",
+    "OUTPUTS",
+    "STATUS",
+    "STATUS_MEANINGS",
+    "THRUST_MODELS",
+    "DYNAMICS",
+    "suggest",
+    "get_input",
+    "get_output",
+    "status_attrs",
+]
+
+THRUST_MODELS = ("paper", "energy", "ramjet")
+DYNAMICS = ("point-mass", "rigid-body")
+
+
+@dataclass(frozen=True)
+class Input:
+    """One model input.
+
+    Parameters
+    ----------
+    name : str
+        The input's name, as used everywhere (``evaluate`` keywords, study-file keys).
+    units : str
+        UDUNITS-style units (``"1"`` for dimensionless, ``""`` for settings).
+    default : float, str, bool or None
+        Default value. ``None`` means "computed by the model" (for example the local
+        atmosphere's energy density); in numeric arrays NaN plays the same role.
+    description : str
+        One line saying what the input means.
+    low, high : float
+        Valid range. ``low_open`` / ``high_open`` make the bound exclusive.
+    choices : tuple of str, optional
+        For settings: the allowed values.
+    group : str
+        ``"steady"``, ``"trajectory"`` or ``"rigid-body"``: which part of the model uses it.
+    """
+
+    name: str
+    units: str
+    default: float | str | bool | None
+    description: str
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    group: str = "steady"
+
+    @property
+    def is_setting(self) -> bool:
+        """True for string or boolean settings (not sampled as numbers)."""
+        return self.choices is not None or isinstance(self.default, bool)
+
+    @property
+    def optional(self) -> bool:
+        """True when ``None``/NaN is allowed and means "computed by the model"."""
+        return self.default is None
+
+    def range_text(self) -> str:
+        """Human-readable valid range, e.g. ``(0, 1]`` or ``one of 'paper', 'energy'``."""
+        if self.choices is not None:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if isinstance(self.default, bool):
+            return "true or false"
+        lo = "(" if self.low_open else "["
+        hi = ")" if self.high_open else "]"
+        return f"{lo}{_fmt(self.low)}, {_fmt(self.high)}{hi}"
+
+    def violations(self, values: np.ndarray) -> np.ndarray:
+        """Boolean mask of values outside the valid range (NaN allowed only if optional)."""
+        v = np.asarray(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            bad_low = v <= self.low if self.low_open else v < self.low
+            bad_high = v >= self.high if self.high_open else v > self.high
+        nan = np.isnan(v)
+        bad = (bad_low | bad_high) & ~nan
+        if not self.optional:
+            bad |= nan
+        return bad
+
+    def contains_interval(self, low: float, high: float) -> bool:
+        """True when the closed interval [low, high] lies inside the valid range."""
+        ok_low = low > self.low if self.low_open else low >= self.low
+        ok_high = high < self.high if self.high_open else high <= self.high
+        return bool(ok_low and ok_high)
+
+
+@dataclass(frozen=True)
+class Output:
+    """One model output.
+
+    Parameters
+    ----------
+    name, units, long_name, description : str
+        As stored in the archive (``units`` and ``long_name`` attributes).
+    dims : tuple of str
+        Dimensions besides ``sample`` (``("speed",)`` for curves, ``("time",)`` for series).
+    group : str
+        Which part of the model computes it: ``"atmosphere"``, ``"steady"``,
+        ``"trajectory"``, ``"linear"``.
+    """
+
+    name: str
+    units: str
+    long_name: str
+    description: str
+    dims: tuple[str, ...] = field(default=())
+    group: str = "steady"
+
+
+def _fmt(x: float) -> str:
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:g}"
+
+
+_STEADY_INPUTS = [
+    Input("atmosphere", "", DEFAULT_ATMOSPHERE,
+          "Atmosphere: an AFGL 1986 profile, or 'us76' (ambiance US76 with AFGL us-standard ozone)",
+          choices=ATMOSPHERES),
+    Input("altitude_km", "km", 30.0, "Flight altitude (geometric) of the steady analysis",
+          low=0.0, high=120.0),
+    Input("thrust", "", "paper",
+          "Thrust model: 'paper' (T = eta e A_c), 'energy' (momentum with heat addition), "
+          "'ramjet' (1-D ideal-gas cycle with losses)", choices=THRUST_MODELS),
+    Input("mach", "1", 6.0, "Flight Mach number for the point outputs (thrust, drag, ...)",
+          low=0.0, high=40.0, low_open=True),
+    Input("speed", "m/s", None,
+          "Flight speed for the point outputs; overrides mach when given", low=0.0,
+          high=20000.0, low_open=True),
+    Input("efficiency", "1", 0.9,
+          "Overall conversion efficiency eta of the 'paper' and 'energy' thrust models "
+          "(paper: 0.9)", low=0.0, high=1.0),
+    Input("ozone_scale", "1", 1.0, "Multiplier on the profile's ozone number density",
+          low=0.0, high=1000.0),
+    Input("energy_density", "J/m^3", None,
+          "Paper mode: ozone energy density at altitude_km (paper: 33.532); scales with the "
+          "profile's shape elsewhere", low=0.0, high=1e6, low_open=True),
+    Input("air_density", "kg/m^3", None,
+          "Paper mode: air density at altitude_km (paper: 0.01204); scales with the profile's "
+          "shape elsewhere", low=0.0, high=10.0, low_open=True),
+    Input("drag_coefficient", "1", 0.001,
+          "Zero-lift drag coefficient C_D0 on reference_area_m2 (paper's C_x = C_A: 0.001; "
+          "realistic 0.1-0.4)", low=0.0, high=10.0),
+    Input("induced_drag_factor", "1", 0.0,
+          "Induced-drag factor k in C_D = C_D0 + k C_L^2 (paper: 0, i.e. eq. 23)",
+          low=0.0, high=100.0),
+    Input("mass_kg", "kg", 20.0, "Vehicle mass (paper: 20 kg)", low=0.0, high=1e6,
+          low_open=True),
+    Input("reference_area_m2", "m^2", 0.05,
+          "Aerodynamic reference area S_ref of the drag polar and lift", low=0.0, high=1e4,
+          low_open=True),
+    Input("capture_area_m2", "m^2", 0.05, "Inlet capture area A_c of the ramjet",
+          low=0.0, high=1e4, low_open=True),
+    Input("inlet_recovery", "1", None,
+          "Ramjet inlet total-pressure recovery pi_d (default: MIL-E-5008B schedule of Mach)",
+          low=0.0, high=1.0, low_open=True),
+    Input("combustion_efficiency", "1", 1.0,
+          "Ramjet: fraction of the ozone heat added to the flow", low=0.0, high=1.0),
+    Input("nozzle_efficiency", "1", 1.0, "Ramjet: nozzle kinetic-energy efficiency",
+          low=0.0, high=1.0),
+    Input("centrifugal_relief", "", True,
+          "Level flight needs L = m (g - v^2/(R+h)); false: L = m g (flat Earth)"),
+]
+
+_TRAJECTORY_INPUTS = [
+    Input("dynamics", "", "point-mass", "Trajectory dynamics", choices=DYNAMICS,
+          group="trajectory"),
+    Input("initial_speed", "m/s", 950.0, "Speed at booster burnout (paper: 950 m/s)",
+          low=0.0, high=20000.0, low_open=True, group="trajectory"),
+    Input("initial_flight_path_deg", "degree", 70.0,
+          "Flight-path angle above the local horizontal at burnout (paper: 70 deg)",
+          low=-90.0, high=90.0, group="trajectory"),
+    Input("initial_altitude_km", "km", 30.0, "Altitude at burnout", low=0.0, high=120.0,
+          group="trajectory"),
+    Input("lift_coefficient", "1", None,
+          "Fixed (trimmed) lift coefficient C_L; default: level-flight trim at the "
+          "equilibrium at altitude_km", low=-10.0, high=10.0, group="trajectory"),
+    Input("duration_s", "s", 3600.0, "Simulated flight time", low=0.0, high=1e6,
+          low_open=True, group="trajectory"),
+    Input("time_step_s", "s", None,
+          "RK4 time step (default: chosen for accuracy from the phugoid period)", low=0.0,
+          high=1000.0, low_open=True, group="trajectory"),
+    Input("output_interval_s", "s", 10.0, "Interval of stored time series", low=0.0,
+          high=1e5, low_open=True, group="trajectory"),
+]
+
+#: Every input of the HAOR model, by name.
+INPUTS: dict[str, Input] = {i.name: i for i in _STEADY_INPUTS + _TRAJECTORY_INPUTS}
+
+_OUTPUTS = [
+    Output("temperature", "K", "air temperature at altitude", "Atmosphere temperature T(h)",
+           group="atmosphere"),
+    Output("pressure", "Pa", "air pressure at altitude", "Atmosphere pressure p(h)",
+           group="atmosphere"),
+    Output("density", "kg/m^3", "air density at altitude",
+           "Air density rho(h) (the paper-mode override where given)", group="atmosphere"),
+    Output("speed_of_sound", "m/s", "speed of sound at altitude",
+           "a = sqrt(gamma R T), gamma = 1.4, R = 287.05 J/(kg K)", group="atmosphere"),
+    Output("ozone_number_density", "m^-3", "ozone number density at altitude",
+           "n_O3(h) times ozone_scale", group="atmosphere"),
+    Output("energy_density", "J/m^3", "ozone chemical energy per unit volume",
+           "e = n_O3 dH / N_A, dH = 142.67 kJ/mol (or the paper-mode override)",
+           group="atmosphere"),
+    Output("specific_energy", "J/kg", "ozone chemical energy per kg of air", "q = e / rho",
+           group="atmosphere"),
+    Output("flight_speed", "m/s", "flight speed of the point outputs",
+           "speed, or mach times the speed of sound"),
+    Output("thrust", "N", "net thrust", "Net thrust of the chosen thrust model at mach/speed"),
+    Output("drag", "N", "drag in level flight",
+           "D = 1/2 rho v^2 S_ref (C_D0 + k C_L^2) with C_L trimmed for level flight"),
+    Output("lift_coefficient_trim", "1", "level-flight lift coefficient",
+           "C_L = m (g - v^2/(R+h)) / (1/2 rho v^2 S_ref)"),
+    Output("excess_thrust", "N", "excess thrust T - D", "Thrust minus level-flight drag"),
+    Output("thrust_to_drag", "1", "thrust-to-drag ratio T / D",
+           "Thrust over level-flight drag (negative when the engine is a net drag)"),
+    Output("sustainable_speed", "m/s", "largest sustainable level-flight speed",
+           "Largest speed with T >= D in level flight at altitude_km (0 if none)"),
+    Output("sustainable_mach", "1", "largest sustainable level-flight Mach number",
+           "sustainable_speed / speed of sound (0 if none)"),
+    Output("min_speed", "m/s", "lowest sustainable level-flight speed",
+           "Low end of the envelope T >= D (NaN if none)"),
+    Output("min_mach", "1", "lowest sustainable level-flight Mach number",
+           "min_speed / speed of sound (NaN if none)"),
+    Output("excess_thrust_curve", "N", "excess thrust against speed",
+           "T - D over the speed grid (the paper's Fig. 4)", dims=("speed",)),
+]
+
+#: Every output of the HAOR model, by name.
+OUTPUTS: dict[str, Output] = {o.name: o for o in _OUTPUTS}
+
+#: Per-sample status codes (CF flag_values / flag_meanings).
+STATUS: dict[str, int] = {
+    "ok": 0,
+    "no-equilibrium": 1,
+    "invalid-input": 2,
+    "non-finite": 3,
+    "beyond-search-range": 4,
+    "no-oscillation": 5,
+    "crashed": 6,
+    "escaped": 7,
+    "diverged": 8,
+}
+
+STATUS_MEANINGS: dict[str, str] = {
+    "ok": "evaluated normally",
+    "no-equilibrium": "thrust < drag at every level-flight speed: sustainable speed is 0",
+    "invalid-input": "an input was outside its valid range",
+    "non-finite": "an output was NaN or infinite",
+    "beyond-search-range": "thrust >= drag still at the top of the speed search range",
+    "no-oscillation": "fewer than 3 altitude extrema: no damping ratio",
+    "crashed": "the trajectory reached the ground",
+    "escaped": "the trajectory rose above 120 km",
+    "diverged": "the trajectory state became non-finite",
+}
+
+
+def status_attrs() -> dict[str, object]:
+    """CF attributes for a ``status`` variable: ``flag_values`` and ``flag_meanings``."""
+    return {
+        "long_name": "sample status",
+        "units": "1",
+        "flag_values": np.array(list(STATUS.values()), dtype=np.int8),
+        "flag_meanings": " ".join(k.replace("-", "_") for k in STATUS),
+    }
+
+
+def suggest(name: str, valid) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
+    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def get_input(name: str) -> Input:
+    """Look up an input by name; unknown names raise ValueError with a suggestion."""
+    try:
+        return INPUTS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown input {name!r}{suggest(name, INPUTS)}; `haor parameters` lists them"
+        ) from None
+
+
+def get_output(name: str) -> Output:
+    """Look up an output by name; unknown names raise ValueError with a suggestion."""
+    try:
+        return OUTPUTS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown output {name!r}{suggest(name, OUTPUTS)}; `haor outputs` lists them"
+        ) from None
