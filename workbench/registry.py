@@ -281,6 +281,12 @@ STATUS_MEANINGS: dict[str, str] = {
 }
 
 
+#: Statuses that invalidate a whole sample for analysis. The others describe a valid physical
+#: outcome (no equilibrium: sustainable speed 0; a crash: no damping) and are failures only
+#: for the outputs they leave undefined (NaN), which the analysers judge output by output.
+HARD_FAILURES = ("invalid-input", "diverged")
+
+
 def status_attrs() -> dict[str, object]:
     """CF attributes for a ``status`` variable: ``flag_values`` and ``flag_meanings``."""
     return {

@@ -237,7 +237,7 @@ class Envelope:
     status: np.ndarray
 
 
-def envelope(cond: FlightCondition, chunk_size: int = 32768, threads: int = 2) -> Envelope:
+def envelope(cond: FlightCondition, chunk_size: int = 131072, threads: int = 2) -> Envelope:
     """Sustainable (largest) and minimum level-flight speeds, vectorised over samples.
 
     Parameters

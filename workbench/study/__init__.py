@@ -1,0 +1,357 @@
+"""TOML study files: what to run, validated before any work.
+
+A study file names a method, its sample size and seed, the analysed outputs, the fixed
+inputs (``[model]``), the uncertain ones (``[parameters.<input>]``, one distribution each)
+and, for ``method = "sweep"``, a flight table (``[sweep]``)::
+
+    [study]
+    name = "sobol-sustainable-mach"
+    method = "sobol"
+    samples = 4096
+    seed = 20261213
+    outputs = ["sustainable_mach", "log10(thrust_to_drag)"]
+
+    [model]
+    atmosphere = "us-standard"
+    altitude_km = 30.0
+
+    [parameters.efficiency]
+    distribution = "uniform"
+    low = 0.5
+    high = 0.95
+
+:func:`load_study` reads and validates a file and returns a :class:`Study`; every problem in
+the file is reported at once in one :class:`StudyError`, each with its key path and what was
+expected (see :mod:`workbench.study.schema` for the rules).
+
+Defaults: ``seed = 0``, ``description = ""``, ``on_failure = "error"``, ``[model] name =
+"haor"``, method options from the method's ``OPTIONS``, and for a sweep with
+``[parameters]`` ``sweep_method = "montecarlo"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from os import PathLike
+
+from workbench.study.schema import (
+    FAMILIES,
+    ISHIGAMI_INPUTS,
+    ISHIGAMI_OUTPUTS,
+    MODELS,
+    SOBOL_G_OUTPUTS,
+    SWEEP,
+    OutputSpec,
+    StudyError,
+    StudyIssue,
+    model_inputs,
+    model_outputs,
+    parse_toml,
+    sobol_g_inputs,
+    validate_document,
+    validate_execution,
+)
+
+__all__ = [
+    "Study",
+    "OutputSpec",
+    "StudyError",
+    "StudyIssue",
+    "load_study",
+    "parse_study",
+    "MODELS",
+    "FAMILIES",
+    "ISHIGAMI_INPUTS",
+    "ISHIGAMI_OUTPUTS",
+    "SOBOL_G_OUTPUTS",
+    "sobol_g_inputs",
+    "model_inputs",
+    "model_outputs",
+    "HASH_FORMAT",
+]
+
+#: Version tag inside the hashed content; bump it when the meaning of a field changes.
+HASH_FORMAT = "haor-study/1"
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study.
+
+    Build it with :func:`load_study` or :func:`parse_study`, not directly (the constructor
+    does not validate). Treat the dicts as read-only.
+
+    Attributes
+    ----------
+    name, description : str
+        From ``[study]``.
+    method : str
+        ``"sobol"``, ``"morris"``, ``"fast"``, ``"pce"``, ``"montecarlo"`` or ``"sweep"``.
+    samples : int or None
+        Sobol': base N; Morris: trajectories; FAST: per parameter; PCE: design points;
+        Monte Carlo: total; sweep: per cell. ``None`` only for a sweep without
+        ``[parameters]`` (each cell evaluated once).
+    seed : int
+        ``>= 0`` (default 0).
+    outputs : tuple of OutputSpec
+        The analysed outputs, in file order.
+    store : tuple of str
+        Outputs stored but not analysed (curves, time series).
+    options : dict
+        The method options resolved with the method's defaults (``sweep``: those of
+        ``sweep_method``; none for a sweep without parameters), plus ``on_failure`` and
+        ``fill_value``.
+    model : str
+        ``"haor"``, ``"ishigami"`` or ``"sobol-g"``.
+    fixed : dict
+        ``[model]`` as written (without ``name``); numbers as floats.
+    parameters : tuple of workbench.methods.distributions.ParameterSpec
+        The uncertain inputs, in file order (the column order of the design).
+    execution : dict
+        ``[execution]`` as written (``chunk_size``, ``workers``, ``scheduler``) plus any
+        :meth:`with_overrides`.
+    sweep : dict
+        ``[sweep]``: input -> list of values, in file order (empty unless ``method =
+        "sweep"``).
+    sweep_method : str or None
+        The method run in every sweep cell (``None`` unless a sweep with parameters).
+    source_text : str
+        The file's text, verbatim (archives store it; parsing it again reproduces the run).
+    source_path : str or None
+        Where it was read from.
+    """
+
+    name: str
+    description: str
+    method: str
+    samples: int | None
+    seed: int
+    outputs: tuple[OutputSpec, ...]
+    store: tuple[str, ...]
+    options: dict
+    model: str
+    fixed: dict
+    parameters: tuple
+    execution: dict
+    sweep: dict
+    sweep_method: str | None
+    source_text: str = field(repr=False)
+    source_path: str | None = None
+
+    def content(self) -> dict:
+        """Return the validated content that determines the results (what :meth:`hash` hashes).
+
+        Everything except ``name``, ``description`` and ``execution`` (renaming a study,
+        editing its description or running it with other workers or chunks does not change
+        a single number); comments and layout of the file never enter it.
+
+        Returns
+        -------
+        dict
+            JSON-compatible.
+        """
+        return {
+            "format": HASH_FORMAT,
+            "model": self.model,
+            "method": self.method,
+            "sweep_method": self.sweep_method,
+            "samples": self.samples,
+            "seed": self.seed,
+            "outputs": [o.label for o in self.outputs],
+            "store": list(self.store),
+            "options": self.options,
+            "fixed": self.fixed,
+            "parameters": [[p.name, p.distribution, dict(p.params)] for p in self.parameters],
+            "sweep": [[k, list(v)] for k, v in self.sweep.items()],
+        }
+
+    def __hash__(self) -> int:
+        # Equal studies have equal content, so hashing the content agrees with ``==``.
+        return hash(self.hash())
+
+    def hash(self) -> str:
+        """Return the SHA-256 (hex) of the canonical JSON of :meth:`content`.
+
+        The checkpoint identity of a run: equal for files that differ only in comments,
+        whitespace, key order within a table, ``30`` vs ``30.0``, the name, description or
+        ``[execution]``; different when any value that changes the results differs (the
+        order of ``[parameters]`` tables does: it is the design's column order).
+
+        Returns
+        -------
+        str
+            64 hex digits.
+        """
+        text = json.dumps(self.content(), sort_keys=True, separators=(",", ":"),
+                          ensure_ascii=False, allow_nan=False, default=_json_default)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def with_overrides(self, **execution) -> "Study":
+        """Return a copy with ``[execution]`` settings replaced (the CLI's ``--chunk-size``...).
+
+        Parameters
+        ----------
+        **execution
+            ``chunk_size``, ``workers``, ``scheduler``; ``None`` values are ignored. Giving
+            ``workers`` drops a ``scheduler`` of the file and vice versa.
+
+        Returns
+        -------
+        Study
+            Same content and :meth:`hash`; :attr:`source_text` unchanged.
+
+        Raises
+        ------
+        StudyError
+            An unknown setting or an invalid value.
+        """
+        given = {k: v for k, v in execution.items() if v is not None}
+        merged = dict(self.execution)
+        if "workers" in given:
+            merged.pop("scheduler", None)
+        if "scheduler" in given:
+            merged.pop("workers", None)
+        merged.update(given)
+        source = f"{self.source_path or '<string>'} (overrides)"
+        return dataclasses.replace(self, execution=validate_execution(merged, source))
+
+    def n_evaluations(self) -> int:
+        """Return the number of model evaluations of the whole run.
+
+        Returns
+        -------
+        int
+            The design's evaluations (``method.n_evaluations``) times the number of sweep
+            cells (the product of the sweep lists' lengths).
+        """
+        cells = math.prod(len(v) for v in self.sweep.values()) if self.sweep else 1
+        method = self.sweep_method if self.method == SWEEP else self.method
+        if method is None:
+            return cells
+        from workbench.methods import METHODS
+
+        options = {k: v for k, v in self.options.items() if k not in ("on_failure", "fill_value")}
+        return cells * int(METHODS[method].n_evaluations(len(self.parameters), self.samples,
+                                                         **options))
+
+
+def _json_default(value):
+    item = getattr(value, "item", None)  # numpy scalars
+    if callable(item):
+        return item()
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
+    return repr(value)
+
+
+def parse_study(text: str, source: str = "<string>") -> Study:
+    """Validate a study given as TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML.
+    source : str
+        Name for messages.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+        Every problem found, at once.
+    """
+    return _build(text, source, None)
+
+
+def load_study(path: str | PathLike) -> Study:
+    """Read and validate a study file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.toml`` file.
+
+    Returns
+    -------
+    Study
+
+    Raises
+    ------
+    StudyError
+        The file cannot be read, is not UTF-8 or not TOML, or is not a valid study (every
+        problem found, at once).
+    """
+    source = str(path)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except OSError as exc:
+        raise StudyError(source, [StudyIssue("", f"cannot read the file: "
+                                                 f"{exc.strerror or exc}")]) from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise StudyError(source, [StudyIssue("", f"not UTF-8 text (byte {exc.start}): TOML "
+                                                 "files must be UTF-8")]) from None
+    return _build(text, source, source)
+
+
+def _build(text: str, source: str, path: str | None) -> Study:
+    from workbench.methods.distributions import ParameterSpec
+
+    raw = parse_toml(text, source)
+    validated = validate_document(raw, source)
+    doc = validated.document
+    ctx = validated.context
+    study = doc.study
+
+    order = list(raw.get("parameters", {}))
+    given = {k: v for k, v in _items(doc.parameters)}
+    parameters = tuple(ParameterSpec(k, given[k].distribution, given[k].params())
+                       for k in order if k in given)
+
+    options: dict = {}
+    if ctx.analysis is not None:
+        for key, default in ctx.method_options[ctx.analysis].items():
+            value = getattr(study, key, None)
+            options[key] = default if value is None else value
+    options["on_failure"] = study.on_failure
+    options["fill_value"] = study.fill_value
+
+    fixed = doc.model.model_dump(exclude_unset=True)
+    fixed.pop("name", None)
+    sweep_given = dict(_items(doc.sweep))
+    sweep = {k: list(sweep_given[k]) for k in raw.get("sweep", {}) if k in sweep_given}
+
+    return Study(
+        name=study.name,
+        description=study.description,
+        method=study.method,
+        samples=study.samples,
+        seed=study.seed,
+        outputs=tuple(OutputSpec.parse(label) for label in study.outputs),
+        store=tuple(study.store),
+        options=options,
+        model=ctx.model,
+        fixed=fixed,
+        parameters=parameters,
+        execution=doc.execution.model_dump(exclude_none=True),
+        sweep=sweep,
+        sweep_method=study.sweep_method,
+        source_text=text,
+        source_path=path,
+    )
+
+
+def _items(section):
+    """``(key, value)`` of the keys given in a section model (``None``: not given)."""
+    if section is None:
+        return []
+    return [(k, v) for k, v in section if v is not None]

@@ -1,0 +1,258 @@
+"""Steady level flight: eq. 23, the envelope root finder, evaluate() and its validation.
+
+Each test compares against an independent reference: the paper's printed result, the
+physics notes' tables (computed there with other tools), or a closed-form solution.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from workbench import evaluate
+from workbench.physics import flight
+from workbench.physics.constants import EARTH_RADIUS, G0
+
+PAPER = dict(energy_density=33.532, air_density=0.01204, efficiency=0.9,
+             drag_coefficient=0.001, thrust="paper")
+
+
+def test_paper_eq23_reproduced():
+    # Paper eq. 23, v = sqrt(2 e eta / (rho Cx)) with e = 33.532, eta = 0.9, Cx = 0.001,
+    # rho = 0.01204: 2239.0 m/s (the paper prints 2238; physics notes section 4).
+    ds = evaluate(["sustainable_speed", "min_speed"], **PAPER)
+    expected = math.sqrt(2 * 33.532 * 0.9 / (0.01204 * 0.001))
+    assert expected == pytest.approx(2239.0, abs=0.1)
+    assert float(ds.sustainable_speed[0]) == pytest.approx(expected, rel=1e-10)
+    assert float(ds.min_speed[0]) == 0.0  # k = 0: no lower limit
+    assert int(ds.status[0]) == 0
+
+
+@pytest.mark.parametrize("cx, v", [(0.001, 249), (0.01, 79), (0.03, 45.5), (0.1, 24.9),
+                                   (0.3, 14.4)])
+def test_real_ozone_eq23_table(cx, v):
+    # Physics notes section 4 table: real e at 30 km (midlatitude summer), eta = 0.9.
+    ds = evaluate(["sustainable_speed"], atmosphere="midlatitude-summer", efficiency=0.9,
+                  drag_coefficient=cx)
+    assert float(ds.sustainable_speed[0]) == pytest.approx(v, rel=6e-3)
+
+
+def _quadratic_roots(T, a, c, g, inv_r):
+    """Closed-form level-flight envelope for constant thrust T and drag
+    D = a v^2 + c (g - v^2 inv_r)^2 / v^2: (a + c inv_r^2) v^4 - (T + 2 c g inv_r) v^2 + c g^2 = 0."""
+    A = a + c * inv_r**2
+    B = T + 2 * c * g * inv_r
+    C = c * g**2
+    disc = B * B - 4 * A * C
+    return np.sqrt((B + np.sqrt(disc)) / (2 * A)), np.sqrt((B - np.sqrt(disc)) / (2 * A))
+
+
+@pytest.mark.parametrize("relief", [True, False])
+def test_envelope_with_induced_drag_matches_closed_form(relief):
+    # Constant (paper) thrust with a parabolic polar: the envelope edges are the roots of a
+    # quadratic in v^2 (derived in _quadratic_roots), an independent closed form.
+    rng = np.random.default_rng(3)
+    n = 500
+    inputs = dict(PAPER, energy_density=rng.uniform(20, 40, n),
+                  efficiency=rng.uniform(0.5, 0.95, n),
+                  drag_coefficient=rng.uniform(5e-4, 3e-3, n),
+                  induced_drag_factor=rng.uniform(0.05, 0.5, n),
+                  mass_kg=rng.uniform(15, 25, n), reference_area_m2=rng.uniform(0.3, 1.0, n),
+                  capture_area_m2=rng.uniform(0.3, 1.0, n), centrifugal_relief=relief)
+    ds = evaluate(["sustainable_speed", "min_speed"], **inputs)
+    h = 30e3
+    rho = 0.01204
+    T = inputs["efficiency"] * inputs["energy_density"] * inputs["capture_area_m2"]
+    q_s = 0.5 * rho * inputs["reference_area_m2"]
+    a = q_s * inputs["drag_coefficient"]
+    c = inputs["induced_drag_factor"] * inputs["mass_kg"] ** 2 / q_s
+    g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
+    inv_r = 1 / (EARTH_RADIUS + h) if relief else 0.0
+    vmax, vmin = _quadratic_roots(T, a, c, g, inv_r)
+    ok = np.isfinite(vmax)
+    assert ok.sum() > 200 and (~ok).sum() > 20  # both regimes are exercised
+    np.testing.assert_allclose(ds.sustainable_speed.values[ok], vmax[ok], rtol=1e-9)
+    np.testing.assert_allclose(ds.min_speed.values[ok], vmin[ok], rtol=1e-9)
+    assert (ds.status.values[ok] == 0).all()
+    assert (ds.status.values[~ok] == 1).all()  # no-equilibrium
+    assert (ds.sustainable_speed.values[~ok] == 0).all()
+
+
+@pytest.mark.parametrize("margin, expect_ok", [(1e-9, True), (-1e-6, False)])
+def test_tangent_thrust_and_drag(margin, expect_ok):
+    # Thrust equal to the minimum drag D_min = 2 sqrt(a c g^2) (flat Earth) touches the drag
+    # curve at v* = (c g^2 / a)^(1/4): a double root between grid points.
+    h, rho, s, cd0, k, m = 30e3, 0.01204, 0.5, 0.002, 0.3, 20.0
+    g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
+    a = 0.5 * rho * s * cd0
+    c = k * m**2 / (0.5 * rho * s)
+    d_min = 2 * math.sqrt(a * c * g * g)
+    v_star = (c * g * g / a) ** 0.25
+    eta = d_min * (1 + margin) / (33.532 * 0.5)
+    ds = evaluate(["sustainable_speed", "min_speed"], **dict(
+        PAPER, efficiency=eta, drag_coefficient=cd0, induced_drag_factor=k, mass_kg=m,
+        reference_area_m2=s, capture_area_m2=0.5, centrifugal_relief=False))
+    if expect_ok:
+        assert int(ds.status[0]) == 0
+        assert float(ds.sustainable_speed[0]) == pytest.approx(v_star, rel=1e-4)
+        assert float(ds.min_speed[0]) == pytest.approx(v_star, rel=1e-4)
+        assert float(ds.min_speed[0]) <= float(ds.sustainable_speed[0])
+    else:
+        assert int(ds.status[0]) == 1
+        assert float(ds.sustainable_speed[0]) == 0.0
+
+
+def test_ramjet_realistic_recovery_is_a_drag_device():
+    # Physics notes section 5: with MIL-E-5008B recovery the net thrust is negative
+    # (-1.6 kN per m^2 of capture area at Mach 6, 30 km midlatitude summer).
+    ds = evaluate(["thrust"], thrust="ramjet", atmosphere="midlatitude-summer", mach=6.0,
+                  capture_area_m2=1.0)
+    assert float(ds.thrust[0]) == pytest.approx(-1.6e3, rel=0.03)
+    # With a realistic drag polar there is no level-flight equilibrium at any speed.
+    ds = evaluate(["sustainable_mach"], thrust="ramjet", atmosphere="midlatitude-summer",
+                  drag_coefficient=0.2, induced_drag_factor=0.1)
+    assert int(ds.status[0]) == 1  # no-equilibrium
+    assert float(ds.sustainable_mach[0]) == 0.0
+
+
+def test_ramjet_ideal_with_paper_inputs_reaches_mach_7p5():
+    # Physics notes section 5: paper's e, rho and Cx with eta = eta_th(M) (ideal ramjet):
+    # T/D = 1 at M = 7.50 (2262 m/s). The notes use the paper's density at 30 km
+    # (speed of sound from the profile temperature) with capture area = reference area.
+    ds = evaluate(["sustainable_speed"], thrust="ramjet", inlet_recovery=1.0,
+                  energy_density=33.532, air_density=0.01204, drag_coefficient=0.001)
+    assert float(ds.sustainable_speed[0]) == pytest.approx(2262, rel=5e-3)
+
+
+def test_point_outputs_consistent():
+    # T - D and T/D at a given Mach against the same quantities from the closed forms.
+    ds = evaluate(["thrust", "drag", "excess_thrust", "thrust_to_drag", "flight_speed",
+                   "lift_coefficient_trim"], mach=4.0, induced_drag_factor=0.2, **PAPER)
+    v = float(ds.flight_speed[0])
+    h = 30e3
+    g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2 - v**2 / (EARTH_RADIUS + h)
+    q_s = 0.5 * 0.01204 * v**2 * 0.05
+    cl = 20 * g / q_s
+    assert float(ds.lift_coefficient_trim[0]) == pytest.approx(cl, rel=1e-12)
+    assert float(ds.drag[0]) == pytest.approx(q_s * (0.001 + 0.2 * cl**2), rel=1e-12)
+    assert float(ds.thrust[0]) == pytest.approx(0.9 * 33.532 * 0.05, rel=1e-12)
+    assert float(ds.excess_thrust[0]) == pytest.approx(float(ds.thrust[0] - ds.drag[0]))
+    assert float(ds.thrust_to_drag[0]) == pytest.approx(float(ds.thrust[0] / ds.drag[0]))
+
+
+def test_excess_thrust_curve_dims_and_zero_crossing():
+    ds = evaluate(["excess_thrust_curve", "sustainable_speed"], **PAPER)
+    curve = ds.excess_thrust_curve
+    assert curve.dims == ("sample", "speed")
+    assert curve.attrs["units"] == "N"
+    v = ds.speed.values
+    sign_change = v[np.flatnonzero(np.diff(np.sign(curve[0].values)))[0]]
+    assert sign_change <= float(ds.sustainable_speed[0]) <= sign_change + 50
+
+
+_float = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(eta=st.floats(0.2, 0.9), d_eta=st.floats(0.01, 0.1), e=st.floats(5, 40),
+       cd0=st.floats(5e-4, 5e-3), k=st.floats(0.0, 0.4), thrust=st.sampled_from(
+           ["paper", "energy"]))
+def test_sustainable_speed_monotone(eta, d_eta, e, cd0, k, thrust):
+    # Property: sustainable speed rises with efficiency and energy density, falls with C_D0.
+    base = dict(energy_density=e, air_density=0.01204, efficiency=eta, drag_coefficient=cd0,
+                induced_drag_factor=k, thrust=thrust, reference_area_m2=0.5,
+                capture_area_m2=0.5)
+    v0 = float(evaluate(["sustainable_speed"], **base).sustainable_speed[0])
+    v_eta = float(evaluate(["sustainable_speed"], **dict(base, efficiency=eta + d_eta))
+                  .sustainable_speed[0])
+    v_e = float(evaluate(["sustainable_speed"], **dict(base, energy_density=e * 1.1))
+                .sustainable_speed[0])
+    v_cd = float(evaluate(["sustainable_speed"], **dict(base, drag_coefficient=cd0 * 1.1))
+                 .sustainable_speed[0])
+    if v0 > 0:
+        assert v_eta > v0 and v_e > v0 and v_cd < v0
+    else:
+        assert v_cd == 0
+
+
+def test_vectorised_equals_loop_of_scalars():
+    rng = np.random.default_rng(7)
+    n = 40
+    arrays = dict(efficiency=rng.uniform(0.3, 0.95, n), ozone_scale=rng.uniform(5, 80, n),
+                  drag_coefficient=rng.uniform(1e-3, 0.01, n),
+                  induced_drag_factor=rng.uniform(0, 0.3, n),
+                  altitude_km=rng.uniform(20, 40, n))
+    for thrust in ("paper", "energy", "ramjet"):
+        extra = {"inlet_recovery": 1.0} if thrust == "ramjet" else {}
+        vec = evaluate(["sustainable_mach", "min_mach"], thrust=thrust, reference_area_m2=0.5,
+                       capture_area_m2=0.5, **arrays, **extra)
+        for i in range(n):
+            one = evaluate(["sustainable_mach", "min_mach"], thrust=thrust,
+                           reference_area_m2=0.5, capture_area_m2=0.5,
+                           **{k: v[i] for k, v in arrays.items()}, **extra)
+            assert float(one.sustainable_mach[0]) == float(vec.sustainable_mach[i])
+            assert np.array_equal(one.min_mach.values, vec.min_mach.values[i:i + 1],
+                                  equal_nan=True)
+            assert int(one.status[0]) == int(vec.status[i])
+
+
+def test_chunking_does_not_change_results():
+    rng = np.random.default_rng(11)
+    n = 3000
+    inputs = dict(PAPER, energy_density=rng.uniform(20, 40, n),
+                  induced_drag_factor=rng.uniform(0.05, 0.5, n), reference_area_m2=0.5,
+                  capture_area_m2=0.5)
+    from workbench.core import flight_condition, local_atmosphere, resolve_inputs
+    x = resolve_inputs(inputs)
+    h = x["altitude_km"] * 1e3
+    cond = flight_condition(x, local_atmosphere("us-standard", h, h, 1.0,
+                                                x["energy_density"], x["air_density"]), h)
+    ref = flight.envelope(cond, chunk_size=n, threads=1)
+    other = flight.envelope(cond, chunk_size=97, threads=2)
+    assert np.array_equal(ref.max_speed, other.max_speed, equal_nan=True)
+    assert np.array_equal(ref.min_speed, other.min_speed, equal_nan=True)
+
+
+# ---- validation at the boundary -------------------------------------------------------
+
+def test_out_of_range_names_input_range_and_count():
+    with pytest.raises(ValueError, match=r"'efficiency' must be in \[0, 1\].*2 of 4 samples"):
+        evaluate(["sustainable_mach"], efficiency=np.array([0.5, 1.2, -0.1, 0.9]))
+
+
+def test_unknown_input_suggests_nearest():
+    with pytest.raises(ValueError, match="did you mean 'efficiency'"):
+        evaluate(["sustainable_mach"], efficency=0.5)
+    with pytest.raises(ValueError, match="did you mean 'sustainable_mach'"):
+        evaluate(["sustainable_mahc"])
+
+
+def test_bad_settings_and_altitudes():
+    with pytest.raises(ValueError, match="did you mean 'ramjet'"):
+        evaluate(["thrust"], thrust="ramjt")
+    with pytest.raises(ValueError, match="altitude_km"):
+        evaluate(["sustainable_mach"], altitude_km=130.0)
+    with pytest.raises(ValueError, match="us76.*0-81 km"):
+        evaluate(["sustainable_mach"], atmosphere="us76", altitude_km=100.0)
+    with pytest.raises(ValueError, match="mass_kg"):
+        evaluate(["sustainable_mach"], mass_kg=0.0)
+    with pytest.raises(ValueError, match="same length"):
+        evaluate(["sustainable_mach"], efficiency=[0.5, 0.6], mass_kg=[1.0, 2.0, 3.0])
+
+
+def test_flag_mode_marks_invalid_samples():
+    ds = evaluate(["sustainable_mach"], on_invalid="flag", efficiency=[0.9, 1.5, 0.9],
+                  **{k: v for k, v in PAPER.items() if k != "efficiency"})
+    assert ds.status.values.tolist() == [0, 2, 0]
+    assert np.isnan(ds.sustainable_mach.values[1])
+    assert ds.sustainable_mach.values[0] == ds.sustainable_mach.values[2] > 7
+
+
+def test_outputs_have_units_and_long_names():
+    ds = evaluate(["sustainable_mach", "thrust", "energy_density"])
+    for name in ds.data_vars:
+        assert ds[name].attrs["long_name"]
+        assert "units" in ds[name].attrs
+    assert "flag_meanings" in ds.status.attrs

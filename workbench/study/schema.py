@@ -1,0 +1,1530 @@
+"""Schema of TOML study files: the pydantic models, the verification models' registries and
+the error report.
+
+A study file is validated in one pass so that every problem is reported at once:
+
+1. :func:`parse_toml` reads the TOML (syntax errors become a :class:`StudyError` with the
+   line and column).
+2. :func:`validate_document` peeks at the few raw values the rest depends on (the model
+   name, the method, which inputs are fixed / uncertain / swept, the output labels), puts
+   them in the pydantic *validation context*, and validates the whole document against a
+   schema built for that model (:func:`document_schema`). Cross-section rules are field
+   validators that read the context, so they run even when another section has errors.
+3. Only when everything above passed, the method's own ``n_evaluations`` is asked whether
+   ``samples`` and the options make a valid design (for example FAST's ``N > 4 M^2``).
+
+Every pydantic error is translated into a :class:`StudyIssue` naming the key path
+(``parameters.efficiency.low``) and what was expected, with the nearest valid name
+suggested for unknown names.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    StrictBool,
+    StrictInt,
+    StrictStr,
+    Tag,
+    ValidationError,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
+from pydantic.fields import FieldInfo
+from pydantic_core import PydanticCustomError
+
+from workbench.registry import INPUTS, OUTPUTS, Input, Output, suggest
+
+__all__ = [
+    "StudyIssue",
+    "StudyError",
+    "OutputSpec",
+    "MODELS",
+    "ISHIGAMI_INPUTS",
+    "ISHIGAMI_OUTPUTS",
+    "SOBOL_G_OUTPUTS",
+    "sobol_g_inputs",
+    "model_inputs",
+    "model_outputs",
+    "FAMILIES",
+    "SWEEP",
+    "parse_toml",
+    "validate_document",
+    "document_schema",
+    "ExecutionSection",
+    "validate_execution",
+    "issues_from_validation_error",
+]
+
+#: The pseudo-method of a flight table over settings and numbers.
+SWEEP = "sweep"
+
+#: Models a study can run: the HAOR physics core and the two analytic verification models.
+MODELS = ("haor", "ishigami", "sobol-g")
+
+_SECTIONS = ("study", "model", "parameters", "execution", "sweep")
+
+
+# ---------------------------------------------------------------------------------------
+# issues and the error
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StudyIssue:
+    """One problem in a study file.
+
+    Parameters
+    ----------
+    path : str
+        Key path in the file, e.g. ``"parameters.efficiency.low"``; ``""`` for problems of
+        the whole file (TOML syntax).
+    message : str
+        What is wrong and what was expected.
+    line, column : int, optional
+        Position in the file, where known (TOML syntax errors).
+    """
+
+    path: str
+    message: str
+    line: int | None = None
+    column: int | None = None
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+class StudyError(ValueError):
+    """A study file is invalid; :attr:`issues` lists every problem found.
+
+    Parameters
+    ----------
+    source : str
+        The file name (or ``"<string>"``) used in the message.
+    issues : sequence of StudyIssue
+        The problems, in file order of their sections.
+
+    Examples
+    --------
+    >>> err = StudyError("x.toml", [StudyIssue("study.samples", "must be > 0 (got 0)")])
+    >>> print(err)
+    x.toml: 1 error
+      study.samples: must be > 0 (got 0)
+    """
+
+    def __init__(self, source: str, issues):
+        self.source = str(source)
+        self.issues: tuple[StudyIssue, ...] = tuple(issues)
+        n = len(self.issues)
+        lines = [f"{self.source}: {n} error{'s' if n != 1 else ''}"]
+        for issue in self.issues:
+            lines.append("  " + str(issue).replace("\n", "\n  "))
+        super().__init__("\n".join(lines))
+
+    def __reduce__(self):
+        return (type(self), (self.source, self.issues))
+
+
+def _fail(message: str, key: str | int | tuple | None = None) -> PydanticCustomError:
+    """A pydantic error carrying our own message.
+
+    ``key`` (a key, an index or a tuple of them) is appended to the error's path, so that a
+    check of a whole table can point at the key that is wrong.
+    """
+    ctx: dict[str, Any] = {"message": message}
+    if key is not None:
+        ctx["key"] = key if isinstance(key, tuple) else (key,)
+    return PydanticCustomError("study", "{message}", ctx)
+
+
+def _fmt(x: float) -> str:
+    """Short but exact: ``0.5``, ``1e+06``, ``3.141592653589793`` (never rounded, so a bound
+    copied from a message is never outside the range it came from)."""
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    short = f"{x:g}"
+    return short if float(short) == x else repr(float(x))
+
+
+def _show(value: Any) -> str:
+    """A value as the user wrote it in TOML, for messages."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return _fmt(value) if isinstance(value, float) else str(value)
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, dict):
+        return "a table"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _kind(value: Any) -> str:
+    """The TOML type of a value, for messages."""
+    for typ, name in ((bool, "a boolean"), (int, "an integer"), (float, "a float"),
+                      (str, "a string"), (dict, "a table"), (list, "a list")):
+        if isinstance(value, typ):
+            return name
+    return type(value).__name__
+
+
+# ---------------------------------------------------------------------------------------
+# outputs
+# ---------------------------------------------------------------------------------------
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_CALL = re.compile(r"(?P<fn>[A-Za-z_][A-Za-z0-9_]*)\((?P<arg>.*)\)")
+_TRANSFORMS = ("log10",)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """One analysed output: a registry name and an optional transform.
+
+    Parameters
+    ----------
+    name : str
+        The model output (a key of ``registry.OUTPUTS``, or ``"y"`` for the verification
+        models).
+    transform : {"identity", "log10"}
+        Applied to the model's values before the analysis.
+    label : str
+        The string as written in the study, e.g. ``"log10(thrust_to_drag)"``; the name of
+        the analysed quantity in the archive.
+
+    Examples
+    --------
+    >>> OutputSpec.parse("log10(thrust_to_drag)")
+    OutputSpec(name='thrust_to_drag', transform='log10', label='log10(thrust_to_drag)')
+    >>> OutputSpec.parse("sustainable_mach").transform
+    'identity'
+    """
+
+    name: str
+    transform: Literal["identity", "log10"] = "identity"
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.label:
+            label = self.name if self.transform == "identity" else f"{self.transform}({self.name})"
+            object.__setattr__(self, "label", label)
+
+    @classmethod
+    def parse(cls, text: str) -> "OutputSpec":
+        """Parse ``"name"`` or ``"log10(name)"`` (no registry check).
+
+        Parameters
+        ----------
+        text : str
+            The output as written.
+
+        Returns
+        -------
+        OutputSpec
+
+        Raises
+        ------
+        ValueError
+            Not a name, an unknown transform, or spaces inside the parentheses.
+        """
+        if _IDENT.fullmatch(text):
+            return cls(text, "identity", text)
+        call = _CALL.fullmatch(text)
+        if call is None:
+            raise ValueError(f"{text!r} is not an output name or log10(name)")
+        fn, arg = call["fn"], call["arg"]
+        if fn not in _TRANSFORMS:
+            raise ValueError(
+                f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
+                "only log10(name) is supported"
+            )
+        if not _IDENT.fullmatch(arg):
+            tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
+            raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
+        return cls(arg, "log10", text)
+
+    def apply(self, values):
+        """Apply the transform to an array of output values.
+
+        Parameters
+        ----------
+        values : array_like
+
+        Returns
+        -------
+        numpy.ndarray
+            ``values`` (``identity``) or ``log10(values)``: non-positive values give NaN
+            (a failed sample for the analysis), without a warning.
+        """
+        v = np.asarray(values, dtype=float)
+        if self.transform == "identity":
+            return v
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
+
+
+# ---------------------------------------------------------------------------------------
+# verification models
+# ---------------------------------------------------------------------------------------
+
+#: Uncertain inputs of the Ishigami function. They have no default (``None``): a study
+#: must fix or sample each of them.
+ISHIGAMI_INPUTS: dict[str, Input] = {
+    f"x{i}": Input(f"x{i}", "1", None,
+                   f"Ishigami input x{i} (usually uniform on [-pi, pi])",
+                   low=-math.pi, high=math.pi, group="verification")
+    for i in (1, 2, 3)
+}
+
+#: Output of the Ishigami function.
+ISHIGAMI_OUTPUTS: dict[str, Output] = {
+    "y": Output("y", "1", "Ishigami function value",
+                "y = sin x1 + a sin^2 x2 + b x3^4 sin x1 (Ishigami and Homma 1990)",
+                group="verification"),
+}
+
+#: Output of the Sobol' G function.
+SOBOL_G_OUTPUTS: dict[str, Output] = {
+    "y": Output("y", "1", "Sobol' G function value",
+                "y = prod_i (|4 x_i - 2| + a_i) / (1 + a_i) (Saltelli and Sobol' 1995)",
+                group="verification"),
+}
+
+#: Fixed options of the verification models: name -> default (``None``: required).
+VERIFICATION_OPTIONS: dict[str, dict[str, Any]] = {
+    "ishigami": {"a": 7.0, "b": 0.1},
+    "sobol-g": {"a": None},
+}
+
+
+def sobol_g_inputs(d: int) -> dict[str, Input]:
+    """Return the inputs ``x1 .. xd`` of the Sobol' G function.
+
+    Parameters
+    ----------
+    d : int
+        Number of inputs, ``len(a)``.
+
+    Returns
+    -------
+    dict of str to Input
+        Inputs on [0, 1], without default (a study must fix or sample each).
+    """
+    return {
+        f"x{i}": Input(f"x{i}", "1", None, f"Sobol' G input x{i} (usually uniform on [0, 1])",
+                       low=0.0, high=1.0, group="verification")
+        for i in range(1, d + 1)
+    }
+
+
+def model_inputs(model: str, fixed: dict | None = None) -> dict[str, Input]:
+    """Return the input registry of a model.
+
+    Parameters
+    ----------
+    model : {"haor", "ishigami", "sobol-g"}
+    fixed : dict, optional
+        The study's fixed values; ``sobol-g`` takes its dimension from ``fixed["a"]``.
+
+    Returns
+    -------
+    dict of str to Input
+    """
+    if model == "haor":
+        return INPUTS
+    if model == "ishigami":
+        return ISHIGAMI_INPUTS
+    if model == "sobol-g":
+        a = (fixed or {}).get("a")
+        return sobol_g_inputs(len(a) if isinstance(a, (list, tuple)) else 0)
+    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
+
+
+def model_outputs(model: str) -> dict[str, Output]:
+    """Return the output registry of a model (``registry.OUTPUTS`` for ``"haor"``)."""
+    if model == "haor":
+        return OUTPUTS
+    if model == "ishigami":
+        return ISHIGAMI_OUTPUTS
+    if model == "sobol-g":
+        return SOBOL_G_OUTPUTS
+    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
+
+
+# ---------------------------------------------------------------------------------------
+# the validation context
+# ---------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What the validators need to know about the rest of the file (peeked, raw)."""
+
+    model: str | None                      # valid model name, else None
+    inputs: dict[str, Input] | None        # the model's inputs (None: unknown model)
+    outputs: dict[str, Output] | None
+    method_options: dict[str, dict]        # METHODS[m].OPTIONS for every method
+    method: str | None                     # valid method (incl. "sweep"), else None
+    analysis: str | None                   # method whose options apply (sweep -> sweep_method)
+    analysis_known: bool                   # False: method/sweep_method invalid, skip checks
+    has_parameters: bool
+    fixed: frozenset = frozenset()
+    uncertain: frozenset = frozenset()
+    swept: frozenset = frozenset()
+    labels: tuple = ()                     # analysed output labels as written
+    notes: dict = field(default_factory=dict)
+
+
+def _ctx(info: ValidationInfo) -> _Context:
+    return info.context["study"]
+
+
+def method_options() -> dict[str, dict]:
+    """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS``."""
+    from workbench.methods import METHODS
+
+    return {name: dict(module.OPTIONS) for name, module in METHODS.items()}
+
+
+def _peek(raw: dict) -> _Context:
+    """Read the raw values every section's validation depends on, defensively."""
+
+    def table(key):
+        value = raw.get(key)
+        return value if isinstance(value, dict) else {}
+
+    study, model, params, sweep = table("study"), table("model"), table("parameters"), table("sweep")
+    options = method_options()
+    methods = (*options, SWEEP)
+    method = study.get("method")
+    method = method if isinstance(method, str) and method in methods else None
+    has_parameters = bool(params)
+    analysis, known = method, method is not None
+    if method == SWEEP:
+        sm = study.get("sweep_method")
+        if sm is None:
+            analysis = "montecarlo" if has_parameters else None
+        elif isinstance(sm, str) and sm in options:
+            analysis = sm
+        else:
+            analysis, known = None, False
+    name = model.get("name", "haor")
+    name = name if isinstance(name, str) and name in MODELS else None
+    if name == "sobol-g":
+        d = _sobol_g_dimension(model, params, sweep)
+        inputs: dict[str, Input] | None = sobol_g_inputs(d)
+    else:
+        inputs = model_inputs(name) if name else None
+    labels = tuple(o for o in study.get("outputs", ()) if isinstance(o, str)) \
+        if isinstance(study.get("outputs"), list) else ()
+    return _Context(
+        model=name,
+        inputs=inputs,
+        outputs=model_outputs(name) if name else None,
+        method_options=options,
+        method=method,
+        analysis=analysis,
+        analysis_known=known,
+        has_parameters=has_parameters,
+        fixed=frozenset(k for k in model if k != "name"),
+        uncertain=frozenset(params),
+        swept=frozenset(sweep),
+        labels=labels,
+    )
+
+
+def _sobol_g_dimension(model: dict, params: dict, sweep: dict) -> int:
+    """``len(a)``; if ``a`` is unusable, the largest ``x<i>`` named anywhere (no extra errors)."""
+    a = model.get("a")
+    if isinstance(a, list) and a:
+        return len(a)
+    seen = [int(k[1:]) for k in (*model, *params, *sweep)
+            if isinstance(k, str) and re.fullmatch(r"x[1-9][0-9]{0,3}", k)]
+    return max(seen, default=0)
+
+
+# ---------------------------------------------------------------------------------------
+# value types
+# ---------------------------------------------------------------------------------------
+
+#: A finite number: TOML integer or float, not a boolean or a string.
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+PositiveInt = Annotated[StrictInt, Field(gt=0)]
+
+
+def _value_type(inp: Input):
+    """The pydantic type of one value of an input (fixed or swept)."""
+    if inp.choices is not None:
+        def check_choice(value: str) -> str:
+            if value not in inp.choices:
+                raise _fail(f"{value!r} is not {inp.range_text()}{suggest(value, inp.choices)}")
+            return value
+        return Annotated[StrictStr, AfterValidator(check_choice)]
+    if isinstance(inp.default, bool):
+        return StrictBool
+
+    def check_range(value: float) -> float:
+        if inp.violations(np.asarray(value)).any():
+            units = f" {inp.units}" if inp.units not in ("", "1") else ""
+            raise _fail(f"{_fmt(value)} is outside the valid range {inp.range_text()}{units} "
+                        f"of {inp.name}")
+        return value
+    return Annotated[Number, AfterValidator(check_range)]
+
+
+# ---------------------------------------------------------------------------------------
+# distributions
+# ---------------------------------------------------------------------------------------
+
+
+class _Distribution(BaseModel):
+    """Base of the distribution families (one ``[parameters.<input>]`` table)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    def params(self) -> dict[str, float]:
+        """Return the parameters (without ``distribution``) in the family's order."""
+        return self.model_dump(exclude={"distribution"})
+
+    def _checks(self):
+        """Yield ``(key, message)`` for parameter values that define no distribution."""
+        low, high = getattr(self, "low", None), getattr(self, "high", None)
+        if low is not None and high is not None and not low < high:
+            yield "low", f"must be < high (got low = {_fmt(low)}, high = {_fmt(high)})"
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        for key, message in self._checks():
+            raise _fail(message, key)
+        return self
+
+
+class Uniform(_Distribution):
+    """``uniform(low, high)``."""
+
+    distribution: Literal["uniform"]
+    low: Number
+    high: Number
+
+
+class LogUniform(_Distribution):
+    """``loguniform(low, high)``: ln X uniform on [ln low, ln high], ``0 < low``."""
+
+    distribution: Literal["loguniform"]
+    low: Annotated[Number, Field(gt=0)]
+    high: Number
+
+
+class Normal(_Distribution):
+    """``normal(mean, std)``."""
+
+    distribution: Literal["normal"]
+    mean: Number
+    std: Annotated[Number, Field(gt=0)]
+
+
+class TruncNormal(_Distribution):
+    """``truncnormal(mean, std, low, high)`` (parent normal's mean and std; the mean may lie
+    outside [low, high])."""
+
+    distribution: Literal["truncnormal"]
+    mean: Number
+    std: Annotated[Number, Field(gt=0)]
+    low: Number
+    high: Number
+
+
+class LogNormal(_Distribution):
+    """``lognormal(mu, sigma)`` of ln X."""
+
+    distribution: Literal["lognormal"]
+    mu: Number
+    sigma: Annotated[Number, Field(gt=0)]
+
+
+class Triangular(_Distribution):
+    """``triangular(low, mode, high)``."""
+
+    distribution: Literal["triangular"]
+    low: Number
+    mode: Number
+    high: Number
+
+    def _checks(self):
+        yield from super()._checks()
+        if not self.low <= self.mode <= self.high:
+            yield "mode", (f"must lie in [low, high] = [{_fmt(self.low)}, {_fmt(self.high)}] "
+                           f"(got mode = {_fmt(self.mode)})")
+
+
+class Beta(_Distribution):
+    """``beta(alpha, beta, low, high)``: ``low + (high - low) B``, B ~ Beta(alpha, beta)."""
+
+    distribution: Literal["beta"]
+    alpha: Annotated[Number, Field(gt=0)]
+    beta: Annotated[Number, Field(gt=0)]
+    low: Number
+    high: Number
+
+
+#: Family name -> pydantic model (the same families as ``methods.distributions.DISTRIBUTIONS``).
+FAMILIES: dict[str, type[_Distribution]] = {
+    typing.get_args(cls.model_fields["distribution"].annotation)[0]: cls
+    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta)
+}
+
+DistributionType = Annotated[Union[tuple(FAMILIES.values())], Field(discriminator="distribution")]
+
+
+def _family_params(family: str) -> tuple[str, ...]:
+    return tuple(k for k in FAMILIES[family].model_fields if k != "distribution")
+
+
+def _signature(family: str) -> str:
+    return f"{family}({', '.join(_family_params(family))})"
+
+
+def _families_text() -> str:
+    return ", ".join(_signature(f) for f in FAMILIES)
+
+
+def _range_hint(inp: Input) -> str:
+    """``0 <= low < high <= 1`` for an input's valid range."""
+    parts = []
+    if not math.isinf(inp.low):
+        parts.append(f"{_fmt(inp.low)} {'<' if inp.low_open else '<='} ")
+    parts.append("low < high")
+    if not math.isinf(inp.high):
+        parts.append(f" {'<' if inp.high_open else '<='} {_fmt(inp.high)}")
+    return "".join(parts)
+
+
+def _support_text(family: str, lo: float, hi: float) -> str:
+    left = "(" if math.isinf(lo) or family == "lognormal" else "["
+    right = ")" if math.isinf(hi) else "]"
+    return f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
+
+
+def _uncertain_check(inp: Input):
+    """Validator of a ``[parameters.<input>]`` table for a numeric input."""
+
+    def check(dist: _Distribution, info: ValidationInfo) -> _Distribution:
+        ctx = _ctx(info)
+        if inp.name in ctx.fixed:
+            raise _fail(f"{inp.name} is both fixed ([model] {inp.name} = ...) and uncertain "
+                        f"([parameters.{inp.name}]): remove one of them")
+        if inp.name in ctx.swept:
+            raise _fail(f"{inp.name} is both swept ([sweep] {inp.name} = [...]) and uncertain "
+                        f"([parameters.{inp.name}]): remove one of them")
+        from workbench.methods.distributions import ParameterSpec, support
+
+        try:
+            lo, hi = support(ParameterSpec(inp.name, dist.distribution, dist.params()))
+        except ValueError as exc:  # pragma: no cover - the models above check more
+            raise _fail(str(exc)) from None
+        if not inp.contains_interval(lo, hi):
+            family = dist.distribution
+            where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
+                    f"{inp.range_text()} of {inp.name}"
+            if family == "normal":
+                hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
+            elif family == "lognormal":
+                hint = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
+                        f"loguniform(low, high), with {_range_hint(inp)}")
+            else:
+                hint = f"choose {_range_hint(inp)}"
+            raise _fail(f"{family}: {where}: {hint}")
+        return dist
+
+    return check
+
+
+def _setting_not_uncertain(inp: Input):
+    def check(value: Any) -> Any:
+        what = inp.range_text()
+        raise _fail(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
+                    f"To compare its values, use a sweep: [study] method = \"sweep\" and "
+                    f"[sweep] {inp.name} = [...] (or fix it in [model])")
+    return check
+
+
+def _option_not_variable(model: str, name: str, section: str):
+    def check(value: Any) -> Any:
+        raise _fail(f"{name} is a fixed option of the {model} model: set it in [model], "
+                    f"it cannot be {section}")
+    return check
+
+
+# ---------------------------------------------------------------------------------------
+# [study]
+# ---------------------------------------------------------------------------------------
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+_SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per parameter; "
+                 "pce: design points; montecarlo: total samples; sweep: samples per cell")
+
+
+def _check_name(value: str) -> str:
+    if not _NAME.fullmatch(value):
+        raise _fail(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
+                    "'-', starting with a letter or digit (the name is used in archive file "
+                    "names)")
+    return value
+
+
+def _check_method(value: str, info: ValidationInfo) -> str:
+    valid = (*_ctx(info).method_options, SWEEP)
+    if value not in valid:
+        raise _fail(f"unknown method {value!r}{suggest(value, valid)}; methods: "
+                    f"{', '.join(valid)}")
+    return value
+
+
+def _check_output(label: str, info: ValidationInfo) -> str:
+    try:
+        spec = OutputSpec.parse(label)
+    except ValueError as exc:
+        raise _fail(str(exc)) from None
+    outputs = _ctx(info).outputs
+    if outputs is None:  # unknown model: reported under model.name
+        return label
+    if spec.name not in outputs:
+        near = _nearest(spec.name, outputs)
+        if near and spec.transform != "identity":
+            near = f"{spec.transform}({near})"
+        guess = f" (did you mean {near!r}?)" if near else ""
+        where = "; `haor outputs` lists them" if _ctx(info).model == "haor" else \
+            f"; the {_ctx(info).model} model's output is 'y'"
+        raise _fail(f"unknown output {spec.name!r}{guess}{where}")
+    dims = outputs[spec.name].dims
+    if dims:
+        raise _fail(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
+                    f"cannot be analysed; list it in [study] store = [...] to keep it in the "
+                    "archive")
+    return label
+
+
+def _nearest(name: str, valid) -> str:
+    """The nearest valid name (as :func:`workbench.registry.suggest` picks it), or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return close[0] if close else ""
+
+
+def _unique(values: list) -> list:
+    seen = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise _fail(f"{_show(v)} is listed twice", i)
+        seen.add(v)
+    return values
+
+
+def _check_store(name: str, info: ValidationInfo) -> str:
+    outputs = _ctx(info).outputs
+    if outputs is None:
+        return name
+    if name not in outputs:
+        if _CALL.fullmatch(name):
+            raise _fail(f"store takes plain output names (stored as computed), got {name!r}")
+        raise _fail(f"unknown output {name!r}{suggest(name, outputs)}")
+    return name
+
+
+def _check_labels_table(what: str, required: bool):
+    """Validator of a table keyed by the study's output labels (thresholds, fill_value)."""
+
+    def check(table: dict, info: ValidationInfo) -> dict:
+        labels = _ctx(info).labels
+        for key in table:
+            if key not in labels:
+                raise _fail(f"{key!r} is not one of the study's outputs "
+                            f"({', '.join(map(repr, labels)) or 'none'})"
+                            f"{suggest(key, labels)}", key)
+        missing = [lab for lab in labels if lab not in table] if required else []
+        if missing:
+            raise _fail(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
+        return table
+
+    return check
+
+
+def _even(value: int) -> int:
+    if value % 2:
+        raise _fail(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
+                    f"(got {value})")
+    return value
+
+
+#: Types of the known method options (per key errors before the method sees them).
+#: Options not listed are typed after their default in ``OPTIONS``; the method's own
+#: ``n_evaluations`` checks everything once more at the end.
+_OPTION_TYPES: dict[str, Any] = {
+    "second_order": StrictBool,
+    "num_resamples": Annotated[StrictInt, Field(ge=2)],
+    "conf_level": Annotated[Number, Field(gt=0, lt=1)],
+    "levels": Annotated[StrictInt, Field(ge=2), AfterValidator(_even)],
+    "optimal_trajectories": Annotated[StrictInt, Field(ge=2)],
+    "tail": Annotated[Number, Field(ge=0, lt=0.5)],
+    "M": Annotated[StrictInt, Field(ge=1)],
+    "order": Annotated[StrictInt, Field(ge=1)],
+    "max_order": Annotated[StrictInt, Field(ge=1)],
+    "regression": Literal["lstsq", "lars"],
+    "q2_warn": Annotated[Number, Field(gt=0, le=1)],
+    "quantiles": Annotated[
+        list[Annotated[Number, Field(gt=0, lt=1)]], Field(min_length=1), AfterValidator(_unique)
+    ],
+    "thresholds": Annotated[
+        dict[str, Annotated[list[Number], Field(min_length=1)]],
+        AfterValidator(_check_labels_table("thresholds", required=False)),
+    ],
+}
+
+
+def _type_from_default(kind: type):
+    """The pydantic type of an option from the type of its default."""
+    for typ, pyd in ((bool, StrictBool), (int, StrictInt), (float, Number), (str, StrictStr),
+                     (list, list), (tuple, list), (dict, dict)):
+        if issubclass(kind, typ):
+            return pyd
+    return Any
+
+
+def _applies(option: str):
+    """Validator: the option belongs to the method in force."""
+
+    def check(value: Any, info: ValidationInfo) -> Any:
+        ctx = _ctx(info)
+        if not ctx.analysis_known:
+            return value
+        owners = [m for m, opts in ctx.method_options.items() if option in opts]
+        if ctx.analysis is not None and option in ctx.method_options[ctx.analysis]:
+            return value
+        owners_text = ", ".join(owners)
+        scope = f"applies to {owners_text} only" if len(owners) == 1 else \
+            f"applies to {owners_text}"
+        if ctx.method == SWEEP and ctx.analysis is None:
+            raise _fail(f"{option} {scope}; a sweep without [parameters] takes no method options")
+        shown = ctx.analysis if ctx.method != SWEEP else f"sweep with sweep_method = {ctx.analysis!r}"
+        raise _fail(f"{option} {scope} (the method is {shown})")
+
+    return check
+
+
+class _StudyBase(BaseModel):
+    """``[study]``: what to run. Method options are added per installed method."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: Annotated[StrictStr, AfterValidator(_check_name)] = Field(
+        description="the study's name (letters, digits, '.', '_', '-')")
+    description: StrictStr = ""
+    method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
+        description="sobol, morris, fast, pce, montecarlo or sweep")
+    samples: PositiveInt | None = Field(None, validate_default=True, description=_SAMPLES_TEXT)
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
+    outputs: Annotated[
+        list[Annotated[StrictStr, AfterValidator(_check_output)]],
+        Field(min_length=1),
+        AfterValidator(_unique),
+    ] = Field(description='list of outputs, e.g. ["sustainable_mach", "log10(thrust_to_drag)"]')
+    store: Annotated[
+        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(_unique)
+    ] = Field(default_factory=list)
+    sweep_method: StrictStr | None = Field(None, validate_default=True)
+    on_failure: Literal["error", "drop", "fill"] = "error"
+    fill_value: (
+        Annotated[
+            Union[
+                Annotated[Number, Tag("number")],
+                Annotated[dict[str, Number], Tag("table")],
+            ],
+            Discriminator(lambda v: "table" if isinstance(v, dict) else "number"),
+        ]
+        | None
+    ) = Field(None, validate_default=True)
+
+    @field_validator("samples", mode="after")
+    @classmethod
+    def _samples(cls, value: int | None, info: ValidationInfo) -> int | None:
+        ctx = _ctx(info)
+        deterministic = ctx.method == SWEEP and not ctx.has_parameters
+        if value is None and not deterministic:
+            raise _fail(f"missing required key: {_SAMPLES_TEXT}")
+        if value is not None and deterministic:
+            raise _fail("a sweep without [parameters] evaluates each cell once: remove samples "
+                        "(or add [parameters] to sample inputs in every cell)")
+        return value
+
+    @field_validator("store", mode="after")
+    @classmethod
+    def _store_not_analysed(cls, value: list[str], info: ValidationInfo) -> list[str]:
+        analysed = set(info.data.get("outputs") or ())
+        for i, name in enumerate(value):
+            if name in analysed:
+                raise _fail(f"{name!r} is already in outputs (analysed outputs are stored)", i)
+        return value
+
+    @field_validator("sweep_method", mode="after")
+    @classmethod
+    def _sweep_method(cls, value: str | None, info: ValidationInfo) -> str | None:
+        ctx = _ctx(info)
+        if value is None:
+            return "montecarlo" if ctx.method == SWEEP and ctx.has_parameters else None
+        if ctx.method is not None and ctx.method != SWEEP:
+            raise _fail(f"sweep_method applies only with method = \"sweep\" "
+                        f"(the method is {ctx.method})")
+        if value not in ctx.method_options:
+            raise _fail(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
+                        f"sweep_method is one of {', '.join(ctx.method_options)}")
+        if not ctx.has_parameters:
+            raise _fail("sweep_method needs uncertain inputs in [parameters]; without them each "
+                        "sweep cell is evaluated once")
+        return value
+
+    @field_validator("on_failure", mode="after")
+    @classmethod
+    def _on_failure(cls, value: str, info: ValidationInfo) -> str:
+        if value == "drop" and _ctx(info).analysis == "fast":
+            raise _fail("on_failure = \"drop\" is not possible with fast (its estimator is a "
+                        "Fourier transform of the complete search curve): use \"fill\" with a "
+                        "fill_value, or \"error\"")
+        return value
+
+    @field_validator("fill_value", mode="after")
+    @classmethod
+    def _fill_value(cls, value, info: ValidationInfo):
+        policy = info.data.get("on_failure")
+        if policy is None:  # on_failure itself is invalid
+            return value
+        if policy == "fill" and value is None:
+            raise _fail("on_failure = \"fill\" needs fill_value: a number, or a table "
+                        "{output = number}")
+        if policy != "fill" and value is not None:
+            raise _fail(f"fill_value applies only with on_failure = \"fill\" "
+                        f"(on_failure is {policy!r})")
+        if isinstance(value, dict):
+            _check_labels_table("fill_value", required=True)(value, info)
+        return value
+
+
+@lru_cache(maxsize=None)
+def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
+    """``[study]`` with one optional field per method option: ``(name, type of default)``."""
+    fields = {}
+    for name, kind in option_items:
+        if name in _StudyBase.model_fields:
+            continue
+        typ = _OPTION_TYPES.get(name, _type_from_default(kind))
+        fields[name] = (Annotated[typ, AfterValidator(_applies(name))] | None, None)
+    return create_model("StudySection", __base__=_StudyBase, **fields)
+
+
+# ---------------------------------------------------------------------------------------
+# [model], [parameters], [sweep], [execution]
+# ---------------------------------------------------------------------------------------
+
+
+def _check_model_name(value: str) -> str:
+    if value not in MODELS:
+        raise _fail(f"unknown model {value!r}{suggest(value, MODELS)}; models: "
+                    f"{', '.join(MODELS)}")
+    return value
+
+
+ModelName = Annotated[StrictStr, AfterValidator(_check_model_name)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _UnknownModelSection(BaseModel):
+    """``[model]`` when ``name`` is not a model: only the name is checked."""
+
+    # The inputs depend on the model, which is unknown: ignore them rather than report
+    # every key as unknown.
+    model_config = ConfigDict(extra="ignore")
+
+    name: ModelName
+
+
+def _model_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+    fields: dict[str, Any] = {"name": (Literal[model] if model != "haor" else ModelName, model)}
+    for name, default in VERIFICATION_OPTIONS.get(model, {}).items():
+        if model == "sobol-g":
+            fields[name] = (Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)],
+                            Field(description="list of a_i >= 0, one per input (d = len(a))"))
+        else:
+            fields[name] = (Number, default)
+    for name, inp in inputs.items():
+        fields[name] = (_value_type(inp) | None, None)
+    return create_model(f"ModelSection_{model}", __base__=_Section, **fields)
+
+
+def _parameters_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+    fields: dict[str, Any] = {}
+    for name in VERIFICATION_OPTIONS.get(model, {}):
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+                                                                          "uncertain"))], None)
+    for name, inp in inputs.items():
+        if inp.is_setting:
+            fields[name] = (Annotated[Any, AfterValidator(_setting_not_uncertain(inp))], None)
+        else:
+            fields[name] = (Annotated[DistributionType, AfterValidator(_uncertain_check(inp))]
+                            | None, None)
+    return create_model(f"ParametersSection_{model}", __base__=_Section, **fields)
+
+
+def _sweep_values_check(inp: Input):
+    def check(values: list, info: ValidationInfo) -> list:
+        ctx = _ctx(info)
+        if inp.name in ctx.fixed:
+            raise _fail(f"{inp.name} is both fixed ([model] {inp.name} = ...) and swept "
+                        f"([sweep] {inp.name} = [...]): remove one of them")
+        return _unique(values)
+    return check
+
+
+def _sweep_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+    fields: dict[str, Any] = {}
+    for name in VERIFICATION_OPTIONS.get(model, {}):
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+                                                                          "swept"))], None)
+    for name, inp in inputs.items():
+        values = Annotated[list[_value_type(inp)], Field(min_length=1),
+                           AfterValidator(_sweep_values_check(inp))]
+        fields[name] = (values | None, None)
+    return create_model(f"SweepSection_{model}", __base__=_Section, **fields)
+
+
+class ExecutionSection(_Section):
+    """``[execution]``: how to run (never what is computed, so not part of the hash)."""
+
+    chunk_size: PositiveInt | None = Field(None, description="samples per chunk")
+    workers: PositiveInt | None = Field(None, description="workers of a local dask cluster")
+    scheduler: Annotated[StrictStr, Field(min_length=1)] | None = Field(
+        None, description="address of a running dask scheduler, e.g. 'tcp://host:8786'")
+
+    @field_validator("scheduler", mode="after")
+    @classmethod
+    def _one_cluster(cls, value: str | None, info: ValidationInfo) -> str | None:
+        if value is not None and info.data.get("workers") is not None:
+            raise _fail("give either workers (start a local cluster) or scheduler (use a "
+                        "running one), not both")
+        return value
+
+
+def _given(section: BaseModel | dict | None) -> dict:
+    """The keys given in a section (a model with optional fields, or a plain dict)."""
+    if section is None:
+        return {}
+    if isinstance(section, dict):
+        return section
+    return {k: v for k, v in section if v is not None}
+
+
+class _Overrides(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    execution: ExecutionSection
+
+
+def validate_execution(settings: dict, source: str) -> dict:
+    """Validate ``[execution]`` settings on their own (command-line overrides).
+
+    Parameters
+    ----------
+    settings : dict
+        ``chunk_size``, ``workers``, ``scheduler``.
+    source : str
+        Name for messages.
+
+    Returns
+    -------
+    dict
+        The settings given (without ``None``).
+
+    Raises
+    ------
+    StudyError
+    """
+    try:
+        doc = _Overrides.model_validate({"execution": settings})
+    except ValidationError as exc:
+        empty = _Context(model=None, inputs=None, outputs=None, method_options={}, method=None,
+                         analysis=None, analysis_known=False, has_parameters=False)
+        raise StudyError(source, issues_from_validation_error(exc, _Overrides, empty)) from None
+    return doc.execution.model_dump(exclude_none=True)
+
+
+def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
+    ctx = _ctx(info)
+    given = _given(section)
+    if ctx.method is not None and ctx.method != SWEEP and not given:
+        raise _fail(f"method {ctx.method} needs at least one uncertain input: add a "
+                    "[parameters.<input>] table with a distribution")
+    if ctx.model in VERIFICATION_OPTIONS and ctx.inputs:
+        loose = [n for n in ctx.inputs if n not in ctx.fixed | ctx.uncertain | ctx.swept]
+        if loose:
+            raise _fail(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
+                        "fixed ([model]), uncertain ([parameters]) nor swept; the verification "
+                        "models have no defaults")
+    return section
+
+
+def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
+    """Before the values are checked: ``[sweep]`` if and only if ``method = "sweep"``."""
+    ctx = _ctx(info)
+    if ctx.method == SWEEP and section is None:
+        raise _fail("method = \"sweep\" needs a [sweep] section: input name -> list of values")
+    if ctx.method is not None and ctx.method != SWEEP and section is not None:
+        raise _fail(f"[sweep] applies only with method = \"sweep\" (the method is "
+                    f"{ctx.method}); uncertain inputs go in [parameters]")
+    return section
+
+
+def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
+    if section is not None and not _given(section):
+        raise _fail("[sweep] is empty: give at least one input with a list of values")
+    return section
+
+
+class _Document(BaseModel):
+    """Root of a study file."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    @model_validator(mode="after")
+    def _design(self, info: ValidationInfo):
+        """Ask the method whether samples and options make a valid design."""
+        ctx = _ctx(info)
+        if ctx.analysis is None:
+            return self
+        from workbench.methods import METHODS
+
+        module = METHODS[ctx.analysis]
+        check = getattr(module, "n_evaluations", None)
+        if check is None:
+            return self
+        study = self.study  # type: ignore[attr-defined]
+        given = {k: getattr(study, k) for k in ctx.method_options[ctx.analysis]
+                 if getattr(study, k, None) is not None}
+        num_vars = len(_given(self.parameters))  # type: ignore[attr-defined]
+        try:
+            ctx.notes["n_evaluations"] = int(check(num_vars, study.samples, **given))
+        except (TypeError, ValueError) as exc:
+            message = str(exc)
+            key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
+            raise _fail(message, key) from None
+        return self
+
+
+@lru_cache(maxsize=64)
+def document_schema(model: str | None, d: int,
+                    option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
+    """Build (and cache) the pydantic model of a whole study file.
+
+    Parameters
+    ----------
+    model : str or None
+        The model named in ``[model] name`` (``None``: not a valid model; the model,
+        parameter and sweep names are then not checked).
+    d : int
+        Dimension of ``sobol-g`` (ignored for the other models).
+    option_items : tuple of (name, type)
+        All method options and the types of their defaults (``[study]`` keys besides the
+        fixed ones).
+
+    Returns
+    -------
+    type of pydantic.BaseModel
+    """
+    study = _study_section(option_items)
+    if model is None:
+        model_cls: Any = _UnknownModelSection
+        params_cls: Any = dict[str, DistributionType]
+        sweep_cls: Any = dict[str, Annotated[list, Field(min_length=1)]]
+    else:
+        inputs = sobol_g_inputs(d) if model == "sobol-g" else model_inputs(model)
+        model_cls = _model_section(model, inputs)
+        params_cls = _parameters_section(model, inputs)
+        sweep_cls = _sweep_section(model, inputs)
+    return create_model(
+        "StudyFile",
+        __base__=_Document,
+        study=(study, ...),
+        model=(model_cls, Field(default_factory=dict, validate_default=True)),
+        parameters=(Annotated[params_cls, AfterValidator(_check_parameters)],
+                    Field(default_factory=dict, validate_default=True)),
+        execution=(ExecutionSection, Field(default_factory=dict, validate_default=True)),
+        sweep=(Annotated[sweep_cls | None, BeforeValidator(_sweep_wanted),
+                         AfterValidator(_check_sweep)],
+               Field(None, validate_default=True)),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# parsing and validation
+# ---------------------------------------------------------------------------------------
+
+_POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)$")
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """Parse TOML text; a syntax error becomes a :class:`StudyError` with line and column.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    source : str
+        File name for messages.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    StudyError
+    """
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        message = str(exc)
+        lines = text.splitlines()
+        pos = _POSITION.search(message)
+        if pos:
+            line, col = int(pos[1]), int(pos[2])
+            message = message[: pos.start()]
+        elif message.endswith("(at end of document)"):
+            message = message[: -len("(at end of document)")].rstrip()
+            line = max(len(lines), 1)
+            col = len(lines[-1]) + 1 if lines else 1
+        else:  # pragma: no cover - tomllib always gives a position
+            line = col = None
+        text_msg = f"TOML syntax error: {message[:1].lower()}{message[1:]}"
+        if line is not None:
+            where = f"line {line}, column {col}: "
+            if 1 <= line <= len(lines):
+                excerpt = lines[line - 1].replace("\t", " ")
+                text_msg += f"\n    {excerpt}\n    {' ' * (col - 1)}^"
+            raise StudyError(source, [StudyIssue("", where + text_msg, line, col)]) from None
+        raise StudyError(source, [StudyIssue("", text_msg)]) from None
+
+
+@dataclass(frozen=True)
+class Validated:
+    """The result of :func:`validate_document`: the pydantic document and its context."""
+
+    document: BaseModel
+    context: _Context
+
+    @property
+    def n_evaluations(self) -> int | None:
+        """Number of model evaluations of the sampling design (``None`` for a pure sweep)."""
+        return self.context.notes.get("n_evaluations")
+
+
+def validate_document(raw: dict, source: str) -> Validated:
+    """Validate a parsed study file, collecting every problem.
+
+    Parameters
+    ----------
+    raw : dict
+        The parsed TOML.
+    source : str
+        File name for messages.
+
+    Returns
+    -------
+    Validated
+
+    Raises
+    ------
+    StudyError
+        With one :class:`StudyIssue` per problem, in the file order of the sections.
+    """
+    ctx = _peek(raw)
+    kinds = {name: type(default) for opts in ctx.method_options.values()
+             for name, default in opts.items()}
+    option_items = tuple(sorted(kinds.items()))
+    d = len(ctx.inputs) if ctx.model == "sobol-g" and ctx.inputs is not None else 0
+    schema = document_schema(ctx.model, d, option_items)
+    try:
+        document = schema.model_validate(raw, context={"study": ctx})
+    except ValidationError as exc:
+        issues = issues_from_validation_error(exc, schema, ctx)
+        issues.sort(key=lambda issue: _file_position(raw, issue.path))
+        raise StudyError(source, issues) from None
+    return Validated(document, ctx)
+
+
+def _file_position(raw: dict, path: str) -> tuple[int, int]:
+    """Sort key of an issue: its section's and its key's position in the file."""
+    parts = re.split(r"[.\[]", path, maxsplit=2)
+    sections = list(raw)
+    first = sections.index(parts[0]) if parts[0] in sections else len(sections)
+    table = raw.get(parts[0])
+    keys = list(table) if isinstance(table, dict) else []
+    second = parts[1] if len(parts) > 1 else None
+    return first, (keys.index(second) if second in keys else -1 if second is None else len(keys))
+
+
+# ---------------------------------------------------------------------------------------
+# translating pydantic errors
+# ---------------------------------------------------------------------------------------
+
+
+def _unwrap(ann: Any) -> Any:
+    """Strip ``Annotated`` and ``None`` from a union."""
+    while True:
+        origin = typing.get_origin(ann)
+        if origin is Annotated:
+            ann = typing.get_args(ann)[0]
+            continue
+        if origin in (Union, types.UnionType):
+            args = [a for a in typing.get_args(ann) if a is not type(None)]
+            if len(args) == 1:
+                ann = args[0]
+                continue
+        return ann
+
+
+def _is_model(ann: Any) -> bool:
+    return isinstance(ann, type) and issubclass(ann, BaseModel)
+
+
+def _union_member(ann: Any, tag: Any) -> Any:
+    """The member of a tagged union selected by ``tag`` (``None``: not a tagged union)."""
+    if typing.get_origin(ann) not in (Union, types.UnionType):
+        return None
+    for member in typing.get_args(ann):
+        if typing.get_origin(member) is Annotated:
+            if any(isinstance(m, Tag) and m.tag == tag for m in member.__metadata__):
+                return member
+        base = _unwrap(member)
+        if _is_model(base) and "distribution" in base.model_fields:
+            if typing.get_args(base.model_fields["distribution"].annotation) == (tag,):
+                return base
+    return None
+
+
+@dataclass
+class _Where:
+    path: list                      # displayed path parts (union tags removed)
+    holder: type | None = None      # model holding the last key
+    field: FieldInfo | None = None  # the last key's field (None: not a field)
+    family: str | None = None       # distribution family around the last key
+
+
+def _locate(schema: type[BaseModel], loc: tuple) -> _Where:
+    where = _Where(path=[])
+    ann: Any = schema
+    for part in loc:
+        ann = _unwrap(ann)
+        member = _union_member(ann, part)
+        if member is not None:
+            ann = member
+            if part in FAMILIES:
+                where.family = part
+            continue
+        where.holder, where.field = None, None
+        if _is_model(ann):
+            where.path.append(part)
+            where.holder = ann
+            where.field = ann.model_fields.get(part) if isinstance(part, str) else None
+            ann = where.field.annotation if where.field is not None else None
+        elif typing.get_origin(ann) in (list, tuple):
+            where.path.append(part)
+            ann = typing.get_args(ann)[0]
+        elif typing.get_origin(ann) is dict:
+            where.path.append(part)
+            ann = typing.get_args(ann)[1]
+        else:
+            where.path.append(part)
+            ann = None
+    return where
+
+
+def _path_text(parts: list) -> str:
+    out = ""
+    for p in parts:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            key = p if re.fullmatch(r"[A-Za-z0-9_-]+", p) else f'"{p}"'
+            out += f".{key}" if out else key
+    return out
+
+
+def _unknown_key_message(key: str, where: _Where, ctx: _Context, value: Any) -> str:
+    depth = len(where.path)
+    section = where.path[0] if where.path else ""
+    holder = where.holder
+    valid = [k for k in (holder.model_fields if holder else ())]
+    if depth == 1:
+        if isinstance(value, dict):
+            near = _nearest(key, _SECTIONS)
+            hint = f" (did you mean [{near}]?)" if near else ""
+            return f"unknown section [{key}]{hint}; sections: " \
+                   f"{', '.join(f'[{s}]' for s in _SECTIONS)}"
+        home = _home_of(key, ctx)
+        return f"unknown top-level key {key!r}: keys go in a section" + \
+            (f" ({key} belongs in {home})" if home else ", e.g. [study]")
+    if where.family is not None:
+        params = _family_params(where.family)
+        return f"{where.family} takes no parameter {key!r}" \
+               f"{suggest(key, params)}; it takes {', '.join(params)}"
+    if section in ("model", "parameters", "sweep") and depth == 2:
+        hint = suggest(key, valid)
+        home = _home_of(key, ctx)
+        if home in ("[study]", "[execution]"):
+            return f"{key} is not a model input: it belongs in {home}"
+        if ctx.model == "haor":
+            extra = "; `haor parameters` lists them"
+        elif ctx.model == "sobol-g":
+            n = len(ctx.inputs or ())
+            extra = f"; the sobol-g model has d = len(a) = {n} inputs x1..x{n}" if n else \
+                "; the sobol-g model's inputs are x1..xd with d = len(a)"
+        else:
+            extra = f"; the {ctx.model} model's inputs are " \
+                    f"{', '.join(ctx.inputs or ())}"
+        return f"unknown input {key!r}{hint}{extra}"
+    if section == "study" and depth == 2:
+        hint = suggest(key, valid)
+        if not hint and ctx.inputs and key in ctx.inputs:
+            return f"unknown key: {key} is a model input; fixed inputs go in [model], " \
+                   "uncertain ones in [parameters]"
+        return f"unknown key{hint}"
+    return f"unknown key{suggest(key, valid)}; valid keys: {', '.join(valid)}"
+
+
+def _home_of(key: str, ctx: _Context) -> str:
+    if key in _StudyBase.model_fields:
+        return "[study]"
+    if key in ExecutionSection.model_fields:
+        return "[execution]"
+    if ctx.inputs and key in ctx.inputs:
+        return "[model] (fixed) or [parameters] (uncertain)"
+    return ""
+
+
+_TYPE_WORDS = {
+    "float_type": "a number",
+    "float_parsing": "a number",
+    "int_type": "an integer",
+    "int_from_float": "an integer",
+    "int_parsing": "an integer",
+    "bool_type": "true or false",
+    "bool_parsing": "true or false",
+    "string_type": "a string",
+    "list_type": "a list [...]",
+    "dict_type": "a table",
+    "model_type": "a table",
+    "model_attributes_type": "a table",
+    "literal_error": None,
+}
+
+_BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="),
+           "less_than": ("lt", "<"), "less_than_equal": ("le", "<=")}
+
+
+def _message(err: dict, where: _Where, ctx: _Context) -> str:
+    typ = err["type"]
+    value = err.get("input")
+    ectx = err.get("ctx") or {}
+    key = where.path[-1] if where.path else ""
+    if typ == "study":
+        return ectx["message"]
+    if typ == "extra_forbidden":
+        return _unknown_key_message(str(key), where, ctx, value)
+    if typ == "missing":
+        if len(where.path) == 1:
+            return f"missing section [{key}] (with name, method, samples and outputs)"
+        if where.family is not None:
+            return f"missing parameter {key!r}: {_signature(where.family)}"
+        description = where.field.description if where.field is not None else None
+        return "missing required key" + (f": {description}" if description else "")
+    if typ == "union_tag_invalid":
+        tag = ectx.get("tag")
+        return f"unknown distribution {tag!r}{suggest(str(tag), FAMILIES)}; families: " \
+               f"{_families_text()}"
+    if typ == "union_tag_not_found":
+        return f"missing key 'distribution': one of {_families_text()}"
+    if typ in ("model_attributes_type", "model_type", "dict_type") and \
+            where.path[:1] == ["parameters"] and len(where.path) == 2:
+        return f"expected a table {{distribution = \"...\", ...}} (one of {_families_text()}), " \
+               f"got {_show(value)}; a fixed value goes in [model]"
+    if typ == "literal_error":
+        choices = re.findall(r"'([^']*)'", str(ectx.get("expected", "")))
+        if isinstance(value, str):
+            return f"{value!r} is not one of {', '.join(map(repr, choices))}" \
+                   f"{suggest(value, choices)}"
+        return f"expected one of {', '.join(map(repr, choices))}, got {_show(value)} " \
+               f"({_kind(value)})"
+    if typ in _TYPE_WORDS:
+        expected = _TYPE_WORDS[typ]
+        if len(where.path) == 1 and typ in ("model_type", "model_attributes_type", "dict_type"):
+            return f"expected a section [{key}], got {_show(value)} ({_kind(value)})"
+        return f"expected {expected}, got {_show(value)} ({_kind(value)})"
+    if typ == "finite_number":
+        return f"must be a finite number, got {_show(value)}"
+    if typ in _BOUNDS:
+        name, op = _BOUNDS[typ]
+        return f"must be {op} {_fmt(ectx[name])} (got {_show(value)})"
+    if typ == "too_short":
+        return "must not be empty"
+    return err["msg"]
+
+
+def issues_from_validation_error(exc: ValidationError, schema: type[BaseModel],
+                                 ctx: _Context) -> list[StudyIssue]:
+    """Translate a pydantic ``ValidationError`` into :class:`StudyIssue` objects.
+
+    Parameters
+    ----------
+    exc : pydantic.ValidationError
+    schema : type of pydantic.BaseModel
+        The model that raised it (its fields give the valid keys for suggestions).
+    ctx : _Context
+        The validation context.
+
+    Returns
+    -------
+    list of StudyIssue
+        One per distinct problem.
+    """
+    issues: list[StudyIssue] = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        extra = (err.get("ctx") or {}).get("key") if err["type"] == "study" else None
+        where = _locate(schema, loc)
+        message = _message(err, where, ctx)
+        if extra is not None:
+            where.path.extend(extra)
+        issue = StudyIssue(_path_text(where.path), message)
+        if issue not in issues:
+            issues.append(issue)
+    return issues

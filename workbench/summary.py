@@ -1,0 +1,138 @@
+"""Plain-text summaries of archives: what ``haor run`` and ``haor show`` print.
+
+Kept apart from the physics and the analysis (RocketPy's prints/ idea): it only reads a
+Dataset and formats tables.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import xarray as xr
+
+from workbench import registry
+
+__all__ = ["summarize"]
+
+
+def _table(rows, headers) -> str:
+    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
+    out = ["  ".join(str(h).ljust(w) for h, w in zip(headers, widths)),
+           "  ".join("-" * w for w in widths)]
+    out += ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in rows]
+    return "\n".join(out)
+
+
+def _f(x, digits=3) -> str:
+    x = float(x)
+    if not np.isfinite(x):
+        return "nan"
+    return f"{x:.{digits}f}" if abs(x) >= 10 ** -digits or x == 0 else f"{x:.{digits}g}"
+
+
+def _pm(ds, name, out, par=None, digits=3) -> str:
+    sel = {"output": out} if par is None else {"output": out, "parameter": par}
+    value = _f(ds[name].sel(sel), digits)
+    conf = f"{name}_conf"
+    if conf in ds:
+        return f"{value} ± {_f(ds[conf].sel(sel), digits)}"
+    return value
+
+
+def _status_line(ds: xr.Dataset) -> str:
+    names = {v: k for k, v in registry.STATUS.items()}
+    counts = Counter(int(s) for s in ds["status"].values.ravel())
+    return ", ".join(f"{names.get(c, c)} {k}" for c, k in sorted(counts.items()))
+
+
+def summarize(ds: xr.Dataset) -> str:
+    """Text summary of an archive: the run, sample statuses and the method's index tables.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An archive written by ``haor run`` (or returned by ``run_study``).
+
+    Returns
+    -------
+    str
+    """
+    a = ds.attrs
+    lines = [f"study {a.get('study_name', '?')}: {a.get('study_description', '')}".rstrip(": "),
+             f"  method {a.get('method')}, N = {a.get('samples')}, seed {a.get('seed')}, "
+             f"{ds.sizes.get('sample', 0)} evaluations"
+             + (f" in {a['wall_time_s']:.2f} s" if "wall_time_s" in a else ""),
+             f"  samples: {_status_line(ds)}"]
+    if "n_effective" in ds:
+        eff = ", ".join(f"{o}: {int(ds.n_effective.sel(output=o))}" for o in ds.output.values)
+        lines.append(f"  effective N after dropping failed groups: {eff}")
+    method = a.get("method")
+    if "output" not in ds.dims:
+        return "\n".join(lines)
+    for out in ds.output.values:
+        label = ds[out].attrs.get("label", out) if out in ds else out
+        lines.append("")
+        lines.append(f"{label}:")
+        if out in ds:
+            v = ds[out].values[np.isfinite(ds[out].values)]
+            if v.size:
+                lines.append(f"  sampled: mean {_f(v.mean(), 4)}, std {_f(v.std(), 4)}, "
+                             f"min {_f(v.min(), 4)}, max {_f(v.max(), 4)}")
+        if method in ("sobol", "fast", "pce") and "S1" in ds:
+            rows = [(p, _pm(ds, "S1", out, p), _pm(ds, "ST", out, p))
+                    for p in ds.parameter.values]
+            conf = f" (± half-width of the {a.get('design_conf_level', 0.95)} interval)" \
+                if "S1_conf" in ds else ""
+            lines.append(f"  Sobol indices{conf}:")
+            lines.append(_indent(_table(rows, ("parameter", "S1", "ST"))))
+            if method == "pce":
+                lines.append(f"  PCE order {int(ds.pce_order.sel(output=out))}, "
+                             f"LOO Q2 = {_f(ds.pce_q2.sel(output=out), 4)}, mean "
+                             f"{_f(ds.pce_mean.sel(output=out), 4)}, variance "
+                             f"{_f(ds.pce_variance.sel(output=out), 4)}")
+        if method == "sobol" and "S2" in ds:
+            pars = list(ds.parameter.values)
+            rows = []
+            for i, p in enumerate(pars):
+                for q in pars[i + 1:]:
+                    sel = {"output": out, "parameter": p, "parameter_j": q}
+                    rows.append((f"{p} x {q}", f"{_f(ds.S2.sel(sel))} ± "
+                                               f"{_f(ds.S2_conf.sel(sel))}"))
+            lines.append("  second-order indices:")
+            lines.append(_indent(_table(rows, ("pair", "S2"))))
+        if method == "morris":
+            rows = [(p, _f(ds.mu.sel(output=out, parameter=p)),
+                     _pm(ds, "mu_star", out, p), _f(ds.sigma.sel(output=out, parameter=p)))
+                    for p in ds.parameter.values]
+            lines.append("  Morris elementary effects (per unit quantile of each input):")
+            lines.append(_indent(_table(rows, ("parameter", "mu", "mu_star", "sigma"))))
+        if method == "montecarlo":
+            lines.append(f"  mean {_pm(ds, 'mean', out, digits=4)}, std "
+                         f"{_f(ds['std'].sel(output=out), 4)}")
+            rows = []
+            for q in ds["quantile"].values:
+                sel = {"output": out, "quantile": q}
+                rows.append((f"{q:g}", _f(ds["quantile_value"].sel(sel), 4)
+                             if "quantile_value" in ds else "",
+                             f"[{_f(ds.quantile_low.sel(sel), 4)}, "
+                             f"{_f(ds.quantile_high.sel(sel), 4)}]"))
+            lines.append(_indent(_table(rows, ("quantile", "value", "interval"))))
+            if "exceedance_probability" in ds:
+                rows = []
+                for t in ds["threshold"].values:
+                    sel = {"output": out, "threshold": t}
+                    tv = ds["threshold_value"].sel(sel) if "threshold_value" in ds else t
+                    if not np.isfinite(float(tv)):
+                        continue
+                    rows.append((f"P({label} > {float(tv):g})",
+                                 _f(ds.exceedance_probability.sel(sel), 4),
+                                 f"[{_f(ds.exceedance_low.sel(sel), 4)}, "
+                                 f"{_f(ds.exceedance_high.sel(sel), 4)}]"))
+                if rows:
+                    lines.append(_indent(_table(rows, ("event", "probability", "interval"))))
+    return "\n".join(lines)
+
+
+def _indent(text: str, n: int = 4) -> str:
+    return "\n".join(" " * n + line for line in text.splitlines())
