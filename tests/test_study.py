@@ -553,6 +553,28 @@ def test_on_failure_choices_and_fast_cannot_drop():
     assert_issue(err, "study.on_failure", "not possible with fast")
 
 
+def test_output_tables_are_keyed_by_archive_variable_names():
+    """thresholds / fill_value keys: the label as written or the archive variable name;
+    resolved to the variable names the runner hands to the analysers."""
+    s = parse_study(EXAMPLES["montecarlo-haor"], SRC)
+    assert s.options["thresholds"] == {"sustainable_mach": [1.0, 5.0]}
+    assert s.options["fill_value"] == {"sustainable_mach": 0.0, "log10_thrust_to_drag": -3.0}
+    same = EXAMPLES["montecarlo-haor"].replace('"log10(thrust_to_drag)" = -3.0',
+                                               "log10_thrust_to_drag = -3.0")
+    assert same != EXAMPLES["montecarlo-haor"]
+    assert parse_study(same).hash() == s.hash()
+    err = fail(EXAMPLES["montecarlo-haor"].replace(
+        "sustainable_mach = 0.0,", 'sustainable_mach = 0.0, log10_thrust_to_drag = 1.0,'))
+    assert_issue(err, 'study.fill_value."log10(thrust_to_drag)"', "twice")
+    assert [o.variable for o in s.outputs] == ["sustainable_mach", "log10_thrust_to_drag"]
+
+
+def test_variable_names_match_the_runner():
+    runner = pytest.importorskip("workbench.runner")
+    for label in ("sustainable_mach", "log10(thrust_to_drag)", "log10(y)"):
+        assert OutputSpec.parse(label).variable == runner.variable_name(label)
+
+
 def test_thresholds_keys_are_outputs():
     err = fail(doc(study_table(method='"montecarlo"', thresholds="{ sustainable_mch = [1.0] }")))
     assert_issue(err, 'study.thresholds.sustainable_mch', "not one of the study's outputs",

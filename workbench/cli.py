@@ -200,8 +200,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except KeyboardInterrupt:
-        print("\ninterrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        print(f"\nhaor: {exc or 'interrupted'}", file=sys.stderr)
         return 130
     except (ValueError, FileNotFoundError) as exc:
         print(f"haor: error: {exc}", file=sys.stderr)

@@ -409,7 +409,7 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
                               on_failure=study.options.get("on_failure", "error"),
                               fill_value=study.options.get("fill_value"))
     analysis = analysis.rename({d: f"design_{d}" for d in analysis.dims if d == "sample"})
-    ds = ds.merge(analysis, compat="override", combine_attrs="drop")
+    ds = ds.merge(analysis, compat="override", combine_attrs="override")
     ds = ds.assign_coords(output=("output", labels))
     ds["output"].attrs["long_name"] = "analysed output"
 

@@ -15,8 +15,13 @@ normed=True)``, Wiener-Askey type polynomials built by three-term recurrence):
           \\Psi_{\\boldsymbol\\alpha}(\\mathbf{x}), \\qquad
           \\mathbb E[\\Psi_{\\boldsymbol\\alpha}\\Psi_{\\boldsymbol\\beta}] = \\delta_{\\boldsymbol\\alpha\\boldsymbol\\beta},
 
-with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms. The coefficients are fitted with
-``chaospy.fit_regression``:
+with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms, in chaospy's term order. For
+independent inputs each term is a product of the marginals' orthonormal univariate
+polynomials, :math:`\\Psi_{\\boldsymbol\\alpha}(\\mathbf x) = \\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)`;
+the basis matrix is built from those products once per analysis (equal to evaluating
+``chaospy.generate_expansion`` to rounding, and much faster in many dimensions), and the
+regression is that of ``chaospy.fit_regression(expansion, samples, evals, model=...)``
+done on that matrix:
 
 * ``regression="lstsq"``: ordinary least squares :math:`c = (\\Psi^T\\Psi)^{-1}\\Psi^T y`;
 * ``regression="lars"``: sparse PCE by least-angle regression
@@ -182,18 +187,68 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
 
 
+def multi_indices(num_vars: int, order: int) -> np.ndarray:
+    """Return the total-degree multi-indices :math:`\\alpha`, shape ``(P, d)``.
+
+    The order is chaospy's (graded, reverse lexicographic: ``numpoly.glexindex``), the same
+    as the terms of ``chaospy.generate_expansion(order, joint, normed=True)``.
+    """
+    import numpoly
+
+    idx = numpoly.glexindex(start=0, stop=order + 1, dimensions=num_vars, graded=True, reverse=True,
+                            cross_truncation=1.0)
+    return np.asarray(idx, dtype=np.int64).reshape(-1, num_vars)
+
+
+def _univariate(problem: Problem, order: int, values: np.ndarray) -> list[np.ndarray]:
+    """Orthonormal univariate polynomials of degree 0..order of each marginal at ``values``."""
+    import chaospy
+
+    out = []
+    for j, marginal in enumerate(problem.marginals):
+        polys = chaospy.generate_expansion(order, marginal, normed=True)
+        out.append(np.asarray(polys(values[:, j]), dtype=float).reshape(order + 1, -1))
+    return out
+
+
+def basis_matrix(problem: Problem, alpha: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Evaluate the orthonormal product basis :math:`\\Psi_\\alpha(x) = \\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)`.
+
+    Parameters
+    ----------
+    problem : Problem
+        Gives the marginals; :math:`\\phi^{(j)}_k` are chaospy's orthonormal polynomials of
+        marginal ``j`` (the factors of ``chaospy.generate_expansion(order, joint,
+        normed=True)`` for independent inputs).
+    alpha : numpy.ndarray of int, shape (P, d)
+        Multi-indices.
+    values : numpy.ndarray, shape (n, d)
+        Input values.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, P)
+    """
+    values = np.asarray(values, dtype=float)
+    alpha = np.asarray(alpha, dtype=np.int64)
+    uni = _univariate(problem, int(alpha.max(initial=0)), values)
+    psi = np.ones((values.shape[0], alpha.shape[0]))
+    for j, u in enumerate(uni):
+        psi *= u[alpha[:, j]].T
+    return psi
+
+
 class _Basis:
-    """Orthonormal basis of one total degree, evaluated on the design (cached)."""
+    """Total-degree orthonormal basis of one order, evaluated on the design."""
 
-    def __init__(self, problem: Problem, order: int, values: np.ndarray):
-        import chaospy
-
+    def __init__(self, order: int, uni: list[np.ndarray]):
+        d = len(uni)
         self.order = order
-        self.expansion = chaospy.generate_expansion(order, problem.joint, normed=True)
-        self.multi_index = np.array(
-            [np.asarray(p.exponents).max(axis=0) for p in self.expansion], dtype=np.int64
-        ).reshape(len(self.expansion), problem.num_vars)
-        self.matrix = np.asarray(self.expansion(*values.T), dtype=float).T  # (n, P)
+        self.multi_index = multi_indices(d, order)
+        psi = np.ones((uni[0].shape[1], self.multi_index.shape[0]))
+        for j, u in enumerate(uni):
+            psi *= u[self.multi_index[:, j]].T
+        self.matrix = psi  # (n, P)
 
 
 def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -210,24 +265,21 @@ def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None
     return coef, resid / (1.0 - h)
 
 
-def _fit(basis: _Basis, values: np.ndarray, y: np.ndarray, mask: np.ndarray, regression: str):
-    """Fit one output on one basis; return ``(coefficients (P,), LOO residuals)`` or None."""
-    import chaospy
+def _fit(basis: _Basis, y: np.ndarray, mask: np.ndarray, regression: str):
+    """Fit one output on one basis; return ``(coefficients (P,), LOO residuals)`` or None.
 
+    This is ``chaospy.fit_regression(expansion, samples, y, model=...)`` done on the
+    precomputed basis matrix (chaospy would re-evaluate the polynomials for every fit).
+    """
     psi = basis.matrix[mask]
     if regression == "lstsq":
-        loo = _loo(psi, y)
-        if loo is None:
-            return None
-        _, coef = chaospy.fit_regression(basis.expansion, values[mask].T, y, model=None, retall=1)
-        return np.asarray(coef, dtype=float).reshape(-1), loo[1]
+        return _loo(psi, y)
     from sklearn.linear_model import LarsCV
 
-    model = LarsCV(fit_intercept=False, cv=min(5, max(2, y.size // 10)))
+    model = LarsCV(fit_intercept=False, cv=min(5, max(2, y.size // 10)), max_iter=min(500, y.size))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        _, coef = chaospy.fit_regression(basis.expansion, values[mask].T, y, model=model, retall=1)
-    coef = np.abs(np.asarray(coef, dtype=float).reshape(-1))
+        coef = np.abs(np.asarray(model.fit(psi, y).coef_, dtype=float).reshape(-1))
     coef[0] = np.inf  # always keep the mean term
     ranked = np.argsort(-coef, kind="stable")
     keep = min(int(np.count_nonzero(coef)), max(1, int(y.size / _POINTS_PER_TERM)))
@@ -306,11 +358,13 @@ def analyse(
     d = problem.num_vars
     values = np.asarray(design.values)
     n = design.n_samples
+    top = o["order"] if o["order"] is not None else o["max_order"]
+    uni = _univariate(problem, top, values)
     bases: dict[int, _Basis] = {}
 
     def basis(order: int) -> _Basis:
         if order not in bases:
-            bases[order] = _Basis(problem, order, values)
+            bases[order] = _Basis(order, uni)
         return bases[order]
 
     results = []
@@ -342,7 +396,7 @@ def analyse(
                 )
         best = None
         for p in orders:
-            fit = _fit(basis(p), values, y, mask, o["regression"])
+            fit = _fit(basis(p), y, mask, o["regression"])
             if fit is None:
                 continue
             err = float(np.mean(fit[1] ** 2))
@@ -429,13 +483,8 @@ def predict(problem: Problem, result: xr.Dataset, output: str, values: np.ndarra
     numpy.ndarray, shape (n,)
         Surrogate predictions.
     """
-    import chaospy
-
     r = result.sel(output=output)
-    order = int(r["pce_order"])
-    coef = np.asarray(r["pce_coefficients"])[: int(r["pce_n_terms"])]
-    x = np.asarray(values, dtype=float)
-    if order == 0:
-        return np.full(x.shape[0], coef[0])
-    expansion = chaospy.generate_expansion(order, problem.joint, normed=True)
-    return np.asarray(expansion(*x.T), dtype=float).T @ coef
+    n_term = int(r["pce_n_terms"])
+    coef = np.asarray(r["pce_coefficients"])[:n_term]
+    alpha = np.asarray(r["pce_multi_index"])[:n_term]
+    return basis_matrix(problem, alpha, values) @ coef

@@ -54,6 +54,7 @@ from workbench.study.schema import (
     sobol_g_inputs,
     validate_document,
     validate_execution,
+    variable_name,
 )
 
 __all__ = [
@@ -71,6 +72,7 @@ __all__ = [
     "sobol_g_inputs",
     "model_inputs",
     "model_outputs",
+    "variable_name",
     "HASH_FORMAT",
 ]
 

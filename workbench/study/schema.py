@@ -25,7 +25,7 @@ import re
 import tomllib
 import types
 import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
 
@@ -56,6 +56,7 @@ __all__ = [
     "StudyIssue",
     "StudyError",
     "OutputSpec",
+    "variable_name",
     "MODELS",
     "ISHIGAMI_INPUTS",
     "ISHIGAMI_OUTPUTS",
@@ -195,6 +196,23 @@ _CALL = re.compile(r"(?P<fn>[A-Za-z_][A-Za-z0-9_]*)\((?P<arg>.*)\)")
 _TRANSFORMS = ("log10",)
 
 
+def variable_name(label: str) -> str:
+    """Archive variable name of an output label (``runner.variable_name`` does the same).
+
+    Parameters
+    ----------
+    label : str
+        ``"sustainable_mach"`` or ``"log10(thrust_to_drag)"``.
+
+    Returns
+    -------
+    str
+        Runs of characters other than letters, digits and ``_`` become ``_``; leading and
+        trailing ``_`` are dropped.
+    """
+    return re.sub(r"[^A-Za-z0-9_]+", "_", label).strip("_")
+
+
 @dataclass(frozen=True)
 class OutputSpec:
     """One analysed output: a registry name and an optional transform.
@@ -260,6 +278,15 @@ class OutputSpec:
             tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
             raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
         return cls(arg, "log10", text)
+
+    @property
+    def variable(self) -> str:
+        """The archive variable name: ``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``.
+
+        Also the key of this output in the resolved ``thresholds`` and ``fill_value`` tables
+        (the names the runner gives the analysers).
+        """
+        return variable_name(self.label)
 
     def apply(self, values):
         """Apply the transform to an array of output values.
@@ -390,7 +417,6 @@ class _Context:
     uncertain: frozenset = frozenset()
     swept: frozenset = frozenset()
     labels: tuple = ()                     # analysed output labels as written
-    notes: dict = field(default_factory=dict)
 
 
 def _ctx(info: ValidationInfo) -> _Context:
@@ -752,19 +778,31 @@ def _check_store(name: str, info: ValidationInfo) -> str:
 
 
 def _check_labels_table(what: str, required: bool):
-    """Validator of a table keyed by the study's output labels (thresholds, fill_value)."""
+    """Validator of a table keyed by the study's outputs (``thresholds``, ``fill_value``).
+
+    A key is an output as written in ``outputs`` (``"log10(thrust_to_drag)"``, quoted in
+    TOML) or its archive variable name (``log10_thrust_to_drag``); the validated table is
+    keyed by the variable names, the names the runner gives the analysers.
+    """
 
     def check(table: dict, info: ValidationInfo) -> dict:
         labels = _ctx(info).labels
-        for key in table:
-            if key not in labels:
+        keys = {}
+        for label in labels:
+            keys[label] = keys[variable_name(label)] = variable_name(label)
+        out = {}
+        for key, value in table.items():
+            if key not in keys:
                 raise _fail(f"{key!r} is not one of the study's outputs "
                             f"({', '.join(map(repr, labels)) or 'none'})"
                             f"{suggest(key, labels)}", key)
-        missing = [lab for lab in labels if lab not in table] if required else []
+            if keys[key] in out:
+                raise _fail(f"{what} gives output {keys[key]!r} twice", key)
+            out[keys[key]] = value
+        missing = [lab for lab in labels if variable_name(lab) not in out] if required else []
         if missing:
             raise _fail(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
-        return table
+        return out
 
     return check
 
@@ -924,7 +962,7 @@ class _StudyBase(BaseModel):
             raise _fail(f"fill_value applies only with on_failure = \"fill\" "
                         f"(on_failure is {policy!r})")
         if isinstance(value, dict):
-            _check_labels_table("fill_value", required=True)(value, info)
+            return _check_labels_table("fill_value", required=True)(value, info)
         return value
 
 
@@ -1132,7 +1170,7 @@ class _Document(BaseModel):
                  if getattr(study, k, None) is not None}
         num_vars = len(_given(self.parameters))  # type: ignore[attr-defined]
         try:
-            ctx.notes["n_evaluations"] = int(check(num_vars, study.samples, **given))
+            check(num_vars, study.samples, **given)
         except (TypeError, ValueError) as exc:
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
@@ -1240,11 +1278,6 @@ class Validated:
 
     document: BaseModel
     context: _Context
-
-    @property
-    def n_evaluations(self) -> int | None:
-        """Number of model evaluations of the sampling design (``None`` for a pure sweep)."""
-        return self.context.notes.get("n_evaluations")
 
 
 def validate_document(raw: dict, source: str) -> Validated:

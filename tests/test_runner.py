@@ -1,0 +1,248 @@
+"""The study pipeline end to end: study file -> design -> chunks -> analysis -> archive.
+
+References: the analytic Ishigami indices (Ishigami & Homma 1990; Sobol' 1993), a second
+method on the same HAOR problem (PCE vs Sobol'), and the pipeline's own determinism
+guarantees (bit-for-bit equality across chunkings, resumes and reruns).
+"""
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import workbench
+from workbench import runner
+from workbench.methods import FailedSamplesError
+from workbench.study import parse_study
+from workbench.verification import ishigami_indices
+
+ISHIGAMI = textwrap.dedent("""
+    # Ishigami verification study
+    [study]
+    name = "ishigami"
+    method = "sobol"
+    samples = 4096
+    seed = 3
+    outputs = ["y"]
+    num_resamples = 200
+    [model]
+    name = "ishigami"
+    [parameters.x1]
+    distribution = "uniform"
+    low = -3.141592653589793
+    high = 3.141592653589793
+    [parameters.x2]
+    distribution = "uniform"
+    low = -3.141592653589793
+    high = 3.141592653589793
+    [parameters.x3]
+    distribution = "uniform"
+    low = -3.141592653589793
+    high = 3.141592653589793
+""")
+
+HAOR = textwrap.dedent("""
+    [study]
+    name = "haor-small"
+    method = "sobol"
+    samples = 512
+    seed = 11
+    outputs = ["sustainable_mach", "log10(thrust_to_drag)"]
+    num_resamples = 200
+    [model]
+    thrust = "energy"
+    capture_area_m2 = 0.05
+    reference_area_m2 = 0.05
+    [parameters.ozone_scale]
+    distribution = "uniform"
+    low = 0.74
+    high = 1.41
+    [parameters.drag_coefficient]
+    distribution = "uniform"
+    low = 0.1
+    high = 0.4
+    [parameters.efficiency]
+    distribution = "uniform"
+    low = 0.5
+    high = 0.95
+    [parameters.mach]
+    distribution = "uniform"
+    low = 3.0
+    high = 8.0
+""")
+
+
+def test_ishigami_study_recovers_analytic_indices(tmp_path):
+    ds = workbench.run_study(parse_study(ISHIGAMI), output=tmp_path / "i.nc")
+    ref = ishigami_indices()
+    s1 = ds.S1.sel(output="y").values
+    st = ds.ST.sel(output="y").values
+    # Published: S1 = 0.3139, 0.4424, 0; ST = 0.5576, 0.4424, 0.2437 (a = 7, b = 0.1).
+    np.testing.assert_allclose(ref["S1"], [0.3139, 0.4424, 0.0], atol=1e-4)
+    np.testing.assert_allclose(s1, ref["S1"], atol=0.04)
+    np.testing.assert_allclose(st, ref["ST"], atol=0.04)
+    assert ds.inputs.dims == ("sample", "parameter")
+    assert ds.sizes["sample"] == 4096 * 5
+
+
+def test_archive_layout_and_provenance(tmp_path):
+    out = tmp_path / "h.nc"
+    workbench.run_study(parse_study(HAOR, source="haor.toml"), output=out)
+    ds = workbench.open_archive(out)
+    assert set(ds.output.values) == {"sustainable_mach", "log10_thrust_to_drag"}
+    assert ds.S1.dims == ("output", "parameter") and ds.ST_conf.dims == ("output", "parameter")
+    assert ds.log10_thrust_to_drag.attrs["label"] == "log10(thrust_to_drag)"
+    for name, var in ds.data_vars.items():
+        assert "units" in var.attrs and "long_name" in var.attrs, name
+    assert ds.status.attrs["flag_meanings"].split()[0] == "ok"
+    for key in ("study_text", "method", "seed", "workbench_version", "numpy_version",
+                "scipy_version", "salib_version", "chaospy_version", "xarray_version",
+                "created", "Conventions"):
+        assert key in ds.attrs, key
+    assert ds.attrs["study_text"] == HAOR
+    # Independent check of one stored output: the energy model with A_c = S_ref and k = 0
+    # balances rho v A (sqrt(v^2 + 2 eta q) - v) = 1/2 rho v^2 A C_D0, i.e.
+    # v^2 = 2 eta q / (C_D0 + C_D0^2 / 4); e = 0.594 J/m^3, rho = 0.01841 kg/m^3 and
+    # a = 301.71 m/s at 30 km (physics notes sections 3 and 10).
+    x = ds.inputs.to_pandas()
+    q = 0.594 * x["ozone_scale"] / 0.01841
+    cd = x["drag_coefficient"]
+    v = np.sqrt(2 * x["efficiency"] * q / (cd + cd**2 / 4))
+    np.testing.assert_allclose(ds.sustainable_mach.values, v / 301.71, rtol=3e-3)
+
+
+def test_rerun_of_stored_study_text_is_bit_identical(tmp_path):
+    out = tmp_path / "a.nc"
+    workbench.run_study(parse_study(HAOR), output=out)
+    ds = workbench.open_archive(out)
+    again = workbench.run_study(parse_study(ds.attrs["study_text"]), output=tmp_path / "b.nc")
+    again = workbench.open_archive(tmp_path / "b.nc")
+    for name in ("inputs", "sustainable_mach", "log10_thrust_to_drag", "S1", "S1_conf", "ST",
+                 "status"):
+        assert np.array_equal(ds[name].values, again[name].values, equal_nan=True), name
+
+
+def test_chunk_size_does_not_change_a_bit():
+    study = parse_study(HAOR)
+    a = workbench.run_study(study, chunk_size=100000)
+    b = workbench.run_study(study, chunk_size=777)
+    for name in ("sustainable_mach", "log10_thrust_to_drag", "S1", "ST", "S1_conf"):
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_pce_and_sobol_agree_on_haor_study():
+    sobol = workbench.run_study(parse_study(HAOR.replace("samples = 512", "samples = 2048")))
+    pce_text = HAOR.replace('method = "sobol"', 'method = "pce"').replace(
+        "num_resamples = 200\n", "")
+    pce = workbench.run_study(parse_study(pce_text))
+    assert (pce.pce_q2 > 0.99).all()
+    for out in sobol.output.values:
+        for idx in ("S1", "ST"):
+            s = sobol[idx].sel(output=out).values
+            half = sobol[f"{idx}_conf"].sel(output=out).values
+            p = pce[idx].sel(output=out).values
+            # Within the Sobol' interval (plus a small floor for near-zero indices).
+            assert np.all(np.abs(p - s) <= half + 0.01), (out, idx, s, p, half)
+
+
+def _interrupt_after(monkeypatch, k):
+    real = runner.evaluate_rows
+    calls = {"n": 0}
+
+    def flaky(*args, **kwargs):
+        if calls["n"] >= k:
+            raise KeyboardInterrupt
+        calls["n"] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    return calls
+
+
+def test_interrupt_and_resume_reuses_chunks(tmp_path, monkeypatch, capsys):
+    study = parse_study(HAOR)
+    out = tmp_path / "r.nc"
+    reference = workbench.run_study(study, chunk_size=1000)
+    _interrupt_after(monkeypatch, 2)
+    with pytest.raises(runner.RunInterrupted, match="2 of 4 chunks are saved"):
+        workbench.run_study(study, output=out, chunk_size=1000, quiet=False)
+    assert not out.exists()  # never a half-written archive
+    partial = out.with_name(out.name + ".partial")
+    assert len(list(partial.glob("chunk_*.npz"))) == 2
+    monkeypatch.undo()
+    resumed = workbench.run_study(study, output=out, chunk_size=1000, quiet=False)
+    assert "reusing 2 of 4 finished chunks" in capsys.readouterr().err
+    assert out.exists() and not partial.exists()
+    assert resumed.attrs["chunks_reused"] == 2
+    for name in ("sustainable_mach", "S1", "ST"):
+        assert np.array_equal(reference[name].values, resumed[name].values, equal_nan=True)
+
+
+def test_changed_study_refuses_checkpoint_and_fresh_discards(tmp_path, monkeypatch):
+    out = tmp_path / "c.nc"
+    _interrupt_after(monkeypatch, 1)
+    with pytest.raises(runner.RunInterrupted):
+        workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
+    monkeypatch.undo()
+    changed = parse_study(HAOR.replace("seed = 11", "seed = 12"))
+    with pytest.raises(ValueError, match="different study.*--fresh"):
+        workbench.run_study(changed, output=out, chunk_size=1000)
+    ds = workbench.run_study(changed, output=out, chunk_size=1000, fresh=True)
+    assert ds.attrs["chunks_reused"] == 0 and out.exists()
+
+
+FAILING = HAOR.replace("[parameters.mach]", """[parameters.altitude_km]
+distribution = "uniform"
+low = 60.0
+high = 90.0
+[parameters.mach]""").replace('thrust = "energy"', 'thrust = "energy"\natmosphere = "us76"')
+assert FAILING != HAOR
+
+
+def test_failed_samples_error_policy_names_counts_and_options():
+    with pytest.raises(FailedSamplesError) as err:
+        workbench.run_study(parse_study(FAILING))
+    msg = str(err.value)
+    assert "on_failure" in msg and "drop" in msg and "fill" in msg
+
+
+def test_failed_samples_drop_keeps_every_sample_in_archive():
+    ds = workbench.run_study(parse_study(FAILING.replace(
+        "num_resamples = 200", 'num_resamples = 200\non_failure = "drop"')))
+    invalid = int((ds.status == 2).sum())
+    assert invalid > 0 and ds.sizes["sample"] == 512 * 7  # all rows kept
+    n_eff = ds.n_effective.sel(output="sustainable_mach").item()
+    assert 0 < n_eff < 512
+    assert np.isnan(ds.sustainable_mach.values[ds.status.values == 2]).all()
+
+
+def _haor(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_cli_validate_reports_errors_without_traceback(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(HAOR.replace("samples = 512", "sampels = 512").replace(
+        'distribution = "uniform"\nlow = 0.1', 'distribution = "uniform"\nlow = 0.5'))
+    res = _haor("validate", str(bad))
+    assert res.returncode == 2
+    assert "Traceback" not in res.stderr
+    assert "bad.toml" in res.stderr and "did you mean 'samples'" in res.stderr
+
+
+def test_cli_run_default_path_and_show(tmp_path):
+    study = tmp_path / "s.toml"
+    study.write_text(HAOR.replace("samples = 512", "samples = 64"))
+    res = _haor("run", str(study), "--quiet")
+    assert res.returncode == 0, res.stderr
+    out = tmp_path / "results" / "haor-small.nc"
+    assert out.exists()
+    assert "drag_coefficient" in res.stdout and "ST" in res.stdout
+    shown = _haor("show", str(out))
+    assert shown.returncode == 0 and "sustainable_mach" in shown.stdout
+    with xr.open_dataset(out) as ds:  # a plain xarray user can read it
+        assert "S1" in ds
