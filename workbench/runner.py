@@ -324,6 +324,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     problem = Problem(tuple(study.parameters))
     sample_options = {k: v for k, v in study.options.items() if k not in _ANALYSIS_ONLY}
     design = method.sample(problem, study.samples, study.seed, **sample_options)
+    t_sample = time.perf_counter()
 
     import tempfile
 
@@ -339,13 +340,19 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     try:
         results, reused = _execute(study, design.values, problem.names, outputs, checkpoint,
                                    quiet, log)
-        t_eval = time.perf_counter() - t0
+        t_eval = time.perf_counter()
         ds = _assemble(study, design, results, method)
-        wall = time.perf_counter() - t0
-        ds.attrs.update({"wall_time_s": round(wall, 3), "evaluation_time_s": round(t_eval, 3),
+        t_analyse = time.perf_counter()
+        ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
+                         "timing_evaluate_s": round(t_eval - t_sample, 3),
+                         "timing_analyse_s": round(t_analyse - t_eval, 3),
                          "chunks_reused": reused})
         if output is not None:
+            ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
             write_archive(ds, target)
+        wall = time.perf_counter() - t0
+        ds.attrs["timing_write_s"] = round(wall - (t_analyse - t0), 3)
+        ds.attrs["wall_time_s"] = round(wall, 3)
         checkpoint.remove()
         log(_summary_line(ds, wall))
     finally:

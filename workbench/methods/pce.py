@@ -42,8 +42,9 @@ selected on all the data). ``pce_q2`` is reported per output and a warning is is
 :math:`Q^2` < ``q2_warn``.
 
 Order selection: with ``order=None`` every total degree :math:`p = 1 .. \\text{max\\_order}`
-whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le 3m` for ``"lars"``) is
-fitted and the one with the smallest LOO error is kept, per output.
+whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m` for ``"lars"``) is
+fitted in increasing order and the one with the smallest LOO error is kept, per output; the
+search stops early after two consecutive orders worse than the best so far.
 
 Moments and Sobol' indices (Sudret 2008)
 ----------------------------------------
@@ -107,7 +108,8 @@ OPTIONS: dict[str, object] = {
 REGRESSIONS = ("lstsq", "lars")
 DROP_HELP = "drops the failed design points (the regression uses the remaining ones)"
 _POINTS_PER_TERM = 1.5
-_LARS_TERMS_PER_POINT = 3.0
+_LARS_TERMS_PER_POINT = 1.0
+_EARLY_STOP = 2  # stop the order search after this many orders worse than the best
 
 
 def _validate(o: dict) -> dict:
@@ -395,13 +397,18 @@ def analyse(
                     f"({n_terms(d, 1)} terms need about {math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)"
                 )
         best = None
+        worse = 0
         for p in orders:
             fit = _fit(basis(p), y, mask, o["regression"])
-            if fit is None:
-                continue
-            err = float(np.mean(fit[1] ** 2))
+            err = np.inf if fit is None else float(np.mean(fit[1] ** 2))
             if best is None or err < best[0]:
-                best = (err, p, fit)
+                best, worse = (err, p, fit), 0
+            else:
+                worse += 1
+                if worse >= _EARLY_STOP:
+                    break
+        if best is not None and best[2] is None:
+            best = None
         if best is None:
             raise ValueError(f"pce: output {c.name!r}: the regression matrix is singular for every order tried")
         _, p, (coef, loo) = best

@@ -1,0 +1,94 @@
+"""Benchmark: a Sobol' study end to end (validate, sample, evaluate, analyse, write).
+
+Issue 3: 8 inputs, N = 2^14 (163 840 evaluations), 1000 bootstrap resamples:
+    python benchmarks/bench_study.py
+Issue 5 (scale): N = 2^20 (10.5 million evaluations), serial and with 2 dask workers:
+    python benchmarks/bench_study.py --n 1048576 --resamples 100
+    python benchmarks/bench_study.py --n 1048576 --resamples 100 --workers 2
+Prints where the time goes and the peak resident memory.
+"""
+
+import argparse
+import resource
+import tempfile
+import time
+from pathlib import Path
+
+from workbench import parse_study, run_study
+
+STUDY = """
+[study]
+name = "bench-sobol-8"
+method = "sobol"
+samples = {n}
+seed = 1
+outputs = ["sustainable_mach"]
+num_resamples = {resamples}
+[model]
+thrust = "energy"
+air_density = 0.01204
+[parameters.energy_density]
+distribution = "uniform"
+low = 20.0
+high = 40.0
+[parameters.efficiency]
+distribution = "uniform"
+low = 0.5
+high = 0.95
+[parameters.drag_coefficient]
+distribution = "loguniform"
+low = 0.0005
+high = 0.005
+[parameters.induced_drag_factor]
+distribution = "uniform"
+low = 0.05
+high = 0.5
+[parameters.mass_kg]
+distribution = "uniform"
+low = 15.0
+high = 25.0
+[parameters.reference_area_m2]
+distribution = "uniform"
+low = 0.3
+high = 1.0
+[parameters.capture_area_m2]
+distribution = "uniform"
+low = 0.3
+high = 1.0
+[parameters.mach]
+distribution = "uniform"
+low = 3.0
+high = 8.0
+"""
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--n", type=int, default=2**14, help="Sobol' base N (default 2^14)")
+    p.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
+    p.add_argument("--workers", type=int, default=None, help="dask LocalCluster workers")
+    p.add_argument("--chunk-size", type=int, default=None)
+    args = p.parse_args(argv)
+    t0 = time.perf_counter()
+    study = parse_study(STUDY.format(n=args.n, resamples=args.resamples), source="bench")
+    t_validate = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        ds = run_study(study, output=Path(tmp) / "bench.nc", workers=args.workers,
+                       chunk_size=args.chunk_size)
+        size = (Path(tmp) / "bench.nc").stat().st_size
+    wall = time.perf_counter() - t0
+    n_eval = ds.sizes["sample"]
+    a = ds.attrs
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"Sobol' study, 8 inputs, N = {args.n}: {n_eval:,} evaluations, "
+          f"{args.resamples} bootstrap resamples, workers = {args.workers or 'in-process'}")
+    print(f"  validate  {t_validate:8.3f} s")
+    for key in ("sample", "evaluate", "analyse", "write"):
+        print(f"  {key:9s} {a[f'timing_{key}_s']:8.3f} s")
+    print(f"  total     {wall:8.3f} s   ({n_eval / a['timing_evaluate_s']:,.0f} evaluations/s "
+          f"in the model; archive {size / 1e6:.1f} MB; peak RSS {peak:,.0f} MB)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,101 @@
+"""dask.distributed execution: identical numbers to the serial run, and survival of a killed
+worker (dask reschedules the chunks that were on it)."""
+
+import os
+import signal
+import textwrap
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import workbench
+from workbench.study import parse_study
+
+distributed = pytest.importorskip("dask.distributed")
+
+STUDY = textwrap.dedent("""
+    [study]
+    name = "dask-check"
+    method = "sobol"
+    samples = 2048
+    seed = 99
+    outputs = ["sustainable_mach", "log10(thrust_to_drag)"]
+    num_resamples = 100
+    [model]
+    thrust = "ramjet"
+    inlet_recovery = 1.0
+    capture_area_m2 = 0.05
+    reference_area_m2 = 0.05
+    energy_density = 33.532
+    air_density = 0.01204
+    [parameters.drag_coefficient]
+    distribution = "loguniform"
+    low = 0.0005
+    high = 0.005
+    [parameters.induced_drag_factor]
+    distribution = "uniform"
+    low = 0.0
+    high = 0.3
+    [parameters.mass_kg]
+    distribution = "uniform"
+    low = 15.0
+    high = 25.0
+    [parameters.mach]
+    distribution = "uniform"
+    low = 3.0
+    high = 8.0
+""")
+
+COMPARED = ("inputs", "sustainable_mach", "log10_thrust_to_drag", "status", "S1", "ST",
+            "S1_conf")
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return workbench.run_study(parse_study(STUDY), chunk_size=1024)
+
+
+def _same(a, b):
+    for name in COMPARED:
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+
+
+def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path):
+    ds = workbench.run_study(parse_study(STUDY), output=tmp_path / "d.nc", chunk_size=1024,
+                             workers=2)
+    _same(serial, ds)
+
+
+def test_killed_worker_is_survived(serial, tmp_path):
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    client = distributed.Client(cluster)
+    out = tmp_path / "k.nc"
+    partial = out.with_name(out.name + ".partial")
+    killed = {}
+
+    def killer():
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            if len(list(partial.glob("chunk_*.npz"))) >= 2:
+                pids = client.run(os.getpid)
+                victim = sorted(pids.values())[0]
+                os.kill(victim, signal.SIGKILL)
+                killed["pid"] = victim
+                return
+            time.sleep(0.02)
+
+    try:
+        thread = threading.Thread(target=killer, daemon=True)
+        thread.start()
+        ds = workbench.run_study(parse_study(STUDY), output=out, chunk_size=256,
+                                 scheduler=cluster.scheduler_address)
+        thread.join(timeout=5)
+    finally:
+        client.close()
+        cluster.close()
+    assert "pid" in killed, "the worker was not killed during the run"
+    _same(serial, ds)
+    assert out.exists() and not partial.exists()

@@ -1,0 +1,448 @@
+"""Numba kernels of the trajectory engine: atmosphere tables, thrust models, point-mass RK4.
+
+Everything here is a scalar port of the array code the steady core uses, written so that the
+numba path and the pure-numpy path of :mod:`workbench.physics.trajectory` give the same
+numbers (``tests/test_trajectory.py`` checks the agreement):
+
+* :func:`atm_eval` evaluates an atmosphere *table* (see
+  :class:`workbench.physics.trajectory.AtmosphereTable`): the monotone cubic (PCHIP) pieces of
+  ln rho(h) and ln n_O3(h) of an AFGL 1986 profile, in scipy's ``PPoly`` layout (coefficients
+  ``c[k, i]`` of ``(h - z_i)^(3-k)``, summed in the same order as scipy's evaluator), and the
+  linear temperature; or, for ``"us76"``, the US Standard Atmosphere 1976 layer formulas of
+  ``ambiance`` (geopotential H = r0 h/(r0 + h), r0 = 6 356 766 m;
+  T = T_b + beta (H - H_b); p = p_b (1 + beta (H - H_b)/T_b)^(-g0/(R beta)), or
+  p_b exp(-g0 (H - H_b)/(R T)) for beta = 0; rho = p/(R T), R = 287.05287 J/(kg K)) with the
+  AFGL us-standard ozone. Paper-mode overrides enter as per-sample factors:
+  rho = f_rho rho_prof(h), e = f_e n_O3,prof(h) (``core.local_atmosphere``; docs/physics.md
+  section 3).
+* :func:`thrust_paper`, :func:`thrust_energy`, :func:`thrust_ramjet` and
+  :func:`mil_e_5008b_recovery` are line-by-line ports of :mod:`workbench.physics.thrust`
+  (same cancellation-free forms, same operation order).
+* :func:`point_mass_rhs` is the point-mass model of :mod:`workbench.physics.trajectory`.
+* :func:`integrate_point_mass` is the fused kernel: classical RK4, events, altitude-extremum
+  detection and decimated output, one sample per thread (``prange``), every step of a sample
+  inside one compiled loop.
+
+All units SI.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from workbench.physics.constants import EARTH_RADIUS, G0, GAMMA, GAS_CONSTANT_AIR
+
+# ---- per-sample parameter columns of the point-mass kernel ------------------------------
+P_MASS, P_SREF, P_AC, P_CD0, P_K, P_CL, P_ETA, P_PID, P_ETAB, P_ETAN, P_RHOF, P_EF = range(12)
+P_H0, P_V0, P_GAM0, P_DT, P_DUR = range(12, 17)
+N_PARAMS = 17
+
+# ---- thrust models and atmosphere kinds --------------------------------------------------
+THRUST_CODES = {"paper": 0, "energy": 1, "ramjet": 2}
+ATM_PPOLY, ATM_US76 = 0, 1
+
+# ---- kernel status codes (mapped to registry.STATUS by the caller) -----------------------
+K_OK, K_CRASHED, K_ESCAPED, K_DIVERGED = 0, 1, 2, 3
+
+# US76 constants exactly as ambiance uses them (ambiance.CONST).
+US76_R = 287.05287
+US76_R0 = 6_356_766.0
+US76_G0 = 9.80665
+
+
+# ==========================================================================================
+# atmosphere
+# ==========================================================================================
+@njit(cache=True)
+def _segment(z, x):
+    """Index i with z[i] <= x < z[i+1] (the last interval includes its right end)."""
+    n = z.shape[0]
+    if x >= z[n - 2]:
+        return n - 2
+    lo = 0
+    hi = n - 2
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if x >= z[mid]:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _cubic(c, i, s):
+    """c[3,i] + c[2,i] s + c[1,i] s^2 + c[0,i] s^3, summed in scipy PPoly's order."""
+    res = c[3, i]
+    zz = s
+    res = res + c[2, i] * zz
+    zz = zz * s
+    res = res + c[1, i] * zz
+    zz = zz * s
+    res = res + c[0, i] * zz
+    return res
+
+
+@njit(cache=True)
+def _cubic_slope(c, i, s):
+    """Derivative of :func:`_cubic` with respect to s."""
+    return c[2, i] + s * (2.0 * c[1, i] + 3.0 * c[0, i] * s)
+
+
+@njit(cache=True)
+def us76_state(h, layers):
+    """US76 temperature [K], pressure [Pa] and density [kg/m^3] at geometric altitude h [m].
+
+    ``layers`` is (4, n_layers): base geopotential height H_b [m], base temperature T_b [K],
+    lapse beta [K/m], base pressure p_b [Pa] (ambiance's ``LAYER_DICTS``). Formulas of the
+    U.S. Standard Atmosphere 1976 as coded in ambiance (see the module docstring).
+    """
+    big_h = US76_R0 * h / (US76_R0 + h)
+    j = 0
+    for m in range(layers.shape[1]):
+        if big_h >= layers[0, m]:
+            j = m
+    h_b = layers[0, j]
+    t_b = layers[1, j]
+    beta = layers[2, j]
+    p_b = layers[3, j]
+    temperature = t_b + beta * (big_h - h_b)
+    if beta == 0.0:
+        pressure = p_b * math.exp((-US76_G0 / (US76_R * temperature)) * (big_h - h_b))
+    else:
+        pressure = p_b * (1.0 + (beta / t_b) * (big_h - h_b)) ** ((1.0 / beta) * (-US76_G0 / US76_R))
+    return temperature, pressure, pressure / (US76_R * temperature)
+
+
+@njit(cache=True)
+def atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h, rho_fac, e_fac):
+    """Density rho [kg/m^3], ozone energy density e [J/m^3] and temperature T [K] at h [m].
+
+    h is clamped to [h_lo, h_hi] (the table's data range). rho = rho_fac rho_prof(h),
+    e = e_fac n_O3,prof(h) with n_O3,prof = exp(P_O3(h)).
+    """
+    hc = h
+    if hc < h_lo:
+        hc = h_lo
+    if hc > h_hi:
+        hc = h_hi
+    i = _segment(z, hc)
+    s = hc - z[i]
+    e = e_fac * math.exp(_cubic(c_o3, i, s))
+    if kind == ATM_PPOLY:
+        rho = rho_fac * math.exp(_cubic(c_rho, i, s))
+        slope = (t_lev[i + 1] - t_lev[i]) / (z[i + 1] - z[i])
+        temp = slope * (hc - z[i]) + t_lev[i]
+    else:
+        temp, _p, rho0 = us76_state(hc, layers)
+        rho = rho_fac * rho0
+    return rho, e, temp
+
+
+@njit(cache=True)
+def speed_of_sound(temp):
+    """a = sqrt(gamma R T) [m/s] (gamma = 1.4, R = 287.05 J/(kg K))."""
+    return math.sqrt(GAMMA * GAS_CONSTANT_AIR * temp)
+
+
+# ==========================================================================================
+# thrust (ports of workbench.physics.thrust)
+# ==========================================================================================
+@njit(cache=True)
+def jet_speed_gain(speed_sq_gain, speed):
+    """v_e - v = d / (v_e + v), v_e = sqrt(v^2 + d); -v where v^2 + d < 0; 0 where v_e + v = 0."""
+    exit_sq = speed * speed + speed_sq_gain
+    if exit_sq < 0.0:
+        return -speed
+    denom = math.sqrt(exit_sq) + speed
+    if denom == 0.0:
+        return 0.0
+    return speed_sq_gain / denom
+
+
+@njit(cache=True)
+def mil_e_5008b_recovery(mach):
+    """pi_d = 1 (M <= 1); 1 - 0.075 (M - 1)^1.35 (1 < M <= 5); 800/(M^4 + 935) (M > 5)."""
+    if mach != mach:
+        return math.nan
+    if mach <= 1.0:
+        return 1.0
+    if mach <= 5.0:
+        return 1.0 - 0.075 * max(mach - 1.0, 0.0) ** 1.35
+    return 800.0 / (mach ** 4 + 935.0)
+
+
+@njit(cache=True)
+def thrust_paper(efficiency, energy_density, capture_area):
+    """T = eta e A_c [N]."""
+    return efficiency * energy_density * capture_area
+
+
+@njit(cache=True)
+def thrust_energy(density, speed, capture_area, efficiency, specific_energy):
+    """T = rho v A_c 2 eta q / (sqrt(v^2 + 2 eta q) + v) [N]."""
+    heat_to_jet = 2.0 * efficiency * specific_energy
+    return density * speed * capture_area * jet_speed_gain(heat_to_jet, speed)
+
+
+@njit(cache=True)
+def thrust_ramjet(t0, rho, mach, area, q, pi_d, eta_b, eta_n):
+    """Net thrust of the 1-D heat-addition ramjet [N] (``thrust.thrust_ramjet``; NaN pi_d:
+    MIL-E-5008B)."""
+    if pi_d != pi_d:
+        pi_d = mil_e_5008b_recovery(mach)
+    gamma = GAMMA
+    r_gas = GAS_CONSTANT_AIR
+    k = (gamma - 1.0) / gamma
+    cp = gamma * r_gas / (gamma - 1.0)
+    speed = mach * math.sqrt(gamma * r_gas * t0)
+    a = 0.5 * (gamma - 1.0) * mach * mach
+    loss = math.expm1(-k * math.log(pi_d))
+    one_minus_x = (a - loss) / (1.0 + a)
+    d_tt = eta_b * q / cp
+    speed_sq_gain = eta_n * 2.0 * cp * (d_tt * one_minus_x - t0 * loss) - (1.0 - eta_n) * speed * speed
+    gain = jet_speed_gain(speed_sq_gain, speed)
+    if one_minus_x < 0.0:
+        gain = -speed
+    return rho * speed * area * gain
+
+
+@njit(cache=True)
+def thrust_at(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n):
+    """Thrust [N] of model 0 (paper), 1 (energy) or 2 (ramjet) at the local state."""
+    if model == 0:
+        return thrust_paper(eta, e, ac)
+    q = e / rho
+    if model == 1:
+        return thrust_energy(rho, v, ac, eta, q)
+    a = speed_of_sound(temp)
+    return thrust_ramjet(temp, rho, v / a, ac, q, pi_d, eta_b, eta_n)
+
+
+# ==========================================================================================
+# point-mass dynamics
+# ==========================================================================================
+def point_mass_core(h, v, gam, rho, thrust, mass, sref, cd0, k, cl, relief):
+    """Point-mass equations of motion (spherical non-rotating Earth, or flat).
+
+    Written with arithmetic and ``np.sin``/``np.cos`` only so that the same source serves
+    numpy arrays (the numpy path) and, compiled, scalars (the numba path). See
+    :func:`workbench.physics.trajectory.point_mass_derivatives` for the equations.
+    """
+    r = EARTH_RADIUS + h
+    ratio = EARTH_RADIUS / r
+    g = G0 * (ratio * ratio)
+    qs = 0.5 * rho * v * v * sref
+    drag = qs * (cd0 + k * cl * cl)
+    lift = qs * cl
+    sg = np.sin(gam)
+    cg = np.cos(gam)
+    dv = (thrust - drag) / mass - g * sg
+    if relief:
+        dgam = lift / (mass * v) - (g / v - v / r) * cg
+        dx = v * cg * ratio
+    else:
+        dgam = lift / (mass * v) - (g / v) * cg
+        dx = v * cg
+    dh = v * sg
+    return dx, dh, dv, dgam
+
+
+_pm_core = njit(cache=True)(point_mass_core)
+
+
+@njit(cache=True)
+def point_mass_rhs(h, v, gam, model, relief, kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi,
+                   P, i):
+    """(dx/dt, dh/dt, dV/dt, dgamma/dt) of sample i at (h, V, gamma)."""
+    rho, e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
+                            P[i, P_RHOF], P[i, P_EF])
+    thrust = thrust_at(model, rho, e, temp, v, P[i, P_AC], P[i, P_ETA], P[i, P_PID],
+                       P[i, P_ETAB], P[i, P_ETAN])
+    return _pm_core(h, v, gam, rho, thrust, P[i, P_MASS], P[i, P_SREF], P[i, P_CD0],
+                    P[i, P_K], P[i, P_CL], relief)
+
+
+# ==========================================================================================
+# extremum refinement (shared with the rigid-body kernel)
+# ==========================================================================================
+def hermite_extremum(h0, h1, d0, d1):
+    """Extremum of the cubic Hermite through (0, h0), (1, h1) with end slopes d0, d1.
+
+    d0 = dt dh/dt(t_n), d1 = dt dh/dt(t_n+1) of opposite signs. The derivative of the cubic,
+    p'(s) = A s^2 + B s + C with A = 3 d0 + 3 d1 - 6 (h1 - h0), B = 6 (h1 - h0) - 4 d0 - 2 d1,
+    C = d0, has exactly one root s in [0, 1] (a parabolic refinement of the sign change of
+    dh/dt); returns (s, p(s)). Falls back to the linear zero of dh/dt if the parabola's root is
+    not usable. Error O(dt^4) in time and O(dt^5) in altitude.
+    """
+    dh = h1 - h0
+    a = 3.0 * d0 + 3.0 * d1 - 6.0 * dh
+    b = 6.0 * dh - 4.0 * d0 - 2.0 * d1
+    c = d0
+    s = d0 / (d0 - d1)  # linear fallback
+    disc = b * b - 4.0 * a * c
+    if a != 0.0 and disc >= 0.0:
+        sq = math.sqrt(disc)
+        qq = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
+        r1 = qq / a
+        r2 = c / qq if qq != 0.0 else -1.0
+        if 0.0 <= r1 <= 1.0:
+            s = r1
+        elif 0.0 <= r2 <= 1.0:
+            s = r2
+    elif a == 0.0 and b != 0.0:
+        r = -c / b
+        if 0.0 <= r <= 1.0:
+            s = r
+    s2 = s * s
+    s3 = s2 * s
+    val = ((2.0 * s3 - 3.0 * s2 + 1.0) * h0 + (s3 - 2.0 * s2 + s) * d0
+           + (-2.0 * s3 + 3.0 * s2) * h1 + (s3 - s2) * d1)
+    return s, val
+
+
+hermite_extremum_nb = njit(cache=True)(hermite_extremum)
+
+
+@njit(cache=True)
+def record_extremum(i, te, he, ext_t, ext_h, n_ext, last_h, max_amp, settled, amp_abs, amp_rel):
+    """Append extremum (te, he) of sample i to its ring buffer unless the motion has settled.
+
+    An extremum whose distance from the previous one is below max(amp_abs, amp_rel * largest
+    amplitude so far) marks the sample settled: no further extrema are recorded (they would be
+    integration noise). Returns the updated (last_h, max_amp, settled).
+    """
+    if settled:
+        return last_h, max_amp, settled
+    kk = ext_t.shape[1]
+    if n_ext[i] > 0:
+        amp = abs(he - last_h)
+        if amp < max(amp_abs, amp_rel * max_amp):
+            return last_h, max_amp, True
+        if amp > max_amp:
+            max_amp = amp
+    j = n_ext[i] % kk
+    ext_t[i, j] = te
+    ext_h[i, j] = he
+    n_ext[i] += 1
+    return he, max_amp, settled
+
+
+# ==========================================================================================
+# the fused point-mass kernel
+# ==========================================================================================
+@njit(cache=True, parallel=True)
+def integrate_point_mass(P, n_steps, out_every, n_out_i, model, relief, kind, z, c_rho, c_o3,
+                         t_lev, layers, h_lo, h_hi, h_top, amp_abs, amp_rel,
+                         y_out, t_end, status, ext_t, ext_h, n_ext, series_h, series_v,
+                         series_a, store):
+    """Integrate every sample with classical RK4; one sample per thread.
+
+    Parameters (arrays of the first dimension n = samples)
+    ----------------------------------------------------
+    P : (n, N_PARAMS) per-sample parameters (columns ``P_*``).
+    n_steps, out_every, n_out_i : (n,) int64 -- steps, steps per output interval, number of
+        output times within the sample's duration.
+    model, relief, kind : thrust code, centrifugal relief (spherical Earth) flag, atmosphere
+        kind. z, c_rho, c_o3, t_lev, layers, h_lo, h_hi: the atmosphere table.
+    h_top : escape altitude [m]. amp_abs, amp_rel : extremum amplitude floor.
+    y_out (n, 4) [x, h, V, gamma], t_end (n,), status (n,) int8, ext_t / ext_h (n, K),
+    n_ext (n,) int64 : outputs. series_h / series_v / series_a (n, n_out) : altitude, speed
+    and speed of sound at the output times (written only if ``store``).
+    """
+    n = P.shape[0]
+    for i in prange(n):
+        x = 0.0
+        h = P[i, P_H0]
+        v = P[i, P_V0]
+        gam = P[i, P_GAM0]
+        dt = P[i, P_DT]
+        dur = P[i, P_DUR]
+        nst = n_steps[i]
+        every = out_every[i]
+        st = K_OK
+        t_stop = dur
+        k1x, k1h, k1v, k1g = point_mass_rhs(h, v, gam, model, relief, kind, z, c_rho, c_o3,
+                                            t_lev, layers, h_lo, h_hi, P, i)
+        if store:
+            _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
+                                    P[i, P_RHOF], P[i, P_EF])
+            series_h[i, 0] = h
+            series_v[i, 0] = v
+            series_a[i, 0] = speed_of_sound(temp)
+        j_next = 1
+        last_h = 0.0
+        max_amp = 0.0
+        settled = False
+        n_ext[i] = 0
+        for step in range(nst):
+            t = step * dt
+            hs = dt if step < nst - 1 else dur - t
+            half = 0.5 * hs
+            k2x, k2h, k2v, k2g = point_mass_rhs(h + half * k1h, v + half * k1v, gam + half * k1g,
+                                                model, relief, kind, z, c_rho, c_o3, t_lev,
+                                                layers, h_lo, h_hi, P, i)
+            k3x, k3h, k3v, k3g = point_mass_rhs(h + half * k2h, v + half * k2v, gam + half * k2g,
+                                                model, relief, kind, z, c_rho, c_o3, t_lev,
+                                                layers, h_lo, h_hi, P, i)
+            k4x, k4h, k4v, k4g = point_mass_rhs(h + hs * k3h, v + hs * k3v, gam + hs * k3g,
+                                                model, relief, kind, z, c_rho, c_o3, t_lev,
+                                                layers, h_lo, h_hi, P, i)
+            sixth = hs / 6.0
+            xn = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+            hn = h + sixth * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
+            vn = v + sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            gn = gam + sixth * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
+            # ---- events --------------------------------------------------------------
+            if not (math.isfinite(xn) and math.isfinite(hn) and math.isfinite(vn)
+                    and math.isfinite(gn)) or vn <= 0.0:
+                st = K_DIVERGED
+                t_stop = t
+                break
+            if hn <= 0.0 or hn > h_top:
+                target = 0.0 if hn <= 0.0 else h_top
+                st = K_CRASHED if hn <= 0.0 else K_ESCAPED
+                f = (h - target) / (h - hn)
+                x = x + f * (xn - x)
+                v = v + f * (vn - v)
+                gam = gam + f * (gn - gam)
+                h = target
+                t_stop = t + f * hs
+                break
+            n1x, n1h, n1v, n1g = point_mass_rhs(hn, vn, gn, model, relief, kind, z, c_rho,
+                                                c_o3, t_lev, layers, h_lo, h_hi, P, i)
+            # ---- altitude extrema: sign change of dh/dt ---------------------------------
+            if (k1h > 0.0 and n1h <= 0.0) or (k1h < 0.0 and n1h >= 0.0):
+                s, he = hermite_extremum_nb(h, hn, hs * k1h, hs * n1h)
+                last_h, max_amp, settled = record_extremum(
+                    i, t + s * hs, he, ext_t, ext_h, n_ext, last_h, max_amp, settled,
+                    amp_abs, amp_rel)
+            x, h, v, gam = xn, hn, vn, gn
+            k1x, k1h, k1v, k1g = n1x, n1h, n1v, n1g
+            # ---- decimated output --------------------------------------------------------
+            if store and (step + 1) % every == 0:
+                jj = (step + 1) // every
+                if jj < n_out_i[i]:
+                    _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi,
+                                            h, P[i, P_RHOF], P[i, P_EF])
+                    series_h[i, jj] = h
+                    series_v[i, jj] = v
+                    series_a[i, jj] = speed_of_sound(temp)
+                    j_next = jj + 1
+        if store and j_next < n_out_i[i]:
+            _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
+                                    P[i, P_RHOF], P[i, P_EF])
+            a_last = speed_of_sound(temp)
+            for jj in range(j_next, n_out_i[i]):
+                series_h[i, jj] = h
+                series_v[i, jj] = v
+                series_a[i, jj] = a_last
+        y_out[i, 0] = x
+        y_out[i, 1] = h
+        y_out[i, 2] = v
+        y_out[i, 3] = gam
+        t_end[i] = t_stop
+        status[i] = st
