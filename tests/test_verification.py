@@ -65,7 +65,7 @@ def test_ishigami_broadcasts_like_the_model():
 def test_sobol_g_indices_are_consistent():
     a = [0.0, 1.0, 4.5, 9.0]
     ref = sobol_g_indices(a)
-    # with no interactions above second order missing, S1 + S2 (+ higher) = 1: check d=2 exactly
+    # for d = 2 the decomposition is complete: S1 + S2 + S12 = 1
     r2 = sobol_g_indices([0.0, 1.0])
     assert r2["S1"].sum() + r2["S2"][0, 1] == pytest.approx(1.0)
     assert np.all(ref["ST"] >= ref["S1"])

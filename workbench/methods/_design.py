@@ -9,7 +9,6 @@ sample/analyse mismatch of SALib issues #172 and #397).
 from __future__ import annotations
 
 import json
-import math
 import numbers
 import warnings
 import zlib
@@ -83,6 +82,11 @@ class Design:
         object.__setattr__(self, "values", values)
         object.__setattr__(self, "group", group)
         object.__setattr__(self, "options", dict(self.options))
+
+    def __reduce__(self):
+        # rebuild through __init__ so that the arrays are read-only again after unpickling
+        return (Design, (self.method, self.problem, self.unit, self.values, self.seed, self.n,
+                         self.options, self.group))
 
     @property
     def n_samples(self) -> int:
@@ -324,10 +328,5 @@ def is_constant(y: np.ndarray) -> bool:
     """True when ``y`` has (numerically) zero spread."""
     if y.size == 0:
         return True
-    scale = max(1.0, float(np.max(np.abs(y))))
-    return bool(np.ptp(y) <= 1e-13 * scale)
+    return bool(np.ptp(y) <= 1e-13 * float(np.max(np.abs(y))))
 
-
-def isfinite_float(x: object) -> bool:
-    """True when ``x`` is a finite real number."""
-    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(float(x))

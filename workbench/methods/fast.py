@@ -28,6 +28,11 @@ With the Fourier spectrum :math:`\\Lambda_p = |\\hat f_p|^2` of the curve of par
 The confidence half-widths are SALib's bootstrap over sub-curves; SALib itself warns that
 they are indicative only (SALib issue #649).
 
+Use an even N: for odd N (notably the textbook :math:`N = 2M\\omega_i + 1`) the
+estimates of SALib's implementation pick up spurious first-order variance from
+interactions (measured on Ishigami: :math:`S_3` = 0.029 instead of 0 for every
+:math:`N = 8k + 1`, exactly 0 for even N), so :func:`sample` warns on odd N.
+
 Failed samples cannot be dropped: the estimator is a discrete Fourier transform of the
 complete periodic curve. Use ``on_failure="fill"`` or fix the failed samples.
 
@@ -138,6 +143,14 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     o = resolve_options(METHOD, OPTIONS, options, _validate)
     n = _check_n(n, o["M"])
     seed = check_seed(seed, METHOD)
+    if n % 2:
+        warnings.warn(
+            f"fast: N={n} is odd; with odd N the eFAST spectrum leaks interaction variance into the "
+            "first-order index of interacting parameters (Ishigami x3: S1 = 0.029 instead of 0 for "
+            f"N = 8k + 1, 0 for even N); use an even N such as {n + 1}",
+            UserWarning,
+            stacklevel=2,
+        )
     unit = fast_sampler.sample(problem.salib_problem(), n, M=o["M"], seed=seed)
     return Design(
         method=METHOD,

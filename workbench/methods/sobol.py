@@ -1,7 +1,10 @@
 """Variance-based (Sobol') sensitivity indices with the Saltelli design.
 
 Sampler: :func:`SALib.sample.sobol.sample` (scrambled Sobol' sequence of dimension 2d,
-Saltelli's cross-sampling). Analyser: :func:`SALib.analyze.sobol.analyze`.
+Saltelli's cross-sampling). Analyser: the estimators and bootstrap of
+:func:`SALib.analyze.sobol.analyze`, computed by :func:`saltelli_estimates` (same numbers,
+checked against SALib in the tests; vectorised over parameters and chunked over resamples
+so that large N and many parameters stay fast and within memory).
 
 Design
 ------
@@ -80,7 +83,7 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates"]
 
 METHOD = "sobol"
 
@@ -181,6 +184,118 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
 
 
+def saltelli_estimates(
+    y: np.ndarray,
+    num_vars: int,
+    *,
+    second_order: bool,
+    num_resamples: int,
+    conf_level: float,
+    seed: int,
+) -> dict[str, np.ndarray]:
+    """The estimators and bootstrap of :func:`SALib.analyze.sobol.analyze`, fast and lean.
+
+    Gives the numbers of ``SALib.analyze.sobol.analyze(problem, y, calc_second_order,
+    num_resamples, conf_level, seed=seed)`` to rounding (same standardisation of ``y``, same
+    estimators, same bootstrap resamples ``numpy.random.default_rng(seed).integers(N,
+    size=(N, R))``; the test suite checks the agreement). Every estimator is a mean over
+    base samples of a per-sample term, so a bootstrap replicate is a weighted mean with the
+    resample's counts :math:`w_{bk}`:
+
+    .. math:: \\hat\\theta_b = \\frac{1}{N}\\sum_k w_{bk}\\, t_k, \\qquad
+              \\operatorname{Var}_b = \\overline{y^2}_b - \\bar y_b^2 \\text{ over the A and B rows},
+
+    computed for all terms at once as one matrix product :math:`W T`, in chunks of
+    resamples. SALib instead gathers several ``N x R`` arrays per parameter; this is one to
+    two orders of magnitude faster for many parameters and keeps memory at a few tens of MB.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        Outputs of complete Saltelli groups, in design order.
+    num_vars : int
+        Number of parameters :math:`d`.
+    second_order : bool
+        Whether the design has the :math:`B_A^{(i)}` rows.
+    num_resamples : int
+        Bootstrap resamples :math:`R`.
+    conf_level : float
+        Confidence level of the half-widths.
+    seed : int
+        Bootstrap seed.
+
+    Returns
+    -------
+    dict
+        ``S1, S1_conf, ST, ST_conf`` (d,), and with second order ``S2, S2_conf`` (d, d),
+        upper triangle filled, NaN elsewhere.
+    """
+    from scipy.stats import norm
+
+    d = num_vars
+    step = _rows_per_group(d, second_order)
+    n = y.size // step
+    y = (y - y.mean()) / y.std()
+    blocks = y[: n * step].reshape(n, step)
+    A, B = blocks[:, 0], blocks[:, -1]
+    AB = blocks[:, 1 : d + 1]
+    pairs = [(i, j) for i in range(d) for j in range(i + 1, d)] if second_order else []
+    # per-base-sample terms: [A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]
+    terms = [A, B, A * A, B * B]
+    terms += [B * (AB[:, j] - A) for j in range(d)]
+    terms += [0.5 * (A - AB[:, j]) ** 2 for j in range(d)]
+    if second_order:
+        BA = blocks[:, d + 1 : 2 * d + 1]
+        terms += [BA[:, i] * AB[:, j] - A * B for i, j in pairs]
+    T = np.column_stack(terms)  # (n, k)
+    r = np.random.default_rng(seed).integers(n, size=(n, num_resamples))
+    z = norm.ppf(0.5 + conf_level / 2)
+    tiny = np.finfo(float).eps
+
+    def indices(means: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(S1, ST, S2 pairs) from means of the terms; ``means`` is (..., k)."""
+        mean_ab = 0.5 * (means[..., 0] + means[..., 1])
+        var = 0.5 * (means[..., 2] + means[..., 3]) - mean_ab**2
+        var = var[..., None]
+        ok = var > tiny
+
+        def ratio(num):
+            return np.divide(num, var, out=np.zeros(np.broadcast(num, var).shape), where=ok)
+
+        s1 = ratio(means[..., 4 : 4 + d])
+        st = ratio(means[..., 4 + d : 4 + 2 * d])
+        v2 = ratio(means[..., 4 + 2 * d :])
+        s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)], axis=-1) \
+            if pairs else v2
+        return s1, st, s2
+
+    s1, st, s2 = indices(T.mean(axis=0))
+    boot = np.empty((num_resamples, T.shape[1]))
+    chunk = max(1, (1 << 22) // max(n, 1))
+    rows = np.arange(chunk)[:, None] * n
+    for start in range(0, num_resamples, chunk):
+        stop = min(start + chunk, num_resamples)
+        c = stop - start
+        flat = (rows[:c] + r[:, start:stop].T).ravel()
+        W = np.bincount(flat, minlength=c * n).reshape(c, n).astype(float)
+        boot[start:stop] = W @ T / n
+    s1_b, st_b, s2_b = indices(boot)
+    spread = np.ptp(np.r_[A, B]) != 0.0
+    out = {
+        "S1": s1,
+        "ST": st,
+        "S1_conf": z * s1_b.std(axis=0, ddof=1) if spread else np.zeros(d),
+        "ST_conf": z * st_b.std(axis=0, ddof=1) if spread else np.zeros(d),
+    }
+    if second_order:
+        out["S2"] = np.full((d, d), np.nan)
+        out["S2_conf"] = np.full((d, d), np.nan)
+        for m, (i, j) in enumerate(pairs):
+            out["S2"][i, j] = s2[m]
+            out["S2_conf"][i, j] = z * s2_b[:, m].std(ddof=1)
+    return out
+
+
 def analyse(
     design: Design,
     outputs: Mapping[str, np.ndarray],
@@ -218,8 +333,6 @@ def analyse(
     FailedSamplesError
         Failed samples and ``on_failure="error"``.
     """
-    from SALib.analyze import sobol as salib_sobol
-
     design = check_design(design, METHOD)
     cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
     o = design.options
@@ -240,10 +353,10 @@ def analyse(
         if is_constant(y):
             warnings.warn(f"sobol: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
             continue
-        res = salib_sobol.analyze(
-            design.problem.salib_problem(),
+        res = saltelli_estimates(
             y,
-            calc_second_order=so,
+            d,
+            second_order=so,
             num_resamples=o["num_resamples"],
             conf_level=o["conf_level"],
             seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"),
