@@ -58,7 +58,7 @@ def long_name(obj, default: str = "") -> str:
     return str(name)
 
 
-def label(obj, default: str = "", *, units_default: str = "") -> str:
+def label(obj, default: str = "", *, units_default: str = "", max_len: int | None = None) -> str:
     """Axis label ``"long_name [units]"`` from a DataArray's attributes.
 
     Parameters
@@ -69,12 +69,16 @@ def label(obj, default: str = "", *, units_default: str = "") -> str:
         Name used when there is no ``long_name``.
     units_default : str
         Units used when there is no ``units`` attribute (nothing is shown if empty).
+    max_len : int, optional
+        A ``long_name`` longer than this is replaced by ``default`` (or the name).
 
     Returns
     -------
     str
     """
     text = long_name(obj, default)
+    if max_len is not None and len(text) > max_len:
+        text = default or str(getattr(obj, "name", text))
     u = units(obj, units_default)
     return f"{text} [{u}]" if u else text
 

@@ -69,7 +69,8 @@ def sobol_indices(ds: xr.Dataset, output=None):
         ax.set_xticks(x, params)
         ax.set_xlabel("uncertain input parameter")
         ax.set_ylabel(f"Sobol' index [{_index_units(ds, 'S1')}]")
-        ax.set_title(f"{output_title(ds, out)}: {method(ds) or 'Sobol'} indices")
+        by = f" ({method(ds)})" if method(ds) else ""
+        ax.set_title(f"{output_title(ds, out)}: Sobol' indices{by}")
         ax.set_ylim(min(0.0, ax.get_ylim()[0]), max(1.05, ax.get_ylim()[1]))
         ax.legend(fontsize="small", loc="upper right")
         ax.grid(axis="y", alpha=0.3)
@@ -175,8 +176,8 @@ def morris(ds: xr.Dataset, output=None):
         ax.set_ylim(0, top)
         out_units = units(ds[out]) if out in ds else ""
         per = f"{out_units} per unit input quantile" if out_units else "per unit input quantile"
-        ax.set_xlabel(f"mu* (mean absolute elementary effect) [{per}]")
-        ax.set_ylabel(f"sigma (std of the elementary effects) [{per}]")
+        ax.set_xlabel(f"mu*, mean |elementary effect| [{per}]")
+        ax.set_ylabel(f"sigma of the effects [{per}]")
         ax.set_title(f"{output_title(ds, out)}: Morris screening")
         ax.legend(fontsize="x-small", loc="upper left")
         ax.grid(alpha=0.3)

@@ -1,0 +1,134 @@
+"""Matplotlib figures from archive Datasets.
+
+Every function takes an archive :class:`xarray.Dataset` (plus optional selections) and
+returns a :class:`matplotlib.figure.Figure`; none shows or writes anything (the report does
+the I/O: ``fig.savefig(path)``). Figures are built without :mod:`matplotlib.pyplot`, so
+they need no backend and no closing. Variables are selected by named dimensions and axis
+labels come from the ``long_name`` and ``units`` attributes.
+
+The plots know nothing of the physics: they draw what the archive holds.
+
+=========================  ==============================================================
+function                   applies to
+=========================  ==============================================================
+:func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
+:func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
+:func:`morris`             ``mu_star``/``sigma`` (morris)
+:func:`convergence`        sobol: indices re-estimated on the first N' base samples
+:func:`pce_validation`     pce: leave-one-out prediction against evaluation, Q2
+:func:`distributions`      analysed outputs: histogram and ECDF, exceedance probabilities
+:func:`excess_thrust_band` ``excess_thrust_curve (sample, speed)``: Fig. 4 band
+:func:`altitude_fan`       ``altitude_km (sample, time)``: Fig. 3 percentile fan
+:func:`sobol_time_series`  ``S1_series``, or a sobol archive with time series
+:func:`flight_table`       ``sustainable_mach (atmosphere, altitude_km[, quantile])``
+=========================  ==============================================================
+
+Examples
+--------
+>>> import workbench
+>>> from workbench import plots
+>>> ds = workbench.open_archive("out.nc")                       # doctest: +SKIP
+>>> for name, func in plots.applicable(ds):                     # doctest: +SKIP
+...     func(ds).savefig(f"{name}.png")
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import xarray as xr
+
+from ._base import method
+from .distributions import (altitude_fan, distributions, excess_thrust_band, flight_table,
+                            flight_table_data, percentile_band, table_variables)
+from .indices import (convergence, convergence_indices, morris, pce_validation,
+                      second_order, sobol_design, sobol_indices, sobol_time_series,
+                      time_resolved_indices, time_series_names)
+
+__all__ = [
+    "applicable",
+    "sobol_indices",
+    "second_order",
+    "morris",
+    "convergence",
+    "convergence_indices",
+    "pce_validation",
+    "distributions",
+    "excess_thrust_band",
+    "altitude_fan",
+    "sobol_time_series",
+    "time_resolved_indices",
+    "flight_table",
+    "flight_table_data",
+    "percentile_band",
+    "sobol_design",
+]
+
+
+def _dims(ds: xr.Dataset, name: str) -> tuple | None:
+    return tuple(ds[name].dims) if name in ds.data_vars else None
+
+
+def _has_sample_output(ds: xr.Dataset) -> bool:
+    if "output" not in ds.coords:
+        return False
+    return any(_dims(ds, str(o)) == ("sample",) for o in ds["output"].values)
+
+
+def _is_flight_table(ds: xr.Dataset) -> bool:
+    names = table_variables(ds)
+    if not names or (method(ds) not in ("sweep", "") and "sample" in ds.dims):
+        return False
+    try:
+        flight_table_data(ds, names[0])
+    except (ValueError, KeyError):
+        return False
+    return True
+
+
+def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
+    """The figures that apply to an archive, by its method and its variables.
+
+    Every rule checks the exact dimensions the function draws, so sweep archives (whose
+    analysis variables carry the sweep dimensions first) only get the flight table.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An archive (or a flight table).
+
+    Returns
+    -------
+    list of (str, callable)
+        ``(name, function)`` in report order; ``function(ds)`` returns the Figure and
+        ``name`` is a file-name-safe identifier (the report writes ``<name>.png``).
+    """
+    m = method(ds)
+    per_parameter = ("output", "parameter")
+    out: list[tuple[str, Callable]] = []
+    if _dims(ds, "S1") == per_parameter and _dims(ds, "ST") == per_parameter:
+        out.append(("sobol_indices", sobol_indices))
+    if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
+        out.append(("second_order", second_order))
+    if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:
+        out.append(("morris", morris))
+    if (m == "sobol" and _dims(ds, "S1") == per_parameter
+            and _dims(ds, "inputs") == ("sample", "parameter")
+            and int(ds.attrs.get("design_N", ds.attrs.get("samples", 0))) >= 8
+            and _has_sample_output(ds)):
+        out.append(("convergence", convergence))
+    if _dims(ds, "pce_loo_prediction") == ("output", "design_sample"):
+        out.append(("pce_validation", pce_validation))
+    if m != "morris" and _has_sample_output(ds):
+        out.append(("distributions", distributions))
+    if set(_dims(ds, "excess_thrust_curve") or ()) == {"sample", "speed"}:
+        out.append(("excess_thrust_band", excess_thrust_band))
+    if set(_dims(ds, "altitude_km") or ()) == {"sample", "time"}:
+        out.append(("altitude_fan", altitude_fan))
+    if (_dims(ds, "S1_series") is not None
+            or (m == "sobol" and _dims(ds, "inputs") == ("sample", "parameter")
+                and time_series_names(ds))):
+        out.append(("sobol_time_series", sobol_time_series))
+    if _is_flight_table(ds):
+        out.append(("flight_table", flight_table))
+    return out

@@ -1,0 +1,458 @@
+"""``haor report``: every figure that applies to an archive as PNG, and one HTML page.
+
+The page is self-contained (figures embedded as base64 PNG, plain CSS, no scripts, no
+external resources): the study's question and settings, the sample status counts, the
+figures, the index tables with their intervals, the plain-text summary of ``haor show``,
+the study file verbatim and the provenance attributes. Every text is HTML-escaped.
+
+This module is the I/O edge of :mod:`workbench.plots`: the figure functions only return
+Figures; here they are saved.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+import warnings
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+__all__ = ["write_report", "render_html", "index_tables", "status_counts"]
+
+#: File name of the page inside the output folder.
+PAGE = "report.html"
+DPI = 100
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 2em auto;
+       max-width: 1100px; padding: 0 1em; color: #1b1b1b; line-height: 1.45; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { border-bottom: 1px solid #ccc; padding-bottom: 0.2em; margin-top: 2em; }
+h3 { margin-bottom: 0.3em; }
+p.meta { color: #555; margin-top: 0; }
+table { border-collapse: collapse; margin: 0.5em 0 1.2em 0; font-size: 0.92em; }
+th, td { border: 1px solid #d0d0d0; padding: 0.25em 0.6em; text-align: left;
+         vertical-align: top; }
+th { background: #f2f4f7; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+pre { background: #f7f7f7; border: 1px solid #e1e1e1; padding: 0.8em; overflow-x: auto;
+      font-size: 0.85em; }
+figure { margin: 1em 0 2em 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #e5e5e5; }
+figcaption { color: #444; font-size: 0.9em; }
+nav ul { columns: 2; }
+.warn { color: #8a1c1c; }
+div.scroll { overflow-x: auto; }
+"""
+
+_CAPTIONS = {
+    "sobol_indices": "First- (S1) and total-order (ST) indices per input; whiskers: the "
+                     "half-width of the confidence interval where the method gives one.",
+    "second_order": "Second-order indices S2 of every input pair.",
+    "morris": "Morris screening: sigma against mu* per input, with the interval of mu*.",
+    "convergence": "S1 and ST re-estimated on the first N' base samples of this archive's "
+                   "Saltelli design (bands: confidence intervals).",
+    "pce_validation": "Leave-one-out PCE prediction against the evaluated output at every "
+                      "design point; Q2 in the title.",
+    "distributions": "Histogram and empirical CDF of every analysed output, with the declared "
+                     "thresholds and their exceedance probabilities (Wilson intervals).",
+    "excess_thrust_band": "Excess thrust T - D against speed: median and 5-95 % band over the "
+                          "samples (the paper's Fig. 4).",
+    "altitude_fan": "Altitude against time: median and 5-25-75-95 % bands over the samples "
+                    "(the paper's Fig. 3).",
+    "sobol_time_series": "Sobol' indices of the time series at each stored time.",
+    "flight_table": "Flight table: the tabulated value in every cell.",
+}
+
+
+def _e(x) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def _num(x, digits: int = 4) -> str:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return _e(x)
+    if np.isnan(v):
+        return "nan"
+    if np.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if v == 0:
+        return "0"
+    if 1e-3 <= abs(v) < 1e5:
+        return f"{v:.{digits}g}"
+    return f"{v:.{digits - 1}e}"
+
+
+def _table(headers, rows, numeric=()) -> str:
+    """An HTML table; cells are escaped, columns in ``numeric`` right-aligned."""
+    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
+    body = []
+    for r in rows:
+        cells = "".join(f'<td class="num">{_e(c)}</td>' if i in numeric else f"<td>{_e(c)}</td>"
+                        for i, c in enumerate(r))
+        body.append(f"<tr>{cells}</tr>")
+    return (f'<div class="scroll"><table><thead><tr>{head}</tr></thead>'
+            f"<tbody>{''.join(body)}</tbody></table></div>")
+
+
+# ---- samples -------------------------------------------------------------------------
+
+def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
+    """``(code, meaning, count)`` of the sample statuses, from the CF flag attributes.
+
+    Falls back to :data:`workbench.registry.STATUS` when the archive's ``status`` has no
+    ``flag_values``/``flag_meanings``.
+    """
+    if "status" not in ds:
+        return []
+    attrs = ds["status"].attrs
+    values = attrs.get("flag_values")
+    meanings = attrs.get("flag_meanings")
+    if values is not None and meanings:
+        names = dict(zip((int(v) for v in np.atleast_1d(values)), str(meanings).split()))
+    else:
+        from workbench import registry
+
+        names = {v: k.replace("-", "_") for k, v in registry.STATUS.items()}
+    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
+    return [(code, names.get(code, f"code {code}"), n) for code, n in sorted(counts.items())]
+
+
+# ---- index tables --------------------------------------------------------------------
+
+def _interval(v, c) -> str:
+    v, c = float(v), float(c)
+    if not (np.isfinite(v) and np.isfinite(c)):
+        return ""
+    return f"[{_num(v - c)}, {_num(v + c)}]"
+
+
+def _level(ds) -> float:
+    from workbench.plots._base import conf_level
+
+    return conf_level(ds)
+
+
+def _outputs(ds) -> list[str]:
+    return [str(o) for o in ds["output"].values] if "output" in ds.coords else []
+
+
+def _label(ds, out) -> str:
+    return str(ds[out].attrs.get("label", out)) if out in ds else out
+
+
+_PP = ("output", "parameter")
+
+
+def _dims(ds: xr.Dataset, name: str):
+    return tuple(ds[name].dims) if name in ds.data_vars else None
+
+
+def _flight_tables(ds: xr.Dataset) -> str:
+    """HTML flight tables (sweep archives): value, or quantile 0.5 with the outer ones."""
+    from workbench.plots import flight_table_data, table_variables
+
+    parts = []
+    for name in table_variables(ds):
+        try:
+            da = flight_table_data(ds, name)
+        except (ValueError, KeyError):
+            continue
+        rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
+        has_q = "quantile" in da.dims
+        if has_q:
+            qs = da["quantile"].values.astype(float)
+            mid = float(qs[np.argmin(np.abs(qs - 0.5))])
+            what = (f"quantile {mid:g} [quantiles {qs.min():g}, {qs.max():g}] over the "
+                    "samples of each cell")
+        else:
+            what = "value of each cell"
+        rows = []
+        for r in da[rows_dim].values:
+            row = [str(r)]
+            for c in da[cols_dim].values:
+                cell = da.sel({rows_dim: r, cols_dim: c})
+                if has_q:
+                    lo, hi = cell.sel(quantile=qs.min()), cell.sel(quantile=qs.max())
+                    row.append(f"{_num(cell.sel(quantile=mid), 3)} [{_num(lo, 3)}, "
+                               f"{_num(hi, 3)}]")
+                else:
+                    row.append(_num(cell, 4))
+            rows.append(row)
+        unit = da.attrs.get("units", "")
+        parts.append(f"<h3>{_e(_label(ds, name))}</h3>")
+        parts.append(f"<p>{_e(what)}{_e(f'; units {unit}' if unit else '')}; rows "
+                     f"{_e(rows_dim)}, columns {_e(cols_dim)}</p>")
+        headers = [f"{rows_dim} \\ {cols_dim}"] + [str(c) for c in da[cols_dim].values]
+        parts.append(_table(headers, rows, numeric=range(1, len(headers))))
+    return "\n".join(parts)
+
+
+def index_tables(ds: xr.Dataset) -> str:
+    """HTML tables of the method's results per analysed output, with their intervals.
+
+    Sweep archives get their flight tables instead (one per analysed output).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An archive.
+
+    Returns
+    -------
+    str
+        HTML (empty when the archive has no analysed outputs).
+    """
+    if str(ds.attrs.get("method", "")) == "sweep" or (
+            "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
+        return _flight_tables(ds)
+    parts = []
+    level = _level(ds)
+    params = [str(p) for p in ds["parameter"].values] if "parameter" in ds.coords else []
+    for out in _outputs(ds):
+        parts.append(f"<h3>{_e(_label(ds, out))}</h3>")
+        if _dims(ds, out) == ("sample",):
+            v = np.asarray(ds[out].values, dtype=float)
+            fv = v[np.isfinite(v)]
+            u = ds[out].attrs.get("units", "")
+            if fv.size:
+                parts.append(_table(
+                    ("samples", "finite", "mean", "std", "min", "max", "units"),
+                    [(v.size, fv.size, _num(fv.mean()), _num(fv.std(ddof=1) if fv.size > 1
+                                                             else np.nan),
+                      _num(fv.min()), _num(fv.max()), u)], numeric=range(6)))
+        if _dims(ds, "n_effective") == ("output",):
+            eff = int(ds["n_effective"].sel(output=out))
+            failed = int(ds["n_failed"].sel(output=out)) if "n_failed" in ds else 0
+            parts.append(f"<p>used by the analysis: {eff} (samples, groups or trajectories, "
+                         f"as the method counts them); failed samples: {failed}</p>")
+        if _dims(ds, "S1") == _PP and _dims(ds, "ST") == _PP:
+            rows = []
+            for p in params:
+                sel = {"output": out, "parameter": p}
+                row = [p]
+                for name in ("S1", "ST"):
+                    val = ds[name].sel(sel)
+                    row.append(_num(val))
+                    conf = f"{name}_conf"
+                    row.append(_num(ds[conf].sel(sel)) if conf in ds else "")
+                    row.append(_interval(val, ds[conf].sel(sel)) if conf in ds else "")
+                rows.append(row)
+            parts.append(f"<p>Sobol' indices ({_e(ds.attrs.get('method', ''))}); ± is the "
+                         f"half-width of the {level:g} interval</p>")
+            parts.append(_table(("parameter", "S1", "± S1", f"S1 {level:g} interval", "ST",
+                                 "± ST", f"ST {level:g} interval"), rows,
+                                numeric=range(1, 7)))
+        if _dims(ds, "S2") == (*_PP, "parameter_j") and len(params) > 1:
+            rows = []
+            for i, p in enumerate(params):
+                for q in params[i + 1:]:
+                    sel = {"output": out, "parameter": p, "parameter_j": q}
+                    val = ds["S2"].sel(sel)
+                    has = "S2_conf" in ds
+                    rows.append((f"{p} x {q}", _num(val),
+                                 _num(ds["S2_conf"].sel(sel)) if has else "",
+                                 _interval(val, ds["S2_conf"].sel(sel)) if has else ""))
+            parts.append(_table(("pair", "S2", "± S2", f"{level:g} interval"), rows,
+                                numeric=(1, 2, 3)))
+        if _dims(ds, "pce_q2") == ("output",):
+            parts.append(_table(
+                ("PCE order", "terms", "LOO Q2", "mean", "variance"),
+                [(int(ds["pce_order"].sel(output=out)) if "pce_order" in ds else "",
+                  int(ds["pce_n_terms"].sel(output=out)) if "pce_n_terms" in ds else "",
+                  _num(ds["pce_q2"].sel(output=out), 6),
+                  _num(ds["pce_mean"].sel(output=out)) if "pce_mean" in ds else "",
+                  _num(ds["pce_variance"].sel(output=out)) if "pce_variance" in ds else "")],
+                numeric=range(5)))
+        if _dims(ds, "mu_star") == _PP and _dims(ds, "sigma") == _PP:
+            rows = []
+            for p in params:
+                sel = {"output": out, "parameter": p}
+                ms = ds["mu_star"].sel(sel)
+                has = "mu_star_conf" in ds
+                rows.append((p, _num(ds["mu"].sel(sel)) if "mu" in ds else "", _num(ms),
+                             _num(ds["mu_star_conf"].sel(sel)) if has else "",
+                             _interval(ms, ds["mu_star_conf"].sel(sel)) if has else "",
+                             _num(ds["sigma"].sel(sel))))
+            parts.append("<p>Morris elementary effects, per unit quantile of each input</p>")
+            parts.append(_table(("parameter", "mu", "mu*", "± mu*", f"mu* {level:g} interval",
+                                 "sigma"), rows, numeric=range(1, 6)))
+        if _dims(ds, "mean") == ("output",) and _dims(ds, "quantile_value") == ("output",
+                                                                                "quantile"):
+            rows = [("mean", _num(ds["mean"].sel(output=out)),
+                     _interval(ds["mean"].sel(output=out), ds["mean_conf"].sel(output=out))
+                     if "mean_conf" in ds else "")]
+            if "std" in ds:
+                rows.append(("standard deviation", _num(ds["std"].sel(output=out)), ""))
+            for q in ds["quantile"].values:
+                sel = {"output": out, "quantile": q}
+                lo = ds["quantile_low"].sel(sel) if "quantile_low" in ds else np.nan
+                hi = ds["quantile_high"].sel(sel) if "quantile_high" in ds else np.nan
+                rows.append((f"quantile {float(q):g}", _num(ds["quantile_value"].sel(sel)),
+                             f"[{_num(lo)}, {_num(hi)}]"))
+            parts.append(_table(("statistic", "value", f"{level:g} interval"), rows,
+                                numeric=(1, 2)))
+            if _dims(ds, "exceedance_probability") == ("output", "threshold"):
+                rows = []
+                for t in ds["threshold"].values:
+                    sel = {"output": out, "threshold": t}
+                    tv = float(ds["threshold_value"].sel(sel))
+                    if not np.isfinite(tv):
+                        continue
+                    rows.append((f"P({_label(ds, out)} > {tv:g})",
+                                 _num(ds["exceedance_probability"].sel(sel)),
+                                 f"[{_num(ds['exceedance_low'].sel(sel))}, "
+                                 f"{_num(ds['exceedance_high'].sel(sel))}]"))
+                if rows:
+                    parts.append(_table(("event", "probability",
+                                         f"{level:g} Wilson interval"), rows, numeric=(1, 2)))
+    return "\n".join(parts)
+
+
+# ---- the page ------------------------------------------------------------------------
+
+def _provenance_rows(ds: xr.Dataset):
+    for key, value in ds.attrs.items():
+        if key == "study_text":
+            continue
+        if isinstance(value, np.ndarray):
+            value = ", ".join(str(v) for v in value.tolist())
+        yield key, value
+
+
+def render_html(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) -> str:
+    """The report page.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The archive.
+    figures : list of (name, png bytes or None, note)
+        Figures in order; ``None`` for a figure that failed (``note`` says why).
+
+    Returns
+    -------
+    str
+        A complete, self-contained HTML document.
+    """
+    a = ds.attrs
+    title = a.get("title") or f"HAOR workbench report: {a.get('study_name', 'archive')}"
+    desc = a.get("study_description", "")
+    meta = [f"method {a['method']}" if "method" in a else "",
+            f"model {a['model']}" if "model" in a else "",
+            f"N = {a['samples']}" if "samples" in a else "",
+            f"{a['n_evaluations']} evaluations" if "n_evaluations" in a else "",
+            f"seed {a['seed']}" if "seed" in a else "",
+            f"created {a['created']}" if "created" in a else ""]
+    meta_line = ", ".join(m for m in meta if m)
+    sections = [("samples", "Samples"), ("figures", "Figures"), ("indices", "Index tables"),
+                ("summary", "Text summary"), ("study", "Study file"),
+                ("provenance", "Provenance")]
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           '<meta name="viewport" content="width=device-width, initial-scale=1">',
+           f"<title>{_e(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
+           f"<h1>{_e(title)}</h1>"]
+    if desc:
+        out.append(f"<p><strong>{_e(desc)}</strong></p>")
+    if meta_line:
+        out.append(f'<p class="meta">{_e(meta_line)}</p>')
+    out.append("<nav><ul>" + "".join(f'<li><a href="#{k}">{_e(v)}</a></li>'
+                                      for k, v in sections) + "</ul></nav>")
+
+    out.append('<h2 id="samples">Samples</h2>')
+    counts = status_counts(ds)
+    if counts:
+        out.append(_table(("status code", "status", "samples"), counts, numeric=(0, 2)))
+    else:
+        out.append("<p>no per-sample status in this archive</p>")
+
+    out.append('<h2 id="figures">Figures</h2>')
+    if not figures:
+        out.append("<p>no figure applies to this archive</p>")
+    for name, png, note in figures:
+        out.append(f'<figure id="fig-{_e(name)}">')
+        if png is not None:
+            data = base64.b64encode(png).decode("ascii")
+            out.append(f'<img alt="{_e(name)}" src="data:image/png;base64,{data}">')
+            out.append(f"<figcaption><strong>{_e(name)}</strong>: "
+                       f"{_e(_CAPTIONS.get(name, ''))}</figcaption>")
+        else:
+            out.append(f'<figcaption class="warn"><strong>{_e(name)}</strong>: not drawn '
+                       f"({_e(note)})</figcaption>")
+        out.append("</figure>")
+
+    out.append('<h2 id="indices">Index tables</h2>')
+    tables = index_tables(ds)
+    out.append(tables or "<p>no analysed outputs in this archive</p>")
+
+    out.append('<h2 id="summary">Text summary</h2>')
+    try:
+        from workbench.summary import summarize
+
+        out.append(f"<pre>{_e(summarize(ds))}</pre>")
+    except Exception as exc:  # noqa: BLE001 - the summary is a convenience here
+        out.append(f'<p class="warn">no text summary: {_e(exc)}</p>')
+
+    out.append('<h2 id="study">Study file</h2>')
+    path = a.get("study_path")
+    if path:
+        out.append(f'<p class="meta">{_e(path)}</p>')
+    text = a.get("study_text")
+    out.append(f"<pre>{_e(text)}</pre>" if text else "<p>the archive holds no study text</p>")
+
+    out.append('<h2 id="provenance">Provenance</h2>')
+    out.append(_table(("attribute", "value"), list(_provenance_rows(ds))))
+    out.append("</body>")
+    out.append("</html>")
+    return "\n".join(out) + "\n"
+
+
+def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
+    """Write every applicable figure as PNG and the self-contained HTML report.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An archive (``workbench.open_archive``).
+    out_dir : path-like
+        Output folder (created if missing). It receives ``<name>.png`` for every figure of
+        :func:`workbench.plots.applicable` and ``report.html``.
+
+    Returns
+    -------
+    pathlib.Path
+        The HTML page.
+
+    Notes
+    -----
+    A figure that fails is left out with a warning and a note on the page, so that one
+    unexpected archive layout does not cost the whole report.
+    """
+    from workbench import plots
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures: list[tuple[str, bytes | None, str]] = []
+    for name, func in plots.applicable(ds):
+        path = out_dir / f"{name}.png"
+        try:
+            fig = func(ds)
+            fig.savefig(path, dpi=DPI, format="png")
+        except Exception as exc:  # noqa: BLE001 - reported on the page and as a warning
+            warnings.warn(f"haor report: figure {name!r} failed: {exc}", RuntimeWarning,
+                          stacklevel=2)
+            path.unlink(missing_ok=True)
+            figures.append((name, None, f"{type(exc).__name__}: {exc}"))
+            continue
+        figures.append((name, path.read_bytes(), ""))
+    page = out_dir / PAGE
+    tmp = page.with_name(page.name + ".tmp")
+    tmp.write_text(render_html(ds, figures), encoding="utf-8")
+    os.replace(tmp, page)
+    return page
