@@ -13,7 +13,7 @@ import xarray as xr
 
 from workbench import registry
 
-__all__ = ["summarize"]
+__all__ = ["summarize", "summarize_sweep"]
 
 
 def _table(rows, headers) -> str:
@@ -58,6 +58,8 @@ def summarize(ds: xr.Dataset) -> str:
     -------
     str
     """
+    if ds.attrs.get("method") == "sweep":
+        return summarize_sweep(ds)
     a = ds.attrs
     lines = [f"study {a.get('study_name', '?')}: {a.get('study_description', '')}".rstrip(": "),
              f"  method {a.get('method')}, N = {a.get('samples')}, seed {a.get('seed')}, "
@@ -136,3 +138,124 @@ def summarize(ds: xr.Dataset) -> str:
 
 def _indent(text: str, n: int = 4) -> str:
     return "\n".join(" " * n + line for line in text.splitlines())
+
+
+# ---- sweeps (flight tables) -------------------------------------------------------------
+
+def _sweep_value(ds: xr.Dataset, out: str):
+    """The per-cell number a sweep table shows: the value itself (a sweep without
+    parameters) or the median (else the mean) of the method inside each cell."""
+    if "quantile_value" in ds and 0.5 in [float(q) for q in ds["quantile"].values]:
+        return ds["quantile_value"].sel(output=out, quantile=0.5), "median"
+    if "mean" in ds and "output" in ds["mean"].dims:
+        return ds["mean"].sel(output=out), "mean"
+    if "pce_mean" in ds:
+        return ds["pce_mean"].sel(output=out), "PCE mean"
+    if out in ds and "sample" not in ds[out].dims:
+        return ds[out], "value"
+    return ds[out].mean("sample"), "sample mean"
+
+
+def _label(value) -> str:
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):g}"
+    return str(value)
+
+
+def summarize_sweep(ds: xr.Dataset) -> str:
+    """Text summary of a sweep archive (``method = "sweep"``): one table per analysed output.
+
+    The first two sweep dimensions give the rows (the longer one) and the columns (one table
+    per combination of any further ones); each cell shows the value (sweep without parameters)
+    or the median of the method inside the cell, with the 5-95 % quantiles when stored.
+    The best cell is named below each table.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A sweep archive.
+
+    Returns
+    -------
+    str
+    """
+    a = ds.attrs
+    dims = [d for d in str(a.get("sweep_dims", "")).split(",") if d]
+    sweep_method = a.get("sweep_method", "none")
+    inside = (f"{sweep_method} with N = {a.get('samples')} per cell (same samples in every "
+              f"cell), seed {a.get('seed')}" if sweep_method != "none"
+              else "each cell evaluated once")
+    lines = [f"study {a.get('study_name', '?')}: {a.get('study_description', '')}".rstrip(": "),
+             f"  sweep over {' x '.join(f'{d} ({ds.sizes[d]})' for d in dims)} = "
+             f"{a.get('n_cells')} cells; {inside}; {a.get('n_evaluations')} evaluations"
+             + (f" in {a['wall_time_s']:.2f} s" if "wall_time_s" in a else ""),
+             f"  samples: {_status_line(ds)}"]
+    if "n_failed" in ds:
+        failed = int(ds["n_failed"].sum())
+        if failed:
+            worst = ds["n_failed"].max()
+            lines.append(f"  failed samples used by no analysis: {failed} in total, at most "
+                         f"{int(worst)} in one cell")
+    outputs = list(ds["output"].values) if "output" in ds.coords else []
+    for out in outputs:
+        label = ds[out].attrs.get("label", out) if out in ds else out
+        value, what = _sweep_value(ds, out)
+        band = None
+        if "quantile_value" in ds:
+            qs = [float(q) for q in ds["quantile"].values]
+            if min(qs) < 0.5 < max(qs):
+                band = (ds["quantile_value"].sel(output=out, quantile=min(qs)),
+                        ds["quantile_value"].sel(output=out, quantile=max(qs)), min(qs), max(qs))
+        lines.append("")
+        head = f"{label} ({what} per cell"
+        if band is not None:
+            head += f"; [{band[2]:g}, {band[3]:g}] quantiles in brackets"
+        lines.append(head + "):")
+        rows_dim = dims[0]
+        cols_dim = dims[1] if len(dims) > 1 else None
+        if cols_dim is not None and ds.sizes[cols_dim] > ds.sizes[rows_dim]:
+            rows_dim, cols_dim = cols_dim, rows_dim  # the longer one down the page
+        rest = dims[2:]
+        pages = [dict(zip(rest, combo)) for combo in
+                 np.ndindex(*(ds.sizes[d] for d in rest))] if rest else [{}]
+        for page in pages:
+            sel = {d: i for d, i in page.items()}
+            v = value.isel(sel)
+            b = None if band is None else (band[0].isel(sel), band[1].isel(sel))
+            if page:
+                lines.append("  " + ", ".join(f"{d} = {_label(ds[d].values[i])}"
+                                              for d, i in page.items()) + ":")
+            cols = range(ds.sizes[cols_dim]) if cols_dim else [None]
+            headers = [rows_dim if cols_dim is None else f"{rows_dim} \\ {cols_dim}"] + [
+                what if c is None else _label(ds[cols_dim].values[c]) for c in cols]
+            rows = []
+            for r in range(ds.sizes[rows_dim]):
+                row = [_label(ds[rows_dim].values[r])]
+                for c in cols:
+                    idx = {rows_dim: r} if c is None else {rows_dim: r, cols_dim: c}
+                    text = _f(v.isel(idx), 3)
+                    if b is not None:
+                        text += f" [{_f(b[0].isel(idx), 3)}, {_f(b[1].isel(idx), 3)}]"
+                    row.append(text)
+                rows.append(row)
+            lines.append(_indent(_table(rows, headers)))
+        finite = value.where(np.isfinite(value))
+        if bool(finite.notnull().any()):
+            best = finite.argmax(dim=dims)
+            where = ", ".join(f"{d} = {_label(ds[d].values[int(best[d])])}" for d in dims)
+            lines.append(f"  largest {what}: {_f(finite.isel(best), 4)} at {where}")
+        for index in ("S1", "ST", "mu_star"):
+            if index in ds and "parameter" in ds[index].dims:
+                for par in ds["parameter"].values:
+                    x = ds[index].sel(output=out, parameter=par)
+                    lines.append(f"  {index}({par}): {_f(x.min())} to {_f(x.max())} over "
+                                 "the cells")
+        if "exceedance_probability" in ds:
+            for t in ds["threshold"].values:
+                tv = ds["threshold_value"].sel(output=out, threshold=t)
+                if not bool(np.isfinite(tv).all()):
+                    continue
+                p = ds["exceedance_probability"].sel(output=out, threshold=t)
+                lines.append(f"  P({label} > {float(tv.max()):g}): {_f(p.min(), 4)} to "
+                             f"{_f(p.max(), 4)} over the cells")
+    return "\n".join(lines)

@@ -1,0 +1,407 @@
+"""Flight tables: ``method = "sweep"`` runs a study on every cell of a grid of settings.
+
+The paper (section 2) asks for the propulsion unit's performance "as a function of position
+on the globe", i.e. a *flight table*. A sweep study lists inputs and their values in
+``[sweep]`` (the six AFGL atmospheres stand for latitude and season, an ``altitude_km``
+grid, any other input); every combination is a *cell*. The archive has one dimension per
+``[sweep]`` key, in file order, whose coordinate holds the listed values (strings for
+settings such as ``atmosphere``).
+
+Without ``[parameters]``
+    every cell is evaluated once: ``<output>(<sweep dims>)`` and ``status(<sweep dims>)``.
+
+With ``[parameters]``
+    the method ``sweep_method`` (default ``"montecarlo"``) runs inside every cell with
+    ``samples`` per cell. **Every cell uses the same design** (same seed, same points: common
+    random numbers), so cells differ only by the swept inputs and differences between cells
+    are not blurred by sampling noise. The archive keeps the shared design as
+    ``inputs(sample, parameter)``, every evaluation as ``<output>(<sweep dims>, sample)`` and
+    ``status(<sweep dims>, sample)``, and the method's analysis with the sweep dimensions
+    prepended: e.g. ``quantile_value(<sweep dims>, output, quantile)``, ``mean``, ``std``,
+    ``exceedance_probability`` (Monte Carlo), ``S1(<sweep dims>, output, parameter)``
+    (Sobol', eFAST, PCE), and ``n_effective`` / ``n_failed(<sweep dims>, output)``; only
+    ``threshold_value(output, threshold)``, the declared thresholds, has no sweep dims.
+
+Evaluation is vectorised: cells that share the same settings (strings and booleans, e.g.
+one atmosphere) form one *group*, and the group's numeric sweep values (e.g. the altitude
+grid) are passed as arrays, with the design's rows repeated for every cell. Each group is
+evaluated in checkpointed chunks by the same machinery as :func:`workbench.runner.run_study`
+(``OUT.nc.partial/group_NNNN.partial/``): an interrupted sweep resumes, ``fresh=True``
+discards the checkpoints, and results are identical bit for bit whatever the chunk size.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from workbench import registry
+from workbench.archive import provenance, write_archive
+from workbench.methods import FailedSamplesError, Problem, get_method
+from workbench.runner import (
+    _ANALYSIS_ONLY,
+    DEFAULT_CHUNK_SIZE,
+    _Checkpoint,
+    _coord_attrs,
+    _execute,
+    _model_outputs,
+    _output_meta,
+    _units,
+    variable_name,
+)
+from workbench.study import Study, load_study
+
+__all__ = ["run_sweep", "sweep_cells"]
+
+
+def _is_setting(model: str, name: str) -> bool:
+    """Settings (strings, booleans) split the sweep into groups; numbers become arrays."""
+    spec = registry.INPUTS.get(name) if model == "haor" else None
+    return spec is not None and spec.is_setting
+
+
+def sweep_cells(study: Study) -> list[dict]:
+    """Return the cells of a sweep study in archive (C) order: one ``{input: value}`` each.
+
+    Parameters
+    ----------
+    study : Study
+        A study with ``method = "sweep"``.
+
+    Returns
+    -------
+    list of dict
+    """
+    keys = list(study.sweep)
+    return [dict(zip(keys, combo)) for combo in itertools.product(*study.sweep.values())]
+
+
+def _coordinate(name: str, values: list, model: str) -> tuple:
+    spec = registry.INPUTS.get(name) if model == "haor" else None
+    if all(isinstance(v, (bool, np.bool_)) for v in values):
+        data = np.array(values, dtype=bool)
+    elif all(isinstance(v, str) for v in values):
+        data = np.array(values, dtype=object)
+    else:
+        data = np.array(values, dtype=float)
+    attrs = {"long_name": f"swept input {name}"}
+    if spec is not None:
+        attrs = {"long_name": spec.description, "units": spec.units or "1"} \
+            if not spec.is_setting else {"long_name": spec.description}
+    return (name, data, attrs)
+
+
+def _cell_text(dims, values) -> str:
+    return ", ".join(f"{d}={v!r}" for d, v in zip(dims, values))
+
+
+def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
+              quiet: bool = True) -> xr.Dataset:
+    """Run a sweep study (a flight table); return (and optionally write) its archive.
+
+    Parameters
+    ----------
+    study : Study or path
+        A validated study with ``method = "sweep"``, or the path of its file.
+    output : path, optional
+        Where to write the NetCDF archive (atomically). Without it nothing is written except
+        checkpoints in a temporary folder that is removed at the end.
+    fresh : bool
+        Discard checkpointed chunks of an earlier, interrupted run of the same output.
+    quiet : bool
+        No progress bar and no log lines.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions: one per ``[sweep]`` key in file order (coordinate = the listed values),
+        then ``sample`` / ``output`` / ... as in a run archive; layout in the module notes and
+        ``docs/archive.md``.
+
+    Raises
+    ------
+    ValueError
+        The study is not a sweep.
+    workbench.methods.FailedSamplesError
+        Samples of a cell failed and ``on_failure = "error"`` (the message names the cell).
+    workbench.runner.RunInterrupted
+        Ctrl-C; finished chunks are kept for a resume.
+    """
+    if not isinstance(study, Study):
+        study = load_study(study)
+    if study.method != "sweep":
+        raise ValueError(f"run_sweep needs a study with method = \"sweep\", got {study.method!r};"
+                         " use workbench.run_study")
+
+    def log(msg):
+        if not quiet:
+            print(msg, file=sys.stderr)
+
+    t0 = time.perf_counter()
+    dims = list(study.sweep)
+    sizes = tuple(len(v) for v in study.sweep.values())
+    setting_dims = [d for d in dims if _is_setting(study.model, d)]
+    number_dims = [d for d in dims if d not in setting_dims]
+    n_cells = math.prod(sizes)
+
+    design = method = problem = None
+    if study.parameters:
+        method = get_method(study.sweep_method)
+        problem = Problem(tuple(study.parameters))
+        sample_options = {k: v for k, v in study.options.items() if k not in _ANALYSIS_ONLY}
+        design = method.sample(problem, study.samples, study.seed, **sample_options)
+    per_cell = design.n_samples if design is not None else 1
+
+    groups = list(itertools.product(*(range(len(study.sweep[d])) for d in setting_dims)))
+    numeric = list(itertools.product(*(range(len(study.sweep[d])) for d in number_dims)))
+    log(f"sweep over {' x '.join(f'{d} ({len(study.sweep[d])})' for d in dims)}: "
+        f"{n_cells} cells in {len(groups)} group(s) of settings, {per_cell} evaluation(s) "
+        f"per cell" + (f" ({study.sweep_method}, common random numbers)" if design else ""))
+
+    tmpdir = None
+    if output is None:
+        tmpdir = tempfile.mkdtemp(prefix="haor-sweep-")
+        target = Path(tmpdir) / "sweep.nc"
+    else:
+        target = Path(output)
+    outputs = _model_outputs(study)
+    chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
+    root = _Checkpoint(target, study.hash(), chunk, n_cells * per_cell, fresh, log)
+    try:
+        cell_results: dict[tuple, dict] = {}
+        reused_total = 0
+        cell_values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
+                                for idx in numeric], dtype=float).reshape(len(numeric),
+                                                                          len(number_dims))
+        for g, gidx in enumerate(groups):
+            settings = {d: study.sweep[d][i] for d, i in zip(setting_dims, gidx)}
+            if design is not None:
+                values = np.hstack([np.repeat(cell_values, per_cell, axis=0),
+                                    np.tile(design.values, (len(numeric), 1))])
+                names = tuple(number_dims) + tuple(problem.names)
+            else:
+                values, names = cell_values, tuple(number_dims)
+            group_study = dataclasses.replace(study, fixed={**study.fixed, **settings})
+            checkpoint = _Checkpoint(root.dir / f"group_{g:04d}", study.hash(),
+                                     root.chunk_size, values.shape[0], False, log)
+            if settings:
+                log(f"group {g + 1}/{len(groups)}: {_cell_text(settings, settings.values())}")
+            results, reused = _execute(group_study, values, names, outputs, checkpoint,
+                                       quiet, log)
+            reused_total += reused
+            merged = {k: (np.concatenate([r[k] for r in results], axis=0)
+                          if not k.startswith("coord:") else results[0][k])
+                      for k in results[0]}
+            for c, nidx in enumerate(numeric):
+                full = [0] * len(dims)
+                for d, i in zip(setting_dims, gidx):
+                    full[dims.index(d)] = i
+                for d, i in zip(number_dims, nidx):
+                    full[dims.index(d)] = i
+                rows = slice(c * per_cell, (c + 1) * per_cell)
+                cell_results[tuple(full)] = {
+                    k: (v if k.startswith("coord:") else v[rows]) for k, v in merged.items()}
+        t_eval = time.perf_counter() - t0
+        ds = _assemble(study, dims, sizes, cell_results, design, method)
+        wall = time.perf_counter() - t0
+        ds.attrs.update({"wall_time_s": round(wall, 3), "evaluation_time_s": round(t_eval, 3),
+                         "chunks_reused": reused_total})
+        if output is not None:
+            write_archive(ds, target)
+        root.remove()
+        log(_summary_line(ds, wall))
+    finally:
+        if tmpdir is not None:
+            shutil.rmtree(tmpdir, ignore_errors=True)
+    return ds
+
+
+def _summary_line(ds: xr.Dataset, wall: float) -> str:
+    n = int(ds.attrs["n_evaluations"])
+    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
+    names = {v: k for k, v in registry.STATUS.items()}
+    failed = ", ".join(f"{names[c]}: {k}" for c, k in sorted(counts.items()) if c != 0)
+    return (f"{n} evaluations in {ds.attrs['n_cells']} cells in {wall:.2f} s "
+            f"({n / max(wall, 1e-9):,.0f} evaluations/s); failed samples: {failed or 'none'}")
+
+
+def _stack(cells: list[np.ndarray], sizes: tuple) -> np.ndarray:
+    arr = np.stack(cells, axis=0)
+    return arr.reshape(sizes + arr.shape[1:])
+
+
+def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, design,
+              method) -> xr.Dataset:
+    """Build the sweep archive from the per-cell results (and the per-cell analyses)."""
+    order = list(np.ndindex(*sizes))
+    first = cell_results[order[0]]
+    with_samples = design is not None
+    sample_dims = ("sample",) if with_samples else ()
+    coords: dict = {d: _coordinate(d, study.sweep[d], study.model) for d in dims}
+    if with_samples:
+        coords["sample"] = np.arange(design.n_samples)
+        coords["parameter"] = list(design.names)
+        coords["parameter_units"] = ("parameter",
+                                     [_units(study.model, p) for p in design.names])
+    data: dict = {}
+    if with_samples:
+        data["inputs"] = (("sample", "parameter"), design.values,
+                          {"long_name": "uncertain input values of every sample (the same "
+                                        "design in every sweep cell: common random numbers)",
+                           "units": "various (see parameter_units)"})
+
+    status = {idx: np.array(cell_results[idx]["status"], dtype=np.int8, copy=True)
+              for idx in order}
+    analysed: dict[str, dict] = {}
+    labels = []
+    taken = set(dims)
+    for spec in study.outputs:
+        var = variable_name(spec.label)
+        labels.append(var)
+        taken.add(var)
+        meta = _output_meta(study.model, spec.name)
+        units = meta[0] if spec.transform == "identity" else "1"
+        long_name = meta[1] if spec.transform == "identity" else f"log10 of {meta[1]}"
+        values = {}
+        for idx in order:
+            with np.errstate(all="ignore"):
+                val = np.asarray(spec.apply(cell_results[idx][spec.name]), dtype=float)
+            bad = ~np.isfinite(val) & (status[idx] == registry.STATUS["ok"])
+            status[idx][bad] = registry.STATUS["non-finite"]
+            values[idx] = val if with_samples else val[0]
+        analysed[var] = values
+        data[var] = (tuple(dims) + sample_dims, _stack([values[i] for i in order], sizes),
+                     {"units": units, "long_name": long_name, "label": spec.label})
+    for name in study.store:
+        meta = _output_meta(study.model, name)
+        out_spec = registry.OUTPUTS.get(name)
+        extra = out_spec.dims if out_spec else ()
+        for dim in extra:
+            coord = first.get(f"coord:{dim}")
+            if coord is None:
+                continue
+            for idx in order:
+                other = cell_results[idx].get(f"coord:{dim}")
+                if other is None or other.shape != coord.shape or not np.array_equal(other,
+                                                                                      coord):
+                    raise ValueError(
+                        f"stored output {name!r}: its {dim!r} axis differs between sweep "
+                        f"cells ({_cell_text(dims, _cell_values(study, dims, idx))}); a sweep "
+                        f"can store it only on one common {dim} grid")
+            coords[dim] = (dim, coord, _coord_attrs(dim))
+        cells = [cell_results[idx][name] if with_samples else cell_results[idx][name][0]
+                 for idx in order]
+        key = f"{name}_series" if name in taken else name
+        data[key] = (tuple(dims) + sample_dims + extra, _stack(cells, sizes),
+                     {"units": meta[0], "long_name": meta[1]})
+    data["status"] = (tuple(dims) + sample_dims,
+                      _stack([status[i] if with_samples else status[i][0] for i in order],
+                             sizes),
+                      registry.status_attrs())
+    ds = xr.Dataset(data, coords=coords)
+
+    analysis_attrs: dict = {}
+    if with_samples:
+        analysis = _analyse_cells(study, dims, sizes, order, design, method, analysed, labels,
+                                  status)
+        analysis_attrs = dict(analysis.attrs)
+        ds = ds.merge(analysis, compat="override", combine_attrs="override")
+    ds = ds.assign_coords(output=("output", labels))
+    ds["output"].attrs["long_name"] = "analysed output"
+
+    n_cells = len(order)
+    attrs = {
+        "title": f"HAOR workbench study {study.name}",
+        "study_name": study.name,
+        "study_description": study.description,
+        "study_text": study.source_text,
+        "study_path": study.source_path or "",
+        "study_hash": study.hash(),
+        "model": study.model,
+        "method": study.method,
+        "sweep_method": study.sweep_method or "none",
+        "sweep_dims": ",".join(dims),
+        "sweep": json.dumps(study.sweep, default=str),
+        "n_cells": int(n_cells),
+        "seed": int(study.seed),
+        "samples": int(study.samples) if study.samples is not None else "none",
+        "n_evaluations": int(n_cells * (design.n_samples if with_samples else 1)),
+        "common_random_numbers": int(with_samples),
+        "options": json.dumps(study.options, sort_keys=True, default=str),
+        "fixed_inputs": json.dumps(study.fixed, sort_keys=True, default=str),
+        "history": "created by `haor run`",
+    }
+    if with_samples:
+        attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
+        # The analysis repeats the design's own attributes (its "method" is the sweep_method):
+        # the sweep's keys above win.
+        attrs.update({k: v for k, v in analysis_attrs.items() if k not in attrs})
+    attrs.update(provenance())
+    ds.attrs = attrs
+    return ds
+
+
+def _cell_values(study: Study, dims: list[str], idx: tuple) -> list:
+    return [study.sweep[d][i] for d, i in zip(dims, idx)]
+
+
+#: Analysis variables that restate the study (Monte Carlo thresholds), kept without the sweep
+#: dimensions.
+_SAME_IN_EVERY_CELL = ("threshold_value",)
+
+
+def _analyse_cells(study, dims, sizes, order, design, method, analysed, labels, status):
+    """Run the method's analysis in every cell; stack the results along the sweep dims."""
+    hard_codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
+    per_cell = []
+    for idx in order:
+        st = status[idx]
+        hard = np.isin(st, hard_codes)
+        where = _cell_text(dims, _cell_values(study, dims, idx))
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                res = method.analyse(design, {v: analysed[v][idx] for v in labels},
+                                     np.where(hard, st, 0),
+                                     on_failure=study.options.get("on_failure", "error"),
+                                     fill_value=study.options.get("fill_value"))
+        except FailedSamplesError as exc:
+            raise FailedSamplesError(f"sweep cell {where}: {exc}", exc.status_counts,
+                                     exc.nonfinite_counts, exc.indices) from None
+        for w in caught:  # say which cell an analysis warning (e.g. a PCE's low Q2) is about
+            warnings.warn(f"sweep cell {where}: {w.message}", w.category, stacklevel=4)
+        per_cell.append(res.rename({d: f"design_{d}" for d in res.dims if d == "sample"}))
+
+    # Dimensions whose length depends on the cell (PCE terms: the order is chosen per cell)
+    # are padded to the longest, with the padding each method uses (NaN, or -1 for integers).
+    ref = per_cell[0]
+    for dim in ref.dims:
+        longest = max(r.sizes.get(dim, 0) for r in per_cell)
+        if any(r.sizes[dim] != longest for r in per_cell):
+            fill = {name: (-1 if r.dtype.kind in "iu" else np.nan)
+                    for name, r in ref.data_vars.items() if dim in r.dims}
+            per_cell = [r.reindex({dim: np.arange(longest)}, fill_value=fill)
+                        for r in per_cell]
+            ref = per_cell[0]
+
+    out = xr.Dataset(coords={k: v for k, v in ref.coords.items()})
+    for name, var in ref.data_vars.items():
+        if name in _SAME_IN_EVERY_CELL:  # the study's declarations, not estimates
+            out[name] = var
+            continue
+        stacked = _stack([r[name].values for r in per_cell], sizes)
+        out[name] = (tuple(dims) + var.dims, stacked, dict(var.attrs))
+    out.attrs = dict(ref.attrs)
+    return out
