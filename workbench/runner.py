@@ -32,6 +32,7 @@ import re
 import shutil
 import sys
 import time
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -419,6 +420,8 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
     ds = ds.merge(analysis, compat="override", combine_attrs="override")
     ds = ds.assign_coords(output=("output", labels))
     ds["output"].attrs["long_name"] = "analysed output"
+    if study.method == "sobol":
+        ds = _time_resolved_indices(ds, study, design, method, np.where(hard, status, 0))
 
     attrs = {
         "title": f"HAOR workbench study {study.name}",
@@ -440,6 +443,42 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
     attrs.update(analysis.attrs)
     attrs.update(provenance())
     ds.attrs = attrs
+    return ds
+
+
+def _time_resolved_indices(ds, study, design, method, status) -> xr.Dataset:
+    """Sobol' indices along time for stored time series: ``S1_series(series, parameter, time)``.
+
+    Each stored output with a ``time`` dimension is analysed at every stored time by the
+    same Sobol' analyser as the scalar outputs (one output per time step). Base-sample groups
+    with a NaN at a time step (a crashed trajectory) are dropped at that step, so the
+    estimator stays valid; ``n_effective_series(series, time)`` says how many remained.
+    """
+    series = [name for name in study.store
+              if "time" in (registry.OUTPUTS[name].dims if name in registry.OUTPUTS else ())]
+    if not series:
+        return ds
+    out = {}
+    for name in series:
+        var = f"{name}_series" if f"{name}_series" in ds else name
+        values = ds[var].transpose("sample", "time").values
+        cols = {f"t{i}": values[:, i] for i in range(values.shape[1])}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
+            res = method.analyse(design, cols, status, on_failure="drop")
+        for key in ("S1", "S1_conf", "ST", "ST_conf"):
+            out.setdefault(key, []).append(res[key].values)
+        out.setdefault("n_effective", []).append(res["n_effective"].values)
+    ds = ds.assign_coords(series=("series", series))
+    ds["series"].attrs["long_name"] = "analysed time series"
+    for key in ("S1", "S1_conf", "ST", "ST_conf"):
+        arr = np.stack(out[key])  # (series, time, parameter)
+        ds[f"{key}_series"] = (("series", "time", "parameter"), arr, {
+            "units": "1", "long_name": f"{key} Sobol' index along time"
+            + (" (confidence half-width)" if key.endswith("conf") else "")})
+        ds[f"{key}_series"] = ds[f"{key}_series"].transpose("series", "parameter", "time")
+    ds["n_effective_series"] = (("series", "time"), np.stack(out["n_effective"]),
+                                {"units": "1", "long_name": "base samples used at each time"})
     return ds
 
 
