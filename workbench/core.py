@@ -204,10 +204,15 @@ _ATMOSPHERE_OUTPUTS = ("temperature", "pressure", "density", "speed_of_sound",
 _POINT_OUTPUTS = ("flight_speed", "thrust", "drag", "lift_coefficient_trim", "excess_thrust",
                   "thrust_to_drag")
 _ENVELOPE_OUTPUTS = ("sustainable_speed", "sustainable_mach", "min_speed", "min_mach")
+_TRAJECTORY_OUTPUTS = ("trajectory_damping", "oscillation_period_s", "equilibrium_altitude_km",
+                       "final_mach", "range_km", "flight_time_s")
+_OSCILLATION_OUTPUTS = ("trajectory_damping", "oscillation_period_s", "equilibrium_altitude_km")
+_SERIES_OUTPUTS = ("altitude_km", "mach")
+_LINEAR_OUTPUTS = ("phugoid_damping", "phugoid_period_s", "height_mode_rate")
 
 
 def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=None,
-             **inputs) -> xr.Dataset:
+             engine: str = "numba", **inputs) -> xr.Dataset:
     """Evaluate HAOR model outputs for arrays of samples.
 
     Parameters
@@ -218,6 +223,9 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         What to do with out-of-range inputs (see :func:`resolve_inputs`).
     curve_speeds : array_like, optional
         Speed grid [m/s] of ``excess_thrust_curve`` (default :data:`DEFAULT_CURVE_SPEEDS`).
+    engine : {"numba", "numpy"}
+        Point-mass trajectory engine (same numbers; see :mod:`workbench.physics.trajectory`).
+        The rigid body always runs its numba kernel.
     **inputs
         Model inputs by name (``haor parameters`` lists them): settings as scalars, numbers as
         scalars or 1-D arrays broadcast along ``sample``.
@@ -225,8 +233,12 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     Returns
     -------
     xarray.Dataset
-        One variable per requested output (dims ``sample`` and, for curves, ``speed``), with
-        ``units`` and ``long_name``; and ``status(sample)`` (CF flags, ``registry.STATUS``).
+        One variable per requested output (dims ``sample`` and, for curves, ``speed``; for
+        trajectory time series, ``time`` in seconds), with ``units`` and ``long_name``; and
+        ``status(sample)`` (CF flags, ``registry.STATUS``). Trajectory outputs set
+        ``crashed`` / ``escaped`` / ``diverged`` (and ``no-oscillation`` when a damping,
+        period or equilibrium-altitude output is asked for); linear outputs set
+        ``no-equilibrium`` / ``beyond-search-range`` / ``no-oscillation``.
 
     Examples
     --------
@@ -283,6 +295,33 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         results["excess_thrust_curve"] = (("sample", "speed"), curve)
         coords["speed"] = ("speed", speeds, {"units": "m/s", "long_name": "flight speed"})
 
+    traj_names = names.intersection(_TRAJECTORY_OUTPUTS + _SERIES_OUTPUTS)
+    if traj_names:
+        store = tuple(s for s in _SERIES_OUTPUTS if s in names)
+        res = _simulate(x, store, engine)
+        for name in traj_names.intersection(_TRAJECTORY_OUTPUTS):
+            results[name] = (("sample",), res.outputs[name])
+        for name in store:
+            results[name] = (("sample", "time"), res.series[name])
+        if store:
+            coords["time"] = ("time", res.time, {"units": "s", "long_name": "time since burnout"})
+        labels = ["crashed", "escaped", "diverged"]
+        if names.intersection(_OSCILLATION_OUTPUTS):
+            labels.append("no-oscillation")
+        for label in labels:
+            hit = (res.status == label) & (status == registry.STATUS["ok"])
+            status[hit] = registry.STATUS[label]
+
+    if names.intersection(_LINEAR_OUTPUTS):
+        from workbench.physics import linear, trajectory
+
+        lin, lin_status, _modes = linear.linear_outputs(trajectory.PointMassProblem.from_inputs(x))
+        for name in names.intersection(_LINEAR_OUTPUTS):
+            results[name] = (("sample",), lin[name])
+        for label in ("no-equilibrium", "beyond-search-range", "no-oscillation"):
+            hit = (lin_status == label) & (status == registry.STATUS["ok"])
+            status[hit] = registry.STATUS[label]
+
     # A requested scalar output that is NaN/inf on an otherwise fine sample is a failure.
     for spec in specs:
         dims, values = results[spec.name]
@@ -298,6 +337,22 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
                                 {"units": spec.units, "long_name": spec.long_name})
     data_vars["status"] = (("sample",), status, registry.status_attrs())
     return xr.Dataset(data_vars, coords=coords)
+
+
+def _simulate(x: ResolvedInputs, store: tuple[str, ...], engine: str):
+    """Fly the samples of ``x`` with the chosen ``dynamics``."""
+    interval = np.unique(x["output_interval_s"])
+    if interval.size != 1:
+        raise ValueError("input 'output_interval_s' must be the same for every sample (the "
+                         "time series share one time grid)")
+    if x["dynamics"] == "rigid-body":
+        from workbench.physics import rigid_body
+
+        return rigid_body.simulate(rigid_body.RigidBodyProblem.from_inputs(x), store=store)
+    from workbench.physics import trajectory
+
+    return trajectory.simulate(trajectory.PointMassProblem.from_inputs(x), engine=engine,
+                               store=store)
 
 
 def _curve(cond: flight.FlightCondition, speeds: np.ndarray) -> np.ndarray:

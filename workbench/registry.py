@@ -201,18 +201,87 @@ _TRAJECTORY_INPUTS = [
           group="trajectory"),
     Input("lift_coefficient", "1", None,
           "Fixed (trimmed) lift coefficient C_L; default: level-flight trim at the "
-          "equilibrium at altitude_km", low=-10.0, high=10.0, group="trajectory"),
+          "equilibrium at altitude_km (at the burnout state where there is no equilibrium)",
+          low=-10.0, high=10.0, group="trajectory"),
     Input("duration_s", "s", 3600.0, "Simulated flight time", low=0.0, high=1e6,
           low_open=True, group="trajectory"),
     Input("time_step_s", "s", None,
-          "RK4 time step (default: chosen for accuracy from the phugoid period)", low=0.0,
+          "RK4 time step, reduced to divide output_interval_s (default: phugoid period / 100; "
+          "rigid body: 0.2 / fastest rotational frequency)", low=0.0,
           high=1000.0, low_open=True, group="trajectory"),
     Input("output_interval_s", "s", 10.0, "Interval of stored time series", low=0.0,
           high=1e5, low_open=True, group="trajectory"),
 ]
 
+# Rigid-body (6-DOF) inputs. The paper gives only m = 20 kg and a 2.5 m span; the defaults
+# describe a fin-stabilised slender body of length 2.5 m and diameter d = 0.252 m
+# (pi d^2/4 = 0.05 m^2 = reference_area_m2), moments referred to L = d (Fleeman, *Tactical
+# Missile Design*, 2nd ed., 2006, ch. 2 conventions). Force and moment coefficients follow the
+# paper's eqs. 12-17 (F_axial = -q S C_A, F_side = -q S C_Y_beta beta,
+# F_normal = -q S C_N_alpha alpha; moments q S L C, with the S the paper dropped).
+_RIGID_BODY_INPUTS = [
+    Input("inertia_xx_kg_m2", "kg m^2", 0.159,
+          "Roll moment of inertia I_xx (default: uniform cylinder m d^2/8, d = 0.252 m)",
+          low=0.0, high=1e8, low_open=True, group="rigid-body"),
+    Input("inertia_yy_kg_m2", "kg m^2", 10.5,
+          "Pitch moment of inertia I_yy (default: uniform cylinder m (l^2/12 + d^2/16), "
+          "l = 2.5 m)", low=0.0, high=1e8, low_open=True, group="rigid-body"),
+    Input("inertia_zz_kg_m2", "kg m^2", 10.5,
+          "Yaw moment of inertia I_zz (axisymmetric body: = I_yy)", low=0.0, high=1e8,
+          low_open=True, group="rigid-body"),
+    Input("reference_length_m", "m", 0.252,
+          "Reference length L of the moment coefficients (default: body diameter)", low=0.0,
+          high=1e3, low_open=True, group="rigid-body"),
+    Input("C_A", "1", None,
+          "Axial-force coefficient (paper eq. 12); default: drag_coefficient (C_D0 = C_A, "
+          "docs/physics.md section 6)", low=0.0, high=10.0, group="rigid-body"),
+    Input("C_N_alpha", "1/rad", 2.0,
+          "Normal-force slope (eq. 14); default 2/rad, slender-body theory (Munk 1924; "
+          "Nielsen, Missile Aerodynamics, 1960, ch. 3)", low=0.0, high=100.0, low_open=True,
+          group="rigid-body"),
+    Input("C_Y_beta", "1/rad", 2.0,
+          "Side-force slope (eq. 13; positive opposes sideslip); default = C_N_alpha "
+          "(axisymmetric body)", low=0.0, high=100.0, group="rigid-body"),
+    Input("C_m_alpha", "1/rad", -2.0,
+          "Pitch stiffness (eq. 16); default -C_N_alpha x static margin of one caliber "
+          "(Fleeman ch. 2)", low=-1000.0, high=1000.0, group="rigid-body"),
+    Input("C_m_q", "1/rad", -20.0,
+          "Pitch damping per q L/(2V) (eq. 16); default: tail-arm estimate "
+          "-2 C_N_alpha,tail (l_t/L)^2 with C_N_alpha,tail = 0.4, l_t = 5 L "
+          "(Etkin & Reid section 5.5)", low=-1e5, high=1e5, group="rigid-body"),
+    Input("C_m_alphadot", "1/rad", 0.0,
+          "Pitch damping per alphadot L/(2V) (eq. 16, summed with C_m_q as in the paper); "
+          "default 0 (no downwash lag on a slender body)", low=-1e5, high=1e5,
+          group="rigid-body"),
+    Input("C_n_beta", "1/rad", 2.0,
+          "Yaw stiffness (eq. 17; positive is weathercock-stable); default -C_m_alpha "
+          "(axisymmetric)", low=-1000.0, high=1000.0, group="rigid-body"),
+    Input("C_n_r", "1/rad", -20.0, "Yaw damping per r L/(2V) (eq. 17); default = C_m_q",
+          low=-1e5, high=1e5, group="rigid-body"),
+    Input("C_n_p", "1/rad", 0.0,
+          "Yaw moment per roll rate p L/(2V) (eq. 17; the paper calls it the pitch-rate "
+          "derivative, physics notes section 7); default 0 (axisymmetric)", low=-1e5,
+          high=1e5, group="rigid-body"),
+    Input("C_l", "1", 0.0, "Roll-moment coefficient (eq. 15; fin cant / asymmetry)",
+          low=-10.0, high=10.0, group="rigid-body"),
+    Input("C_l_p", "1/rad", -5.0,
+          "Roll damping per p L/(2V) (eq. 15); default -5/rad (cruciform fins, order of "
+          "magnitude, Fleeman ch. 2)", low=-1e5, high=1e5, group="rigid-body"),
+    Input("earth_rotation", "", False,
+          "Rigid body: spherical Earth rotating at 7.292e-5 rad/s (false: non-rotating; "
+          "centrifugal_relief = false: flat Earth)", group="rigid-body"),
+    Input("initial_latitude_deg", "degree", 45.0, "Rigid body: latitude at burnout",
+          low=-89.0, high=89.0, group="rigid-body"),
+    Input("initial_longitude_deg", "degree", 0.0, "Rigid body: longitude at burnout",
+          low=-360.0, high=360.0, group="rigid-body"),
+    Input("initial_heading_deg", "degree", 90.0,
+          "Rigid body: heading (azimuth of the velocity from north) at burnout",
+          low=-360.0, high=360.0, group="rigid-body"),
+]
+
 #: Every input of the HAOR model, by name.
-INPUTS: dict[str, Input] = {i.name: i for i in _STEADY_INPUTS + _TRAJECTORY_INPUTS}
+INPUTS: dict[str, Input] = {i.name: i for i in
+                           _STEADY_INPUTS + _TRAJECTORY_INPUTS + _RIGID_BODY_INPUTS}
 
 _OUTPUTS = [
     Output("temperature", "K", "air temperature at altitude", "Atmosphere temperature T(h)",
@@ -250,6 +319,36 @@ _OUTPUTS = [
            "min_speed / speed of sound (NaN if none)"),
     Output("excess_thrust_curve", "N", "excess thrust against speed",
            "T - D over the speed grid (the paper's Fig. 4)", dims=("speed",)),
+    # ---- simulated trajectory (workbench.physics.trajectory / rigid_body) ----
+    Output("trajectory_damping", "1", "phugoid damping ratio of the simulated trajectory",
+           "zeta = delta/sqrt(4 pi^2 + delta^2), delta the logarithmic decrement of "
+           "peak-to-trough altitude amplitudes over the last cycles", group="trajectory"),
+    Output("oscillation_period_s", "s", "period of the simulated altitude oscillation",
+           "Twice the mean spacing of the last altitude extrema", group="trajectory"),
+    Output("equilibrium_altitude_km", "km", "mean altitude of the last oscillation cycles",
+           "Mean of the peak-to-trough midpoints over the last cycles", group="trajectory"),
+    Output("final_mach", "1", "Mach number at the end of the flight",
+           "V / a(h) at the end (or at the event)", group="trajectory"),
+    Output("range_km", "km", "ground range flown",
+           "Distance along the Earth's surface at sea level", group="trajectory"),
+    Output("flight_time_s", "s", "time flown",
+           "duration_s, or the time of ground impact / escape / divergence",
+           group="trajectory"),
+    Output("altitude_km", "km", "altitude along the trajectory",
+           "Altitude at the output times (every output_interval_s)", dims=("time",),
+           group="trajectory"),
+    Output("mach", "1", "Mach number along the trajectory",
+           "V / a(h) at the output times (every output_interval_s)", dims=("time",),
+           group="trajectory"),
+    # ---- linearised at the level-flight equilibrium (workbench.physics.linear) ----
+    Output("phugoid_damping", "1", "linear phugoid damping ratio",
+           "-Re(lambda)/|lambda| of the complex pair of the (V, gamma, h) Jacobian at the "
+           "level-flight equilibrium at altitude_km", group="linear"),
+    Output("phugoid_period_s", "s", "linear phugoid period",
+           "2 pi / |Im(lambda)| (damped period) of the phugoid pair", group="linear"),
+    Output("height_mode_rate", "1/s", "linear height-mode root",
+           "Real eigenvalue of the (V, gamma, h) Jacobian (> 0: slowly divergent)",
+           group="linear"),
 ]
 
 #: Every output of the HAOR model, by name.

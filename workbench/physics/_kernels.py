@@ -23,6 +23,12 @@ numbers (``tests/test_trajectory.py`` checks the agreement):
   detection and decimated output, one sample per thread (``prange``), every step of a sample
   inside one compiled loop.
 
+The small hot functions are ``inline="always"`` (inlined at numba-IR level: with
+``cache=True`` separately compiled callees are not inlined by LLVM, which cost a factor ~3)
+and the four RK4 stages share one call site, which keeps the compile time of the kernel
+(~15 s, cached on disk afterwards) reasonable. No ``fastmath``: the numpy path must give the
+same numbers.
+
 All units SI.
 """
 
@@ -56,7 +62,7 @@ US76_G0 = 9.80665
 # ==========================================================================================
 # atmosphere
 # ==========================================================================================
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment(z, x):
     """Index i with z[i] <= x < z[i+1] (the last interval includes its right end)."""
     n = z.shape[0]
@@ -73,7 +79,17 @@ def _segment(z, x):
     return lo
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _segment_from(z, x, i):
+    """:func:`_segment`, trying the interval ``i`` of the previous call first (the altitude
+    moves little between RK4 stages); returns the same index as :func:`_segment`."""
+    last = z.shape[0] - 2
+    if x >= z[i] and (i == last or x < z[i + 1]):
+        return i
+    return _segment(z, x)
+
+
+@njit(cache=True, inline="always")
 def _cubic(c, i, s):
     """c[3,i] + c[2,i] s + c[1,i] s^2 + c[0,i] s^3, summed in scipy PPoly's order."""
     res = c[3, i]
@@ -117,19 +133,27 @@ def us76_state(h, layers):
     return temperature, pressure, pressure / (US76_R * temperature)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h, rho_fac, e_fac):
     """Density rho [kg/m^3], ozone energy density e [J/m^3] and temperature T [K] at h [m].
 
     h is clamped to [h_lo, h_hi] (the table's data range). rho = rho_fac rho_prof(h),
     e = e_fac n_O3,prof(h) with n_O3,prof = exp(P_O3(h)).
     """
+    rho, e, temp, _i = atm_eval_from(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
+                                     rho_fac, e_fac, 0)
+    return rho, e, temp
+
+
+@njit(cache=True, inline="always")
+def atm_eval_from(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h, rho_fac, e_fac, seg):
+    """:func:`atm_eval` starting the interval search at ``seg``; also returns the interval."""
     hc = h
     if hc < h_lo:
         hc = h_lo
     if hc > h_hi:
         hc = h_hi
-    i = _segment(z, hc)
+    i = _segment_from(z, hc, seg)
     s = hc - z[i]
     e = e_fac * math.exp(_cubic(c_o3, i, s))
     if kind == ATM_PPOLY:
@@ -139,10 +163,10 @@ def atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h, rho_fac, e_fac)
     else:
         temp, _p, rho0 = us76_state(hc, layers)
         rho = rho_fac * rho0
-    return rho, e, temp
+    return rho, e, temp, i
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def speed_of_sound(temp):
     """a = sqrt(gamma R T) [m/s] (gamma = 1.4, R = 287.05 J/(kg K))."""
     return math.sqrt(GAMMA * GAS_CONSTANT_AIR * temp)
@@ -175,7 +199,7 @@ def mil_e_5008b_recovery(mach):
     return 800.0 / (mach ** 4 + 935.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def thrust_paper(efficiency, energy_density, capture_area):
     """T = eta e A_c [N]."""
     return efficiency * energy_density * capture_area
@@ -210,7 +234,7 @@ def thrust_ramjet(t0, rho, mach, area, q, pi_d, eta_b, eta_n):
     return rho * speed * area * gain
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def thrust_at(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n):
     """Thrust [N] of model 0 (paper), 1 (energy) or 2 (ramjet) at the local state."""
     if model == 0:
@@ -251,19 +275,21 @@ def point_mass_core(h, v, gam, rho, thrust, mass, sref, cd0, k, cl, relief):
     return dx, dh, dv, dgam
 
 
-_pm_core = njit(cache=True)(point_mass_core)
+_pm_core = njit(cache=True, inline="always")(point_mass_core)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_mass_rhs(h, v, gam, model, relief, kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi,
-                   P, i):
-    """(dx/dt, dh/dt, dV/dt, dgamma/dt) of sample i at (h, V, gamma)."""
-    rho, e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
-                            P[i, P_RHOF], P[i, P_EF])
+                   P, i, seg):
+    """(dx/dt, dh/dt, dV/dt, dgamma/dt) of sample i at (h, V, gamma), and the table
+    interval of h (the search starts at ``seg``)."""
+    rho, e, temp, seg = atm_eval_from(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
+                                      P[i, P_RHOF], P[i, P_EF], seg)
     thrust = thrust_at(model, rho, e, temp, v, P[i, P_AC], P[i, P_ETA], P[i, P_PID],
                        P[i, P_ETAB], P[i, P_ETAN])
-    return _pm_core(h, v, gam, rho, thrust, P[i, P_MASS], P[i, P_SREF], P[i, P_CD0],
-                    P[i, P_K], P[i, P_CL], relief)
+    dx, dh, dv, dg = _pm_core(h, v, gam, rho, thrust, P[i, P_MASS], P[i, P_SREF], P[i, P_CD0],
+                              P[i, P_K], P[i, P_CL], relief)
+    return dx, dh, dv, dg, seg
 
 
 # ==========================================================================================
@@ -351,10 +377,18 @@ def integrate_point_mass(P, n_steps, out_every, n_out_i, model, relief, kind, z,
     h_top : escape altitude [m]. amp_abs, amp_rel : extremum amplitude floor.
     y_out (n, 4) [x, h, V, gamma], t_end (n,), status (n,) int8, ext_t / ext_h (n, K),
     n_ext (n,) int64 : outputs. series_h / series_v / series_a (n, n_out) : altitude, speed
-    and speed of sound at the output times (written only if ``store``).
+    and speed of sound at the output times (written only if ``store``; entries after an
+    event are left as they are, NaN).
+
+    Step n: k1 = f(y_n) (which is also dh/dt at y_n for the extremum test on [t_n-1, t_n]),
+    k2 = f(y_n + dt/2 k1), k3 = f(y_n + dt/2 k2), k4 = f(y_n + dt k3),
+    y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4). The four evaluations share one call site
+    (the stage loop), which keeps the compiled kernel small.
     """
     n = P.shape[0]
     for i in prange(n):
+        rho_f = P[i, P_RHOF]
+        e_f = P[i, P_EF]
         x = 0.0
         h = P[i, P_H0]
         v = P[i, P_V0]
@@ -365,38 +399,86 @@ def integrate_point_mass(P, n_steps, out_every, n_out_i, model, relief, kind, z,
         every = out_every[i]
         st = K_OK
         t_stop = dur
-        k1x, k1h, k1v, k1g = point_mass_rhs(h, v, gam, model, relief, kind, z, c_rho, c_o3,
-                                            t_lev, layers, h_lo, h_hi, P, i)
         if store:
             _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
-                                    P[i, P_RHOF], P[i, P_EF])
+                                    rho_f, e_f)
             series_h[i, 0] = h
             series_v[i, 0] = v
             series_a[i, 0] = speed_of_sound(temp)
-        j_next = 1
         last_h = 0.0
         max_amp = 0.0
         settled = False
         n_ext[i] = 0
-        for step in range(nst):
-            t = step * dt
-            hs = dt if step < nst - 1 else dur - t
-            half = 0.5 * hs
-            k2x, k2h, k2v, k2g = point_mass_rhs(h + half * k1h, v + half * k1v, gam + half * k1g,
-                                                model, relief, kind, z, c_rho, c_o3, t_lev,
-                                                layers, h_lo, h_hi, P, i)
-            k3x, k3h, k3v, k3g = point_mass_rhs(h + half * k2h, v + half * k2v, gam + half * k2g,
-                                                model, relief, kind, z, c_rho, c_o3, t_lev,
-                                                layers, h_lo, h_hi, P, i)
-            k4x, k4h, k4v, k4g = point_mass_rhs(h + hs * k3h, v + hs * k3v, gam + hs * k3g,
-                                                model, relief, kind, z, c_rho, c_o3, t_lev,
-                                                layers, h_lo, h_hi, P, i)
+        # previous accepted state and its dh/dt, for the extremum test
+        h_prev = h
+        hd_prev = 0.0
+        hs_prev = 0.0
+        t_prev = 0.0
+        t = 0.0
+        hs = 0.0
+        half = 0.0
+        kx = 0.0
+        kh = 0.0
+        kv = 0.0
+        kg = 0.0
+        ax = 0.0
+        ah = 0.0
+        av = 0.0
+        ag = 0.0
+        seg = 0
+        for step in range(nst + 1):
+            for stage in range(4):
+                if stage == 0:
+                    hi_ = h
+                    vi = v
+                    gi = gam
+                elif stage < 3:
+                    hi_ = h + half * kh
+                    vi = v + half * kv
+                    gi = gam + half * kg
+                else:
+                    hi_ = h + hs * kh
+                    vi = v + hs * kv
+                    gi = gam + hs * kg
+                kx, kh, kv, kg, seg = point_mass_rhs(hi_, vi, gi, model, relief, kind, z,
+                                                     c_rho, c_o3, t_lev, layers, h_lo, h_hi,
+                                                     P, i, seg)
+                if stage == 0:
+                    # ---- altitude extrema: sign change of dh/dt on [t_prev, t] -----------
+                    if step > 0 and ((hd_prev > 0.0 and kh <= 0.0)
+                                     or (hd_prev < 0.0 and kh >= 0.0)):
+                        s, he = hermite_extremum_nb(h_prev, h, hs_prev * hd_prev, hs_prev * kh)
+                        last_h, max_amp, settled = record_extremum(
+                            i, t_prev + s * hs_prev, he, ext_t, ext_h, n_ext, last_h, max_amp,
+                            settled, amp_abs, amp_rel)
+                    if step == nst:
+                        break
+                    hd_prev = kh
+                    t = step * dt
+                    hs = dt if step < nst - 1 else dur - t
+                    half = 0.5 * hs
+                    ax = kx
+                    ah = kh
+                    av = kv
+                    ag = kg
+                elif stage < 3:
+                    ax = ax + 2.0 * kx
+                    ah = ah + 2.0 * kh
+                    av = av + 2.0 * kv
+                    ag = ag + 2.0 * kg
+                else:
+                    ax = ax + kx
+                    ah = ah + kh
+                    av = av + kv
+                    ag = ag + kg
+            if step == nst:
+                break
             sixth = hs / 6.0
-            xn = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            hn = h + sixth * (k1h + 2.0 * k2h + 2.0 * k3h + k4h)
-            vn = v + sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-            gn = gam + sixth * (k1g + 2.0 * k2g + 2.0 * k3g + k4g)
-            # ---- events --------------------------------------------------------------
+            xn = x + sixth * ax
+            hn = h + sixth * ah
+            vn = v + sixth * av
+            gn = gam + sixth * ag
+            # ---- events ------------------------------------------------------------------
             if not (math.isfinite(xn) and math.isfinite(hn) and math.isfinite(vn)
                     and math.isfinite(gn)) or vn <= 0.0:
                 st = K_DIVERGED
@@ -412,34 +494,24 @@ def integrate_point_mass(P, n_steps, out_every, n_out_i, model, relief, kind, z,
                 h = target
                 t_stop = t + f * hs
                 break
-            n1x, n1h, n1v, n1g = point_mass_rhs(hn, vn, gn, model, relief, kind, z, c_rho,
-                                                c_o3, t_lev, layers, h_lo, h_hi, P, i)
-            # ---- altitude extrema: sign change of dh/dt ---------------------------------
-            if (k1h > 0.0 and n1h <= 0.0) or (k1h < 0.0 and n1h >= 0.0):
-                s, he = hermite_extremum_nb(h, hn, hs * k1h, hs * n1h)
-                last_h, max_amp, settled = record_extremum(
-                    i, t + s * hs, he, ext_t, ext_h, n_ext, last_h, max_amp, settled,
-                    amp_abs, amp_rel)
-            x, h, v, gam = xn, hn, vn, gn
-            k1x, k1h, k1v, k1g = n1x, n1h, n1v, n1g
-            # ---- decimated output --------------------------------------------------------
+            h_prev = h
+            hs_prev = hs
+            t_prev = t
+            x = xn
+            h = hn
+            v = vn
+            gam = gn
+            # ---- decimated output ------------------------------------------------------------
             if store and (step + 1) % every == 0:
                 jj = (step + 1) // every
                 if jj < n_out_i[i]:
                     _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi,
-                                            h, P[i, P_RHOF], P[i, P_EF])
+                                            h, rho_f, e_f)
                     series_h[i, jj] = h
                     series_v[i, jj] = v
                     series_a[i, jj] = speed_of_sound(temp)
-                    j_next = jj + 1
-        if store and j_next < n_out_i[i]:
-            _r, _e, temp = atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
-                                    P[i, P_RHOF], P[i, P_EF])
-            a_last = speed_of_sound(temp)
-            for jj in range(j_next, n_out_i[i]):
-                series_h[i, jj] = h
-                series_v[i, jj] = v
-                series_a[i, jj] = a_last
+        # after an event the series stay NaN (the flight has ended); the frozen state is in
+        # y_out
         y_out[i, 0] = x
         y_out[i, 1] = h
         y_out[i, 2] = v
