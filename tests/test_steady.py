@@ -46,7 +46,8 @@ def _quadratic_roots(T, a, c, g, inv_r):
     B = T + 2 * c * g * inv_r
     C = c * g**2
     disc = B * B - 4 * A * C
-    return np.sqrt((B + np.sqrt(disc)) / (2 * A)), np.sqrt((B - np.sqrt(disc)) / (2 * A))
+    with np.errstate(invalid="ignore"):  # disc < 0: no envelope (NaN roots)
+        return np.sqrt((B + np.sqrt(disc)) / (2 * A)), np.sqrt((B - np.sqrt(disc)) / (2 * A))
 
 
 @pytest.mark.parametrize("relief", [True, False])
@@ -209,10 +210,16 @@ def test_chunking_does_not_change_results():
     h = x["altitude_km"] * 1e3
     cond = flight_condition(x, local_atmosphere("us-standard", h, h, 1.0,
                                                 x["energy_density"], x["air_density"]), h)
-    ref = flight.envelope(cond, chunk_size=n, threads=1)
-    other = flight.envelope(cond, chunk_size=97, threads=2)
-    assert np.array_equal(ref.max_speed, other.max_speed, equal_nan=True)
-    assert np.array_equal(ref.min_speed, other.min_speed, equal_nan=True)
+    ref = flight.envelope(cond)
+    # The same samples in other batches (a second call on slices) give the same bits.
+    parts = [flight.envelope(flight.FlightCondition(
+        cond.thrust, cond.centrifugal_relief,
+        *(np.broadcast_to(a, (n,))[sl] for a in cond.arrays())))
+        for sl in (slice(0, 97), slice(97, 1500), slice(1500, n))]
+    assert np.array_equal(ref.max_speed, np.concatenate([p.max_speed for p in parts]),
+                          equal_nan=True)
+    assert np.array_equal(ref.min_speed, np.concatenate([p.min_speed for p in parts]),
+                          equal_nan=True)
 
 
 # ---- validation at the boundary -------------------------------------------------------

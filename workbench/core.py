@@ -282,9 +282,8 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
                   "min_speed": env.min_speed, "min_mach": env.min_speed / a}
         for name in names.intersection(_ENVELOPE_OUTPUTS):
             results[name] = (("sample",), values[name])
-        for label in ("no-equilibrium", "beyond-search-range"):
-            hit = (env.status == label) & (status == registry.STATUS["ok"])
-            status[hit] = registry.STATUS[label]
+        hit = (env.status != registry.STATUS["ok"]) & (status == registry.STATUS["ok"])
+        status[hit] = env.status[hit]
 
     coords = {"sample": np.arange(n)}
     if "excess_thrust_curve" in names:

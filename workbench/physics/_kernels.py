@@ -518,3 +518,145 @@ def integrate_point_mass(P, n_steps, out_every, n_out_i, model, relief, kind, z,
         y_out[i, 3] = gam
         t_end[i] = t_stop
         status[i] = st
+
+
+# ==========================================================================================
+# steady level-flight envelope (workbench.physics.flight.envelope)
+# ==========================================================================================
+ENV_OK, ENV_NO_EQUILIBRIUM, ENV_BEYOND = 0, 1, 4  # = registry.STATUS codes
+
+
+@njit(cache=True, inline="always")
+def level_excess(model, v, p):
+    """T(v) - D(v) [N] in level flight: D = c v^2 (C_D0 + k C_L^2), c = rho S_ref / 2,
+    C_L = m (g - v^2 inv_r) / (c v^2) (``flight.level_flight_lift``, ``flight.drag_polar``).
+
+    ``p`` = (rho, T, e, m, S_ref, A_c, C_D0, k, eta, pi_d, eta_b, eta_n, g, 1/(R+h)) of one
+    sample (1/(R+h) = 0 without centrifugal relief).
+    """
+    rho, temp, e, m, sref, ac, cd0, k, eta, pi_d, eta_b, eta_n, g, inv_r = p
+    v2 = v * v
+    qs = 0.5 * rho * sref * v2
+    cl = m * (g - v2 * inv_r) / qs
+    drag = qs * (cd0 + k * cl * cl)
+    return thrust_at(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n) - drag
+
+
+@njit(cache=True)
+def _illinois(model, a, b, fa, fb, p):
+    """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
+    the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    side = 0
+    prev = math.nan
+    c = b
+    for _ in range(100):
+        c = (a * fb - b * fa) / (fb - fa)
+        if not (c >= min(a, b) and c <= max(a, b)):
+            c = 0.5 * (a + b)
+        fc = level_excess(model, c, p)
+        if (fc > 0.0) == (fa > 0.0):
+            if side == 1:
+                fb *= 0.5
+            a, fa, side = c, fc, 1
+        else:
+            if side == -1:
+                fa *= 0.5
+            b, fb, side = c, fc, -1
+        tol = 1e-12 * abs(c)
+        if fc == 0.0 or abs(b - a) <= tol or abs(c - prev) <= tol:
+            break
+        prev = c
+    return c
+
+
+@njit(cache=True)
+def _golden_max(model, lo, hi, p):
+    """Golden-section maximum of T - D on [lo, hi] (relative width 1e-10): (v, f(v))."""
+    invphi = 0.6180339887498949
+    x1 = hi - invphi * (hi - lo)
+    x2 = lo + invphi * (hi - lo)
+    f1 = level_excess(model, x1, p)
+    f2 = level_excess(model, x2, p)
+    for _ in range(200):
+        if hi - lo <= 1e-10 * hi:
+            break
+        if f1 > f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - invphi * (hi - lo)
+            f1 = level_excess(model, x1, p)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + invphi * (hi - lo)
+            f2 = level_excess(model, x2, p)
+    return (x1, f1) if f1 > f2 else (x2, f2)
+
+
+@njit(cache=True, parallel=True)
+def envelope_kernel(model, relief, grid, h, rho, temp, e, m, sref, ac, cd0, k, eta, pi_d, eta_b,
+                    eta_n, vmax, vmin, status):
+    """Level-flight envelope of every sample, one sample per thread (see ``flight.envelope``).
+
+    T - D is tabulated on ``grid``; the highest grid point with T >= D and the next one
+    bracket the sustainable speed, the lowest such point and the previous one the minimum
+    speed; both are refined by :func:`_illinois`. Where no grid point has T >= D, a parabola
+    in ln v through the grid maximum and its neighbours estimates how far the true maximum
+    rises above the grid maximum; where twice that reaches zero the maximum is refined
+    (:func:`_golden_max`) and, if T >= D there, both envelope edges are found on either
+    side of it (both equal it when the curves are exactly tangent).
+    """
+    n_grid = grid.shape[0]
+    for i in prange(h.shape[0]):
+        r = EARTH_RADIUS + h[i]
+        g = G0 * (EARTH_RADIUS / r) ** 2
+        inv_r = 1.0 / r if relief else 0.0
+        a_ = (rho[i], temp[i], e[i], m[i], sref[i], ac[i], cd0[i], k[i], eta[i], pi_d[i],
+              eta_b[i], eta_n[i], g, inv_r)
+        ex = np.empty(n_grid)
+        first = -1
+        last = -1
+        peak = 0
+        for j in range(n_grid):
+            f = level_excess(model, grid[j], a_)
+            if f != f:
+                f = -math.inf
+            ex[j] = f
+            if f >= 0.0:
+                if first < 0:
+                    first = j
+                last = j
+            if f > ex[peak]:
+                peak = j
+        vmax[i] = 0.0
+        vmin[i] = math.nan
+        status[i] = ENV_NO_EQUILIBRIUM
+        if first >= 0:
+            status[i] = ENV_OK
+            if last == n_grid - 1:
+                vmax[i] = math.nan
+                status[i] = ENV_BEYOND
+            else:
+                vmax[i] = _illinois(model, grid[last], grid[last + 1], ex[last], ex[last + 1],
+                                    a_)
+            if first == 0:
+                vmin[i] = 0.0
+            else:
+                vmin[i] = _illinois(model, grid[first - 1], grid[first], ex[first - 1],
+                                    ex[first], a_)
+            continue
+        peak = min(max(peak, 1), n_grid - 2)
+        y0, ym, yp = ex[peak], ex[peak - 1], ex[peak + 1]
+        if not (y0 > -math.inf):
+            continue
+        curv = ym + yp - 2.0 * y0
+        lift = (yp - ym) ** 2 / (8.0 * (2.0 * y0 - ym - yp)) if curv < 0.0 else math.inf
+        if y0 + 2.0 * lift + 1e-12 * abs(y0) < 0.0:
+            continue
+        v_pk, f_pk = _golden_max(model, grid[peak - 1], grid[peak + 1], a_)
+        if f_pk >= 0.0:
+            status[i] = ENV_OK
+            vmax[i] = _illinois(model, v_pk, grid[peak + 1], f_pk, yp, a_)
+            vmin[i] = _illinois(model, grid[peak - 1], v_pk, ym, f_pk, a_)

@@ -17,21 +17,18 @@ Equations (SI units throughout; ``docs/physics.md`` gives the derivations and so
   paper's thrust T = eta e A_c, A_c = S_ref and k = 0 this is the paper's eq. 23,
   ``v = sqrt(2 e eta / (rho C_x))``.
 
-Root finding is vectorised over samples: the excess thrust is tabulated on a logarithmic
-speed grid (a few dozen points, shared by all samples), the highest and lowest sign changes are
-located per sample, and each is refined with Chandrupatla's bracketing method
-(``scipy.optimize.elementwise.find_root``). Where the grid never shows T >= D, the grid
-maximum is refined with ``scipy.optimize.elementwise.find_minimum`` so that a thrust curve
+Root finding is vectorised over samples (a compiled kernel, parallel over samples): the
+excess thrust is tabulated on a logarithmic speed grid shared by all samples, the highest and
+lowest sign changes are located per sample, and each is refined by a bracketing method.
+Where the grid never shows T >= D, the grid maximum is refined so that a thrust curve
 tangent to the drag curve (a double root between grid points) is still found.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import elementwise
 
 from workbench.physics import thrust as thrust_models
 from workbench.physics.constants import EARTH_RADIUS, G0
@@ -181,42 +178,6 @@ def _excess(model, relief, v, *args):
     return _thrust(model, v, *args) - _drag(relief, v, *args)
 
 
-class _ExcessThrust:
-    """T(v) - D(v) with the per-sample factors precomputed, for the root finder's many calls.
-
-    Same equations as :func:`level_flight_lift`, :func:`drag_polar` and the thrust models:
-    D = c v^2 (C_D0 + k C_L^2), c = 1/2 rho S_ref, C_L = m (g - v^2/(R+h)) / (c v^2).
-    """
-
-    def __init__(self, model, relief, args):
-        h, rho, temp, p, a, e, q, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b, eta_n = args
-        self.model, self.args = model, args
-        self.c = 0.5 * rho * s_ref
-        self.cd0, self.k, self.m = cd0, k, m
-        self.g = gravity(h)
-        self.inv_r = 1.0 / (EARTH_RADIUS + h) if relief else np.zeros_like(h)
-        self.t_paper = thrust_models.thrust_paper(eta, e, a_c) if model == "paper" else None
-
-    def __call__(self, v):
-        v2 = v * v
-        qs = self.c * v2
-        cl = self.m * (self.g - v2 * self.inv_r) / qs
-        drag = qs * (self.cd0 + self.k * cl * cl)
-        if self.t_paper is not None:
-            return self.t_paper - drag
-        return _thrust(self.model, v, *self.args) - drag
-
-    def subset(self, idx):
-        """The same function for the samples ``idx`` only."""
-        out = object.__new__(_ExcessThrust)
-        out.model = self.model
-        out.args = tuple(a[idx] for a in self.args)
-        for name in ("c", "cd0", "k", "m", "g", "inv_r", "t_paper"):
-            val = getattr(self, name)
-            setattr(out, name, None if val is None else val[idx])
-        return out
-
-
 @dataclass(frozen=True)
 class Envelope:
     """Level-flight envelope per sample.
@@ -228,8 +189,8 @@ class Envelope:
     min_speed : ndarray
         Smallest speed with T >= D [m/s]; 0 where the envelope reaches the bottom of the
         search range (no lower limit, e.g. k = 0), NaN where there is no envelope.
-    status : ndarray of str
-        ``"ok"``, ``"no-equilibrium"`` or ``"beyond-search-range"``.
+    status : ndarray of int8
+        ``registry.STATUS`` codes: ok (0), no-equilibrium (1) or beyond-search-range (4).
     """
 
     max_speed: np.ndarray
@@ -237,19 +198,13 @@ class Envelope:
     status: np.ndarray
 
 
-def envelope(cond: FlightCondition, chunk_size: int = 131072, threads: int = 2) -> Envelope:
+def envelope(cond: FlightCondition) -> Envelope:
     """Sustainable (largest) and minimum level-flight speeds, vectorised over samples.
 
     Parameters
     ----------
     cond : FlightCondition
         Per-sample flight condition, arrays of shape (n,) (or broadcasting to it).
-    chunk_size : int
-        Samples tabulated at once on the speed grid (bounds memory to
-        ~ chunk_size x 24 doubles per temporary).
-    threads : int
-        Chunks evaluated concurrently (numpy releases the GIL in its loops). Results do not
-        depend on it: every sample's arithmetic is the same whatever the chunking.
 
     Returns
     -------
@@ -259,147 +214,26 @@ def envelope(cond: FlightCondition, chunk_size: int = 131072, threads: int = 2) 
     -----
     The envelope is {v : T(v) - D(v) >= 0}. Its upper end solves T(v) = D(v) with
     T - D changing from + to - (for the paper thrust and k = 0: v = sqrt(2 eta e/(rho C_x)),
-    the paper's eq. 23). Brackets come from a log-spaced grid over
-    :data:`SPEED_SEARCH_RANGE`; roots are refined with Chandrupatla's method to a relative
-    tolerance of 1e-12.
+    the paper's eq. 23). Brackets come from a log-spaced grid of 24 speeds over
+    :data:`SPEED_SEARCH_RANGE`; roots are refined by the Illinois method to 1e-12 relative;
+    a maximum of T - D between grid points (an envelope narrower than the grid spacing, or
+    thrust tangent to drag) is found by golden section. The compiled kernel
+    (:func:`workbench.physics._kernels.envelope_kernel`, numba, one sample per thread) uses
+    the same thrust and drag equations as :meth:`FlightCondition.excess_thrust_at`, and each
+    sample's arithmetic is independent of the others: results do not depend on how samples
+    are batched.
     """
+    from workbench.physics import _kernels
+
     arrays = cond.arrays()
     n = np.broadcast_shapes(*(a.shape for a in arrays), (1,))[0]
-    arrays = tuple(np.broadcast_to(a, (n,)) for a in arrays)
+    (h, rho, temp, _p, _a, e, _q, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b,
+     eta_n) = (np.ascontiguousarray(np.broadcast_to(a, (n,)), dtype=float) for a in arrays)
     vmax = np.empty(n)
     vmin = np.empty(n)
-    status = np.empty(n, dtype=object)
-    slices = [slice(i, min(i + chunk_size, n)) for i in range(0, n, chunk_size)]
-
-    def work(sl):
-        vmax[sl], vmin[sl], status[sl] = _envelope_chunk(
-            cond.thrust, cond.centrifugal_relief, tuple(a[sl] for a in arrays))
-
-    # numpy releases the GIL inside its array loops: two threads use both cores.
-    if len(slices) > 1 and threads > 1:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(work, slices))
-    else:
-        for sl in slices:
-            work(sl)
-    return Envelope(vmax, vmin, status)
-
-
-def _envelope_chunk(model, relief, args):
-    n = args[0].shape[0]
-    f = _ExcessThrust(model, relief, args)
+    status = np.empty(n, dtype=np.int8)
     grid = np.geomspace(*SPEED_SEARCH_RANGE, _GRID_POINTS)
-    with np.errstate(all="ignore"):
-        ex = np.stack([f(np.full(n, v)) for v in grid], axis=1)
-    ex = np.where(np.isnan(ex), -np.inf, ex)
-    pos = ex >= 0.0
-    any_pos = pos.any(axis=1)
-    rows = np.arange(n)
-
-    # Tangent case: no grid point with T >= D, but the true maximum between grid points may
-    # reach it. A parabola in ln(v) through the grid peak and its neighbours estimates how far
-    # the true maximum rises above the grid maximum; refine where twice that reaches zero.
-    peak = np.clip(np.argmax(ex, axis=1), 1, _GRID_POINTS - 2)
-    y0, ym, yp = ex[rows, peak], ex[rows, peak - 1], ex[rows, peak + 1]
-    with np.errstate(all="ignore"):
-        lift = np.where(ym + yp - 2 * y0 < 0, (yp - ym) ** 2 / (8 * (2 * y0 - ym - yp)), np.inf)
-    check = ~any_pos & np.isfinite(y0) & (y0 + 2.0 * lift + 1e-12 * np.abs(y0) >= 0.0)
-    touch = np.zeros(n, dtype=bool)
-    v_peak = np.full(n, np.nan)
-    ex_max = np.full(n, -np.inf)
-    if check.any():
-        idx = np.flatnonzero(check)
-        sub = f.subset(idx)
-        res = elementwise.find_minimum(
-            lambda v, i: -_excess_idx(sub, v, i),
-            (grid[peak[idx] - 1], grid[peak[idx]], grid[peak[idx] + 1]),
-            args=(np.arange(idx.size, dtype=float),), tolerances={"xrtol": 1e-10},
-        )
-        hit = -res.f_x >= 0.0
-        touch[idx[hit]] = True
-        v_peak[idx[hit]] = res.x[hit]
-        ex_max[idx[hit]] = -res.f_x[hit]
-
-    # Upper end: last grid point with T >= D; the root lies between it and the next point.
-    last = _GRID_POINTS - 1 - np.argmax(pos[:, ::-1], axis=1)
-    first = np.argmax(pos, axis=1)
-    beyond = any_pos & (last == _GRID_POINTS - 1)
-    vmax = np.zeros(n)
-    vmin = np.full(n, np.nan)
-
-    # Envelopes narrower than the grid spacing: roots on both sides of the refined peak
-    # (both equal the peak where the curves are exactly tangent).
-    t = np.flatnonzero(touch)
-    if t.size:
-        i = peak[t]
-        zero = np.zeros(t.size)
-        vmax[t] = _illinois(f.subset(t), v_peak[t], grid[i + 1], ex_max[t], ex[t, i + 1])
-        vmin[t] = _illinois(f.subset(t), grid[i - 1], v_peak[t], ex[t, i - 1], ex_max[t] + zero)
-
-    up = np.flatnonzero(any_pos & ~beyond)
-    if up.size:
-        i = last[up]
-        vmax[up] = _illinois(f.subset(up), grid[i], grid[i + 1], ex[up, i], ex[up, i + 1])
-    vmax[beyond] = np.nan
-
-    vmin[any_pos & (first == 0)] = 0.0
-    lo = np.flatnonzero(any_pos & (first > 0))
-    if lo.size:
-        i = first[lo]
-        vmin[lo] = _illinois(f.subset(lo), grid[i - 1], grid[i], ex[lo, i - 1], ex[lo, i])
-
-    status = np.full(n, "ok", dtype=object)
-    status[~any_pos & ~touch] = "no-equilibrium"
-    status[beyond] = "beyond-search-range"
-    return vmax, vmin, status
-
-
-def _excess_idx(f, v, index):
-    """Evaluate ``f`` for the samples ``index`` (scipy's elementwise solvers pass subsets)."""
-    return f.subset(index.astype(np.intp))(v)
-
-
-def _illinois(f, a, b, fa, fb, xrtol=1e-12, maxiter=100):
-    """Vectorised Illinois (modified regula falsi) root of ``f`` in brackets [a, b].
-
-    ``fa`` and ``fb`` have opposite signs (or one is zero); ``f`` is an
-    :class:`_ExcessThrust` (callable, with ``subset``). A sample is frozen once its iterate
-    moves by less than ``xrtol`` relative (or hits an exact zero, or its bracket is narrower
-    than that); the working set is compacted when half of it has converged. Superlinear
-    convergence (order ~1.44); bisection where the secant point leaves the bracket.
-    """
-    a, b, fa, fb = (np.array(x, dtype=float) for x in (a, b, fa, fb))
-    root = np.where(fa == 0, a, b)
-    where = np.flatnonzero((fa != 0) & (fb != 0))   # original indices of the working set
-    a, b, fa, fb = a[where], b[where], fa[where], fb[where]
-    side = np.zeros(a.shape, dtype=np.int8)
-    prev = np.full(a.shape, np.nan)
-    active = np.ones(a.shape, dtype=bool)
-    g = f.subset(where)
-    for _ in range(maxiter):
-        if not active.any():
-            break
-        with np.errstate(all="ignore"):
-            c = (a * fb - b * fa) / (fb - fa)
-            c = np.where((c >= np.minimum(a, b)) & (c <= np.maximum(a, b)), c, 0.5 * (a + b))
-            fc = g(c)
-        same_a = (fc > 0) == (fa > 0)
-        # Replace the end whose sign fc shares; halve the kept end's value when the same end
-        # was replaced twice in a row (the Illinois modification).
-        fb = np.where(same_a & (side == 1), 0.5 * fb, fb)
-        fa = np.where(~same_a & (side == -1), 0.5 * fa, fa)
-        a, fa = np.where(same_a, c, a), np.where(same_a, fc, fa)
-        b, fb = np.where(same_a, b, c), np.where(same_a, fb, fc)
-        side = np.where(same_a, 1, -1).astype(np.int8)
-        tol = xrtol * np.abs(c)
-        # Only samples still iterating record their iterate, so each sample's result is
-        # independent of which other samples share its chunk (deterministic chunking).
-        root[where[active]] = c[active]
-        active &= ~((fc == 0) | (np.abs(b - a) <= tol) | (np.abs(c - prev) <= tol))
-        prev = c
-        if active.sum() <= active.size // 2:
-            keep = np.flatnonzero(active)
-            where, g = where[keep], g.subset(keep)
-            a, b, fa, fb, side, prev, active = (
-                x[keep] for x in (a, b, fa, fb, side, prev, active))
-    return root
+    _kernels.envelope_kernel(_kernels.THRUST_CODES[cond.thrust], bool(cond.centrifugal_relief),
+                             grid, h, rho, temp, e, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b,
+                             eta_n, vmax, vmin, status)
+    return Envelope(vmax, vmin, status)

@@ -88,6 +88,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench import registry
 from workbench.atmosphere import get_atmosphere
 from workbench.physics import _kernels as K
 from workbench.physics import flight
@@ -455,7 +456,8 @@ def equilibrium(problem: PointMassProblem, arrays: dict | None = None) -> Equili
     with np.errstate(all="ignore"):
         cl = np.where(ok, cond.lift_coefficient_at(np.where(ok, v, 1.0)), np.nan)
     table = problem.table
-    return Equilibrium(v, env.status, cl, cond.density, cond.energy_density, cond.temperature,
+    labels = np.array(list(registry.STATUS), dtype=object)  # code -> status name
+    return Equilibrium(v, labels[env.status], cl, cond.density, cond.energy_density, cond.temperature,
                        table.dlnrho_dh(h), table.dln_ozone_dh(h), cond)
 
 
