@@ -1,0 +1,101 @@
+"""Interruption of a real `haor run` process: Ctrl-C (SIGINT) and kill -9 (SIGKILL).
+
+The child process is the real CLI with every chunk slowed down (a wrapper script patches
+`runner.evaluate_rows` to sleep), so the signal reliably lands mid-run. After it, there must
+be no archive at the output path, the finished chunks must be on disk, and rerunning the
+same command must reuse them and give the same numbers as an uninterrupted run.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import workbench
+
+STUDY = textwrap.dedent("""
+    [study]
+    name = "interrupt-check"
+    method = "sobol"
+    samples = 256
+    seed = 5
+    outputs = ["sustainable_mach"]
+    num_resamples = 50
+    [model]
+    thrust = "energy"
+    [parameters.drag_coefficient]
+    distribution = "uniform"
+    low = 0.1
+    high = 0.4
+    [parameters.efficiency]
+    distribution = "uniform"
+    low = 0.5
+    high = 0.95
+    [execution]
+    chunk_size = 64
+""")
+
+SLOW_CLI = textwrap.dedent("""
+    import sys, time
+    from workbench import runner, cli
+    real = runner.evaluate_rows
+    def slow(*args, **kwargs):
+        time.sleep(0.25)
+        return real(*args, **kwargs)
+    runner.evaluate_rows = slow
+    sys.exit(cli.main(sys.argv[1:]))
+""")
+
+
+def _start(tmp_path, study, out):
+    script = tmp_path / "slow_cli.py"
+    script.write_text(SLOW_CLI)
+    return subprocess.Popen([sys.executable, str(script), "run", str(study), "-o", str(out),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def _wait_for_chunks(partial, k, proc, timeout=120):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if len(list(partial.glob("chunk_*.npz"))) >= k:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"run ended early: {proc.communicate()}")
+        time.sleep(0.02)
+    pytest.fail("no chunks appeared")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_interrupted_run_resumes_with_identical_numbers(tmp_path, sig):
+    study = tmp_path / "s.toml"
+    study.write_text(STUDY)
+    out = tmp_path / "out.nc"
+    partial = out.with_name(out.name + ".partial")
+    proc = _start(tmp_path, study, out)
+    _wait_for_chunks(partial, 3, proc)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    if sig == signal.SIGINT:
+        assert proc.returncode == 130
+        assert "run the same command again to resume" in err and "Traceback" not in err
+    else:
+        assert proc.returncode == -signal.SIGKILL
+    assert not out.exists()  # never a half-written archive
+    saved = len(list(partial.glob("chunk_*.npz")))
+    assert 3 <= saved < 16
+
+    res = subprocess.run([sys.executable, "-m", "workbench.cli", "run", str(study), "-o",
+                          str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert f"reusing {saved} of 16 finished chunks" in res.stderr
+    assert out.exists() and not partial.exists()
+    resumed = workbench.open_archive(out)
+    fresh = workbench.run_study(workbench.parse_study(STUDY))
+    for name in ("inputs", "sustainable_mach", "S1", "ST", "S1_conf"):
+        assert np.array_equal(resumed[name].values, fresh[name].values, equal_nan=True), name
