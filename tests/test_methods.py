@@ -695,3 +695,21 @@ def test_montecarlo_threshold_for_unknown_output():
     d = montecarlo.sample(ishigami_problem(), 64, 0, thresholds={"yy": [1.0]})
     with pytest.raises(ValueError, match="did you mean 'y'"):
         montecarlo.analyse(d, {"y": ishigami(**d.inputs())})
+
+
+@pytest.mark.parametrize("second_order", [False, True])
+def test_saltelli_design_equals_salib_sampler(second_order):
+    # Reference: SALib.sample.sobol.sample (the library's own Python-loop construction).
+    import warnings
+
+    from SALib.sample import sobol as salib_sobol
+
+    from workbench.methods.sobol import saltelli_unit_design
+
+    problem = {"num_vars": 5, "names": [f"x{i}" for i in range(5)], "bounds": [[0, 1]] * 5}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = salib_sobol.sample(problem, 64, calc_second_order=second_order, scramble=True,
+                                 seed=17)
+    ours = saltelli_unit_design(5, 64, 17, second_order)
+    assert np.array_equal(ref, ours)

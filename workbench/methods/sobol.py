@@ -134,6 +134,31 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     return n * _rows_per_group(d, o["second_order"])
 
 
+def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool) -> np.ndarray:
+    """The Saltelli design in the unit cube, exactly as ``SALib.sample.sobol.sample`` makes it.
+
+    A scrambled Sobol' sequence of dimension 2d (``scipy.stats.qmc.Sobol(2 d, scramble=True,
+    seed=seed)``, N points) gives A (first d columns) and B (last d); each base sample i
+    contributes the rows A_i, AB_i^(1..d) (A_i with column k from B_i), [BA_i^(1..d)], B_i
+    (Saltelli 2002, 2010). SALib builds this with a Python loop over rows; this is the same
+    array (bit for bit: ``tests/test_methods.py`` compares them), built with numpy, which
+    matters at N = 2^20.
+    """
+    from scipy.stats import qmc
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
+        base = qmc.Sobol(d=2 * d, scramble=True, seed=seed).random(n)
+    a, b = base[:, :d], base[:, d:]
+    cols = np.arange(d)
+    blocks = [a]
+    blocks += [np.where(cols == k, b, a) for k in range(d)]
+    if second_order:
+        blocks += [np.where(cols == k, a, b) for k in range(d)]
+    blocks.append(b)
+    return np.stack(blocks, axis=1).reshape(-1, d)
+
+
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """Generate the Saltelli design from a scrambled Sobol' sequence.
 
@@ -159,18 +184,12 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     ValueError
         Unknown option or invalid value.
     """
-    from SALib.sample import sobol as salib_sobol
-
     problem = check_problem(problem)
     o = resolve_options(METHOD, OPTIONS, options, _validate)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
-        unit = salib_sobol.sample(
-            problem.salib_problem(), n, calc_second_order=o["second_order"], scramble=True, seed=seed
-        )
+    unit = saltelli_unit_design(problem.num_vars, n, seed, o["second_order"])
     step = _rows_per_group(problem.num_vars, o["second_order"])
     return Design(
         method=METHOD,
