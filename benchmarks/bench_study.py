@@ -5,6 +5,8 @@ Issue 3: 8 inputs, N = 2^14 (163 840 evaluations), 1000 bootstrap resamples:
 Issue 5 (scale): N = 2^20 (10.5 million evaluations), serial and with 2 dask workers:
     python benchmarks/bench_study.py --n 1048576 --resamples 100
     python benchmarks/bench_study.py --n 1048576 --resamples 100 --workers 2
+Trajectory outputs (one-hour point-mass flights, trajectory_damping), serial and 2 workers:
+    python benchmarks/bench_study.py --trajectory --n 1024 --resamples 100 [--workers 2]
 Prints where the time goes and the peak resident memory.
 """
 
@@ -62,6 +64,40 @@ high = 8.0
 """
 
 
+TRAJECTORY = """
+[study]
+name = "bench-sobol-trajectory"
+method = "sobol"
+samples = {n}
+seed = 1
+outputs = ["trajectory_damping"]
+num_resamples = {resamples}
+on_failure = "drop"
+[model]
+thrust = "paper"
+energy_density = 33.532
+air_density = 0.01204
+lift_coefficient = 0.1184
+duration_s = 3600.0
+[parameters.efficiency]
+distribution = "uniform"
+low = 0.8
+high = 0.95
+[parameters.drag_coefficient]
+distribution = "uniform"
+low = 0.001
+high = 0.0015
+[parameters.initial_speed]
+distribution = "uniform"
+low = 900.0
+high = 1000.0
+[parameters.initial_flight_path_deg]
+distribution = "uniform"
+low = 60.0
+high = 75.0
+"""
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -69,9 +105,12 @@ def main(argv=None):
     p.add_argument("--resamples", type=int, default=1000, help="bootstrap resamples")
     p.add_argument("--workers", type=int, default=None, help="dask LocalCluster workers")
     p.add_argument("--chunk-size", type=int, default=None)
+    p.add_argument("--trajectory", action="store_true",
+                   help="trajectory outputs (4 inputs) instead of the steady study (8 inputs)")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    study = parse_study(STUDY.format(n=args.n, resamples=args.resamples), source="bench")
+    text = TRAJECTORY if args.trajectory else STUDY
+    study = parse_study(text.format(n=args.n, resamples=args.resamples), source="bench")
     t_validate = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         ds = run_study(study, output=Path(tmp) / "bench.nc", workers=args.workers,
@@ -81,7 +120,8 @@ def main(argv=None):
     n_eval = ds.sizes["sample"]
     a = ds.attrs
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"Sobol' study, 8 inputs, N = {args.n}: {n_eval:,} evaluations, "
+    kind = "trajectory, 4 inputs" if args.trajectory else "steady, 8 inputs"
+    print(f"Sobol' study ({kind}), N = {args.n}: {n_eval:,} evaluations, "
           f"{args.resamples} bootstrap resamples, workers = {args.workers or 'in-process'}")
     print(f"  validate  {t_validate:8.3f} s")
     for key in ("sample", "evaluate", "analyse", "write"):
