@@ -66,9 +66,9 @@ def summarize(ds: xr.Dataset) -> str:
              f"{ds.sizes.get('sample', 0)} evaluations"
              + (f" in {a['wall_time_s']:.2f} s" if "wall_time_s" in a else ""),
              f"  samples: {_status_line(ds)}"]
-    if "n_effective" in ds:
+    if "n_effective" in ds and "samples" in a and (ds.n_effective < int(a["samples"])).any():
         eff = ", ".join(f"{o}: {int(ds.n_effective.sel(output=o))}" for o in ds.output.values)
-        lines.append(f"  effective N after dropping failed groups: {eff}")
+        lines.append(f"  effective N after dropping failed samples: {eff}")
     method = a.get("method")
     if "output" not in ds.dims:
         return "\n".join(lines)
