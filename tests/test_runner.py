@@ -209,6 +209,20 @@ def test_failed_samples_error_policy_names_counts_and_options():
     assert "on_failure" in msg and "drop" in msg and "fill" in msg
 
 
+def test_analysis_only_change_reuses_every_chunk(tmp_path, capsys):
+    # A run stopped by the default on_failure = "error" is finished by choosing a policy:
+    # the evaluations are unchanged, so every chunk is reused.
+    out = tmp_path / "f.nc"
+    with pytest.raises(FailedSamplesError):
+        workbench.run_study(parse_study(FAILING), output=out, chunk_size=1000)
+    assert not out.exists()
+    ds = workbench.run_study(parse_study(FAILING.replace(
+        "num_resamples = 200", 'num_resamples = 100\non_failure = "drop"')), output=out,
+        chunk_size=1000, quiet=False)
+    assert ds.attrs["chunks_reused"] == 4
+    assert "reusing 4 of 4 finished chunks" in capsys.readouterr().err
+
+
 def test_failed_samples_drop_keeps_every_sample_in_archive():
     ds = workbench.run_study(parse_study(FAILING.replace(
         "num_resamples = 200", 'num_resamples = 200\non_failure = "drop"')))

@@ -136,11 +136,13 @@ def test_point_outputs_consistent():
     g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2 - v**2 / (EARTH_RADIUS + h)
     q_s = 0.5 * 0.01204 * v**2 * 0.05
     cl = 20 * g / q_s
+    drag = q_s * (0.001 + 0.2 * cl**2)
+    thrust = 0.9 * 33.532 * 0.05
     assert float(ds.lift_coefficient_trim[0]) == pytest.approx(cl, rel=1e-12)
-    assert float(ds.drag[0]) == pytest.approx(q_s * (0.001 + 0.2 * cl**2), rel=1e-12)
-    assert float(ds.thrust[0]) == pytest.approx(0.9 * 33.532 * 0.05, rel=1e-12)
-    assert float(ds.excess_thrust[0]) == pytest.approx(float(ds.thrust[0] - ds.drag[0]))
-    assert float(ds.thrust_to_drag[0]) == pytest.approx(float(ds.thrust[0] / ds.drag[0]))
+    assert float(ds.drag[0]) == pytest.approx(drag, rel=1e-12)
+    assert float(ds.thrust[0]) == pytest.approx(thrust, rel=1e-12)
+    assert float(ds.excess_thrust[0]) == pytest.approx(thrust - drag, rel=1e-10)
+    assert float(ds.thrust_to_drag[0]) == pytest.approx(thrust / drag, rel=1e-12)
 
 
 def test_excess_thrust_curve_dims_and_zero_crossing():

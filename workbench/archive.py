@@ -108,12 +108,17 @@ def open_archive(path: str | os.PathLike) -> xr.Dataset:
     ------
     FileNotFoundError
         With the path, when it does not exist.
+    ValueError
+        When the file is not NetCDF.
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no archive at {path}")
-    with xr.open_dataset(path, engine="netcdf4") as ds:
-        out = ds.load()
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            out = ds.load()
+    except OSError as exc:
+        raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
     if "status" in out and "flag_values" in out["status"].attrs:
         out["status"].attrs["flag_values"] = np.asarray(out["status"].attrs["flag_values"])
     return out

@@ -201,7 +201,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except KeyboardInterrupt as exc:
-        print(f"\nhaor: {exc or 'interrupted'}", file=sys.stderr)
+        print(f"\nhaor: {str(exc) or 'interrupted'}", file=sys.stderr)
         return 130
     except (ValueError, FileNotFoundError) as exc:
         print(f"haor: error: {exc}", file=sys.stderr)

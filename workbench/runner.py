@@ -179,6 +179,24 @@ class _Checkpoint:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def evaluation_hash(study: Study, values: np.ndarray, outputs) -> str:
+    """Identity of a run's *evaluations*: what the checkpointed chunks depend on.
+
+    SHA-256 of the model, its fixed inputs, the evaluated outputs and the design's input
+    values (bytes). Analysis-only settings (failure policy, bootstrap resamples, confidence
+    level, thresholds, PCE order, ...) do not enter, so changing them after a long run reuses
+    every chunk; anything that changes a single evaluated number does.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(json.dumps({"model": study.model, "fixed": study.fixed, "outputs": list(outputs),
+                         "workbench": provenance()["workbench_version"]},
+                        sort_keys=True, default=str).encode())
+    h.update(np.ascontiguousarray(values, dtype=float).tobytes())
+    return h.hexdigest()
+
+
 def _atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
@@ -337,12 +355,18 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         target = Path(output)
     outputs = _model_outputs(study)
     chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
-    checkpoint = _Checkpoint(target, study.hash(), chunk, design.n_samples, fresh, log)
+    checkpoint = _Checkpoint(target, evaluation_hash(study, design.values, outputs), chunk,
+                             design.n_samples, fresh, log)
     try:
         results, reused = _execute(study, design.values, problem.names, outputs, checkpoint,
                                    quiet, log)
         t_eval = time.perf_counter()
-        ds = _assemble(study, design, results, method)
+        try:
+            ds = _assemble(study, design, results, method)
+        except KeyboardInterrupt:
+            raise RunInterrupted(
+                f"interrupted during the analysis: all chunks are saved in {checkpoint.dir}; "
+                "run the same command again to analyse without re-evaluating") from None
         t_analyse = time.perf_counter()
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
@@ -367,8 +391,9 @@ def _summary_line(ds: xr.Dataset, wall: float) -> str:
     counts = Counter(int(s) for s in ds["status"].values)
     names = {v: k for k, v in registry.STATUS.items()}
     failed = ", ".join(f"{names[c]}: {k}" for c, k in sorted(counts.items()) if c != 0)
-    return (f"{n} evaluations in {wall:.2f} s ({n / max(wall, 1e-9):,.0f} evaluations/s); "
-            f"failed samples: {failed or 'none'}")
+    t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)
+    return (f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
+            f"{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}")
 
 
 def _assemble(study: Study, design, results, method) -> xr.Dataset:
@@ -410,6 +435,9 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
                 coords[dim] = (dim, coord, _coord_attrs(dim))
     data["status"] = (("sample",), status, registry.status_attrs())
     ds = xr.Dataset(data, coords=coords)
+    ds["sample"].attrs.update(long_name="sample (design row)", units="1")
+    ds["parameter"].attrs.update(long_name="uncertain input")
+    ds["parameter_units"].attrs.update(long_name="units of the uncertain input")
 
     hard = np.isin(status, [registry.STATUS[k] for k in registry.HARD_FAILURES])
     analysis = method.analyse(design, {v: analysed[v] for v in labels},
