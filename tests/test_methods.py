@@ -713,3 +713,27 @@ def test_saltelli_design_equals_salib_sampler(second_order):
                                  seed=17)
     ours = saltelli_unit_design(5, 64, 17, second_order)
     assert np.array_equal(ref, ours)
+
+
+def test_montecarlo_std_interval_matches_chi_square_for_normal_and_covers_lognormal():
+    # Reference 1: for normal outputs the exact interval of sigma is chi-square based;
+    # the asymptotic interval must agree at large m. Reference 2: analytic lognormal std.
+    from workbench.methods import Problem, get_method
+    from workbench.methods.distributions import ParameterSpec
+
+    mc = get_method("montecarlo")
+    for dist, params, sigma_true in (
+        ("normal", {"mean": 1.0, "std": 2.0}, 2.0),
+        ("lognormal", {"mu": 0.0, "sigma": 0.5},
+         math.sqrt((math.exp(0.25) - 1) * math.exp(0.25))),
+    ):
+        design = mc.sample(Problem((ParameterSpec("x", dist, params),)), 16384, seed=3)
+        res = mc.analyse(design, {"y": design.values[:, 0]})
+        s = float(res["std"].sel(output="y"))
+        half = float(res["std_conf"].sel(output="y"))
+        assert abs(s - sigma_true) <= half
+        if dist == "normal":
+            m = design.n_samples
+            lo = s * math.sqrt((m - 1) / st.chi2.ppf(0.975, m - 1))
+            hi = s * math.sqrt((m - 1) / st.chi2.ppf(0.025, m - 1))
+            assert half == pytest.approx((hi - lo) / 2, rel=0.05)

@@ -111,7 +111,7 @@ def summarize(ds: xr.Dataset) -> str:
             lines.append(_indent(_table(rows, ("parameter", "mu", "mu_star", "sigma"))))
         if method == "montecarlo":
             lines.append(f"  mean {_pm(ds, 'mean', out, digits=4)}, std "
-                         f"{_f(ds['std'].sel(output=out), 4)}")
+                         f"{_pm(ds, 'std', out, digits=4)}")
             rows = []
             for q in ds["quantile"].values:
                 sel = {"output": out, "quantile": q}

@@ -209,6 +209,22 @@ def wilson_interval(k: int, m: int, conf_level: float) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def std_standard_error(y: np.ndarray, s: float) -> float:
+    """Asymptotic, distribution-free standard error of the sample standard deviation.
+
+    .. math:: \\mathrm{Var}(s^2) \\approx \\frac{1}{m}\\left(\\mu_4 - \\frac{m-3}{m-1}\\sigma^4\\right),
+              \\qquad \\mathrm{se}(s) \\approx \\frac{\\mathrm{se}(s^2)}{2 s}
+
+    with the fourth central moment :math:`\\mu_4` estimated from the sample (delta method;
+    e.g. Casella & Berger, *Statistical Inference*, 2nd ed., ex. 5.8 and section 5.5.4). Unlike
+    the chi-square interval it does not assume normal outputs.
+    """
+    m = y.size
+    mu4 = np.mean((y - y.mean()) ** 4)
+    var_s2 = max((mu4 - (m - 3) / (m - 1) * s**4) / m, 0.0)
+    return math.sqrt(var_s2) / (2.0 * s)
+
+
 def analyse(
     design: Design,
     outputs: Mapping[str, np.ndarray],
@@ -235,7 +251,7 @@ def analyse(
     Returns
     -------
     xarray.Dataset
-        ``mean, mean_conf, std (output)``; ``quantile_value, quantile_low, quantile_high
+        ``mean, mean_conf, std, std_conf (output)``; ``quantile_value, quantile_low, quantile_high
         (output, quantile)`` with coordinate ``quantile`` = the probabilities; when
         thresholds were declared, ``threshold_value, exceedance_probability,
         exceedance_low, exceedance_high (output, threshold)``; ``n_effective`` (samples
@@ -257,7 +273,7 @@ def analyse(
     qs = o["quantiles"]
     n_out = len(cleaned)
     n_th = max([len(v) for v in o["thresholds"].values()], default=0)
-    mean, mean_conf, std = (np.full(n_out, np.nan) for _ in range(3))
+    mean, mean_conf, std, std_conf = (np.full(n_out, np.nan) for _ in range(4))
     qv, qlo, qhi = (np.full((n_out, len(qs)), np.nan) for _ in range(3))
     tv, pe, plo, phi = (np.full((n_out, n_th), np.nan) for _ in range(4))
     n_eff = np.zeros(n_out, dtype=np.int64)
@@ -271,6 +287,8 @@ def analyse(
         if m >= 2:
             std[k] = y.std(ddof=1)
             mean_conf[k] = z * std[k] / math.sqrt(m)
+        if m >= 4 and std[k] > 0:
+            std_conf[k] = z * std_standard_error(y, std[k])
         qv[k] = np.quantile(y, qs)
         for j, p in enumerate(qs):
             qlo[k, j], qhi[k, j] = quantile_interval(y, p, gamma)
@@ -286,6 +304,8 @@ def analyse(
     put(ds, "mean", ("output",), mean, AS_OUTPUT, "sample mean")
     put(ds, "mean_conf", ("output",), mean_conf, AS_OUTPUT, f"half-width of the {gamma:g} CLT interval of the mean")
     put(ds, "std", ("output",), std, AS_OUTPUT, "sample standard deviation (ddof=1)")
+    put(ds, "std_conf", ("output",), std_conf, AS_OUTPUT,
+        f"half-width of the {gamma:g} asymptotic (distribution-free) interval of the std")
     dims = ("output", "quantile")
     put(ds, "quantile_value", dims, qv, AS_OUTPUT, "sample quantile (linear interpolation)")
     put(ds, "quantile_low", dims, qlo, AS_OUTPUT, f"lower bound of the {gamma:g} order-statistic interval")
