@@ -16,7 +16,7 @@ import xarray as xr
 from workbench import registry
 from workbench.atmosphere import get_atmosphere, ozone_energy_density
 from workbench.physics import flight
-from workbench.physics.constants import GAS_CONSTANT_AIR
+from workbench.physics.constants import GAS_CONSTANT_AIR, OZONE_ENERGY_PER_MOLECULE
 
 __all__ = ["evaluate", "resolve_inputs", "ResolvedInputs", "local_atmosphere",
            "DEFAULT_CURVE_SPEEDS"]
@@ -152,7 +152,9 @@ def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_sc
       ``air_density`` rho0 replaces the local value at the reference altitude h0 and scales
       with the profile's shape elsewhere: ``e(h) = e0 e_prof(h) / e_prof(h0)``,
       ``rho(h) = rho0 rho_prof(h) / rho_prof(h0)``. Temperature is kept from the profile and
-      the pressure follows the ideal gas ``p = rho R T``.
+      the pressure follows the ideal gas ``p = rho R T``. ``ozone_scale`` applies to the
+      profile's ozone only, not to an overriding e0; the reported ``ozone_number_density``
+      is then the one e0 stands for, ``e N_A / dH``.
     """
     atm = get_atmosphere(atmosphere)
     st = atm.state(altitude_m)
@@ -167,6 +169,8 @@ def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_sc
         e_ref = ozone_energy_density(ref.ozone_number_density)
         e_shape = ozone_energy_density(st.ozone_number_density) / e_ref
         e = np.where(np.isfinite(e0), e0 * e_shape, e)
+        # The ozone that the overridden energy stands for: n_O3 = e N_A / dH.
+        n_o3 = np.where(np.isfinite(e0), e / OZONE_ENERGY_PER_MOLECULE, n_o3)
         rho = np.where(np.isfinite(rho0), rho0 * st.density / ref.density, rho)
         pressure = np.where(np.isfinite(rho0), rho * GAS_CONSTANT_AIR * st.temperature,
                             pressure)

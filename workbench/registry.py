@@ -161,7 +161,8 @@ _STEADY_INPUTS = [
           low=0.0, high=1000.0),
     Input("energy_density", "J/m^3", None,
           "Paper mode: ozone energy density at altitude_km (paper: 33.532); scales with the "
-          "profile's shape elsewhere", low=0.0, high=1e6, low_open=True),
+          "profile's shape elsewhere; ozone_scale does not apply to it", low=0.0, high=1e6,
+          low_open=True),
     Input("air_density", "kg/m^3", None,
           "Paper mode: air density at altitude_km (paper: 0.01204); scales with the profile's "
           "shape elsewhere", low=0.0, high=10.0, low_open=True),
