@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -198,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of the ``haor`` console script."""
     args = build_parser().parse_args(argv)
+    warnings.formatwarning = lambda message, *a, **k: f"haor: warning: {message}\n"
     try:
         return args.func(args)
     except KeyboardInterrupt as exc:

@@ -280,6 +280,14 @@ _RIGID_BODY_INPUTS = [
           low=-360.0, high=360.0, group="rigid-body"),
 ]
 
+#: Inputs that only some thrust models use (the others ignore them).
+THRUST_MODEL_INPUTS: dict[str, tuple[str, ...]] = {
+    "efficiency": ("paper", "energy"),
+    "inlet_recovery": ("ramjet",),
+    "combustion_efficiency": ("ramjet",),
+    "nozzle_efficiency": ("ramjet",),
+}
+
 #: Every input of the HAOR model, by name.
 INPUTS: dict[str, Input] = {i.name: i for i in
                            _STEADY_INPUTS + _TRAJECTORY_INPUTS + _RIGID_BODY_INPUTS}

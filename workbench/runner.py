@@ -339,6 +339,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
             print(msg, file=sys.stderr)
 
     t0 = time.perf_counter()
+    _warn_unused_inputs(study)
     method = get_method(study.method)
     problem = Problem(tuple(study.parameters))
     sample_options = {k: v for k, v in study.options.items() if k not in _ANALYSIS_ONLY}
@@ -384,6 +385,19 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         if tmpdir is not None:
             shutil.rmtree(tmpdir, ignore_errors=True)
     return ds
+
+
+def _warn_unused_inputs(study: Study) -> None:
+    """Warn about uncertain inputs that the chosen thrust model ignores (index 0 by design)."""
+    if study.model != "haor":
+        return
+    thrust = study.fixed.get("thrust", registry.INPUTS["thrust"].default)
+    for p in study.parameters:
+        models = registry.THRUST_MODEL_INPUTS.get(p.name)
+        if models and thrust not in models:
+            warnings.warn(f"uncertain input {p.name!r} does not enter the {thrust!r} thrust "
+                          f"model (only {', '.join(repr(m) for m in models)}): its indices "
+                          "will be 0", stacklevel=3)
 
 
 def _summary_line(ds: xr.Dataset, wall: float) -> str:
