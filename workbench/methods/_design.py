@@ -66,14 +66,15 @@ class Design:
     group: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        unit = np.array(self.unit, dtype=float)
-        values = np.array(self.values, dtype=float)
+        # Read-only views, not copies: a design at N = 2^20 is hundreds of MB per array.
+        unit = np.asarray(self.unit, dtype=float).view()
+        values = np.asarray(self.values, dtype=float).view()
         d = self.problem.num_vars
         if unit.ndim != 2 or unit.shape[1] != d or values.shape != unit.shape:
             raise ValueError(
                 f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, values {values.shape}"
             )
-        group = np.arange(unit.shape[0]) if self.group is None else np.array(self.group, dtype=np.int64)
+        group = np.arange(unit.shape[0]) if self.group is None else np.asarray(self.group, dtype=np.int64).view()
         if group.shape != (unit.shape[0],):
             raise ValueError(f"group must have shape ({unit.shape[0]},); got {group.shape}")
         for arr in (unit, values, group):

@@ -237,6 +237,9 @@ def support(spec: ParameterSpec) -> tuple[float, float]:
     return (p["low"], p["high"])
 
 
+_TRANSFORM_BLOCK = 1 << 17  # rows per inverse-CDF call in Problem.transform
+
+
 @dataclass(frozen=True)
 class Problem:
     """The uncertain inputs of a study: independent marginals in a fixed order.
@@ -344,11 +347,13 @@ class Problem:
             raise ValueError("unit points must be finite")
         if u.size and (u.min() < -1e-12 or u.max() > 1 + 1e-12):
             raise ValueError(f"unit points must lie in [0, 1]; got range [{u.min():g}, {u.max():g}]")
-        u = np.clip(u, UNIT_EPS, 1.0 - UNIT_EPS)
-        if u.shape[0] == 0:
-            return np.empty_like(u)
-        x = np.asarray(self.joint.inv(u.T), dtype=float).reshape(self.num_vars, -1).T
-        return np.ascontiguousarray(x)
+        x = np.empty_like(u)
+        # In blocks of rows, so the temporaries of the inverse CDF stay small at any N.
+        for start in range(0, u.shape[0], _TRANSFORM_BLOCK):
+            block = np.clip(u[start:start + _TRANSFORM_BLOCK], UNIT_EPS, 1.0 - UNIT_EPS)
+            x[start:start + _TRANSFORM_BLOCK] = np.asarray(
+                self.joint.inv(block.T), dtype=float).reshape(self.num_vars, -1).T
+        return x
 
     def salib_problem(self) -> dict:
         """Return the SALib problem dictionary over the unit cube.

@@ -150,13 +150,18 @@ def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool) -> np.nd
         warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
         base = qmc.Sobol(d=2 * d, scramble=True, seed=seed).random(n)
     a, b = base[:, :d], base[:, d:]
-    cols = np.arange(d)
-    blocks = [a]
-    blocks += [np.where(cols == k, b, a) for k in range(d)]
-    if second_order:
-        blocks += [np.where(cols == k, a, b) for k in range(d)]
-    blocks.append(b)
-    return np.stack(blocks, axis=1).reshape(-1, d)
+    # Written in place into one (N, rows per base sample, d) array: no temporary blocks.
+    rows = d + 2 + (d if second_order else 0)
+    out = np.empty((n, rows, d))
+    out[:, 0] = a
+    for k in range(d):
+        out[:, 1 + k] = a
+        out[:, 1 + k, k] = b[:, k]
+        if second_order:
+            out[:, 1 + d + k] = b
+            out[:, 1 + d + k, k] = a[:, k]
+    out[:, -1] = b
+    return out.reshape(-1, d)
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
@@ -267,7 +272,12 @@ def saltelli_estimates(
         BA = blocks[:, d + 1 : 2 * d + 1]
         terms += [BA[:, i] * AB[:, j] - A * B for i, j in pairs]
     T = np.column_stack(terms)  # (n, k)
-    r = np.random.default_rng(seed).integers(n, size=(n, num_resamples))
+    # SALib draws all resample indices at once, an (N, R) integer array: 8 GB at N = 2^20,
+    # R = 1000. Up to 2^25 indices we draw exactly SALib's array (same numbers as SALib);
+    # beyond, each chunk of resamples draws its own indices from one seeded stream (equally
+    # valid resamples, deterministic, memory bounded by the chunk).
+    rng = np.random.default_rng(seed)
+    r = rng.integers(n, size=(n, num_resamples)) if n * num_resamples <= 1 << 25 else None
     z = norm.ppf(0.5 + conf_level / 2)
     tiny = np.finfo(float).eps
 
@@ -295,7 +305,8 @@ def saltelli_estimates(
     for start in range(0, num_resamples, chunk):
         stop = min(start + chunk, num_resamples)
         c = stop - start
-        flat = (rows[:c] + r[:, start:stop].T).ravel()
+        idx = r[:, start:stop] if r is not None else rng.integers(n, size=(n, c))
+        flat = (rows[:c] + idx.T).ravel()
         W = np.bincount(flat, minlength=c * n).reshape(c, n).astype(float)
         boot[start:stop] = W @ T / n
     s1_b, st_b, s2_b = indices(boot)
