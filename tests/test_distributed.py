@@ -77,15 +77,19 @@ def test_killed_worker_is_survived(serial, tmp_path):
     killed = {}
 
     def killer():
+        # Kill, with SIGKILL, a worker that is processing a chunk right now, once two chunks
+        # are finished: dask must reschedule its in-flight chunk for the run to complete.
         deadline = time.time() + 120
         while time.time() < deadline:
             if len(list(partial.glob("chunk_*.npz"))) >= 2:
-                pids = client.run(os.getpid)
-                victim = sorted(pids.values())[0]
-                os.kill(victim, signal.SIGKILL)
-                killed["pid"] = victim
-                return
-            time.sleep(0.02)
+                busy = {w: keys for w, keys in client.processing().items() if keys}
+                if busy:
+                    address, keys = sorted(busy.items())[0]
+                    pid = client.run(os.getpid, workers=[address])[address]
+                    os.kill(pid, signal.SIGKILL)
+                    killed.update(pid=pid, in_flight=list(keys))
+                    return
+            time.sleep(0.01)
 
     try:
         thread = threading.Thread(target=killer, daemon=True)
@@ -97,5 +101,6 @@ def test_killed_worker_is_survived(serial, tmp_path):
         client.close()
         cluster.close()
     assert "pid" in killed, "the worker was not killed during the run"
+    assert killed["in_flight"], "the killed worker had no chunk in flight"
     _same(serial, ds)
     assert out.exists() and not partial.exists()
