@@ -465,7 +465,18 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
     if study.method == "sobol":
         ds = _time_resolved_indices(ds, study, design, method, np.where(hard, status, 0))
 
-    attrs = {
+    attrs = study_attrs(study)
+    attrs.update({"samples": int(study.samples), "n_evaluations": int(n)})
+    attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
+    attrs.update(analysis.attrs)
+    attrs.update(provenance())
+    ds.attrs = attrs
+    return ds
+
+
+def study_attrs(study: Study) -> dict:
+    """The archive's global attributes that describe the study (provenance is added apart)."""
+    return {
         "title": f"HAOR workbench study {study.name}",
         "study_name": study.name,
         "study_description": study.description,
@@ -475,17 +486,10 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
         "model": study.model,
         "method": study.method,
         "seed": int(study.seed),
-        "samples": int(study.samples),
-        "n_evaluations": int(n),
         "options": json.dumps(study.options, sort_keys=True, default=str),
         "fixed_inputs": json.dumps(study.fixed, sort_keys=True, default=str),
         "history": "created by `haor run`",
     }
-    attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
-    attrs.update(analysis.attrs)
-    attrs.update(provenance())
-    ds.attrs = attrs
-    return ds
 
 
 def _time_resolved_indices(ds, study, design, method, status) -> xr.Dataset:

@@ -59,6 +59,7 @@ from workbench.runner import (
     _model_outputs,
     _output_meta,
     _units,
+    study_attrs,
     variable_name,
 )
 from workbench.study import Study, load_study
@@ -322,15 +323,8 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
     ds["output"].attrs["long_name"] = "analysed output"
 
     n_cells = len(order)
-    attrs = {
-        "title": f"HAOR workbench study {study.name}",
-        "study_name": study.name,
-        "study_description": study.description,
-        "study_text": study.source_text,
-        "study_path": study.source_path or "",
-        "study_hash": study.hash(),
-        "model": study.model,
-        "method": study.method,
+    attrs = study_attrs(study)
+    attrs.update({
         "sweep_method": study.sweep_method or "none",
         "sweep_dims": ",".join(dims),
         "sweep": json.dumps(study.sweep, default=str),
@@ -339,10 +333,7 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
         "samples": int(study.samples) if study.samples is not None else "none",
         "n_evaluations": int(n_cells * (design.n_samples if with_samples else 1)),
         "common_random_numbers": int(with_samples),
-        "options": json.dumps(study.options, sort_keys=True, default=str),
-        "fixed_inputs": json.dumps(study.fixed, sort_keys=True, default=str),
-        "history": "created by `haor run`",
-    }
+    })
     if with_samples:
         attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
         # The analysis repeats the design's own attributes (its "method" is the sweep_method):
