@@ -60,6 +60,8 @@ def summarize(ds: xr.Dataset) -> str:
     """
     if ds.attrs.get("method") == "sweep":
         return summarize_sweep(ds)
+    if "method" not in ds.attrs:
+        return _summarize_plain(ds)
     a = ds.attrs
     lines = [f"study {a.get('study_name', '?')}: {a.get('study_description', '')}".rstrip(": "),
              f"  method {a.get('method')}, N = {a.get('samples')}, seed {a.get('seed')}, "
@@ -133,6 +135,25 @@ def summarize(ds: xr.Dataset) -> str:
                                  f"{_f(ds.exceedance_high.sel(sel), 4)}]"))
                 if rows:
                     lines.append(_indent(_table(rows, ("event", "probability", "interval"))))
+    return "\n".join(lines)
+
+
+def _summarize_plain(ds: xr.Dataset) -> str:
+    """Summary of a Dataset that is not a study archive (e.g. ``haor envelope -o``)."""
+    lines = [f"{ds.attrs.get('title', 'HAOR workbench dataset')}: "
+             f"{ds.sizes.get('sample', 0)} sample(s)"]
+    if "status" in ds:
+        lines.append(f"  samples: {_status_line(ds)}")
+    rows = []
+    for name, var in ds.data_vars.items():
+        if name == "status":
+            continue
+        v = np.asarray(var.values, dtype=float).ravel()
+        v = v[np.isfinite(v)]
+        summary = (f"{_f(v.min(), 4)} .. {_f(v.max(), 4)}" if v.size > 1 else
+                   _f(v[0], 4) if v.size else "nan")
+        rows.append((name, ",".join(var.dims), var.attrs.get("units", ""), summary))
+    lines.append(_indent(_table(rows, ("variable", "dims", "units", "value / range"))))
     return "\n".join(lines)
 
 
