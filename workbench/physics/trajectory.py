@@ -208,15 +208,8 @@ class AtmosphereTable:
         i = np.clip(np.searchsorted(self.z, hc, side="right") - 1, 0, self.z.size - 2)
         return hc, i, hc - self.z[i]
 
-    @staticmethod
-    def _cubic(c, i, s):
-        res = c[3, i]
-        zz = s
-        res = res + c[2, i] * zz
-        zz = zz * s
-        res = res + c[1, i] * zz
-        zz = zz * s
-        return res + c[0, i] * zz
+    # The numba kernel's cubic, run as plain Python on arrays: one source, same numbers.
+    _cubic = staticmethod(K._cubic.py_func)
 
     def evaluate(self, h, rho_factor=1.0, e_factor=_E_PER_MOLECULE):
         """rho [kg/m^3], e [J/m^3], T [K] at h [m]: rho = f_rho rho_prof, e = f_e n_O3,prof.
