@@ -6,7 +6,6 @@ be no archive at the output path, the finished chunks must be on disk, and rerun
 same command must reuse them and give the same numbers as an uninterrupted run.
 """
 
-import os
 import signal
 import subprocess
 import sys

@@ -63,7 +63,7 @@ def _input_value(spec: registry.Input, text: str):
 
 
 def _cmd_envelope(args) -> int:
-    from workbench.archive import write_archive
+    from workbench.archive import provenance, write_archive
     from workbench.core import evaluate
 
     inputs = {}
@@ -99,10 +99,8 @@ def _cmd_envelope(args) -> int:
     print("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
     print(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
     if args.output:
-        ds.attrs.update({"title": "HAOR level-flight envelope",
-                         "inputs": repr(inputs)})
-        from workbench.archive import provenance
-        ds.attrs.update(provenance())
+        ds.attrs.update({"title": "HAOR level-flight envelope", "inputs": repr(inputs),
+                         **provenance()})
         write_archive(ds, args.output)
         print(f"\nwrote {args.output}")
     return 0

@@ -328,7 +328,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     # A requested scalar output that is NaN/inf on an otherwise fine sample is a failure.
     for spec in specs:
         dims, values = results[spec.name]
-        if dims == ("sample",) and spec.name not in ("min_speed", "min_mach"):
+        if dims == ("sample",) and not spec.nan_is_valid:
             bad = ~np.isfinite(values) & (status == registry.STATUS["ok"])
             status[bad] = registry.STATUS["non-finite"]
 

@@ -121,6 +121,8 @@ class Output:
         As stored in the archive (``units`` and ``long_name`` attributes).
     dims : tuple of str
         Dimensions besides ``sample`` (``("speed",)`` for curves, ``("time",)`` for series).
+    nan_is_valid : bool
+        NaN is a legitimate value (e.g. no minimum speed without an envelope), not a failure.
     group : str
         Which part of the model computes it: ``"atmosphere"``, ``"steady"``,
         ``"trajectory"``, ``"linear"``.
@@ -132,6 +134,7 @@ class Output:
     description: str
     dims: tuple[str, ...] = field(default=())
     group: str = "steady"
+    nan_is_valid: bool = False
 
 
 def _fmt(x: float) -> str:
@@ -323,9 +326,9 @@ _OUTPUTS = [
     Output("sustainable_mach", "1", "largest sustainable level-flight Mach number",
            "sustainable_speed / speed of sound (0 if none)"),
     Output("min_speed", "m/s", "lowest sustainable level-flight speed",
-           "Low end of the envelope T >= D (NaN if none)"),
+           "Low end of the envelope T >= D (NaN if none)", nan_is_valid=True),
     Output("min_mach", "1", "lowest sustainable level-flight Mach number",
-           "min_speed / speed of sound (NaN if none)"),
+           "min_speed / speed of sound (NaN if none)", nan_is_valid=True),
     Output("excess_thrust_curve", "N", "excess thrust against speed",
            "T - D over the speed grid (the paper's Fig. 4)", dims=("speed",)),
     # ---- simulated trajectory (workbench.physics.trajectory / rigid_body) ----

@@ -29,8 +29,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import contextlib
 import shutil
 import sys
+import tempfile
 import time
 import warnings
 from collections import Counter
@@ -41,7 +43,7 @@ import xarray as xr
 
 from workbench import registry
 from workbench.archive import provenance, write_archive
-from workbench.methods import FailedSamplesError, Problem, get_method
+from workbench.methods import Problem, get_method
 from workbench.study import Study, load_study
 
 __all__ = ["run_study", "evaluate_rows", "default_output_path", "variable_name",
@@ -346,19 +348,11 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     design = method.sample(problem, study.samples, study.seed, **sample_options)
     t_sample = time.perf_counter()
 
-    import tempfile
-
-    tmpdir = None
-    if output is None:
-        tmpdir = tempfile.mkdtemp(prefix="haor-run-")
-        target = Path(tmpdir) / "run.nc"
-    else:
-        target = Path(output)
     outputs = _model_outputs(study)
     chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
-    checkpoint = _Checkpoint(target, evaluation_hash(study, design.values, outputs), chunk,
-                             design.n_samples, fresh, log)
-    try:
+    with output_target(output) as target:
+        checkpoint = _Checkpoint(target, evaluation_hash(study, design.values, outputs), chunk,
+                                 design.n_samples, fresh, log)
         results, reused = _execute(study, design.values, problem.names, outputs, checkpoint,
                                    quiet, log)
         t_eval = time.perf_counter()
@@ -380,11 +374,21 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         ds.attrs["timing_write_s"] = round(wall - (t_analyse - t0), 3)
         ds.attrs["wall_time_s"] = round(wall, 3)
         checkpoint.remove()
-        log(_summary_line(ds, wall))
-    finally:
-        if tmpdir is not None:
-            shutil.rmtree(tmpdir, ignore_errors=True)
+        log(summary_line(ds, wall))
     return ds
+
+
+@contextlib.contextmanager
+def output_target(output):
+    """The archive path to checkpoint beside; without one, a temporary folder removed after."""
+    if output is not None:
+        yield Path(output)
+        return
+    tmpdir = tempfile.mkdtemp(prefix="haor-run-")
+    try:
+        yield Path(tmpdir) / "run.nc"
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
 
 
 def _warn_unused_inputs(study: Study) -> None:
@@ -400,9 +404,10 @@ def _warn_unused_inputs(study: Study) -> None:
                           "will be 0", stacklevel=3)
 
 
-def _summary_line(ds: xr.Dataset, wall: float) -> str:
-    n = ds.sizes["sample"]
-    counts = Counter(int(s) for s in ds["status"].values)
+def summary_line(ds: xr.Dataset, wall: float) -> str:
+    """The one line printed at the end of a run: evaluations, time, rate, failures by reason."""
+    n = int(ds.attrs["n_evaluations"])
+    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
     names = {v: k for k, v in registry.STATUS.items()}
     failed = ", ".join(f"{names[c]}: {k}" for c, k in sorted(counts.items()) if c != 0)
     t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)

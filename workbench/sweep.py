@@ -36,13 +36,9 @@ import dataclasses
 import itertools
 import json
 import math
-import shutil
 import sys
-import tempfile
 import time
 import warnings
-from collections import Counter
-from pathlib import Path
 
 import numpy as np
 import xarray as xr
@@ -59,7 +55,9 @@ from workbench.runner import (
     _model_outputs,
     _output_meta,
     _units,
+    output_target,
     study_attrs,
+    summary_line,
     variable_name,
 )
 from workbench.study import Study, load_study
@@ -171,16 +169,10 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         f"{n_cells} cells in {len(groups)} group(s) of settings, {per_cell} evaluation(s) "
         f"per cell" + (f" ({study.sweep_method}, common random numbers)" if design else ""))
 
-    tmpdir = None
-    if output is None:
-        tmpdir = tempfile.mkdtemp(prefix="haor-sweep-")
-        target = Path(tmpdir) / "sweep.nc"
-    else:
-        target = Path(output)
     outputs = _model_outputs(study)
     chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
-    root = _Checkpoint(target, study.hash(), chunk, n_cells * per_cell, fresh, log)
-    try:
+    with output_target(output) as target:
+        root = _Checkpoint(target, study.hash(), chunk, n_cells * per_cell, fresh, log)
         cell_results: dict[tuple, dict] = {}
         reused_total = 0
         cell_values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
@@ -217,25 +209,13 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         t_eval = time.perf_counter() - t0
         ds = _assemble(study, dims, sizes, cell_results, design, method)
         wall = time.perf_counter() - t0
-        ds.attrs.update({"wall_time_s": round(wall, 3), "evaluation_time_s": round(t_eval, 3),
+        ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
                          "chunks_reused": reused_total})
         if output is not None:
             write_archive(ds, target)
         root.remove()
-        log(_summary_line(ds, wall))
-    finally:
-        if tmpdir is not None:
-            shutil.rmtree(tmpdir, ignore_errors=True)
+        log(summary_line(ds, wall))
     return ds
-
-
-def _summary_line(ds: xr.Dataset, wall: float) -> str:
-    n = int(ds.attrs["n_evaluations"])
-    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
-    names = {v: k for k, v in registry.STATUS.items()}
-    failed = ", ".join(f"{names[c]}: {k}" for c, k in sorted(counts.items()) if c != 0)
-    return (f"{n} evaluations in {ds.attrs['n_cells']} cells in {wall:.2f} s "
-            f"({n / max(wall, 1e-9):,.0f} evaluations/s); failed samples: {failed or 'none'}")
 
 
 def _stack(cells: list[np.ndarray], sizes: tuple) -> np.ndarray:

@@ -103,12 +103,6 @@ def _cubic(c, i, s):
 
 
 @njit(cache=True)
-def _cubic_slope(c, i, s):
-    """Derivative of :func:`_cubic` with respect to s."""
-    return c[2, i] + s * (2.0 * c[1, i] + 3.0 * c[0, i] * s)
-
-
-@njit(cache=True)
 def us76_state(h, layers):
     """US76 temperature [K], pressure [Pa] and density [kg/m^3] at geometric altitude h [m].
 

@@ -75,7 +75,7 @@ from workbench.physics import _kernels as K
 from workbench.physics import trajectory as tr
 from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE, G0
 
-__all__ = ["RigidBodyProblem", "simulate", "integrate", "euler_to_quaternion",
+__all__ = ["RigidBodyProblem", "simulate", "euler_to_quaternion",
            "trim_angle_of_attack", "N_STATES", "EARTH_MODELS"]
 
 N_STATES = 13
@@ -254,7 +254,6 @@ def integrate_rigid_body(Y0, RP, n_steps, out_every, n_out_i, model, earth, kind
         t = 0.0
         hs = 0.0
         half = 0.0
-        a_now = a0
         for step in range(nst + 1):
             for stage in range(4):
                 if stage == 0:
@@ -269,7 +268,6 @@ def integrate_rigid_body(Y0, RP, n_steps, out_every, n_out_i, model, earth, kind
                 a_s = rb_rhs(yi, kk, RP, i, model, earth, kind, z, c_rho, c_o3, t_lev, layers,
                              h_lo, h_hi)
                 if stage == 0:
-                    a_now = a_s
                     hd = kk[2]
                     if step > 0 and ((hd_prev > 0.0 and hd <= 0.0) or (hd_prev < 0.0 and hd >= 0.0)):
                         s, he = K.hermite_extremum_nb(h_prev, y[2], hs_prev * hd_prev, hs_prev * hd)
