@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import datetime as _dt
 import importlib.metadata
+import math
 import os
 import tempfile
 from pathlib import Path
 
+import dask
 import numpy as np
 import xarray as xr
 
@@ -37,12 +39,35 @@ def provenance() -> dict[str, str]:
     return attrs
 
 
+#: Target size of one compressed HDF5 chunk of a variable written chunk by chunk.
+_HDF5_CHUNK_BYTES = 2**20
+
+
 def _encoding(ds: xr.Dataset) -> dict[str, dict]:
     enc = {}
     for name, var in ds.variables.items():
         if var.dtype.kind in "fiub" and var.ndim > 0:
             enc[name] = {"zlib": True, "complevel": 4}
+            if var.chunks:
+                enc[name]["chunksizes"] = _hdf5_chunks(var)
     return enc
+
+
+def _hdf5_chunks(var: xr.Variable) -> tuple[int, ...]:
+    """HDF5 chunk shape of a variable written block by block (dask): whole rows, and a
+    number of rows that divides the blocks, so that every write fills whole compressed
+    chunks. Misaligned chunks are decompressed and recompressed at every write, which made
+    a 10^7-row archive take minutes instead of seconds."""
+    rows = int(var.chunks[0][0])
+    row_bytes = var.dtype.itemsize * int(np.prod(var.shape[1:], dtype=np.int64))
+    target = max(1, _HDF5_CHUNK_BYTES // max(1, row_bytes))
+    best = rows
+    if rows > target:
+        divisors = [k for k in range(1, math.isqrt(rows) + 1) if rows % k == 0]
+        divisors += [rows // k for k in divisors]
+        fitting = max(k for k in divisors if k <= target)
+        best = fitting if fitting * 16 >= target else rows
+    return (best,) + tuple(int(n) for n in var.shape[1:])
 
 
 def _clean_attrs(ds: xr.Dataset) -> xr.Dataset:
@@ -90,7 +115,9 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+        # Variables backed by chunk files (dask) are read and written one chunk at a time.
+        with dask.config.set(scheduler="synchronous"):
+            ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -101,8 +128,17 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     return path
 
 
-def open_archive(path: str | os.PathLike) -> xr.Dataset:
-    """Open an archive fully into memory (the file is closed afterwards).
+def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
+    """Open an archive.
+
+    Parameters
+    ----------
+    path : path-like
+        The NetCDF file.
+    lazy : bool
+        False (default): read everything into memory and close the file. True: keep the
+        file open and read variables when they are used (what :func:`~workbench.run_study`
+        returns, so a run at N = 2^20 does not hold its inputs in memory).
 
     Raises
     ------
@@ -115,8 +151,11 @@ def open_archive(path: str | os.PathLike) -> xr.Dataset:
     if not path.exists():
         raise FileNotFoundError(f"no archive at {path}")
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            out = ds.load()
+        if lazy:
+            out = xr.open_dataset(path, engine="netcdf4")
+        else:
+            with xr.open_dataset(path, engine="netcdf4") as ds:
+                out = ds.load()
     except OSError as exc:
         raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
     if "status" in out and "flag_values" in out["status"].attrs:

@@ -42,16 +42,20 @@ import numpy as np
 import xarray as xr
 
 from workbench import registry
-from workbench.archive import provenance, write_archive
-from workbench.methods import Problem, get_method
+from workbench.archive import open_archive, provenance, write_archive
+from workbench.methods import Design, Problem, get_method
 from workbench.study import Study, load_study
 
 __all__ = ["run_study", "evaluate_rows", "default_output_path", "variable_name",
            "DEFAULT_CHUNK_SIZE", "RunInterrupted"]
 
 #: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
-#: so 2^16 rows keep peak memory far below 2 GB; trajectories chunk further inside.
+#: so 2^16 rows keep a chunk below 100 MB; trajectories chunk further inside.
 DEFAULT_CHUNK_SIZE = 65536
+
+#: Output bytes per chunk that :func:`default_chunk_size` aims at for wide rows (stored
+#: curves and time series).
+CHUNK_OUTPUT_BYTES = 64 * 2**20
 
 _ANALYSIS_ONLY = ("on_failure", "fill_value")
 
@@ -127,7 +131,12 @@ def evaluate_rows(model: str, fixed: dict, names: tuple[str, ...], values: np.nd
 # ---- checkpoints ----------------------------------------------------------------------
 
 class _Checkpoint:
-    """Finished chunks of one run, saved beside the output as ``OUT.nc.partial/``."""
+    """Finished chunks of one run, saved beside the output as ``OUT.nc.partial/``.
+
+    Every chunk file holds the chunk's outputs, its status codes and the input values it was
+    evaluated on (``input_values``), so a resume can check each reused chunk against the
+    design and the archive's ``inputs`` are read back from disk instead of held in memory.
+    """
 
     def __init__(self, output: Path, study_hash: str, chunk_size: int, n_rows: int,
                  fresh: bool, log):
@@ -141,12 +150,9 @@ class _Checkpoint:
         if path.exists():
             old = json.loads(path.read_text())
             if old.get("study_hash") != study_hash:
-                raise ValueError(
-                    f"{self.dir} holds chunks of a different study (hash "
-                    f"{old.get('study_hash', '?')[:12]}, this study {study_hash[:12]}); they "
-                    "will not be reused. Rerun with --fresh to discard them, or choose "
-                    "another output path")
-            if old.get("chunk_size") != chunk_size or old.get("rows") != n_rows:
+                raise self.changed(f"hash {old.get('study_hash', '?')[:12]}, this study "
+                                   f"{study_hash[:12]}")
+            if old.get("chunk_size") != chunk_size:
                 log(f"resuming with the checkpoint's chunk size {old['chunk_size']} "
                     f"(not {chunk_size})")
                 manifest = old
@@ -154,10 +160,16 @@ class _Checkpoint:
         self.dir.mkdir(parents=True, exist_ok=True)
         _atomic_write_text(path, json.dumps(manifest, indent=1))
 
+    def changed(self, why: str) -> ValueError:
+        return ValueError(
+            f"{self.dir} holds chunks of a different study ({why}); they will not be reused. "
+            "Rerun with --fresh to discard them, or choose another output path")
+
     def path(self, index: int) -> Path:
         return self.dir / f"chunk_{index:06d}.npz"
 
     def load(self, index: int):
+        """The whole chunk as a dict, or None when it is missing or damaged."""
         p = self.path(index)
         if not p.exists():
             return None
@@ -167,6 +179,11 @@ class _Checkpoint:
         except Exception:  # a damaged chunk (power loss mid-write) is simply recomputed
             p.unlink(missing_ok=True)
             return None
+
+    def member(self, index: int, key: str) -> np.ndarray:
+        """One array of a finished chunk (the others are not read)."""
+        with np.load(self.path(index), allow_pickle=False) as z:
+            return z[key]
 
     def save(self, index: int, result: dict) -> None:
         p = self.path(index)
@@ -181,21 +198,23 @@ class _Checkpoint:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def evaluation_hash(study: Study, values: np.ndarray, outputs) -> str:
-    """Identity of a run's *evaluations*: what the checkpointed chunks depend on.
+def evaluation_hash(study: Study, names, n_rows: int, outputs) -> str:
+    """Identity of a run's *evaluations*, apart from the input values.
 
-    SHA-256 of the model, its fixed inputs, the evaluated outputs and the design's input
-    values (bytes). Analysis-only settings (failure policy, bootstrap resamples, confidence
-    level, thresholds, PCE order, ...) do not enter, so changing them after a long run reuses
-    every chunk; anything that changes a single evaluated number does.
+    SHA-256 of the model, its fixed inputs, the evaluated outputs, the uncertain inputs'
+    names, the number of design rows and the workbench version. The input values are checked
+    chunk by chunk instead (each chunk file keeps the values it was evaluated on), so the
+    design is never held whole. Analysis-only settings (failure policy, bootstrap resamples,
+    confidence level, thresholds, PCE order, ...) do not enter, so changing them after a long
+    run reuses every chunk; anything that changes a single evaluated number does not.
     """
     import hashlib
 
     h = hashlib.sha256()
     h.update(json.dumps({"model": study.model, "fixed": study.fixed, "outputs": list(outputs),
+                         "names": list(names), "rows": int(n_rows),
                          "workbench": provenance()["workbench_version"]},
                         sort_keys=True, default=str).encode())
-    h.update(np.ascontiguousarray(values, dtype=float).tobytes())
     return h.hexdigest()
 
 
@@ -220,41 +239,84 @@ def _progress(total: int, quiet: bool):
                 desc="evaluating", smoothing=0.1)
 
 
-def _execute(study: Study, values: np.ndarray, names, outputs, checkpoint, quiet, log):
-    """Evaluate every chunk (reusing checkpointed ones); returns the chunk results in order."""
-    slices = _chunks(values.shape[0], checkpoint.chunk_size)
-    results: list[dict | None] = [checkpoint.load(i) for i in range(len(slices))]
-    reused = sum(r is not None for r in results)
+def _rows(source, s: slice) -> np.ndarray:
+    """Input values of the rows ``s`` of a design (generated on demand) or of an array."""
+    if isinstance(source, Design):
+        return source.value_rows(s.start, s.stop)
+    return np.asarray(source[s], dtype=float)
+
+
+def _n_rows(source) -> int:
+    return source.n_samples if isinstance(source, Design) else int(np.shape(source)[0])
+
+
+def evaluate_chunk(model: str, fixed: dict, names: tuple[str, ...], outputs: tuple[str, ...],
+                   source, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Generate the rows ``start .. stop - 1`` of ``source`` and evaluate them (one task).
+
+    ``source`` is a :class:`~workbench.methods.Design` (whose rows a dask worker generates
+    itself, so the design never travels) or the input values of exactly these rows. The
+    result is :func:`evaluate_rows`' plus ``"input_values"``, the rows evaluated.
+    """
+    if isinstance(source, Design):
+        values = source.value_rows(start, stop)
+    else:
+        values = np.asarray(source, dtype=float)
+    out = evaluate_rows(model, fixed, names, values, outputs)
+    out["input_values"] = np.ascontiguousarray(values, dtype=float)
+    return out
+
+
+def _execute(study: Study, source, names, outputs, checkpoint, quiet, log) -> int:
+    """Make sure every chunk of ``source``'s rows is evaluated and saved in ``checkpoint``.
+
+    Finished chunks are reused after checking that they were evaluated on exactly these
+    input values; the others are evaluated (here or on dask) and saved one by one, so no
+    more than the chunks in flight are ever in memory. Returns the number reused.
+    """
+    n_rows = _n_rows(source)
+    slices = _chunks(n_rows, checkpoint.chunk_size)
+    todo = []
+    for i, s in enumerate(slices):
+        old = checkpoint.load(i)
+        if old is None:
+            todo.append(i)
+        elif not np.array_equal(old.get("input_values"), _rows(source, s)):
+            raise checkpoint.changed(f"chunk {i} was evaluated on other input values: the "
+                                     "parameters, seed or samples changed")
+    reused = len(slices) - len(todo)
     if reused:
         log(f"reusing {reused} of {len(slices)} finished chunks from {checkpoint.dir}")
-    todo = [i for i, r in enumerate(results) if r is None]
-    bar = _progress(values.shape[0], quiet)
+    bar = _progress(n_rows, quiet)
     if bar is not None:
-        bar.update(sum(slices[i].stop - slices[i].start for i, r in enumerate(results)
-                       if r is not None))
-    args = (study.model, dict(study.fixed), tuple(names))
+        bar.update(n_rows - sum(slices[i].stop - slices[i].start for i in todo))
+    args = (study.model, dict(study.fixed), tuple(names), tuple(outputs))
+    done = reused
     try:
         if study.execution.get("workers") or study.execution.get("scheduler"):
-            _execute_dask(study, values, slices, todo, args, outputs, results, checkpoint, bar,
-                          log)
-        else:
-            for i in todo:
-                results[i] = evaluate_rows(*args, values[slices[i]], outputs)
-                checkpoint.save(i, results[i])
+            for i in _execute_dask(study, source, slices, todo, args, checkpoint, log):
+                done += 1
                 if bar is not None:
                     bar.update(slices[i].stop - slices[i].start)
+        else:
+            for i in todo:
+                s = slices[i]
+                checkpoint.save(i, evaluate_chunk(*args, source, s.start, s.stop))
+                done += 1
+                if bar is not None:
+                    bar.update(s.stop - s.start)
     except KeyboardInterrupt:
-        done = sum(r is not None for r in results)
         raise RunInterrupted(
             f"interrupted: {done} of {len(slices)} chunks are saved in {checkpoint.dir}; "
             "run the same command again to resume") from None
     finally:
         if bar is not None:
             bar.close()
-    return results, reused
+    return reused
 
 
-def _execute_dask(study, values, slices, todo, args, outputs, results, checkpoint, bar, log):
+def _execute_dask(study, source, slices, todo, args, checkpoint, log):
+    """Evaluate the chunks ``todo`` on dask, saving each as it arrives; yields its index."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     scheduler = study.execution.get("scheduler")
@@ -269,15 +331,35 @@ def _execute_dask(study, values, slices, todo, args, outputs, results, checkpoin
         client = Client(cluster)
         log(f"dask: local cluster with {n} workers")
     try:
-        futures = {client.submit(evaluate_rows, *args, values[slices[i]], outputs,
+        generated = isinstance(source, Design) and source.generated_rows
+        shared = client.scatter(source, broadcast=True) if generated else None
+
+        def submit(i):
+            s = slices[i]
+            task_source = shared if generated else _rows(source, s)
+            return client.submit(evaluate_chunk, *args, task_source, s.start, s.stop,
                                  key=f"haor-chunk-{checkpoint.dir.name}-{i}", retries=3,
-                                 pure=False): i for i in todo}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            results[i] = fut.result()
-            checkpoint.save(i, results[i])
-            if bar is not None:
-                bar.update(slices[i].stop - slices[i].start)
+                                 pure=False)
+
+        # A bounded window of chunks in flight: results arrive in any order and are saved
+        # at once, so memory does not grow with the number of chunks.
+        window = 4 * max(1, len(client.nthreads()) or 1)
+        pending = list(todo)
+        futures = {}
+        for i in pending[:window]:
+            futures[submit(i)] = i
+        pending = pending[window:]
+        queue = as_completed(list(futures))
+        for fut in queue:
+            i = futures.pop(fut)
+            checkpoint.save(i, fut.result())
+            fut.release()
+            yield i
+            if pending:
+                j = pending.pop(0)
+                new = submit(j)
+                futures[new] = j
+                queue.add(new)
     finally:
         client.close()
         if cluster is not None:
@@ -291,8 +373,46 @@ def _model_outputs(study: Study) -> tuple[str, ...]:
     return tuple(dict.fromkeys(names))
 
 
-def _concat(results: list[dict], key: str) -> np.ndarray:
-    return np.concatenate([r[key] for r in results], axis=0)
+def default_chunk_size(study: Study, source, names, outputs) -> int:
+    """Rows per chunk when the study does not say.
+
+    :data:`DEFAULT_CHUNK_SIZE` rows, fewer when stored curves or time series make a row
+    wide: one row is evaluated first, and the chunk gets as many rows (a power of 2, at
+    least 256) as fit :data:`CHUNK_OUTPUT_BYTES` of outputs. What a run holds at once is then
+    a few chunks plus the analysed outputs, whatever N.
+    """
+    wide = [o for o in outputs if o in registry.OUTPUTS and registry.OUTPUTS[o].dims]
+    if study.model != "haor" or not wide or _n_rows(source) == 0:
+        return DEFAULT_CHUNK_SIZE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        probe = evaluate_rows(study.model, dict(study.fixed), tuple(names),
+                              _rows(source, slice(0, 1)), tuple(outputs))
+    per_row = 64 + sum(v.nbytes for k, v in probe.items() if not k.startswith("coord:"))
+    fit = max(1, CHUNK_OUTPUT_BYTES // per_row)
+    return int(min(DEFAULT_CHUNK_SIZE, max(256, 1 << (fit.bit_length() - 1))))
+
+
+def _load_member(path: str, key: str) -> np.ndarray:
+    with np.load(path, allow_pickle=False) as z:
+        return z[key]
+
+
+def _chunked(checkpoint, slices, key: str) -> "dask.array.Array":  # noqa: F821
+    """One array of every chunk file as a lazy dask array along ``sample`` (read when written)."""
+    import dask
+    import dask.array as da
+
+    first = checkpoint.member(0, key)
+    parts = [da.from_delayed(dask.delayed(_load_member, pure=True)(str(checkpoint.path(i)), key),
+                             shape=(s.stop - s.start,) + first.shape[1:], dtype=first.dtype)
+             for i, s in enumerate(slices)]
+    return da.concatenate(parts, axis=0)
+
+
+def _gather(checkpoint, slices, key: str) -> np.ndarray:
+    """One array of every chunk file, in memory (for the analysed outputs and the status)."""
+    return np.concatenate([checkpoint.member(i, key) for i in range(len(slices))], axis=0)
 
 
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
@@ -349,15 +469,17 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     t_sample = time.perf_counter()
 
     outputs = _model_outputs(study)
-    chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
+    chunk = study.execution.get("chunk_size")
+    if chunk is None:
+        chunk = default_chunk_size(study, design, problem.names, outputs)
     with output_target(output) as target:
-        checkpoint = _Checkpoint(target, evaluation_hash(study, design.values, outputs), chunk,
-                                 design.n_samples, fresh, log)
-        results, reused = _execute(study, design.values, problem.names, outputs, checkpoint,
-                                   quiet, log)
+        checkpoint = _Checkpoint(target, evaluation_hash(study, problem.names, design.n_samples,
+                                                         outputs),
+                                 int(chunk), design.n_samples, fresh, log)
+        reused = _execute(study, design, problem.names, outputs, checkpoint, quiet, log)
         t_eval = time.perf_counter()
         try:
-            ds = _assemble(study, design, results, method)
+            ds = _assemble(study, design, checkpoint, method)
         except KeyboardInterrupt:
             raise RunInterrupted(
                 f"interrupted during the analysis: all chunks are saved in {checkpoint.dir}; "
@@ -366,16 +488,29 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
-                         "chunks_reused": reused})
+                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size})
         if output is not None:
+            # The inputs and stored series stream from the chunk files into the archive;
+            # the Dataset returned is the archive itself, opened lazily.
             ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
             write_archive(ds, target)
+            ds = open_archive(target, lazy=True)
+        else:
+            ds = _load(ds)
         wall = time.perf_counter() - t0
         ds.attrs["timing_write_s"] = round(wall - (t_analyse - t0), 3)
         ds.attrs["wall_time_s"] = round(wall, 3)
         checkpoint.remove()
         log(summary_line(ds, wall))
     return ds
+
+
+def _load(ds: xr.Dataset) -> xr.Dataset:
+    """Read the chunk-backed variables into memory (one chunk at a time)."""
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):
+        return ds.load()
 
 
 @contextlib.contextmanager
@@ -415,12 +550,18 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
             f"{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}")
 
 
-def _assemble(study: Study, design, results, method) -> xr.Dataset:
-    """Build the archive Dataset from the design, the chunk results and the analysis."""
+def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
+    """Build the archive Dataset from the chunk files and the analysis.
+
+    The analysed outputs and the status are read into memory (the analysis needs them);
+    the inputs and the stored curves and series stay in the chunk files as lazy arrays,
+    read chunk by chunk when the archive is written.
+    """
     n = design.n_samples
-    status = _concat(results, "status").astype(np.int8)
+    slices = _chunks(n, checkpoint.chunk_size)
+    status = _gather(checkpoint, slices, "status").astype(np.int8)
     coords = {"sample": np.arange(n), "parameter": list(design.names)}
-    data = {"inputs": (("sample", "parameter"), design.values,
+    data = {"inputs": (("sample", "parameter"), _chunked(checkpoint, slices, "input_values"),
                        {"long_name": "uncertain input values of every sample",
                         "units": "various (see parameter_units)"})}
     coords["parameter_units"] = ("parameter", [_units(study.model, p) for p in design.names])
@@ -428,9 +569,10 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
     analysed = {}
     labels = []
     for spec in study.outputs:
-        raw = _concat(results, spec.name)
+        raw = _gather(checkpoint, slices, spec.name)
         with np.errstate(all="ignore"):
             val = np.asarray(spec.apply(raw), dtype=float)
+        del raw
         var = variable_name(spec.label)
         labels.append(var)
         analysed[var] = val
@@ -442,16 +584,13 @@ def _assemble(study: Study, design, results, method) -> xr.Dataset:
         bad = ~np.isfinite(val) & (status == registry.STATUS["ok"])
         status[bad] = registry.STATUS["non-finite"]
     for name in study.store:
-        raw = _concat(results, name)
         meta = _output_meta(study.model, name)
         out_spec = registry.OUTPUTS.get(name)
         dims = ("sample",) + (out_spec.dims if out_spec else ())
         data[f"{name}_series" if name in analysed else name] = (
-            dims, raw, {"units": meta[0], "long_name": meta[1]})
+            dims, _chunked(checkpoint, slices, name), {"units": meta[0], "long_name": meta[1]})
         for dim in dims[1:]:
-            coord = results[0].get(f"coord:{dim}")
-            if coord is not None:
-                coords[dim] = (dim, coord, _coord_attrs(dim))
+            coords[dim] = (dim, checkpoint.member(0, f"coord:{dim}"), _coord_attrs(dim))
     data["status"] = (("sample",), status, registry.status_attrs())
     ds = xr.Dataset(data, coords=coords)
     ds["sample"].attrs.update(long_name="sample (design row)", units="1")
@@ -497,6 +636,10 @@ def study_attrs(study: Study) -> dict:
     }
 
 
+#: Bytes of a stored time series read at once for its time-resolved indices.
+SERIES_BLOCK_BYTES = 256 * 2**20
+
+
 def _time_resolved_indices(ds, study, design, method, status) -> xr.Dataset:
     """Sobol' indices along time for stored time series: ``S1_series(series, parameter, time)``.
 
@@ -509,17 +652,29 @@ def _time_resolved_indices(ds, study, design, method, status) -> xr.Dataset:
               if "time" in (registry.OUTPUTS[name].dims if name in registry.OUTPUTS else ())]
     if not series:
         return ds
+    import dask
+
     out = {}
+    n_time = ds.sizes["time"]
+    # In blocks of time steps, read chunk by chunk: at most SERIES_BLOCK_BYTES of a series
+    # is in memory at once.
+    step = max(1, SERIES_BLOCK_BYTES // (8 * max(1, ds.sizes["sample"])))
     for name in series:
         var = f"{name}_series" if f"{name}_series" in ds else name
-        values = ds[var].transpose("sample", "time").values
-        cols = {f"t{i}": values[:, i] for i in range(values.shape[1])}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
-            res = method.analyse(design, cols, status, on_failure="drop")
-        for key in ("S1", "S1_conf", "ST", "ST_conf"):
-            out.setdefault(key, []).append(res[key].values)
-        out.setdefault("n_effective", []).append(res["n_effective"].values)
+        blocks: dict[str, list] = {}
+        for t0 in range(0, n_time, step):
+            with dask.config.set(scheduler="synchronous"):
+                values = np.asarray(ds[var].isel(time=slice(t0, t0 + step))
+                                    .transpose("sample", "time").values, dtype=float)
+            cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
+                res = method.analyse(design, cols, status, on_failure="drop")
+            for key in ("S1", "S1_conf", "ST", "ST_conf", "n_effective"):
+                blocks.setdefault(key, []).append(res[key].values)
+            del values, cols
+        for key, parts in blocks.items():
+            out.setdefault(key, []).append(np.concatenate(parts, axis=0))
     ds = ds.assign_coords(series=("series", series))
     ds["series"].attrs["long_name"] = "analysed time series"
     for key in ("S1", "S1_conf", "ST", "ST_conf"):

@@ -191,12 +191,12 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
                                      root.chunk_size, values.shape[0], False, log)
             if settings:
                 log(f"group {g + 1}/{len(groups)}: {_cell_text(settings, settings.values())}")
-            results, reused = _execute(group_study, values, names, outputs, checkpoint,
-                                       quiet, log)
+            reused = _execute(group_study, values, names, outputs, checkpoint, quiet, log)
+            results = [checkpoint.load(i) for i in range(-(-values.shape[0] // checkpoint.chunk_size))]
             reused_total += reused
             merged = {k: (np.concatenate([r[k] for r in results], axis=0)
                           if not k.startswith("coord:") else results[0][k])
-                      for k in results[0]}
+                      for k in results[0] if k != "input_values"}
             for c, nidx in enumerate(numeric):
                 full = [0] * len(dims)
                 for d, i in zip(setting_dims, gidx):

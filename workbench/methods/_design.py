@@ -12,7 +12,7 @@ import json
 import numbers
 import warnings
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -23,9 +23,14 @@ from .distributions import Problem, unknown_name_message
 __all__ = ["Design"]
 
 
-@dataclass(frozen=True, eq=False)
 class Design:
     """A sampled experimental design, fully determined by ``(problem, n, seed, options)``.
+
+    A design either holds its rows (``unit`` and ``values`` arrays) or generates any block
+    of rows on demand (:meth:`generated`): the Sobol' and Monte Carlo designs at N = 2^20
+    are 10^7 rows, which a run never needs in memory at once. Both kinds answer
+    :meth:`unit_rows` and :meth:`value_rows` with the same numbers, bit for bit, whatever
+    the block boundaries.
 
     Parameters
     ----------
@@ -53,46 +58,110 @@ class Design:
     Notes
     -----
     The arrays are made read-only. Rows are in the order the analyser expects; evaluate the
-    model on ``values`` (or :meth:`inputs`) and pass outputs in the same row order.
+    model on ``values`` (or :meth:`inputs`) and pass outputs in the same row order. On a
+    generated design, ``unit``, ``values`` and ``group`` build the whole array each time
+    they are read; the runner reads blocks instead.
     """
 
-    method: str
-    problem: Problem
-    unit: np.ndarray
-    values: np.ndarray
-    seed: int
-    n: int
-    options: dict = field(default_factory=dict)
-    group: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
+    def __init__(self, method: str, problem: Problem, unit=None, values=None, seed: int = 0,
+                 n: int = 0, options: Mapping | None = None, group=None) -> None:
+        self.method = method
+        self.problem = problem
+        self.seed = seed
+        self.n = n
+        self.options = dict(options or {})
+        self._generator = None
+        self._group_size = 1
         # Read-only views, not copies: a design at N = 2^20 is hundreds of MB per array.
-        unit = np.asarray(self.unit, dtype=float).view()
-        values = np.asarray(self.values, dtype=float).view()
-        d = self.problem.num_vars
+        unit = np.asarray(unit, dtype=float).view()
+        values = np.asarray(values, dtype=float).view()
+        d = problem.num_vars
         if unit.ndim != 2 or unit.shape[1] != d or values.shape != unit.shape:
             raise ValueError(
                 f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, values {values.shape}"
             )
-        group = np.arange(unit.shape[0]) if self.group is None else np.asarray(self.group, dtype=np.int64).view()
+        group = np.arange(unit.shape[0]) if group is None else np.asarray(group, dtype=np.int64).view()
         if group.shape != (unit.shape[0],):
             raise ValueError(f"group must have shape ({unit.shape[0]},); got {group.shape}")
         for arr in (unit, values, group):
             arr.setflags(write=False)
-        object.__setattr__(self, "unit", unit)
-        object.__setattr__(self, "values", values)
-        object.__setattr__(self, "group", group)
-        object.__setattr__(self, "options", dict(self.options))
+        self._unit, self._values, self._group = unit, values, group
+        self._n_samples = int(unit.shape[0])
+
+    @classmethod
+    def generated(cls, method: str, problem: Problem, generator: Callable[[int, int], np.ndarray], *,
+                  n_samples: int, seed: int, n: int, options: Mapping, group_size: int = 1) -> "Design":
+        """A design whose rows are generated block by block.
+
+        Parameters
+        ----------
+        method, problem, seed, n, options
+            As for :class:`Design`.
+        generator : callable ``(start, stop) -> ndarray (stop - start, d)``
+            Unit-cube rows ``start .. stop - 1``; must be picklable (it travels to dask
+            workers) and give the same rows whatever the block boundaries.
+        n_samples : int
+            Number of rows.
+        group_size : int
+            Rows per failure group: row ``i`` is in group ``i // group_size``.
+        """
+        self = cls.__new__(cls)
+        self.method, self.problem, self.seed, self.n = method, problem, seed, n
+        self.options = dict(options)
+        self._generator = generator
+        self._group_size = int(group_size)
+        self._unit = self._values = self._group = None
+        self._n_samples = int(n_samples)
+        return self
 
     def __reduce__(self):
-        # rebuild through __init__ so that the arrays are read-only again after unpickling
-        return (Design, (self.method, self.problem, self.unit, self.values, self.seed, self.n,
-                         self.options, self.group))
+        # rebuild through the constructors: read-only arrays again, generators stay lazy
+        if self._generator is not None:
+            return (_rebuild_generated, (self.method, self.problem, self._generator, self._n_samples,
+                                         self.seed, self.n, self.options, self._group_size))
+        return (Design, (self.method, self.problem, self._unit, self._values, self.seed, self.n,
+                         self.options, self._group))
+
+    @property
+    def generated_rows(self) -> bool:
+        """bool: whether the rows are generated on demand instead of held."""
+        return self._generator is not None
 
     @property
     def n_samples(self) -> int:
         """int: number of model evaluations (rows)."""
-        return int(self.unit.shape[0])
+        return self._n_samples
+
+    def unit_rows(self, start: int, stop: int) -> np.ndarray:
+        """Unit-cube points of rows ``start .. stop - 1``, shape ``(stop - start, d)``."""
+        start, stop = max(0, int(start)), min(self._n_samples, int(stop))
+        if self._generator is None:
+            return self._unit[start:stop]
+        return _read_only(np.asarray(self._generator(start, stop), dtype=float))
+
+    def value_rows(self, start: int, stop: int) -> np.ndarray:
+        """Input values of rows ``start .. stop - 1``, ``problem.transform(unit_rows(...))``."""
+        if self._generator is None:
+            start, stop = max(0, int(start)), min(self._n_samples, int(stop))
+            return self._values[start:stop]
+        return _read_only(self.problem.transform(self.unit_rows(start, stop)))
+
+    @property
+    def unit(self) -> np.ndarray:
+        """numpy.ndarray (n_samples, d): all unit-cube points (built on each access if generated)."""
+        return self._unit if self._generator is None else self.unit_rows(0, self._n_samples)
+
+    @property
+    def values(self) -> np.ndarray:
+        """numpy.ndarray (n_samples, d): all input values (built on each access if generated)."""
+        return self._values if self._generator is None else self.value_rows(0, self._n_samples)
+
+    @property
+    def group(self) -> np.ndarray:
+        """numpy.ndarray of int (n_samples,): the failure group of every row."""
+        if self._generator is None:
+            return self._group
+        return _read_only(np.arange(self._n_samples, dtype=np.int64) // self._group_size)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -129,6 +198,16 @@ class Design:
         for key, value in self.options.items():
             out[key] = netcdf_attr(value)
         return out
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+def _rebuild_generated(method, problem, generator, n_samples, seed, n, options, group_size):
+    return Design.generated(method, problem, generator, n_samples=n_samples, seed=seed, n=n,
+                            options=options, group_size=group_size)
 
 
 def netcdf_attr(value: Any) -> Any:
@@ -281,13 +360,32 @@ def warn_not_power_of_two(method: str, n: int, what: str) -> None:
         )
 
 
-def sobol_unit_points(d: int, n: int, seed: int) -> np.ndarray:
-    """Return ``n`` scrambled Sobol' points in ``[0, 1)^d`` (scipy's own warning silenced)."""
+def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
+    """Return points ``start .. start + n - 1`` of the scrambled Sobol' sequence in ``[0, 1)^d``.
+
+    ``scipy.stats.qmc.Sobol(d, scramble=True, seed=seed)``, fast-forwarded to ``start``: the
+    same numbers as rows ``start:start + n`` of one long draw (scipy's own warning about
+    non-power-of-2 sizes is silenced; the samplers warn about N themselves).
+    """
     from scipy.stats import qmc
 
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
-        return qmc.Sobol(d, scramble=True, seed=seed).random(n)
+        engine = qmc.Sobol(d, scramble=True, seed=seed)
+        if start:
+            engine.fast_forward(start)
+        return engine.random(n)
+
+
+@dataclass(frozen=True)
+class SobolRows:
+    """Rows of a scrambled Sobol' sequence, generated by block (a :meth:`Design.generated` source)."""
+
+    d: int
+    seed: int
+
+    def __call__(self, start: int, stop: int) -> np.ndarray:
+        return sobol_unit_points(self.d, stop - start, self.seed, start)
 
 
 # ---------------------------------------------------------------------------------------

@@ -60,7 +60,7 @@ from ._design import (
     normal_quantile,
     put,
     resolve_options,
-    sobol_unit_points,
+    SobolRows,
     warn_not_power_of_two,
 )
 from ._failures import clean_outputs
@@ -151,10 +151,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(samples)")
-    unit = sobol_unit_points(problem.num_vars, n, seed)
-    return Design(
-        method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o
-    )
+    return Design.generated(METHOD, problem, SobolRows(problem.num_vars, seed), n_samples=n,
+                            seed=seed, n=n, options=o)
 
 
 def quantile_interval(sorted_y: np.ndarray, p: float, conf_level: float) -> tuple[float, float]:

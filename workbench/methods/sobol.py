@@ -59,6 +59,7 @@ Communications 117, 35-43.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
@@ -78,6 +79,7 @@ from ._design import (
     is_constant,
     put,
     resolve_options,
+    sobol_unit_points,
     warn_not_power_of_two,
 )
 from ._failures import clean_outputs
@@ -142,26 +144,42 @@ def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool) -> np.nd
     contributes the rows A_i, AB_i^(1..d) (A_i with column k from B_i), [BA_i^(1..d)], B_i
     (Saltelli 2002, 2010). SALib builds this with a Python loop over rows; this is the same
     array (bit for bit: ``tests/test_methods.py`` compares them), built with numpy, which
-    matters at N = 2^20.
+    matters at N = 2^20. A run never builds it whole: see :class:`SaltelliRows`.
     """
-    from scipy.stats import qmc
+    return SaltelliRows(d, seed, second_order)(0, n * _rows_per_group(d, second_order))
 
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
-        base = qmc.Sobol(d=2 * d, scramble=True, seed=seed).random(n)
-    a, b = base[:, :d], base[:, d:]
-    # Written in place into one (N, rows per base sample, d) array: no temporary blocks.
-    rows = d + 2 + (d if second_order else 0)
-    out = np.empty((n, rows, d))
-    out[:, 0] = a
-    for k in range(d):
-        out[:, 1 + k] = a
-        out[:, 1 + k, k] = b[:, k]
-        if second_order:
-            out[:, 1 + d + k] = b
-            out[:, 1 + d + k, k] = a[:, k]
-    out[:, -1] = b
-    return out.reshape(-1, d)
+
+@dataclass(frozen=True)
+class SaltelliRows:
+    """Rows ``start .. stop - 1`` of the Saltelli design, generated without the rest.
+
+    Row ``r`` belongs to base sample ``k = r // (d + 2)`` (``2 d + 2`` with second order);
+    the base samples ``k0 .. k1 - 1`` that a block touches are drawn from the Sobol'
+    sequence fast-forwarded to ``k0`` (:func:`~workbench.methods._design.sobol_unit_points`),
+    so every block equals the same rows of :func:`saltelli_unit_design`, bit for bit.
+    """
+
+    d: int
+    seed: int
+    second_order: bool
+
+    def __call__(self, start: int, stop: int) -> np.ndarray:
+        d = self.d
+        step = _rows_per_group(d, self.second_order)
+        k0, k1 = start // step, -(-stop // step)
+        base = sobol_unit_points(2 * d, k1 - k0, self.seed, k0)
+        a, b = base[:, :d], base[:, d:]
+        # Written in place into one (N, rows per base sample, d) array: no temporary blocks.
+        out = np.empty((k1 - k0, step, d))
+        out[:, 0] = a
+        for k in range(d):
+            out[:, 1 + k] = a
+            out[:, 1 + k, k] = b[:, k]
+            if self.second_order:
+                out[:, 1 + d + k] = b
+                out[:, 1 + d + k, k] = a[:, k]
+        out[:, -1] = b
+        return out.reshape(-1, d)[start - k0 * step: stop - k0 * step]
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
@@ -182,7 +200,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     Returns
     -------
     Design
-        ``n_evaluations(d, n, ...)`` rows; ``group`` is the base-sample index.
+        ``n_evaluations(d, n, ...)`` rows, generated block by block on demand
+        (:class:`SaltelliRows`); ``group`` is the base-sample index.
 
     Raises
     ------
@@ -194,18 +213,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
-    unit = saltelli_unit_design(problem.num_vars, n, seed, o["second_order"])
     step = _rows_per_group(problem.num_vars, o["second_order"])
-    return Design(
-        method=METHOD,
-        problem=problem,
-        unit=unit,
-        values=problem.transform(unit),
-        seed=seed,
-        n=n,
-        options=o,
-        group=np.arange(unit.shape[0]) // step,
-    )
+    return Design.generated(METHOD, problem, SaltelliRows(problem.num_vars, seed, o["second_order"]),
+                            n_samples=n * step, seed=seed, n=n, options=o, group_size=step)
 
 
 def saltelli_estimates(
