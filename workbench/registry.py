@@ -408,6 +408,27 @@ def status_attrs() -> dict[str, object]:
     }
 
 
+def count_statuses(status, block: int = 1 << 24) -> dict[int, int]:
+    """Samples per status code, ``{code: count}`` sorted by code.
+
+    ``status`` is an array or a (lazily loaded) DataArray of codes of any shape; it is read
+    ``block`` entries of its first dimension at a time, so counting the statuses of an
+    archive of 10^8 samples does not load them all.
+    """
+    counts: dict[int, int] = {}
+    n = int(np.shape(status)[0]) if np.ndim(status) else 1
+    for start in range(0, max(n, 1), block):
+        part = status[start:start + block] if np.ndim(status) else status
+        arr = np.asarray(getattr(part, "values", part)).astype(np.int64).ravel()
+        if arr.size == 0:
+            continue
+        low = int(arr.min())
+        for code, k in enumerate(np.bincount(arr - low), start=low):
+            if k:
+                counts[code] = counts.get(code, 0) + int(k)
+    return dict(sorted(counts.items()))
+
+
 def suggest(name: str, valid) -> str:
     """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
     close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)

@@ -15,7 +15,6 @@ import base64
 import html
 import os
 import warnings
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -120,8 +119,10 @@ def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
         from workbench import registry
 
         names = {v: k.replace("-", "_") for k, v in registry.STATUS.items()}
-    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
-    return [(code, names.get(code, f"code {code}"), n) for code, n in sorted(counts.items())]
+    from workbench.registry import count_statuses
+
+    counts = count_statuses(ds["status"])
+    return [(code, names.get(code, f"code {code}"), n) for code, n in counts.items()]
 
 
 # ---- index tables --------------------------------------------------------------------

@@ -35,7 +35,6 @@ import sys
 import tempfile
 import time
 import warnings
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -410,9 +409,38 @@ def _chunked(checkpoint, slices, key: str) -> "dask.array.Array":  # noqa: F821
     return da.concatenate(parts, axis=0)
 
 
-def _gather(checkpoint, slices, key: str) -> np.ndarray:
-    """One array of every chunk file, in memory (for the analysed outputs and the status)."""
-    return np.concatenate([checkpoint.member(i, key) for i in range(len(slices))], axis=0)
+def _lazy_chunks(checkpoint, slices, func, shape, dtype, arg) -> "dask.array.Array":  # noqa: F821
+    """``func(chunk_path, arg)`` of every chunk file, as one lazy 1-D dask array."""
+    import dask
+    import dask.array as da
+
+    parts = [da.from_delayed(dask.delayed(func, pure=False)(str(checkpoint.path(i)), arg),
+                             shape=(s.stop - s.start,), dtype=dtype)
+             for i, s in enumerate(slices)]
+    return da.concatenate(parts, axis=0)
+
+
+def _chunk_output(path: str, spec) -> np.ndarray:
+    """An analysed output of one chunk: the model output with the study's transform."""
+    with np.errstate(all="ignore"):
+        return np.asarray(spec.apply(_load_member(path, spec.name)), dtype=float)
+
+
+def _chunk_status(path: str, specs) -> np.ndarray:
+    """Status codes of one chunk; an ok sample with a NaN/inf analysed output becomes
+    ``non-finite``."""
+    status = _load_member(path, "status").astype(np.int8)
+    for spec in specs:
+        bad = ~np.isfinite(_chunk_output(path, spec)) & (status == registry.STATUS["ok"])
+        status[bad] = registry.STATUS["non-finite"]
+    return status
+
+
+def _compute(arr) -> np.ndarray:
+    """A dask array in memory, one chunk at a time (numpy arrays pass through)."""
+    if hasattr(arr, "compute"):
+        return arr.compute(scheduler="synchronous")
+    return np.asarray(arr)
 
 
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
@@ -542,9 +570,9 @@ def _warn_unused_inputs(study: Study) -> None:
 def summary_line(ds: xr.Dataset, wall: float) -> str:
     """The one line printed at the end of a run: evaluations, time, rate, failures by reason."""
     n = int(ds.attrs["n_evaluations"])
-    counts = Counter(int(s) for s in np.asarray(ds["status"].values).ravel())
+    counts = registry.count_statuses(ds["status"])
     names = {v: k for k, v in registry.STATUS.items()}
-    failed = ", ".join(f"{names[c]}: {k}" for c, k in sorted(counts.items()) if c != 0)
+    failed = ", ".join(f"{names.get(c, c)}: {k}" for c, k in counts.items() if c != 0)
     t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)
     return (f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
             f"{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}")
@@ -559,8 +587,8 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     """
     n = design.n_samples
     slices = _chunks(n, checkpoint.chunk_size)
-    status = _gather(checkpoint, slices, "status").astype(np.int8)
-    coords = {"sample": np.arange(n), "parameter": list(design.names)}
+    status = _lazy_chunks(checkpoint, slices, _chunk_status, (n,), np.int8, tuple(study.outputs))
+    coords = {"parameter": list(design.names)}
     data = {"inputs": (("sample", "parameter"), _chunked(checkpoint, slices, "input_values"),
                        {"long_name": "uncertain input values of every sample",
                         "units": "various (see parameter_units)"})}
@@ -569,20 +597,14 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     analysed = {}
     labels = []
     for spec in study.outputs:
-        raw = _gather(checkpoint, slices, spec.name)
-        with np.errstate(all="ignore"):
-            val = np.asarray(spec.apply(raw), dtype=float)
-        del raw
         var = variable_name(spec.label)
         labels.append(var)
-        analysed[var] = val
+        analysed[var] = _lazy_chunks(checkpoint, slices, _chunk_output, (n,), float, spec)
         meta = _output_meta(study.model, spec.name)
         units = meta[0] if spec.transform == "identity" else "1"
         long_name = meta[1] if spec.transform == "identity" else f"log10 of {meta[1]}"
-        data[var] = (("sample",), val, {"units": units, "long_name": long_name,
-                                        "label": spec.label})
-        bad = ~np.isfinite(val) & (status == registry.STATUS["ok"])
-        status[bad] = registry.STATUS["non-finite"]
+        data[var] = (("sample",), analysed[var], {"units": units, "long_name": long_name,
+                                                  "label": spec.label})
     for name in study.store:
         meta = _output_meta(study.model, name)
         out_spec = registry.OUTPUTS.get(name)
@@ -593,13 +615,16 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
             coords[dim] = (dim, checkpoint.member(0, f"coord:{dim}"), _coord_attrs(dim))
     data["status"] = (("sample",), status, registry.status_attrs())
     ds = xr.Dataset(data, coords=coords)
-    ds["sample"].attrs.update(long_name="sample (design row)", units="1")
     ds["parameter"].attrs.update(long_name="uncertain input")
     ds["parameter_units"].attrs.update(long_name="units of the uncertain input")
 
-    hard = np.isin(status, [registry.STATUS[k] for k in registry.HARD_FAILURES])
-    analysis = method.analyse(design, {v: analysed[v] for v in labels},
-                              np.where(hard, status, 0),
+    hard_codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
+    hard = status.map_blocks(lambda s: np.where(np.isin(s, hard_codes), s, 0).astype(np.int8),
+                             dtype=np.int8)
+    if study.method != "sobol":  # the other analysers take their outputs in memory
+        analysed = {v: _compute(a) for v, a in analysed.items()}
+        hard = _compute(hard)
+    analysis = method.analyse(design, {v: analysed[v] for v in labels}, hard,
                               on_failure=study.options.get("on_failure", "error"),
                               fill_value=study.options.get("fill_value"))
     analysis = analysis.rename({d: f"design_{d}" for d in analysis.dims if d == "sample"})
@@ -607,7 +632,7 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     ds = ds.assign_coords(output=("output", labels))
     ds["output"].attrs["long_name"] = "analysed output"
     if study.method == "sobol":
-        ds = _time_resolved_indices(ds, study, design, method, np.where(hard, status, 0))
+        ds = _time_resolved_indices(ds, study, design, method, _compute(hard))
 
     attrs = study_attrs(study)
     attrs.update({"samples": int(study.samples), "n_evaluations": int(n)})

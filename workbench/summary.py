@@ -6,7 +6,6 @@ Dataset and formats tables.
 
 from __future__ import annotations
 
-from collections import Counter
 
 import numpy as np
 import xarray as xr
@@ -42,8 +41,8 @@ def _pm(ds, name, out, par=None, digits=3) -> str:
 
 def _status_line(ds: xr.Dataset) -> str:
     names = {v: k for k, v in registry.STATUS.items()}
-    counts = Counter(int(s) for s in ds["status"].values.ravel())
-    return ", ".join(f"{names.get(c, c)} {k}" for c, k in sorted(counts.items()))
+    counts = registry.count_statuses(ds["status"])
+    return ", ".join(f"{names.get(c, c)} {k}" for c, k in counts.items())
 
 
 def summarize(ds: xr.Dataset) -> str:

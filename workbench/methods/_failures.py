@@ -26,7 +26,7 @@ import numpy as np
 
 from ._design import Design
 
-__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "POLICIES"]
+__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "failed_samples_error", "POLICIES"]
 
 POLICIES = ("error", "drop", "fill")
 _SHOW = 10
@@ -206,10 +206,31 @@ def _error(method, n, st, arrays, any_failed, drop_help) -> FailedSamplesError:
     codes, counts = np.unique(st[st != 0], return_counts=True)
     status_counts = {int(c): int(k) for c, k in zip(codes, counts)}
     nonfinite = {name: int((~np.isfinite(y) & (st == 0)).sum()) for name, y in arrays.items()}
+    return failed_samples_error(method, n, status_counts, nonfinite, np.flatnonzero(any_failed), drop_help)
+
+
+def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: dict, idx: np.ndarray,
+                         drop_help: str | None) -> FailedSamplesError:
+    """The ``FailedSamplesError`` from counts (also used by analysers that stream the outputs).
+
+    Parameters
+    ----------
+    method : str
+        Method name.
+    n : int
+        Number of samples.
+    status_counts : dict of int to int
+        Samples per non-zero status code.
+    nonfinite : dict of str to int
+        Per output, samples with status 0 and a NaN or infinite value.
+    idx : numpy.ndarray of int
+        Failed sample indices, sorted.
+    drop_help : str or None
+        As for :func:`clean_outputs`.
+    """
     nonfinite = {k: v for k, v in nonfinite.items() if v}
-    parts = [f"status {c}: {k}" for c, k in status_counts.items()]
+    parts = [f"status {c}: {k}" for c, k in sorted(status_counts.items())]
     parts += [f"NaN/inf in output {name!r} (status 0): {k}" for name, k in nonfinite.items()]
-    idx = np.flatnonzero(any_failed)
     shown = ", ".join(str(i) for i in idx[:_SHOW]) + (", ..." if idx.size > _SHOW else "")
     if drop_help is None:
         policies = (

@@ -109,6 +109,10 @@ def _validate(o: dict) -> dict:
     return o
 
 
+def _pairs(d: int, second_order: bool) -> list[tuple[int, int]]:
+    return [(i, j) for i in range(d) for j in range(i + 1, d)] if second_order else []
+
+
 def _rows_per_group(num_vars: int, second_order: bool) -> int:
     return 2 * num_vars + 2 if second_order else num_vars + 2
 
@@ -218,6 +222,44 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
                             n_samples=n * step, seed=seed, n=n, options=o, group_size=step)
 
 
+def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S1, ST, S2 of the pairs) from the means of the per-base-sample terms; ``means`` is (..., k).
+
+    The terms are ``[A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]`` of the
+    standardised output (see :func:`saltelli_estimates`); the variance is that of the A and
+    B rows together, as in SALib.
+    """
+    tiny = np.finfo(float).eps
+    mean_ab = 0.5 * (means[..., 0] + means[..., 1])
+    var = 0.5 * (means[..., 2] + means[..., 3]) - mean_ab**2
+    var = var[..., None]
+    ok = var > tiny
+
+    def ratio(num):
+        return np.divide(num, var, out=np.zeros(np.broadcast(num, var).shape), where=ok)
+
+    s1 = ratio(means[..., 4 : 4 + d])
+    st = ratio(means[..., 4 + d : 4 + 2 * d])
+    v2 = ratio(means[..., 4 + 2 * d :])
+    s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)], axis=-1) \
+        if pairs else v2
+    return s1, st, s2
+
+
+def _terms(y: np.ndarray, d: int, step: int, second_order: bool, pairs: list) -> np.ndarray:
+    """Per-base-sample terms of the estimators (rows: base samples), from standardised ``y``."""
+    blocks = y.reshape(-1, step)
+    A, B = blocks[:, 0], blocks[:, -1]
+    AB = blocks[:, 1 : d + 1]
+    terms = [A, B, A * A, B * B]
+    terms += [B * (AB[:, j] - A) for j in range(d)]
+    terms += [0.5 * (A - AB[:, j]) ** 2 for j in range(d)]
+    if second_order:
+        BA = blocks[:, d + 1 : 2 * d + 1]
+        terms += [BA[:, i] * AB[:, j] - A * B for i, j in pairs]
+    return np.column_stack(terms)
+
+
 def saltelli_estimates(
     y: np.ndarray,
     num_vars: int,
@@ -270,18 +312,10 @@ def saltelli_estimates(
     step = _rows_per_group(d, second_order)
     n = y.size // step
     y = (y - y.mean()) / y.std()
-    blocks = y[: n * step].reshape(n, step)
-    A, B = blocks[:, 0], blocks[:, -1]
-    AB = blocks[:, 1 : d + 1]
-    pairs = [(i, j) for i in range(d) for j in range(i + 1, d)] if second_order else []
+    pairs = _pairs(d, second_order)
     # per-base-sample terms: [A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]
-    terms = [A, B, A * A, B * B]
-    terms += [B * (AB[:, j] - A) for j in range(d)]
-    terms += [0.5 * (A - AB[:, j]) ** 2 for j in range(d)]
-    if second_order:
-        BA = blocks[:, d + 1 : 2 * d + 1]
-        terms += [BA[:, i] * AB[:, j] - A * B for i, j in pairs]
-    T = np.column_stack(terms)  # (n, k)
+    T = _terms(y[: n * step], d, step, second_order, pairs)  # (n, k)
+    A, B = T[:, 0], T[:, 1]
     # SALib draws all resample indices at once, an (N, R) integer array: 8 GB at N = 2^20,
     # R = 1000. Up to 2^25 indices we draw exactly SALib's array (same numbers as SALib);
     # beyond, each chunk of resamples draws its own indices from one seeded stream (equally
@@ -289,24 +323,9 @@ def saltelli_estimates(
     rng = np.random.default_rng(seed)
     r = rng.integers(n, size=(n, num_resamples)) if n * num_resamples <= 1 << 25 else None
     z = norm.ppf(0.5 + conf_level / 2)
-    tiny = np.finfo(float).eps
 
-    def indices(means: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(S1, ST, S2 pairs) from means of the terms; ``means`` is (..., k)."""
-        mean_ab = 0.5 * (means[..., 0] + means[..., 1])
-        var = 0.5 * (means[..., 2] + means[..., 3]) - mean_ab**2
-        var = var[..., None]
-        ok = var > tiny
-
-        def ratio(num):
-            return np.divide(num, var, out=np.zeros(np.broadcast(num, var).shape), where=ok)
-
-        s1 = ratio(means[..., 4 : 4 + d])
-        st = ratio(means[..., 4 + d : 4 + 2 * d])
-        v2 = ratio(means[..., 4 + 2 * d :])
-        s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)], axis=-1) \
-            if pairs else v2
-        return s1, st, s2
+    def indices(means):
+        return _indices_from_means(means, d, pairs)
 
     s1, st, s2 = indices(T.mean(axis=0))
     boot = np.empty((num_resamples, T.shape[1]))
@@ -319,21 +338,219 @@ def saltelli_estimates(
         flat = (rows[:c] + idx.T).ravel()
         W = np.bincount(flat, minlength=c * n).reshape(c, n).astype(float)
         boot[start:stop] = W @ T / n
-    s1_b, st_b, s2_b = indices(boot)
     spread = np.ptp(np.r_[A, B]) != 0.0
+    return _pack(T.mean(axis=0), boot, d, pairs, z, spread)
+
+
+def _pack(means: np.ndarray, boot: np.ndarray, d: int, pairs: list, z: float, spread: bool) -> dict:
+    """The result dict of :func:`saltelli_estimates` from the term means and their replicates."""
+    s1, st, s2 = _indices_from_means(means, d, pairs)
+    s1_b, st_b, s2_b = _indices_from_means(boot, d, pairs)
     out = {
         "S1": s1,
         "ST": st,
         "S1_conf": z * s1_b.std(axis=0, ddof=1) if spread else np.zeros(d),
         "ST_conf": z * st_b.std(axis=0, ddof=1) if spread else np.zeros(d),
     }
-    if second_order:
+    if pairs:
         out["S2"] = np.full((d, d), np.nan)
         out["S2_conf"] = np.full((d, d), np.nan)
         for m, (i, j) in enumerate(pairs):
             out["S2"][i, j] = s2[m]
             out["S2_conf"][i, j] = z * s2_b[:, m].std(ddof=1)
     return out
+
+
+#: Designs with more rows than this are analysed block by block (:func:`streamed_estimates`)
+#: instead of with all outputs in memory: 2^22 rows are 32 MB per output, and the in-memory
+#: estimator needs about ten times that.
+IN_MEMORY_ROWS = 1 << 22
+
+
+#: Bootstrap draws per block of :func:`streamed_estimates` (R x base samples per block):
+#: bounds its memory to a few times 32 MB.
+STREAM_BLOCK_DRAWS = 1 << 22
+
+
+def _read(arr, start: int, stop: int) -> np.ndarray:
+    """Rows ``start:stop`` of a numpy or dask array, as numpy (dask: one chunk at a time)."""
+    part = arr[start:stop]
+    if hasattr(part, "compute"):
+        part = part.compute(scheduler="synchronous")
+    return np.asarray(part)
+
+
+def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str, fill_value) -> list[dict]:
+    """Sobol' indices of a large design without holding its outputs: two passes over blocks.
+
+    The same estimators as :func:`saltelli_estimates` (and the same standardisation of the
+    output), accumulated over blocks of base samples. Pass 1 applies the failure policy
+    (counts failures per status code, finds the complete Saltelli groups) and accumulates
+    the mean and variance of the output (Chan et al. 1979 pairwise update). Pass 2 sums
+    the per-base-sample terms and the bootstrap replicates.
+
+    The bootstrap is the same nonparametric one (each replicate draws the kept base samples
+    ``n_eff`` times with replacement), drawn block by block: the number of draws that fall
+    in each block is multinomial (``rng.multinomial(n_eff, kept_b / n_eff)`` per replicate),
+    and within a block the draws are uniform. This is exactly the distribution of SALib's
+    resamples, but not SALib's random numbers, so the intervals differ from an in-memory
+    analysis by bootstrap noise only. The blocks are fixed by base-sample index and the
+    resample count (never by the run's chunks), so the numbers are deterministic.
+
+    Parameters
+    ----------
+    design : Design
+        A Sobol' design.
+    outputs : mapping of str to array-like (n_samples,)
+        numpy or dask arrays (read block by block).
+    status : array-like of int (n_samples,) or None
+        0 = ok.
+    on_failure, fill_value
+        As for :func:`analyse`.
+
+    Returns
+    -------
+    list of dict
+        Per output: ``name``, ``n_effective``, ``n_failed`` and ``result`` (the dict of
+        :func:`saltelli_estimates`, or None when fewer than 2 groups are left or the output
+        is constant; ``reason`` then says which).
+
+    References
+    ----------
+    Chan, T. F., Golub, G. H., LeVeque, R. J. (1979). Updating formulae and a pairwise
+    algorithm for computing sample variances. Stanford report STAN-CS-79-773.
+    """
+    from scipy.stats import norm
+
+    from ._failures import POLICIES, _fill_values, failed_samples_error
+
+    if on_failure not in POLICIES:
+        raise ValueError(f"{METHOD}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
+    o = design.options
+    d, so, R = design.problem.num_vars, o["second_order"], o["num_resamples"]
+    step = _rows_per_group(d, so)
+    n = design.n_samples
+    n_base = n // step
+    names = list(outputs)
+    for name in names:
+        if np.shape(outputs[name]) != (n,):
+            raise ValueError(f"{METHOD}: output {name!r} must have shape ({n},); got {np.shape(outputs[name])}")
+    if status is not None and np.shape(status) != (n,):
+        raise ValueError(f"{METHOD}: status must have shape ({n},) like the design; got {np.shape(status)}")
+    size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, step)))  # base samples per block
+    blocks = [(k0, min(k0 + size, n_base)) for k0 in range(0, n_base, size)]
+    pairs = _pairs(d, so)
+    fills = {}
+    if on_failure == "fill":
+        for name in names:
+            if not isinstance(fill_value, Mapping) or name in fill_value:
+                fills[name] = _fill_values(METHOD, fill_value, {name: None}, {name: np.ones(1, bool)})[name]
+
+    def cleaned(name, y, bad):
+        """Failed mask, the kept groups, and y of the kept groups (filled where asked)."""
+        f = bad | ~np.isfinite(y)
+        if on_failure == "drop":
+            keep = ~f.reshape(-1, step).any(axis=1)
+            return f, keep, y.reshape(-1, step)[keep].ravel()
+        if on_failure == "fill" and f.any():
+            y = y.copy()
+            y[f] = fills.get(name, np.nan)
+        return f, np.ones(f.size // step, bool), y
+
+    # pass 1: failures and the moments of the output
+    codes: dict[int, int] = {}
+    nonfinite = dict.fromkeys(names, 0)
+    n_failed = dict.fromkeys(names, 0)
+    failed_rows = []
+    kept = {name: np.zeros(len(blocks), np.int64) for name in names}
+    count = dict.fromkeys(names, 0)
+    mean = dict.fromkeys(names, 0.0)
+    m2 = dict.fromkeys(names, 0.0)
+    lo = dict.fromkeys(names, np.inf)
+    hi = dict.fromkeys(names, -np.inf)
+    ab_lo = dict.fromkeys(names, np.inf)
+    ab_hi = dict.fromkeys(names, -np.inf)
+    for b, (k0, k1) in enumerate(blocks):
+        r0, r1 = k0 * step, k1 * step
+        st = np.zeros(r1 - r0, np.int64) if status is None else _read(status, r0, r1).astype(np.int64)
+        bad = st != 0
+        for c, k in zip(*np.unique(st[bad], return_counts=True)):
+            codes[int(c)] = codes.get(int(c), 0) + int(k)
+        any_failed = bad.copy()
+        for name in names:
+            y = _read(outputs[name], r0, r1).astype(float)
+            f, keep, yk = cleaned(name, y, bad)
+            nonfinite[name] += int((~np.isfinite(y) & ~bad).sum())
+            n_failed[name] += int(f.sum())
+            any_failed |= f
+            kept[name][b] = int(keep.sum())
+            if yk.size and np.all(np.isfinite(yk)):
+                bm = float(yk.mean())
+                bm2 = float(((yk - bm) ** 2).sum())
+                tot = count[name] + yk.size
+                delta = bm - mean[name]
+                mean[name] += delta * yk.size / tot
+                m2[name] += bm2 + delta**2 * count[name] * yk.size / tot
+                count[name] = tot
+                lo[name], hi[name] = min(lo[name], float(yk.min())), max(hi[name], float(yk.max()))
+                ab = yk.reshape(-1, step)[:, [0, -1]]
+                ab_lo[name], ab_hi[name] = min(ab_lo[name], float(ab.min())), max(ab_hi[name], float(ab.max()))
+        failed_rows.append(np.flatnonzero(any_failed) + r0)
+    idx = np.concatenate(failed_rows) if failed_rows else np.zeros(0, np.int64)
+    if on_failure == "error" and idx.size:
+        raise failed_samples_error(METHOD, n, codes, nonfinite, idx, DROP_HELP)
+    if on_failure == "fill":
+        need = [name for name in names if n_failed[name] and name not in fills]
+        if need:  # a mapping without an entry for an output that needs one
+            _fill_values(METHOD, fill_value, dict.fromkeys(need), {k: np.ones(1, bool) for k in need})
+
+    # pass 2: the terms and their bootstrap replicates
+    z = norm.ppf(0.5 + o["conf_level"] / 2)
+    results = []
+    todo = []
+    for name in names:
+        n_eff = int(kept[name].sum())
+        entry = {"name": name, "n_effective": n_eff, "n_failed": n_failed[name], "result": None}
+        results.append(entry)
+        if n_eff < 2:
+            entry["reason"] = "few"
+        elif hi[name] - lo[name] <= 1e-13 * max(abs(lo[name]), abs(hi[name])):
+            entry["reason"] = "constant"
+        else:
+            todo.append(entry)
+    k_terms = 4 + 2 * d + len(pairs)
+    state = {}
+    for entry in todo:
+        name, n_eff = entry["name"], entry["n_effective"]
+        seed = derived_seed(design.seed, f"sobol-bootstrap-{name}")
+        totals = np.random.default_rng([seed, 0]).multinomial(n_eff, kept[name] / n_eff, size=R)
+        state[name] = dict(seed=seed, totals=totals, tsum=np.zeros(k_terms), boot=np.zeros((R, k_terms)),
+                           std=np.sqrt(m2[name] / count[name]))
+    for b, (k0, k1) in enumerate(blocks):
+        if not todo:
+            break
+        r0, r1 = k0 * step, k1 * step
+        st = np.zeros(r1 - r0, np.int64) if status is None else _read(status, r0, r1).astype(np.int64)
+        for entry in todo:
+            name = entry["name"]
+            s_ = state[name]
+            kb = int(kept[name][b])
+            if kb == 0:
+                continue
+            _, _, yk = cleaned(name, _read(outputs[name], r0, r1).astype(float), st != 0)
+            T = _terms((yk - mean[name]) / s_["std"], d, step, so, pairs)
+            s_["tsum"] += T.sum(axis=0)
+            c = s_["totals"][:, b]
+            draws = np.random.default_rng([s_["seed"], 1, b]).integers(kb, size=int(c.sum()))
+            flat = np.repeat(np.arange(R) * kb, c) + draws
+            W = np.bincount(flat, minlength=R * kb).reshape(R, kb).astype(float)
+            s_["boot"] += W @ T
+    for entry in todo:
+        s_ = state[entry["name"]]
+        n_eff = entry["n_effective"]
+        spread = ab_hi[entry["name"]] - ab_lo[entry["name"]] != 0.0
+        entry["result"] = _pack(s_["tsum"] / n_eff, s_["boot"] / n_eff, d, pairs, z, spread)
+    return results
 
 
 def analyse(
@@ -374,33 +591,28 @@ def analyse(
         Failed samples and ``on_failure="error"``.
     """
     design = check_design(design, METHOD)
-    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
     o = design.options
     d = design.problem.num_vars
     so = o["second_order"]
-    step = _rows_per_group(d, so)
-    names = [c.name for c in cleaned]
-    n_out = len(cleaned)
+    if design.n_samples > IN_MEMORY_ROWS:
+        per_output = streamed_estimates(design, outputs, status, on_failure, fill_value)
+        bootstrap = "multinomial, drawn block by block (streamed_estimates)"
+    else:
+        per_output = _in_memory_estimates(design, outputs, status, on_failure, fill_value)
+        bootstrap = "multinomial, SALib's resample indices (saltelli_estimates)"
+    names = [e["name"] for e in per_output]
+    n_out = len(names)
     S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
     S2, S2c = (np.full((n_out, d, d), np.nan) for _ in range(2))
-    n_eff = np.zeros(n_out, dtype=np.int64)
-    for k, c in enumerate(cleaned):
-        y = c.y[c.keep]
-        n_eff[k] = y.size // step
-        if n_eff[k] < 2:
-            warnings.warn(f"sobol: output {c.name!r} has {n_eff[k]} complete base samples left; indices are NaN")
+    n_eff = np.array([e["n_effective"] for e in per_output], dtype=np.int64)
+    for k, e in enumerate(per_output):
+        res = e["result"]
+        if res is None:
+            if e.get("reason") == "few":
+                warnings.warn(f"sobol: output {e['name']!r} has {n_eff[k]} complete base samples left; indices are NaN")
+            else:
+                warnings.warn(f"sobol: output {e['name']!r} is constant; its Sobol' indices are undefined (NaN)")
             continue
-        if is_constant(y):
-            warnings.warn(f"sobol: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
-            continue
-        res = saltelli_estimates(
-            y,
-            d,
-            second_order=so,
-            num_resamples=o["num_resamples"],
-            conf_level=o["conf_level"],
-            seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"),
-        )
         S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
         if so:
             s2, s2c = np.asarray(res["S2"], float), np.asarray(res["S2_conf"], float)
@@ -422,5 +634,31 @@ def analyse(
         put(ds, "S2", dims3, S2, INDEX, "second-order Sobol' index (Saltelli 2002), symmetric")
         put(ds, "S2_conf", dims3, S2c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S2")
     put(ds, "n_effective", ("output",), n_eff, INDEX, "base samples N used (complete Saltelli groups)")
-    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    put(ds, "n_failed", ("output",), np.array([e["n_failed"] for e in per_output]), INDEX,
+        "failed samples (rows)")
+    ds.attrs["bootstrap"] = bootstrap
     return ds
+
+
+def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: str, fill_value) -> list[dict]:
+    """Per output, as :func:`streamed_estimates`, with every output in memory (SALib's numbers)."""
+    outputs = {k: _read(v, 0, design.n_samples) if hasattr(v, "compute") else v for k, v in outputs.items()}
+    if status is not None and hasattr(status, "compute"):
+        status = _read(status, 0, design.n_samples)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    o = design.options
+    step = _rows_per_group(design.problem.num_vars, o["second_order"])
+    results = []
+    for c in cleaned:
+        y = c.y[c.keep]
+        entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed, "result": None}
+        results.append(entry)
+        if entry["n_effective"] < 2:
+            entry["reason"] = "few"
+        elif is_constant(y):
+            entry["reason"] = "constant"
+        else:
+            entry["result"] = saltelli_estimates(
+                y, design.problem.num_vars, second_order=o["second_order"], num_resamples=o["num_resamples"],
+                conf_level=o["conf_level"], seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"))
+    return results
