@@ -737,3 +737,111 @@ def test_montecarlo_std_interval_matches_chi_square_for_normal_and_covers_lognor
             lo = s * math.sqrt((m - 1) / st.chi2.ppf(0.975, m - 1))
             hi = s * math.sqrt((m - 1) / st.chi2.ppf(0.025, m - 1))
             assert half == pytest.approx((hi - lo) / 2, rel=0.05)
+
+
+# ---------------------------------------------------------------------------------------
+# large designs: rows generated block by block, analysis streamed block by block
+# ---------------------------------------------------------------------------------------
+
+ALL_FAMILIES = Problem(tuple(spec for spec, _ in FAMILIES))
+
+
+@pytest.mark.parametrize("second_order", [False, True])
+def test_generated_sobol_rows_equal_the_whole_design_for_any_blocks(second_order):
+    d = sobol.sample(ALL_FAMILIES, 64, 13, second_order=second_order)
+    assert d.generated_rows
+    whole_unit = sobol.saltelli_unit_design(ALL_FAMILIES.num_vars, 64, 13, second_order)
+    whole_values = ALL_FAMILIES.transform(whole_unit)
+    rng = np.random.default_rng(4)
+    cuts = np.unique(np.r_[0, rng.integers(1, d.n_samples, 9), d.n_samples])
+    unit = np.concatenate([d.unit_rows(a, b) for a, b in zip(cuts[:-1], cuts[1:])])
+    values = np.concatenate([d.value_rows(a, b) for a, b in zip(cuts[:-1], cuts[1:])])
+    assert np.array_equal(unit, whole_unit) and np.array_equal(values, whole_values)
+    assert np.array_equal(d.values, whole_values)
+    np.testing.assert_array_equal(d.group, np.arange(d.n_samples) // (d.n_samples // 64))
+    back = pickle.loads(pickle.dumps(d))
+    assert back.generated_rows and np.array_equal(back.value_rows(17, 250), values[17:250])
+
+
+def test_generated_montecarlo_rows_equal_one_long_draw():
+    from scipy.stats import qmc
+
+    with pytest.warns(UserWarning, match="power of 2"):
+        d = montecarlo.sample(ALL_FAMILIES, 100, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = qmc.Sobol(ALL_FAMILIES.num_vars, scramble=True, seed=3).random(100)
+    blocks = np.concatenate([d.unit_rows(a, a + 7) for a in range(0, 100, 7)])
+    assert np.array_equal(blocks, ref) and np.array_equal(d.unit, ref)
+
+
+@pytest.fixture
+def streamed(monkeypatch):
+    """Force the streamed Sobol' analysis with many small blocks."""
+    def force(block_draws=200 * 37):
+        monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 10)
+        monkeypatch.setattr(sobol, "STREAM_BLOCK_DRAWS", block_draws)
+    return force
+
+
+@pytest.mark.parametrize("second_order", [False, True])
+@pytest.mark.parametrize("policy", ["error", "drop", "fill"])
+def test_streamed_sobol_equals_in_memory_estimates(streamed, policy, second_order):
+    d = sobol.sample(ishigami_problem(), 2**11, 5, num_resamples=200, second_order=second_order)
+    y = ishigami(**d.inputs())
+    status = None
+    if policy != "error":
+        status = np.zeros(d.n_samples, dtype=int)
+        status[[3, 700, 9000]] = 3
+        y = y.copy()
+        y[[50, 51]] = np.nan
+    outputs = {"y": y, "z": 2.0 * y + 1.0}
+    kw = {"fill_value": 3.5} if policy == "fill" else {}
+    ref = sobol.analyse(d, outputs, status, on_failure=policy, **kw)
+    streamed()
+    got = sobol.analyse(d, outputs, status, on_failure=policy, **kw)
+    assert "block by block" in got.attrs["bootstrap"] and "SALib" in ref.attrs["bootstrap"]
+    keys = ["S1", "ST", "S2"] if second_order else ["S1", "ST"]
+    for key in keys:
+        np.testing.assert_allclose(got[key].values, ref[key].values, rtol=0, atol=1e-12)
+    # same estimator, same (multinomial) bootstrap, other random draws: close intervals
+    ratio = got["S1_conf"].values / ref["S1_conf"].values
+    assert np.all((ratio > 0.75) & (ratio < 1.33)), ratio
+    np.testing.assert_array_equal(got["n_effective"].values, ref["n_effective"].values)
+    np.testing.assert_array_equal(got["n_failed"].values, ref["n_failed"].values)
+
+
+def test_streamed_sobol_is_deterministic_and_independent_of_the_input_chunks(streamed):
+    import dask.array as da
+
+    d = sobol.sample(ishigami_problem(), 2**10, 2, num_resamples=100)
+    y = ishigami(**d.inputs())
+    streamed(100 * 31)
+    a = sobol.analyse(d, {"y": y})
+    b = sobol.analyse(d, {"y": da.from_array(y, chunks=777)})
+    c = sobol.analyse(d, {"y": da.from_array(y, chunks=5000)},
+                      da.from_array(np.zeros(d.n_samples, np.int8), chunks=1234))
+    for key in ("S1", "S1_conf", "ST", "ST_conf"):
+        assert np.array_equal(a[key].values, b[key].values) and np.array_equal(a[key].values, c[key].values)
+    # and it still recovers the analytic indices
+    assert np.all(np.abs(a["S1"].sel(output="y").values - ISHIGAMI["S1"]) < 0.06)
+    assert np.all(np.abs(a["ST"].sel(output="y").values - ISHIGAMI["ST"]) < 0.06)
+
+
+def test_streamed_sobol_failure_messages_and_edge_cases(streamed, sobol_failures):
+    d, y, status, bad = sobol_failures
+    with pytest.raises(FailedSamplesError) as ref:
+        sobol.analyse(d, {"y": y}, status)
+    streamed()
+    with pytest.raises(FailedSamplesError) as got:
+        sobol.analyse(d, {"y": y}, status)
+    assert str(got.value) == str(ref.value)
+    assert got.value.status_counts == ref.value.status_counts
+    np.testing.assert_array_equal(got.value.indices, ref.value.indices)
+    with pytest.raises(ValueError, match="fill_value"):
+        sobol.analyse(d, {"y": y}, status, on_failure="fill")
+    with pytest.raises(ValueError, match="fill_value has no entry"):
+        sobol.analyse(d, {"y": y}, status, on_failure="fill", fill_value={"other": 1.0})
+    with pytest.warns(UserWarning, match="constant"):
+        r = sobol.analyse(d, {"c": np.full(d.n_samples, 2.0)})
+    assert np.isnan(r["S1"].values).all()

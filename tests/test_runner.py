@@ -260,3 +260,99 @@ def test_cli_run_default_path_and_show(tmp_path):
     assert shown.returncode == 0 and "sustainable_mach" in shown.stdout
     with xr.open_dataset(out) as ds:  # a plain xarray user can read it
         assert "S1" in ds
+
+
+# ---- bounded memory: generated rows, chunk files, streamed analysis and archive --------
+
+def test_streamed_analysis_run_is_bit_identical_for_any_chunk_size(tmp_path, monkeypatch):
+    from workbench.methods import sobol
+
+    study = parse_study(HAOR)
+    ref = workbench.run_study(study)  # in memory: SALib's bootstrap
+    monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 100)
+    monkeypatch.setattr(sobol, "STREAM_BLOCK_DRAWS", 200 * 29)
+    a = workbench.run_study(study, output=tmp_path / "a.nc", chunk_size=1000)
+    b = workbench.run_study(study, output=tmp_path / "b.nc", chunk_size=333)
+    assert "block by block" in a.attrs["bootstrap"] and "SALib" in ref.attrs["bootstrap"]
+    for name in ("inputs", "sustainable_mach", "status", "S1", "S1_conf", "ST", "ST_conf"):
+        assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
+    for name in ("S1", "ST"):
+        np.testing.assert_allclose(a[name].values, ref[name].values, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a["S1_conf"].values, ref["S1_conf"].values, rtol=0.35)
+    # the stored inputs are the design's rows, although the run never held the design
+    design = workbench.methods.sobol.sample(
+        workbench.methods.Problem(tuple(study.parameters)), 512, 11, num_resamples=200)
+    assert np.array_equal(a["inputs"].values, design.values)
+
+
+def test_run_returns_the_archive_opened_lazily(tmp_path):
+    out = tmp_path / "l.nc"
+    ds = workbench.run_study(parse_study(HAOR), output=out)
+    assert not ds["inputs"].variable._in_memory  # read from the file when used
+    full = workbench.open_archive(out)
+    for name in ("inputs", "sustainable_mach", "status", "S1", "ST_conf"):
+        assert np.array_equal(ds[name].values, full[name].values, equal_nan=True), name
+    assert ds.attrs["chunk_size"] == runner.DEFAULT_CHUNK_SIZE
+
+
+def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_refused(tmp_path, monkeypatch):
+    study = parse_study(HAOR)
+    out = tmp_path / "t.nc"
+    _interrupt_after(monkeypatch, 2)
+    with pytest.raises(runner.RunInterrupted):
+        workbench.run_study(study, output=out, chunk_size=1000)
+    monkeypatch.undo()
+    chunk = out.with_name(out.name + ".partial") / "chunk_000001.npz"
+    with np.load(chunk) as z:
+        saved = {k: z[k] for k in z.files}
+    design = workbench.methods.sobol.sample(
+        workbench.methods.Problem(tuple(study.parameters)), 512, 11, num_resamples=200)
+    assert np.array_equal(saved["input_values"], design.values[1000:2000])
+    saved["input_values"] = saved["input_values"] * (1 + 1e-15)
+    np.savez(chunk, **saved)
+    with pytest.raises(ValueError, match="chunk 1 was evaluated on other input values.*--fresh"):
+        workbench.run_study(study, output=out, chunk_size=1000)
+
+
+def test_default_chunk_size_bounds_the_bytes_of_wide_rows():
+    from pathlib import Path
+
+    from workbench.methods import Problem, get_method
+    from workbench.study import load_study
+
+    steady = parse_study(HAOR)
+    design = get_method("sobol").sample(Problem(tuple(steady.parameters)), 64, 1)
+    outputs = runner._model_outputs(steady)
+    assert runner.default_chunk_size(steady, design, design.names, outputs) == 65536
+    study = load_study(Path(__file__).parents[1] / "studies" / "trajectory_paper_fig3.toml")
+    design = get_method(study.method).sample(Problem(tuple(study.parameters)), 8, 1)
+    outputs = runner._model_outputs(study)
+    rows = runner.default_chunk_size(study, design, design.names, outputs)
+    one = runner.evaluate_rows(study.model, dict(study.fixed), design.names,
+                               design.value_rows(0, 1), outputs)
+    per_row = sum(v.nbytes for k, v in one.items() if not k.startswith("coord:"))
+    assert per_row > 5000  # two stored hour-long series
+    assert rows & (rows - 1) == 0 and 256 <= rows < 65536
+    assert rows * per_row <= runner.CHUNK_OUTPUT_BYTES < 2 * rows * (per_row + 64)
+
+
+def test_archive_chunks_align_with_the_run_chunks(tmp_path):
+    import netCDF4
+
+    out = tmp_path / "h.nc"
+    workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
+    with netCDF4.Dataset(out) as nc:
+        rows = nc["inputs"].chunking()[0]
+        assert 1000 % rows == 0 and nc["inputs"].chunking()[1] == 4
+        assert 1000 % nc["status"].chunking()[0] == 0
+
+
+def test_count_statuses_agrees_with_a_direct_count():
+    from collections import Counter
+
+    from workbench.registry import count_statuses
+
+    codes = np.random.default_rng(1).integers(0, 9, size=(10007,)).astype(np.int8)
+    assert count_statuses(codes, block=1000) == dict(sorted(Counter(codes.tolist()).items()))
+    assert count_statuses(xr.DataArray(codes[:5].reshape(5, 1))) == dict(
+        sorted(Counter(codes[:5].tolist()).items()))

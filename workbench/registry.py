@@ -408,7 +408,7 @@ def status_attrs() -> dict[str, object]:
     }
 
 
-def count_statuses(status, block: int = 1 << 24) -> dict[int, int]:
+def count_statuses(status, block: int = 1 << 22) -> dict[int, int]:
     """Samples per status code, ``{code: count}`` sorted by code.
 
     ``status`` is an array or a (lazily loaded) DataArray of codes of any shape; it is read
