@@ -134,7 +134,7 @@ def _cmd_show(args) -> int:
     from workbench.archive import open_archive
     from workbench.summary import summarize
 
-    print(summarize(open_archive(args.archive)))
+    print(summarize(open_archive(args.archive, lazy=True)))
     return 0
 
 
@@ -142,7 +142,7 @@ def _cmd_report(args) -> int:
     from workbench.archive import open_archive
     from workbench.report import write_report
 
-    ds = open_archive(args.archive)
+    ds = open_archive(args.archive, lazy=True)
     out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
     page = write_report(ds, out)
     print(f"wrote {page}")

@@ -330,35 +330,39 @@ def _execute_dask(study, source, slices, todo, args, checkpoint, log):
         client = Client(cluster)
         log(f"dask: local cluster with {n} workers")
     try:
+        # A generated design is a recipe of under a kilobyte: every task carries it and
+        # generates its own rows. Held rows are sliced and sent.
         generated = isinstance(source, Design) and source.generated_rows
-        shared = client.scatter(source, broadcast=True) if generated else None
 
         def submit(i):
             s = slices[i]
-            task_source = shared if generated else _rows(source, s)
+            task_source = source if generated else _rows(source, s)
             return client.submit(evaluate_chunk, *args, task_source, s.start, s.stop,
                                  key=f"haor-chunk-{checkpoint.dir.name}-{i}", retries=3,
                                  pure=False)
 
-        # A bounded window of chunks in flight: results arrive in any order and are saved
-        # at once, so memory does not grow with the number of chunks.
-        window = 4 * max(1, len(client.nthreads()) or 1)
+        # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
+        # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
+        # order and are saved at once, so memory does not grow with the number of chunks.
         pending = list(todo)
         futures = {}
-        for i in pending[:window]:
-            futures[submit(i)] = i
-        pending = pending[window:]
-        queue = as_completed(list(futures))
+        queue = as_completed()
+
+        def top_up():
+            window = 4 * max(1, sum(client.nthreads().values()))
+            while pending and len(futures) < window:
+                j = pending.pop(0)
+                fut = submit(j)
+                futures[fut] = j
+                queue.add(fut)
+
+        top_up()
         for fut in queue:
             i = futures.pop(fut)
             checkpoint.save(i, fut.result())
             fut.release()
             yield i
-            if pending:
-                j = pending.pop(0)
-                new = submit(j)
-                futures[new] = j
-                queue.add(new)
+            top_up()
     finally:
         client.close()
         if cluster is not None:
