@@ -16,6 +16,13 @@ discards them. The partial folder is removed only after the archive is complete.
 sample's arithmetic is independent of the chunk it lands in, so results are identical bit
 for bit whatever the chunk size, the number of workers or the interruptions.
 
+Memory
+------
+Nothing is held whole: a generated design (Sobol', Monte Carlo) makes each chunk's rows on
+demand, every chunk file keeps its input values, outputs and status, the archive is written
+from the chunk files one chunk at a time, and a large Sobol' analysis reads them block by
+block (:func:`workbench.methods.sobol.streamed_estimates`). See ``docs/running.md``.
+
 Parallel and distributed
 ------------------------
 By default chunks run in this process (the physics core uses both cores itself). With
