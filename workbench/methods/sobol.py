@@ -42,6 +42,8 @@ With :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` estimated over the A
 
 Confidence intervals are bootstrap half-widths :math:`z_{(1+\\gamma)/2}\\,\\hat\\sigma_{boot}` at
 ``conf_level`` :math:`\\gamma` over ``num_resamples`` resamples of the base samples.
+Designs beyond :data:`IN_MEMORY_ROWS` rows are analysed block by block
+(:func:`streamed_estimates`), so memory does not grow with N.
 
 References
 ----------
@@ -437,9 +439,11 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             raise ValueError(f"{METHOD}: output {name!r} must have shape ({n},); got {np.shape(outputs[name])}")
     if status is not None and np.shape(status) != (n,):
         raise ValueError(f"{METHOD}: status must have shape ({n},) like the design; got {np.shape(status)}")
-    size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, step)))  # base samples per block
-    blocks = [(k0, min(k0 + size, n_base)) for k0 in range(0, n_base, size)]
     pairs = _pairs(d, so)
+    k_terms = 4 + 2 * d + len(pairs)
+    # base samples per block: R x size bootstrap weights and size x k_terms terms in flight
+    size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, k_terms)))
+    blocks = [(k0, min(k0 + size, n_base)) for k0 in range(0, n_base, size)]
     fills = {}
     if on_failure == "fill":
         for name in names:
@@ -518,7 +522,6 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             entry["reason"] = "constant"
         else:
             todo.append(entry)
-    k_terms = 4 + 2 * d + len(pairs)
     state = {}
     for entry in todo:
         name, n_eff = entry["name"], entry["n_effective"]
@@ -567,9 +570,10 @@ def analyse(
     ----------
     design : Design
         From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
+    outputs : mapping of str to array (n_samples,)
+        Model outputs in design row order: numpy arrays, or dask arrays (read block by
+        block when the design is large, so they need not fit in memory).
+    status : array of int (n_samples,), optional
         0 = ok; anything else marks the sample failed (as does a NaN/inf output).
     on_failure : {"error", "drop", "fill"}
         Failure policy; ``"drop"`` removes whole base-sample groups.
@@ -584,6 +588,15 @@ def analyse(
         diagonal; ``n_effective(output)`` (base samples used) and ``n_failed(output)``.
         The ``*_conf`` variables are half-widths of the ``conf_level`` interval. Indices of
         a constant output (or of one with fewer than 2 groups left) are NaN, with a warning.
+        The ``bootstrap`` attribute says how the intervals were resampled.
+
+    Notes
+    -----
+    Designs of up to :data:`IN_MEMORY_ROWS` rows are analysed in memory with SALib's
+    resample indices (:func:`saltelli_estimates`); larger ones block by block
+    (:func:`streamed_estimates`): the same point estimates to rounding, the same kind of
+    bootstrap with other random draws. Which one is used depends only on the design's
+    size, so a study always gives the same numbers.
 
     Raises
     ------
