@@ -845,3 +845,26 @@ def test_streamed_sobol_failure_messages_and_edge_cases(streamed, sobol_failures
     with pytest.warns(UserWarning, match="constant"):
         r = sobol.analyse(d, {"c": np.full(d.n_samples, 2.0)})
     assert np.isnan(r["S1"].values).all()
+
+
+def test_streamed_bootstrap_weights_are_a_multinomial_resample():
+    """Summed over the blocks, every replicate draws exactly n_eff groups, each group with
+    the Binomial(n_eff, 1/n_eff) count of a resample with replacement (mean 1, variance
+    1 - 1/n_eff), independently of how the groups are split into blocks."""
+    R, sizes = 4000, [7, 30, 1, 12, 50]
+    n_eff = sum(sizes)
+    left = np.full(R, n_eff, np.int64)
+    groups_left = n_eff
+    parts = []
+    for b, kb in enumerate(sizes):
+        parts.append(sobol.block_weights(99, b, left, groups_left, kb))
+        groups_left -= kb
+    W = np.hstack(parts)
+    assert W.shape == (R, n_eff) and np.all(W.sum(axis=1) == n_eff) and np.all(left == 0)
+    np.testing.assert_allclose(W.mean(axis=0).mean(), 1.0, atol=0.005)
+    np.testing.assert_allclose(W.var(axis=0).mean(), 1 - 1 / n_eff, rtol=0.03)
+    # a group's count does not depend on the block it is in: block sizes 1 and 50 alike
+    np.testing.assert_allclose(W[:, 37].mean(), W[:, 38:88].mean(), atol=0.05)
+    # covariance between two groups of one replicate: -1/n_eff (multinomial)
+    cov = np.cov(W[:, 0], W[:, 60])[0, 1]
+    assert abs(cov + 1 / n_eff) < 0.05

@@ -285,14 +285,38 @@ def test_streamed_analysis_run_is_bit_identical_for_any_chunk_size(tmp_path, mon
     assert np.array_equal(a["inputs"].values, design.values)
 
 
-def test_run_returns_the_archive_opened_lazily(tmp_path):
+def test_large_results_come_back_as_the_archive_opened_lazily(tmp_path, monkeypatch):
     out = tmp_path / "l.nc"
+    small = workbench.run_study(parse_study(HAOR), output=out)
+    assert small["inputs"].variable._in_memory  # small results: in memory, file closed
+    monkeypatch.setattr(runner, "IN_MEMORY_RESULT_BYTES", 0)
     ds = workbench.run_study(parse_study(HAOR), output=out)
     assert not ds["inputs"].variable._in_memory  # read from the file when used
     full = workbench.open_archive(out)
     for name in ("inputs", "sustainable_mach", "status", "S1", "ST_conf"):
         assert np.array_equal(ds[name].values, full[name].values, equal_nan=True), name
+        assert np.array_equal(small[name].values, full[name].values, equal_nan=True), name
     assert ds.attrs["chunk_size"] == runner.DEFAULT_CHUNK_SIZE
+    ds.close()
+
+
+def test_a_lazy_result_keeps_reading_its_own_file_after_the_path_is_overwritten(tmp_path,
+                                                                               monkeypatch):
+    # xarray's shared file cache reopens evicted files by path; a lazily returned result
+    # must not then read a later run's archive written to the same path.
+    out = tmp_path / "o.nc"
+    expected = workbench.run_study(parse_study(HAOR))  # seed 11, in memory
+    monkeypatch.setattr(runner, "IN_MEMORY_RESULT_BYTES", 0)
+    with xr.set_options(file_cache_maxsize=1):
+        first = workbench.run_study(parse_study(HAOR), output=out)  # untouched until below
+        for k in (12, 13):
+            other = workbench.run_study(parse_study(HAOR.replace("seed = 11", f"seed = {k}")),
+                                        output=out)
+            assert not np.array_equal(other["inputs"].values, expected["inputs"].values)
+            workbench.open_archive(out, lazy=True)["S1"].values  # noqa: B018  (cycle the cache)
+        for name in ("inputs", "sustainable_mach", "S1"):
+            assert np.array_equal(first[name].values, expected[name].values, equal_nan=True), name
+    first.close()
 
 
 def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_refused(tmp_path, monkeypatch):
@@ -356,3 +380,17 @@ def test_count_statuses_agrees_with_a_direct_count():
     assert count_statuses(codes, block=1000) == dict(sorted(Counter(codes.tolist()).items()))
     assert count_statuses(xr.DataArray(codes[:5].reshape(5, 1))) == dict(
         sorted(Counter(codes[:5].tolist()).items()))
+
+
+def test_hdf5_chunks_divide_the_blocks_or_stay_near_one_megabyte():
+    import dask.array as da
+
+    from workbench.archive import _hdf5_chunks
+
+    def var(rows, width, total):
+        return xr.Variable(("sample", "x"), da.zeros((total, width), chunks=(rows, width)))
+
+    assert _hdf5_chunks(var(65536, 8, 10**6)) == (16384, 8)  # 1 MB, divides 65536
+    assert _hdf5_chunks(var(1000, 4, 5000)) == (1000, 4)  # the whole block fits
+    rows, width = _hdf5_chunks(var(65537, 20, 10**6))  # prime block: no divisor near 1 MB
+    assert width == 20 and rows * 20 * 8 <= 2**20 and rows > 2**20 // (20 * 8) // 2

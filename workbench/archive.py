@@ -55,8 +55,8 @@ def _encoding(ds: xr.Dataset) -> dict[str, dict]:
 
 def _hdf5_chunks(var: xr.Variable) -> tuple[int, ...]:
     """HDF5 chunk shape of a variable written block by block (dask): whole rows, and a
-    number of rows that divides the blocks, so that every write fills whole compressed
-    chunks. Misaligned chunks are decompressed and recompressed at every write, which made
+    number of rows that divides the blocks (when one near 1 MB exists), so that every write
+    fills whole compressed chunks. Misaligned chunks are decompressed and recompressed at every write, which made
     a 10^7-row archive take minutes instead of seconds."""
     rows = int(var.chunks[0][0])
     row_bytes = var.dtype.itemsize * int(np.prod(var.shape[1:], dtype=np.int64))
@@ -66,7 +66,9 @@ def _hdf5_chunks(var: xr.Variable) -> tuple[int, ...]:
         divisors = [k for k in range(1, math.isqrt(rows) + 1) if rows % k == 0]
         divisors += [rows // k for k in divisors]
         fitting = max(k for k in divisors if k <= target)
-        best = fitting if fitting * 16 >= target else rows
+        # no divisor near the target (a prime block size): ~1 MB chunks, misaligned only at
+        # the blocks' edges, rather than one huge chunk per block
+        best = fitting if fitting * 16 >= target else target
     return (best,) + tuple(int(n) for n in var.shape[1:])
 
 
@@ -138,7 +140,10 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
     lazy : bool
         False (default): read everything into memory and close the file. True: keep the
         file open and read variables when they are used (what :func:`~workbench.run_study`
-        returns, so a run at N = 2^20 does not hold its inputs in memory).
+        returns for large runs, so a run at N = 2^20 does not hold its inputs in memory).
+        The Dataset holds its own handle on the file (not xarray's shared file cache), so
+        it keeps reading the file it opened even if the path is later overwritten; call
+        ``ds.close()`` to release it.
 
     Raises
     ------
@@ -152,7 +157,9 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
         raise FileNotFoundError(f"no archive at {path}")
     try:
         if lazy:
-            out = xr.open_dataset(path, engine="netcdf4")
+            import netCDF4
+
+            out = xr.open_dataset(xr.backends.NetCDF4DataStore(netCDF4.Dataset(path, mode="r")))
         else:
             with xr.open_dataset(path, engine="netcdf4") as ds:
                 out = ds.load()

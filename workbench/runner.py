@@ -63,6 +63,10 @@ DEFAULT_CHUNK_SIZE = 65536
 #: curves and time series).
 CHUNK_OUTPUT_BYTES = 64 * 2**20
 
+#: Results up to this size are returned by :func:`run_study` in memory (the file closed);
+#: larger ones as the archive opened lazily.
+IN_MEMORY_RESULT_BYTES = 256 * 2**20
+
 _ANALYSIS_ONLY = ("on_failure", "fill_value")
 
 
@@ -366,7 +370,13 @@ def _execute_dask(study, source, slices, todo, args, checkpoint, log):
         top_up()
         for fut in queue:
             i = futures.pop(fut)
-            checkpoint.save(i, fut.result())
+            result = fut.result()
+            if generated and not np.array_equal(result["input_values"], _rows(source, slices[i])):
+                raise RuntimeError(
+                    f"a dask worker generated other input values for chunk {i} than this "
+                    "machine does: the workers' numpy/scipy/chaospy versions differ from the "
+                    "driver's; install the same environment on every worker")
+            checkpoint.save(i, result)
             fut.release()
             yield i
             top_up()
@@ -447,6 +457,57 @@ def _chunk_status(path: str, specs) -> np.ndarray:
     return status
 
 
+def _chunk_hard_status(path: str, specs) -> np.ndarray:
+    """Status of one chunk for the analysers: only the codes that exclude a whole sample."""
+    status = _chunk_status(path, specs)
+    hard = [registry.STATUS[k] for k in registry.HARD_FAILURES]
+    return np.where(np.isin(status, hard), status, 0).astype(np.int8)
+
+
+class _ChunkColumn:
+    """A 1-D array spread over the chunk files, read by slices (what the analysers get).
+
+    ``column[a:b]`` reads only the chunks that rows ``a .. b - 1`` touch, keeping the last
+    one, so reading consecutive blocks loads every chunk about once; ``numpy.asarray``
+    reads it all. Unlike a dask array over many chunks, a slice costs the same whatever
+    the number of chunks.
+    """
+
+    ndim = 1
+
+    def __init__(self, checkpoint, slices, func, arg, dtype):
+        self._paths = [str(checkpoint.path(i)) for i in range(len(slices))]
+        self._starts = np.array([s.start for s in slices], dtype=np.int64)
+        self._func, self._arg = func, arg
+        self.dtype = np.dtype(dtype)
+        self.shape = (int(slices[-1].stop) if slices else 0,)
+        self._cached = (-1, None)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def _chunk(self, i: int) -> np.ndarray:
+        if self._cached[0] != i:
+            self._cached = (i, np.asarray(self._func(self._paths[i], self._arg), dtype=self.dtype))
+        return self._cached[1]
+
+    def __getitem__(self, key) -> np.ndarray:
+        if not isinstance(key, slice) or key.step not in (None, 1):
+            return np.asarray(self)[key]
+        start, stop, _ = key.indices(self.shape[0])
+        if stop <= start:
+            return np.zeros(0, self.dtype)
+        first = int(np.searchsorted(self._starts, start, side="right")) - 1
+        last = int(np.searchsorted(self._starts, stop - 1, side="right")) - 1
+        parts = [self._chunk(i)[max(start - self._starts[i], 0):stop - self._starts[i]]
+                 for i in range(first, last + 1)]
+        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+
+    def __array__(self, dtype=None, copy=None):
+        out = self[0:self.shape[0]]
+        return out if dtype is None else out.astype(dtype)
+
+
 def _compute(arr) -> np.ndarray:
     """A dask array in memory, one chunk at a time (numpy arrays pass through)."""
     if hasattr(arr, "compute"):
@@ -476,7 +537,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     Returns
     -------
     xarray.Dataset
-        The archive (layout in ``docs/archive.md``).
+        The archive (layout in ``docs/archive.md``). Results of more than
+        :data:`IN_MEMORY_RESULT_BYTES` come back as the written archive opened lazily
+        (variables are read from the file when used; ``ds.close()`` releases it); smaller
+        ones, and every run without ``output``, in memory.
 
     Raises
     ------
@@ -530,10 +594,11 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                          "chunks_reused": reused, "chunk_size": checkpoint.chunk_size})
         if output is not None:
             # The inputs and stored series stream from the chunk files into the archive;
-            # the Dataset returned is the archive itself, opened lazily.
+            # the Dataset returned is the archive, in memory if small, else opened lazily.
             ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
+            small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
             write_archive(ds, target)
-            ds = open_archive(target, lazy=True)
+            ds = open_archive(target, lazy=not small)
         else:
             ds = _load(ds)
         wall = time.perf_counter() - t0
@@ -592,9 +657,10 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
 def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     """Build the archive Dataset from the chunk files and the analysis.
 
-    The analysed outputs and the status are read into memory (the analysis needs them);
-    the inputs and the stored curves and series stay in the chunk files as lazy arrays,
-    read chunk by chunk when the archive is written.
+    Nothing per sample is read into memory here: the archive's variables are lazy dask
+    arrays over the chunk files (read chunk by chunk when the archive is written), and the
+    analysers get :class:`_ChunkColumn` views of the analysed outputs and the status (the
+    Sobol' analyser reads them by blocks when the design is large, the others whole).
     """
     n = design.n_samples
     slices = _chunks(n, checkpoint.chunk_size)
@@ -605,17 +671,17 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
                         "units": "various (see parameter_units)"})}
     coords["parameter_units"] = ("parameter", [_units(study.model, p) for p in design.names])
 
-    analysed = {}
+    analysed = {}  # what the analysers read: chunk columns, read by blocks
     labels = []
     for spec in study.outputs:
         var = variable_name(spec.label)
         labels.append(var)
-        analysed[var] = _lazy_chunks(checkpoint, slices, _chunk_output, (n,), float, spec)
+        analysed[var] = _ChunkColumn(checkpoint, slices, _chunk_output, spec, float)
         meta = _output_meta(study.model, spec.name)
         units = meta[0] if spec.transform == "identity" else "1"
         long_name = meta[1] if spec.transform == "identity" else f"log10 of {meta[1]}"
-        data[var] = (("sample",), analysed[var], {"units": units, "long_name": long_name,
-                                                  "label": spec.label})
+        data[var] = (("sample",), _lazy_chunks(checkpoint, slices, _chunk_output, (n,), float, spec),
+                     {"units": units, "long_name": long_name, "label": spec.label})
     for name in study.store:
         meta = _output_meta(study.model, name)
         out_spec = registry.OUTPUTS.get(name)
@@ -629,12 +695,10 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     ds["parameter"].attrs.update(long_name="uncertain input")
     ds["parameter_units"].attrs.update(long_name="units of the uncertain input")
 
-    hard_codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
-    hard = status.map_blocks(lambda s: np.where(np.isin(s, hard_codes), s, 0).astype(np.int8),
-                             dtype=np.int8)
+    hard = _ChunkColumn(checkpoint, slices, _chunk_hard_status, tuple(study.outputs), np.int8)
     if study.method != "sobol":  # the other analysers take their outputs in memory
-        analysed = {v: _compute(a) for v, a in analysed.items()}
-        hard = _compute(hard)
+        analysed = {v: np.asarray(a) for v, a in analysed.items()}
+        hard = np.asarray(hard)
     analysis = method.analyse(design, {v: analysed[v] for v in labels}, hard,
                               on_failure=study.options.get("on_failure", "error"),
                               fill_value=study.options.get("fill_value"))
@@ -643,7 +707,7 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     ds = ds.assign_coords(output=("output", labels))
     ds["output"].attrs["long_name"] = "analysed output"
     if study.method == "sobol":
-        ds = _time_resolved_indices(ds, study, design, method, _compute(hard))
+        ds = _time_resolved_indices(ds, study, design, method, hard)
 
     attrs = study_attrs(study)
     attrs.update({"samples": int(study.samples), "n_evaluations": int(n)})

@@ -45,7 +45,7 @@ import xarray as xr
 
 from workbench import registry
 from workbench.archive import provenance, write_archive
-from workbench.methods import FailedSamplesError, Problem, get_method
+from workbench.methods import Design, FailedSamplesError, Problem, get_method
 from workbench.runner import (
     _ANALYSIS_ONLY,
     DEFAULT_CHUNK_SIZE,
@@ -162,6 +162,9 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         sample_options = {k: v for k, v in study.options.items() if k not in _ANALYSIS_ONLY}
         design = method.sample(problem, study.samples, study.seed, **sample_options)
     per_cell = design.n_samples if design is not None else 1
+    if design is not None:  # a sweep's design is small and shared by every cell: hold it
+        design = Design(design.method, design.problem, design.unit, design.values, design.seed,
+                        design.n, design.options, design.group)
 
     groups = list(itertools.product(*(range(len(study.sweep[d])) for d in setting_dims)))
     numeric = list(itertools.product(*(range(len(study.sweep[d])) for d in number_dims)))

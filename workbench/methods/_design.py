@@ -170,7 +170,8 @@ class Design:
 
     def inputs(self) -> dict[str, np.ndarray]:
         """Return the input values as ``{name: array (n_samples,)}`` for ``model(**inputs)``."""
-        return {name: self.values[:, j] for j, name in enumerate(self.problem.names)}
+        values = self.values  # built once (a generated design builds it on each access)
+        return {name: values[:, j] for j, name in enumerate(self.problem.names)}
 
     def attrs(self) -> dict[str, Any]:
         """Return flat, NetCDF-safe metadata of the design.

@@ -374,6 +374,51 @@ IN_MEMORY_ROWS = 1 << 22
 STREAM_BLOCK_DRAWS = 1 << 22
 
 
+def block_weights(seed: int, block: int, left: np.ndarray, groups_left: int, groups: int) -> np.ndarray:
+    """Bootstrap counts of one block's kept groups for every replicate (streamed bootstrap).
+
+    Each of the R replicates draws ``n_eff`` groups with replacement from all kept groups.
+    Visiting the blocks in order, the number of a replicate's draws that land in this block
+    is binomial in its draws not yet placed (``left``, updated in place) with this block's
+    share ``groups / groups_left`` of the groups not yet visited -- the sequential
+    construction of the multinomial -- and those draws are uniform over the block's groups.
+
+    Parameters
+    ----------
+    seed : int
+        The output's bootstrap seed.
+    block : int
+        Block index (with ``seed``, seeds this block's random numbers).
+    left : numpy.ndarray of int (R,)
+        Draws of each replicate not yet placed; reduced by this block's.
+    groups_left : int
+        Kept groups in this and the following blocks.
+    groups : int
+        Kept groups in this block.
+
+    Returns
+    -------
+    numpy.ndarray, shape (R, groups)
+        Counts (as floats): how often each replicate drew each of the block's groups.
+    """
+    R = left.size
+    c = np.random.default_rng([seed, 0, block]).binomial(left, min(groups / groups_left, 1.0))
+    left -= c
+    draws = np.random.default_rng([seed, 1, block]).integers(groups, size=int(c.sum()))
+    flat = np.repeat(np.arange(R) * groups, c) + draws
+    return np.bincount(flat, minlength=R * groups).reshape(R, groups).astype(float)
+
+
+def _status_block(status, start: int, stop: int) -> np.ndarray:
+    """Status codes of rows ``start:stop`` as int64 (zeros without a status)."""
+    if status is None:
+        return np.zeros(stop - start, np.int64)
+    st = _read(status, start, stop)
+    if st.dtype.kind not in "iub" and not np.all(np.isfinite(st) & (st == np.round(st))):
+        raise ValueError(f"{METHOD}: status must hold integer codes (0 = ok)")
+    return st.astype(np.int64)
+
+
 def _read(arr, start: int, stop: int) -> np.ndarray:
     """Rows ``start:stop`` of a numpy or dask array, as numpy (dask: one chunk at a time)."""
     part = arr[start:stop]
@@ -392,9 +437,10 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     the per-base-sample terms and the bootstrap replicates.
 
     The bootstrap is the same nonparametric one (each replicate draws the kept base samples
-    ``n_eff`` times with replacement), drawn block by block: the number of draws that fall
-    in each block is multinomial (``rng.multinomial(n_eff, kept_b / n_eff)`` per replicate),
-    and within a block the draws are uniform. This is exactly the distribution of SALib's
+    ``n_eff`` times with replacement), drawn block by block: the number of a replicate's
+    draws that fall in each block is multinomial with the blocks' shares of the kept groups,
+    generated one block at a time as binomials of the draws left (the standard sequential
+    construction of the multinomial), and within a block the draws are uniform. This is exactly the distribution of SALib's
     resamples, but not SALib's random numbers, so the intervals differ from an in-memory
     analysis by bootstrap noise only. The blocks are fixed by base-sample index and the
     resample count (never by the run's chunks), so the numbers are deterministic.
@@ -433,6 +479,8 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     step = _rows_per_group(d, so)
     n = design.n_samples
     n_base = n // step
+    if not isinstance(outputs, Mapping) or not outputs:
+        raise ValueError(f"{METHOD}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
     names = list(outputs)
     for name in names:
         if np.shape(outputs[name]) != (n,):
@@ -445,10 +493,12 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, k_terms)))
     blocks = [(k0, min(k0 + size, n_base)) for k0 in range(0, n_base, size)]
     fills = {}
-    if on_failure == "fill":
+    if on_failure == "fill":  # a bad fill value is an error only for an output that needs it
         for name in names:
-            if not isinstance(fill_value, Mapping) or name in fill_value:
+            try:
                 fills[name] = _fill_values(METHOD, fill_value, {name: None}, {name: np.ones(1, bool)})[name]
+            except ValueError:
+                pass
 
     def cleaned(name, y, bad):
         """Failed mask, the kept groups, and y of the kept groups (filled where asked)."""
@@ -476,7 +526,7 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     ab_hi = dict.fromkeys(names, -np.inf)
     for b, (k0, k1) in enumerate(blocks):
         r0, r1 = k0 * step, k1 * step
-        st = np.zeros(r1 - r0, np.int64) if status is None else _read(status, r0, r1).astype(np.int64)
+        st = _status_block(status, r0, r1)
         bad = st != 0
         for c, k in zip(*np.unique(st[bad], return_counts=True)):
             codes[int(c)] = codes.get(int(c), 0) + int(k)
@@ -499,13 +549,14 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
                 lo[name], hi[name] = min(lo[name], float(yk.min())), max(hi[name], float(yk.max()))
                 ab = yk.reshape(-1, step)[:, [0, -1]]
                 ab_lo[name], ab_hi[name] = min(ab_lo[name], float(ab.min())), max(ab_hi[name], float(ab.max()))
-        failed_rows.append(np.flatnonzero(any_failed) + r0)
+        if on_failure == "error":  # the indices are only reported by the error
+            failed_rows.append(np.flatnonzero(any_failed) + r0)
     idx = np.concatenate(failed_rows) if failed_rows else np.zeros(0, np.int64)
     if on_failure == "error" and idx.size:
         raise failed_samples_error(METHOD, n, codes, nonfinite, idx, DROP_HELP)
     if on_failure == "fill":
         need = [name for name in names if n_failed[name] and name not in fills]
-        if need:  # a mapping without an entry for an output that needs one
+        if need:  # raises the policy's own message (missing entry, not a finite number)
             _fill_values(METHOD, fill_value, dict.fromkeys(need), {k: np.ones(1, bool) for k in need})
 
     # pass 2: the terms and their bootstrap replicates
@@ -526,14 +577,15 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     for entry in todo:
         name, n_eff = entry["name"], entry["n_effective"]
         seed = derived_seed(design.seed, f"sobol-bootstrap-{name}")
-        totals = np.random.default_rng([seed, 0]).multinomial(n_eff, kept[name] / n_eff, size=R)
-        state[name] = dict(seed=seed, totals=totals, tsum=np.zeros(k_terms), boot=np.zeros((R, k_terms)),
+        # draws of every replicate not yet placed in a block, and kept groups not yet visited
+        state[name] = dict(seed=seed, left=np.full(R, n_eff, np.int64), groups_left=n_eff,
+                           tsum=np.zeros(k_terms), boot=np.zeros((R, k_terms)),
                            std=np.sqrt(m2[name] / count[name]))
     for b, (k0, k1) in enumerate(blocks):
         if not todo:
             break
         r0, r1 = k0 * step, k1 * step
-        st = np.zeros(r1 - r0, np.int64) if status is None else _read(status, r0, r1).astype(np.int64)
+        st = _status_block(status, r0, r1)
         for entry in todo:
             name = entry["name"]
             s_ = state[name]
@@ -543,10 +595,8 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             _, _, yk = cleaned(name, _read(outputs[name], r0, r1).astype(float), st != 0)
             T = _terms((yk - mean[name]) / s_["std"], d, step, so, pairs)
             s_["tsum"] += T.sum(axis=0)
-            c = s_["totals"][:, b]
-            draws = np.random.default_rng([s_["seed"], 1, b]).integers(kb, size=int(c.sum()))
-            flat = np.repeat(np.arange(R) * kb, c) + draws
-            W = np.bincount(flat, minlength=R * kb).reshape(R, kb).astype(float)
+            W = block_weights(s_["seed"], b, s_["left"], s_["groups_left"], kb)
+            s_["groups_left"] -= kb
             s_["boot"] += W @ T
     for entry in todo:
         s_ = state[entry["name"]]
@@ -655,9 +705,10 @@ def analyse(
 
 def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: str, fill_value) -> list[dict]:
     """Per output, as :func:`streamed_estimates`, with every output in memory (SALib's numbers)."""
-    outputs = {k: _read(v, 0, design.n_samples) if hasattr(v, "compute") else v for k, v in outputs.items()}
-    if status is not None and hasattr(status, "compute"):
-        status = _read(status, 0, design.n_samples)
+    n = design.n_samples
+    outputs = {k: v if isinstance(v, np.ndarray) else _read(v, 0, n) for k, v in outputs.items()}
+    if status is not None and not isinstance(status, np.ndarray):
+        status = _read(status, 0, n)
     cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
     o = design.options
     step = _rows_per_group(design.problem.num_vars, o["second_order"])

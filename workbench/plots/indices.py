@@ -265,6 +265,7 @@ def sobol_design(ds: xr.Dataset):
     if checked and not np.allclose(ref.values, values, rtol=1e-9, atol=1e-12):
         raise ValueError("the archive's inputs do not match the design regenerated from its "
                          "study (seed, N, options); the rows cannot be grouped")
+    # held arrays from here on: the sub-designs below slice them repeatedly
     return Design(method="sobol", problem=problem, unit=ref.unit, values=values, seed=seed,
                   n=n, options=ref.options, group=ref.group)
 
