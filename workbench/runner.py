@@ -192,8 +192,7 @@ class _Checkpoint:
 
     def member(self, index: int, key: str) -> np.ndarray:
         """One array of a finished chunk (the others are not read)."""
-        with np.load(self.path(index), allow_pickle=False) as z:
-            return z[key]
+        return _load_member(str(self.path(index)), key)
 
     def save(self, index: int, result: dict) -> None:
         p = self.path(index)
@@ -414,31 +413,27 @@ def default_chunk_size(study: Study, source, names, outputs) -> int:
 
 
 def _load_member(path: str, key: str) -> np.ndarray:
+    """One array of a chunk file (npz members are read one by one)."""
     with np.load(path, allow_pickle=False) as z:
         return z[key]
 
 
-def _chunked(checkpoint, slices, key: str) -> "dask.array.Array":  # noqa: F821
-    """One array of every chunk file as a lazy dask array along ``sample`` (read when written)."""
-    import dask
-    import dask.array as da
-
-    first = checkpoint.member(0, key)
-    parts = [da.from_delayed(dask.delayed(_load_member, pure=True)(str(checkpoint.path(i)), key),
-                             shape=(s.stop - s.start,) + first.shape[1:], dtype=first.dtype)
-             for i, s in enumerate(slices)]
-    return da.concatenate(parts, axis=0)
-
-
-def _lazy_chunks(checkpoint, slices, func, shape, dtype, arg) -> "dask.array.Array":  # noqa: F821
-    """``func(chunk_path, arg)`` of every chunk file, as one lazy 1-D dask array."""
+def _lazy_chunks(checkpoint, slices, func, arg, dtype, trailing=()) -> "dask.array.Array":  # noqa: F821
+    """``func(chunk_path, arg)`` of every chunk file as one lazy dask array along ``sample``
+    (each chunk is read when the array is written or computed)."""
     import dask
     import dask.array as da
 
     parts = [da.from_delayed(dask.delayed(func, pure=False)(str(checkpoint.path(i)), arg),
-                             shape=(s.stop - s.start,), dtype=dtype)
+                             shape=(s.stop - s.start,) + tuple(trailing), dtype=dtype)
              for i, s in enumerate(slices)]
     return da.concatenate(parts, axis=0)
+
+
+def _chunked(checkpoint, slices, key: str) -> "dask.array.Array":  # noqa: F821
+    """One stored array of every chunk file, lazily (shape and dtype from the first chunk)."""
+    first = checkpoint.member(0, key)
+    return _lazy_chunks(checkpoint, slices, _load_member, key, first.dtype, first.shape[1:])
 
 
 def _chunk_output(path: str, spec) -> np.ndarray:
@@ -506,13 +501,6 @@ class _ChunkColumn:
     def __array__(self, dtype=None, copy=None):
         out = self[0:self.shape[0]]
         return out if dtype is None else out.astype(dtype)
-
-
-def _compute(arr) -> np.ndarray:
-    """A dask array in memory, one chunk at a time (numpy arrays pass through)."""
-    if hasattr(arr, "compute"):
-        return arr.compute(scheduler="synchronous")
-    return np.asarray(arr)
 
 
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
@@ -664,7 +652,7 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
     """
     n = design.n_samples
     slices = _chunks(n, checkpoint.chunk_size)
-    status = _lazy_chunks(checkpoint, slices, _chunk_status, (n,), np.int8, tuple(study.outputs))
+    status = _lazy_chunks(checkpoint, slices, _chunk_status, tuple(study.outputs), np.int8)
     coords = {"parameter": list(design.names)}
     data = {"inputs": (("sample", "parameter"), _chunked(checkpoint, slices, "input_values"),
                        {"long_name": "uncertain input values of every sample",
@@ -680,7 +668,7 @@ def _assemble(study: Study, design, checkpoint, method) -> xr.Dataset:
         meta = _output_meta(study.model, spec.name)
         units = meta[0] if spec.transform == "identity" else "1"
         long_name = meta[1] if spec.transform == "identity" else f"log10 of {meta[1]}"
-        data[var] = (("sample",), _lazy_chunks(checkpoint, slices, _chunk_output, (n,), float, spec),
+        data[var] = (("sample",), _lazy_chunks(checkpoint, slices, _chunk_output, spec, float),
                      {"units": units, "long_name": long_name, "label": spec.label})
     for name in study.store:
         meta = _output_meta(study.model, name)
