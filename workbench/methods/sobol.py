@@ -332,12 +332,12 @@ def saltelli_estimates(
     s1, st, s2 = indices(T.mean(axis=0))
     boot = np.empty((num_resamples, T.shape[1]))
     chunk = max(1, (1 << 22) // max(n, 1))
-    rows = np.arange(chunk)[:, None] * n
+    offsets = np.arange(chunk) * n
     for start in range(0, num_resamples, chunk):
         stop = min(start + chunk, num_resamples)
         c = stop - start
         idx = r[:, start:stop] if r is not None else rng.integers(n, size=(n, c))
-        flat = (rows[:c] + idx.T).ravel()
+        flat = (idx + offsets[:c]).ravel()  # resample b's draws land in b*n .. b*n + n - 1
         W = np.bincount(flat, minlength=c * n).reshape(c, n).astype(float)
         boot[start:stop] = W @ T / n
     spread = np.ptp(np.r_[A, B]) != 0.0
