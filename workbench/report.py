@@ -300,16 +300,10 @@ def index_tables(ds: xr.Dataset) -> str:
             parts.append(_table(("statistic", "value", f"{level:g} interval"), rows,
                                 numeric=(1, 2)))
             if _dims(ds, "exceedance_probability") == ("output", "threshold"):
-                rows = []
-                for t in ds["threshold"].values:
-                    sel = {"output": out, "threshold": t}
-                    tv = float(ds["threshold_value"].sel(sel))
-                    if not np.isfinite(tv):
-                        continue
-                    rows.append((f"P({_label(ds, out)} > {tv:g})",
-                                 _num(ds["exceedance_probability"].sel(sel)),
-                                 f"[{_num(ds['exceedance_low'].sel(sel))}, "
-                                 f"{_num(ds['exceedance_high'].sel(sel))}]"))
+                from workbench.plots import exceedance_rows
+
+                rows = [(f"P({_label(ds, out)} > {tv:g})", _num(p), f"[{_num(lo)}, {_num(hi)}]")
+                        for tv, p, lo, hi in exceedance_rows(ds, out)]
                 if rows:
                     parts.append(_table(("event", "probability",
                                          f"{level:g} Wilson interval"), rows, numeric=(1, 2)))

@@ -569,7 +569,7 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
         results.append(entry)
         if n_eff < 2:
             entry["reason"] = "few"
-        elif hi[name] - lo[name] <= 1e-13 * max(abs(lo[name]), abs(hi[name])):
+        elif is_constant(np.array([lo[name], hi[name]])):  # the same test on the extremes
             entry["reason"] = "constant"
         else:
             todo.append(entry)

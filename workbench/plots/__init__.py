@@ -39,8 +39,8 @@ from typing import Callable
 import xarray as xr
 
 from ._base import method
-from .distributions import (altitude_fan, distributions, excess_thrust_band, flight_table,
-                            flight_table_data, percentile_band, table_variables)
+from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
+                            flight_table, flight_table_data, percentile_band, table_variables)
 from .indices import (convergence, convergence_indices, morris, pce_validation,
                       second_order, sobol_design, sobol_indices, sobol_time_series,
                       time_resolved_indices, time_series_names)
@@ -60,6 +60,7 @@ __all__ = [
     "time_resolved_indices",
     "flight_table",
     "flight_table_data",
+    "exceedance_rows",
     "percentile_band",
     "sobol_design",
 ]

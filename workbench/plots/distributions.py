@@ -20,8 +20,9 @@ __all__ = ["distributions", "excess_thrust_band", "altitude_fan", "flight_table"
 
 # ---- histogram and ECDF --------------------------------------------------------------
 
-def _thresholds(ds: xr.Dataset, out: str) -> list[tuple[float, float, float, float]]:
-    """``(threshold, P, low, high)`` of every declared threshold of an output."""
+def exceedance_rows(ds: xr.Dataset, out: str) -> list[tuple[float, float, float, float]]:
+    """``(threshold, P, low, high)`` of every declared threshold of an output (Monte Carlo
+    archives; NaN where an interval is missing), for the figures and the report."""
     if "exceedance_probability" not in ds or "threshold_value" not in ds:
         return []
     rows = []
@@ -88,7 +89,7 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
         ax_e.set_ylabel("P(Y <= y) [1]")
         ax_e.set_ylim(-0.02, 1.02)
         ax_e.set_title(f"{title}: empirical CDF", fontsize="medium")
-        for k, (t, p, lo, hi) in enumerate(_thresholds(ds, out)):
+        for k, (t, p, lo, hi) in enumerate(exceedance_rows(ds, out)):
             for ax in (ax_h, ax_e):
                 ax.axvline(t, color="#d62728", ls="--", lw=1.0)
             if np.isfinite(p):

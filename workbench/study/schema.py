@@ -649,17 +649,24 @@ def _support_text(family: str, lo: float, hi: float) -> str:
     return f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
 
 
+_WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncertain": "[parameters.{0}]"}
+
+
+def _declared_twice(name: str, first: str, second: str):
+    """The error for an input given two roles (fixed, swept, uncertain) in one study."""
+    return _fail(f"{name} is both {first} ({_WHERE[first].format(name)}) and {second} "
+                 f"({_WHERE[second].format(name)}): remove one of them")
+
+
 def _uncertain_check(inp: Input):
     """Validator of a ``[parameters.<input>]`` table for a numeric input."""
 
     def check(dist: _Distribution, info: ValidationInfo) -> _Distribution:
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
-            raise _fail(f"{inp.name} is both fixed ([model] {inp.name} = ...) and uncertain "
-                        f"([parameters.{inp.name}]): remove one of them")
+            raise _declared_twice(inp.name, "fixed", "uncertain")
         if inp.name in ctx.swept:
-            raise _fail(f"{inp.name} is both swept ([sweep] {inp.name} = [...]) and uncertain "
-                        f"([parameters.{inp.name}]): remove one of them")
+            raise _declared_twice(inp.name, "swept", "uncertain")
         from workbench.methods.distributions import ParameterSpec, support
 
         try:
@@ -1038,8 +1045,7 @@ def _sweep_values_check(inp: Input):
     def check(values: list, info: ValidationInfo) -> list:
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
-            raise _fail(f"{inp.name} is both fixed ([model] {inp.name} = ...) and swept "
-                        f"([sweep] {inp.name} = [...]): remove one of them")
+            raise _declared_twice(inp.name, "fixed", "swept")
         return _unique(values)
     return check
 
