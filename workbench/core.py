@@ -14,7 +14,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import registry
-from workbench.atmosphere import get_atmosphere, ozone_energy_density
+from workbench.atmosphere import get_atmosphere, scaling_factors
 from workbench.physics import flight
 from workbench.physics.constants import GAS_CONSTANT_AIR, OZONE_ENERGY_PER_MOLECULE
 
@@ -54,6 +54,13 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
         how many samples violate it. ``"flag"``: such samples are marked ``invalid`` (the
         status ``invalid-input``) and evaluated at the input's default instead.
 
+    Notes
+    -----
+    Inputs not given take their default in the world of the ``preset`` input
+    (:func:`workbench.registry.preset_defaults`): the realistic defaults, or the paper's
+    values with ``preset="paper"``. An explicit ``lift_coefficient`` larger in magnitude
+    than ``max_lift_coefficient`` is out of range too.
+
     Raises
     ------
     ValueError
@@ -64,11 +71,13 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
         raise ValueError(f"on_invalid must be 'raise' or 'flag', got {on_invalid!r}")
     for name in inputs:
         registry.get_input(name)  # raises with a suggestion
+    preset = inputs.get("preset", registry.INPUTS["preset"].default)
+    defaults = registry.preset_defaults(_check_setting(registry.INPUTS["preset"], preset))
 
     settings: dict[str, object] = {}
     raw: dict[str, np.ndarray] = {}
     for name, spec in registry.INPUTS.items():
-        value = inputs.get(name, spec.default)
+        value = inputs.get(name, defaults[name])
         if spec.is_setting:
             settings[name] = _check_setting(spec, value)
             continue
@@ -94,8 +103,20 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
             if on_invalid == "raise":
                 raise ValueError(_range_message(spec, arr, bad))
             invalid |= bad
-            arr = np.where(bad, np.nan if spec.default is None else spec.default, arr)
+            fallback = defaults[name]
+            arr = np.where(bad, np.nan if fallback is None else fallback, arr)
         numbers[name] = arr
+
+    # A fixed lift coefficient the vehicle cannot produce is out of range as well.
+    cl, cl_max = numbers["lift_coefficient"], numbers["max_lift_coefficient"]
+    bad = np.abs(cl) > cl_max
+    if bad.any():
+        if on_invalid == "raise":
+            raise ValueError(f"input 'lift_coefficient' must not exceed max_lift_coefficient in "
+                             f"magnitude; {bad.sum()} of {n} samples do (largest "
+                             f"|C_L| {np.abs(cl[bad]).max():g})")
+        invalid |= bad
+        numbers["lift_coefficient"] = np.where(bad, np.nan, cl)
 
     # Altitudes must also lie inside the chosen atmosphere's data (us76 stops at 81 km).
     atm = get_atmosphere(settings["atmosphere"])
@@ -110,7 +131,7 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
                     f"{bad.sum()} of {n} samples are outside (min {arr.min():g}, "
                     f"max {arr.max():g} km)")
             invalid |= bad
-            numbers[name] = np.where(bad, min(max(registry.INPUTS[name].default, lo), hi), arr)
+            numbers[name] = np.where(bad, min(max(defaults[name], lo), hi), arr)
     return ResolvedInputs(settings, numbers, invalid, n)
 
 
@@ -139,7 +160,8 @@ def _range_message(spec: registry.Input, arr: np.ndarray, bad: np.ndarray) -> st
 
 def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_scale=1.0,
                      energy_density=np.nan, air_density=np.nan) -> dict[str, np.ndarray]:
-    """Atmosphere state at ``altitude_m`` with the ozone scale and paper-mode overrides.
+    """Atmosphere state at ``altitude_m`` with the ozone scale and paper-mode overrides
+    (:func:`workbench.atmosphere.scaling_factors`).
 
     Returns a dict with ``temperature`` [K], ``pressure`` [Pa], ``density`` [kg/m^3],
     ``speed_of_sound`` [m/s], ``ozone_number_density`` [m^-3], ``energy_density`` e [J/m^3]
@@ -158,22 +180,14 @@ def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_sc
     """
     atm = get_atmosphere(atmosphere)
     st = atm.state(altitude_m)
-    n_o3 = st.ozone_number_density * ozone_scale
-    e = ozone_energy_density(n_o3)
-    rho = st.density
-    pressure = st.pressure
-    e0 = np.asarray(energy_density, dtype=float)
-    rho0 = np.asarray(air_density, dtype=float)
-    if np.isfinite(e0).any() or np.isfinite(rho0).any():
-        ref = atm.state(reference_altitude_m)
-        e_ref = ozone_energy_density(ref.ozone_number_density)
-        e_shape = ozone_energy_density(st.ozone_number_density) / e_ref
-        e = np.where(np.isfinite(e0), e0 * e_shape, e)
-        # The ozone that the overridden energy stands for: n_O3 = e N_A / dH.
-        n_o3 = np.where(np.isfinite(e0), e / OZONE_ENERGY_PER_MOLECULE, n_o3)
-        rho = np.where(np.isfinite(rho0), rho0 * st.density / ref.density, rho)
-        pressure = np.where(np.isfinite(rho0), rho * GAS_CONSTANT_AIR * st.temperature,
-                            pressure)
+    f_rho, f_e = scaling_factors(atm.table, reference_altitude_m, ozone_scale, energy_density,
+                                 air_density)
+    e = f_e * st.ozone_number_density
+    rho = f_rho * st.density
+    # The ozone that the (possibly overridden) energy stands for: n_O3 = e N_A / dH.
+    n_o3 = e / OZONE_ENERGY_PER_MOLECULE
+    pressure = np.where(np.isfinite(np.asarray(air_density, dtype=float)),
+                        rho * GAS_CONSTANT_AIR * st.temperature, st.pressure)
     return {
         "temperature": st.temperature,
         "pressure": pressure,
@@ -197,7 +211,8 @@ def flight_condition(x: ResolvedInputs, atmosphere_state: Mapping[str, np.ndarra
         specific_energy=s["specific_energy"], mass=x["mass_kg"],
         reference_area=x["reference_area_m2"], capture_area=x["capture_area_m2"],
         drag_coefficient=x["drag_coefficient"],
-        induced_drag_factor=x["induced_drag_factor"], efficiency=x["efficiency"],
+        induced_drag_factor=x["induced_drag_factor"],
+        max_lift_coefficient=x["max_lift_coefficient"], efficiency=x["efficiency"],
         inlet_recovery=x["inlet_recovery"], combustion_efficiency=x["combustion_efficiency"],
         nozzle_efficiency=x["nozzle_efficiency"],
     )
@@ -207,16 +222,19 @@ _ATMOSPHERE_OUTPUTS = ("temperature", "pressure", "density", "speed_of_sound",
                        "ozone_number_density", "energy_density", "specific_energy")
 _POINT_OUTPUTS = ("flight_speed", "thrust", "drag", "lift_coefficient_trim", "excess_thrust",
                   "thrust_to_drag")
-_ENVELOPE_OUTPUTS = ("sustainable_speed", "sustainable_mach", "min_speed", "min_mach")
+_ENVELOPE_OUTPUTS = ("sustainable_speed", "sustainable_mach", "min_speed", "min_mach",
+                     "stall_speed")
+_MARGIN_OUTPUTS = ("max_thrust_to_drag", "best_mach", "required_ozone_scale")
 _TRAJECTORY_OUTPUTS = ("trajectory_damping", "oscillation_period_s", "equilibrium_altitude_km",
-                       "final_mach", "range_km", "flight_time_s")
+                       "final_mach", "range_km", "flight_time_s", "max_load_factor_g",
+                       "min_altitude_km", "max_altitude_km")
 _OSCILLATION_OUTPUTS = ("trajectory_damping", "oscillation_period_s", "equilibrium_altitude_km")
 _SERIES_OUTPUTS = ("altitude_km", "mach")
 _LINEAR_OUTPUTS = ("phugoid_damping", "phugoid_period_s", "height_mode_rate")
 
 
 def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=None,
-             engine: str = "numba", **inputs) -> xr.Dataset:
+             **inputs) -> xr.Dataset:
     """Evaluate HAOR model outputs for arrays of samples.
 
     Parameters
@@ -227,29 +245,30 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         What to do with out-of-range inputs (see :func:`resolve_inputs`).
     curve_speeds : array_like, optional
         Speed grid [m/s] of ``excess_thrust_curve`` (default :data:`DEFAULT_CURVE_SPEEDS`).
-    engine : {"numba", "numpy"}
-        Point-mass trajectory engine (same numbers; see :mod:`workbench.physics.trajectory`).
-        The rigid body always runs its numba kernel.
     **inputs
         Model inputs by name (``haor parameters`` lists them): settings as scalars, numbers as
-        scalars or 1-D arrays broadcast along ``sample``.
+        scalars or 1-D arrays broadcast along ``sample``. ``preset="paper"`` starts from the
+        paper's values instead of the realistic defaults.
 
     Returns
     -------
     xarray.Dataset
         One variable per requested output (dims ``sample`` and, for curves, ``speed``; for
         trajectory time series, ``time`` in seconds), with ``units`` and ``long_name``; and
-        ``status(sample)`` (CF flags, ``registry.STATUS``). Trajectory outputs set
+        ``status(sample)`` (CF flags, ``registry.STATUS``). Envelope and margin outputs set
+        ``no-equilibrium`` / ``lift-limited`` / ``beyond-search-range``, and
+        ``insufficient-ozone`` where ``required_ozone_scale`` is inf. Trajectory outputs set
         ``crashed`` / ``escaped`` / ``diverged`` (and ``no-oscillation`` when a damping,
         period or equilibrium-altitude output is asked for); linear outputs set
         ``no-equilibrium`` / ``beyond-search-range`` / ``no-oscillation``.
 
     Examples
     --------
-    >>> ds = evaluate(["sustainable_speed"], energy_density=33.532, air_density=0.01204,
-    ...               efficiency=0.9, drag_coefficient=0.001)
+    >>> ds = evaluate(["sustainable_speed"], preset="paper")
     >>> round(float(ds.sustainable_speed[0]))  # the paper's eq. 23
     2239
+    >>> int(evaluate(["sustainable_mach"]).status[0])  # real world: 9, lift-limited
+    9
     """
     if isinstance(outputs, str):
         outputs = [outputs]
@@ -279,15 +298,19 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         for name in names.intersection(_POINT_OUTPUTS):
             results[name] = (("sample",), np.broadcast_to(point[name], (n,)))
 
-    if names.intersection(_ENVELOPE_OUTPUTS):
-        env = flight.envelope(cond)
+    if names.intersection(_ENVELOPE_OUTPUTS + _MARGIN_OUTPUTS):
+        env = flight.envelope(cond, margins=bool(names.intersection(_MARGIN_OUTPUTS)))
         a = atm["speed_of_sound"]
         values = {"sustainable_speed": env.max_speed, "sustainable_mach": env.max_speed / a,
-                  "min_speed": env.min_speed, "min_mach": env.min_speed / a}
-        for name in names.intersection(_ENVELOPE_OUTPUTS):
+                  "min_speed": env.min_speed, "min_mach": env.min_speed / a,
+                  "stall_speed": env.stall_speed, "max_thrust_to_drag": env.max_thrust_to_drag,
+                  "best_mach": env.best_speed / a,
+                  "required_ozone_scale": env.required_ozone_scale}
+        for name in names.intersection(_ENVELOPE_OUTPUTS + _MARGIN_OUTPUTS):
             results[name] = (("sample",), values[name])
-        hit = (env.status != registry.STATUS["ok"]) & (status == registry.STATUS["ok"])
-        status[hit] = env.status[hit]
+        _mark(status, env.status != "ok", env.status)
+        if "required_ozone_scale" in names:
+            _mark(status, np.isinf(env.required_ozone_scale), "insufficient-ozone")
 
     coords = {"sample": np.arange(n)}
     if "excess_thrust_curve" in names:
@@ -301,7 +324,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     traj_names = names.intersection(_TRAJECTORY_OUTPUTS + _SERIES_OUTPUTS)
     if traj_names:
         store = tuple(s for s in _SERIES_OUTPUTS if s in names)
-        res = _simulate(x, store, engine)
+        res = _simulate(x, store)
         for name in traj_names.intersection(_TRAJECTORY_OUTPUTS):
             results[name] = (("sample",), res.outputs[name])
         for name in store:
@@ -311,9 +334,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         labels = ["crashed", "escaped", "diverged"]
         if names.intersection(_OSCILLATION_OUTPUTS):
             labels.append("no-oscillation")
-        for label in labels:
-            hit = (res.status == label) & (status == registry.STATUS["ok"])
-            status[hit] = registry.STATUS[label]
+        _mark(status, np.isin(res.status, labels), res.status)
 
     if names.intersection(_LINEAR_OUTPUTS):
         from workbench.physics import linear, trajectory
@@ -321,9 +342,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         lin, lin_status, _modes = linear.linear_outputs(trajectory.PointMassProblem.from_inputs(x))
         for name in names.intersection(_LINEAR_OUTPUTS):
             results[name] = (("sample",), lin[name])
-        for label in ("no-equilibrium", "beyond-search-range", "no-oscillation"):
-            hit = (lin_status == label) & (status == registry.STATUS["ok"])
-            status[hit] = registry.STATUS[label]
+        _mark(status, lin_status != "ok", lin_status)
 
     # A requested scalar output that is NaN/inf on an otherwise fine sample is a failure.
     for spec in specs:
@@ -342,7 +361,16 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     return xr.Dataset(data_vars, coords=coords)
 
 
-def _simulate(x: ResolvedInputs, store: tuple[str, ...], engine: str):
+def _mark(status: np.ndarray, where: np.ndarray, label) -> None:
+    """Set ``status`` to ``label`` (a status name, or an array of names) where ``where`` and
+    the sample is still ``ok``: the first failure of a sample is the one reported."""
+    hit = np.broadcast_to(where, status.shape) & (status == registry.STATUS["ok"])
+    labels = np.broadcast_to(np.asarray(label).astype(str), status.shape)
+    for name in np.unique(labels[hit]):  # a loop over status names, not samples
+        status[hit & (labels == name)] = registry.STATUS[str(name)]
+
+
+def _simulate(x: ResolvedInputs, store: tuple[str, ...]):
     """Fly the samples of ``x`` with the chosen ``dynamics``."""
     interval = np.unique(x["output_interval_s"])
     if interval.size != 1:
@@ -354,8 +382,7 @@ def _simulate(x: ResolvedInputs, store: tuple[str, ...], engine: str):
         return rigid_body.simulate(rigid_body.RigidBodyProblem.from_inputs(x), store=store)
     from workbench.physics import trajectory
 
-    return trajectory.simulate(trajectory.PointMassProblem.from_inputs(x), engine=engine,
-                               store=store)
+    return trajectory.simulate(trajectory.PointMassProblem.from_inputs(x), store=store)
 
 
 def _curve(cond: flight.FlightCondition, speeds: np.ndarray) -> np.ndarray:

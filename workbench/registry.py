@@ -5,8 +5,12 @@ study file) is declared here once: its units, default, valid range and a one-lin
 ``haor parameters`` and ``haor outputs`` print these tables, and the study validator checks
 study files against them.
 
-Defaults are the paper's vehicle where the paper gives a value (20 kg, eta = 0.9,
-C_x = 0.001, 30 km; see ``docs/physics.md``), otherwise a stated, documented choice.
+Defaults describe the realistic world: the paper's vehicle (20 kg, 0.05 m^2, 30 km) in the
+real atmosphere with real ozone (AFGL 1986), realistic drag (C_D0 = 0.3, k = 0.5), a lift
+limit (C_L,max = 1) and thrust bounded by the ideal ram cycle (``docs/physics.md`` section 5).
+The paper's own world is the preset :data:`PRESETS` ``["paper"]`` (``[model] preset =
+"paper"``, ``evaluate(..., preset="paper")``): every value the paper states or implies. An
+input given explicitly overrides the preset.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ __all__ = [
     "STATUS_MEANINGS",
     "THRUST_MODELS",
     "DYNAMICS",
+    "PRESETS",
+    "preset_defaults",
     "suggest",
     "get_input",
     "get_output",
@@ -35,6 +41,9 @@ __all__ = [
 ]
 
 THRUST_MODELS = ("paper", "energy", "ramjet")
+#: Worlds an evaluation can start from (``preset`` input): "realistic" is the registry's
+#: defaults, "paper" overrides them with :data:`PRESETS` ``["paper"]``.
+PRESET_NAMES = ("realistic", "paper")
 DYNAMICS = ("point-mass", "rigid-body")
 
 
@@ -144,22 +153,29 @@ def _fmt(x: float) -> str:
 
 
 _STEADY_INPUTS = [
+    Input("preset", "", "realistic",
+          "Starting world: 'realistic' (these defaults) or 'paper' (every value the paper "
+          "states or implies: thrust 'paper', e = 33.532 J/m^3, rho = 0.01204 kg/m^3, "
+          "C_x = 0.001, eta = 0.9 flat, k = 0, no lift limit); explicit inputs override it",
+          choices=PRESET_NAMES),
     Input("atmosphere", "", DEFAULT_ATMOSPHERE,
           "Atmosphere: an AFGL 1986 profile, or 'us76' (ambiance US76 with AFGL us-standard ozone)",
           choices=ATMOSPHERES),
     Input("altitude_km", "km", 30.0, "Flight altitude (geometric) of the steady analysis",
           low=0.0, high=120.0),
-    Input("thrust", "", "paper",
-          "Thrust model: 'paper' (T = eta e A_c), 'energy' (momentum with heat addition), "
-          "'ramjet' (1-D ideal-gas cycle with losses)", choices=THRUST_MODELS),
+    Input("thrust", "", "energy",
+          "Thrust model: 'paper' (T = eta e A_c), 'energy' (momentum with heat addition at "
+          "efficiency x ideal ram-cycle efficiency), 'ramjet' (1-D ideal-gas cycle with "
+          "losses)", choices=THRUST_MODELS),
     Input("mach", "1", 6.0, "Flight Mach number for the point outputs (thrust, drag, ...)",
           low=0.0, high=40.0, low_open=True),
     Input("speed", "m/s", None,
           "Flight speed for the point outputs; overrides mach when given", low=0.0,
           high=20000.0, low_open=True),
     Input("efficiency", "1", 0.9,
-          "Overall conversion efficiency eta of the 'paper' and 'energy' thrust models "
-          "(paper: 0.9)", low=0.0, high=1.0),
+          "'energy' thrust: component efficiency relative to the ideal ram (Brayton) cycle, "
+          "whose own efficiency 1 - T0/Tt0 is applied on top; 'paper' thrust: the paper's flat "
+          "overall efficiency (0.9)", low=0.0, high=1.0),
     Input("ozone_scale", "1", 1.0, "Multiplier on the profile's ozone number density",
           low=0.0, high=1000.0),
     Input("energy_density", "J/m^3", None,
@@ -169,12 +185,18 @@ _STEADY_INPUTS = [
     Input("air_density", "kg/m^3", None,
           "Paper mode: air density at altitude_km (paper: 0.01204); scales with the profile's "
           "shape elsewhere", low=0.0, high=10.0, low_open=True),
-    Input("drag_coefficient", "1", 0.001,
-          "Zero-lift drag coefficient C_D0 on reference_area_m2 (paper's C_x = C_A: 0.001; "
-          "realistic 0.1-0.4)", low=0.0, high=10.0),
-    Input("induced_drag_factor", "1", 0.0,
-          "Induced-drag factor k in C_D = C_D0 + k C_L^2 (paper: 0, i.e. eq. 23)",
+    Input("drag_coefficient", "1", 0.3,
+          "Zero-lift drag coefficient C_D0 on reference_area_m2 (default 0.3: Fleeman's "
+          "slender-body correlations at Mach 4-6, 0.25-0.35; paper's C_x: 0.001)",
+          low=0.0, high=10.0),
+    Input("induced_drag_factor", "1", 0.5,
+          "Induced-drag factor k in C_D = C_D0 + k C_L^2 (default 0.5 = 1/C_N_alpha for a "
+          "slender body, docs/physics.md section 6; paper: 0, i.e. eq. 23)",
           low=0.0, high=100.0),
+    Input("max_lift_coefficient", "1", 1.0,
+          "Largest usable lift coefficient C_L,max on reference_area_m2 (default 1.0: "
+          "slender body of fineness 10 near alpha = 10 deg, Jorgensen NASA TR R-474 / "
+          "Fleeman ch. 2; inf: no limit, the paper)", low=0.0, high=math.inf, low_open=True),
     Input("mass_kg", "kg", 20.0, "Vehicle mass (paper: 20 kg)", low=0.0, high=1e6,
           low_open=True),
     Input("reference_area_m2", "m^2", 0.05,
@@ -295,6 +317,28 @@ THRUST_MODEL_INPUTS: dict[str, tuple[str, ...]] = {
 INPUTS: dict[str, Input] = {i.name: i for i in
                            _STEADY_INPUTS + _TRAJECTORY_INPUTS + _RIGID_BODY_INPUTS}
 
+#: Values a preset sets instead of the registry's defaults (``docs/physics.md`` section 4):
+#: the paper's e = 33.532 J/m^3 and rho = 0.01204 kg/m^3 at 30 km, its C_x = 0.001, its flat
+#: eta = 0.9 in T = eta e A_c, no induced drag and no lift limit (its eq. 23).
+PRESETS: dict[str, dict[str, object]] = {
+    "realistic": {},
+    "paper": {"thrust": "paper", "energy_density": 33.532, "air_density": 0.01204,
+              "drag_coefficient": 0.001, "efficiency": 0.9, "induced_drag_factor": 0.0,
+              "max_lift_coefficient": math.inf},
+}
+
+
+def preset_defaults(preset: str = "realistic") -> dict[str, object]:
+    """Default value of every input in the world ``preset`` (registry defaults overridden by
+    :data:`PRESETS`); ValueError for an unknown preset, naming the valid ones."""
+    if preset not in PRESETS:
+        raise ValueError(f"input 'preset': {preset!r} is not one of "
+                         f"{', '.join(map(repr, PRESETS))}{suggest(str(preset), PRESETS)}")
+    values = {name: spec.default for name, spec in INPUTS.items()}
+    values.update(PRESETS[preset])
+    values["preset"] = preset
+    return values
+
 _OUTPUTS = [
     Output("temperature", "K", "air temperature at altitude", "Atmosphere temperature T(h)",
            group="atmosphere"),
@@ -329,6 +373,16 @@ _OUTPUTS = [
            "Low end of the envelope T >= D (NaN if none)", nan_is_valid=True),
     Output("min_mach", "1", "lowest sustainable level-flight Mach number",
            "min_speed / speed of sound (NaN if none)", nan_is_valid=True),
+    Output("stall_speed", "m/s", "level-flight stall speed",
+           "Speed at which level flight needs C_L = max_lift_coefficient (0 if unlimited)"),
+    Output("max_thrust_to_drag", "1", "largest thrust-to-drag ratio in level flight",
+           "Maximum of T/D over lift-feasible level-flight speeds at altitude_km (> 1: flies)",
+           nan_is_valid=True),
+    Output("best_mach", "1", "Mach number of the largest thrust-to-drag ratio",
+           "Where max_thrust_to_drag is reached", nan_is_valid=True),
+    Output("required_ozone_scale", "1", "ozone multiplier needed for level flight",
+           "Smallest multiplier on the ozone energy density for which some lift-feasible "
+           "level-flight speed has T >= D (inf: none up to 1e6)", nan_is_valid=True),
     Output("excess_thrust_curve", "N", "excess thrust against speed",
            "T - D over the speed grid (the paper's Fig. 4)", dims=("speed",)),
     # ---- simulated trajectory (workbench.physics.trajectory / rigid_body) ----
@@ -343,6 +397,13 @@ _OUTPUTS = [
            "V / a(h) at the end (or at the event)", group="trajectory"),
     Output("range_km", "km", "ground range flown",
            "Distance along the Earth's surface at sea level", group="trajectory"),
+    Output("max_load_factor_g", "1", "largest load factor along the trajectory",
+           "max of L / (m g(h)) over the flight (the aerodynamic force normal to the velocity "
+           "for the rigid body)", group="trajectory"),
+    Output("min_altitude_km", "km", "lowest altitude along the trajectory",
+           "Minimum altitude over every integration step", group="trajectory"),
+    Output("max_altitude_km", "km", "highest altitude along the trajectory",
+           "Maximum altitude over every integration step", group="trajectory"),
     Output("flight_time_s", "s", "time flown",
            "duration_s, or the time of ground impact / escape / divergence",
            group="trajectory"),
@@ -377,6 +438,8 @@ STATUS: dict[str, int] = {
     "crashed": 6,
     "escaped": 7,
     "diverged": 8,
+    "lift-limited": 9,
+    "insufficient-ozone": 10,
 }
 
 STATUS_MEANINGS: dict[str, str] = {
@@ -389,6 +452,9 @@ STATUS_MEANINGS: dict[str, str] = {
     "crashed": "the trajectory reached the ground",
     "escaped": "the trajectory rose above 120 km",
     "diverged": "the trajectory state became non-finite",
+    "lift-limited": "thrust >= drag only at speeds where level flight needs C_L > C_L,max",
+    "insufficient-ozone": "no ozone multiplier up to 1e6 gives thrust >= drag at a "
+                          "lift-feasible speed (required_ozone_scale = inf)",
 }
 
 

@@ -40,9 +40,16 @@ continuous instead of jumping at every level. Temperature is interpolated **line
 AFGL/US76 temperature profiles are piecewise linear in altitude), so ``dT/dh`` is the piecewise
 constant slope of that polyline.
 
-Derivatives are analytic derivatives of the interpolants (``PchipInterpolator.derivative()``);
-for ``"us76"`` they are central differences of ``ambiance`` with a 1 m step (see
-:meth:`_US76Atmosphere.dlnrho_dh`).
+Derivatives are analytic derivatives of the interpolants; for ``"us76"`` those of the layer
+formulas (hydrostatic d ln rho/dh, lapse rate times (r0/(r0+h))^2).
+
+One evaluator
+-------------
+scipy builds the PCHIP interpolants once (:class:`AtmosphereTable` holds their pieces); every
+evaluation, of a steady state here or of a trajectory step in
+:mod:`workbench.physics.trajectory`, goes through the compiled :func:`profile_state` and
+:func:`profile_gradients` (numba). US76 is coded from its defining layer formulas with
+``ambiance``'s constants and checked against ``ambiance`` and the PDAS tables in the tests.
 
 Known limitations (measured in ``tests/test_atmosphere.py``)
 -------------------------------------------------------------
@@ -54,9 +61,6 @@ Known limitations (measured in ``tests/test_atmosphere.py``)
 * p = rho R T holds within 0.12 % at the AFGL levels; because p, rho (log-PCHIP) and T (linear)
   are interpolated independently it holds within 0.45 % between levels below 75 km and within
   0.66 % between the 75 and 80 km levels.
-* ``"us76"`` is slower than the AFGL profiles (``ambiance`` re-evaluates its layer lookup for
-  every property): about 0.5 s per 1e6 altitudes for ``state`` and twice that for the
-  central-difference derivatives, against about 0.16 s for an AFGL ``state``.
 
 Units
 -----
@@ -78,10 +82,12 @@ import difflib
 import functools
 import importlib.resources
 import io
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import PchipInterpolator
 
 from workbench.physics import constants
@@ -90,7 +96,12 @@ __all__ = [
     "PROFILES",
     "ATMOSPHERES",
     "DEFAULT_ATMOSPHERE",
+    "Atmosphere",
     "AtmosphereState",
+    "AtmosphereTable",
+    "profile_state",
+    "profile_gradients",
+    "scaling_factors",
     "get_atmosphere",
     "ozone_energy_density",
 ]
@@ -113,7 +124,6 @@ DEFAULT_ATMOSPHERE = "us-standard"
 
 _DATA_PACKAGE = "workbench.atmosphere_profiles"
 _US76_TOP_M = 81e3  # ambiance's US76 implementation ends at 81.020 km geometric
-_US76_DIFF_STEP_M = 1.0  # central-difference step for the us76 derivatives
 
 
 # --------------------------------------------------------------------------------------------
@@ -177,7 +187,7 @@ def ozone_energy_density(n_o3):
 # --------------------------------------------------------------------------------------------
 def _speed_of_sound(temperature):
     """a = sqrt(gamma R T) [m/s] (calorically perfect air, gamma = 1.4, R = 287.05; US76)."""
-    return np.sqrt(constants.GAMMA * constants.GAS_CONSTANT_AIR * temperature)
+    return np.asarray(np.sqrt(constants.GAMMA * constants.GAS_CONSTANT_AIR * temperature))
 
 
 def _read_profile_text(filename: str) -> str:
@@ -206,11 +216,223 @@ def _profile_filename(name: str) -> str:
     return "afgl1986_" + name.replace("-", "_") + ".csv"
 
 
-class _Atmosphere:
-    """Common part: name, valid range, altitude validation and pickling through the cache."""
+# --------------------------------------------------------------------------------------------
+# the one evaluator: tables and compiled kernels
+# --------------------------------------------------------------------------------------------
+#: Table kinds: piecewise-cubic ln quantities (AFGL profiles, synthetic tests) or US76 layers.
+KIND_PPOLY, KIND_US76 = 0, 1
+#: Rows of :attr:`AtmosphereTable.coefficients`: ln p, ln rho, ln n, ln n_O3.
+ROW_P, ROW_RHO, ROW_N, ROW_O3 = range(4)
+
+
+@dataclass(frozen=True, eq=False)
+class AtmosphereTable:
+    """An atmosphere as arrays that the compiled evaluator (:func:`profile_state`) reads.
+
+    Attributes
+    ----------
+    name : str
+    kind : int
+        :data:`KIND_PPOLY`: ln p, ln rho, ln n, ln n_O3 piecewise cubic on the breakpoints
+        ``z`` (exactly the PCHIP interpolants of the AFGL levels, scipy ``PPoly`` layout:
+        ``coefficients[q, k, i]`` multiplies ``(h - z_i)^(3-k)``) and T linear between the
+        levels. :data:`KIND_US76`: the US76 layer formulas (``layers``) with the ln n_O3 of
+        the AFGL us-standard profile.
+    z : (m+1,) breakpoints [m]
+    coefficients : (4, 4, m) cubic pieces of ln p [ln Pa], ln rho [ln(kg/m^3)],
+        ln n [ln(m^-3)], ln n_O3 [ln(m^-3)]
+    temperature : (m+1,) T [K] at ``z`` (PPOLY kind)
+    layers : (4, L) US76 base geopotential height H_b [m], base temperature T_b [K],
+        lapse beta [K/m], base pressure p_b [Pa]
+    constants : (5,) US76 R [J/(kg K)], r0 [m], g0 [m/s^2], N_A [1/mol], R* [J/(mol K)]
+    altitude_range : (float, float) data range [m]; the kernels clamp to it.
+    """
 
     name: str
-    altitude_range_m: tuple[float, float]
+    kind: int
+    z: np.ndarray
+    coefficients: np.ndarray
+    temperature: np.ndarray
+    layers: np.ndarray
+    constants: np.ndarray
+    altitude_range: tuple[float, float]
+
+    def args(self) -> tuple:
+        """The table as the tuple the compiled kernels take."""
+        lo, hi = self.altitude_range
+        return (self.kind, self.z, self.coefficients, self.temperature, self.layers,
+                self.constants, float(lo), float(hi))
+
+    @staticmethod
+    def synthetic(density, density_scale_height=np.inf, energy_density=1.0,
+                  energy_scale_height=np.inf, temperature=250.0, reference_altitude=30e3,
+                  top=120e3, name="synthetic") -> "AtmosphereTable":
+        """An analytic test atmosphere: rho = rho_ref exp(-(h - h_ref)/H_rho),
+        e = e_ref exp(-(h - h_ref)/H_e) [J/m^3], constant T, p = rho R T.
+
+        Infinite scale heights give a uniform atmosphere (the Lanchester oracle); a finite
+        H_rho the exponential atmosphere of Scheubel / Etkin section 9.4. The ln quantities
+        are linear in h, so the cubic pieces represent them exactly.
+        """
+        lam_rho = 0.0 if np.isinf(density_scale_height) else 1.0 / density_scale_height
+        lam_e = 0.0 if np.isinf(energy_scale_height) else 1.0 / energy_scale_height
+        with np.errstate(divide="ignore"):
+            ln_rho = np.log(float(density)) + lam_rho * reference_altitude
+            ln_n = ln_rho + np.log(constants.AVOGADRO / constants.MOLAR_MASS_AIR)
+            ln_p = ln_rho + np.log(constants.GAS_CONSTANT_AIR * temperature)
+            ln_o3 = (np.log(float(energy_density) / constants.OZONE_ENERGY_PER_MOLECULE)
+                     + lam_e * reference_altitude)
+        c = np.zeros((4, 4, 1))
+        c[:, 3, 0] = ln_p, ln_rho, ln_n, ln_o3
+        c[:, 2, 0] = -lam_rho, -lam_rho, -lam_rho, -lam_e
+        return AtmosphereTable(name, KIND_PPOLY, np.array([0.0, float(top)]), c,
+                               np.full(2, float(temperature)), np.zeros((4, 1)), np.zeros(5),
+                               (0.0, float(top)))
+
+
+_jit = njit(cache=True, inline="always")
+
+
+@_jit
+def _segment(z, x, i):
+    """Index i with z[i] <= x < z[i+1] (the last interval includes its right end); the
+    interval ``i`` of a previous call is tried first (the altitude moves little per step)."""
+    last = z.shape[0] - 2
+    if x >= z[i] and (i == last or x < z[i + 1]):
+        return i
+    if x >= z[last]:
+        return last
+    lo = 0
+    hi = last
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if x >= z[mid]:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
+def _cubic(c, q, i, s):
+    """c[q,3,i] + c[q,2,i] s + c[q,1,i] s^2 + c[q,0,i] s^3, summed in scipy PPoly's order."""
+    res = c[q, 3, i]
+    zz = s
+    res = res + c[q, 2, i] * zz
+    zz = zz * s
+    res = res + c[q, 1, i] * zz
+    zz = zz * s
+    res = res + c[q, 0, i] * zz
+    return res
+
+
+@_jit
+def _cubic_slope(c, q, i, s):
+    """d/ds of :func:`_cubic`: c[q,2,i] + s (2 c[q,1,i] + 3 c[q,0,i] s)."""
+    return c[q, 2, i] + s * (2.0 * c[q, 1, i] + 3.0 * c[q, 0, i] * s)
+
+
+@_jit
+def _us76_layer(h, layers, k):
+    """Geopotential height H = r0 h/(r0 + h) [m] and the US76 layer j with H_b[j] <= H."""
+    big_h = k[1] * h / (k[1] + h)
+    j = 0
+    for m in range(layers.shape[1]):
+        if big_h >= layers[0, m]:
+            j = m
+    return big_h, j
+
+
+@_jit
+def _us76(h, layers, k):
+    """US76 T [K] and p [Pa] at geometric h [m] (U.S. Standard Atmosphere 1976, as ambiance):
+    T = T_b + beta (H - H_b); p = p_b (1 + beta (H - H_b)/T_b)^(-g0/(R beta)), or
+    p_b exp(-g0 (H - H_b)/(R T)) for beta = 0."""
+    big_h, j = _us76_layer(h, layers, k)
+    h_b = layers[0, j]
+    t_b = layers[1, j]
+    beta = layers[2, j]
+    p_b = layers[3, j]
+    temperature = t_b + beta * (big_h - h_b)
+    if beta == 0.0:
+        pressure = p_b * math.exp((-k[2] / (k[0] * temperature)) * (big_h - h_b))
+    else:
+        pressure = p_b * (1.0 + (beta / t_b) * (big_h - h_b)) ** ((1.0 / beta) * (-k[2] / k[0]))
+    return temperature, pressure
+
+
+@_jit
+def profile_state(tab, h, seg):
+    """(T [K], p [Pa], rho [kg/m^3], n [m^-3], n_O3 [m^-3], interval) at h [m] (clamped to
+    the table's range). AFGL: x = exp(P_x(h)) for x in p, rho, n, n_O3 and T linear between
+    the levels; US76: the layer formulas with rho = p/(R T), n = N_A p/(R* T) (ambiance's
+    constants) and the AFGL us-standard ozone."""
+    kind, z, c, t_lev, layers, k, h_lo, h_hi = tab
+    hc = min(max(h, h_lo), h_hi)
+    i = _segment(z, hc, seg)
+    s = hc - z[i]
+    n_o3 = math.exp(_cubic(c, 3, i, s))
+    if kind == 0:
+        slope = (t_lev[i + 1] - t_lev[i]) / (z[i + 1] - z[i])
+        temp = slope * (hc - z[i]) + t_lev[i]
+        return (temp, math.exp(_cubic(c, 0, i, s)), math.exp(_cubic(c, 1, i, s)),
+                math.exp(_cubic(c, 2, i, s)), n_o3, i)
+    temp, p = _us76(hc, layers, k)
+    return temp, p, p / (k[0] * temp), k[3] * p / (k[4] * temp), n_o3, i
+
+
+@_jit
+def profile_gradients(tab, h):
+    """(d ln rho/dh [1/m], d ln n_O3/dh [1/m], dT/dh [K/m]) at h [m]: analytic derivatives
+    of the cubic pieces and of the linear T; US76: dT/dh = beta (r0/(r0+h))^2 and the
+    hydrostatic d ln rho/dh = -(g0/R + beta)/T (r0/(r0+h))^2."""
+    kind, z, c, t_lev, layers, k, h_lo, h_hi = tab
+    hc = min(max(h, h_lo), h_hi)
+    i = _segment(z, hc, 0)
+    s = hc - z[i]
+    d_o3 = _cubic_slope(c, 3, i, s)
+    if kind == 0:
+        return _cubic_slope(c, 1, i, s), d_o3, (t_lev[i + 1] - t_lev[i]) / (z[i + 1] - z[i])
+    big_h, j = _us76_layer(hc, layers, k)
+    beta = layers[2, j]
+    temp = layers[1, j] + beta * (big_h - layers[0, j])
+    ratio = k[1] / (k[1] + hc)
+    return -(k[2] / k[0] + beta) / temp * ratio * ratio, d_o3, beta * ratio * ratio
+
+
+@njit(cache=True)
+def _evaluate(tab, h, out):
+    """Rows of ``out`` (8, N) at the altitudes ``h`` (N,): T, p, rho, n, n_O3 and the three
+    gradients of :func:`profile_gradients`."""
+    seg = 0
+    for j in range(h.shape[0]):
+        temp, p, rho, n, n_o3, seg = profile_state(tab, h[j], seg)
+        d_rho, d_o3, d_t = profile_gradients(tab, h[j])
+        out[0, j] = temp
+        out[1, j] = p
+        out[2, j] = rho
+        out[3, j] = n
+        out[4, j] = n_o3
+        out[5, j] = d_rho
+        out[6, j] = d_o3
+        out[7, j] = d_t
+
+
+# --------------------------------------------------------------------------------------------
+# atmospheres
+# --------------------------------------------------------------------------------------------
+class Atmosphere:
+    """A named atmosphere: its :class:`AtmosphereTable` and array evaluators.
+
+    ``state``, ``dlnrho_dh``, ``dln_ozone_dh`` and ``dT_dh`` take geometric altitudes [m] of
+    any shape (validated against :attr:`altitude_range_m`) and evaluate them with the
+    compiled kernels of this module, the same ones every trajectory step calls.
+    """
+
+    def __init__(self, table: AtmosphereTable):
+        self.table = table
+        self.name = table.name
+        self.altitude_range_m = table.altitude_range
 
     def __repr__(self) -> str:
         lo, hi = self.altitude_range_m
@@ -241,299 +463,113 @@ class _Atmosphere:
             )
         return h
 
+    def _rows(self, h_m):
+        h = self._altitudes(h_m)
+        out = np.empty((8, h.size))
+        _evaluate(self.table.args(), np.ascontiguousarray(h.reshape(-1)), out)
+        return h, [row.reshape(h.shape) for row in out]
 
-# --------------------------------------------------------------------------------------------
-# AFGL 1986 profiles
-# --------------------------------------------------------------------------------------------
-class _AfglAtmosphere(_Atmosphere):
-    """One AFGL 1986 model atmosphere, interpolated (see the module docstring).
+    def state(self, h_m) -> AtmosphereState:
+        """Atmosphere state at geometric altitudes ``h_m`` [m] (any shape, within range).
 
-    Parameters
-    ----------
-    name : str
-        One of :data:`PROFILES`.
+        AFGL profiles (AFGL-TR-86-0110 table 1 levels z_i, SI as in the module docstring):
+            x(h) = exp(P_x(h)),  P_x = PCHIP of ln x_i vs z_i,  x in {p, rho, n, n_O3}
+            T(h) = T_i + (T_{i+1} - T_i) (h - z_i) / (z_{i+1} - z_i)        [K]
+        (the tabulated values at the levels). ``"us76"``: U.S. Standard Atmosphere 1976 layer
+        formulas with ambiance's constants, rho = p/(R T), n = N_A p/(R* T), and the AFGL
+        us-standard ozone. Both: a = sqrt(gamma R T), gamma = 1.4, R = 287.05 J/(kg K).
+
+        Returns
+        -------
+        AtmosphereState
+            Arrays of ``h_m``'s shape (0-d for a scalar).
+
+        Raises
+        ------
+        ValueError
+            If any altitude is outside the range or not finite.
+        """
+        h, r = self._rows(h_m)
+        return AtmosphereState(altitude=h, temperature=r[0], pressure=r[1], density=r[2],
+                               number_density=r[3], speed_of_sound=_speed_of_sound(r[0]),
+                               ozone_number_density=r[4])
+
+    def dlnrho_dh(self, h_m) -> np.ndarray:
+        """d ln(rho)/dh = -1/H_rho [1/m]: the analytic derivative of the log-density PCHIP
+        (continuous); US76: the hydrostatic -(g0/R + beta)/T (r0/(r0+h))^2. Example (physics
+        notes section 8): AFGL midlatitude summer at 30 km, H_rho = 6.55 km."""
+        return self._rows(h_m)[1][5]
+
+    def dln_ozone_dh(self, h_m) -> np.ndarray:
+        """d ln(n_O3)/dh [1/m]: analytic derivative of the PCHIP of ln n_O3 (AFGL-TR-86-0110;
+        the us-standard profile for ``"us76"``). MLS at 30 km: H_O3 = 10.8 km (notes 8)."""
+        return self._rows(h_m)[1][6]
+
+    def dT_dh(self, h_m) -> np.ndarray:
+        """dT/dh [K/m]: the slope of the linear temperature segment (at a level, of the
+        segment above it; of the last one at the top); US76: beta (r0/(r0+h))^2 of the layer."""
+        return self._rows(h_m)[1][7]
+
+
+def _afgl_table(name: str) -> AtmosphereTable:
+    """The :class:`AtmosphereTable` of an AFGL 1986 profile (module docstring for the SI
+    conversion; PCHIP of scipy)."""
+    table = np.loadtxt(io.StringIO(_read_profile_text(_profile_filename(name))), delimiter=",",
+                       skiprows=1)
+    # AFGL-TR-86-0110 table 1 columns: z [km], p [mb], t [K], n [cm^-3], H2O, O3 [ppmv], ...
+    z_m = table[:, 0] * 1e3
+    pressure = table[:, 1] * 100.0  # mb -> Pa
+    number_density = table[:, 3] * 1e6  # cm^-3 -> m^-3
+    ozone = number_density * table[:, 5] * 1e-6  # ppmv -> number density
+    density = number_density * constants.MOLAR_MASS_AIR / constants.AVOGADRO
+    log_values = np.log(np.vstack([pressure, density, number_density, ozone]))
+    pchip = PchipInterpolator(z_m, log_values, axis=1, extrapolate=False)
+    coefficients = np.ascontiguousarray(np.moveaxis(pchip.c, 2, 0))  # (4 quantities, 4, m)
+    return AtmosphereTable(name, KIND_PPOLY, np.ascontiguousarray(pchip.x), coefficients,
+                           np.ascontiguousarray(table[:, 2]), np.zeros((4, 1)), np.zeros(5),
+                           (float(z_m[0]), float(z_m[-1])))
+
+
+def _us76_table() -> AtmosphereTable:
+    """US76 layers and constants from ``ambiance`` (its ``CONST``), ozone of AFGL us-standard."""
+    import ambiance  # only "us76" needs it
+
+    const = ambiance.CONST
+    layers = np.array([[d["H_base"], d["T"], d["beta"], d["p"]]
+                       for _, d in sorted(const.LAYER_DICTS.items())]).T
+    ozone = _afgl_table("us-standard")
+    return AtmosphereTable("us76", KIND_US76, ozone.z, ozone.coefficients,
+                           np.zeros(ozone.z.size), np.ascontiguousarray(layers),
+                           np.array([const.R, const.r, const.g_0, const.N_A, const.R_star]),
+                           (0.0, _US76_TOP_M))
+
+
+def scaling_factors(table: AtmosphereTable, reference_altitude, ozone_scale=1.0,
+                    energy_density=np.nan, air_density=np.nan):
+    """Per-sample factors (f_rho, f_e) with rho(h) = f_rho rho_prof(h), e(h) = f_e n_O3,prof(h).
+
+    e = ozone_scale n_O3 dH/N_A (f_e = ozone_scale dH/N_A). Paper mode (``docs/physics.md``
+    section 3): a finite ``energy_density`` e0 [J/m^3] or ``air_density`` rho0 [kg/m^3]
+    replaces the local value at ``reference_altitude`` h0 [m] and scales with the profile's
+    shape elsewhere: e(h) = e0 n_O3(h)/n_O3(h0) (``ozone_scale`` does not apply to it),
+    rho(h) = rho0 rho_prof(h)/rho_prof(h0).
     """
-
-    def __init__(self, name: str):
-        table = np.loadtxt(
-            io.StringIO(_read_profile_text(_profile_filename(name))), delimiter=",", skiprows=1
-        )
-        # AFGL-TR-86-0110 table 1 columns: z [km], p [mb], t [K], n [cm^-3], H2O, O3 [ppmv], ...
-        z_m = table[:, 0] * 1e3
-        pressure = table[:, 1] * 100.0  # mb -> Pa
-        temperature = table[:, 2]
-        number_density = table[:, 3] * 1e6  # cm^-3 -> m^-3
-        ozone = number_density * table[:, 5] * 1e-6  # ppmv -> number density
-        density = number_density * constants.MOLAR_MASS_AIR / constants.AVOGADRO
-
-        self.name = name
-        self.altitude_range_m = (float(z_m[0]), float(z_m[-1]))
-        self._z_m = z_m
-        self._temperature = temperature
-        self._dT_dh_segments = np.diff(temperature) / np.diff(z_m)
-        # one PCHIP for the four log quantities, rows: ln p, ln rho, ln n, ln n_O3
-        log_values = np.log(np.vstack([pressure, density, number_density, ozone]))
-        self._log_pchip = PchipInterpolator(z_m, log_values, axis=1, extrapolate=False)
-        self._dlnrho = PchipInterpolator(z_m, log_values[1], extrapolate=False).derivative()
-        self._ozone_log_pchip = PchipInterpolator(z_m, log_values[3], extrapolate=False)
-        self._dlnozone = self._ozone_log_pchip.derivative()
-
-    # ---- private, unvalidated evaluators on flat float arrays --------------------------------
-    def _ozone(self, h: np.ndarray) -> np.ndarray:
-        return np.exp(self._ozone_log_pchip(h))
-
-    def _dln_ozone(self, h: np.ndarray) -> np.ndarray:
-        return self._dlnozone(h)
-
-    # ---- public ------------------------------------------------------------------------------
-    def state(self, h_m) -> AtmosphereState:
-        """Atmosphere state at geometric altitudes ``h_m``.
-
-        Between AFGL levels z_i (AFGL-TR-86-0110 table 1, converted to SI as in the module
-        docstring):
-
-            x(h) = exp(P_x(h)),  P_x = PCHIP of ln x_i vs z_i,  x in {p [Pa], rho [kg/m^3],
-                                                                   n [m^-3], n_O3 [m^-3]}
-            T(h) = T_i + (T_{i+1} - T_i) (h - z_i) / (z_{i+1} - z_i)   [K]
-            a(h) = sqrt(gamma R T(h))                                   [m/s]
-
-        At the levels the tabulated values are returned exactly (to float rounding).
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape, within :attr:`altitude_range_m`.
-
-        Returns
-        -------
-        AtmosphereState
-            Arrays of ``h_m``'s shape (0-d for a scalar).
-
-        Raises
-        ------
-        ValueError
-            If any altitude is outside the range or not finite.
-        """
-        h = self._altitudes(h_m)
-        flat = h.reshape(-1)
-        logs = self._log_pchip(flat)  # shape (4, N)
-        np.exp(logs, out=logs)
-        temperature = np.interp(flat, self._z_m, self._temperature)
-        shape = h.shape
-        return AtmosphereState(
-            altitude=h,
-            temperature=temperature.reshape(shape),
-            pressure=logs[0].reshape(shape),
-            density=logs[1].reshape(shape),
-            number_density=logs[2].reshape(shape),
-            speed_of_sound=_speed_of_sound(temperature).reshape(shape),
-            ozone_number_density=logs[3].reshape(shape),
-        )
-
-    def dlnrho_dh(self, h_m) -> np.ndarray:
-        """Logarithmic density gradient d ln(rho)/dh = -1/H_rho [1/m].
-
-        Analytic derivative of the log-density PCHIP, dP_lnrho/dh (continuous, piecewise
-        quadratic); source data AFGL-TR-86-0110. Example (physics notes section 8): AFGL
-        midlatitude summer at 30 km, H_rho = 6.55 km.
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape.
-
-        Returns
-        -------
-        numpy.ndarray
-            d ln(rho)/dh [1/m], shape of ``h_m``.
-        """
-        h = self._altitudes(h_m)
-        return self._dlnrho(h.reshape(-1)).reshape(h.shape)
-
-    def dln_ozone_dh(self, h_m) -> np.ndarray:
-        """Logarithmic ozone number-density gradient d ln(n_O3)/dh [1/m].
-
-        Analytic derivative of the PCHIP of ln n_O3 (AFGL-TR-86-0110). Example (physics notes
-        section 8): midlatitude summer at 30 km, H_O3 = 10.8 km.
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape.
-
-        Returns
-        -------
-        numpy.ndarray
-            d ln(n_O3)/dh [1/m], shape of ``h_m``.
-        """
-        h = self._altitudes(h_m)
-        return self._dln_ozone(h.reshape(-1)).reshape(h.shape)
-
-    def dT_dh(self, h_m) -> np.ndarray:
-        """Temperature lapse dT/dh [K/m] of the linear temperature interpolant.
-
-        dT/dh = (T_{i+1} - T_i) / (z_{i+1} - z_i) on z_i <= h < z_{i+1} (AFGL-TR-86-0110 levels);
-        at a level the slope of the segment above it is returned (of the last segment at the top).
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape.
-
-        Returns
-        -------
-        numpy.ndarray
-            dT/dh [K/m], shape of ``h_m``.
-        """
-        h = self._altitudes(h_m)
-        segment = np.searchsorted(self._z_m, h.reshape(-1), side="right") - 1
-        np.clip(segment, 0, self._dT_dh_segments.size - 1, out=segment)
-        return self._dT_dh_segments[segment].reshape(h.shape)
-
-
-# --------------------------------------------------------------------------------------------
-# US Standard Atmosphere 1976 via ambiance
-# --------------------------------------------------------------------------------------------
-class _US76Atmosphere(_Atmosphere):
-    """US Standard Atmosphere 1976 (``ambiance``) with the AFGL us-standard ozone profile."""
-
-    def __init__(self):
-        import ambiance  # imported lazily: only "us76" needs it
-
-        self._ambiance = ambiance
-        self.name = "us76"
-        self.altitude_range_m = (0.0, _US76_TOP_M)
-        self._ozone_source = get_atmosphere("us-standard")
-
-    def _t_p(self, h: np.ndarray):
-        """US76 temperature [K] and pressure [Pa] from ambiance on a flat non-empty array."""
-        amb = self._ambiance.Atmosphere(h)
-        return amb.temperature, amb.pressure
-
-    def _density(self, temperature, pressure):
-        """rho = p / (R T) [kg/m^3] with ambiance's R = 287.05287 (= ``ambiance`` ``.density``)."""
-        return pressure / (self._ambiance.CONST.R * temperature)
-
-    def state(self, h_m) -> AtmosphereState:
-        """US76 state at geometric altitudes ``h_m`` (US Standard Atmosphere 1976).
-
-        From ``ambiance.Atmosphere(h)``: T(h) [K] and p(h) [Pa] (hydrostatic, piecewise linear
-        T in geopotential altitude H = r0 h / (r0 + h), r0 = 6 356 766 m), and, with ambiance's
-        constants (identical to its ``density`` and ``number_density`` properties, computed once
-        here because ambiance re-evaluates T and p for each property):
-
-            rho = p / (R T),   R = 287.05287 J/(kg K)            [kg/m^3]
-            n   = N_A p / (R* T),  R* = 8.31432 J/(mol K), N_A = 6.02257e23 (US76)  [m^-3]
-            a   = sqrt(gamma R T), gamma = 1.4, R = 287.05 (workbench constants)  [m/s]
-
-        Ozone: n_O3 from the AFGL ``"us-standard"`` profile (AFGL-TR-86-0110 model 6 = US76).
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape, within 0-81 km.
-
-        Returns
-        -------
-        AtmosphereState
-            Arrays of ``h_m``'s shape (0-d for a scalar).
-
-        Raises
-        ------
-        ValueError
-            If any altitude is outside the range or not finite.
-        """
-        h = self._altitudes(h_m)
-        flat = h.reshape(-1)
-        shape = h.shape
-        if flat.size == 0:
-            empty = np.empty(shape)
-            return AtmosphereState(h, empty, empty.copy(), empty.copy(), empty.copy(),
-                                   empty.copy(), empty.copy())
-        temperature, pressure = self._t_p(flat)
-        const = self._ambiance.CONST
-        return AtmosphereState(
-            altitude=h,
-            temperature=temperature.reshape(shape),
-            pressure=pressure.reshape(shape),
-            density=self._density(temperature, pressure).reshape(shape),
-            number_density=(const.N_A * pressure / (const.R_star * temperature)).reshape(shape),
-            speed_of_sound=_speed_of_sound(temperature).reshape(shape),
-            ozone_number_density=self._ozone_source._ozone(flat).reshape(shape),
-        )
-
-    def _central_difference(self, h_m, quantity):
-        """[f(h + d) - f(h - d)] / (2 d), d = 1 m, f = quantity(T, p) from ambiance."""
-        h = self._altitudes(h_m)
-        flat = h.reshape(-1)
-        if flat.size == 0:
-            return np.empty(h.shape)
-        d = _US76_DIFF_STEP_M
-        temperature, pressure = self._t_p(np.concatenate([flat + d, flat - d]))
-        f = quantity(temperature, pressure)
-        return ((f[: flat.size] - f[flat.size:]) / (2.0 * d)).reshape(h.shape)
-
-    def dlnrho_dh(self, h_m) -> np.ndarray:
-        """d ln(rho)/dh [1/m] by a central difference of ambiance's US76 density (step 1 m).
-
-        [ln rho(h + 1 m) - ln rho(h - 1 m)] / 2 m; truncation error O(1 m^2 * (ln rho)'''), i.e.
-        relative ~1e-9, except within 1 m of a US76 layer boundary, where it is the mean of the two
-        one-sided gradients (US Standard Atmosphere 1976, via ``ambiance``).
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape, within 0-81 km.
-
-        Returns
-        -------
-        numpy.ndarray
-            d ln(rho)/dh [1/m], shape of ``h_m``.
-        """
-        return self._central_difference(
-            h_m, lambda t, p: np.log(self._density(t, p))
-        )
-
-    def dln_ozone_dh(self, h_m) -> np.ndarray:
-        """d ln(n_O3)/dh [1/m] of the AFGL ``"us-standard"`` ozone profile (analytic PCHIP).
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape, within 0-81 km.
-
-        Returns
-        -------
-        numpy.ndarray
-            d ln(n_O3)/dh [1/m], shape of ``h_m``.
-        """
-        h = self._altitudes(h_m)
-        return self._ozone_source._dln_ozone(h.reshape(-1)).reshape(h.shape)
-
-    def dT_dh(self, h_m) -> np.ndarray:
-        """dT/dh [K/m] by a central difference of ambiance's US76 temperature (step 1 m).
-
-        [T(h + 1 m) - T(h - 1 m)] / 2 m: exact (to rounding) inside a layer, where US76 T is
-        linear in geopotential altitude (dT/dh = beta (r0 / (r0 + h))^2, beta the layer lapse
-        rate); the mean of the two layer gradients within 1 m of a layer boundary.
-
-        Parameters
-        ----------
-        h_m : array_like
-            Geometric altitude [m], any shape, within 0-81 km.
-
-        Returns
-        -------
-        numpy.ndarray
-            dT/dh [K/m], shape of ``h_m``.
-        """
-        return self._central_difference(h_m, lambda t, p: t)
+    h0 = np.asarray(reference_altitude, dtype=float)
+    out = np.empty((8, h0.size))
+    _evaluate(table.args(), np.ascontiguousarray(h0.reshape(-1)), out)
+    rho_ref, n_ref = out[2].reshape(h0.shape), out[4].reshape(h0.shape)  # rows of _evaluate
+    e0 = np.asarray(energy_density, dtype=float)
+    rho0 = np.asarray(air_density, dtype=float)
+    f_e = np.where(np.isfinite(e0), e0 / n_ref,
+                   np.asarray(ozone_scale, float) * constants.OZONE_ENERGY_PER_MOLECULE)
+    f_rho = np.where(np.isfinite(rho0), rho0 / rho_ref, 1.0)
+    return f_rho, f_e
 
 
 # --------------------------------------------------------------------------------------------
 # factory
 # --------------------------------------------------------------------------------------------
-def get_atmosphere(name: str = DEFAULT_ATMOSPHERE):
+def get_atmosphere(name: str = DEFAULT_ATMOSPHERE) -> Atmosphere:
     """The atmosphere called ``name`` (built once per process, then cached).
 
     The cache (:func:`functools.lru_cache`) is keyed on the name alone, so ``get_atmosphere()``
@@ -544,14 +580,11 @@ def get_atmosphere(name: str = DEFAULT_ATMOSPHERE):
     ----------
     name : str
         One of :data:`ATMOSPHERES`: the six AFGL 1986 profiles (AFGL-TR-86-0110; 0-120 km) or
-        ``"us76"`` (US Standard Atmosphere 1976 via ``ambiance``; 0-81 km).
+        ``"us76"`` (US Standard Atmosphere 1976; 0-81 km).
 
     Returns
     -------
-    object
-        An atmosphere with attributes ``name``, ``altitude_range_m`` (metres) and methods
-        ``state(h_m) -> AtmosphereState``, ``dlnrho_dh(h_m)``, ``dln_ozone_dh(h_m)`` and
-        ``dT_dh(h_m)`` (all per metre of geometric altitude).
+    Atmosphere
 
     Raises
     ------
@@ -568,8 +601,6 @@ def get_atmosphere(name: str = DEFAULT_ATMOSPHERE):
 
 
 @functools.lru_cache(maxsize=None)
-def _cached_atmosphere(name: str):
+def _cached_atmosphere(name: str) -> Atmosphere:
     """Build the atmosphere ``name`` (a valid name) once per process."""
-    if name == "us76":
-        return _US76Atmosphere()
-    return _AfglAtmosphere(name)
+    return Atmosphere(_us76_table() if name == "us76" else _afgl_table(name))

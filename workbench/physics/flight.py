@@ -1,67 +1,80 @@
-"""Aerodynamics and steady level flight: drag polar, lift, gravity and the sustainable speed.
+"""Steady level flight: lift, drag, the level-flight envelope and its viability margins.
 
-Equations (SI units throughout; ``docs/physics.md`` gives the derivations and sources):
+The equations are those of :mod:`workbench.physics.equations` (written once; here as numpy
+ufuncs compiled from them and inside the compiled envelope kernel):
 
-* Gravity with altitude, inverse-square law:
-  ``g(h) = g0 (R / (R + h))^2``  [m/s^2], g0 = 9.80665 m/s^2, R = 6 371 km.
-* Level flight on a spherical Earth with centrifugal relief:
-  ``L = m (g(h) - v^2 / (R + h))``  [N]  (``centrifugal_relief = False``: ``L = m g(h)``).
-* Lift ``L = 1/2 rho v^2 S_ref C_L``, so the trimmed lift coefficient is
-  ``C_L = L / (1/2 rho v^2 S_ref)``  [-].
-* Drag polar ``C_D = C_D0 + k C_L^2``; drag ``D = 1/2 rho v^2 S_ref C_D``  [N].
-  The paper's axial-force coefficient C_A (eq. 12, its "C_x" in eq. 23) is C_D0 at zero
-  incidence; its normal-force slope C_N_alpha gives C_L ~ C_N_alpha alpha and, for a body
-  whose force is normal to its axis, an induced factor k ~ 1 / C_N_alpha
-  (``docs/physics.md`` section 6).
-* Sustainable speed: the largest v with T(v) >= D(v) in level flight at altitude h. With the
-  paper's thrust T = eta e A_c, A_c = S_ref and k = 0 this is the paper's eq. 23,
-  ``v = sqrt(2 e eta / (rho C_x))``.
+* g(h) = g0 (R/(R+h))^2; level flight L = m (g(h) - v^2/(R+h)) (``centrifugal_relief``);
+* C_L = L / (1/2 rho v^2 S_ref); D = 1/2 rho v^2 S_ref (C_D0 + k C_L^2);
+* lift limit: level flight at v needs C_L(v) <= C_L,max (``max_lift_coefficient``), i.e.
+  v >= v_stall, v_stall^2 = m g / (1/2 rho S_ref C_L,max + m/(R+h)) (C_L falls with v).
 
-Root finding is vectorised over samples (a compiled kernel, parallel over samples): the
-excess thrust is tabulated on a logarithmic speed grid shared by all samples, the highest and
-lowest sign changes are located per sample, and each is refined by a bracketing method.
-Where the grid never shows T >= D, the grid maximum is refined so that a thrust curve
-tangent to the drag curve (a double root between grid points) is still found.
+The envelope (``docs/physics.md`` section 5) is the set of lift-feasible level-flight speeds
+with T >= D, {v >= v_stall : T(v) >= D(v)}. Its upper end is the sustainable speed; with the
+paper's thrust T = eta e A_c, A_c = S_ref, k = 0 and no lift limit this is the paper's eq. 23,
+v = sqrt(2 e eta / (rho C_x)). Per sample the kernel also returns the viability margins, which
+stay informative where nothing flies:
+
+* ``max_thrust_to_drag``: max of T/D over lift-feasible speeds, and ``best_speed`` where;
+* ``required_ozone_scale``: the smallest multiplier s on the ozone energy density for which
+  some lift-feasible speed has T >= D: min over v of the balancing scale of
+  :func:`workbench.physics.equations.balancing_ozone_scale` (T grows monotonically with s at
+  every speed, so the minimum over v of the per-speed root is the answer); ``inf`` beyond
+  :data:`~workbench.physics.equations.MAX_OZONE_SCALE`.
+
+Statuses: ``ok``; ``lift-limited`` (T >= D only at speeds where C_L > C_L,max);
+``no-equilibrium`` (T < D at every speed); ``beyond-search-range`` (T >= D still at the top of
+:data:`SPEED_SEARCH_RANGE`).
+
+Search (vectorised over samples: one compiled kernel, one sample per thread): each function
+of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s) to 2e4 m/s; sign changes
+of T - D are refined by the Illinois method to 1e-12 relative; maxima (of T - D where the grid
+never shows T >= D, of T/D, of minus the balancing scale) by golden section on the two grid
+intervals around the grid maximum to 1e-10 relative. Each sample's arithmetic is independent
+of the others: results do not depend on how samples are batched.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit, prange
 
-from workbench.physics import thrust as thrust_models
-from workbench.physics.constants import EARTH_RADIUS, G0
+from workbench.physics import equations as eq
+from workbench.physics.thrust import ufunc
 
 __all__ = [
     "gravity",
     "level_flight_lift",
     "lift_coefficient",
     "drag_polar",
+    "stall_speed",
     "FlightCondition",
     "Envelope",
     "envelope",
     "SPEED_SEARCH_RANGE",
+    "ENVELOPE_STATUS",
 ]
 
 #: Speed range [m/s] searched for the level-flight envelope (Mach ~0.003 to ~65 at 30 km).
 SPEED_SEARCH_RANGE = (1.0, 2.0e4)
 _GRID_POINTS = 24
+#: Kernel status code -> registry status name.
+ENVELOPE_STATUS = ("ok", "no-equilibrium", "lift-limited", "beyond-search-range")
+_OK, _NO_EQ, _LIFT, _BEYOND = range(4)
 
-
-def gravity(altitude):
-    """Gravitational acceleration g(h) = g0 (R/(R+h))^2 [m/s^2].
-
-    Parameters
-    ----------
-    altitude : array_like
-        Geometric altitude h [m].
-
-    Notes
-    -----
-    Inverse-square law with g0 = 9.80665 m/s^2 and R = 6 371 km (spherical Earth).
-    """
-    return G0 * (EARTH_RADIUS / (EARTH_RADIUS + np.asarray(altitude, dtype=float))) ** 2
+gravity = ufunc(eq.gravity, 1)
+gravity.__doc__ = "g(h) = g0 (R/(R+h))^2 [m/s^2] of geometric altitude h [m] (ufunc)."
+lift_coefficient = ufunc(eq.lift_coefficient, 4)
+lift_coefficient.__doc__ = "C_L = L / (1/2 rho v^2 S_ref) [-] of (L, rho, v, S_ref) (ufunc)."
+drag_polar = ufunc(eq.drag_polar, 6)
+drag_polar.__doc__ = ("D = 1/2 rho v^2 S_ref (C_D0 + k C_L^2) [N] of "
+                      "(rho, v, S_ref, C_D0, k, C_L) (ufunc).")
+_lift = ufunc(eq.level_flight_lift, 4, flags=(3,))
+_level_drag = ufunc(eq.level_flight_drag, 8, flags=(7,))
+_stall = ufunc(eq.stall_speed, 6, flags=(5,))
+_thrust = ufunc(eq.thrust, 10)
 
 
 def level_flight_lift(mass, altitude, speed, centrifugal_relief=True):
@@ -69,31 +82,23 @@ def level_flight_lift(mass, altitude, speed, centrifugal_relief=True):
 
     Parameters
     ----------
-    mass : array_like
-        Vehicle mass m [kg].
-    altitude : array_like
-        Geometric altitude h [m].
-    speed : array_like
-        Flight speed v [m/s].
+    mass, altitude, speed : array_like
+        m [kg], geometric altitude h [m], flight speed v [m/s] (broadcast).
     centrifugal_relief : bool
-        Include the centrifugal relief v^2/(R+h) of flight along a circle of radius R+h
-        (spherical non-rotating Earth). False gives the flat-Earth L = m g(h).
+        Include the relief v^2/(R+h) of flight along a circle of radius R+h (spherical
+        non-rotating Earth); False gives the flat-Earth L = m g(h).
     """
-    g = gravity(altitude)
-    if centrifugal_relief:
-        g = g - np.asarray(speed, dtype=float) ** 2 / (EARTH_RADIUS + np.asarray(altitude))
-    return np.asarray(mass, dtype=float) * g
+    return _lift(mass, altitude, speed, bool(centrifugal_relief))
 
 
-def lift_coefficient(lift, density, speed, reference_area):
-    """Lift coefficient C_L = L / (1/2 rho v^2 S_ref) [-]."""
-    return lift / (0.5 * density * np.asarray(speed, dtype=float) ** 2 * reference_area)
+def stall_speed(mass, altitude, density, reference_area, max_lift_coefficient,
+                centrifugal_relief=True):
+    """Level-flight speed at C_L = C_L,max [m/s] (0 for an unlimited C_L,max).
 
-
-def drag_polar(density, speed, reference_area, drag_coefficient, induced_drag_factor, cl):
-    """Drag D = 1/2 rho v^2 S_ref (C_D0 + k C_L^2) [N] of the parabolic drag polar."""
-    q_s = 0.5 * density * np.asarray(speed, dtype=float) ** 2 * reference_area
-    return q_s * (drag_coefficient + induced_drag_factor * cl * cl)
+    v^2 = m g(h) / (1/2 rho S_ref C_L,max + m/(R+h)) (flat Earth: no m/(R+h)).
+    """
+    return _stall(mass, altitude, density, reference_area, max_lift_coefficient,
+                  bool(centrifugal_relief))
 
 
 @dataclass(frozen=True)
@@ -104,8 +109,9 @@ class FlightCondition:
     ``pressure`` [Pa], ``speed_of_sound`` [m/s], ``energy_density`` e [J/m^3],
     ``specific_energy`` q = e/rho [J/kg], ``mass`` [kg], ``reference_area`` and
     ``capture_area`` [m^2], ``drag_coefficient`` C_D0, ``induced_drag_factor`` k,
-    ``efficiency`` eta, ``inlet_recovery`` pi_d (NaN: MIL-E-5008B), ``combustion_efficiency``,
-    ``nozzle_efficiency``; ``thrust`` is the model name and ``centrifugal_relief`` a flag.
+    ``max_lift_coefficient`` C_L,max (inf: no limit), ``efficiency`` eta, ``inlet_recovery``
+    pi_d (NaN: MIL-E-5008B), ``combustion_efficiency``, ``nozzle_efficiency``; ``thrust`` is
+    the model name and ``centrifugal_relief`` a flag.
     """
 
     thrust: str
@@ -122,25 +128,35 @@ class FlightCondition:
     capture_area: np.ndarray
     drag_coefficient: np.ndarray
     induced_drag_factor: np.ndarray
+    max_lift_coefficient: np.ndarray
     efficiency: np.ndarray
     inlet_recovery: np.ndarray
     combustion_efficiency: np.ndarray
     nozzle_efficiency: np.ndarray
 
-    _ARRAYS = (
-        "altitude", "density", "temperature", "pressure", "speed_of_sound", "energy_density",
-        "specific_energy", "mass", "reference_area", "capture_area", "drag_coefficient",
-        "induced_drag_factor", "efficiency", "inlet_recovery", "combustion_efficiency",
-        "nozzle_efficiency",
-    )
-
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """The per-sample arrays in a fixed order (for elementwise solvers' ``args``)."""
-        return tuple(np.asarray(getattr(self, k), dtype=float) for k in self._ARRAYS)
+        """The per-sample arrays in field order (after ``thrust`` and ``centrifugal_relief``)."""
+        return tuple(np.asarray(getattr(self, f.name), dtype=float) for f in fields(self)[2:])
+
+    def records(self) -> np.ndarray:
+        """The per-sample arrays as one structured (record) array of shape (n,), by name."""
+        names = [f.name for f in fields(self)[2:]]
+        arrays = self.arrays()
+        n = np.broadcast_shapes(*(a.shape for a in arrays), (1,))[0]
+        rec = np.empty(n, dtype=[(k, "f8") for k in names])
+        for k, a in zip(names, arrays):
+            rec[k] = a
+        return rec
+
+    @property
+    def thrust_code(self) -> int:
+        return eq.THRUST_CODES[self.thrust]
 
     def thrust_at(self, speed):
-        """Net thrust T(v) [N] of the chosen model (see :mod:`workbench.physics.thrust`)."""
-        return _thrust(self.thrust, speed, *self.arrays())
+        """Net thrust T(v) [N] of the chosen model (:func:`workbench.physics.equations.thrust`)."""
+        return _thrust(self.thrust_code, self.density, self.energy_density, self.temperature,
+                       speed, self.capture_area, self.efficiency, self.inlet_recovery,
+                       self.combustion_efficiency, self.nozzle_efficiency)
 
     def lift_coefficient_at(self, speed):
         """Trimmed level-flight lift coefficient C_L(v) [-]."""
@@ -149,91 +165,268 @@ class FlightCondition:
 
     def drag_at(self, speed):
         """Level-flight drag D(v) [N] with C_L trimmed for level flight."""
-        return _drag(self.centrifugal_relief, speed, *self.arrays())
+        return _level_drag(self.mass, self.altitude, self.density, speed, self.reference_area,
+                           self.drag_coefficient, self.induced_drag_factor,
+                           bool(self.centrifugal_relief))
 
     def excess_thrust_at(self, speed):
         """Excess thrust T(v) - D(v) [N] in level flight."""
-        return _excess(self.thrust, self.centrifugal_relief, speed, *self.arrays())
+        return self.thrust_at(speed) - self.drag_at(speed)
 
-
-def _thrust(model, v, h, rho, temp, p, a, e, q, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b, eta_n):
-    if model == "paper":
-        return np.broadcast_to(thrust_models.thrust_paper(eta, e, a_c), np.broadcast(v, e).shape)
-    if model == "energy":
-        return thrust_models.thrust_energy(rho, v, a_c, eta, q)
-    if model == "ramjet":
-        return thrust_models.thrust_ramjet(
-            temp, p, rho, v / a, a_c, q, inlet_recovery=pi_d,
-            combustion_efficiency=eta_b, nozzle_efficiency=eta_n,
-        )
-    raise ValueError(f"unknown thrust model {model!r}")
-
-
-def _drag(relief, v, h, rho, temp, p, a, e, q, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b, eta_n):
-    cl = lift_coefficient(level_flight_lift(m, h, v, relief), rho, v, s_ref)
-    return drag_polar(rho, v, s_ref, cd0, k, cl)
-
-
-def _excess(model, relief, v, *args):
-    return _thrust(model, v, *args) - _drag(relief, v, *args)
+    def stall_speed(self):
+        """Level-flight speed at C_L,max [m/s] (:func:`stall_speed`)."""
+        return stall_speed(self.mass, self.altitude, self.density, self.reference_area,
+                           self.max_lift_coefficient, self.centrifugal_relief)
 
 
 @dataclass(frozen=True)
 class Envelope:
-    """Level-flight envelope per sample.
+    """Level-flight envelope and viability margins per sample (arrays (n,)).
 
     Attributes
     ----------
     max_speed : ndarray
-        Largest speed with T >= D [m/s]; 0 where there is none, NaN beyond the search range.
+        Largest lift-feasible speed with T >= D [m/s]; 0 where there is none, NaN beyond the
+        search range.
     min_speed : ndarray
-        Smallest speed with T >= D [m/s]; 0 where the envelope reaches the bottom of the
-        search range (no lower limit, e.g. k = 0), NaN where there is no envelope.
-    status : ndarray of int8
-        ``registry.STATUS`` codes: ok (0), no-equilibrium (1) or beyond-search-range (4).
+        Smallest lift-feasible speed with T >= D [m/s]: the stall speed where the lift limit
+        closes the envelope from below; 0 where it reaches the bottom of the search range
+        with no lift limit (k = 0); NaN where there is no envelope.
+    stall_speed : ndarray
+        Level-flight speed at C_L,max [m/s] (0: no limit).
+    best_speed, max_thrust_to_drag : ndarray
+        Where T/D is largest over the lift-feasible speeds [m/s], and that T/D [-].
+    required_ozone_scale : ndarray
+        Smallest ozone multiplier giving T >= D at a lift-feasible speed [-] (inf: none up
+        to 1e6).
+    status : ndarray of str
+        :data:`ENVELOPE_STATUS` names.
     """
 
     max_speed: np.ndarray
     min_speed: np.ndarray
+    stall_speed: np.ndarray
+    best_speed: np.ndarray
+    max_thrust_to_drag: np.ndarray
+    required_ozone_scale: np.ndarray
     status: np.ndarray
 
 
-def envelope(cond: FlightCondition) -> Envelope:
-    """Sustainable (largest) and minimum level-flight speeds, vectorised over samples.
+def envelope(cond: FlightCondition, margins: bool = True) -> Envelope:
+    """Envelope, stall speed and viability margins, vectorised over samples.
 
     Parameters
     ----------
     cond : FlightCondition
         Per-sample flight condition, arrays of shape (n,) (or broadcasting to it).
+    margins : bool
+        Also compute ``best_speed``, ``max_thrust_to_drag`` and ``required_ozone_scale``
+        (NaN otherwise).
 
     Returns
     -------
     Envelope
-
-    Notes
-    -----
-    The envelope is {v : T(v) - D(v) >= 0}. Its upper end solves T(v) = D(v) with
-    T - D changing from + to - (for the paper thrust and k = 0: v = sqrt(2 eta e/(rho C_x)),
-    the paper's eq. 23). Brackets come from a log-spaced grid of 24 speeds over
-    :data:`SPEED_SEARCH_RANGE`; roots are refined by the Illinois method to 1e-12 relative;
-    a maximum of T - D between grid points (an envelope narrower than the grid spacing, or
-    thrust tangent to drag) is found by golden section. The compiled kernel
-    (:func:`workbench.physics._kernels.envelope_kernel`, numba, one sample per thread) uses
-    the same thrust and drag equations as :meth:`FlightCondition.excess_thrust_at`, and each
-    sample's arithmetic is independent of the others: results do not depend on how samples
-    are batched.
     """
-    from workbench.physics import _kernels
-
-    arrays = cond.arrays()
-    n = np.broadcast_shapes(*(a.shape for a in arrays), (1,))[0]
-    (h, rho, temp, _p, _a, e, _q, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b,
-     eta_n) = (np.ascontiguousarray(np.broadcast_to(a, (n,)), dtype=float) for a in arrays)
-    vmax = np.empty(n)
-    vmin = np.empty(n)
+    rec = cond.records()
+    n = rec.shape[0]
+    out = np.empty((6, n))
     status = np.empty(n, dtype=np.int8)
-    grid = np.geomspace(*SPEED_SEARCH_RANGE, _GRID_POINTS)
-    _kernels.envelope_kernel(_kernels.THRUST_CODES[cond.thrust], bool(cond.centrifugal_relief),
-                             grid, h, rho, temp, e, m, s_ref, a_c, cd0, k, eta, pi_d, eta_b,
-                             eta_n, vmax, vmin, status)
-    return Envelope(vmax, vmin, status)
+    _envelope_kernel(cond.thrust_code, bool(cond.centrifugal_relief), bool(margins), rec,
+                     SPEED_SEARCH_RANGE[0], SPEED_SEARCH_RANGE[1], out, status)
+    names = np.array(ENVELOPE_STATUS)
+    return Envelope(out[0], out[1], out[2], out[3], out[4], out[5], names[status])
+
+
+# ---- the compiled search -----------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _objective(what, model, relief, v, c):
+    """0: T - D [N]; 1: T/D [-]; 2: minus the balancing ozone scale [-]; all at speed v in
+    level flight, for the sample record ``c``."""
+    drag = eq.level_flight_drag(c.mass, c.altitude, c.density, v, c.reference_area,
+                                c.drag_coefficient, c.induced_drag_factor, relief)
+    if what == 2:
+        return -eq.balancing_ozone_scale(model, drag, c.density, c.energy_density,
+                                         c.temperature, v, c.capture_area, c.efficiency,
+                                         c.inlet_recovery, c.combustion_efficiency,
+                                         c.nozzle_efficiency)
+    t = eq.thrust(model, c.density, c.energy_density, c.temperature, v, c.capture_area,
+                  c.efficiency, c.inlet_recovery, c.combustion_efficiency, c.nozzle_efficiency)
+    if what == 1:
+        return t / drag if drag > 0.0 else math.copysign(math.inf, t)
+    return t - drag
+
+
+@njit(cache=True)
+def _illinois(model, relief, a, b, fa, fb, c):
+    """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
+    the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    side = 0
+    prev = math.nan
+    x = b
+    for _ in range(100):
+        x = (a * fb - b * fa) / (fb - fa)
+        if not (x >= min(a, b) and x <= max(a, b)):
+            x = 0.5 * (a + b)
+        fx = _objective(0, model, relief, x, c)
+        if (fx > 0.0) == (fa > 0.0):
+            if side == 1:
+                fb *= 0.5
+            a, fa, side = x, fx, 1
+        else:
+            if side == -1:
+                fa *= 0.5
+            b, fb, side = x, fx, -1
+        tol = 1e-12 * abs(x)
+        if fx == 0.0 or abs(b - a) <= tol or abs(x - prev) <= tol:
+            break
+        prev = x
+    return x
+
+
+@njit(cache=True)
+def _golden_max(what, model, relief, lo, hi, c):
+    """Golden-section maximum of objective ``what`` on [lo, hi] (relative width 1e-10)."""
+    invphi = 0.6180339887498949
+    x1 = hi - invphi * (hi - lo)
+    x2 = lo + invphi * (hi - lo)
+    f1 = _objective(what, model, relief, x1, c)
+    f2 = _objective(what, model, relief, x2, c)
+    for _ in range(200):
+        if hi - lo <= 1e-10 * hi:
+            break
+        if f1 > f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - invphi * (hi - lo)
+            f1 = _objective(what, model, relief, x1, c)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + invphi * (hi - lo)
+            f2 = _objective(what, model, relief, x2, c)
+    return (x1, f1) if f1 > f2 else (x2, f2)
+
+
+@njit(cache=True)
+def _grid(lo, hi, j):
+    """Speed j of the log grid of :data:`_GRID_POINTS` points from lo to hi [m/s]."""
+    return lo * (hi / lo) ** (j / (_GRID_POINTS - 1.0))
+
+
+@njit(cache=True)
+def _grid_max(what, model, relief, lo, hi, c):
+    """Maximum of objective ``what`` on [lo, hi]: grid maximum refined by golden section on
+    the grid intervals on either side of it. Returns (v, value)."""
+    best = -math.inf
+    peak = 0
+    for j in range(_GRID_POINTS):
+        f = _objective(what, model, relief, _grid(lo, hi, j), c)
+        if f > best:
+            best = f
+            peak = j
+    if not best > -math.inf:
+        return math.nan, best
+    a = _grid(lo, hi, max(peak - 1, 0))
+    b = _grid(lo, hi, min(peak + 1, _GRID_POINTS - 1))
+    v, f = _golden_max(what, model, relief, a, b, c)
+    if f < best:
+        return _grid(lo, hi, peak), best
+    return v, f
+
+
+@njit(cache=True)
+def _edges(model, relief, lo, hi, c):
+    """The set {v in [lo, hi] : T(v) >= D(v)}: (code, v_min, v_max) with code _OK, _NO_EQ or
+    _BEYOND; v_min = lo where T >= D at lo.
+
+    T - D is tabulated on the grid; the highest grid point with T >= D and the next one
+    bracket the upper edge, the lowest such point and the previous one the lower edge, both
+    refined by :func:`_illinois`. Where no grid point has T >= D, a parabola in ln v through
+    the grid maximum and its neighbours estimates how far the true maximum rises above it;
+    where twice that reaches zero the maximum is refined (:func:`_golden_max`) and, if
+    T >= D there, both edges are found on either side of it (both equal it when the curves
+    are exactly tangent).
+    """
+    ex = np.empty(_GRID_POINTS)
+    first = -1
+    last = -1
+    peak = 0
+    for j in range(_GRID_POINTS):
+        f = _objective(0, model, relief, _grid(lo, hi, j), c)
+        if f != f:
+            f = -math.inf
+        ex[j] = f
+        if f >= 0.0:
+            if first < 0:
+                first = j
+            last = j
+        if f > ex[peak]:
+            peak = j
+    if first >= 0:
+        if last == _GRID_POINTS - 1:
+            v_max = math.nan
+            code = _BEYOND
+        else:
+            v_max = _illinois(model, relief, _grid(lo, hi, last), _grid(lo, hi, last + 1),
+                              ex[last], ex[last + 1], c)
+            code = _OK
+        if first == 0:
+            v_min = lo
+        else:
+            v_min = _illinois(model, relief, _grid(lo, hi, first - 1), _grid(lo, hi, first),
+                              ex[first - 1], ex[first], c)
+        return code, v_min, v_max
+    peak = min(max(peak, 1), _GRID_POINTS - 2)
+    y0, ym, yp = ex[peak], ex[peak - 1], ex[peak + 1]
+    if not (y0 > -math.inf):
+        return _NO_EQ, math.nan, 0.0
+    curv = ym + yp - 2.0 * y0
+    rise = (yp - ym) ** 2 / (8.0 * (2.0 * y0 - ym - yp)) if curv < 0.0 else math.inf
+    if y0 + 2.0 * rise + 1e-12 * abs(y0) < 0.0:
+        return _NO_EQ, math.nan, 0.0
+    v_pk, f_pk = _golden_max(0, model, relief, _grid(lo, hi, peak - 1), _grid(lo, hi, peak + 1),
+                             c)
+    if f_pk < 0.0:
+        return _NO_EQ, math.nan, 0.0
+    v_max = _illinois(model, relief, v_pk, _grid(lo, hi, peak + 1), f_pk, yp, c)
+    v_min = _illinois(model, relief, _grid(lo, hi, peak - 1), v_pk, ym, f_pk, c)
+    return _OK, v_min, v_max
+
+
+@njit(cache=True, parallel=True)
+def _envelope_kernel(model, relief, margins, rec, v_lo, v_hi, out, status):
+    """Envelope and margins of every sample, one sample per thread (see :func:`envelope`).
+
+    ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
+    """
+    for i in prange(rec.shape[0]):
+        c = rec[i]
+        v_stall = eq.stall_speed(c.mass, c.altitude, c.density, c.reference_area,
+                                 c.max_lift_coefficient, relief)
+        lo = max(v_stall, v_lo)
+        for r in range(6):
+            out[r, i] = math.nan
+        out[2, i] = v_stall
+        out[0, i] = 0.0
+        code = _NO_EQ
+        if lo < v_hi:
+            code, v_min, v_max = _edges(model, relief, lo, v_hi, c)
+            if code != _NO_EQ:
+                out[0, i] = v_max
+                out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
+            if margins:
+                v_best, td = _grid_max(1, model, relief, lo, v_hi, c)
+                out[3, i] = v_best
+                out[4, i] = td
+                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c)
+                out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
+        elif margins:
+            out[5, i] = math.inf
+        if code == _NO_EQ and lo > v_lo:
+            # Would thrust beat drag below the stall speed (where lift is not enough)?
+            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c)
+            if below != _NO_EQ:
+                code = _LIFT
+        status[i] = code

@@ -54,8 +54,10 @@ Euler's equations for principal axes (corrected eqs. 9-11, section 7):
     I_xx p' = M_x + (I_yy - I_zz) q r,  I_yy q' = M_y + (I_zz - I_xx) r p,
     I_zz r' = M_z + (I_xx - I_yy) p q.
 
-Integration: classical RK4 in a numba kernel parallel over samples, with the point-mass
-engine's events, extremum detection and damping extraction. Default step: 0.2/omega_fast,
+Integration: the point-mass engine's RK4 loop (:func:`workbench.physics.motion.integrate`,
+the right-hand side :func:`workbench.physics.motion.rigid_body_rhs`), with its events,
+extremum detection and damping extraction. ``max_load_factor_g`` is the aerodynamic force
+normal to the velocity over m g(h). Default step: 0.2/omega_fast,
 omega_fast the fastest of the short-period frequency sqrt(q_bar S L |C_m_alpha|/I_yy), the
 yaw frequency and the roll / pitch / yaw damping rates q_bar S L^2 |C|/(2 V I), at 4 x the
 larger of the burnout and equilibrium dynamic pressures; at most the point-mass step,
@@ -69,267 +71,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
 
-from workbench.physics import _kernels as K
+from workbench.physics import motion
 from workbench.physics import trajectory as tr
-from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE, G0
+from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE
 
 __all__ = ["RigidBodyProblem", "simulate", "euler_to_quaternion",
            "trim_angle_of_attack", "N_STATES", "EARTH_MODELS"]
 
-N_STATES = 13
+N_STATES = motion.N_STATES[1]
 EARTH_MODELS = {"flat": 0, "spherical": 1, "rotating": 2}
-
-(R_MASS, R_SREF, R_AC, R_CA, R_CNA, R_CYB, R_CMA, R_CMQ, R_CNB, R_CNR, R_CNP, R_CL0, R_CLP,
- R_LREF, R_IXX, R_IYY, R_IZZ, R_ATRIM, R_ETA, R_PID, R_ETAB, R_ETAN, R_RHOF, R_EF, R_DT,
- R_DUR) = range(26)
-N_RB_PARAMS = 26
-
-
-# ==========================================================================================
-# kernel
-# ==========================================================================================
-@njit(cache=True)
-def rb_rhs(y, out, RP, i, model, earth, kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi):
-    """Write dy/dt of the 13 rigid-body states of sample i into ``out``; returns the Mach
-    number's speed of sound [m/s] (module docstring for the equations)."""
-    h = y[2]
-    vn = y[3]
-    ve = y[4]
-    vd = y[5]
-    q0 = y[6]
-    q1 = y[7]
-    q2 = y[8]
-    q3 = y[9]
-    p = y[10]
-    q = y[11]
-    r = y[12]
-    c11 = q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3
-    c12 = 2.0 * (q1 * q2 + q0 * q3)
-    c13 = 2.0 * (q1 * q3 - q0 * q2)
-    c21 = 2.0 * (q1 * q2 - q0 * q3)
-    c22 = q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3
-    c23 = 2.0 * (q2 * q3 + q0 * q1)
-    c31 = 2.0 * (q1 * q3 + q0 * q2)
-    c32 = 2.0 * (q2 * q3 - q0 * q1)
-    c33 = q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3
-    u = c11 * vn + c12 * ve + c13 * vd
-    vb = c21 * vn + c22 * ve + c23 * vd
-    w = c31 * vn + c32 * ve + c33 * vd
-    vt = math.sqrt(u * u + vb * vb + w * w)
-    alpha = math.atan2(w, u)
-    beta = math.asin(vb / vt) if vt > 0.0 else 0.0
-
-    rho, e, temp = K.atm_eval(kind, z, c_rho, c_o3, t_lev, layers, h_lo, h_hi, h,
-                              RP[i, R_RHOF], RP[i, R_EF])
-    thrust = K.thrust_at(model, rho, e, temp, vt, RP[i, R_AC], RP[i, R_ETA], RP[i, R_PID],
-                         RP[i, R_ETAB], RP[i, R_ETAN])
-
-    rr = EARTH_RADIUS + h
-    ratio = EARTH_RADIUS / rr
-    g = G0 * (ratio * ratio)
-    if earth == 0:
-        wie_n = 0.0
-        wie_d = 0.0
-        wen_n = 0.0
-        wen_e = 0.0
-        wen_d = 0.0
-        out[0] = vn
-        out[1] = ve
-    else:
-        lat = y[0]
-        clat = math.cos(lat)
-        slat = math.sin(lat)
-        lat_dot = vn / rr
-        lon_dot = ve / (rr * clat)
-        out[0] = lat_dot
-        out[1] = lon_dot
-        wen_n = lon_dot * clat
-        wen_e = -lat_dot
-        wen_d = -lon_dot * slat
-        if earth == 2:
-            wie_n = EARTH_ROTATION_RATE * clat
-            wie_d = -EARTH_ROTATION_RATE * slat
-        else:
-            wie_n = 0.0
-            wie_d = 0.0
-    out[2] = -vd
-
-    # body rates relative to the air (Earth) and to NED
-    pe = p - (c11 * wie_n + c13 * wie_d)
-    qe = q - (c21 * wie_n + c23 * wie_d)
-    re = r - (c31 * wie_n + c33 * wie_d)
-    win_n = wie_n + wen_n
-    win_e = wen_e
-    win_d = wie_d + wen_d
-    pn = p - (c11 * win_n + c12 * win_e + c13 * win_d)
-    qn = q - (c21 * win_n + c22 * win_e + c23 * win_d)
-    rn = r - (c31 * win_n + c32 * win_e + c33 * win_d)
-
-    qbar_s = 0.5 * rho * vt * vt * RP[i, R_SREF]
-    lref = RP[i, R_LREF]
-    kk = lref / (2.0 * vt) if vt > 0.0 else 0.0
-    fx = thrust - qbar_s * RP[i, R_CA]
-    fy = -qbar_s * RP[i, R_CYB] * beta
-    fz = -qbar_s * RP[i, R_CNA] * alpha
-    mx = qbar_s * lref * (RP[i, R_CL0] + RP[i, R_CLP] * pe * kk)
-    my = qbar_s * lref * (RP[i, R_CMA] * (alpha - RP[i, R_ATRIM]) + RP[i, R_CMQ] * qe * kk)
-    mz = qbar_s * lref * (RP[i, R_CNB] * beta + (RP[i, R_CNR] * re + RP[i, R_CNP] * pe) * kk)
-
-    ixx = RP[i, R_IXX]
-    iyy = RP[i, R_IYY]
-    izz = RP[i, R_IZZ]
-    out[10] = (mx + (iyy - izz) * q * r) / ixx
-    out[11] = (my + (izz - ixx) * r * p) / iyy
-    out[12] = (mz + (ixx - iyy) * p * q) / izz
-
-    m = RP[i, R_MASS]
-    fn = (c11 * fx + c21 * fy + c31 * fz) / m
-    fe = (c12 * fx + c22 * fy + c32 * fz) / m
-    fd = (c13 * fx + c23 * fy + c33 * fz) / m
-    # Coriolis and transport: -(2 w_ie + w_en) x V
-    an = 2.0 * wie_n + wen_n
-    ae = wen_e
-    ad = 2.0 * wie_d + wen_d
-    cor_n = -(ae * vd - ad * ve)
-    cor_e = -(ad * vn - an * vd)
-    cor_d = -(an * ve - ae * vn)
-    # centripetal: -w_ie x (w_ie x r), r = (0, 0, -rr)
-    # w_ie x r = (0*(-rr) - wie_d*0, wie_d*0 - wie_n*(-rr), 0) = (0, wie_n rr, 0)
-    # w_ie x (0, wie_n rr, 0) = (-wie_d wie_n rr, 0, wie_n wie_n rr)
-    out[3] = fn + cor_n + wie_d * wie_n * rr
-    out[4] = fe + cor_e
-    out[5] = fd + g + cor_d - wie_n * wie_n * rr
-
-    out[6] = 0.5 * (-pn * q1 - qn * q2 - rn * q3)
-    out[7] = 0.5 * (pn * q0 + rn * q2 - qn * q3)
-    out[8] = 0.5 * (qn * q0 - rn * q1 + pn * q3)
-    out[9] = 0.5 * (rn * q0 + qn * q1 - pn * q2)
-    return K.speed_of_sound(temp)
-
-
-@njit(cache=True)
-def _airspeed(y):
-    return math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5])
-
-
-@njit(cache=True, parallel=True)
-def integrate_rigid_body(Y0, RP, n_steps, out_every, n_out_i, model, earth, kind, z, c_rho,
-                         c_o3, t_lev, layers, h_lo, h_hi, h_top, amp_abs, amp_rel, normalise,
-                         y_out, t_end, status, ext_t, ext_h, n_ext, series_h, series_v,
-                         series_a, store):
-    """RK4 over all samples (one per thread); arguments as
-    :func:`workbench.physics._kernels.integrate_point_mass` with ``Y0`` (n, 13) initial
-    states, ``RP`` (n, N_RB_PARAMS) parameters, ``earth`` 0/1/2 (flat / spherical /
-    rotating) and ``normalise`` (renormalise the quaternion after every step)."""
-    n = RP.shape[0]
-    ns = N_STATES
-    for i in prange(n):
-        y = Y0[i].copy()
-        yi = np.empty(ns)
-        kk = np.empty(ns)
-        acc = np.empty(ns)
-        yn = np.empty(ns)
-        dt = RP[i, R_DT]
-        dur = RP[i, R_DUR]
-        nst = n_steps[i]
-        every = out_every[i]
-        st = K.K_OK
-        t_stop = dur
-        a0 = rb_rhs(y, kk, RP, i, model, earth, kind, z, c_rho, c_o3, t_lev, layers, h_lo,
-                    h_hi)
-        if store:
-            series_h[i, 0] = y[2]
-            series_v[i, 0] = _airspeed(y)
-            series_a[i, 0] = a0
-        last_h = 0.0
-        max_amp = 0.0
-        settled = False
-        n_ext[i] = 0
-        h_prev = y[2]
-        hd_prev = 0.0
-        hs_prev = 0.0
-        t_prev = 0.0
-        t = 0.0
-        hs = 0.0
-        half = 0.0
-        for step in range(nst + 1):
-            for stage in range(4):
-                if stage == 0:
-                    for m in range(ns):
-                        yi[m] = y[m]
-                elif stage < 3:
-                    for m in range(ns):
-                        yi[m] = y[m] + half * kk[m]
-                else:
-                    for m in range(ns):
-                        yi[m] = y[m] + hs * kk[m]
-                a_s = rb_rhs(yi, kk, RP, i, model, earth, kind, z, c_rho, c_o3, t_lev, layers,
-                             h_lo, h_hi)
-                if stage == 0:
-                    hd = kk[2]
-                    if step > 0 and ((hd_prev > 0.0 and hd <= 0.0) or (hd_prev < 0.0 and hd >= 0.0)):
-                        s, he = K.hermite_extremum_nb(h_prev, y[2], hs_prev * hd_prev, hs_prev * hd)
-                        last_h, max_amp, settled = K.record_extremum(
-                            i, t_prev + s * hs_prev, he, ext_t, ext_h, n_ext, last_h, max_amp,
-                            settled, amp_abs, amp_rel)
-                    if store and step > 0 and step % every == 0:
-                        jj = step // every
-                        if jj < n_out_i[i]:
-                            series_h[i, jj] = y[2]
-                            series_v[i, jj] = _airspeed(y)
-                            series_a[i, jj] = a_s
-                    if step == nst:
-                        break
-                    hd_prev = hd
-                    t = step * dt
-                    hs = dt if step < nst - 1 else dur - t
-                    half = 0.5 * hs
-                    for m in range(ns):
-                        acc[m] = kk[m]
-                elif stage < 3:
-                    for m in range(ns):
-                        acc[m] = acc[m] + 2.0 * kk[m]
-                else:
-                    for m in range(ns):
-                        acc[m] = acc[m] + kk[m]
-            if step == nst:
-                break
-            sixth = hs / 6.0
-            finite = True
-            for m in range(ns):
-                yn[m] = y[m] + sixth * acc[m]
-                if not math.isfinite(yn[m]):
-                    finite = False
-                elif abs(yn[m]) < 1e-280:
-                    yn[m] = 0.0  # flush decaying rates before they turn subnormal (slow)
-            if normalise and finite:
-                nq = math.sqrt(yn[6] * yn[6] + yn[7] * yn[7] + yn[8] * yn[8] + yn[9] * yn[9])
-                for m in range(6, 10):
-                    yn[m] = yn[m] / nq
-            if not finite or _airspeed(yn) <= 0.0:
-                st = K.K_DIVERGED
-                t_stop = t
-                break
-            if yn[2] <= 0.0 or yn[2] > h_top:
-                target = 0.0 if yn[2] <= 0.0 else h_top
-                st = K.K_CRASHED if yn[2] <= 0.0 else K.K_ESCAPED
-                f = (y[2] - target) / (y[2] - yn[2])
-                for m in range(ns):
-                    y[m] = y[m] + f * (yn[m] - y[m])
-                y[2] = target
-                t_stop = t + f * hs
-                break
-            h_prev = y[2]
-            hs_prev = hs
-            t_prev = t
-            for m in range(ns):
-                y[m] = yn[m]
-        for m in range(ns):
-            y_out[i, m] = y[m]
-        t_end[i] = t_stop
-        status[i] = st
 
 
 # ==========================================================================================
@@ -457,17 +208,18 @@ def initial_state(speed, flight_path, heading, altitude, alpha, latitude, longit
     return y
 
 
-def default_time_step(rp, pm_dt, qbar_ref, speed_ref):
-    """0.2 / omega_fast, at most the point-mass step (module docstring)."""
-    s, lref = rp[:, R_SREF], rp[:, R_LREF]
-    ixx, iyy, izz = rp[:, R_IXX], rp[:, R_IYY], rp[:, R_IZZ]
+def default_time_step(prm, pm_dt, qbar_ref, speed_ref):
+    """0.2 / omega_fast, at most the point-mass step (module docstring); ``prm`` are the
+    :data:`~workbench.physics.motion.PARAMS` records."""
+    s, lref = prm["reference_area"], prm["reference_length"]
+    ixx, iyy, izz = prm["inertia_xx"], prm["inertia_yy"], prm["inertia_zz"]
     q = 4.0 * qbar_ref
-    w_pitch = np.sqrt(q * s * lref * np.abs(rp[:, R_CMA]) / iyy)
-    w_yaw = np.sqrt(q * s * lref * np.abs(rp[:, R_CNB]) / izz)
+    w_pitch = np.sqrt(q * s * lref * np.abs(prm["C_m_alpha"]) / iyy)
+    w_yaw = np.sqrt(q * s * lref * np.abs(prm["C_n_beta"]) / izz)
     damp = q * s * lref * lref / (2.0 * speed_ref)
-    rates = np.stack([w_pitch, w_yaw, damp * np.abs(rp[:, R_CLP]) / ixx,
-                      damp * np.abs(rp[:, R_CMQ]) / iyy,
-                      damp * np.abs(rp[:, R_CNR] + 0 * rp[:, R_CNP]) / izz], axis=1)
+    rates = np.stack([w_pitch, w_yaw, damp * np.abs(prm["C_l_p"]) / ixx,
+                      damp * np.abs(prm["C_m_q"]) / iyy, damp * np.abs(prm["C_n_r"]) / izz],
+                     axis=1)
     fast = np.nanmax(rates, axis=1)
     with np.errstate(divide="ignore"):
         dt = np.where(fast > 0, 0.2 / fast, np.inf)
@@ -475,13 +227,14 @@ def default_time_step(rp, pm_dt, qbar_ref, speed_ref):
 
 
 def simulate(problem: RigidBodyProblem, *, store=(), y0=None, chunk_size: int = tr.CHUNK_SIZE,
-             normalise_quaternion: bool = True, alpha_trim=None) -> tr.TrajectoryResult:
+             alpha_trim=None) -> tr.TrajectoryResult:
     """Fly every sample of a :class:`RigidBodyProblem`; outputs as
     :func:`workbench.physics.trajectory.simulate` (``final_state`` is (n, 13)).
 
     ``y0`` (n, 13) overrides the initial states (tests: torque-free precession);
     ``alpha_trim`` overrides the trim angle of attack [rad].
     """
+    store = tr.check_store(store)
     pm = problem.point_mass
     prep = tr.prepare(pm)
     a = prep.arrays
@@ -489,27 +242,20 @@ def simulate(problem: RigidBodyProblem, *, store=(), y0=None, chunk_size: int = 
     b = {k: np.broadcast_to(np.asarray(getattr(problem, k), float).reshape(-1)
                             if np.ndim(getattr(problem, k)) else np.asarray(getattr(problem, k), float), (n,))
          for k in problem._ARRAYS}
+    prm = prep.params
     c_a = np.where(np.isnan(b["C_A"]), a["drag_coefficient"], b["C_A"])
-    cl = prep.lift_coefficient
-    atrim = trim_angle_of_attack(cl, b["C_N_alpha"], c_a) if alpha_trim is None else \
-        np.broadcast_to(np.asarray(alpha_trim, float), (n,))
-    P = prep.P
-    rp = np.empty((n, N_RB_PARAMS))
-    for j, col in {R_MASS: a["mass"], R_SREF: a["reference_area"], R_AC: a["capture_area"],
-                   R_CA: c_a, R_CNA: b["C_N_alpha"], R_CYB: b["C_Y_beta"],
-                   R_CMA: b["C_m_alpha"], R_CMQ: b["C_m_q"] + b["C_m_alphadot"],
-                   R_CNB: b["C_n_beta"], R_CNR: b["C_n_r"], R_CNP: b["C_n_p"], R_CL0: b["C_l"],
-                   R_CLP: b["C_l_p"], R_LREF: b["reference_length"], R_IXX: b["inertia_xx"],
-                   R_IYY: b["inertia_yy"], R_IZZ: b["inertia_zz"], R_ATRIM: atrim,
-                   R_ETA: a["efficiency"], R_PID: a["inlet_recovery"],
-                   R_ETAB: a["combustion_efficiency"], R_ETAN: a["nozzle_efficiency"],
-                   R_RHOF: P[:, K.P_RHOF], R_EF: P[:, K.P_EF]}.items():
-        rp[:, j] = col
+    cl = prm["lift_coefficient"]
+    prm["alpha_trim"] = (trim_angle_of_attack(cl, b["C_N_alpha"], c_a) if alpha_trim is None
+                         else np.broadcast_to(np.asarray(alpha_trim, float), (n,)))
+    prm["C_A"] = c_a
+    prm["C_m_q"] = b["C_m_q"] + b["C_m_alphadot"]
+    for name in ("C_N_alpha", "C_Y_beta", "C_m_alpha", "C_n_beta", "C_n_r", "C_n_p", "C_l",
+                 "C_l_p", "reference_length", "inertia_xx", "inertia_yy", "inertia_zz"):
+        prm[name] = b[name]
 
     # time step: fastest rotational mode at 4 x the larger dynamic pressure
-    table = pm.table
-    rho0, _e, _t = table.evaluate(a["initial_altitude"], P[:, K.P_RHOF], P[:, K.P_EF])
-    q0 = 0.5 * rho0 * a["initial_speed"] ** 2
+    st = tr.atmosphere_of(pm.atmosphere).state(a["initial_altitude"])
+    q0 = 0.5 * prm["density_factor"] * st.density * a["initial_speed"] ** 2
     eq = prep.equilibrium
     if eq is not None:
         v_eq = np.where(np.isfinite(eq.speed) & (eq.speed > 0), eq.speed, 0.0)
@@ -517,43 +263,20 @@ def simulate(problem: RigidBodyProblem, *, store=(), y0=None, chunk_size: int = 
     else:
         q_eq = np.zeros(n)
     user_dt = np.isfinite(a["time_step"])
-    interval = float(pm.output_interval)
-    dt_req = np.where(user_dt, a["time_step"],
-                      default_time_step(rp, prep.time_step, np.maximum(q0, q_eq),
-                                        a["initial_speed"]))
-    out_every = np.maximum(np.ceil(interval / dt_req - 1e-9), 1).astype(np.int64)
-    dt = interval / out_every
-    dur = a["duration"]
-    n_steps = np.maximum(np.ceil(dur / dt - 1e-9), 1).astype(np.int64)
-    rp[:, R_DT] = dt
-    rp[:, R_DUR] = dur
+    prep.with_step(np.where(user_dt, a["time_step"],
+                            default_time_step(prm, prm["time_step"], np.maximum(q0, q_eq),
+                                              a["initial_speed"])))
     earth = problem.earth
     if y0 is None:
         y0 = initial_state(a["initial_speed"], a["initial_flight_path"], b["initial_heading"],
-                           a["initial_altitude"], atrim, b["initial_latitude"],
+                           a["initial_altitude"], prm["alpha_trim"], b["initial_latitude"],
                            b["initial_longitude"], earth)
     y0 = np.ascontiguousarray(np.broadcast_to(np.asarray(y0, float), (n, N_STATES)))
-    raw = tr._allocate(n, prep.n_out, bool(store))
-    raw.y = np.empty((n, N_STATES))
-    store = tuple(store)
-    kind, z, c_rho, c_o3, t_lev, layers, lo, hi = table.kernel_args()
-    for start in range(0, n, chunk_size):
-        sl = slice(start, min(start + chunk_size, n))
-        series = (raw.series_h[sl], raw.series_v[sl], raw.series_a[sl]) if store else (
-            raw.series_h, raw.series_v, raw.series_a)
-        integrate_rigid_body(
-            y0[sl], np.ascontiguousarray(rp[sl]), n_steps[sl], out_every[sl], prep.n_out_i[sl],
-            K.THRUST_CODES[pm.thrust], earth, kind, z, c_rho, c_o3, t_lev, layers, lo, hi,
-            prep.h_top, tr.AMPLITUDE_FLOOR, tr.AMPLITUDE_FLOOR_REL, bool(normalise_quaternion),
-            raw.y[sl], raw.t_end[sl], raw.status[sl], raw.ext_t[sl], raw.ext_h[sl],
-            raw.n_ext[sl], *series, bool(store))
-    # outputs (same extraction as the point-mass engine)
-    prep.time_step = dt
-    prep.lift_coefficient = cl
-    res = tr._finish_common(prep, raw, store, altitude=raw.y[:, 2],
-                            speed=np.sqrt(np.sum(raw.y[:, 3:6] ** 2, axis=1)),
-                            ground_range=_ground_range(y0, raw.y, earth))
-    return res
+    raw = tr.integrate(prep, y0, dynamics=1, earth=earth, store=bool(store),
+                       chunk_size=chunk_size)
+    return tr.finish(prep, raw, store, altitude=raw.y[:, 2],
+                     speed=np.sqrt(np.sum(raw.y[:, 3:6] ** 2, axis=1)),
+                     ground_range=_ground_range(y0, raw.y, earth))
 
 
 def _ground_range(y0, y, earth):

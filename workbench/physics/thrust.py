@@ -1,13 +1,13 @@
-"""The three HAOR thrust models (``paper``, ``energy``, ``ramjet``) as pure array functions.
+"""The three HAOR thrust models (``paper``, ``energy``, ``ramjet``) for numpy arrays.
 
-All quantities are SI. Every function takes numpy arrays (or scalars) that broadcast against
-each other -- e.g. ``(n_samples, 1)`` against ``(1, n_speeds)`` gives ``(n_samples, n_speeds)``
--- and never loops in Python. Scalar inputs give a numpy scalar back.
+Each function is a numpy ufunc compiled (``numba.vectorize``) from the one scalar equation in
+:mod:`workbench.physics.equations`, which the steady envelope and the trajectory kernels call
+too: the same source gives every number. Arrays broadcast against each other (``(n, 1)``
+against ``(1, m)`` gives ``(n, m)``); nothing loops in Python; scalars give numpy scalars.
 
-Validation is deliberately minimal: this is the inner core, and values are range-checked at the
-boundary (``workbench/core.py``). Out-of-domain values are not exceptions here; they propagate as
-``nan`` (e.g. a recovery ``<= 0`` or a negative temperature) so the caller can turn them into
-per-sample status codes.
+Validation is deliberately minimal (values are range-checked at the boundary,
+``workbench/core.py``): out-of-domain values propagate as ``nan`` so the caller can turn them
+into per-sample status codes.
 
 Models
 ------
@@ -15,21 +15,24 @@ Models
     T = eta e A_c, the paper's thrust read as a force (what its eq. 23 follows from).
 ``thrust_energy``
     Energy-balance jet: the fraction ``eta`` of the heat ``q`` per kg of captured air becomes
-    jet kinetic energy, T = m_dot (v_e - v) with v_e^2 = v^2 + 2 eta q.
+    jet kinetic energy, T = m_dot (v_e - v) with v_e^2 = v^2 + 2 eta q. The ``energy`` model
+    of :func:`workbench.evaluate` uses eta = efficiency x :func:`brayton_efficiency` (M).
 ``thrust_ramjet``
     1-D ideal-gas heat-addition ramjet (no fuel mass) with inlet total-pressure recovery,
     combustion efficiency and nozzle kinetic-energy efficiency.
 
 The heat available from ozone is tiny (q ~ 35 J/kg of air against v^2/2 ~ 1.7 MJ/kg at
-Mach 6; ``docs/physics.md`` section 5), so every ``v_e - v`` below is computed from an
-analytic expression for ``v_e^2 - v^2`` divided by ``v_e + v``, never by subtracting two
-nearly equal speeds.
+Mach 6; ``docs/physics.md`` section 5), so every ``v_e - v`` is computed from an analytic
+expression for ``v_e^2 - v^2`` divided by ``v_e + v``, never by subtracting two nearly equal
+speeds.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import vectorize
 
+from workbench.physics import equations as eq
 from workbench.physics.constants import GAMMA, GAS_CONSTANT_AIR
 
 __all__ = [
@@ -38,7 +41,15 @@ __all__ = [
     "thrust_paper",
     "thrust_energy",
     "thrust_ramjet",
+    "ufunc",
 ]
+
+
+def ufunc(equation, n_args, *, flags=()):
+    """A float64 numpy ufunc compiled from the scalar ``equation`` of
+    :mod:`workbench.physics.equations` (``flags``: positions of boolean arguments)."""
+    types = ["boolean" if i in flags else "float64" for i in range(n_args)]
+    return vectorize([f"float64({', '.join(types)})"], cache=True)(equation.py_func)
 
 
 def _out(x):
@@ -46,20 +57,11 @@ def _out(x):
     return x[()] if isinstance(x, np.ndarray) and x.ndim == 0 else x
 
 
-def _jet_speed_gain(speed_sq_gain, speed):
-    """v_e - v [m/s] from d = v_e^2 - v^2 [m^2/s^2] and v [m/s], without cancellation.
-
-    v_e - v = d / (v_e + v) with v_e = sqrt(max(v^2 + d, 0)). Where v^2 + d < 0 the jet cannot
-    exist and v_e is taken as 0, so the result is -v. Where v_e + v = 0 (no flow, no heat) the
-    result is 0. ``nan`` propagates.
-    """
-    exit_sq = speed * speed + speed_sq_gain
-    exit_speed = np.sqrt(np.maximum(exit_sq, 0.0))
-    denom = exit_speed + speed
-    no_flow = denom == 0.0  # nan compares False, so nan inputs stay nan
-    gain = np.where(no_flow, 0.0, speed_sq_gain / np.where(no_flow, 1.0, denom))
-    # Nozzle cannot expand (or negative jet energy): v_e = 0 exactly.
-    return np.where(exit_sq < 0.0, -speed, gain)
+_brayton = ufunc(eq.brayton_efficiency, 2)
+_recovery = ufunc(eq.mil_e_5008b_recovery, 1)
+_paper = ufunc(eq.thrust_paper, 3)
+_energy = ufunc(eq.thrust_energy, 5)
+_ramjet = ufunc(eq.thrust_ramjet, 10)
 
 
 def brayton_efficiency(mach, gamma=GAMMA):
@@ -84,9 +86,7 @@ def brayton_efficiency(mach, gamma=GAMMA):
     eta_th : ndarray or scalar
         Cycle efficiency in [0, 1) [-].
     """
-    mach = np.asarray(mach, dtype=float)
-    a = 0.5 * (np.asarray(gamma, dtype=float) - 1.0) * mach * mach
-    return _out(a / (1.0 + a))
+    return _out(_brayton(mach, gamma))
 
 
 def mil_e_5008b_recovery(mach):
@@ -112,11 +112,7 @@ def mil_e_5008b_recovery(mach):
     pi_d : ndarray or scalar
         Total-pressure recovery in (0, 1] [-].
     """
-    mach = np.asarray(mach, dtype=float)
-    supersonic = 1.0 - 0.075 * np.maximum(mach - 1.0, 0.0) ** 1.35
-    hypersonic = 800.0 / (mach**4 + 935.0)
-    pi_d = np.where(mach <= 1.0, 1.0, np.where(mach <= 5.0, supersonic, hypersonic))
-    return _out(np.where(np.isnan(mach), np.nan, pi_d))
+    return _out(_recovery(mach))
 
 
 def thrust_paper(efficiency, energy_density, capture_area):
@@ -145,10 +141,7 @@ def thrust_paper(efficiency, energy_density, capture_area):
     thrust : ndarray or scalar
         T [N].
     """
-    efficiency = np.asarray(efficiency, dtype=float)
-    energy_density = np.asarray(energy_density, dtype=float)
-    capture_area = np.asarray(capture_area, dtype=float)
-    return _out(efficiency * energy_density * capture_area)
+    return _out(_paper(efficiency, energy_density, capture_area))
 
 
 def thrust_energy(density, speed, capture_area, efficiency, specific_energy):
@@ -183,13 +176,8 @@ def thrust_energy(density, speed, capture_area, efficiency, specific_energy):
     thrust : ndarray or scalar
         T [N]; zero at v = 0 (no mass flow).
     """
-    density = np.asarray(density, dtype=float)
-    speed = np.asarray(speed, dtype=float)
-    capture_area = np.asarray(capture_area, dtype=float)
-    heat_to_jet = 2.0 * np.asarray(efficiency, dtype=float) * np.asarray(specific_energy, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
-        gain = _jet_speed_gain(heat_to_jet, speed)
-    return _out(density * speed * capture_area * gain)
+        return _out(_energy(density, speed, capture_area, efficiency, specific_energy))
 
 
 def thrust_ramjet(
@@ -281,39 +269,9 @@ def thrust_ramjet(
     for any gamma, R, so the ideal limit equals :func:`thrust_energy` with
     eta = :func:`brayton_efficiency` (M, gamma) for every gamma.
     """
-    t0 = np.asarray(temperature, dtype=float)
-    p0 = np.asarray(pressure, dtype=float)  # cancels out of the thrust (see docstring)
-    rho = np.asarray(density, dtype=float)
-    mach = np.asarray(mach, dtype=float)
-    area = np.asarray(capture_area, dtype=float)
-    q = np.asarray(specific_energy, dtype=float)
-    eta_b = np.asarray(combustion_efficiency, dtype=float)
-    eta_n = np.asarray(nozzle_efficiency, dtype=float)
-    gamma = np.asarray(gamma, dtype=float)
-    r_gas = np.asarray(gas_constant, dtype=float)
-
-    if inlet_recovery is None:
-        pi_d = np.asarray(mil_e_5008b_recovery(mach), dtype=float)
-    else:
-        pi_d = np.asarray(inlet_recovery, dtype=float)
-        pi_d = np.where(np.isnan(pi_d), mil_e_5008b_recovery(mach), pi_d)
-
+    pi_d = np.nan if inlet_recovery is None else inlet_recovery
     with np.errstate(invalid="ignore", divide="ignore"):
-        k = (gamma - 1.0) / gamma
-        cp = gamma * r_gas / (gamma - 1.0)  # = CP_AIR for the default gamma, R
-        speed = mach * np.sqrt(gamma * r_gas * t0)
-        a = 0.5 * (gamma - 1.0) * mach * mach  # Tt0/T0 - 1
-        loss = np.expm1(-k * np.log(pi_d))  # pi_d^(-k) - 1 >= 0 for pi_d <= 1
-        one_minus_x = (a - loss) / (1.0 + a)  # 1 - (p0/pt4)^k
-        d_tt = eta_b * q / cp  # Tt4 - Tt0 [K]
-        speed_sq_gain = (
-            eta_n * 2.0 * cp * (d_tt * one_minus_x - t0 * loss)
-            - (1.0 - eta_n) * speed * speed
-        )
-        gain = _jet_speed_gain(speed_sq_gain, speed)
-        # pt4 < p0: no expansion to ambient possible, the flow stagnates (v_e = 0).
-        gain = np.where(one_minus_x < 0.0, -speed, gain)
-        thrust = rho * speed * area * gain
-    # p0 still sets the output shape and propagates nan (a failed atmosphere sample).
-    thrust = np.where(np.isnan(p0), np.nan, thrust)
-    return _out(thrust)
+        thrust = _ramjet(temperature, density, mach, capture_area, specific_energy, pi_d,
+                         combustion_efficiency, nozzle_efficiency, gamma, gas_constant)
+    # p0 cancels from the thrust but sets the output shape and propagates nan.
+    return _out(np.where(np.isnan(np.asarray(pressure, dtype=float)), np.nan, thrust))

@@ -1,0 +1,252 @@
+"""Every equation of the HAOR flight physics, written once, as scalar numba functions.
+
+The steady envelope (:mod:`workbench.physics.flight`), the point-mass and the rigid-body
+integrators (:mod:`workbench.physics.trajectory`, :mod:`workbench.physics.rigid_body`) and the
+array API (:mod:`workbench.physics.thrust`, whose functions are numpy ufuncs compiled from
+these) all call the functions below; no equation is written a second time anywhere in the
+package. All quantities SI. ``docs/physics.md`` derives each one and says where it departs
+from the paper (``../shared/reference`` physics notes sections cited as "notes").
+
+Gravity and level flight
+    g(h) = g0 (R / (R + h))^2                                      [m/s^2]
+    L    = m (g(h) - v^2 / (R + h))   (centrifugal relief; flat Earth: L = m g(h))   [N]
+    C_L  = L / (1/2 rho v^2 S_ref)                                 [-]
+    D    = 1/2 rho v^2 S_ref (C_D0 + k C_L^2)                      [N]  (parabolic polar)
+    v_stall^2 = m g / (1/2 rho S_ref C_L,max + m / (R + h))        [m^2/s^2] (C_L = C_L,max)
+
+Thrust (model codes :data:`THRUST_CODES`)
+    paper:  T = eta e A_c                       (the paper's eq. 5 read as a force; notes 4, 5)
+    energy: T = rho v A_c (sqrt(v^2 + 2 eta eta_th(M) q) - v),  eta_th = Brayton (notes 5):
+            ``eta`` is the component efficiency relative to the ideal ram cycle (issue 10;
+            the paper's flat overall eta is the ``paper`` model of the paper preset)
+    ramjet: 1-D ideal-gas heat-addition ramjet with inlet recovery pi_d (MIL-E-5008B when
+            NaN), combustion efficiency eta_b and nozzle efficiency eta_n (notes 5)
+
+Every ``v_e - v`` is computed as (v_e^2 - v^2) / (v_e + v) (:func:`jet_speed_gain`), never by
+subtracting two nearly equal speeds: the ozone heat q ~ 35 J/kg is tiny against
+v^2/2 ~ 1.7 MJ/kg at Mach 6.
+
+The functions are ``inline="always"``: numba inlines them at IR level into every kernel that
+calls them (with ``cache=True`` separately compiled callees are not inlined by LLVM, which
+cost a factor ~3 in the trajectory kernel).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from workbench.physics.constants import EARTH_RADIUS, G0, GAMMA, GAS_CONSTANT_AIR
+
+__all__ = [
+    "THRUST_CODES", "MAX_OZONE_SCALE", "gravity", "level_flight_lift", "lift_coefficient",
+    "drag_polar", "level_flight_drag", "stall_speed", "speed_of_sound", "brayton_efficiency",
+    "mil_e_5008b_recovery", "jet_speed_gain", "thrust_paper", "thrust_energy",
+    "thrust_ramjet", "thrust", "balancing_ozone_scale",
+]
+
+#: Thrust model name -> code used by the compiled kernels.
+THRUST_CODES = {"paper": 0, "energy": 1, "ramjet": 2}
+#: Largest ozone multiplier searched by ``required_ozone_scale`` (beyond: inf).
+MAX_OZONE_SCALE = 1e6
+
+_jit = njit(cache=True, inline="always")
+
+
+# ---- gravity, lift, drag -------------------------------------------------------------------
+@_jit
+def gravity(h):
+    """g(h) = g0 (R/(R+h))^2 [m/s^2]; g0 = 9.80665 m/s^2, R = 6 371 km (inverse square)."""
+    ratio = EARTH_RADIUS / (EARTH_RADIUS + h)
+    return G0 * (ratio * ratio)
+
+
+@_jit
+def level_flight_lift(m, h, v, relief):
+    """Lift for level flight L = m (g(h) - v^2/(R+h)) [N]; ``relief`` False: L = m g(h).
+
+    The v^2/(R+h) term is the centrifugal relief of flight along a circle of radius R + h
+    over a spherical non-rotating Earth.
+    """
+    g = gravity(h)
+    if relief:
+        g = g - v * v / (EARTH_RADIUS + h)
+    return m * g
+
+
+@_jit
+def lift_coefficient(lift, rho, v, sref):
+    """C_L = L / (1/2 rho v^2 S_ref) [-]."""
+    return lift / (0.5 * rho * v * v * sref)
+
+
+@_jit
+def drag_polar(rho, v, sref, cd0, k, cl):
+    """D = 1/2 rho v^2 S_ref (C_D0 + k C_L^2) [N] (parabolic drag polar)."""
+    return 0.5 * rho * v * v * sref * (cd0 + k * cl * cl)
+
+
+@_jit
+def level_flight_drag(m, h, rho, v, sref, cd0, k, relief):
+    """Drag in level flight [N]: :func:`drag_polar` at C_L trimmed for L = :func:`level_flight_lift`."""
+    cl = lift_coefficient(level_flight_lift(m, h, v, relief), rho, v, sref)
+    return drag_polar(rho, v, sref, cd0, k, cl)
+
+
+@_jit
+def stall_speed(m, h, rho, sref, cl_max, relief):
+    """Level-flight speed at C_L = C_L,max [m/s]: v^2 = m g / (1/2 rho S C_L,max + m/(R+h)).
+
+    Solves m (g - v^2/(R+h)) = 1/2 rho v^2 S_ref C_L,max (flat Earth: no m/(R+h) term); 0 for
+    an unlimited C_L,max. Below it level flight needs C_L > C_L,max.
+    """
+    if not cl_max < math.inf:
+        return 0.0
+    inv_r = 1.0 / (EARTH_RADIUS + h) if relief else 0.0
+    return math.sqrt(m * gravity(h) / (0.5 * rho * sref * cl_max + m * inv_r))
+
+
+@_jit
+def speed_of_sound(temp):
+    """a = sqrt(gamma R T) [m/s], gamma = 1.4, R = 287.05 J/(kg K) (US76)."""
+    return math.sqrt(GAMMA * GAS_CONSTANT_AIR * temp)
+
+
+# ---- thrust ----------------------------------------------------------------------------------
+@_jit
+def brayton_efficiency(mach, gamma):
+    """Ideal Brayton (ram) cycle efficiency eta_th = 1 - T0/Tt0 = a/(1 + a), a = (gamma-1)/2 M^2.
+
+    Heat added at the ram stagnation pressure, isentropic compression and expansion to
+    ambient pressure (notes 5). Written as a/(1+a): accurate at small M.
+    """
+    a = 0.5 * (gamma - 1.0) * mach * mach
+    return a / (1.0 + a)
+
+
+@_jit
+def mil_e_5008b_recovery(mach):
+    """Inlet recovery pi_d of MIL-E-5008B (Mattingly, *Elements of Propulsion*, 2006).
+
+    pi_d = 1 (M <= 1); 1 - 0.075 (M - 1)^1.35 (1 < M <= 5); 800/(M^4 + 935) (M > 5).
+    """
+    if mach != mach:
+        return math.nan
+    if mach <= 1.0:
+        return 1.0
+    if mach <= 5.0:
+        return 1.0 - 0.075 * (mach - 1.0) ** 1.35
+    return 800.0 / (mach ** 4 + 935.0)
+
+
+@_jit
+def jet_speed_gain(speed_sq_gain, speed):
+    """v_e - v [m/s] from d = v_e^2 - v^2 and v without cancellation: d / (sqrt(v^2 + d) + v).
+
+    -v where v^2 + d < 0 (no jet: v_e = 0); 0 where v_e + v = 0 (no flow, no heat).
+    """
+    exit_sq = speed * speed + speed_sq_gain
+    if exit_sq < 0.0:
+        return -speed
+    denom = math.sqrt(exit_sq) + speed
+    if denom == 0.0:
+        return 0.0
+    return speed_sq_gain / denom
+
+
+@_jit
+def thrust_paper(eta, e, ac):
+    """T = eta e A_c [N]: the paper's eq. 5 read as a force (what its eq. 23 follows from)."""
+    return eta * e * ac
+
+
+@_jit
+def thrust_energy(rho, v, ac, eta_jet, q):
+    """T = m_dot (v_e - v), m_dot = rho v A_c, v_e^2 = v^2 + 2 eta_jet q [N].
+
+    ``eta_jet`` is the fraction of the heat q [J/kg] that becomes jet kinetic energy. For
+    v^2 >> 2 eta_jet q, T -> eta_jet e A_c (:func:`thrust_paper`).
+    """
+    return rho * v * ac * jet_speed_gain(2.0 * eta_jet * q, v)
+
+
+@_jit
+def _ramjet_terms(t0, mach, q, pi_d, eta_b, eta_n, gamma, r_gas):
+    """(speed v, 1 - x, A, B) of the ramjet cycle with v_e^2 - v^2 = A q - B (linear in q).
+
+    k = (gamma-1)/gamma, c_p = gamma R/(gamma-1), a = (gamma-1)/2 M^2, loss = pi_d^-k - 1,
+    1 - x = 1 - (p0/pt4)^k = (a - loss)/(1 + a), A = 2 eta_n eta_b (1 - x),
+    B = 2 eta_n c_p T0 loss + (1 - eta_n) v^2 (``thrust.thrust_ramjet`` docstring).
+    """
+    if pi_d != pi_d:
+        pi_d = mil_e_5008b_recovery(mach)
+    k = (gamma - 1.0) / gamma
+    cp = gamma * r_gas / (gamma - 1.0)
+    speed = mach * math.sqrt(gamma * r_gas * t0)
+    a = 0.5 * (gamma - 1.0) * mach * mach
+    loss = math.expm1(-k * math.log(pi_d))
+    one_minus_x = (a - loss) / (1.0 + a)
+    big_a = 2.0 * eta_n * eta_b * one_minus_x
+    big_b = 2.0 * eta_n * cp * t0 * loss + (1.0 - eta_n) * speed * speed
+    return speed, one_minus_x, big_a, big_b
+
+
+@_jit
+def thrust_ramjet(t0, rho, mach, ac, q, pi_d, eta_b, eta_n, gamma, r_gas):
+    """Net thrust of the 1-D ideal-gas heat-addition ramjet with no fuel mass [N].
+
+    T = rho v A_c (v_e - v) with v_e^2 - v^2 = 2 eta_n [eta_b q (1 - x) - c_p T0 loss]
+    - (1 - eta_n) v^2 (:func:`_ramjet_terms`); a nozzle that cannot expand to ambient
+    (1 - x < 0) stagnates the flow: v_e = 0, T = -m_dot v. NaN pi_d: MIL-E-5008B.
+    """
+    speed, one_minus_x, big_a, big_b = _ramjet_terms(t0, mach, q, pi_d, eta_b, eta_n, gamma,
+                                                     r_gas)
+    gain = jet_speed_gain(big_a * q - big_b, speed)
+    if one_minus_x < 0.0:
+        gain = -speed
+    return rho * speed * ac * gain
+
+
+@_jit
+def thrust(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n):
+    """Thrust [N] of model 0 (paper), 1 (energy, cycle-bounded) or 2 (ramjet) at the local state.
+
+    ``e`` [J/m^3] is the ozone energy density, q = e/rho; the energy model's heat-to-jet
+    efficiency is ``eta`` x :func:`brayton_efficiency` (v/a).
+    """
+    if model == 0:
+        return thrust_paper(eta, e, ac)
+    q = e / rho
+    mach = v / speed_of_sound(temp)
+    if model == 1:
+        return thrust_energy(rho, v, ac, eta * brayton_efficiency(mach, GAMMA), q)
+    return thrust_ramjet(temp, rho, mach, ac, q, pi_d, eta_b, eta_n, GAMMA, GAS_CONSTANT_AIR)
+
+
+@_jit
+def balancing_ozone_scale(model, drag, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n):
+    """Smallest multiplier s on the ozone energy density e with T(v; s e) >= D [-].
+
+    T grows monotonically with s in every model, so s solves T(v; s e) = D:
+    paper: s = D / (eta e A_c); energy and ramjet: the jet must gain g = D/(rho v A_c), i.e.
+    v_e^2 - v^2 = g (2 v + g), which is linear in s (2 eta eta_th q s, or A q s - B of
+    :func:`_ramjet_terms`). inf where no s > 0 reaches it (no heat, or a ramjet whose nozzle
+    cannot expand).
+    """
+    if model == 0:
+        t1 = thrust_paper(eta, e, ac)
+        return drag / t1 if t1 > 0.0 else math.inf
+    q = e / rho
+    mach = v / speed_of_sound(temp)
+    gain = drag / (rho * v * ac)
+    need = gain * (2.0 * v + gain)
+    if model == 1:
+        per_scale = 2.0 * eta * brayton_efficiency(mach, GAMMA) * q
+        return need / per_scale if per_scale > 0.0 else math.inf
+    _v, one_minus_x, big_a, big_b = _ramjet_terms(temp, mach, q, pi_d, eta_b, eta_n, GAMMA,
+                                                  GAS_CONSTANT_AIR)
+    per_scale = big_a * q
+    if one_minus_x < 0.0 or not per_scale > 0.0:
+        return math.inf
+    return max((need + big_b) / per_scale, 0.0)
