@@ -17,6 +17,7 @@ from workbench import evaluate
 from workbench.atmosphere import get_atmosphere
 from workbench.physics import flight, linear
 from workbench.physics import trajectory as tr
+from workbench.physics.constants import OZONE_ENERGY_PER_MOLECULE
 from workbench.registry import STATUS
 
 NAMES = {v: k for k, v in STATUS.items()}
@@ -111,9 +112,8 @@ def test_trimmed_speed_row_is_2g_over_v2():
 def test_evaluate_matches_the_table_through_the_whole_pipeline():
     # The same L/D = 3, T ~ n_O3 case built from model inputs: paper thrust, MLS, 30 km, the
     # capture area sized so that the sustainable speed is 2000 m/s; flat and curved Earth.
-    table = tr.AtmosphereTable.from_name("midlatitude-summer")
-    rho, n_o3, _t = table.profile(H)
-    e = n_o3 * tr._E_PER_MOLECULE
+    st = get_atmosphere("midlatitude-summer").state(H)
+    rho, e = st.density, st.ozone_number_density * OZONE_ENERGY_PER_MOLECULE
     rows = []
     for relief in (False, True):
         lift = float(flight.level_flight_lift(M, H, V, relief))
@@ -149,14 +149,14 @@ def test_stacked_samples_equal_single_samples_and_statuses():
 
 
 def test_energy_and_ramjet_thrust_derivatives():
-    # Reference: for v^2 >> 2 eta q the energy model equals the paper model (thrust.py
-    # docstring), so its linear modes must agree with the paper model's to ~1e-5.
-    kw = dict(energy_density=33.532, air_density=0.01204)
-    outs = ["phugoid_damping", "phugoid_period_s", "height_mode_rate"]
-    a = evaluate(outs, thrust="paper", **kw)
-    b = evaluate(outs, thrust="energy", **kw)
+    # Reference: a second thrust model. The ideal ramjet (pi_d = eta_b = eta_n = 1) gives
+    # v_e^2 - v^2 = 2 eta_th(M) q, exactly the energy model at component efficiency 1
+    # (thrust.py), so their linear modes (finite differences of different code paths) agree.
+    kw = dict(preset="paper")  # e, rho, C_x of the paper: an equilibrium near Mach 7.5
+    outs = ["phugoid_damping", "phugoid_period_s", "height_mode_rate", "sustainable_speed"]
+    a = evaluate(outs, thrust="energy", efficiency=1.0, **kw)
+    b = evaluate(outs, thrust="ramjet", inlet_recovery=1.0, **kw)
+    assert int(a.status[0]) == int(b.status[0]) == 0
+    assert float(a.sustainable_speed[0]) == pytest.approx(2262, rel=5e-3)  # notes section 5
     for name in outs:
-        np.testing.assert_allclose(b[name], a[name], rtol=1e-3)
-    # ideal ramjet at the same point: evaluated without error, finite
-    c = evaluate(outs + ["sustainable_speed"], thrust="ramjet", inlet_recovery=1.0, **kw)
-    assert int(c.status[0]) == 0 and np.isfinite(c.phugoid_damping[0])
+        np.testing.assert_allclose(b[name], a[name], rtol=1e-5)

@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 
 from workbench import evaluate
+from workbench.atmosphere import AtmosphereTable, get_atmosphere
 from workbench.physics import flight, linear
 from workbench.physics import rigid_body as rb
 from workbench.physics import trajectory as tr
-from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE, G0
+from workbench.physics.constants import (EARTH_RADIUS, EARTH_ROTATION_RATE, G0,
+                                        OZONE_ENERGY_PER_MOLECULE)
 
-VACUUM = tr.AtmosphereTable.synthetic(0.0, energy_density=0.0)
+VACUUM = AtmosphereTable.synthetic(0.0, energy_density=0.0)
 
 
 def vacuum_problem(duration, dt, relief=False, **kw):
@@ -69,8 +71,7 @@ def test_torque_free_axisymmetric_precession():
     assert abs(np.linalg.norm(y[6:10]) - 1.0) < 1e-14
 
 
-@pytest.mark.parametrize("normalise", [False, True])
-def test_asymmetric_body_conserves_energy_momentum_and_quaternion_norm(normalise):
+def test_asymmetric_body_conserves_energy_momentum_and_quaternion_norm():
     # Torque-free body with I_xx < I_yy < I_zz: kinetic energy and |H| are exact invariants of
     # the corrected Euler equations (with the paper's eqs. 9-11 -- no rate products -- the
     # rates would stay constant and |H| would still be conserved, but the attitude
@@ -79,7 +80,7 @@ def test_asymmetric_body_conserves_energy_momentum_and_quaternion_norm(normalise
     prob = vacuum_problem(10.0, 1e-3, inertia_xx=1.0, inertia_yy=2.0, inertia_zz=3.0)
     w0 = np.array([0.3, 1.5, 0.4])  # near the unstable intermediate axis: strong coupling
     y0 = state(w=tuple(w0))
-    res = rb.simulate(prob, y0=y0, alpha_trim=0.0, normalise_quaternion=normalise)
+    res = rb.simulate(prob, y0=y0, alpha_trim=0.0)
     y = res.final_state[0]
     w = y[10:13]
     assert np.max(np.abs(w - w0)) > 0.05  # the rates really moved
@@ -99,7 +100,7 @@ def test_asymmetric_body_conserves_energy_momentum_and_quaternion_norm(normalise
     h1 = rb.dcm_body_from_ned(y[6:10]).T @ (inertia * w)
     np.testing.assert_allclose(h1, h0, atol=1e-7)
     drift = abs(np.linalg.norm(y[6:10]) - 1.0)
-    assert drift < (1e-14 if normalise else 1e-8)
+    assert drift < 1e-14  # renormalised after every step
 
 
 @pytest.mark.parametrize("rotating", [False, True])
@@ -132,15 +133,15 @@ def test_pitch_plane_phugoid_matches_point_mass():
     # spherical Earth), released 100 m high: its altitude oscillation has the period of the
     # linear point-mass phugoid within 5 %.
     h, v, m, s, cna = 30e3, 2000.0, 20.0, 0.05, 2.0
-    table = tr.AtmosphereTable.from_name("midlatitude-summer")
-    rho, n_o3, _t = table.profile(h)
+    st = get_atmosphere("midlatitude-summer").state(h)
+    rho, n_o3 = st.density, st.ozone_number_density
     lift = float(flight.level_flight_lift(m, h, v, True))
     cl = lift / (0.5 * rho * v * v * s)
     k = 1.0 / cna  # normal-force drag C_N alpha^2 = C_L^2 / C_N_alpha (docs/physics.md s. 6)
     cd = cl / 3.0
     pm = tr.PointMassProblem(
         thrust="paper", atmosphere="midlatitude-summer", mass=m, reference_area=s,
-        capture_area=0.5 * rho * v * v * s * cd / (0.9 * n_o3 * tr._E_PER_MOLECULE),
+        capture_area=0.5 * rho * v * v * s * cd / (0.9 * n_o3 * OZONE_ENERGY_PER_MOLECULE),
         drag_coefficient=cd - k * cl * cl, induced_drag_factor=k, reference_altitude=h,
         initial_altitude=h + 100.0, initial_speed=v, initial_flight_path=0.0, duration=1000.0)
     lin, status, _m = linear.linear_outputs(pm)

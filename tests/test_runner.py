@@ -53,7 +53,9 @@ HAOR = textwrap.dedent("""
     outputs = ["sustainable_mach", "log10(thrust_to_drag)"]
     num_resamples = 200
     [model]
-    thrust = "energy"
+    thrust = "paper"
+    induced_drag_factor = 0.0
+    max_lift_coefficient = inf
     capture_area_m2 = 0.05
     reference_area_m2 = 0.05
     [parameters.ozone_scale]
@@ -103,14 +105,14 @@ def test_archive_layout_and_provenance(tmp_path):
                 "created", "Conventions"):
         assert key in ds.attrs, key
     assert ds.attrs["study_text"] == HAOR
-    # Independent check of one stored output: the energy model with A_c = S_ref and k = 0
-    # balances rho v A (sqrt(v^2 + 2 eta q) - v) = 1/2 rho v^2 A C_D0, i.e.
-    # v^2 = 2 eta q / (C_D0 + C_D0^2 / 4); e = 0.594 J/m^3, rho = 0.01841 kg/m^3 and
-    # a = 301.71 m/s at 30 km (physics notes sections 3 and 10).
+    # Independent check of one stored output: the paper's thrust T = eta e A with A_c = S_ref,
+    # k = 0 and no lift limit balances 1/2 rho v^2 A C_D0 at eq. 23 in real air,
+    # v^2 = 2 eta q / C_D0; e = 0.594 J/m^3, rho = 0.01841 kg/m^3 and a = 301.71 m/s at 30 km
+    # (physics notes sections 3, 4 and 10).
     x = ds.inputs.to_pandas()
     q = 0.594 * x["ozone_scale"] / 0.01841
     cd = x["drag_coefficient"]
-    v = np.sqrt(2 * x["efficiency"] * q / (cd + cd**2 / 4))
+    v = np.sqrt(2 * x["efficiency"] * q / cd)
     np.testing.assert_allclose(ds.sustainable_mach.values, v / 301.71, rtol=3e-3)
 
 
@@ -198,7 +200,7 @@ FAILING = HAOR.replace("[parameters.mach]", """[parameters.altitude_km]
 distribution = "uniform"
 low = 60.0
 high = 90.0
-[parameters.mach]""").replace('thrust = "energy"', 'thrust = "energy"\natmosphere = "us76"')
+[parameters.mach]""").replace('thrust = "paper"', 'thrust = "paper"\natmosphere = "us76"')
 assert FAILING != HAOR
 
 

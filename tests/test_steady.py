@@ -15,8 +15,10 @@ from workbench import evaluate
 from workbench.physics import flight
 from workbench.physics.constants import EARTH_RADIUS, G0
 
-PAPER = dict(energy_density=33.532, air_density=0.01204, efficiency=0.9,
+PAPER = dict(preset="paper", energy_density=33.532, air_density=0.01204, efficiency=0.9,
              drag_coefficient=0.001, thrust="paper")
+# The paper's thrust, drag polar and vehicle, but the real atmosphere and ozone.
+PAPER_REAL_AIR = dict(preset="paper", energy_density=None, air_density=None)
 
 
 def test_paper_eq23_reproduced():
@@ -35,7 +37,7 @@ def test_paper_eq23_reproduced():
 def test_real_ozone_eq23_table(cx, v):
     # Physics notes section 4 table: real e at 30 km (midlatitude summer), eta = 0.9.
     ds = evaluate(["sustainable_speed"], atmosphere="midlatitude-summer", efficiency=0.9,
-                  drag_coefficient=cx)
+                  drag_coefficient=cx, **PAPER_REAL_AIR)
     assert float(ds.sustainable_speed[0]) == pytest.approx(v, rel=6e-3)
 
 
@@ -122,8 +124,7 @@ def test_ramjet_ideal_with_paper_inputs_reaches_mach_7p5():
     # Physics notes section 5: paper's e, rho and Cx with eta = eta_th(M) (ideal ramjet):
     # T/D = 1 at M = 7.50 (2262 m/s). The notes use the paper's density at 30 km
     # (speed of sound from the profile temperature) with capture area = reference area.
-    ds = evaluate(["sustainable_speed"], thrust="ramjet", inlet_recovery=1.0,
-                  energy_density=33.532, air_density=0.01204, drag_coefficient=0.001)
+    ds = evaluate(["sustainable_speed"], preset="paper", thrust="ramjet", inlet_recovery=1.0)
     assert float(ds.sustainable_speed[0]) == pytest.approx(2262, rel=5e-3)
 
 

@@ -53,6 +53,8 @@ WITH_PARAMETERS = textwrap.dedent("""
     thresholds = { sustainable_mach = [0.1, 0.5] }
     [model]
     thrust = "paper"
+    induced_drag_factor = 0.0
+    max_lift_coefficient = inf
     [sweep]
     altitude_km = [25.0, 30.0, 35.0]
     atmosphere = ["tropical", "us-standard"]
@@ -186,7 +188,8 @@ def test_common_random_numbers_and_cells_match_direct_evaluate(mc):
     x = mc["inputs"]
     for cell in sweep_cells(study)[::2]:
         direct = workbench.evaluate(
-            ["sustainable_mach"], on_invalid="flag", thrust="paper", **cell,
+            ["sustainable_mach"], on_invalid="flag", thrust="paper", induced_drag_factor=0.0,
+            max_lift_coefficient=np.inf, **cell,
             drag_coefficient=x.sel(parameter="drag_coefficient").values,
             efficiency=x.sel(parameter="efficiency").values)
         assert np.array_equal(mc["sustainable_mach"].sel(cell).values,

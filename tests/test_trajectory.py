@@ -12,20 +12,18 @@ import math
 
 import numpy as np
 import pytest
-from numba import njit
 
 from workbench import evaluate
 from workbench.atmosphere import ATMOSPHERES, get_atmosphere
-from workbench.core import local_atmosphere
-from workbench.physics import _kernels as K
+from workbench.core import resolve_inputs
+from workbench.atmosphere import AtmosphereTable
 from workbench.physics import flight
-from workbench.physics import thrust as thrust_models
 from workbench.physics import trajectory as tr
 from workbench.physics.constants import G0
 from workbench.registry import STATUS
 
 PAPER = dict(energy_density=33.532, air_density=0.01204)  # the paper's eq. 23 inputs
-E_PER_MOLECULE = tr._E_PER_MOLECULE
+PAPER_WORLD = dict(preset="paper")  # evaluate(): the paper's inputs, thrust and drag polar
 NAMES = {v: k for k, v in STATUS.items()}
 
 
@@ -36,11 +34,12 @@ def rel(a, b):
 def level_case(table, h, speed, lift_to_drag, relief, mass=20.0, area=0.05, eta=0.9, **kw):
     """A vehicle whose only level-flight equilibrium at h is `speed` with the given L/D
     (paper thrust T = eta e A_c = D; k = 0, so L/D = C_L / C_D0)."""
-    rho, n_o3, _t = table.profile(h)
+    st = tr.atmosphere_of(table).state(h)
+    rho, n_o3 = st.density, st.ozone_number_density
     lift = float(flight.level_flight_lift(mass, h, speed, relief))
     cl = lift / (0.5 * rho * speed ** 2 * area)
     drag = lift / lift_to_drag
-    e = n_o3 * E_PER_MOLECULE
+    e = n_o3 * E_O3
     return dict(thrust="paper", atmosphere=table, centrifugal_relief=relief, mass=mass,
                 reference_area=area, capture_area=drag / (eta * e), efficiency=eta,
                 drag_coefficient=cl / lift_to_drag, induced_drag_factor=0.0,
@@ -48,94 +47,99 @@ def level_case(table, h, speed, lift_to_drag, relief, mass=20.0, area=0.05, eta=
 
 
 # ---------------------------------------------------------------------------------------------
-# atmosphere tables and kernel ports against the steady core
+# the engine against an independent integrator
 # ---------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ATMOSPHERES)
-def test_table_equals_atmosphere_state(name):
-    # Reference: workbench.atmosphere state() (scipy PCHIP / ambiance), the steady core's source.
-    table = tr.AtmosphereTable.from_name(name)
-    lo, hi = table.altitude_range
-    h = np.concatenate([np.linspace(lo, hi, 997), table.z[(table.z >= lo) & (table.z <= hi)]])
-    st = get_atmosphere(name).state(h)
-    rho, n_o3, temp = table.profile(h)
-    np.testing.assert_allclose(rho, st.density, rtol=1e-12)
-    np.testing.assert_allclose(n_o3, st.ozone_number_density, rtol=1e-12)
-    np.testing.assert_allclose(temp, st.temperature, rtol=1e-12)
-    np.testing.assert_allclose(table.dlnrho_dh(h[3:-60]),
-                               get_atmosphere(name).dlnrho_dh(h[3:-60]), rtol=2e-5, atol=1e-9)
+E_O3 = 142.67e3 / 6.02214076e23  # J per ozone molecule (NIST-JANAF dH / N_A)
 
 
-@pytest.mark.parametrize("mode", ["plain", "scaled", "paper"])
-def test_factors_reproduce_local_atmosphere(mode):
-    # Reference: core.local_atmosphere (ozone_scale; paper-mode overrides scaled with the shape).
-    h = np.linspace(1e3, 70e3, 50)
-    kw = {"plain": {}, "scaled": {"ozone_scale": 2.5},
-          "paper": {"energy_density": 33.532, "air_density": 0.01204}}[mode]
-    ref = local_atmosphere("midlatitude-summer", h, 30e3, **kw)
-    table = tr.AtmosphereTable.from_name("midlatitude-summer")
-    f_rho, f_e = table.factors(30e3, kw.get("ozone_scale", 1.0), kw.get("energy_density", np.nan),
-                               kw.get("air_density", np.nan))
-    rho, e, temp = table.evaluate(h, f_rho, f_e)
-    np.testing.assert_allclose(rho, ref["density"], rtol=1e-12)
-    np.testing.assert_allclose(e, ref["energy_density"], rtol=1e-12)
-    np.testing.assert_allclose(temp, ref["temperature"], rtol=1e-12)
+def oracle_rhs(c):
+    """The point-mass equations of docs/physics.md (trajectory section), written here from
+    the formulas with the atmosphere module's state, for scipy: one sample ``c`` (dict)."""
+    atm = get_atmosphere(c["atmosphere"])
+    lo, hi = atm.altitude_range_m
+    ref = atm.state(c["h_ref"])
+    e0, rho0 = c.get("energy_density"), c.get("air_density")
+
+    def rhs(_t, y):
+        _x, h, v, gam = y
+        st = atm.state(min(max(h, lo), hi))
+        rho = float(st.density) * (rho0 / float(ref.density) if rho0 else 1.0)
+        n_o3 = float(st.ozone_number_density)
+        e = e0 * n_o3 / float(ref.ozone_number_density) if e0 else n_o3 * E_O3
+        a = math.sqrt(1.4 * 287.05 * float(st.temperature))
+        if c["thrust"] == "paper":
+            thrust = c["eta"] * e * c["ac"]
+        else:  # energy: component efficiency times the ideal ram-cycle efficiency
+            m2 = 0.2 * (v / a) ** 2
+            thrust = rho * v * c["ac"] * (math.sqrt(v * v + 2 * c["eta"] * m2 / (1 + m2) * e / rho)
+                                          - v)
+        qs = 0.5 * rho * v * v * c["s"]
+        drag = qs * (c["cd0"] + c["k"] * c["cl"] ** 2)
+        lift = qs * c["cl"]
+        r = 6371e3 + h
+        g = 9.80665 * (6371e3 / r) ** 2
+        return [v * math.cos(gam) * 6371e3 / r, v * math.sin(gam),
+                (thrust - drag) / c["m"] - g * math.sin(gam),
+                lift / (c["m"] * v) - (g / v - v / r) * math.cos(gam)]
+    return rhs
 
 
-@njit
-def _kernel_atm(kind, z, c_rho, c_o3, t_lev, layers, lo, hi, h, f_rho, f_e):
-    out = np.empty((3, h.size))
-    for j in range(h.size):
-        out[0, j], out[1, j], out[2, j] = K.atm_eval(kind, z, c_rho, c_o3, t_lev, layers, lo, hi,
-                                                     h[j], f_rho, f_e)
-    return out
+CASES = [
+    dict(thrust="paper", atmosphere="us-standard", energy_density=33.532, air_density=0.01204,
+         eta=0.9, cl=0.15, gam0=70.0, v0=950.0),
+    dict(thrust="paper", atmosphere="tropical", eta=0.8, cl=0.3, gam0=20.0, v0=1500.0),
+    dict(thrust="energy", atmosphere="us76", energy_density=33.532, eta=0.95, cl=0.1,
+         gam0=-5.0, v0=2200.0),
+]
 
 
-@njit
-def _kernel_thrust(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n):
-    out = np.empty(v.size)
-    for j in range(v.size):
-        out[j] = K.thrust_at(model, rho[j], e[j], temp[j], v[j], ac, eta, pi_d[j], eta_b, eta_n)
-    return out
+def test_engine_matches_solve_ivp_on_the_documented_equations():
+    # Reference: scipy's DOP853 (rtol 1e-11) on the right-hand side above, written from the
+    # equations in docs/physics.md; the engine is RK4 at a 0.1 s step, so both are converged
+    # far below the 1e-6 tolerance. Three thrust/atmosphere combinations, 400 s each.
+    from scipy.integrate import solve_ivp
+
+    for case in CASES:
+        pm = tr.PointMassProblem(
+            thrust=case["thrust"], atmosphere=case["atmosphere"], efficiency=case["eta"],
+            energy_density=case.get("energy_density", np.nan),
+            air_density=case.get("air_density", np.nan), drag_coefficient=0.002,
+            induced_drag_factor=0.1, lift_coefficient=case["cl"], initial_speed=case["v0"],
+            initial_flight_path=math.radians(case["gam0"]), duration=400.0, time_step=0.1,
+            output_interval=50.0)
+        res = tr.simulate(pm, store=("altitude_km",))
+        c = dict(case, h_ref=30e3, ac=0.05, s=0.05, cd0=0.002, k=0.1, m=20.0)
+        sol = solve_ivp(oracle_rhs(c), (0.0, 400.0),
+                        [0.0, 30e3, case["v0"], math.radians(case["gam0"])], method="DOP853",
+                        rtol=1e-11, atol=1e-9, t_eval=res.time, dense_output=True)
+        np.testing.assert_allclose(res.series["altitude_km"][0], sol.y[1] / 1e3, rtol=1e-6)
+        np.testing.assert_allclose(res.final_state[0], sol.y[:, -1], rtol=1e-6, atol=1e-6)
+        # altitude extremes and load factor over the whole flight, from the dense solution
+        yy = sol.sol(np.linspace(0.0, 400.0, 40001))
+        assert res.outputs["min_altitude_km"][0] == pytest.approx(yy[1].min() / 1e3, rel=1e-6)
+        assert res.outputs["max_altitude_km"][0] == pytest.approx(yy[1].max() / 1e3, rel=1e-6)
+        atm = get_atmosphere(case["atmosphere"])
+        rho = atm.state(yy[1]).density
+        if "air_density" in case:
+            rho = rho * case["air_density"] / float(atm.state(30e3).density)
+        g = G0 * (6371e3 / (6371e3 + yy[1])) ** 2
+        load = 0.5 * rho * yy[2] ** 2 * 0.05 * case["cl"] / (20.0 * g)
+        assert res.outputs["max_load_factor_g"][0] == pytest.approx(load.max(), rel=1e-4)
 
 
-@pytest.mark.parametrize("name", ["us-standard", "tropical", "us76"])
-def test_numba_atmosphere_equals_numpy(name):
-    # Reference: the numpy evaluator (itself equal to the atmosphere module, test above).
-    table = tr.AtmosphereTable.from_name(name)
-    h = np.linspace(-500.0, table.altitude_range[1] + 500.0, 2001)  # includes clamping
-    got = _kernel_atm(*table.kernel_args(), h, 0.7, 3e-19)
-    want = table.evaluate(h, 0.7, 3e-19)
-    np.testing.assert_allclose(got, np.array(want), rtol=1e-13)
-
-
-def test_numba_thrust_equals_thrust_module():
-    # Reference: workbench.physics.thrust (the steady core's thrust models).
-    rng = np.random.default_rng(3)
-    n = 4000
-    mach = np.concatenate([rng.uniform(0.2, 12.0, n - 4), [1.0, 5.0, 0.5, 8.0]])
-    temp = rng.uniform(190.0, 290.0, n)
-    a = np.sqrt(1.4 * 287.05 * temp)
-    v = mach * a
-    rho = rng.uniform(1e-4, 1.0, n)
-    e = rng.uniform(0.0, 40.0, n)
-    q = e / rho
-    pi_d = np.where(rng.uniform(size=n) < 0.5, np.nan, rng.uniform(0.3, 1.0, n))
-    ac, eta, eta_b, eta_n = 0.05, 0.9, 0.95, 0.97
-    paper = _kernel_thrust(0, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n)
-    energy = _kernel_thrust(1, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n)
-    ramjet = _kernel_thrust(2, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n)
-    np.testing.assert_allclose(paper, thrust_models.thrust_paper(eta, e, ac), rtol=1e-15)
-    np.testing.assert_allclose(energy, thrust_models.thrust_energy(rho, v, ac, eta, q),
-                               rtol=1e-13, atol=1e-300)
-    want = thrust_models.thrust_ramjet(temp, rho * 287.05 * temp, rho, v / a, ac, q,
-                                       inlet_recovery=pi_d, combustion_efficiency=eta_b,
-                                       nozzle_efficiency=eta_n)
-    np.testing.assert_allclose(ramjet, want, rtol=1e-12)
-    assert (ramjet < 0).any() and (ramjet > 0).any()  # both regimes exercised
-    # ideal inlet: net positive thrust branch of the cycle
-    ideal = _kernel_thrust(2, rho, e, temp, v, ac, eta, np.ones(n), 1.0, 1.0)
-    np.testing.assert_allclose(ideal, thrust_models.thrust_ramjet(
-        temp, rho * 287.05 * temp, rho, v / a, ac, q, inlet_recovery=1.0), rtol=1e-12)
+def test_trim_is_clamped_at_the_lift_limit():
+    # Reference: the level-flight trim C_L = m g / (1/2 rho V^2 S) at the burnout state (the
+    # real world has no equilibrium), against the default max_lift_coefficient = 1.
+    inputs = dict(initial_speed=400.0, initial_flight_path_deg=0.0, duration_s=20.0)
+    rho = float(get_atmosphere("us-standard").state(30e3).density)
+    trim = float(flight.level_flight_lift(20.0, 30e3, 400.0)) / (0.5 * rho * 400.0 ** 2 * 0.05)
+    assert trim > 2.0  # 400 m/s at 30 km needs C_L ~ 2.6
+    prep = tr.prepare(tr.PointMassProblem.from_inputs(resolve_inputs(inputs)))
+    assert prep.params["lift_coefficient"][0] == 1.0
+    ds = evaluate(["min_altitude_km", "max_load_factor_g"], **inputs)
+    assert float(ds.min_altitude_km[0]) < 29.9  # it sinks: lift < weight
+    # load factor C_L,max / trim at burnout, growing as it sinks into denser air, never 1
+    assert 1.0 / trim <= float(ds.max_load_factor_g[0]) < 1.1 / trim
 
 
 # ---------------------------------------------------------------------------------------------
@@ -145,7 +149,7 @@ def test_lanchester_uniform_atmosphere():
     # Reference: Lanchester's phugoid (uniform atmosphere, speed-independent thrust, L = W):
     # T_p = pi sqrt(2) V/g, zeta = 1/(sqrt(2) L/D) (physics notes section 8).
     h, speed, ld = 30e3, 600.0, 8.0
-    table = tr.AtmosphereTable.synthetic(0.0184, energy_density=0.6)
+    table = AtmosphereTable.synthetic(0.0184, energy_density=0.6)
     case = level_case(table, h, speed, ld, relief=False)
     pm = tr.PointMassProblem(**case, initial_altitude=h, initial_speed=speed * 1.02,
                              initial_flight_path=0.0, duration=2000.0)
@@ -167,7 +171,7 @@ def test_exponential_atmosphere_frequency():
     # Reference: Scheubel / Etkin section 9.4: omega^2 = 2 g^2/V^2 + g/H_rho (flat Earth,
     # constant thrust), physics notes section 8.
     h, speed, h_rho = 30e3, 2000.0, 6500.0
-    table = tr.AtmosphereTable.synthetic(0.0184, density_scale_height=h_rho, energy_density=0.6)
+    table = AtmosphereTable.synthetic(0.0184, density_scale_height=h_rho, energy_density=0.6)
     case = level_case(table, h, speed, 5.0, relief=False)
     pm = tr.PointMassProblem(**case, initial_altitude=h + 50.0, initial_speed=speed,
                              initial_flight_path=0.0, duration=1200.0)
@@ -186,8 +190,7 @@ def test_small_perturbation_matches_linear_damping():
     # computation from the RK4 simulation and the log-decrement extraction. MLS 30 km,
     # 2000 m/s, T = eta e(h) A_c (T ~ n_O3), L/D = 3, spherical Earth; 100 m altitude offset.
     h = 30e3
-    table = tr.AtmosphereTable.from_name("midlatitude-summer")
-    case = level_case(table, h, 2000.0, 3.0, relief=True)
+    case = level_case("midlatitude-summer", h, 2000.0, 3.0, relief=True)
     case["atmosphere"] = "midlatitude-summer"
     pm = tr.PointMassProblem(**case, initial_altitude=h + 100.0, initial_speed=2000.0,
                              initial_flight_path=0.0, duration=1500.0)
@@ -236,43 +239,12 @@ def test_damping_from_extrema_of_a_damped_sinusoid():
 def test_halving_the_default_step_changes_damping_by_less_than_half_a_percent():
     # Reference: the same simulation with half the step (RK4 convergence). The paper's Fig. 3
     # case: 20 kg, 950 m/s at 70 degrees, paper-mode ozone, one hour.
-    base = evaluate(["trajectory_damping"], **PAPER)
+    base = evaluate(["trajectory_damping"], **PAPER_WORLD)
     pm = tr.PointMassProblem(**PAPER)
-    dt = tr.prepare(pm).time_step[0]
-    half = evaluate(["trajectory_damping"], time_step_s=dt / 2, **PAPER)
+    dt = tr.prepare(pm).params["time_step"][0]
+    half = evaluate(["trajectory_damping"], time_step_s=dt / 2, **PAPER_WORLD)
     assert int(base.status[0]) == 0
     assert rel(base.trajectory_damping[0], half.trajectory_damping[0]) < 0.005
-
-
-def _mixed_batch(duration=500.0):
-    return dict(
-        thrust="paper", atmosphere="us-standard", mass_kg=[20.0, 18.0, 22.0, 20.0, 20.0, 20.0],
-        efficiency=[0.9, 0.85, 0.95, 0.9, 0.9, 0.9],
-        energy_density=[33.532, 30.0, np.nan, 33.532, 33.532, 33.532],
-        air_density=[0.01204, np.nan, 0.01204, 0.01204, 0.01204, 0.01204],
-        initial_flight_path_deg=[70.0, 45.0, 20.0, -70.0, 85.0, 5.0],
-        initial_speed=[950.0, 1500.0, 2000.0, 950.0, 3500.0, 2200.0],
-        initial_altitude_km=[30.0, 30.0, 25.0, 10.0, 40.0, 30.0],
-        lift_coefficient=[np.nan, np.nan, 0.2, np.nan, np.nan, 0.1],
-        duration_s=duration)
-
-
-@pytest.mark.parametrize("thrust,atmosphere", [("paper", "us-standard"), ("energy", "us76"),
-                                               ("ramjet", "tropical")])
-def test_numpy_engine_equals_numba_engine(thrust, atmosphere):
-    # Reference: the pure-numpy engine (thrust.py and the numpy atmosphere evaluator).
-    inputs = _mixed_batch()
-    inputs.update(thrust=thrust, atmosphere=atmosphere)
-    if thrust == "ramjet":
-        inputs["inlet_recovery"] = [1.0, 0.99999, 1.0, 1.0, np.nan, 1.0]
-    outs = ["trajectory_damping", "oscillation_period_s", "equilibrium_altitude_km",
-            "final_mach", "range_km", "flight_time_s", "altitude_km", "mach"]
-    a = evaluate(outs, engine="numba", **inputs)
-    b = evaluate(outs, engine="numpy", **inputs)
-    np.testing.assert_array_equal(a.status.values, b.status.values)
-    for name in outs:
-        np.testing.assert_allclose(a[name].values, b[name].values, rtol=1e-9, atol=1e-12,
-                                   err_msg=name)
 
 
 def test_results_do_not_depend_on_chunk_size():
@@ -282,18 +254,17 @@ def test_results_do_not_depend_on_chunk_size():
     pm = tr.PointMassProblem(**PAPER, efficiency=rng.uniform(0.8, 0.95, n),
                              initial_flight_path=np.radians(rng.uniform(-10, 80, n)),
                              duration=400.0)
-    for engine in tr.ENGINES:
-        one = tr.simulate(pm, engine=engine, store=("altitude_km",))
-        many = tr.simulate(pm, engine=engine, store=("altitude_km",), chunk_size=3)
-        for name in tr.SCALAR_OUTPUTS:
-            np.testing.assert_array_equal(one.outputs[name], many.outputs[name])
-        np.testing.assert_array_equal(one.series["altitude_km"], many.series["altitude_km"])
-        # and a sample alone gives the same numbers as inside the batch
-        alone = tr.simulate(tr.PointMassProblem(
-            **PAPER, efficiency=pm.efficiency[4], initial_flight_path=pm.initial_flight_path[4],
-            duration=400.0), engine=engine)
-        for name in tr.SCALAR_OUTPUTS:
-            np.testing.assert_array_equal(alone.outputs[name][0], one.outputs[name][4])
+    one = tr.simulate(pm, store=("altitude_km",))
+    many = tr.simulate(pm, store=("altitude_km",), chunk_size=3)
+    for name in tr.SCALAR_OUTPUTS:
+        np.testing.assert_array_equal(one.outputs[name], many.outputs[name])
+    np.testing.assert_array_equal(one.series["altitude_km"], many.series["altitude_km"])
+    # and a sample alone gives the same numbers as inside the batch
+    alone = tr.simulate(tr.PointMassProblem(
+        **PAPER, efficiency=pm.efficiency[4], initial_flight_path=pm.initial_flight_path[4],
+        duration=400.0))
+    for name in tr.SCALAR_OUTPUTS:
+        np.testing.assert_array_equal(alone.outputs[name][0], one.outputs[name][4])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -303,7 +274,7 @@ def test_events_are_flagged_with_nan_damping():
     # Reference: kinematics. A 60-degree dive from 5 km must hit the ground; 4 km/s at 85
     # degrees leaves 120 km (ballistic apex ~ 40 + 800 km); a vertical dive from 3 km at
     # 300 m/s lands within 10 s; 60 s is too short for 3 extrema.
-    inputs = dict(**PAPER, initial_altitude_km=[5.0, 40.0, 3.0, 30.0, 30.0],
+    inputs = dict(**PAPER_WORLD, initial_altitude_km=[5.0, 40.0, 3.0, 30.0, 30.0],
                   initial_flight_path_deg=[-60.0, 85.0, -90.0, 70.0, 70.0],
                   initial_speed=[950.0, 4000.0, 300.0, 950.0, 950.0],
                   duration_s=[600.0, 600.0, 600.0, 60.0, 3600.0])
@@ -336,7 +307,7 @@ def test_events_are_flagged_with_nan_damping():
 def test_unstable_step_is_flagged_diverged():
     # Reference: RK4's stability limit. A 50 s step on a vehicle with C_L = 5 at 30 km
     # (dgamma/dt ~ 1 rad/s) blows up to a non-finite state.
-    ds = evaluate(["trajectory_damping", "flight_time_s", "final_mach"], **PAPER,
+    ds = evaluate(["trajectory_damping", "flight_time_s", "final_mach"], **PAPER_WORLD,
                   initial_flight_path_deg=0.0, lift_coefficient=5.0, time_step_s=50.0,
                   output_interval_s=50.0, duration_s=600.0)
     assert NAMES[int(ds.status[0])] == "diverged"
@@ -347,7 +318,7 @@ def test_unstable_step_is_flagged_diverged():
 
 def test_range_only_does_not_flag_no_oscillation():
     # Reference: the status rules of core.evaluate (no-oscillation only for oscillation outputs).
-    ds = evaluate(["range_km", "final_mach"], **PAPER, duration_s=60.0)
+    ds = evaluate(["range_km", "final_mach"], **PAPER_WORLD, duration_s=60.0)
     assert int(ds.status[0]) == 0
     # straight-line check: 60 s of ~950 m/s climbing at 70 deg -> x ~ 950 cos70 * 60 ~ 19 km
     assert 10.0 < float(ds.range_km[0]) < 25.0
@@ -358,13 +329,13 @@ def test_paper_fig3_case_oscillates():
     # 70-degree, 950 m/s burnout) -- qualitatively: it climbs well above 30 km, oscillates
     # for an hour without crashing, with a period of a few minutes and a small damping ratio.
     ds = evaluate(["trajectory_damping", "oscillation_period_s", "altitude_km",
-                   "equilibrium_altitude_km"], **PAPER)
+                   "equilibrium_altitude_km"], **PAPER_WORLD)
     assert int(ds.status[0]) == 0
     assert 0.0 < float(ds.trajectory_damping[0]) < 0.05
     assert 100.0 < float(ds.oscillation_period_s[0]) < 400.0
     assert float(ds.altitude_km.max()) > 60.0
     # the Lanchester/Scheubel frequency at the equilibrium speed bounds the period from below
-    v_star = float(evaluate(["sustainable_speed"], **PAPER).sustainable_speed[0])
+    v_star = float(evaluate(["sustainable_speed"], **PAPER_WORLD).sustainable_speed[0])
     g = G0 * (6371.0 / 6401.0) ** 2
     assert float(ds.oscillation_period_s[0]) > 2 * math.pi / math.sqrt(
         2 * g * g / v_star ** 2 + g / 6000.0)
@@ -385,7 +356,7 @@ def test_sobol_indices_along_time_from_the_stored_series():
                        ParameterSpec("initial_flight_path_deg", "uniform",
                                      {"low": 60.0, "high": 80.0})])
     design = sobol.sample(problem, 64, seed=7, num_resamples=50)
-    ds = evaluate(["altitude_km"], **PAPER, duration_s=400.0, output_interval_s=100.0,
+    ds = evaluate(["altitude_km"], **PAPER_WORLD, duration_s=400.0, output_interval_s=100.0,
                   **design.inputs())
     slices = [sobol.analyse(design, {"altitude_km": ds.altitude_km.values[:, k]},
                             ds.status.values) for k in range(1, ds.time.size)]

@@ -188,8 +188,9 @@ class Study:
         str
             64 hex digits.
         """
+        # allow_nan: an unlimited input (max_lift_coefficient = inf) hashes as "Infinity"
         text = json.dumps(self.content(), sort_keys=True, separators=(",", ":"),
-                          ensure_ascii=False, allow_nan=False, default=_json_default)
+                          ensure_ascii=False, allow_nan=True, default=_json_default)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
     def with_overrides(self, **execution) -> "Study":

@@ -513,6 +513,9 @@ def _value_type(inp: Input):
             raise _fail(f"{_fmt(value)} is outside the valid range {inp.range_text()}{units} "
                         f"of {inp.name}")
         return value
+    if inp.high == math.inf and not inp.high_open:  # e.g. max_lift_coefficient = inf
+        unbounded = Annotated[float, Field(strict=True, allow_inf_nan=True)]
+        return Annotated[unbounded, AfterValidator(check_range)]  # NaN fails the range
     return Annotated[Number, AfterValidator(check_range)]
 
 
