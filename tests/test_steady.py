@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from workbench import evaluate
 from workbench.physics import flight
 from workbench.physics.constants import EARTH_RADIUS, G0
+from workbench.registry import STATUS
 
 PAPER = dict(preset="paper", energy_density=33.532, air_density=0.01204, efficiency=0.9,
              drag_coefficient=0.001, thrust="paper")
@@ -266,3 +267,169 @@ def test_outputs_have_units_and_long_names():
         assert ds[name].attrs["long_name"]
         assert "units" in ds[name].attrs
     assert "flag_meanings" in ds.status.attrs
+
+
+# ---- honest flight: lift limit, cycle-bounded thrust, the paper preset, viability margins ----
+
+def test_paper_preset_reproduces_eq23_and_k_kills_it():
+    # Eq. 23 is reproduced only in the paper's world: 2238.99 m/s at 30 km (physics notes
+    # section 4); its induced drag k = 0 matters: with k = 0.05 the least drag
+    # 2 sqrt(C_x k) m g = 2.75 N exceeds the thrust 0.9 x 33.532 x 0.05 = 1.51 N.
+    ds = evaluate(["sustainable_speed"], preset="paper")
+    assert float(ds.sustainable_speed[0]) == pytest.approx(2238.99, abs=0.01)
+    assert int(ds.status[0]) == STATUS["ok"]
+    ds = evaluate(["sustainable_speed"], preset="paper", induced_drag_factor=0.05)
+    assert int(ds.status[0]) == STATUS["no-equilibrium"]
+    assert float(ds.sustainable_speed[0]) == 0.0
+    # the realistic default world does not give eq. 23
+    assert float(evaluate(["sustainable_speed"]).sustainable_speed[0]) == 0.0
+
+
+def test_realistic_default_does_not_fly_and_unlimited_lift_gives_eq23_back():
+    # Realistic defaults at us-standard 30 km with C_D0 = 0.2: no level-flight equilibrium.
+    ds = evaluate(["sustainable_mach", "min_speed"], atmosphere="us-standard",
+                  drag_coefficient=0.2)
+    assert float(ds.sustainable_mach[0]) == 0.0
+    assert int(ds.status[0]) in (STATUS["lift-limited"], STATUS["no-equilibrium"])
+    # The paper's thrust (flat eta = 0.9) with k = 0 and an effectively unlimited C_L,max
+    # gives eq. 23 in real air back: v = sqrt(2 eta e / (rho C_D0)) = 17.04 m/s, where level
+    # flight needs C_L = m g' / (1/2 rho v^2 S) ~ 1.45e3 (computed here from the state).
+    kw = dict(atmosphere="us-standard", drag_coefficient=0.2, thrust="paper", efficiency=0.9,
+              induced_drag_factor=0.0, max_lift_coefficient=1e9)
+    ds = evaluate(["sustainable_speed", "density", "energy_density"], **kw)
+    rho, e = float(ds.density[0]), float(ds.energy_density[0])
+    v = math.sqrt(2 * 0.9 * e / (rho * 0.2))
+    assert float(ds.sustainable_speed[0]) == pytest.approx(v, rel=1e-9)
+    assert v == pytest.approx(17.04, abs=0.01)
+    r = EARTH_RADIUS + 30e3
+    cl = 20.0 * (G0 * (EARTH_RADIUS / r) ** 2 - v * v / r) / (0.5 * rho * v * v * 0.05)
+    got = evaluate(["lift_coefficient_trim"], speed=v, **kw).lift_coefficient_trim
+    assert float(got[0]) == pytest.approx(cl, rel=1e-12)
+    assert 1400 < cl < 1500
+    # with the default lift limit the same vehicle is lift-limited
+    ds = evaluate(["sustainable_speed"], **dict(kw, max_lift_coefficient=1.0))
+    assert int(ds.status[0]) == STATUS["lift-limited"]
+
+
+def test_stall_speed_and_lift_limited_low_end():
+    # Stall speed from m (g - v^2/r) = 1/2 rho v^2 S C_L,max. In the paper's world with
+    # C_L,max = 1 the envelope runs from the stall speed to eq. 23; with C_L,max = 0.05 the
+    # stall speed (3.6 km/s) lies above eq. 23's 2239 m/s: lift-limited.
+    ds = evaluate(["stall_speed", "min_speed", "sustainable_speed"], preset="paper",
+                  max_lift_coefficient=1.0)
+    r = EARTH_RADIUS + 30e3
+    g = G0 * (EARTH_RADIUS / r) ** 2
+    v_stall = math.sqrt(20.0 * g / (0.5 * 0.01204 * 0.05 * 1.0 + 20.0 / r))
+    assert float(ds.stall_speed[0]) == pytest.approx(v_stall, rel=1e-12)
+    assert float(ds.min_speed[0]) == pytest.approx(v_stall, rel=1e-12)
+    assert float(ds.sustainable_speed[0]) == pytest.approx(2238.99, abs=0.01)
+    ds = evaluate(["sustainable_speed", "min_speed", "stall_speed"], preset="paper",
+                  max_lift_coefficient=0.05)
+    assert int(ds.status[0]) == STATUS["lift-limited"]
+    assert float(ds.stall_speed[0]) > 3000.0
+    assert float(ds.sustainable_speed[0]) == 0.0 and np.isnan(ds.min_speed[0])
+
+
+def _reference_margins(thrust, e, rho, temp, cd0, k, cl_max, eta, m=20.0, s=0.05, ac=0.05,
+                       h=30e3):
+    """max T/D over lift-feasible speeds, where, and the smallest ozone multiplier that gives
+    T >= D, by scipy: bounded minimisation over ln v of -T/D and of the balancing multiplier,
+    the latter found per speed by brentq on T(v; s e) - D(v). Thrust and drag written here."""
+    from scipy.optimize import brentq, minimize_scalar
+
+    r = EARTH_RADIUS + h
+    g = G0 * (EARTH_RADIUS / r) ** 2
+    a = math.sqrt(1.4 * 287.05 * temp)
+
+    def t_of(v, scale):
+        if thrust == "paper":
+            return eta * scale * e * ac
+        m2 = 0.2 * (v / a) ** 2
+        d = 2 * eta * m2 / (1 + m2) * scale * e / rho  # v_e^2 - v^2, ideal ram cycle
+        return rho * v * ac * d / (math.sqrt(v * v + d) + v)
+
+    def d_of(v):
+        qs = 0.5 * rho * v * v * s
+        cl = m * (g - v * v / r) / qs
+        return qs * (cd0 + k * cl * cl)
+
+    v_lo = math.sqrt(m * g / (0.5 * rho * s * cl_max + m / r))
+    bounds = (math.log(v_lo), math.log(2e4))
+    grid = np.linspace(*bounds, 400)  # start inside the right basin, then refine
+
+    def best(f):
+        j = int(np.argmin([f(x) for x in grid]))
+        lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+        res = minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                              options={"xatol": 1e-10})
+        return math.exp(res.x), res.fun
+
+    v_td, neg_td = best(lambda x: -t_of(math.exp(x), 1.0) / d_of(math.exp(x)))
+    _v, scale = best(lambda x: brentq(lambda sc: t_of(math.exp(x), sc) - d_of(math.exp(x)),
+                                      0.0, 1e9, xtol=1e-14, rtol=1e-14))
+    return -neg_td, v_td / a, scale
+
+
+@pytest.mark.parametrize("thrust", ["paper", "energy"])
+def test_margins_match_a_direct_minimisation(thrust):
+    # Reference: _reference_margins (scipy, written from the equations in docs/physics.md).
+    rng = np.random.default_rng(17)
+    n = 6
+    kw = dict(thrust=thrust, atmosphere="midlatitude-summer",
+              drag_coefficient=rng.uniform(0.1, 0.4, n), induced_drag_factor=rng.uniform(0.2, 1, n),
+              max_lift_coefficient=rng.uniform(0.5, 1.5, n), efficiency=rng.uniform(0.5, 0.95, n))
+    ds = evaluate(["max_thrust_to_drag", "best_mach", "required_ozone_scale", "density",
+                   "energy_density", "temperature"], **kw)
+    for i in range(n):
+        td, mach, scale = _reference_margins(
+            thrust, float(ds.energy_density[i]), float(ds.density[i]),
+            float(ds.temperature[i]), kw["drag_coefficient"][i], kw["induced_drag_factor"][i],
+            kw["max_lift_coefficient"][i], kw["efficiency"][i])
+        assert float(ds.max_thrust_to_drag[i]) == pytest.approx(td, rel=1e-3)
+        assert float(ds.best_mach[i]) == pytest.approx(mach, rel=1e-3)
+        assert float(ds.required_ozone_scale[i]) == pytest.approx(scale, rel=1e-3)
+    assert (ds.max_thrust_to_drag < 1).all() and (ds.required_ozone_scale > 1).all()
+
+
+def test_required_ozone_scale_is_infinite_without_heat():
+    # A ramjet that releases none of the ozone's heat (combustion_efficiency = 0) can never
+    # repay its inlet's total-pressure loss (physics notes section 5): no multiplier works.
+    # With heat, a MIL-E-5008B inlet is repaid only by thousands of times the real ozone.
+    ds = evaluate(["required_ozone_scale", "max_thrust_to_drag"], thrust="ramjet",
+                  combustion_efficiency=[0.0, 1.0])
+    assert np.isinf(ds.required_ozone_scale[0]) and np.isfinite(ds.required_ozone_scale[1])
+    assert ds.status.values.tolist() == [STATUS["insufficient-ozone"], STATUS["no-equilibrium"]]
+    assert float(ds.required_ozone_scale[1]) > 1e3
+    assert (ds.max_thrust_to_drag < 0).all()  # the engine is a drag device
+
+
+def test_energy_thrust_is_bounded_by_the_ideal_ram_cycle():
+    # The energy model's overall efficiency is efficiency x eta_th(M): at Mach 0.05 the ideal
+    # cycle gives eta_th = 0.2 M^2 / (1 + 0.2 M^2) = 5e-4, so the thrust is ~5e-4 of the
+    # paper's flat-efficiency T = eta e A_c (v^2 >> 2 eta q does not hold exactly here:
+    # compare with the momentum form written out).
+    st = evaluate(["density", "energy_density", "speed_of_sound"], atmosphere="us-standard")
+    rho, e, a = (float(st[k][0]) for k in ("density", "energy_density", "speed_of_sound"))
+    for mach in (0.05, 2.0, 6.0):
+        v = mach * a
+        eta_th = 0.2 * mach ** 2 / (1 + 0.2 * mach ** 2)
+        d = 2 * 0.9 * eta_th * e / rho
+        want = rho * v * 0.05 * (math.sqrt(v * v + d) - v)
+        got = float(evaluate(["thrust"], mach=mach, efficiency=0.9).thrust[0])
+        assert got == pytest.approx(want, rel=1e-8)
+    assert eta_th > 0.87  # Mach 6: 0.878 (physics notes section 5 table)
+
+
+def test_envelope_cli_reports_stall_speed_and_limit():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "workbench.cli", "envelope", "--atmosphere",
+                          "us-standard", "--drag-coefficient", "0.2", "--max-speed", "500"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "status: ok" not in out
+    assert "stall speed       647" in out and "closed by:" in out
+    out = subprocess.run([sys.executable, "-m", "workbench.cli", "envelope", "--preset", "paper",
+                          "--max-speed", "500"], capture_output=True, text=True,
+                         check=True).stdout
+    assert "sustainable speed 2239.0 m/s" in out and "paper world" in out

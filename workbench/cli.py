@@ -28,12 +28,15 @@ def _table(rows, headers) -> str:
 
 
 def _cmd_parameters(args) -> int:
+    paper = registry.preset_defaults("paper")
+    shown = lambda v: "(model)" if v is None else v  # noqa: E731
     rows = []
     for spec in registry.INPUTS.values():
-        default = "(model)" if spec.default is None else spec.default
-        rows.append((spec.name, spec.units or "-", default, spec.range_text(), spec.group,
-                     spec.description))
-    print(_table(rows, ("name", "units", "default", "valid", "group", "meaning")))
+        rows.append((spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
+                     spec.range_text(), spec.group, spec.description))
+    print(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning")))
+    print("\ndefault: the realistic world; paper: preset = \"paper\" (explicit inputs override "
+          "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
     return 0
 
 
@@ -73,26 +76,32 @@ def _cmd_envelope(args) -> int:
         text = getattr(args, name, None)
         if text is not None:
             inputs[name] = _input_value(spec, text)
-    outputs = ["sustainable_speed", "sustainable_mach", "min_speed", "min_mach",
-               "speed_of_sound", "energy_density", "specific_energy", "density",
-               "excess_thrust_curve"]
+    outputs = ["sustainable_speed", "sustainable_mach", "min_speed", "min_mach", "stall_speed",
+               "max_thrust_to_drag", "best_mach", "required_ozone_scale", "speed_of_sound",
+               "energy_density", "specific_energy", "density", "excess_thrust_curve"]
     speeds = np.arange(args.speed_step, args.max_speed + 0.5 * args.speed_step, args.speed_step)
     ds = evaluate(outputs, curve_speeds=speeds, **inputs)
     code = int(ds.status[0])
     label = next(k for k, v in registry.STATUS.items() if v == code)
-    settings = {k: inputs.get(k, registry.INPUTS[k].default) for k in
-                ("atmosphere", "thrust", "altitude_km")}
+    world = registry.preset_defaults(inputs.get("preset", "realistic"))
+    settings = {k: inputs.get(k, world[k]) for k in ("atmosphere", "thrust", "altitude_km")}
+    v = {name: float(ds[name][0]) for name in outputs[:-1]}
+    a = v["speed_of_sound"]
     print(f"HAOR level-flight envelope: atmosphere {settings['atmosphere']}, "
-          f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}'")
-    print(f"  air density {float(ds.density[0]):.5g} kg/m^3, speed of sound "
-          f"{float(ds.speed_of_sound[0]):.1f} m/s")
-    print(f"  ozone energy density {float(ds.energy_density[0]):.4g} J/m^3 "
-          f"({float(ds.specific_energy[0]):.4g} J/kg of air)")
-    print(f"  status: {label}")
-    print(f"  sustainable speed {float(ds.sustainable_speed[0]):.1f} m/s = Mach "
-          f"{float(ds.sustainable_mach[0]):.3f}")
-    print(f"  minimum speed     {float(ds.min_speed[0]):.1f} m/s = Mach "
-          f"{float(ds.min_mach[0]):.3f}")
+          f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}', "
+          f"{world['preset']} world")
+    print(f"  air density {v['density']:.5g} kg/m^3, speed of sound {a:.1f} m/s")
+    print(f"  ozone energy density {v['energy_density']:.4g} J/m^3 "
+          f"({v['specific_energy']:.4g} J/kg of air)")
+    print(f"  stall speed       {v['stall_speed']:.1f} m/s = Mach {v['stall_speed'] / a:.3f}"
+          + ("  (no lift limit)" if v["stall_speed"] == 0 else "  (C_L = C_L,max)"))
+    print(f"  status: {label}: {registry.STATUS_MEANINGS[label]}")
+    print(f"  sustainable speed {v['sustainable_speed']:.1f} m/s = Mach "
+          f"{v['sustainable_mach']:.3f}")
+    print(f"  minimum speed     {v['min_speed']:.1f} m/s = Mach {v['min_mach']:.3f}")
+    print(f"  closed by: {_envelope_limits(label, v)}")
+    print(f"  best thrust/drag  {v['max_thrust_to_drag']:.4g} at Mach {v['best_mach']:.3f}; "
+          f"level flight needs {v['required_ozone_scale']:.4g} x this ozone")
     curve = ds.excess_thrust_curve[0].values
     a = float(ds.speed_of_sound[0])
     rows = [(f"{v:.0f}", f"{v / a:.2f}", f"{c:.4g}") for v, c in zip(speeds, curve)]
@@ -104,6 +113,20 @@ def _cmd_envelope(args) -> int:
         write_archive(ds, args.output)
         print(f"\nwrote {args.output}")
     return 0
+
+
+def _envelope_limits(label: str, v: dict) -> str:
+    """Which limits close the level-flight envelope, in words."""
+    if label == "lift-limited":
+        return "the lift limit: thrust exceeds drag only below the stall speed"
+    if label == "no-equilibrium":
+        return "drag: thrust < drag at every lift-feasible speed"
+    if label == "beyond-search-range":
+        return "nothing below the top of the speed search range (2e4 m/s)"
+    low = ("the lift limit (stall speed)" if v["stall_speed"] > 0
+           and v["min_speed"] == v["stall_speed"] else
+           "thrust = drag" if v["min_speed"] > 0 else "nothing (no lower limit, k = 0)")
+    return f"below: {low}; above: thrust = drag"
 
 
 def _cmd_validate(args) -> int:

@@ -308,9 +308,9 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
                   "required_ozone_scale": env.required_ozone_scale}
         for name in names.intersection(_ENVELOPE_OUTPUTS + _MARGIN_OUTPUTS):
             results[name] = (("sample",), values[name])
-        _mark(status, env.status != "ok", env.status)
-        if "required_ozone_scale" in names:
+        if "required_ozone_scale" in names:  # the more specific reason first
             _mark(status, np.isinf(env.required_ozone_scale), "insufficient-ozone")
+        _mark(status, env.status != "ok", env.status)
 
     coords = {"sample": np.arange(n)}
     if "excess_thrust_curve" in names:

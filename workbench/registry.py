@@ -444,7 +444,8 @@ STATUS: dict[str, int] = {
 
 STATUS_MEANINGS: dict[str, str] = {
     "ok": "evaluated normally",
-    "no-equilibrium": "thrust < drag at every level-flight speed: sustainable speed is 0",
+    "no-equilibrium": "thrust < drag at every lift-feasible level-flight speed: sustainable "
+                      "speed is 0",
     "invalid-input": "an input was outside its valid range",
     "non-finite": "an output was NaN or infinite",
     "beyond-search-range": "thrust >= drag still at the top of the speed search range",
