@@ -10,13 +10,11 @@ one hour) with uncertain efficiency, drag coefficient, mass, burnout speed and a
   ``scipy.integrate.solve_ivp`` (RK45) on the same model with an event on dh/dt = 0 to find
   the altitude extrema, then the same damping extraction. ``rtol`` is tightened until
   ``trajectory_damping`` agrees with the vectorised result within 1e-3 relative on every
-  reference sample (atol scaled accordingly). Two right-hand sides:
-  (a) the workbench's own model code (:func:`trajectory.point_mass_derivatives`: the
-  atmosphere table, ``thrust.py`` and the equations, called on one sample) -- what a user
-  of the package would write; (b) the same equations and data hand-written as a plain-Python
-  scalar function (no numpy per call) -- a faster, lower-bound reference.
-* Vectorised: the numpy engine and the numba engine on ``--samples`` samples (default step).
-* Throughput: the numba engine on ``--big`` one-hour trajectories (target: 1e5 within 60 s on
+  reference sample (atol scaled accordingly). The right-hand side is the same equations and
+  atmosphere data hand-written as a plain-Python scalar function (no numpy per call).
+* Vectorised: the engine (:func:`workbench.physics.motion.integrate`) on ``--samples``
+  samples (default step).
+* Throughput: the engine on ``--big`` one-hour trajectories (target: 1e5 within 60 s on
   2 cores); ``--quick`` times 2e4 and extrapolates.
 
 Prints; no asserts (timings depend on the machine and its load).
@@ -33,7 +31,6 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from workbench.physics import _kernels as K
 from workbench.physics import trajectory as tr
 
 
@@ -46,15 +43,21 @@ def make_problem(n, seed=1):
         initial_flight_path=np.radians(rng.uniform(60.0, 75.0, n)), duration=3600.0)
 
 
+def run(prep):
+    """The engine on every sample of ``prep`` from its burnout states."""
+    return tr.integrate(prep, tr.initial_states(prep))
+
+
 def reference_rhs(prep, i):
     """Plain-Python scalar right-hand side of sample i: the engine's equations and data."""
     table = prep.problem.table
     z = table.z.tolist()
-    c_rho, c_o3 = table.c_rho.T.tolist(), table.c_o3.T.tolist()
+    c_rho, c_o3 = table.coefficients[1].T.tolist(), table.coefficients[3].T.tolist()
     lo, hi = table.altitude_range
-    P = prep.P[i]
-    f_rho, f_e, ac, eta = P[K.P_RHOF], P[K.P_EF], P[K.P_AC], P[K.P_ETA]
-    m, s, cd0, k, cl = P[K.P_MASS], P[K.P_SREF], P[K.P_CD0], P[K.P_K], P[K.P_CL]
+    c = prep.params[i]
+    f_rho, f_e, ac, eta = c["density_factor"], c["energy_factor"], c["capture_area"], c["efficiency"]
+    m, s, cd0, k, cl = (c["mass"], c["reference_area"], c["drag_coefficient"],
+                        c["induced_drag_factor"], c["lift_coefficient"])
     relief = prep.problem.centrifugal_relief
     last = len(z) - 2
 
@@ -82,31 +85,18 @@ def reference_rhs(prep, i):
     return rhs
 
 
-def model_rhs(prep, i):
-    """Right-hand side of sample i from the workbench's model code (numpy on one sample)."""
-    a = {k: v[i:i + 1] for k, v in prep.arrays.items()}
-    a["lift_coefficient"] = prep.lift_coefficient[i:i + 1]
-    factors = (prep.P[i:i + 1, K.P_RHOF], prep.P[i:i + 1, K.P_EF])
-    problem = prep.problem
-
-    def rhs(_t, y):
-        d = tr.point_mass_derivatives((y[0:1], y[1:2], y[2:3], y[3:4]), problem, a, factors)
-        return np.concatenate(d)
-
-    return rhs
-
-
-def reference_damping(prep, idx, rtol, make_rhs=reference_rhs):
+def reference_damping(prep, idx, rtol):
     """solve_ivp per sample; extrema from the dh/dt = 0 event; same extraction."""
     zeta = np.empty(len(idx))
     for n, i in enumerate(idx):
-        rhs = make_rhs(prep, i)
-        P = prep.P[i]
+        rhs = reference_rhs(prep, i)
+        a = {k: v[i] for k, v in prep.arrays.items()}
 
         def climb(t, y):
             return y[2] * math.sin(y[3])
 
-        sol = solve_ivp(rhs, (0.0, P[K.P_DUR]), [0.0, P[K.P_H0], P[K.P_V0], P[K.P_GAM0]],
+        sol = solve_ivp(rhs, (0.0, a["duration"]),
+                        [0.0, a["initial_altitude"], a["initial_speed"], a["initial_flight_path"]],
                         method="RK45", rtol=rtol, atol=[rtol * 1e3, rtol * 1e3, rtol * 10, rtol],
                         events=climb)
         te, ye = sol.t_events[0], sol.y_events[0]
@@ -131,27 +121,20 @@ def main(argv=None):
     print(f"cores: {os.cpu_count()}, numba threads: {numba.get_num_threads()}")
 
     # warm-up (compilation, caches)
-    tr.integrate(tr.prepare(make_problem(4)), "numba")
+    run(tr.prepare(make_problem(4)))
 
     prob = make_problem(args.samples)
     t0 = time.perf_counter()
     prep = tr.prepare(prob)
     t_prep = time.perf_counter() - t0
-    print(f"default step: {prep.time_step[0]:.3f} s ({prep.n_steps[0]} RK4 steps per hour); "
-          f"prepare (trim, envelope) {t_prep:.2f} s for {args.samples} samples")
+    print(f"default step: {prep.params['time_step'][0]:.3f} s ({prep.n_steps[0]} RK4 steps per "
+          f"hour); prepare (trim, envelope) {t_prep:.2f} s for {args.samples} samples")
 
     t0 = time.perf_counter()
-    raw_nb = tr.integrate(prep, "numba")
+    raw_nb = run(prep)
     t_numba = (time.perf_counter() - t0) / args.samples
     zeta_nb = tr.damping_from_extrema(raw_nb.ext_t, raw_nb.ext_h, raw_nb.n_ext)[0]
-
-    t0 = time.perf_counter()
-    raw_np = tr.integrate(prep, "numpy")
-    t_numpy = (time.perf_counter() - t0) / args.samples
-    zeta_np = tr.damping_from_extrema(raw_np.ext_t, raw_np.ext_h, raw_np.n_ext)[0]
-    agree = np.nanmax(np.abs(zeta_np - zeta_nb) / np.abs(zeta_nb))
-    print(f"numba: {t_numba * 1e3:.3f} ms per trajectory; numpy: {t_numpy * 1e3:.3f} ms per "
-          f"trajectory; max |numpy - numba| / numba of trajectory_damping = {agree:.1e}")
+    print(f"engine: {t_numba * 1e3:.3f} ms per one-hour trajectory")
 
     idx = np.arange(args.reference)
     for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10):
@@ -164,29 +147,21 @@ def main(argv=None):
               f"trajectory_damping {err:.1e}")
         if err < 1e-3:
             break
-    t0 = time.perf_counter()
-    zeta_mod = reference_damping(prep, idx, rtol, model_rhs)
-    t_mod = (time.perf_counter() - t0) / len(idx)
-    err_mod = np.nanmax(np.abs(zeta_mod - zeta_nb[idx]) / np.abs(zeta_nb[idx]))
-    print(f"(a) solve_ivp RK45, the workbench's model code as RHS, rtol={rtol:.0e}: "
-          f"{t_mod * 1e3:.1f} ms per trajectory, max relative difference {err_mod:.1e}")
-    print(f"speed-up at equal accuracy vs (a) model-code RHS: numba {t_mod / t_numba:,.0f}x, "
-          f"numpy {t_mod / t_numpy:,.0f}x (target: numba >= 1000x)")
-    print(f"speed-up at equal accuracy vs (b) hand-written RHS: numba {t_ref / t_numba:,.0f}x, "
-          f"numpy {t_ref / t_numpy:,.0f}x")
+    print(f"speed-up at equal accuracy vs solve_ivp: {t_ref / t_numba:,.0f}x "
+          f"(target >= 1000x)")
 
     n_big = 20_000 if args.quick else args.big
     big = tr.prepare(make_problem(n_big, seed=2))
     t0 = time.perf_counter()
-    raw = tr.integrate(big, "numba")
+    raw = run(big)
     t_big = time.perf_counter() - t0
     ok = int((raw.status == 0).sum())
     if args.quick:
         est = t_big * args.big / n_big
-        print(f"numba: {n_big} one-hour trajectories in {t_big:.1f} s ({ok} without events); "
+        print(f"engine: {n_big} one-hour trajectories in {t_big:.1f} s ({ok} without events); "
               f"extrapolated {args.big}: {est:.1f} s (target < 60 s)")
     else:
-        print(f"numba: {n_big} one-hour trajectories in {t_big:.1f} s ({ok} without events) "
+        print(f"engine: {n_big} one-hour trajectories in {t_big:.1f} s ({ok} without events) "
               f"(target < 60 s for 1e5)")
 
 

@@ -99,6 +99,7 @@ __all__ = [
     "Atmosphere",
     "AtmosphereState",
     "AtmosphereTable",
+    "profile_point",
     "profile_state",
     "profile_gradients",
     "scaling_factors",
@@ -362,11 +363,11 @@ def _us76(h, layers, k):
 
 
 @_jit
-def profile_state(tab, h, seg):
-    """(T [K], p [Pa], rho [kg/m^3], n [m^-3], n_O3 [m^-3], interval) at h [m] (clamped to
-    the table's range). AFGL: x = exp(P_x(h)) for x in p, rho, n, n_O3 and T linear between
-    the levels; US76: the layer formulas with rho = p/(R T), n = N_A p/(R* T) (ambiance's
-    constants) and the AFGL us-standard ozone."""
+def profile_point(tab, h, seg):
+    """(T [K], rho [kg/m^3], n_O3 [m^-3], p [Pa] for US76 else NaN, interval) at h [m],
+    clamped to the table's range: what a trajectory step needs (:func:`profile_state`
+    adds p and n). AFGL: x = exp(P_x(h)) and T linear between the levels; US76: the layer
+    formulas with rho = p/(R T) (ambiance's constants) and the AFGL us-standard ozone."""
     kind, z, c, t_lev, layers, k, h_lo, h_hi = tab
     hc = min(max(h, h_lo), h_hi)
     i = _segment(z, hc, seg)
@@ -375,10 +376,22 @@ def profile_state(tab, h, seg):
     if kind == 0:
         slope = (t_lev[i + 1] - t_lev[i]) / (z[i + 1] - z[i])
         temp = slope * (hc - z[i]) + t_lev[i]
-        return (temp, math.exp(_cubic(c, 0, i, s)), math.exp(_cubic(c, 1, i, s)),
-                math.exp(_cubic(c, 2, i, s)), n_o3, i)
+        return temp, math.exp(_cubic(c, 1, i, s)), n_o3, math.nan, i
     temp, p = _us76(hc, layers, k)
-    return temp, p, p / (k[0] * temp), k[3] * p / (k[4] * temp), n_o3, i
+    return temp, p / (k[0] * temp), n_o3, p, i
+
+
+@_jit
+def profile_state(tab, h, seg):
+    """(T [K], p [Pa], rho [kg/m^3], n [m^-3], n_O3 [m^-3], interval) at h [m] (clamped to
+    the table's range): :func:`profile_point` with, for AFGL, p and n = exp(P_x(h)) and, for
+    US76, n = N_A p/(R* T)."""
+    temp, rho, n_o3, p, i = profile_point(tab, h, seg)
+    kind, z, c, _t, _l, k, h_lo, h_hi = tab
+    if kind == 0:
+        s = min(max(h, h_lo), h_hi) - z[i]
+        return temp, math.exp(_cubic(c, 0, i, s)), rho, math.exp(_cubic(c, 2, i, s)), n_o3, i
+    return temp, p, rho, k[3] * p / (k[4] * temp), n_o3, i
 
 
 @_jit

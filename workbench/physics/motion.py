@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from workbench.atmosphere import profile_state
+from workbench.atmosphere import profile_point
 from workbench.physics import equations as eq
 from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE
 
@@ -81,7 +81,7 @@ def point_mass_rhs(y, out, c, model, relief, atm, seg):
     h = y[1]
     v = y[2]
     gam = y[3]
-    temp, _p, rho_p, _n, n_o3, seg = profile_state(atm, h, seg)
+    temp, rho_p, n_o3, _p, seg = profile_point(atm, h, seg)
     rho = c.density_factor * rho_p
     e = c.energy_factor * n_o3
     thrust = eq.thrust(model, rho, e, temp, v, c.capture_area, c.efficiency, c.inlet_recovery,
@@ -138,7 +138,7 @@ def rigid_body_rhs(y, out, c, model, earth, atm, seg):
     alpha = math.atan2(w, u)
     beta = math.asin(vb / vt) if vt > 0.0 else 0.0
 
-    temp, _p, rho_p, _n, n_o3, seg = profile_state(atm, h, seg)
+    temp, rho_p, n_o3, _p, seg = profile_point(atm, h, seg)
     rho = c.density_factor * rho_p
     e = c.energy_factor * n_o3
     thrust = eq.thrust(model, rho, e, temp, vt, c.capture_area, c.efficiency, c.inlet_recovery,
@@ -300,7 +300,6 @@ def record_extremum(i, te, he, ext_t, ext_h, n_ext, last_h, max_amp, settled, am
 
 
 # ---- the integrator --------------------------------------------------------------------------
-@njit(cache=True, parallel=True)
 def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
               amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
               series_v, series_a, store):
@@ -324,125 +323,160 @@ def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_to
     state recorded at t_n), k2 = f(y_n + dt/2 k1), k3 = f(y_n + dt/2 k2), k4 = f(y_n + dt k3),
     y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the last step ends exactly at the duration.
     The rigid body's quaternion is renormalised after every step.
+
+    The loop over steps is :func:`_fly`, written once; the two compiled entry points
+    (:func:`_integrate_point_mass`, :func:`_integrate_rigid_body`, parallel over samples)
+    inline it with the dynamics as a constant, so the state size is known to the compiler.
     """
-    n = prm.shape[0]
+    kernel = _integrate_point_mass if dyn == 0 else _integrate_rigid_body
+    kernel(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs, amp_rel,
+           y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v, series_a,
+           store)
+
+
+@njit(cache=True, inline="always")
+def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+         amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
+         series_a, store):
+    """Sample i from its initial state to the end of its flight (see :func:`integrate`)."""
     ns = N_STATES[dyn]
     ih = _ALTITUDE_INDEX[dyn]
-    for i in prange(n):
-        c = prm[i]
-        y = y0[i].copy()
-        yi = np.empty(ns)
-        kk = np.empty(ns)
-        acc = np.empty(ns)
-        yn = np.empty(ns)
-        dt = c.time_step
-        dur = c.duration
-        nst = n_steps[i]
-        every = out_every[i]
-        st = _OK
-        t_stop = dur
-        last_h = 0.0
-        max_amp = 0.0
-        settled = False
-        n_ext[i] = 0
-        h_min = y[ih]
-        h_max = y[ih]
-        load_max = 0.0
-        h_prev = y[ih]
-        hd_prev = 0.0
-        hs_prev = 0.0
-        t_prev = 0.0
-        t = 0.0
-        hs = 0.0
-        half = 0.0
-        seg = 0
-        for step in range(nst + 1):
-            for stage in range(4):
-                if stage == 0:
-                    for m in range(ns):
-                        yi[m] = y[m]
-                elif stage < 3:
-                    for m in range(ns):
-                        yi[m] = y[m] + half * kk[m]
-                else:
-                    for m in range(ns):
-                        yi[m] = y[m] + hs * kk[m]
-                a_s, speed, load, seg = _rhs(dyn, yi, kk, c, model, earth, atm, seg)
-                if stage == 0:
-                    load_max = max(load_max, load)
-                    hd = kk[ih]
-                    if step > 0 and ((hd_prev > 0.0 and hd <= 0.0)
-                                     or (hd_prev < 0.0 and hd >= 0.0)):
-                        s, he = hermite_extremum(h_prev, y[ih], hs_prev * hd_prev, hs_prev * hd)
-                        h_min = min(h_min, he)
-                        h_max = max(h_max, he)
-                        last_h, max_amp, settled = record_extremum(
-                            i, t_prev + s * hs_prev, he, ext_t, ext_h, n_ext, last_h, max_amp,
-                            settled, amp_abs, amp_rel)
-                    if store and step % every == 0:
-                        jj = step // every
-                        if jj < n_out_i[i]:
-                            series_h[i, jj] = y[ih]
-                            series_v[i, jj] = speed
-                            series_a[i, jj] = a_s
-                    if step == nst:
-                        break
-                    hd_prev = hd
-                    t = step * dt
-                    hs = dt if step < nst - 1 else dur - t
-                    half = 0.5 * hs
-                    for m in range(ns):
-                        acc[m] = kk[m]
-                elif stage < 3:
-                    for m in range(ns):
-                        acc[m] = acc[m] + 2.0 * kk[m]
-                else:
-                    for m in range(ns):
-                        acc[m] = acc[m] + kk[m]
-            if step == nst:
-                break
-            sixth = hs / 6.0
-            finite = True
-            for m in range(ns):
-                yn[m] = y[m] + sixth * acc[m]
-                if not math.isfinite(yn[m]):
-                    finite = False
-                elif abs(yn[m]) < 1e-280:
-                    yn[m] = 0.0  # flush decaying rates before they turn subnormal (slow)
-            if dyn == 1 and finite:
-                nq = math.sqrt(yn[6] * yn[6] + yn[7] * yn[7] + yn[8] * yn[8] + yn[9] * yn[9])
-                for m in range(6, 10):
-                    yn[m] = yn[m] / nq
-            if dyn == 0:
-                moving = yn[2] > 0.0
-            else:
-                moving = yn[3] * yn[3] + yn[4] * yn[4] + yn[5] * yn[5] > 0.0
-            if not finite or not moving:
-                st = _DIVERGED
-                t_stop = t
-                break
-            if yn[ih] <= 0.0 or yn[ih] > h_top:
-                target = 0.0 if yn[ih] <= 0.0 else h_top
-                st = _CRASHED if yn[ih] <= 0.0 else _ESCAPED
-                f = (y[ih] - target) / (y[ih] - yn[ih])
+    c = prm[i]
+    y = y0[i].copy()
+    yi = np.empty(ns)
+    kk = np.empty(ns)
+    acc = np.empty(ns)
+    yn = np.empty(ns)
+    dt = c.time_step
+    dur = c.duration
+    nst = n_steps[i]
+    every = out_every[i]
+    st = _OK
+    t_stop = dur
+    last_h = 0.0
+    max_amp = 0.0
+    settled = False
+    n_ext[i] = 0
+    h_min = y[ih]
+    h_max = y[ih]
+    load_max = 0.0
+    h_prev = y[ih]
+    hd_prev = 0.0
+    hs_prev = 0.0
+    t_prev = 0.0
+    t = 0.0
+    hs = 0.0
+    half = 0.0
+    seg = 0
+    for step in range(nst + 1):
+        for stage in range(4):
+            if stage == 0:
                 for m in range(ns):
-                    y[m] = y[m] + f * (yn[m] - y[m])
-                y[ih] = target
-                t_stop = t + f * hs
-                h_min = min(h_min, target)
-                h_max = max(h_max, target)
-                break
-            h_prev = y[ih]
-            hs_prev = hs
-            t_prev = t
-            for m in range(ns):
-                y[m] = yn[m]
-            h_min = min(h_min, y[ih])
-            h_max = max(h_max, y[ih])
+                    yi[m] = y[m]
+            elif stage < 3:
+                for m in range(ns):
+                    yi[m] = y[m] + half * kk[m]
+            else:
+                for m in range(ns):
+                    yi[m] = y[m] + hs * kk[m]
+            a_s, speed, load, seg = _rhs(dyn, yi, kk, c, model, earth, atm, seg)
+            if stage == 0:
+                load_max = max(load_max, load)
+                hd = kk[ih]
+                if step > 0 and ((hd_prev > 0.0 and hd <= 0.0)
+                                 or (hd_prev < 0.0 and hd >= 0.0)):
+                    s, he = hermite_extremum(h_prev, y[ih], hs_prev * hd_prev, hs_prev * hd)
+                    h_min = min(h_min, he)
+                    h_max = max(h_max, he)
+                    last_h, max_amp, settled = record_extremum(
+                        i, t_prev + s * hs_prev, he, ext_t, ext_h, n_ext, last_h, max_amp,
+                        settled, amp_abs, amp_rel)
+                if store and step % every == 0:
+                    jj = step // every
+                    if jj < n_out_i[i]:
+                        series_h[i, jj] = y[ih]
+                        series_v[i, jj] = speed
+                        series_a[i, jj] = a_s
+                if step == nst:
+                    break
+                hd_prev = hd
+                t = step * dt
+                hs = dt if step < nst - 1 else dur - t
+                half = 0.5 * hs
+                for m in range(ns):
+                    acc[m] = kk[m]
+            elif stage < 3:
+                for m in range(ns):
+                    acc[m] = acc[m] + 2.0 * kk[m]
+            else:
+                for m in range(ns):
+                    acc[m] = acc[m] + kk[m]
+        if step == nst:
+            break
+        sixth = hs / 6.0
+        finite = True
         for m in range(ns):
-            y_out[i, m] = y[m]
-        t_end[i] = t_stop
-        status[i] = st
-        extremes[i, 0] = h_min
-        extremes[i, 1] = h_max
-        extremes[i, 2] = load_max
+            yn[m] = y[m] + sixth * acc[m]
+            if not math.isfinite(yn[m]):
+                finite = False
+            elif abs(yn[m]) < 1e-280:
+                yn[m] = 0.0  # flush decaying rates before they turn subnormal (slow)
+        if dyn == 1 and finite:
+            nq = math.sqrt(yn[6] * yn[6] + yn[7] * yn[7] + yn[8] * yn[8] + yn[9] * yn[9])
+            for m in range(6, 10):
+                yn[m] = yn[m] / nq
+        if dyn == 0:
+            moving = yn[2] > 0.0
+        else:
+            moving = yn[3] * yn[3] + yn[4] * yn[4] + yn[5] * yn[5] > 0.0
+        if not finite or not moving:
+            st = _DIVERGED
+            t_stop = t
+            break
+        if yn[ih] <= 0.0 or yn[ih] > h_top:
+            target = 0.0 if yn[ih] <= 0.0 else h_top
+            st = _CRASHED if yn[ih] <= 0.0 else _ESCAPED
+            f = (y[ih] - target) / (y[ih] - yn[ih])
+            for m in range(ns):
+                y[m] = y[m] + f * (yn[m] - y[m])
+            y[ih] = target
+            t_stop = t + f * hs
+            h_min = min(h_min, target)
+            h_max = max(h_max, target)
+            break
+        h_prev = y[ih]
+        hs_prev = hs
+        t_prev = t
+        for m in range(ns):
+            y[m] = yn[m]
+        h_min = min(h_min, y[ih])
+        h_max = max(h_max, y[ih])
+    for m in range(ns):
+        y_out[i, m] = y[m]
+    t_end[i] = t_stop
+    status[i] = st
+    extremes[i, 0] = h_min
+    extremes[i, 1] = h_max
+    extremes[i, 2] = load_max
+
+
+@njit(cache=True, parallel=True)
+def _integrate_point_mass(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
+                          amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
+                          extremes, series_h, series_v, series_a, store):
+    """:func:`_fly` for every sample, point-mass dynamics (one sample per thread)."""
+    for i in prange(prm.shape[0]):
+        _fly(i, 0, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+             amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
+             series_a, store)
+
+
+@njit(cache=True, parallel=True)
+def _integrate_rigid_body(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
+                          amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
+                          extremes, series_h, series_v, series_a, store):
+    """:func:`_fly` for every sample, rigid-body dynamics (one sample per thread)."""
+    for i in prange(prm.shape[0]):
+        _fly(i, 1, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+             amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
+             series_a, store)
