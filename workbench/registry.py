@@ -7,7 +7,7 @@ study files against them.
 
 Defaults describe the realistic world: the paper's vehicle (20 kg, 0.05 m^2, 30 km) in the
 real atmosphere with real ozone (AFGL 1986), realistic drag (C_D0 = 0.3, k = 0.5), a lift
-limit (C_L,max = 1) and thrust bounded by the ideal ram cycle (``docs/physics.md`` section 5).
+limit (C_L,max = 1) and thrust bounded by the ideal ram cycle (``docs/physics.md`` sections 3-5).
 The paper's own world is the preset :data:`PRESETS` ``["paper"]`` (``[model] preset =
 "paper"``, ``evaluate(..., preset="paper")``): every value the paper states or implies. An
 input given explicitly overrides the preset.
