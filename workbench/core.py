@@ -14,9 +14,8 @@ import numpy as np
 import xarray as xr
 
 from workbench import registry
-from workbench.atmosphere import get_atmosphere, scaling_factors
+from workbench.atmosphere import get_atmosphere, local_state
 from workbench.physics import flight
-from workbench.physics.constants import GAS_CONSTANT_AIR, OZONE_ENERGY_PER_MOLECULE
 
 __all__ = ["evaluate", "resolve_inputs", "ResolvedInputs", "local_atmosphere",
            "DEFAULT_CURVE_SPEEDS"]
@@ -160,12 +159,7 @@ def _range_message(spec: registry.Input, arr: np.ndarray, bad: np.ndarray) -> st
 
 def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_scale=1.0,
                      energy_density=np.nan, air_density=np.nan) -> dict[str, np.ndarray]:
-    """Atmosphere state at ``altitude_m`` with the ozone scale and paper-mode overrides
-    (:func:`workbench.atmosphere.scaling_factors`).
-
-    Returns a dict with ``temperature`` [K], ``pressure`` [Pa], ``density`` [kg/m^3],
-    ``speed_of_sound`` [m/s], ``ozone_number_density`` [m^-3], ``energy_density`` e [J/m^3]
-    and ``specific_energy`` q = e / rho [J/kg].
+    """:func:`workbench.atmosphere.local_state` of the atmosphere called ``atmosphere``.
 
     Notes
     -----
@@ -175,28 +169,10 @@ def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_sc
       with the profile's shape elsewhere: ``e(h) = e0 e_prof(h) / e_prof(h0)``,
       ``rho(h) = rho0 rho_prof(h) / rho_prof(h0)``. Temperature is kept from the profile and
       the pressure follows the ideal gas ``p = rho R T``. ``ozone_scale`` applies to the
-      profile's ozone only, not to an overriding e0; the reported ``ozone_number_density``
-      is then the one e0 stands for, ``e N_A / dH``.
+      profile's ozone only, not to an overriding e0.
     """
-    atm = get_atmosphere(atmosphere)
-    st = atm.state(altitude_m)
-    f_rho, f_e = scaling_factors(atm.table, reference_altitude_m, ozone_scale, energy_density,
-                                 air_density)
-    e = f_e * st.ozone_number_density
-    rho = f_rho * st.density
-    # The ozone that the (possibly overridden) energy stands for: n_O3 = e N_A / dH.
-    n_o3 = e / OZONE_ENERGY_PER_MOLECULE
-    pressure = np.where(np.isfinite(np.asarray(air_density, dtype=float)),
-                        rho * GAS_CONSTANT_AIR * st.temperature, st.pressure)
-    return {
-        "temperature": st.temperature,
-        "pressure": pressure,
-        "density": rho,
-        "speed_of_sound": st.speed_of_sound,
-        "ozone_number_density": n_o3,
-        "energy_density": e,
-        "specific_energy": e / rho,
-    }
+    return local_state(get_atmosphere(atmosphere), altitude_m, reference_altitude_m,
+                       ozone_scale, energy_density, air_density)
 
 
 def flight_condition(x: ResolvedInputs, atmosphere_state: Mapping[str, np.ndarray],
@@ -310,7 +286,8 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
             results[name] = (("sample",), values[name])
         if "required_ozone_scale" in names:  # the more specific reason first
             _mark(status, np.isinf(env.required_ozone_scale), "insufficient-ozone")
-        _mark(status, env.status != "ok", env.status)
+        codes = np.array([registry.STATUS[k] for k in flight.ENVELOPE_STATUS], dtype=np.int8)
+        _mark(status, env.status != 0, codes[env.status])
 
     coords = {"sample": np.arange(n)}
     if "excess_thrust_curve" in names:
@@ -362,10 +339,17 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
 
 
 def _mark(status: np.ndarray, where: np.ndarray, label) -> None:
-    """Set ``status`` to ``label`` (a status name, or an array of names) where ``where`` and
-    the sample is still ``ok``: the first failure of a sample is the one reported."""
+    """Set ``status`` to ``label`` where ``where`` and the sample is still ``ok`` (the first
+    failure of a sample is the one reported). ``label``: a status name, an array of names,
+    or an array of ``registry.STATUS`` codes."""
     hit = np.broadcast_to(where, status.shape) & (status == registry.STATUS["ok"])
-    labels = np.broadcast_to(np.asarray(label).astype(str), status.shape)
+    if not hit.any():
+        return
+    label = np.asarray(label)
+    if label.dtype.kind in "iu":
+        status[hit] = np.broadcast_to(label, status.shape)[hit]
+        return
+    labels = np.broadcast_to(label.astype(str), status.shape)
     for name in np.unique(labels[hit]):  # a loop over status names, not samples
         status[hit & (labels == name)] = registry.STATUS[str(name)]
 

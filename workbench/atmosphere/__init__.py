@@ -87,10 +87,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from scipy.interpolate import PchipInterpolator
 
 from workbench.physics import constants
+from workbench.physics.equations import speed_of_sound
 
 __all__ = [
     "PROFILES",
@@ -103,6 +104,7 @@ __all__ = [
     "profile_state",
     "profile_gradients",
     "scaling_factors",
+    "local_state",
     "get_atmosphere",
     "ozone_energy_density",
 ]
@@ -186,11 +188,6 @@ def ozone_energy_density(n_o3):
 # --------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------
-def _speed_of_sound(temperature):
-    """a = sqrt(gamma R T) [m/s] (calorically perfect air, gamma = 1.4, R = 287.05; US76)."""
-    return np.asarray(np.sqrt(constants.GAMMA * constants.GAS_CONSTANT_AIR * temperature))
-
-
 def _read_profile_text(filename: str) -> str:
     """Text of a data file in ``atmosphere_profiles/``.
 
@@ -291,7 +288,7 @@ class AtmosphereTable:
                                (0.0, float(top)))
 
 
-_jit = njit(cache=True, inline="always")
+_jit = njit(cache=True, error_model="numpy", inline="always")
 
 
 @_jit
@@ -413,14 +410,28 @@ def profile_gradients(tab, h):
     return -(k[2] / k[0] + beta) / temp * ratio * ratio, d_o3, beta * ratio * ratio
 
 
-@njit(cache=True)
-def _evaluate(tab, h, out):
-    """Rows of ``out`` (8, N) at the altitudes ``h`` (N,): T, p, rho, n, n_O3 and the three
-    gradients of :func:`profile_gradients`."""
-    seg = 0
-    for j in range(h.shape[0]):
-        temp, p, rho, n, n_o3, seg = profile_state(tab, h[j], seg)
-        d_rho, d_o3, d_t = profile_gradients(tab, h[j])
+def _rows(table: AtmosphereTable, h: np.ndarray, gradients: bool) -> np.ndarray:
+    """(9, N) rows of :func:`_evaluate` at the flat altitudes ``h``; one evaluation, filled,
+    where every altitude is the same (a study's fixed altitude broadcast over its samples)."""
+    out = np.empty((9, h.size))
+    if h.size > 1 and (h == h[0]).all():
+        out[:] = _rows(table, h[:1], gradients)
+        return out
+    _evaluate(table.args(), np.ascontiguousarray(h), out, gradients)
+    return out
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _evaluate(tab, h, out, gradients):
+    """Rows of ``out`` (9, N) at the altitudes ``h`` (N,): T, p, rho, n, n_O3, the three
+    gradients of :func:`profile_gradients` (NaN unless ``gradients``) and the speed of
+    sound."""
+    for j in prange(h.shape[0]):
+        temp, p, rho, n, n_o3, _seg = profile_state(tab, h[j], 0)
+        d_rho, d_o3, d_t = math.nan, math.nan, math.nan
+        if gradients:
+            d_rho, d_o3, d_t = profile_gradients(tab, h[j])
+        out[8, j] = speed_of_sound(temp)
         out[0, j] = temp
         out[1, j] = p
         out[2, j] = rho
@@ -476,10 +487,9 @@ class Atmosphere:
             )
         return h
 
-    def _rows(self, h_m):
+    def _rows(self, h_m, gradients=True):
         h = self._altitudes(h_m)
-        out = np.empty((8, h.size))
-        _evaluate(self.table.args(), np.ascontiguousarray(h.reshape(-1)), out)
+        out = _rows(self.table, h.reshape(-1), gradients)
         return h, [row.reshape(h.shape) for row in out]
 
     def state(self, h_m) -> AtmosphereState:
@@ -502,9 +512,9 @@ class Atmosphere:
         ValueError
             If any altitude is outside the range or not finite.
         """
-        h, r = self._rows(h_m)
+        h, r = self._rows(h_m, gradients=False)
         return AtmosphereState(altitude=h, temperature=r[0], pressure=r[1], density=r[2],
-                               number_density=r[3], speed_of_sound=_speed_of_sound(r[0]),
+                               number_density=r[3], speed_of_sound=r[8],
                                ozone_number_density=r[4])
 
     def dlnrho_dh(self, h_m) -> np.ndarray:
@@ -557,6 +567,30 @@ def _us76_table() -> AtmosphereTable:
                            (0.0, _US76_TOP_M))
 
 
+def local_state(atmosphere: Atmosphere, altitude_m, reference_altitude_m, ozone_scale=1.0,
+                energy_density=np.nan, air_density=np.nan) -> dict[str, np.ndarray]:
+    """Atmosphere state at ``altitude_m`` [m] with the ozone scale and paper-mode overrides.
+
+    Returns a dict with ``temperature`` [K], ``pressure`` [Pa], ``density`` [kg/m^3],
+    ``speed_of_sound`` [m/s], ``ozone_number_density`` [m^-3], ``energy_density`` e [J/m^3]
+    and ``specific_energy`` q = e / rho [J/kg]: e = f_e n_O3,prof, rho = f_rho rho_prof with
+    the factors of :func:`scaling_factors`; T from the profile; with an ``air_density``
+    override p = rho R T (ideal gas), otherwise the profile's p; the reported ozone number
+    density is the one e stands for, e N_A / dH.
+    """
+    st = atmosphere.state(altitude_m)
+    f_rho, f_e = scaling_factors(atmosphere.table, reference_altitude_m, ozone_scale,
+                                 energy_density, air_density)
+    e = f_e * st.ozone_number_density
+    rho = f_rho * st.density
+    pressure = np.where(np.isfinite(np.asarray(air_density, dtype=float)),
+                        rho * constants.GAS_CONSTANT_AIR * st.temperature, st.pressure)
+    return {"temperature": st.temperature, "pressure": pressure, "density": rho,
+            "speed_of_sound": st.speed_of_sound,
+            "ozone_number_density": e / constants.OZONE_ENERGY_PER_MOLECULE,
+            "energy_density": e, "specific_energy": e / rho}
+
+
 def scaling_factors(table: AtmosphereTable, reference_altitude, ozone_scale=1.0,
                     energy_density=np.nan, air_density=np.nan):
     """Per-sample factors (f_rho, f_e) with rho(h) = f_rho rho_prof(h), e(h) = f_e n_O3,prof(h).
@@ -567,12 +601,13 @@ def scaling_factors(table: AtmosphereTable, reference_altitude, ozone_scale=1.0,
     shape elsewhere: e(h) = e0 n_O3(h)/n_O3(h0) (``ozone_scale`` does not apply to it),
     rho(h) = rho0 rho_prof(h)/rho_prof(h0).
     """
-    h0 = np.asarray(reference_altitude, dtype=float)
-    out = np.empty((8, h0.size))
-    _evaluate(table.args(), np.ascontiguousarray(h0.reshape(-1)), out)
-    rho_ref, n_ref = out[2].reshape(h0.shape), out[4].reshape(h0.shape)  # rows of _evaluate
     e0 = np.asarray(energy_density, dtype=float)
     rho0 = np.asarray(air_density, dtype=float)
+    h0 = np.asarray(reference_altitude, dtype=float)
+    rho_ref = n_ref = np.ones(h0.shape)
+    if np.isfinite(e0).any() or np.isfinite(rho0).any():  # paper mode: the reference state
+        out = _rows(table, h0.reshape(-1), False)
+        rho_ref, n_ref = out[2].reshape(h0.shape), out[4].reshape(h0.shape)
     f_e = np.where(np.isfinite(e0), e0 / n_ref,
                    np.asarray(ozone_scale, float) * constants.OZONE_ENERGY_PER_MOLECULE)
     f_rho = np.where(np.isfinite(rho0), rho0 / rho_ref, 1.0)

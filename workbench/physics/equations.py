@@ -51,7 +51,7 @@ THRUST_CODES = {"paper": 0, "energy": 1, "ramjet": 2}
 #: Largest ozone multiplier searched by ``required_ozone_scale`` (beyond: inf).
 MAX_OZONE_SCALE = 1e6
 
-_jit = njit(cache=True, inline="always")
+_jit = njit(cache=True, error_model="numpy", inline="always")
 
 
 # ---- gravity, lift, drag -------------------------------------------------------------------

@@ -36,6 +36,7 @@ of the others: results do not depend on how samples are batched.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -138,15 +139,16 @@ class FlightCondition:
         """The per-sample arrays in field order (after ``thrust`` and ``centrifugal_relief``)."""
         return tuple(np.asarray(getattr(self, f.name), dtype=float) for f in fields(self)[2:])
 
-    def records(self) -> np.ndarray:
-        """The per-sample arrays as one structured (record) array of shape (n,), by name."""
-        names = [f.name for f in fields(self)[2:]]
-        arrays = self.arrays()
-        n = np.broadcast_shapes(*(a.shape for a in arrays), (1,))[0]
-        rec = np.empty(n, dtype=[(k, "f8") for k in names])
-        for k, a in zip(names, arrays):
-            rec[k] = a
-        return rec
+    def columns(self) -> tuple[int, "Columns"]:
+        """(n, the per-sample arrays as :data:`Columns`, by name): each a contiguous 1-D
+        float array of length n, or of length 1 for a value shared by every sample (no copy
+        of a scalar n times; the kernels read entry ``i`` or ``0``)."""
+        arrays = [np.ascontiguousarray(a.reshape(-1)) for a in self.arrays()]
+        n = max((a.size for a in arrays), default=1)
+        bad = [f.name for f, a in zip(fields(self)[2:], arrays) if a.size not in (1, n)]
+        if bad:
+            raise ValueError(f"FlightCondition: {bad} do not broadcast to {n} samples")
+        return n, Columns(*arrays)
 
     @property
     def thrust_code(self) -> int:
@@ -179,6 +181,10 @@ class FlightCondition:
                            self.max_lift_coefficient, self.centrifugal_relief)
 
 
+#: The per-sample arrays of a :class:`FlightCondition` by name, as the kernels take them.
+Columns = namedtuple("Columns", [f.name for f in fields(FlightCondition)[2:]])
+
+
 @dataclass(frozen=True)
 class Envelope:
     """Level-flight envelope and viability margins per sample (arrays (n,)).
@@ -199,8 +205,8 @@ class Envelope:
     required_ozone_scale : ndarray
         Smallest ozone multiplier giving T >= D at a lift-feasible speed [-] (inf: none up
         to 1e6).
-    status : ndarray of str
-        :data:`ENVELOPE_STATUS` names.
+    status : ndarray of int8
+        Indices into :data:`ENVELOPE_STATUS` (0 ok; :attr:`status_names` gives the names).
     """
 
     max_speed: np.ndarray
@@ -210,6 +216,11 @@ class Envelope:
     max_thrust_to_drag: np.ndarray
     required_ozone_scale: np.ndarray
     status: np.ndarray
+
+    @property
+    def status_names(self) -> np.ndarray:
+        """The :data:`ENVELOPE_STATUS` name of every sample."""
+        return np.array(ENVELOPE_STATUS)[self.status]
 
 
 def envelope(cond: FlightCondition, margins: bool = True) -> Envelope:
@@ -227,37 +238,44 @@ def envelope(cond: FlightCondition, margins: bool = True) -> Envelope:
     -------
     Envelope
     """
-    rec = cond.records()
-    n = rec.shape[0]
+    n, cols = cond.columns()
     out = np.empty((6, n))
     status = np.empty(n, dtype=np.int8)
-    _envelope_kernel(cond.thrust_code, bool(cond.centrifugal_relief), bool(margins), rec,
+    _envelope_kernel(cond.thrust_code, bool(cond.centrifugal_relief), bool(margins), cols,
                      SPEED_SEARCH_RANGE[0], SPEED_SEARCH_RANGE[1], out, status)
-    names = np.array(ENVELOPE_STATUS)
-    return Envelope(out[0], out[1], out[2], out[3], out[4], out[5], names[status])
+    return Envelope(out[0], out[1], out[2], out[3], out[4], out[5], status)
 
 
 # ---- the compiled search -----------------------------------------------------------------------
-@njit(cache=True, inline="always")
-def _objective(what, model, relief, v, c):
+@njit(cache=True, error_model="numpy", inline="always")
+def _at(column, i):
+    """Entry i of a per-sample column (entry 0 of a shared one, of length 1)."""
+    return column[i] if column.shape[0] > 1 else column[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _objective(what, model, relief, v, c, i):
     """0: T - D [N]; 1: T/D [-]; 2: minus the balancing ozone scale [-]; all at speed v in
-    level flight, for the sample record ``c``."""
-    drag = eq.level_flight_drag(c.mass, c.altitude, c.density, v, c.reference_area,
-                                c.drag_coefficient, c.induced_drag_factor, relief)
+    level flight, for sample i of the :data:`Columns` ``c``."""
+    rho = _at(c.density, i)
+    e = _at(c.energy_density, i)
+    temp = _at(c.temperature, i)
+    drag = eq.level_flight_drag(_at(c.mass, i), _at(c.altitude, i), rho, v,
+                                _at(c.reference_area, i), _at(c.drag_coefficient, i),
+                                _at(c.induced_drag_factor, i), relief)
+    ac, eta, pi_d = _at(c.capture_area, i), _at(c.efficiency, i), _at(c.inlet_recovery, i)
+    eta_b, eta_n = _at(c.combustion_efficiency, i), _at(c.nozzle_efficiency, i)
     if what == 2:
-        return -eq.balancing_ozone_scale(model, drag, c.density, c.energy_density,
-                                         c.temperature, v, c.capture_area, c.efficiency,
-                                         c.inlet_recovery, c.combustion_efficiency,
-                                         c.nozzle_efficiency)
-    t = eq.thrust(model, c.density, c.energy_density, c.temperature, v, c.capture_area,
-                  c.efficiency, c.inlet_recovery, c.combustion_efficiency, c.nozzle_efficiency)
+        return -eq.balancing_ozone_scale(model, drag, rho, e, temp, v, ac, eta, pi_d, eta_b,
+                                         eta_n)
+    t = eq.thrust(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n)
     if what == 1:
         return t / drag if drag > 0.0 else math.copysign(math.inf, t)
     return t - drag
 
 
-@njit(cache=True)
-def _illinois(model, relief, a, b, fa, fb, c):
+@njit(cache=True, error_model="numpy")
+def _illinois(model, relief, a, b, fa, fb, c, i):
     """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
     the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
     if fa == 0.0:
@@ -271,7 +289,7 @@ def _illinois(model, relief, a, b, fa, fb, c):
         x = (a * fb - b * fa) / (fb - fa)
         if not (x >= min(a, b) and x <= max(a, b)):
             x = 0.5 * (a + b)
-        fx = _objective(0, model, relief, x, c)
+        fx = _objective(0, model, relief, x, c, i)
         if (fx > 0.0) == (fa > 0.0):
             if side == 1:
                 fb *= 0.5
@@ -287,57 +305,63 @@ def _illinois(model, relief, a, b, fa, fb, c):
     return x
 
 
-@njit(cache=True)
-def _golden_max(what, model, relief, lo, hi, c):
+@njit(cache=True, error_model="numpy")
+def _golden_max(what, model, relief, lo, hi, c, i):
     """Golden-section maximum of objective ``what`` on [lo, hi] (relative width 1e-10)."""
     invphi = 0.6180339887498949
     x1 = hi - invphi * (hi - lo)
     x2 = lo + invphi * (hi - lo)
-    f1 = _objective(what, model, relief, x1, c)
-    f2 = _objective(what, model, relief, x2, c)
+    f1 = _objective(what, model, relief, x1, c, i)
+    f2 = _objective(what, model, relief, x2, c, i)
     for _ in range(200):
         if hi - lo <= 1e-10 * hi:
             break
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - invphi * (hi - lo)
-            f1 = _objective(what, model, relief, x1, c)
+            f1 = _objective(what, model, relief, x1, c, i)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + invphi * (hi - lo)
-            f2 = _objective(what, model, relief, x2, c)
+            f2 = _objective(what, model, relief, x2, c, i)
     return (x1, f1) if f1 > f2 else (x2, f2)
 
 
-@njit(cache=True)
-def _grid(lo, hi, j):
-    """Speed j of the log grid of :data:`_GRID_POINTS` points from lo to hi [m/s]."""
-    return lo * (hi / lo) ** (j / (_GRID_POINTS - 1.0))
+@njit(cache=True, error_model="numpy")
+def _grid(lo, hi):
+    """The log grid of :data:`_GRID_POINTS` speeds from lo to hi [m/s]."""
+    g = np.empty(_GRID_POINTS)
+    step = (hi / lo) ** (1.0 / (_GRID_POINTS - 1.0))
+    g[0] = lo
+    for j in range(1, _GRID_POINTS - 1):
+        g[j] = g[j - 1] * step
+    g[_GRID_POINTS - 1] = hi
+    return g
 
 
-@njit(cache=True)
-def _grid_max(what, model, relief, lo, hi, c):
+@njit(cache=True, error_model="numpy")
+def _grid_max(what, model, relief, lo, hi, c, i):
     """Maximum of objective ``what`` on [lo, hi]: grid maximum refined by golden section on
     the grid intervals on either side of it. Returns (v, value)."""
+    g = _grid(lo, hi)
     best = -math.inf
     peak = 0
     for j in range(_GRID_POINTS):
-        f = _objective(what, model, relief, _grid(lo, hi, j), c)
+        f = _objective(what, model, relief, g[j], c, i)
         if f > best:
             best = f
             peak = j
     if not best > -math.inf:
         return math.nan, best
-    a = _grid(lo, hi, max(peak - 1, 0))
-    b = _grid(lo, hi, min(peak + 1, _GRID_POINTS - 1))
-    v, f = _golden_max(what, model, relief, a, b, c)
+    v, f = _golden_max(what, model, relief, g[max(peak - 1, 0)],
+                       g[min(peak + 1, _GRID_POINTS - 1)], c, i)
     if f < best:
-        return _grid(lo, hi, peak), best
+        return g[peak], best
     return v, f
 
 
-@njit(cache=True)
-def _edges(model, relief, lo, hi, c):
+@njit(cache=True, error_model="numpy")
+def _edges(model, relief, lo, hi, c, i):
     """The set {v in [lo, hi] : T(v) >= D(v)}: (code, v_min, v_max) with code _OK, _NO_EQ or
     _BEYOND; v_min = lo where T >= D at lo.
 
@@ -349,12 +373,13 @@ def _edges(model, relief, lo, hi, c):
     T >= D there, both edges are found on either side of it (both equal it when the curves
     are exactly tangent).
     """
+    g = _grid(lo, hi)
     ex = np.empty(_GRID_POINTS)
     first = -1
     last = -1
     peak = 0
     for j in range(_GRID_POINTS):
-        f = _objective(0, model, relief, _grid(lo, hi, j), c)
+        f = _objective(0, model, relief, g[j], c, i)
         if f != f:
             f = -math.inf
         ex[j] = f
@@ -369,14 +394,13 @@ def _edges(model, relief, lo, hi, c):
             v_max = math.nan
             code = _BEYOND
         else:
-            v_max = _illinois(model, relief, _grid(lo, hi, last), _grid(lo, hi, last + 1),
-                              ex[last], ex[last + 1], c)
+            v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1], c, i)
             code = _OK
         if first == 0:
             v_min = lo
         else:
-            v_min = _illinois(model, relief, _grid(lo, hi, first - 1), _grid(lo, hi, first),
-                              ex[first - 1], ex[first], c)
+            v_min = _illinois(model, relief, g[first - 1], g[first], ex[first - 1], ex[first],
+                              c, i)
         return code, v_min, v_max
     peak = min(max(peak, 1), _GRID_POINTS - 2)
     y0, ym, yp = ex[peak], ex[peak - 1], ex[peak + 1]
@@ -386,25 +410,25 @@ def _edges(model, relief, lo, hi, c):
     rise = (yp - ym) ** 2 / (8.0 * (2.0 * y0 - ym - yp)) if curv < 0.0 else math.inf
     if y0 + 2.0 * rise + 1e-12 * abs(y0) < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_pk, f_pk = _golden_max(0, model, relief, _grid(lo, hi, peak - 1), _grid(lo, hi, peak + 1),
-                             c)
+    v_pk, f_pk = _golden_max(0, model, relief, g[peak - 1], g[peak + 1], c, i)
     if f_pk < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_max = _illinois(model, relief, v_pk, _grid(lo, hi, peak + 1), f_pk, yp, c)
-    v_min = _illinois(model, relief, _grid(lo, hi, peak - 1), v_pk, ym, f_pk, c)
+    v_max = _illinois(model, relief, v_pk, g[peak + 1], f_pk, yp, c, i)
+    v_min = _illinois(model, relief, g[peak - 1], v_pk, ym, f_pk, c, i)
     return _OK, v_min, v_max
 
 
-@njit(cache=True, parallel=True)
-def _envelope_kernel(model, relief, margins, rec, v_lo, v_hi, out, status):
-    """Envelope and margins of every sample, one sample per thread (see :func:`envelope`).
+@njit(cache=True, error_model="numpy", parallel=True)
+def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
+    """Envelope and margins of every sample of the :data:`Columns` ``c``, one sample per
+    thread (see :func:`envelope`).
 
     ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
     """
-    for i in prange(rec.shape[0]):
-        c = rec[i]
-        v_stall = eq.stall_speed(c.mass, c.altitude, c.density, c.reference_area,
-                                 c.max_lift_coefficient, relief)
+    for i in prange(out.shape[1]):
+        v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
+                                 _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
+                                 relief)
         lo = max(v_stall, v_lo)
         for r in range(6):
             out[r, i] = math.nan
@@ -412,21 +436,21 @@ def _envelope_kernel(model, relief, margins, rec, v_lo, v_hi, out, status):
         out[0, i] = 0.0
         code = _NO_EQ
         if lo < v_hi:
-            code, v_min, v_max = _edges(model, relief, lo, v_hi, c)
+            code, v_min, v_max = _edges(model, relief, lo, v_hi, c, i)
             if code != _NO_EQ:
                 out[0, i] = v_max
                 out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
             if margins:
-                v_best, td = _grid_max(1, model, relief, lo, v_hi, c)
+                v_best, td = _grid_max(1, model, relief, lo, v_hi, c, i)
                 out[3, i] = v_best
                 out[4, i] = td
-                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c)
+                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c, i)
                 out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
         elif margins:
             out[5, i] = math.inf
         if code == _NO_EQ and lo > v_lo:
             # Would thrust beat drag below the stall speed (where lift is not enough)?
-            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c)
+            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c, i)
             if below != _NO_EQ:
                 code = _LIFT
         status[i] = code

@@ -69,7 +69,7 @@ def parameter_records(n: int, **columns) -> np.ndarray:
 
 
 # ---- right-hand sides ------------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def point_mass_rhs(y, out, c, model, relief, atm, seg):
     """d/dt of (x, h, V, gamma) into ``out`` for parameters ``c`` (a :data:`PARAMS` record).
 
@@ -105,7 +105,7 @@ def point_mass_rhs(y, out, c, model, relief, atm, seg):
     return eq.speed_of_sound(temp), v, abs(lift) / (m * g), seg
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def rigid_body_rhs(y, out, c, model, earth, atm, seg):
     """d/dt of the 13 rigid-body states into ``out`` (equations in
     :mod:`workbench.physics.rigid_body`); ``earth`` 0 flat, 1 spherical, 2 rotating.
@@ -231,7 +231,7 @@ def rigid_body_rhs(y, out, c, model, earth, atm, seg):
     return eq.speed_of_sound(temp), vt, normal / (m * g), seg
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _rhs(dyn, y, out, c, model, earth, atm, seg):
     if dyn == 0:
         return point_mass_rhs(y, out, c, model, earth != 0, atm, seg)
@@ -239,7 +239,7 @@ def _rhs(dyn, y, out, c, model, earth, atm, seg):
 
 
 # ---- extrema ---------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite_extremum(h0, h1, d0, d1):
     """Extremum of the cubic Hermite through (0, h0), (1, h1) with end slopes d0, d1.
 
@@ -275,7 +275,7 @@ def hermite_extremum(h0, h1, d0, d1):
     return s, val
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_extremum(i, te, he, ext_t, ext_h, n_ext, last_h, max_amp, settled, amp_abs, amp_rel):
     """Append extremum (te, he) of sample i to its ring buffer unless the motion has settled.
 
@@ -334,7 +334,7 @@ def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_to
            store)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
          amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
          series_a, store):
@@ -460,7 +460,7 @@ def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
     extremes[i, 2] = load_max
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def _integrate_point_mass(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
                           amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
                           extremes, series_h, series_v, series_a, store):
@@ -471,7 +471,7 @@ def _integrate_point_mass(model, earth, atm, prm, y0, n_steps, out_every, n_out_
              series_a, store)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def _integrate_rigid_body(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
                           amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
                           extremes, series_h, series_v, series_a, store):

@@ -32,7 +32,7 @@ equilibrium at ``altitude_km``: V* = sustainable speed (:func:`workbench.physics
 vehicle is trimmed for level flight at the burnout state (h0, V0) instead, clamped at
 C_L,max (``max_lift_coefficient``) the same way. T is the chosen
 thrust model (:mod:`workbench.physics.thrust`) at the local atmosphere and speed; the
-atmosphere at every step has exactly the semantics of ``core.local_atmosphere``
+atmosphere at every step has exactly the semantics of ``atmosphere.local_state``
 (``ozone_scale``; paper-mode ``energy_density`` / ``air_density`` scaled with the profile's
 shape relative to ``altitude_km``; ``docs/physics.md`` section 3).
 
@@ -89,10 +89,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from workbench.atmosphere import Atmosphere, AtmosphereTable, get_atmosphere, scaling_factors
+from workbench.atmosphere import (Atmosphere, AtmosphereTable, get_atmosphere, local_state,
+                                  scaling_factors)
 from workbench.physics import flight
 from workbench.physics import motion
-from workbench.physics.constants import GAMMA, GAS_CONSTANT_AIR
 from workbench.physics.equations import THRUST_CODES
 
 __all__ = [
@@ -244,17 +244,17 @@ class Equilibrium:
 
 
 def local_condition(problem: PointMassProblem, a: dict, altitude) -> flight.FlightCondition:
-    """The steady :class:`~workbench.physics.flight.FlightCondition` at ``altitude`` [m]."""
-    st = atmosphere_of(problem.atmosphere).state(altitude)
-    f_rho, f_e = problem.factors(a)
-    rho = f_rho * st.density
-    e = f_e * st.ozone_number_density
+    """The steady :class:`~workbench.physics.flight.FlightCondition` at ``altitude`` [m]
+    (the atmosphere of :func:`workbench.atmosphere.local_state`)."""
+    st = local_state(atmosphere_of(problem.atmosphere), altitude, a["reference_altitude"],
+                     a["ozone_scale"], a["energy_density"], a["air_density"])
     return flight.FlightCondition(
         thrust=problem.thrust, centrifugal_relief=problem.centrifugal_relief,
-        altitude=np.asarray(altitude, float), density=rho, temperature=st.temperature,
-        pressure=rho * GAS_CONSTANT_AIR * st.temperature,  # enters only through NaN checks
-        speed_of_sound=st.speed_of_sound, energy_density=e, specific_energy=e / rho,
-        mass=a["mass"], reference_area=a["reference_area"], capture_area=a["capture_area"],
+        altitude=np.asarray(altitude, float), density=st["density"],
+        temperature=st["temperature"], pressure=st["pressure"],
+        speed_of_sound=st["speed_of_sound"], energy_density=st["energy_density"],
+        specific_energy=st["specific_energy"], mass=a["mass"],
+        reference_area=a["reference_area"], capture_area=a["capture_area"],
         drag_coefficient=a["drag_coefficient"], induced_drag_factor=a["induced_drag_factor"],
         max_lift_coefficient=a["max_lift_coefficient"], efficiency=a["efficiency"],
         inlet_recovery=a["inlet_recovery"], combustion_efficiency=a["combustion_efficiency"],
@@ -273,7 +273,7 @@ def equilibrium(problem: PointMassProblem, arrays: dict | None = None) -> Equili
     with np.errstate(all="ignore"):
         cl = np.where(ok, cond.lift_coefficient_at(np.where(ok, v, 1.0)), np.nan)
     atm = atmosphere_of(problem.atmosphere)
-    return Equilibrium(v, env.status, cl, cond.density, cond.energy_density, cond.temperature,
+    return Equilibrium(v, env.status_names, cl, cond.density, cond.energy_density, cond.temperature,
                        atm.dlnrho_dh(h), atm.dln_ozone_dh(h), cond)
 
 
@@ -551,9 +551,8 @@ def finish(prep: Prepared, raw: Raw, store, altitude, speed, ground_range) -> Tr
     status = np.where(~event & ~enough, "no-oscillation", status)
     bad = status != "ok"
     zeta, period, h_eq = (np.where(bad, np.nan, a) for a in (zeta, period, h_eq))
-    st = atmosphere_of(prep.problem.atmosphere).state(
-        np.clip(altitude, *prep.problem.table.altitude_range))
-    a_end = np.sqrt(GAMMA * GAS_CONSTANT_AIR * st.temperature)
+    a_end = atmosphere_of(prep.problem.atmosphere).state(
+        np.clip(altitude, *prep.problem.table.altitude_range)).speed_of_sound
     outputs = {
         "trajectory_damping": zeta,
         "oscillation_period_s": period,
