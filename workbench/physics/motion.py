@@ -300,40 +300,6 @@ def record_extremum(i, te, he, ext_t, ext_h, n_ext, last_h, max_amp, settled, am
 
 
 # ---- the integrator --------------------------------------------------------------------------
-def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
-              amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
-              series_v, series_a, store):
-    """Integrate every sample with classical RK4; one sample per thread.
-
-    Parameters (first dimension n = samples)
-    ----------------------------------------
-    dyn : 0 point mass, 1 rigid body. model : thrust code. earth : 0 flat, 1 spherical,
-        2 rotating (point mass: centrifugal relief unless 0). atm : the atmosphere table
-        (:meth:`workbench.atmosphere.AtmosphereTable.args`).
-    prm : (n,) :data:`PARAMS` records. y0 : (n, N_STATES[dyn]) initial states.
-    n_steps, out_every, n_out_i : (n,) int64 -- steps, steps per output interval, output
-        times within the sample's duration. h_top : escape altitude [m].
-    amp_abs, amp_rel : extremum amplitude floor (:func:`record_extremum`).
-    y_out (n, ns), t_end (n,), status (n,) int8, ext_t / ext_h (n, K), n_ext (n,) int64,
-    extremes (n, 3) [min h, max h, max load factor] : outputs. series_h / series_v /
-    series_a (n, n_out): altitude, speed and speed of sound at the output times (written
-    only if ``store``; entries after an event are left as they are, NaN).
-
-    Step n: k1 = f(y_n) (also dh/dt at y_n for the extremum test on [t_n-1, t_n] and the
-    state recorded at t_n), k2 = f(y_n + dt/2 k1), k3 = f(y_n + dt/2 k2), k4 = f(y_n + dt k3),
-    y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the last step ends exactly at the duration.
-    The rigid body's quaternion is renormalised after every step.
-
-    The loop over steps is :func:`_fly`, written once; the two compiled entry points
-    (:func:`_integrate_point_mass`, :func:`_integrate_rigid_body`, parallel over samples)
-    inline it with the dynamics as a constant, so the state size is known to the compiler.
-    """
-    kernel = _integrate_point_mass if dyn == 0 else _integrate_rigid_body
-    kernel(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs, amp_rel,
-           y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v, series_a,
-           store)
-
-
 @njit(cache=True, error_model="numpy", inline="always")
 def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
          amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
@@ -461,22 +427,39 @@ def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _integrate_point_mass(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
-                          amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
-                          extremes, series_h, series_v, series_a, store):
-    """:func:`_fly` for every sample, point-mass dynamics (one sample per thread)."""
-    for i in prange(prm.shape[0]):
-        _fly(i, 0, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
-             amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
-             series_a, store)
+def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+              amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
+              series_v, series_a, store):
+    """Integrate every sample with classical RK4; one sample per thread.
 
+    Parameters (first dimension n = samples)
+    ----------------------------------------
+    dyn : 0 point mass, 1 rigid body. model : thrust code. earth : 0 flat, 1 spherical,
+        2 rotating (point mass: centrifugal relief unless 0). atm : the atmosphere table
+        (:meth:`workbench.atmosphere.AtmosphereTable.args`).
+    prm : (n,) :data:`PARAMS` records. y0 : (n, N_STATES[dyn]) initial states.
+    n_steps, out_every, n_out_i : (n,) int64 -- steps, steps per output interval, output
+        times within the sample's duration. h_top : escape altitude [m].
+    amp_abs, amp_rel : extremum amplitude floor (:func:`record_extremum`).
+    y_out (n, ns), t_end (n,), status (n,) int8, ext_t / ext_h (n, K), n_ext (n,) int64,
+    extremes (n, 3) [min h, max h, max load factor] : outputs. series_h / series_v /
+    series_a (n, n_out): altitude, speed and speed of sound at the output times (written
+    only if ``store``; entries after an event are left as they are, NaN).
 
-@njit(cache=True, error_model="numpy", parallel=True)
-def _integrate_rigid_body(model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
-                          amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext,
-                          extremes, series_h, series_v, series_a, store):
-    """:func:`_fly` for every sample, rigid-body dynamics (one sample per thread)."""
+    Step n: k1 = f(y_n) (also dh/dt at y_n for the extremum test on [t_n-1, t_n] and the
+    state recorded at t_n), k2 = f(y_n + dt/2 k1), k3 = f(y_n + dt/2 k2), k4 = f(y_n + dt k3),
+    y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the last step ends exactly at the duration.
+    The rigid body's quaternion is renormalised after every step.
+
+    The loop over steps is :func:`_fly`, written once; each branch below inlines it with
+    the dynamics as a literal constant, so the state size is known to the compiler.
+    """
     for i in prange(prm.shape[0]):
-        _fly(i, 1, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
-             amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
-             series_a, store)
+        if dyn == 0:
+            _fly(i, 0, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+                 amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
+                 series_v, series_a, store)
+        else:
+            _fly(i, 1, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+                 amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
+                 series_v, series_a, store)
