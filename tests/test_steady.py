@@ -433,3 +433,16 @@ def test_envelope_cli_reports_stall_speed_and_limit():
                           "--max-speed", "500"], capture_output=True, text=True,
                          check=True).stdout
     assert "sustainable speed 2239.0 m/s" in out and "paper world" in out
+
+
+def test_point_outputs_beyond_the_lift_limit_are_flagged():
+    # Level flight at Mach 0.5 and 30 km needs C_L = m g / (1/2 rho v^2 S) ~ 17 > C_L,max = 1:
+    # the point's drag and T/D describe no real flight (status above-max-lift); at Mach 4 the
+    # trim C_L ~ 0.27 is fine. The Fig. 4 curve has no value below the stall speed.
+    ds = evaluate(["thrust_to_drag", "lift_coefficient_trim"], mach=[0.5, 4.0])
+    assert ds.lift_coefficient_trim.values[0] > 10 and ds.lift_coefficient_trim.values[1] < 1
+    assert ds.status.values.tolist() == [STATUS["above-max-lift"], STATUS["ok"]]
+    curve = evaluate(["excess_thrust_curve", "stall_speed"])
+    below = curve.speed.values < float(curve.stall_speed[0])
+    assert np.isnan(curve.excess_thrust_curve.values[0, below]).all()
+    assert np.isfinite(curve.excess_thrust_curve.values[0, ~below]).all() and below.any()

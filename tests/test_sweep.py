@@ -127,7 +127,7 @@ def test_sweep_without_parameters_equals_direct_evaluate_per_cell(pure):
         assert got["log10_thrust_to_drag"].item() == np.log10(direct["thrust_to_drag"].item())
         assert got["energy_density"].item() == direct["energy_density"].item()
         assert np.array_equal(got["excess_thrust_curve"].values,
-                              direct["excess_thrust_curve"].values[0])
+                              direct["excess_thrust_curve"].values[0], equal_nan=True)
         assert got["status"].item() == direct["status"].item()
     assert np.array_equal(pure["speed"].values, direct["speed"].values)
 

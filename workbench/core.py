@@ -198,6 +198,8 @@ _ATMOSPHERE_OUTPUTS = ("temperature", "pressure", "density", "speed_of_sound",
                        "ozone_number_density", "energy_density", "specific_energy")
 _POINT_OUTPUTS = ("flight_speed", "thrust", "drag", "lift_coefficient_trim", "excess_thrust",
                   "thrust_to_drag")
+#: Point outputs that assume level flight at the point (trimmed C_L).
+_LEVEL_POINT_OUTPUTS = ("drag", "lift_coefficient_trim", "excess_thrust", "thrust_to_drag")
 _ENVELOPE_OUTPUTS = ("sustainable_speed", "sustainable_mach", "min_speed", "min_mach",
                      "stall_speed")
 _MARGIN_OUTPUTS = ("max_thrust_to_drag", "best_mach", "required_ozone_scale")
@@ -268,11 +270,14 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         with np.errstate(all="ignore"):
             thrust = cond.thrust_at(speed)
             drag = cond.drag_at(speed)
+        cl = cond.lift_coefficient_at(speed)
         point = {"flight_speed": speed, "thrust": thrust, "drag": drag,
-                 "lift_coefficient_trim": cond.lift_coefficient_at(speed),
+                 "lift_coefficient_trim": cl,
                  "excess_thrust": thrust - drag, "thrust_to_drag": thrust / drag}
         for name in names.intersection(_POINT_OUTPUTS):
             results[name] = (("sample",), np.broadcast_to(point[name], (n,)))
+        if names.intersection(_LEVEL_POINT_OUTPUTS):  # level flight there needs the lift
+            _mark(status, np.abs(cl) > x["max_lift_coefficient"], "above-max-lift")
 
     if names.intersection(_ENVELOPE_OUTPUTS + _MARGIN_OUTPUTS):
         env = flight.envelope(cond, margins=bool(names.intersection(_MARGIN_OUTPUTS)))
@@ -295,6 +300,10 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
                             dtype=float)
         with np.errstate(all="ignore"):
             curve = _curve(cond, speeds)
+        # No level flight below the stall speed: the curve has no value there.
+        curve = np.where(speeds[None, :] < flight.stall_speed(
+            cond.mass, cond.altitude, cond.density, cond.reference_area,
+            cond.max_lift_coefficient, cond.centrifugal_relief).reshape(-1, 1), np.nan, curve)
         results["excess_thrust_curve"] = (("sample", "speed"), curve)
         coords["speed"] = ("speed", speeds, {"units": "m/s", "long_name": "flight speed"})
 

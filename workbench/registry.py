@@ -384,7 +384,8 @@ _OUTPUTS = [
            "Smallest multiplier on the ozone energy density for which some lift-feasible "
            "level-flight speed has T >= D (inf: none up to 1e6)", nan_is_valid=True),
     Output("excess_thrust_curve", "N", "excess thrust against speed",
-           "T - D over the speed grid (the paper's Fig. 4)", dims=("speed",)),
+           "T - D over the speed grid (the paper's Fig. 4); NaN below the stall speed",
+           dims=("speed",)),
     # ---- simulated trajectory (workbench.physics.trajectory / rigid_body) ----
     Output("trajectory_damping", "1", "phugoid damping ratio of the simulated trajectory",
            "zeta = delta/sqrt(4 pi^2 + delta^2), delta the logarithmic decrement of "
@@ -440,6 +441,7 @@ STATUS: dict[str, int] = {
     "diverged": 8,
     "lift-limited": 9,
     "insufficient-ozone": 10,
+    "above-max-lift": 11,
 }
 
 STATUS_MEANINGS: dict[str, str] = {
@@ -456,6 +458,8 @@ STATUS_MEANINGS: dict[str, str] = {
     "lift-limited": "thrust >= drag only at speeds where level flight needs C_L > C_L,max",
     "insufficient-ozone": "no ozone multiplier up to 1e6 gives thrust >= drag at a "
                           "lift-feasible speed (required_ozone_scale = inf)",
+    "above-max-lift": "level flight at the requested speed (mach, speed) needs C_L > C_L,max: "
+                      "drag, trim C_L and T/D there describe no real flight",
 }
 
 
