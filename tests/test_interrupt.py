@@ -41,12 +41,13 @@ STUDY = textwrap.dedent("""
 
 SLOW_CLI = textwrap.dedent("""
     import sys, time
-    from workbench import runner, cli
-    real = runner.evaluate_rows
+    from workbench import cli
+    from workbench.execution import executor
+    real = executor.evaluate_rows
     def slow(*args, **kwargs):
         time.sleep(0.25)
         return real(*args, **kwargs)
-    runner.evaluate_rows = slow
+    executor.evaluate_rows = slow
     sys.exit(cli.main(sys.argv[1:]))
 """)
 

@@ -15,6 +15,8 @@ import xarray as xr
 
 import workbench
 from workbench import runner
+from workbench import execution
+from workbench.execution import executor
 from workbench.methods import FailedSamplesError
 from workbench.study import parse_study
 from workbench.verification import ishigami_indices
@@ -149,7 +151,7 @@ def test_pce_and_sobol_agree_on_haor_study():
 
 
 def _interrupt_after(monkeypatch, k):
-    real = runner.evaluate_rows
+    real = executor.evaluate_rows
     calls = {"n": 0}
 
     def flaky(*args, **kwargs):
@@ -158,7 +160,7 @@ def _interrupt_after(monkeypatch, k):
         calls["n"] += 1
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
     return calls
 
 
@@ -346,18 +348,20 @@ def test_default_chunk_size_bounds_the_bytes_of_wide_rows():
 
     steady = parse_study(HAOR)
     design = get_method("sobol").sample(Problem(tuple(steady.parameters)), 64, 1)
-    outputs = runner._model_outputs(steady)
-    assert runner.default_chunk_size(steady, design, design.names, outputs) == 65536
+    outputs = execution.model_outputs(steady)
+    assert execution.default_chunk_size(steady.model_object(), steady.fixed, design,
+                                        design.names, outputs) == 65536
     study = load_study(Path(__file__).parents[1] / "studies" / "trajectory_paper_fig3.toml")
     design = get_method(study.method).sample(Problem(tuple(study.parameters)), 8, 1)
-    outputs = runner._model_outputs(study)
-    rows = runner.default_chunk_size(study, design, design.names, outputs)
-    one = runner.evaluate_rows(study.model, dict(study.fixed), design.names,
-                               design.value_rows(0, 1), outputs)
+    outputs = execution.model_outputs(study)
+    rows = execution.default_chunk_size(study.model_object(), study.fixed, design,
+                                        design.names, outputs)
+    one = execution.evaluate_rows(study.model, dict(study.fixed), design.names,
+                                  design.value_rows(0, 1), outputs)
     per_row = sum(v.nbytes for k, v in one.items() if not k.startswith("coord:"))
     assert per_row > 5000  # two stored hour-long series
     assert rows & (rows - 1) == 0 and 256 <= rows < 65536
-    assert rows * per_row <= runner.CHUNK_OUTPUT_BYTES < 2 * rows * (per_row + 64)
+    assert rows * per_row <= execution.CHUNK_OUTPUT_BYTES < 2 * rows * (per_row + 64)
 
 
 def test_archive_chunks_align_with_the_run_chunks(tmp_path):

@@ -261,11 +261,12 @@ def test_run_sweep_rejects_other_methods():
 
 def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, capsys):
     from workbench import runner
+    from workbench.execution import executor
 
     study = parse_study(WITH_PARAMETERS)
     reference = run_sweep(study)
     out = tmp_path / "s.nc"
-    real, calls = runner.evaluate_rows, []
+    real, calls = executor.evaluate_rows, []
 
     def flaky(*args, **kwargs):
         if len(calls) == 1:  # the first group (chunk) is done, the second is interrupted
@@ -273,7 +274,7 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
     with pytest.raises(runner.RunInterrupted, match="run the same command again"):
         run_sweep(study, out)
     monkeypatch.undo()
@@ -285,7 +286,7 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
     for name in ("sustainable_mach", "quantile_value", "status"):
         assert np.array_equal(reference[name].values, resumed[name].values, equal_nan=True)
     calls.clear()
-    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
     with pytest.raises(runner.RunInterrupted):
         run_sweep(study, out)
     monkeypatch.undo()

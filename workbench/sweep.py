@@ -32,7 +32,6 @@ discards the checkpoints, and results are identical bit for bit whatever the chu
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import json
 import math
@@ -43,32 +42,14 @@ import warnings
 import numpy as np
 import xarray as xr
 
+from workbench import execution as ex
 from workbench import registry
 from workbench.archive import provenance, write_archive
-from workbench.methods import Design, FailedSamplesError, Problem, get_method
-from workbench.runner import (
-    _ANALYSIS_ONLY,
-    DEFAULT_CHUNK_SIZE,
-    _Checkpoint,
-    _coord_attrs,
-    _execute,
-    _model_outputs,
-    _output_meta,
-    _units,
-    output_target,
-    study_attrs,
-    summary_line,
-    variable_name,
-)
+from workbench.methods import Design, FailedSamplesError, get_method
+from workbench.names import stored_name, variable_name
 from workbench.study import Study, load_study
 
 __all__ = ["run_sweep", "sweep_cells"]
-
-
-def _is_setting(model: str, name: str) -> bool:
-    """Settings (strings, booleans) split the sweep into groups; numbers become arrays."""
-    spec = registry.INPUTS.get(name) if model == "haor" else None
-    return spec is not None and spec.is_setting
 
 
 def sweep_cells(study: Study) -> list[dict]:
@@ -87,8 +68,8 @@ def sweep_cells(study: Study) -> list[dict]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*study.sweep.values())]
 
 
-def _coordinate(name: str, values: list, model: str) -> tuple:
-    spec = registry.INPUTS.get(name) if model == "haor" else None
+def _coordinate(name: str, values: list, model) -> tuple:
+    spec = model.inputs({}, (name,)).get(name)
     if all(isinstance(v, (bool, np.bool_)) for v in values):
         data = np.array(values, dtype=bool)
     elif all(isinstance(v, str) for v in values):
@@ -144,27 +125,22 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         raise ValueError(f"run_sweep needs a study with method = \"sweep\", got {study.method!r};"
                          " use workbench.run_study")
 
-    def log(msg):
-        if not quiet:
-            print(msg, file=sys.stderr)
-
+    log = ex.logger(quiet)
     t0 = time.perf_counter()
+    model = study.model_object()
     dims = list(study.sweep)
     sizes = tuple(len(v) for v in study.sweep.values())
-    setting_dims = [d for d in dims if _is_setting(study.model, d)]
+    setting_dims = [d for d in dims if model.is_setting(d)]
     number_dims = [d for d in dims if d not in setting_dims]
     n_cells = math.prod(sizes)
 
-    design = method = problem = None
-    if study.parameters:
-        method = get_method(study.sweep_method)
-        problem = Problem(tuple(study.parameters))
-        sample_options = {k: v for k, v in study.options.items() if k not in _ANALYSIS_ONLY}
-        design = method.sample(problem, study.samples, study.seed, **sample_options)
+    design = study.design()
+    method = get_method(study.sweep_method) if design is not None else None
     per_cell = design.n_samples if design is not None else 1
     if design is not None:  # a sweep's design is small and shared by every cell: hold it
         design = Design(design.method, design.problem, design.unit, design.values, design.seed,
                         design.n, design.options, design.group)
+    params = tuple(design.names) if design is not None else ()
 
     groups = list(itertools.product(*(range(len(study.sweep[d])) for d in setting_dims)))
     numeric = list(itertools.product(*(range(len(study.sweep[d])) for d in number_dims)))
@@ -172,10 +148,13 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         f"{n_cells} cells in {len(groups)} group(s) of settings, {per_cell} evaluation(s) "
         f"per cell" + (f" ({study.sweep_method}, common random numbers)" if design else ""))
 
-    outputs = _model_outputs(study)
-    chunk = int(study.execution.get("chunk_size", DEFAULT_CHUNK_SIZE))
-    with output_target(output) as target:
-        root = _Checkpoint(target, study.hash(), chunk, n_cells * per_cell, fresh, log)
+    outputs = ex.model_outputs(study)
+    names = tuple(number_dims) + params
+    chunk = int(study.execution.get("chunk_size", ex.DEFAULT_CHUNK_SIZE))
+    with ex.output_target(output) as target:
+        key = ex.evaluation_hash(model, study.fixed, names, n_cells * per_cell, outputs,
+                                 sweep=study.sweep)
+        root = ex.Checkpoint.beside(target, key, chunk, n_cells * per_cell, fresh, log)
         cell_results: dict[tuple, dict] = {}
         reused_total = 0
         cell_values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
@@ -183,20 +162,20 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
                                                                           len(number_dims))
         for g, gidx in enumerate(groups):
             settings = {d: study.sweep[d][i] for d, i in zip(setting_dims, gidx)}
+            values = cell_values
             if design is not None:
                 values = np.hstack([np.repeat(cell_values, per_cell, axis=0),
                                     np.tile(design.values, (len(numeric), 1))])
-                names = tuple(number_dims) + tuple(problem.names)
-            else:
-                values, names = cell_values, tuple(number_dims)
-            group_study = dataclasses.replace(study, fixed={**study.fixed, **settings})
-            checkpoint = _Checkpoint(root.dir / f"group_{g:04d}", study.hash(),
-                                     root.chunk_size, values.shape[0], False, log)
+            fixed = {**study.fixed, **settings}
+            checkpoint = ex.Checkpoint(
+                root.dir / f"group_{g:04d}",
+                ex.evaluation_hash(model, fixed, names, values.shape[0], outputs),
+                root.chunk_size, values.shape[0], False, log)
             if settings:
                 log(f"group {g + 1}/{len(groups)}: {_cell_text(settings, settings.values())}")
-            reused = _execute(group_study, values, names, outputs, checkpoint, quiet, log)
-            results = [checkpoint.load(i) for i in range(-(-values.shape[0] // checkpoint.chunk_size))]
-            reused_total += reused
+            reused_total += ex.execute(model, fixed, names, outputs, values, checkpoint,
+                                       execution=study.execution, quiet=quiet, log=log)
+            results = [checkpoint.load(i) for i in range(len(checkpoint.slices))]
             merged = {k: (np.concatenate([r[k] for r in results], axis=0)
                           if not k.startswith("coord:") else results[0][k])
                       for k in results[0] if k != "input_values"}
@@ -210,14 +189,14 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
                 cell_results[tuple(full)] = {
                     k: (v if k.startswith("coord:") else v[rows]) for k, v in merged.items()}
         t_eval = time.perf_counter() - t0
-        ds = _assemble(study, dims, sizes, cell_results, design, method)
+        ds = _assemble(study, model, dims, sizes, cell_results, design, method)
         wall = time.perf_counter() - t0
         ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
                          "chunks_reused": reused_total})
         if output is not None:
             write_archive(ds, target)
         root.remove()
-        log(summary_line(ds, wall))
+        log(ex.summary_line(ds, wall))
     return ds
 
 
@@ -226,19 +205,17 @@ def _stack(cells: list[np.ndarray], sizes: tuple) -> np.ndarray:
     return arr.reshape(sizes + arr.shape[1:])
 
 
-def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, design,
+def _assemble(study: Study, model, dims: list[str], sizes: tuple, cell_results: dict, design,
               method) -> xr.Dataset:
     """Build the sweep archive from the per-cell results (and the per-cell analyses)."""
     order = list(np.ndindex(*sizes))
     first = cell_results[order[0]]
     with_samples = design is not None
     sample_dims = ("sample",) if with_samples else ()
-    coords: dict = {d: _coordinate(d, study.sweep[d], study.model) for d in dims}
+    coords: dict = {d: _coordinate(d, study.sweep[d], model) for d in dims}
     if with_samples:
         coords["sample"] = np.arange(design.n_samples)
-        coords["parameter"] = list(design.names)
-        coords["parameter_units"] = ("parameter",
-                                     [_units(study.model, p) for p in design.names])
+        coords.update(ex.parameter_coords(model, design.names))
     data: dict = {}
     if with_samples:
         data["inputs"] = (("sample", "parameter"), design.values,
@@ -255,9 +232,6 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
         var = variable_name(spec.label)
         labels.append(var)
         taken.add(var)
-        meta = _output_meta(study.model, spec.name)
-        units = meta[0] if spec.transform == "identity" else "1"
-        long_name = meta[1] if spec.transform == "identity" else f"log10 of {meta[1]}"
         values = {}
         for idx in order:
             with np.errstate(all="ignore"):
@@ -267,11 +241,9 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
             values[idx] = val if with_samples else val[0]
         analysed[var] = values
         data[var] = (tuple(dims) + sample_dims, _stack([values[i] for i in order], sizes),
-                     {"units": units, "long_name": long_name, "label": spec.label})
+                     ex.output_attrs(model, spec))
     for name in study.store:
-        meta = _output_meta(study.model, name)
-        out_spec = registry.OUTPUTS.get(name)
-        extra = out_spec.dims if out_spec else ()
+        extra, attrs = ex.stored_attrs(model, name)
         for dim in extra:
             coord = first.get(f"coord:{dim}")
             if coord is None:
@@ -284,12 +256,11 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
                         f"stored output {name!r}: its {dim!r} axis differs between sweep "
                         f"cells ({_cell_text(dims, _cell_values(study, dims, idx))}); a sweep "
                         f"can store it only on one common {dim} grid")
-            coords[dim] = (dim, coord, _coord_attrs(dim))
+            coords[dim] = (dim, coord, model.coords.get(dim, {}))
         cells = [cell_results[idx][name] if with_samples else cell_results[idx][name][0]
                  for idx in order]
-        key = f"{name}_series" if name in taken else name
-        data[key] = (tuple(dims) + sample_dims + extra, _stack(cells, sizes),
-                     {"units": meta[0], "long_name": meta[1]})
+        data[stored_name(name, taken)] = (tuple(dims) + sample_dims + extra,
+                                          _stack(cells, sizes), attrs)
     data["status"] = (tuple(dims) + sample_dims,
                       _stack([status[i] if with_samples else status[i][0] for i in order],
                              sizes),
@@ -302,11 +273,10 @@ def _assemble(study: Study, dims: list[str], sizes: tuple, cell_results: dict, d
                                   status)
         analysis_attrs = dict(analysis.attrs)
         ds = ds.merge(analysis, compat="override", combine_attrs="override")
-    ds = ds.assign_coords(output=("output", labels))
-    ds["output"].attrs["long_name"] = "analysed output"
+    ds = ex.label_output_coord(ds, labels)
 
     n_cells = len(order)
-    attrs = study_attrs(study)
+    attrs = ex.study_attrs(study)
     attrs.update({
         "sweep_method": study.sweep_method or "none",
         "sweep_dims": ",".join(dims),
@@ -338,17 +308,14 @@ _SAME_IN_EVERY_CELL = ("threshold_value",)
 
 def _analyse_cells(study, dims, sizes, order, design, method, analysed, labels, status):
     """Run the method's analysis in every cell; stack the results along the sweep dims."""
-    hard_codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
     per_cell = []
     for idx in order:
-        st = status[idx]
-        hard = np.isin(st, hard_codes)
         where = _cell_text(dims, _cell_values(study, dims, idx))
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 res = method.analyse(design, {v: analysed[v][idx] for v in labels},
-                                     np.where(hard, st, 0),
+                                     ex.hard_only(status[idx]),
                                      on_failure=study.options.get("on_failure", "error"),
                                      fill_value=study.options.get("fill_value"))
         except FailedSamplesError as exc:

@@ -87,7 +87,7 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates"]
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved"]
 
 METHOD = "sobol"
 
@@ -726,3 +726,66 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
                 y, design.problem.num_vars, second_order=o["second_order"], num_resamples=o["num_resamples"],
                 conf_level=o["conf_level"], seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"))
     return results
+
+
+#: Bytes of a stored time series read at once for its time-resolved indices.
+SERIES_BLOCK_BYTES = 256 * 2**20
+
+
+def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
+    """Sobol' indices along time of stored time series: ``S1_series(series, parameter, time)``.
+
+    Each series is analysed at every stored time by :func:`analyse` (one output per time
+    step) with ``on_failure="drop"``: base-sample groups with a NaN at a time step (a
+    crashed trajectory) are dropped at that step, so the estimator stays valid.
+
+    Parameters
+    ----------
+    design : Design
+        The Sobol' design the series were evaluated on.
+    series : mapping of str to xarray.DataArray
+        Name -> values with dims ``sample`` and ``time`` (read in blocks of time steps, at
+        most :data:`SERIES_BLOCK_BYTES` at once; lazy arrays stay lazy).
+    status : array of int (n_samples,), optional
+        Hard failures (as for :func:`analyse`).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1_series``, ``S1_series_conf``, ``ST_series``, ``ST_series_conf`` (series,
+        parameter, time) and ``n_effective_series(series, time)``; names from
+        :mod:`workbench.names`.
+    """
+    import dask
+
+    from workbench.names import N_EFFECTIVE_SERIES, conf_name, series_name
+
+    keys = ("S1", "S1_conf", "ST", "ST_conf", "n_effective")
+    out: dict[str, list] = {k: [] for k in keys}
+    for name, da in series.items():
+        n_time = da.sizes["time"]
+        step = max(1, SERIES_BLOCK_BYTES // (8 * max(1, da.sizes["sample"])))
+        blocks: dict[str, list] = {k: [] for k in keys}
+        for t0 in range(0, n_time, step):
+            with dask.config.set(scheduler="synchronous"):
+                values = np.asarray(da.isel(time=slice(t0, t0 + step))
+                                    .transpose("sample", "time").values, dtype=float)
+            cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
+                res = analyse(design, cols, status, on_failure="drop")
+            for key in keys:
+                blocks[key].append(res[key].values)
+        for key in keys:
+            out[key].append(np.concatenate(blocks[key], axis=0))
+    ds = xr.Dataset(coords={"series": ("series", list(series),
+                                       {"long_name": "analysed time series"})})
+    for index in ("S1", "ST"):
+        for key, what in ((index, ""), (conf_name(index), " (confidence half-width)")):
+            arr = np.stack(out[key])  # (series, time, parameter)
+            var = conf_name(series_name(index)) if key != index else series_name(index)
+            ds[var] = (("series", "parameter", "time"), arr.transpose(0, 2, 1),
+                       {"units": "1", "long_name": f"{index} Sobol' index along time{what}"})
+    ds[N_EFFECTIVE_SERIES] = (("series", "time"), np.stack(out["n_effective"]),
+                              {"units": "1", "long_name": "base samples used at each time"})
+    return ds

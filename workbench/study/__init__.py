@@ -74,7 +74,11 @@ __all__ = [
     "model_outputs",
     "variable_name",
     "HASH_FORMAT",
+    "ANALYSIS_ONLY",
 ]
+
+#: Options that only the analysis reads: changing them reuses every evaluated chunk.
+ANALYSIS_ONLY = ("on_failure", "fill_value")
 
 #: Version tag inside the hashed content; bump it when the meaning of a field changes.
 HASH_FORMAT = "haor-study/1"
@@ -236,9 +240,45 @@ class Study:
             return cells
         from workbench.methods import METHODS
 
-        options = {k: v for k, v in self.options.items() if k not in ("on_failure", "fill_value")}
         return cells * int(METHODS[method].n_evaluations(len(self.parameters), self.samples,
-                                                         **options))
+                                                         **self.sample_options()))
+
+    def sample_options(self) -> dict:
+        """Return the options that shape the design (:attr:`options` but the analysis-only).
+
+        Returns
+        -------
+        dict
+            Without :data:`ANALYSIS_ONLY` (``on_failure``, ``fill_value``).
+        """
+        return {k: v for k, v in self.options.items() if k not in ANALYSIS_ONLY}
+
+    def design(self):
+        """Return the design of the study's method (a sweep's ``sweep_method``).
+
+        Returns
+        -------
+        workbench.methods.Design or None
+            ``None`` for a sweep without ``[parameters]``.
+        """
+        from workbench.methods import Problem, get_method
+
+        method = self.sweep_method if self.method == SWEEP else self.method
+        if method is None or not self.parameters:
+            return None
+        return get_method(method).sample(Problem(tuple(self.parameters)), self.samples,
+                                         self.seed, **self.sample_options())
+
+    def model_object(self):
+        """Return the study's model (:func:`workbench.models.get_model`).
+
+        Returns
+        -------
+        workbench.models.Model
+        """
+        from workbench.models import get_model
+
+        return get_model(self.model)
 
 
 def _json_default(value):

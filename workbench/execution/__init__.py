@@ -1,0 +1,31 @@
+"""Execution: design rows -> checkpointed chunks -> archive variables.
+
+The one public layer that :func:`workbench.runner.run_study` and
+:func:`workbench.sweep.run_sweep` are built on:
+
+* :mod:`.checkpoint`: :class:`Checkpoint` (the finished chunks beside the output) and its
+  one hash rule, :func:`evaluation_hash`;
+* :mod:`.executor`: :func:`execute` (local or dask), :func:`evaluate_chunk`,
+  :func:`default_chunk_size`, :class:`RunInterrupted`;
+* :mod:`.chunks`: lazy readers of the chunk files (:func:`lazy_chunks`, :class:`ChunkColumn`);
+* :mod:`.assemble`: the archive's variable attributes and global attributes.
+"""
+
+from workbench.execution.assemble import (label_output_coord, logger, model_outputs, output_attrs,
+                                          parameter_coords, stored_attrs, study_attrs,
+                                          summary_line)
+from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
+                                            load_member, output_target)
+from workbench.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
+                                        chunk_status, chunked, hard_only, lazy_chunks)
+from workbench.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE,
+                                          RunInterrupted, default_chunk_size, evaluate_chunk,
+                                          evaluate_rows, execute, n_rows_of, rows_of)
+
+__all__ = ["Checkpoint", "evaluation_hash", "output_target", "load_member",
+           "atomic_write_text", "execute", "evaluate_chunk", "evaluate_rows",
+           "default_chunk_size", "rows_of", "n_rows_of", "RunInterrupted",
+           "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES", "ChunkColumn", "lazy_chunks", "chunked",
+           "chunk_output", "chunk_status", "chunk_hard_status", "hard_only", "output_attrs",
+           "stored_attrs", "parameter_coords", "study_attrs", "summary_line",
+           "label_output_coord", "model_outputs", "logger"]

@@ -1,0 +1,172 @@
+"""The archive's variables and attributes, shared by runs and sweeps.
+
+Names come from :mod:`workbench.names`; units and long names from the model's declared
+inputs and outputs (:class:`workbench.models.Model`).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import xarray as xr
+
+from workbench import registry
+
+__all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs",
+           "summary_line", "label_output_coord", "model_outputs", "logger"]
+
+
+def model_outputs(study) -> tuple[str, ...]:
+    """Return the model outputs a study evaluates: analysed, then stored, each once.
+
+    Parameters
+    ----------
+    study : Study
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(dict.fromkeys([o.name for o in study.outputs] + list(study.store)))
+
+
+def output_attrs(model, spec) -> dict:
+    """Return the attributes of an analysed output's variable.
+
+    Parameters
+    ----------
+    model : Model
+    spec : OutputSpec
+
+    Returns
+    -------
+    dict
+        ``units``, ``long_name`` (``log10 of ...`` for a transform) and ``label``.
+    """
+    out = model.outputs()[spec.name]
+    if spec.transform == "identity":
+        return {"units": out.units, "long_name": out.long_name, "label": spec.label}
+    return {"units": "1", "long_name": f"log10 of {out.long_name}", "label": spec.label}
+
+
+def stored_attrs(model, name: str) -> tuple[tuple[str, ...], dict]:
+    """Return the extra dims and the attributes of a stored output.
+
+    Parameters
+    ----------
+    model : Model
+    name : str
+
+    Returns
+    -------
+    dims : tuple of str
+        Dimensions besides ``sample``.
+    attrs : dict
+        ``units`` and ``long_name``.
+    """
+    out = model.outputs()[name]
+    return tuple(out.dims), {"units": out.units, "long_name": out.long_name}
+
+
+def parameter_coords(model, names) -> dict:
+    """Return the ``parameter`` and ``parameter_units`` coordinates.
+
+    Parameters
+    ----------
+    model : Model
+    names : sequence of str
+
+    Returns
+    -------
+    dict
+        For :class:`xarray.Dataset` ``coords``.
+    """
+    return {"parameter": ("parameter", list(names), {"long_name": "uncertain input"}),
+            "parameter_units": ("parameter", [model.unit(p) for p in names],
+                                {"long_name": "units of the uncertain input"})}
+
+
+def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:
+    """Return ``ds`` with the ``output`` coordinate (the analysed outputs' variables).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+    labels : list of str
+
+    Returns
+    -------
+    xarray.Dataset
+    """
+    ds = ds.assign_coords(output=("output", list(labels)))
+    ds["output"].attrs["long_name"] = "analysed output"
+    return ds
+
+
+def study_attrs(study) -> dict:
+    """Return the archive's global attributes that describe the study.
+
+    Parameters
+    ----------
+    study : Study
+
+    Returns
+    -------
+    dict
+        Provenance is added apart.
+    """
+    return {
+        "title": f"HAOR workbench study {study.name}",
+        "study_name": study.name,
+        "study_description": study.description,
+        "study_text": study.source_text,
+        "study_path": study.source_path or "",
+        "study_hash": study.hash(),
+        "model": study.model,
+        "method": study.method,
+        "seed": int(study.seed),
+        "options": json.dumps(study.options, sort_keys=True, default=str),
+        "fixed_inputs": json.dumps(study.fixed, sort_keys=True, default=str),
+        "history": "created by `haor run`",
+    }
+
+
+def summary_line(ds: xr.Dataset, wall: float) -> str:
+    """Return the line printed at the end of a run: evaluations, time, rate, failures.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The archive.
+    wall : float
+        Seconds of the whole run.
+
+    Returns
+    -------
+    str
+    """
+    n = int(ds.attrs["n_evaluations"])
+    counts = registry.count_statuses(ds["status"])
+    names = {v: k for k, v in registry.STATUS.items()}
+    failed = ", ".join(f"{names.get(c, c)}: {k}" for c, k in counts.items() if c != 0)
+    t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)
+    return (f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
+            f"{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}")
+
+
+def logger(quiet: bool):
+    """Return ``log(message)``: to stderr, or nothing when ``quiet``.
+
+    Parameters
+    ----------
+    quiet : bool
+
+    Returns
+    -------
+    callable
+    """
+    def log(msg):
+        if not quiet:
+            print(msg, file=sys.stderr)
+    return log

@@ -1,0 +1,269 @@
+"""Checkpoints: the finished chunks of a run, saved beside its output.
+
+One rule decides whether saved chunks may be reused: the **evaluation hash**
+(:func:`evaluation_hash`), the identity of the evaluations apart from the input values
+(which every chunk file keeps and which are compared chunk by chunk). Analysis-only changes
+(failure policy, bootstrap resamples, thresholds, PCE order, ...) do not enter it, so they
+reuse every chunk, for runs and sweeps alike.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Checkpoint", "evaluation_hash", "output_target", "load_member",
+           "atomic_write_text"]
+
+
+def evaluation_hash(model, fixed: dict, names, n_rows: int, outputs, **extra) -> str:
+    """Return the identity of a run's evaluations, apart from the input values.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its ``name`` and ``version`` enter).
+    fixed : dict
+        The fixed inputs and settings (``[model]``).
+    names : sequence of str
+        The columns of the design rows.
+    n_rows : int
+        Rows evaluated.
+    outputs : sequence of str
+        Model outputs evaluated.
+    **extra
+        Anything else that changes an evaluated number (a sweep's grid).
+
+    Returns
+    -------
+    str
+        SHA-256, 64 hex digits. Also holds the workbench version.
+    """
+    from workbench.archive import provenance
+
+    content = {"model": model.name, "model_version": model.version, "fixed": fixed,
+               "outputs": list(outputs), "names": list(names), "rows": int(n_rows),
+               "workbench": provenance()["workbench_version"], **extra}
+    text = json.dumps(content, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write a text file atomically (a temporary file, then ``os.replace``).
+
+    Parameters
+    ----------
+    path : Path
+    text : str
+    """
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def load_member(path: str, key: str) -> np.ndarray:
+    """Return one array of a chunk file (npz members are read one by one).
+
+    Parameters
+    ----------
+    path : str
+    key : str
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    with np.load(path, allow_pickle=False) as z:
+        return z[key]
+
+
+class Checkpoint:
+    """Finished chunks of one run, saved in a folder (``OUT.nc.partial/`` for a run).
+
+    Every chunk file holds the chunk's outputs, its status codes and the input values it was
+    evaluated on (``input_values``), so a resume checks each reused chunk against the design
+    and the archive's ``inputs`` are read back from disk instead of held in memory.
+
+    Parameters
+    ----------
+    folder : Path
+        Where the chunks live (created).
+    key : str
+        The :func:`evaluation_hash`; a folder holding another one is refused.
+    chunk_size : int
+        Rows per chunk (a resume keeps the folder's own chunk size, and says so).
+    n_rows : int
+        Rows of the whole run.
+    fresh : bool
+        Discard what the folder holds first.
+    log : callable
+        ``log(message)`` for what is discarded or kept.
+    """
+
+    def __init__(self, folder: Path, key: str, chunk_size: int, n_rows: int, fresh: bool,
+                 log):
+        self.dir = Path(folder)
+        self.log = log
+        manifest = {"evaluation_hash": key, "chunk_size": int(chunk_size), "rows": int(n_rows)}
+        path = self.dir / "manifest.json"
+        if fresh and self.dir.exists():
+            shutil.rmtree(self.dir)
+            log(f"--fresh: discarded the checkpoint in {self.dir}")
+        if path.exists():
+            old = json.loads(path.read_text())
+            if old.get("evaluation_hash") != key:
+                raise self.changed(f"hash {str(old.get('evaluation_hash', '?'))[:12]}, this "
+                                   f"study {key[:12]}")
+            if old.get("chunk_size") != chunk_size:
+                log(f"resuming with the checkpoint's chunk size {old['chunk_size']} "
+                    f"(not {chunk_size})")
+                manifest = old
+        self.chunk_size = int(manifest["chunk_size"])
+        self.n_rows = int(n_rows)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, json.dumps(manifest, indent=1))
+
+    @classmethod
+    def beside(cls, output: Path, *args, **kwargs) -> "Checkpoint":
+        """Return the checkpoint of an archive path: ``OUT.nc.partial/``.
+
+        Parameters
+        ----------
+        output : Path
+        *args, **kwargs
+            As the constructor, after the folder.
+
+        Returns
+        -------
+        Checkpoint
+        """
+        output = Path(output)
+        return cls(output.with_name(output.name + ".partial"), *args, **kwargs)
+
+    @property
+    def slices(self) -> list[slice]:
+        """The chunks' row slices, in order."""
+        step = self.chunk_size
+        return [slice(i, min(i + step, self.n_rows)) for i in range(0, self.n_rows, step)]
+
+    def changed(self, why: str) -> ValueError:
+        """Return the error for chunks of a different study.
+
+        Parameters
+        ----------
+        why : str
+
+        Returns
+        -------
+        ValueError
+        """
+        return ValueError(
+            f"{self.dir} holds chunks of a different study ({why}); they will not be reused. "
+            "Rerun with --fresh to discard them, or choose another output path")
+
+    def path(self, index: int) -> Path:
+        """Return the file of chunk ``index``.
+
+        Parameters
+        ----------
+        index : int
+
+        Returns
+        -------
+        Path
+        """
+        return self.dir / f"chunk_{index:06d}.npz"
+
+    def paths(self) -> list[str]:
+        """Return the files of every chunk, in order.
+
+        Returns
+        -------
+        list of str
+        """
+        return [str(self.path(i)) for i in range(len(self.slices))]
+
+    def load(self, index: int):
+        """Return the whole chunk as a dict, or None when it is missing or damaged.
+
+        Parameters
+        ----------
+        index : int
+
+        Returns
+        -------
+        dict or None
+        """
+        p = self.path(index)
+        if not p.exists():
+            return None
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except Exception:  # a damaged chunk (power loss mid-write) is simply recomputed
+            p.unlink(missing_ok=True)
+            return None
+
+    def member(self, index: int, key: str) -> np.ndarray:
+        """Return one array of a finished chunk (the others are not read).
+
+        Parameters
+        ----------
+        index : int
+        key : str
+
+        Returns
+        -------
+        numpy.ndarray
+        """
+        return load_member(str(self.path(index)), key)
+
+    def save(self, index: int, result: dict) -> None:
+        """Save a chunk atomically (written, flushed, synced, then renamed).
+
+        Parameters
+        ----------
+        index : int
+        result : dict of str to ndarray
+        """
+        p = self.path(index)
+        tmp = p.with_name(p.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **result)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+
+    def remove(self) -> None:
+        """Delete the folder (after the archive is complete)."""
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def output_target(output):
+    """Yield the archive path to checkpoint beside; without one, a temporary folder's.
+
+    Parameters
+    ----------
+    output : path or None
+
+    Yields
+    ------
+    Path
+        ``output``, or ``<tmp>/run.nc`` in a folder removed afterwards.
+    """
+    if output is not None:
+        yield Path(output)
+        return
+    tmpdir = tempfile.mkdtemp(prefix="haor-run-")
+    try:
+        yield Path(tmpdir) / "run.nc"
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)

@@ -1,0 +1,178 @@
+"""Reading a run's outputs back from its chunk files, without holding them whole.
+
+:func:`lazy_chunks` makes one lazy dask array along ``sample`` (written to the archive
+chunk by chunk); :class:`ChunkColumn` is a 1-D view read by slices (what the analysers get:
+a slice costs the same whatever the number of chunks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench import registry
+from workbench.execution.checkpoint import load_member
+
+__all__ = ["ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
+           "chunk_hard_status", "hard_only"]
+
+
+def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
+    """Return ``func(chunk_path, arg)`` of every chunk file as one lazy dask array.
+
+    Parameters
+    ----------
+    checkpoint : Checkpoint
+    func : callable
+        ``func(path, arg) -> ndarray`` of the chunk's rows.
+    arg : object
+    dtype : dtype
+    trailing : tuple of int
+        Shape after the ``sample`` axis.
+
+    Returns
+    -------
+    dask.array.Array
+    """
+    import dask
+    import dask.array as da
+
+    parts = [da.from_delayed(dask.delayed(func, pure=False)(path, arg),
+                             shape=(s.stop - s.start,) + tuple(trailing), dtype=dtype)
+             for path, s in zip(checkpoint.paths(), checkpoint.slices)]
+    return da.concatenate(parts, axis=0)
+
+
+def chunked(checkpoint, key: str):
+    """Return one stored array of every chunk file, lazily (shape and dtype of chunk 0).
+
+    Parameters
+    ----------
+    checkpoint : Checkpoint
+    key : str
+
+    Returns
+    -------
+    dask.array.Array
+    """
+    first = checkpoint.member(0, key)
+    return lazy_chunks(checkpoint, load_member, key, first.dtype, first.shape[1:])
+
+
+def chunk_output(path: str, spec) -> np.ndarray:
+    """Return an analysed output of one chunk: the model output with the study's transform.
+
+    Parameters
+    ----------
+    path : str
+    spec : OutputSpec
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    with np.errstate(all="ignore"):
+        return np.asarray(spec.apply(load_member(path, spec.name)), dtype=float)
+
+
+def chunk_status(path: str, specs) -> np.ndarray:
+    """Return the status codes of one chunk; an ok sample with a NaN/inf analysed output
+    becomes ``non-finite``.
+
+    Parameters
+    ----------
+    path : str
+    specs : tuple of OutputSpec
+
+    Returns
+    -------
+    numpy.ndarray of int8
+    """
+    status = load_member(path, "status").astype(np.int8)
+    for spec in specs:
+        bad = ~np.isfinite(chunk_output(path, spec)) & (status == registry.STATUS["ok"])
+        status[bad] = registry.STATUS["non-finite"]
+    return status
+
+
+def chunk_hard_status(path: str, specs) -> np.ndarray:
+    """Return the status of one chunk for the analysers: only codes that exclude a sample.
+
+    Parameters
+    ----------
+    path : str
+    specs : tuple of OutputSpec
+
+    Returns
+    -------
+    numpy.ndarray of int8
+    """
+    return hard_only(chunk_status(path, specs))
+
+
+def hard_only(status) -> np.ndarray:
+    """Return status codes with every code but the hard failures set to 0.
+
+    Parameters
+    ----------
+    status : array_like of int
+
+    Returns
+    -------
+    numpy.ndarray of int8
+    """
+    status = np.asarray(status)
+    hard = [registry.STATUS[k] for k in registry.HARD_FAILURES]
+    return np.where(np.isin(status, hard), status, 0).astype(np.int8)
+
+
+class ChunkColumn:
+    """A 1-D array spread over the chunk files, read by slices (what the analysers get).
+
+    ``column[a:b]`` reads only the chunks that rows ``a .. b - 1`` touch, keeping the last
+    one, so reading consecutive blocks loads every chunk about once; ``numpy.asarray``
+    reads it all. Unlike a dask array over many chunks, a slice costs the same whatever
+    the number of chunks.
+
+    Parameters
+    ----------
+    checkpoint : Checkpoint
+    func : callable
+        ``func(path, arg) -> ndarray``: the column's values in one chunk.
+    arg : object
+    dtype : dtype
+    """
+
+    ndim = 1
+
+    def __init__(self, checkpoint, func, arg, dtype):
+        slices = checkpoint.slices
+        self._paths = checkpoint.paths()
+        self._starts = np.array([s.start for s in slices], dtype=np.int64)
+        self._func, self._arg = func, arg
+        self.dtype = np.dtype(dtype)
+        self.shape = (int(slices[-1].stop) if slices else 0,)
+        self._cached = (-1, None)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def _chunk(self, i: int) -> np.ndarray:
+        if self._cached[0] != i:
+            self._cached = (i, np.asarray(self._func(self._paths[i], self._arg), dtype=self.dtype))
+        return self._cached[1]
+
+    def __getitem__(self, key) -> np.ndarray:
+        if not isinstance(key, slice) or key.step not in (None, 1):
+            return np.asarray(self)[key]
+        start, stop, _ = key.indices(self.shape[0])
+        if stop <= start:
+            return np.zeros(0, self.dtype)
+        first = int(np.searchsorted(self._starts, start, side="right")) - 1
+        last = int(np.searchsorted(self._starts, stop - 1, side="right")) - 1
+        parts = [self._chunk(i)[max(start - self._starts[i], 0):stop - self._starts[i]]
+                 for i in range(first, last + 1)]
+        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts)
+
+    def __array__(self, dtype=None, copy=None):
+        out = self[0:self.shape[0]]
+        return out if dtype is None else out.astype(dtype)

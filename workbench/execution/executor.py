@@ -1,0 +1,309 @@
+"""Evaluating a run's rows chunk by chunk: locally or on dask, behind one :func:`execute`.
+
+Rows are split into fixed chunks; every finished chunk is saved in a
+:class:`~workbench.execution.Checkpoint` at once, so an interrupted run resumes and no more
+than the chunks in flight are in memory. Every sample's arithmetic is independent of the
+chunk it lands in, so results are identical bit for bit whatever the chunk size, the number
+of workers or the interruptions.
+
+By default chunks run in this process (the physics core uses both cores itself). With
+``workers=N`` a ``dask.distributed.LocalCluster`` of N worker processes is started; with
+``scheduler="tcp://host:port"`` the chunks go to an existing dask cluster. Lost chunks are
+retried by dask; results are saved as they arrive.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+
+import numpy as np
+
+from workbench.methods import Design
+from workbench.models import get_model
+
+__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size",
+           "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES"]
+
+#: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
+#: so 2^16 rows keep a chunk below 100 MB; trajectories chunk further inside.
+DEFAULT_CHUNK_SIZE = 65536
+
+#: Output bytes per chunk that :func:`default_chunk_size` aims at for wide rows (stored
+#: curves and time series).
+CHUNK_OUTPUT_BYTES = 64 * 2**20
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Raised on Ctrl-C after the finished chunks are safe; the message says how to resume."""
+
+
+def evaluate_rows(model, fixed: dict, names, values, outputs) -> dict[str, np.ndarray]:
+    """Evaluate a block of design rows with a model (:meth:`Model.evaluate_rows`).
+
+    Parameters
+    ----------
+    model : Model or str
+        The model (or a registered model's name).
+    fixed : dict
+        Fixed inputs and settings (``[model]`` of the study).
+    names : tuple of str
+        The columns of ``values``.
+    values : ndarray, shape (rows, len(names))
+    outputs : tuple of str
+        Model outputs to compute (raw names, before any ``log10``).
+
+    Returns
+    -------
+    dict
+        Output name -> array (rows, ...) and ``"status"`` -> int8 (rows,). Curves and time
+        series also return their coordinate under ``"coord:<dim>"``.
+    """
+    return get_model(model).evaluate_rows(fixed, names, values, outputs)
+
+
+def rows_of(source, s: slice) -> np.ndarray:
+    """Return the input values of the rows ``s`` of a design (generated on demand) or array.
+
+    Parameters
+    ----------
+    source : Design or array_like
+    s : slice
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    if isinstance(source, Design):
+        return source.value_rows(s.start, s.stop)
+    return np.asarray(source[s], dtype=float)
+
+
+def n_rows_of(source) -> int:
+    """Return the number of rows of a design or an array.
+
+    Parameters
+    ----------
+    source : Design or array_like
+
+    Returns
+    -------
+    int
+    """
+    return source.n_samples if isinstance(source, Design) else int(np.shape(source)[0])
+
+
+def evaluate_chunk(model, fixed: dict, names, outputs, source, start: int,
+                   stop: int) -> dict[str, np.ndarray]:
+    """Generate the rows ``start .. stop - 1`` of ``source`` and evaluate them (one task).
+
+    ``source`` is a :class:`~workbench.methods.Design` (whose rows a dask worker generates
+    itself, so the design never travels) or the input values of exactly these rows.
+
+    Parameters
+    ----------
+    model : Model
+    fixed : dict
+    names, outputs : tuple of str
+    source : Design or ndarray
+    start, stop : int
+
+    Returns
+    -------
+    dict
+        :func:`evaluate_rows`' result plus ``"input_values"``, the rows evaluated.
+    """
+    if isinstance(source, Design):
+        values = source.value_rows(start, stop)
+    else:
+        values = np.asarray(source, dtype=float)
+    out = evaluate_rows(model, fixed, names, values, outputs)
+    out["input_values"] = np.ascontiguousarray(values, dtype=float)
+    return out
+
+
+def default_chunk_size(model, fixed: dict, source, names, outputs) -> int:
+    """Return the rows per chunk when the study does not say.
+
+    :data:`DEFAULT_CHUNK_SIZE` rows, fewer when stored curves or time series make a row
+    wide: one row is evaluated first, and the chunk gets as many rows (a power of 2, at
+    least 256) as fit :data:`CHUNK_OUTPUT_BYTES` of outputs. What a run holds at once is then
+    a few chunks plus the analysed outputs, whatever N.
+
+    Parameters
+    ----------
+    model : Model
+    fixed : dict
+    source : Design or ndarray
+    names, outputs : tuple of str
+
+    Returns
+    -------
+    int
+    """
+    specs = model.outputs()
+    wide = [o for o in outputs if o in specs and specs[o].dims]
+    if not wide or n_rows_of(source) == 0:
+        return DEFAULT_CHUNK_SIZE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        probe = evaluate_rows(model, dict(fixed), tuple(names), rows_of(source, slice(0, 1)),
+                              tuple(outputs))
+    per_row = 64 + sum(v.nbytes for k, v in probe.items() if not k.startswith("coord:"))
+    fit = max(1, CHUNK_OUTPUT_BYTES // per_row)
+    return int(min(DEFAULT_CHUNK_SIZE, max(256, 1 << (fit.bit_length() - 1))))
+
+
+def _progress(total: int, quiet: bool):
+    if quiet:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="eval", unit_scale=True, file=sys.stderr,
+                desc="evaluating", smoothing=0.1)
+
+
+def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
+            execution: dict | None = None, quiet: bool = True, log=lambda msg: None) -> int:
+    """Make sure every chunk of ``source``'s rows is evaluated and saved in ``checkpoint``.
+
+    Finished chunks are reused after checking that they were evaluated on exactly these
+    input values; the others are evaluated (here, or on dask when ``execution`` names
+    ``workers`` or a ``scheduler``) and saved one by one.
+
+    Parameters
+    ----------
+    model : Model
+    fixed : dict
+        Fixed inputs and settings.
+    names : tuple of str
+        The columns of the rows.
+    outputs : tuple of str
+        Model outputs to evaluate.
+    source : Design or ndarray
+        The rows (a generated design makes each chunk's rows on demand).
+    checkpoint : Checkpoint
+    execution : dict, optional
+        ``workers`` / ``scheduler`` (``[execution]`` of the study).
+    quiet : bool
+        No progress bar.
+    log : callable
+        ``log(message)``.
+
+    Returns
+    -------
+    int
+        The number of chunks reused.
+
+    Raises
+    ------
+    RunInterrupted
+        Ctrl-C; the finished chunks are saved.
+    ValueError
+        Saved chunks were evaluated on other input values.
+    """
+    execution = execution or {}
+    n_rows = n_rows_of(source)
+    slices = checkpoint.slices
+    todo = []
+    for i, s in enumerate(slices):
+        old = checkpoint.load(i)
+        if old is None:
+            todo.append(i)
+        elif not np.array_equal(old.get("input_values"), rows_of(source, s)):
+            raise checkpoint.changed(f"chunk {i} was evaluated on other input values: the "
+                                     "parameters, seed or samples changed")
+    reused = len(slices) - len(todo)
+    if reused:
+        log(f"reusing {reused} of {len(slices)} finished chunks from {checkpoint.dir}")
+    bar = _progress(n_rows, quiet)
+    if bar is not None:
+        bar.update(n_rows - sum(slices[i].stop - slices[i].start for i in todo))
+    args = (model, dict(fixed), tuple(names), tuple(outputs))
+    done = reused
+    dask = execution.get("workers") or execution.get("scheduler")
+    chunks = (_dask_chunks(execution, source, slices, todo, args, checkpoint, log) if dask
+              else _local_chunks(source, slices, todo, args, checkpoint))
+    try:
+        for i in chunks:
+            done += 1
+            if bar is not None:
+                bar.update(slices[i].stop - slices[i].start)
+    except KeyboardInterrupt:
+        raise RunInterrupted(
+            f"interrupted: {done} of {len(slices)} chunks are saved in {checkpoint.dir}; "
+            "run the same command again to resume") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    return reused
+
+
+def _local_chunks(source, slices, todo, args, checkpoint):
+    """Evaluate the chunks ``todo`` here, saving each; yields its index."""
+    for i in todo:
+        s = slices[i]
+        checkpoint.save(i, evaluate_chunk(*args, source, s.start, s.stop))
+        yield i
+
+
+def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
+    """Evaluate the chunks ``todo`` on dask, saving each as it arrives; yields its index."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    scheduler = execution.get("scheduler")
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+        log(f"dask: sending chunks to {scheduler}")
+    else:
+        n = int(execution["workers"])
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+        log(f"dask: local cluster with {n} workers")
+    try:
+        # A generated design is a recipe of under a kilobyte: every task carries it and
+        # generates its own rows. Held rows are sliced and sent.
+        generated = isinstance(source, Design) and source.generated_rows
+
+        def submit(i):
+            s = slices[i]
+            task_source = source if generated else rows_of(source, s)
+            return client.submit(evaluate_chunk, *args, task_source, s.start, s.stop,
+                                 key=f"haor-chunk-{checkpoint.dir.name}-{i}", retries=3,
+                                 pure=False)
+
+        # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
+        # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
+        # order and are saved at once, so memory does not grow with the number of chunks.
+        pending = list(todo)
+        futures = {}
+        queue = as_completed()
+
+        def top_up():
+            window = 4 * max(1, sum(client.nthreads().values()))
+            while pending and len(futures) < window:
+                j = pending.pop(0)
+                fut = submit(j)
+                futures[fut] = j
+                queue.add(fut)
+
+        top_up()
+        for fut in queue:
+            i = futures.pop(fut)
+            result = fut.result()
+            if generated and not np.array_equal(result["input_values"],
+                                                rows_of(source, slices[i])):
+                raise RuntimeError(
+                    f"a dask worker generated other input values for chunk {i} than this "
+                    "machine does: the workers' numpy/scipy/chaospy versions differ from the "
+                    "driver's; install the same environment on every worker")
+            checkpoint.save(i, result)
+            fut.release()
+            yield i
+            top_up()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,277 @@
+"""The model protocol: what every model declares and how a block of rows is evaluated.
+
+In the spirit of xarray's ``BackendEntrypoint``, a model is an object (a subclass of
+:class:`Model`) that declares
+
+* its **inputs** and **outputs** as registry :class:`~workbench.registry.Input` /
+  :class:`~workbench.registry.Output` specs (units, valid range, dimensions), plus the
+  attributes of any extra output dimension (:attr:`Model.coords`);
+* its **settings**: keys of a study's ``[model]`` table that are not inputs (Ishigami's
+  ``a`` and ``b``), each a pydantic annotation and a default, which the study schema checks;
+* :meth:`Model.evaluate`: a block of rows (one 1-D array per input, settings as scalars) to
+  one array per output plus ``status`` (int8, ``registry.STATUS`` codes), never raising for
+  a bad sample.
+
+The execution layer calls :meth:`Model.evaluate_rows` (design rows as a 2-D array plus the
+study's fixed values) locally or on dask workers, so a model must be picklable.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from workbench import registry
+from workbench.registry import Input, Output
+
+__all__ = ["Model", "function_status"]
+
+
+class Model:
+    """Base class of every model (HAOR, the verification functions, users' functions).
+
+    Subclasses set :attr:`name` and :attr:`description`, and implement :meth:`inputs`,
+    :meth:`outputs` and :meth:`evaluate`; the other methods have sensible defaults.
+
+    Attributes
+    ----------
+    name : str
+        The name a study gives in ``[model] name = "..."``.
+    description : str
+        One line for ``haor models``.
+    settings : dict
+        Setting name -> ``(pydantic annotation, default)``; ``...`` as default: required.
+    coords : dict
+        Extra output dimension -> its coordinate's attributes (``units``, ``long_name``).
+    version : str
+        Enters the checkpoint hash: bump it when the model's numbers change.
+    """
+
+    name: str = ""
+    description: str = ""
+    settings: dict[str, tuple[Any, Any]] = {}
+    coords: dict[str, dict] = {}
+    version: str = "1"
+
+    # ---- declarations ------------------------------------------------------------------
+
+    def inputs(self, settings: dict | None = None, names=()) -> dict[str, Input]:
+        """Return the model's inputs by name.
+
+        Parameters
+        ----------
+        settings : dict, optional
+            The study's ``[model]`` values (a model whose inputs depend on a setting, like
+            Sobol' G's ``a``, reads them here; values may be unvalidated).
+        names : iterable of str
+            Input names a study mentions anywhere (a fallback for such models).
+
+        Returns
+        -------
+        dict of str to Input
+        """
+        raise NotImplementedError
+
+    def outputs(self) -> dict[str, Output]:
+        """Return the model's outputs by name.
+
+        Returns
+        -------
+        dict of str to Output
+        """
+        raise NotImplementedError
+
+    def required_inputs(self, inputs: dict[str, Input]) -> list[str]:
+        """Return the inputs a study must fix, sample or sweep (default: those without default).
+
+        Parameters
+        ----------
+        inputs : dict of str to Input
+            The model's inputs (:meth:`inputs`).
+
+        Returns
+        -------
+        list of str
+        """
+        return [n for n, inp in inputs.items() if inp.default is None]
+
+    def inputs_hint(self, inputs: dict[str, Input]) -> str:
+        """Return the text appended to an "unknown input" message.
+
+        Parameters
+        ----------
+        inputs : dict of str to Input
+
+        Returns
+        -------
+        str
+        """
+        return f"; the {self.name} model's inputs are {', '.join(inputs)}"
+
+    def outputs_hint(self) -> str:
+        """Return the text appended to an "unknown output" message.
+
+        Returns
+        -------
+        str
+        """
+        names = list(self.outputs())
+        word = "output is" if len(names) == 1 else "outputs are"
+        return f"; the {self.name} model's {word} {', '.join(repr(n) for n in names)}"
+
+    def warnings(self, fixed: dict, uncertain) -> list[str]:
+        """Return warnings about a study's choices (e.g. inputs the model will ignore).
+
+        Parameters
+        ----------
+        fixed : dict
+            The study's ``[model]`` values.
+        uncertain : iterable of str
+            The uncertain inputs.
+
+        Returns
+        -------
+        list of str
+        """
+        return []
+
+    def unit(self, name: str) -> str:
+        """Return the units of an input (``"1"`` when it has none or is unknown).
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        str
+        """
+        spec = self.inputs({}, (name,)).get(name)
+        return (spec.units or "1") if spec is not None else "1"
+
+    def is_setting(self, name: str) -> bool:
+        """Return True for an input taking strings or booleans (a sweep groups cells by them).
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        bool
+        """
+        spec = self.inputs({}, (name,)).get(name)
+        return spec is not None and spec.is_setting
+
+    # ---- evaluation --------------------------------------------------------------------
+
+    def evaluate(self, n: int, inputs: dict[str, Any], outputs: tuple[str, ...],
+                 settings: dict) -> dict[str, np.ndarray]:
+        """Evaluate a block of ``n`` rows.
+
+        Parameters
+        ----------
+        n : int
+            Rows in the block.
+        inputs : dict
+            Input name -> 1-D array of ``n`` values (uncertain inputs) or a scalar (fixed).
+        outputs : tuple of str
+            Outputs to compute.
+        settings : dict
+            The model's settings given in the study (not the defaults).
+
+        Returns
+        -------
+        dict
+            Output name -> array ``(n, ...)``, ``"status"`` -> int8 ``(n,)`` and, for
+            outputs with extra dimensions, ``"coord:<dim>"`` -> the coordinate.
+        """
+        raise NotImplementedError
+
+    def evaluate_rows(self, fixed: dict, names, values, outputs) -> dict[str, np.ndarray]:
+        """Evaluate design rows: the call every chunk makes (locally or on a dask worker).
+
+        Parameters
+        ----------
+        fixed : dict
+            The study's ``[model]`` values: settings and fixed inputs.
+        names : sequence of str
+            The uncertain (or swept) inputs, the columns of ``values``.
+        values : array_like, shape (rows, len(names))
+        outputs : sequence of str
+            Outputs to compute.
+
+        Returns
+        -------
+        dict
+            As :meth:`evaluate`.
+        """
+        values = np.asarray(values, dtype=float).reshape(-1, len(names))
+        settings = {k: v for k, v in fixed.items() if k in self.settings}
+        inputs = {k: v for k, v in fixed.items() if k not in self.settings}
+        inputs.update({name: values[:, j] for j, name in enumerate(names)})
+        return self.evaluate(values.shape[0], inputs, tuple(outputs), settings)
+
+    def setting(self, settings: dict, name: str):
+        """Return a setting's value: the study's, else the declared default.
+
+        Parameters
+        ----------
+        settings : dict
+        name : str
+
+        Returns
+        -------
+        object
+        """
+        return settings.get(name, self.settings[name][1])
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name!r}>"
+
+
+def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndarray],
+                    results: dict[str, np.ndarray],
+                    outputs: dict[str, Output]) -> dict[str, np.ndarray]:
+    """Status codes and checked outputs of a plain array function's results.
+
+    Rows with an input outside its valid range are ``invalid-input`` (their outputs NaN);
+    rows with a NaN or infinite output (not declared ``nan_is_valid``) are ``non-finite``.
+
+    Parameters
+    ----------
+    n : int
+        Rows.
+    inputs : dict of str to Input
+        The function's input specs.
+    columns : dict of str to ndarray
+        The ``(n,)`` input columns the function got.
+    results : dict of str to array_like
+        What it returned (each broadcastable to ``(n,)``).
+    outputs : dict of str to Output
+        The outputs to return.
+
+    Returns
+    -------
+    dict
+        The outputs as float arrays ``(n,)`` and ``"status"``.
+    """
+    invalid = np.zeros(n, dtype=bool)
+    for name, spec in inputs.items():
+        if name in columns:
+            invalid |= spec.violations(columns[name])
+    status = np.where(invalid, registry.STATUS["invalid-input"], registry.STATUS["ok"])
+    out = {}
+    for name, spec in outputs.items():
+        if name not in results:
+            raise ValueError(f"the model returned no output {name!r} "
+                             f"(it returned {', '.join(results) or 'nothing'})")
+        y = np.array(np.broadcast_to(np.asarray(results[name], dtype=float), (n,)))
+        y[invalid] = np.nan
+        if not spec.nan_is_valid:
+            status = np.where((status == 0) & ~np.isfinite(y), registry.STATUS["non-finite"],
+                              status)
+        out[name] = y
+    out["status"] = status.astype(np.int8)
+    return out

@@ -1,0 +1,139 @@
+"""The HAOR physics core as a model: a thin wrapper of :func:`workbench.core.evaluate`.
+
+Inputs, outputs and status codes are read from :mod:`workbench.registry` when asked for
+(never copied here), so the physics can grow inputs and outputs without touching this file.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, Optional
+
+import numpy as np
+
+from workbench import registry
+from workbench.models.base import Model
+
+__all__ = ["HaorModel"]
+
+
+class HaorModel(Model):
+    """The high-altitude ozone ramjet (``[model] name = "haor"``, the default).
+
+    Every input has a default (``None``: computed by the model), so a study fixes or samples
+    only what it wants to change. The setting ``preset`` (``"paper"``) is forwarded to
+    :func:`workbench.core.evaluate` only when a study gives it.
+    """
+
+    name = "haor"
+    description = "the HAOR physics core (workbench.core.evaluate)"
+    settings = {"preset": (Optional[Literal["paper"]], None)}
+    coords = {"time": {"units": "s", "long_name": "time since burnout"},
+              "speed": {"units": "m/s", "long_name": "flight speed"}}
+
+    def inputs(self, settings=None, names=()):
+        """Return ``registry.INPUTS``.
+
+        Parameters
+        ----------
+        settings : dict, optional
+            Ignored.
+        names : iterable of str
+            Ignored.
+
+        Returns
+        -------
+        dict of str to Input
+        """
+        return registry.INPUTS
+
+    def outputs(self):
+        """Return ``registry.OUTPUTS``.
+
+        Returns
+        -------
+        dict of str to Output
+        """
+        return registry.OUTPUTS
+
+    def required_inputs(self, inputs):
+        """Return ``[]``: every HAOR input has a default.
+
+        Parameters
+        ----------
+        inputs : dict of str to Input
+
+        Returns
+        -------
+        list of str
+        """
+        return []
+
+    def inputs_hint(self, inputs):
+        """Return the pointer to ``haor parameters``.
+
+        Parameters
+        ----------
+        inputs : dict of str to Input
+
+        Returns
+        -------
+        str
+        """
+        return "; `haor parameters` lists them"
+
+    def outputs_hint(self):
+        """Return the pointer to ``haor outputs``.
+
+        Returns
+        -------
+        str
+        """
+        return "; `haor outputs` lists them"
+
+    def warnings(self, fixed, uncertain):
+        """Warn about uncertain inputs that the chosen thrust model ignores (index 0).
+
+        Parameters
+        ----------
+        fixed : dict
+        uncertain : iterable of str
+
+        Returns
+        -------
+        list of str
+        """
+        thrust = fixed.get("thrust", registry.INPUTS["thrust"].default)
+        out = []
+        for name in uncertain:
+            models = registry.THRUST_MODEL_INPUTS.get(name)
+            if models and thrust not in models:
+                out.append(f"uncertain input {name!r} does not enter the {thrust!r} thrust "
+                           f"model (only {', '.join(repr(m) for m in models)}): its indices "
+                           "will be 0")
+        return out
+
+    def evaluate(self, n, inputs, outputs, settings):
+        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not raised).
+
+        Parameters
+        ----------
+        n : int
+        inputs : dict
+        outputs : tuple of str
+        settings : dict
+
+        Returns
+        -------
+        dict
+            Outputs, ``status`` and ``coord:<dim>`` of curves and time series.
+        """
+        from workbench.core import evaluate
+
+        extra = {k: v for k, v in settings.items() if v is not None}
+        ds = evaluate(list(outputs), on_invalid="flag", **extra, **inputs)
+        out = {name: ds[name].values for name in outputs}
+        out["status"] = ds["status"].values.astype(np.int8)
+        for dim in ds.dims:
+            if dim != "sample":
+                out[f"coord:{dim}"] = ds[dim].values
+        return out

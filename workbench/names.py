@@ -1,0 +1,95 @@
+"""Archive variable names, defined once for the producers (runs, sweeps, methods) and the
+readers (plots, tables, report).
+
+Rules (``docs/archive.md``):
+
+* an analysed output's variable is :func:`variable_name` of its study label
+  (``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``);
+* a stored output keeps its name, or gets :data:`SERIES_SUFFIX` when an analysed output
+  already took the name (:func:`stored_name`);
+* the confidence half-width of a variable ``X`` is ``X_conf`` (:func:`conf_name`), for the
+  scalar indices (``S1_conf``) and the time-resolved ones (``S1_series_conf``) alike;
+* time-resolved Sobol' indices of stored time series are ``<index>_series``
+  (:func:`series_name`) with dims ``(series, parameter, time)``, and
+  ``n_effective_series(series, time)``.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["variable_name", "conf_name", "series_name", "stored_name", "SERIES_SUFFIX",
+           "CONF_SUFFIX", "TIME_RESOLVED_INDICES", "N_EFFECTIVE_SERIES"]
+
+#: Suffix of a confidence half-width variable.
+CONF_SUFFIX = "_conf"
+
+#: Suffix of a time-resolved index, and of a stored output whose name is taken.
+SERIES_SUFFIX = "_series"
+
+#: The Sobol' indices computed along time for stored time series.
+TIME_RESOLVED_INDICES = ("S1", "ST")
+
+#: Base samples used at each time step of the time-resolved indices.
+N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
+
+
+def variable_name(label: str) -> str:
+    """Return the archive variable name of an analysed output's label.
+
+    Parameters
+    ----------
+    label : str
+        The study label, e.g. ``log10(thrust_to_drag)``.
+
+    Returns
+    -------
+    str
+        NetCDF- and attribute-access-friendly: ``log10_thrust_to_drag``.
+    """
+    return re.sub(r"[^A-Za-z0-9_]+", "_", label).strip("_")
+
+
+def conf_name(var: str) -> str:
+    """Return the name of the confidence half-width of a variable (``S1`` -> ``S1_conf``).
+
+    Parameters
+    ----------
+    var : str
+
+    Returns
+    -------
+    str
+    """
+    return var + CONF_SUFFIX
+
+
+def series_name(index: str) -> str:
+    """Return the name of a time-resolved index (``S1`` -> ``S1_series``).
+
+    Parameters
+    ----------
+    index : str
+
+    Returns
+    -------
+    str
+    """
+    return index + SERIES_SUFFIX
+
+
+def stored_name(name: str, taken) -> str:
+    """Return the variable of a stored output: its name, or ``<name>_series`` if taken.
+
+    Parameters
+    ----------
+    name : str
+        The model output.
+    taken : container of str
+        Names already used (analysed outputs, sweep dimensions).
+
+    Returns
+    -------
+    str
+    """
+    return name + SERIES_SUFFIX if name in taken else name
