@@ -50,20 +50,14 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
-from workbench.registry import INPUTS, OUTPUTS, Input, Output, suggest
+from workbench.models import DEFAULT_MODEL, get_model, model_names
+from workbench.registry import Input, Output, suggest
 
 __all__ = [
     "StudyIssue",
     "StudyError",
     "OutputSpec",
     "variable_name",
-    "MODELS",
-    "ISHIGAMI_INPUTS",
-    "ISHIGAMI_OUTPUTS",
-    "SOBOL_G_OUTPUTS",
-    "sobol_g_inputs",
-    "model_inputs",
-    "model_outputs",
     "FAMILIES",
     "SWEEP",
     "parse_toml",
@@ -77,8 +71,6 @@ __all__ = [
 #: The pseudo-method of a flight table over settings and numbers.
 SWEEP = "sweep"
 
-#: Models a study can run: the HAOR physics core and the two analytic verification models.
-MODELS = ("haor", "ishigami", "sobol-g")
 
 _SECTIONS = ("study", "model", "parameters", "execution", "sweep")
 
@@ -309,94 +301,6 @@ class OutputSpec:
 
 
 # ---------------------------------------------------------------------------------------
-# verification models
-# ---------------------------------------------------------------------------------------
-
-#: Uncertain inputs of the Ishigami function. They have no default (``None``): a study
-#: must fix or sample each of them.
-ISHIGAMI_INPUTS: dict[str, Input] = {
-    f"x{i}": Input(f"x{i}", "1", None,
-                   f"Ishigami input x{i} (usually uniform on [-pi, pi])",
-                   low=-math.pi, high=math.pi, group="verification")
-    for i in (1, 2, 3)
-}
-
-#: Output of the Ishigami function.
-ISHIGAMI_OUTPUTS: dict[str, Output] = {
-    "y": Output("y", "1", "Ishigami function value",
-                "y = sin x1 + a sin^2 x2 + b x3^4 sin x1 (Ishigami and Homma 1990)",
-                group="verification"),
-}
-
-#: Output of the Sobol' G function.
-SOBOL_G_OUTPUTS: dict[str, Output] = {
-    "y": Output("y", "1", "Sobol' G function value",
-                "y = prod_i (|4 x_i - 2| + a_i) / (1 + a_i) (Saltelli and Sobol' 1995)",
-                group="verification"),
-}
-
-#: Fixed options of the verification models: name -> default (``None``: required).
-VERIFICATION_OPTIONS: dict[str, dict[str, Any]] = {
-    "ishigami": {"a": 7.0, "b": 0.1},
-    "sobol-g": {"a": None},
-}
-
-
-def sobol_g_inputs(d: int) -> dict[str, Input]:
-    """Return the inputs ``x1 .. xd`` of the Sobol' G function.
-
-    Parameters
-    ----------
-    d : int
-        Number of inputs, ``len(a)``.
-
-    Returns
-    -------
-    dict of str to Input
-        Inputs on [0, 1], without default (a study must fix or sample each).
-    """
-    return {
-        f"x{i}": Input(f"x{i}", "1", None, f"Sobol' G input x{i} (usually uniform on [0, 1])",
-                       low=0.0, high=1.0, group="verification")
-        for i in range(1, d + 1)
-    }
-
-
-def model_inputs(model: str, fixed: dict | None = None) -> dict[str, Input]:
-    """Return the input registry of a model.
-
-    Parameters
-    ----------
-    model : {"haor", "ishigami", "sobol-g"}
-    fixed : dict, optional
-        The study's fixed values; ``sobol-g`` takes its dimension from ``fixed["a"]``.
-
-    Returns
-    -------
-    dict of str to Input
-    """
-    if model == "haor":
-        return INPUTS
-    if model == "ishigami":
-        return ISHIGAMI_INPUTS
-    if model == "sobol-g":
-        a = (fixed or {}).get("a")
-        return sobol_g_inputs(len(a) if isinstance(a, (list, tuple)) else 0)
-    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
-
-
-def model_outputs(model: str) -> dict[str, Output]:
-    """Return the output registry of a model (``registry.OUTPUTS`` for ``"haor"``)."""
-    if model == "haor":
-        return OUTPUTS
-    if model == "ishigami":
-        return ISHIGAMI_OUTPUTS
-    if model == "sobol-g":
-        return SOBOL_G_OUTPUTS
-    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
-
-
-# ---------------------------------------------------------------------------------------
 # the validation context
 # ---------------------------------------------------------------------------------------
 
@@ -417,6 +321,7 @@ class _Context:
     uncertain: frozenset = frozenset()
     swept: frozenset = frozenset()
     labels: tuple = ()                     # analysed output labels as written
+    model_obj: Any = None                  # the model's Model, else None
 
 
 def _ctx(info: ValidationInfo) -> _Context:
@@ -452,19 +357,17 @@ def _peek(raw: dict) -> _Context:
             analysis = sm
         else:
             analysis, known = None, False
-    name = model.get("name", "haor")
-    name = name if isinstance(name, str) and name in MODELS else None
-    if name == "sobol-g":
-        d = _sobol_g_dimension(model, params, sweep)
-        inputs: dict[str, Input] | None = sobol_g_inputs(d)
-    else:
-        inputs = model_inputs(name) if name else None
+    name = model.get("name", DEFAULT_MODEL)
+    found = get_model(name) if isinstance(name, str) and name in model_names() else None
+    name = found.name if found is not None else None
+    inputs = found.inputs(model, (*model, *params, *sweep)) if found is not None else None
     labels = tuple(o for o in study.get("outputs", ()) if isinstance(o, str)) \
         if isinstance(study.get("outputs"), list) else ()
     return _Context(
         model=name,
+        model_obj=found,
         inputs=inputs,
-        outputs=model_outputs(name) if name else None,
+        outputs=found.outputs() if found is not None else None,
         method_options=options,
         method=method,
         analysis=analysis,
@@ -475,16 +378,6 @@ def _peek(raw: dict) -> _Context:
         swept=frozenset(sweep),
         labels=labels,
     )
-
-
-def _sobol_g_dimension(model: dict, params: dict, sweep: dict) -> int:
-    """``len(a)``; if ``a`` is unusable, the largest ``x<i>`` named anywhere (no extra errors)."""
-    a = model.get("a")
-    if isinstance(a, list) and a:
-        return len(a)
-    seen = [int(k[1:]) for k in (*model, *params, *sweep)
-            if isinstance(k, str) and re.fullmatch(r"x[1-9][0-9]{0,3}", k)]
-    return max(seen, default=0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -745,9 +638,7 @@ def _check_output(label: str, info: ValidationInfo) -> str:
         if near and spec.transform != "identity":
             near = f"{spec.transform}({near})"
         guess = f" (did you mean {near!r}?)" if near else ""
-        where = "; `haor outputs` lists them" if _ctx(info).model == "haor" else \
-            f"; the {_ctx(info).model} model's output is 'y'"
-        raise _fail(f"unknown output {spec.name!r}{guess}{where}")
+        raise _fail(f"unknown output {spec.name!r}{guess}{_ctx(info).model_obj.outputs_hint()}")
     dims = outputs[spec.name].dims
     if dims:
         raise _fail(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
@@ -991,9 +882,10 @@ def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel
 
 
 def _check_model_name(value: str) -> str:
-    if value not in MODELS:
-        raise _fail(f"unknown model {value!r}{suggest(value, MODELS)}; models: "
-                    f"{', '.join(MODELS)}")
+    names = model_names()
+    if value not in names:
+        raise _fail(f"unknown model {value!r}{suggest(value, names)}; models: "
+                    f"{', '.join(names)}")
     return value
 
 
@@ -1014,23 +906,18 @@ class _UnknownModelSection(BaseModel):
     name: ModelName
 
 
-def _model_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
-    fields: dict[str, Any] = {"name": (Literal[model] if model != "haor" else ModelName, model)}
-    for name, default in VERIFICATION_OPTIONS.get(model, {}).items():
-        if model == "sobol-g":
-            fields[name] = (Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)],
-                            Field(description="list of a_i >= 0, one per input (d = len(a))"))
-        else:
-            fields[name] = (Number, default)
+def _model_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
+    fields: dict[str, Any] = {"name": (Literal[model.name], model.name)}
+    fields.update(model.settings)
     for name, inp in inputs.items():
         fields[name] = (_value_type(inp) | None, None)
-    return create_model(f"ModelSection_{model}", __base__=_Section, **fields)
+    return create_model(f"ModelSection_{model.name}", __base__=_Section, **fields)
 
 
-def _parameters_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+def _parameters_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
     fields: dict[str, Any] = {}
-    for name in VERIFICATION_OPTIONS.get(model, {}):
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+    for name in model.settings:
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
                                                                           "uncertain"))], None)
     for name, inp in inputs.items():
         if inp.is_setting:
@@ -1038,7 +925,7 @@ def _parameters_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]
         else:
             fields[name] = (Annotated[DistributionType, AfterValidator(_uncertain_check(inp))]
                             | None, None)
-    return create_model(f"ParametersSection_{model}", __base__=_Section, **fields)
+    return create_model(f"ParametersSection_{model.name}", __base__=_Section, **fields)
 
 
 def _sweep_values_check(inp: Input):
@@ -1050,16 +937,16 @@ def _sweep_values_check(inp: Input):
     return check
 
 
-def _sweep_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+def _sweep_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
     fields: dict[str, Any] = {}
-    for name in VERIFICATION_OPTIONS.get(model, {}):
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+    for name in model.settings:
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
                                                                           "swept"))], None)
     for name, inp in inputs.items():
         values = Annotated[list[_value_type(inp)], Field(min_length=1),
                            AfterValidator(_sweep_values_check(inp))]
         fields[name] = (values | None, None)
-    return create_model(f"SweepSection_{model}", __base__=_Section, **fields)
+    return create_model(f"SweepSection_{model.name}", __base__=_Section, **fields)
 
 
 class ExecutionSection(_Section):
@@ -1128,12 +1015,13 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     if ctx.method is not None and ctx.method != SWEEP and not given:
         raise _fail(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
-    if ctx.model in VERIFICATION_OPTIONS and ctx.inputs:
-        loose = [n for n in ctx.inputs if n not in ctx.fixed | ctx.uncertain | ctx.swept]
+    if ctx.model_obj is not None and ctx.inputs:
+        loose = [n for n in ctx.model_obj.required_inputs(ctx.inputs)
+                 if n not in ctx.fixed | ctx.uncertain | ctx.swept]
         if loose:
             raise _fail(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
-                        "fixed ([model]), uncertain ([parameters]) nor swept; the verification "
-                        "models have no defaults")
+                        "fixed ([model]), uncertain ([parameters]) nor swept; they have no "
+                        "defaults")
     return section
 
 
@@ -1185,17 +1073,17 @@ class _Document(BaseModel):
 
 
 @lru_cache(maxsize=64)
-def document_schema(model: str | None, d: int,
+def document_schema(model, inputs: tuple[Input, ...],
                     option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
     """Build (and cache) the pydantic model of a whole study file.
 
     Parameters
     ----------
-    model : str or None
+    model : workbench.models.Model or None
         The model named in ``[model] name`` (``None``: not a valid model; the model,
         parameter and sweep names are then not checked).
-    d : int
-        Dimension of ``sobol-g`` (ignored for the other models).
+    inputs : tuple of Input
+        The model's inputs for this file (Sobol' G's depend on its ``a``).
     option_items : tuple of (name, type)
         All method options and the types of their defaults (``[study]`` keys besides the
         fixed ones).
@@ -1210,7 +1098,7 @@ def document_schema(model: str | None, d: int,
         params_cls: Any = dict[str, DistributionType]
         sweep_cls: Any = dict[str, Annotated[list, Field(min_length=1)]]
     else:
-        inputs = sobol_g_inputs(d) if model == "sobol-g" else model_inputs(model)
+        inputs = {inp.name: inp for inp in inputs}
         model_cls = _model_section(model, inputs)
         params_cls = _parameters_section(model, inputs)
         sweep_cls = _sweep_section(model, inputs)
@@ -1309,8 +1197,7 @@ def validate_document(raw: dict, source: str) -> Validated:
     kinds = {name: type(default) for opts in ctx.method_options.values()
              for name, default in opts.items()}
     option_items = tuple(sorted(kinds.items()))
-    d = len(ctx.inputs) if ctx.model == "sobol-g" and ctx.inputs is not None else 0
-    schema = document_schema(ctx.model, d, option_items)
+    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()), option_items)
     try:
         document = schema.model_validate(raw, context={"study": ctx})
     except ValidationError as exc:
@@ -1441,15 +1328,7 @@ def _unknown_key_message(key: str, where: _Where, ctx: _Context, value: Any) -> 
         home = _home_of(key, ctx)
         if home in ("[study]", "[execution]"):
             return f"{key} is not a model input: it belongs in {home}"
-        if ctx.model == "haor":
-            extra = "; `haor parameters` lists them"
-        elif ctx.model == "sobol-g":
-            n = len(ctx.inputs or ())
-            extra = f"; the sobol-g model has d = len(a) = {n} inputs x1..x{n}" if n else \
-                "; the sobol-g model's inputs are x1..xd with d = len(a)"
-        else:
-            extra = f"; the {ctx.model} model's inputs are " \
-                    f"{', '.join(ctx.inputs or ())}"
+        extra = ctx.model_obj.inputs_hint(ctx.inputs or {}) if ctx.model_obj else ""
         return f"unknown input {key!r}{hint}{extra}"
     if section == "study" and depth == 2:
         hint = suggest(key, valid)
