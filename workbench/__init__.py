@@ -6,6 +6,7 @@ Public entry points::
     workbench.load_study(path)              # validated TOML study
     workbench.run_study(path_or_study)      # sample, evaluate, analyse -> xarray.Dataset
     workbench.open_archive(path)            # a NetCDF archive written by `haor run`
+    workbench.register_model(name, function, inputs, outputs)   # a study can then use it
 """
 
 from importlib import import_module
@@ -19,6 +20,9 @@ _EXPORTS = {
     "run_study": "workbench.runner",
     "open_archive": "workbench.archive",
     "write_archive": "workbench.archive",
+    "run_sweep": "workbench.sweep",
+    "register_model": "workbench.models",
+    "get_model": "workbench.models",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -1,6 +1,6 @@
 """The ``haor`` command line: the edge where the workbench meets a terminal.
 
-Subcommands: ``parameters``, ``outputs``, ``envelope``, ``validate``, ``run``, ``show``,
+Subcommands: ``parameters``, ``outputs``, ``models``, ``envelope``, ``validate``, ``run``, ``show``,
 ``report``. Errors the user can fix are printed as one clear message with exit code 2, never
 as a traceback.
 """
@@ -44,6 +44,23 @@ def _cmd_outputs(args) -> int:
     print("\nsample status codes:")
     print(_table([(v, k, registry.STATUS_MEANINGS[k]) for k, v in registry.STATUS.items()],
                  ("code", "status", "meaning")))
+    return 0
+
+
+def _cmd_models(args) -> int:
+    from workbench.models import get_model, model_names
+
+    rows = []
+    for name in model_names():
+        try:
+            model = get_model(name)
+        except Exception as exc:  # a broken installed model must not hide the others
+            rows.append((name, "-", "-", f"cannot be loaded: {exc}"))
+            continue
+        rows.append((name, len(model.inputs()), ", ".join(model.outputs())
+                     if len(model.outputs()) <= 4 else f"{len(model.outputs())} outputs",
+                     model.description))
+    print(_table(rows, ("name", "inputs", "outputs", "meaning")))
     return 0
 
 
@@ -155,6 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("parameters", help="table of model inputs").set_defaults(func=_cmd_parameters)
     sub.add_parser("outputs", help="table of model outputs").set_defaults(func=_cmd_outputs)
+    sub.add_parser("models", help="table of the models a study can name").set_defaults(
+        func=_cmd_models)
 
     env = sub.add_parser("envelope", help="sustainable Mach and excess thrust for one vehicle")
     for name, spec in registry.INPUTS.items():
