@@ -204,25 +204,31 @@ def test_morris_points(morris_ds):
     assert {t.get_text() for t in ax.texts} == {"x1", "x2", "x3"}
 
 
-def test_convergence_reuses_the_archive_samples(sobol_ds, tmp_path_factory):
-    conv = plots.convergence_indices(sobol_ds)
+def test_convergence_is_stored_by_the_run(sobol_ds, tmp_path_factory):
+    from workbench.names import conf_name, convergence_name
+
+    conv = sobol_ds
     assert conv.n_base.values.tolist() == [8, 16, 32, 64, 128]
+    assert conv[convergence_name("S1")].dims == ("n_base", "output", "parameter")
     # the full design reproduces the archive (same bootstrap seed and resamples)
     full = conv.sel(n_base=128)
     for name in ("S1", "S1_conf", "ST", "ST_conf"):
-        np.testing.assert_allclose(full[name].values, sobol_ds[name].values)
+        var = conf_name(convergence_name(name[:2])) if name.endswith("_conf") else \
+            convergence_name(name)
+        np.testing.assert_allclose(full[var].values, sobol_ds[name].values)
     # the first N/4 groups are exactly a fresh run with samples = N/4 and the same seed
     small = run_study(parse_study(ishigami_study(
         "sobol", 32, "second_order = true\nnum_resamples = 100\n"), "s.toml"))
-    np.testing.assert_allclose(conv.S1.sel(n_base=32).values, small.S1.values)
-    np.testing.assert_allclose(conv.ST_conf.sel(n_base=32).values, small.ST_conf.values)
+    np.testing.assert_allclose(conv.S1_convergence.sel(n_base=32).values, small.S1.values)
+    np.testing.assert_allclose(conv.ST_convergence_conf.sel(n_base=32).values,
+                               small.ST_conf.values)
 
     fig = plots.convergence(sobol_ds)
     ax_s1, ax_st = fig.axes[:2]
     assert len(ax_s1.lines) >= 3 and len(ax_s1.collections) == 3  # a line and band per input
     np.testing.assert_allclose(ax_s1.lines[0].get_xdata(), conv.n_base.values)
     np.testing.assert_allclose(ax_s1.lines[0].get_ydata(),
-                               conv.S1.sel(output="y", parameter="x1").values)
+                               conv.S1_convergence.sel(output="y", parameter="x1").values)
     assert ax_s1.get_xlabel() == "base samples N' [1]" and ax_st.get_ylabel() == "ST [1]"
 
 
@@ -357,18 +363,23 @@ def sobol_time_dataset(n=64, seed=11) -> xr.Dataset:
 
 def test_time_resolved_sobol_computed_with_the_analyser():
     ds, design = sobol_time_dataset()
-    assert [n for n, _ in plots.applicable(ds)] == ["altitude_fan", "sobol_time_series"]
-    res = plots.time_resolved_indices(ds, num_resamples=50)
+    assert [n for n, _ in plots.applicable(ds)] == ["altitude_fan"]  # plots never analyse
+    res = sobol.time_resolved(design, {"altitude_km": ds.altitude_km})
     assert res.S1_series.dims == ("series", "parameter", "time")
+    assert res.S1_series_conf.dims == ("series", "parameter", "time")
     k = 3
     direct = sobol.analyse(design, {"y": ds.altitude_km.values[:, k]})
     np.testing.assert_allclose(res.S1_series.isel(time=k).sel(series="altitude_km").values,
                                direct.S1.sel(output="y").values)
+    conf = res.S1_series_conf.isel(time=k).sel(series="altitude_km").values
+    assert np.all(np.isfinite(conf)) and np.all(conf[:2] > 0)
     s1 = res.S1_series.sel(series="altitude_km")
     assert float(s1.sel(parameter="x1").isel(time=0)) == pytest.approx(1.0, abs=0.15)
     assert float(s1.sel(parameter="x2").isel(time=-1)) == pytest.approx(1.0, abs=0.15)
 
-    fig = plots.sobol_time_series(ds, num_resamples=50)
+    ds = ds.merge(res)
+    assert [n for n, _ in plots.applicable(ds)] == ["altitude_fan", "sobol_time_series"]
+    fig = plots.sobol_time_series(ds)
     ax_s1, ax_st = fig.axes
     assert len(ax_s1.lines) == 3 and len(ax_s1.collections) == 3
     np.testing.assert_allclose(ax_s1.lines[1].get_ydata(), s1.sel(parameter="x2").values)

@@ -11,21 +11,27 @@ Rules (``docs/archive.md``):
   scalar indices (``S1_conf``) and the time-resolved ones (``S1_series_conf``) alike;
 * time-resolved Sobol' indices of stored time series are ``<index>_series``
   (:func:`series_name`) with dims ``(series, parameter, time)``, and
-  ``n_effective_series(series, time)``.
+  ``n_effective_series(series, time)``;
+* Sobol' indices re-estimated on the first N' base samples are ``<index>_convergence``
+  (:func:`convergence_name`) with dims ``(n_base, output, parameter)``.
 """
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["variable_name", "conf_name", "series_name", "stored_name", "SERIES_SUFFIX",
-           "CONF_SUFFIX", "TIME_RESOLVED_INDICES", "N_EFFECTIVE_SERIES"]
+__all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
+           "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
+           "N_EFFECTIVE_SERIES"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
 
 #: Suffix of a time-resolved index, and of a stored output whose name is taken.
 SERIES_SUFFIX = "_series"
+
+#: Suffix of the indices re-estimated on growing prefixes of a Sobol' design.
+CONVERGENCE_SUFFIX = "_convergence"
 
 #: The Sobol' indices computed along time for stored time series.
 TIME_RESOLVED_INDICES = ("S1", "ST")
@@ -76,6 +82,21 @@ def series_name(index: str) -> str:
     str
     """
     return index + SERIES_SUFFIX
+
+
+def convergence_name(var: str) -> str:
+    """Return the name of an index against N' (``S1`` -> ``S1_convergence``).
+
+    Parameters
+    ----------
+    var : str
+        ``S1``, ``ST``, ``n_effective``.
+
+    Returns
+    -------
+    str
+    """
+    return var + CONVERGENCE_SUFFIX
 
 
 def stored_name(name: str, taken) -> str:

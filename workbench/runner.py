@@ -204,9 +204,15 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     analysis = analysis.rename({d: f"design_{d}" for d in analysis.dims if d == "sample"})
     ds = ds.merge(analysis, compat="override", combine_attrs="override")
     ds = ex.label_output_coord(ds, list(analysed))
-    if study.method == "sobol" and series:
-        resolved = method.time_resolved(design, {n: ds[v] for n, v in series.items()}, hard)
-        ds = ds.merge(resolved)
+    # Methods with more to say about their design (Sobol': indices against N' and along
+    # time) say it here, so that plots and reports only read the archive.
+    if hasattr(method, "convergence") and design.n_samples <= method.IN_MEMORY_ROWS:
+        ds = ds.merge(method.convergence(
+            design, analysed, hard, on_failure=study.options.get("on_failure", "error"),
+            fill_value=study.options.get("fill_value"), full=analysis))
+    if hasattr(method, "time_resolved") and series:
+        ds = ds.merge(method.time_resolved(design, {n: ds[v] for n, v in series.items()},
+                                           hard))
 
     attrs = ex.study_attrs(study)
     attrs.update({"samples": int(study.samples), "n_evaluations": int(design.n_samples)})

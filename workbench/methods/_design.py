@@ -168,6 +168,27 @@ class Design:
         """tuple of str: parameter names (columns)."""
         return self.problem.names
 
+    def prefix(self, n_rows: int, n: int) -> "Design":
+        """Return the design of the first ``n_rows`` rows (held or generated, as this one).
+
+        Parameters
+        ----------
+        n_rows : int
+            Rows kept (whole groups: a Sobol' design's first N' base samples).
+        n : int
+            The user's N of the shorter design.
+
+        Returns
+        -------
+        Design
+        """
+        if self._generator is not None:
+            return Design.generated(self.method, self.problem, self._generator,
+                                    n_samples=n_rows, seed=self.seed, n=n,
+                                    options=self.options, group_size=self._group_size)
+        return Design(self.method, self.problem, self._unit[:n_rows], self._values[:n_rows],
+                      self.seed, n, self.options, self._group[:n_rows])
+
     def inputs(self) -> dict[str, np.ndarray]:
         """Return the input values as ``{name: array (n_samples,)}`` for ``model(**inputs)``."""
         values = self.values  # built once (a generated design builds it on each access)

@@ -87,7 +87,8 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved"]
+__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
+           "convergence", "base_sizes"]
 
 METHOD = "sobol"
 
@@ -778,8 +779,12 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
                 blocks[key].append(res[key].values)
         for key in keys:
             out[key].append(np.concatenate(blocks[key], axis=0))
-    ds = xr.Dataset(coords={"series": ("series", list(series),
-                                       {"long_name": "analysed time series"})})
+    coords = {"series": ("series", list(series), {"long_name": "analysed time series"}),
+              "parameter": ("parameter", list(design.names))}
+    first = next(iter(series.values()), None)
+    if first is not None and "time" in first.coords:
+        coords["time"] = first["time"].variable.to_base_variable()
+    ds = xr.Dataset(coords=coords)
     for index in ("S1", "ST"):
         for key, what in ((index, ""), (conf_name(index), " (confidence half-width)")):
             arr = np.stack(out[key])  # (series, time, parameter)
@@ -789,3 +794,86 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
     ds[N_EFFECTIVE_SERIES] = (("series", "time"), np.stack(out["n_effective"]),
                               {"units": "1", "long_name": "base samples used at each time"})
     return ds
+
+
+def base_sizes(n: int, halvings: int = 4, min_base: int = 4) -> list[int]:
+    """Return the base-sample counts N' of a convergence study: N/2^halvings .. N.
+
+    Parameters
+    ----------
+    n : int
+        The design's N.
+    halvings : int
+    min_base : int
+        Smallest N' kept.
+
+    Returns
+    -------
+    list of int
+        Increasing; ``[n]`` when every halving is below ``min_base``.
+    """
+    sizes = sorted({n // 2**k for k in range(halvings + 1) if n // 2**k >= min_base})
+    return sizes or [n]
+
+
+def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: str = "error",
+                fill_value=None, halvings: int = 4, min_base: int = 4,
+                full: xr.Dataset | None = None) -> xr.Dataset:
+    """Sobol' indices re-estimated on the first N' base samples of a design.
+
+    For N' = N/2^halvings, ..., N/2, N the first N' Saltelli groups (the design's first
+    ``N' (d + 2)`` rows, ``N' (2d + 2)`` with second order) are analysed with
+    :func:`analyse`, the same failure policy and options. The prefix of a scrambled Sobol'
+    sequence is itself a Saltelli design, identical to a run with ``samples = N'`` and the
+    same seed.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to array (n_samples,)
+        As for :func:`analyse` (sliced by prefixes).
+    status : array of int (n_samples,), optional
+    on_failure, fill_value
+        As for :func:`analyse`.
+    halvings, min_base : int
+        As for :func:`base_sizes`.
+    full : xarray.Dataset, optional
+        :func:`analyse` of the whole design, if already computed (reused for N' = N).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1_convergence``, ``S1_convergence_conf``, ``ST_convergence``,
+        ``ST_convergence_conf`` (n_base, output, parameter) and ``n_effective_convergence
+        (n_base, output)``; coordinate ``n_base`` = N'. Names from :mod:`workbench.names`.
+    """
+    from workbench.names import conf_name, convergence_name
+
+    design = check_design(design, METHOD)
+    step = _rows_per_group(design.problem.num_vars, design.options["second_order"])
+    sizes = base_sizes(design.n, halvings, min_base)
+    keys = ("S1", conf_name("S1"), "ST", conf_name("ST"), "n_effective")
+    results = []
+    for n_base in sizes:
+        if n_base == design.n and full is not None:
+            res = full
+        else:
+            rows = n_base * step
+            sub = design.prefix(rows, n_base)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = analyse(sub, {k: _read(v, 0, rows) for k, v in outputs.items()},
+                              None if status is None else _status_block(status, 0, rows),
+                              on_failure=on_failure, fill_value=fill_value)
+        results.append(res[list(keys)])
+    out = xr.concat(results, dim="n_base", coords="minimal", compat="override",
+                    combine_attrs="override")
+    out.attrs = {}
+    for k in keys:
+        out[k].attrs["long_name"] = f"{out[k].attrs.get('long_name', k)}, against N'"
+    out = out.rename({k: (conf_name(convergence_name(k[:-len("_conf")]))
+                          if k.endswith("_conf") else convergence_name(k)) for k in keys})
+    out = out.assign_coords(n_base=("n_base", np.array(sizes)))
+    out["n_base"].attrs.update(long_name="base samples N'", units="1")
+    return out

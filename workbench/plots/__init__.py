@@ -6,7 +6,8 @@ the I/O: ``fig.savefig(path)``). Figures are built without :mod:`matplotlib.pypl
 they need no backend and no closing. Variables are selected by named dimensions and axis
 labels come from the ``long_name`` and ``units`` attributes.
 
-The plots know nothing of the physics: they draw what the archive holds.
+The plots know nothing of the physics and compute no analysis: they draw what the archive
+holds (names from :mod:`workbench.names`).
 
 =========================  ==============================================================
 function                   applies to
@@ -14,12 +15,12 @@ function                   applies to
 :func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
 :func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
 :func:`morris`             ``mu_star``/``sigma`` (morris)
-:func:`convergence`        sobol: indices re-estimated on the first N' base samples
+:func:`convergence`        ``S1_convergence`` (sobol): indices on the first N' base samples
 :func:`pce_validation`     pce: leave-one-out prediction against evaluation, Q2
 :func:`distributions`      analysed outputs: histogram and ECDF, exceedance probabilities
 :func:`excess_thrust_band` ``excess_thrust_curve (sample, speed)``: Fig. 4 band
 :func:`altitude_fan`       ``altitude_km (sample, time)``: Fig. 3 percentile fan
-:func:`sobol_time_series`  ``S1_series``, or a sobol archive with time series
+:func:`sobol_time_series`  ``S1_series`` (sobol with stored time series)
 :func:`flight_table`       ``sustainable_mach (atmosphere, altitude_km[, quantile])``
 =========================  ==============================================================
 
@@ -41,9 +42,9 @@ import xarray as xr
 from ._base import method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
-from .indices import (convergence, convergence_indices, morris, pce_validation,
-                      second_order, sobol_design, sobol_indices, sobol_time_series,
-                      time_resolved_indices, time_series_names)
+from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
+                      sobol_time_series)
+from workbench.names import convergence_name, series_name
 
 __all__ = [
     "applicable",
@@ -51,18 +52,15 @@ __all__ = [
     "second_order",
     "morris",
     "convergence",
-    "convergence_indices",
     "pce_validation",
     "distributions",
     "excess_thrust_band",
     "altitude_fan",
     "sobol_time_series",
-    "time_resolved_indices",
     "flight_table",
     "flight_table_data",
     "exceedance_rows",
     "percentile_band",
-    "sobol_design",
 ]
 
 
@@ -113,10 +111,8 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
         out.append(("second_order", second_order))
     if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:
         out.append(("morris", morris))
-    if (m == "sobol" and _dims(ds, "S1") == per_parameter
-            and _dims(ds, "inputs") == ("sample", "parameter")
-            and int(ds.attrs.get("design_N", ds.attrs.get("samples", 0))) >= 8
-            and _has_sample_output(ds)):
+    if (_dims(ds, convergence_name("S1")) == ("n_base",) + per_parameter
+            and ds.sizes["n_base"] >= 2):
         out.append(("convergence", convergence))
     if _dims(ds, "pce_loo_prediction") == ("output", "design_sample"):
         out.append(("pce_validation", pce_validation))
@@ -126,9 +122,7 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
         out.append(("excess_thrust_band", excess_thrust_band))
     if set(_dims(ds, "altitude_km") or ()) == {"sample", "time"}:
         out.append(("altitude_fan", altitude_fan))
-    if (_dims(ds, "S1_series") is not None
-            or (m == "sobol" and _dims(ds, "inputs") == ("sample", "parameter")
-                and time_series_names(ds))):
+    if _dims(ds, series_name("S1")) is not None or _dims(ds, series_name("ST")) is not None:
         out.append(("sobol_time_series", sobol_time_series))
     if _is_flight_table(ds):
         out.append(("flight_table", flight_table))

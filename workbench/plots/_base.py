@@ -15,7 +15,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 __all__ = ["new_figure", "label", "units", "long_name", "output_names", "output_label",
-           "method", "options", "hard_status", "finite", "conf_level"]
+           "method", "options", "finite", "conf_level"]
 
 #: Width of a figure [inch]; rows are ``ROW_HEIGHT`` high.
 WIDTH = 8.0
@@ -162,20 +162,6 @@ def output_title(ds: xr.Dataset, out: str) -> str:
     if out in ds:
         return str(ds[out].attrs.get("label", out))
     return out
-
-
-def hard_status(ds: xr.Dataset) -> np.ndarray:
-    """Status codes that exclude a whole sample from analysis (others set to 0).
-
-    The same rule as the runner: only ``registry.HARD_FAILURES`` (invalid input,
-    diverged) invalidate a sample; the other statuses are judged output by output through
-    NaN values.
-    """
-    from workbench import registry
-
-    status = np.asarray(ds["status"].values) if "status" in ds else np.zeros(ds.sizes["sample"])
-    codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
-    return np.where(np.isin(status, codes), status, 0).astype(np.int64)
 
 
 def finite(values) -> np.ndarray:
