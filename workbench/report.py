@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-__all__ = ["write_report", "render_html", "index_tables", "status_counts"]
+from workbench.tables import Table, html_table, render_html, sections
+
+__all__ = ["write_report", "render_page", "index_tables", "status_counts"]
 
 #: File name of the page inside the output folder.
 PAGE = "report.html"
@@ -72,34 +74,6 @@ def _e(x) -> str:
     return html.escape(str(x), quote=True)
 
 
-def _num(x, digits: int = 4) -> str:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return _e(x)
-    if np.isnan(v):
-        return "nan"
-    if np.isinf(v):
-        return "inf" if v > 0 else "-inf"
-    if v == 0:
-        return "0"
-    if 1e-3 <= abs(v) < 1e5:
-        return f"{v:.{digits}g}"
-    return f"{v:.{digits - 1}e}"
-
-
-def _table(headers, rows, numeric=()) -> str:
-    """An HTML table; cells are escaped, columns in ``numeric`` right-aligned."""
-    head = "".join(f"<th>{_e(h)}</th>" for h in headers)
-    body = []
-    for r in rows:
-        cells = "".join(f'<td class="num">{_e(c)}</td>' if i in numeric else f"<td>{_e(c)}</td>"
-                        for i, c in enumerate(r))
-        body.append(f"<tr>{cells}</tr>")
-    return (f'<div class="scroll"><table><thead><tr>{head}</tr></thead>'
-            f"<tbody>{''.join(body)}</tbody></table></div>")
-
-
 # ---- samples -------------------------------------------------------------------------
 
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
@@ -125,80 +99,11 @@ def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
     return [(code, names.get(code, f"code {code}"), n) for code, n in counts.items()]
 
 
-# ---- index tables --------------------------------------------------------------------
-
-def _interval(v, c) -> str:
-    v, c = float(v), float(c)
-    if not (np.isfinite(v) and np.isfinite(c)):
-        return ""
-    return f"[{_num(v - c)}, {_num(v + c)}]"
-
-
-def _level(ds) -> float:
-    from workbench.plots._base import conf_level
-
-    return conf_level(ds)
-
-
-def _outputs(ds) -> list[str]:
-    return [str(o) for o in ds["output"].values] if "output" in ds.coords else []
-
-
-def _label(ds, out) -> str:
-    return str(ds[out].attrs.get("label", out)) if out in ds else out
-
-
-_PP = ("output", "parameter")
-
-
-def _dims(ds: xr.Dataset, name: str):
-    return tuple(ds[name].dims) if name in ds.data_vars else None
-
-
-def _flight_tables(ds: xr.Dataset) -> str:
-    """HTML flight tables (sweep archives): value, or quantile 0.5 with the outer ones."""
-    from workbench.plots import flight_table_data, table_variables
-
-    parts = []
-    for name in table_variables(ds):
-        try:
-            da = flight_table_data(ds, name)
-        except (ValueError, KeyError):
-            continue
-        rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
-        has_q = "quantile" in da.dims
-        if has_q:
-            qs = da["quantile"].values.astype(float)
-            mid = float(qs[np.argmin(np.abs(qs - 0.5))])
-            what = (f"quantile {mid:g} [quantiles {qs.min():g}, {qs.max():g}] over the "
-                    "samples of each cell")
-        else:
-            what = "value of each cell"
-        rows = []
-        for r in da[rows_dim].values:
-            row = [str(r)]
-            for c in da[cols_dim].values:
-                cell = da.sel({rows_dim: r, cols_dim: c})
-                if has_q:
-                    lo, hi = cell.sel(quantile=qs.min()), cell.sel(quantile=qs.max())
-                    row.append(f"{_num(cell.sel(quantile=mid), 3)} [{_num(lo, 3)}, "
-                               f"{_num(hi, 3)}]")
-                else:
-                    row.append(_num(cell, 4))
-            rows.append(row)
-        unit = da.attrs.get("units", "")
-        parts.append(f"<h3>{_e(_label(ds, name))}</h3>")
-        parts.append(f"<p>{_e(what)}{_e(f'; units {unit}' if unit else '')}; rows "
-                     f"{_e(rows_dim)}, columns {_e(cols_dim)}</p>")
-        headers = [f"{rows_dim} \\ {cols_dim}"] + [str(c) for c in da[cols_dim].values]
-        parts.append(_table(headers, rows, numeric=range(1, len(headers))))
-    return "\n".join(parts)
-
-
 def index_tables(ds: xr.Dataset) -> str:
     """HTML tables of the method's results per analysed output, with their intervals.
 
-    Sweep archives get their flight tables instead (one per analysed output).
+    The tables of :func:`workbench.tables.sections` (the same as ``haor show``'s); sweep
+    archives get their flight tables.
 
     Parameters
     ----------
@@ -210,104 +115,7 @@ def index_tables(ds: xr.Dataset) -> str:
     str
         HTML (empty when the archive has no analysed outputs).
     """
-    if str(ds.attrs.get("method", "")) == "sweep" or (
-            "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
-        return _flight_tables(ds)
-    parts = []
-    level = _level(ds)
-    params = [str(p) for p in ds["parameter"].values] if "parameter" in ds.coords else []
-    for out in _outputs(ds):
-        parts.append(f"<h3>{_e(_label(ds, out))}</h3>")
-        if _dims(ds, out) == ("sample",):
-            v = np.asarray(ds[out].values, dtype=float)
-            fv = v[np.isfinite(v)]
-            u = ds[out].attrs.get("units", "")
-            if fv.size:
-                parts.append(_table(
-                    ("samples", "finite", "mean", "std", "min", "max", "units"),
-                    [(v.size, fv.size, _num(fv.mean()), _num(fv.std(ddof=1) if fv.size > 1
-                                                             else np.nan),
-                      _num(fv.min()), _num(fv.max()), u)], numeric=range(6)))
-        if _dims(ds, "n_effective") == ("output",):
-            eff = int(ds["n_effective"].sel(output=out))
-            failed = int(ds["n_failed"].sel(output=out)) if "n_failed" in ds else 0
-            parts.append(f"<p>used by the analysis: {eff} (samples, groups or trajectories, "
-                         f"as the method counts them); failed samples: {failed}</p>")
-        if _dims(ds, "S1") == _PP and _dims(ds, "ST") == _PP:
-            rows = []
-            for p in params:
-                sel = {"output": out, "parameter": p}
-                row = [p]
-                for name in ("S1", "ST"):
-                    val = ds[name].sel(sel)
-                    row.append(_num(val))
-                    conf = f"{name}_conf"
-                    row.append(_num(ds[conf].sel(sel)) if conf in ds else "")
-                    row.append(_interval(val, ds[conf].sel(sel)) if conf in ds else "")
-                rows.append(row)
-            parts.append(f"<p>Sobol' indices ({_e(ds.attrs.get('method', ''))}); ± is the "
-                         f"half-width of the {level:g} interval</p>")
-            parts.append(_table(("parameter", "S1", "± S1", f"S1 {level:g} interval", "ST",
-                                 "± ST", f"ST {level:g} interval"), rows,
-                                numeric=range(1, 7)))
-        if _dims(ds, "S2") == (*_PP, "parameter_j") and len(params) > 1:
-            rows = []
-            for i, p in enumerate(params):
-                for q in params[i + 1:]:
-                    sel = {"output": out, "parameter": p, "parameter_j": q}
-                    val = ds["S2"].sel(sel)
-                    has = "S2_conf" in ds
-                    rows.append((f"{p} x {q}", _num(val),
-                                 _num(ds["S2_conf"].sel(sel)) if has else "",
-                                 _interval(val, ds["S2_conf"].sel(sel)) if has else ""))
-            parts.append(_table(("pair", "S2", "± S2", f"{level:g} interval"), rows,
-                                numeric=(1, 2, 3)))
-        if _dims(ds, "pce_q2") == ("output",):
-            parts.append(_table(
-                ("PCE order", "terms", "LOO Q2", "mean", "variance"),
-                [(int(ds["pce_order"].sel(output=out)) if "pce_order" in ds else "",
-                  int(ds["pce_n_terms"].sel(output=out)) if "pce_n_terms" in ds else "",
-                  _num(ds["pce_q2"].sel(output=out), 6),
-                  _num(ds["pce_mean"].sel(output=out)) if "pce_mean" in ds else "",
-                  _num(ds["pce_variance"].sel(output=out)) if "pce_variance" in ds else "")],
-                numeric=range(5)))
-        if _dims(ds, "mu_star") == _PP and _dims(ds, "sigma") == _PP:
-            rows = []
-            for p in params:
-                sel = {"output": out, "parameter": p}
-                ms = ds["mu_star"].sel(sel)
-                has = "mu_star_conf" in ds
-                rows.append((p, _num(ds["mu"].sel(sel)) if "mu" in ds else "", _num(ms),
-                             _num(ds["mu_star_conf"].sel(sel)) if has else "",
-                             _interval(ms, ds["mu_star_conf"].sel(sel)) if has else "",
-                             _num(ds["sigma"].sel(sel))))
-            parts.append("<p>Morris elementary effects, per unit quantile of each input</p>")
-            parts.append(_table(("parameter", "mu", "mu*", "± mu*", f"mu* {level:g} interval",
-                                 "sigma"), rows, numeric=range(1, 6)))
-        if _dims(ds, "mean") == ("output",) and _dims(ds, "quantile_value") == ("output",
-                                                                                "quantile"):
-            rows = [("mean", _num(ds["mean"].sel(output=out)),
-                     _interval(ds["mean"].sel(output=out), ds["mean_conf"].sel(output=out))
-                     if "mean_conf" in ds else "")]
-            if "std" in ds:
-                rows.append(("standard deviation", _num(ds["std"].sel(output=out)), ""))
-            for q in ds["quantile"].values:
-                sel = {"output": out, "quantile": q}
-                lo = ds["quantile_low"].sel(sel) if "quantile_low" in ds else np.nan
-                hi = ds["quantile_high"].sel(sel) if "quantile_high" in ds else np.nan
-                rows.append((f"quantile {float(q):g}", _num(ds["quantile_value"].sel(sel)),
-                             f"[{_num(lo)}, {_num(hi)}]"))
-            parts.append(_table(("statistic", "value", f"{level:g} interval"), rows,
-                                numeric=(1, 2)))
-            if _dims(ds, "exceedance_probability") == ("output", "threshold"):
-                from workbench.plots import exceedance_rows
-
-                rows = [(f"P({_label(ds, out)} > {tv:g})", _num(p), f"[{_num(lo)}, {_num(hi)}]")
-                        for tv, p, lo, hi in exceedance_rows(ds, out)]
-                if rows:
-                    parts.append(_table(("event", "probability",
-                                         f"{level:g} Wilson interval"), rows, numeric=(1, 2)))
-    return "\n".join(parts)
+    return render_html(sections(ds))
 
 
 # ---- the page ------------------------------------------------------------------------
@@ -321,7 +129,7 @@ def _provenance_rows(ds: xr.Dataset):
         yield key, value
 
 
-def render_html(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) -> str:
+def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) -> str:
     """The report page.
 
     Parameters
@@ -363,7 +171,7 @@ def render_html(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     out.append('<h2 id="samples">Samples</h2>')
     counts = status_counts(ds)
     if counts:
-        out.append(_table(("status code", "status", "samples"), counts, numeric=(0, 2)))
+        out.append(html_table(Table("", ("status code", "status", "samples"), counts, (0, 2))))
     else:
         out.append("<p>no per-sample status in this archive</p>")
 
@@ -402,7 +210,7 @@ def render_html(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     out.append(f"<pre>{_e(text)}</pre>" if text else "<p>the archive holds no study text</p>")
 
     out.append('<h2 id="provenance">Provenance</h2>')
-    out.append(_table(("attribute", "value"), list(_provenance_rows(ds))))
+    out.append(html_table(Table("", ("attribute", "value"), list(_provenance_rows(ds)))))
     out.append("</body>")
     out.append("</html>")
     return "\n".join(out) + "\n"
@@ -448,6 +256,6 @@ def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
         figures.append((name, path.read_bytes(), ""))
     page = out_dir / PAGE
     tmp = page.with_name(page.name + ".tmp")
-    tmp.write_text(render_html(ds, figures), encoding="utf-8")
+    tmp.write_text(render_page(ds, figures), encoding="utf-8")
     os.replace(tmp, page)
     return page

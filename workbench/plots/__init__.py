@@ -39,7 +39,7 @@ from typing import Callable
 
 import xarray as xr
 
-from ._base import method
+from ._base import conf_level, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
 from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
@@ -48,6 +48,7 @@ from workbench.names import convergence_name, series_name
 
 __all__ = [
     "applicable",
+    "conf_level",
     "sobol_indices",
     "second_order",
     "morris",

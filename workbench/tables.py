@@ -1,0 +1,430 @@
+"""The result tables of an archive, built once and rendered as text or HTML.
+
+:func:`sections` reads an archive and returns one :class:`Section` per analysed output
+(sample statistics, the method's indices or statistics with their intervals; flight
+tables for sweeps). :func:`render_text` prints them for ``haor run`` / ``haor show``,
+:func:`render_html` for ``haor report``: the same numbers, formatted by one function
+(:func:`number`), in both.
+
+Conventions: the sample standard deviation is the unbiased one (``ddof = 1``), in these
+tables as in the Monte Carlo analysis; an interval is ``[value - half-width, value +
+half-width]`` of the archive's ``*_conf`` variable (:func:`workbench.names.conf_name`).
+"""
+
+from __future__ import annotations
+
+import html
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+
+from workbench.names import conf_name
+
+__all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
+           "number"]
+
+_PP = ("output", "parameter")
+
+
+@dataclass
+class Table:
+    """One table: a caption, headers and rows of cells (already formatted strings).
+
+    Attributes
+    ----------
+    caption : str
+        One line above the table ("" for none).
+    headers : tuple of str
+    rows : list of tuple
+    numeric : tuple of int
+        Columns holding numbers (right-aligned in HTML).
+    """
+
+    caption: str
+    headers: tuple
+    rows: list
+    numeric: tuple = ()
+
+
+@dataclass
+class Section:
+    """The tables of one analysed output (or of one flight-table variable).
+
+    Attributes
+    ----------
+    title : str
+        The output's study label.
+    notes : list of str
+        Lines of text after the tables.
+    tables : list of Table
+    """
+
+    title: str
+    notes: list = field(default_factory=list)
+    tables: list = field(default_factory=list)
+
+
+def number(x, digits: int = 4) -> str:
+    """Format a number for a table: ``digits`` significant digits, ``nan``/``inf`` spelled.
+
+    Parameters
+    ----------
+    x : float-like
+    digits : int
+
+    Returns
+    -------
+    str
+    """
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if np.isnan(v):
+        return "nan"
+    if np.isinf(v):
+        return "inf" if v > 0 else "-inf"
+    if v == 0:
+        return "0"
+    if 1e-3 <= abs(v) < 1e5:
+        return f"{v:.{digits}g}"
+    return f"{v:.{digits - 1}e}"
+
+
+def _interval(v, c, digits: int = 4) -> str:
+    v, c = float(v), float(c)
+    if not (np.isfinite(v) and np.isfinite(c)):
+        return ""
+    return f"[{number(v - c, digits)}, {number(v + c, digits)}]"
+
+
+def _dims(ds: xr.Dataset, name: str):
+    return tuple(ds[name].dims) if name in ds.data_vars else None
+
+
+def _label(ds: xr.Dataset, out: str) -> str:
+    return str(ds[out].attrs.get("label", out)) if out in ds else out
+
+
+def _with_conf(ds, name, sel, cols: list) -> None:
+    """Append value, half-width and interval of ``name`` (and its ``_conf``) at ``sel``."""
+    value = ds[name].sel(sel)
+    cols.append(number(value))
+    conf = conf_name(name)
+    cols.append(number(ds[conf].sel(sel)) if conf in ds else "")
+    cols.append(_interval(value, ds[conf].sel(sel)) if conf in ds else "")
+
+
+def _sample_table(ds, out) -> Table | None:
+    if _dims(ds, out) != ("sample",):
+        return None
+    v = np.asarray(ds[out].values, dtype=float)
+    fv = v[np.isfinite(v)]
+    if not fv.size:
+        return None
+    std = fv.std(ddof=1) if fv.size > 1 else np.nan
+    return Table("sampled values (std with ddof = 1)",
+                 ("samples", "finite", "mean", "std", "min", "max", "units"),
+                 [(v.size, fv.size, number(fv.mean()), number(std), number(fv.min()),
+                   number(fv.max()), ds[out].attrs.get("units", ""))], tuple(range(6)))
+
+
+def _index_tables(ds, out, params, level) -> list[Table]:
+    tables = []
+    if _dims(ds, "S1") == _PP and _dims(ds, "ST") == _PP:
+        rows = []
+        for p in params:
+            row = [p]
+            for name in ("S1", "ST"):
+                _with_conf(ds, name, {"output": out, "parameter": p}, row)
+            rows.append(tuple(row))
+        tables.append(Table(f"Sobol' indices ({ds.attrs.get('method', '')}); ± is the "
+                            f"half-width of the {level:g} interval",
+                            ("parameter", "S1", "± S1", f"S1 {level:g} interval", "ST", "± ST",
+                             f"ST {level:g} interval"), rows, tuple(range(1, 7))))
+    if _dims(ds, "S2") == (*_PP, "parameter_j") and len(params) > 1:
+        rows = []
+        for i, p in enumerate(params):
+            for q in params[i + 1:]:
+                row = [f"{p} x {q}"]
+                _with_conf(ds, "S2", {"output": out, "parameter": p, "parameter_j": q}, row)
+                rows.append(tuple(row))
+        tables.append(Table("second-order indices", ("pair", "S2", "± S2",
+                                                     f"{level:g} interval"), rows, (1, 2, 3)))
+    if _dims(ds, "pce_q2") == ("output",):
+        get = lambda name, d=4: number(ds[name].sel(output=out), d) if name in ds else ""  # noqa: E731
+        tables.append(Table("polynomial chaos expansion", ("PCE order", "terms", "LOO Q2",
+                                                           "mean", "variance"),
+                            [(get("pce_order"), get("pce_n_terms"), get("pce_q2", 6),
+                              get("pce_mean"), get("pce_variance"))], tuple(range(5))))
+    if _dims(ds, "mu_star") == _PP and _dims(ds, "sigma") == _PP:
+        rows = []
+        for p in params:
+            sel = {"output": out, "parameter": p}
+            row = [p, number(ds["mu"].sel(sel)) if "mu" in ds else ""]
+            _with_conf(ds, "mu_star", sel, row)
+            rows.append((*row, number(ds["sigma"].sel(sel))))
+        tables.append(Table("Morris elementary effects, per unit quantile of each input",
+                            ("parameter", "mu", "mu*", "± mu*", f"mu* {level:g} interval",
+                             "sigma"), rows, tuple(range(1, 6))))
+    if _dims(ds, "mean") == ("output",) and _dims(ds, "quantile_value") == ("output",
+                                                                            "quantile"):
+        tables += _statistics_tables(ds, out, level)
+    return tables
+
+
+def _statistics_tables(ds, out, level) -> list[Table]:
+    from workbench.plots import exceedance_rows
+
+    sel = {"output": out}
+    rows = [("mean", number(ds["mean"].sel(sel)),
+             _interval(ds["mean"].sel(sel), ds["mean_conf"].sel(sel))
+             if "mean_conf" in ds else "")]
+    if "std" in ds:
+        rows.append(("standard deviation (ddof = 1)", number(ds["std"].sel(sel)),
+                     _interval(ds["std"].sel(sel), ds["std_conf"].sel(sel))
+                     if "std_conf" in ds else ""))
+    for q in ds["quantile"].values:
+        qs = {"output": out, "quantile": q}
+        lo = ds["quantile_low"].sel(qs) if "quantile_low" in ds else np.nan
+        hi = ds["quantile_high"].sel(qs) if "quantile_high" in ds else np.nan
+        rows.append((f"quantile {float(q):g}", number(ds["quantile_value"].sel(qs)),
+                     f"[{number(lo)}, {number(hi)}]"))
+    tables = [Table("Monte Carlo statistics", ("statistic", "value", f"{level:g} interval"),
+                    rows, (1, 2))]
+    events = [(f"P({_label(ds, out)} > {tv:g})", number(p), f"[{number(lo)}, {number(hi)}]")
+              for tv, p, lo, hi in exceedance_rows(ds, out)]
+    if events:
+        tables.append(Table("exceedance probabilities", ("event", "probability",
+                                                         f"{level:g} Wilson interval"),
+                            events, (1, 2)))
+    return tables
+
+
+def sections(ds: xr.Dataset) -> list[Section]:
+    """Build the result tables of an archive, one section per analysed output.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run archive, a sweep archive or a bare flight table
+        (``sustainable_mach (d1, d2[, quantile])``).
+
+    Returns
+    -------
+    list of Section
+        Empty when the archive has no analysed outputs.
+    """
+    if str(ds.attrs.get("method", "")) == "sweep" or (
+            "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
+        return _sweep_sections(ds)
+    from workbench.plots import conf_level
+
+    level = conf_level(ds)
+    params = [str(p) for p in ds["parameter"].values] if "parameter" in ds.coords else []
+    out_sections = []
+    for out in ([str(o) for o in ds["output"].values] if "output" in ds.coords else []):
+        section = Section(_label(ds, out))
+        sample = _sample_table(ds, out)
+        if sample is not None:
+            section.tables.append(sample)
+        if _dims(ds, "n_effective") == ("output",):
+            failed = int(ds["n_failed"].sel(output=out)) if "n_failed" in ds else 0
+            section.notes.append(f"used by the analysis: {int(ds['n_effective'].sel(output=out))}"
+                                 " (samples, groups or trajectories, as the method counts "
+                                 f"them); failed samples: {failed}")
+        section.tables += _index_tables(ds, out, params, level)
+        out_sections.append(section)
+    return out_sections
+
+
+# ---- sweeps (flight tables) -------------------------------------------------------------
+
+def _cell_label(value) -> str:
+    return f"{float(value):g}" if isinstance(value, (float, np.floating)) else str(value)
+
+
+def _sweep_sections(ds: xr.Dataset) -> list[Section]:
+    """One section per tabulated variable: a table per page of the dims beyond two."""
+    from workbench.plots import flight_table_data, table_variables
+
+    dims = [d for d in str(ds.attrs.get("sweep_dims", "")).split(",") if d]
+    out = []
+    for name in table_variables(ds):
+        rest = [d for d in dims[2:] if d in ds.dims]
+        pages = [dict(zip(rest, combo)) for combo in
+                 np.ndindex(*(ds.sizes[d] for d in rest))] if rest else [{}]
+        section = Section(_label(ds, name))
+        for page in pages:
+            try:
+                da = flight_table_data(ds, name, sel={d: ds[d].values[i] for d, i in page.items()})
+            except (ValueError, KeyError):
+                continue
+            section.tables.append(_flight_table(da, page, ds))
+        if not section.tables:
+            continue
+        section.notes += _sweep_notes(ds, name, dims)
+        out.append(section)
+    return out
+
+
+def _flight_table(da: xr.DataArray, page: dict, ds: xr.Dataset) -> Table:
+    rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
+    has_q = "quantile" in da.dims
+    if has_q:
+        qs = da["quantile"].values.astype(float)
+        mid = float(qs[np.argmin(np.abs(qs - 0.5))])
+        what = f"quantile {mid:g} [quantiles {qs.min():g}, {qs.max():g}] over the samples " \
+               "of each cell"
+    else:
+        what = "value of each cell"
+    rows = []
+    for r in da[rows_dim].values:
+        row = [_cell_label(r)]
+        for c in da[cols_dim].values:
+            cell = da.sel({rows_dim: r, cols_dim: c})
+            if has_q:
+                row.append(f"{number(cell.sel(quantile=mid), 3)} "
+                           f"[{number(cell.sel(quantile=qs.min()), 3)}, "
+                           f"{number(cell.sel(quantile=qs.max()), 3)}]")
+            else:
+                row.append(number(cell, 4))
+        rows.append(tuple(row))
+    unit = da.attrs.get("units", "")
+    where = ", ".join(f"{d} = {_cell_label(ds[d].values[i])}" for d, i in page.items())
+    caption = (f"{where}: " if where else "") + what + (f"; units {unit}" if unit else "") + \
+        f"; rows {rows_dim}, columns {cols_dim}"
+    headers = (f"{rows_dim} \\ {cols_dim}", *(_cell_label(c) for c in da[cols_dim].values))
+    return Table(caption, headers, rows, tuple(range(1, len(headers))))
+
+
+def _sweep_value(ds: xr.Dataset, out: str):
+    """The per-cell number of a sweep: the median (else the mean) inside each cell, or the
+    value itself (a sweep without parameters)."""
+    if "quantile_value" in ds and 0.5 in [float(q) for q in ds["quantile"].values]:
+        return ds["quantile_value"].sel(output=out, quantile=0.5), "median"
+    if "mean" in ds and "output" in ds["mean"].dims:
+        return ds["mean"].sel(output=out), "mean"
+    if "pce_mean" in ds:
+        return ds["pce_mean"].sel(output=out), "PCE mean"
+    if out in ds and "sample" not in ds[out].dims:
+        return ds[out], "value"
+    return ds[out].mean("sample"), "sample mean"
+
+
+def _sweep_notes(ds: xr.Dataset, out: str, dims: list) -> list[str]:
+    if out not in ds or "output" not in ds.coords or not dims:
+        return []
+    notes = []
+    value, what = _sweep_value(ds, out)
+    finite = value.where(np.isfinite(value))
+    if bool(finite.notnull().any()):
+        best = finite.argmax(dim=dims)
+        where = ", ".join(f"{d} = {_cell_label(ds[d].values[int(best[d])])}" for d in dims)
+        notes.append(f"largest {what}: {number(finite.isel(best))} at {where}")
+    for index in ("S1", "ST", "mu_star"):
+        if index in ds and "parameter" in ds[index].dims:
+            for par in ds["parameter"].values:
+                x = ds[index].sel(output=out, parameter=par)
+                notes.append(f"{index}({par}): {number(x.min())} to {number(x.max())} over "
+                             "the cells")
+    if "exceedance_probability" in ds:
+        for t in ds["threshold"].values:
+            tv = ds["threshold_value"].sel(output=out, threshold=t)
+            if bool(np.isfinite(tv).all()):
+                p = ds["exceedance_probability"].sel(output=out, threshold=t)
+                notes.append(f"P({_label(ds, out)} > {float(tv.max()):g}): {number(p.min())} "
+                             f"to {number(p.max())} over the cells")
+    return notes
+
+
+# ---- rendering --------------------------------------------------------------------------
+
+def text_table(table: Table, indent: str = "    ") -> list[str]:
+    """Render one table as lines of aligned plain text.
+
+    Parameters
+    ----------
+    table : Table
+    indent : str
+
+    Returns
+    -------
+    list of str
+    """
+    grid = [tuple(table.headers), *table.rows]
+    widths = [max(len(str(r[i])) for r in grid) for i in range(len(table.headers))]
+    lines = ["  ".join(str(h).ljust(w) for h, w in zip(table.headers, widths)),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in table.rows]
+    return [indent + line.rstrip() for line in lines]
+
+
+def render_text(parts: list[Section]) -> str:
+    """Render sections as plain text (``haor show``).
+
+    Parameters
+    ----------
+    parts : list of Section
+
+    Returns
+    -------
+    str
+    """
+    lines = []
+    for section in parts:
+        lines += ["", f"{section.title}:"]
+        for table in section.tables:
+            if table.caption:
+                lines.append(f"  {table.caption}:")
+            lines += text_table(table)
+        lines += [f"  {note}" for note in section.notes]
+    return "\n".join(lines)
+
+
+def _e(x) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def html_table(table: Table) -> str:
+    """Render one table as HTML (cells escaped, numeric columns right-aligned).
+
+    Parameters
+    ----------
+    table : Table
+
+    Returns
+    -------
+    str
+    """
+    head = "".join(f"<th>{_e(h)}</th>" for h in table.headers)
+    body = []
+    for r in table.rows:
+        cells = "".join(f'<td class="num">{_e(c)}</td>' if i in table.numeric
+                        else f"<td>{_e(c)}</td>" for i, c in enumerate(r))
+        body.append(f"<tr>{cells}</tr>")
+    return (f'<div class="scroll"><table><thead><tr>{head}</tr></thead>'
+            f"<tbody>{''.join(body)}</tbody></table></div>")
+
+
+def render_html(parts: list[Section]) -> str:
+    """Render sections as HTML (``haor report``).
+
+    Parameters
+    ----------
+    parts : list of Section
+
+    Returns
+    -------
+    str
+    """
+    out = []
+    for section in parts:
+        out.append(f"<h3>{_e(section.title)}</h3>")
+        for table in section.tables:
+            if table.caption:
+                out.append(f"<p>{_e(table.caption)}</p>")
+            out.append(html_table(table))
+        out += [f"<p>{_e(note)}</p>" for note in section.notes]
+    return "\n".join(out)
