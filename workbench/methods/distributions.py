@@ -32,14 +32,21 @@ from __future__ import annotations
 
 import difflib
 import math
+import typing
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Iterable, Mapping
+from typing import Annotated, Iterable, Literal, Mapping, Union
 
 import chaospy
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from workbench.messages import fmt, issue
 
 __all__ = [
+    "FAMILIES",
+    "Family",
+    "DistributionType",
     "DISTRIBUTIONS",
     "UNIT_EPS",
     "ParameterSpec",
@@ -48,16 +55,181 @@ __all__ = [
     "support",
 ]
 
+#: A finite number: TOML integer or float, not a boolean or a string.
+Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[Number, Field(gt=0)]
+
+
+class Family(BaseModel):
+    """Base of the distribution families: the parameters of one ``[parameters.<input>]``
+    table, validated, and what they mean (:meth:`chaospy`, :meth:`support`)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    def params(self) -> dict[str, float]:
+        """Return the parameters (without ``distribution``) in the family's order.
+
+        Returns
+        -------
+        dict of str to float
+        """
+        return self.model_dump(exclude={"distribution"})
+
+    def checks(self):
+        """Yield ``(key, message)`` for parameter values that define no distribution.
+
+        Yields
+        ------
+        tuple of (str, str)
+        """
+        low, high = getattr(self, "low", None), getattr(self, "high", None)
+        if low is not None and high is not None and not low < high:
+            yield "low", f"must be < high (got low = {fmt(low)}, high = {fmt(high)})"
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        for key, message in self.checks():
+            raise issue(message, key)
+        return self
+
+    def chaospy(self) -> chaospy.Distribution:
+        """Return the :mod:`chaospy` distribution.
+
+        Returns
+        -------
+        chaospy.Distribution
+        """
+        raise NotImplementedError
+
+    def support(self) -> tuple[float, float]:
+        """Return the support ``(lower, upper)``; bounds may be infinite.
+
+        Returns
+        -------
+        tuple of float
+        """
+        return (self.low, self.high)
+
+
+class Uniform(Family):
+    """``uniform(low, high)``: U(low, high)."""
+
+    distribution: Literal["uniform"]
+    low: Number
+    high: Number
+
+    def chaospy(self):
+        """Return ``chaospy.Uniform(low, high)``."""
+        return chaospy.Uniform(self.low, self.high)
+
+
+class LogUniform(Family):
+    """``loguniform(low, high)``: ln X uniform on [ln low, ln high], ``0 < low``."""
+
+    distribution: Literal["loguniform"]
+    low: Positive
+    high: Number
+
+    def chaospy(self):
+        """Return ``chaospy.LogUniform(ln low, ln high)``."""
+        return chaospy.LogUniform(math.log(self.low), math.log(self.high))
+
+
+class Normal(Family):
+    """``normal(mean, std)``: N(mean, std^2), support (-inf, inf)."""
+
+    distribution: Literal["normal"]
+    mean: Number
+    std: Positive
+
+    def chaospy(self):
+        """Return ``chaospy.Normal(mean, std)``."""
+        return chaospy.Normal(self.mean, self.std)
+
+    def support(self):
+        """Return ``(-inf, inf)``."""
+        return (-math.inf, math.inf)
+
+
+class TruncNormal(Family):
+    """``truncnormal(mean, std, low, high)`` (the parent normal's mean and std; the mean may
+    lie outside [low, high])."""
+
+    distribution: Literal["truncnormal"]
+    mean: Number
+    std: Positive
+    low: Number
+    high: Number
+
+    def chaospy(self):
+        """Return ``chaospy.TruncNormal(low, high, mean, std)``."""
+        return chaospy.TruncNormal(self.low, self.high, self.mean, self.std)
+
+
+class LogNormal(Family):
+    """``lognormal(mu, sigma)`` of ln X, support (0, inf)."""
+
+    distribution: Literal["lognormal"]
+    mu: Number
+    sigma: Positive
+
+    def chaospy(self):
+        """Return ``chaospy.LogNormal(mu, sigma)``."""
+        return chaospy.LogNormal(self.mu, self.sigma)
+
+    def support(self):
+        """Return ``(0, inf)``."""
+        return (0.0, math.inf)
+
+
+class Triangular(Family):
+    """``triangular(low, mode, high)``."""
+
+    distribution: Literal["triangular"]
+    low: Number
+    mode: Number
+    high: Number
+
+    def checks(self):
+        """Also: ``mode`` in [low, high]."""
+        yield from super().checks()
+        if not self.low <= self.mode <= self.high:
+            yield "mode", (f"must lie in [low, high] = [{fmt(self.low)}, {fmt(self.high)}] "
+                           f"(got mode = {fmt(self.mode)})")
+
+    def chaospy(self):
+        """Return ``chaospy.Triangle(low, mode, high)``."""
+        return chaospy.Triangle(self.low, self.mode, self.high)
+
+
+class Beta(Family):
+    """``beta(alpha, beta, low, high)``: ``low + (high - low) B``, B ~ Beta(alpha, beta)."""
+
+    distribution: Literal["beta"]
+    alpha: Positive
+    beta: Positive
+    low: Number
+    high: Number
+
+    def chaospy(self):
+        """Return ``chaospy.Beta(alpha, beta, low, high)``."""
+        return chaospy.Beta(self.alpha, self.beta, self.low, self.high)
+
+
+#: Family name -> its pydantic model (the one declaration of the families).
+FAMILIES: dict[str, type[Family]] = {
+    typing.get_args(cls.model_fields["distribution"].annotation)[0]: cls
+    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta)
+}
+
 #: Distribution name -> required parameter names (in the order used by ``str(spec)``).
 DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
-    "uniform": ("low", "high"),
-    "loguniform": ("low", "high"),
-    "normal": ("mean", "std"),
-    "truncnormal": ("mean", "std", "low", "high"),
-    "lognormal": ("mu", "sigma"),
-    "triangular": ("low", "mode", "high"),
-    "beta": ("alpha", "beta", "low", "high"),
+    name: tuple(k for k in cls.model_fields if k != "distribution")
+    for name, cls in FAMILIES.items()
 }
+
+#: The pydantic type of one ``[parameters.<input>]`` table (discriminated by family).
+DistributionType = Annotated[Union[tuple(FAMILIES.values())], Field(discriminator="distribution")]
 
 #: Unit-cube points are clipped into ``[UNIT_EPS, 1 - UNIT_EPS]`` before the inverse CDF, so
 #: that unbounded distributions stay finite (``normal``: at most about 6.4 standard
@@ -151,32 +323,25 @@ class ParameterSpec:
             if not math.isfinite(value):
                 raise ValueError(f"parameter {self.name!r}: {dist} {key} must be finite, got {value}")
             values[key] = value
-        _check_values(self.name, dist, values)
+        try:
+            FAMILIES[dist].model_validate({"distribution": dist, **values})
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            key = ((err.get("ctx") or {}).get("key") or err["loc"] or ("",))[0]
+            bound = (err.get("ctx") or {}).get("gt")
+            message = f"must be > {fmt(bound)}" if bound is not None else err["msg"]
+            raise ValueError(f"parameter {self.name!r}: {dist}: {key} ({fmt(values[key])}) "
+                             f"{message}") from None
         object.__setattr__(self, "params", values)
+
+    @property
+    def family(self) -> Family:
+        """Family: the validated pydantic model of the distribution."""
+        return FAMILIES[self.distribution](distribution=self.distribution, **self.params)
 
     def __str__(self) -> str:
         args = ", ".join(f"{k}={self.params[k]:.12g}" for k in DISTRIBUTIONS[self.distribution])
         return f"{self.distribution}({args})"
-
-
-def _check_values(name: str, dist: str, p: Mapping[str, float]) -> None:
-    """Raise ``ValueError`` when the parameter values do not define a distribution."""
-
-    def fail(msg: str) -> None:
-        raise ValueError(f"parameter {name!r}: {dist}: {msg}")
-
-    if "low" in p and "high" in p and not p["low"] < p["high"]:
-        fail(f"low ({p['low']:g}) must be < high ({p['high']:g})")
-    if dist == "loguniform" and p["low"] <= 0:
-        fail(f"low ({p['low']:g}) must be > 0")
-    if dist in ("normal", "truncnormal") and p["std"] <= 0:
-        fail(f"std ({p['std']:g}) must be > 0")
-    if dist == "lognormal" and p["sigma"] <= 0:
-        fail(f"sigma ({p['sigma']:g}) must be > 0")
-    if dist == "triangular" and not p["low"] <= p["mode"] <= p["high"]:
-        fail(f"mode ({p['mode']:g}) must lie in [low, high] = [{p['low']:g}, {p['high']:g}]")
-    if dist == "beta" and (p["alpha"] <= 0 or p["beta"] <= 0):
-        fail(f"alpha ({p['alpha']:g}) and beta ({p['beta']:g}) must be > 0")
 
 
 def make_distribution(spec: ParameterSpec) -> chaospy.Distribution:
@@ -193,23 +358,7 @@ def make_distribution(spec: ParameterSpec) -> chaospy.Distribution:
         ``Uniform``, ``LogUniform(ln low, ln high)``, ``Normal``, ``TruncNormal``,
         ``LogNormal(mu, sigma)``, ``Triangle`` or ``Beta(alpha, beta, low, high)``.
     """
-    p = spec.params
-    d = spec.distribution
-    if d == "uniform":
-        return chaospy.Uniform(p["low"], p["high"])
-    if d == "loguniform":
-        return chaospy.LogUniform(math.log(p["low"]), math.log(p["high"]))
-    if d == "normal":
-        return chaospy.Normal(p["mean"], p["std"])
-    if d == "truncnormal":
-        return chaospy.TruncNormal(p["low"], p["high"], p["mean"], p["std"])
-    if d == "lognormal":
-        return chaospy.LogNormal(p["mu"], p["sigma"])
-    if d == "triangular":
-        return chaospy.Triangle(p["low"], p["mode"], p["high"])
-    if d == "beta":
-        return chaospy.Beta(p["alpha"], p["beta"], p["low"], p["high"])
-    raise AssertionError(d)  # pragma: no cover - ParameterSpec validated the name
+    return spec.family.chaospy()
 
 
 def support(spec: ParameterSpec) -> tuple[float, float]:
@@ -228,13 +377,7 @@ def support(spec: ParameterSpec) -> tuple[float, float]:
     tuple of float
         The closed (or infinite) support interval.
     """
-    p = spec.params
-    d = spec.distribution
-    if d == "normal":
-        return (-math.inf, math.inf)
-    if d == "lognormal":
-        return (0.0, math.inf)
-    return (p["low"], p["high"])
+    return spec.family.support()
 
 
 _TRANSFORM_BLOCK = 1 << 17  # rows per inverse-CDF call in Problem.transform

@@ -50,6 +50,8 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticCustomError
 
+from workbench.messages import fmt, issue
+from workbench.methods.distributions import FAMILIES, DistributionType, Family
 from workbench.models import DEFAULT_MODEL, get_model, model_names
 from workbench.registry import Input, Output, suggest
 
@@ -135,33 +137,12 @@ class StudyError(ValueError):
         return (type(self), (self.source, self.issues))
 
 
-def _fail(message: str, key: str | int | tuple | None = None) -> PydanticCustomError:
-    """A pydantic error carrying our own message.
-
-    ``key`` (a key, an index or a tuple of them) is appended to the error's path, so that a
-    check of a whole table can point at the key that is wrong.
-    """
-    ctx: dict[str, Any] = {"message": message}
-    if key is not None:
-        ctx["key"] = key if isinstance(key, tuple) else (key,)
-    return PydanticCustomError("study", "{message}", ctx)
-
-
-def _fmt(x: float) -> str:
-    """Short but exact: ``0.5``, ``1e+06``, ``3.141592653589793`` (never rounded, so a bound
-    copied from a message is never outside the range it came from)."""
-    if isinstance(x, float) and math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    short = f"{x:g}"
-    return short if float(short) == x else repr(float(x))
-
-
 def _show(value: Any) -> str:
     """A value as the user wrote it in TOML, for messages."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
-        return _fmt(value) if isinstance(value, float) else str(value)
+        return fmt(value) if isinstance(value, float) else str(value)
     if isinstance(value, str):
         return repr(value)
     if isinstance(value, dict):
@@ -394,7 +375,7 @@ def _value_type(inp: Input):
     if inp.choices is not None:
         def check_choice(value: str) -> str:
             if value not in inp.choices:
-                raise _fail(f"{value!r} is not {inp.range_text()}{suggest(value, inp.choices)}")
+                raise issue(f"{value!r} is not {inp.range_text()}{suggest(value, inp.choices)}")
             return value
         return Annotated[StrictStr, AfterValidator(check_choice)]
     if isinstance(inp.default, bool):
@@ -403,7 +384,7 @@ def _value_type(inp: Input):
     def check_range(value: float) -> float:
         if inp.violations(np.asarray(value)).any():
             units = f" {inp.units}" if inp.units not in ("", "1") else ""
-            raise _fail(f"{_fmt(value)} is outside the valid range {inp.range_text()}{units} "
+            raise issue(f"{fmt(value)} is outside the valid range {inp.range_text()}{units} "
                         f"of {inp.name}")
         return value
     return Annotated[Number, AfterValidator(check_range)]
@@ -412,105 +393,6 @@ def _value_type(inp: Input):
 # ---------------------------------------------------------------------------------------
 # distributions
 # ---------------------------------------------------------------------------------------
-
-
-class _Distribution(BaseModel):
-    """Base of the distribution families (one ``[parameters.<input>]`` table)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    def params(self) -> dict[str, float]:
-        """Return the parameters (without ``distribution``) in the family's order."""
-        return self.model_dump(exclude={"distribution"})
-
-    def _checks(self):
-        """Yield ``(key, message)`` for parameter values that define no distribution."""
-        low, high = getattr(self, "low", None), getattr(self, "high", None)
-        if low is not None and high is not None and not low < high:
-            yield "low", f"must be < high (got low = {_fmt(low)}, high = {_fmt(high)})"
-
-    @model_validator(mode="after")
-    def _consistent(self):
-        for key, message in self._checks():
-            raise _fail(message, key)
-        return self
-
-
-class Uniform(_Distribution):
-    """``uniform(low, high)``."""
-
-    distribution: Literal["uniform"]
-    low: Number
-    high: Number
-
-
-class LogUniform(_Distribution):
-    """``loguniform(low, high)``: ln X uniform on [ln low, ln high], ``0 < low``."""
-
-    distribution: Literal["loguniform"]
-    low: Annotated[Number, Field(gt=0)]
-    high: Number
-
-
-class Normal(_Distribution):
-    """``normal(mean, std)``."""
-
-    distribution: Literal["normal"]
-    mean: Number
-    std: Annotated[Number, Field(gt=0)]
-
-
-class TruncNormal(_Distribution):
-    """``truncnormal(mean, std, low, high)`` (parent normal's mean and std; the mean may lie
-    outside [low, high])."""
-
-    distribution: Literal["truncnormal"]
-    mean: Number
-    std: Annotated[Number, Field(gt=0)]
-    low: Number
-    high: Number
-
-
-class LogNormal(_Distribution):
-    """``lognormal(mu, sigma)`` of ln X."""
-
-    distribution: Literal["lognormal"]
-    mu: Number
-    sigma: Annotated[Number, Field(gt=0)]
-
-
-class Triangular(_Distribution):
-    """``triangular(low, mode, high)``."""
-
-    distribution: Literal["triangular"]
-    low: Number
-    mode: Number
-    high: Number
-
-    def _checks(self):
-        yield from super()._checks()
-        if not self.low <= self.mode <= self.high:
-            yield "mode", (f"must lie in [low, high] = [{_fmt(self.low)}, {_fmt(self.high)}] "
-                           f"(got mode = {_fmt(self.mode)})")
-
-
-class Beta(_Distribution):
-    """``beta(alpha, beta, low, high)``: ``low + (high - low) B``, B ~ Beta(alpha, beta)."""
-
-    distribution: Literal["beta"]
-    alpha: Annotated[Number, Field(gt=0)]
-    beta: Annotated[Number, Field(gt=0)]
-    low: Number
-    high: Number
-
-
-#: Family name -> pydantic model (the same families as ``methods.distributions.DISTRIBUTIONS``).
-FAMILIES: dict[str, type[_Distribution]] = {
-    typing.get_args(cls.model_fields["distribution"].annotation)[0]: cls
-    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta)
-}
-
-DistributionType = Annotated[Union[tuple(FAMILIES.values())], Field(discriminator="distribution")]
 
 
 def _family_params(family: str) -> tuple[str, ...]:
@@ -529,17 +411,17 @@ def _range_hint(inp: Input) -> str:
     """``0 <= low < high <= 1`` for an input's valid range."""
     parts = []
     if not math.isinf(inp.low):
-        parts.append(f"{_fmt(inp.low)} {'<' if inp.low_open else '<='} ")
+        parts.append(f"{fmt(inp.low)} {'<' if inp.low_open else '<='} ")
     parts.append("low < high")
     if not math.isinf(inp.high):
-        parts.append(f" {'<' if inp.high_open else '<='} {_fmt(inp.high)}")
+        parts.append(f" {'<' if inp.high_open else '<='} {fmt(inp.high)}")
     return "".join(parts)
 
 
 def _support_text(family: str, lo: float, hi: float) -> str:
     left = "(" if math.isinf(lo) or family == "lognormal" else "["
     right = ")" if math.isinf(hi) else "]"
-    return f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
+    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
 
 
 _WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncertain": "[parameters.{0}]"}
@@ -547,25 +429,20 @@ _WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncerta
 
 def _declared_twice(name: str, first: str, second: str):
     """The error for an input given two roles (fixed, swept, uncertain) in one study."""
-    return _fail(f"{name} is both {first} ({_WHERE[first].format(name)}) and {second} "
+    return issue(f"{name} is both {first} ({_WHERE[first].format(name)}) and {second} "
                  f"({_WHERE[second].format(name)}): remove one of them")
 
 
 def _uncertain_check(inp: Input):
     """Validator of a ``[parameters.<input>]`` table for a numeric input."""
 
-    def check(dist: _Distribution, info: ValidationInfo) -> _Distribution:
+    def check(dist: Family, info: ValidationInfo) -> Family:
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
             raise _declared_twice(inp.name, "fixed", "uncertain")
         if inp.name in ctx.swept:
             raise _declared_twice(inp.name, "swept", "uncertain")
-        from workbench.methods.distributions import ParameterSpec, support
-
-        try:
-            lo, hi = support(ParameterSpec(inp.name, dist.distribution, dist.params()))
-        except ValueError as exc:  # pragma: no cover - the models above check more
-            raise _fail(str(exc)) from None
+        lo, hi = dist.support()
         if not inp.contains_interval(lo, hi):
             family = dist.distribution
             where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
@@ -577,7 +454,7 @@ def _uncertain_check(inp: Input):
                         f"loguniform(low, high), with {_range_hint(inp)}")
             else:
                 hint = f"choose {_range_hint(inp)}"
-            raise _fail(f"{family}: {where}: {hint}")
+            raise issue(f"{family}: {where}: {hint}")
         return dist
 
     return check
@@ -586,7 +463,7 @@ def _uncertain_check(inp: Input):
 def _setting_not_uncertain(inp: Input):
     def check(value: Any) -> Any:
         what = inp.range_text()
-        raise _fail(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
+        raise issue(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
                     f"To compare its values, use a sweep: [study] method = \"sweep\" and "
                     f"[sweep] {inp.name} = [...] (or fix it in [model])")
     return check
@@ -594,7 +471,7 @@ def _setting_not_uncertain(inp: Input):
 
 def _option_not_variable(model: str, name: str, section: str):
     def check(value: Any) -> Any:
-        raise _fail(f"{name} is a fixed option of the {model} model: set it in [model], "
+        raise issue(f"{name} is a fixed option of the {model} model: set it in [model], "
                     f"it cannot be {section}")
     return check
 
@@ -611,7 +488,7 @@ _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per paramet
 
 def _check_name(value: str) -> str:
     if not _NAME.fullmatch(value):
-        raise _fail(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
+        raise issue(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
                     "'-', starting with a letter or digit (the name is used in archive file "
                     "names)")
     return value
@@ -620,7 +497,7 @@ def _check_name(value: str) -> str:
 def _check_method(value: str, info: ValidationInfo) -> str:
     valid = (*_ctx(info).method_options, SWEEP)
     if value not in valid:
-        raise _fail(f"unknown method {value!r}{suggest(value, valid)}; methods: "
+        raise issue(f"unknown method {value!r}{suggest(value, valid)}; methods: "
                     f"{', '.join(valid)}")
     return value
 
@@ -629,7 +506,7 @@ def _check_output(label: str, info: ValidationInfo) -> str:
     try:
         spec = OutputSpec.parse(label)
     except ValueError as exc:
-        raise _fail(str(exc)) from None
+        raise issue(str(exc)) from None
     outputs = _ctx(info).outputs
     if outputs is None:  # unknown model: reported under model.name
         return label
@@ -638,10 +515,10 @@ def _check_output(label: str, info: ValidationInfo) -> str:
         if near and spec.transform != "identity":
             near = f"{spec.transform}({near})"
         guess = f" (did you mean {near!r}?)" if near else ""
-        raise _fail(f"unknown output {spec.name!r}{guess}{_ctx(info).model_obj.outputs_hint()}")
+        raise issue(f"unknown output {spec.name!r}{guess}{_ctx(info).model_obj.outputs_hint()}")
     dims = outputs[spec.name].dims
     if dims:
-        raise _fail(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
+        raise issue(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
                     f"cannot be analysed; list it in [study] store = [...] to keep it in the "
                     "archive")
     return label
@@ -659,7 +536,7 @@ def _unique(values: list) -> list:
     seen = set()
     for i, v in enumerate(values):
         if v in seen:
-            raise _fail(f"{_show(v)} is listed twice", i)
+            raise issue(f"{_show(v)} is listed twice", i)
         seen.add(v)
     return values
 
@@ -670,8 +547,8 @@ def _check_store(name: str, info: ValidationInfo) -> str:
         return name
     if name not in outputs:
         if _CALL.fullmatch(name):
-            raise _fail(f"store takes plain output names (stored as computed), got {name!r}")
-        raise _fail(f"unknown output {name!r}{suggest(name, outputs)}")
+            raise issue(f"store takes plain output names (stored as computed), got {name!r}")
+        raise issue(f"unknown output {name!r}{suggest(name, outputs)}")
     return name
 
 
@@ -691,15 +568,15 @@ def _check_labels_table(what: str, required: bool):
         out = {}
         for key, value in table.items():
             if key not in keys:
-                raise _fail(f"{key!r} is not one of the study's outputs "
+                raise issue(f"{key!r} is not one of the study's outputs "
                             f"({', '.join(map(repr, labels)) or 'none'})"
                             f"{suggest(key, labels)}", key)
             if keys[key] in out:
-                raise _fail(f"{what} gives output {keys[key]!r} twice", key)
+                raise issue(f"{what} gives output {keys[key]!r} twice", key)
             out[keys[key]] = value
         missing = [lab for lab in labels if variable_name(lab) not in out] if required else []
         if missing:
-            raise _fail(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
+            raise issue(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
         return out
 
     return check
@@ -707,7 +584,7 @@ def _check_labels_table(what: str, required: bool):
 
 def _even(value: int) -> int:
     if value % 2:
-        raise _fail(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
+        raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
                     f"(got {value})")
     return value
 
@@ -760,9 +637,9 @@ def _applies(option: str):
         scope = f"applies to {owners_text} only" if len(owners) == 1 else \
             f"applies to {owners_text}"
         if ctx.method == SWEEP and ctx.analysis is None:
-            raise _fail(f"{option} {scope}; a sweep without [parameters] takes no method options")
+            raise issue(f"{option} {scope}; a sweep without [parameters] takes no method options")
         shown = ctx.analysis if ctx.method != SWEEP else f"sweep with sweep_method = {ctx.analysis!r}"
-        raise _fail(f"{option} {scope} (the method is {shown})")
+        raise issue(f"{option} {scope} (the method is {shown})")
 
     return check
 
@@ -806,9 +683,9 @@ class _StudyBase(BaseModel):
         ctx = _ctx(info)
         deterministic = ctx.method == SWEEP and not ctx.has_parameters
         if value is None and not deterministic:
-            raise _fail(f"missing required key: {_SAMPLES_TEXT}")
+            raise issue(f"missing required key: {_SAMPLES_TEXT}")
         if value is not None and deterministic:
-            raise _fail("a sweep without [parameters] evaluates each cell once: remove samples "
+            raise issue("a sweep without [parameters] evaluates each cell once: remove samples "
                         "(or add [parameters] to sample inputs in every cell)")
         return value
 
@@ -818,7 +695,7 @@ class _StudyBase(BaseModel):
         analysed = set(info.data.get("outputs") or ())
         for i, name in enumerate(value):
             if name in analysed:
-                raise _fail(f"{name!r} is already in outputs (analysed outputs are stored)", i)
+                raise issue(f"{name!r} is already in outputs (analysed outputs are stored)", i)
         return value
 
     @field_validator("sweep_method", mode="after")
@@ -828,13 +705,13 @@ class _StudyBase(BaseModel):
         if value is None:
             return "montecarlo" if ctx.method == SWEEP and ctx.has_parameters else None
         if ctx.method is not None and ctx.method != SWEEP:
-            raise _fail(f"sweep_method applies only with method = \"sweep\" "
+            raise issue(f"sweep_method applies only with method = \"sweep\" "
                         f"(the method is {ctx.method})")
         if value not in ctx.method_options:
-            raise _fail(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
+            raise issue(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
                         f"sweep_method is one of {', '.join(ctx.method_options)}")
         if not ctx.has_parameters:
-            raise _fail("sweep_method needs uncertain inputs in [parameters]; without them each "
+            raise issue("sweep_method needs uncertain inputs in [parameters]; without them each "
                         "sweep cell is evaluated once")
         return value
 
@@ -842,7 +719,7 @@ class _StudyBase(BaseModel):
     @classmethod
     def _on_failure(cls, value: str, info: ValidationInfo) -> str:
         if value == "drop" and _ctx(info).analysis == "fast":
-            raise _fail("on_failure = \"drop\" is not possible with fast (its estimator is a "
+            raise issue("on_failure = \"drop\" is not possible with fast (its estimator is a "
                         "Fourier transform of the complete search curve): use \"fill\" with a "
                         "fill_value, or \"error\"")
         return value
@@ -854,10 +731,10 @@ class _StudyBase(BaseModel):
         if policy is None:  # on_failure itself is invalid
             return value
         if policy == "fill" and value is None:
-            raise _fail("on_failure = \"fill\" needs fill_value: a number, or a table "
+            raise issue("on_failure = \"fill\" needs fill_value: a number, or a table "
                         "{output = number}")
         if policy != "fill" and value is not None:
-            raise _fail(f"fill_value applies only with on_failure = \"fill\" "
+            raise issue(f"fill_value applies only with on_failure = \"fill\" "
                         f"(on_failure is {policy!r})")
         if isinstance(value, dict):
             return _check_labels_table("fill_value", required=True)(value, info)
@@ -884,7 +761,7 @@ def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel
 def _check_model_name(value: str) -> str:
     names = model_names()
     if value not in names:
-        raise _fail(f"unknown model {value!r}{suggest(value, names)}; models: "
+        raise issue(f"unknown model {value!r}{suggest(value, names)}; models: "
                     f"{', '.join(names)}")
     return value
 
@@ -961,7 +838,7 @@ class ExecutionSection(_Section):
     @classmethod
     def _one_cluster(cls, value: str | None, info: ValidationInfo) -> str | None:
         if value is not None and info.data.get("workers") is not None:
-            raise _fail("give either workers (start a local cluster) or scheduler (use a "
+            raise issue("give either workers (start a local cluster) or scheduler (use a "
                         "running one), not both")
         return value
 
@@ -1013,13 +890,13 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     ctx = _ctx(info)
     given = _given(section)
     if ctx.method is not None and ctx.method != SWEEP and not given:
-        raise _fail(f"method {ctx.method} needs at least one uncertain input: add a "
+        raise issue(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
     if ctx.model_obj is not None and ctx.inputs:
         loose = [n for n in ctx.model_obj.required_inputs(ctx.inputs)
                  if n not in ctx.fixed | ctx.uncertain | ctx.swept]
         if loose:
-            raise _fail(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
+            raise issue(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
                         "fixed ([model]), uncertain ([parameters]) nor swept; they have no "
                         "defaults")
     return section
@@ -1029,16 +906,16 @@ def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
     """Before the values are checked: ``[sweep]`` if and only if ``method = "sweep"``."""
     ctx = _ctx(info)
     if ctx.method == SWEEP and section is None:
-        raise _fail("method = \"sweep\" needs a [sweep] section: input name -> list of values")
+        raise issue("method = \"sweep\" needs a [sweep] section: input name -> list of values")
     if ctx.method is not None and ctx.method != SWEEP and section is not None:
-        raise _fail(f"[sweep] applies only with method = \"sweep\" (the method is "
+        raise issue(f"[sweep] applies only with method = \"sweep\" (the method is "
                     f"{ctx.method}); uncertain inputs go in [parameters]")
     return section
 
 
 def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
     if section is not None and not _given(section):
-        raise _fail("[sweep] is empty: give at least one input with a list of values")
+        raise issue("[sweep] is empty: give at least one input with a list of values")
     return section
 
 
@@ -1068,7 +945,7 @@ class _Document(BaseModel):
         except (TypeError, ValueError) as exc:
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
-            raise _fail(message, key) from None
+            raise issue(message, key) from None
         return self
 
 
@@ -1411,7 +1288,7 @@ def _message(err: dict, where: _Where, ctx: _Context) -> str:
         return f"must be a finite number, got {_show(value)}"
     if typ in _BOUNDS:
         name, op = _BOUNDS[typ]
-        return f"must be {op} {_fmt(ectx[name])} (got {_show(value)})"
+        return f"must be {op} {fmt(ectx[name])} (got {_show(value)})"
     if typ == "too_short":
         return "must not be empty"
     return err["msg"]

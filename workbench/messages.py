@@ -1,0 +1,55 @@
+"""Message helpers shared by every validator (study files, distributions, method options).
+
+:func:`fmt` prints a number short but exact; :func:`issue` makes the pydantic error that
+carries a ready message (and, optionally, the key it is about), which
+:mod:`workbench.study.schema` turns into a :class:`~workbench.study.StudyIssue`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pydantic_core import PydanticCustomError
+
+__all__ = ["fmt", "issue"]
+
+
+def fmt(x: float) -> str:
+    """Return a number short but exact: ``0.5``, ``1e+06``, ``3.141592653589793``.
+
+    Never rounded, so a bound copied from a message is never outside the range it came from.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    str
+    """
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    short = f"{x:g}"
+    return short if float(short) == x else repr(float(x))
+
+
+def issue(message: str, key: str | int | tuple | None = None) -> PydanticCustomError:
+    """Return a pydantic error carrying our own message.
+
+    Parameters
+    ----------
+    message : str
+    key : str, int or tuple, optional
+        Appended to the error's path, so that a check of a whole table can point at the key
+        that is wrong.
+
+    Returns
+    -------
+    pydantic_core.PydanticCustomError
+        Of type ``"study"``; raise it from a validator.
+    """
+    ctx: dict[str, Any] = {"message": message}
+    if key is not None:
+        ctx["key"] = key if isinstance(key, tuple) else (key,)
+    return PydanticCustomError("study", "{message}", ctx)
