@@ -27,7 +27,6 @@ or install it as a package with an entry point in its ``pyproject.toml``::
 and run ``haor run cantilever.toml`` from any folder.
 """
 
-import numpy as np
 
 from workbench.models import FunctionModel
 from workbench.registry import Input, Output

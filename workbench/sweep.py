@@ -35,7 +35,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import sys
 import time
 import warnings
 

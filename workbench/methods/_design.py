@@ -13,10 +13,11 @@ import numbers
 import warnings
 import zlib
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Annotated, Any, Callable, Mapping
 
 import numpy as np
 import xarray as xr
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from .distributions import Problem, unknown_name_message
 
@@ -291,62 +292,70 @@ def check_seed(seed: object, method: str) -> int:
     return check_int("seed", seed, 0, method)
 
 
-def check_conf_level(value: object, method: str) -> float:
-    """Return ``conf_level`` as a float in (0, 1) or raise ``ValueError``."""
-    try:
-        level = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{method}: conf_level must be a number in (0, 1), got {value!r}") from None
-    if not 0.0 < level < 1.0:
-        raise ValueError(f"{method}: conf_level must be in (0, 1), got {value!r}")
-    return level
+#: A finite float and probabilities, shared by the method options.
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+ConfLevel = Annotated[Finite, Field(gt=0, lt=1)]
+Resamples = Annotated[int, Field(ge=2)]
 
 
-def check_bool(name: str, value: object, method: str) -> bool:
-    """Return ``value`` as a ``bool`` or raise ``ValueError``."""
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    raise ValueError(f"{method}: {name} must be true or false, got {value!r}")
+class MethodOptions(BaseModel):
+    """Base of every method's options: one pydantic model per method, declared next to its
+    sampler, whose fields are the options, their types and defaults.
+
+    The study schema validates ``[study]`` keys against these fields (strictly: TOML types);
+    :func:`resolve_options` validates the options of a Python call (leniently: numpy
+    numbers are fine).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    @classmethod
+    def defaults(cls) -> dict[str, object]:
+        """Return ``{option: default}`` in declaration order (the method's ``OPTIONS``).
+
+        Returns
+        -------
+        dict
+        """
+        return {name: field.default for name, field in cls.model_fields.items()}
 
 
-def resolve_options(
-    method: str,
-    defaults: Mapping[str, object],
-    options: Mapping[str, object],
-    validate: Callable[[dict], dict] | None = None,
-) -> dict:
-    """Fill in defaults and reject unknown option names.
+def resolve_options(method: str, options_cls: type[MethodOptions],
+                    options: Mapping[str, object]) -> dict:
+    """Fill in defaults, reject unknown option names and validate the values.
 
     Parameters
     ----------
     method : str
         Method name, for messages.
-    defaults : mapping
-        The method's ``OPTIONS``.
+    options_cls : type of MethodOptions
+        The method's ``Options``.
     options : mapping
         The options the user gave.
-    validate : callable, optional
-        Checks and normalises the merged options; returns them.
 
     Returns
     -------
     dict
-        The resolved options, in the order of ``defaults``.
+        The resolved options, in declaration order.
 
     Raises
     ------
     ValueError
         An unknown option (naming the method, the nearest option and the valid ones) or
-        an invalid value.
+        an invalid value (naming the option).
     """
+    defaults = options_cls.defaults()
     unknown = [k for k in options if k not in defaults]
     if unknown:
         msg = unknown_name_message("option", unknown[0], defaults)
         raise ValueError(f"{method}: {msg}")
-    resolved = {k: options.get(k, v) for k, v in defaults.items()}
-    if validate is not None:
-        resolved = validate(resolved)
-    return resolved
+    try:
+        return options_cls.model_validate(dict(options)).model_dump()
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(k) for k in err["loc"])
+        message = (err.get("ctx") or {}).get("message", err["msg"])
+        raise ValueError(f"{method}: {where}: {message} (got {err.get('input')!r})") from None
 
 
 def check_design(design: object, method: str) -> Design:

@@ -48,16 +48,16 @@ uncertainties in rate coefficients. I Theory. J. Chem. Phys. 59, 3873-3878.
 from __future__ import annotations
 
 import warnings
-from typing import Mapping
+from typing import Annotated, Mapping
 
 import numpy as np
 import xarray as xr
+from pydantic import Field
 
 from ._design import (
     INDEX,
     Design,
     base_dataset,
-    check_conf_level,
     check_design,
     check_int,
     check_problem,
@@ -65,28 +65,28 @@ from ._design import (
     derived_seed,
     is_constant,
     put,
+    ConfLevel,
+    MethodOptions,
+    Resamples,
     resolve_options,
 )
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "fast"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "M": 4,
-    "num_resamples": 100,
-    "conf_level": 0.95,
-}
+class Options(MethodOptions):
+    """Options of eFAST: ``M`` interference harmonics, the bootstrap."""
 
+    M: Annotated[int, Field(ge=1)] = 4
+    num_resamples: Resamples = 100
+    conf_level: ConfLevel = 0.95
 
-def _validate(o: dict) -> dict:
-    o["M"] = check_int("M", o["M"], 1, METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    return o
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 
 def _check_n(n: object, M: int) -> int:
@@ -113,7 +113,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     int
         :math:`N d`.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     return _check_n(n, o["M"]) * d
 
@@ -140,7 +140,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     from SALib.sample import fast_sampler
 
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = _check_n(n, o["M"])
     seed = check_seed(seed, METHOD)
     if n % 2:

@@ -42,23 +42,28 @@ from __future__ import annotations
 import math
 import numbers
 import warnings
-from typing import Mapping
+from typing import Annotated, Mapping
 
 import numpy as np
 import xarray as xr
+from pydantic import AfterValidator, BeforeValidator, Field
+
+from workbench.messages import fmt, issue
 
 from ._design import (
     AS_OUTPUT,
     INDEX,
     Design,
     base_dataset,
-    check_conf_level,
     check_design,
     check_int,
     check_problem,
     check_seed,
     normal_quantile,
     put,
+    ConfLevel,
+    Finite,
+    MethodOptions,
     resolve_options,
     SobolRows,
     warn_not_power_of_two,
@@ -66,43 +71,41 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem, unknown_name_message
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "quantile_interval", "wilson_interval"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "quantile_interval", "wilson_interval"]
 
 METHOD = "montecarlo"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "thresholds": {},
-    "quantiles": [0.05, 0.5, 0.95],
-    "conf_level": 0.95,
-}
+def _distinct(values: list) -> list:
+    seen = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise issue(f"{fmt(v)} is listed twice", i)
+        seen.add(v)
+    return values
+
+
+def _threshold_lists(value):
+    """``None`` is no thresholds; a single number is a list of one."""
+    if not isinstance(value, Mapping):
+        return {} if value is None else value
+    return {k: [v] if isinstance(v, numbers.Real) and not isinstance(v, bool) else v
+            for k, v in value.items()}
+
+
+class Options(MethodOptions):
+    """Options of Monte Carlo: thresholds per output, quantiles, the interval level."""
+
+    thresholds: Annotated[dict[str, Annotated[list[Finite], Field(min_length=1)]],
+                          BeforeValidator(_threshold_lists)] = {}
+    quantiles: Annotated[list[Annotated[Finite, Field(gt=0, lt=1)]], Field(min_length=1),
+                         AfterValidator(_distinct)] = [0.05, 0.5, 0.95]
+    conf_level: ConfLevel = 0.95
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = "drops the failed samples (statistics over the remaining ones; n_effective reports how many)"
-
-
-def _floats(name: str, values: object, where: str) -> list[float]:
-    if isinstance(values, numbers.Real) and not isinstance(values, bool):
-        values = [values]
-    try:
-        out = [float(v) for v in values]  # type: ignore[union-attr]
-    except (TypeError, ValueError):
-        raise ValueError(f"montecarlo: {name}{where} must be a list of numbers, got {values!r}") from None
-    if not all(math.isfinite(v) for v in out):
-        raise ValueError(f"montecarlo: {name}{where} must be finite, got {out}")
-    return out
-
-
-def _validate(o: dict) -> dict:
-    th = o["thresholds"] if o["thresholds"] is not None else {}
-    if not isinstance(th, Mapping):
-        raise ValueError(f"montecarlo: thresholds must be a mapping output -> list of numbers, got {th!r}")
-    o["thresholds"] = {str(k): _floats("thresholds", v, f" of output {k!r}") for k, v in th.items()}
-    q = _floats("quantiles", o["quantiles"], "")
-    if not q or not all(0.0 < p < 1.0 for p in q) or len(set(q)) != len(q):
-        raise ValueError(f"montecarlo: quantiles must be distinct probabilities in (0, 1), got {q}")
-    o["quantiles"] = q
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    return o
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
@@ -122,7 +125,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     int
         ``n``.
     """
-    resolve_options(METHOD, OPTIONS, options, _validate)
+    resolve_options(METHOD, Options, options)
     check_int("num_vars", num_vars, 1, METHOD)
     return check_int("N", n, 2, METHOD)
 
@@ -147,7 +150,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     Design
     """
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(samples)")

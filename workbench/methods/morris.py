@@ -52,59 +52,58 @@ sensitivity analysis of large models. Environmental Modelling & Software 22, 150
 from __future__ import annotations
 
 import warnings
-from typing import Mapping
+from typing import Annotated, Mapping, Optional
 
 import numpy as np
 import xarray as xr
+from pydantic import AfterValidator, Field
+
+from workbench.messages import issue
 
 from ._design import (
     AS_OUTPUT,
     Design,
     base_dataset,
-    check_conf_level,
     check_design,
     check_int,
     check_problem,
     check_seed,
     derived_seed,
     put,
+    ConfLevel,
+    Finite,
+    MethodOptions,
+    Resamples,
     resolve_options,
 )
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "morris"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "levels": 4,
-    "optimal_trajectories": None,
-    "num_resamples": 1000,
-    "conf_level": 0.95,
-    "tail": 0.01,
-}
+def _even(value: int) -> int:
+    if value % 2:
+        raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
+                    f"(got {value})")
+    return value
+
+
+class Options(MethodOptions):
+    """Options of the Morris method."""
+
+    levels: Annotated[int, Field(ge=2), AfterValidator(_even)] = 4
+    optimal_trajectories: Optional[Annotated[int, Field(ge=2)]] = None
+    num_resamples: Resamples = 1000
+    conf_level: ConfLevel = 0.95
+    tail: Annotated[Finite, Field(ge=0, lt=0.5)] = 0.01
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = "drops every trajectory that holds a failed sample (n_effective trajectories are used)"
-
-
-def _validate(o: dict) -> dict:
-    o["levels"] = check_int("levels", o["levels"], 2, METHOD)
-    if o["levels"] % 2:
-        raise ValueError(f"morris: levels must be even (4, 6, 8, ...), got {o['levels']}")
-    if o["optimal_trajectories"] is not None:
-        o["optimal_trajectories"] = check_int("optimal_trajectories", o["optimal_trajectories"], 2, METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    try:
-        tail = float(o["tail"])
-    except (TypeError, ValueError):
-        raise ValueError(f"morris: tail must be a number in [0, 0.5), got {o['tail']!r}") from None
-    if not 0.0 <= tail < 0.5:
-        raise ValueError(f"morris: tail must be in [0, 0.5), got {o['tail']!r}")
-    o["tail"] = tail
-    return o
 
 
 def _trajectories(n: int, o: dict) -> int:
@@ -128,7 +127,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     int
         :math:`r(d + 1)`, with :math:`r` = ``optimal_trajectories`` when given.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
     return _trajectories(n, o) * (d + 1)
@@ -167,7 +166,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     from SALib.sample import morris as salib_morris
 
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:

@@ -70,10 +70,11 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Mapping
+from typing import Annotated, Literal, Mapping, Optional
 
 import numpy as np
 import xarray as xr
+from pydantic import Field
 
 from ._design import (
     AS_OUTPUT,
@@ -86,6 +87,8 @@ from ._design import (
     check_seed,
     is_constant,
     put,
+    Finite,
+    MethodOptions,
     resolve_options,
     sobol_unit_points,
     warn_not_power_of_two,
@@ -93,36 +96,30 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
 
 METHOD = "pce"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "order": None,
-    "max_order": 8,
-    "regression": "lstsq",
-    "q2_warn": 0.99,
-}
-
+#: The regressions of the coefficients.
 REGRESSIONS = ("lstsq", "lars")
+
+
+class Options(MethodOptions):
+    """Options of the polynomial chaos expansion."""
+
+    order: Optional[Annotated[int, Field(ge=1)]] = None
+    max_order: Annotated[int, Field(ge=1)] = 8
+    regression: Literal[REGRESSIONS] = "lstsq"
+    q2_warn: Annotated[Finite, Field(gt=0, le=1)] = 0.99
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
+
 DROP_HELP = "drops the failed design points (the regression uses the remaining ones)"
 _POINTS_PER_TERM = 1.5
 _LARS_TERMS_PER_POINT = 1.0
 _EARLY_STOP = 2  # stop the order search after this many orders worse than the best
-
-
-def _validate(o: dict) -> dict:
-    if o["order"] is not None:
-        o["order"] = check_int("order", o["order"], 1, METHOD)
-    o["max_order"] = check_int("max_order", o["max_order"], 1, METHOD)
-    if o["regression"] not in REGRESSIONS:
-        raise ValueError(f"pce: regression must be one of {', '.join(map(repr, REGRESSIONS))}; got {o['regression']!r}")
-    try:
-        o["q2_warn"] = float(o["q2_warn"])
-    except (TypeError, ValueError):
-        raise ValueError(f"pce: q2_warn must be a number, got {o['q2_warn']!r}") from None
-    return o
 
 
 def n_terms(num_vars: int, order: int) -> int:
@@ -147,7 +144,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     int
         ``n``.
     """
-    resolve_options(METHOD, OPTIONS, options, _validate)
+    resolve_options(METHOD, Options, options)
     check_int("num_vars", num_vars, 1, METHOD)
     return check_int("N", n, 2, METHOD)
 
@@ -173,7 +170,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     Design
     """
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(design points)")

@@ -71,8 +71,6 @@ from ._design import (
     INDEX,
     Design,
     base_dataset,
-    check_bool,
-    check_conf_level,
     check_design,
     check_int,
     check_problem,
@@ -80,6 +78,9 @@ from ._design import (
     derived_seed,
     is_constant,
     put,
+    ConfLevel,
+    MethodOptions,
+    Resamples,
     resolve_options,
     sobol_unit_points,
     warn_not_power_of_two,
@@ -87,29 +88,26 @@ from ._design import (
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
            "convergence", "base_sizes"]
 
 METHOD = "sobol"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "second_order": False,
-    "num_resamples": 1000,
-    "conf_level": 0.95,
-}
+class Options(MethodOptions):
+    """Options of the Sobol' method."""
+
+    second_order: bool = False
+    num_resamples: Resamples = 1000
+    conf_level: ConfLevel = 0.95
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = (
     "drops every Saltelli base-sample group (its A, AB_i, [BA_i,] B rows) that holds a failed "
     "sample, so the estimator stays valid with a smaller effective N (reported as n_effective)"
 )
-
-
-def _validate(o: dict) -> dict:
-    o["second_order"] = check_bool("second_order", o["second_order"], METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    return o
 
 
 def _pairs(d: int, second_order: bool) -> list[tuple[int, int]]:
@@ -137,7 +135,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     int
         :math:`N(d + 2)`, or :math:`N(2d + 2)` with ``second_order=True``.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
     return n * _rows_per_group(d, o["second_order"])
@@ -216,7 +214,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         Unknown option or invalid value.
     """
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")

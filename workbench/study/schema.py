@@ -48,7 +48,7 @@ from pydantic import (
     model_validator,
 )
 from pydantic.fields import FieldInfo
-from pydantic_core import PydanticCustomError
+
 
 from workbench.messages import fmt, issue
 from workbench.methods.distributions import FAMILIES, DistributionType, Family
@@ -582,47 +582,6 @@ def _check_labels_table(what: str, required: bool):
     return check
 
 
-def _even(value: int) -> int:
-    if value % 2:
-        raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
-                    f"(got {value})")
-    return value
-
-
-#: Types of the known method options (per key errors before the method sees them).
-#: Options not listed are typed after their default in ``OPTIONS``; the method's own
-#: ``n_evaluations`` checks everything once more at the end.
-_OPTION_TYPES: dict[str, Any] = {
-    "second_order": StrictBool,
-    "num_resamples": Annotated[StrictInt, Field(ge=2)],
-    "conf_level": Annotated[Number, Field(gt=0, lt=1)],
-    "levels": Annotated[StrictInt, Field(ge=2), AfterValidator(_even)],
-    "optimal_trajectories": Annotated[StrictInt, Field(ge=2)],
-    "tail": Annotated[Number, Field(ge=0, lt=0.5)],
-    "M": Annotated[StrictInt, Field(ge=1)],
-    "order": Annotated[StrictInt, Field(ge=1)],
-    "max_order": Annotated[StrictInt, Field(ge=1)],
-    "regression": Literal["lstsq", "lars"],
-    "q2_warn": Annotated[Number, Field(gt=0, le=1)],
-    "quantiles": Annotated[
-        list[Annotated[Number, Field(gt=0, lt=1)]], Field(min_length=1), AfterValidator(_unique)
-    ],
-    "thresholds": Annotated[
-        dict[str, Annotated[list[Number], Field(min_length=1)]],
-        AfterValidator(_check_labels_table("thresholds", required=False)),
-    ],
-}
-
-
-def _type_from_default(kind: type):
-    """The pydantic type of an option from the type of its default."""
-    for typ, pyd in ((bool, StrictBool), (int, StrictInt), (float, Number), (str, StrictStr),
-                     (list, list), (tuple, list), (dict, dict)):
-        if issubclass(kind, typ):
-            return pyd
-    return Any
-
-
 def _applies(option: str):
     """Validator: the option belongs to the method in force."""
 
@@ -647,7 +606,7 @@ def _applies(option: str):
 class _StudyBase(BaseModel):
     """``[study]``: what to run. Method options are added per installed method."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     name: Annotated[StrictStr, AfterValidator(_check_name)] = Field(
         description="the study's name (letters, digits, '.', '_', '-')")
@@ -742,14 +701,20 @@ class _StudyBase(BaseModel):
 
 
 @lru_cache(maxsize=None)
-def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
-    """``[study]`` with one optional field per method option: ``(name, type of default)``."""
-    fields = {}
-    for name, kind in option_items:
-        if name in _StudyBase.model_fields:
-            continue
-        typ = _OPTION_TYPES.get(name, _type_from_default(kind))
-        fields[name] = (Annotated[typ, AfterValidator(_applies(name))] | None, None)
+def _study_section() -> type[BaseModel]:
+    """``[study]`` with one optional field per method option, typed by the methods' own
+    ``Options`` models (validated strictly: TOML types, no coercion)."""
+    from workbench.methods import METHODS
+
+    fields: dict[str, Any] = {}
+    for module in METHODS.values():
+        for name, field in module.Options.model_fields.items():
+            if name in fields or name in _StudyBase.model_fields:
+                continue
+            checks = [*field.metadata, AfterValidator(_applies(name))]
+            if name == "thresholds":  # keyed by the study's outputs
+                checks.insert(-1, AfterValidator(_check_labels_table("thresholds", False)))
+            fields[name] = (Annotated[(field.annotation, *checks)] | None, None)
     return create_model("StudySection", __base__=_StudyBase, **fields)
 
 
@@ -950,8 +915,7 @@ class _Document(BaseModel):
 
 
 @lru_cache(maxsize=64)
-def document_schema(model, inputs: tuple[Input, ...],
-                    option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
+def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
     """Build (and cache) the pydantic model of a whole study file.
 
     Parameters
@@ -961,15 +925,11 @@ def document_schema(model, inputs: tuple[Input, ...],
         parameter and sweep names are then not checked).
     inputs : tuple of Input
         The model's inputs for this file (Sobol' G's depend on its ``a``).
-    option_items : tuple of (name, type)
-        All method options and the types of their defaults (``[study]`` keys besides the
-        fixed ones).
-
     Returns
     -------
     type of pydantic.BaseModel
     """
-    study = _study_section(option_items)
+    study = _study_section()
     if model is None:
         model_cls: Any = _UnknownModelSection
         params_cls: Any = dict[str, DistributionType]
@@ -1071,10 +1031,7 @@ def validate_document(raw: dict, source: str) -> Validated:
         With one :class:`StudyIssue` per problem, in the file order of the sections.
     """
     ctx = _peek(raw)
-    kinds = {name: type(default) for opts in ctx.method_options.values()
-             for name, default in opts.items()}
-    option_items = tuple(sorted(kinds.items()))
-    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()), option_items)
+    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()))
     try:
         document = schema.model_validate(raw, context={"study": ctx})
     except ValidationError as exc:
