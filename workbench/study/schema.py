@@ -1,5 +1,5 @@
-"""Schema of TOML study files: the pydantic models, the verification models' registries and
-the error report.
+"""Schema of TOML study files: the pydantic models built per model, and the translation of
+their errors into :class:`~workbench.study.StudyIssue` lines.
 
 A study file is validated in one pass so that every problem is reported at once:
 
@@ -49,11 +49,13 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
-
 from workbench.messages import fmt, issue
 from workbench.methods.distributions import FAMILIES, DistributionType, Family
 from workbench.models import DEFAULT_MODEL, get_model, model_names
+from workbench.names import variable_name
 from workbench.registry import Input, Output, suggest
+from workbench.study.errors import StudyError, StudyIssue
+from workbench.study.outputs import OutputSpec, is_transform_call
 
 __all__ = [
     "StudyIssue",
@@ -82,61 +84,6 @@ _SECTIONS = ("study", "model", "parameters", "execution", "sweep")
 # ---------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class StudyIssue:
-    """One problem in a study file.
-
-    Parameters
-    ----------
-    path : str
-        Key path in the file, e.g. ``"parameters.efficiency.low"``; ``""`` for problems of
-        the whole file (TOML syntax).
-    message : str
-        What is wrong and what was expected.
-    line, column : int, optional
-        Position in the file, where known (TOML syntax errors).
-    """
-
-    path: str
-    message: str
-    line: int | None = None
-    column: int | None = None
-
-    def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
-
-
-class StudyError(ValueError):
-    """A study file is invalid; :attr:`issues` lists every problem found.
-
-    Parameters
-    ----------
-    source : str
-        The file name (or ``"<string>"``) used in the message.
-    issues : sequence of StudyIssue
-        The problems, in file order of their sections.
-
-    Examples
-    --------
-    >>> err = StudyError("x.toml", [StudyIssue("study.samples", "must be > 0 (got 0)")])
-    >>> print(err)
-    x.toml: 1 error
-      study.samples: must be > 0 (got 0)
-    """
-
-    def __init__(self, source: str, issues):
-        self.source = str(source)
-        self.issues: tuple[StudyIssue, ...] = tuple(issues)
-        n = len(self.issues)
-        lines = [f"{self.source}: {n} error{'s' if n != 1 else ''}"]
-        for issue in self.issues:
-            lines.append("  " + str(issue).replace("\n", "\n  "))
-        super().__init__("\n".join(lines))
-
-    def __reduce__(self):
-        return (type(self), (self.source, self.issues))
-
-
 def _show(value: Any) -> str:
     """A value as the user wrote it in TOML, for messages."""
     if isinstance(value, bool):
@@ -158,127 +105,6 @@ def _kind(value: Any) -> str:
         if isinstance(value, typ):
             return name
     return type(value).__name__
-
-
-# ---------------------------------------------------------------------------------------
-# outputs
-# ---------------------------------------------------------------------------------------
-
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_CALL = re.compile(r"(?P<fn>[A-Za-z_][A-Za-z0-9_]*)\((?P<arg>.*)\)")
-_TRANSFORMS = ("log10",)
-
-
-def variable_name(label: str) -> str:
-    """Archive variable name of an output label (``runner.variable_name`` does the same).
-
-    Parameters
-    ----------
-    label : str
-        ``"sustainable_mach"`` or ``"log10(thrust_to_drag)"``.
-
-    Returns
-    -------
-    str
-        Runs of characters other than letters, digits and ``_`` become ``_``; leading and
-        trailing ``_`` are dropped.
-    """
-    return re.sub(r"[^A-Za-z0-9_]+", "_", label).strip("_")
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    """One analysed output: a registry name and an optional transform.
-
-    Parameters
-    ----------
-    name : str
-        The model output (a key of ``registry.OUTPUTS``, or ``"y"`` for the verification
-        models).
-    transform : {"identity", "log10"}
-        Applied to the model's values before the analysis.
-    label : str
-        The string as written in the study, e.g. ``"log10(thrust_to_drag)"``; the name of
-        the analysed quantity in the archive.
-
-    Examples
-    --------
-    >>> OutputSpec.parse("log10(thrust_to_drag)")
-    OutputSpec(name='thrust_to_drag', transform='log10', label='log10(thrust_to_drag)')
-    >>> OutputSpec.parse("sustainable_mach").transform
-    'identity'
-    """
-
-    name: str
-    transform: Literal["identity", "log10"] = "identity"
-    label: str = ""
-
-    def __post_init__(self) -> None:
-        if not self.label:
-            label = self.name if self.transform == "identity" else f"{self.transform}({self.name})"
-            object.__setattr__(self, "label", label)
-
-    @classmethod
-    def parse(cls, text: str) -> "OutputSpec":
-        """Parse ``"name"`` or ``"log10(name)"`` (no registry check).
-
-        Parameters
-        ----------
-        text : str
-            The output as written.
-
-        Returns
-        -------
-        OutputSpec
-
-        Raises
-        ------
-        ValueError
-            Not a name, an unknown transform, or spaces inside the parentheses.
-        """
-        if _IDENT.fullmatch(text):
-            return cls(text, "identity", text)
-        call = _CALL.fullmatch(text)
-        if call is None:
-            raise ValueError(f"{text!r} is not an output name or log10(name)")
-        fn, arg = call["fn"], call["arg"]
-        if fn not in _TRANSFORMS:
-            raise ValueError(
-                f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
-                "only log10(name) is supported"
-            )
-        if not _IDENT.fullmatch(arg):
-            tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
-            raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
-        return cls(arg, "log10", text)
-
-    @property
-    def variable(self) -> str:
-        """The archive variable name: ``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``.
-
-        Also the key of this output in the resolved ``thresholds`` and ``fill_value`` tables
-        (the names the runner gives the analysers).
-        """
-        return variable_name(self.label)
-
-    def apply(self, values):
-        """Apply the transform to an array of output values.
-
-        Parameters
-        ----------
-        values : array_like
-
-        Returns
-        -------
-        numpy.ndarray
-            ``values`` (``identity``) or ``log10(values)``: non-positive values give NaN
-            (a failed sample for the analysis), without a warning.
-        """
-        v = np.asarray(values, dtype=float)
-        if self.transform == "identity":
-            return v
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
 
 
 # ---------------------------------------------------------------------------------------
@@ -546,7 +372,7 @@ def _check_store(name: str, info: ValidationInfo) -> str:
     if outputs is None:
         return name
     if name not in outputs:
-        if _CALL.fullmatch(name):
+        if is_transform_call(name):
             raise issue(f"store takes plain output names (stored as computed), got {name!r}")
         raise issue(f"unknown output {name!r}{suggest(name, outputs)}")
     return name

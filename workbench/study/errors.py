@@ -1,0 +1,62 @@
+"""The errors of a study file: every problem found, at once, with its key path."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["StudyIssue", "StudyError"]
+
+
+@dataclass(frozen=True)
+class StudyIssue:
+    """One problem in a study file.
+
+    Parameters
+    ----------
+    path : str
+        Key path in the file, e.g. ``"parameters.efficiency.low"``; ``""`` for problems of
+        the whole file (TOML syntax).
+    message : str
+        What is wrong and what was expected.
+    line, column : int, optional
+        Position in the file, where known (TOML syntax errors).
+    """
+
+    path: str
+    message: str
+    line: int | None = None
+    column: int | None = None
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+class StudyError(ValueError):
+    """A study file is invalid; :attr:`issues` lists every problem found.
+
+    Parameters
+    ----------
+    source : str
+        The file name (or ``"<string>"``) used in the message.
+    issues : sequence of StudyIssue
+        The problems, in file order of their sections.
+
+    Examples
+    --------
+    >>> err = StudyError("x.toml", [StudyIssue("study.samples", "must be > 0 (got 0)")])
+    >>> print(err)
+    x.toml: 1 error
+      study.samples: must be > 0 (got 0)
+    """
+
+    def __init__(self, source: str, issues):
+        self.source = str(source)
+        self.issues: tuple[StudyIssue, ...] = tuple(issues)
+        n = len(self.issues)
+        lines = [f"{self.source}: {n} error{'s' if n != 1 else ''}"]
+        for issue in self.issues:
+            lines.append("  " + str(issue).replace("\n", "\n  "))
+        super().__init__("\n".join(lines))
+
+    def __reduce__(self):
+        return (type(self), (self.source, self.issues))

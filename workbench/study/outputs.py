@@ -1,0 +1,127 @@
+"""Analysed outputs as a study names them: ``"name"`` or ``"log10(name)"``."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from workbench.names import variable_name
+from workbench.registry import suggest
+
+__all__ = ["OutputSpec", "is_transform_call"]
+
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_CALL = re.compile(r"(?P<fn>[A-Za-z_][A-Za-z0-9_]*)\((?P<arg>.*)\)")
+_TRANSFORMS = ("log10",)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """One analysed output: a registry name and an optional transform.
+
+    Parameters
+    ----------
+    name : str
+        The model output (a key of ``registry.OUTPUTS``, or ``"y"`` for the verification
+        models).
+    transform : {"identity", "log10"}
+        Applied to the model's values before the analysis.
+    label : str
+        The string as written in the study, e.g. ``"log10(thrust_to_drag)"``; the name of
+        the analysed quantity in the archive.
+
+    Examples
+    --------
+    >>> OutputSpec.parse("log10(thrust_to_drag)")
+    OutputSpec(name='thrust_to_drag', transform='log10', label='log10(thrust_to_drag)')
+    >>> OutputSpec.parse("sustainable_mach").transform
+    'identity'
+    """
+
+    name: str
+    transform: Literal["identity", "log10"] = "identity"
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.label:
+            label = self.name if self.transform == "identity" else f"{self.transform}({self.name})"
+            object.__setattr__(self, "label", label)
+
+    @classmethod
+    def parse(cls, text: str) -> "OutputSpec":
+        """Parse ``"name"`` or ``"log10(name)"`` (no registry check).
+
+        Parameters
+        ----------
+        text : str
+            The output as written.
+
+        Returns
+        -------
+        OutputSpec
+
+        Raises
+        ------
+        ValueError
+            Not a name, an unknown transform, or spaces inside the parentheses.
+        """
+        if _IDENT.fullmatch(text):
+            return cls(text, "identity", text)
+        call = _CALL.fullmatch(text)
+        if call is None:
+            raise ValueError(f"{text!r} is not an output name or log10(name)")
+        fn, arg = call["fn"], call["arg"]
+        if fn not in _TRANSFORMS:
+            raise ValueError(
+                f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
+                "only log10(name) is supported"
+            )
+        if not _IDENT.fullmatch(arg):
+            tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
+            raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
+        return cls(arg, "log10", text)
+
+    @property
+    def variable(self) -> str:
+        """The archive variable name: ``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``.
+
+        Also the key of this output in the resolved ``thresholds`` and ``fill_value`` tables
+        (the names the runner gives the analysers).
+        """
+        return variable_name(self.label)
+
+    def apply(self, values):
+        """Apply the transform to an array of output values.
+
+        Parameters
+        ----------
+        values : array_like
+
+        Returns
+        -------
+        numpy.ndarray
+            ``values`` (``identity``) or ``log10(values)``: non-positive values give NaN
+            (a failed sample for the analysis), without a warning.
+        """
+        v = np.asarray(values, dtype=float)
+        if self.transform == "identity":
+            return v
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
+
+
+def is_transform_call(text: str) -> bool:
+    """Return True for text shaped like a transform call, ``fn(arg)``.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    bool
+    """
+    return _CALL.fullmatch(text) is not None
