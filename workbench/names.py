@@ -57,45 +57,17 @@ def variable_name(label: str) -> str:
 
 
 def conf_name(var: str) -> str:
-    """Return the name of the confidence half-width of a variable (``S1`` -> ``S1_conf``).
-
-    Parameters
-    ----------
-    var : str
-
-    Returns
-    -------
-    str
-    """
+    """Return the name of the confidence half-width of a variable (``S1`` -> ``S1_conf``)."""
     return var + CONF_SUFFIX
 
 
 def series_name(index: str) -> str:
-    """Return the name of a time-resolved index (``S1`` -> ``S1_series``).
-
-    Parameters
-    ----------
-    index : str
-
-    Returns
-    -------
-    str
-    """
+    """Return the name of a time-resolved index (``S1`` -> ``S1_series``)."""
     return index + SERIES_SUFFIX
 
 
 def convergence_name(var: str) -> str:
-    """Return the name of an index against N' (``S1`` -> ``S1_convergence``).
-
-    Parameters
-    ----------
-    var : str
-        ``S1``, ``ST``, ``n_effective``.
-
-    Returns
-    -------
-    str
-    """
+    """Return the name of an index against N' (``S1`` -> ``S1_convergence``)."""
     return var + CONVERGENCE_SUFFIX
 
 

@@ -342,17 +342,7 @@ def _sweep_notes(ds: xr.Dataset, out: str, dims: list) -> list[str]:
 # ---- rendering --------------------------------------------------------------------------
 
 def text_table(table: Table, indent: str = "    ") -> list[str]:
-    """Render one table as lines of aligned plain text.
-
-    Parameters
-    ----------
-    table : Table
-    indent : str
-
-    Returns
-    -------
-    list of str
-    """
+    """Render one table as lines of aligned plain text."""
     grid = [tuple(table.headers), *table.rows]
     widths = [max(len(str(r[i])) for r in grid) for i in range(len(table.headers))]
     lines = ["  ".join(str(h).ljust(w) for h, w in zip(table.headers, widths)),
@@ -362,16 +352,7 @@ def text_table(table: Table, indent: str = "    ") -> list[str]:
 
 
 def render_text(parts: list[Section]) -> str:
-    """Render sections as plain text (``haor show``).
-
-    Parameters
-    ----------
-    parts : list of Section
-
-    Returns
-    -------
-    str
-    """
+    """Render sections as plain text (``haor show``)."""
     lines = []
     for section in parts:
         lines += ["", f"{section.title}:"]
@@ -388,16 +369,7 @@ def _e(x) -> str:
 
 
 def html_table(table: Table) -> str:
-    """Render one table as HTML (cells escaped, numeric columns right-aligned).
-
-    Parameters
-    ----------
-    table : Table
-
-    Returns
-    -------
-    str
-    """
+    """Render one table as HTML (cells escaped, numeric columns right-aligned)."""
     head = "".join(f"<th>{_e(h)}</th>" for h in table.headers)
     body = []
     for r in table.rows:
@@ -409,16 +381,7 @@ def html_table(table: Table) -> str:
 
 
 def render_html(parts: list[Section]) -> str:
-    """Render sections as HTML (``haor report``).
-
-    Parameters
-    ----------
-    parts : list of Section
-
-    Returns
-    -------
-    str
-    """
+    """Render sections as HTML (``haor report``)."""
     out = []
     for section in parts:
         out.append(f"<h3>{_e(section.title)}</h3>")

@@ -18,16 +18,7 @@ __all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs",
 
 
 def model_outputs(study) -> tuple[str, ...]:
-    """Return the model outputs a study evaluates: analysed, then stored, each once.
-
-    Parameters
-    ----------
-    study : Study
-
-    Returns
-    -------
-    tuple of str
-    """
+    """Return the model outputs a study evaluates: analysed, then stored, each once."""
     return tuple(dict.fromkeys([o.name for o in study.outputs] + list(study.store)))
 
 
@@ -70,35 +61,14 @@ def stored_attrs(model, name: str) -> tuple[tuple[str, ...], dict]:
 
 
 def parameter_coords(model, names) -> dict:
-    """Return the ``parameter`` and ``parameter_units`` coordinates.
-
-    Parameters
-    ----------
-    model : Model
-    names : sequence of str
-
-    Returns
-    -------
-    dict
-        For :class:`xarray.Dataset` ``coords``.
-    """
+    """Return the ``parameter`` and ``parameter_units`` coordinates."""
     return {"parameter": ("parameter", list(names), {"long_name": "uncertain input"}),
             "parameter_units": ("parameter", [model.unit(p) for p in names],
                                 {"long_name": "units of the uncertain input"})}
 
 
 def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:
-    """Return ``ds`` with the ``output`` coordinate (the analysed outputs' variables).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-    labels : list of str
-
-    Returns
-    -------
-    xarray.Dataset
-    """
+    """Return ``ds`` with the ``output`` coordinate (the analysed outputs' variables)."""
     ds = ds.assign_coords(output=("output", list(labels)))
     ds["output"].attrs["long_name"] = "analysed output"
     return ds
@@ -156,16 +126,7 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
 
 
 def logger(quiet: bool):
-    """Return ``log(message)``: to stderr, or nothing when ``quiet``.
-
-    Parameters
-    ----------
-    quiet : bool
-
-    Returns
-    -------
-    callable
-    """
+    """Return ``log(message)``: to stderr, or nothing when ``quiet``."""
     def log(msg):
         if not quiet:
             print(msg, file=sys.stderr)

@@ -56,30 +56,14 @@ def evaluation_hash(model, fixed: dict, names, n_rows: int, outputs, **extra) ->
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """Write a text file atomically (a temporary file, then ``os.replace``).
-
-    Parameters
-    ----------
-    path : Path
-    text : str
-    """
+    """Write a text file atomically (a temporary file, then ``os.replace``)."""
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
 
 
 def load_member(path: str, key: str) -> np.ndarray:
-    """Return one array of a chunk file (npz members are read one by one).
-
-    Parameters
-    ----------
-    path : str
-    key : str
-
-    Returns
-    -------
-    numpy.ndarray
-    """
+    """Return one array of a chunk file (npz members are read one by one)."""
     with np.load(path, allow_pickle=False) as z:
         return z[key]
 
@@ -132,18 +116,7 @@ class Checkpoint:
 
     @classmethod
     def beside(cls, output: Path, *args, **kwargs) -> "Checkpoint":
-        """Return the checkpoint of an archive path: ``OUT.nc.partial/``.
-
-        Parameters
-        ----------
-        output : Path
-        *args, **kwargs
-            As the constructor, after the folder.
-
-        Returns
-        -------
-        Checkpoint
-        """
+        """Return the checkpoint of an archive path: ``OUT.nc.partial/``."""
         output = Path(output)
         return cls(output.with_name(output.name + ".partial"), *args, **kwargs)
 
@@ -154,53 +127,21 @@ class Checkpoint:
         return [slice(i, min(i + step, self.n_rows)) for i in range(0, self.n_rows, step)]
 
     def changed(self, why: str) -> ValueError:
-        """Return the error for chunks of a different study.
-
-        Parameters
-        ----------
-        why : str
-
-        Returns
-        -------
-        ValueError
-        """
+        """Return the error for chunks of a different study."""
         return ValueError(
             f"{self.dir} holds chunks of a different study ({why}); they will not be reused. "
             "Rerun with --fresh to discard them, or choose another output path")
 
     def path(self, index: int) -> Path:
-        """Return the file of chunk ``index``.
-
-        Parameters
-        ----------
-        index : int
-
-        Returns
-        -------
-        Path
-        """
+        """Return the file of chunk ``index``."""
         return self.dir / f"chunk_{index:06d}.npz"
 
     def paths(self) -> list[str]:
-        """Return the files of every chunk, in order.
-
-        Returns
-        -------
-        list of str
-        """
+        """Return the files of every chunk, in order."""
         return [str(self.path(i)) for i in range(len(self.slices))]
 
     def load(self, index: int):
-        """Return the whole chunk as a dict, or None when it is missing or damaged.
-
-        Parameters
-        ----------
-        index : int
-
-        Returns
-        -------
-        dict or None
-        """
+        """Return the whole chunk as a dict, or None when it is missing or damaged."""
         p = self.path(index)
         if not p.exists():
             return None
@@ -212,27 +153,11 @@ class Checkpoint:
             return None
 
     def member(self, index: int, key: str) -> np.ndarray:
-        """Return one array of a finished chunk (the others are not read).
-
-        Parameters
-        ----------
-        index : int
-        key : str
-
-        Returns
-        -------
-        numpy.ndarray
-        """
+        """Return one array of a finished chunk (the others are not read)."""
         return load_member(str(self.path(index)), key)
 
     def save(self, index: int, result: dict) -> None:
-        """Save a chunk atomically (written, flushed, synced, then renamed).
-
-        Parameters
-        ----------
-        index : int
-        result : dict of str to ndarray
-        """
+        """Save a chunk atomically (written, flushed, synced, then renamed)."""
         p = self.path(index)
         tmp = p.with_name(p.name + ".tmp")
         with open(tmp, "wb") as fh:

@@ -43,50 +43,20 @@ def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
 
 
 def chunked(checkpoint, key: str):
-    """Return one stored array of every chunk file, lazily (shape and dtype of chunk 0).
-
-    Parameters
-    ----------
-    checkpoint : Checkpoint
-    key : str
-
-    Returns
-    -------
-    dask.array.Array
-    """
+    """Return one stored array of every chunk file, lazily (shape and dtype of chunk 0)."""
     first = checkpoint.member(0, key)
     return lazy_chunks(checkpoint, load_member, key, first.dtype, first.shape[1:])
 
 
 def chunk_output(path: str, spec) -> np.ndarray:
-    """Return an analysed output of one chunk: the model output with the study's transform.
-
-    Parameters
-    ----------
-    path : str
-    spec : OutputSpec
-
-    Returns
-    -------
-    numpy.ndarray
-    """
+    """Return an analysed output of one chunk: the model output with the study's transform."""
     with np.errstate(all="ignore"):
         return np.asarray(spec.apply(load_member(path, spec.name)), dtype=float)
 
 
 def chunk_status(path: str, specs) -> np.ndarray:
     """Return the status codes of one chunk; an ok sample with a NaN/inf analysed output
-    becomes ``non-finite``.
-
-    Parameters
-    ----------
-    path : str
-    specs : tuple of OutputSpec
-
-    Returns
-    -------
-    numpy.ndarray of int8
-    """
+    becomes ``non-finite``."""
     status = load_member(path, "status").astype(np.int8)
     for spec in specs:
         bad = ~np.isfinite(chunk_output(path, spec)) & (status == registry.STATUS["ok"])
@@ -95,31 +65,12 @@ def chunk_status(path: str, specs) -> np.ndarray:
 
 
 def chunk_hard_status(path: str, specs) -> np.ndarray:
-    """Return the status of one chunk for the analysers: only codes that exclude a sample.
-
-    Parameters
-    ----------
-    path : str
-    specs : tuple of OutputSpec
-
-    Returns
-    -------
-    numpy.ndarray of int8
-    """
+    """Return the status of one chunk for the analysers: only codes that exclude a sample."""
     return hard_only(chunk_status(path, specs))
 
 
 def hard_only(status) -> np.ndarray:
-    """Return status codes with every code but the hard failures set to 0.
-
-    Parameters
-    ----------
-    status : array_like of int
-
-    Returns
-    -------
-    numpy.ndarray of int8
-    """
+    """Return status codes with every code but the hard failures set to 0."""
     status = np.asarray(status)
     hard = [registry.STATUS[k] for k in registry.HARD_FAILURES]
     return np.where(np.isin(status, hard), status, 0).astype(np.int8)

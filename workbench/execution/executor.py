@@ -63,33 +63,14 @@ def evaluate_rows(model, fixed: dict, names, values, outputs) -> dict[str, np.nd
 
 
 def rows_of(source, s: slice) -> np.ndarray:
-    """Return the input values of the rows ``s`` of a design (generated on demand) or array.
-
-    Parameters
-    ----------
-    source : Design or array_like
-    s : slice
-
-    Returns
-    -------
-    numpy.ndarray
-    """
+    """Return the input values of the rows ``s`` of a design (generated on demand) or array."""
     if isinstance(source, Design):
         return source.value_rows(s.start, s.stop)
     return np.asarray(source[s], dtype=float)
 
 
 def n_rows_of(source) -> int:
-    """Return the number of rows of a design or an array.
-
-    Parameters
-    ----------
-    source : Design or array_like
-
-    Returns
-    -------
-    int
-    """
+    """Return the number of rows of a design or an array."""
     return source.n_samples if isinstance(source, Design) else int(np.shape(source)[0])
 
 

@@ -3,10 +3,28 @@
 Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
 :mod:`.montecarlo`) has the same call shape::
 
-    OPTIONS: dict[str, object]                       # accepted options and their defaults
+    Options: pydantic model                          # the options, their types and defaults
+    OPTIONS: dict[str, object]                       # the defaults
     sample(problem, n, seed, **options) -> Design
     analyse(design, outputs, status=None, *, on_failure="error", fill_value=None) -> xarray.Dataset
     n_evaluations(num_vars, n, **options) -> int
+
+The arguments every method shares:
+
+``problem`` (:class:`Problem`)
+    The uncertain inputs. ``n`` is the method's size (its meaning is the method's) and
+    ``seed`` makes the design a pure function of the arguments.
+``design`` (:class:`Design`)
+    From the same method's ``sample``.
+``outputs`` (mapping of str to array ``(n_samples,)``)
+    Model outputs in design row order.
+``status`` (array of int ``(n_samples,)``, optional)
+    0 = ok; anything else marks the sample failed (as does a NaN/inf output).
+``on_failure`` (``"error"``, ``"drop"`` or ``"fill"``) and ``fill_value`` (float or mapping)
+    What to do with failed samples (raise :class:`FailedSamplesError`, drop them as the
+    method's design allows, or replace them by ``fill_value``).
+``**options``
+    The method's ``Options`` (a pydantic model; ``OPTIONS`` holds the defaults).
 
 The layer knows nothing about the model: it samples the unit cube, maps points to input
 values with :meth:`Problem.transform`, and analyses plain arrays of outputs.

@@ -54,22 +54,9 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ._design import (
-    INDEX,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    is_constant,
-    put,
-    ConfLevel,
-    MethodOptions,
-    Resamples,
-    resolve_options,
-)
+from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
+                      Resamples, resolve_options)
 from ._failures import clean_outputs
 from .distributions import Problem
 
@@ -97,21 +84,10 @@ def _check_n(n: object, M: int) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of an eFAST design.
+    """Return the number of model evaluations of an eFAST design: :math:`N d`.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Points per search curve :math:`N` (> 4 M^2).
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`N d`.
+    ``num_vars`` is :math:`d`; ``n`` (points per search curve, > 4 M^2) and ``**options``
+    are as for :func:`sample`.
     """
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
@@ -123,12 +99,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
+    problem, seed
+        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Points per search curve (per parameter), > 4 M^2.
-    seed : int
-        Seed of the random phases; the design is a pure function of the arguments.
     **options
         ``M`` (interference factor, 4), ``num_resamples`` (100), ``conf_level`` (0.95).
 
@@ -164,28 +138,14 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first- and total-order indices by eFAST.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "fill"}
-        ``"drop"`` raises ``ValueError`` (see the module notes).
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``on_failure="drop"`` raises ``ValueError`` (see the module notes).
 
     Returns
     -------

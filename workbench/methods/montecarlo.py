@@ -50,24 +50,9 @@ from pydantic import AfterValidator, BeforeValidator, Field
 
 from workbench.messages import fmt, issue
 
-from ._design import (
-    AS_OUTPUT,
-    INDEX,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    normal_quantile,
-    put,
-    ConfLevel,
-    Finite,
-    MethodOptions,
-    resolve_options,
-    SobolRows,
-    warn_not_power_of_two,
-)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
+                      check_problem, check_seed, normal_quantile, put, ConfLevel, Finite,
+                      MethodOptions, resolve_options, SobolRows, warn_not_power_of_two)
 from ._failures import clean_outputs
 from .distributions import Problem, unknown_name_message
 
@@ -109,21 +94,9 @@ DROP_HELP = "drops the failed samples (statistics over the remaining ones; n_eff
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Monte Carlo design (``n``).
+    """Return the number of model evaluations of a Monte Carlo design: ``n``.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters.
-    n : int
-        Number of samples.
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        ``n``.
+    ``num_vars`` is :math:`d`; ``n`` (samples) and ``**options`` are as for :func:`sample`.
     """
     resolve_options(METHOD, Options, options)
     check_int("num_vars", num_vars, 1, METHOD)
@@ -135,12 +108,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
+    problem, seed
+        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of samples (a power of 2 is recommended).
-    seed : int
-        Seed of the scrambling.
     **options
         ``thresholds`` ({output: [numbers]}, {}), ``quantiles`` ([0.05, 0.5, 0.95]),
         ``conf_level`` (0.95).
@@ -226,28 +197,14 @@ def std_standard_error(y: np.ndarray, s: float) -> float:
     return math.sqrt(var_s2) / (2.0 * s)
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate moments, quantiles and exceedance probabilities of every output.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes the failed samples.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes the failed samples.
 
     Returns
     -------

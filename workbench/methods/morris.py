@@ -60,22 +60,9 @@ from pydantic import AfterValidator, Field
 
 from workbench.messages import issue
 
-from ._design import (
-    AS_OUTPUT,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    put,
-    ConfLevel,
-    Finite,
-    MethodOptions,
-    Resamples,
-    resolve_options,
-)
+from ._design import (AS_OUTPUT, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, put, ConfLevel, Finite, MethodOptions,
+                      Resamples, resolve_options)
 from ._failures import clean_outputs
 from .distributions import Problem
 
@@ -111,21 +98,10 @@ def _trajectories(n: int, o: dict) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Morris design.
+    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Number of trajectories :math:`r` (candidates, with ``optimal_trajectories``).
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`r(d + 1)`, with :math:`r` = ``optimal_trajectories`` when given.
+    ``num_vars`` is :math:`d`; ``n`` (trajectories :math:`r`; ``optimal_trajectories`` when
+    given) and ``**options`` are as for :func:`sample`.
     """
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
@@ -146,12 +122,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
+    problem, seed
+        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of trajectories (the candidate pool when ``optimal_trajectories`` is set).
-    seed : int
-        Seed; the design is a pure function of the arguments.
     **options
         ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
         of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
@@ -196,28 +170,14 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Compute the Morris statistics of the elementary effects.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes whole trajectories.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole trajectories.
 
     Returns
     -------

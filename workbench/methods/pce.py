@@ -76,23 +76,9 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ._design import (
-    AS_OUTPUT,
-    INDEX,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    is_constant,
-    put,
-    Finite,
-    MethodOptions,
-    resolve_options,
-    sobol_unit_points,
-    warn_not_power_of_two,
-)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
+                      check_problem, check_seed, is_constant, put, Finite, MethodOptions,
+                      resolve_options, sobol_unit_points, warn_not_power_of_two)
 from ._failures import clean_outputs
 from .distributions import Problem
 
@@ -128,21 +114,10 @@ def n_terms(num_vars: int, order: int) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a PCE design (``n``).
+    """Return the number of model evaluations of a PCE design: ``n``.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters.
-    n : int
-        Number of design points.
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        ``n``.
+    ``num_vars`` is :math:`d`; ``n`` (design points) and ``**options`` are as for
+    :func:`sample`.
     """
     resolve_options(METHOD, Options, options)
     check_int("num_vars", num_vars, 1, METHOD)
@@ -154,13 +129,11 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
+    problem, seed
+        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of design points (a power of 2 is recommended). An order-``p`` basis needs
         about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``.
-    seed : int
-        Seed of the scrambling.
     **options
         ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
         (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).
@@ -310,28 +283,14 @@ def _sobol_from_coefficients(coef: np.ndarray, alpha: np.ndarray):
     return float(coef[0]), var, s1 / var, st / var, s2 / var
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Fit a PCE per output and derive its moments and Sobol' indices.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes the failed points from the regression.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes the failed points from the regression.
 
     Returns
     -------

@@ -67,24 +67,9 @@ from typing import Mapping
 import numpy as np
 import xarray as xr
 
-from ._design import (
-    INDEX,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    is_constant,
-    put,
-    ConfLevel,
-    MethodOptions,
-    Resamples,
-    resolve_options,
-    sobol_unit_points,
-    warn_not_power_of_two,
-)
+from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
+                      Resamples, resolve_options, sobol_unit_points, warn_not_power_of_two)
 from ._failures import clean_outputs
 from .distributions import Problem
 
@@ -119,21 +104,11 @@ def _rows_per_group(num_vars: int, second_order: bool) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Sobol' design.
+    """Return the number of model evaluations of a Sobol' design: :math:`N(d + 2)`, or
+    :math:`N(2d + 2)` with ``second_order=True``.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Base sample size :math:`N`.
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`N(d + 2)`, or :math:`N(2d + 2)` with ``second_order=True``.
+    ``num_vars`` is :math:`d`; ``n`` (the base sample size :math:`N`) and ``**options`` are
+    as for :func:`sample`.
     """
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
@@ -192,12 +167,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
+    problem, seed
+        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
-    seed : int
-        Seed of the scrambling; the design is a pure function of the arguments.
     **options
         ``second_order`` (bool, default False), ``num_resamples`` (int, 1000),
         ``conf_level`` (float, 0.95).
@@ -605,29 +578,15 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     return results
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first-, total- (and second-) order Sobol' indices.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to array (n_samples,)
-        Model outputs in design row order: numpy arrays, or dask arrays (read block by
-        block when the design is large, so they need not fit in memory).
-    status : array of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes whole base-sample groups.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole base-sample groups; ``outputs`` may be arrays read by
+        blocks (dask arrays, chunk columns) when the design is large.
 
     Returns
     -------

@@ -107,12 +107,7 @@ def register_model(name, function=None, inputs=None, outputs=None, *, descriptio
 
 
 def unregister_model(name: str) -> None:
-    """Forget a model registered with :func:`register_model` (no error if unknown).
-
-    Parameters
-    ----------
-    name : str
-    """
+    """Forget a model registered with :func:`register_model` (no error if unknown)."""
     _REGISTERED.pop(name, None)
 
 
@@ -121,14 +116,7 @@ def _entry_points():
 
 
 def model_names() -> tuple[str, ...]:
-    """Return the names of every available model: built in, registered, installed.
-
-    Installed models are listed from their entry points without importing them.
-
-    Returns
-    -------
-    tuple of str
-    """
+    """Return the names of every available model: built in, registered, installed."""
     return tuple(dict.fromkeys([*_BUILT_IN, *_REGISTERED, *_entry_points()]))
 
 

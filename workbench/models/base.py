@@ -110,12 +110,7 @@ class Model:
         return f"; the {self.name} model's inputs are {', '.join(inputs)}"
 
     def outputs_hint(self) -> str:
-        """Return the text appended to an "unknown output" message.
-
-        Returns
-        -------
-        str
-        """
+        """Return the text appended to an "unknown output" message."""
         names = list(self.outputs())
         word = "output is" if len(names) == 1 else "outputs are"
         return f"; the {self.name} model's {word} {', '.join(repr(n) for n in names)}"
@@ -137,30 +132,13 @@ class Model:
         return []
 
     def unit(self, name: str) -> str:
-        """Return the units of an input (``"1"`` when it has none or is unknown).
-
-        Parameters
-        ----------
-        name : str
-
-        Returns
-        -------
-        str
-        """
+        """Return the units of an input (``"1"`` when it has none or is unknown)."""
         spec = self.inputs({}, (name,)).get(name)
         return (spec.units or "1") if spec is not None else "1"
 
     def is_setting(self, name: str) -> bool:
-        """Return True for an input taking strings or booleans (a sweep groups cells by them).
-
-        Parameters
-        ----------
-        name : str
-
-        Returns
-        -------
-        bool
-        """
+        """Return True for an input taking strings or booleans (a sweep groups cells by
+        them)."""
         spec = self.inputs({}, (name,)).get(name)
         return spec is not None and spec.is_setting
 
@@ -214,17 +192,7 @@ class Model:
         return self.evaluate(values.shape[0], inputs, tuple(outputs), settings)
 
     def setting(self, settings: dict, name: str):
-        """Return a setting's value: the study's, else the declared default.
-
-        Parameters
-        ----------
-        settings : dict
-        name : str
-
-        Returns
-        -------
-        object
-        """
+        """Return a setting's value: the study's, else the declared default."""
         return settings.get(name, self.settings[name][1])
 
     def __repr__(self) -> str:

@@ -120,42 +120,15 @@ class FunctionModel(Model):
         self.version = str(version)
 
     def inputs(self, settings=None, names=()):
-        """Return the declared inputs.
-
-        Parameters
-        ----------
-        settings : dict, optional
-            Ignored.
-        names : iterable of str
-            Ignored.
-
-        Returns
-        -------
-        dict of str to Input
-        """
+        """Return the declared inputs."""
         return self._inputs
 
     def outputs(self):
-        """Return the declared outputs.
-
-        Returns
-        -------
-        dict of str to Output
-        """
+        """Return the declared outputs."""
         return self._outputs
 
     def call(self, columns: dict[str, np.ndarray], settings: dict) -> dict:
-        """Call the function on full input columns (a subclass may pass settings too).
-
-        Parameters
-        ----------
-        columns : dict of str to ndarray
-        settings : dict
-
-        Returns
-        -------
-        dict of str to ndarray
-        """
+        """Call the function on full input columns (a subclass may pass settings too)."""
         return self.function(**columns)
 
     def evaluate(self, n, inputs, outputs, settings):
@@ -205,17 +178,7 @@ class Ishigami(FunctionModel):
                          description="Ishigami function (analytic Sobol' indices)")
 
     def call(self, columns, settings):
-        """Return ``{"y": ishigami(x1, x2, x3, a, b)}``.
-
-        Parameters
-        ----------
-        columns : dict of str to ndarray
-        settings : dict
-
-        Returns
-        -------
-        dict
-        """
+        """Return ``{"y": ishigami(x1, x2, x3, a, b)}``."""
         return {"y": self.function(columns["x1"], columns["x2"], columns["x3"],
                                    a=float(self.setting(settings, "a")),
                                    b=float(self.setting(settings, "b")))}
@@ -235,19 +198,7 @@ class SobolG(FunctionModel):
                          description="Sobol' G function (analytic Sobol' indices)")
 
     def inputs(self, settings=None, names=()):
-        """Return ``x1 .. xd`` on [0, 1], with d = len(a) (else the largest ``x<i>`` named).
-
-        Parameters
-        ----------
-        settings : dict, optional
-            The study's ``[model]`` (``a``).
-        names : iterable of str
-            Names mentioned in the study (used when ``a`` is missing or unusable).
-
-        Returns
-        -------
-        dict of str to Input
-        """
+        """Return ``x1 .. xd`` on [0, 1], with d = len(a) (else the largest ``x<i>`` named)."""
         a = (settings or {}).get("a")
         if isinstance(a, (list, tuple)) and a:
             d = len(a)
@@ -260,32 +211,13 @@ class SobolG(FunctionModel):
                 for i in range(1, d + 1)}
 
     def inputs_hint(self, inputs):
-        """Say that the inputs are ``x1 .. xd`` with d = len(a).
-
-        Parameters
-        ----------
-        inputs : dict of str to Input
-
-        Returns
-        -------
-        str
-        """
+        """Say that the inputs are ``x1 .. xd`` with d = len(a)."""
         n = len(inputs)
         return (f"; the sobol-g model has d = len(a) = {n} inputs x1..x{n}" if n else
                 "; the sobol-g model's inputs are x1..xd with d = len(a)")
 
     def call(self, columns, settings):
-        """Return ``{"y": sobol_g(x, a)}``.
-
-        Parameters
-        ----------
-        columns : dict of str to ndarray
-        settings : dict
-
-        Returns
-        -------
-        dict
-        """
+        """Return ``{"y": sobol_g(x, a)}``."""
         a = [float(v) for v in settings["a"]]
         x = np.stack([columns[f"x{i + 1}"] for i in range(len(a))], axis=1)
         return {"y": self.function(x, a)}

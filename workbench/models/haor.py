@@ -31,77 +31,27 @@ class HaorModel(Model):
               "speed": {"units": "m/s", "long_name": "flight speed"}}
 
     def inputs(self, settings=None, names=()):
-        """Return ``registry.INPUTS``.
-
-        Parameters
-        ----------
-        settings : dict, optional
-            Ignored.
-        names : iterable of str
-            Ignored.
-
-        Returns
-        -------
-        dict of str to Input
-        """
+        """Return ``registry.INPUTS``."""
         return registry.INPUTS
 
     def outputs(self):
-        """Return ``registry.OUTPUTS``.
-
-        Returns
-        -------
-        dict of str to Output
-        """
+        """Return ``registry.OUTPUTS``."""
         return registry.OUTPUTS
 
     def required_inputs(self, inputs):
-        """Return ``[]``: every HAOR input has a default.
-
-        Parameters
-        ----------
-        inputs : dict of str to Input
-
-        Returns
-        -------
-        list of str
-        """
+        """Return ``[]``: every HAOR input has a default."""
         return []
 
     def inputs_hint(self, inputs):
-        """Return the pointer to ``haor parameters``.
-
-        Parameters
-        ----------
-        inputs : dict of str to Input
-
-        Returns
-        -------
-        str
-        """
+        """Return the pointer to ``haor parameters``."""
         return "; `haor parameters` lists them"
 
     def outputs_hint(self):
-        """Return the pointer to ``haor outputs``.
-
-        Returns
-        -------
-        str
-        """
+        """Return the pointer to ``haor outputs``."""
         return "; `haor outputs` lists them"
 
     def warnings(self, fixed, uncertain):
-        """Warn about uncertain inputs that the chosen thrust model ignores (index 0).
-
-        Parameters
-        ----------
-        fixed : dict
-        uncertain : iterable of str
-
-        Returns
-        -------
-        list of str
-        """
+        """Warn about uncertain inputs that the chosen thrust model ignores (index 0)."""
         thrust = fixed.get("thrust", registry.INPUTS["thrust"].default)
         out = []
         for name in uncertain:

@@ -114,14 +114,5 @@ class OutputSpec:
 
 
 def is_transform_call(text: str) -> bool:
-    """Return True for text shaped like a transform call, ``fn(arg)``.
-
-    Parameters
-    ----------
-    text : str
-
-    Returns
-    -------
-    bool
-    """
+    """Return True for text shaped like a transform call, ``fn(arg)``."""
     return _CALL.fullmatch(text) is not None
