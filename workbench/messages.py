@@ -12,7 +12,7 @@ from typing import Any
 
 from pydantic_core import PydanticCustomError
 
-__all__ = ["fmt", "issue"]
+__all__ = ["fmt", "issue", "no_repeats"]
 
 
 def fmt(x: float) -> str:
@@ -53,3 +53,23 @@ def issue(message: str, key: str | int | tuple | None = None) -> PydanticCustomE
     if key is not None:
         ctx["key"] = key if isinstance(key, tuple) else (key,)
     return PydanticCustomError("study", "{message}", ctx)
+
+
+def no_repeats(values: list) -> list:
+    """Return ``values``, or raise an :func:`issue` at the first value listed twice.
+
+    Parameters
+    ----------
+    values : list
+
+    Returns
+    -------
+    list
+    """
+    seen = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            shown = fmt(v) if isinstance(v, float) else repr(v) if isinstance(v, str) else str(v)
+            raise issue(f"{shown} is listed twice", i)
+        seen.add(v)
+    return values

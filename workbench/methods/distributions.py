@@ -345,38 +345,13 @@ class ParameterSpec:
 
 
 def make_distribution(spec: ParameterSpec) -> chaospy.Distribution:
-    """Return the :mod:`chaospy` marginal distribution of one input.
-
-    Parameters
-    ----------
-    spec : ParameterSpec
-        The input.
-
-    Returns
-    -------
-    chaospy.Distribution
-        ``Uniform``, ``LogUniform(ln low, ln high)``, ``Normal``, ``TruncNormal``,
-        ``LogNormal(mu, sigma)``, ``Triangle`` or ``Beta(alpha, beta, low, high)``.
-    """
+    """Return the :mod:`chaospy` marginal distribution of one input (``spec.family``)."""
     return spec.family.chaospy()
 
 
 def support(spec: ParameterSpec) -> tuple[float, float]:
-    """Return the support ``(lower, upper)`` of an input's distribution.
-
-    Bounds may be infinite (``normal``: ``(-inf, inf)``, ``lognormal``: ``(0, inf)``), so a
-    validator can check the support against the valid range of the input it feeds.
-
-    Parameters
-    ----------
-    spec : ParameterSpec
-        The input.
-
-    Returns
-    -------
-    tuple of float
-        The closed (or infinite) support interval.
-    """
+    """Return the support ``(lower, upper)`` of an input's distribution, possibly infinite
+    (``normal``: ``(-inf, inf)``, ``lognormal``: ``(0, inf)``)."""
     return spec.family.support()
 
 

@@ -95,12 +95,10 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the eFAST search curves.
+    """Generate the eFAST search curves; ``problem``, ``seed``: :mod:`workbench.methods`.
 
     Parameters
     ----------
-    problem, seed
-        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Points per search curve (per parameter), > 4 M^2.
     **options

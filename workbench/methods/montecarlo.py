@@ -48,7 +48,7 @@ import numpy as np
 import xarray as xr
 from pydantic import AfterValidator, BeforeValidator, Field
 
-from workbench.messages import fmt, issue
+from workbench.messages import no_repeats
 
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
                       check_problem, check_seed, normal_quantile, put, ConfLevel, Finite,
@@ -61,15 +61,6 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "quantile
 METHOD = "montecarlo"
 
 #: Options and their defaults.
-def _distinct(values: list) -> list:
-    seen = set()
-    for i, v in enumerate(values):
-        if v in seen:
-            raise issue(f"{fmt(v)} is listed twice", i)
-        seen.add(v)
-    return values
-
-
 def _threshold_lists(value):
     """``None`` is no thresholds; a single number is a list of one."""
     if not isinstance(value, Mapping):
@@ -84,7 +75,7 @@ class Options(MethodOptions):
     thresholds: Annotated[dict[str, Annotated[list[Finite], Field(min_length=1)]],
                           BeforeValidator(_threshold_lists)] = {}
     quantiles: Annotated[list[Annotated[Finite, Field(gt=0, lt=1)]], Field(min_length=1),
-                         AfterValidator(_distinct)] = [0.05, 0.5, 0.95]
+                         AfterValidator(no_repeats)] = [0.05, 0.5, 0.95]
     conf_level: ConfLevel = 0.95
 
 #: Options and their defaults (from :class:`Options`).
@@ -104,12 +95,10 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate ``n`` scrambled Sobol' samples of the inputs.
+    """Generate ``n`` scrambled Sobol' samples of the inputs; ``problem``, ``seed``: :mod:`workbench.methods`.
 
     Parameters
     ----------
-    problem, seed
-        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of samples (a power of 2 is recommended).
     **options

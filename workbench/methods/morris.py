@@ -118,12 +118,10 @@ def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarra
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate Morris trajectories on the unit-cube grid.
+    """Generate Morris trajectories on the unit-cube grid; ``problem``, ``seed``: :mod:`workbench.methods`.
 
     Parameters
     ----------
-    problem, seed
-        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of trajectories (the candidate pool when ``optimal_trajectories`` is set).
     **options

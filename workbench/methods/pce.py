@@ -125,12 +125,10 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF.
+    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF; ``problem``, ``seed``: :mod:`workbench.methods`.
 
     Parameters
     ----------
-    problem, seed
-        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Number of design points (a power of 2 is recommended). An order-``p`` basis needs
         about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``.

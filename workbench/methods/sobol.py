@@ -163,12 +163,10 @@ class SaltelliRows:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the Saltelli design from a scrambled Sobol' sequence.
+    """Generate the Saltelli design from a scrambled Sobol' sequence; ``problem``, ``seed``: :mod:`workbench.methods`.
 
     Parameters
     ----------
-    problem, seed
-        As in the method protocol (:mod:`workbench.methods`).
     n : int
         Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
     **options

@@ -139,7 +139,8 @@ def get_model(name: str) -> Model:
 
     Parameters
     ----------
-    name : str
+    name : str or Model
+        A model's name (a Model is returned as it is).
 
     Returns
     -------
@@ -148,7 +149,7 @@ def get_model(name: str) -> Model:
     Raises
     ------
     ValueError
-        No model has this name (the nearest is suggested).
+        No model has this name; the nearest is suggested.
     """
     if isinstance(name, Model):
         return name

@@ -132,20 +132,7 @@ class FunctionModel(Model):
         return self.function(**columns)
 
     def evaluate(self, n, inputs, outputs, settings):
-        """Broadcast the inputs to ``n`` rows, call the function, check its results.
-
-        Parameters
-        ----------
-        n : int
-        inputs : dict
-        outputs : tuple of str
-        settings : dict
-
-        Returns
-        -------
-        dict
-            The requested outputs and ``status``.
-        """
+        """Broadcast the inputs to ``n`` rows, call the function, check its results."""
         specs = self.inputs(settings, inputs)
         missing = [name for name in specs if name not in inputs]
         if missing:

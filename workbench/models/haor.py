@@ -63,20 +63,8 @@ class HaorModel(Model):
         return out
 
     def evaluate(self, n, inputs, outputs, settings):
-        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not raised).
-
-        Parameters
-        ----------
-        n : int
-        inputs : dict
-        outputs : tuple of str
-        settings : dict
-
-        Returns
-        -------
-        dict
-            Outputs, ``status`` and ``coord:<dim>`` of curves and time series.
-        """
+        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not
+        raised)."""
         from workbench.core import evaluate
 
         extra = {k: v for k, v in settings.items() if v is not None}

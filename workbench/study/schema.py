@@ -49,7 +49,7 @@ from pydantic import (
 )
 from pydantic.fields import FieldInfo
 
-from workbench.messages import fmt, issue
+from workbench.messages import fmt, issue, no_repeats
 from workbench.methods.distributions import FAMILIES, DistributionType, Family
 from workbench.models import DEFAULT_MODEL, get_model, model_names
 from workbench.names import variable_name
@@ -358,15 +358,6 @@ def _nearest(name: str, valid) -> str:
     return close[0] if close else ""
 
 
-def _unique(values: list) -> list:
-    seen = set()
-    for i, v in enumerate(values):
-        if v in seen:
-            raise issue(f"{_show(v)} is listed twice", i)
-        seen.add(v)
-    return values
-
-
 def _check_store(name: str, info: ValidationInfo) -> str:
     outputs = _ctx(info).outputs
     if outputs is None:
@@ -444,10 +435,10 @@ class _StudyBase(BaseModel):
     outputs: Annotated[
         list[Annotated[StrictStr, AfterValidator(_check_output)]],
         Field(min_length=1),
-        AfterValidator(_unique),
+        AfterValidator(no_repeats),
     ] = Field(description='list of outputs, e.g. ["sustainable_mach", "log10(thrust_to_drag)"]')
     store: Annotated[
-        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(_unique)
+        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(no_repeats)
     ] = Field(default_factory=list)
     sweep_method: StrictStr | None = Field(None, validate_default=True)
     on_failure: Literal["error", "drop", "fill"] = "error"
@@ -601,7 +592,7 @@ def _sweep_values_check(inp: Input):
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
             raise _declared_twice(inp.name, "fixed", "swept")
-        return _unique(values)
+        return no_repeats(values)
     return check
 
 
