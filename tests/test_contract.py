@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench import plots
 from workbench.archive import open_archive
 from workbench.cli import main
@@ -31,15 +32,10 @@ METHODS = {  # method -> (samples, extra [study] keys)
 }
 
 
-def uniform(**ranges) -> str:
-    return "".join(f'[parameters.{k}]\ndistribution = "uniform"\nlow = {lo}\nhigh = {hi}\n'
-                   for k, (lo, hi) in ranges.items())
-
-
 MODELS = {  # kind -> (outputs, store, [model] table, parameters, sweep)
     "steady": ('["sustainable_mach", "log10(thrust_to_drag)"]', '["excess_thrust_curve"]',
                'thrust = "energy"\ncapture_area_m2 = 0.05\nreference_area_m2 = 0.05\n',
-               uniform(drag_coefficient=(0.1, 0.4), efficiency=(0.5, 0.95)),
+               uniform(**DRAG_AND_EFFICIENCY),
                'atmosphere = ["us-standard", "tropical"]\naltitude_km = [25.0, 30.0]\n'),
     "trajectory": ('["final_mach", "range_km"]', '["altitude_km"]',
                    'thrust = "paper"\ndynamics = "point-mass"\ninduced_drag_factor = 0.0\n'

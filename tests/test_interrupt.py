@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import workbench
+from helpers import DRAG_AND_EFFICIENCY, uniform
 
 STUDY = textwrap.dedent("""
     [study]
@@ -27,14 +28,7 @@ STUDY = textwrap.dedent("""
     num_resamples = 50
     [model]
     thrust = "energy"
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    [parameters.efficiency]
-    distribution = "uniform"
-    low = 0.5
-    high = 0.95
+""") + uniform(**DRAG_AND_EFFICIENCY) + textwrap.dedent("""\
     [execution]
     chunk_size = 64
 """)

@@ -28,14 +28,8 @@ from workbench.methods import (
     sobol,
     support,
 )
-from workbench.verification import (
-    ishigami,
-    ishigami_indices,
-    ishigami_problem,
-    sobol_g,
-    sobol_g_indices,
-    sobol_g_problem,
-)
+from workbench.verification import (ishigami, ishigami_indices, ishigami_problem, sobol_g,
+                                    sobol_g_indices, sobol_g_problem)
 
 ISHIGAMI = ishigami_indices()
 G_A = [0.0, 1.0, 4.5, 9.0, 99.0, 99.0]

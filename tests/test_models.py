@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import workbench
+from helpers import uniform
 from workbench.models import (FunctionModel, Model, get_model, model_names, register_model,
                               unregister_model)
 from workbench.registry import STATUS, Input, Output
@@ -25,11 +26,6 @@ sys.path.insert(0, str(ROOT / "examples"))
 import cantilever  # noqa: E402
 
 cantilever.register()
-
-
-def params(**ranges) -> str:
-    return "".join(f'[parameters.{k}]\ndistribution = "uniform"\nlow = {lo}\nhigh = {hi}\n'
-                   for k, (lo, hi) in ranges.items())
 
 
 def beam_study(method: str, samples: int, extra: str = "", outputs='["deflection_mm"]') -> str:
@@ -45,7 +41,7 @@ def beam_study(method: str, samples: int, extra: str = "", outputs='["deflection
         name = "cantilever"
         b = 0.1
         E = 200.0
-    """) + params(P=(5, 15), L=(1.8, 2.2), h=(0.15, 0.25))
+    """) + uniform(P=(5, 15), L=(1.8, 2.2), h=(0.15, 0.25))
 
 
 def test_built_in_models_are_three_instances_of_one_protocol():
@@ -71,7 +67,7 @@ def test_verification_models_honour_fixed_inputs():
         name = "ishigami"
         x3 = 1.0
         b = 0.2
-    """) + params(x1=(-3, 3), x2=(-3, 3))
+    """) + uniform(x1=(-3, 3), x2=(-3, 3))
     ds = workbench.run_study(parse_study(text))
     x = ds["inputs"].values
     np.testing.assert_array_equal(ds["y"].values, ishigami(x[:, 0], x[:, 1], 1.0, b=0.2))
@@ -85,7 +81,7 @@ def test_verification_models_honour_fixed_inputs():
         name = "sobol-g"
         a = [0.0, 1.0, 9.0]
         x2 = 0.25
-    """) + params(x1=(0, 1), x3=(0, 1))))
+    """) + uniform(x1=(0, 1), x3=(0, 1))))
     x = g["inputs"].values
     expected = workbench.verification.sobol_g(
         np.stack([x[:, 0], np.full(32, 0.25), x[:, 1]], axis=1), [0.0, 1.0, 9.0])
@@ -109,7 +105,7 @@ def test_register_model_with_ranges_and_names():
             outputs = ["y"]
             [model]
             name = "additive-test"
-        """) + params(x=(0, 1), z=(0, 1))))
+        """) + uniform(x=(0, 1), z=(0, 1))))
         # V = 4/12 + 1/12: S_x = 0.8, S_z = 0.2, no interaction.
         np.testing.assert_allclose(ds["S1"].sel(output="y").values, [0.8, 0.2], atol=0.05)
         np.testing.assert_allclose(ds["ST"].sel(output="y").values, [0.8, 0.2], atol=0.05)
@@ -118,7 +114,7 @@ def test_register_model_with_ranges_and_names():
         unregister_model("additive-test")
     with pytest.raises(StudyError, match="unknown model 'additive-test'"):
         parse_study('[study]\nname = "a"\nmethod = "sobol"\nsamples = 8\noutputs = ["y"]\n'
-                    '[model]\nname = "additive-test"\n' + params(x=(0, 1)))
+                    '[model]\nname = "additive-test"\n' + uniform(x=(0, 1)))
 
 
 def test_register_model_rejects_bad_declarations():
@@ -155,7 +151,7 @@ def test_study_file_cannot_import_a_module():
     for name in ("os.path:join", "os", "workbench.core:evaluate", "examples.cantilever"):
         with pytest.raises(StudyError, match="unknown model"):
             parse_study('[study]\nname = "a"\nmethod = "sobol"\nsamples = 8\noutputs = ["y"]\n'
-                        f'[model]\nname = "{name}"\n' + params(x=(0, 1)))
+                        f'[model]\nname = "{name}"\n' + uniform(x=(0, 1)))
 
 
 def test_example_model_matches_its_formula():
@@ -229,7 +225,7 @@ def test_entry_point_model(tmp_path, monkeypatch):
     assert "wbplugin_test" not in sys.modules  # listed without importing it
     study = tmp_path / "sq.toml"
     study.write_text('[study]\nname = "sq"\nmethod = "montecarlo"\nsamples = 16\n'
-                     'outputs = ["y"]\n[model]\nname = "square-ep"\n' + params(x=(0, 2)))
+                     'outputs = ["y"]\n[model]\nname = "square-ep"\n' + uniform(x=(0, 2)))
     from workbench.cli import main
 
     assert main(["run", str(study), "-o", str(tmp_path / "sq.nc"), "--quiet"]) == 0

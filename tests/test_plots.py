@@ -19,6 +19,7 @@ from matplotlib.collections import PathCollection, PolyCollection
 from matplotlib.container import BarContainer
 from matplotlib.figure import Figure
 
+from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench import plots
 from workbench.archive import open_archive
 from workbench.methods import ParameterSpec, Problem, sobol
@@ -61,15 +62,7 @@ HAOR_CURVE = textwrap.dedent("""\
     altitude_km = 30.0
     capture_area_m2 = 0.05
     reference_area_m2 = 0.05
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    [parameters.efficiency]
-    distribution = "uniform"
-    low = 0.5
-    high = 0.95
-    """)
+""") + uniform(**DRAG_AND_EFFICIENCY)
 
 
 def archive(tmp_path_factory, text: str, name: str) -> xr.Dataset:

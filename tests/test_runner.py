@@ -14,6 +14,7 @@ import pytest
 import xarray as xr
 
 import workbench
+from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench import runner
 from workbench import execution
 from workbench.execution import executor
@@ -62,14 +63,7 @@ HAOR = textwrap.dedent("""
     distribution = "uniform"
     low = 0.74
     high = 1.41
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    [parameters.efficiency]
-    distribution = "uniform"
-    low = 0.5
-    high = 0.95
+""") + uniform(**DRAG_AND_EFFICIENCY) + textwrap.dedent("""\
     [parameters.mach]
     distribution = "uniform"
     low = 3.0

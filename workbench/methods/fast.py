@@ -95,12 +95,13 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the eFAST search curves; ``problem``, ``seed``: :mod:`workbench.methods`.
+    """Generate the eFAST search curves.
 
     Parameters
     ----------
     n : int
-        Points per search curve (per parameter), > 4 M^2.
+        Points per search curve (per parameter), > 4 M^2. ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``M`` (interference factor, 4), ``num_resamples`` (100), ``conf_level`` (0.95).
 
@@ -124,16 +125,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
             stacklevel=2,
         )
     unit = fast_sampler.sample(problem.salib_problem(), n, M=o["M"], seed=seed)
-    return Design(
-        method=METHOD,
-        problem=problem,
-        unit=unit,
-        values=problem.transform(unit),
-        seed=seed,
-        n=n,
-        options=o,
-        group=np.arange(unit.shape[0]),
-    )
+    return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
+                  np.arange(unit.shape[0]))
 
 
 def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,

@@ -95,12 +95,13 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate ``n`` scrambled Sobol' samples of the inputs; ``problem``, ``seed``: :mod:`workbench.methods`.
+    """Generate ``n`` scrambled Sobol' samples of the inputs.
 
     Parameters
     ----------
     n : int
-        Number of samples (a power of 2 is recommended).
+        Number of samples (a power of 2 is recommended). ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``thresholds`` ({output: [numbers]}, {}), ``quantiles`` ([0.05, 0.5, 0.95]),
         ``conf_level`` (0.95).

@@ -118,12 +118,13 @@ def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarra
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate Morris trajectories on the unit-cube grid; ``problem``, ``seed``: :mod:`workbench.methods`.
+    """Generate Morris trajectories on the unit-cube grid.
 
     Parameters
     ----------
     n : int
-        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set).
+        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set). ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
         of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
@@ -156,16 +157,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
     lo, hi = _quantile_span(problem, o["tail"])
     unit = lo + (hi - lo) * grid
-    return Design(
-        method=METHOD,
-        problem=problem,
-        unit=unit,
-        values=problem.transform(unit),
-        seed=seed,
-        n=n,
-        options=o,
-        group=np.arange(unit.shape[0]) // (problem.num_vars + 1),
-    )
+    return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
+                  np.arange(unit.shape[0]) // (problem.num_vars + 1))
 
 
 def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,

@@ -125,13 +125,14 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF; ``problem``, ``seed``: :mod:`workbench.methods`.
+    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF.
 
     Parameters
     ----------
     n : int
         Number of design points (a power of 2 is recommended). An order-``p`` basis needs
-        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``.
+        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``. ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
         (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).

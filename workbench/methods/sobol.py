@@ -163,12 +163,13 @@ class SaltelliRows:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the Saltelli design from a scrambled Sobol' sequence; ``problem``, ``seed``: :mod:`workbench.methods`.
+    """Generate the Saltelli design from a scrambled Sobol' sequence.
 
     Parameters
     ----------
     n : int
-        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
+        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning). ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``second_order`` (bool, default False), ``num_resamples`` (int, 1000),
         ``conf_level`` (float, 0.95).

@@ -1,0 +1,10 @@
+"""Pieces of study files shared by the tests."""
+
+#: The two uncertain inputs of the small HAOR studies (drag coefficient and efficiency).
+DRAG_AND_EFFICIENCY = {"drag_coefficient": (0.1, 0.4), "efficiency": (0.5, 0.95)}
+
+
+def uniform(**ranges) -> str:
+    """``[parameters.<name>]`` tables of uniform distributions: ``name=(low, high)``."""
+    return "".join(f'[parameters.{k}]\ndistribution = "uniform"\nlow = {lo}\nhigh = {hi}\n'
+                   for k, (lo, hi) in ranges.items())
