@@ -52,7 +52,8 @@ from workbench.messages import no_repeats
 
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
                       check_problem, check_seed, normal_quantile, put, ConfLevel, Finite,
-                      MethodOptions, resolve_options, SobolRows, warn_not_power_of_two)
+                      MethodOptions, n_is_evaluations, resolve_options, SobolRows,
+                      warn_not_power_of_two)
 from ._failures import clean_outputs
 from .distributions import Problem, unknown_name_message
 
@@ -89,9 +90,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
     ``num_vars`` is :math:`d`; ``n`` (samples) and ``**options`` are as for :func:`sample`.
     """
-    resolve_options(METHOD, Options, options)
-    check_int("num_vars", num_vars, 1, METHOD)
-    return check_int("N", n, 2, METHOD)
+    return n_is_evaluations(METHOD, Options, num_vars, n, options)
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:

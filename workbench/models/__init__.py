@@ -71,6 +71,7 @@ def register_model(name, function=None, inputs=None, outputs=None, *, descriptio
     Returns
     -------
     Model
+        The registered model (a :class:`FunctionModel` for a function).
 
     Raises
     ------

@@ -289,6 +289,7 @@ def parse_study(text: str, source: str = "<string>") -> Study:
     Returns
     -------
     Study
+        With ``source_path`` None.
 
     Raises
     ------
