@@ -8,3 +8,9 @@ def uniform(**ranges) -> str:
     """``[parameters.<name>]`` tables of uniform distributions: ``name=(low, high)``."""
     return "".join(f'[parameters.{k}]\ndistribution = "uniform"\nlow = {lo}\nhigh = {hi}\n'
                    for k, (lo, hi) in ranges.items())
+
+
+def y_study(method: str, samples: int, model: str, **ranges) -> str:
+    """A study of the output ``y`` of a model (``model``: the ``[model]`` lines)."""
+    return (f'[study]\nname = "y"\nmethod = "{method}"\nsamples = {samples}\n'
+            f'outputs = ["y"]\n[model]\n{model}\n' + uniform(**ranges))

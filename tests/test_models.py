@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import workbench
-from helpers import uniform
+from helpers import uniform, y_study
 from workbench.models import (FunctionModel, Model, get_model, model_names, register_model,
                               unregister_model)
 from workbench.registry import STATUS, Input, Output
@@ -57,31 +57,14 @@ def test_built_in_models_are_three_instances_of_one_protocol():
 
 
 def test_verification_models_honour_fixed_inputs():
-    text = textwrap.dedent("""
-        [study]
-        name = "i"
-        method = "montecarlo"
-        samples = 64
-        outputs = ["y"]
-        [model]
-        name = "ishigami"
-        x3 = 1.0
-        b = 0.2
-    """) + uniform(x1=(-3, 3), x2=(-3, 3))
+    text = y_study("montecarlo", 64, 'name = "ishigami"\nx3 = 1.0\nb = 0.2',
+                   x1=(-3, 3), x2=(-3, 3))
     ds = workbench.run_study(parse_study(text))
     x = ds["inputs"].values
     np.testing.assert_array_equal(ds["y"].values, ishigami(x[:, 0], x[:, 1], 1.0, b=0.2))
-    g = workbench.run_study(parse_study(textwrap.dedent("""
-        [study]
-        name = "g"
-        method = "montecarlo"
-        samples = 32
-        outputs = ["y"]
-        [model]
-        name = "sobol-g"
-        a = [0.0, 1.0, 9.0]
-        x2 = 0.25
-    """) + uniform(x1=(0, 1), x3=(0, 1))))
+    g = workbench.run_study(parse_study(y_study(
+        "montecarlo", 32, 'name = "sobol-g"\na = [0.0, 1.0, 9.0]\nx2 = 0.25',
+        x1=(0, 1), x3=(0, 1))))
     x = g["inputs"].values
     expected = workbench.verification.sobol_g(
         np.stack([x[:, 0], np.full(32, 0.25), x[:, 1]], axis=1), [0.0, 1.0, 9.0])
@@ -97,15 +80,8 @@ def test_register_model_with_ranges_and_names():
         model = get_model("additive-test")
         assert isinstance(model, FunctionModel)
         assert model.inputs()["x"].low == 0 and model.inputs()["x"].high == 1
-        ds = workbench.run_study(parse_study(textwrap.dedent("""
-            [study]
-            name = "a"
-            method = "sobol"
-            samples = 256
-            outputs = ["y"]
-            [model]
-            name = "additive-test"
-        """) + uniform(x=(0, 1), z=(0, 1))))
+        ds = workbench.run_study(parse_study(y_study("sobol", 256, 'name = "additive-test"',
+                                                     x=(0, 1), z=(0, 1))))
         # V = 4/12 + 1/12: S_x = 0.8, S_z = 0.2, no interaction.
         np.testing.assert_allclose(ds["S1"].sel(output="y").values, [0.8, 0.2], atol=0.05)
         np.testing.assert_allclose(ds["ST"].sel(output="y").values, [0.8, 0.2], atol=0.05)

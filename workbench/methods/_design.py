@@ -366,6 +366,23 @@ def n_is_evaluations(method: str, options_cls, num_vars: int, n: int, options) -
     return check_int("N", n, 2, method)
 
 
+def sobol_points_arguments(method: str, options_cls, problem, n, seed, options, what: str):
+    """Check the arguments of a sampler of scrambled Sobol' points and warn when ``n`` is not
+    a power of 2 (``what`` names N in the warning).
+
+    Returns
+    -------
+    tuple
+        ``(problem, resolved options, n, seed)``.
+    """
+    problem = check_problem(problem)
+    o = resolve_options(method, options_cls, options)
+    n = check_int("N", n, 2, method)
+    seed = check_seed(seed, method)
+    warn_not_power_of_two(method, n, what)
+    return problem, o, n, seed
+
+
 def check_design(design: object, method: str) -> Design:
     """Return ``design`` if it was made by ``method``'s sampler, else raise."""
     if not isinstance(design, Design):

@@ -50,10 +50,9 @@ from pydantic import AfterValidator, BeforeValidator, Field
 
 from workbench.messages import no_repeats
 
-from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
-                      check_problem, check_seed, normal_quantile, put, ConfLevel, Finite,
-                      MethodOptions, n_is_evaluations, resolve_options, SobolRows,
-                      warn_not_power_of_two)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, normal_quantile,
+                      put, ConfLevel, Finite, MethodOptions, n_is_evaluations,
+                      sobol_points_arguments, SobolRows)
 from ._failures import clean_outputs
 from .distributions import Problem, unknown_name_message
 
@@ -109,11 +108,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     -------
     Design
     """
-    problem = check_problem(problem)
-    o = resolve_options(METHOD, Options, options)
-    n = check_int("N", n, 2, METHOD)
-    seed = check_seed(seed, METHOD)
-    warn_not_power_of_two(METHOD, n, "(samples)")
+    problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
+                                                 "(samples)")
     return Design.generated(METHOD, problem, SobolRows(problem.num_vars, seed), n_samples=n,
                             seed=seed, n=n, options=o)
 

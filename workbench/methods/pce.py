@@ -76,10 +76,9 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
-                      check_problem, check_seed, is_constant, put, Finite, MethodOptions,
-                      n_is_evaluations, resolve_options, sobol_unit_points,
-                      warn_not_power_of_two)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, is_constant, put,
+                      Finite, MethodOptions, n_is_evaluations, sobol_points_arguments,
+                      sobol_unit_points)
 from ._failures import clean_outputs
 from .distributions import Problem
 
@@ -140,11 +139,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     -------
     Design
     """
-    problem = check_problem(problem)
-    o = resolve_options(METHOD, Options, options)
-    n = check_int("N", n, 2, METHOD)
-    seed = check_seed(seed, METHOD)
-    warn_not_power_of_two(METHOD, n, "(design points)")
+    problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
+                                                 "(design points)")
     if o["order"] is not None and o["regression"] == "lstsq" and n_terms(problem.num_vars, o["order"]) > n:
         raise ValueError(
             f"pce: order {o['order']} has {n_terms(problem.num_vars, o['order'])} terms for "
