@@ -19,14 +19,6 @@ def fmt(x: float) -> str:
     """Return a number short but exact: ``0.5``, ``1e+06``, ``3.141592653589793``.
 
     Never rounded, so a bound copied from a message is never outside the range it came from.
-
-    Parameters
-    ----------
-    x : float
-
-    Returns
-    -------
-    str
     """
     if isinstance(x, float) and math.isinf(x):
         return "inf" if x > 0 else "-inf"
@@ -56,16 +48,7 @@ def issue(message: str, key: str | int | tuple | None = None) -> PydanticCustomE
 
 
 def no_repeats(values: list) -> list:
-    """Return ``values``, or raise an :func:`issue` at the first value listed twice.
-
-    Parameters
-    ----------
-    values : list
-
-    Returns
-    -------
-    list
-    """
+    """Return ``values``, or raise an :func:`issue` at the first value listed twice."""
     seen = set()
     for i, v in enumerate(values):
         if v in seen:

@@ -80,9 +80,5 @@ def stored_name(name: str, taken) -> str:
         The model output.
     taken : container of str
         Names already used (analysed outputs, sweep dimensions).
-
-    Returns
-    -------
-    str
     """
     return name + SERIES_SUFFIX if name in taken else name

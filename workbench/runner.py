@@ -49,17 +49,7 @@ IN_MEMORY_RESULT_BYTES = 256 * 2**20
 
 
 def default_output_path(study_path, study: Study) -> Path:
-    """Return ``results/<name>.nc`` beside the study file.
-
-    Parameters
-    ----------
-    study_path : path
-    study : Study
-
-    Returns
-    -------
-    Path
-    """
+    """Return ``results/<name>.nc`` beside the study file."""
     return Path(study_path).resolve().parent / "results" / f"{study.name}.nc"
 
 

@@ -31,10 +31,6 @@ def summarize(ds: xr.Dataset) -> str:
     ds : xarray.Dataset
         An archive written by ``haor run`` (or returned by ``run_study``), a sweep archive,
         or any Dataset (then its variables are listed).
-
-    Returns
-    -------
-    str
     """
     if "method" not in ds.attrs and "sustainable_mach" not in ds.data_vars:
         return _summarize_plain(ds)

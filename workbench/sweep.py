@@ -58,10 +58,6 @@ def sweep_cells(study: Study) -> list[dict]:
     ----------
     study : Study
         A study with ``method = "sweep"``.
-
-    Returns
-    -------
-    list of dict
     """
     keys = list(study.sweep)
     return [dict(zip(keys, combo)) for combo in itertools.product(*study.sweep.values())]

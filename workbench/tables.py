@@ -66,17 +66,7 @@ class Section:
 
 
 def number(x, digits: int = 4) -> str:
-    """Format a number for a table: ``digits`` significant digits, ``nan``/``inf`` spelled.
-
-    Parameters
-    ----------
-    x : float-like
-    digits : int
-
-    Returns
-    -------
-    str
-    """
+    """Format a number for a table: ``digits`` significant digits, ``nan``/``inf`` spelled."""
     try:
         v = float(x)
     except (TypeError, ValueError):

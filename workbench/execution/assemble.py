@@ -25,11 +25,6 @@ def model_outputs(study) -> tuple[str, ...]:
 def output_attrs(model, spec) -> dict:
     """Return the attributes of an analysed output's variable.
 
-    Parameters
-    ----------
-    model : Model
-    spec : OutputSpec
-
     Returns
     -------
     dict
@@ -43,11 +38,6 @@ def output_attrs(model, spec) -> dict:
 
 def stored_attrs(model, name: str) -> tuple[tuple[str, ...], dict]:
     """Return the extra dims and the attributes of a stored output.
-
-    Parameters
-    ----------
-    model : Model
-    name : str
 
     Returns
     -------
@@ -76,10 +66,6 @@ def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:
 
 def study_attrs(study) -> dict:
     """Return the archive's global attributes that describe the study.
-
-    Parameters
-    ----------
-    study : Study
 
     Returns
     -------
@@ -111,10 +97,6 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
         The archive.
     wall : float
         Seconds of the whole run.
-
-    Returns
-    -------
-    str
     """
     n = int(ds.attrs["n_evaluations"])
     counts = registry.count_statuses(ds["status"])

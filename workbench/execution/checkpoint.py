@@ -175,10 +175,6 @@ class Checkpoint:
 def output_target(output):
     """Yield the archive path to checkpoint beside; without one, a temporary folder's.
 
-    Parameters
-    ----------
-    output : path or None
-
     Yields
     ------
     Path

@@ -28,10 +28,6 @@ def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
     dtype : dtype
     trailing : tuple of int
         Shape after the ``sample`` axis.
-
-    Returns
-    -------
-    dask.array.Array
     """
     import dask
     import dask.array as da

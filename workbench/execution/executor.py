@@ -81,14 +81,6 @@ def evaluate_chunk(model, fixed: dict, names, outputs, source, start: int,
     ``source`` is a :class:`~workbench.methods.Design` (whose rows a dask worker generates
     itself, so the design never travels) or the input values of exactly these rows.
 
-    Parameters
-    ----------
-    model : Model
-    fixed : dict
-    names, outputs : tuple of str
-    source : Design or ndarray
-    start, stop : int
-
     Returns
     -------
     dict
@@ -110,17 +102,6 @@ def default_chunk_size(model, fixed: dict, source, names, outputs) -> int:
     wide: one row is evaluated first, and the chunk gets as many rows (a power of 2, at
     least 256) as fit :data:`CHUNK_OUTPUT_BYTES` of outputs. What a run holds at once is then
     a few chunks plus the analysed outputs, whatever N.
-
-    Parameters
-    ----------
-    model : Model
-    fixed : dict
-    source : Design or ndarray
-    names, outputs : tuple of str
-
-    Returns
-    -------
-    int
     """
     specs = model.outputs()
     wide = [o for o in outputs if o in specs and specs[o].dims]

@@ -178,10 +178,6 @@ class Design:
             Rows kept (whole groups: a Sobol' design's first N' base samples).
         n : int
             The user's N of the shorter design.
-
-        Returns
-        -------
-        Design
         """
         if self._generator is not None:
             return Design.generated(self.method, self.problem, self._generator,
@@ -311,12 +307,7 @@ class MethodOptions(BaseModel):
 
     @classmethod
     def defaults(cls) -> dict[str, object]:
-        """Return ``{option: default}`` in declaration order (the method's ``OPTIONS``).
-
-        Returns
-        -------
-        dict
-        """
+        """Return ``{option: default}`` in declaration order (the method's ``OPTIONS``)."""
         return {name: field.default for name, field in cls.model_fields.items()}
 
 

@@ -67,21 +67,11 @@ class Family(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     def params(self) -> dict[str, float]:
-        """Return the parameters (without ``distribution``) in the family's order.
-
-        Returns
-        -------
-        dict of str to float
-        """
+        """Return the parameters (without ``distribution``) in the family's order."""
         return self.model_dump(exclude={"distribution"})
 
     def checks(self):
-        """Yield ``(key, message)`` for parameter values that define no distribution.
-
-        Yields
-        ------
-        tuple of (str, str)
-        """
+        """Yield ``(key, message)`` for parameter values that define no distribution."""
         low, high = getattr(self, "low", None), getattr(self, "high", None)
         if low is not None and high is not None and not low < high:
             yield "low", f"must be < high (got low = {fmt(low)}, high = {fmt(high)})"
@@ -93,21 +83,11 @@ class Family(BaseModel):
         return self
 
     def chaospy(self) -> chaospy.Distribution:
-        """Return the :mod:`chaospy` distribution.
-
-        Returns
-        -------
-        chaospy.Distribution
-        """
+        """Return the :mod:`chaospy` distribution."""
         raise NotImplementedError
 
     def support(self) -> tuple[float, float]:
-        """Return the support ``(lower, upper)``; bounds may be infinite.
-
-        Returns
-        -------
-        tuple of float
-        """
+        """Return the support ``(lower, upper)``; bounds may be infinite."""
         return (self.low, self.high)
 
 
@@ -402,10 +382,6 @@ class Problem:
         ----------
         spec : mapping
             ``{"x1": ("uniform", {"low": 0, "high": 1}), ...}``.
-
-        Returns
-        -------
-        Problem
         """
         return cls(tuple(ParameterSpec(name, d, params) for name, (d, params) in spec.items()))
 

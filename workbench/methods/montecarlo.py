@@ -103,10 +103,6 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     **options
         ``thresholds`` ({output: [numbers]}, {}), ``quantiles`` ([0.05, 0.5, 0.95]),
         ``conf_level`` (0.95).
-
-    Returns
-    -------
-    Design
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(samples)")

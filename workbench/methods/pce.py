@@ -134,10 +134,6 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     **options
         ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
         (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).
-
-    Returns
-    -------
-    Design
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
@@ -190,10 +186,6 @@ def basis_matrix(problem: Problem, alpha: np.ndarray, values: np.ndarray) -> np.
         Multi-indices.
     values : numpy.ndarray, shape (n, d)
         Input values.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, P)
     """
     values = np.asarray(values, dtype=float)
     alpha = np.asarray(alpha, dtype=np.int64)

@@ -143,10 +143,6 @@ def get_model(name: str) -> Model:
     name : str or Model
         A model's name (a Model is returned as it is).
 
-    Returns
-    -------
-    Model
-
     Raises
     ------
     ValueError

@@ -66,20 +66,11 @@ class Model:
             Sobol' G's ``a``, reads them here; values may be unvalidated).
         names : iterable of str
             Input names a study mentions anywhere (a fallback for such models).
-
-        Returns
-        -------
-        dict of str to Input
         """
         raise NotImplementedError
 
     def outputs(self) -> dict[str, Output]:
-        """Return the model's outputs by name.
-
-        Returns
-        -------
-        dict of str to Output
-        """
+        """Return the model's outputs by name."""
         raise NotImplementedError
 
     def required_inputs(self, inputs: dict[str, Input]) -> list[str]:
@@ -89,24 +80,11 @@ class Model:
         ----------
         inputs : dict of str to Input
             The model's inputs (:meth:`inputs`).
-
-        Returns
-        -------
-        list of str
         """
         return [n for n, inp in inputs.items() if inp.default is None]
 
     def inputs_hint(self, inputs: dict[str, Input]) -> str:
-        """Return the text appended to an "unknown input" message.
-
-        Parameters
-        ----------
-        inputs : dict of str to Input
-
-        Returns
-        -------
-        str
-        """
+        """Return the text appended to an "unknown input" message."""
         return f"; the {self.name} model's inputs are {', '.join(inputs)}"
 
     def outputs_hint(self) -> str:
@@ -124,10 +102,6 @@ class Model:
             The study's ``[model]`` values.
         uncertain : iterable of str
             The uncertain inputs.
-
-        Returns
-        -------
-        list of str
         """
         return []
 

@@ -35,10 +35,6 @@ def as_inputs(inputs, group: str = "user") -> dict[str, Input]:
     group : str
         The ``group`` of the Inputs made from ranges.
 
-    Returns
-    -------
-    dict of str to Input
-
     Raises
     ------
     ValueError
@@ -63,17 +59,7 @@ def as_inputs(inputs, group: str = "user") -> dict[str, Input]:
 
 
 def as_outputs(outputs, group: str = "user") -> dict[str, Output]:
-    """Normalise declared outputs: names or registry ``Output`` specs.
-
-    Parameters
-    ----------
-    outputs : iterable of str or Output
-    group : str
-
-    Returns
-    -------
-    dict of str to Output
-    """
+    """Normalise declared outputs: names or registry ``Output`` specs."""
     out = {}
     for spec in outputs:
         if not isinstance(spec, Output):

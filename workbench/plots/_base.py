@@ -34,10 +34,6 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = WIDTH,
         Figure width and height per row, in inches.
     **subplot_kw
         Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ...).
-
-    Returns
-    -------
-    tuple of (matplotlib.figure.Figure, numpy.ndarray of Axes)
     """
     fig = Figure(figsize=(width, max(2.6, row_height * nrows)), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
@@ -71,10 +67,6 @@ def label(obj, default: str = "", *, units_default: str = "", max_len: int | Non
         Units used when there is no ``units`` attribute (nothing is shown if empty).
     max_len : int, optional
         A ``long_name`` longer than this is replaced by ``default`` (or the name).
-
-    Returns
-    -------
-    str
     """
     text = long_name(obj, default)
     if max_len is not None and len(text) > max_len:
@@ -118,10 +110,6 @@ def output_names(ds: xr.Dataset, output=None) -> list[str]:
     output : str or list of str, optional
         Archive variable name(s) of analysed outputs (``ds.output`` values) or their study
         labels (``log10(thrust_to_drag)``).
-
-    Returns
-    -------
-    list of str
 
     Raises
     ------

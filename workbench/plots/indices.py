@@ -305,10 +305,6 @@ def sobol_time_series(ds: xr.Dataset, series=None, *, indices=("S1", "ST")):
         Series to draw (default: all; one row each).
     indices : tuple of {"S1", "ST"}
         Indices to draw (one column each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
     """
     res = ds
     if series is not None:

@@ -256,12 +256,7 @@ class Study:
                                          self.seed, **self.sample_options())
 
     def model_object(self):
-        """Return the study's model (:func:`workbench.models.get_model`).
-
-        Returns
-        -------
-        workbench.models.Model
-        """
+        """Return the study's model (:func:`workbench.models.get_model`)."""
         from workbench.models import get_model
 
         return get_model(self.model)
@@ -306,10 +301,6 @@ def load_study(path: str | PathLike) -> Study:
     ----------
     path : str or path-like
         The ``.toml`` file.
-
-    Returns
-    -------
-    Study
 
     Raises
     ------

@@ -59,10 +59,6 @@ class OutputSpec:
         text : str
             The output as written.
 
-        Returns
-        -------
-        OutputSpec
-
         Raises
         ------
         ValueError
@@ -95,10 +91,6 @@ class OutputSpec:
 
     def apply(self, values):
         """Apply the transform to an array of output values.
-
-        Parameters
-        ----------
-        values : array_like
 
         Returns
         -------

@@ -742,9 +742,6 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
         parameter and sweep names are then not checked).
     inputs : tuple of Input
         The model's inputs for this file (Sobol' G's depend on its ``a``).
-    Returns
-    -------
-    type of pydantic.BaseModel
     """
     study = _study_section()
     if model is None:
@@ -786,10 +783,6 @@ def parse_toml(text: str, source: str) -> dict:
         The file's text.
     source : str
         File name for messages.
-
-    Returns
-    -------
-    dict
 
     Raises
     ------
@@ -837,10 +830,6 @@ def validate_document(raw: dict, source: str) -> Validated:
         The parsed TOML.
     source : str
         File name for messages.
-
-    Returns
-    -------
-    Validated
 
     Raises
     ------
