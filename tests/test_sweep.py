@@ -298,3 +298,21 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
 def test_thresholds_are_declared_once(mc):
     assert mc["threshold_value"].dims == ("output", "threshold")
     assert mc["threshold_value"].sel(output="sustainable_mach").values.tolist() == [0.1, 0.5]
+
+
+def test_sweep_analysis_only_change_reuses_every_chunk(tmp_path, capsys):
+    # The same hash rule as a run (the evaluations, not the study text): a sweep stopped by
+    # on_failure = "error" is finished by choosing a policy, without evaluating again.
+    failing = WITH_PARAMETERS.replace('altitude_km = [25.0, 30.0, 35.0]',
+                                      'altitude_km = [25.0, 30.0, 90.0]').replace(
+        'atmosphere = ["tropical", "us-standard"]', 'atmosphere = ["tropical", "us76"]')
+    out = tmp_path / "f.nc"
+    with pytest.raises(FailedSamplesError):
+        run_sweep(parse_study(failing), out)
+    assert not out.exists()
+    fixed = failing.replace("quantiles = [0.05, 0.25, 0.5, 0.75, 0.95]",
+                            'quantiles = [0.1, 0.5, 0.9]\non_failure = "drop"')
+    ds = run_sweep(parse_study(fixed), out, quiet=False)
+    assert ds.attrs["chunks_reused"] == 2  # one chunk per group of settings
+    assert capsys.readouterr().err.count("reusing 1 of 1 finished chunks") == 2
+    assert ds["quantile"].values.tolist() == [0.1, 0.5, 0.9]
