@@ -208,3 +208,26 @@ def test_entry_point_model(tmp_path, monkeypatch):
     ds = workbench.open_archive(tmp_path / "sq.nc")
     np.testing.assert_array_equal(ds["y"].values, ds["inputs"].values[:, 0] ** 2)
     unregister_model("square-ep")
+
+
+def test_haor_model_forwards_preset_only_when_given(monkeypatch):
+    import workbench.core
+
+    seen = []
+    real = workbench.core.evaluate
+
+    def spy(outputs, **kwargs):
+        seen.append(kwargs.pop("preset", "absent"))
+        return real(outputs, **kwargs)
+
+    monkeypatch.setattr(workbench.core, "evaluate", spy)
+    haor = get_model("haor")
+    haor.evaluate_rows({"thrust": "energy"}, ("mach",), [[5.0]], ("sustainable_mach",))
+    haor.evaluate_rows({"preset": "paper"}, ("mach",), [[5.0]], ("sustainable_mach",))
+    assert seen == ["absent", "paper"]
+    study = parse_study('[study]\nname = "p"\nmethod = "montecarlo"\nsamples = 8\n'
+                        'outputs = ["sustainable_mach"]\n[model]\npreset = "paper"\n'
+                        + uniform(mach=(3.0, 6.0)))
+    assert study.fixed == {"preset": "paper"}
+    with pytest.raises(StudyError, match="model.preset"):
+        parse_study(study.source_text.replace('preset = "paper"', 'preset = "book"'))
