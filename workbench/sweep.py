@@ -25,9 +25,10 @@ With ``[parameters]``
 Evaluation is vectorised: cells that share the same settings (strings and booleans, e.g.
 one atmosphere) form one *group*, and the group's numeric sweep values (e.g. the altitude
 grid) are passed as arrays, with the design's rows repeated for every cell. Each group is
-evaluated in checkpointed chunks by the same machinery as :func:`workbench.runner.run_study`
-(``OUT.nc.partial/group_NNNN.partial/``): an interrupted sweep resumes, ``fresh=True``
-discards the checkpoints, and results are identical bit for bit whatever the chunk size.
+evaluated in checkpointed chunks by :func:`workbench.execution.execute`, as a run is
+(``OUT.nc.partial/group_NNNN/``, keyed by the same evaluation hash): an interrupted sweep
+resumes, an analysis-only change reuses every chunk, ``fresh=True`` discards them, and
+results are identical bit for bit whatever the chunk size.
 """
 
 from __future__ import annotations
