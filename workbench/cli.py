@@ -15,16 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from workbench import registry
+from workbench.tables import Table, text_table
 
 __all__ = ["main"]
 
 
 def _table(rows, headers) -> str:
-    widths = [max(len(str(r[i])) for r in [headers, *rows]) for i in range(len(headers))]
-    line = "  ".join(h.ljust(w) for h, w in zip(headers, widths))
-    out = [line, "  ".join("-" * w for w in widths)]
-    out += ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in rows]
-    return "\n".join(out)
+    return "\n".join(text_table(Table("", tuple(headers), list(rows)), indent=""))
 
 
 def _cmd_parameters(args) -> int:
