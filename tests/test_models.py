@@ -231,3 +231,12 @@ def test_haor_model_forwards_preset_only_when_given(monkeypatch):
     assert study.fixed == {"preset": "paper"}
     with pytest.raises(StudyError, match="model.preset"):
         parse_study(study.source_text.replace('preset = "paper"', 'preset = "book"'))
+
+
+def test_user_model_on_dask_workers_is_bit_identical():
+    pytest.importorskip("dask.distributed")
+    study = parse_study(beam_study("sobol", 64, outputs='["deflection_mm", "log10(stress_mpa)"]'))
+    serial = workbench.run_study(study, chunk_size=64)
+    parallel = workbench.run_study(study, chunk_size=64, workers=2)
+    for name in ("inputs", "deflection_mm", "log10_stress_mpa", "status", "S1", "ST"):
+        np.testing.assert_array_equal(serial[name].values, parallel[name].values)
