@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import workbench
+from helpers import DRAG_AND_EFFICIENCY, uniform
 
 STUDY = textwrap.dedent("""
     [study]
@@ -27,26 +28,20 @@ STUDY = textwrap.dedent("""
     num_resamples = 50
     [model]
     thrust = "energy"
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    [parameters.efficiency]
-    distribution = "uniform"
-    low = 0.5
-    high = 0.95
+""") + uniform(**DRAG_AND_EFFICIENCY) + textwrap.dedent("""\
     [execution]
     chunk_size = 64
 """)
 
 SLOW_CLI = textwrap.dedent("""
     import sys, time
-    from workbench import runner, cli
-    real = runner.evaluate_rows
+    from workbench import cli
+    from workbench.execution import executor
+    real = executor.evaluate_rows
     def slow(*args, **kwargs):
         time.sleep(0.25)
         return real(*args, **kwargs)
-    runner.evaluate_rows = slow
+    executor.evaluate_rows = slow
     sys.exit(cli.main(sys.argv[1:]))
 """)
 

@@ -264,11 +264,12 @@ def test_run_sweep_rejects_other_methods():
 
 def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, capsys):
     from workbench import runner
+    from workbench.execution import executor
 
     study = parse_study(WITH_PARAMETERS)
     reference = run_sweep(study)
     out = tmp_path / "s.nc"
-    real, calls = runner.evaluate_rows, []
+    real, calls = executor.evaluate_rows, []
 
     def flaky(*args, **kwargs):
         if len(calls) == 1:  # the first group (chunk) is done, the second is interrupted
@@ -276,7 +277,7 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
         calls.append(1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
     with pytest.raises(runner.RunInterrupted, match="run the same command again"):
         run_sweep(study, out)
     monkeypatch.undo()
@@ -288,7 +289,7 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
     for name in ("sustainable_mach", "quantile_value", "status"):
         assert np.array_equal(reference[name].values, resumed[name].values, equal_nan=True)
     calls.clear()
-    monkeypatch.setattr(runner, "evaluate_rows", flaky)
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
     with pytest.raises(runner.RunInterrupted):
         run_sweep(study, out)
     monkeypatch.undo()
@@ -300,3 +301,21 @@ def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, cap
 def test_thresholds_are_declared_once(mc):
     assert mc["threshold_value"].dims == ("output", "threshold")
     assert mc["threshold_value"].sel(output="sustainable_mach").values.tolist() == [0.1, 0.5]
+
+
+def test_sweep_analysis_only_change_reuses_every_chunk(tmp_path, capsys):
+    # The same hash rule as a run (the evaluations, not the study text): a sweep stopped by
+    # on_failure = "error" is finished by choosing a policy, without evaluating again.
+    failing = WITH_PARAMETERS.replace('altitude_km = [25.0, 30.0, 35.0]',
+                                      'altitude_km = [25.0, 30.0, 90.0]').replace(
+        'atmosphere = ["tropical", "us-standard"]', 'atmosphere = ["tropical", "us76"]')
+    out = tmp_path / "f.nc"
+    with pytest.raises(FailedSamplesError):
+        run_sweep(parse_study(failing), out)
+    assert not out.exists()
+    fixed = failing.replace("quantiles = [0.05, 0.25, 0.5, 0.75, 0.95]",
+                            'quantiles = [0.1, 0.5, 0.9]\non_failure = "drop"')
+    ds = run_sweep(parse_study(fixed), out, quiet=False)
+    assert ds.attrs["chunks_reused"] == 2  # one chunk per group of settings
+    assert capsys.readouterr().err.count("reusing 1 of 1 finished chunks") == 2
+    assert ds["quantile"].values.tolist() == [0.1, 0.5, 0.9]

@@ -48,45 +48,32 @@ uncertainties in rate coefficients. I Theory. J. Chem. Phys. 59, 3873-3878.
 from __future__ import annotations
 
 import warnings
-from typing import Mapping
+from typing import Annotated, Mapping
 
 import numpy as np
 import xarray as xr
+from pydantic import Field
 
-from ._design import (
-    INDEX,
-    Design,
-    base_dataset,
-    check_conf_level,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    is_constant,
-    put,
-    resolve_options,
-)
+from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
+                      Resamples, resolve_options)
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "fast"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "M": 4,
-    "num_resamples": 100,
-    "conf_level": 0.95,
-}
+class Options(MethodOptions):
+    """Options of eFAST: ``M`` interference harmonics, the bootstrap."""
 
+    M: Annotated[int, Field(ge=1)] = 4
+    num_resamples: Resamples = 100
+    conf_level: ConfLevel = 0.95
 
-def _validate(o: dict) -> dict:
-    o["M"] = check_int("M", o["M"], 1, METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    return o
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 
 def _check_n(n: object, M: int) -> int:
@@ -97,23 +84,12 @@ def _check_n(n: object, M: int) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of an eFAST design.
+    """Return the number of model evaluations of an eFAST design: :math:`N d`.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Points per search curve :math:`N` (> 4 M^2).
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`N d`.
+    ``num_vars`` is :math:`d`; ``n`` (points per search curve, > 4 M^2) and ``**options``
+    are as for :func:`sample`.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     return _check_n(n, o["M"]) * d
 
@@ -123,12 +99,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
     n : int
-        Points per search curve (per parameter), > 4 M^2.
-    seed : int
-        Seed of the random phases; the design is a pure function of the arguments.
+        Points per search curve (per parameter), > 4 M^2. ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``M`` (interference factor, 4), ``num_resamples`` (100), ``conf_level`` (0.95).
 
@@ -140,7 +113,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     from SALib.sample import fast_sampler
 
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = _check_n(n, o["M"])
     seed = check_seed(seed, METHOD)
     if n % 2:
@@ -152,40 +125,18 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
             stacklevel=2,
         )
     unit = fast_sampler.sample(problem.salib_problem(), n, M=o["M"], seed=seed)
-    return Design(
-        method=METHOD,
-        problem=problem,
-        unit=unit,
-        values=problem.transform(unit),
-        seed=seed,
-        n=n,
-        options=o,
-        group=np.arange(unit.shape[0]),
-    )
+    return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
+                  np.arange(unit.shape[0]))
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first- and total-order indices by eFAST.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "fill"}
-        ``"drop"`` raises ``ValueError`` (see the module notes).
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``on_failure="drop"`` raises ``ValueError`` (see the module notes).
 
     Returns
     -------

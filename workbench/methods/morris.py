@@ -52,59 +52,45 @@ sensitivity analysis of large models. Environmental Modelling & Software 22, 150
 from __future__ import annotations
 
 import warnings
-from typing import Mapping
+from typing import Annotated, Mapping, Optional
 
 import numpy as np
 import xarray as xr
+from pydantic import AfterValidator, Field
 
-from ._design import (
-    AS_OUTPUT,
-    Design,
-    base_dataset,
-    check_conf_level,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    put,
-    resolve_options,
-)
+from workbench.messages import issue
+
+from ._design import (AS_OUTPUT, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, put, ConfLevel, Finite, MethodOptions,
+                      Resamples, resolve_options)
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "morris"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "levels": 4,
-    "optimal_trajectories": None,
-    "num_resamples": 1000,
-    "conf_level": 0.95,
-    "tail": 0.01,
-}
+def _even(value: int) -> int:
+    if value % 2:
+        raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
+                    f"(got {value})")
+    return value
+
+
+class Options(MethodOptions):
+    """Options of the Morris method."""
+
+    levels: Annotated[int, Field(ge=2), AfterValidator(_even)] = 4
+    optimal_trajectories: Optional[Annotated[int, Field(ge=2)]] = None
+    num_resamples: Resamples = 1000
+    conf_level: ConfLevel = 0.95
+    tail: Annotated[Finite, Field(ge=0, lt=0.5)] = 0.01
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = "drops every trajectory that holds a failed sample (n_effective trajectories are used)"
-
-
-def _validate(o: dict) -> dict:
-    o["levels"] = check_int("levels", o["levels"], 2, METHOD)
-    if o["levels"] % 2:
-        raise ValueError(f"morris: levels must be even (4, 6, 8, ...), got {o['levels']}")
-    if o["optimal_trajectories"] is not None:
-        o["optimal_trajectories"] = check_int("optimal_trajectories", o["optimal_trajectories"], 2, METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    try:
-        tail = float(o["tail"])
-    except (TypeError, ValueError):
-        raise ValueError(f"morris: tail must be a number in [0, 0.5), got {o['tail']!r}") from None
-    if not 0.0 <= tail < 0.5:
-        raise ValueError(f"morris: tail must be in [0, 0.5), got {o['tail']!r}")
-    o["tail"] = tail
-    return o
 
 
 def _trajectories(n: int, o: dict) -> int:
@@ -112,23 +98,12 @@ def _trajectories(n: int, o: dict) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Morris design.
+    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Number of trajectories :math:`r` (candidates, with ``optimal_trajectories``).
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`r(d + 1)`, with :math:`r` = ``optimal_trajectories`` when given.
+    ``num_vars`` is :math:`d`; ``n`` (trajectories :math:`r`; ``optimal_trajectories`` when
+    given) and ``**options`` are as for :func:`sample`.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
     return _trajectories(n, o) * (d + 1)
@@ -147,12 +122,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
     n : int
-        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set).
-    seed : int
-        Seed; the design is a pure function of the arguments.
+        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set). ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
         of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
@@ -167,7 +139,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     from SALib.sample import morris as salib_morris
 
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:
@@ -185,40 +157,18 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     )
     lo, hi = _quantile_span(problem, o["tail"])
     unit = lo + (hi - lo) * grid
-    return Design(
-        method=METHOD,
-        problem=problem,
-        unit=unit,
-        values=problem.transform(unit),
-        seed=seed,
-        n=n,
-        options=o,
-        group=np.arange(unit.shape[0]) // (problem.num_vars + 1),
-    )
+    return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
+                  np.arange(unit.shape[0]) // (problem.num_vars + 1))
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Compute the Morris statistics of the elementary effects.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes whole trajectories.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole trajectories.
 
     Returns
     -------

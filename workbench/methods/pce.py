@@ -70,59 +70,42 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Mapping
+from typing import Annotated, Literal, Mapping, Optional
 
 import numpy as np
 import xarray as xr
+from pydantic import Field
 
-from ._design import (
-    AS_OUTPUT,
-    INDEX,
-    Design,
-    base_dataset,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    is_constant,
-    put,
-    resolve_options,
-    sobol_unit_points,
-    warn_not_power_of_two,
-)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, is_constant, put,
+                      Finite, MethodOptions, n_is_evaluations, sobol_points_arguments,
+                      sobol_unit_points)
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
 
 METHOD = "pce"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "order": None,
-    "max_order": 8,
-    "regression": "lstsq",
-    "q2_warn": 0.99,
-}
-
+#: The regressions of the coefficients.
 REGRESSIONS = ("lstsq", "lars")
+
+
+class Options(MethodOptions):
+    """Options of the polynomial chaos expansion."""
+
+    order: Optional[Annotated[int, Field(ge=1)]] = None
+    max_order: Annotated[int, Field(ge=1)] = 8
+    regression: Literal[REGRESSIONS] = "lstsq"
+    q2_warn: Annotated[Finite, Field(gt=0, le=1)] = 0.99
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
+
 DROP_HELP = "drops the failed design points (the regression uses the remaining ones)"
 _POINTS_PER_TERM = 1.5
 _LARS_TERMS_PER_POINT = 1.0
 _EARLY_STOP = 2  # stop the order search after this many orders worse than the best
-
-
-def _validate(o: dict) -> dict:
-    if o["order"] is not None:
-        o["order"] = check_int("order", o["order"], 1, METHOD)
-    o["max_order"] = check_int("max_order", o["max_order"], 1, METHOD)
-    if o["regression"] not in REGRESSIONS:
-        raise ValueError(f"pce: regression must be one of {', '.join(map(repr, REGRESSIONS))}; got {o['regression']!r}")
-    try:
-        o["q2_warn"] = float(o["q2_warn"])
-    except (TypeError, ValueError):
-        raise ValueError(f"pce: q2_warn must be a number, got {o['q2_warn']!r}") from None
-    return o
 
 
 def n_terms(num_vars: int, order: int) -> int:
@@ -131,25 +114,12 @@ def n_terms(num_vars: int, order: int) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a PCE design (``n``).
+    """Return the number of model evaluations of a PCE design: ``n``.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters.
-    n : int
-        Number of design points.
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        ``n``.
+    ``num_vars`` is :math:`d`; ``n`` (design points) and ``**options`` are as for
+    :func:`sample`.
     """
-    resolve_options(METHOD, OPTIONS, options, _validate)
-    check_int("num_vars", num_vars, 1, METHOD)
-    return check_int("N", n, 2, METHOD)
+    return n_is_evaluations(METHOD, Options, num_vars, n, options)
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
@@ -157,26 +127,16 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
     n : int
         Number of design points (a power of 2 is recommended). An order-``p`` basis needs
-        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``.
-    seed : int
-        Seed of the scrambling.
+        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``. ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
         (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).
-
-    Returns
-    -------
-    Design
     """
-    problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
-    n = check_int("N", n, 2, METHOD)
-    seed = check_seed(seed, METHOD)
-    warn_not_power_of_two(METHOD, n, "(design points)")
+    problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
+                                                 "(design points)")
     if o["order"] is not None and o["regression"] == "lstsq" and n_terms(problem.num_vars, o["order"]) > n:
         raise ValueError(
             f"pce: order {o['order']} has {n_terms(problem.num_vars, o['order'])} terms for "
@@ -226,10 +186,6 @@ def basis_matrix(problem: Problem, alpha: np.ndarray, values: np.ndarray) -> np.
         Multi-indices.
     values : numpy.ndarray, shape (n, d)
         Input values.
-
-    Returns
-    -------
-    numpy.ndarray, shape (n, P)
     """
     values = np.asarray(values, dtype=float)
     alpha = np.asarray(alpha, dtype=np.int64)
@@ -313,28 +269,14 @@ def _sobol_from_coefficients(coef: np.ndarray, alpha: np.ndarray):
     return float(coef[0]), var, s1 / var, st / var, s2 / var
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Fit a PCE per output and derive its moments and Sobol' indices.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to numpy.ndarray (n_samples,)
-        Model outputs in design row order.
-    status : numpy.ndarray of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes the failed points from the regression.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes the failed points from the regression.
 
     Returns
     -------

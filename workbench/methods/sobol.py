@@ -67,48 +67,32 @@ from typing import Mapping
 import numpy as np
 import xarray as xr
 
-from ._design import (
-    INDEX,
-    Design,
-    base_dataset,
-    check_bool,
-    check_conf_level,
-    check_design,
-    check_int,
-    check_problem,
-    check_seed,
-    derived_seed,
-    is_constant,
-    put,
-    resolve_options,
-    sobol_unit_points,
-    warn_not_power_of_two,
-)
+from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
+                      check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
+                      Resamples, resolve_options, sobol_unit_points, warn_not_power_of_two)
 from ._failures import clean_outputs
 from .distributions import Problem
 
-__all__ = ["OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
+           "convergence", "base_sizes"]
 
 METHOD = "sobol"
 
 #: Options and their defaults.
-OPTIONS: dict[str, object] = {
-    "second_order": False,
-    "num_resamples": 1000,
-    "conf_level": 0.95,
-}
+class Options(MethodOptions):
+    """Options of the Sobol' method."""
+
+    second_order: bool = False
+    num_resamples: Resamples = 1000
+    conf_level: ConfLevel = 0.95
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = (
     "drops every Saltelli base-sample group (its A, AB_i, [BA_i,] B rows) that holds a failed "
     "sample, so the estimator stays valid with a smaller effective N (reported as n_effective)"
 )
-
-
-def _validate(o: dict) -> dict:
-    o["second_order"] = check_bool("second_order", o["second_order"], METHOD)
-    o["num_resamples"] = check_int("num_resamples", o["num_resamples"], 2, METHOD)
-    o["conf_level"] = check_conf_level(o["conf_level"], METHOD)
-    return o
 
 
 def _pairs(d: int, second_order: bool) -> list[tuple[int, int]]:
@@ -120,23 +104,13 @@ def _rows_per_group(num_vars: int, second_order: bool) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Sobol' design.
+    """Return the number of model evaluations of a Sobol' design: :math:`N(d + 2)`, or
+    :math:`N(2d + 2)` with ``second_order=True``.
 
-    Parameters
-    ----------
-    num_vars : int
-        Number of uncertain parameters :math:`d`.
-    n : int
-        Base sample size :math:`N`.
-    **options
-        As for :func:`sample`.
-
-    Returns
-    -------
-    int
-        :math:`N(d + 2)`, or :math:`N(2d + 2)` with ``second_order=True``.
+    ``num_vars`` is :math:`d`; ``n`` (the base sample size :math:`N`) and ``**options`` are
+    as for :func:`sample`.
     """
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
     return n * _rows_per_group(d, o["second_order"])
@@ -193,12 +167,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    problem : Problem
-        The uncertain inputs.
     n : int
-        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
-    seed : int
-        Seed of the scrambling; the design is a pure function of the arguments.
+        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning). ``problem``, ``seed``:
+        :mod:`workbench.methods`.
     **options
         ``second_order`` (bool, default False), ``num_resamples`` (int, 1000),
         ``conf_level`` (float, 0.95).
@@ -215,7 +186,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         Unknown option or invalid value.
     """
     problem = check_problem(problem)
-    o = resolve_options(METHOD, OPTIONS, options, _validate)
+    o = resolve_options(METHOD, Options, options)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
@@ -606,29 +577,15 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     return results
 
 
-def analyse(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None = None,
-    *,
-    on_failure: str = "error",
-    fill_value=None,
-) -> xr.Dataset:
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first-, total- (and second-) order Sobol' indices.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to array (n_samples,)
-        Model outputs in design row order: numpy arrays, or dask arrays (read block by
-        block when the design is large, so they need not fit in memory).
-    status : array of int (n_samples,), optional
-        0 = ok; anything else marks the sample failed (as does a NaN/inf output).
-    on_failure : {"error", "drop", "fill"}
-        Failure policy; ``"drop"`` removes whole base-sample groups.
-    fill_value : float or mapping, optional
-        Replacement value for ``"fill"``.
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole base-sample groups; ``outputs`` may be arrays read by
+        blocks (dask arrays, chunk columns) when the design is large.
 
     Returns
     -------
@@ -726,3 +683,153 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
                 y, design.problem.num_vars, second_order=o["second_order"], num_resamples=o["num_resamples"],
                 conf_level=o["conf_level"], seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"))
     return results
+
+
+#: Bytes of a stored time series read at once for its time-resolved indices.
+SERIES_BLOCK_BYTES = 256 * 2**20
+
+
+def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
+    """Sobol' indices along time of stored time series: ``S1_series(series, parameter, time)``.
+
+    Each series is analysed at every stored time by :func:`analyse` (one output per time
+    step) with ``on_failure="drop"``: base-sample groups with a NaN at a time step (a
+    crashed trajectory) are dropped at that step, so the estimator stays valid.
+
+    Parameters
+    ----------
+    design : Design
+        The Sobol' design the series were evaluated on.
+    series : mapping of str to xarray.DataArray
+        Name -> values with dims ``sample`` and ``time`` (read in blocks of time steps, at
+        most :data:`SERIES_BLOCK_BYTES` at once; lazy arrays stay lazy).
+    status : array of int (n_samples,), optional
+        Hard failures (as for :func:`analyse`).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1_series``, ``S1_series_conf``, ``ST_series``, ``ST_series_conf`` (series,
+        parameter, time) and ``n_effective_series(series, time)``; names from
+        :mod:`workbench.names`.
+    """
+    import dask
+
+    from workbench.names import N_EFFECTIVE_SERIES, conf_name, series_name
+
+    keys = ("S1", "S1_conf", "ST", "ST_conf", "n_effective")
+    out: dict[str, list] = {k: [] for k in keys}
+    for name, da in series.items():
+        n_time = da.sizes["time"]
+        step = max(1, SERIES_BLOCK_BYTES // (8 * max(1, da.sizes["sample"])))
+        blocks: dict[str, list] = {k: [] for k in keys}
+        for t0 in range(0, n_time, step):
+            with dask.config.set(scheduler="synchronous"):
+                values = np.asarray(da.isel(time=slice(t0, t0 + step))
+                                    .transpose("sample", "time").values, dtype=float)
+            cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
+                res = analyse(design, cols, status, on_failure="drop")
+            for key in keys:
+                blocks[key].append(res[key].values)
+        for key in keys:
+            out[key].append(np.concatenate(blocks[key], axis=0))
+    coords = {"series": ("series", list(series), {"long_name": "analysed time series"}),
+              "parameter": ("parameter", list(design.names))}
+    first = next(iter(series.values()), None)
+    if first is not None and "time" in first.coords:
+        coords["time"] = first["time"].variable.to_base_variable()
+    ds = xr.Dataset(coords=coords)
+    for index in ("S1", "ST"):
+        for key, what in ((index, ""), (conf_name(index), " (confidence half-width)")):
+            arr = np.stack(out[key])  # (series, time, parameter)
+            var = conf_name(series_name(index)) if key != index else series_name(index)
+            ds[var] = (("series", "parameter", "time"), arr.transpose(0, 2, 1),
+                       {"units": "1", "long_name": f"{index} Sobol' index along time{what}"})
+    ds[N_EFFECTIVE_SERIES] = (("series", "time"), np.stack(out["n_effective"]),
+                              {"units": "1", "long_name": "base samples used at each time"})
+    return ds
+
+
+def base_sizes(n: int, halvings: int = 4, min_base: int = 4) -> list[int]:
+    """Return the base-sample counts N' of a convergence study: N/2^halvings .. N.
+
+    Parameters
+    ----------
+    n : int
+        The design's N.
+    halvings : int
+    min_base : int
+        Smallest N' kept.
+
+    Returns
+    -------
+    list of int
+        Increasing; ``[n]`` when every halving is below ``min_base``.
+    """
+    sizes = sorted({n // 2**k for k in range(halvings + 1) if n // 2**k >= min_base})
+    return sizes or [n]
+
+
+def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: str = "error",
+                fill_value=None, halvings: int = 4, min_base: int = 4,
+                full: xr.Dataset | None = None) -> xr.Dataset:
+    """Sobol' indices re-estimated on the first N' base samples of a design.
+
+    For N' = N/2^halvings, ..., N/2, N the first N' Saltelli groups (the design's first
+    ``N' (d + 2)`` rows, ``N' (2d + 2)`` with second order) are analysed with
+    :func:`analyse`, the same failure policy and options. The prefix of a scrambled Sobol'
+    sequence is itself a Saltelli design, identical to a run with ``samples = N'`` and the
+    same seed.
+
+    Parameters
+    ----------
+    design : Design
+        From :func:`sample`.
+    outputs : mapping of str to array (n_samples,)
+        As for :func:`analyse` (sliced by prefixes).
+    status : array of int (n_samples,), optional
+    on_failure, fill_value
+        As for :func:`analyse`.
+    halvings, min_base : int
+        As for :func:`base_sizes`.
+    full : xarray.Dataset, optional
+        :func:`analyse` of the whole design, if already computed (reused for N' = N).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``S1_convergence``, ``S1_convergence_conf``, ``ST_convergence``,
+        ``ST_convergence_conf`` (n_base, output, parameter) and ``n_effective_convergence
+        (n_base, output)``; coordinate ``n_base`` = N'. Names from :mod:`workbench.names`.
+    """
+    from workbench.names import conf_name, convergence_name
+
+    design = check_design(design, METHOD)
+    step = _rows_per_group(design.problem.num_vars, design.options["second_order"])
+    sizes = base_sizes(design.n, halvings, min_base)
+    keys = ("S1", conf_name("S1"), "ST", conf_name("ST"), "n_effective")
+    results = []
+    for n_base in sizes:
+        if n_base == design.n and full is not None:
+            res = full
+        else:
+            rows = n_base * step
+            sub = design.prefix(rows, n_base)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = analyse(sub, {k: _read(v, 0, rows) for k, v in outputs.items()},
+                              None if status is None else _status_block(status, 0, rows),
+                              on_failure=on_failure, fill_value=fill_value)
+        results.append(res[list(keys)])
+    out = xr.concat(results, dim="n_base", coords="minimal", compat="override",
+                    combine_attrs="override")
+    out.attrs = {}
+    for k in keys:
+        out[k].attrs["long_name"] = f"{out[k].attrs.get('long_name', k)}, against N'"
+    out = out.rename({k: (conf_name(convergence_name(k[:-len("_conf")]))
+                          if k.endswith("_conf") else convergence_name(k)) for k in keys})
+    out = out.assign_coords(n_base=("n_base", np.array(sizes)))
+    out["n_base"].attrs.update(long_name="base samples N'", units="1")
+    return out

@@ -15,7 +15,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 __all__ = ["new_figure", "label", "units", "long_name", "output_names", "output_label",
-           "method", "options", "hard_status", "finite", "conf_level"]
+           "method", "options", "finite", "conf_level"]
 
 #: Width of a figure [inch]; rows are ``ROW_HEIGHT`` high.
 WIDTH = 8.0
@@ -34,10 +34,6 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = WIDTH,
         Figure width and height per row, in inches.
     **subplot_kw
         Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ...).
-
-    Returns
-    -------
-    tuple of (matplotlib.figure.Figure, numpy.ndarray of Axes)
     """
     fig = Figure(figsize=(width, max(2.6, row_height * nrows)), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
@@ -71,10 +67,6 @@ def label(obj, default: str = "", *, units_default: str = "", max_len: int | Non
         Units used when there is no ``units`` attribute (nothing is shown if empty).
     max_len : int, optional
         A ``long_name`` longer than this is replaced by ``default`` (or the name).
-
-    Returns
-    -------
-    str
     """
     text = long_name(obj, default)
     if max_len is not None and len(text) > max_len:
@@ -119,10 +111,6 @@ def output_names(ds: xr.Dataset, output=None) -> list[str]:
         Archive variable name(s) of analysed outputs (``ds.output`` values) or their study
         labels (``log10(thrust_to_drag)``).
 
-    Returns
-    -------
-    list of str
-
     Raises
     ------
     ValueError
@@ -162,20 +150,6 @@ def output_title(ds: xr.Dataset, out: str) -> str:
     if out in ds:
         return str(ds[out].attrs.get("label", out))
     return out
-
-
-def hard_status(ds: xr.Dataset) -> np.ndarray:
-    """Status codes that exclude a whole sample from analysis (others set to 0).
-
-    The same rule as the runner: only ``registry.HARD_FAILURES`` (invalid input,
-    diverged) invalidate a sample; the other statuses are judged output by output through
-    NaN values.
-    """
-    from workbench import registry
-
-    status = np.asarray(ds["status"].values) if "status" in ds else np.zeros(ds.sizes["sample"])
-    codes = [registry.STATUS[k] for k in registry.HARD_FAILURES]
-    return np.where(np.isin(status, codes), status, 0).astype(np.int64)
 
 
 def finite(values) -> np.ndarray:

@@ -40,18 +40,11 @@ from os import PathLike
 
 from workbench.study.schema import (
     FAMILIES,
-    ISHIGAMI_INPUTS,
-    ISHIGAMI_OUTPUTS,
-    MODELS,
-    SOBOL_G_OUTPUTS,
     SWEEP,
     OutputSpec,
     StudyError,
     StudyIssue,
-    model_inputs,
-    model_outputs,
     parse_toml,
-    sobol_g_inputs,
     validate_document,
     validate_execution,
     variable_name,
@@ -64,17 +57,14 @@ __all__ = [
     "StudyIssue",
     "load_study",
     "parse_study",
-    "MODELS",
     "FAMILIES",
-    "ISHIGAMI_INPUTS",
-    "ISHIGAMI_OUTPUTS",
-    "SOBOL_G_OUTPUTS",
-    "sobol_g_inputs",
-    "model_inputs",
-    "model_outputs",
     "variable_name",
     "HASH_FORMAT",
+    "ANALYSIS_ONLY",
 ]
+
+#: Options that only the analysis reads: changing them reuses every evaluated chunk.
+ANALYSIS_ONLY = ("on_failure", "fill_value")
 
 #: Version tag inside the hashed content; bump it when the meaning of a field changes.
 HASH_FORMAT = "haor-study/1"
@@ -237,9 +227,40 @@ class Study:
             return cells
         from workbench.methods import METHODS
 
-        options = {k: v for k, v in self.options.items() if k not in ("on_failure", "fill_value")}
         return cells * int(METHODS[method].n_evaluations(len(self.parameters), self.samples,
-                                                         **options))
+                                                         **self.sample_options()))
+
+    def sample_options(self) -> dict:
+        """Return the options that shape the design (:attr:`options` but the analysis-only).
+
+        Returns
+        -------
+        dict
+            Without :data:`ANALYSIS_ONLY` (``on_failure``, ``fill_value``).
+        """
+        return {k: v for k, v in self.options.items() if k not in ANALYSIS_ONLY}
+
+    def design(self):
+        """Return the design of the study's method (a sweep's ``sweep_method``).
+
+        Returns
+        -------
+        workbench.methods.Design or None
+            ``None`` for a sweep without ``[parameters]``.
+        """
+        from workbench.methods import Problem, get_method
+
+        method = self.sweep_method if self.method == SWEEP else self.method
+        if method is None or not self.parameters:
+            return None
+        return get_method(method).sample(Problem(tuple(self.parameters)), self.samples,
+                                         self.seed, **self.sample_options())
+
+    def model_object(self):
+        """Return the study's model (:func:`workbench.models.get_model`)."""
+        from workbench.models import get_model
+
+        return get_model(self.model)
 
 
 def _json_default(value):
@@ -264,6 +285,7 @@ def parse_study(text: str, source: str = "<string>") -> Study:
     Returns
     -------
     Study
+        With ``source_path`` None.
 
     Raises
     ------
@@ -280,10 +302,6 @@ def load_study(path: str | PathLike) -> Study:
     ----------
     path : str or path-like
         The ``.toml`` file.
-
-    Returns
-    -------
-    Study
 
     Raises
     ------

@@ -1,5 +1,5 @@
-"""Schema of TOML study files: the pydantic models, the verification models' registries and
-the error report.
+"""Schema of TOML study files: the pydantic models built per model, and the translation of
+their errors into :class:`~workbench.study.StudyIssue` lines.
 
 A study file is validated in one pass so that every problem is reported at once:
 
@@ -48,22 +48,20 @@ from pydantic import (
     model_validator,
 )
 from pydantic.fields import FieldInfo
-from pydantic_core import PydanticCustomError
 
-from workbench.registry import INPUTS, OUTPUTS, Input, Output, suggest
+from workbench.messages import fmt, issue, no_repeats
+from workbench.methods.distributions import FAMILIES, DistributionType, Family
+from workbench.models import DEFAULT_MODEL, get_model, model_names
+from workbench.names import variable_name
+from workbench.registry import Input, Output, suggest
+from workbench.study.errors import StudyError, StudyIssue
+from workbench.study.outputs import OutputSpec, is_transform_call
 
 __all__ = [
     "StudyIssue",
     "StudyError",
     "OutputSpec",
     "variable_name",
-    "MODELS",
-    "ISHIGAMI_INPUTS",
-    "ISHIGAMI_OUTPUTS",
-    "SOBOL_G_OUTPUTS",
-    "sobol_g_inputs",
-    "model_inputs",
-    "model_outputs",
     "FAMILIES",
     "SWEEP",
     "parse_toml",
@@ -77,8 +75,6 @@ __all__ = [
 #: The pseudo-method of a flight table over settings and numbers.
 SWEEP = "sweep"
 
-#: Models a study can run: the HAOR physics core and the two analytic verification models.
-MODELS = ("haor", "ishigami", "sobol-g")
 
 _SECTIONS = ("study", "model", "parameters", "execution", "sweep")
 
@@ -88,88 +84,12 @@ _SECTIONS = ("study", "model", "parameters", "execution", "sweep")
 # ---------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class StudyIssue:
-    """One problem in a study file.
-
-    Parameters
-    ----------
-    path : str
-        Key path in the file, e.g. ``"parameters.efficiency.low"``; ``""`` for problems of
-        the whole file (TOML syntax).
-    message : str
-        What is wrong and what was expected.
-    line, column : int, optional
-        Position in the file, where known (TOML syntax errors).
-    """
-
-    path: str
-    message: str
-    line: int | None = None
-    column: int | None = None
-
-    def __str__(self) -> str:
-        return f"{self.path}: {self.message}" if self.path else self.message
-
-
-class StudyError(ValueError):
-    """A study file is invalid; :attr:`issues` lists every problem found.
-
-    Parameters
-    ----------
-    source : str
-        The file name (or ``"<string>"``) used in the message.
-    issues : sequence of StudyIssue
-        The problems, in file order of their sections.
-
-    Examples
-    --------
-    >>> err = StudyError("x.toml", [StudyIssue("study.samples", "must be > 0 (got 0)")])
-    >>> print(err)
-    x.toml: 1 error
-      study.samples: must be > 0 (got 0)
-    """
-
-    def __init__(self, source: str, issues):
-        self.source = str(source)
-        self.issues: tuple[StudyIssue, ...] = tuple(issues)
-        n = len(self.issues)
-        lines = [f"{self.source}: {n} error{'s' if n != 1 else ''}"]
-        for issue in self.issues:
-            lines.append("  " + str(issue).replace("\n", "\n  "))
-        super().__init__("\n".join(lines))
-
-    def __reduce__(self):
-        return (type(self), (self.source, self.issues))
-
-
-def _fail(message: str, key: str | int | tuple | None = None) -> PydanticCustomError:
-    """A pydantic error carrying our own message.
-
-    ``key`` (a key, an index or a tuple of them) is appended to the error's path, so that a
-    check of a whole table can point at the key that is wrong.
-    """
-    ctx: dict[str, Any] = {"message": message}
-    if key is not None:
-        ctx["key"] = key if isinstance(key, tuple) else (key,)
-    return PydanticCustomError("study", "{message}", ctx)
-
-
-def _fmt(x: float) -> str:
-    """Short but exact: ``0.5``, ``1e+06``, ``3.141592653589793`` (never rounded, so a bound
-    copied from a message is never outside the range it came from)."""
-    if isinstance(x, float) and math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    short = f"{x:g}"
-    return short if float(short) == x else repr(float(x))
-
-
 def _show(value: Any) -> str:
     """A value as the user wrote it in TOML, for messages."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
-        return _fmt(value) if isinstance(value, float) else str(value)
+        return fmt(value) if isinstance(value, float) else str(value)
     if isinstance(value, str):
         return repr(value)
     if isinstance(value, dict):
@@ -185,215 +105,6 @@ def _kind(value: Any) -> str:
         if isinstance(value, typ):
             return name
     return type(value).__name__
-
-
-# ---------------------------------------------------------------------------------------
-# outputs
-# ---------------------------------------------------------------------------------------
-
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_CALL = re.compile(r"(?P<fn>[A-Za-z_][A-Za-z0-9_]*)\((?P<arg>.*)\)")
-_TRANSFORMS = ("log10",)
-
-
-def variable_name(label: str) -> str:
-    """Archive variable name of an output label (``runner.variable_name`` does the same).
-
-    Parameters
-    ----------
-    label : str
-        ``"sustainable_mach"`` or ``"log10(thrust_to_drag)"``.
-
-    Returns
-    -------
-    str
-        Runs of characters other than letters, digits and ``_`` become ``_``; leading and
-        trailing ``_`` are dropped.
-    """
-    return re.sub(r"[^A-Za-z0-9_]+", "_", label).strip("_")
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    """One analysed output: a registry name and an optional transform.
-
-    Parameters
-    ----------
-    name : str
-        The model output (a key of ``registry.OUTPUTS``, or ``"y"`` for the verification
-        models).
-    transform : {"identity", "log10"}
-        Applied to the model's values before the analysis.
-    label : str
-        The string as written in the study, e.g. ``"log10(thrust_to_drag)"``; the name of
-        the analysed quantity in the archive.
-
-    Examples
-    --------
-    >>> OutputSpec.parse("log10(thrust_to_drag)")
-    OutputSpec(name='thrust_to_drag', transform='log10', label='log10(thrust_to_drag)')
-    >>> OutputSpec.parse("sustainable_mach").transform
-    'identity'
-    """
-
-    name: str
-    transform: Literal["identity", "log10"] = "identity"
-    label: str = ""
-
-    def __post_init__(self) -> None:
-        if not self.label:
-            label = self.name if self.transform == "identity" else f"{self.transform}({self.name})"
-            object.__setattr__(self, "label", label)
-
-    @classmethod
-    def parse(cls, text: str) -> "OutputSpec":
-        """Parse ``"name"`` or ``"log10(name)"`` (no registry check).
-
-        Parameters
-        ----------
-        text : str
-            The output as written.
-
-        Returns
-        -------
-        OutputSpec
-
-        Raises
-        ------
-        ValueError
-            Not a name, an unknown transform, or spaces inside the parentheses.
-        """
-        if _IDENT.fullmatch(text):
-            return cls(text, "identity", text)
-        call = _CALL.fullmatch(text)
-        if call is None:
-            raise ValueError(f"{text!r} is not an output name or log10(name)")
-        fn, arg = call["fn"], call["arg"]
-        if fn not in _TRANSFORMS:
-            raise ValueError(
-                f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
-                "only log10(name) is supported"
-            )
-        if not _IDENT.fullmatch(arg):
-            tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
-            raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
-        return cls(arg, "log10", text)
-
-    @property
-    def variable(self) -> str:
-        """The archive variable name: ``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``.
-
-        Also the key of this output in the resolved ``thresholds`` and ``fill_value`` tables
-        (the names the runner gives the analysers).
-        """
-        return variable_name(self.label)
-
-    def apply(self, values):
-        """Apply the transform to an array of output values.
-
-        Parameters
-        ----------
-        values : array_like
-
-        Returns
-        -------
-        numpy.ndarray
-            ``values`` (``identity``) or ``log10(values)``: non-positive values give NaN
-            (a failed sample for the analysis), without a warning.
-        """
-        v = np.asarray(values, dtype=float)
-        if self.transform == "identity":
-            return v
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
-
-
-# ---------------------------------------------------------------------------------------
-# verification models
-# ---------------------------------------------------------------------------------------
-
-#: Uncertain inputs of the Ishigami function. They have no default (``None``): a study
-#: must fix or sample each of them.
-ISHIGAMI_INPUTS: dict[str, Input] = {
-    f"x{i}": Input(f"x{i}", "1", None,
-                   f"Ishigami input x{i} (usually uniform on [-pi, pi])",
-                   low=-math.pi, high=math.pi, group="verification")
-    for i in (1, 2, 3)
-}
-
-#: Output of the Ishigami function.
-ISHIGAMI_OUTPUTS: dict[str, Output] = {
-    "y": Output("y", "1", "Ishigami function value",
-                "y = sin x1 + a sin^2 x2 + b x3^4 sin x1 (Ishigami and Homma 1990)",
-                group="verification"),
-}
-
-#: Output of the Sobol' G function.
-SOBOL_G_OUTPUTS: dict[str, Output] = {
-    "y": Output("y", "1", "Sobol' G function value",
-                "y = prod_i (|4 x_i - 2| + a_i) / (1 + a_i) (Saltelli and Sobol' 1995)",
-                group="verification"),
-}
-
-#: Fixed options of the verification models: name -> default (``None``: required).
-VERIFICATION_OPTIONS: dict[str, dict[str, Any]] = {
-    "ishigami": {"a": 7.0, "b": 0.1},
-    "sobol-g": {"a": None},
-}
-
-
-def sobol_g_inputs(d: int) -> dict[str, Input]:
-    """Return the inputs ``x1 .. xd`` of the Sobol' G function.
-
-    Parameters
-    ----------
-    d : int
-        Number of inputs, ``len(a)``.
-
-    Returns
-    -------
-    dict of str to Input
-        Inputs on [0, 1], without default (a study must fix or sample each).
-    """
-    return {
-        f"x{i}": Input(f"x{i}", "1", None, f"Sobol' G input x{i} (usually uniform on [0, 1])",
-                       low=0.0, high=1.0, group="verification")
-        for i in range(1, d + 1)
-    }
-
-
-def model_inputs(model: str, fixed: dict | None = None) -> dict[str, Input]:
-    """Return the input registry of a model.
-
-    Parameters
-    ----------
-    model : {"haor", "ishigami", "sobol-g"}
-    fixed : dict, optional
-        The study's fixed values; ``sobol-g`` takes its dimension from ``fixed["a"]``.
-
-    Returns
-    -------
-    dict of str to Input
-    """
-    if model == "haor":
-        return INPUTS
-    if model == "ishigami":
-        return ISHIGAMI_INPUTS
-    if model == "sobol-g":
-        a = (fixed or {}).get("a")
-        return sobol_g_inputs(len(a) if isinstance(a, (list, tuple)) else 0)
-    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
-
-
-def model_outputs(model: str) -> dict[str, Output]:
-    """Return the output registry of a model (``registry.OUTPUTS`` for ``"haor"``)."""
-    if model == "haor":
-        return OUTPUTS
-    if model == "ishigami":
-        return ISHIGAMI_OUTPUTS
-    if model == "sobol-g":
-        return SOBOL_G_OUTPUTS
-    raise ValueError(f"unknown model {model!r}{suggest(model, MODELS)}")
 
 
 # ---------------------------------------------------------------------------------------
@@ -417,6 +128,7 @@ class _Context:
     uncertain: frozenset = frozenset()
     swept: frozenset = frozenset()
     labels: tuple = ()                     # analysed output labels as written
+    model_obj: Any = None                  # the model's Model, else None
 
 
 def _ctx(info: ValidationInfo) -> _Context:
@@ -452,19 +164,17 @@ def _peek(raw: dict) -> _Context:
             analysis = sm
         else:
             analysis, known = None, False
-    name = model.get("name", "haor")
-    name = name if isinstance(name, str) and name in MODELS else None
-    if name == "sobol-g":
-        d = _sobol_g_dimension(model, params, sweep)
-        inputs: dict[str, Input] | None = sobol_g_inputs(d)
-    else:
-        inputs = model_inputs(name) if name else None
+    name = model.get("name", DEFAULT_MODEL)
+    found = get_model(name) if isinstance(name, str) and name in model_names() else None
+    name = found.name if found is not None else None
+    inputs = found.inputs(model, (*model, *params, *sweep)) if found is not None else None
     labels = tuple(o for o in study.get("outputs", ()) if isinstance(o, str)) \
         if isinstance(study.get("outputs"), list) else ()
     return _Context(
         model=name,
+        model_obj=found,
         inputs=inputs,
-        outputs=model_outputs(name) if name else None,
+        outputs=found.outputs() if found is not None else None,
         method_options=options,
         method=method,
         analysis=analysis,
@@ -475,16 +185,6 @@ def _peek(raw: dict) -> _Context:
         swept=frozenset(sweep),
         labels=labels,
     )
-
-
-def _sobol_g_dimension(model: dict, params: dict, sweep: dict) -> int:
-    """``len(a)``; if ``a`` is unusable, the largest ``x<i>`` named anywhere (no extra errors)."""
-    a = model.get("a")
-    if isinstance(a, list) and a:
-        return len(a)
-    seen = [int(k[1:]) for k in (*model, *params, *sweep)
-            if isinstance(k, str) and re.fullmatch(r"x[1-9][0-9]{0,3}", k)]
-    return max(seen, default=0)
 
 
 # ---------------------------------------------------------------------------------------
@@ -501,7 +201,7 @@ def _value_type(inp: Input):
     if inp.choices is not None:
         def check_choice(value: str) -> str:
             if value not in inp.choices:
-                raise _fail(f"{value!r} is not {inp.range_text()}{suggest(value, inp.choices)}")
+                raise issue(f"{value!r} is not {inp.range_text()}{suggest(value, inp.choices)}")
             return value
         return Annotated[StrictStr, AfterValidator(check_choice)]
     if isinstance(inp.default, bool):
@@ -510,7 +210,7 @@ def _value_type(inp: Input):
     def check_range(value: float) -> float:
         if inp.violations(np.asarray(value)).any():
             units = f" {inp.units}" if inp.units not in ("", "1") else ""
-            raise _fail(f"{_fmt(value)} is outside the valid range {inp.range_text()}{units} "
+            raise issue(f"{fmt(value)} is outside the valid range {inp.range_text()}{units} "
                         f"of {inp.name}")
         return value
     if inp.high == math.inf and not inp.high_open:  # e.g. max_lift_coefficient = inf
@@ -522,105 +222,6 @@ def _value_type(inp: Input):
 # ---------------------------------------------------------------------------------------
 # distributions
 # ---------------------------------------------------------------------------------------
-
-
-class _Distribution(BaseModel):
-    """Base of the distribution families (one ``[parameters.<input>]`` table)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    def params(self) -> dict[str, float]:
-        """Return the parameters (without ``distribution``) in the family's order."""
-        return self.model_dump(exclude={"distribution"})
-
-    def _checks(self):
-        """Yield ``(key, message)`` for parameter values that define no distribution."""
-        low, high = getattr(self, "low", None), getattr(self, "high", None)
-        if low is not None and high is not None and not low < high:
-            yield "low", f"must be < high (got low = {_fmt(low)}, high = {_fmt(high)})"
-
-    @model_validator(mode="after")
-    def _consistent(self):
-        for key, message in self._checks():
-            raise _fail(message, key)
-        return self
-
-
-class Uniform(_Distribution):
-    """``uniform(low, high)``."""
-
-    distribution: Literal["uniform"]
-    low: Number
-    high: Number
-
-
-class LogUniform(_Distribution):
-    """``loguniform(low, high)``: ln X uniform on [ln low, ln high], ``0 < low``."""
-
-    distribution: Literal["loguniform"]
-    low: Annotated[Number, Field(gt=0)]
-    high: Number
-
-
-class Normal(_Distribution):
-    """``normal(mean, std)``."""
-
-    distribution: Literal["normal"]
-    mean: Number
-    std: Annotated[Number, Field(gt=0)]
-
-
-class TruncNormal(_Distribution):
-    """``truncnormal(mean, std, low, high)`` (parent normal's mean and std; the mean may lie
-    outside [low, high])."""
-
-    distribution: Literal["truncnormal"]
-    mean: Number
-    std: Annotated[Number, Field(gt=0)]
-    low: Number
-    high: Number
-
-
-class LogNormal(_Distribution):
-    """``lognormal(mu, sigma)`` of ln X."""
-
-    distribution: Literal["lognormal"]
-    mu: Number
-    sigma: Annotated[Number, Field(gt=0)]
-
-
-class Triangular(_Distribution):
-    """``triangular(low, mode, high)``."""
-
-    distribution: Literal["triangular"]
-    low: Number
-    mode: Number
-    high: Number
-
-    def _checks(self):
-        yield from super()._checks()
-        if not self.low <= self.mode <= self.high:
-            yield "mode", (f"must lie in [low, high] = [{_fmt(self.low)}, {_fmt(self.high)}] "
-                           f"(got mode = {_fmt(self.mode)})")
-
-
-class Beta(_Distribution):
-    """``beta(alpha, beta, low, high)``: ``low + (high - low) B``, B ~ Beta(alpha, beta)."""
-
-    distribution: Literal["beta"]
-    alpha: Annotated[Number, Field(gt=0)]
-    beta: Annotated[Number, Field(gt=0)]
-    low: Number
-    high: Number
-
-
-#: Family name -> pydantic model (the same families as ``methods.distributions.DISTRIBUTIONS``).
-FAMILIES: dict[str, type[_Distribution]] = {
-    typing.get_args(cls.model_fields["distribution"].annotation)[0]: cls
-    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta)
-}
-
-DistributionType = Annotated[Union[tuple(FAMILIES.values())], Field(discriminator="distribution")]
 
 
 def _family_params(family: str) -> tuple[str, ...]:
@@ -639,17 +240,17 @@ def _range_hint(inp: Input) -> str:
     """``0 <= low < high <= 1`` for an input's valid range."""
     parts = []
     if not math.isinf(inp.low):
-        parts.append(f"{_fmt(inp.low)} {'<' if inp.low_open else '<='} ")
+        parts.append(f"{fmt(inp.low)} {'<' if inp.low_open else '<='} ")
     parts.append("low < high")
     if not math.isinf(inp.high):
-        parts.append(f" {'<' if inp.high_open else '<='} {_fmt(inp.high)}")
+        parts.append(f" {'<' if inp.high_open else '<='} {fmt(inp.high)}")
     return "".join(parts)
 
 
 def _support_text(family: str, lo: float, hi: float) -> str:
     left = "(" if math.isinf(lo) or family == "lognormal" else "["
     right = ")" if math.isinf(hi) else "]"
-    return f"{left}{_fmt(lo)}, {_fmt(hi)}{right}"
+    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
 
 
 _WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncertain": "[parameters.{0}]"}
@@ -657,25 +258,20 @@ _WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncerta
 
 def _declared_twice(name: str, first: str, second: str):
     """The error for an input given two roles (fixed, swept, uncertain) in one study."""
-    return _fail(f"{name} is both {first} ({_WHERE[first].format(name)}) and {second} "
+    return issue(f"{name} is both {first} ({_WHERE[first].format(name)}) and {second} "
                  f"({_WHERE[second].format(name)}): remove one of them")
 
 
 def _uncertain_check(inp: Input):
     """Validator of a ``[parameters.<input>]`` table for a numeric input."""
 
-    def check(dist: _Distribution, info: ValidationInfo) -> _Distribution:
+    def check(dist: Family, info: ValidationInfo) -> Family:
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
             raise _declared_twice(inp.name, "fixed", "uncertain")
         if inp.name in ctx.swept:
             raise _declared_twice(inp.name, "swept", "uncertain")
-        from workbench.methods.distributions import ParameterSpec, support
-
-        try:
-            lo, hi = support(ParameterSpec(inp.name, dist.distribution, dist.params()))
-        except ValueError as exc:  # pragma: no cover - the models above check more
-            raise _fail(str(exc)) from None
+        lo, hi = dist.support()
         if not inp.contains_interval(lo, hi):
             family = dist.distribution
             where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
@@ -687,7 +283,7 @@ def _uncertain_check(inp: Input):
                         f"loguniform(low, high), with {_range_hint(inp)}")
             else:
                 hint = f"choose {_range_hint(inp)}"
-            raise _fail(f"{family}: {where}: {hint}")
+            raise issue(f"{family}: {where}: {hint}")
         return dist
 
     return check
@@ -696,7 +292,7 @@ def _uncertain_check(inp: Input):
 def _setting_not_uncertain(inp: Input):
     def check(value: Any) -> Any:
         what = inp.range_text()
-        raise _fail(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
+        raise issue(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
                     f"To compare its values, use a sweep: [study] method = \"sweep\" and "
                     f"[sweep] {inp.name} = [...] (or fix it in [model])")
     return check
@@ -704,7 +300,7 @@ def _setting_not_uncertain(inp: Input):
 
 def _option_not_variable(model: str, name: str, section: str):
     def check(value: Any) -> Any:
-        raise _fail(f"{name} is a fixed option of the {model} model: set it in [model], "
+        raise issue(f"{name} is a fixed option of the {model} model: set it in [model], "
                     f"it cannot be {section}")
     return check
 
@@ -721,7 +317,7 @@ _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per paramet
 
 def _check_name(value: str) -> str:
     if not _NAME.fullmatch(value):
-        raise _fail(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
+        raise issue(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
                     "'-', starting with a letter or digit (the name is used in archive file "
                     "names)")
     return value
@@ -730,7 +326,7 @@ def _check_name(value: str) -> str:
 def _check_method(value: str, info: ValidationInfo) -> str:
     valid = (*_ctx(info).method_options, SWEEP)
     if value not in valid:
-        raise _fail(f"unknown method {value!r}{suggest(value, valid)}; methods: "
+        raise issue(f"unknown method {value!r}{suggest(value, valid)}; methods: "
                     f"{', '.join(valid)}")
     return value
 
@@ -739,7 +335,7 @@ def _check_output(label: str, info: ValidationInfo) -> str:
     try:
         spec = OutputSpec.parse(label)
     except ValueError as exc:
-        raise _fail(str(exc)) from None
+        raise issue(str(exc)) from None
     outputs = _ctx(info).outputs
     if outputs is None:  # unknown model: reported under model.name
         return label
@@ -748,12 +344,10 @@ def _check_output(label: str, info: ValidationInfo) -> str:
         if near and spec.transform != "identity":
             near = f"{spec.transform}({near})"
         guess = f" (did you mean {near!r}?)" if near else ""
-        where = "; `haor outputs` lists them" if _ctx(info).model == "haor" else \
-            f"; the {_ctx(info).model} model's output is 'y'"
-        raise _fail(f"unknown output {spec.name!r}{guess}{where}")
+        raise issue(f"unknown output {spec.name!r}{guess}{_ctx(info).model_obj.outputs_hint()}")
     dims = outputs[spec.name].dims
     if dims:
-        raise _fail(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
+        raise issue(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
                     f"cannot be analysed; list it in [study] store = [...] to keep it in the "
                     "archive")
     return label
@@ -767,23 +361,14 @@ def _nearest(name: str, valid) -> str:
     return close[0] if close else ""
 
 
-def _unique(values: list) -> list:
-    seen = set()
-    for i, v in enumerate(values):
-        if v in seen:
-            raise _fail(f"{_show(v)} is listed twice", i)
-        seen.add(v)
-    return values
-
-
 def _check_store(name: str, info: ValidationInfo) -> str:
     outputs = _ctx(info).outputs
     if outputs is None:
         return name
     if name not in outputs:
-        if _CALL.fullmatch(name):
-            raise _fail(f"store takes plain output names (stored as computed), got {name!r}")
-        raise _fail(f"unknown output {name!r}{suggest(name, outputs)}")
+        if is_transform_call(name):
+            raise issue(f"store takes plain output names (stored as computed), got {name!r}")
+        raise issue(f"unknown output {name!r}{suggest(name, outputs)}")
     return name
 
 
@@ -803,59 +388,18 @@ def _check_labels_table(what: str, required: bool):
         out = {}
         for key, value in table.items():
             if key not in keys:
-                raise _fail(f"{key!r} is not one of the study's outputs "
+                raise issue(f"{key!r} is not one of the study's outputs "
                             f"({', '.join(map(repr, labels)) or 'none'})"
                             f"{suggest(key, labels)}", key)
             if keys[key] in out:
-                raise _fail(f"{what} gives output {keys[key]!r} twice", key)
+                raise issue(f"{what} gives output {keys[key]!r} twice", key)
             out[keys[key]] = value
         missing = [lab for lab in labels if variable_name(lab) not in out] if required else []
         if missing:
-            raise _fail(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
+            raise issue(f"{what} has no entry for output(s) {', '.join(map(repr, missing))}")
         return out
 
     return check
-
-
-def _even(value: int) -> int:
-    if value % 2:
-        raise _fail(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
-                    f"(got {value})")
-    return value
-
-
-#: Types of the known method options (per key errors before the method sees them).
-#: Options not listed are typed after their default in ``OPTIONS``; the method's own
-#: ``n_evaluations`` checks everything once more at the end.
-_OPTION_TYPES: dict[str, Any] = {
-    "second_order": StrictBool,
-    "num_resamples": Annotated[StrictInt, Field(ge=2)],
-    "conf_level": Annotated[Number, Field(gt=0, lt=1)],
-    "levels": Annotated[StrictInt, Field(ge=2), AfterValidator(_even)],
-    "optimal_trajectories": Annotated[StrictInt, Field(ge=2)],
-    "tail": Annotated[Number, Field(ge=0, lt=0.5)],
-    "M": Annotated[StrictInt, Field(ge=1)],
-    "order": Annotated[StrictInt, Field(ge=1)],
-    "max_order": Annotated[StrictInt, Field(ge=1)],
-    "regression": Literal["lstsq", "lars"],
-    "q2_warn": Annotated[Number, Field(gt=0, le=1)],
-    "quantiles": Annotated[
-        list[Annotated[Number, Field(gt=0, lt=1)]], Field(min_length=1), AfterValidator(_unique)
-    ],
-    "thresholds": Annotated[
-        dict[str, Annotated[list[Number], Field(min_length=1)]],
-        AfterValidator(_check_labels_table("thresholds", required=False)),
-    ],
-}
-
-
-def _type_from_default(kind: type):
-    """The pydantic type of an option from the type of its default."""
-    for typ, pyd in ((bool, StrictBool), (int, StrictInt), (float, Number), (str, StrictStr),
-                     (list, list), (tuple, list), (dict, dict)):
-        if issubclass(kind, typ):
-            return pyd
-    return Any
 
 
 def _applies(option: str):
@@ -872,9 +416,9 @@ def _applies(option: str):
         scope = f"applies to {owners_text} only" if len(owners) == 1 else \
             f"applies to {owners_text}"
         if ctx.method == SWEEP and ctx.analysis is None:
-            raise _fail(f"{option} {scope}; a sweep without [parameters] takes no method options")
+            raise issue(f"{option} {scope}; a sweep without [parameters] takes no method options")
         shown = ctx.analysis if ctx.method != SWEEP else f"sweep with sweep_method = {ctx.analysis!r}"
-        raise _fail(f"{option} {scope} (the method is {shown})")
+        raise issue(f"{option} {scope} (the method is {shown})")
 
     return check
 
@@ -882,7 +426,7 @@ def _applies(option: str):
 class _StudyBase(BaseModel):
     """``[study]``: what to run. Method options are added per installed method."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     name: Annotated[StrictStr, AfterValidator(_check_name)] = Field(
         description="the study's name (letters, digits, '.', '_', '-')")
@@ -894,10 +438,10 @@ class _StudyBase(BaseModel):
     outputs: Annotated[
         list[Annotated[StrictStr, AfterValidator(_check_output)]],
         Field(min_length=1),
-        AfterValidator(_unique),
+        AfterValidator(no_repeats),
     ] = Field(description='list of outputs, e.g. ["sustainable_mach", "log10(thrust_to_drag)"]')
     store: Annotated[
-        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(_unique)
+        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(no_repeats)
     ] = Field(default_factory=list)
     sweep_method: StrictStr | None = Field(None, validate_default=True)
     on_failure: Literal["error", "drop", "fill"] = "error"
@@ -918,9 +462,9 @@ class _StudyBase(BaseModel):
         ctx = _ctx(info)
         deterministic = ctx.method == SWEEP and not ctx.has_parameters
         if value is None and not deterministic:
-            raise _fail(f"missing required key: {_SAMPLES_TEXT}")
+            raise issue(f"missing required key: {_SAMPLES_TEXT}")
         if value is not None and deterministic:
-            raise _fail("a sweep without [parameters] evaluates each cell once: remove samples "
+            raise issue("a sweep without [parameters] evaluates each cell once: remove samples "
                         "(or add [parameters] to sample inputs in every cell)")
         return value
 
@@ -930,7 +474,7 @@ class _StudyBase(BaseModel):
         analysed = set(info.data.get("outputs") or ())
         for i, name in enumerate(value):
             if name in analysed:
-                raise _fail(f"{name!r} is already in outputs (analysed outputs are stored)", i)
+                raise issue(f"{name!r} is already in outputs (analysed outputs are stored)", i)
         return value
 
     @field_validator("sweep_method", mode="after")
@@ -940,13 +484,13 @@ class _StudyBase(BaseModel):
         if value is None:
             return "montecarlo" if ctx.method == SWEEP and ctx.has_parameters else None
         if ctx.method is not None and ctx.method != SWEEP:
-            raise _fail(f"sweep_method applies only with method = \"sweep\" "
+            raise issue(f"sweep_method applies only with method = \"sweep\" "
                         f"(the method is {ctx.method})")
         if value not in ctx.method_options:
-            raise _fail(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
+            raise issue(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
                         f"sweep_method is one of {', '.join(ctx.method_options)}")
         if not ctx.has_parameters:
-            raise _fail("sweep_method needs uncertain inputs in [parameters]; without them each "
+            raise issue("sweep_method needs uncertain inputs in [parameters]; without them each "
                         "sweep cell is evaluated once")
         return value
 
@@ -954,7 +498,7 @@ class _StudyBase(BaseModel):
     @classmethod
     def _on_failure(cls, value: str, info: ValidationInfo) -> str:
         if value == "drop" and _ctx(info).analysis == "fast":
-            raise _fail("on_failure = \"drop\" is not possible with fast (its estimator is a "
+            raise issue("on_failure = \"drop\" is not possible with fast (its estimator is a "
                         "Fourier transform of the complete search curve): use \"fill\" with a "
                         "fill_value, or \"error\"")
         return value
@@ -966,10 +510,10 @@ class _StudyBase(BaseModel):
         if policy is None:  # on_failure itself is invalid
             return value
         if policy == "fill" and value is None:
-            raise _fail("on_failure = \"fill\" needs fill_value: a number, or a table "
+            raise issue("on_failure = \"fill\" needs fill_value: a number, or a table "
                         "{output = number}")
         if policy != "fill" and value is not None:
-            raise _fail(f"fill_value applies only with on_failure = \"fill\" "
+            raise issue(f"fill_value applies only with on_failure = \"fill\" "
                         f"(on_failure is {policy!r})")
         if isinstance(value, dict):
             return _check_labels_table("fill_value", required=True)(value, info)
@@ -977,14 +521,20 @@ class _StudyBase(BaseModel):
 
 
 @lru_cache(maxsize=None)
-def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
-    """``[study]`` with one optional field per method option: ``(name, type of default)``."""
-    fields = {}
-    for name, kind in option_items:
-        if name in _StudyBase.model_fields:
-            continue
-        typ = _OPTION_TYPES.get(name, _type_from_default(kind))
-        fields[name] = (Annotated[typ, AfterValidator(_applies(name))] | None, None)
+def _study_section() -> type[BaseModel]:
+    """``[study]`` with one optional field per method option, typed by the methods' own
+    ``Options`` models (validated strictly: TOML types, no coercion)."""
+    from workbench.methods import METHODS
+
+    fields: dict[str, Any] = {}
+    for module in METHODS.values():
+        for name, field in module.Options.model_fields.items():
+            if name in fields or name in _StudyBase.model_fields:
+                continue
+            checks = [*field.metadata, AfterValidator(_applies(name))]
+            if name == "thresholds":  # keyed by the study's outputs
+                checks.insert(-1, AfterValidator(_check_labels_table("thresholds", False)))
+            fields[name] = (Annotated[(field.annotation, *checks)] | None, None)
     return create_model("StudySection", __base__=_StudyBase, **fields)
 
 
@@ -994,9 +544,10 @@ def _study_section(option_items: tuple[tuple[str, type], ...]) -> type[BaseModel
 
 
 def _check_model_name(value: str) -> str:
-    if value not in MODELS:
-        raise _fail(f"unknown model {value!r}{suggest(value, MODELS)}; models: "
-                    f"{', '.join(MODELS)}")
+    names = model_names()
+    if value not in names:
+        raise issue(f"unknown model {value!r}{suggest(value, names)}; models: "
+                    f"{', '.join(names)}")
     return value
 
 
@@ -1017,23 +568,18 @@ class _UnknownModelSection(BaseModel):
     name: ModelName
 
 
-def _model_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
-    fields: dict[str, Any] = {"name": (Literal[model] if model != "haor" else ModelName, model)}
-    for name, default in VERIFICATION_OPTIONS.get(model, {}).items():
-        if model == "sobol-g":
-            fields[name] = (Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)],
-                            Field(description="list of a_i >= 0, one per input (d = len(a))"))
-        else:
-            fields[name] = (Number, default)
+def _model_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
+    fields: dict[str, Any] = {"name": (Literal[model.name], model.name)}
+    fields.update(model.settings)
     for name, inp in inputs.items():
         fields[name] = (_value_type(inp) | None, None)
-    return create_model(f"ModelSection_{model}", __base__=_Section, **fields)
+    return create_model(f"ModelSection_{model.name}", __base__=_Section, **fields)
 
 
-def _parameters_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+def _parameters_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
     fields: dict[str, Any] = {}
-    for name in VERIFICATION_OPTIONS.get(model, {}):
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+    for name in model.settings:
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
                                                                           "uncertain"))], None)
     for name, inp in inputs.items():
         if inp.is_setting:
@@ -1041,7 +587,7 @@ def _parameters_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]
         else:
             fields[name] = (Annotated[DistributionType, AfterValidator(_uncertain_check(inp))]
                             | None, None)
-    return create_model(f"ParametersSection_{model}", __base__=_Section, **fields)
+    return create_model(f"ParametersSection_{model.name}", __base__=_Section, **fields)
 
 
 def _sweep_values_check(inp: Input):
@@ -1049,20 +595,20 @@ def _sweep_values_check(inp: Input):
         ctx = _ctx(info)
         if inp.name in ctx.fixed:
             raise _declared_twice(inp.name, "fixed", "swept")
-        return _unique(values)
+        return no_repeats(values)
     return check
 
 
-def _sweep_section(model: str, inputs: dict[str, Input]) -> type[BaseModel]:
+def _sweep_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
     fields: dict[str, Any] = {}
-    for name in VERIFICATION_OPTIONS.get(model, {}):
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model, name,
+    for name in model.settings:
+        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
                                                                           "swept"))], None)
     for name, inp in inputs.items():
         values = Annotated[list[_value_type(inp)], Field(min_length=1),
                            AfterValidator(_sweep_values_check(inp))]
         fields[name] = (values | None, None)
-    return create_model(f"SweepSection_{model}", __base__=_Section, **fields)
+    return create_model(f"SweepSection_{model.name}", __base__=_Section, **fields)
 
 
 class ExecutionSection(_Section):
@@ -1077,7 +623,7 @@ class ExecutionSection(_Section):
     @classmethod
     def _one_cluster(cls, value: str | None, info: ValidationInfo) -> str | None:
         if value is not None and info.data.get("workers") is not None:
-            raise _fail("give either workers (start a local cluster) or scheduler (use a "
+            raise issue("give either workers (start a local cluster) or scheduler (use a "
                         "running one), not both")
         return value
 
@@ -1129,14 +675,15 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     ctx = _ctx(info)
     given = _given(section)
     if ctx.method is not None and ctx.method != SWEEP and not given:
-        raise _fail(f"method {ctx.method} needs at least one uncertain input: add a "
+        raise issue(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
-    if ctx.model in VERIFICATION_OPTIONS and ctx.inputs:
-        loose = [n for n in ctx.inputs if n not in ctx.fixed | ctx.uncertain | ctx.swept]
+    if ctx.model_obj is not None and ctx.inputs:
+        loose = [n for n in ctx.model_obj.required_inputs(ctx.inputs)
+                 if n not in ctx.fixed | ctx.uncertain | ctx.swept]
         if loose:
-            raise _fail(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
-                        "fixed ([model]), uncertain ([parameters]) nor swept; the verification "
-                        "models have no defaults")
+            raise issue(f"the {ctx.model} model's input(s) {', '.join(loose)} are neither "
+                        "fixed ([model]), uncertain ([parameters]) nor swept; they have no "
+                        "defaults")
     return section
 
 
@@ -1144,16 +691,16 @@ def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
     """Before the values are checked: ``[sweep]`` if and only if ``method = "sweep"``."""
     ctx = _ctx(info)
     if ctx.method == SWEEP and section is None:
-        raise _fail("method = \"sweep\" needs a [sweep] section: input name -> list of values")
+        raise issue("method = \"sweep\" needs a [sweep] section: input name -> list of values")
     if ctx.method is not None and ctx.method != SWEEP and section is not None:
-        raise _fail(f"[sweep] applies only with method = \"sweep\" (the method is "
+        raise issue(f"[sweep] applies only with method = \"sweep\" (the method is "
                     f"{ctx.method}); uncertain inputs go in [parameters]")
     return section
 
 
 def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
     if section is not None and not _given(section):
-        raise _fail("[sweep] is empty: give at least one input with a list of values")
+        raise issue("[sweep] is empty: give at least one input with a list of values")
     return section
 
 
@@ -1183,37 +730,29 @@ class _Document(BaseModel):
         except (TypeError, ValueError) as exc:
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
-            raise _fail(message, key) from None
+            raise issue(message, key) from None
         return self
 
 
 @lru_cache(maxsize=64)
-def document_schema(model: str | None, d: int,
-                    option_items: tuple[tuple[str, type], ...]) -> type[BaseModel]:
+def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
     """Build (and cache) the pydantic model of a whole study file.
 
     Parameters
     ----------
-    model : str or None
+    model : workbench.models.Model or None
         The model named in ``[model] name`` (``None``: not a valid model; the model,
         parameter and sweep names are then not checked).
-    d : int
-        Dimension of ``sobol-g`` (ignored for the other models).
-    option_items : tuple of (name, type)
-        All method options and the types of their defaults (``[study]`` keys besides the
-        fixed ones).
-
-    Returns
-    -------
-    type of pydantic.BaseModel
+    inputs : tuple of Input
+        The model's inputs for this file (Sobol' G's depend on its ``a``).
     """
-    study = _study_section(option_items)
+    study = _study_section()
     if model is None:
         model_cls: Any = _UnknownModelSection
         params_cls: Any = dict[str, DistributionType]
         sweep_cls: Any = dict[str, Annotated[list, Field(min_length=1)]]
     else:
-        inputs = sobol_g_inputs(d) if model == "sobol-g" else model_inputs(model)
+        inputs = {inp.name: inp for inp in inputs}
         model_cls = _model_section(model, inputs)
         params_cls = _parameters_section(model, inputs)
         sweep_cls = _sweep_section(model, inputs)
@@ -1247,10 +786,6 @@ def parse_toml(text: str, source: str) -> dict:
         The file's text.
     source : str
         File name for messages.
-
-    Returns
-    -------
-    dict
 
     Raises
     ------
@@ -1299,21 +834,13 @@ def validate_document(raw: dict, source: str) -> Validated:
     source : str
         File name for messages.
 
-    Returns
-    -------
-    Validated
-
     Raises
     ------
     StudyError
         With one :class:`StudyIssue` per problem, in the file order of the sections.
     """
     ctx = _peek(raw)
-    kinds = {name: type(default) for opts in ctx.method_options.values()
-             for name, default in opts.items()}
-    option_items = tuple(sorted(kinds.items()))
-    d = len(ctx.inputs) if ctx.model == "sobol-g" and ctx.inputs is not None else 0
-    schema = document_schema(ctx.model, d, option_items)
+    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()))
     try:
         document = schema.model_validate(raw, context={"study": ctx})
     except ValidationError as exc:
@@ -1444,15 +971,7 @@ def _unknown_key_message(key: str, where: _Where, ctx: _Context, value: Any) -> 
         home = _home_of(key, ctx)
         if home in ("[study]", "[execution]"):
             return f"{key} is not a model input: it belongs in {home}"
-        if ctx.model == "haor":
-            extra = "; `haor parameters` lists them"
-        elif ctx.model == "sobol-g":
-            n = len(ctx.inputs or ())
-            extra = f"; the sobol-g model has d = len(a) = {n} inputs x1..x{n}" if n else \
-                "; the sobol-g model's inputs are x1..xd with d = len(a)"
-        else:
-            extra = f"; the {ctx.model} model's inputs are " \
-                    f"{', '.join(ctx.inputs or ())}"
+        extra = ctx.model_obj.inputs_hint(ctx.inputs or {}) if ctx.model_obj else ""
         return f"unknown input {key!r}{hint}{extra}"
     if section == "study" and depth == 2:
         hint = suggest(key, valid)
@@ -1535,7 +1054,7 @@ def _message(err: dict, where: _Where, ctx: _Context) -> str:
         return f"must be a finite number, got {_show(value)}"
     if typ in _BOUNDS:
         name, op = _BOUNDS[typ]
-        return f"must be {op} {_fmt(ectx[name])} (got {_show(value)})"
+        return f"must be {op} {fmt(ectx[name])} (got {_show(value)})"
     if typ == "too_short":
         return "must not be empty"
     return err["msg"]
