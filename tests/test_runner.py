@@ -394,3 +394,38 @@ def test_hdf5_chunks_divide_the_blocks_or_stay_near_one_megabyte():
     assert _hdf5_chunks(var(1000, 4, 5000)) == (1000, 4)  # the whole block fits
     rows, width = _hdf5_chunks(var(65537, 20, 10**6))  # prime block: no divisor near 1 MB
     assert width == 20 and rows * 20 * 8 <= 2**20 and rows > 2**20 // (20 * 8) // 2
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "directory", "symlink"])
+def test_output_that_is_not_a_regular_file_is_refused_before_computing(tmp_path, kind):
+    # Reference: the target is left exactly as it was (issue 13: `-o /dev/null` as root used
+    # to turn the device into a regular file), and the CLI says so with exit code 2.
+    import os
+    import stat
+    import subprocess
+    import sys
+
+    if kind == "device":
+        target = "/dev/null"
+    elif kind == "fifo":
+        target = str(tmp_path / "pipe")
+        os.mkfifo(target)
+    elif kind == "directory":
+        target = str(tmp_path / "folder")
+        os.mkdir(target)
+    else:
+        (tmp_path / "real.nc").write_text("x")
+        target = str(tmp_path / "link.nc")
+        os.symlink(tmp_path / "real.nc", target)
+    before = os.lstat(target)
+    study = tmp_path / "s.toml"
+    study.write_text(ISHIGAMI)
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", str(study), "-o", target,
+                           "--quiet"], capture_output=True, text=True)
+    assert proc.returncode == 2, proc.stderr
+    assert "exists and is" in proc.stderr and "regular file" in proc.stderr
+    after = os.lstat(target)
+    assert stat.S_IFMT(after.st_mode) == stat.S_IFMT(before.st_mode)
+    assert after.st_ino == before.st_ino
+    with pytest.raises(ValueError, match="exists and is"):
+        workbench.run_study(parse_study(ISHIGAMI), output=target)

@@ -12,6 +12,7 @@ import datetime as _dt
 import importlib.metadata
 import math
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import dask
 import numpy as np
 import xarray as xr
 
-__all__ = ["write_archive", "open_archive", "provenance"]
+__all__ = ["write_archive", "open_archive", "provenance", "check_output_path"]
 
 _PACKAGES = ("haor-workbench", "numpy", "scipy", "SALib", "chaospy", "xarray", "netCDF4",
              "dask")
@@ -96,6 +97,38 @@ def _clean_attrs(ds: xr.Dataset) -> xr.Dataset:
     return ds
 
 
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISLNK, "a symbolic link"),
+          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"))
+
+
+def check_output_path(path: str | os.PathLike) -> Path:
+    """Refuse an archive path that exists and is not a regular file, or whose folder cannot be.
+
+    An archive replaces its target atomically (``os.replace``), which would turn a device, a
+    FIFO, a symbolic link or (on some systems) an empty directory into a plain file: such a
+    target is refused before anything is computed.
+
+    Raises
+    ------
+    ValueError
+        Naming the path, what it is, and what to do.
+    """
+    path = Path(path)
+    if os.path.lexists(path):
+        mode = os.lstat(path).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
+            raise ValueError(f"output {str(path)!r} exists and is {kind}: an archive would "
+                             "replace it; give the path of a (new or existing) regular file")
+    for parent in path.parents:
+        if os.path.lexists(parent):
+            if not parent.is_dir():
+                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder")
+            break
+    return path
+
+
 def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
@@ -111,7 +144,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     pathlib.Path
         The written path.
     """
-    path = Path(path)
+    path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ds = _clean_attrs(ds)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)

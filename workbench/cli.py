@@ -80,9 +80,11 @@ def _input_value(spec: registry.Input, text: str):
 
 
 def _cmd_envelope(args) -> int:
-    from workbench.archive import provenance, write_archive
+    from workbench.archive import check_output_path, provenance, write_archive
     from workbench.core import evaluate
 
+    if args.output:
+        check_output_path(args.output)
     inputs = {}
     for name, spec in registry.INPUTS.items():
         if spec.group != "steady":

@@ -181,7 +181,9 @@ def output_target(output):
         ``output``, or ``<tmp>/run.nc`` in a folder removed afterwards.
     """
     if output is not None:
-        yield Path(output)
+        from workbench.archive import check_output_path
+
+        yield check_output_path(output)  # refused before anything is computed
         return
     tmpdir = tempfile.mkdtemp(prefix="haor-run-")
     try:
