@@ -14,7 +14,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import registry
-from workbench.atmosphere import get_atmosphere, local_state
+from workbench.atmosphere.profiles import get_atmosphere, local_state
 from workbench.physics import flight
 
 __all__ = ["evaluate", "resolve_inputs", "ResolvedInputs", "local_atmosphere",

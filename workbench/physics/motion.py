@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from workbench.atmosphere import profile_point
+from workbench.atmosphere.profiles import profile_point
 from workbench.physics import equations as eq
 from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE
 

@@ -89,8 +89,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from workbench.atmosphere import (Atmosphere, AtmosphereTable, get_atmosphere, local_state,
-                                  scaling_factors)
+from workbench.atmosphere.profiles import (Atmosphere, AtmosphereTable, get_atmosphere,
+                                           local_state, scaling_factors)
 from workbench.physics import flight
 from workbench.physics import motion
 from workbench.physics.equations import THRUST_CODES
