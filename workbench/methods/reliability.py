@@ -1,0 +1,1013 @@
+"""Reliability methods: the probability of a threshold event, its design point and importance.
+
+Every function of this module has the same call shape::
+
+    method(model, marginals, event, *, seed, ...) -> ReliabilityResult
+
+* ``model`` is a vectorised Python callable ``f(X) -> y``: ``X`` is an array ``(n, d)`` of
+  input values in the column order of ``marginals``, ``y`` an array ``(n,)`` of the event's
+  output. It is wrapped in ``openturns.PythonFunction(d, 1, func_sample=...)`` so that
+  OpenTURNS always calls it on whole blocks of points (a FORM gradient is one block of
+  ``2 d`` points, a subset-simulation Markov step one block of ``conditional_probability *
+  n_per_level`` points, importance sampling one block of ``n`` points).
+* ``marginals`` are the independent inputs: a list of ``(name, chaospy distribution)`` pairs
+  as :mod:`workbench.methods.distributions` builds them, or a
+  :class:`~workbench.methods.distributions.Problem`. Each marginal is converted to the
+  equivalent :mod:`openturns` distribution (:func:`to_openturns`, checked on its quantiles).
+* ``event`` is an :class:`Event`: ``output direction threshold``, e.g.
+  ``Event("sustainable_mach", 5.0, ">=")``.
+
+Conventions
+-----------
+Limit state
+    The event is OpenTURNS' ``ThresholdEvent(Y, operator, threshold)`` with ``Y = f(X)`` and the
+    operator of ``direction`` (``">="`` -> ``GreaterOrEqual`` ...). Written as a limit-state
+    function, ``g(x) = threshold - f(x)`` for ``">="``/``">"`` and ``g(x) = f(x) - threshold``
+    for ``"<="``/``"<"``; the event (the "failure" of reliability texts) is ``g <= 0``
+    (:meth:`Event.limit_state`). Strict and non-strict directions have the same probability
+    for a continuous output.
+Standard space
+    OpenTURNS' iso-probabilistic transformation of the joint distribution; for independent
+    marginals it is ``u_i = Phi^-1(F_i(x_i))`` for each input. Design points are given in both
+    spaces; importance factors are ``alpha_i^2 = (u*_i / |u*|)^2`` (they sum to 1).
+Probability and interval
+    ``probability`` with a 95 % interval ``[probability_low, probability_high]``. FORM and
+    SORM are approximations without a sampling error: their bounds are NaN (run
+    :func:`importance_sampling` around the FORM design point for an interval). Subset
+    simulation reports a log-normal interval from its coefficient of variation, importance
+    sampling the normal (CLT) interval clipped at 0. ``reliability_index`` is the
+    generalised index ``-Phi^-1(probability)``; ``log10_probability`` stays finite for
+    probabilities that underflow a double (FORM/SORM at reliability indices above ~37).
+Failed evaluations
+    A non-finite model value (NaN or +-inf) is a failed evaluation; every result counts them
+    (``failed_evaluations``). ``on_failure="error"`` (default) raises
+    :class:`FailedEvaluationError` at the first block containing one. ``on_failure="outside"``
+    replaces it by a value far outside the event (the point is counted as not in the event,
+    so sampling estimates become lower bounds when failures are frequent); FORM and SORM
+    still refuse a design point whose own evaluation failed.
+Randomness
+    OpenTURNS has one global random generator. Each call sets it with
+    ``ot.RandomGenerator.SetSeed(seed)`` and leaves it in the state the run produced: the same
+    seed gives the same numbers, and any other code using OpenTURNS' generator must seed it
+    itself. FORM and SORM draw no random numbers (the seed is accepted for the common call
+    shape).
+
+References
+----------
+* Hasofer, A. M. & Lind, N. C. (1974). Exact and invariant second-moment code format. *J.
+  Eng. Mech. Div.* 100(1), 111-121. Rackwitz, R. & Fiessler, B. (1978). Structural
+  reliability under combined random load sequences. *Comput. Struct.* 9, 489-494 (FORM).
+* Breitung, K. (1984). Asymptotic approximations for multinormal integrals. *J. Eng. Mech.*
+  110(3), 357-366 (SORM).
+* Au, S.-K. & Beck, J. L. (2001). Estimation of small failure probabilities in high
+  dimensions by subset simulation. *Probab. Eng. Mech.* 16(4), 263-277.
+* OpenTURNS documentation: FORM, SORM, SubsetSampling, ProbabilitySimulationAlgorithm,
+  ImportanceSamplingExperiment (https://openturns.github.io/openturns/latest/).
+
+Examples
+--------
+>>> import chaospy
+>>> from workbench.methods.reliability import Event, form
+>>> marginals = [("x1", chaospy.Normal(0, 1)), ("x2", chaospy.Normal(0, 1))]
+>>> res = form(lambda x: x[:, 0] + x[:, 1], marginals, Event("y", 3 * 2 ** 0.5, ">="))
+>>> round(res.reliability_index, 6)
+3.0
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import numbers
+import re
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import chaospy
+import numpy as np
+import openturns as ot
+from scipy import special
+
+from .distributions import Problem, make_distribution, unknown_name_message
+
+__all__ = [
+    "DIRECTIONS",
+    "SOLVERS",
+    "SORM_FORMULAS",
+    "Event",
+    "FailedEvaluationError",
+    "ReliabilityResult",
+    "to_openturns",
+    "joint_distribution",
+    "form",
+    "sorm",
+    "subset",
+    "importance_sampling",
+]
+
+#: Event direction -> OpenTURNS comparison operator class.
+DIRECTIONS: dict[str, type] = {
+    ">=": ot.GreaterOrEqual,
+    ">": ot.Greater,
+    "<=": ot.LessOrEqual,
+    "<": ot.Less,
+}
+
+#: FORM/SORM nearest-point solvers (OpenTURNS optimisation algorithms).
+SOLVERS: tuple[str, ...] = ("AbdoRackwitz", "Cobyla", "SQP")
+
+#: SORM formulas OpenTURNS computes; the one asked for is ``probability``.
+SORM_FORMULAS: tuple[str, ...] = ("breitung", "hohenbichler", "tvedt")
+
+FAILURE_POLICIES: tuple[str, ...] = ("error", "outside")
+
+_Z95 = 1.959963984540054  # Phi^-1(0.975)
+_LN10 = math.log(10.0)
+
+
+class FailedEvaluationError(RuntimeError):
+    """The model returned a non-finite value where the method cannot use one.
+
+    Attributes
+    ----------
+    point : numpy.ndarray, shape (d,)
+        The first input point (physical units) whose evaluation failed.
+    count : int
+        Failed evaluations in the block.
+    """
+
+    def __init__(self, message: str, point: np.ndarray, count: int):
+        super().__init__(message)
+        self.point = point
+        self.count = count
+
+
+# --------------------------------------------------------------------------------------------
+# Event
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Event:
+    """A threshold event ``output direction threshold`` on one model output.
+
+    Parameters
+    ----------
+    output : str
+        The output's name (``"sustainable_mach"``, ``"required_ozone_scale"`` ...).
+    threshold : float
+        A finite threshold.
+    direction : {">=", ">", "<=", "<"}
+        The event is ``output >= threshold`` (and so on).
+
+    Notes
+    -----
+    Limit state: ``g = threshold - y`` for ``>=``/``>``, ``g = y - threshold`` for ``<=``/``<``;
+    the event is ``g <= 0``. In OpenTURNS it is ``ThresholdEvent(Y, operator, threshold)``
+    with the operator of :data:`DIRECTIONS`.
+
+    Raises
+    ------
+    ValueError
+        Empty output name, non-finite threshold, unknown direction (the message names the
+        valid ones).
+
+    Examples
+    --------
+    >>> Event("sustainable_mach", 5.0, ">=").occurs([4.0, 5.0, 6.0]).tolist()
+    [False, True, True]
+    """
+
+    output: str
+    threshold: float
+    direction: str
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.output, str) or not self.output:
+            raise ValueError(f"event output must be a non-empty output name, got {self.output!r}")
+        if isinstance(self.threshold, bool) or not isinstance(self.threshold, numbers.Real):
+            raise ValueError(f"event threshold must be a number, got {self.threshold!r}")
+        if not math.isfinite(float(self.threshold)):
+            raise ValueError(f"event threshold must be finite, got {self.threshold!r}")
+        object.__setattr__(self, "threshold", float(self.threshold))
+        if self.direction not in DIRECTIONS:
+            raise ValueError("event direction: " + unknown_name_message("direction", self.direction, DIRECTIONS))
+
+    @property
+    def upper(self) -> bool:
+        """bool: True for ``>=``/``>`` (the event is the upper tail of the output)."""
+        return self.direction.startswith(">")
+
+    def operator(self) -> ot.ComparisonOperator:
+        """Return the OpenTURNS comparison operator of the direction."""
+        return ot.ComparisonOperator(DIRECTIONS[self.direction]())
+
+    def limit_state(self, y) -> np.ndarray:
+        """Return the limit-state values ``g`` (event: ``g <= 0``) of output values ``y``."""
+        y = np.asarray(y, dtype=float)
+        return self.threshold - y if self.upper else y - self.threshold
+
+    def occurs(self, y) -> np.ndarray:
+        """Return whether the event occurs for output values ``y`` (bool array)."""
+        y = np.asarray(y, dtype=float)
+        ops = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
+        return ops[self.direction](y, self.threshold)
+
+    def __str__(self) -> str:
+        return f"{self.output} {self.direction} {self.threshold:g}"
+
+
+# --------------------------------------------------------------------------------------------
+# Result
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class ReliabilityResult:
+    """The result of one reliability method (the same fields for every method).
+
+    Attributes
+    ----------
+    method : str
+        ``"form"``, ``"sorm"``, ``"subset"`` or ``"importance_sampling"``.
+    event : Event
+    names : tuple of str
+        Input names, the order of the design point and importance factors.
+    probability : float
+        The event's probability (FORM: ``Phi(-beta)``; SORM: the formula asked for, Breitung
+        by default). May underflow to 0 for FORM/SORM: see ``log10_probability``.
+    probability_low, probability_high : float
+        95 % interval. NaN for FORM and SORM (approximations without a sampling error).
+    log10_probability : float
+        ``log10(probability)``, computed without underflow for FORM/SORM.
+    reliability_index : float
+        Generalised reliability index ``-Phi^-1(probability)`` (FORM: the Hasofer-Lind index).
+    evaluations : int
+        Model evaluations used (points, not calls), including failed ones.
+    failed_evaluations : int
+        Evaluations with a non-finite value.
+    design_point_physical, design_point_standard : numpy.ndarray, shape (d,)
+        Most probable point of the event in input units and in standard space. Subset
+        simulation: the event sample closest to the origin in standard space; importance
+        sampling: the design point it was centred on.
+    importance_factors : numpy.ndarray, shape (d,)
+        ``(u*_i / |u*|)^2``, summing to 1 (subset simulation: from the mean of the event
+        samples in standard space, OpenTURNS' convention for simulation results).
+    coefficient_of_variation : float
+        Of the probability estimate (NaN for FORM/SORM).
+    converged : bool
+    message : str
+        How the run ended, in words.
+    level_thresholds, level_probabilities : numpy.ndarray or None
+        Subset simulation only: the intermediate threshold of each level (the last one is the
+        event's threshold) and the probability reached after it (cumulative product of the
+        conditional probabilities).
+    level_conditional_probabilities : numpy.ndarray or None
+        Subset simulation only: ``P(F_k | F_{k-1})`` per level.
+    details : dict
+        Method-specific extras (SORM: every formula and the curvatures; FORM: the Hasofer
+        index, the limit-state value at the design point, the solver ...).
+    """
+
+    method: str
+    event: Event
+    names: tuple[str, ...]
+    probability: float
+    probability_low: float
+    probability_high: float
+    log10_probability: float
+    reliability_index: float
+    evaluations: int
+    failed_evaluations: int
+    design_point_physical: np.ndarray
+    design_point_standard: np.ndarray
+    importance_factors: np.ndarray
+    coefficient_of_variation: float
+    converged: bool
+    message: str
+    level_thresholds: np.ndarray | None = None
+    level_probabilities: np.ndarray | None = None
+    level_conditional_probabilities: np.ndarray | None = None
+    details: dict = field(default_factory=dict)
+
+    def summary(self) -> str:
+        """Return a few lines for a terminal: probability, interval, index, design point."""
+        lines = [f"{self.method}: P({self.event}) = {self.probability:.4g}"
+                 + (f"  [{self.probability_low:.4g}, {self.probability_high:.4g}]"
+                    if np.isfinite(self.probability_low) else "  (no sampling interval)"),
+                 f"  log10 P = {self.log10_probability:.4f}, reliability index = "
+                 f"{self.reliability_index:.4f}, {self.evaluations} evaluations"
+                 f" ({self.failed_evaluations} failed)",
+                 f"  converged: {self.converged} ({self.message})"]
+        if np.all(np.isfinite(self.design_point_physical)):
+            lines.append("  design point (what must be true):")
+            for i, name in enumerate(self.names):
+                lines.append(f"    {name:>24s} = {self.design_point_physical[i]:.6g}"
+                             f"  (u = {self.design_point_standard[i]:+.3f},"
+                             f" importance {self.importance_factors[i]:.3f})")
+        return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Marginals: chaospy -> OpenTURNS
+# --------------------------------------------------------------------------------------------
+
+_NUMBER = re.compile(r"^(?:np\.)?(?:float\d*|int\d*)?\(?\s*([-+0-9.eEinfa]+)\s*\)?$")
+
+
+def _chaospy_args(dist: chaospy.Distribution) -> dict[str, float]:
+    """The constructor arguments of a chaospy distribution, by name, from its repr args."""
+    cls = type(dist)
+    try:
+        params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+        raw = list(dist._repr_args)
+    except (AttributeError, TypeError, ValueError):
+        raise ValueError(f"marginal {dist!r}: cannot read the parameters of a {cls.__name__}") from None
+    out: dict[str, float] = {}
+    for i, item in enumerate(raw):
+        if isinstance(item, str) and "=" in item:
+            key, text = item.split("=", 1)
+        else:
+            if i >= len(params):
+                raise ValueError(f"marginal {dist!r}: unexpected parameter {item!r}")
+            key, text = params[i], item
+        if isinstance(item, numbers.Real) and not isinstance(item, bool):
+            value = float(item)
+        else:
+            m = _NUMBER.match(str(text).strip())
+            if not m:
+                raise ValueError(f"marginal {dist!r}: parameter {key} = {text!r} is not a number "
+                                 "(only scalar, non-composed chaospy distributions are supported)")
+            value = float(m.group(1))
+        out[key.strip()] = value
+    return out
+
+
+def to_openturns(dist) -> ot.Distribution:
+    """Return the OpenTURNS distribution equal to a chaospy marginal (or a ParameterSpec).
+
+    Supported: the workbench families (:data:`workbench.methods.distributions.DISTRIBUTIONS`)
+    as :func:`~workbench.methods.distributions.make_distribution` builds them:
+
+    ===========================================  ==============================================
+    chaospy                                      OpenTURNS
+    ===========================================  ==============================================
+    ``Uniform(lower, upper)``                    ``Uniform(a, b)``
+    ``LogUniform(ln a, ln b)``                   ``LogUniform(ln a, ln b)``
+    ``Normal(mu, sigma)``                        ``Normal(mu, sigma)``
+    ``TruncNormal(lower, upper, mu, sigma)``     ``TruncatedNormal(mu, sigma, a, b)``
+    ``LogNormal(mu, sigma, shift, scale)``       ``LogNormal(mu + ln scale, sigma, shift)``
+    ``Triangle(lower, midpoint, upper)``         ``Triangular(a, m, b)``
+    ``Beta(alpha, beta, lower, upper)``          ``Beta(alpha, beta, a, b)``
+    ===========================================  ==============================================
+
+    Parameters
+    ----------
+    dist : chaospy.Distribution or ParameterSpec
+        One marginal.
+
+    Returns
+    -------
+    openturns.Distribution
+
+    Raises
+    ------
+    ValueError
+        Another family, or a conversion whose quantiles differ from chaospy's by more than
+        1e-9 (relative to the distribution's scale) at probabilities 1e-6 ... 1 - 1e-6.
+    """
+    from .distributions import ParameterSpec
+
+    if isinstance(dist, ParameterSpec):
+        dist = make_distribution(dist)
+    if not isinstance(dist, chaospy.Distribution):
+        raise ValueError(f"marginal must be a chaospy distribution, got {type(dist).__name__}")
+    name = type(dist).__name__
+    a = _chaospy_args(dist)
+    g = a.get
+    if name == "Uniform":
+        out = ot.Uniform(g("lower", 0.0), g("upper", 1.0))
+    elif name == "LogUniform":
+        out = ot.LogUniform(g("lower", 0.0), g("upper", 1.0))
+    elif name == "Normal":
+        out = ot.Normal(g("mu", 0.0), g("sigma", 1.0))
+    elif name == "TruncNormal":
+        out = ot.TruncatedNormal(g("mu", 0.0), g("sigma", 1.0), g("lower", -1.0), g("upper", 1.0))
+    elif name == "LogNormal":
+        scale = g("scale", 1.0)
+        if scale <= 0:
+            raise ValueError(f"marginal {dist!r}: LogNormal scale must be > 0")
+        out = ot.LogNormal(g("mu", 0.0) + math.log(scale), g("sigma", 1.0), g("shift", 0.0))
+    elif name == "Triangle":
+        out = ot.Triangular(g("lower", -1.0), g("midpoint", 0.0), g("upper", 1.0))
+    elif name == "Beta":
+        out = ot.Beta(g("alpha"), g("beta"), g("lower", 0.0), g("upper", 1.0))
+    else:
+        raise ValueError(f"marginal {dist!r}: {name} has no OpenTURNS conversion; supported: "
+                         "Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangle, Beta "
+                         "(the workbench's distribution families)")
+    _check_conversion(dist, out)
+    return out
+
+
+_CHECK_P = np.array([1e-6, 1e-3, 0.05, 0.25, 0.5, 0.75, 0.95, 0.999, 1 - 1e-6])
+
+
+def _check_conversion(cdist: chaospy.Distribution, odist: ot.Distribution) -> None:
+    q_ot = np.array(odist.computeQuantile(_CHECK_P)).ravel()
+    q_cp = np.asarray(cdist.inv(_CHECK_P), dtype=float).ravel()
+    scale = max(float(np.ptp(q_ot)), 1e-300)
+    err = np.max(np.abs(q_ot - q_cp)) / scale
+    if not err <= 1e-9:
+        raise ValueError(f"marginal {cdist!r}: the OpenTURNS conversion {odist} differs from it "
+                         f"(quantile error {err:.2g} of its range); please report this")
+
+
+def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
+    if isinstance(marginals, Problem):
+        return marginals.names, [to_openturns(p) for p in marginals.parameters]
+    if isinstance(marginals, (str, bytes)) or not isinstance(marginals, Sequence):
+        raise ValueError("marginals must be a list of (name, chaospy distribution) pairs or a "
+                         f"Problem, got {type(marginals).__name__}")
+    if len(marginals) == 0:
+        raise ValueError("marginals is empty: give at least one (name, chaospy distribution) pair")
+    names, dists = [], []
+    for i, item in enumerate(marginals):
+        if not (isinstance(item, (tuple, list)) and len(item) == 2):
+            raise ValueError(f"marginals[{i}] must be a (name, chaospy distribution) pair, got {item!r}")
+        name, dist = item
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"marginals[{i}]: the name must be a non-empty string, got {name!r}")
+        try:
+            dists.append(to_openturns(dist))
+        except ValueError as exc:
+            raise ValueError(f"marginals[{i}] ({name!r}): {exc}") from None
+        names.append(name)
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ValueError(f"marginals: duplicate names {', '.join(dupes)}")
+    return tuple(names), dists
+
+
+def joint_distribution(marginals) -> ot.Distribution:
+    """Return the OpenTURNS joint distribution of independent marginals.
+
+    Parameters
+    ----------
+    marginals : list of (str, chaospy.Distribution) or Problem
+
+    Returns
+    -------
+    openturns.JointDistribution
+        Independent copula, marginals in the given order, described by the input names.
+    """
+    names, dists = _marginals(marginals)
+    return _joint(names, dists)
+
+
+def _joint(names, dists) -> ot.Distribution:
+    joint = ot.JointDistribution(dists)
+    joint.setDescription(list(names))
+    return joint
+
+
+# --------------------------------------------------------------------------------------------
+# The wrapped model
+# --------------------------------------------------------------------------------------------
+
+
+class _Model:
+    """The user's vectorised model as a block-evaluated, counted OpenTURNS function."""
+
+    def __init__(self, model: Callable, d: int, event: Event, on_failure: str):
+        if not callable(model):
+            raise ValueError(f"model must be a callable f(X: (n, d) array) -> (n,) array, got "
+                             f"{type(model).__name__}")
+        if on_failure not in FAILURE_POLICIES:
+            raise ValueError("on_failure: " + unknown_name_message("policy", on_failure, FAILURE_POLICIES))
+        self.model, self.d, self.event, self.on_failure = model, d, event, on_failure
+        self.evaluations = 0
+        self.failed = 0
+        self.calls = 0
+        self.error: BaseException | None = None
+        # The replacement of a failed value: far outside the event, finite for OpenTURNS.
+        big = 1e6 * max(1.0, abs(event.threshold))
+        self.outside = event.threshold - big if event.upper else event.threshold + big
+        self.function = ot.PythonFunction(d, 1, func_sample=self._block)
+
+    def evaluate(self, x: np.ndarray) -> np.ndarray:
+        """Evaluate ``(n, d)`` points (counted), returning the raw values ``(n,)``."""
+        x = np.ascontiguousarray(x, dtype=float)
+        y = self.model(x)
+        try:
+            y = np.asarray(y, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"model must return a float array of shape ({len(x)},), got "
+                             f"{type(y).__name__}") from None
+        if y.shape not in ((len(x),), (len(x), 1)):
+            raise ValueError(f"model must return an array of shape ({len(x)},) for {len(x)} "
+                             f"points of shape ({len(x)}, {self.d}); got shape {y.shape}")
+        self.calls += 1
+        self.evaluations += len(x)
+        y = y.reshape(-1)
+        self.failed += int(np.count_nonzero(~np.isfinite(y)))
+        return y
+
+    def _block(self, X) -> np.ndarray:
+        try:
+            x = np.asarray(X, dtype=float).reshape(-1, self.d)
+            y = self.evaluate(x)
+            bad = ~np.isfinite(y)
+            if bad.any():
+                if self.on_failure == "error":
+                    i = int(np.flatnonzero(bad)[0])
+                    raise FailedEvaluationError(
+                        f"model returned {bad.sum()} non-finite value(s) in a block of {len(y)} "
+                        f"points (first at {x[i].tolist()}); pass on_failure='outside' to count "
+                        "failed evaluations as outside the event", x[i].copy(), int(bad.sum()))
+                y = np.where(bad, self.outside, y)
+            return y.reshape(-1, 1)
+        except BaseException as exc:  # re-raised by _run: OpenTURNS would only keep the text
+            if self.error is None:
+                self.error = exc
+            raise
+
+    def run(self, thunk):
+        """Run an OpenTURNS algorithm, re-raising the model's own exception if it raised."""
+        try:
+            return thunk()
+        except Exception:
+            if self.error is not None:
+                raise self.error from None
+            raise
+
+
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**32:
+        raise ValueError(f"seed must be an integer in [0, 2**32), got {seed!r}")
+    return int(seed)
+
+
+def _check_int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < low:
+        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _setup(model, marginals, event, on_failure, seed):
+    if not isinstance(event, Event):
+        raise ValueError(f"event must be an Event(output, threshold, direction), got {type(event).__name__}")
+    seed = _check_seed(seed)
+    names, dists = _marginals(marginals)
+    joint = _joint(names, dists)
+    wrapped = _Model(model, len(names), event, on_failure)
+    ot.RandomGenerator.SetSeed(seed)
+    y = ot.CompositeRandomVector(wrapped.function, ot.RandomVector(joint))
+    ot_event = ot.ThresholdEvent(y, event.operator(), event.threshold)
+    return names, joint, wrapped, ot_event
+
+
+def _log10_normal_tail(beta: float) -> float:
+    """log10 Phi(-beta) without underflow."""
+    return float(special.log_ndtr(-beta)) / _LN10
+
+
+def _nan(d: int) -> np.ndarray:
+    return np.full(d, np.nan)
+
+
+# --------------------------------------------------------------------------------------------
+# FORM / SORM
+# --------------------------------------------------------------------------------------------
+
+
+def _solver(name: str, max_iterations: int, tolerance: float) -> ot.OptimizationAlgorithm:
+    if name not in SOLVERS:
+        raise ValueError("solver: " + unknown_name_message("solver", name, SOLVERS))
+    algo = getattr(ot, name)()
+    algo.setMaximumIterationNumber(max_iterations)
+    algo.setMaximumCallsNumber(max(1000, 50 * max_iterations))
+    algo.setMaximumAbsoluteError(tolerance)
+    algo.setMaximumRelativeError(tolerance)
+    algo.setMaximumResidualError(tolerance)
+    algo.setMaximumConstraintError(tolerance)
+    return algo
+
+
+def _start(joint: ot.Distribution, names, start) -> ot.Point:
+    d = len(names)
+    if start is None:  # the median of every marginal: the origin of standard space
+        return ot.Point([joint.getMarginal(i).computeQuantile(0.5)[0] for i in range(d)])
+    s = np.asarray(start, dtype=float)
+    if s.shape != (d,) or not np.all(np.isfinite(s)):
+        raise ValueError(f"start must be {d} finite input values ({', '.join(names)}), got {start!r}")
+    for i in range(d):
+        rng = joint.getMarginal(i).getRange()
+        if not (rng.getLowerBound()[0] <= s[i] <= rng.getUpperBound()[0]):
+            raise ValueError(f"start: {names[i]} = {s[i]:g} is outside its distribution's support")
+    return ot.Point(s.tolist())
+
+
+def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
+                max_iterations, tolerance, formula="breitung"):
+    names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
+    d = len(names)
+    x0 = _start(joint, names, start)
+    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), float(tolerance))
+    algo.setStartingPoint(x0)  # OpenTURNS: the starting point is given in physical space
+    cls = ot.FORM if method == "form" else ot.SORM
+    analysis = cls(algo, ot_event)
+    wrapped.run(analysis.run)
+    res = analysis.getResult()
+    opt = res.getOptimizationResult()
+    u_star = np.array(res.getStandardSpaceDesignPoint(), dtype=float)
+    x_star = np.array(res.getPhysicalSpaceDesignPoint(), dtype=float)
+    beta = float(res.getHasoferReliabilityIndex())
+    origin_in = bool(res.getIsStandardPointOriginInFailureSpace())
+
+    # The design point must be a successful evaluation on the limit state.
+    y_star = float(wrapped.evaluate(x_star[None, :])[0])
+    if not math.isfinite(y_star):
+        raise FailedEvaluationError(
+            f"{method}: the model failed (non-finite value) at the design point "
+            f"{dict(zip(names, x_star.tolist()))}; no {method.upper()} result", x_star, 1)
+    y_ref = float(wrapped.evaluate(np.array(x0, dtype=float)[None, :])[0])
+    g_star = float(event.limit_state(y_star))
+    g_ref = abs(float(event.limit_state(y_ref))) if math.isfinite(y_ref) else 1.0
+    on_surface = abs(g_star) <= max(1e-6, 1e-4 * g_ref, 1e3 * float(tolerance) * max(1.0, g_ref))
+
+    n_iter = int(opt.getIterationNumber())
+    hit_limit = n_iter >= algo.getMaximumIterationNumber()
+    details = {"hasofer_index": beta, "solver": solver, "iterations": n_iter,
+               "limit_state_at_design_point": g_star, "limit_state_at_start": float(
+                   event.limit_state(y_ref)) if math.isfinite(y_ref) else math.nan,
+               "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
+
+    log10_form = (_log10_normal_tail(-beta) if origin_in else _log10_normal_tail(beta))
+    if method == "form":
+        log10_p = log10_form
+        p = 10.0 ** log10_p
+        message = "design point found"
+    else:
+        curv = np.array(res.getSortedCurvatures(), dtype=float)
+        details["curvatures"] = curv
+        probs = {}
+        for f in SORM_FORMULAS:
+            try:
+                probs[f] = float(getattr(res, f"getEventProbability{f.capitalize()}")())
+            except Exception:  # OpenTURNS refuses a formula outside its domain (1 + beta k <= 0)
+                probs[f] = math.nan
+        details.update({f"probability_{f}": probs[f] for f in SORM_FORMULAS})
+        details["probability_form"] = 10.0 ** log10_form
+        p = probs[formula]
+        if p > 1e-300 or not math.isfinite(p):
+            log10_p = math.log10(p) if p > 0 else (-math.inf if p == 0 else math.nan)
+        elif formula == "breitung" and not origin_in and np.all(1 + beta * curv > 0):
+            # OpenTURNS' Breitung formula in logarithms, where the product underflows.
+            log10_p = log10_form - 0.5 * float(np.sum(np.log1p(beta * curv))) / _LN10
+            p = 10.0 ** log10_p
+        else:
+            log10_p = math.log10(p) if p > 0 else -math.inf
+        message = f"design point found; probability: {formula.capitalize()}'s formula"
+        if not math.isfinite(p):
+            message = f"{formula.capitalize()}'s formula undefined at these curvatures"
+
+    converged = on_surface and not hit_limit and math.isfinite(p)
+    if not on_surface:
+        message = (f"the solver stopped off the limit state (g = {g_star:.3g} at the design point, "
+                   f"{g_ref:.3g} at the start): try another solver or start")
+    elif hit_limit:
+        message = f"the solver reached max_iterations ({n_iter}); result may be inaccurate"
+    if wrapped.failed:
+        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
+    if method == "form":
+        index = -beta if origin_in else beta
+    else:  # -Phi^-1(P), from log10 P where P underflows
+        index = _index_from_log10(log10_p) if math.isfinite(log10_p) else math.nan
+    alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if beta > 0 else _nan(d)
+    return ReliabilityResult(
+        method=method, event=event, names=names, probability=p, probability_low=math.nan,
+        probability_high=math.nan, log10_probability=log10_p, reliability_index=index,
+        evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
+        design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
+        coefficient_of_variation=math.nan, converged=converged, message=message, details=details)
+
+
+def _index_from_log10(log10_p: float) -> float:
+    """Return ``-Phi^-1(P)`` given ``log10 P`` (valid far below the double range)."""
+    if log10_p > -300:
+        return float(-special.ndtri(10.0 ** log10_p))
+    from scipy.optimize import brentq
+
+    ln_p = log10_p * _LN10
+    hi = math.sqrt(-2.0 * ln_p) + 1.0
+    return float(brentq(lambda b: special.log_ndtr(-b) - ln_p, 1.0, hi, xtol=1e-12))
+
+
+def form(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
+         seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
+         tolerance: float = 1e-10) -> ReliabilityResult:
+    """First-order reliability method (OpenTURNS ``FORM``).
+
+    Finds the design point ``u*`` (the point of the event closest to the origin of standard
+    space, Hasofer & Lind 1974) by constrained optimisation and approximates the event by the
+    half-space through it: ``P ~ Phi(-beta)``, ``beta = |u*|`` (``1 - Phi(-beta)`` if the
+    origin lies in the event).
+
+    Parameters
+    ----------
+    model : callable
+        ``f(X: ndarray (n, d)) -> ndarray (n,)`` of the event's output. Gradients are
+        OpenTURNS' centred finite differences, one block of ``2 d`` points each.
+    marginals : list of (str, chaospy.Distribution) or Problem
+        Independent inputs.
+    event : Event
+    start : array_like (d,), optional
+        Physical starting point (default: every marginal's median, the standard-space origin).
+    solver : {"AbdoRackwitz", "Cobyla", "SQP"}
+        ``"AbdoRackwitz"`` (default): the gradient-based Rackwitz-Fiessler iteration with
+        Abdo's step control; ``"Cobyla"``: derivative-free, for non-smooth models.
+    seed : int
+        Seeds OpenTURNS' global generator (FORM itself draws no random numbers).
+    on_failure : {"error", "outside"}
+        Failed (non-finite) evaluations: raise, or count them as outside the event. A failed
+        design point always raises :class:`FailedEvaluationError`.
+    max_iterations : int
+        Solver iterations.
+    tolerance : float
+        Solver's absolute/relative/residual/constraint tolerances.
+
+    Returns
+    -------
+    ReliabilityResult
+        ``probability_low``/``probability_high`` are NaN: FORM has no sampling interval (use
+        :func:`importance_sampling` around the design point). ``converged`` is False when the
+        solver stopped off the limit state or at ``max_iterations``.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments (named) or a model returning the wrong shape.
+    FailedEvaluationError
+        A failed evaluation under ``on_failure="error"``, or at the design point.
+    """
+    return _analytical("form", model, marginals, event, start, solver, seed, on_failure,
+                       max_iterations, tolerance)
+
+
+def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
+         seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
+         tolerance: float = 1e-10, formula: str = "breitung") -> ReliabilityResult:
+    """Second-order reliability method (OpenTURNS ``SORM``).
+
+    FORM's design point, then the main curvatures ``kappa_i`` of the limit state there (from
+    OpenTURNS' finite-difference Hessian, one block of points) and a second-order formula:
+
+    * Breitung (1984), reported by default: ``P ~ Phi(-beta) prod (1 + beta kappa_i)^-1/2``,
+      exact as ``beta -> inf`` with ``beta kappa_i`` fixed;
+    * Hohenbichler-Rackwitz and Tvedt's refinements (``formula=``), all three in ``details``.
+
+    Parameters
+    ----------
+    model, marginals, event, start, solver, seed, on_failure, max_iterations, tolerance
+        As for :func:`form`.
+    formula : {"breitung", "hohenbichler", "tvedt"}
+        The formula given as ``probability``.
+
+    Returns
+    -------
+    ReliabilityResult
+        NaN interval (an approximation, not an estimate). ``details``: ``curvatures``,
+        ``probability_breitung``/``_hohenbichler``/``_tvedt``, ``probability_form``.
+
+    Raises
+    ------
+    ValueError, FailedEvaluationError
+        As for :func:`form`.
+    """
+    if formula not in SORM_FORMULAS:
+        raise ValueError("formula: " + unknown_name_message("formula", formula, SORM_FORMULAS))
+    return _analytical("sorm", model, marginals, event, start, solver, seed, on_failure,
+                       max_iterations, tolerance, formula)
+
+
+# --------------------------------------------------------------------------------------------
+# Simulation: subset and importance sampling
+# --------------------------------------------------------------------------------------------
+
+
+def _interval_lognormal(p: float, cv: float) -> tuple[float, float]:
+    if not (p > 0 and math.isfinite(cv)):
+        return (math.nan, math.nan)
+    s = math.sqrt(math.log1p(cv * cv))
+    return (p * math.exp(-_Z95 * s), p * math.exp(_Z95 * s))
+
+
+def _event_summary(joint, x_event: np.ndarray, d: int):
+    """Most probable event sample and the importance factors of the event samples."""
+    if x_event.size == 0:
+        return _nan(d), _nan(d), _nan(d)
+    t = joint.getIsoProbabilisticTransformation()
+    u = np.array(t(ot.Sample(x_event)), dtype=float)
+    i = int(np.argmin(np.einsum("ij,ij->i", u, u)))
+    mean = u.mean(axis=0)
+    alpha2 = mean**2 / np.sum(mean**2) if np.any(mean) else _nan(d)
+    return x_event[i].copy(), u[i].copy(), alpha2
+
+
+def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000,
+           conditional_probability: float = 0.1, seed: int = 0, max_evaluations: int = 10**6,
+           proposal_range: float = 2.0, on_failure: str = "error") -> ReliabilityResult:
+    """Subset simulation (Au & Beck 2001; OpenTURNS ``SubsetSampling``).
+
+    ``P = P(F_1) prod_k P(F_k | F_{k-1})``: a crude Monte Carlo level of ``n_per_level``
+    points, then levels whose intermediate threshold is the ``conditional_probability``
+    quantile of the previous level's outputs, each populated by Markov chains (component-wise
+    Metropolis in standard space, uniform proposal of width ``proposal_range``) started from
+    the previous level's event samples, until the threshold reaches the event's.
+
+    Parameters
+    ----------
+    model, marginals, event
+        As for :func:`form`.
+    n_per_level : int
+        Samples per level ``N``; ``conditional_probability * N`` must be a whole number that
+        divides ``N`` (the number of chains). Every Markov step advances all chains at once:
+        the model is called on blocks of ``conditional_probability * N`` points.
+    conditional_probability : float
+        ``p0`` in (0, 0.5].
+    seed : int
+        Seeds OpenTURNS' global generator.
+    max_evaluations : int
+        Budget. Subset simulation evaluates ``N`` points per level; the run is stopped (and
+        ``converged`` is False, ``probability`` the upper bound reached so far) when the next
+        level would exceed it.
+    proposal_range : float
+        Width of the uniform Metropolis proposal in standard space (OpenTURNS' default 2).
+    on_failure : {"error", "outside"}
+        As for :func:`form`.
+
+    Returns
+    -------
+    ReliabilityResult
+        ``probability_low``/``probability_high``: log-normal 95 % interval
+        ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` from OpenTURNS' coefficient of variation
+        ``cv^2 = sum_k (1 + gamma_k)(1 - p_k)/(p_k N)`` (Au & Beck's estimate, which ignores the
+        correlation between levels and so tends to be optimistic). ``level_thresholds``,
+        ``level_conditional_probabilities``, ``level_probabilities`` per level.
+        Design point: the event sample nearest the origin in standard space; importance
+        factors from the mean event sample in standard space.
+
+    Notes
+    -----
+    OpenTURNS advances each Markov chain only between blocks: with a block larger than the
+    number of chains every copy of a seed would take one independent step from the seed
+    (a star, not a chain), which in our tests biased ``P ~ 1e-8`` low by a factor 2 and
+    made the reported coefficient of variation 4-10 times too small. The block size is
+    therefore fixed to the number of chains.
+
+    Raises
+    ------
+    ValueError, FailedEvaluationError
+        As for :func:`form`; ``n_per_level`` and ``conditional_probability`` inconsistent.
+    """
+    p0 = float(conditional_probability)
+    if not 0.0 < p0 <= 0.5:
+        raise ValueError(f"conditional_probability must be in (0, 0.5], got {conditional_probability!r}")
+    n = _check_int("n_per_level", n_per_level, 10)
+    chains = p0 * n
+    if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
+        raise ValueError(f"n_per_level ({n}) times conditional_probability ({p0:g}) must be a "
+                         f"whole number of chains that divides n_per_level (e.g. n_per_level = "
+                         f"{max(10, round(n * p0)) * round(1 / p0)})")
+    chains = int(round(chains))
+    budget = _check_int("max_evaluations", max_evaluations, n)
+    if not (isinstance(proposal_range, numbers.Real) and proposal_range > 0):
+        raise ValueError(f"proposal_range must be > 0, got {proposal_range!r}")
+    names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
+    d = len(names)
+    algo = ot.SubsetSampling(ot_event, float(proposal_range), p0)
+    algo.setBlockSize(chains)
+    algo.setMaximumOuterSampling(n // chains)
+    algo.setKeepSample(True)
+    stopped = {"flag": False}
+
+    def stop() -> bool:  # asked between blocks; stop before a level would exceed the budget
+        if wrapped.evaluations + n > budget and wrapped.evaluations % n == 0:
+            stopped["flag"] = True
+        return stopped["flag"]
+
+    algo.setStopCallback(stop)
+    wrapped.run(algo.run)
+    res = algo.getResult()
+    p = float(res.getProbabilityEstimate())
+    cv = float(res.getCoefficientOfVariation())
+    steps = int(algo.getStepsNumber())
+    thresholds = np.array(algo.getThresholdPerStep(), dtype=float)[:steps]
+    cumulative = np.array(algo.getProbabilityEstimatePerStep(), dtype=float)[:steps]
+    conditional = cumulative / np.concatenate([[1.0], cumulative[:-1]])
+    reached = steps > 0 and thresholds[-1] == event.threshold and not stopped["flag"]
+    x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1), dtype=float) \
+        if reached else np.empty((0, d))
+    x_star, u_star, alpha2 = _event_summary(joint, x_event.reshape(-1, d), d)
+    low, high = _interval_lognormal(p, cv)
+    if reached:
+        message = f"{steps} level(s) to the event's threshold"
+    else:
+        message = (f"stopped by max_evaluations ({budget}) after {steps} level(s) at threshold "
+                   f"{thresholds[-1]:.6g}: probability is the upper bound P(F_{steps})")
+        low = 0.0
+    if wrapped.failed:
+        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
+    log10_p = math.log10(p) if p > 0 else -math.inf
+    return ReliabilityResult(
+        method="subset", event=event, names=names, probability=p, probability_low=low,
+        probability_high=high, log10_probability=log10_p,
+        reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
+        evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
+        design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
+        coefficient_of_variation=cv, converged=bool(reached), message=message,
+        level_thresholds=thresholds, level_probabilities=cumulative,
+        level_conditional_probabilities=conditional,
+        details={"n_per_level": n, "conditional_probability": p0, "chains": chains,
+                 "proposal_range": float(proposal_range),
+                 "gamma_per_level": np.array(algo.getGammaPerStep(), dtype=float)[:steps]})
+
+
+def importance_sampling(model: Callable, marginals, event: Event, *, design_point,
+                        n: int = 10000, seed: int = 0, on_failure: str = "error"
+                        ) -> ReliabilityResult:
+    """Importance sampling around a design point (OpenTURNS ``ProbabilitySimulationAlgorithm``
+    with an ``ImportanceSamplingExperiment``).
+
+    In standard space, ``n`` points from the instrumental density ``N(u*, I)`` centred on the
+    design point, weighted by ``phi(u) / phi(u - u*)``:
+    ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``; the 95 % interval is the normal (CLT) interval of
+    this mean, clipped at 0. It gives a sampling interval to a FORM probability and corrects
+    it for the curvature of the limit state.
+
+    Parameters
+    ----------
+    model, marginals, event
+        As for :func:`form`.
+    design_point : array_like (d,) or ReliabilityResult
+        The physical design point (``form(...).design_point_physical``) or a FORM/SORM result.
+    n : int
+        Number of model evaluations (one block).
+    seed : int
+        Seeds OpenTURNS' global generator.
+    on_failure : {"error", "outside"}
+        As for :func:`form`.
+
+    Returns
+    -------
+    ReliabilityResult
+        ``design_point_*`` and ``importance_factors`` are those of the design point given
+        (``(u*_i / |u*|)^2``).
+
+    Raises
+    ------
+    ValueError, FailedEvaluationError
+        As for :func:`form`; a design point of the wrong size or outside the support.
+    """
+    n = _check_int("n", n, 2)
+    names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
+    d = len(names)
+    if isinstance(design_point, ReliabilityResult):
+        design_point = design_point.design_point_physical
+    x_star = np.asarray(design_point, dtype=float)
+    if x_star.shape != (d,) or not np.all(np.isfinite(x_star)):
+        raise ValueError(f"design_point must be {d} finite input values ({', '.join(names)}), "
+                         f"got {design_point!r}")
+    u_star = np.array(joint.getIsoProbabilisticTransformation()(x_star.tolist()), dtype=float)
+    if not np.all(np.isfinite(u_star)):
+        raise ValueError("design_point: a coordinate is at or beyond its distribution's bounds")
+    std_event = ot.StandardEvent(ot_event)
+    instrumental = ot.Normal(u_star.tolist(), [1.0] * d, ot.CorrelationMatrix(d))
+    experiment = ot.ImportanceSamplingExperiment(instrumental)
+    algo = ot.ProbabilitySimulationAlgorithm(std_event, experiment)
+    algo.setBlockSize(n)
+    algo.setMaximumOuterSampling(1)
+    algo.setMaximumCoefficientOfVariation(-1.0)
+    wrapped.run(algo.run)
+    res = algo.getResult()
+    p = float(res.getProbabilityEstimate())
+    var = float(res.getVarianceEstimate())
+    sd = math.sqrt(var) if var > 0 else 0.0
+    cv = sd / p if p > 0 else math.nan
+    low, high = max(0.0, p - _Z95 * sd), p + _Z95 * sd
+    alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if np.any(u_star) else _nan(d)
+    message = f"{n} samples around the design point"
+    if p == 0:
+        message += "; no sample in the event (check the design point)"
+    if wrapped.failed:
+        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
+    return ReliabilityResult(
+        method="importance_sampling", event=event, names=names, probability=p,
+        probability_low=low, probability_high=high,
+        log10_probability=math.log10(p) if p > 0 else -math.inf,
+        reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
+        evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
+        design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
+        coefficient_of_variation=cv, converged=bool(p > 0), message=message,
+        details={"n": n, "standard_deviation": sd})
