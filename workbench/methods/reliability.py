@@ -479,7 +479,13 @@ def _joint(names, dists) -> ot.Distribution:
 class _Model:
     """The user's vectorised model as a block-evaluated, counted OpenTURNS function."""
 
-    def __init__(self, model: Callable, d: int, event: Event, on_failure: str):
+    #: Relative finite-difference steps of the gradient and of the Hessian (OpenTURNS'
+    #: defaults are the same numbers, but absolute: 1e-5 and 1e-4).
+    GRADIENT_STEP = 1e-5
+    HESSIAN_STEP = 1e-4
+
+    def __init__(self, model: Callable, d: int, event: Event, on_failure: str,
+                 dists: Sequence[ot.Distribution] = ()):
         if not callable(model):
             raise ValueError(f"model must be a callable f(X: (n, d) array) -> (n,) array, got "
                              f"{type(model).__name__}")
@@ -493,7 +499,16 @@ class _Model:
         # The replacement of a failed value: far outside the event, finite for OpenTURNS.
         big = 1e6 * max(1.0, abs(event.threshold))
         self.outside = event.threshold - big if event.upper else event.threshold + big
-        self.function = ot.PythonFunction(d, 1, func_sample=self._block)
+        # Finite-difference scale and support of every input: steps are relative to
+        # max(|x_i|, sd_i) and kept inside the support (a lognormal design point at 1e-6
+        # must not be differentiated at a negative value).
+        self.scale = np.array([_scale(di) for di in dists]) if dists else np.ones(d)
+        self.lower = np.array([di.getRange().getLowerBound()[0] for di in dists]) if dists \
+            else np.full(d, -np.inf)
+        self.upper = np.array([di.getRange().getUpperBound()[0] for di in dists]) if dists \
+            else np.full(d, np.inf)
+        self.function = ot.PythonFunction(d, 1, func_sample=self._block,
+                                          gradient=self._gradient, hessian=self._hessian)
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """Evaluate ``(n, d)`` points (counted), returning the raw values ``(n,)``."""
@@ -532,6 +547,60 @@ class _Model:
                 self.error = exc
             raise
 
+    def _steps(self, x: np.ndarray, rel: float) -> np.ndarray:
+        h = rel * np.maximum(np.abs(x), self.scale)
+        room = 0.5 * np.minimum(x - self.lower, self.upper - x)
+        return np.where(room > 0, np.minimum(h, room), h)
+
+    def _values(self, points: np.ndarray) -> np.ndarray:
+        y = self._block(points).reshape(-1)
+        return y
+
+    def _gradient(self, X) -> list:
+        # One block of 2 d points: centred differences with relative steps.
+        try:
+            x = np.asarray(X, dtype=float).reshape(self.d)
+            h = self._steps(x, self.GRADIENT_STEP)
+            eye = np.diag(h)
+            y = self._values(np.vstack([x + eye, x - eye]))
+            grad = (y[:self.d] - y[self.d:]) / (2.0 * h)
+            return grad.reshape(self.d, 1).tolist()
+        except BaseException as exc:
+            if self.error is None:
+                self.error = exc
+            raise
+
+    def _hessian(self, X):
+        # One block: f(x +- h_i e_i +- h_j e_j) for i < j and f(x +- 2 h_i e_i), f(x).
+        try:
+            x = np.asarray(X, dtype=float).reshape(self.d)
+            d = self.d
+            h = self._steps(x, self.HESSIAN_STEP)
+            rows, index = [x], {}
+            for i in range(d):
+                for s_i in (1, -1):
+                    index[(i, s_i)] = len(rows)
+                    rows.append(x + 2 * s_i * h[i] * np.eye(d)[i])
+            for i in range(d):
+                for j in range(i + 1, d):
+                    for s_i in (1, -1):
+                        for s_j in (1, -1):
+                            index[(i, j, s_i, s_j)] = len(rows)
+                            rows.append(x + s_i * h[i] * np.eye(d)[i] + s_j * h[j] * np.eye(d)[j])
+            y = self._values(np.array(rows))
+            hess = np.empty((d, d, 1))
+            for i in range(d):
+                hess[i, i, 0] = (y[index[(i, 1)]] - 2 * y[0] + y[index[(i, -1)]]) / (4 * h[i] ** 2)
+                for j in range(i + 1, d):
+                    v = (y[index[(i, j, 1, 1)]] - y[index[(i, j, 1, -1)]]
+                         - y[index[(i, j, -1, 1)]] + y[index[(i, j, -1, -1)]]) / (4 * h[i] * h[j])
+                    hess[i, j, 0] = hess[j, i, 0] = v
+            return hess.tolist()
+        except BaseException as exc:
+            if self.error is None:
+                self.error = exc
+            raise
+
     def run(self, thunk):
         """Run an OpenTURNS algorithm, re-raising the model's own exception if it raised."""
         try:
@@ -540,6 +609,11 @@ class _Model:
             if self.error is not None:
                 raise self.error from None
             raise
+
+
+def _scale(dist: ot.Distribution) -> float:
+    sd = float(dist.getStandardDeviation()[0])
+    return sd if math.isfinite(sd) and sd > 0 else 1.0
 
 
 def _check_seed(seed) -> int:
@@ -560,7 +634,7 @@ def _setup(model, marginals, event, on_failure, seed):
     seed = _check_seed(seed)
     names, dists = _marginals(marginals)
     joint = _joint(names, dists)
-    wrapped = _Model(model, len(names), event, on_failure)
+    wrapped = _Model(model, len(names), event, on_failure, dists)
     ot.RandomGenerator.SetSeed(seed)
     y = ot.CompositeRandomVector(wrapped.function, ot.RandomVector(joint))
     ot_event = ot.ThresholdEvent(y, event.operator(), event.threshold)
@@ -581,7 +655,8 @@ def _nan(d: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def _solver(name: str, max_iterations: int, tolerance: float) -> ot.OptimizationAlgorithm:
+def _solver(name: str, max_iterations: int, tolerance: float,
+            constraint_tolerance: float) -> ot.OptimizationAlgorithm:
     if name not in SOLVERS:
         raise ValueError("solver: " + unknown_name_message("solver", name, SOLVERS))
     algo = getattr(ot, name)()
@@ -590,7 +665,7 @@ def _solver(name: str, max_iterations: int, tolerance: float) -> ot.Optimization
     algo.setMaximumAbsoluteError(tolerance)
     algo.setMaximumRelativeError(tolerance)
     algo.setMaximumResidualError(tolerance)
-    algo.setMaximumConstraintError(tolerance)
+    algo.setMaximumConstraintError(constraint_tolerance)
     return algo
 
 
@@ -609,15 +684,37 @@ def _start(joint: ot.Distribution, names, start) -> ot.Point:
 
 
 def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
-                max_iterations, tolerance, formula="breitung"):
+                max_iterations, tolerance, limit_state_tolerance, formula="breitung"):
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     d = len(names)
     x0 = _start(joint, names, start)
-    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), float(tolerance))
+    if not (isinstance(tolerance, numbers.Real) and 0 < tolerance < 1):
+        raise ValueError(f"tolerance must be in (0, 1), got {tolerance!r}")
+    y_ref = float(wrapped.evaluate(np.array(x0, dtype=float)[None, :])[0])
+    if not math.isfinite(y_ref):
+        raise FailedEvaluationError(f"{method}: the model failed (non-finite value) at the "
+                                    f"starting point {dict(zip(names, list(x0)))}; give another "
+                                    "start", np.array(x0, dtype=float), 1)
+    g_ref = max(abs(float(event.limit_state(y_ref))), 1e-300)
+    if limit_state_tolerance is None:
+        limit_state_tolerance = 1e-8 * max(1.0, g_ref)
+    if not (isinstance(limit_state_tolerance, numbers.Real) and limit_state_tolerance > 0):
+        raise ValueError(f"limit_state_tolerance must be > 0, got {limit_state_tolerance!r}")
+    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), float(tolerance),
+                   float(limit_state_tolerance))
     algo.setStartingPoint(x0)  # OpenTURNS: the starting point is given in physical space
     cls = ot.FORM if method == "form" else ot.SORM
     analysis = cls(algo, ot_event)
-    wrapped.run(analysis.run)
+    try:
+        wrapped.run(analysis.run)
+    except RuntimeError as exc:
+        if "not on the limit state" not in str(exc):
+            raise
+        raise RuntimeError(
+            f"{method}: the {solver} solver stopped off the limit state by more than "
+            f"limit_state_tolerance = {limit_state_tolerance:.3g} (OpenTURNS: {exc}). If the "
+            "model is noisy at that level, raise limit_state_tolerance; otherwise try another "
+            "solver or start") from None
     res = analysis.getResult()
     opt = res.getOptimizationResult()
     u_star = np.array(res.getStandardSpaceDesignPoint(), dtype=float)
@@ -631,16 +728,14 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
         raise FailedEvaluationError(
             f"{method}: the model failed (non-finite value) at the design point "
             f"{dict(zip(names, x_star.tolist()))}; no {method.upper()} result", x_star, 1)
-    y_ref = float(wrapped.evaluate(np.array(x0, dtype=float)[None, :])[0])
     g_star = float(event.limit_state(y_star))
-    g_ref = abs(float(event.limit_state(y_ref))) if math.isfinite(y_ref) else 1.0
-    on_surface = abs(g_star) <= max(1e-6, 1e-4 * g_ref, 1e3 * float(tolerance) * max(1.0, g_ref))
+    on_surface = abs(g_star) <= 1.01 * float(limit_state_tolerance)
 
     n_iter = int(opt.getIterationNumber())
     hit_limit = n_iter >= algo.getMaximumIterationNumber()
     details = {"hasofer_index": beta, "solver": solver, "iterations": n_iter,
-               "limit_state_at_design_point": g_star, "limit_state_at_start": float(
-                   event.limit_state(y_ref)) if math.isfinite(y_ref) else math.nan,
+               "limit_state_at_design_point": g_star,
+               "limit_state_at_start": float(event.limit_state(y_ref)),
                "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
 
     log10_form = (_log10_normal_tail(-beta) if origin_in else _log10_normal_tail(beta))
@@ -675,7 +770,8 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
     converged = on_surface and not hit_limit and math.isfinite(p)
     if not on_surface:
         message = (f"the solver stopped off the limit state (g = {g_star:.3g} at the design point, "
-                   f"{g_ref:.3g} at the start): try another solver or start")
+                   f"{g_ref:.3g} at the start; limit_state_tolerance {limit_state_tolerance:.3g}):"
+                   " try another solver or start")
     elif hit_limit:
         message = f"the solver reached max_iterations ({n_iter}); result may be inaccurate"
     if wrapped.failed:
@@ -706,7 +802,8 @@ def _index_from_log10(log10_p: float) -> float:
 
 def form(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
          seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
-         tolerance: float = 1e-10) -> ReliabilityResult:
+         tolerance: float = 1e-10, limit_state_tolerance: float | None = None
+         ) -> ReliabilityResult:
     """First-order reliability method (OpenTURNS ``FORM``).
 
     Finds the design point ``u*`` (the point of the event closest to the origin of standard
@@ -735,7 +832,11 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     max_iterations : int
         Solver iterations.
     tolerance : float
-        Solver's absolute/relative/residual/constraint tolerances.
+        Solver's absolute, relative and residual tolerances.
+    limit_state_tolerance : float, optional
+        Largest ``|g|`` accepted at the design point (OpenTURNS' constraint error and its
+        check of the design point); default ``1e-8 max(1, |g(start)|)``. Raise it for a model
+        whose output is only known to some precision (an inner root-finding, an ODE).
 
     Returns
     -------
@@ -749,15 +850,18 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     ValueError
         Bad arguments (named) or a model returning the wrong shape.
     FailedEvaluationError
-        A failed evaluation under ``on_failure="error"``, or at the design point.
+        A failed evaluation under ``on_failure="error"``, or at the start or design point.
+    RuntimeError
+        The solver stopped off the limit state by more than ``limit_state_tolerance``.
     """
     return _analytical("form", model, marginals, event, start, solver, seed, on_failure,
-                       max_iterations, tolerance)
+                       max_iterations, tolerance, limit_state_tolerance)
 
 
 def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
          seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
-         tolerance: float = 1e-10, formula: str = "breitung") -> ReliabilityResult:
+         tolerance: float = 1e-10, limit_state_tolerance: float | None = None,
+         formula: str = "breitung") -> ReliabilityResult:
     """Second-order reliability method (OpenTURNS ``SORM``).
 
     FORM's design point, then the main curvatures ``kappa_i`` of the limit state there (from
@@ -769,7 +873,8 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
 
     Parameters
     ----------
-    model, marginals, event, start, solver, seed, on_failure, max_iterations, tolerance
+    model, marginals, event, start, solver, seed, on_failure, max_iterations, tolerance, \
+limit_state_tolerance
         As for :func:`form`.
     formula : {"breitung", "hohenbichler", "tvedt"}
         The formula given as ``probability``.
@@ -788,7 +893,7 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     if formula not in SORM_FORMULAS:
         raise ValueError("formula: " + unknown_name_message("formula", formula, SORM_FORMULAS))
     return _analytical("sorm", model, marginals, event, start, solver, seed, on_failure,
-                       max_iterations, tolerance, formula)
+                       max_iterations, tolerance, limit_state_tolerance, formula)
 
 
 # --------------------------------------------------------------------------------------------
