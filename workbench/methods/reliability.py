@@ -944,9 +944,10 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     seed : int
         Seeds OpenTURNS' global generator.
     max_evaluations : int
-        Budget. Subset simulation evaluates ``N`` points per level; the run is stopped (and
-        ``converged`` is False, ``probability`` the upper bound reached so far) when the next
-        level would exceed it.
+        Budget. Subset simulation evaluates ``N`` points per level, so at most
+        ``max_evaluations // N`` levels are run; a run stopped before the event's threshold
+        has ``converged`` False and ``probability`` the upper bound ``P(F_k)`` of the last
+        level (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
     proposal_range : float
         Width of the uniform Metropolis proposal in standard space (OpenTURNS' default 2).
     on_failure : {"error", "outside"}
@@ -995,31 +996,47 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     algo.setBlockSize(chains)
     algo.setMaximumOuterSampling(n // chains)
     algo.setKeepSample(True)
-    stopped = {"flag": False}
-
-    def stop() -> bool:  # asked between blocks; stop before a level would exceed the budget
-        if wrapped.evaluations + n > budget and wrapped.evaluations % n == 0:
-            stopped["flag"] = True
-        return stopped["flag"]
-
-    algo.setStopCallback(stop)
-    wrapped.run(algo.run)
-    res = algo.getResult()
-    p = float(res.getProbabilityEstimate())
-    cv = float(res.getCoefficientOfVariation())
-    steps = int(algo.getStepsNumber())
-    thresholds = np.array(algo.getThresholdPerStep(), dtype=float)[:steps]
-    cumulative = np.array(algo.getProbabilityEstimatePerStep(), dtype=float)[:steps]
+    # The budget as a number of levels: OpenTURNS stops (with an exception, its per-level
+    # results kept) once the probability falls below its minimum probability, here set just
+    # above p0^levels. (A stop callback interrupting a level can crash OpenTURNS 1.27.)
+    levels = budget // n
+    default_min = float(algo.getMinimumProbability())
+    algo.setMinimumProbability(max(default_min, 1.5 * p0**levels))
+    too_small = False
+    try:
+        wrapped.run(algo.run)
+    except RuntimeError as exc:
+        if "too small" not in str(exc) and "too low" not in str(exc):
+            raise
+        too_small = True
+    thresholds = np.array(algo.getThresholdPerStep(), dtype=float)
+    cumulative = np.array(algo.getProbabilityEstimatePerStep(), dtype=float)
+    cvs = np.array(algo.getCoefficientOfVariationPerStep(), dtype=float)
+    steps = len(thresholds)
+    if steps == 0 or len(cumulative) != steps:  # pragma: no cover - OpenTURNS changed
+        raise RuntimeError(f"subset: OpenTURNS returned no level results ({steps} thresholds)")
+    p = float(cumulative[-1])
+    cv = float(cvs[-1]) if steps > 1 else math.sqrt((1 - p) / (p * n)) if p > 0 else math.nan
+    if not too_small:
+        res = algo.getResult()
+        p, cv = float(res.getProbabilityEstimate()), float(res.getCoefficientOfVariation())
     conditional = cumulative / np.concatenate([[1.0], cumulative[:-1]])
-    reached = steps > 0 and thresholds[-1] == event.threshold and not stopped["flag"]
-    x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1), dtype=float) \
-        if reached else np.empty((0, d))
+    reached = bool(thresholds[-1] == event.threshold)
+    stopped = {"flag": not reached}
+    x_event = np.empty((0, d))
+    if reached:
+        try:
+            x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1), dtype=float)
+        except Exception:  # not kept when OpenTURNS stopped on its minimum probability
+            pass
     x_star, u_star, alpha2 = _event_summary(joint, x_event.reshape(-1, d), d)
     low, high = _interval_lognormal(p, cv)
     if reached:
         message = f"{steps} level(s) to the event's threshold"
     else:
-        message = (f"stopped by max_evaluations ({budget}) after {steps} level(s) at threshold "
+        why = (f"max_evaluations ({budget})" if budget // n <= steps
+               else f"OpenTURNS' minimum probability {default_min:.3g}")
+        message = (f"stopped by {why} after {steps} level(s) at threshold "
                    f"{thresholds[-1]:.6g}: probability is the upper bound P(F_{steps})")
         low = 0.0
     if wrapped.failed:
@@ -1036,7 +1053,8 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         level_conditional_probabilities=conditional,
         details={"n_per_level": n, "conditional_probability": p0, "chains": chains,
                  "proposal_range": float(proposal_range),
-                 "gamma_per_level": np.array(algo.getGammaPerStep(), dtype=float)[:steps]})
+                 "coefficient_of_variation_per_level": cvs,
+                 "gamma_per_level": np.array(algo.getGammaPerStep(), dtype=float)})
 
 
 def importance_sampling(model: Callable, marginals, event: Event, *, design_point,
