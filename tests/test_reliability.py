@@ -161,7 +161,7 @@ def _crude_mc_sum_lognormal(t, n=10**7, chunk=10**6, seed=12345):
 
 def test_subset_against_crude_monte_carlo_1e4():
     """Reference: crude Monte Carlo with 1e7 samples (numpy, seed 12345) of
-    P(X1 + X2 + X3 >= 10.2), X_i lognormal(0, 0.5): measured 1.00e-4 +- 3 %. Subset simulation
+    P(X1 + X2 + X3 >= 10.2), X_i lognormal(0, 0.5): measured 1.092e-4 +- 6 %. Subset simulation
     (N = 4000 per level, p0 = 0.1) must contain it in its own 95 % interval."""
     t = 10.2
     p_mc, lo_mc, hi_mc = _crude_mc_sum_lognormal(t)
@@ -210,7 +210,7 @@ def test_subset_budget_stops_with_an_upper_bound():
 def test_importance_sampling_around_form_design_point():
     """Reference: P = Phi(-beta) of the linear limit state (scipy). Importance sampling with
     N(u*, I) around FORM's design point: 2000 points, interval within +-15 % and containing
-    the exact value (measured 3.1e-5 +- 6 %)."""
+    the exact value (measured 3.00e-5 in [2.71e-5, 3.30e-5])."""
     f = form(linear_model, linear_marginals(), LINEAR_EVENT)
     res = importance_sampling(linear_model, linear_marginals(), LINEAR_EVENT, design_point=f,
                               n=2000, seed=5)

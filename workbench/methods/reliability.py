@@ -957,9 +957,13 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     -------
     ReliabilityResult
         ``probability_low``/``probability_high``: log-normal 95 % interval
-        ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` from OpenTURNS' coefficient of variation
-        ``cv^2 = sum_k (1 + gamma_k)(1 - p_k)/(p_k N)`` (Au & Beck's estimate, which ignores the
-        correlation between levels and so tends to be optimistic). ``level_thresholds``,
+        ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` from Au & Beck's coefficient of variation
+        ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)`` (``gamma_k``:
+        OpenTURNS' estimate of the chains' correlation). It ignores the correlation between
+        levels and so is optimistic: measured coverage of the nominal 95 % interval 82 % at
+        P = 1e-8, N = 4000 (benchmarks/bench_reliability.py). ``details`` also gives Au &
+        Beck's fully correlated upper bound ``sum_k delta_k``
+        (``coefficient_of_variation_correlated_bound``). ``level_thresholds``,
         ``level_conditional_probabilities``, ``level_probabilities`` per level.
         Design point: the event sample nearest the origin in standard space; importance
         factors from the mean event sample in standard space.
@@ -1021,6 +1025,13 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         res = algo.getResult()
         p, cv = float(res.getProbabilityEstimate()), float(res.getCoefficientOfVariation())
     conditional = cumulative / np.concatenate([[1.0], cumulative[:-1]])
+    # Per-level squared coefficients of variation: OpenTURNS 1.27 leaves the first (crude
+    # Monte Carlo) level's (1 - p_1)/(p_1 N) out of its sum; it is added back here.
+    delta2 = np.diff(np.concatenate([[0.0], cvs**2]))
+    if steps > 1 and 0 < conditional[0] < 1:
+        delta2[0] = (1 - conditional[0]) / (conditional[0] * n)
+        cv = math.sqrt(float(np.sum(delta2)))
+    cv_correlated = float(np.sum(np.sqrt(np.maximum(delta2, 0.0))))
     reached = bool(thresholds[-1] == event.threshold)
     stopped = {"flag": not reached}
     x_event = np.empty((0, d))
@@ -1053,7 +1064,8 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         level_conditional_probabilities=conditional,
         details={"n_per_level": n, "conditional_probability": p0, "chains": chains,
                  "proposal_range": float(proposal_range),
-                 "coefficient_of_variation_per_level": cvs,
+                 "coefficient_of_variation_per_level": np.sqrt(np.cumsum(delta2)),
+                 "coefficient_of_variation_correlated_bound": cv_correlated,
                  "gamma_per_level": np.array(algo.getGammaPerStep(), dtype=float)})
 
 

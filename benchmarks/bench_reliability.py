@@ -1,0 +1,171 @@
+"""Benchmark and coverage studies of the reliability methods (workbench.methods.reliability).
+
+Run:  python benchmarks/bench_reliability.py [--seeds 50] [--only table,coverage,haor]
+
+* ``table``: the verification cases of tests/test_reliability.py with their measured numbers
+  (the table of docs/reliability.md);
+* ``coverage``: over ``--seeds`` seeds, how often the 95 % intervals of subset simulation
+  (chi-square tail P = 1e-8, N = 4000) and of importance sampling (linear, P = Phi(-4),
+  n = 2000) contain the exact value, and the empirical against the reported coefficient of
+  variation;
+* ``haor``: the realistic HAOR event required_ozone_scale <= 1 with FORM, SORM and the
+  conditional-quadrature reference (two grids), and with a wide drag prior (lognormal
+  sigma = 1.5, P ~ 1e-16) where subset simulation can reach the event too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import chaospy
+import numpy as np
+from scipy import stats
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import test_reliability as T  # noqa: E402  (the verification cases themselves)
+from workbench.methods.reliability import Event, form, importance_sampling, sorm, subset  # noqa: E402
+
+
+def _row(case, reference, result, note=""):
+    print(f"| {case} | {reference} | {result} | {note} |", flush=True)
+
+
+def table() -> None:
+    print("| case | reference | measured | note |\n|---|---|---|---|")
+    exact = stats.norm.sf(T.BETA)
+    for solver in ("AbdoRackwitz", "Cobyla"):
+        r = form(T.linear_model, T.linear_marginals(), T.LINEAR_EVENT, solver=solver)
+        _row(f"FORM linear, 4 normals, beta = 4 ({solver})", f"Phi(-4) = {exact:.6e}",
+             f"{r.probability:.6e} (rel. err. {abs(r.probability / exact - 1):.1e})",
+             f"{r.evaluations} evaluations; max |u* - u*_exact| "
+             f"{np.abs(r.design_point_standard - T.U_STAR).max():.1e}")
+    d, beta, kappa = 4, 3.0, 0.2
+
+    def g(x):
+        return beta - x[:, 0] + 0.5 * kappa * np.sum(x[:, 1:] ** 2, axis=1)
+
+    from scipy import integrate
+    p_exact = integrate.quad(lambda q: stats.norm.sf(beta + 0.5 * kappa * q) * stats.chi2.pdf(q, d - 1),
+                             0, np.inf, epsabs=0, epsrel=1e-12, limit=200)[0]
+    breitung = stats.norm.sf(beta) * (1 + beta * kappa) ** (-(d - 1) / 2)
+    r = sorm(g, T.standard_normals(d), Event("g", 0.0, "<="))
+    _row("SORM parabola d = 4, beta = 3, kappa = 0.2 (Breitung)",
+         f"Breitung formula {breitung:.6e}; exact {p_exact:.6e}",
+         f"{r.probability:.6e} (vs formula {abs(r.probability / breitung - 1):.1e}, "
+         f"vs exact {r.probability / p_exact - 1:+.1%})",
+         f"Hohenbichler {r.details['probability_hohenbichler'] / p_exact - 1:+.1%}, Tvedt "
+         f"{r.details['probability_tvedt'] / p_exact - 1:+.1%}; {r.evaluations} evaluations")
+    t0 = time.perf_counter()
+    p_mc, lo, hi = T._crude_mc_sum_lognormal(10.2)
+    t_mc = time.perf_counter() - t0
+    marg = [(f"x{i}", chaospy.LogNormal(0.0, 0.5)) for i in range(3)]
+    r = subset(lambda x: x.sum(axis=1), marg, Event("y", 10.2, ">="), n_per_level=4000, seed=3)
+    _row("subset, sum of 3 lognormals >= 10.2", f"crude MC 1e7: {p_mc:.4e} [{lo:.4e}, {hi:.4e}] "
+         f"({t_mc:.1f} s)", f"{r.probability:.4e} [{r.probability_low:.4e}, {r.probability_high:.4e}]",
+         f"{r.evaluations} evaluations, cv {r.coefficient_of_variation:.2f}")
+    t = stats.chi2.isf(1e-8, 4)
+    r = subset(lambda x: np.sum(x**2, axis=1), T.standard_normals(4), Event("q", t, ">="),
+               n_per_level=4000, seed=11)
+    _row("subset, chi2(4) tail", "1e-8 exactly",
+         f"{r.probability:.4e} [{r.probability_low:.4e}, {r.probability_high:.4e}]",
+         f"{r.evaluations} evaluations, {len(r.level_thresholds)} levels, cv "
+         f"{r.coefficient_of_variation:.2f}")
+    f = form(T.linear_model, T.linear_marginals(), T.LINEAR_EVENT)
+    r = importance_sampling(T.linear_model, T.linear_marginals(), T.LINEAR_EVENT, design_point=f,
+                            n=2000, seed=5)
+    _row("importance sampling at the FORM design point, linear", f"Phi(-4) = {exact:.6e}",
+         f"{r.probability:.4e} [{r.probability_low:.4e}, {r.probability_high:.4e}]",
+         f"{r.evaluations} evaluations")
+    r = importance_sampling(g, T.standard_normals(d), Event("g", 0.0, "<="),
+                            design_point=[beta, 0, 0, 0], n=4000, seed=2)
+    _row("importance sampling, parabola", f"exact {p_exact:.6e}",
+         f"{r.probability:.4e} [{r.probability_low:.4e}, {r.probability_high:.4e}]",
+         f"{r.evaluations} evaluations")
+
+
+def coverage(seeds: int) -> None:
+    t = stats.chi2.isf(1e-8, 4)
+    ps, cvs, hits, evals = [], [], 0, []
+    t0 = time.perf_counter()
+    for s in range(seeds):
+        r = subset(lambda x: np.sum(x**2, axis=1), T.standard_normals(4), Event("q", t, ">="),
+                   n_per_level=4000, seed=1000 + s)
+        ps.append(r.probability)
+        cvs.append(r.coefficient_of_variation)
+        evals.append(r.evaluations)
+        hits += r.probability_low <= 1e-8 <= r.probability_high
+    ps = np.array(ps)
+    print(f"subset chi2(4) P = 1e-8, N = 4000, {seeds} seeds ({time.perf_counter() - t0:.1f} s): "
+          f"coverage of the 95 % interval {hits / seeds:.0%}, mean P {ps.mean():.3e}, "
+          f"median {np.median(ps):.3e}, empirical cv {ps.std(ddof=1) / ps.mean():.2f} vs reported "
+          f"{np.mean(cvs):.2f}, evaluations {np.mean(evals):.0f}", flush=True)
+    exact = stats.norm.sf(T.BETA)
+    f = form(T.linear_model, T.linear_marginals(), T.LINEAR_EVENT)
+    hits, ps = 0, []
+    for s in range(seeds):
+        r = importance_sampling(T.linear_model, T.linear_marginals(), T.LINEAR_EVENT,
+                                design_point=f, n=2000, seed=2000 + s)
+        ps.append(r.probability)
+        hits += r.probability_low <= exact <= r.probability_high
+    ps = np.array(ps)
+    print(f"importance sampling linear P = Phi(-4), n = 2000, {seeds} seeds: coverage "
+          f"{hits / seeds:.0%}, mean P / exact {ps.mean() / exact:.4f}, empirical cv "
+          f"{ps.std(ddof=1) / ps.mean():.3f}", flush=True)
+
+
+def haor() -> None:
+    marg = [("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, T.HAOR_SIGMA)),
+            ("efficiency", chaospy.Uniform(0.5, 0.95)), ("ozone_scale", chaospy.Uniform(0.74, 1.41))]
+    ev = Event("required_ozone_scale", 1.0, "<=")
+    for method in (form, sorm):
+        t0 = time.perf_counter()
+        r = method(T.haor_model, marg, ev)
+        print(r.summary(), f"\n  ({time.perf_counter() - t0:.1f} s)", flush=True)
+    for n_grid in (40, 80):
+        t0 = time.perf_counter()
+        print(f"reference (conditional quadrature, {n_grid + 1}^2 grid): log10 P = "
+              f"{T.haor_reference_log10(n_grid):.4f} ({time.perf_counter() - t0:.1f} s)", flush=True)
+
+    # A wide drag prior (sigma = 1.5): P ~ 1e-16, within subset simulation's reach.
+    sigma = 1.5
+    T.HAOR_SIGMA, saved = sigma, T.HAOR_SIGMA
+    try:
+        marg[0] = ("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, sigma))
+        ref = T.haor_reference_log10(40)
+        f = form(T.haor_model, marg, ev)
+        s = sorm(T.haor_model, marg, ev)
+        t0 = time.perf_counter()
+        # C_D0 > 10 (outside the registry range, NaN) is certainly not in the event.
+        sub = subset(T.haor_model, marg, ev, n_per_level=2000, seed=1, max_evaluations=10**5,
+                     on_failure="outside")
+        dt = time.perf_counter() - t0
+        print(f"wide prior sigma = {sigma}: reference log10 P = {ref:.3f}; FORM "
+              f"{f.log10_probability:.3f} ({f.evaluations} ev.); SORM {s.log10_probability:.3f}; "
+              f"subset {sub.log10_probability:.3f} [{math.log10(sub.probability_low):.3f}, "
+              f"{math.log10(sub.probability_high):.3f}] ({sub.evaluations} ev., {dt:.1f} s, "
+              f"{len(sub.level_thresholds)} levels, converged {sub.converged})", flush=True)
+    finally:
+        T.HAOR_SIGMA = saved
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seeds", type=int, default=50)
+    p.add_argument("--only", default="table,coverage,haor")
+    args = p.parse_args(argv)
+    parts = set(args.only.split(","))
+    if "table" in parts:
+        table()
+    if "coverage" in parts:
+        coverage(args.seeds)
+    if "haor" in parts:
+        haor()
+
+
+if __name__ == "__main__":
+    main()
