@@ -133,24 +133,21 @@ def haor() -> None:
 
     # A wide drag prior (sigma = 1.5): P ~ 1e-16, within subset simulation's reach.
     sigma = 1.5
-    T.HAOR_SIGMA, saved = sigma, T.HAOR_SIGMA
-    try:
-        marg[0] = ("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, sigma))
-        ref = T.haor_reference_log10(40)
-        f = form(T.haor_model, marg, ev)
-        s = sorm(T.haor_model, marg, ev)
-        t0 = time.perf_counter()
-        # C_D0 > 10 (outside the registry range, NaN) is certainly not in the event.
-        sub = subset(T.haor_model, marg, ev, n_per_level=2000, seed=1, max_evaluations=10**5,
-                     on_failure="outside")
-        dt = time.perf_counter() - t0
-        print(f"wide prior sigma = {sigma}: reference log10 P = {ref:.3f}; FORM "
-              f"{f.log10_probability:.3f} ({f.evaluations} ev.); SORM {s.log10_probability:.3f}; "
-              f"subset {sub.log10_probability:.3f} [{math.log10(sub.probability_low):.3f}, "
-              f"{math.log10(sub.probability_high):.3f}] ({sub.evaluations} ev., {dt:.1f} s, "
-              f"{len(sub.level_thresholds)} levels, converged {sub.converged})", flush=True)
-    finally:
-        T.HAOR_SIGMA = saved
+    marg[0] = ("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, sigma))
+    ref = T.haor_reference_log10(40, sigma=sigma)
+    f = form(T.haor_model, marg, ev)
+    s = sorm(T.haor_model, marg, ev)
+    t0 = time.perf_counter()
+    # C_D0 > 10 (outside the registry range, NaN) is certainly not in the event.
+    sub = subset(T.haor_model, marg, ev, n_per_level=2000, seed=1, max_evaluations=10**5,
+                 on_failure="outside")
+    dt = time.perf_counter() - t0
+    print(f"wide prior sigma = {sigma}: reference log10 P = {ref:.3f}; FORM "
+          f"{f.log10_probability:.3f} ({f.evaluations} ev.); SORM {s.log10_probability:.3f}; "
+          f"subset {sub.log10_probability:.3f} [{math.log10(sub.probability_low):.3f}, "
+          f"{math.log10(sub.probability_high):.3f}] ({sub.evaluations} ev., {dt:.1f} s, "
+          f"{len(sub.level_thresholds)} levels, converged {sub.converged}, "
+          f"{sub.failed_evaluations} failed evaluations)", flush=True)
 
 
 def main(argv=None) -> None:

@@ -371,7 +371,7 @@ def haor_model(x):
     return ds["required_ozone_scale"].values
 
 
-def haor_reference_log10(n_grid=40, iterations=45):
+def haor_reference_log10(n_grid=40, iterations=45, sigma=HAOR_SIGMA):
     """Independent reference for P(required_ozone_scale <= 1) by conditional quadrature.
 
     required_ozone_scale increases with drag_coefficient, so for every (efficiency, ozone)
@@ -387,7 +387,7 @@ def haor_reference_log10(n_grid=40, iterations=45):
         mid = 0.5 * (lo + hi)
         inside = haor_model(np.column_stack([np.exp(mid), e, o])) <= 1.0
         lo, hi = np.where(inside, mid, lo), np.where(inside, hi, mid)
-    log_f = special.log_ndtr((0.5 * (lo + hi) - HAOR_MU) / HAOR_SIGMA).reshape(t.size, t.size)
+    log_f = special.log_ndtr((0.5 * (lo + hi) - HAOR_MU) / sigma).reshape(t.size, t.size)
     w = np.zeros(t.size)
     w[:-1] += np.diff(t) / 2
     w[1:] += np.diff(t) / 2
@@ -418,3 +418,25 @@ def test_haor_required_ozone_scale_rare_event():
     assert 0.9 < x["efficiency"] < 0.95 and 1.35 < x["ozone_scale"] < 1.41
     assert f.importance_factors[0] > 0.95
     assert haor_model(f.design_point_physical[None, :])[0] == pytest.approx(1.0, rel=1e-3)
+
+
+def test_haor_wide_drag_prior_subset_simulation():
+    """The same HAOR event with a deliberately wide drag prior, lognormal(ln 0.3, 1.5), so
+    that P ~ 1e-17 is within subset simulation's reach. Reference: the conditional quadrature
+    (log10 P = -16.87). Measured: FORM -16.66, SORM -16.92, subset -17.21 [-17.65, -16.77]
+    (N = 2000, 18 levels, 36 000 evaluations; samples with C_D0 > 10 leave the registry's
+    range and count as outside the event). Tolerance: one decade each, 0.1 for SORM."""
+    sigma = 1.5
+    marg = [("drag_coefficient", chaospy.LogNormal(HAOR_MU, sigma)),
+            ("efficiency", chaospy.Uniform(0.5, 0.95)), ("ozone_scale", chaospy.Uniform(0.74, 1.41))]
+    ev = Event("required_ozone_scale", 1.0, "<=")
+    ref = haor_reference_log10(sigma=sigma)
+    f = form(haor_model, marg, ev)
+    s = sorm(haor_model, marg, ev)
+    sub = subset(haor_model, marg, ev, n_per_level=2000, seed=1, on_failure="outside")
+    assert sub.converged, sub.message
+    assert abs(ref + 16.87) < 0.05
+    assert abs(f.log10_probability - ref) < 1.0
+    assert abs(s.log10_probability - ref) < 0.1
+    assert abs(sub.log10_probability - ref) < 1.0
+    assert sub.evaluations < 10**5
