@@ -440,3 +440,27 @@ def test_haor_wide_drag_prior_subset_simulation():
     assert abs(s.log10_probability - ref) < 0.1
     assert abs(sub.log10_probability - ref) < 1.0
     assert sub.evaluations < 10**5
+
+
+def test_result_as_dataset_and_docstring_examples(tmp_path):
+    """Reference: the result object's own fields; the archive path (NetCDF round trip)."""
+    import doctest
+
+    import xarray as xr
+
+    import workbench.methods.reliability as rel
+
+    assert doctest.testmod(rel).failed == 0
+    r = subset(lambda x: np.sum(x**2, axis=1), standard_normals(3), Event("q", 20.0, ">="),
+               n_per_level=1000, seed=7)
+    ds = r.to_dataset()
+    assert float(ds.probability) == r.probability
+    assert ds.design_point.dims == ("parameter",) and list(ds.parameter.values) == ["u0", "u1", "u2"]
+    np.testing.assert_array_equal(ds.subset_level_threshold.values, r.level_thresholds)
+    assert ds.attrs["event"] == "q >= 20"
+    path = tmp_path / "r.nc"
+    ds.to_netcdf(path)
+    with xr.open_dataset(path) as back:
+        np.testing.assert_allclose(back.importance_factor.values, r.importance_factors)
+    f = form(linear_model, linear_marginals(), LINEAR_EVENT).to_dataset()
+    assert np.isnan(float(f.probability_low)) and "level" not in f.dims

@@ -290,6 +290,61 @@ class ReliabilityResult:
     level_conditional_probabilities: np.ndarray | None = None
     details: dict = field(default_factory=dict)
 
+    def to_dataset(self):
+        """Return the result as an :class:`xarray.Dataset` with the archive's variable names.
+
+        Scalars ``probability``, ``probability_low``, ``probability_high``,
+        ``log10_probability``, ``reliability_index``, ``coefficient_of_variation``,
+        ``evaluations``, ``failed_evaluations``, ``converged``; per ``parameter``:
+        ``design_point``, ``design_point_standard``, ``importance_factor``; subset simulation
+        per ``level``: ``subset_level_threshold``, ``subset_level_probability`` (cumulative)
+        and ``subset_level_conditional_probability``. Attributes: ``method``, ``event``
+        (``"output direction threshold"``), ``event_output``, ``event_direction``,
+        ``event_threshold``, ``message``.
+        """
+        import xarray as xr
+
+        ds = xr.Dataset(coords={"parameter": ("parameter", np.array(self.names, dtype=object),
+                                              {"long_name": "uncertain input parameter"})})
+
+        def put(name, dims, data, units, long_name):
+            ds[name] = (dims, np.asarray(data))
+            ds[name].attrs.update(units=units, long_name=long_name)
+
+        interval = ("95 % sampling interval" if np.isfinite(self.probability_low)
+                    else "NaN: FORM/SORM are approximations without a sampling interval")
+        put("probability", (), self.probability, "1", f"probability of {self.event}")
+        put("probability_low", (), self.probability_low, "1", f"lower bound, {interval}")
+        put("probability_high", (), self.probability_high, "1", f"upper bound, {interval}")
+        put("log10_probability", (), self.log10_probability, "1", "log10 of the probability")
+        put("reliability_index", (), self.reliability_index, "1",
+            "generalised reliability index -Phi^-1(probability)")
+        put("coefficient_of_variation", (), self.coefficient_of_variation, "1",
+            "coefficient of variation of the probability estimate")
+        put("evaluations", (), self.evaluations, "1", "model evaluations")
+        put("failed_evaluations", (), self.failed_evaluations, "1",
+            "model evaluations with a non-finite value")
+        put("converged", (), np.int8(self.converged), "1", "1 if the method converged")
+        put("design_point", ("parameter",), self.design_point_physical, "",
+            "design point (most probable point of the event) in input units")
+        put("design_point_standard", ("parameter",), self.design_point_standard, "1",
+            "design point in standard normal space")
+        put("importance_factor", ("parameter",), self.importance_factors, "1",
+            "importance factor (u*_i / |u*|)^2")
+        if self.level_thresholds is not None:
+            ds = ds.assign_coords(level=("level", np.arange(1, len(self.level_thresholds) + 1)))
+            put("subset_level_threshold", ("level",), self.level_thresholds, "",
+                f"intermediate threshold of {self.event.output} per subset level")
+            put("subset_level_probability", ("level",), self.level_probabilities, "1",
+                "probability reached after each subset level")
+            put("subset_level_conditional_probability", ("level",),
+                self.level_conditional_probabilities, "1",
+                "conditional probability P(F_k | F_k-1) per subset level")
+        ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
+                        event_direction=self.event.direction,
+                        event_threshold=self.event.threshold, message=self.message)
+        return ds
+
     def summary(self) -> str:
         """Return a few lines for a terminal: probability, interval, index, design point."""
         lines = [f"{self.method}: P({self.event}) = {self.probability:.4g}"
