@@ -319,12 +319,12 @@ def profile_gradients(tab, h):
 
 
 def _rows(table: AtmosphereTable, h: np.ndarray, gradients: bool) -> np.ndarray:
-    """(9, N) rows of :func:`_evaluate` at the flat altitudes ``h``; one evaluation, filled,
-    where every altitude is the same (a study's fixed altitude broadcast over its samples)."""
-    out = np.empty((9, h.size))
+    """(9, N) rows of :func:`_evaluate` at the flat altitudes ``h``, or (9, 1) where every
+    altitude is the same (a study's fixed altitude broadcast over its samples: evaluated
+    once; the caller broadcasts)."""
     if h.size > 1 and (h == h[0]).all():
-        out[:] = _rows(table, h[:1], gradients)
-        return out
+        h = h[:1]
+    out = np.empty((9, h.size))
     _evaluate(table.args(), np.ascontiguousarray(h), out, gradients)
     return out
 
@@ -395,10 +395,12 @@ class Atmosphere:
             )
         return h
 
-    def _rows(self, h_m, gradients=True):
+    def _rows(self, h_m, gradients=True, rows=range(9)):
         h = self._altitudes(h_m)
         out = _rows(self.table, h.reshape(-1), gradients)
-        return h, [row.reshape(h.shape) for row in out]
+        if out.shape[1] != h.size:  # one altitude for every sample
+            return h, {k: np.full(h.shape, out[k, 0]) for k in rows}
+        return h, {k: out[k].reshape(h.shape) for k in rows}
 
     def state(self, h_m) -> AtmosphereState:
         """Atmosphere state at geometric altitudes ``h_m`` [m] (any shape, within range).
@@ -420,7 +422,7 @@ class Atmosphere:
         ValueError
             If any altitude is outside the range or not finite.
         """
-        h, r = self._rows(h_m, gradients=False)
+        h, r = self._rows(h_m, gradients=False, rows=(0, 1, 2, 3, 4, 8))
         return AtmosphereState(altitude=h, temperature=r[0], pressure=r[1], density=r[2],
                                number_density=r[3], speed_of_sound=r[8],
                                ozone_number_density=r[4])
@@ -429,17 +431,17 @@ class Atmosphere:
         """d ln(rho)/dh = -1/H_rho [1/m]: the analytic derivative of the log-density PCHIP
         (continuous); US76: the hydrostatic -(g0/R + beta)/T (r0/(r0+h))^2. Example (physics
         notes section 8): AFGL midlatitude summer at 30 km, H_rho = 6.55 km."""
-        return self._rows(h_m)[1][5]
+        return self._rows(h_m, rows=(5,))[1][5]
 
     def dln_ozone_dh(self, h_m) -> np.ndarray:
         """d ln(n_O3)/dh [1/m]: analytic derivative of the PCHIP of ln n_O3 (AFGL-TR-86-0110;
         the us-standard profile for ``"us76"``). MLS at 30 km: H_O3 = 10.8 km (notes 8)."""
-        return self._rows(h_m)[1][6]
+        return self._rows(h_m, rows=(6,))[1][6]
 
     def dT_dh(self, h_m) -> np.ndarray:
         """dT/dh [K/m]: the slope of the linear temperature segment (at a level, of the
         segment above it; of the last one at the top); US76: beta (r0/(r0+h))^2 of the layer."""
-        return self._rows(h_m)[1][7]
+        return self._rows(h_m, rows=(7,))[1][7]
 
 
 def _afgl_table(name: str) -> AtmosphereTable:
@@ -514,8 +516,8 @@ def scaling_factors(table: AtmosphereTable, reference_altitude, ozone_scale=1.0,
     h0 = np.asarray(reference_altitude, dtype=float)
     rho_ref = n_ref = np.ones(h0.shape)
     if np.isfinite(e0).any() or np.isfinite(rho0).any():  # paper mode: the reference state
-        out = _rows(table, h0.reshape(-1), False)
-        rho_ref, n_ref = out[2].reshape(h0.shape), out[4].reshape(h0.shape)
+        out = _rows(table, h0.reshape(-1), False)  # (9, 1) for one reference altitude
+        rho_ref, n_ref = (np.broadcast_to(out[k], (h0.size,)).reshape(h0.shape) for k in (2, 4))
     f_e = np.where(np.isfinite(e0), e0 / n_ref,
                    np.asarray(ozone_scale, float) * constants.OZONE_ENERGY_PER_MOLECULE)
     f_rho = np.where(np.isfinite(rho0), rho0 / rho_ref, 1.0)

@@ -328,9 +328,8 @@ def _golden_max(what, model, relief, lo, hi, c, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _grid(lo, hi):
-    """The log grid of :data:`_GRID_POINTS` speeds from lo to hi [m/s]."""
-    g = np.empty(_GRID_POINTS)
+def _grid(lo, hi, g):
+    """Fill ``g`` with the log grid of :data:`_GRID_POINTS` speeds from lo to hi [m/s]."""
     step = (hi / lo) ** (1.0 / (_GRID_POINTS - 1.0))
     g[0] = lo
     for j in range(1, _GRID_POINTS - 1):
@@ -340,10 +339,10 @@ def _grid(lo, hi):
 
 
 @njit(cache=True, error_model="numpy")
-def _grid_max(what, model, relief, lo, hi, c, i):
+def _grid_max(what, model, relief, lo, hi, c, i, g):
     """Maximum of objective ``what`` on [lo, hi]: grid maximum refined by golden section on
-    the grid intervals on either side of it. Returns (v, value)."""
-    g = _grid(lo, hi)
+    the grid intervals on either side of it. Returns (v, value). ``g``: scratch (grid)."""
+    _grid(lo, hi, g)
     best = -math.inf
     peak = 0
     for j in range(_GRID_POINTS):
@@ -361,7 +360,7 @@ def _grid_max(what, model, relief, lo, hi, c, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _edges(model, relief, lo, hi, c, i):
+def _edges(model, relief, lo, hi, c, i, g, ex):
     """The set {v in [lo, hi] : T(v) >= D(v)}: (code, v_min, v_max) with code _OK, _NO_EQ or
     _BEYOND; v_min = lo where T >= D at lo.
 
@@ -371,10 +370,9 @@ def _edges(model, relief, lo, hi, c, i):
     the grid maximum and its neighbours estimates how far the true maximum rises above it;
     where twice that reaches zero the maximum is refined (:func:`_golden_max`) and, if
     T >= D there, both edges are found on either side of it (both equal it when the curves
-    are exactly tangent).
+    are exactly tangent). ``g``, ``ex``: scratch arrays (grid, T - D on it).
     """
-    g = _grid(lo, hi)
-    ex = np.empty(_GRID_POINTS)
+    _grid(lo, hi, g)
     first = -1
     last = -1
     peak = 0
@@ -426,6 +424,8 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
     ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
     """
     for i in prange(out.shape[1]):
+        work = np.empty(2 * _GRID_POINTS)  # scratch of this sample: grid, T - D on it
+        g, ex = work[:_GRID_POINTS], work[_GRID_POINTS:]
         v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
                                  _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
                                  relief)
@@ -436,21 +436,21 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
         out[0, i] = 0.0
         code = _NO_EQ
         if lo < v_hi:
-            code, v_min, v_max = _edges(model, relief, lo, v_hi, c, i)
+            code, v_min, v_max = _edges(model, relief, lo, v_hi, c, i, g, ex)
             if code != _NO_EQ:
                 out[0, i] = v_max
                 out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
             if margins:
-                v_best, td = _grid_max(1, model, relief, lo, v_hi, c, i)
+                v_best, td = _grid_max(1, model, relief, lo, v_hi, c, i, g)
                 out[3, i] = v_best
                 out[4, i] = td
-                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c, i)
+                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c, i, g)
                 out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
         elif margins:
             out[5, i] = math.inf
         if code == _NO_EQ and lo > v_lo:
             # Would thrust beat drag below the stall speed (where lift is not enough)?
-            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c, i)
+            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c, i, g, ex)
             if below != _NO_EQ:
                 code = _LIFT
         status[i] = code
