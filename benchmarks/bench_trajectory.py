@@ -16,6 +16,7 @@ one hour) with uncertain efficiency, drag coefficient, mass, burnout speed and a
   samples (default step).
 * Throughput: the engine on ``--big`` one-hour trajectories (target: 1e5 within 60 s on
   2 cores); ``--quick`` times 2e4 and extrapolates.
+* The rigid body's cost per one-hour trajectory (``--rigid-body`` samples), same loop.
 
 Prints; no asserts (timings depend on the machine and its load).
 """
@@ -115,6 +116,7 @@ def main(argv=None):
     p.add_argument("--samples", type=int, default=10_000, help="vectorised samples")
     p.add_argument("--big", type=int, default=100_000, help="numba throughput samples")
     p.add_argument("--quick", action="store_true", help="time 2e4 and extrapolate to --big")
+    p.add_argument("--rigid-body", type=int, default=200, help="rigid-body samples")
     args = p.parse_args(argv)
     import numba
 
@@ -163,6 +165,19 @@ def main(argv=None):
     else:
         print(f"engine: {n_big} one-hour trajectories in {t_big:.1f} s ({ok} without events) "
               f"(target < 60 s for 1e5)")
+
+    # the rigid body (6-DOF, 13 states, a step set by the fastest rotational mode), same loop
+    from workbench.physics import rigid_body as rb
+
+    n_rb = max(args.rigid_body, 1)
+    rb.simulate(rb.RigidBodyProblem(make_problem(2)))  # warm-up
+    t0 = time.perf_counter()
+    res = rb.simulate(rb.RigidBodyProblem(make_problem(n_rb, seed=3)))
+    t_rb = (time.perf_counter() - t0) / n_rb
+    steps = 3600.0 / float(np.median(res.time_step))
+    print(f"rigid body: {t_rb * 1e3:.2f} ms per one-hour trajectory ({steps:,.0f} RK4 steps "
+          f"of {float(np.median(res.time_step)) * 1e3:.1f} ms; point mass: "
+          f"{t_numba * 1e3:.3f} ms for {prep.n_steps[0]} steps)")
 
 
 if __name__ == "__main__":
