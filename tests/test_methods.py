@@ -744,7 +744,8 @@ ALL_FAMILIES = Problem(tuple(spec for spec, _ in FAMILIES))
 def test_generated_sobol_rows_equal_the_whole_design_for_any_blocks(second_order):
     d = sobol.sample(ALL_FAMILIES, 64, 13, second_order=second_order)
     assert d.generated_rows
-    whole_unit = sobol.saltelli_unit_design(ALL_FAMILIES.num_vars, 64, 13, second_order)
+    R = sobol.OPTIONS["replicates"]
+    whole_unit = sobol.saltelli_unit_design(ALL_FAMILIES.num_vars, 64, 13, second_order, R)
     whole_values = ALL_FAMILIES.transform(whole_unit)
     rng = np.random.default_rng(4)
     cuts = np.unique(np.r_[0, rng.integers(1, d.n_samples, 9), d.n_samples])
@@ -781,7 +782,8 @@ def streamed(monkeypatch):
 @pytest.mark.parametrize("second_order", [False, True])
 @pytest.mark.parametrize("policy", ["error", "drop", "fill"])
 def test_streamed_sobol_equals_in_memory_estimates(streamed, policy, second_order):
-    d = sobol.sample(ishigami_problem(), 2**11, 5, num_resamples=200, second_order=second_order)
+    d = sobol.sample(ishigami_problem(), 2**11, 5, num_resamples=200, second_order=second_order,
+                     interval="bootstrap")
     y = ishigami(**d.inputs())
     status = None
     if policy != "error":

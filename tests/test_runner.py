@@ -266,17 +266,17 @@ def test_streamed_analysis_run_is_bit_identical_for_any_chunk_size(tmp_path, mon
     from workbench.methods import sobol
 
     study = parse_study(HAOR)
-    ref = workbench.run_study(study)  # in memory: SALib's bootstrap
+    ref = workbench.run_study(study)  # in memory
     monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 100)
     monkeypatch.setattr(sobol, "STREAM_BLOCK_DRAWS", 200 * 29)
     a = workbench.run_study(study, output=tmp_path / "a.nc", chunk_size=1000)
     b = workbench.run_study(study, output=tmp_path / "b.nc", chunk_size=333)
-    assert "block by block" in a.attrs["bootstrap"] and "SALib" in ref.attrs["bootstrap"]
+    assert "jackknife" in a.attrs["interval"] and a.attrs["interval"] == ref.attrs["interval"]
     for name in ("inputs", "sustainable_mach", "status", "S1", "S1_conf", "ST", "ST_conf"):
         assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
-    for name in ("S1", "ST"):
-        np.testing.assert_allclose(a[name].values, ref[name].values, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a["S1_conf"].values, ref["S1_conf"].values, rtol=0.35)
+    # the replicate intervals are deterministic sums: streamed = in memory to rounding
+    for name in ("S1", "ST", "S1_conf", "ST_conf"):
+        np.testing.assert_allclose(a[name].values, ref[name].values, rtol=1e-9, atol=1e-12)
     # the stored inputs are the design's rows, although the run never held the design
     design = workbench.methods.sobol.sample(
         workbench.methods.Problem(tuple(study.parameters)), 512, 11, num_resamples=200)

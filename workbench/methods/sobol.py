@@ -40,8 +40,18 @@ With :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` estimated over the A
       S_{ij} = \\frac{1}{V} \\frac{1}{N} \\sum_k \\left(f(B_A^{(i)})_k f(A_B^{(j)})_k - f(A)_k f(B)_k\\right)
                - S_i - S_j
 
-Confidence intervals are bootstrap half-widths :math:`z_{(1+\\gamma)/2}\\,\\hat\\sigma_{boot}` at
-``conf_level`` :math:`\\gamma` over ``num_resamples`` resamples of the base samples.
+Confidence intervals (``interval``, ``docs/uncertainty.md``):
+
+* ``"replicates"`` (default): the N base samples are R = ``replicates`` independently
+  scrambled Sobol' sequences, interleaved (base sample k is point k // R of replicate
+  k % R); the indices are the estimators above on all N base samples and the half-width
+  is :math:`t_{R-1,(1+\\gamma)/2}` times the delete-one-replicate jackknife standard error
+  (:func:`jackknife_estimates`). Calibrated for randomised QMC: measured coverage 93.5-97.5 %
+  on Ishigami at N = 512 and 2048 over 200 seeds.
+* ``"bootstrap"``: SALib's design (one sequence) and bootstrap half-widths
+  :math:`z_{(1+\\gamma)/2}\\,\\hat\\sigma_{boot}` at ``conf_level`` :math:`\\gamma` over
+  ``num_resamples`` resamples of the base samples. It treats the quasi-random points as
+  independent draws and is not calibrated (:data:`BOOTSTRAP_CAVEAT`, stored in the archive).
 Designs beyond :data:`IN_MEMORY_ROWS` rows are analysed block by block
 (:func:`streamed_estimates`), so memory does not grow with N.
 
@@ -62,7 +72,9 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Annotated, Literal, Mapping
+
+from pydantic import Field
 
 import numpy as np
 import xarray as xr
@@ -79,15 +91,42 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli
 METHOD = "sobol"
 
 #: Options and their defaults.
+#: The interval schemes of :func:`analyse`.
+INTERVALS = ("replicates", "bootstrap")
+
+#: Smallest base sample size N: below, the leave-one-replicate-out estimates rest on fewer
+#: than 3 base samples (6 points for the variance) and the interval on fewer than 3
+#: degrees of freedom; N = 2 or 3 gives indices such as S1 = -1.57 with nothing to say so.
+MIN_N = 4
+
+
 class Options(MethodOptions):
-    """Options of the Sobol' method."""
+    """Options of the Sobol' method.
+
+    ``interval = "replicates"`` (default): the N base samples are ``replicates``
+    independently scrambled Sobol' sequences, interleaved (base sample k is point k // R of
+    replicate k % R); the interval is the delete-one-replicate jackknife with Student's t
+    on R - 1 degrees of freedom (calibrated for randomised QMC, ``docs/uncertainty.md``).
+    ``interval = "bootstrap"``: one scrambled sequence (SALib's design) and SALib's
+    bootstrap over base samples (``num_resamples``), which treats the quasi-random points
+    as independent draws and is not calibrated.
+    """
 
     second_order: bool = False
+    interval: Literal[INTERVALS] = "replicates"
+    replicates: Annotated[int, Field(ge=2)] = 8
     num_resamples: Resamples = 1000
     conf_level: ConfLevel = 0.95
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
+
+#: What the archive says of ``interval = "bootstrap"``.
+BOOTSTRAP_CAVEAT = (
+    "not calibrated: the bootstrap resamples the scrambled Sobol' points as if they were "
+    "independent draws; measured on Ishigami (docs/uncertainty.md) its 95% intervals cover the "
+    "true index in as few as 84% of runs at N = 512 and are 3-6 times too wide at N = 2048; "
+    "use interval = \"replicates\"")
 
 DROP_HELP = (
     "drops every Saltelli base-sample group (its A, AB_i, [BA_i,] B rows) that holds a failed "
@@ -103,6 +142,22 @@ def _rows_per_group(num_vars: int, second_order: bool) -> int:
     return 2 * num_vars + 2 if second_order else num_vars + 2
 
 
+def n_replicates(options: Mapping, n: int) -> int:
+    """Return the number R of independently scrambled Sobol' sequences of a design of N base
+    samples: 1 for ``interval="bootstrap"``, else ``min(replicates, N)``.
+
+    With ``min``, the first N' base samples of a design (:func:`convergence`) are exactly
+    the design of ``samples = N'`` with the same seed, for every N'.
+    """
+    return 1 if options["interval"] == "bootstrap" else min(int(options["replicates"]), int(n))
+
+
+def replicate_seed(seed: int, r: int) -> int:
+    """Seed of the scrambling of replicate ``r`` (replicate 0 uses ``seed`` itself, so a
+    one-replicate design is SALib's)."""
+    return int(seed) if r == 0 else derived_seed(seed, f"sobol-replicate-{r}")
+
+
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a Sobol' design: :math:`N(d + 2)`, or
     :math:`N(2d + 2)` with ``second_order=True``.
@@ -112,11 +167,20 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     """
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
-    n = check_int("N", n, 2, METHOD)
+    n = _check_n(n)
     return n * _rows_per_group(d, o["second_order"])
 
 
-def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool) -> np.ndarray:
+def _check_n(n: object) -> int:
+    n = check_int("N", n, 1, METHOD)
+    if n < MIN_N:
+        raise ValueError(
+            f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below {MIN_N} the estimators rest "
+            "on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)")
+    return n
+
+
+def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool, replicates: int = 1) -> np.ndarray:
     """The Saltelli design in the unit cube, exactly as ``SALib.sample.sobol.sample`` makes it.
 
     A scrambled Sobol' sequence of dimension 2d (``scipy.stats.qmc.Sobol(2 d, scramble=True,
@@ -125,8 +189,10 @@ def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool) -> np.nd
     (Saltelli 2002, 2010). SALib builds this with a Python loop over rows; this is the same
     array (bit for bit: ``tests/test_methods.py`` compares them), built with numpy, which
     matters at N = 2^20. A run never builds it whole: see :class:`SaltelliRows`.
+    With ``replicates`` R > 1 the base samples are R interleaved, independently scrambled
+    sequences (:class:`SaltelliRows`); R = 1 is SALib's design.
     """
-    return SaltelliRows(d, seed, second_order)(0, n * _rows_per_group(d, second_order))
+    return SaltelliRows(d, seed, second_order, replicates)(0, n * _rows_per_group(d, second_order))
 
 
 @dataclass(frozen=True)
@@ -137,17 +203,35 @@ class SaltelliRows:
     the base samples ``k0 .. k1 - 1`` that a block touches are drawn from the Sobol'
     sequence fast-forwarded to ``k0`` (:func:`~workbench.methods._design.sobol_unit_points`),
     so every block equals the same rows of :func:`saltelli_unit_design`, bit for bit.
+
+    With ``replicates`` R > 1, base sample ``k`` is point ``k // R`` of replicate ``k % R``,
+    an independent scrambling of the sequence (seed :func:`replicate_seed`); each replicate
+    is fast-forwarded the same way, so blocks are again bit-identical to the whole design.
     """
 
     d: int
     seed: int
     second_order: bool
+    replicates: int = 1
+
+    def base_points(self, k0: int, k1: int) -> np.ndarray:
+        """The (A, B) points of base samples ``k0 .. k1 - 1``, shape ``(k1 - k0, 2 d)``."""
+        R = self.replicates
+        if R == 1:
+            return sobol_unit_points(2 * self.d, k1 - k0, self.seed, k0)
+        base = np.empty((k1 - k0, 2 * self.d))
+        for r in range(R):
+            j0, j1 = -(-(k0 - r) // R), -(-(k1 - r) // R)  # points j with k0 <= jR + r < k1
+            if j1 > j0:
+                first = j0 * R + r - k0
+                base[first::R][: j1 - j0] = sobol_unit_points(2 * self.d, j1 - j0, replicate_seed(self.seed, r), j0)
+        return base
 
     def __call__(self, start: int, stop: int) -> np.ndarray:
         d = self.d
         step = _rows_per_group(d, self.second_order)
         k0, k1 = start // step, -(-stop // step)
-        base = sobol_unit_points(2 * d, k1 - k0, self.seed, k0)
+        base = self.base_points(k0, k1)
         a, b = base[:, :d], base[:, d:]
         # Written in place into one (N, rows per base sample, d) array: no temporary blocks.
         out = np.empty((k1 - k0, step, d))
@@ -171,8 +255,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning). ``problem``, ``seed``:
         :mod:`workbench.methods`.
     **options
-        ``second_order`` (bool, default False), ``num_resamples`` (int, 1000),
-        ``conf_level`` (float, 0.95).
+        ``second_order`` (bool, default False), ``interval`` (``"replicates"`` or
+        ``"bootstrap"``), ``replicates`` (int, 8), ``num_resamples`` (int, 1000, bootstrap
+        only), ``conf_level`` (float, 0.95); see :class:`Options`.
 
     Returns
     -------
@@ -187,11 +272,16 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
-    n = check_int("N", n, 2, METHOD)
+    n = _check_n(n)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
+    R = n_replicates(o, n)
+    if R > 1 and n % R:
+        warnings.warn(f"sobol: N={n} is not a multiple of replicates={R}; the replicates differ in size "
+                      "by one base sample (a power of 2 for both keeps them balanced)", UserWarning,
+                      stacklevel=2)
     step = _rows_per_group(problem.num_vars, o["second_order"])
-    return Design.generated(METHOD, problem, SaltelliRows(problem.num_vars, seed, o["second_order"]),
+    return Design.generated(METHOD, problem, SaltelliRows(problem.num_vars, seed, o["second_order"], R),
                             n_samples=n * step, seed=seed, n=n, options=o, group_size=step)
 
 
@@ -319,19 +409,111 @@ def _pack(means: np.ndarray, boot: np.ndarray, d: int, pairs: list, z: float, sp
     """The result dict of :func:`saltelli_estimates` from the term means and their replicates."""
     s1, st, s2 = _indices_from_means(means, d, pairs)
     s1_b, st_b, s2_b = _indices_from_means(boot, d, pairs)
-    out = {
-        "S1": s1,
-        "ST": st,
-        "S1_conf": z * s1_b.std(axis=0, ddof=1) if spread else np.zeros(d),
-        "ST_conf": z * st_b.std(axis=0, ddof=1) if spread else np.zeros(d),
-    }
+    zero = np.zeros(d)
+    return _result(d, pairs, (s1, st, s2),
+                   (z * s1_b.std(axis=0, ddof=1) if spread else zero,
+                    z * st_b.std(axis=0, ddof=1) if spread else zero,
+                    z * s2_b.std(axis=0, ddof=1)))
+
+
+def _result(d: int, pairs: list, estimates, halfwidths) -> dict:
+    """``S1, S1_conf, ST, ST_conf[, S2, S2_conf]`` from the index vectors (S2 by pair)."""
+    (s1, st, s2), (s1c, stc, s2c) = estimates, halfwidths
+    out = {"S1": s1, "ST": st, "S1_conf": s1c, "ST_conf": stc}
     if pairs:
         out["S2"] = np.full((d, d), np.nan)
         out["S2_conf"] = np.full((d, d), np.nan)
         for m, (i, j) in enumerate(pairs):
             out["S2"][i, j] = s2[m]
-            out["S2_conf"][i, j] = z * s2_b[:, m].std(ddof=1)
+            out["S2_conf"][i, j] = s2c[m]
     return out
+
+
+def replicate_sums(T: np.ndarray, replicate: np.ndarray, R: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-replicate sums of the per-base-sample terms ``T`` (n, k) and the base-sample counts.
+
+    ``replicate`` (n,) is the replicate of every base sample (``k % R``).
+    """
+    sums = np.zeros((R, T.shape[1]))
+    for r in range(R):
+        sums[r] = T[replicate == r].sum(axis=0)
+    return sums, np.bincount(replicate, minlength=R).astype(np.int64)
+
+
+def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: list,
+                        conf_level: float) -> dict:
+    """Indices and their intervals from the per-replicate term sums (replicated design).
+
+    The indices are the Saltelli/Jansen estimators on the pooled design (the means of the
+    terms over all base samples, exactly as on one sequence of N points). Their variance
+    is the delete-one-replicate jackknife: with replicates of :math:`m_r` base samples
+    (:math:`N = \\sum m_r`), :math:`\\hat\\theta_{(-r)}` the estimate without replicate
+    :math:`r`, :math:`h_r = N/m_r`, pseudo-values
+    :math:`\\tau_r = h_r\\hat\\theta - (h_r - 1)\\hat\\theta_{(-r)}` and
+    :math:`\\hat\\theta_J = R\\hat\\theta - \\sum_r (1 - m_r/N)\\hat\\theta_{(-r)}`,
+
+    .. math:: \\widehat{\\operatorname{Var}} = \\frac1R \\sum_r \\frac{(\\tau_r - \\hat\\theta_J)^2}{h_r - 1}
+
+    (Busing, Meijer & van der Leeden 1999; for equal replicates the textbook
+    :math:`\\frac{R-1}{R}\\sum_r(\\hat\\theta_{(-r)} - \\bar\\theta_{(\\cdot)})^2`). The
+    replicates are independent randomisations of the sequence, so the R pseudo-values are
+    independent and the half-width is :math:`t_{R-1,(1+\\gamma)/2}\\sqrt{\\widehat{\\operatorname{Var}}}`.
+    Replicates left empty by ``on_failure="drop"`` are left out; with fewer than 2
+    replicates the half-widths are NaN.
+    """
+    from scipy.stats import t as student
+
+    used = counts > 0
+    sums, counts = sums[used], counts[used].astype(float)
+    R = counts.size
+    n = counts.sum()
+    total = sums.sum(axis=0)
+    full = _indices_from_means(total / n, d, pairs)
+    if R < 2:
+        return _result(d, pairs, full, tuple(np.full_like(np.asarray(f, float), np.nan) for f in full))
+    loo = _indices_from_means((total - sums) / (n - counts)[:, None], d, pairs)
+    h = (n / counts)[:, None]
+    w = (1.0 - counts / n)[:, None]
+    q = float(student.ppf(0.5 + conf_level / 2.0, R - 1))
+    half = []
+    for theta, theta_loo in zip(full, loo):
+        tau = h * theta - (h - 1.0) * theta_loo
+        theta_j = R * theta - (w * theta_loo).sum(axis=0)
+        var = ((tau - theta_j) ** 2 / (h - 1.0)).sum(axis=0) / R
+        half.append(q * np.sqrt(var))
+    return _result(d, pairs, full, tuple(half))
+
+
+def replicate_estimates(y: np.ndarray, num_vars: int, replicate: np.ndarray, *, replicates: int,
+                        second_order: bool, conf_level: float) -> dict:
+    """Sobol' indices of a replicated Saltelli design and their jackknife intervals.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        Outputs of complete Saltelli groups, in design order.
+    num_vars : int
+        Number of parameters :math:`d`.
+    replicate : numpy.ndarray of int (n_groups,)
+        Replicate of every group (base sample ``k`` is in replicate ``k % R``).
+    replicates : int
+        R.
+    second_order : bool
+    conf_level : float
+
+    Returns
+    -------
+    dict
+        As :func:`saltelli_estimates` (:func:`jackknife_estimates`).
+    """
+    d = num_vars
+    step = _rows_per_group(d, second_order)
+    n = y.size // step
+    y = (y - y.mean()) / y.std()
+    pairs = _pairs(d, second_order)
+    T = _terms(y[: n * step], d, step, second_order, pairs)
+    sums, counts = replicate_sums(T, np.asarray(replicate)[:n], replicates)
+    return jackknife_estimates(sums, counts, d, pairs, conf_level)
 
 
 #: Designs with more rows than this are analysed block by block (:func:`streamed_estimates`)
@@ -446,7 +628,9 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     if on_failure not in POLICIES:
         raise ValueError(f"{METHOD}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
     o = design.options
-    d, so, R = design.problem.num_vars, o["second_order"], o["num_resamples"]
+    d, so = design.problem.num_vars, o["second_order"]
+    n_rep = n_replicates(o, design.n)
+    R = o["num_resamples"] if n_rep == 1 else 1  # bootstrap replicates (none with replicates)
     step = _rows_per_group(d, so)
     n = design.n_samples
     n_base = n // step
@@ -551,6 +735,7 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
         # draws of every replicate not yet placed in a block, and kept groups not yet visited
         state[name] = dict(seed=seed, left=np.full(R, n_eff, np.int64), groups_left=n_eff,
                            tsum=np.zeros(k_terms), boot=np.zeros((R, k_terms)),
+                           rsum=np.zeros((n_rep, k_terms)), rcount=np.zeros(n_rep, np.int64),
                            std=np.sqrt(m2[name] / count[name]))
     for b, (k0, k1) in enumerate(blocks):
         if not todo:
@@ -563,8 +748,13 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             kb = int(kept[name][b])
             if kb == 0:
                 continue
-            _, _, yk = cleaned(name, _read(outputs[name], r0, r1).astype(float), st != 0)
+            _, keep, yk = cleaned(name, _read(outputs[name], r0, r1).astype(float), st != 0)
             T = _terms((yk - mean[name]) / s_["std"], d, step, so, pairs)
+            if n_rep > 1:
+                sums, counts = replicate_sums(T, (k0 + np.flatnonzero(keep)) % n_rep, n_rep)
+                s_["rsum"] += sums
+                s_["rcount"] += counts
+                continue
             s_["tsum"] += T.sum(axis=0)
             W = block_weights(s_["seed"], b, s_["left"], s_["groups_left"], kb)
             s_["groups_left"] -= kb
@@ -572,6 +762,9 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     for entry in todo:
         s_ = state[entry["name"]]
         n_eff = entry["n_effective"]
+        if n_rep > 1:
+            entry["result"] = jackknife_estimates(s_["rsum"], s_["rcount"], d, pairs, o["conf_level"])
+            continue
         spread = ab_hi[entry["name"]] - ab_lo[entry["name"]] != 0.0
         entry["result"] = _pack(s_["tsum"] / n_eff, s_["boot"] / n_eff, d, pairs, z, spread)
     return results
@@ -614,12 +807,20 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     o = design.options
     d = design.problem.num_vars
     so = o["second_order"]
+    n_rep = n_replicates(o, design.n)
     if design.n_samples > IN_MEMORY_ROWS:
         per_output = streamed_estimates(design, outputs, status, on_failure, fill_value)
         bootstrap = "multinomial, drawn block by block (streamed_estimates)"
     else:
         per_output = _in_memory_estimates(design, outputs, status, on_failure, fill_value)
         bootstrap = "multinomial, SALib's resample indices (saltelli_estimates)"
+    if n_rep > 1:
+        interval = (f"replicates: {n_rep} independently scrambled Sobol' sequences (interleaved), "
+                    f"delete-one-replicate jackknife, Student t with {n_rep - 1} degrees of freedom")
+        kind = "replicate-jackknife"
+    else:
+        interval = ("bootstrap: " + bootstrap + "; " + BOOTSTRAP_CAVEAT)
+        kind = "bootstrap"
     names = [e["name"] for e in per_output]
     n_out = len(names)
     S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
@@ -644,19 +845,23 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     ds = base_dataset(design, names)
     dims = ("output", "parameter")
     put(ds, "S1", dims, S1, INDEX, "first-order Sobol' index (Saltelli 2010)")
-    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S1")
+    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of S1")
     put(ds, "ST", dims, ST, INDEX, "total-order Sobol' index (Jansen 1999)")
-    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of ST")
+    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of ST")
     if so:
         ds = ds.assign_coords(parameter_j=("parameter_j", np.array(design.problem.names, dtype=object)))
         ds["parameter_j"].attrs.update(long_name="second uncertain input parameter")
         dims3 = ("output", "parameter", "parameter_j")
         put(ds, "S2", dims3, S2, INDEX, "second-order Sobol' index (Saltelli 2002), symmetric")
-        put(ds, "S2_conf", dims3, S2c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S2")
+        put(ds, "S2_conf", dims3, S2c, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of S2")
     put(ds, "n_effective", ("output",), n_eff, INDEX, "base samples N used (complete Saltelli groups)")
     put(ds, "n_failed", ("output",), np.array([e["n_failed"] for e in per_output]), INDEX,
         "failed samples (rows)")
-    ds.attrs["bootstrap"] = bootstrap
+    ds.attrs["interval"] = interval
+    ds.attrs["replicates_used"] = int(n_rep)
+    if n_rep == 1:
+        ds.attrs["bootstrap"] = bootstrap
+        ds.attrs["interval_caveat"] = BOOTSTRAP_CAVEAT
     return ds
 
 
@@ -669,6 +874,7 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
     cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
     o = design.options
     step = _rows_per_group(design.problem.num_vars, o["second_order"])
+    R = n_replicates(o, design.n)
     results = []
     for c in cleaned:
         y = c.y[c.keep]
@@ -678,6 +884,11 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
             entry["reason"] = "few"
         elif is_constant(y):
             entry["reason"] = "constant"
+        elif R > 1:
+            kept = np.flatnonzero(c.keep.reshape(-1, step).all(axis=1))
+            entry["result"] = replicate_estimates(
+                y, design.problem.num_vars, kept % R, replicates=R, second_order=o["second_order"],
+                conf_level=o["conf_level"])
         else:
             entry["result"] = saltelli_estimates(
                 y, design.problem.num_vars, second_order=o["second_order"], num_resamples=o["num_resamples"],
