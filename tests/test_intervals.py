@@ -233,3 +233,88 @@ def test_interval_options_in_a_study_file(tmp_path):
     assert study.options["interval"] == "bootstrap" and study.options["replicates"] == 4
     with pytest.raises(ValueError, match="interval"):
         parse_study(text.replace('"bootstrap"', '"jackknife"'))
+
+
+# ---------------------------------------------------------------------------------------
+# degenerate and tiny designs
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("interval", ["replicates", "bootstrap"])
+@pytest.mark.parametrize("streamed", [False, True])
+def test_constant_a_and_b_rows_give_nan_with_a_warning_naming_the_output(interval, streamed, monkeypatch):
+    """Second order, A and B rows constant, the cross-sampled rows not: SALib's variance
+    against machine epsilon gave S1 ~ -1e15; the relative test gives NaN and says why."""
+    d = sobol.sample(ishigami_problem(), 64, 1, second_order=True, interval=interval, num_resamples=20)
+    y = ishigami(**d.inputs()).reshape(64, -1).copy()
+    y[:, 0] = y[:, -1] = 1.25
+    y = y.ravel()
+    if streamed:
+        monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 10)
+        monkeypatch.setattr(sobol, "STREAM_BLOCK_DRAWS", 40 * 17)
+    with pytest.warns(UserWarning, match="'flat_ab' is constant on the A and B rows"):
+        r = sobol.analyse(d, {"flat_ab": y, "y": ishigami(**d.inputs())})
+    for key in ("S1", "ST", "S2", "S1_conf", "ST_conf"):
+        assert np.isnan(r[key].sel(output="flat_ab").values).all(), key
+        assert np.isfinite(r[key].sel(output="y").values[np.isfinite(r[key].sel(output="y").values)]).all()
+    assert np.isfinite(r["S1"].sel(output="y").values).all()
+
+
+def test_nearly_constant_a_and_b_rows_are_nan_not_huge():
+    d = sobol.sample(ishigami_problem(), 64, 1)
+    y = ishigami(**d.inputs()).reshape(64, -1).copy()
+    rng = np.random.default_rng(0)
+    y[:, 0] = 1.0 + 1e-9 * rng.normal(size=64)
+    y[:, -1] = 1.0 + 1e-9 * rng.normal(size=64)
+    with pytest.warns(UserWarning, match="'y'"):
+        r = sobol.analyse(d, {"y": y.ravel()})
+    assert np.isnan(r["S1"].values).all() and np.isnan(r["ST"].values).all()
+
+
+def test_constant_output_is_nan_with_a_warning_in_every_index_method():
+    from workbench.methods import fast, pce
+
+    pb = ishigami_problem()
+    for method, n in ((sobol, 64), (fast, 130), (pce, 64)):
+        d = quiet(method.sample, pb, n, 0)
+        with pytest.warns(UserWarning, match="'c' is constant"):
+            r = method.analyse(d, {"c": np.full(d.n_samples, 3.0)})
+        assert np.isnan(r["S1"].values).all() and np.isnan(r["ST"].values).all(), method.__name__
+
+
+@pytest.mark.parametrize("method, n, message", [
+    ("sobol", 3, "must be >= 4"),
+    ("sobol", 2, "must be >= 4"),
+    ("morris", 1, "must be >= 2"),
+    ("fast", 64, "must be > 4\\*M\\^2 = 64"),
+    ("pce", 5, "must be >= 6 design points"),
+    ("montecarlo", 1, "must be >= 2"),
+])
+def test_each_method_refuses_n_below_its_minimum_and_says_it(method, n, message):
+    from workbench.methods import get_method
+
+    m = get_method(method)
+    with pytest.raises(ValueError, match=message):
+        quiet(m.sample, ishigami_problem(), n, 0)
+    with pytest.raises(ValueError, match=message):
+        m.n_evaluations(3, n)
+
+
+def test_pce_minimum_follows_the_regression_and_order():
+    from workbench.methods import pce
+
+    pb = ishigami_problem()
+    assert pce.min_samples(3, pce.Options().model_dump()) == 6
+    assert pce.min_samples(3, {**pce.OPTIONS, "order": 2}) == 11
+    assert pce.min_samples(3, {**pce.OPTIONS, "regression": "lars"}) == 5
+    with pytest.raises(ValueError, match="must be >= 11"):
+        quiet(pce.sample, pb, 10, 0, order=2)
+    quiet(pce.sample, pb, 11, 0, order=2)
+    quiet(pce.sample, pb, 6, 0)
+
+
+def test_smallest_sobol_design_is_analysed_with_an_interval():
+    d = sobol.sample(ishigami_problem(), 4, 0)
+    r = sobol.analyse(d, {"y": ishigami(**d.inputs())})
+    assert r.attrs["replicates_used"] == 4
+    assert np.isfinite(r["S1"].values).all() and np.all(r["S1_conf"].values > 0)

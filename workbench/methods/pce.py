@@ -77,7 +77,7 @@ import xarray as xr
 from pydantic import Field
 
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, is_constant, put,
-                      Finite, MethodOptions, n_is_evaluations, sobol_points_arguments,
+                      Finite, MethodOptions, n_is_evaluations, resolve_options, sobol_points_arguments,
                       sobol_unit_points)
 from ._failures import clean_outputs
 from .distributions import Problem
@@ -113,13 +113,47 @@ def n_terms(num_vars: int, order: int) -> int:
     return math.comb(order + num_vars, num_vars)
 
 
+def min_samples(num_vars: int, options) -> int:
+    """Return the fewest design points for which the PCE estimator is defined.
+
+    Least squares with the order chosen by LOO: the order-1 basis (``d + 1`` terms) needs
+    ``1.5 (d + 1)`` points (the analyser's rule); with a given order, one point more than
+    its terms (a leave-one-out residual needs :math:`h_{ii} < 1`). LARS: ``d + 2`` points,
+    and at least 5 for its 5-fold cross-validation.
+    """
+    if options["regression"] == "lars":
+        return max(n_terms(num_vars, 1) + 1, 5)
+    if options["order"] is not None:
+        return n_terms(num_vars, options["order"]) + 1
+    return math.ceil(_POINTS_PER_TERM * n_terms(num_vars, 1))
+
+
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a PCE design: ``n``.
 
     ``num_vars`` is :math:`d`; ``n`` (design points) and ``**options`` are as for
     :func:`sample`.
     """
-    return n_is_evaluations(METHOD, Options, num_vars, n, options)
+    n = n_is_evaluations(METHOD, Options, num_vars, n, options)
+    o = resolve_options(METHOD, Options, options)
+    _check_min(num_vars, n, o)
+    return n
+
+
+def _check_min(num_vars: int, n: int, o: dict) -> None:
+    """Raise when ``n`` is below :func:`min_samples` (saying the minimum)."""
+    if o["order"] is not None and o["regression"] == "lstsq" and n_terms(num_vars, o["order"]) >= n:
+        raise ValueError(
+            f"pce: order {o['order']} has {n_terms(num_vars, o['order'])} terms for "
+            f"{num_vars} parameters, so N must be >= {n_terms(num_vars, o['order']) + 1} "
+            f"design points (leave-one-out needs more points than terms); got N={n}; use more points, "
+            'a lower order, or regression="lars"'
+        )
+    least = min_samples(num_vars, o)
+    if n < least:
+        raise ValueError(f"pce: N must be >= {least} design points for {num_vars} parameters "
+                         f"with regression={o['regression']!r} (the order-1 basis has "
+                         f"{n_terms(num_vars, 1)} terms); got N={n}")
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
@@ -137,12 +171,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
-    if o["order"] is not None and o["regression"] == "lstsq" and n_terms(problem.num_vars, o["order"]) > n:
-        raise ValueError(
-            f"pce: order {o['order']} has {n_terms(problem.num_vars, o['order'])} terms for "
-            f"{problem.num_vars} parameters, more than the N={n} design points; use more points, "
-            'a lower order, or regression="lars"'
-        )
+    _check_min(problem.num_vars, n, o)
     unit = sobol_unit_points(problem.num_vars, n, seed)
     return Design(
         method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o

@@ -292,14 +292,17 @@ def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndar
     standardised output (see :func:`saltelli_estimates`); the variance is that of the A and
     B rows together, as in SALib.
     """
-    tiny = np.finfo(float).eps
     mean_ab = 0.5 * (means[..., 0] + means[..., 1])
     var = 0.5 * (means[..., 2] + means[..., 3]) - mean_ab**2
     var = var[..., None]
-    ok = var > tiny
+    # The output is standardised over all rows (variance 1), and the A and B rows estimate
+    # the same variance as the cross-sampled ones: a variance of the A and B rows below
+    # VARIANCE_RTOL of that is a degenerate design (constant A and B blocks), not a
+    # small number to divide by (it gave S1 ~ -1e15). Those indices are NaN.
+    ok = var > VARIANCE_RTOL
 
     def ratio(num):
-        return np.divide(num, var, out=np.zeros(np.broadcast(num, var).shape), where=ok)
+        return np.divide(num, var, out=np.full(np.broadcast(num, var).shape, np.nan), where=ok)
 
     s1 = ratio(means[..., 4 : 4 + d])
     st = ratio(means[..., 4 + d : 4 + 2 * d])
@@ -307,6 +310,16 @@ def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndar
     s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)], axis=-1) \
         if pairs else v2
     return s1, st, s2
+
+
+#: Smallest variance of the A and B rows, relative to the variance of all rows, that the
+#: estimators divide by (:func:`_indices_from_means`).
+VARIANCE_RTOL = 1e-10
+
+
+def _ab_degenerate(ab: np.ndarray, y: np.ndarray) -> bool:
+    """True when the A and B rows of a design are (numerically) constant while ``y`` is not."""
+    return is_constant(ab) or float(np.var(ab)) <= VARIANCE_RTOL * float(np.var(y))
 
 
 def _terms(y: np.ndarray, d: int, step: int, second_order: bool, pairs: list) -> np.ndarray:
@@ -726,6 +739,8 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             entry["reason"] = "few"
         elif is_constant(np.array([lo[name], hi[name]])):  # the same test on the extremes
             entry["reason"] = "constant"
+        elif is_constant(np.array([ab_lo[name], ab_hi[name]])):
+            entry["reason"] = "constant-ab"
         else:
             todo.append(entry)
     state = {}
@@ -831,10 +846,20 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if res is None:
             if e.get("reason") == "few":
                 warnings.warn(f"sobol: output {e['name']!r} has {n_eff[k]} complete base samples left; indices are NaN")
+            elif e.get("reason") == "constant-ab":
+                warnings.warn(f"sobol: output {e['name']!r} is constant on the A and B rows of the design "
+                              "(its variance estimate is 0 while the cross-sampled rows vary); its Sobol' "
+                              "indices are undefined (NaN)")
             else:
                 warnings.warn(f"sobol: output {e['name']!r} is constant; its Sobol' indices are undefined (NaN)")
             continue
         S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
+        if np.isnan(res["S1"]).any():
+            warnings.warn(f"sobol: output {e['name']!r}: the variance of the A and B rows is below "
+                          f"{VARIANCE_RTOL:g} of the output's variance; its Sobol' indices are undefined (NaN)")
+        elif np.isnan(res["S1_conf"]).any() and n_rep > 1:
+            warnings.warn(f"sobol: output {e['name']!r}: fewer than 2 replicates, or a replicate whose removal "
+                          "leaves no variance, so its intervals are undefined (NaN)")
         if so:
             s2, s2c = np.asarray(res["S2"], float), np.asarray(res["S2_conf"], float)
             iu = np.triu_indices(d, 1)
@@ -884,6 +909,8 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
             entry["reason"] = "few"
         elif is_constant(y):
             entry["reason"] = "constant"
+        elif _ab_degenerate(y.reshape(-1, step)[:, [0, -1]], y):
+            entry["reason"] = "constant-ab"
         elif R > 1:
             kept = np.flatnonzero(c.keep.reshape(-1, step).all(axis=1))
             entry["result"] = replicate_estimates(
