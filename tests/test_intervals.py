@@ -318,3 +318,67 @@ def test_smallest_sobol_design_is_analysed_with_an_interval():
     r = sobol.analyse(d, {"y": ishigami(**d.inputs())})
     assert r.attrs["replicates_used"] == 4
     assert np.isfinite(r["S1"].values).all() and np.all(r["S1_conf"].values > 0)
+
+
+# ---------------------------------------------------------------------------------------
+# eFAST and Morris intervals
+# ---------------------------------------------------------------------------------------
+
+
+def test_fast_reports_no_interval_and_says_why_instead_of_a_1e_14_one():
+    from workbench.methods import fast
+
+    d = fast.sample(ishigami_problem(), 1024, 0)
+    r = fast.analyse(d, {"y": ishigami(**d.inputs())})
+    assert np.isnan(r["S1_conf"].values).all() and np.isnan(r["ST_conf"].values).all()
+    assert "SALib issue #649" in r.attrs["interval"] and "systematic error" in r.attrs["interval"]
+    assert "no interval" in r["S1_conf"].attrs["long_name"]
+    # the estimates themselves are unchanged and near the analytic values
+    np.testing.assert_allclose(r["S1"].values[0], ISHIGAMI["S1"], atol=0.01)
+
+
+def test_fast_phase_spread_is_far_below_its_systematic_error():
+    """Why eFAST has no interval: re-drawing the random phases (Saltelli 1999's resampling)
+    moves the estimates far less than their error against the analytic values, so an
+    interval from phase replicates would exclude the truth."""
+    from workbench.methods import fast
+
+    est = []
+    for seed in range(6):
+        d = fast.sample(ishigami_problem(), 1024, seed)
+        est.append(fast.analyse(d, {"y": ishigami(**d.inputs())})["S1"].values[0])
+    est = np.array(est)
+    spread = est.std(axis=0, ddof=1)[0]
+    bias = abs(est.mean(axis=0)[0] - ISHIGAMI["S1"][0])
+    assert bias > 0.004 and bias > 10 * spread, (bias, spread)
+
+
+def test_morris_interval_covers_the_expected_mu_star_over_independent_trajectories():
+    """mu_star_conf is an interval for E|EE| over random trajectories on the grid (the
+    quantity mu_star estimates, here from 20000 trajectories); over 30 seeds of 30
+    trajectories it holds it about 95 % of the time. Ishigami's x2 has one |EE| on the
+    4-level grid (7 x 0.75 / (2/3) = 7.875), so its interval is 0 wide and exact."""
+    from workbench.methods import morris
+
+    pb = ishigami_problem()
+    big = morris.sample(pb, 20000, 123)
+    ref = morris.analyse(big, {"y": ishigami(**big.inputs())})["mu_star"].values[0]
+    assert ref[1] == pytest.approx(7.875, rel=1e-12)
+    hits = []
+    for seed in range(30):
+        d = morris.sample(pb, 30, seed, num_resamples=300)
+        r = morris.analyse(d, {"y": ishigami(**d.inputs())})
+        hits.append(np.abs(r["mu_star"].values[0] - ref) <= r["mu_star_conf"].values[0] + 1e-9 * ref)
+    hits = np.array(hits)
+    assert hits[:, 1].all()
+    assert 0.83 <= hits[:, [0, 2]].mean() <= 1.0, hits.mean(axis=0)
+    assert "independent trajectories" in r.attrs["interval"]
+
+
+def test_morris_optimal_trajectories_have_no_interval():
+    from workbench.methods import morris
+
+    d = morris.sample(ishigami_problem(), 20, 0, optimal_trajectories=6)
+    r = morris.analyse(d, {"y": ishigami(**d.inputs())})
+    assert np.isnan(r["mu_star_conf"].values).all() and np.isfinite(r["mu_star"].values).all()
+    assert "selected" in r.attrs["interval"]

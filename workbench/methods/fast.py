@@ -25,8 +25,15 @@ With the Fourier spectrum :math:`\\Lambda_p = |\\hat f_p|^2` of the curve of par
     S_i = \\frac{2 \\sum_{q=1}^{M} \\Lambda_{q\\omega_i}}{V}, \\qquad
     S_{Ti} = 1 - \\frac{2 \\sum_{p=1}^{\\omega_i / 2} \\Lambda_p}{V}
 
-The confidence half-widths are SALib's bootstrap over sub-curves; SALib itself warns that
-they are indicative only (SALib issue #649).
+No interval is reported (``S1_conf``, ``ST_conf`` are NaN, and the archive says why):
+SALib's bootstrap over sub-curves gives half-widths of about 1e-14 that exclude the truth
+(SALib issue #649), and random-phase replicates (Saltelli et al. 1999's resampling) measure
+only the spread over the random phases, which is far smaller than the estimator's
+systematic error: on Ishigami at N = 1024, M = 4 the spread of 8 phase replicates gives
+half-widths <= 7e-4, while S1(x1) is off by -0.0063 and ST(x2) by +0.020 (truncation at
+M harmonics and interference; at M = 8: -0.0007 and +0.0026). An interval that leaves
+out the dominant error would not mean what it says (``docs/uncertainty.md``). For an
+interval use ``method = "sobol"``; to reduce the bias, raise M (N > 4 M^2).
 
 Use an even N: for odd N (notably the textbook :math:`N = 2M\\omega_i + 1`) the
 estimates of SALib's implementation pick up spurious first-order variance from
@@ -66,7 +73,8 @@ METHOD = "fast"
 
 #: Options and their defaults.
 class Options(MethodOptions):
-    """Options of eFAST: ``M`` interference harmonics, the bootstrap."""
+    """Options of eFAST: ``M`` interference harmonics; ``num_resamples`` and ``conf_level``
+    are accepted for compatibility and unused (no interval is reported)."""
 
     M: Annotated[int, Field(ge=1)] = 4
     num_resamples: Resamples = 100
@@ -74,6 +82,13 @@ class Options(MethodOptions):
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
+
+#: Why eFAST reports no interval (stored in the archive).
+NO_INTERVAL = (
+    "none: SALib's bootstrap over sub-curves gives ~1e-14 half-widths that exclude the truth "
+    "(SALib issue #649), and random-phase replicates measure only the phase spread, far below the "
+    "estimator's systematic error (Ishigami, N = 1024, M = 4: half-widths <= 7e-4, errors 0.006 "
+    "in S1(x1) and 0.020 in ST(x2)); use method = \"sobol\" for calibrated intervals")
 
 
 def _check_n(n: object, M: int) -> int:
@@ -141,7 +156,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     Returns
     -------
     xarray.Dataset
-        ``S1, S1_conf, ST, ST_conf (output, parameter)``, ``n_effective(output)`` (= N) and
+        ``S1, S1_conf, ST, ST_conf (output, parameter)`` (``*_conf`` NaN: see the module
+        notes; attribute ``interval`` says why), ``n_effective(output)`` (= N) and
         ``n_failed(output)``.
     """
     from SALib.analyze import fast as salib_fast
@@ -169,17 +185,15 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
                 )
         finally:
             np.random.set_state(state)
-        S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
+        S1[k], ST[k] = res["S1"], res["ST"]  # SALib's S1_conf/ST_conf are not reported
 
     ds = base_dataset(design, names)
     dims = ("output", "parameter")
-    caveat = "indicative only: bootstrap over sub-curves is unreliable for eFAST (SALib issue #649)"
     put(ds, "S1", dims, S1, INDEX, "first-order index (eFAST, Saltelli 1999)")
-    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of S1",
-        comment=caveat)
+    put(ds, "S1_conf", dims, S1c, INDEX, "no interval (NaN): see the attribute comment", comment=NO_INTERVAL)
     put(ds, "ST", dims, ST, INDEX, "total-order index (eFAST, Saltelli 1999)")
-    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} bootstrap interval of ST",
-        comment=caveat)
+    put(ds, "ST_conf", dims, STc, INDEX, "no interval (NaN): see the attribute comment", comment=NO_INTERVAL)
+    ds.attrs["interval"] = NO_INTERVAL
     put(ds, "n_effective", ("output",), np.full(len(cleaned), design.n, dtype=np.int64), INDEX,
         "points per search curve used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")

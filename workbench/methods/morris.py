@@ -37,7 +37,13 @@ Over the :math:`r` trajectories:
     \\sigma_i = \\sqrt{\\frac{1}{r-1}\\sum_t (EE_i^{(t)} - \\mu_i)^2}
 
 ``mu_star_conf`` is the bootstrap half-width of the ``conf_level`` interval of
-:math:`\\mu_i^*`. A large :math:`\\mu^*` marks an influential input, a large
+:math:`\\mu_i^*` over the trajectories (SALib's: the elementary effects of the trajectories
+resampled with replacement, normal interval). It is an interval for the expectation of
+:math:`|EE_i|` over random trajectories on this grid (what :math:`\\mu_i^*` estimates), valid
+because the trajectories are independent draws; tested by its coverage of that expectation
+(``tests/test_intervals.py``). With ``optimal_trajectories`` the kept trajectories are
+*selected* to spread out (Campolongo 2007), not independent, so no interval is reported
+(NaN, and the archive says why). A large :math:`\\mu^*` marks an influential input, a large
 :math:`\\sigma` a non-linear or interacting one.
 
 References
@@ -204,6 +210,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         )
         for key, arr in stats.items():
             arr[k] = np.ma.filled(np.ma.asarray(res[key], dtype=float), np.nan)
+        if o["optimal_trajectories"] is not None:
+            stats["mu_star_conf"][k] = np.nan
+        if np.ptp(c.y[c.keep]) == 0:
+            warnings.warn(f"morris: output {c.name!r} is constant; its elementary effects are all 0")
 
     delta = o["levels"] / (2.0 * (o["levels"] - 1))
     ds = base_dataset(design, names)
@@ -215,8 +225,15 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "mean absolute elementary effect (Campolongo 2007)", comment=unit_note)
     put(ds, "sigma", dims, stats["sigma"], AS_OUTPUT, "standard deviation of the elementary effects",
         comment=unit_note)
+    if o["optimal_trajectories"] is not None:
+        interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
+                    "independently, so a bootstrap over them has no stated coverage")
+    else:
+        interval = ("bootstrap over the independent trajectories (SALib's, normal interval): for the "
+                    "expectation of |EE| over random trajectories on this grid")
     put(ds, "mu_star_conf", dims, stats["mu_star_conf"], AS_OUTPUT,
-        f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=unit_note)
+        f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=f"{unit_note}; {interval}")
+    ds.attrs["interval"] = interval
     put(ds, "n_effective", ("output",), n_eff, "1", "trajectories used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), "1", "failed samples (rows)")
     return ds
