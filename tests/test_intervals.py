@@ -382,3 +382,75 @@ def test_morris_optimal_trajectories_have_no_interval():
     r = morris.analyse(d, {"y": ishigami(**d.inputs())})
     assert np.isnan(r["mu_star_conf"].values).all() and np.isfinite(r["mu_star"].values).all()
     assert "selected" in r.attrs["interval"]
+
+
+# ---------------------------------------------------------------------------------------
+# failures that depend on the inputs
+# ---------------------------------------------------------------------------------------
+
+
+def additive_problem():
+    from workbench.methods import ParameterSpec, Problem
+
+    return Problem(tuple(ParameterSpec(name, "uniform", {"low": 0.0, "high": 1.0}) for name in ("x1", "x2")))
+
+
+@pytest.mark.parametrize("method, n", [("sobol", 512), ("montecarlo", 1024), ("morris", 64), ("pce", 256)])
+def test_failures_that_depend_on_an_input_are_detected_and_reported(method, n):
+    """y = x1 + x2 failing where x1 > 0.9: dropping the failures gives S1 = [0.447, 0.554]
+    instead of [0.5, 0.5] (issue 12); the archive says the failures depend on x1 and that
+    the indices are conditional on success."""
+    from workbench.methods import get_method
+    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+
+    m = get_method(method)
+    d = quiet(m.sample, additive_problem(), n, 3)
+    x = d.values
+    y = x[:, 0] + x[:, 1]
+    y[x[:, 0] > 0.9] = np.nan
+    r = quiet(m.analyse, d, {"y": y, "ok": x[:, 0] + x[:, 1]}, on_failure="drop")
+    p = r[FAILURE_PVALUE].sel(output="y").values
+    assert p[0] < 1e-6 and p[1] > 0.01 / 2, p
+    assert np.isnan(r[FAILURE_PVALUE].sel(output="ok").values).all()
+    note = r.attrs[FAILURE_DEPENDENCE]
+    assert note.startswith("y: failures depend on x1") and "x2" not in note
+    assert "conditioned on success" in note
+
+
+def test_failures_independent_of_the_inputs_are_not_flagged():
+    from workbench.methods import montecarlo
+    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+
+    d = montecarlo.sample(additive_problem(), 2048, 1)
+    y = d.values.sum(axis=1)
+    y[np.random.default_rng(5).random(y.size) < 0.05] = np.nan
+    r = montecarlo.analyse(d, {"y": y}, on_failure="drop")
+    assert np.all(r[FAILURE_PVALUE].values > 0.01 / 2)
+    assert r.attrs[FAILURE_DEPENDENCE] == "none detected"
+
+
+def test_failure_dependence_in_the_summary_tables():
+    from workbench import tables
+    from workbench.methods import sobol as sb
+
+    d = sb.sample(additive_problem(), 256, 2)
+    x = d.values
+    y = x[:, 0] + x[:, 1]
+    y[x[:, 0] > 0.9] = np.nan
+    r = sb.analyse(d, {"y": y}, on_failure="drop")
+    notes = [n for s in tables.sections(r) for n in s.notes]
+    assert any(n.startswith("failures depend on the inputs x1 (KS p ") and "conditioned on success" in n
+               for n in notes), notes
+    clean = sb.analyse(d, {"y": x[:, 0] + x[:, 1]})
+    assert not any("failures depend" in n for s in tables.sections(clean) for n in s.notes)
+
+
+def test_streamed_sobol_says_the_failure_test_was_not_run(monkeypatch):
+    from workbench.names import FAILURE_DEPENDENCE
+
+    d = sobol.sample(additive_problem(), 256, 2)
+    y = d.values.sum(axis=1)
+    y[d.values[:, 0] > 0.9] = np.nan
+    monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 10)
+    r = sobol.analyse(d, {"y": y}, on_failure="drop")
+    assert "not tested" in r.attrs[FAILURE_DEPENDENCE]

@@ -22,7 +22,7 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -38,6 +38,12 @@ TIME_RESOLVED_INDICES = ("S1", "ST")
 
 #: Base samples used at each time step of the time-resolved indices.
 N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
+
+#: p-value of the two-sample Kolmogorov-Smirnov test of the inputs of failed against kept
+#: samples, ``(output, parameter)``; and the archive attribute that says which outputs'
+#: failures depend on which inputs (their indices are then conditional on success).
+FAILURE_PVALUE = "failure_ks_pvalue"
+FAILURE_DEPENDENCE = "failure_dependence"
 
 
 def variable_name(label: str) -> str:

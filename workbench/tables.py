@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from workbench.names import conf_name
+from workbench.names import FAILURE_PVALUE, conf_name
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
            "number"]
@@ -224,9 +224,26 @@ def sections(ds: xr.Dataset) -> list[Section]:
             section.notes.append(f"used by the analysis: {int(ds['n_effective'].sel(output=out))}"
                                  " (samples, groups or trajectories, as the method counts "
                                  f"them); failed samples: {failed}")
+        note = _failure_note(ds, out, params)
+        if note:
+            section.notes.append(note)
         section.tables += _index_tables(ds, out, params, level)
         out_sections.append(section)
     return out_sections
+
+
+def _failure_note(ds: xr.Dataset, out: str, params: list) -> str:
+    """The inputs the output's failures depend on (KS test, Bonferroni), or ""."""
+    if _dims(ds, FAILURE_PVALUE) != _PP:
+        return ""
+    p = np.asarray(ds[FAILURE_PVALUE].sel(output=out).values, dtype=float)
+    alpha = float(ds[FAILURE_PVALUE].attrs.get("alpha", 0.01)) / max(p.size, 1)
+    hit = [f"{name} (KS p {'< 1e-16' if v < 1e-16 else f'= {v:.1e}'})" for name, v in zip(params, p)
+           if np.isfinite(v) and v < alpha]
+    if not hit:
+        return ""
+    return ("failures depend on the inputs " + ", ".join(hit) + ": the indices describe the inputs "
+            "conditioned on success, not the whole input distribution")
 
 
 # ---- sweeps (flight tables) -------------------------------------------------------------

@@ -26,7 +26,16 @@ import numpy as np
 
 from ._design import Design
 
-__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "failed_samples_error", "POLICIES"]
+__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "failed_samples_error", "POLICIES",
+           "failure_dependence", "add_failure_dependence", "FAILURE_ALPHA"]
+
+#: Family-wise level of the per-input tests of :func:`failure_dependence` (Bonferroni over
+#: the inputs of an output).
+FAILURE_ALPHA = 0.01
+
+#: The failure test reads at most this many first rows of a design (for Sobol' designs a
+#: prefix of whole Saltelli groups, for the others of the samples).
+FAILURE_TEST_ROWS = 1 << 18
 
 POLICIES = ("error", "drop", "fill")
 _SHOW = 10
@@ -247,3 +256,89 @@ def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: di
         f"First failed sample indices: {shown}. Choose a failure policy: {policies}."
     )
     return FailedSamplesError(msg, status_counts, nonfinite, idx)
+
+
+def failure_dependence(unit: np.ndarray, failed: np.ndarray) -> np.ndarray:
+    """p-values of the two-sample Kolmogorov-Smirnov test, per input, of the failed samples'
+    inputs against the kept samples' inputs.
+
+    Parameters
+    ----------
+    unit : numpy.ndarray (n_samples, d)
+        The design's unit-cube points (quantiles of the inputs: the test is the same on the
+        input values, the KS statistic being invariant under monotone maps).
+    failed : numpy.ndarray of bool (n_samples,)
+        Rows that failed for one output.
+
+    Returns
+    -------
+    numpy.ndarray (d,)
+        NaN when no sample (or every sample) failed.
+
+    Notes
+    -----
+    When failures do not depend on the inputs, the failed rows are a random subset and
+    the two samples share one distribution; a small p-value says failures depend on that
+    input, so that dropping (or filling) them changes the question: the indices describe
+    the inputs conditioned on success. The rows of one design are not independent draws
+    (a Saltelli group shares coordinates, Sobol' points are balanced), so the p-values are
+    approximate; they are a detector, compared with :data:`FAILURE_ALPHA` / d.
+    """
+    from scipy.stats import ks_2samp
+
+    failed = np.asarray(failed, bool)
+    d = unit.shape[1]
+    k = int(failed.sum())
+    if k == 0 or k == failed.size:
+        return np.full(d, np.nan)
+    return np.array([ks_2samp(unit[failed, j], unit[~failed, j]).pvalue for j in range(d)])
+
+
+def _p_text(p: float) -> str:
+    return "< 1e-16" if p < 1e-16 else f"= {p:.1e}"
+
+
+def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray], on_failure: str) -> None:
+    """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        An analysis result with ``output`` and ``parameter`` coordinates (changed in place).
+    design : Design
+        Its design (``unit`` is read when some sample failed).
+    failed : mapping of output name to bool array (n_samples,), or None values
+        The failed rows of every output; ``None`` for an output that was not tested (a
+        streamed analysis).
+    on_failure : str
+        The policy that was applied.
+    """
+    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+
+    names = [str(o) for o in ds["output"].values]
+    d = design.problem.num_vars
+    p = np.full((len(names), d), np.nan)
+    unit = None
+    rows = min(design.n_samples, FAILURE_TEST_ROWS)
+    notes = []
+    for k, name in enumerate(names):
+        f = failed.get(name)
+        if isinstance(f, str):
+            notes.append(f"{name}: {f}")
+            continue
+        if f is None or not np.any(f[:rows]):
+            continue
+        if unit is None:
+            unit = np.asarray(design.unit_rows(0, rows))
+        p[k] = failure_dependence(unit, np.asarray(f)[:rows])
+        hit = [(design.problem.names[j], p[k, j]) for j in range(d) if p[k, j] < FAILURE_ALPHA / d]
+        if hit:
+            which = ", ".join(f"{n} (KS p {_p_text(v)})" for n, v in hit)
+            notes.append(f"{name}: failures depend on {which}; with on_failure={on_failure!r} the indices "
+                         "describe the inputs conditioned on success")
+    ds[FAILURE_PVALUE] = (("output", "parameter"), p)
+    ds[FAILURE_PVALUE].attrs.update(
+        units="1", alpha=FAILURE_ALPHA, long_name="p-value of the two-sample KS test of failed against kept samples, per input",
+        comment=(f"below {FAILURE_ALPHA:g}/d (Bonferroni over the d inputs) the failures depend on that "
+                 "input and the indices are conditional on success; NaN: no failure (or not tested)"))
+    ds.attrs[FAILURE_DEPENDENCE] = "; ".join(notes) if notes else "none detected"

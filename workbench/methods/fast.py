@@ -64,7 +64,7 @@ from pydantic import Field
 from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
                       check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
                       Resamples, resolve_options)
-from ._failures import clean_outputs
+from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
@@ -197,4 +197,5 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     put(ds, "n_effective", ("output",), np.full(len(cleaned), design.n, dtype=np.int64), INDEX,
         "points per search curve used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds

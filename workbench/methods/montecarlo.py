@@ -53,7 +53,7 @@ from workbench.messages import no_repeats
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, normal_quantile,
                       put, ConfLevel, Finite, MethodOptions, n_is_evaluations,
                       sobol_points_arguments, SobolRows)
-from ._failures import clean_outputs
+from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem, unknown_name_message
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "quantile_interval", "wilson_interval"]
@@ -259,4 +259,5 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         put(ds, "exceedance_high", dims, phi, INDEX, f"upper bound of the {gamma:g} Wilson interval")
     put(ds, "n_effective", ("output",), n_eff, INDEX, "samples used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples")
+    add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds

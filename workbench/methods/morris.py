@@ -69,7 +69,7 @@ from workbench.messages import issue
 from ._design import (AS_OUTPUT, Design, base_dataset, check_design, check_int, check_problem,
                       check_seed, derived_seed, put, ConfLevel, Finite, MethodOptions,
                       Resamples, resolve_options)
-from ._failures import clean_outputs
+from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
@@ -236,5 +236,6 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     ds.attrs["interval"] = interval
     put(ds, "n_effective", ("output",), n_eff, "1", "trajectories used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), "1", "failed samples (rows)")
+    add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds
 

@@ -79,7 +79,7 @@ from pydantic import Field
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, is_constant, put,
                       Finite, MethodOptions, n_is_evaluations, resolve_options, sobol_points_arguments,
                       sobol_unit_points)
-from ._failures import clean_outputs
+from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
@@ -439,6 +439,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "design points used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
     ds.attrs["regression"] = o["regression"]
+    add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds
 
 

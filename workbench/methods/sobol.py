@@ -82,7 +82,7 @@ import xarray as xr
 from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
                       check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
                       Resamples, resolve_options, sobol_unit_points, warn_not_power_of_two)
-from ._failures import clean_outputs
+from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
@@ -789,6 +789,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first-, total- (and second-) order Sobol' indices.
 
+    With failed samples, ``failure_ks_pvalue (output, parameter)`` and the attribute
+    ``failure_dependence`` say whether the failures depend on the inputs
+    (:func:`~workbench.methods._failures.add_failure_dependence`).
+
     Parameters
     ----------
     design, outputs, status, on_failure, fill_value
@@ -818,6 +822,12 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     FailedSamplesError
         Failed samples and ``on_failure="error"``.
     """
+    return _analyse(design, outputs, status, on_failure, fill_value, failure_test=True)
+
+
+def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_value, *,
+             failure_test: bool) -> xr.Dataset:
+    """:func:`analyse`; ``failure_test=False`` skips the failure test (convergence, series)."""
     design = check_design(design, METHOD)
     o = design.options
     d = design.problem.num_vars
@@ -884,6 +894,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "failed samples (rows)")
     ds.attrs["interval"] = interval
     ds.attrs["replicates_used"] = int(n_rep)
+    if failure_test:
+        untested = "failures not tested for input dependence (streamed analysis of a large design)"
+        add_failure_dependence(ds, design, {e["name"]: e.get("failed", untested if e["n_failed"] else None)
+                                            for e in per_output}, on_failure)
     if n_rep == 1:
         ds.attrs["bootstrap"] = bootstrap
         ds.attrs["interval_caveat"] = BOOTSTRAP_CAVEAT
@@ -903,7 +917,8 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
     results = []
     for c in cleaned:
         y = c.y[c.keep]
-        entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed, "result": None}
+        entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed, "result": None,
+                 "failed": c.failed}
         results.append(entry)
         if entry["n_effective"] < 2:
             entry["reason"] = "few"
@@ -968,7 +983,7 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
             cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
-                res = analyse(design, cols, status, on_failure="drop")
+                res = _analyse(design, cols, status, "drop", None, failure_test=False)
             for key in keys:
                 blocks[key].append(res[key].values)
         for key in keys:
@@ -1057,9 +1072,9 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
             sub = design.prefix(rows, n_base)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = analyse(sub, {k: _read(v, 0, rows) for k, v in outputs.items()},
-                              None if status is None else _status_block(status, 0, rows),
-                              on_failure=on_failure, fill_value=fill_value)
+                res = _analyse(sub, {k: _read(v, 0, rows) for k, v in outputs.items()},
+                               None if status is None else _status_block(status, 0, rows),
+                               on_failure, fill_value, failure_test=False)
         results.append(res[list(keys)])
     out = xr.concat(results, dim="n_base", coords="minimal", compat="override",
                     combine_attrs="override")
