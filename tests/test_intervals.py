@@ -454,3 +454,18 @@ def test_streamed_sobol_says_the_failure_test_was_not_run(monkeypatch):
     monkeypatch.setattr(sobol, "IN_MEMORY_ROWS", 10)
     r = sobol.analyse(d, {"y": y}, on_failure="drop")
     assert "not tested" in r.attrs[FAILURE_DEPENDENCE]
+
+
+def test_summary_says_when_intervals_are_missing_or_not_calibrated():
+    from workbench import tables
+    from workbench.methods import fast
+
+    d = fast.sample(ishigami_problem(), 130, 0)
+    r = fast.analyse(d, {"y": ishigami(**d.inputs())})
+    assert any(n.startswith("intervals: none") for s in tables.sections(r) for n in s.notes)
+    d = sobol.sample(ishigami_problem(), 64, 0, interval="bootstrap", num_resamples=20)
+    r = sobol.analyse(d, {"y": ishigami(**d.inputs())})
+    assert any(n.startswith("intervals not calibrated") for s in tables.sections(r) for n in s.notes)
+    d = sobol.sample(ishigami_problem(), 64, 0)
+    r = sobol.analyse(d, {"y": ishigami(**d.inputs())})
+    assert not any(n.startswith("intervals") for s in tables.sections(r) for n in s.notes)

@@ -224,12 +224,21 @@ def sections(ds: xr.Dataset) -> list[Section]:
             section.notes.append(f"used by the analysis: {int(ds['n_effective'].sel(output=out))}"
                                  " (samples, groups or trajectories, as the method counts "
                                  f"them); failed samples: {failed}")
-        note = _failure_note(ds, out, params)
-        if note:
-            section.notes.append(note)
+        for note in (_failure_note(ds, out, params), _interval_note(ds)):
+            if note:
+                section.notes.append(note)
         section.tables += _index_tables(ds, out, params, level)
         out_sections.append(section)
     return out_sections
+
+
+def _interval_note(ds: xr.Dataset) -> str:
+    """What the reader must know about the intervals: no interval, or not calibrated."""
+    caveat = str(ds.attrs.get("interval_caveat", ""))
+    if caveat:
+        return "intervals " + caveat
+    interval = str(ds.attrs.get("interval", ""))
+    return "intervals: " + interval if interval.startswith("none") else ""
 
 
 def _failure_note(ds: xr.Dataset, out: str, params: list) -> str:
