@@ -9,9 +9,11 @@ leaves a half-written archive at the output path.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import importlib.metadata
 import math
 import os
+import shutil
 import stat
 import tempfile
 from pathlib import Path
@@ -124,9 +126,32 @@ def check_output_path(path: str | os.PathLike) -> Path:
     for parent in path.parents:
         if os.path.lexists(parent):
             if not parent.is_dir():
-                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder")
+                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder; "
+                                 "choose a path inside a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"output {str(path)!r}: the folder {str(parent)!r} is not "
+                                 "writable by you; choose another output path (-o)")
+            limit = _name_max(parent)
+            # the longest name made from it: ".<name>.XXXXXXXX.tmp" and "<name>.partial"
+            if len(path.name.encode()) + _NAME_EXTRA > limit:
+                raise ValueError(f"output {str(path)!r}: the file name is "
+                                 f"{len(path.name.encode())} bytes long, too long for the "
+                                 f"file system (at most {limit - _NAME_EXTRA} here, to leave "
+                                 "room for the checkpoint and temporary files); choose a "
+                                 "shorter name")
             break
     return path
+
+
+#: Bytes a file name gains in the checkpoint and temporary names made from it.
+_NAME_EXTRA = 16
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        return 255
 
 
 def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
@@ -151,16 +176,58 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     os.close(fd)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
-        with dask.config.set(scheduler="synchronous"):
-            ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
+        try:
+            with dask.config.set(scheduler="synchronous"):
+                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+        except (OSError, RuntimeError) as exc:
+            raise _write_error(exc, path, tmp) from None
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def _write_error(exc: Exception, path: Path, tmp: str) -> Exception:
+    """The error of a failed archive write, in words: a full disk says so.
+
+    netCDF4 reports a full disk as ``RuntimeError: NetCDF: HDF error``; the space left on the
+    disk (before the temporary file is removed) tells whether that was the cause.
+    """
+    nospace = getattr(exc, "errno", None) in (errno.ENOSPC, errno.EDQUOT)
+    hdf = isinstance(exc, RuntimeError) and "HDF error" in str(exc)
+    if not (nospace or hdf or isinstance(exc, OSError)):
+        return exc
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:  # pragma: no cover
+        free = None
+    written = os.path.getsize(tmp) if os.path.exists(tmp) else 0
+    if nospace or (hdf and free is not None and free < max(written, 64 * 2**20)):
+        return OSError(errno.ENOSPC,
+                       f"writing the archive failed: no space left on the disk of "
+                       f"{str(path.parent)!r} ({_size(free)} free, {_size(written)} written "
+                       "before it stopped): free some space or choose another output (-o) "
+                       "on a disk with room", str(path))
+    if hdf:
+        return OSError(errno.EIO,
+                       f"writing the archive failed ({exc}; {_size(free)} free on its disk): "
+                       "check that the disk is not full or failing, or choose another output "
+                       "(-o)", str(path))
+    return exc
+
+
+def _size(n: float | None) -> str:
+    """A byte count in words: ``1.5 GB``."""
+    if n is None:
+        return "unknown"
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1000
 
 
 def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:

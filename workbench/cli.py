@@ -8,6 +8,9 @@ as a traceback.
 from __future__ import annotations
 
 import argparse
+import errno
+import math
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -83,6 +86,7 @@ def _cmd_envelope(args) -> int:
     from workbench.archive import check_output_path, provenance, write_archive
     from workbench.core import evaluate
 
+    speeds = _envelope_speeds(args.max_speed, args.speed_step)  # checked before any work
     if args.output:
         check_output_path(args.output)
     inputs = {}
@@ -95,7 +99,6 @@ def _cmd_envelope(args) -> int:
     outputs = ["sustainable_speed", "sustainable_mach", "min_speed", "min_mach", "stall_speed",
                "max_thrust_to_drag", "best_mach", "required_ozone_scale", "speed_of_sound",
                "energy_density", "specific_energy", "density", "excess_thrust_curve"]
-    speeds = np.arange(args.speed_step, args.max_speed + 0.5 * args.speed_step, args.speed_step)
     ds = evaluate(outputs, curve_speeds=speeds, **inputs)
     code = int(ds.status[0])
     label = next(k for k, v in registry.STATUS.items() if v == code)
@@ -129,6 +132,26 @@ def _cmd_envelope(args) -> int:
         write_archive(ds, args.output)
         print(f"\nwrote {args.output}")
     return 0
+
+
+#: Most rows of the excess-thrust table of ``haor envelope``.
+MAX_ENVELOPE_ROWS = 10_000
+
+
+def _envelope_speeds(max_speed: float, step: float) -> np.ndarray:
+    """The speeds of the excess-thrust table, refusing a step or range that makes no table."""
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"--speed-step must be a positive number of m/s, got {step:g}; "
+                         "e.g. --speed-step 250")
+    if not (math.isfinite(max_speed) and max_speed >= step):
+        raise ValueError(f"--max-speed must be a finite speed of at least --speed-step "
+                         f"({step:g} m/s), got {max_speed:g}; e.g. --max-speed 3000")
+    rows = math.floor(max_speed / step + 0.5)
+    if rows > MAX_ENVELOPE_ROWS:
+        raise ValueError(f"--max-speed {max_speed:g} with --speed-step {step:g} makes {rows:.3g} "
+                         f"table rows, more than {MAX_ENVELOPE_ROWS}: raise --speed-step to at "
+                         f"least {max_speed / MAX_ENVELOPE_ROWS:.3g} or lower --max-speed")
+    return np.arange(step, max_speed + 0.5 * step, step)
 
 
 def _envelope_limits(label: str, v: dict) -> str:
@@ -181,11 +204,28 @@ def _cmd_report(args) -> int:
     from workbench.archive import open_archive
     from workbench.report import write_report
 
-    ds = open_archive(args.archive, lazy=True)
     out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
+    _check_report_folder(out)
+    ds = open_archive(args.archive, lazy=True)
     page = write_report(ds, out)
     print(f"wrote {page}")
     return 0
+
+
+def _check_report_folder(out: Path) -> None:
+    """Refuse a report folder that is a file (or under one) or cannot be written."""
+    if os.path.lexists(out) and not out.is_dir():
+        raise ValueError(f"report folder {str(out)!r} exists and is not a folder: give a new or "
+                         "existing folder with -o")
+    for parent in (out, *out.parents):
+        if os.path.lexists(parent):
+            if not parent.is_dir():
+                raise ValueError(f"report folder {str(out)!r}: {str(parent)!r} is not a "
+                                 "folder; choose another -o")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"report folder {str(out)!r}: {str(parent)!r} is not "
+                                 "writable by you; choose another -o")
+            return
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -244,12 +284,55 @@ def main(argv=None) -> int:
     except KeyboardInterrupt as exc:
         print(f"\nhaor: {str(exc) or 'interrupted'}", file=sys.stderr)
         return 130
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"haor: error: {exc}", file=sys.stderr)
-        return 2
     except BrokenPipeError:  # output piped into `head` and friends
         sys.stderr.close()
         return 0
+    except ValueError as exc:
+        print(f"haor: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"haor: error: {os_error_message(exc)}", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print("haor: error: the input is nested too deeply to be read (a runaway [[[...]]] "
+              "or {a = {b = ...}}?): flatten it", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
+              "(haor validate shows the study's estimated cost)", file=sys.stderr)
+        return 2
+
+
+#: What to do about an operating-system error, by errno.
+_OS_HINTS = {
+    errno.ENOSPC: "no space left on the device: free some disk space or choose another output "
+                  "(-o) on a disk with room",
+    errno.EDQUOT: "disk quota exceeded: free some space or choose another output (-o)",
+    errno.EACCES: "permission denied: choose a folder you can write to (-o), or fix its "
+                  "permissions",
+    errno.EPERM: "operation not permitted: choose a folder you can write to (-o)",
+    errno.EROFS: "the file system is read-only: choose an output (-o) on a writable disk",
+    errno.ENAMETOOLONG: "file name too long: choose a shorter output name (-o) or study name",
+    errno.ENOTDIR: "a part of the path is a file, not a folder: choose another path",
+    errno.EISDIR: "it is a folder, not a file: give a file path",
+    errno.EEXIST: "it already exists: remove it or choose another path",
+    errno.ENOENT: "no such file or folder: check the path",
+}
+
+
+def os_error_message(exc: OSError) -> str:
+    """Return one line for an operating-system error: the path, what happened, what to do.
+
+    A message of the workbench's own (an ``OSError`` raised with a sentence) is kept; a
+    plain one from the system gets the hint for its errno.
+    """
+    if exc.errno is None or not exc.strerror:
+        text = str(exc) or type(exc).__name__
+    elif exc.strerror != os.strerror(exc.errno):
+        text = exc.strerror
+    else:
+        text = _OS_HINTS.get(exc.errno, exc.strerror)
+    return f"{exc.filename}: {text}" if exc.filename else text
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -130,7 +130,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
             # the Dataset returned is the archive, in memory if small, else opened lazily.
             ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
             small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
-            write_archive(ds, target)
+            try:
+                write_archive(ds, target)
+            except OSError as exc:
+                raise checkpoint.kept(exc, "writing the archive") from None
             ds = open_archive(target, lazy=not small)
         else:
             ds = _load(ds)

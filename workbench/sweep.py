@@ -190,7 +190,10 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
                          "chunks_reused": reused_total})
         if output is not None:
-            write_archive(ds, target)
+            try:
+                write_archive(ds, target)
+            except OSError as exc:
+                raise root.kept(exc, "writing the archive") from None
         root.remove()
         log(ex.summary_line(ds, wall))
     return ds

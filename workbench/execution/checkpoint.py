@@ -10,6 +10,7 @@ reuse every chunk, for runs and sweeps alike.
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import json
 import os
@@ -160,11 +161,29 @@ class Checkpoint:
         """Save a chunk atomically (written, flushed, synced, then renamed)."""
         p = self.path(index)
         tmp = p.with_name(p.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **result)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, p)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **result)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, p)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise self.kept(exc, f"saving chunk {index}") from None
+
+    def kept(self, exc: OSError, doing: str) -> OSError:
+        """Return ``exc`` as a sentence: what failed, and that the finished chunks are kept."""
+        reason = {errno.ENOSPC: "no space left on the disk", errno.EDQUOT: "disk quota "
+                  "exceeded"}.get(exc.errno, exc.strerror or str(exc))
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            free = "free some space"
+        else:
+            free = "fix the cause"
+        if exc.strerror and exc.errno is not None and exc.strerror != os.strerror(exc.errno):
+            reason = exc.strerror  # already a sentence of ours
+        return OSError(exc.errno, f"{doing} failed: {reason}; the finished chunks are kept in "
+                                  f"{self.dir}: {free} and run the same command again to "
+                                  "resume", exc.filename)
 
     def remove(self) -> None:
         """Delete the folder (after the archive is complete)."""

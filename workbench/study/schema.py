@@ -315,7 +315,17 @@ _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per paramet
                  "pce: design points; montecarlo: total samples; sweep: samples per cell")
 
 
+#: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
+#: (``<name>.nc.partial``) and temporary files, which must stay within the file systems'
+#: 255-byte limit on a file name.
+MAX_NAME_LENGTH = 128
+
+
 def _check_name(value: str) -> str:
+    if len(value.encode("utf-8")) > MAX_NAME_LENGTH:
+        raise issue(f"the name is {len(value.encode('utf-8'))} characters long; at most "
+                    f"{MAX_NAME_LENGTH} (it names the archive file, results/<name>.nc): "
+                    "choose a shorter name")
     if not _NAME.fullmatch(value):
         raise issue(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
                     "'-', starting with a letter or digit (the name is used in archive file "
@@ -793,6 +803,11 @@ def parse_toml(text: str, source: str) -> dict:
     """
     try:
         return tomllib.loads(text)
+    except RecursionError:
+        raise StudyError(source, [StudyIssue("", "TOML nested too deeply to be read (arrays or "
+                                                 "tables inside each other hundreds of levels "
+                                                 "deep): a study file needs at most a few "
+                                                 "levels")]) from None
     except tomllib.TOMLDecodeError as exc:
         message = str(exc)
         lines = text.splitlines()
