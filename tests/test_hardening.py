@@ -186,3 +186,57 @@ def test_envelope_table_arguments_are_checked_before_any_evaluation(capsys, monk
                         lambda *a, **k: pytest.fail("evaluated before checking"))
     code, _, err = haor(capsys, "envelope", *args)
     one_line_error(code, err, *words)
+
+
+# ---------------------------------------------------------------------------------------
+# 2. a study file never chooses where work goes
+# ---------------------------------------------------------------------------------------
+
+
+def test_a_study_file_cannot_name_a_scheduler(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(TINY + '[execution]\nscheduler = "tcp://203.0.113.1:8786"\n')
+    code, _, err = haor(capsys, "validate", path)
+    one_line_error(code, err, "execution.scheduler", "--scheduler", "DASK_SCHEDULER_ADDRESS")
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_an_unreachable_scheduler_is_one_line_within_seconds(tiny, tmp_path, capsys,
+                                                             monkeypatch, no_evaluation):
+    import time
+
+    monkeypatch.setenv("HAOR_SCHEDULER_TIMEOUT", "2")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    t0 = time.perf_counter()
+    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--scheduler", address,
+                        "--quiet")
+    assert time.perf_counter() - t0 < 30
+    one_line_error(code, err, address, "cannot reach the dask scheduler", "within 2 s")
+
+
+def test_the_scheduler_comes_from_the_environment(tiny, tmp_path, capsys, monkeypatch,
+                                                  no_evaluation):
+    from workbench.runner import scheduler_address
+
+    monkeypatch.setenv("HAOR_SCHEDULER_TIMEOUT", "1")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", address)
+    assert scheduler_address() == address
+    assert scheduler_address("tcp://given:1") == "tcp://given:1"
+    assert scheduler_address(None, workers=2) is None  # --workers: a local cluster
+    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--quiet")
+    one_line_error(code, err, address, "DASK_SCHEDULER_ADDRESS")
+
+
+def test_workers_are_capped_by_the_cores(monkeypatch):
+    monkeypatch.setattr(executor, "available_cores", lambda: 2)
+    with pytest.warns(UserWarning, match="workers = 100000 is more than the 2 core"):
+        assert executor.capped_workers(100000) == 2
+    assert executor.capped_workers(2) == 2

@@ -797,7 +797,11 @@ def test_with_overrides():
 def test_execution_settings_validated():
     err = fail(doc(extra='[execution]\nchunk_size = 0\nworkers = 2\nscheduler = "tcp://h:1"\n'))
     assert_issue(err, "execution.chunk_size", "must be > 0")
-    assert_issue(err, "execution.scheduler", "not both")
+    # issue 13: a study file never chooses where its work goes
+    assert_issue(err, "execution.scheduler", "--scheduler")
+    assert_issue(err, "execution.scheduler", "DASK_SCHEDULER_ADDRESS")
+    with pytest.raises(StudyError, match="not both"):  # overrides are still checked
+        parse_study(EXAMPLE).with_overrides(workers=2, scheduler="tcp://h:1")
 
 
 def test_load_study_from_a_file(tmp_path):

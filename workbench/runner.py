@@ -40,7 +40,7 @@ from workbench.methods import get_method
 from workbench.names import stored_name, variable_name
 from workbench.study import Study, load_study
 
-__all__ = ["run_study", "default_output_path", "variable_name", "DEFAULT_CHUNK_SIZE",
+__all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
            "RunInterrupted", "IN_MEMORY_RESULT_BYTES"]
 
 #: Results up to this size are returned by :func:`run_study` in memory (the file closed);
@@ -91,7 +91,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     """
     if not isinstance(study, Study):
         study = load_study(study)
-    study = study.with_overrides(chunk_size=chunk_size, workers=workers, scheduler=scheduler)
+    study = study.with_overrides(chunk_size=chunk_size, workers=workers,
+                                 scheduler=scheduler_address(scheduler, workers))
     if study.method == "sweep":
         from workbench.sweep import run_sweep
 
@@ -143,6 +144,20 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         checkpoint.remove()
         log(ex.summary_line(ds, wall))
     return ds
+
+
+def scheduler_address(given: str | None = None, workers: int | None = None) -> str | None:
+    """Return the dask scheduler a run sends its chunks to, or None (compute here).
+
+    Only the caller chooses: ``given`` (``--scheduler``), else, unless ``workers`` were
+    given, the environment's ``DASK_SCHEDULER_ADDRESS`` (dask's own convention). A study file
+    never does (a ``scheduler`` in ``[execution]`` is refused by validation).
+    """
+    if given:
+        return given
+    if workers is None:
+        return os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    return None
 
 
 def _load(ds: xr.Dataset) -> xr.Dataset:

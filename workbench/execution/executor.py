@@ -209,6 +209,63 @@ def _local_chunks(source, slices, todo, args, checkpoint):
         yield i
 
 
+#: Seconds to wait for a dask scheduler to answer (``HAOR_SCHEDULER_TIMEOUT`` overrides).
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+def connect(address: str):
+    """Return a ``dask.distributed.Client`` of the scheduler at ``address``, or say why not.
+
+    Raises
+    ------
+    ValueError
+        Within :data:`SCHEDULER_TIMEOUT_S` seconds when nothing answers there, naming the
+        address and what to check.
+    """
+    import os
+
+    from dask.distributed import Client
+
+    try:
+        timeout = float(os.environ.get("HAOR_SCHEDULER_TIMEOUT", SCHEDULER_TIMEOUT_S))
+    except ValueError:
+        timeout = SCHEDULER_TIMEOUT_S
+    try:
+        return Client(address, timeout=timeout)
+    except MemoryError:  # dask read a huge "message length" from something else's reply
+        raise ValueError(
+            f"{address!r} answered, but not as a dask scheduler: check the address and port "
+            "(the scheduler's, usually tcp://HOST:8786), or run without --scheduler / "
+            "DASK_SCHEDULER_ADDRESS to compute here") from None
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(
+            f"cannot reach the dask scheduler at {address!r} within {timeout:g} s ({reason}): "
+            "check the address (tcp://HOST:8786) and that the scheduler is running, or run "
+            "without --scheduler / DASK_SCHEDULER_ADDRESS to compute here") from None
+
+
+def available_cores() -> int:
+    """Return the cores this process may use (its CPU affinity, else ``os.cpu_count()``)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def capped_workers(n: int, log=lambda msg: None) -> int:
+    """Return ``n`` local workers, at most one per available core (warned when capped)."""
+    cores = available_cores()
+    if n > cores:
+        warnings.warn(f"workers = {n} is more than the {cores} core(s) this machine gives this "
+                      f"process: starting {cores} worker(s) (more would only compete for the "
+                      "same cores; use --scheduler for a cluster)", stacklevel=3)
+        return cores
+    return n
+
+
 def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
     """Evaluate the chunks ``todo`` on dask, saving each as it arrives; yields its index."""
     from dask.distributed import Client, LocalCluster, as_completed
@@ -216,10 +273,10 @@ def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
     scheduler = execution.get("scheduler")
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        client = connect(scheduler)
         log(f"dask: sending chunks to {scheduler}")
     else:
-        n = int(execution["workers"])
+        n = capped_workers(int(execution["workers"]), log)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)

@@ -68,6 +68,7 @@ __all__ = [
     "validate_document",
     "document_schema",
     "ExecutionSection",
+    "FileExecutionSection",
     "validate_execution",
     "issues_from_validation_error",
 ]
@@ -638,6 +639,20 @@ class ExecutionSection(_Section):
         return value
 
 
+def _scheduler_not_in_files(value: Any) -> Any:
+    raise issue("a study file cannot choose where its work goes (dask exchanges pickled data "
+                "with its scheduler, so running a shared file would mean trusting its "
+                "server): remove scheduler, and give the address on the command line "
+                "(haor run --scheduler tcp://HOST:8786) or in the environment "
+                "(DASK_SCHEDULER_ADDRESS)")
+
+
+class FileExecutionSection(ExecutionSection):
+    """``[execution]`` as a study file may give it: no ``scheduler``."""
+
+    scheduler: Annotated[Any, AfterValidator(_scheduler_not_in_files)] = None
+
+
 def _given(section: BaseModel | dict | None) -> dict:
     """The keys given in a section (a model with optional fields, or a plain dict)."""
     if section is None:
@@ -773,7 +788,7 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
         model=(model_cls, Field(default_factory=dict, validate_default=True)),
         parameters=(Annotated[params_cls, AfterValidator(_check_parameters)],
                     Field(default_factory=dict, validate_default=True)),
-        execution=(ExecutionSection, Field(default_factory=dict, validate_default=True)),
+        execution=(FileExecutionSection, Field(default_factory=dict, validate_default=True)),
         sweep=(Annotated[sweep_cls | None, BeforeValidator(_sweep_wanted),
                          AfterValidator(_check_sweep)],
                Field(None, validate_default=True)),
