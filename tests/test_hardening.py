@@ -147,14 +147,18 @@ def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, caps
 
     from workbench import archive
 
+    full = []
+
     def to_netcdf(self, path, *args, **kwargs):
         with open(path, "wb") as fh:
             fh.write(b"\0" * 1000)
+        full.append(True)  # the disk fills up during the write
         raise RuntimeError("NetCDF: HDF error")
     monkeypatch.setattr(xr.Dataset, "to_netcdf", to_netcdf)
-    usage = shutil.disk_usage("/")
+    real = shutil.disk_usage
+    usage = real("/")
     monkeypatch.setattr(archive.shutil, "disk_usage",
-                        lambda p: type(usage)(usage.total, usage.total, 0))
+                        lambda p: type(usage)(usage.total, usage.total, 0) if full else real(p))
     out = tmp_path / "o.nc"
     code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
     one_line_error(code, err, "no space left", "o.nc", "0 bytes free", "chunks are kept")
@@ -240,3 +244,109 @@ def test_workers_are_capped_by_the_cores(monkeypatch):
     with pytest.warns(UserWarning, match="workers = 100000 is more than the 2 core"):
         assert executor.capped_workers(100000) == 2
     assert executor.capped_workers(2) == 2
+
+
+# ---------------------------------------------------------------------------------------
+# 3. unbounded work
+# ---------------------------------------------------------------------------------------
+
+
+def test_samples_2_to_the_40_is_refused_at_validate_time_without_allocating(tmp_path,
+                                                                           capsys):
+    import tracemalloc
+
+    path = tmp_path / "big.toml"
+    path.write_text(TINY.replace("samples = 16", "samples = 1099511627776"))
+    tracemalloc.start()
+    try:
+        with pytest.raises(StudyError) as info:
+            workbench.study.load_study(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20
+    text = str(info.value)
+    assert "study.samples" in text and "4.4e+12 evaluations" in text
+    assert "HAOR_MAX_EVALUATIONS" in text and "TB" in text
+    code, _, err = haor(capsys, "validate", path)
+    one_line_error(code, err, "study.samples", "HAOR_MAX_EVALUATIONS")
+
+
+def test_the_limits_are_configurable(tmp_path, monkeypatch):
+    from workbench.study import cost
+
+    study = parse_study(TINY.replace("samples = 16", "samples = 4096"))
+    c = cost.estimate(study)
+    assert c.evaluations == 4096 * 4 and c.archive_bytes == c.evaluations * 25
+    monkeypatch.setenv("HAOR_MAX_EVALUATIONS", "1000")
+    with pytest.raises(StudyError, match="HAOR_MAX_EVALUATIONS=1000"):
+        parse_study(TINY.replace("samples = 16", "samples = 4096"))
+    monkeypatch.delenv("HAOR_MAX_EVALUATIONS")
+    monkeypatch.setenv("HAOR_MAX_MEMORY", "1MB")
+    with pytest.raises(StudyError, match="memory.*HAOR_MAX_MEMORY"):
+        parse_study(TINY.replace("samples = 16", "samples = 65536"))
+    monkeypatch.setenv("HAOR_MAX_MEMORY", "lots")
+    with pytest.raises(ValueError, match="HAOR_MAX_MEMORY='lots' is not a size"):
+        parse_study(TINY)
+
+
+def test_a_chunk_that_cannot_fit_memory_is_refused(monkeypatch, tiny, tmp_path, capsys,
+                                                   no_evaluation):
+    monkeypatch.setenv("HAOR_MAX_MEMORY", "200MB")
+    tiny.write_text(TINY.replace("samples = 16", "samples = 65536"))
+    code, _, err = haor(capsys, "validate", tiny)
+    assert code == 0, err
+    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--chunk-size",
+                        str(2**20), "--quiet")
+    one_line_error(code, err, "execution.chunk_size", "lower chunk_size")
+
+
+def test_a_run_that_cannot_fit_the_disk_is_refused_before_computing(tiny, tmp_path, capsys,
+                                                                    monkeypatch,
+                                                                    no_evaluation):
+    import shutil
+
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: type(usage)(usage.total, usage.used, 10))
+    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--quiet")
+    one_line_error(code, err, "chunk files need", "10 bytes free", "o.nc")
+
+
+def test_chunk_slices_are_lazy():
+    from workbench.execution.checkpoint import ChunkSlices
+
+    slices = ChunkSlices(2**40, 65536)
+    assert len(slices) == 2**24
+    assert slices[0] == slice(0, 65536) and slices[-1] == slice(2**40 - 65536, 2**40)
+    assert list(ChunkSlices(10, 4)) == [slice(0, 4), slice(4, 8), slice(8, 10)]
+    assert ChunkSlices(10, 4)[1:] == [slice(4, 8), slice(8, 10)]
+    with pytest.raises(IndexError):
+        ChunkSlices(10, 4)[3]
+
+
+def test_validate_prints_the_estimated_cost(tiny, capsys):
+    code, out, _ = haor(capsys, "validate", tiny)
+    assert code == 0 and "64 evaluations" in out and "archive" in out and "memory" in out
+
+
+# ---------------------------------------------------------------------------------------
+# 4. validate refuses what run refuses
+# ---------------------------------------------------------------------------------------
+
+PCE = TINY.replace('method = "sobol"', 'method = "pce"').replace(
+    "num_resamples = 10", "order = 50").replace("samples = 16", "samples = 64")
+
+
+def test_validate_refuses_a_pce_order_that_run_refuses(tmp_path, capsys):
+    path = tmp_path / "pce.toml"
+    path.write_text(PCE)
+    code, _, err = haor(capsys, "validate", path)
+    one_line_error(code, err, "study.order", "order 50", "terms", "lower order")
+    with pytest.raises(ValueError, match="order 50"):  # what run says: the same refusal
+        workbench.methods.get_method("pce").sample(
+            parse_study(TINY).design().problem, 64, 0, order=50)
+
+
+def test_sobol_n_not_a_power_of_two_warns():
+    with pytest.warns(UserWarning, match="N = 100 is not a power of 2"):
+        parse_study(TINY.replace("samples = 16", "samples = 100"))

@@ -171,9 +171,12 @@ def _envelope_limits(label: str, v: dict) -> str:
 def _cmd_validate(args) -> int:
     from workbench.study import load_study
 
+    from workbench.study import cost
+
     study = load_study(args.study)
     print(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
           f"outputs {', '.join(o.label for o in study.outputs)})")
+    print(f"  estimated cost: {cost.estimate(study).text()}")
     return 0
 
 

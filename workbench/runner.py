@@ -39,6 +39,7 @@ from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import get_method
 from workbench.names import stored_name, variable_name
 from workbench.study import Study, load_study
+from workbench.study import cost as study_cost
 
 __all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
            "RunInterrupted", "IN_MEMORY_RESULT_BYTES"]
@@ -93,6 +94,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         study = load_study(study)
     study = study.with_overrides(chunk_size=chunk_size, workers=workers,
                                  scheduler=scheduler_address(scheduler, workers))
+    cost = study_cost.check(study)  # again: --chunk-size and --workers may change it
     if study.method == "sweep":
         from workbench.sweep import run_sweep
 
@@ -110,6 +112,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     if chunk is None:
         chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
     with ex.output_target(output) as target:
+        check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         checkpoint = ex.Checkpoint.beside(target, key, int(chunk), design.n_samples, fresh, log)
         reused = ex.execute(model, study.fixed, design.names, outputs, design, checkpoint,
@@ -144,6 +147,30 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         checkpoint.remove()
         log(ex.summary_line(ds, wall))
     return ds
+
+
+def check_disk(target: Path, cost) -> None:
+    """Refuse a run whose chunk files cannot fit the free space of the output's disk.
+
+    Raises
+    ------
+    OSError
+        ENOSPC, naming the folder, the estimate and the space free.
+    """
+    import errno
+    import shutil
+
+    folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
+    partial = Path(target).with_name(Path(target).name + ".partial")
+    saved = sum(f.stat().st_size for f in partial.glob("chunk_*.npz")) if partial.is_dir() else 0
+    free = shutil.disk_usage(folder).free
+    need = cost.archive_bytes - saved
+    if need > free:
+        raise OSError(errno.ENOSPC, f"this run's chunk files need ~{study_cost.size_text(need)} "
+                                    f"on the disk of {str(folder)!r}, which has "
+                                    f"{study_cost.size_text(free)} free: free some space, "
+                                    "choose an output (-o) on a disk with room, or lower "
+                                    "samples", str(target))
 
 
 def scheduler_address(given: str | None = None, workers: int | None = None) -> str | None:

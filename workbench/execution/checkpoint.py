@@ -16,11 +16,12 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Checkpoint", "evaluation_hash", "output_target", "load_member",
+__all__ = ["Checkpoint", "ChunkSlices", "evaluation_hash", "output_target", "load_member",
            "atomic_write_text"]
 
 
@@ -67,6 +68,39 @@ def load_member(path: str, key: str) -> np.ndarray:
     """Return one array of a chunk file (npz members are read one by one)."""
     with np.load(path, allow_pickle=False) as z:
         return z[key]
+
+
+class ChunkSlices(Sequence):
+    """The row slices of ``n_rows`` rows in chunks of ``chunk_size``: a lazy sequence.
+
+    ``len``, indexing and iteration cost nothing per chunk up front (a run of 2^40 rows
+    would otherwise build a list of millions of slices before evaluating anything).
+    """
+
+    def __init__(self, n_rows: int, chunk_size: int):
+        self.n_rows, self.chunk_size = int(n_rows), int(chunk_size)
+
+    def __len__(self) -> int:
+        return -(-self.n_rows // self.chunk_size)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        n = len(self)
+        index = int(index)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError(f"chunk {index} of {n}")
+        start = index * self.chunk_size
+        return slice(start, min(start + self.chunk_size, self.n_rows))
+
+    def __iter__(self):
+        for start in range(0, self.n_rows, self.chunk_size):
+            yield slice(start, min(start + self.chunk_size, self.n_rows))
+
+    def __repr__(self) -> str:
+        return f"ChunkSlices(n_rows={self.n_rows}, chunk_size={self.chunk_size})"
 
 
 class Checkpoint:
@@ -122,10 +156,9 @@ class Checkpoint:
         return cls(output.with_name(output.name + ".partial"), *args, **kwargs)
 
     @property
-    def slices(self) -> list[slice]:
-        """The chunks' row slices, in order."""
-        step = self.chunk_size
-        return [slice(i, min(i + step, self.n_rows)) for i in range(0, self.n_rows, step)]
+    def slices(self) -> "ChunkSlices":
+        """The chunks' row slices, in order (a lazy sequence: nothing is built up front)."""
+        return ChunkSlices(self.n_rows, self.chunk_size)
 
     def changed(self, why: str) -> ValueError:
         """Return the error for chunks of a different study."""
@@ -140,6 +173,25 @@ class Checkpoint:
     def paths(self) -> list[str]:
         """Return the files of every chunk, in order."""
         return [str(self.path(i)) for i in range(len(self.slices))]
+
+    def saved(self) -> list[int]:
+        """Return the indices of the chunk files present (finished or damaged), sorted.
+
+        Read from the folder's listing, so a resume costs what was saved, not what the run
+        will make.
+        """
+        if not self.dir.is_dir():
+            return []
+        n = len(self.slices)
+        found = []
+        with os.scandir(self.dir) as entries:
+            for entry in entries:
+                name = entry.name
+                if name.startswith("chunk_") and name.endswith(".npz"):
+                    digits = name[len("chunk_"):-len(".npz")]
+                    if digits.isdigit() and int(digits) < n:
+                        found.append(int(digits))
+        return sorted(found)
 
     def load(self, index: int):
         """Return the whole chunk as a dict, or None when it is missing or damaged."""

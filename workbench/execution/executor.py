@@ -167,20 +167,22 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
     execution = execution or {}
     n_rows = n_rows_of(source)
     slices = checkpoint.slices
-    todo = []
-    for i, s in enumerate(slices):
+    finished = set()  # only the saved chunks are read; the rest is a lazy range
+    for i in checkpoint.saved():
         old = checkpoint.load(i)
-        if old is None:
-            todo.append(i)
-        elif not np.array_equal(old.get("input_values"), rows_of(source, s)):
+        if old is None:  # damaged (a kill mid-write): recomputed
+            continue
+        if not np.array_equal(old.get("input_values"), rows_of(source, slices[i])):
             raise checkpoint.changed(f"chunk {i} was evaluated on other input values: the "
                                      "parameters, seed or samples changed")
-    reused = len(slices) - len(todo)
+        finished.add(i)
+    todo = (i for i in range(len(slices)) if i not in finished)
+    reused = len(finished)
     if reused:
         log(f"reusing {reused} of {len(slices)} finished chunks from {checkpoint.dir}")
     bar = _progress(n_rows, quiet)
     if bar is not None:
-        bar.update(n_rows - sum(slices[i].stop - slices[i].start for i in todo))
+        bar.update(sum(slices[i].stop - slices[i].start for i in finished))
     args = (model, dict(fixed), tuple(names), tuple(outputs))
     done = reused
     dask = execution.get("workers") or execution.get("scheduler")
@@ -296,14 +298,16 @@ def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
         # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
         # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
         # order and are saved at once, so memory does not grow with the number of chunks.
-        pending = list(todo)
+        pending = iter(todo)
         futures = {}
         queue = as_completed()
 
         def top_up():
             window = 4 * max(1, sum(client.nthreads().values()))
-            while pending and len(futures) < window:
-                j = pending.pop(0)
+            while len(futures) < window:
+                j = next(pending, None)
+                if j is None:
+                    return
                 fut = submit(j)
                 futures[fut] = j
                 queue.add(fut)

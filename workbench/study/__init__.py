@@ -351,7 +351,7 @@ def _build(text: str, source: str, path: str | None) -> Study:
     sweep_given = dict(_items(doc.sweep))
     sweep = {k: list(sweep_given[k]) for k in raw.get("sweep", {}) if k in sweep_given}
 
-    return Study(
+    built = Study(
         name=study.name,
         description=study.description,
         method=study.method,
@@ -369,6 +369,10 @@ def _build(text: str, source: str, path: str | None) -> Study:
         source_text=text,
         source_path=path,
     )
+    from workbench.study import cost
+
+    cost.check(built, source)  # refuse what cannot fit, before anything is allocated
+    return built
 
 
 def _items(section):

@@ -756,7 +756,28 @@ class _Document(BaseModel):
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
             raise issue(message, key) from None
+        _check_design_like_run(ctx.analysis, module, num_vars, study.samples, given)
         return self
+
+
+def _check_design_like_run(method: str, module, num_vars: int, samples, given: dict) -> None:
+    """What the method's sampler refuses beyond ``n_evaluations``, refused by validation too
+    (``haor validate`` must refuse what ``haor run`` refuses)."""
+    if method == "pce" and samples is not None:
+        order, regression = given.get("order"), given.get("regression", "lstsq")
+        if order is not None and regression == "lstsq":
+            terms = module.n_terms(num_vars, order)
+            if terms > samples:
+                raise issue(f"pce: order {order} has {terms:,} terms for {num_vars} "
+                            f"parameter(s), more than the N={samples} design points; use more "
+                            "points, a lower order, or regression = \"lars\"", ("study", "order"))
+    if method == "sobol" and samples is not None and samples & (samples - 1):
+        import warnings
+
+        low = 1 << (samples.bit_length() - 1)
+        warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
+                      f"sequence keeps its balance properties only at powers of 2 (e.g. "
+                      f"{low} or {low * 2})", UserWarning, stacklevel=2)
 
 
 @lru_cache(maxsize=64)

@@ -1,0 +1,254 @@
+"""What a study costs, estimated before anything is allocated, and the limits it must fit.
+
+:func:`estimate` counts the evaluations (the methods' own ``n_evaluations``, arithmetic
+only), the memory of one chunk in flight, the peak memory of the run (the chunks in flight
+plus what the analysis holds whole: Morris, eFAST and PCE designs, the outputs of every
+analysis but a streamed Sobol' one, a PCE's regression matrix, a sweep's table) and the size
+of the archive (uncompressed: what the checkpoint's chunk files take on disk). :func:`check`
+refuses a study that exceeds a limit, saying the estimate and the override.
+
+Limits (environment variables; sizes take ``kB``, ``MB``, ``GB``, ``TB`` suffixes):
+
+``HAOR_MAX_MEMORY``
+    Default: this machine's physical memory.
+``HAOR_MAX_EVALUATIONS``
+    Default: :data:`MAX_EVALUATIONS` (10^11).
+``HAOR_MAX_ARCHIVE``
+    Default: :data:`MAX_ARCHIVE_BYTES` (1 TB). At run time the free space of the output's
+    disk is checked as well.
+
+The estimates are deliberately rough (within a small factor); they exist to refuse typos
+such as ``samples = 2^40`` at once, not to budget a run to the megabyte.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass
+
+__all__ = ["Cost", "estimate", "check", "limits", "physical_memory", "size_text",
+           "MAX_EVALUATIONS", "MAX_ARCHIVE_BYTES", "ROW_BYTES"]
+
+#: Default limit on a run's evaluations.
+MAX_EVALUATIONS = 10**11
+
+#: Default limit on a run's (uncompressed) archive.
+MAX_ARCHIVE_BYTES = 10**12
+
+#: Memory of one row of a chunk in flight, besides its stored values (the steady core needs
+#: about 1 kB per row; see docs/running.md).
+ROW_BYTES = 1024
+
+#: What a streamed Sobol' analysis holds, whatever N (its blocks).
+_STREAMED_BYTES = 512 * 2**20
+
+
+@dataclass(frozen=True)
+class Cost:
+    """The estimated cost of a run.
+
+    Attributes
+    ----------
+    evaluations : int
+        Model evaluations (rows).
+    chunk_rows : int
+        Rows per chunk.
+    chunk_bytes : int
+        Memory of one chunk in flight.
+    memory_bytes : int
+        Peak memory of the run (chunks in flight and what the analysis holds).
+    archive_bytes : int
+        The archive uncompressed (the checkpoint's chunk files take about as much).
+    wide : bool
+        Stored curves or time series: their width is known only once a row is evaluated,
+        so the memory and archive here are lower bounds.
+    """
+
+    evaluations: int
+    chunk_rows: int
+    chunk_bytes: int
+    memory_bytes: int
+    archive_bytes: int
+    wide: bool = False
+
+    def text(self) -> str:
+        """One line: ``4096 evaluations, ~1.2 MB archive, ~70 MB memory``."""
+        at_least = "at least " if self.wide else ""
+        return (f"{self.evaluations:,} evaluations, ~{at_least}{size_text(self.archive_bytes)} "
+                f"archive, ~{at_least}{size_text(self.memory_bytes)} memory "
+                f"({self.chunk_rows:,}-row chunks)")
+
+
+def size_text(n: float) -> str:
+    """A byte count in words: ``1.5 GB``."""
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB", "EB"):
+        if abs(n) < 1000 or unit == "EB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1000
+    return f"{n:.3g} EB"  # pragma: no cover
+
+
+_UNITS = {"": 1, "b": 1, "k": 10**3, "kb": 10**3, "m": 10**6, "mb": 10**6, "g": 10**9,
+          "gb": 10**9, "t": 10**12, "tb": 10**12, "p": 10**15, "pb": 10**15,
+          "kib": 2**10, "mib": 2**20, "gib": 2**30, "tib": 2**40}
+
+
+def _parse_size(name: str, text: str) -> float:
+    m = re.fullmatch(r"\s*([0-9.eE+]+)\s*([A-Za-z]*)\s*", text)
+    if not m or m[2].lower() not in _UNITS:
+        raise ValueError(f"environment variable {name}={text!r} is not a size: give e.g. "
+                         "64GB, 500MB or 1e9")
+    try:
+        return float(m[1]) * _UNITS[m[2].lower()]
+    except ValueError:
+        raise ValueError(f"environment variable {name}={text!r} is not a size: give e.g. "
+                         "64GB, 500MB or 1e9") from None
+
+
+def physical_memory() -> int:
+    """Return this machine's physical memory in bytes (psutil, else ``os.sysconf``)."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().total)
+    except Exception:  # noqa: BLE001 - psutil missing or unsupported
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover
+        return 2**63
+
+
+def limits() -> dict[str, tuple[float, str]]:
+    """Return ``{what: (limit, where it comes from)}`` for memory, evaluations and archive."""
+    out = {}
+    for key, env, default, origin in (
+            ("memory", "HAOR_MAX_MEMORY", None, "this machine's physical memory"),
+            ("evaluations", "HAOR_MAX_EVALUATIONS", MAX_EVALUATIONS, "the default limit"),
+            ("archive", "HAOR_MAX_ARCHIVE", MAX_ARCHIVE_BYTES, "the default limit")):
+        text = os.environ.get(env)
+        if text:
+            out[key] = (_parse_size(env, text), f"{env}={text}")
+        else:
+            out[key] = (physical_memory() if default is None else default, origin)
+    return out
+
+
+def _stored_width(model, name: str) -> tuple[int, bool]:
+    """Values per row of a model output, and whether that is a lower bound (extra dims)."""
+    try:
+        dims = model.outputs()[name].dims
+    except Exception:  # noqa: BLE001 - an unknown output was reported by validation
+        return 1, False
+    return 1, bool(dims)
+
+
+def estimate(study, chunk_rows: int | None = None) -> Cost:
+    """Estimate what running ``study`` costs, without allocating anything.
+
+    Parameters
+    ----------
+    study : Study
+    chunk_rows : int, optional
+        Rows per chunk (default: the study's ``chunk_size``, else the default chunk size).
+    """
+    from workbench.execution.executor import DEFAULT_CHUNK_SIZE
+
+    evaluations = int(study.n_evaluations())
+    model = study.model_object()
+    outputs = [o.name for o in study.outputs] + list(study.store)
+    wide = False
+    width = 0
+    for name in dict.fromkeys(outputs):
+        w, extra = _stored_width(model, name)
+        width += w
+        wide |= extra
+    n_params = len(study.parameters)
+    if study.method == "sweep":
+        n_params += len(study.sweep)
+    row_store = 8 * (n_params + width) + 1  # inputs, outputs, status
+    rows = chunk_rows or study.execution.get("chunk_size") or DEFAULT_CHUNK_SIZE
+    rows = max(1, min(int(rows), max(evaluations, 1)))
+    chunk_bytes = rows * (ROW_BYTES + row_store)
+    workers = int(study.execution.get("workers") or 1)
+    in_flight = chunk_bytes * (1 + min(workers, 4))
+
+    method = study.sweep_method if study.method == "sweep" else study.method
+    n_out = max(1, len(study.outputs))
+    held = 0
+    if study.method == "sweep":  # every cell's rows are held, then analysed cell by cell
+        held = evaluations * (row_store + 8 * n_out * 2)
+    elif method == "sobol":
+        from workbench.methods import sobol
+
+        held = (evaluations * 8 * n_out * 6 if evaluations <= sobol.IN_MEMORY_ROWS
+                else _STREAMED_BYTES)
+    elif method is not None:
+        held = evaluations * (8 * n_out * 3 + 1)
+        if method in ("morris", "fast", "pce"):  # the design is held
+            held += evaluations * 8 * n_params * 2
+    if method == "pce":
+        held += _pce_bytes(study, evaluations)
+    archive = evaluations * row_store
+    return Cost(evaluations, rows, chunk_bytes, in_flight + held, archive, wide)
+
+
+def _pce_bytes(study, evaluations: int) -> int:
+    """The PCE regression's matrices: points x terms, a few copies."""
+    from workbench.methods import pce
+
+    order = study.options.get("order") or study.options.get("max_order") or 8
+    d = max(1, len(study.parameters))
+    points = evaluations // max(1, math.prod(len(v) for v in study.sweep.values())
+                                if study.sweep else 1)
+    return 4 * 8 * points * pce.n_terms(d, int(order))
+
+
+def check(study, source: str | None = None, chunk_rows: int | None = None) -> Cost:
+    """Refuse a study whose estimated cost exceeds a limit; return the estimate.
+
+    Raises
+    ------
+    StudyError
+        At ``study.samples`` (or ``execution.chunk_size`` for a chunk that does not fit),
+        with the estimate, the limit and the override.
+    """
+    from workbench.study.errors import StudyError, StudyIssue
+
+    cost = estimate(study, chunk_rows)
+    lim = limits()
+    issues = []
+    what = _samples_key(study)
+    mem, mem_from = lim["memory"]
+    if cost.evaluations > lim["evaluations"][0]:
+        issues.append(StudyIssue(what, (
+            f"this study needs {cost.evaluations:.3g} evaluations, more than the limit "
+            f"{lim['evaluations'][0]:.3g} ({lim['evaluations'][1]}): lower samples (or the "
+            "number of inputs or sweep values), or raise the limit with "
+            "HAOR_MAX_EVALUATIONS=N if you mean it")))
+    if cost.archive_bytes > lim["archive"][0]:
+        issues.append(StudyIssue(what, (
+            f"this study's archive would take ~{size_text(cost.archive_bytes)} "
+            f"({cost.evaluations:.3g} rows), more than the limit "
+            f"{size_text(lim['archive'][0])} ({lim['archive'][1]}): lower samples, or raise "
+            "the limit with HAOR_MAX_ARCHIVE=SIZE (e.g. 5TB) if the disk has room")))
+    if cost.chunk_bytes > mem / 2:
+        issues.append(StudyIssue("execution.chunk_size", (
+            f"a chunk of {cost.chunk_rows:,} rows needs ~{size_text(cost.chunk_bytes)} of "
+            f"memory, more than half of {size_text(mem)} ({mem_from}): lower chunk_size "
+            "(--chunk-size), or set HAOR_MAX_MEMORY=SIZE")))
+    elif cost.memory_bytes > mem:
+        issues.append(StudyIssue(what, (
+            f"this study needs ~{size_text(cost.memory_bytes)} of memory "
+            f"({cost.evaluations:.3g} evaluations held by the {study.method} analysis), more "
+            f"than {size_text(mem)} ({mem_from}): lower samples (or a PCE's order), or set "
+            "HAOR_MAX_MEMORY=SIZE if this machine really has more")))
+    if issues:
+        raise StudyError(source or study.source_path or "<string>", issues)
+    return cost
+
+
+def _samples_key(study) -> str:
+    return "study.samples" if study.samples is not None else "sweep"
