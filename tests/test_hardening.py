@@ -350,3 +350,203 @@ def test_validate_refuses_a_pce_order_that_run_refuses(tmp_path, capsys):
 def test_sobol_n_not_a_power_of_two_warns():
     with pytest.warns(UserWarning, match="N = 100 is not a power of 2"):
         parse_study(TINY.replace("samples = 16", "samples = 100"))
+
+
+# ---------------------------------------------------------------------------------------
+# 5. concurrent runs
+# ---------------------------------------------------------------------------------------
+
+
+def _lock(path, pid, host=None):
+    import json
+    import socket
+
+    path.with_name(path.name + ".lock").write_text(json.dumps(
+        {"pid": pid, "host": host or socket.gethostname(), "started": "2026-12-15T09:00:00"}))
+
+
+def test_a_second_run_on_the_same_output_says_who_holds_it(tiny, tmp_path, capsys,
+                                                           no_evaluation):
+    import subprocess
+    import sys
+
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        out = tmp_path / "o.nc"
+        _lock(out, holder.pid)
+        code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+        one_line_error(code, err, "being written by another haor run",
+                       f"process {holder.pid}", "o.nc.lock")
+        assert not (tmp_path / "o.nc.partial").exists()  # nothing touched
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+def test_a_stale_lock_of_a_dead_process_is_taken_over(tiny, tmp_path, capsys):
+    import subprocess
+    import sys
+
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    out = tmp_path / "o.nc"
+    _lock(out, gone.pid)
+    code, _, err = haor(capsys, "run", tiny, "-o", out)
+    assert code == 0, err
+    assert f"taking over the lock" in err and f"process {gone.pid}" in err
+    assert out.exists() and not (tmp_path / "o.nc.lock").exists()
+
+
+def test_the_lock_is_held_during_the_run(tiny, tmp_path, monkeypatch):
+    import json
+
+    out = tmp_path / "o.nc"
+    seen = []
+    real = executor.evaluate_rows
+
+    def spy(*args, **kwargs):
+        seen.append(json.loads((tmp_path / "o.nc.lock").read_text())["pid"])
+        return real(*args, **kwargs)
+    monkeypatch.setattr(executor, "evaluate_rows", spy)
+    workbench.run_study(parse_study(TINY), output=out)
+    assert seen and set(seen) == {os.getpid()}
+    assert not (tmp_path / "o.nc.lock").exists()
+
+
+# ---------------------------------------------------------------------------------------
+# 6. clean-up and an honest summary
+# ---------------------------------------------------------------------------------------
+
+
+def test_stale_temporary_files_of_this_output_are_removed(tiny, tmp_path, capsys):
+    out = tmp_path / "o.nc"
+    stale = [tmp_path / ".o.nc.abcd1234.tmp", tmp_path / "o.nc.partial" / "chunk_000000.npz.tmp"]
+    other = tmp_path / ".other.nc.abcd1234.tmp"  # another output's: kept
+    (tmp_path / "o.nc.partial").mkdir()
+    for path in stale + [other]:
+        path.write_bytes(b"half")
+    code, _, err = haor(capsys, "run", tiny, "-o", out)
+    assert code == 0, err
+    assert "removed 2 temporary file(s)" in err
+    assert not any(p.exists() for p in stale) and other.exists()
+
+
+def test_archives_get_the_users_normal_file_mode(tmp_path):
+    old = os.umask(0o022)
+    try:
+        workbench.run_study(parse_study(TINY), output=tmp_path / "o.nc")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "o.nc").stat().st_mode & 0o777 == 0o644
+
+
+def test_the_summary_of_a_resume_counts_reused_and_computed(tmp_path, monkeypatch, capsys):
+    from workbench.execution import assemble
+
+    study = parse_study(TINY.replace("samples = 16", "samples = 64"))  # 256 rows
+    out = tmp_path / "o.nc"
+    real = executor.evaluate_rows
+    calls = []
+
+    def stop_after_two(*args, **kwargs):
+        calls.append(1)
+        if len(calls) > 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+    monkeypatch.setattr(executor, "evaluate_rows", stop_after_two)
+    with pytest.raises(KeyboardInterrupt):
+        workbench.run_study(study, output=out, chunk_size=64)
+    monkeypatch.setattr(executor, "evaluate_rows", real)
+    ds = workbench.run_study(study, output=out, chunk_size=64)
+    assert ds.attrs["evaluations_reused"] == 128 and ds.attrs["evaluations_computed"] == 128
+    line = assemble.summary_line(ds, 1.0)
+    assert "256 evaluations: 128 reused from the checkpoint, 128 computed" in line
+    rate = 128 / float(ds.attrs["timing_evaluate_s"])
+    assert f"{rate:,.0f} evaluations/s" in line
+
+
+# ---------------------------------------------------------------------------------------
+# 8. show / report on a NetCDF that is not a workbench archive
+# ---------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["show", "report"])
+def test_show_and_report_refuse_a_netcdf_that_is_not_an_archive(tmp_path, capsys, command):
+    import xarray as xr
+
+    path = tmp_path / "other.nc"
+    xr.Dataset({"t": ("x", np.arange(3.0))}).to_netcdf(path)
+    code, _, err = haor(capsys, command, path)
+    one_line_error(code, err, "other.nc", "not a workbench archive")
+    assert not (tmp_path / "other").exists()
+    (tmp_path / "text.nc").write_text("not netcdf")
+    code, _, err = haor(capsys, command, tmp_path / "text.nc")
+    one_line_error(code, err, "text.nc", "not a NetCDF archive")
+
+
+# ---------------------------------------------------------------------------------------
+# 9. overwriting
+# ---------------------------------------------------------------------------------------
+
+
+def test_an_archive_of_another_study_is_replaced_only_with_overwrite(tiny, tmp_path, capsys):
+    out = tmp_path / "o.nc"
+    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+    assert code == 0, err
+    first = out.stat().st_mtime_ns
+    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")  # the same study: replaced
+    assert code == 0, err and out.stat().st_mtime_ns != first
+    other = tmp_path / "other.toml"
+    other.write_text(TINY.replace("seed = 1", "seed = 2"))
+    before = out.read_bytes()
+    code, _, err = haor(capsys, "run", other, "-o", out, "--quiet")
+    one_line_error(code, err, "o.nc", "another study", "--overwrite")
+    assert out.read_bytes() == before
+    code, _, err = haor(capsys, "run", other, "-o", out, "--quiet", "--overwrite")
+    assert code == 0, err
+    assert workbench.open_archive(out).attrs["seed"] == 2
+
+
+def test_a_file_that_is_not_an_archive_is_not_clobbered(tiny, tmp_path, capsys,
+                                                        no_evaluation):
+    out = tmp_path / "data.nc"
+    out.write_text("precious")
+    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+    one_line_error(code, err, "data.nc", "not a workbench archive", "--overwrite")
+    assert out.read_text() == "precious"
+
+
+# ---------------------------------------------------------------------------------------
+# 10. --version, help, tables that fit 100 columns
+# ---------------------------------------------------------------------------------------
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.startswith("haor ")
+
+
+def test_every_argument_has_help():
+    import argparse
+
+    parser = cli.build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, sub in [("haor", parser), *subs.choices.items()]:
+        for action in sub._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                continue
+            assert action.help, f"haor {name}: {action.dest} has no help text"
+
+
+@pytest.mark.parametrize("command", ["parameters", "outputs", "models"])
+def test_tables_fit_100_columns_unless_wide(capsys, command):
+    code, out, _ = haor(capsys, command)
+    assert code == 0
+    assert max(len(line) for line in out.splitlines()) <= 100, command
+    if command == "parameters":
+        for name in workbench.registry.INPUTS:  # nothing lost to the wrapping
+            assert name in out
+        code, wide, _ = haor(capsys, command, "--wide")
+        assert max(len(line) for line in wide.splitlines()) > 100

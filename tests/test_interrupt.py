@@ -65,7 +65,7 @@ def _wait_for_chunks(partial, k, proc, timeout=120):
     pytest.fail("no chunks appeared")
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL, signal.SIGTERM])
 def test_interrupted_run_resumes_with_identical_numbers(tmp_path, sig):
     study = tmp_path / "s.toml"
     study.write_text(STUDY)
@@ -78,6 +78,10 @@ def test_interrupted_run_resumes_with_identical_numbers(tmp_path, sig):
     if sig == signal.SIGINT:
         assert proc.returncode == 130
         assert "run the same command again to resume" in err and "Traceback" not in err
+    elif sig == signal.SIGTERM:  # what batch schedulers send: handled like Ctrl-C (issue 13)
+        assert proc.returncode == 128 + signal.SIGTERM
+        assert "terminated (SIGTERM)" in err and "Traceback" not in err
+        assert "run the same command again to resume" in err
     else:
         assert proc.returncode == -signal.SIGKILL
     assert not out.exists()  # never a half-written archive
@@ -88,6 +92,10 @@ def test_interrupted_run_resumes_with_identical_numbers(tmp_path, sig):
                           str(out)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert f"reusing {saved} of 16 finished chunks" in res.stderr
+    # the summary says what was reused and what computed (issue 13)
+    assert (f"1024 evaluations: {saved * 64} reused from the checkpoint, "
+            f"{1024 - saved * 64} computed") in res.stderr
+    assert not out.with_name(out.name + ".lock").exists()
     assert out.exists() and not partial.exists()
     resumed = workbench.open_archive(out)
     fresh = workbench.run_study(workbench.parse_study(STUDY))

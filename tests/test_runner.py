@@ -309,7 +309,7 @@ def test_a_lazy_result_keeps_reading_its_own_file_after_the_path_is_overwritten(
         first = workbench.run_study(parse_study(HAOR), output=out)  # untouched until below
         for k in (12, 13):
             other = workbench.run_study(parse_study(HAOR.replace("seed = 11", f"seed = {k}")),
-                                        output=out)
+                                        output=out, overwrite=True)
             assert not np.array_equal(other["inputs"].values, expected["inputs"].values)
             workbench.open_archive(out, lazy=True)["S1"].values  # noqa: B018  (cycle the cache)
         for name in ("inputs", "sustainable_mach", "S1"):

@@ -22,7 +22,8 @@ import dask
 import numpy as np
 import xarray as xr
 
-__all__ = ["write_archive", "open_archive", "provenance", "check_output_path"]
+__all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
+           "check_overwrite", "archive_study"]
 
 _PACKAGES = ("haor-workbench", "numpy", "scipy", "SALib", "chaospy", "xarray", "netCDF4",
              "dask")
@@ -154,6 +155,52 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
+def archive_study(path: str | os.PathLike) -> dict | None:
+    """Return the study attributes of the archive at ``path`` (``study_name``,
+    ``study_hash``, ``workbench_version``), or None when it is not a workbench archive.
+
+    Only the global attributes are read.
+    """
+    try:
+        import netCDF4
+
+        with netCDF4.Dataset(path, mode="r") as nc:
+            attrs = {k: nc.getncattr(k) for k in ("study_name", "study_hash",
+                                                   "workbench_version") if k in nc.ncattrs()}
+    except (OSError, RuntimeError, ValueError):
+        return None
+    return attrs if "workbench_version" in attrs else None
+
+
+def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
+                    overwrite: bool) -> None:
+    """Refuse to replace an existing file that is not an archive of this study.
+
+    Rerunning the same study (equal ``study_hash``) replaces its archive; anything else
+    (another study's archive, or a file that is not a workbench archive) needs
+    ``overwrite``.
+
+    Raises
+    ------
+    ValueError
+        Naming the path, what it holds, and ``--overwrite``.
+    """
+    path = Path(path)
+    if overwrite or not path.is_file():
+        return
+    held = archive_study(path)
+    if held is None:
+        raise ValueError(f"output {str(path)!r} exists and is not a workbench archive: give "
+                         "--overwrite (overwrite=True) to replace it, or choose another "
+                         "output (-o)")
+    if held.get("study_hash") != study_hash:
+        raise ValueError(f"output {str(path)!r} holds the archive of another study "
+                         f"({held.get('study_name', '?')!r}, hash "
+                         f"{str(held.get('study_hash', '?'))[:12]}; this study "
+                         f"{study_name!r}, {study_hash[:12]}): give --overwrite "
+                         "(overwrite=True) to replace it, or choose another output (-o)")
+
+
 def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
@@ -174,6 +221,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     ds = _clean_attrs(ds)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
@@ -189,6 +237,12 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _write_error(exc: Exception, path: Path, tmp: str) -> Exception:

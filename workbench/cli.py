@@ -11,6 +11,7 @@ import argparse
 import errno
 import math
 import os
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -23,8 +24,50 @@ from workbench.tables import Table, text_table
 __all__ = ["main"]
 
 
-def _table(rows, headers) -> str:
-    return "\n".join(text_table(Table("", tuple(headers), list(rows)), indent=""))
+#: Width that ``haor parameters`` and ``haor outputs`` fit (``--wide``: no limit).
+TABLE_WIDTH = 100
+
+
+def _table(rows, headers, wide: bool = True, width: int = TABLE_WIDTH,
+           below: bool = False) -> str:
+    """A text table; unless ``wide``, it fits ``width`` columns: the widest columns (never
+    the first) are narrowed and their cells wrapped, and with ``below`` the last column (a
+    long meaning) is printed wrapped under its row instead."""
+    import textwrap
+
+    rows = [tuple(str(c) for c in r) for r in rows]
+    headers = tuple(headers)
+    if wide or not rows:
+        return "\n".join(text_table(Table("", headers, list(rows)), indent=""))
+    notes = None
+    if below:
+        notes = [textwrap.wrap(r[-1], width - 4, break_on_hyphens=False) for r in rows]
+        rows, headers = [r[:-1] for r in rows], headers[:-1]
+    cols = len(headers)
+    widths = [max(len(r[i]) for r in [headers, *rows]) for i in range(cols)]
+    floor = [widths[0]] + [max(len(h), 12) for h in headers[1:]]
+    if not below and cols > 1:
+        floor[-1] = max(floor[-1], 36)
+    while sum(widths) + 2 * (cols - 1) > width:
+        i = max(range(1, cols), key=lambda k: widths[k] - floor[k]) if cols > 1 else 0
+        if widths[i] <= floor[i]:
+            break
+        widths[i] -= 1
+    lines_of = []  # the wrapped lines of every row
+    for r in rows:
+        cells = [textwrap.wrap(c, w, break_on_hyphens=False) or [""] if len(c) > w else [c]
+                 for c, w in zip(r, widths)]
+        lines_of.append([tuple(c[k] if k < len(c) else "" for c in cells)
+                         for k in range(max(len(c) for c in cells))])
+    flat = [line for lines in lines_of for line in lines]
+    text = text_table(Table("", headers, flat), indent="")
+    out, k = text[:2], 2
+    for i, lines in enumerate(lines_of):
+        out += text[k:k + len(lines)]
+        k += len(lines)
+        if notes is not None:
+            out += ["    " + note for note in notes[i]]
+    return "\n".join(out)
 
 
 def _cmd_parameters(args) -> int:
@@ -34,19 +77,24 @@ def _cmd_parameters(args) -> int:
     for spec in registry.INPUTS.values():
         rows.append((spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
                      spec.range_text(), spec.group, spec.description))
-    print(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning")))
-    print("\ndefault: the realistic world; paper: preset = \"paper\" (explicit inputs override "
-          "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
+    print(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning"),
+                 wide=args.wide, below=True))
+    import textwrap
+
+    note = ("default: the realistic world; paper: preset = \"paper\" (explicit inputs override "
+            "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
+    print("\n" + (note if args.wide else textwrap.fill(note, TABLE_WIDTH)))
     return 0
 
 
 def _cmd_outputs(args) -> int:
     rows = [(o.name, o.units, ",".join(("sample",) + o.dims), o.group, o.description)
             for o in registry.OUTPUTS.values()]
-    print(_table(rows, ("name", "units", "dims", "group", "meaning")))
+    print(_table(rows, ("name", "units", "dims", "group", "meaning"), wide=args.wide,
+                 below=True))
     print("\nsample status codes:")
     print(_table([(v, k, registry.STATUS_MEANINGS[k]) for k, v in registry.STATUS.items()],
-                 ("code", "status", "meaning")))
+                 ("code", "status", "meaning"), wide=args.wide))
     return 0
 
 
@@ -189,27 +237,39 @@ def _cmd_run(args) -> int:
     overrides = {k: v for k, v in (("chunk_size", args.chunk_size), ("workers", args.workers),
                                    ("scheduler", args.scheduler)) if v is not None}
     out = Path(args.output) if args.output else default_output_path(args.study, study)
-    ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet, **overrides)
+    ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
+                   overwrite=args.overwrite, **overrides)
     print(summarize(ds))
     print(f"\nwrote {out}")
     return 0
 
 
-def _cmd_show(args) -> int:
+def _open_workbench_archive(path: str):
+    """Open an archive lazily, refusing a NetCDF file that the workbench did not write."""
     from workbench.archive import open_archive
+
+    ds = open_archive(path, lazy=True)
+    if "workbench_version" not in ds.attrs:
+        ds.close()
+        raise ValueError(f"{path} is a NetCDF file but not a workbench archive (it has no "
+                         "workbench_version attribute): give an archive written by haor run "
+                         "(or haor envelope -o)")
+    return ds
+
+
+def _cmd_show(args) -> int:
     from workbench.summary import summarize
 
-    print(summarize(open_archive(args.archive, lazy=True)))
+    print(summarize(_open_workbench_archive(args.archive)))
     return 0
 
 
 def _cmd_report(args) -> int:
-    from workbench.archive import open_archive
     from workbench.report import write_report
 
     out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
     _check_report_folder(out)
-    ds = open_archive(args.archive, lazy=True)
+    ds = _open_workbench_archive(args.archive)
     page = write_report(ds, out)
     print(f"wrote {page}")
     return 0
@@ -231,12 +291,31 @@ def _check_report_folder(out: Path) -> None:
             return
 
 
+def _version() -> str:
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("haor-workbench")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``haor`` argument parser."""
     p = argparse.ArgumentParser(prog="haor", description="HAOR uncertainty workbench")
-    sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("parameters", help="table of model inputs").set_defaults(func=_cmd_parameters)
-    sub.add_parser("outputs", help="table of model outputs").set_defaults(func=_cmd_outputs)
+    p.add_argument("--version", action="version", version=f"haor {_version()}",
+                   help="print the workbench's version and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    par = sub.add_parser("parameters", help="table of model inputs")
+    par.add_argument("--wide", action="store_true",
+                     help=f"one line per input, however wide (default: fit {TABLE_WIDTH} "
+                          "columns, wrapping the meaning)")
+    par.set_defaults(func=_cmd_parameters)
+    out = sub.add_parser("outputs", help="table of model outputs")
+    out.add_argument("--wide", action="store_true",
+                     help=f"one line per output, however wide (default: fit {TABLE_WIDTH} "
+                          "columns)")
+    out.set_defaults(func=_cmd_outputs)
     sub.add_parser("models", help="table of the models a study can name").set_defaults(
         func=_cmd_models)
 
@@ -248,32 +327,42 @@ def build_parser() -> argparse.ArgumentParser:
     env.add_argument("--max-speed", type=float, default=3000.0,
                      help="top of the excess-thrust table [m/s] (default 3000)")
     env.add_argument("--speed-step", type=float, default=250.0,
-                     help="step of the excess-thrust table [m/s] (default 250)")
+                     help=f"step of the excess-thrust table [m/s] (default 250; at most "
+                          f"{MAX_ENVELOPE_ROWS} rows)")
     env.add_argument("-o", "--output", help="also write the results to this NetCDF file")
     env.set_defaults(func=_cmd_envelope)
 
-    val = sub.add_parser("validate", help="check a study file")
-    val.add_argument("study")
+    val = sub.add_parser("validate", help="check a study file and print its estimated cost")
+    val.add_argument("study", help="the study file (TOML)")
     val.set_defaults(func=_cmd_validate)
 
     run = sub.add_parser("run", help="run a study to a NetCDF archive")
-    run.add_argument("study")
+    run.add_argument("study", help="the study file (TOML)")
     run.add_argument("-o", "--output", help="archive path (default results/<name>.nc beside "
                                             "the study)")
-    run.add_argument("--chunk-size", type=int, help="samples per chunk")
-    run.add_argument("--workers", type=int, help="start a local dask cluster with N workers")
-    run.add_argument("--scheduler", help="address of an existing dask scheduler")
+    run.add_argument("--chunk-size", type=int, help="samples per chunk (a resume keeps the "
+                                                    "checkpoint's)")
+    run.add_argument("--workers", type=int, help="start a local dask cluster with N workers "
+                                                 "(at most one per core)")
+    run.add_argument("--scheduler", metavar="ADDRESS",
+                     help="address of an existing dask scheduler, e.g. tcp://host:8786 "
+                          "(default: $DASK_SCHEDULER_ADDRESS if set; a study file cannot "
+                          "name one)")
     run.add_argument("--fresh", action="store_true", help="discard checkpointed chunks")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace an output that holds another study's archive (or is not "
+                          "an archive); the same study's archive is always replaced")
+    run.add_argument("--quiet", action="store_true", help="no progress bar and no log lines")
     run.set_defaults(func=_cmd_run)
 
     show = sub.add_parser("show", help="print an archive's summary and index tables")
-    show.add_argument("archive")
+    show.add_argument("archive", help="a NetCDF archive written by haor run")
     show.set_defaults(func=_cmd_show)
 
     rep = sub.add_parser("report", help="figures and an HTML report from an archive")
-    rep.add_argument("archive")
-    rep.add_argument("-o", "--output", help="output folder")
+    rep.add_argument("archive", help="a NetCDF archive written by haor run")
+    rep.add_argument("-o", "--output", help="output folder (default: the archive's path "
+                                            "without .nc)")
     rep.set_defaults(func=_cmd_report)
     return p
 
@@ -282,11 +371,23 @@ def main(argv=None) -> int:
     """Entry point of the ``haor`` console script."""
     args = build_parser().parse_args(argv)
     warnings.formatwarning = lambda message, *a, **k: f"haor: warning: {message}\n"
+    terminated = []
+
+    def on_sigterm(signum, frame):  # what batch schedulers send before they kill a job
+        terminated.append(signum)
+        raise KeyboardInterrupt("terminated")
+
+    previous = _set_sigterm(on_sigterm)
     try:
         return args.func(args)
     except KeyboardInterrupt as exc:
-        print(f"\nhaor: {str(exc) or 'interrupted'}", file=sys.stderr)
-        return 130
+        text = str(exc) or "interrupted"
+        if terminated and text == "terminated":
+            text = "terminated (SIGTERM)"
+        elif terminated:
+            text = f"terminated (SIGTERM): {text.removeprefix('interrupted: ')}"
+        print(f"\nhaor: {text}", file=sys.stderr)
+        return 128 + signal.SIGTERM if terminated else 130
     except BrokenPipeError:  # output piped into `head` and friends
         sys.stderr.close()
         return 0
@@ -304,6 +405,20 @@ def main(argv=None) -> int:
         print("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
               "(haor validate shows the study's estimated cost)", file=sys.stderr)
         return 2
+    finally:
+        _set_sigterm(previous)
+
+
+def _set_sigterm(handler):
+    """Install a SIGTERM handler (main thread only); return the previous one."""
+    import threading
+
+    if handler is None or threading.current_thread() is not threading.main_thread():
+        return None
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):  # pragma: no cover - not the main thread of the interpreter
+        return None
 
 
 #: What to do about an operating-system error, by errno.

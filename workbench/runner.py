@@ -34,7 +34,7 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import open_archive, provenance, write_archive
+from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import get_method
 from workbench.names import stored_name, variable_name
@@ -56,7 +56,8 @@ def default_output_path(study_path, study: Study) -> Path:
 
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
               fresh: bool = False, quiet: bool = True, chunk_size: int | None = None,
-              workers: int | None = None, scheduler: str | None = None) -> xr.Dataset:
+              workers: int | None = None, scheduler: str | None = None,
+              overwrite: bool = False) -> xr.Dataset:
     """Run a study: sample, evaluate, analyse; return (and optionally write) the archive.
 
     Parameters
@@ -71,7 +72,12 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     quiet : bool
         No progress bar and no log lines (the CLI passes ``False``).
     chunk_size, workers, scheduler
-        Override the study's ``[execution]`` settings.
+        Override the study's ``[execution]`` settings (``scheduler``: else the environment's
+        ``DASK_SCHEDULER_ADDRESS``; a study file never names one).
+    overwrite : bool
+        Replace an existing ``output`` that is not an archive of this study (another
+        study's, or not an archive); without it that is refused before computing. An
+        archive of the same study is always replaced.
 
     Returns
     -------
@@ -98,7 +104,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     if study.method == "sweep":
         from workbench.sweep import run_sweep
 
-        return run_sweep(study, output, fresh=fresh, quiet=quiet)
+        return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
     model = study.model_object()
@@ -111,7 +117,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     chunk = study.execution.get("chunk_size")
     if chunk is None:
         chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
-    with ex.output_target(output) as target:
+    with ex.output_target(output, log) as target:
+        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         checkpoint = ex.Checkpoint.beside(target, key, int(chunk), design.n_samples, fresh, log)
@@ -128,7 +135,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
-                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size})
+                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size,
+                         "evaluations_reused": int(checkpoint.reused_rows),
+                         "evaluations_computed": int(design.n_samples
+                                                     - checkpoint.reused_rows)})
         if output is not None:
             # The inputs and stored series stream from the chunk files into the archive;
             # the Dataset returned is the archive, in memory if small, else opened lazily.

@@ -44,7 +44,7 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import provenance, write_archive
+from workbench.archive import check_overwrite, provenance, write_archive
 from workbench.methods import Design, FailedSamplesError, get_method
 from workbench.names import stored_name, variable_name
 from workbench.study import Study, load_study
@@ -84,7 +84,7 @@ def _cell_text(dims, values) -> str:
 
 
 def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
-              quiet: bool = True) -> xr.Dataset:
+              quiet: bool = True, overwrite: bool = False) -> xr.Dataset:
     """Run a sweep study (a flight table); return (and optionally write) its archive.
 
     Parameters
@@ -98,6 +98,9 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         Discard checkpointed chunks of an earlier, interrupted run of the same output.
     quiet : bool
         No progress bar and no log lines.
+    overwrite : bool
+        Replace an existing ``output`` that is not an archive of this study (as
+        :func:`workbench.run_study`).
 
     Returns
     -------
@@ -147,12 +150,14 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
     outputs = ex.model_outputs(study)
     names = tuple(number_dims) + params
     chunk = int(study.execution.get("chunk_size", ex.DEFAULT_CHUNK_SIZE))
-    with ex.output_target(output) as target:
+    with ex.output_target(output, log) as target:
+        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         key = ex.evaluation_hash(model, study.fixed, names, n_cells * per_cell, outputs,
                                  sweep=study.sweep)
         root = ex.Checkpoint.beside(target, key, chunk, n_cells * per_cell, fresh, log)
         cell_results: dict[tuple, dict] = {}
         reused_total = 0
+        reused_rows = 0
         cell_values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
                                 for idx in numeric], dtype=float).reshape(len(numeric),
                                                                           len(number_dims))
@@ -171,6 +176,7 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
                 log(f"group {g + 1}/{len(groups)}: {_cell_text(settings, settings.values())}")
             reused_total += ex.execute(model, fixed, names, outputs, values, checkpoint,
                                        execution=study.execution, quiet=quiet, log=log)
+            reused_rows += checkpoint.reused_rows
             results = [checkpoint.load(i) for i in range(len(checkpoint.slices))]
             merged = {k: (np.concatenate([r[k] for r in results], axis=0)
                           if not k.startswith("coord:") else results[0][k])
@@ -188,7 +194,9 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         ds = _assemble(study, model, dims, sizes, cell_results, design, method)
         wall = time.perf_counter() - t0
         ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
-                         "chunks_reused": reused_total})
+                         "chunks_reused": reused_total,
+                         "evaluations_reused": int(reused_rows),
+                         "evaluations_computed": int(n_cells * per_cell - reused_rows)})
         if output is not None:
             try:
                 write_archive(ds, target)

@@ -103,8 +103,15 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
     names = {v: k for k, v in registry.STATUS.items()}
     failed = ", ".join(f"{names.get(c, c)}: {k}" for c, k in counts.items() if c != 0)
     t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)
-    return (f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
-            f"{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}")
+    reused = int(ds.attrs.get("evaluations_reused", 0))
+    computed = int(ds.attrs.get("evaluations_computed", n - reused))
+    if reused:  # the rate counts only what this run computed
+        rate = f"{computed / t_eval:,.0f} evaluations/s" if computed else "nothing to compute"
+        done = (f"{n} evaluations: {reused} reused from the checkpoint, {computed} computed "
+                f"in {t_eval:.2f} s ({rate}; ")
+    else:
+        done = f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
+    return f"{done}{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}"
 
 
 def logger(quiet: bool):

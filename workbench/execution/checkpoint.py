@@ -11,17 +11,19 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import hashlib
 import json
 import os
 import shutil
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Checkpoint", "ChunkSlices", "evaluation_hash", "output_target", "load_member",
+__all__ = ["Checkpoint", "ChunkSlices", "run_lock", "remove_stale_temporaries", "evaluation_hash", "output_target", "load_member",
            "atomic_write_text"]
 
 
@@ -146,6 +148,7 @@ class Checkpoint:
                 manifest = old
         self.chunk_size = int(manifest["chunk_size"])
         self.n_rows = int(n_rows)
+        self.reused_rows = 0  # rows of the chunks reused by the last execute()
         self.dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, json.dumps(manifest, indent=1))
 
@@ -242,9 +245,123 @@ class Checkpoint:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+def _holder(lock: Path) -> dict | None:
+    """The run recorded in a lock file, or None when it is unreadable or empty."""
+    try:
+        return json.loads(lock.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+#: A lock file with nothing readable in it is taken over after this many seconds (its
+#: writer died between creating and filling it).
+_EMPTY_LOCK_S = 30.0
+
+
 @contextlib.contextmanager
-def output_target(output):
+def run_lock(target: Path, log=lambda msg: None):
+    """Hold ``OUT.nc.lock`` (created with ``O_EXCL``, holding this process's pid and host)
+    while a run writes ``OUT.nc`` and its checkpoint; then clean up what a killed run left.
+
+    A lock whose process is gone (same host, no such pid) is taken over, and said so. On
+    entry, stale temporary files of this output (a kill during the archive write or a chunk
+    save) are removed: the lock guarantees that no other run is writing them.
+
+    Raises
+    ------
+    ValueError
+        Another live run holds the lock: its pid, host and start time, and what to do.
+    """
+    import datetime
+    import socket
+
+    target = Path(target)
+    lock = target.with_name(target.name + ".lock")
+    me = {"pid": os.getpid(), "host": socket.gethostname(),
+          "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    for _ in range(5):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _holder(lock)
+            if holder is None:
+                try:
+                    age = time.time() - lock.stat().st_mtime
+                except FileNotFoundError:
+                    continue
+                if age < _EMPTY_LOCK_S:
+                    raise ValueError(f"output {str(target)!r} is being started by another haor "
+                                     f"run ({lock} was just created); wait a moment, or choose "
+                                     "another output (-o)") from None
+            elif holder.get("host") != me["host"] or _alive(int(holder.get("pid", -1))):
+                if holder.get("pid") == me["pid"] and holder.get("host") == me["host"]:
+                    raise ValueError(f"output {str(target)!r} is already being written by this "
+                                     "process: choose another output (-o)")
+                raise ValueError(
+                    f"output {str(target)!r} is being written by another haor run (process "
+                    f"{holder.get('pid')} on {holder.get('host')}, since "
+                    f"{holder.get('started', '?')}): wait for it to finish, or choose another "
+                    f"output (-o); if that process is gone, delete {lock}")
+            log(f"taking over the lock {lock} of a run that is gone"
+                + (f" (process {holder.get('pid')})" if holder else ""))
+            try:
+                lock.unlink()
+            except FileNotFoundError:
+                pass
+            continue
+        with os.fdopen(fd, "w") as fh:
+            json.dump(me, fh)
+        break
+    else:  # pragma: no cover - five races in a row
+        raise ValueError(f"could not take the lock {lock}: another run keeps taking it")
+    try:
+        removed = remove_stale_temporaries(target)
+        if removed:
+            log(f"removed {removed} temporary file(s) left by an interrupted run")
+        yield lock
+    finally:
+        if (_holder(lock) or {}).get("pid") == me["pid"]:
+            lock.unlink(missing_ok=True)
+
+
+def remove_stale_temporaries(target: Path) -> int:
+    """Remove the temporary files of ``target`` that a killed run left; return how many.
+
+    The archive's (``.OUT.nc.XXXXXXXX.tmp`` beside it) and the checkpoint's (``*.tmp`` in
+    ``OUT.nc.partial/`` and its groups). Call it only while holding :func:`run_lock`.
+    """
+    target = Path(target)
+    found = list(target.parent.glob(f".{glob.escape(target.name)}.*.tmp"))
+    partial = target.with_name(target.name + ".partial")
+    if partial.is_dir():
+        found += list(partial.glob("*.tmp")) + list(partial.glob("group_*/*.tmp"))
+    n = 0
+    for path in found:
+        try:
+            if path.is_file() and not path.is_symlink():
+                path.unlink()
+                n += 1
+        except OSError:
+            pass
+    return n
+
+
+@contextlib.contextmanager
+def output_target(output, log=lambda msg: None):
     """Yield the archive path to checkpoint beside; without one, a temporary folder's.
+
+    An output is checked (:func:`workbench.archive.check_output_path`) and locked
+    (:func:`run_lock`) before anything is computed.
 
     Yields
     ------
@@ -254,7 +371,10 @@ def output_target(output):
     if output is not None:
         from workbench.archive import check_output_path
 
-        yield check_output_path(output)  # refused before anything is computed
+        target = check_output_path(output)  # refused before anything is computed
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with run_lock(target, log):
+            yield target
         return
     tmpdir = tempfile.mkdtemp(prefix="haor-run-")
     try:

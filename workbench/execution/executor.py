@@ -178,11 +178,12 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
         finished.add(i)
     todo = (i for i in range(len(slices)) if i not in finished)
     reused = len(finished)
+    checkpoint.reused_rows = sum(slices[i].stop - slices[i].start for i in finished)
     if reused:
         log(f"reusing {reused} of {len(slices)} finished chunks from {checkpoint.dir}")
     bar = _progress(n_rows, quiet)
     if bar is not None:
-        bar.update(sum(slices[i].stop - slices[i].start for i in finished))
+        bar.update(checkpoint.reused_rows)
     args = (model, dict(fixed), tuple(names), tuple(outputs))
     done = reused
     dask = execution.get("workers") or execution.get("scheduler")
