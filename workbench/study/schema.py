@@ -767,10 +767,20 @@ def _check_design_like_run(method: str, module, num_vars: int, samples, given: d
         order, regression = given.get("order"), given.get("regression", "lstsq")
         if order is not None and regression == "lstsq":
             terms = module.n_terms(num_vars, order)
-            if terms > samples:
+            if terms >= samples:  # the analysis needs more points than terms
                 raise issue(f"pce: order {order} has {terms:,} terms for {num_vars} "
-                            f"parameter(s), more than the N={samples} design points; use more "
-                            "points, a lower order, or regression = \"lars\"", ("study", "order"))
+                            f"parameter(s), as many as or more than the N={samples} design "
+                            "points; use more points, a lower order, or regression = "
+                            "\"lars\"", ("study", "order"))
+        if order is None:  # the order is chosen by LOO among those the points can fit
+            per_term = getattr(module, "_POINTS_PER_TERM", 1.5) if regression == "lstsq" \
+                else 1.0 / getattr(module, "_LARS_TERMS_PER_POINT", 1.0)
+            terms = module.n_terms(num_vars, 1)
+            if terms > samples / per_term:
+                raise issue(f"pce: N={samples} design points are too few even for order 1 "
+                            f"({terms} terms for {num_vars} parameter(s) need at least "
+                            f"{math.ceil(per_term * terms)} points): raise samples",
+                            ("study", "samples"))
     if method == "sobol" and samples is not None and samples & (samples - 1):
         import warnings
 
