@@ -143,7 +143,7 @@ def run_studies(folder: Path) -> dict[str, Path]:
     for name, _q, _f in STUDIES:
         study = workbench.load_study(ROOT / "studies" / name)
         paths[name] = Path(folder) / f"{study.name}.nc"
-        workbench.run_study(study, output=paths[name])
+        workbench.run_study(study, output=paths[name], overwrite=True)  # regenerated
     return paths
 
 

@@ -541,8 +541,16 @@ def test_every_argument_has_help():
 
 
 @pytest.mark.parametrize("command", ["parameters", "outputs", "models"])
-def test_tables_fit_100_columns_unless_wide(capsys, command):
-    code, out, _ = haor(capsys, command)
+def test_tables_fit_100_columns_unless_wide(capsys, command, monkeypatch):
+    from workbench import models
+
+    if command == "models":  # a user's model with a long description wraps too
+        models.register_model("wordy-test-model", lambda x: {"y": x}, inputs={"x": (0, 1)},
+                              outputs=["y"], description="a very long description " * 10)
+    try:
+        code, out, _ = haor(capsys, command)
+    finally:
+        models.unregister_model("wordy-test-model")
     assert code == 0
     assert max(len(line) for line in out.splitlines()) <= 100, command
     if command == "parameters":
@@ -550,3 +558,22 @@ def test_tables_fit_100_columns_unless_wide(capsys, command):
             assert name in out
         code, wide, _ = haor(capsys, command, "--wide")
         assert max(len(line) for line in wide.splitlines()) > 100
+
+
+def test_one_wall_time_everywhere_and_the_write_time_reaches_the_file(tmp_path, capsys):
+    out = tmp_path / "o.nc"
+    ds = workbench.run_study(parse_study(TINY), output=out, quiet=False)
+    err = capsys.readouterr().err
+    stored = workbench.open_archive(out).attrs
+    assert stored["wall_time_s"] == ds.attrs["wall_time_s"]
+    assert stored["timing_write_s"] == ds.attrs["timing_write_s"] >= 0
+    assert f"{ds.attrs['wall_time_s']:.2f} s in all" in err
+
+
+def test_an_endless_or_huge_study_file_is_refused(tmp_path, capsys):
+    code, _, err = haor(capsys, "validate", "/dev/zero")
+    one_line_error(code, err, "/dev/zero", "not a study file")
+    big = tmp_path / "big.toml"
+    big.write_text(TINY + "# " + "x" * 2**21 + "\n")
+    code, _, err = haor(capsys, "validate", big)
+    one_line_error(code, err, "big.toml", "larger than 1 MB")

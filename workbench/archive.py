@@ -201,7 +201,7 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
                          "(overwrite=True) to replace it, or choose another output (-o)")
 
 
-def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -210,6 +210,10 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
         The run's results.
     path : path-like
         Target file; its folder is created if missing.
+    final_attrs : callable, optional
+        ``final_attrs() -> dict`` of global attributes known only once the data are written
+        (the write's own time, the run's wall time): set in the temporary file before it is
+        renamed, so the archive at ``path`` is complete with them.
 
     Returns
     -------
@@ -227,6 +231,12 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
         try:
             with dask.config.set(scheduler="synchronous"):
                 ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+            if final_attrs is not None:
+                import netCDF4
+
+                with netCDF4.Dataset(tmp, mode="a") as nc:
+                    for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
+                        nc.setncattr(key, value)
             with open(tmp, "rb") as fh:
                 os.fsync(fh.fileno())
         except (OSError, RuntimeError) as exc:

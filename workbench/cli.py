@@ -111,7 +111,7 @@ def _cmd_models(args) -> int:
         rows.append((name, len(model.inputs()), ", ".join(model.outputs())
                      if len(model.outputs()) <= 4 else f"{len(model.outputs())} outputs",
                      model.description))
-    print(_table(rows, ("name", "inputs", "outputs", "meaning")))
+    print(_table(rows, ("name", "inputs", "outputs", "meaning"), wide=args.wide))
     return 0
 
 
@@ -316,8 +316,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"one line per output, however wide (default: fit {TABLE_WIDTH} "
                           "columns)")
     out.set_defaults(func=_cmd_outputs)
-    sub.add_parser("models", help="table of the models a study can name").set_defaults(
-        func=_cmd_models)
+    mod = sub.add_parser("models", help="table of the models a study can name")
+    mod.add_argument("--wide", action="store_true",
+                     help=f"one line per model, however wide (default: fit {TABLE_WIDTH} "
+                          "columns)")
+    mod.set_defaults(func=_cmd_models)
 
     env = sub.add_parser("envelope", help="sustainable Mach and excess thrust for one vehicle")
     for name, spec in registry.INPUTS.items():

@@ -139,23 +139,30 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                          "evaluations_reused": int(checkpoint.reused_rows),
                          "evaluations_computed": int(design.n_samples
                                                      - checkpoint.reused_rows)})
+        times = {}
+
+        def finish() -> dict:
+            # One wall time for the run, the same in the file, the Dataset and the summary.
+            wall = time.perf_counter() - t0
+            times.update(timing_write_s=round(wall - (t_analyse - t0), 3),
+                         wall_time_s=round(wall, 3))
+            return times
+
         if output is not None:
             # The inputs and stored series stream from the chunk files into the archive;
             # the Dataset returned is the archive, in memory if small, else opened lazily.
-            ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
             small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
             try:
-                write_archive(ds, target)
+                write_archive(ds, target, final_attrs=finish)
             except OSError as exc:
                 raise checkpoint.kept(exc, "writing the archive") from None
             ds = open_archive(target, lazy=not small)
         else:
             ds = _load(ds)
-        wall = time.perf_counter() - t0
-        ds.attrs["timing_write_s"] = round(wall - (t_analyse - t0), 3)
-        ds.attrs["wall_time_s"] = round(wall, 3)
+            finish()
+        ds.attrs.update(times)
         checkpoint.remove()
-        log(ex.summary_line(ds, wall))
+        log(ex.summary_line(ds, times["wall_time_s"]))
     return ds
 
 

@@ -63,6 +63,9 @@ __all__ = [
     "ANALYSIS_ONLY",
 ]
 
+#: Largest study file read (a study is a few kB; this stops ``/dev/zero`` and friends).
+MAX_FILE_BYTES = 2**20
+
 #: Options that only the analysis reads: changing them reuses every evaluated chunk.
 ANALYSIS_ONLY = ("on_failure", "fill_value")
 
@@ -312,10 +315,14 @@ def load_study(path: str | PathLike) -> Study:
     source = str(path)
     try:
         with open(path, "rb") as fh:
-            data = fh.read()
+            data = fh.read(MAX_FILE_BYTES + 1)  # never more: /dev/zero is not a study
     except OSError as exc:
         raise StudyError(source, [StudyIssue("", f"cannot read the file: "
                                                  f"{exc.strerror or exc}")]) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise StudyError(source, [StudyIssue("", f"larger than {MAX_FILE_BYTES // 2**20} MB: "
+                                                 "not a study file (a study is a few kB of "
+                                                 "TOML)")])
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
