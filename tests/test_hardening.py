@@ -577,3 +577,15 @@ def test_an_endless_or_huge_study_file_is_refused(tmp_path, capsys):
     big.write_text(TINY + "# " + "x" * 2**21 + "\n")
     code, _, err = haor(capsys, "validate", big)
     one_line_error(code, err, "big.toml", "larger than 1 MB")
+
+
+def test_a_lognormal_whose_tail_outside_the_range_is_negligible_is_accepted_and_runs(tmp_path):
+    # issue 13's example: lognormal capture_area_m2 against its range (0, 1e4]
+    text = TINY + ('[parameters.capture_area_m2]\ndistribution = "lognormal"\n'
+                   'mu = -3.0\nsigma = 0.2\n')
+    with pytest.warns(UserWarning, match="capture_area_m2: lognormal.*probability 0.*accepted"):
+        study = parse_study(text)
+    ds = workbench.run_study(study)
+    assert (ds["status"] != workbench.registry.STATUS["invalid-input"]).all()
+    with pytest.raises(StudyError, match="outside the range is .*more than the 1e-09 accepted"):
+        parse_study(text.replace("sigma = 0.2", "sigma = 2.5"))

@@ -46,9 +46,9 @@ SLOW_CLI = textwrap.dedent("""
 """)
 
 
-def _start(tmp_path, study, out):
+def _start(tmp_path, study, out, delay=0.25):
     script = tmp_path / "slow_cli.py"
-    script.write_text(SLOW_CLI)
+    script.write_text(SLOW_CLI.replace("time.sleep(0.25)", f"time.sleep({delay})"))
     return subprocess.Popen([sys.executable, str(script), "run", str(study), "-o", str(out),
                              "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -101,3 +101,21 @@ def test_interrupted_run_resumes_with_identical_numbers(tmp_path, sig):
     fresh = workbench.run_study(workbench.parse_study(STUDY))
     for name in ("inputs", "sustainable_mach", "S1", "ST", "S1_conf"):
         assert np.array_equal(resumed[name].values, fresh[name].values, equal_nan=True), name
+
+
+def test_a_second_run_on_the_same_output_is_refused_while_the_first_runs(tmp_path):
+    # Issue 13: two `haor run` on one output both evaluated everything and one died with a
+    # missing-chunk error. The second now says which process holds the output, exit 2, and
+    # the first finishes untouched.
+    study = tmp_path / "s.toml"
+    study.write_text(STUDY)
+    out = tmp_path / "out.nc"
+    first = _start(tmp_path, study, out, delay=1.5)  # 16 chunks: over 20 s
+    _wait_for_chunks(out.with_name(out.name + ".partial"), 1, first)
+    second = subprocess.run([sys.executable, "-m", "workbench.cli", "run", str(study), "-o",
+                             str(out), "--quiet"], capture_output=True, text=True, timeout=120)
+    assert second.returncode == 2, second.stderr
+    assert f"process {first.pid}" in second.stderr and "Traceback" not in second.stderr
+    _, err = first.communicate(timeout=240)
+    assert first.returncode == 0, err
+    assert out.exists() and not out.with_name(out.name + ".lock").exists()

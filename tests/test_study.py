@@ -398,8 +398,15 @@ def test_bounded_support_outside_the_valid_range():
 
 
 def test_lognormal_on_a_bounded_input():
-    err = fail(doc(params=param("mass_kg", "lognormal", mu=3, sigma=0.1)))
-    assert_issue(err, "parameters.mass_kg", "support (0, inf)", "bounded family")
+    # issue 13: a tail beyond the valid range is accepted when its probability is at most
+    # 1e-9 (here ~1e-2500: ln(1e6) is 108 sigma above mu), and reported; above, refused
+    # with the probability and the bounded families suggested
+    with pytest.warns(UserWarning, match="parameters.mass_kg: lognormal: .*accepted"):
+        s = parse_study(doc(params=param("mass_kg", "lognormal", mu=3, sigma=0.1)))
+    assert s.parameters[0].distribution == "lognormal"
+    err = fail(doc(params=param("mass_kg", "lognormal", mu=3, sigma=2)))
+    assert_issue(err, "parameters.mass_kg", "support (0, inf)", "outside the range is 3",
+                 "more than the 1e-09 accepted", "bounded family")
 
 
 def test_ishigami_bounds_written_with_full_precision_are_inside():
@@ -714,7 +721,7 @@ def test_four_different_errors_reported_at_once():
     text = doc(study_table(samples=None, sampels="10"),
                model='atmosphere = "us-standrd"',
                params=param("efficiency", "uniform", low=0.9, high=0.5)
-               + param("mass_kg", "normal", mean=20, std=2))
+               + param("mass_kg", "normal", mean=20, std=8))  # P(mass <= 0) = 6e-3
     err = fail(text)
     report = str(err)
     assert report.startswith(f"{SRC}: 5 errors\n")

@@ -277,6 +277,22 @@ def _uncertain_check(inp: Input):
             family = dist.distribution
             where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
                     f"{inp.range_text()} of {inp.name}"
+            outside = _mass_outside(dist, inp)
+            # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
+            # a bounded support outside it is a mistake in the bounds, whatever its mass
+            tails = ((lo >= inp.low if not inp.low_open else lo > inp.low)
+                     or math.isinf(lo) or (family == "lognormal" and lo == 0 and inp.low <= 0)) \
+                and ((hi <= inp.high if not inp.high_open else hi < inp.high) or math.isinf(hi))
+            if outside is not None and tails and outside <= SUPPORT_TOLERANCE:
+                import warnings
+
+                warnings.warn(f"parameters.{inp.name}: {family}: {where}, but with "
+                              f"probability {outside:.2g} (at most {SUPPORT_TOLERANCE:g}): "
+                              "accepted; a sample there would get status invalid-input",
+                              UserWarning, stacklevel=2)
+                return dist
+            mass = (f" (its probability outside the range is {outside:.3g}, more than the "
+                    f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
             if family == "normal":
                 hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
             elif family == "lognormal":
@@ -284,10 +300,27 @@ def _uncertain_check(inp: Input):
                         f"loguniform(low, high), with {_range_hint(inp)}")
             else:
                 hint = f"choose {_range_hint(inp)}"
-            raise issue(f"{family}: {where}: {hint}")
+            raise issue(f"{family}: {where}: {hint}{mass}")
         return dist
 
     return check
+
+
+#: Largest probability outside an input's valid range that a distribution may have (a
+#: lognormal on a bounded range, a normal far from its bounds): accepted and reported.
+SUPPORT_TOLERANCE = 1e-9
+
+
+def _mass_outside(dist: Family, inp: Input) -> float | None:
+    """The probability of ``dist`` outside ``inp``'s valid range (None: not computable)."""
+    try:
+        cdf = dist.chaospy().cdf
+        below = float(cdf(inp.low)) if math.isfinite(inp.low) else 0.0
+        above = 1.0 - float(cdf(inp.high)) if math.isfinite(inp.high) else 0.0
+    except Exception:  # noqa: BLE001 - a family without a usable CDF: refuse as before
+        return None
+    total = max(below, 0.0) + max(above, 0.0)
+    return total if math.isfinite(total) else None
 
 
 def _setting_not_uncertain(inp: Input):
