@@ -589,3 +589,26 @@ def test_a_lognormal_whose_tail_outside_the_range_is_negligible_is_accepted_and_
     assert (ds["status"] != workbench.registry.STATUS["invalid-input"]).all()
     with pytest.raises(StudyError, match="outside the range is .*more than the 1e-09 accepted"):
         parse_study(text.replace("sigma = 0.2", "sigma = 2.5"))
+
+
+def test_long_runs_get_chunks_sized_by_time(monkeypatch):
+    import time
+
+    study = parse_study(TINY.replace("samples = 16", "samples = 16384"))  # 65536 rows
+    design = study.design()
+    model = study.model_object()
+    args = (model, study.fixed, design, design.names, ("sustainable_mach",))
+
+    def slow(model, fixed, names, values, outputs):  # 1 ms per row: the run takes ~65 s
+        time.sleep(0.001 * len(values))
+        return {}
+    monkeypatch.setattr(executor, "evaluate_rows", slow)
+    messages = []
+    rows = executor.timed_chunk_size(*args, 65536, messages.append)
+    assert rows == 2048  # at least 32 chunks (65536 / 32), each well under 20 s
+    assert messages and "a kill loses little" in messages[0]
+
+    def fast(model, fixed, names, values, outputs):  # a short run keeps its chunks
+        return {}
+    monkeypatch.setattr(executor, "evaluate_rows", fast)
+    assert executor.timed_chunk_size(*args, 65536) == 65536

@@ -117,6 +117,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     chunk = study.execution.get("chunk_size")
     if chunk is None:
         chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
+        chunk = ex.executor.timed_chunk_size(model, study.fixed, design, design.names, outputs,
+                                             chunk, log)
     with ex.output_target(output, log) as target:
         check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         check_disk(target, cost)

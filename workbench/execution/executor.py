@@ -15,6 +15,7 @@ retried by dask; results are saved as they arrive.
 from __future__ import annotations
 
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -22,7 +23,7 @@ import numpy as np
 from workbench.methods import Design
 from workbench.models import get_model
 
-__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size",
+__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size", "timed_chunk_size",
            "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES"]
 
 #: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
@@ -114,6 +115,47 @@ def default_chunk_size(model, fixed: dict, source, names, outputs) -> int:
     per_row = 64 + sum(v.nbytes for k, v in probe.items() if not k.startswith("coord:"))
     fit = max(1, CHUNK_OUTPUT_BYTES // per_row)
     return int(min(DEFAULT_CHUNK_SIZE, max(256, 1 << (fit.bit_length() - 1))))
+
+
+#: A chunk of a long run aims at this many seconds (:func:`timed_chunk_size`).
+CHUNK_SECONDS = 20.0
+
+#: Runs estimated shorter than this keep the memory-sized chunks.
+LONG_RUN_S = 60.0
+
+#: A long run gets at least this many chunks, so that a kill loses little of it.
+MIN_CHUNKS = 32
+
+
+def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
+                     log=lambda msg: None) -> int:
+    """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
+
+    A few rows are evaluated twice (the first call compiles) and timed; when the whole run
+    would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
+    work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
+    so that a kill or a lost worker costs little. Results do not depend on the chunk size
+    (bit for bit), only the checkpoints' granularity does. Runs of fewer than 4096 rows are
+    not probed.
+    """
+    n = n_rows_of(source)
+    if n < 4096:
+        return chunk
+    probe_rows = rows_of(source, slice(0, 32))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+        t0 = time.perf_counter()
+        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+        per_row = (time.perf_counter() - t0) / len(probe_rows)
+    if n * per_row < LONG_RUN_S:
+        return chunk
+    fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
+    rows = int(max(256, 1 << (max(1, fit).bit_length() - 1)))
+    if rows < chunk:
+        log(f"chunks of {rows} rows (about {rows * per_row:.0f} s each; the run is estimated "
+            f"at {n * per_row / 60:.0f} min): a kill loses little")
+    return min(rows, chunk)
 
 
 def _progress(total: int, quiet: bool):
