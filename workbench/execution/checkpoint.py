@@ -246,6 +246,8 @@ class Checkpoint:
 
 
 def _alive(pid: int) -> bool:
+    if os.name != "posix":  # pragma: no cover - os.kill(pid, 0) would end it on Windows
+        return True
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

@@ -75,9 +75,9 @@ class Cost:
 
     def text(self) -> str:
         """One line: ``4096 evaluations, ~1.2 MB archive, ~70 MB memory``."""
-        at_least = "at least " if self.wide else ""
-        return (f"{self.evaluations:,} evaluations, ~{at_least}{size_text(self.archive_bytes)} "
-                f"archive, ~{at_least}{size_text(self.memory_bytes)} memory "
+        about = "at least ~" if self.wide else "~"
+        return (f"{self.evaluations:,} evaluations, {about}{size_text(self.archive_bytes)} "
+                f"archive, {about}{size_text(self.memory_bytes)} memory "
                 f"({self.chunk_rows:,}-row chunks)")
 
 
@@ -136,13 +136,13 @@ def limits() -> dict[str, tuple[float, str]]:
     return out
 
 
-def _stored_width(model, name: str) -> tuple[int, bool]:
-    """Values per row of a model output, and whether that is a lower bound (extra dims)."""
+def _has_extra_dims(model, name: str) -> bool:
+    """Whether a model output has dimensions besides ``sample`` (a curve, a time series):
+    its width is known only once a row is evaluated, so it is counted as one value."""
     try:
-        dims = model.outputs()[name].dims
+        return bool(model.outputs()[name].dims)
     except Exception:  # noqa: BLE001 - an unknown output was reported by validation
-        return 1, False
-    return 1, bool(dims)
+        return False
 
 
 def estimate(study, chunk_rows: int | None = None) -> Cost:
@@ -159,12 +159,9 @@ def estimate(study, chunk_rows: int | None = None) -> Cost:
     evaluations = int(study.n_evaluations())
     model = study.model_object()
     outputs = [o.name for o in study.outputs] + list(study.store)
-    wide = False
-    width = 0
-    for name in dict.fromkeys(outputs):
-        w, extra = _stored_width(model, name)
-        width += w
-        wide |= extra
+    names = list(dict.fromkeys(outputs))
+    width = len(names)  # values per row (one per output; curves counted as one)
+    wide = any(_has_extra_dims(model, name) for name in names)
     n_params = len(study.parameters)
     if study.method == "sweep":
         n_params += len(study.sweep)
