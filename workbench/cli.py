@@ -224,7 +224,9 @@ def _cmd_validate(args) -> int:
     study = load_study(args.study)
     print(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
           f"outputs {', '.join(o.label for o in study.outputs)})")
-    print(f"  estimated cost: {cost.estimate(study).text()}")
+    estimate = cost.check(study)
+    if estimate is not None:
+        print(f"  estimated cost: {estimate.text()}")
     return 0
 
 

@@ -121,7 +121,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                                              chunk, log)
     with ex.output_target(output, log) as target:
         check_overwrite(target, study.hash(), study.name, overwrite or output is None)
-        check_disk(target, cost)
+        if cost is not None:
+            check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         checkpoint = ex.Checkpoint.beside(target, key, int(chunk), design.n_samples, fresh, log)
         reused = ex.execute(model, study.fixed, design.names, outputs, design, checkpoint,

@@ -203,8 +203,9 @@ def _pce_bytes(study, evaluations: int) -> int:
     return 4 * 8 * points * pce.n_terms(d, int(order))
 
 
-def check(study, source: str | None = None, chunk_rows: int | None = None) -> Cost:
-    """Refuse a study whose estimated cost exceeds a limit; return the estimate.
+def check(study, source: str | None = None, chunk_rows: int | None = None) -> Cost | None:
+    """Refuse a study whose estimated cost exceeds a limit; return the estimate (None when
+    the study's method cannot count its evaluations).
 
     Raises
     ------
@@ -214,7 +215,10 @@ def check(study, source: str | None = None, chunk_rows: int | None = None) -> Co
     """
     from workbench.study.errors import StudyError, StudyIssue
 
-    cost = estimate(study, chunk_rows)
+    try:
+        cost = estimate(study, chunk_rows)
+    except (AttributeError, KeyError, NotImplementedError):  # a method or model that cannot
+        return None                                          # count its evaluations: no check
     lim = limits()
     issues = []
     what = _samples_key(study)
