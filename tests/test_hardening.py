@@ -341,7 +341,9 @@ def test_validate_refuses_a_pce_order_that_run_refuses(tmp_path, capsys):
     path = tmp_path / "pce.toml"
     path.write_text(PCE)
     code, _, err = haor(capsys, "validate", path)
-    one_line_error(code, err, "study.order", "order 50", "terms", "lower order")
+    one_line_error(code, err, "order 50", "terms", "lower order")
+    # the key: study.order (this branch's check) or study.samples (pce.n_evaluations' own)
+    assert "study.order" in err or "study.samples" in err
     with pytest.raises(ValueError, match="order 50"):  # what run says: the same refusal
         workbench.methods.get_method("pce").sample(
             parse_study(TINY).design().problem, 64, 0, order=50)
