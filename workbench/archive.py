@@ -9,9 +9,11 @@ leaves a half-written archive at the output path.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import importlib.metadata
 import math
 import os
+import shutil
 import stat
 import tempfile
 from pathlib import Path
@@ -20,7 +22,8 @@ import dask
 import numpy as np
 import xarray as xr
 
-__all__ = ["write_archive", "open_archive", "provenance", "check_output_path"]
+__all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
+           "check_overwrite", "archive_study"]
 
 _PACKAGES = ("haor-workbench", "numpy", "scipy", "SALib", "chaospy", "xarray", "netCDF4",
              "dask")
@@ -124,12 +127,81 @@ def check_output_path(path: str | os.PathLike) -> Path:
     for parent in path.parents:
         if os.path.lexists(parent):
             if not parent.is_dir():
-                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder")
+                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder; "
+                                 "choose a path inside a folder")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise ValueError(f"output {str(path)!r}: the folder {str(parent)!r} is not "
+                                 "writable by you; choose another output path (-o)")
+            limit = _name_max(parent)
+            # the longest name made from it: ".<name>.XXXXXXXX.tmp" and "<name>.partial"
+            if len(path.name.encode()) + _NAME_EXTRA > limit:
+                raise ValueError(f"output {str(path)!r}: the file name is "
+                                 f"{len(path.name.encode())} bytes long, too long for the "
+                                 f"file system (at most {limit - _NAME_EXTRA} here, to leave "
+                                 "room for the checkpoint and temporary files); choose a "
+                                 "shorter name")
             break
     return path
 
 
-def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+#: Bytes a file name gains in the checkpoint and temporary names made from it.
+_NAME_EXTRA = 16
+
+
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        return 255
+
+
+def archive_study(path: str | os.PathLike) -> dict | None:
+    """Return the study attributes of the archive at ``path`` (``study_name``,
+    ``study_hash``, ``workbench_version``), or None when it is not a workbench archive.
+
+    Only the global attributes are read.
+    """
+    try:
+        import netCDF4
+
+        with netCDF4.Dataset(path, mode="r") as nc:
+            attrs = {k: nc.getncattr(k) for k in ("study_name", "study_hash",
+                                                   "workbench_version") if k in nc.ncattrs()}
+    except (OSError, RuntimeError, ValueError):
+        return None
+    return attrs if "workbench_version" in attrs else None
+
+
+def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
+                    overwrite: bool) -> None:
+    """Refuse to replace an existing file that is not an archive of this study.
+
+    Rerunning the same study (equal ``study_hash``) replaces its archive; anything else
+    (another study's archive, or a file that is not a workbench archive) needs
+    ``overwrite``.
+
+    Raises
+    ------
+    ValueError
+        Naming the path, what it holds, and ``--overwrite``.
+    """
+    path = Path(path)
+    if overwrite or not path.is_file():
+        return
+    held = archive_study(path)
+    if held is None:
+        raise ValueError(f"output {str(path)!r} exists and is not a workbench archive: give "
+                         "--overwrite (overwrite=True) to replace it, or choose another "
+                         "output (-o)")
+    if held.get("study_hash") != study_hash:
+        raise ValueError(f"output {str(path)!r} holds the archive of another study "
+                         f"({held.get('study_name', '?')!r}, hash "
+                         f"{str(held.get('study_hash', '?'))[:12]}; this study "
+                         f"{study_name!r}, {study_hash[:12]}): give --overwrite "
+                         "(overwrite=True) to replace it, or choose another output (-o)")
+
+
+def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -138,6 +210,10 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
         The run's results.
     path : path-like
         Target file; its folder is created if missing.
+    final_attrs : callable, optional
+        ``final_attrs() -> dict`` of global attributes known only once the data are written
+        (the write's own time, the run's wall time): set in the temporary file before it is
+        renamed, so the archive at ``path`` is complete with them.
 
     Returns
     -------
@@ -149,18 +225,73 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     ds = _clean_attrs(ds)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
-        with dask.config.set(scheduler="synchronous"):
-            ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
+        try:
+            with dask.config.set(scheduler="synchronous"):
+                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+            if final_attrs is not None:
+                import netCDF4
+
+                with netCDF4.Dataset(tmp, mode="a") as nc:
+                    for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
+                        nc.setncattr(key, value)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+        except (OSError, RuntimeError) as exc:
+            raise _write_error(exc, path, tmp) from None
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _write_error(exc: Exception, path: Path, tmp: str) -> Exception:
+    """The error of a failed archive write, in words: a full disk says so.
+
+    netCDF4 reports a full disk as ``RuntimeError: NetCDF: HDF error``; the space left on the
+    disk (before the temporary file is removed) tells whether that was the cause.
+    """
+    nospace = getattr(exc, "errno", None) in (errno.ENOSPC, errno.EDQUOT)
+    hdf = isinstance(exc, RuntimeError) and "HDF error" in str(exc)
+    if not (nospace or hdf or isinstance(exc, OSError)):
+        return exc
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:  # pragma: no cover
+        free = None
+    written = os.path.getsize(tmp) if os.path.exists(tmp) else 0
+    if nospace or (hdf and free is not None and free < max(written, 64 * 2**20)):
+        return OSError(errno.ENOSPC,
+                       f"writing the archive failed: no space left on the disk of "
+                       f"{str(path.parent)!r} ({_size(free)} free, {_size(written)} written "
+                       "before it stopped): free some space or choose another output (-o) "
+                       "on a disk with room", str(path))
+    if hdf:
+        return OSError(errno.EIO,
+                       f"writing the archive failed ({exc}; {_size(free)} free on its disk): "
+                       "check that the disk is not full or failing, or choose another output "
+                       "(-o)", str(path))
+    return exc
+
+
+def _size(n: float | None) -> str:
+    """A byte count in words: ``1.5 GB``."""
+    if n is None:
+        return "unknown"
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB"):
+        if abs(n) < 1000 or unit == "PB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1000
 
 
 def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:

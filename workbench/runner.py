@@ -34,13 +34,14 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import open_archive, provenance, write_archive
+from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import get_method
 from workbench.names import stored_name, variable_name
 from workbench.study import Study, load_study
+from workbench.study import cost as study_cost
 
-__all__ = ["run_study", "default_output_path", "variable_name", "DEFAULT_CHUNK_SIZE",
+__all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
            "RunInterrupted", "IN_MEMORY_RESULT_BYTES"]
 
 #: Results up to this size are returned by :func:`run_study` in memory (the file closed);
@@ -55,7 +56,8 @@ def default_output_path(study_path, study: Study) -> Path:
 
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
               fresh: bool = False, quiet: bool = True, chunk_size: int | None = None,
-              workers: int | None = None, scheduler: str | None = None) -> xr.Dataset:
+              workers: int | None = None, scheduler: str | None = None,
+              overwrite: bool = False) -> xr.Dataset:
     """Run a study: sample, evaluate, analyse; return (and optionally write) the archive.
 
     Parameters
@@ -70,7 +72,12 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     quiet : bool
         No progress bar and no log lines (the CLI passes ``False``).
     chunk_size, workers, scheduler
-        Override the study's ``[execution]`` settings.
+        Override the study's ``[execution]`` settings (``scheduler``: else the environment's
+        ``DASK_SCHEDULER_ADDRESS``; a study file never names one).
+    overwrite : bool
+        Replace an existing ``output`` that is not an archive of this study (another
+        study's, or not an archive); without it that is refused before computing. An
+        archive of the same study is always replaced.
 
     Returns
     -------
@@ -91,11 +98,13 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     """
     if not isinstance(study, Study):
         study = load_study(study)
-    study = study.with_overrides(chunk_size=chunk_size, workers=workers, scheduler=scheduler)
+    study = study.with_overrides(chunk_size=chunk_size, workers=workers,
+                                 scheduler=scheduler_address(scheduler, workers))
+    cost = study_cost.check(study)  # again: --chunk-size and --workers may change it
     if study.method == "sweep":
         from workbench.sweep import run_sweep
 
-        return run_sweep(study, output, fresh=fresh, quiet=quiet)
+        return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
     model = study.model_object()
@@ -108,7 +117,12 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     chunk = study.execution.get("chunk_size")
     if chunk is None:
         chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
-    with ex.output_target(output) as target:
+        chunk = ex.executor.timed_chunk_size(model, study.fixed, design, design.names, outputs,
+                                             chunk, log)
+    with ex.output_target(output, log) as target:
+        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        if cost is not None:
+            check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         checkpoint = ex.Checkpoint.beside(target, key, int(chunk), design.n_samples, fresh, log)
         reused = ex.execute(model, study.fixed, design.names, outputs, design, checkpoint,
@@ -124,22 +138,73 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
-                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size})
+                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size,
+                         "evaluations_reused": int(checkpoint.reused_rows),
+                         "evaluations_computed": int(design.n_samples
+                                                     - checkpoint.reused_rows)})
+        times = {}
+
+        def finish() -> dict:
+            # One wall time for the run, the same in the file, the Dataset and the summary.
+            wall = time.perf_counter() - t0
+            times.update(timing_write_s=round(wall - (t_analyse - t0), 3),
+                         wall_time_s=round(wall, 3))
+            return times
+
         if output is not None:
             # The inputs and stored series stream from the chunk files into the archive;
             # the Dataset returned is the archive, in memory if small, else opened lazily.
-            ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
             small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
-            write_archive(ds, target)
+            try:
+                write_archive(ds, target, final_attrs=finish)
+            except OSError as exc:
+                raise checkpoint.kept(exc, "writing the archive") from None
             ds = open_archive(target, lazy=not small)
         else:
             ds = _load(ds)
-        wall = time.perf_counter() - t0
-        ds.attrs["timing_write_s"] = round(wall - (t_analyse - t0), 3)
-        ds.attrs["wall_time_s"] = round(wall, 3)
+            finish()
+        ds.attrs.update(times)
         checkpoint.remove()
-        log(ex.summary_line(ds, wall))
+        log(ex.summary_line(ds, times["wall_time_s"]))
     return ds
+
+
+def check_disk(target: Path, cost) -> None:
+    """Refuse a run whose chunk files cannot fit the free space of the output's disk.
+
+    Raises
+    ------
+    OSError
+        ENOSPC, naming the folder, the estimate and the space free.
+    """
+    import errno
+    import shutil
+
+    folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
+    partial = Path(target).with_name(Path(target).name + ".partial")
+    saved = sum(f.stat().st_size for f in partial.glob("chunk_*.npz")) if partial.is_dir() else 0
+    free = shutil.disk_usage(folder).free
+    need = cost.archive_bytes - saved
+    if need > free:
+        raise OSError(errno.ENOSPC, f"this run's chunk files need ~{study_cost.size_text(need)} "
+                                    f"on the disk of {str(folder)!r}, which has "
+                                    f"{study_cost.size_text(free)} free: free some space, "
+                                    "choose an output (-o) on a disk with room, or lower "
+                                    "samples", str(target))
+
+
+def scheduler_address(given: str | None = None, workers: int | None = None) -> str | None:
+    """Return the dask scheduler a run sends its chunks to, or None (compute here).
+
+    Only the caller chooses: ``given`` (``--scheduler``), else, unless ``workers`` were
+    given, the environment's ``DASK_SCHEDULER_ADDRESS`` (dask's own convention). A study file
+    never does (a ``scheduler`` in ``[execution]`` is refused by validation).
+    """
+    if given:
+        return given
+    if workers is None:
+        return os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    return None
 
 
 def _load(ds: xr.Dataset) -> xr.Dataset:

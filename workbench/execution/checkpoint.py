@@ -10,16 +10,20 @@ reuse every chunk, for runs and sweeps alike.
 from __future__ import annotations
 
 import contextlib
+import errno
+import glob
 import hashlib
 import json
 import os
 import shutil
 import tempfile
+import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Checkpoint", "evaluation_hash", "output_target", "load_member",
+__all__ = ["Checkpoint", "ChunkSlices", "run_lock", "remove_stale_temporaries", "evaluation_hash", "output_target", "load_member",
            "atomic_write_text"]
 
 
@@ -68,6 +72,39 @@ def load_member(path: str, key: str) -> np.ndarray:
         return z[key]
 
 
+class ChunkSlices(Sequence):
+    """The row slices of ``n_rows`` rows in chunks of ``chunk_size``: a lazy sequence.
+
+    ``len``, indexing and iteration cost nothing per chunk up front (a run of 2^40 rows
+    would otherwise build a list of millions of slices before evaluating anything).
+    """
+
+    def __init__(self, n_rows: int, chunk_size: int):
+        self.n_rows, self.chunk_size = int(n_rows), int(chunk_size)
+
+    def __len__(self) -> int:
+        return -(-self.n_rows // self.chunk_size)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        n = len(self)
+        index = int(index)
+        if index < 0:
+            index += n
+        if not 0 <= index < n:
+            raise IndexError(f"chunk {index} of {n}")
+        start = index * self.chunk_size
+        return slice(start, min(start + self.chunk_size, self.n_rows))
+
+    def __iter__(self):
+        for start in range(0, self.n_rows, self.chunk_size):
+            yield slice(start, min(start + self.chunk_size, self.n_rows))
+
+    def __repr__(self) -> str:
+        return f"ChunkSlices(n_rows={self.n_rows}, chunk_size={self.chunk_size})"
+
+
 class Checkpoint:
     """Finished chunks of one run, saved in a folder (``OUT.nc.partial/`` for a run).
 
@@ -111,6 +148,7 @@ class Checkpoint:
                 manifest = old
         self.chunk_size = int(manifest["chunk_size"])
         self.n_rows = int(n_rows)
+        self.reused_rows = 0  # rows of the chunks reused by the last execute()
         self.dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, json.dumps(manifest, indent=1))
 
@@ -121,10 +159,9 @@ class Checkpoint:
         return cls(output.with_name(output.name + ".partial"), *args, **kwargs)
 
     @property
-    def slices(self) -> list[slice]:
-        """The chunks' row slices, in order."""
-        step = self.chunk_size
-        return [slice(i, min(i + step, self.n_rows)) for i in range(0, self.n_rows, step)]
+    def slices(self) -> "ChunkSlices":
+        """The chunks' row slices, in order (a lazy sequence: nothing is built up front)."""
+        return ChunkSlices(self.n_rows, self.chunk_size)
 
     def changed(self, why: str) -> ValueError:
         """Return the error for chunks of a different study."""
@@ -139,6 +176,25 @@ class Checkpoint:
     def paths(self) -> list[str]:
         """Return the files of every chunk, in order."""
         return [str(self.path(i)) for i in range(len(self.slices))]
+
+    def saved(self) -> list[int]:
+        """Return the indices of the chunk files present (finished or damaged), sorted.
+
+        Read from the folder's listing, so a resume costs what was saved, not what the run
+        will make.
+        """
+        if not self.dir.is_dir():
+            return []
+        n = len(self.slices)
+        found = []
+        with os.scandir(self.dir) as entries:
+            for entry in entries:
+                name = entry.name
+                if name.startswith("chunk_") and name.endswith(".npz"):
+                    digits = name[len("chunk_"):-len(".npz")]
+                    if digits.isdigit() and int(digits) < n:
+                        found.append(int(digits))
+        return sorted(found)
 
     def load(self, index: int):
         """Return the whole chunk as a dict, or None when it is missing or damaged."""
@@ -160,20 +216,154 @@ class Checkpoint:
         """Save a chunk atomically (written, flushed, synced, then renamed)."""
         p = self.path(index)
         tmp = p.with_name(p.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            np.savez(fh, **result)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, p)
+        try:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **result)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, p)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise self.kept(exc, f"saving chunk {index}") from None
+
+    def kept(self, exc: OSError, doing: str) -> OSError:
+        """Return ``exc`` as a sentence: what failed, and that the finished chunks are kept."""
+        reason = {errno.ENOSPC: "no space left on the disk", errno.EDQUOT: "disk quota "
+                  "exceeded"}.get(exc.errno, exc.strerror or str(exc))
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            free = "free some space"
+        else:
+            free = "fix the cause"
+        if exc.strerror and exc.errno is not None and exc.strerror != os.strerror(exc.errno):
+            reason = exc.strerror  # already a sentence of ours
+        return OSError(exc.errno, f"{doing} failed: {reason}; the finished chunks are kept in "
+                                  f"{self.dir}: {free} and run the same command again to "
+                                  "resume", exc.filename)
 
     def remove(self) -> None:
         """Delete the folder (after the archive is complete)."""
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+def _alive(pid: int) -> bool:
+    if os.name != "posix":  # pragma: no cover - os.kill(pid, 0) would end it on Windows
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    return True
+
+
+def _holder(lock: Path) -> dict | None:
+    """The run recorded in a lock file, or None when it is unreadable or empty."""
+    try:
+        return json.loads(lock.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+#: A lock file with nothing readable in it is taken over after this many seconds (its
+#: writer died between creating and filling it).
+_EMPTY_LOCK_S = 30.0
+
+
 @contextlib.contextmanager
-def output_target(output):
+def run_lock(target: Path, log=lambda msg: None):
+    """Hold ``OUT.nc.lock`` (created with ``O_EXCL``, holding this process's pid and host)
+    while a run writes ``OUT.nc`` and its checkpoint; then clean up what a killed run left.
+
+    A lock whose process is gone (same host, no such pid) is taken over, and said so. On
+    entry, stale temporary files of this output (a kill during the archive write or a chunk
+    save) are removed: the lock guarantees that no other run is writing them.
+
+    Raises
+    ------
+    ValueError
+        Another live run holds the lock: its pid, host and start time, and what to do.
+    """
+    import datetime
+    import socket
+
+    target = Path(target)
+    lock = target.with_name(target.name + ".lock")
+    me = {"pid": os.getpid(), "host": socket.gethostname(),
+          "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    for _ in range(5):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            holder = _holder(lock)
+            if holder is None:
+                try:
+                    age = time.time() - lock.stat().st_mtime
+                except FileNotFoundError:
+                    continue
+                if age < _EMPTY_LOCK_S:
+                    raise ValueError(f"output {str(target)!r} is being started by another haor "
+                                     f"run ({lock} was just created); wait a moment, or choose "
+                                     "another output (-o)") from None
+            elif holder.get("host") != me["host"] or _alive(int(holder.get("pid", -1))):
+                if holder.get("pid") == me["pid"] and holder.get("host") == me["host"]:
+                    raise ValueError(f"output {str(target)!r} is already being written by this "
+                                     "process: choose another output (-o)")
+                raise ValueError(
+                    f"output {str(target)!r} is being written by another haor run (process "
+                    f"{holder.get('pid')} on {holder.get('host')}, since "
+                    f"{holder.get('started', '?')}): wait for it to finish, or choose another "
+                    f"output (-o); if that process is gone, delete {lock}")
+            log(f"taking over the lock {lock} of a run that is gone"
+                + (f" (process {holder.get('pid')})" if holder else ""))
+            try:
+                lock.unlink()
+            except FileNotFoundError:
+                pass
+            continue
+        with os.fdopen(fd, "w") as fh:
+            json.dump(me, fh)
+        break
+    else:  # pragma: no cover - five races in a row
+        raise ValueError(f"could not take the lock {lock}: another run keeps taking it")
+    try:
+        removed = remove_stale_temporaries(target)
+        if removed:
+            log(f"removed {removed} temporary file(s) left by an interrupted run")
+        yield lock
+    finally:
+        if (_holder(lock) or {}).get("pid") == me["pid"]:
+            lock.unlink(missing_ok=True)
+
+
+def remove_stale_temporaries(target: Path) -> int:
+    """Remove the temporary files of ``target`` that a killed run left; return how many.
+
+    The archive's (``.OUT.nc.XXXXXXXX.tmp`` beside it) and the checkpoint's (``*.tmp`` in
+    ``OUT.nc.partial/`` and its groups). Call it only while holding :func:`run_lock`.
+    """
+    target = Path(target)
+    found = list(target.parent.glob(f".{glob.escape(target.name)}.*.tmp"))
+    partial = target.with_name(target.name + ".partial")
+    if partial.is_dir():
+        found += list(partial.glob("*.tmp")) + list(partial.glob("group_*/*.tmp"))
+    n = 0
+    for path in found:
+        try:
+            if path.is_file() and not path.is_symlink():
+                path.unlink()
+                n += 1
+        except OSError:
+            pass
+    return n
+
+
+@contextlib.contextmanager
+def output_target(output, log=lambda msg: None):
     """Yield the archive path to checkpoint beside; without one, a temporary folder's.
+
+    An output is checked (:func:`workbench.archive.check_output_path`) and locked
+    (:func:`run_lock`) before anything is computed.
 
     Yields
     ------
@@ -183,7 +373,10 @@ def output_target(output):
     if output is not None:
         from workbench.archive import check_output_path
 
-        yield check_output_path(output)  # refused before anything is computed
+        target = check_output_path(output)  # refused before anything is computed
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with run_lock(target, log):
+            yield target
         return
     tmpdir = tempfile.mkdtemp(prefix="haor-run-")
     try:

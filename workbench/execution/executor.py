@@ -15,6 +15,7 @@ retried by dask; results are saved as they arrive.
 from __future__ import annotations
 
 import sys
+import time
 import warnings
 
 import numpy as np
@@ -22,7 +23,7 @@ import numpy as np
 from workbench.methods import Design
 from workbench.models import get_model
 
-__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size",
+__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size", "timed_chunk_size",
            "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES"]
 
 #: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
@@ -116,6 +117,47 @@ def default_chunk_size(model, fixed: dict, source, names, outputs) -> int:
     return int(min(DEFAULT_CHUNK_SIZE, max(256, 1 << (fit.bit_length() - 1))))
 
 
+#: A chunk of a long run aims at this many seconds (:func:`timed_chunk_size`).
+CHUNK_SECONDS = 20.0
+
+#: Runs estimated shorter than this keep the memory-sized chunks.
+LONG_RUN_S = 60.0
+
+#: A long run gets at least this many chunks, so that a kill loses little of it.
+MIN_CHUNKS = 32
+
+
+def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
+                     log=lambda msg: None) -> int:
+    """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
+
+    A few rows are evaluated twice (the first call compiles) and timed; when the whole run
+    would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
+    work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
+    so that a kill or a lost worker costs little. Results do not depend on the chunk size
+    (bit for bit), only the checkpoints' granularity does. Runs of fewer than 4096 rows are
+    not probed.
+    """
+    n = n_rows_of(source)
+    if n < 4096:
+        return chunk
+    probe_rows = rows_of(source, slice(0, 32))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+        t0 = time.perf_counter()
+        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+        per_row = (time.perf_counter() - t0) / len(probe_rows)
+    if n * per_row < LONG_RUN_S:
+        return chunk
+    fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
+    rows = int(max(256, 1 << (max(1, fit).bit_length() - 1)))
+    if rows < chunk:
+        log(f"chunks of {rows} rows (about {rows * per_row:.0f} s each; the run is estimated "
+            f"at {n * per_row / 60:.0f} min): a kill loses little")
+    return min(rows, chunk)
+
+
 def _progress(total: int, quiet: bool):
     if quiet:
         return None
@@ -167,20 +209,23 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
     execution = execution or {}
     n_rows = n_rows_of(source)
     slices = checkpoint.slices
-    todo = []
-    for i, s in enumerate(slices):
+    finished = set()  # only the saved chunks are read; the rest is a lazy range
+    for i in checkpoint.saved():
         old = checkpoint.load(i)
-        if old is None:
-            todo.append(i)
-        elif not np.array_equal(old.get("input_values"), rows_of(source, s)):
+        if old is None:  # damaged (a kill mid-write): recomputed
+            continue
+        if not np.array_equal(old.get("input_values"), rows_of(source, slices[i])):
             raise checkpoint.changed(f"chunk {i} was evaluated on other input values: the "
                                      "parameters, seed or samples changed")
-    reused = len(slices) - len(todo)
+        finished.add(i)
+    todo = (i for i in range(len(slices)) if i not in finished)
+    reused = len(finished)
+    checkpoint.reused_rows = sum(slices[i].stop - slices[i].start for i in finished)
     if reused:
         log(f"reusing {reused} of {len(slices)} finished chunks from {checkpoint.dir}")
     bar = _progress(n_rows, quiet)
     if bar is not None:
-        bar.update(n_rows - sum(slices[i].stop - slices[i].start for i in todo))
+        bar.update(checkpoint.reused_rows)
     args = (model, dict(fixed), tuple(names), tuple(outputs))
     done = reused
     dask = execution.get("workers") or execution.get("scheduler")
@@ -209,6 +254,63 @@ def _local_chunks(source, slices, todo, args, checkpoint):
         yield i
 
 
+#: Seconds to wait for a dask scheduler to answer (``HAOR_SCHEDULER_TIMEOUT`` overrides).
+SCHEDULER_TIMEOUT_S = 5.0
+
+
+def connect(address: str):
+    """Return a ``dask.distributed.Client`` of the scheduler at ``address``, or say why not.
+
+    Raises
+    ------
+    ValueError
+        Within :data:`SCHEDULER_TIMEOUT_S` seconds when nothing answers there, naming the
+        address and what to check.
+    """
+    import os
+
+    from dask.distributed import Client
+
+    try:
+        timeout = float(os.environ.get("HAOR_SCHEDULER_TIMEOUT", SCHEDULER_TIMEOUT_S))
+    except ValueError:
+        timeout = SCHEDULER_TIMEOUT_S
+    try:
+        return Client(address, timeout=timeout)
+    except MemoryError:  # dask read a huge "message length" from something else's reply
+        raise ValueError(
+            f"{address!r} answered, but not as a dask scheduler: check the address and port "
+            "(the scheduler's, usually tcp://HOST:8786), or run without --scheduler / "
+            "DASK_SCHEDULER_ADDRESS to compute here") from None
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(
+            f"cannot reach the dask scheduler at {address!r} within {timeout:g} s ({reason}): "
+            "check the address (tcp://HOST:8786) and that the scheduler is running, or run "
+            "without --scheduler / DASK_SCHEDULER_ADDRESS to compute here") from None
+
+
+def available_cores() -> int:
+    """Return the cores this process may use (its CPU affinity, else ``os.cpu_count()``)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def capped_workers(n: int, log=lambda msg: None) -> int:
+    """Return ``n`` local workers, at most one per available core (warned when capped)."""
+    cores = available_cores()
+    if n > cores:
+        warnings.warn(f"workers = {n} is more than the {cores} core(s) this machine gives this "
+                      f"process: starting {cores} worker(s) (more would only compete for the "
+                      "same cores; use --scheduler for a cluster)", stacklevel=3)
+        return cores
+    return n
+
+
 def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
     """Evaluate the chunks ``todo`` on dask, saving each as it arrives; yields its index."""
     from dask.distributed import Client, LocalCluster, as_completed
@@ -216,10 +318,10 @@ def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
     scheduler = execution.get("scheduler")
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        client = connect(scheduler)
         log(f"dask: sending chunks to {scheduler}")
     else:
-        n = int(execution["workers"])
+        n = capped_workers(int(execution["workers"]), log)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                dashboard_address=None)
         client = Client(cluster)
@@ -239,14 +341,16 @@ def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
         # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
         # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
         # order and are saved at once, so memory does not grow with the number of chunks.
-        pending = list(todo)
+        pending = iter(todo)
         futures = {}
         queue = as_completed()
 
         def top_up():
             window = 4 * max(1, sum(client.nthreads().values()))
-            while pending and len(futures) < window:
-                j = pending.pop(0)
+            while len(futures) < window:
+                j = next(pending, None)
+                if j is None:
+                    return
                 fut = submit(j)
                 futures[fut] = j
                 queue.add(fut)

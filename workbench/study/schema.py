@@ -68,6 +68,7 @@ __all__ = [
     "validate_document",
     "document_schema",
     "ExecutionSection",
+    "FileExecutionSection",
     "validate_execution",
     "issues_from_validation_error",
 ]
@@ -276,6 +277,22 @@ def _uncertain_check(inp: Input):
             family = dist.distribution
             where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
                     f"{inp.range_text()} of {inp.name}"
+            outside = _mass_outside(dist, inp)
+            # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
+            # a bounded support outside it is a mistake in the bounds, whatever its mass
+            tails = ((lo >= inp.low if not inp.low_open else lo > inp.low)
+                     or math.isinf(lo) or (family == "lognormal" and lo == 0 and inp.low <= 0)) \
+                and ((hi <= inp.high if not inp.high_open else hi < inp.high) or math.isinf(hi))
+            if outside is not None and tails and outside <= SUPPORT_TOLERANCE:
+                import warnings
+
+                warnings.warn(f"parameters.{inp.name}: {family}: {where}, but with "
+                              f"probability {outside:.2g} (at most {SUPPORT_TOLERANCE:g}): "
+                              "accepted; a sample there would get status invalid-input",
+                              UserWarning, stacklevel=2)
+                return dist
+            mass = (f" (its probability outside the range is {outside:.3g}, more than the "
+                    f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
             if family == "normal":
                 hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
             elif family == "lognormal":
@@ -283,10 +300,27 @@ def _uncertain_check(inp: Input):
                         f"loguniform(low, high), with {_range_hint(inp)}")
             else:
                 hint = f"choose {_range_hint(inp)}"
-            raise issue(f"{family}: {where}: {hint}")
+            raise issue(f"{family}: {where}: {hint}{mass}")
         return dist
 
     return check
+
+
+#: Largest probability outside an input's valid range that a distribution may have (a
+#: lognormal on a bounded range, a normal far from its bounds): accepted and reported.
+SUPPORT_TOLERANCE = 1e-9
+
+
+def _mass_outside(dist: Family, inp: Input) -> float | None:
+    """The probability of ``dist`` outside ``inp``'s valid range (None: not computable)."""
+    try:
+        cdf = dist.chaospy().cdf
+        below = float(cdf(inp.low)) if math.isfinite(inp.low) else 0.0
+        above = 1.0 - float(cdf(inp.high)) if math.isfinite(inp.high) else 0.0
+    except Exception:  # noqa: BLE001 - a family without a usable CDF: refuse as before
+        return None
+    total = max(below, 0.0) + max(above, 0.0)
+    return total if math.isfinite(total) else None
 
 
 def _setting_not_uncertain(inp: Input):
@@ -315,7 +349,17 @@ _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per paramet
                  "pce: design points; montecarlo: total samples; sweep: samples per cell")
 
 
+#: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
+#: (``<name>.nc.partial``) and temporary files, which must stay within the file systems'
+#: 255-byte limit on a file name.
+MAX_NAME_LENGTH = 128
+
+
 def _check_name(value: str) -> str:
+    if len(value.encode("utf-8")) > MAX_NAME_LENGTH:
+        raise issue(f"the name is {len(value.encode('utf-8'))} characters long; at most "
+                    f"{MAX_NAME_LENGTH} (it names the archive file, results/<name>.nc): "
+                    "choose a shorter name")
     if not _NAME.fullmatch(value):
         raise issue(f"{value!r} is not a valid study name: use letters, digits, '.', '_' and "
                     "'-', starting with a letter or digit (the name is used in archive file "
@@ -628,6 +672,20 @@ class ExecutionSection(_Section):
         return value
 
 
+def _scheduler_not_in_files(value: Any) -> Any:
+    raise issue("a study file cannot choose where its work goes (dask exchanges pickled data "
+                "with its scheduler, so running a shared file would mean trusting its "
+                "server): remove scheduler, and give the address on the command line "
+                "(haor run --scheduler tcp://HOST:8786) or in the environment "
+                "(DASK_SCHEDULER_ADDRESS)")
+
+
+class FileExecutionSection(ExecutionSection):
+    """``[execution]`` as a study file may give it: no ``scheduler``."""
+
+    scheduler: Annotated[Any, AfterValidator(_scheduler_not_in_files)] = None
+
+
 def _given(section: BaseModel | dict | None) -> dict:
     """The keys given in a section (a model with optional fields, or a plain dict)."""
     if section is None:
@@ -731,7 +789,38 @@ class _Document(BaseModel):
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
             raise issue(message, key) from None
+        _check_design_like_run(ctx.analysis, module, num_vars, study.samples, given)
         return self
+
+
+def _check_design_like_run(method: str, module, num_vars: int, samples, given: dict) -> None:
+    """What the method's sampler refuses beyond ``n_evaluations``, refused by validation too
+    (``haor validate`` must refuse what ``haor run`` refuses)."""
+    if method == "pce" and samples is not None:
+        order, regression = given.get("order"), given.get("regression", "lstsq")
+        if order is not None and regression == "lstsq":
+            terms = module.n_terms(num_vars, order)
+            if terms >= samples:  # the analysis needs more points than terms
+                raise issue(f"pce: order {order} has {terms:,} terms for {num_vars} "
+                            f"parameter(s), as many as or more than the N={samples} design "
+                            "points; use more points, a lower order, or regression = "
+                            "\"lars\"", ("study", "order"))
+        if order is None:  # the order is chosen by LOO among those the points can fit
+            per_term = getattr(module, "_POINTS_PER_TERM", 1.5) if regression == "lstsq" \
+                else 1.0 / getattr(module, "_LARS_TERMS_PER_POINT", 1.0)
+            terms = module.n_terms(num_vars, 1)
+            if terms > samples / per_term:
+                raise issue(f"pce: N={samples} design points are too few even for order 1 "
+                            f"({terms} terms for {num_vars} parameter(s) need at least "
+                            f"{math.ceil(per_term * terms)} points): raise samples",
+                            ("study", "samples"))
+    if method == "sobol" and samples is not None and samples & (samples - 1):
+        import warnings
+
+        low = 1 << (samples.bit_length() - 1)
+        warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
+                      f"sequence keeps its balance properties only at powers of 2 (e.g. "
+                      f"{low} or {low * 2})", UserWarning, stacklevel=2)
 
 
 @lru_cache(maxsize=64)
@@ -763,7 +852,7 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
         model=(model_cls, Field(default_factory=dict, validate_default=True)),
         parameters=(Annotated[params_cls, AfterValidator(_check_parameters)],
                     Field(default_factory=dict, validate_default=True)),
-        execution=(ExecutionSection, Field(default_factory=dict, validate_default=True)),
+        execution=(FileExecutionSection, Field(default_factory=dict, validate_default=True)),
         sweep=(Annotated[sweep_cls | None, BeforeValidator(_sweep_wanted),
                          AfterValidator(_check_sweep)],
                Field(None, validate_default=True)),
@@ -793,6 +882,11 @@ def parse_toml(text: str, source: str) -> dict:
     """
     try:
         return tomllib.loads(text)
+    except RecursionError:
+        raise StudyError(source, [StudyIssue("", "TOML nested too deeply to be read (arrays or "
+                                                 "tables inside each other hundreds of levels "
+                                                 "deep): a study file needs at most a few "
+                                                 "levels")]) from None
     except tomllib.TOMLDecodeError as exc:
         message = str(exc)
         lines = text.splitlines()
