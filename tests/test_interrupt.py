@@ -54,7 +54,8 @@ def _start(tmp_path, study, out, delay=0.25):
                             text=True)
 
 
-def _wait_for_chunks(partial, k, proc, timeout=120):
+def _wait_for_chunks(partial, k, proc, timeout=900):
+    # generous: on a fresh install the child compiles (and caches) the numba kernels first
     deadline = time.time() + timeout
     while time.time() < deadline:
         if len(list(partial.glob("chunk_*.npz"))) >= k:
