@@ -530,6 +530,17 @@ def test_version(capsys):
     assert capsys.readouterr().out.startswith("haor ")
 
 
+def test_help_imports_no_numerical_library():
+    """`haor --help` and argument parsing import only what they need (start-up time)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, workbench.cli as c; c.build_parser(); "
+            "print(sorted(m for m in ('numpy', 'scipy', 'xarray', 'numba', 'pandas') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
 def test_every_argument_has_help():
     import argparse
 

@@ -16,10 +16,7 @@ import sys
 import warnings
 from pathlib import Path
 
-import numpy as np
-
 from workbench import registry
-from workbench.tables import Table, text_table
 
 __all__ = ["main"]
 
@@ -34,6 +31,8 @@ def _table(rows, headers, wide: bool = True, width: int = TABLE_WIDTH,
     the first) are narrowed and their cells wrapped, and with ``below`` the last column (a
     long meaning) is printed wrapped under its row instead."""
     import textwrap
+
+    from workbench.tables import Table, text_table
 
     rows = [tuple(str(c) for c in r) for r in rows]
     headers = tuple(headers)
@@ -199,6 +198,8 @@ def _envelope_speeds(max_speed: float, step: float) -> np.ndarray:
         raise ValueError(f"--max-speed {max_speed:g} with --speed-step {step:g} makes {rows:.3g} "
                          f"table rows, more than {MAX_ENVELOPE_ROWS}: raise --speed-step to at "
                          f"least {max_speed / MAX_ENVELOPE_ROWS:.3g} or lower --max-speed")
+    import numpy as np
+
     return np.arange(step, max_speed + 0.5 * step, step)
 
 

@@ -19,8 +19,6 @@ import difflib
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
 
 __all__ = [
@@ -103,6 +101,8 @@ class Input:
 
     def violations(self, values: np.ndarray) -> np.ndarray:
         """Boolean mask of values outside the valid range (NaN allowed only if optional)."""
+        import numpy as np
+
         v = np.asarray(values, dtype=float)
         with np.errstate(invalid="ignore"):
             bad_low = v <= self.low if self.low_open else v < self.low
@@ -471,6 +471,8 @@ HARD_FAILURES = ("invalid-input", "diverged")
 
 def status_attrs() -> dict[str, object]:
     """CF attributes for a ``status`` variable: ``flag_values`` and ``flag_meanings``."""
+    import numpy as np
+
     return {
         "long_name": "sample status",
         "units": "1",
@@ -486,6 +488,8 @@ def count_statuses(status, block: int = 1 << 22) -> dict[int, int]:
     ``block`` entries of its first dimension at a time, so counting the statuses of an
     archive of 10^8 samples does not load them all.
     """
+    import numpy as np
+
     counts: dict[int, int] = {}
     n = int(np.shape(status)[0]) if np.ndim(status) else 1
     for start in range(0, max(n, 1), block):
