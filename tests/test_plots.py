@@ -72,37 +72,26 @@ def archive(tmp_path_factory, text: str, name: str) -> xr.Dataset:
     return open_archive(path)
 
 
-@pytest.fixture(scope="module")
-def sobol_ds(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study(
-        "sobol", 128, "second_order = true\nnum_resamples = 100\n"), "sobol")
+#: The archives the figures are drawn from: fixture name -> study text.
+STUDIES = {
+    "sobol_ds": ishigami_study("sobol", 128, "second_order = true\nnum_resamples = 100\n"),
+    "morris_ds": ishigami_study("morris", 12, "num_resamples = 100\n"),
+    "fast_ds": ishigami_study("fast", 130),
+    "pce_ds": ishigami_study("pce", 128, "q2_warn = 0.01\n"),
+    "mc_ds": ishigami_study("montecarlo", 512, "thresholds = { y = [5.0, 10.0] }\n"),
+    "curve_ds": HAOR_CURVE,
+}
 
 
-@pytest.fixture(scope="module")
-def morris_ds(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study("morris", 12, "num_resamples = 100\n"),
-                   "morris")
+def _archive_fixture(name: str):
+    @pytest.fixture(scope="module", name=name)
+    def fixture(tmp_path_factory):
+        return archive(tmp_path_factory, STUDIES[name], name.removesuffix("_ds"))
+    return fixture
 
 
-@pytest.fixture(scope="module")
-def fast_ds(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study("fast", 130), "fast")
-
-
-@pytest.fixture(scope="module")
-def pce_ds(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study("pce", 128, "q2_warn = 0.01\n"), "pce")
-
-
-@pytest.fixture(scope="module")
-def mc_ds(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study(
-        "montecarlo", 512, "thresholds = { y = [5.0, 10.0] }\n"), "montecarlo")
-
-
-@pytest.fixture(scope="module")
-def curve_ds(tmp_path_factory):
-    return archive(tmp_path_factory, HAOR_CURVE, "curve")
+for _name in STUDIES:
+    globals()[f"_{_name}"] = _archive_fixture(_name)
 
 
 def axis_label(ds, var):
