@@ -152,6 +152,7 @@ class FlightCondition:
 
     @property
     def thrust_code(self) -> int:
+        """The compiled kernels' code of the thrust model (:data:`equations.THRUST_CODES`)."""
         return eq.THRUST_CODES[self.thrust]
 
     def thrust_at(self, speed):

@@ -177,6 +177,7 @@ class RigidBodyProblem:
 
     @property
     def earth(self) -> int:
+        """Earth model code of the integrator: 0 flat, 1 spherical, 2 rotating."""
         if not self.point_mass.centrifugal_relief:
             return EARTH_MODELS["flat"]
         return EARTH_MODELS["rotating" if self.earth_rotation else "spherical"]

@@ -207,6 +207,7 @@ class PointMassProblem:
 
     @property
     def table(self) -> AtmosphereTable:
+        """The compiled atmosphere table of :attr:`atmosphere`."""
         return atmosphere_of(self.atmosphere).table
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -312,6 +313,7 @@ class Prepared:
 
     @property
     def n(self) -> int:
+        """Number of samples."""
         return self.params.shape[0]
 
     def with_step(self, dt: np.ndarray) -> None:
