@@ -22,7 +22,12 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "RELIABILITY",
+           "PROBABILITY", "PROBABILITY_LOW", "PROBABILITY_HIGH", "LOG10_PROBABILITY",
+           "RELIABILITY_INDEX", "COEFFICIENT_OF_VARIATION", "EVALUATIONS", "FAILED_EVALUATIONS",
+           "CONVERGED", "DESIGN_POINT", "DESIGN_POINT_STANDARD", "IMPORTANCE_FACTOR",
+           "PARAMETER_MEDIAN", "LEVEL", "LEVEL_THRESHOLD", "LEVEL_PROBABILITY",
+           "LEVEL_CONDITIONAL_PROBABILITY", "EVALUATION_BLOCK"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,6 +49,35 @@ N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
 #: failures depend on which inputs (their indices are then conditional on success).
 FAILURE_PVALUE = "failure_ks_pvalue"
 FAILURE_DEPENDENCE = "failure_dependence"
+
+#: Reliability methods (``docs/archive.md``, ``docs/reliability.md``): scalars of the event's
+#: probability and its 95 % interval, the generalised reliability index, the evaluations ...
+PROBABILITY = "probability"
+PROBABILITY_LOW = "probability_low"
+PROBABILITY_HIGH = "probability_high"
+LOG10_PROBABILITY = "log10_probability"
+RELIABILITY_INDEX = "reliability_index"
+COEFFICIENT_OF_VARIATION = "coefficient_of_variation"
+EVALUATIONS = "evaluations"
+FAILED_EVALUATIONS = "failed_evaluations"
+CONVERGED = "converged"
+#: ... per ``parameter``: the design point in input units and in standard normal space, the
+#: importance factors and the inputs' medians (the standard-space origin) beside them ...
+DESIGN_POINT = "design_point"
+DESIGN_POINT_STANDARD = "design_point_standard"
+IMPORTANCE_FACTOR = "importance_factor"
+PARAMETER_MEDIAN = "parameter_median"
+#: ... per subset-simulation ``level``: its threshold, the probability reached after it and
+#: the conditional probability ``P(F_k | F_k-1)``; and per ``sample`` the block (the call
+#: of the adaptive algorithm, numbered from 0) each evaluated point belongs to.
+LEVEL = "level"
+LEVEL_THRESHOLD = "subset_level_threshold"
+LEVEL_PROBABILITY = "subset_level_probability"
+LEVEL_CONDITIONAL_PROBABILITY = "subset_level_conditional_probability"
+EVALUATION_BLOCK = "evaluation_block"
+
+#: The reliability (rare-event) study methods.
+RELIABILITY = ("form", "sorm", "subset", "importance_sampling")
 
 
 def variable_name(label: str) -> str:

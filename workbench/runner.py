@@ -37,7 +37,7 @@ from workbench import registry
 from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import get_method
-from workbench.names import stored_name, variable_name
+from workbench.names import RELIABILITY, stored_name, variable_name
 from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
@@ -105,6 +105,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         from workbench.sweep import run_sweep
 
         return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
+    if study.method in RELIABILITY:
+        return _run_adaptive(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
     model = study.model_object()
@@ -276,3 +278,109 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     attrs.update(provenance())
     ds.attrs = attrs
     return ds
+
+
+def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: bool
+                  ) -> xr.Dataset:
+    """The reliability methods: OpenTURNS asks for blocks of points; each is evaluated through
+    the model protocol, cached by content and recorded (:mod:`workbench.execution.adaptive`);
+    the archive holds every evaluated point in order and the method's result."""
+    from workbench.execution import adaptive
+    from workbench.methods import Problem
+    from workbench.methods.reliability import Event
+    from workbench.study import StudyError, StudyIssue
+
+    if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
+        key = "execution.workers" if study.execution.get("workers") else "execution.scheduler"
+        raise StudyError(study.source_path or "<string>", [StudyIssue(key, (
+            f"{study.method} evaluates the blocks of points OpenTURNS asks for one after "
+            "another in this process (each block depends on the last): run without "
+            "--workers/--scheduler"))])
+    log = ex.logger(quiet)
+    t0 = time.perf_counter()
+    model = study.model_object()
+    names = tuple(p.name for p in study.parameters)
+    outputs = ex.model_outputs(study)
+    event = Event(**study.options["event"])
+    spec = next(o for o in study.outputs if o.label == event.output)
+    with ex.output_target(output, log) as target:
+        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        cache = adaptive.open_block_cache(target, model, study.fixed, names, outputs, fresh, log)
+        if cache.blocks():
+            log(f"{cache.blocks()} evaluated block(s) in {cache.dir}: reused where OpenTURNS "
+                "asks for them again")
+        evaluator = adaptive.BlockEvaluator(model, study.fixed, names, outputs, cache)
+        options = {k: v for k, v in study.sample_options().items() if k != "event"}
+        try:
+            result = get_method(study.method).run(
+                evaluator.event_function(spec), Problem(tuple(study.parameters)), event,
+                seed=study.seed, on_failure=study.options["on_failure"],
+                samples=study.samples, **options)
+        except KeyboardInterrupt:
+            raise RunInterrupted(
+                f"interrupted: the {len(evaluator.records)} evaluated block(s) are saved in "
+                f"{cache.dir}; run the same command again to resume (same seed: OpenTURNS asks "
+                "for the same blocks and every saved one is reused)") from None
+        t_eval = time.perf_counter()
+        ds = _adaptive_dataset(study, model, evaluator, result)
+        ds.attrs.update({"timing_evaluate_s": round(t_eval - t0, 3),
+                         "evaluations_reused": evaluator.reused_rows,
+                         "evaluations_computed": evaluator.computed_rows,
+                         "blocks_reused": evaluator.reused_blocks})
+        if output is not None:
+            try:
+                write_archive(ds, target, final_attrs=lambda: {
+                    "wall_time_s": round(time.perf_counter() - t0, 3)})
+            except OSError as exc:
+                raise cache.kept(exc, "writing the archive") from None
+            ds = open_archive(target, lazy=False)
+        ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
+        cache.remove()
+        log(ex.summary_line(ds, ds.attrs["wall_time_s"]))
+    return ds
+
+
+def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
+    """The archive of a reliability run: the evaluated rows and the method's result."""
+    from workbench import names as N
+    from workbench.methods import Problem
+
+    rows = evaluator.rows(study.outputs)
+    coords = ex.parameter_coords(model, evaluator.names)
+    data = {"inputs": (("sample", "parameter"), rows["input_values"],
+                       {"long_name": "input values of every evaluated point, in the order "
+                                     "OpenTURNS asked for them",
+                        "units": "various (see parameter_units)"}),
+            N.EVALUATION_BLOCK: (("sample",), rows["block"],
+                                 {"long_name": "block (call of the method) of each point"})}
+    for spec in study.outputs:
+        with np.errstate(all="ignore"):
+            values = np.asarray(spec.apply(rows[spec.name]), dtype=float)
+        data[variable_name(spec.label)] = (("sample",), values, ex.output_attrs(model, spec))
+    for name in study.store:
+        dims, attrs = ex.stored_attrs(model, name)
+        data[stored_name(name, data)] = (("sample",) + dims, rows[name], attrs)
+        for dim in dims:
+            coords[dim] = (dim, evaluator.records[0][f"coord:{dim}"], model.coords.get(dim, {}))
+    data["status"] = (("sample",), rows["status"], registry.status_attrs())
+    ds = xr.Dataset(data, coords=coords)
+    res = result.to_dataset().drop_vars("parameter")
+    ds = ds.merge(res, combine_attrs="drop")
+    medians = Problem(tuple(study.parameters)).transform(np.full((1, len(evaluator.names)), 0.5))
+    ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0],
+                              {"long_name": "median of each input (the origin of standard space)"})
+    attrs = ex.study_attrs(study)
+    attrs.update(res.attrs)
+    attrs.update({"samples": int(study.samples or 0), "n_evaluations": int(ds.sizes["sample"]),
+                  "reliability_details": _details_text(result.details)})
+    attrs.update(provenance())
+    ds.attrs = attrs
+    return ds
+
+
+def _details_text(details: dict) -> str:
+    """The method's extras as JSON (arrays as lists)."""
+    import json
+
+    return json.dumps({k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
+                       for k, v in details.items()}, default=str, sort_keys=True)

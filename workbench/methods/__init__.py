@@ -46,12 +46,14 @@ from __future__ import annotations
 from types import ModuleType
 
 from . import fast, montecarlo, morris, pce, sobol
+from .reliability import STUDY_METHODS as RELIABILITY
 from ._design import Design
 from ._failures import FailedSamplesError
 from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
 
 __all__ = [
     "METHODS",
+    "RELIABILITY",
     "DISTRIBUTIONS",
     "Design",
     "FailedSamplesError",
@@ -63,6 +65,7 @@ __all__ = [
 ]
 
 #: Method name -> module with ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
+#: (``RELIABILITY``: the adaptive reliability methods, name -> ``StudyMethod``.)
 METHODS: dict[str, ModuleType] = {
     "sobol": sobol,
     "morris": morris,
@@ -78,12 +81,14 @@ def get_method(name: str) -> ModuleType:
     Parameters
     ----------
     name : str
-        One of ``METHODS``.
+        One of ``METHODS`` or of ``RELIABILITY`` (the adaptive reliability methods:
+        :class:`~workbench.methods.reliability.StudyMethod`).
 
     Returns
     -------
-    module
-        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations``.
+    module or StudyMethod
+        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations`` (a reliability
+        method: ``OPTIONS``, ``n_evaluations`` and ``run``).
 
     Raises
     ------
@@ -91,6 +96,6 @@ def get_method(name: str) -> ModuleType:
         Unknown name; the message suggests the nearest valid one.
     """
     try:
-        return METHODS[name]
+        return METHODS[name] if name in METHODS else RELIABILITY[name]
     except (KeyError, TypeError):
-        raise ValueError(unknown_name_message("method", name, METHODS)) from None
+        raise ValueError(unknown_name_message("method", name, {**METHODS, **RELIABILITY})) from None

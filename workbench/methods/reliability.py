@@ -81,13 +81,17 @@ import math
 import numbers
 import re
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Annotated, Callable, Literal, Sequence
 
 import chaospy
 import numpy as np
 import openturns as ot
+from pydantic import Field
 from scipy import special
 
+from workbench import names as N
+
+from ._design import Finite, MethodOptions, check_int, resolve_options
 from .distributions import Problem, make_distribution, unknown_name_message
 
 __all__ = [
@@ -103,6 +107,12 @@ __all__ = [
     "sorm",
     "subset",
     "importance_sampling",
+    "FormOptions",
+    "SormOptions",
+    "SubsetOptions",
+    "ImportanceSamplingOptions",
+    "StudyMethod",
+    "STUDY_METHODS",
 ]
 
 #: Event direction -> OpenTURNS comparison operator class.
@@ -313,31 +323,31 @@ class ReliabilityResult:
 
         interval = ("95 % sampling interval" if np.isfinite(self.probability_low)
                     else "NaN: FORM/SORM are approximations without a sampling interval")
-        put("probability", (), self.probability, "1", f"probability of {self.event}")
-        put("probability_low", (), self.probability_low, "1", f"lower bound, {interval}")
-        put("probability_high", (), self.probability_high, "1", f"upper bound, {interval}")
-        put("log10_probability", (), self.log10_probability, "1", "log10 of the probability")
-        put("reliability_index", (), self.reliability_index, "1",
+        put(N.PROBABILITY, (), self.probability, "1", f"probability of {self.event}")
+        put(N.PROBABILITY_LOW, (), self.probability_low, "1", f"lower bound, {interval}")
+        put(N.PROBABILITY_HIGH, (), self.probability_high, "1", f"upper bound, {interval}")
+        put(N.LOG10_PROBABILITY, (), self.log10_probability, "1", "log10 of the probability")
+        put(N.RELIABILITY_INDEX, (), self.reliability_index, "1",
             "generalised reliability index -Phi^-1(probability)")
-        put("coefficient_of_variation", (), self.coefficient_of_variation, "1",
+        put(N.COEFFICIENT_OF_VARIATION, (), self.coefficient_of_variation, "1",
             "coefficient of variation of the probability estimate")
-        put("evaluations", (), self.evaluations, "1", "model evaluations")
-        put("failed_evaluations", (), self.failed_evaluations, "1",
+        put(N.EVALUATIONS, (), self.evaluations, "1", "model evaluations")
+        put(N.FAILED_EVALUATIONS, (), self.failed_evaluations, "1",
             "model evaluations with a non-finite value")
-        put("converged", (), np.int8(self.converged), "1", "1 if the method converged")
-        put("design_point", ("parameter",), self.design_point_physical, "",
+        put(N.CONVERGED, (), np.int8(self.converged), "1", "1 if the method converged")
+        put(N.DESIGN_POINT, ("parameter",), self.design_point_physical, "",
             "design point (most probable point of the event) in input units")
-        put("design_point_standard", ("parameter",), self.design_point_standard, "1",
+        put(N.DESIGN_POINT_STANDARD, ("parameter",), self.design_point_standard, "1",
             "design point in standard normal space")
-        put("importance_factor", ("parameter",), self.importance_factors, "1",
+        put(N.IMPORTANCE_FACTOR, ("parameter",), self.importance_factors, "1",
             "importance factor (u*_i / |u*|)^2")
         if self.level_thresholds is not None:
-            ds = ds.assign_coords(level=("level", np.arange(1, len(self.level_thresholds) + 1)))
-            put("subset_level_threshold", ("level",), self.level_thresholds, "",
+            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, np.arange(1, len(self.level_thresholds) + 1))})
+            put(N.LEVEL_THRESHOLD, (N.LEVEL,), self.level_thresholds, "",
                 f"intermediate threshold of {self.event.output} per subset level")
-            put("subset_level_probability", ("level",), self.level_probabilities, "1",
+            put(N.LEVEL_PROBABILITY, (N.LEVEL,), self.level_probabilities, "1",
                 "probability reached after each subset level")
-            put("subset_level_conditional_probability", ("level",),
+            put(N.LEVEL_CONDITIONAL_PROBABILITY, (N.LEVEL,),
                 self.level_conditional_probabilities, "1",
                 "conditional probability P(F_k | F_k-1) per subset level")
         ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
@@ -1040,12 +1050,7 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     if not 0.0 < p0 <= 0.5:
         raise ValueError(f"conditional_probability must be in (0, 0.5], got {conditional_probability!r}")
     n = _check_int("n_per_level", n_per_level, 10)
-    chains = p0 * n
-    if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
-        raise ValueError(f"n_per_level ({n}) times conditional_probability ({p0:g}) must be a "
-                         f"whole number of chains that divides n_per_level (e.g. n_per_level = "
-                         f"{max(10, round(n * p0)) * round(1 / p0)})")
-    chains = int(round(chains))
+    chains = _chains(n, p0)
     budget = _check_int("max_evaluations", max_evaluations, n)
     if not (isinstance(proposal_range, numbers.Real) and proposal_range > 0):
         raise ValueError(f"proposal_range must be > 0, got {proposal_range!r}")
@@ -1201,3 +1206,158 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
         design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
         coefficient_of_variation=cv, converged=bool(p > 0), message=message,
         details={"n": n, "standard_deviation": sd})
+
+
+# --------------------------------------------------------------------------------------------
+# Study methods: [study] method = "form" | "sorm" | "subset" | "importance_sampling"
+# --------------------------------------------------------------------------------------------
+
+_Positive = Annotated[Finite, Field(gt=0)]
+
+
+class FormOptions(MethodOptions):
+    """Options of FORM (also of SORM and of the FORM run importance sampling starts from)."""
+
+    solver: Literal["AbdoRackwitz", "Cobyla", "SQP"] = "AbdoRackwitz"
+    max_iterations: Annotated[int, Field(ge=1)] = 100
+    tolerance: Annotated[Finite, Field(gt=0, lt=1)] = 1e-10
+    limit_state_tolerance: _Positive | None = None
+
+
+class SormOptions(FormOptions):
+    """Options of SORM: FORM's and the second-order formula reported."""
+
+    formula: Literal["breitung", "hohenbichler", "tvedt"] = "breitung"
+
+
+class SubsetOptions(MethodOptions):
+    """Options of subset simulation (``samples`` is the number of points per level)."""
+
+    conditional_probability: Annotated[Finite, Field(gt=0, le=0.5)] = 0.1
+    max_levels: Annotated[int, Field(ge=1)] = 20
+    proposal_range: _Positive = 2.0
+
+
+class ImportanceSamplingOptions(FormOptions):
+    """Options of importance sampling: those of the FORM run that finds its design point
+    (``samples`` is the number of points drawn around it)."""
+
+
+@dataclass(frozen=True)
+class StudyMethod:
+    """A reliability method as a study method (``workbench.methods.RELIABILITY``).
+
+    Unlike the design methods it has no design up front: OpenTURNS asks for blocks of points
+    as it goes (an *adaptive* method); the runner evaluates each block through the model
+    protocol and records it (:mod:`workbench.execution.adaptive`).
+
+    Attributes
+    ----------
+    name : str
+        ``"form"``, ``"sorm"``, ``"subset"`` or ``"importance_sampling"``.
+    Options : type of MethodOptions
+        The ``[study]`` options.
+    samples : str
+        What ``[study] samples`` means for this method ("" when the method takes none).
+    """
+
+    name: str
+    Options: type
+    samples: str
+
+    ADAPTIVE = True
+
+    @property
+    def OPTIONS(self) -> dict:
+        """dict: the options' defaults."""
+        return self.Options.defaults()
+
+    def n_evaluations(self, num_vars: int, n: int | None = None, **options) -> int:
+        """Return an estimate of the model evaluations (an upper bound for subset simulation).
+
+        FORM/SORM: ``max_iterations`` solver iterations of one value and one ``2 d``-point
+        gradient each, plus the start and the design point (SORM: and one ``2 d^2 + 1``-point
+        Hessian); subset simulation ``max_levels * samples``; importance sampling FORM's
+        estimate plus ``samples``.
+
+        Raises
+        ------
+        ValueError
+            Unknown or invalid options, ``samples`` given to FORM/SORM or missing for the
+            others, or a subset ``samples`` that is not a whole number of chains.
+        """
+        options = {k: v for k, v in options.items() if k != "event"}
+        o = resolve_options(self.name, self.Options, options)
+        d = check_int("num_vars", num_vars, 1, self.name)
+        if not self.samples:
+            if n is not None:
+                raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
+                                 "samples): remove samples")
+        else:
+            n = check_int("N", n, 2 if self.name == "importance_sampling" else 10, self.name)
+        if self.name == "subset":
+            _chains(n, o["conditional_probability"], "N = samples")
+            return o["max_levels"] * n
+        form_cost = o["max_iterations"] * (2 * d + 1) + 2
+        if self.name == "sorm":
+            return form_cost + 2 * d * d + 1
+        return form_cost + (n or 0)
+
+    def run(self, model: Callable, problem: Problem, event: Event, *, seed: int,
+            on_failure: str, samples: int | None = None, **options) -> ReliabilityResult:
+        """Run the method on a block-evaluated model (the runner's adaptive path).
+
+        Parameters
+        ----------
+        model, event
+            As for :func:`form`.
+        problem : Problem
+            The study's uncertain inputs.
+        seed : int
+        on_failure : {"error", "outside"}
+        samples : int or None
+            Subset: points per level; importance sampling: points around the design point.
+        **options
+            The method's ``Options``.
+        """
+        o = resolve_options(self.name, self.Options, options)
+        if self.name == "form":
+            return form(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        if self.name == "sorm":
+            return sorm(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        if self.name == "subset":
+            return subset(model, problem, event, n_per_level=samples, seed=seed,
+                          conditional_probability=o["conditional_probability"],
+                          max_evaluations=o["max_levels"] * samples,
+                          proposal_range=o["proposal_range"], on_failure=on_failure)
+        start = form(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        res = importance_sampling(model, problem, event, design_point=start, n=samples,
+                                  seed=seed, on_failure=on_failure)
+        res.evaluations += start.evaluations
+        res.failed_evaluations += start.failed_evaluations
+        res.message += (f"; centred on FORM's design point (beta = "
+                        f"{start.reliability_index:.4g}, {start.evaluations} evaluations"
+                        + ("" if start.converged else f", FORM: {start.message}") + ")")
+        res.details["form_reliability_index"] = start.reliability_index
+        res.details["form_evaluations"] = start.evaluations
+        return res
+
+
+def _chains(n: int, p0: float, what: str = "n_per_level") -> int:
+    """Markov chains of a subset level (``p0 N``), refused unless a whole divisor of ``N``."""
+    chains = p0 * n
+    if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
+        raise ValueError(f"subset: {what} ({n}) times conditional_probability ({p0:g}) must "
+                         f"be a whole number of chains that divides it (e.g. {what.split()[-1]} = "
+                         f"{max(10, round(n * p0)) * round(1 / p0)})")
+    return int(round(chains))
+
+
+#: The reliability methods of study files, by name.
+STUDY_METHODS: dict[str, StudyMethod] = {
+    "form": StudyMethod("form", FormOptions, ""),
+    "sorm": StudyMethod("sorm", SormOptions, ""),
+    "subset": StudyMethod("subset", SubsetOptions, "points per level"),
+    "importance_sampling": StudyMethod("importance_sampling", ImportanceSamplingOptions,
+                                       "points around the design point"),
+}

@@ -228,9 +228,9 @@ class Study:
         method = self.sweep_method if self.method == SWEEP else self.method
         if method is None:
             return cells
-        from workbench.methods import METHODS
+        from workbench.methods import get_method
 
-        return cells * int(METHODS[method].n_evaluations(len(self.parameters), self.samples,
+        return cells * int(get_method(method).n_evaluations(len(self.parameters), self.samples,
                                                          **self.sample_options()))
 
     def sample_options(self) -> dict:
@@ -352,6 +352,8 @@ def _build(text: str, source: str, path: str | None) -> Study:
             options[key] = default if value is None else value
     options["on_failure"] = study.on_failure
     options["fill_value"] = study.fill_value
+    if doc.event is not None:  # the reliability methods' event (it shapes every evaluation)
+        options["event"] = doc.event.model_dump()
 
     fixed = doc.model.model_dump(exclude_unset=True)
     fixed.pop("name", None)

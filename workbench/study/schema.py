@@ -52,7 +52,7 @@ from pydantic.fields import FieldInfo
 from workbench.messages import fmt, issue, no_repeats
 from workbench.methods.distributions import FAMILIES, DistributionType, Family
 from workbench.models import DEFAULT_MODEL, get_model, model_names
-from workbench.names import variable_name
+from workbench.names import RELIABILITY, variable_name
 from workbench.registry import Input, Output, suggest
 from workbench.study.errors import StudyError, StudyIssue
 from workbench.study.outputs import OutputSpec, is_transform_call
@@ -77,7 +77,7 @@ __all__ = [
 SWEEP = "sweep"
 
 
-_SECTIONS = ("study", "model", "parameters", "execution", "sweep")
+_SECTIONS = ("study", "model", "parameters", "execution", "sweep", "event")
 
 
 # ---------------------------------------------------------------------------------------
@@ -137,10 +137,11 @@ def _ctx(info: ValidationInfo) -> _Context:
 
 
 def method_options() -> dict[str, dict]:
-    """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS``."""
-    from workbench.methods import METHODS
+    """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS`` and
+    ``RELIABILITY``."""
+    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
 
-    return {name: dict(module.OPTIONS) for name, module in METHODS.items()}
+    return {name: dict(module.OPTIONS) for name, module in {**METHODS, **ADAPTIVE}.items()}
 
 
 def _peek(raw: dict) -> _Context:
@@ -346,7 +347,9 @@ def _option_not_variable(model: str, name: str, section: str):
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per parameter; "
-                 "pce: design points; montecarlo: total samples; sweep: samples per cell")
+                 "pce: design points; montecarlo: total samples; sweep: samples per cell; "
+                 "subset: points per level; importance_sampling: points around the design "
+                 "point; form, sorm: none")
 
 
 #: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
@@ -476,7 +479,8 @@ class _StudyBase(BaseModel):
         description="the study's name (letters, digits, '.', '_', '-')")
     description: StrictStr = ""
     method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
-        description="sobol, morris, fast, pce, montecarlo or sweep")
+        description="sobol, morris, fast, pce, montecarlo, sweep, form, sorm, subset or "
+                    "importance_sampling")
     samples: PositiveInt | None = Field(None, validate_default=True, description=_SAMPLES_TEXT)
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     outputs: Annotated[
@@ -488,7 +492,7 @@ class _StudyBase(BaseModel):
         list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(no_repeats)
     ] = Field(default_factory=list)
     sweep_method: StrictStr | None = Field(None, validate_default=True)
-    on_failure: Literal["error", "drop", "fill"] = "error"
+    on_failure: Literal["error", "drop", "fill", "outside"] = "error"
     fill_value: (
         Annotated[
             Union[
@@ -505,6 +509,11 @@ class _StudyBase(BaseModel):
     def _samples(cls, value: int | None, info: ValidationInfo) -> int | None:
         ctx = _ctx(info)
         deterministic = ctx.method == SWEEP and not ctx.has_parameters
+        if ctx.method in _NO_SAMPLES:
+            if value is not None:
+                raise issue(f"{ctx.method} draws no samples (it follows its solver to the design "
+                            "point): remove samples")
+            return value
         if value is None and not deterministic:
             raise issue(f"missing required key: {_SAMPLES_TEXT}")
         if value is not None and deterministic:
@@ -541,6 +550,15 @@ class _StudyBase(BaseModel):
     @field_validator("on_failure", mode="after")
     @classmethod
     def _on_failure(cls, value: str, info: ValidationInfo) -> str:
+        method = _ctx(info).method
+        if method in RELIABILITY and value not in ("error", "outside"):
+            raise issue(f"{method} takes on_failure = \"error\" (stop at the first failed "
+                        "evaluation) or \"outside\" (count failed evaluations as outside the "
+                        f"event), not {value!r}")
+        if value == "outside" and method is not None and method not in RELIABILITY:
+            raise issue(f"on_failure = \"outside\" applies to the reliability methods "
+                        f"({', '.join(RELIABILITY)}) only; {method} takes \"error\", \"drop\" "
+                        "or \"fill\"")
         if value == "drop" and _ctx(info).analysis == "fast":
             raise issue("on_failure = \"drop\" is not possible with fast (its estimator is a "
                         "Fourier transform of the complete search curve): use \"fill\" with a "
@@ -568,10 +586,10 @@ class _StudyBase(BaseModel):
 def _study_section() -> type[BaseModel]:
     """``[study]`` with one optional field per method option, typed by the methods' own
     ``Options`` models (validated strictly: TOML types, no coercion)."""
-    from workbench.methods import METHODS
+    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
 
     fields: dict[str, Any] = {}
-    for module in METHODS.values():
+    for module in (*METHODS.values(), *ADAPTIVE.values()):
         for name, field in module.Options.model_fields.items():
             if name in fields or name in _StudyBase.model_fields:
                 continue
@@ -773,9 +791,11 @@ class _Document(BaseModel):
         ctx = _ctx(info)
         if ctx.analysis is None:
             return self
-        from workbench.methods import METHODS
+        from workbench.methods import get_method
 
-        module = METHODS[ctx.analysis]
+        module = get_method(ctx.analysis)
+        if ctx.analysis in RELIABILITY:
+            _check_adaptive_execution(ctx.analysis, self.execution)  # type: ignore[attr-defined]
         check = getattr(module, "n_evaluations", None)
         if check is None:
             return self
@@ -791,6 +811,15 @@ class _Document(BaseModel):
             raise issue(message, key) from None
         _check_design_like_run(ctx.analysis, module, num_vars, study.samples, given)
         return self
+
+
+def _check_adaptive_execution(method: str, execution) -> None:
+    """A reliability method evaluates its blocks one after another, in this process."""
+    workers = getattr(execution, "workers", None)
+    if workers is not None and workers > 1:
+        raise issue(f"{method} evaluates the blocks of points OpenTURNS asks for one after "
+                    "another in this process (each block depends on the last): remove "
+                    "workers (or set it to 1)", ("execution", "workers"))
 
 
 def _check_design_like_run(method: str, module, num_vars: int, samples, given: dict) -> None:
@@ -821,6 +850,57 @@ def _check_design_like_run(method: str, module, num_vars: int, samples, given: d
         warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
                       f"sequence keeps its balance properties only at powers of 2 (e.g. "
                       f"{low} or {low * 2})", UserWarning, stacklevel=2)
+
+
+# ---------------------------------------------------------------------------------------
+# [event] (the reliability methods)
+# ---------------------------------------------------------------------------------------
+
+#: Reliability methods that take no ``samples`` (they follow a solver).
+_NO_SAMPLES = ("form", "sorm")
+
+
+def _check_event_output(label: str, info: ValidationInfo) -> str:
+    ctx = _ctx(info)
+    if ctx.outputs is None:  # unknown model: reported under model.name
+        return label
+    try:
+        spec = OutputSpec.parse(label)
+    except ValueError as exc:
+        raise issue(str(exc)) from None
+    if spec.name not in ctx.outputs:
+        raise issue(f"{label!r} is not one of the model's outputs{suggest(spec.name, ctx.outputs)}"
+                    f"{ctx.model_obj.outputs_hint()}")
+    if ctx.outputs[spec.name].dims:
+        raise issue(f"{spec.name} has extra dimensions {ctx.outputs[spec.name].dims}: an "
+                    "event needs one value per evaluation")
+    if ctx.labels and label not in ctx.labels:
+        raise issue(f"{label!r} is not one of the study's outputs "
+                    f"({', '.join(map(repr, ctx.labels))}): add it to [study] outputs")
+    return label
+
+
+class EventSection(_Section):
+    """``[event]``: the threshold event of the reliability methods, ``output direction
+    threshold``."""
+
+    output: Annotated[StrictStr, AfterValidator(_check_event_output)] = Field(
+        description='the output the event is on, one of [study] outputs, e.g. "sustainable_mach"')
+    threshold: Number = Field(description="a finite number, e.g. 5.0")
+    direction: Literal[">=", ">", "<=", "<"] = Field(
+        description='">=", ">", "<=" or "<": the event is output direction threshold')
+
+
+def _event_wanted(section: Any, info: ValidationInfo) -> Any:
+    """``[event]`` if and only if the method is a reliability method."""
+    method = _ctx(info).method
+    if method in RELIABILITY and section is None:
+        raise issue(f"method {method} needs an [event] section: output = \"...\", threshold = "
+                    "number, direction = \">=\" (or \">\", \"<=\", \"<\")")
+    if method is not None and method not in RELIABILITY and section is not None:
+        raise issue(f"[event] applies only to the reliability methods ({', '.join(RELIABILITY)}); "
+                    f"the method is {method}")
+    return section
 
 
 @lru_cache(maxsize=64)
@@ -855,6 +935,8 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
         execution=(FileExecutionSection, Field(default_factory=dict, validate_default=True)),
         sweep=(Annotated[sweep_cls | None, BeforeValidator(_sweep_wanted),
                          AfterValidator(_check_sweep)],
+               Field(None, validate_default=True)),
+        event=(Annotated[EventSection | None, BeforeValidator(_event_wanted)],
                Field(None, validate_default=True)),
     )
 
