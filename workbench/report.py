@@ -67,6 +67,12 @@ _CAPTIONS = {
                     "(the paper's Fig. 3).",
     "sobol_time_series": "Sobol' indices of the time series at each stored time.",
     "flight_table": "Flight table: the tabulated value in every cell.",
+    "importance_factors": "Importance factors (u*_i/|u*|)^2 of the design point (they sum to "
+                          "1), annotated with the design point in input units: what must be "
+                          "true for the event.",
+    "subset_levels": "Subset simulation: the intermediate threshold of each level and the "
+                     "probability reached after it, annotated with the conditional "
+                     "probabilities P(F_k | F_k-1); whisker: the 95 % interval.",
 }
 
 

@@ -49,7 +49,8 @@ def summarize(ds: xr.Dataset) -> str:
             lines.append(f"  failed samples used by no analysis: {int(ds['n_failed'].sum())} in "
                          f"total, at most {int(ds['n_failed'].max())} in one cell")
     else:
-        lines = [head, f"  method {a.get('method')}, N = {a.get('samples')}, seed "
+        size = f", N = {a.get('samples')}" if a.get("samples") else ""
+        lines = [head, f"  method {a.get('method')}{size}, seed "
                        f"{a.get('seed')}, {ds.sizes.get('sample', 0)} evaluations{timing}"]
         if "n_effective" in ds and "samples" in a and (ds.n_effective < int(a["samples"])).any():
             eff = ", ".join(f"{o}: {int(ds.n_effective.sel(output=o))}" for o in ds.output.values)

@@ -19,10 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
+from workbench import names as N
 from workbench.names import FAILURE_PVALUE, conf_name
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
-           "number"]
+           "number", "reliability_section", "design_point_caption"]
 
 _PP = ("output", "parameter")
 
@@ -209,6 +210,8 @@ def sections(ds: xr.Dataset) -> list[Section]:
     if str(ds.attrs.get("method", "")) == "sweep" or (
             "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
         return _sweep_sections(ds)
+    if str(ds.attrs.get("method", "")) in N.RELIABILITY and N.PROBABILITY in ds:
+        return [reliability_section(ds)]
     from workbench.plots import conf_level
 
     level = conf_level(ds)
@@ -230,6 +233,55 @@ def sections(ds: xr.Dataset) -> list[Section]:
         section.tables += _index_tables(ds, out, params, level)
         out_sections.append(section)
     return out_sections
+
+
+def design_point_caption(ds: xr.Dataset) -> str:
+    """The design point's caption: "what must be true for it to fly" on the HAOR model."""
+    what = "for it to fly" if ds.attrs.get("model") == "haor" else \
+        f"for {ds.attrs.get('event', 'the event')}"
+    return f"what must be true {what}: the design point (most probable point of the event)"
+
+
+def reliability_section(ds: xr.Dataset) -> Section:
+    """The tables of a reliability archive (form, sorm, subset, importance_sampling).
+
+    The probability with its 95 % interval, the reliability index and the evaluations; the
+    design point in input units beside each input's median, in standard space and the
+    importance factors; for subset simulation the levels.
+    """
+    low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
+    interval = f"[{number(low)}, {number(high)}]" if np.isfinite(low) else \
+        "none: an approximation (importance_sampling gives one)"
+    failed = int(ds[N.FAILED_EVALUATIONS])
+    rows = [("probability", number(ds[N.PROBABILITY]), interval),
+            ("log10 probability", number(ds[N.LOG10_PROBABILITY]), ""),
+            ("reliability index", number(ds[N.RELIABILITY_INDEX]), "-Phi^-1(probability)"),
+            ("coefficient of variation", number(ds[N.COEFFICIENT_OF_VARIATION]), ""),
+            ("evaluations", str(int(ds[N.EVALUATIONS])), f"{failed} failed")]
+    event = str(ds.attrs.get("event", ""))
+    section = Section(f"P({event})", notes=[
+        f"{ds.attrs.get('method')}: {'converged' if int(ds[N.CONVERGED]) else 'NOT converged'}"
+        f" ({ds.attrs.get('message', '')})"])
+    section.tables.append(Table(f"the event's probability (95 % interval)",
+                                ("quantity", "value", "interval / note"), rows, (1,)))
+    units = [str(u) for u in ds["parameter_units"].values] if "parameter_units" in ds.coords \
+        else [""] * ds.sizes["parameter"]
+    point = [(str(p), u, number(ds[N.DESIGN_POINT].sel(parameter=p)),
+              number(ds[N.PARAMETER_MEDIAN].sel(parameter=p)) if N.PARAMETER_MEDIAN in ds else "",
+              number(ds[N.DESIGN_POINT_STANDARD].sel(parameter=p), 3),
+              number(ds[N.IMPORTANCE_FACTOR].sel(parameter=p), 3))
+             for p, u in zip(ds["parameter"].values, units)]
+    section.tables.append(Table(design_point_caption(ds),
+                                ("input", "units", "design point", "median", "u (standard)",
+                                 "importance"), point, (2, 3, 4, 5)))
+    if N.LEVEL_THRESHOLD in ds:
+        levels = [(str(int(k)), number(t), number(c), number(p)) for k, t, c, p in zip(
+            ds[N.LEVEL].values, ds[N.LEVEL_THRESHOLD].values,
+            ds[N.LEVEL_CONDITIONAL_PROBABILITY].values, ds[N.LEVEL_PROBABILITY].values)]
+        section.tables.append(Table("subset simulation: the conditional levels",
+                                    ("level", "threshold", "P(F_k | F_k-1)", "P(F_k)"),
+                                    levels, (1, 2, 3)))
+    return section
 
 
 def _interval_note(ds: xr.Dataset) -> str:

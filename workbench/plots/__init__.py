@@ -22,6 +22,8 @@ function                   applies to
 :func:`altitude_fan`       ``altitude_km (sample, time)``: Fig. 3 percentile fan
 :func:`sobol_time_series`  ``S1_series`` (sobol with stored time series)
 :func:`flight_table`       ``sustainable_mach (atmosphere, altitude_km[, quantile])``
+:func:`importance_factors` ``importance_factor (parameter)`` (reliability methods): bars
+:func:`subset_levels`      ``subset_level_* (level)`` (subset simulation): the levels
 =========================  ==============================================================
 
 Examples
@@ -44,7 +46,8 @@ from .distributions import (altitude_fan, distributions, exceedance_rows, excess
                             flight_table, flight_table_data, percentile_band, table_variables)
 from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
                       sobol_time_series)
-from workbench.names import convergence_name, series_name
+from .reliability import importance_factors, subset_levels
+from workbench.names import IMPORTANCE_FACTOR, LEVEL_THRESHOLD, convergence_name, series_name
 
 __all__ = [
     "applicable",
@@ -62,6 +65,8 @@ __all__ = [
     "flight_table_data",
     "exceedance_rows",
     "percentile_band",
+    "importance_factors",
+    "subset_levels",
 ]
 
 
@@ -127,4 +132,8 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
         out.append(("sobol_time_series", sobol_time_series))
     if _is_flight_table(ds):
         out.append(("flight_table", flight_table))
+    if _dims(ds, IMPORTANCE_FACTOR) == ("parameter",):
+        out.append(("importance_factors", importance_factors))
+    if _dims(ds, LEVEL_THRESHOLD) == ("level",):
+        out.append(("subset_levels", subset_levels))
     return out
