@@ -117,6 +117,17 @@ def _real_ozone_trajectory(ds):
             f"ozone's index {_st(ds, out, 'ozone_scale'):.0e}; Sobol' indices along time")
 
 
+def _rare_event(ds):
+    x = {str(p): float(ds.design_point.sel(parameter=p)) for p in ds.parameter.values}
+    share = {str(p): float(ds.importance_factor.sel(parameter=p)) for p in ds.parameter.values}
+    return (f"P(the real ozone suffices) = 10^{float(ds.log10_probability):.0f} ({ds.attrs['method'].upper()}, "
+            f"beta = {float(ds.reliability_index):.1f}); what must be true for it to fly: C_D0 = "
+            f"{x['drag_coefficient']:.1g} (median 0.25), efficiency {x['efficiency']:.2f}, "
+            f"{x['ozone_scale']:.0f} x the ozone, k = {x['induced_drag_factor']:.1g}, "
+            f"{x['mass_kg']:.0f} kg; importance: drag {_pct(share['drag_coefficient'])}, "
+            f"ozone {_pct(share['ozone_scale'])}, k {_pct(share['induced_drag_factor'])}")
+
+
 #: (study file, question, finding from its archive), in the README's order.
 STUDIES = [
     ("paper_eq23.toml", "how robust is eq. 23 to the paper's own inputs?", _paper_eq23),
@@ -132,6 +143,9 @@ STUDIES = [
     ("trajectory_paper_fig3.toml", "the paper's Fig. 3 trajectory: what is the wave?", _fig3),
     ("trajectory_real_ozone.toml", "the same vehicle in the real atmosphere",
      _real_ozone_trajectory),
+    ("viability_rare_event.toml",
+     "how likely is level flight under realistic priors, and what must be true for it?",
+     _rare_event),
 ]
 
 

@@ -1,0 +1,255 @@
+"""The reliability methods as study methods: [event], options, the adaptive run path, the
+archive, resume after an interruption, and the errors of validate and run.
+
+The reference is the exact probability of a linear limit state of independent normal inputs:
+``y = a x1 + b x2`` with ``x_i ~ N(m_i, s_i)`` is normal, so ``P(y >= t) = Phi(-beta)`` with
+``beta = (t - E y) / sd(y)`` (scipy's normal distribution, independent of OpenTURNS).
+"""
+
+import math
+import textwrap
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import workbench
+from workbench import names as N
+from workbench.cli import main
+from workbench.execution import RunInterrupted
+from workbench.methods import RELIABILITY, get_method
+from workbench.study import StudyError, parse_study
+
+A, B = 1.0, 2.0                      # y = A x1 + B x2
+M1, S1, M2, S2 = 1.0, 2.0, 0.0, 1.0  # x1 ~ N(1, 2), x2 ~ N(0, 1)
+MODEL = "linear-limit-state-test"
+
+
+def linear(x1, x2):
+    return {"y": A * x1 + B * x2, "y2": x1 - x2}
+
+
+def exact(threshold: float) -> tuple[float, float]:
+    """(P(y >= threshold), beta) of the linear model, in closed form."""
+    beta = (threshold - (A * M1 + B * M2)) / math.hypot(A * S1, B * S2)
+    return float(stats.norm.sf(beta)), beta
+
+
+@pytest.fixture(autouse=True)
+def linear_model():
+    workbench.register_model(MODEL, linear, inputs={"x1": (-math.inf, math.inf),
+                                                    "x2": (-math.inf, math.inf)},
+                             outputs=["y", "y2"])
+    yield
+    workbench.models.unregister_model(MODEL)
+
+
+def study(method: str, threshold: float = 12.0, *, samples: int | None = None,
+          extra: str = "", event: str | None = None, name: str | None = None) -> str:
+    event = event if event is not None else (f'output = "y"\nthreshold = {threshold}\n'
+                                             'direction = ">="\n')
+    size = f"samples = {samples}\n" if samples is not None else ""
+    return textwrap.dedent(f"""\
+        [study]
+        name = "{name or method}"
+        method = "{method}"
+        seed = 5
+        outputs = ["y", "y2"]
+        """) + size + extra + textwrap.dedent(f"""\
+        [model]
+        name = "{MODEL}"
+        [parameters.x1]
+        distribution = "normal"
+        mean = {M1}
+        std = {S1}
+        [parameters.x2]
+        distribution = "normal"
+        mean = {M2}
+        std = {S2}
+        [event]
+        """) + event
+
+
+def test_registered_methods_match_the_archive_names():
+    assert tuple(RELIABILITY) == N.RELIABILITY
+    for name in N.RELIABILITY:
+        assert get_method(name).ADAPTIVE and get_method(name).OPTIONS is not None
+
+
+def test_form_study_matches_phi_of_minus_beta():
+    p, beta = exact(12.0)
+    ds = workbench.run_study(parse_study(study("form")))
+    assert float(ds[N.PROBABILITY]) == pytest.approx(p, rel=1e-6)
+    assert float(ds[N.RELIABILITY_INDEX]) == pytest.approx(beta, rel=1e-6)
+    assert int(ds[N.CONVERGED]) == 1
+    # The design point of a linear limit state: u* = beta alpha, alpha ~ (a s1, b s2).
+    alpha = np.array([A * S1, B * S2]) / math.hypot(A * S1, B * S2)
+    np.testing.assert_allclose(ds[N.DESIGN_POINT_STANDARD].values, beta * alpha, rtol=1e-5)
+    np.testing.assert_allclose(ds[N.DESIGN_POINT].values, [M1, M2] + beta * alpha * [S1, S2],
+                               rtol=1e-5)
+    np.testing.assert_allclose(ds[N.IMPORTANCE_FACTOR].values, alpha**2, rtol=1e-5)
+    np.testing.assert_allclose(ds[N.PARAMETER_MEDIAN].values, [M1, M2], rtol=1e-12)
+    # Every evaluated point is in the archive, in order, with the model's own outputs.
+    x = ds["inputs"].values
+    assert x.shape == (int(ds[N.EVALUATIONS]), 2) == (ds.sizes["sample"], 2)
+    np.testing.assert_allclose(ds["y"].values, A * x[:, 0] + B * x[:, 1], rtol=1e-12)
+    np.testing.assert_allclose(ds["y2"].values, x[:, 0] - x[:, 1], rtol=1e-12)
+    assert np.all(np.diff(ds[N.EVALUATION_BLOCK].values) >= 0)
+    assert ds.attrs["event"] == "y >= 12"
+
+
+def test_form_study_gives_the_same_numbers_as_the_python_call():
+    from workbench.methods import Problem
+    from workbench.methods.reliability import Event, sorm
+
+    s = parse_study(study("sorm", 10.0))
+    ds = workbench.run_study(s)
+    res = sorm(lambda x: A * x[:, 0] + B * x[:, 1], Problem(s.parameters), Event("y", 10.0, ">="))
+    assert float(ds[N.PROBABILITY]) == res.probability
+    assert int(ds[N.EVALUATIONS]) == res.evaluations
+
+
+def test_subset_through_the_cli_covers_the_exact_value(tmp_path, capsys):
+    p, _ = exact(12.0)  # ~ 5e-5
+    path = tmp_path / "subset.toml"
+    path.write_text(study("subset", samples=2000))
+    nc = tmp_path / "subset.nc"
+    assert main(["validate", str(path)]) == 0
+    assert main(["run", str(path), "-o", str(nc), "--quiet"]) == 0
+    ds = workbench.open_archive(nc)
+    low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
+    assert low <= p <= high and 0 < low < high
+    assert ds.sizes[N.LEVEL] >= 3 and float(ds[N.LEVEL_THRESHOLD][-1]) == 12.0
+    np.testing.assert_allclose(ds[N.LEVEL_PROBABILITY].values,
+                               np.cumprod(ds[N.LEVEL_CONDITIONAL_PROBABILITY].values), rtol=1e-12)
+    assert ds.sizes["sample"] == int(ds[N.EVALUATIONS]) == 2000 * ds.sizes[N.LEVEL]
+    capsys.readouterr()
+    assert main(["show", str(nc)]) == 0
+    shown = capsys.readouterr().out
+    assert "P(y >= 12)" in shown and "what must be true for y >= 12" in shown
+    assert "subset simulation: the conditional levels" in shown
+    out = tmp_path / "report"
+    assert main(["report", str(nc), "-o", str(out)]) == 0
+    assert (out / "importance_factors.png").exists() and (out / "subset_levels.png").exists()
+
+
+def test_importance_sampling_study_covers_the_exact_value():
+    p, _ = exact(12.0)
+    ds = workbench.run_study(parse_study(study("importance_sampling", samples=4000)))
+    assert float(ds[N.PROBABILITY_LOW]) <= p <= float(ds[N.PROBABILITY_HIGH])
+    assert float(ds[N.PROBABILITY]) == pytest.approx(p, rel=0.1)
+    assert int(ds[N.EVALUATIONS]) == ds.sizes["sample"] > 4000  # FORM's points, then IS's
+
+
+def test_failed_evaluations_follow_on_failure():
+    def holes(x1, x2):  # NaN on a band the subset chains cross
+        y = A * x1 + B * x2
+        return {"y": np.where((x2 > 0.5) & (x2 < 0.6), np.nan, y), "y2": x1}
+
+    workbench.register_model(MODEL, holes, inputs={"x1": (-math.inf, math.inf),
+                                                   "x2": (-math.inf, math.inf)},
+                             outputs=["y", "y2"])
+    from workbench.methods.reliability import FailedEvaluationError
+
+    with pytest.raises(FailedEvaluationError):
+        workbench.run_study(parse_study(study("subset", samples=1000)))
+    ds = workbench.run_study(parse_study(study("subset", samples=1000,
+                                               extra='on_failure = "outside"\n')))
+    assert int(ds[N.FAILED_EVALUATIONS]) > 0
+    assert (ds["status"].values == workbench.registry.STATUS["non-finite"]).sum() == \
+        int(ds[N.FAILED_EVALUATIONS])
+
+
+def test_an_interrupted_run_resumes_with_every_evaluated_block(tmp_path):
+    calls = {"n": 0}
+
+    def flaky(x1, x2):
+        calls["n"] += 1
+        if calls["n"] == 12:
+            raise KeyboardInterrupt
+        return linear(x1, x2)
+
+    text = study("subset", samples=1000)
+    fresh = workbench.run_study(parse_study(text), tmp_path / "fresh.nc")
+    workbench.register_model(MODEL, flaky, inputs={"x1": (-math.inf, math.inf),
+                                                   "x2": (-math.inf, math.inf)},
+                             outputs=["y", "y2"])
+    nc = tmp_path / "resumed.nc"
+    with pytest.raises(RunInterrupted, match="run the same command again"):
+        workbench.run_study(parse_study(text), nc)
+    saved = list((tmp_path / "resumed.nc.partial").glob("block_*.npz"))
+    assert len(saved) == 11
+    ds = workbench.run_study(parse_study(text), nc)  # calls > 12: no more interruptions
+    assert ds.attrs["evaluations_reused"] == 11 * 100  # 11 blocks of p0 N = 100 chains
+    assert ds.attrs["evaluations_reused"] + ds.attrs["evaluations_computed"] == ds.sizes["sample"]
+    for name in (N.PROBABILITY, N.PROBABILITY_LOW, N.LEVEL_THRESHOLD, "inputs", "y"):
+        np.testing.assert_array_equal(ds[name].values, fresh[name].values)
+    assert not (tmp_path / "resumed.nc.partial").exists()
+
+
+BAD = [  # (what is changed, key path, words of the message)
+    (dict(event='output = "y"\nthreshold = inf\ndirection = ">="\n'), "event.threshold",
+     "finite number"),
+    (dict(event='output = "y"\nthreshold = "5"\ndirection = ">="\n'), "event.threshold",
+     "expected a number"),
+    (dict(event='output = "y"\nthreshold = 5.0\ndirection = "=>"\n'), "event.direction",
+     "'>='"),
+    (dict(event='output = "z"\nthreshold = 5.0\ndirection = ">="\n'), "event.output",
+     "'y', 'y2'"),
+    (dict(event='output = "y"\nthreshold = 5.0\n'), "event.direction", "missing"),
+    (dict(event='output = "y"\nthreshold = 5.0\ndirection = ">="\nthresold = 1.0\n'),
+     "event.thresold", "unknown key"),
+    (dict(samples=100), "study.samples", "remove samples"),
+    (dict(extra='on_failure = "drop"\n'), "study.on_failure", "outside"),
+    (dict(extra='solver = "Newton"\n'), "study.solver", "AbdoRackwitz"),
+    (dict(extra='n_per_level = 100\n'), "study.n_per_level", "unknown key"),
+    (dict(extra="[execution]\nworkers = 2\n"), "execution.workers", "one after another"),
+]
+
+
+@pytest.mark.parametrize("change, key, words", BAD)
+def test_bad_studies_are_refused_with_their_key_path(change, key, words, tmp_path, capsys):
+    text = study("form", **change)
+    if "[execution]" in change.get("extra", ""):  # a section, after the [study] keys
+        text = text.replace(change["extra"], "") + change["extra"]
+    with pytest.raises(StudyError) as err:
+        parse_study(text)
+    found = [i for i in err.value.issues if i.path == key]
+    assert found and words in found[0].message, str(err.value)
+    # validate refuses what run refuses, with the same one-line message (exit code 2)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["validate", str(path)]) == 2
+    refused = capsys.readouterr().err
+    assert main(["run", str(path), "-o", str(tmp_path / "bad.nc")]) == 2
+    assert capsys.readouterr().err == refused and key in refused
+
+
+@pytest.mark.parametrize("text, key, words", [
+    (study("subset", samples=1005), "study.samples", "whole number of chains"),
+    (study("subset"), "study.samples", "missing required key"),
+    (study("sobol", samples=8).replace("[event]", "[event]"), "event", "reliability methods"),
+    (study("form").split("[event]")[0], "event", "needs an [event] section"),
+    (study("form", event='output = "y2"\nthreshold = 1.0\ndirection = "<"\n')
+     .replace('outputs = ["y", "y2"]', 'outputs = ["y"]'), "event.output", "study's outputs"),
+    (study("sobol", samples=8, extra='on_failure = "outside"\n').split("[event]")[0],
+     "study.on_failure", "reliability methods"),
+])
+def test_event_and_method_rules(text, key, words):
+    with pytest.raises(StudyError) as err:
+        parse_study(text)
+    found = [i for i in err.value.issues if i.path == key]
+    assert found and words in found[0].message, str(err.value)
+
+
+def test_workers_on_the_command_line_are_refused(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(study("form"))
+    assert main(["run", str(path), "--workers", "2", "-o", str(tmp_path / "s.nc")]) == 2
+    assert "one after another" in capsys.readouterr().err
+
+
+def test_the_event_enters_the_study_hash():
+    a, b = parse_study(study("form", 12.0)), parse_study(study("form", 11.0))
+    assert a.options["event"] == {"output": "y", "threshold": 12.0, "direction": ">="}
+    assert a.hash() != b.hash()
