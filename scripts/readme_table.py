@@ -118,14 +118,22 @@ def _real_ozone_trajectory(ds):
 
 
 def _rare_event(ds):
+    import json
+
+    from scipy import stats
+
     x = {str(p): float(ds.design_point.sel(parameter=p)) for p in ds.parameter.values}
     share = {str(p): float(ds.importance_factor.sel(parameter=p)) for p in ds.parameter.values}
-    return (f"P(the real ozone suffices) = 10^{float(ds.log10_probability):.0f} ({ds.attrs['method'].upper()}, "
-            f"beta = {float(ds.reliability_index):.1f}); what must be true for it to fly: C_D0 = "
-            f"{x['drag_coefficient']:.1g} (median 0.25), efficiency {x['efficiency']:.2f}, "
-            f"{x['ozone_scale']:.0f} x the ozone, k = {x['induced_drag_factor']:.1g}, "
-            f"{x['mass_kg']:.0f} kg; importance: drag {_pct(share['drag_coefficient'])}, "
-            f"ozone {_pct(share['ozone_scale'])}, k {_pct(share['induced_drag_factor'])}")
+    beta_form = json.loads(ds.attrs["reliability_details"])["form_reliability_index"]
+    form = stats.norm.logsf(beta_form) / np.log(10)
+    return (f"P(the real ozone suffices) = {float(ds.probability):.1e} "
+            f"[{float(ds.probability_low):.1e}, {float(ds.probability_high):.1e}] (beta = "
+            f"{float(ds.reliability_index):.1f}; FORM alone 10^{form:.1f}); what must be true "
+            f"for it to fly: C_D0 = {x['drag_coefficient']:.1g} (median 0.25), efficiency "
+            f"{x['efficiency']:.2f}, {x['ozone_scale']:.0f} x the ozone, k = "
+            f"{x['induced_drag_factor']:.1g}, {x['mass_kg']:.0f} kg; importance: drag "
+            f"{_pct(share['drag_coefficient'])}, ozone {_pct(share['ozone_scale'])}, k "
+            f"{_pct(share['induced_drag_factor'])}")
 
 
 #: (study file, question, finding from its archive), in the README's order.

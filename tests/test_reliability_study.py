@@ -253,3 +253,16 @@ def test_the_event_enters_the_study_hash():
     a, b = parse_study(study("form", 12.0)), parse_study(study("form", 11.0))
     assert a.options["event"] == {"output": "y", "threshold": 12.0, "direction": ">="}
     assert a.hash() != b.hash()
+
+
+def test_importance_sampling_far_below_the_double_range_of_its_variance():
+    """At beta = 30 (P ~ 5e-198) P^2 underflows: the interval must still be a real one."""
+    threshold = 1.0 + 30.0 * math.hypot(A * S1, B * S2)
+    ds = workbench.run_study(parse_study(study("importance_sampling", threshold, samples=4000)))
+    exact_log10 = stats.norm.logsf(30.0) / math.log(10)
+    cv = float(ds[N.COEFFICIENT_OF_VARIATION])
+    assert 0 < cv < 0.1
+    assert float(ds[N.LOG10_PROBABILITY]) == pytest.approx(exact_log10, abs=3 * cv / math.log(10))
+    low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
+    assert low < 10**exact_log10 < high
+    assert float(ds[N.RELIABILITY_INDEX]) == pytest.approx(30.0, abs=0.01)

@@ -207,11 +207,11 @@ def sections(ds: xr.Dataset) -> list[Section]:
     list of Section
         Empty when the archive has no analysed outputs.
     """
+    if str(ds.attrs.get("method", "")) in N.RELIABILITY and N.PROBABILITY in ds:
+        return [reliability_section(ds)]
     if str(ds.attrs.get("method", "")) == "sweep" or (
             "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
         return _sweep_sections(ds)
-    if str(ds.attrs.get("method", "")) in N.RELIABILITY and N.PROBABILITY in ds:
-        return [reliability_section(ds)]
     from workbench.plots import conf_level
 
     level = conf_level(ds)

@@ -561,6 +561,7 @@ class _Model:
         self.failed = 0
         self.calls = 0
         self.error: BaseException | None = None
+        self.last: tuple[np.ndarray, np.ndarray] | None = None  # the last block (x, y)
         # The replacement of a failed value: far outside the event, finite for OpenTURNS.
         big = 1e6 * max(1.0, abs(event.threshold))
         self.outside = event.threshold - big if event.upper else event.threshold + big
@@ -606,6 +607,7 @@ class _Model:
                         f"points (first at {x[i].tolist()}); pass on_failure='outside' to count "
                         "failed evaluations as outside the event", x[i].copy(), int(bad.sum()))
                 y = np.where(bad, self.outside, y)
+            self.last = (x, y)  # importance sampling recomputes its weights from these
             return y.reshape(-1, 1)
         except BaseException as exc:  # re-raised by _run: OpenTURNS would only keep the text
             if self.error is None:
@@ -1185,11 +1187,23 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     algo.setMaximumOuterSampling(1)
     algo.setMaximumCoefficientOfVariation(-1.0)
     wrapped.run(algo.run)
-    res = algo.getResult()
-    p = float(res.getProbabilityEstimate())
-    var = float(res.getVarianceEstimate())
-    sd = math.sqrt(var) if var > 0 else 0.0
-    cv = sd / p if p > 0 else math.nan
+    p = float(algo.getResult().getProbabilityEstimate())
+    # OpenTURNS' variance estimate is p^2-sized and underflows to 0 below P ~ 1e-160 (a zero
+    # interval at P = 1e-212 in the shipped study): the weights are recomputed in logarithms
+    # from the block evaluated, log w = -u.u* + |u*|^2 / 2, and the coefficient of variation
+    # and log10 P taken from their scaled values (the same estimator, without underflow).
+    x, y = wrapped.last
+    u = np.array(joint.getIsoProbabilisticTransformation()(ot.Sample(x)), dtype=float)
+    log_terms = np.where(event.occurs(y), -u @ u_star + 0.5 * float(u_star @ u_star), -np.inf)
+    if np.isfinite(log_terms).any():
+        top = float(log_terms.max())
+        scaled = np.exp(log_terms - top)
+        log10_p = (top + math.log(float(scaled.mean()))) / _LN10
+        cv = float(scaled.std(ddof=1) / (scaled.mean() * math.sqrt(n)))
+        p = p if p > 0 else 10.0 ** log10_p
+    else:
+        log10_p, cv = -math.inf, math.nan
+    sd = p * cv if math.isfinite(cv) else 0.0
     low, high = max(0.0, p - _Z95 * sd), p + _Z95 * sd
     alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if np.any(u_star) else _nan(d)
     message = f"{n} samples around the design point"
@@ -1200,11 +1214,11 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     return ReliabilityResult(
         method="importance_sampling", event=event, names=names, probability=p,
         probability_low=low, probability_high=high,
-        log10_probability=math.log10(p) if p > 0 else -math.inf,
-        reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
+        log10_probability=log10_p,
+        reliability_index=_index_from_log10(log10_p) if math.isfinite(log10_p) else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
         design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
-        coefficient_of_variation=cv, converged=bool(p > 0), message=message,
+        coefficient_of_variation=cv, converged=bool(math.isfinite(log10_p)), message=message,
         details={"n": n, "standard_deviation": sd})
 
 
