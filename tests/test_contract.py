@@ -133,3 +133,59 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, 
     assert page.count("<img ") == len(figures)
     assert "no analysed outputs" not in page
     assert np.isfinite(ds["status"].values).all()
+
+
+RELIABILITY = {  # method -> (samples, extra [study] keys): tiny, the point is the plumbing
+    "form": (None, ""),
+    "sorm": (None, 'formula = "tvedt"\n'),
+    "subset": (200, "max_levels = 4\n"),
+    "importance_sampling": (200, ""),
+}
+
+RELIABILITY_MODELS = {  # kind -> ([model] table, outputs, event, parameters)
+    "steady": ('capture_area_m2 = 0.05\nreference_area_m2 = 0.05\n',
+               '["log10(required_ozone_scale)", "sustainable_mach"]',
+               'output = "log10(required_ozone_scale)"\nthreshold = 3.0\ndirection = "<="\n',
+               '[parameters.drag_coefficient]\ndistribution = "lognormal"\nmu = -1.2\n'
+               'sigma = 0.3\n' + uniform(efficiency=(0.5, 0.95))),
+    "verification": ('name = "ishigami"\nx3 = 0.0\n', '["y"]',
+                     'output = "y"\nthreshold = 7.5\ndirection = ">="\n',
+                     uniform(x1=(-3.14, 3.14), x2=(0.5, 3.0))),
+    "user": ('name = "cantilever"\nb = 0.1\nE = 200.0\n', '["deflection_mm", "stress_mpa"]',
+             'output = "deflection_mm"\nthreshold = 25.0\ndirection = ">"\n',
+             uniform(P=(5.0, 15.0), L=(1.8, 2.2), h=(0.15, 0.25))),
+}
+
+
+@pytest.mark.parametrize("kind", list(RELIABILITY_MODELS))
+@pytest.mark.parametrize("method", list(RELIABILITY))
+def test_cli_reliability_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys,
+                                               plugin_path):
+    for path in plugin_path:
+        monkeypatch.syspath_prepend(path)
+    samples, extra = RELIABILITY[method]
+    model, outputs, event, params = RELIABILITY_MODELS[kind]
+    study = tmp_path / "study.toml"
+    study.write_text(f'[study]\nname = "contract-{method}-{kind}"\nmethod = "{method}"\n'
+                     + (f"samples = {samples}\n" if samples else "")
+                     + f'seed = 3\noutputs = {outputs}\non_failure = "outside"\n' + extra
+                     + "[model]\n" + model + params + "[event]\n" + event)
+    nc = tmp_path / "out.nc"
+    assert main(["validate", str(study)]) == 0
+    assert main(["run", str(study), "-o", str(nc), "--quiet"]) == 0, capsys.readouterr().err
+    ds = open_archive(nc)
+    assert ds.attrs["method"] == method and ds.sizes["sample"] == int(ds["evaluations"])
+    figures = dict(plots.applicable(ds))
+    assert "importance_factors" in figures
+    assert ("subset_levels" in figures) == (method == "subset")
+    for func in figures.values():
+        func(ds)
+    capsys.readouterr()
+    assert main(["show", str(nc)]) == 0
+    shown = capsys.readouterr().out
+    assert f"P({ds.attrs['event']})" in shown and "what must be true" in shown
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert main(["report", str(nc), "-o", str(tmp_path / "report")]) == 0
+    page = (tmp_path / "report" / "report.html").read_text()
+    assert page.count("<img ") == len(figures) and "what must be true" in page

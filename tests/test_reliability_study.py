@@ -266,3 +266,17 @@ def test_importance_sampling_far_below_the_double_range_of_its_variance():
     low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
     assert low < 10**exact_log10 < high
     assert float(ds[N.RELIABILITY_INDEX]) == pytest.approx(30.0, abs=0.01)
+
+
+def test_a_solver_failure_is_one_line_and_keeps_the_blocks(tmp_path, capsys):
+    # y = tanh(x1) + tanh(x2) never reaches 3: the solver cannot reach the limit state
+    workbench.register_model(MODEL, lambda x1, x2: {"y": np.tanh(x1) + np.tanh(x2), "y2": x1},
+                             inputs={"x1": (-math.inf, math.inf), "x2": (-math.inf, math.inf)},
+                             outputs=["y", "y2"])
+    path = tmp_path / "s.toml"
+    path.write_text(study("form", 3.0))
+    code = main(["run", str(path), "-o", str(tmp_path / "s.nc")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("haor: error: form:") and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert "kept in" in err and list((tmp_path / "s.nc.partial").glob("block_*.npz"))

@@ -287,7 +287,7 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
     the archive holds every evaluated point in order and the method's result."""
     from workbench.execution import adaptive
     from workbench.methods import Problem
-    from workbench.methods.reliability import Event
+    from workbench.methods.reliability import Event, FailedEvaluationError
     from workbench.study import StudyError, StudyIssue
 
     if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
@@ -321,6 +321,12 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
                 f"interrupted: the {len(evaluator.records)} evaluated block(s) are saved in "
                 f"{cache.dir}; run the same command again to resume (same seed: OpenTURNS asks "
                 "for the same blocks and every saved one is reused)") from None
+        except RuntimeError as exc:  # the solver or a failed evaluation: one line, blocks kept
+            kept = (f" (the {len(evaluator.records)} evaluated block(s) are kept in {cache.dir}"
+                    " and reused by the next run)")
+            if isinstance(exc, FailedEvaluationError):
+                raise FailedEvaluationError(f"{exc}{kept}", exc.point, exc.count) from None
+            raise ValueError(f"{exc}{kept}") from None
         t_eval = time.perf_counter()
         ds = _adaptive_dataset(study, model, evaluator, result)
         ds.attrs.update({"timing_evaluate_s": round(t_eval - t0, 3),

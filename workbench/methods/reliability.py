@@ -135,8 +135,11 @@ _Z95 = 1.959963984540054  # Phi^-1(0.975)
 _LN10 = math.log(10.0)
 
 
-class FailedEvaluationError(RuntimeError):
+class FailedEvaluationError(RuntimeError, ValueError):
     """The model returned a non-finite value where the method cannot use one.
+
+    A ``ValueError`` too, so that ``haor run`` reports it in one line (exit code 2), as it
+    reports the other methods' :class:`~workbench.methods.FailedSamplesError`.
 
     Attributes
     ----------
