@@ -152,7 +152,7 @@ RELIABILITY_MODELS = {  # kind -> ([model] table, outputs, event, parameters)
                      'output = "y"\nthreshold = 7.5\ndirection = ">="\n',
                      uniform(x1=(-3.14, 3.14), x2=(0.5, 3.0))),
     "user": ('name = "cantilever"\nb = 0.1\nE = 200.0\n', '["deflection_mm", "stress_mpa"]',
-             'output = "deflection_mm"\nthreshold = 25.0\ndirection = ">"\n',
+             'output = "deflection_mm"\nthreshold = 8.0\ndirection = ">"\n',
              uniform(P=(5.0, 15.0), L=(1.8, 2.2), h=(0.15, 0.25))),
 }
 
