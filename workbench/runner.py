@@ -377,8 +377,10 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
                               {"long_name": "median of each input (the origin of standard space)"})
     attrs = ex.study_attrs(study)
     attrs.update(res.attrs)
-    attrs.update({"samples": int(study.samples or 0), "n_evaluations": int(ds.sizes["sample"]),
+    attrs.update({"n_evaluations": int(ds.sizes["sample"]),
                   "reliability_details": _details_text(result.details)})
+    if study.samples is not None:  # form and sorm draw no samples
+        attrs["samples"] = int(study.samples)
     attrs.update(provenance())
     ds.attrs = attrs
     return ds
