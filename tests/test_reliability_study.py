@@ -280,3 +280,26 @@ def test_a_solver_failure_is_one_line_and_keeps_the_blocks(tmp_path, capsys):
     assert code == 2 and err.startswith("haor: error: form:") and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     assert "kept in" in err and list((tmp_path / "s.nc.partial").glob("block_*.npz"))
+
+
+def test_a_reliability_method_is_not_a_sweep_method():
+    text = textwrap.dedent(f"""\
+        [study]
+        name = "s"
+        method = "sweep"
+        sweep_method = "form"
+        samples = 8
+        outputs = ["y"]
+        [model]
+        name = "{MODEL}"
+        [parameters.x1]
+        distribution = "normal"
+        mean = 0.0
+        std = 1.0
+        [sweep]
+        x2 = [0.0, 1.0]
+        """)
+    with pytest.raises(StudyError) as err:
+        parse_study(text)
+    assert [(i.path, "cannot be form" in i.message) for i in err.value.issues] == \
+        [("study.sweep_method", True)], str(err.value)

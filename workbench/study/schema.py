@@ -539,9 +539,13 @@ class _StudyBase(BaseModel):
         if ctx.method is not None and ctx.method != SWEEP:
             raise issue(f"sweep_method applies only with method = \"sweep\" "
                         f"(the method is {ctx.method})")
+        designs = [m for m in ctx.method_options if m not in RELIABILITY]
+        if value in RELIABILITY:
+            raise issue(f"sweep_method cannot be {value}: a reliability method is not run per "
+                        f"sweep cell; sweep_method is one of {', '.join(designs)}")
         if value not in ctx.method_options:
-            raise issue(f"unknown method {value!r}{suggest(value, ctx.method_options)}; "
-                        f"sweep_method is one of {', '.join(ctx.method_options)}")
+            raise issue(f"unknown method {value!r}{suggest(value, designs)}; "
+                        f"sweep_method is one of {', '.join(designs)}")
         if not ctx.has_parameters:
             raise issue("sweep_method needs uncertain inputs in [parameters]; without them each "
                         "sweep cell is evaluated once")
