@@ -303,3 +303,52 @@ def test_a_reliability_method_is_not_a_sweep_method():
         parse_study(text)
     assert [(i.path, "cannot be form" in i.message) for i in err.value.issues] == \
         [("study.sweep_method", True)], str(err.value)
+
+
+def test_a_killed_process_resumes_from_its_blocks(tmp_path):
+    """SIGKILL (no chance to clean up) half-way through a subset run; the rerun reuses every
+    block the killed process saved and gives the uninterrupted run's numbers."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    text = study("subset", samples=1000)
+    (tmp_path / "s.toml").write_text(text)
+    script = tmp_path / "run.py"
+    script.write_text(textwrap.dedent(f"""\
+        import math, time, sys, workbench
+        def slow(x1, x2):
+            time.sleep(0.2)
+            return {{"y": {A} * x1 + {B} * x2, "y2": x1 - x2}}
+        workbench.register_model({MODEL!r}, slow, inputs={{"x1": (-math.inf, math.inf),
+                                 "x2": (-math.inf, math.inf)}}, outputs=["y", "y2"])
+        workbench.run_study(sys.argv[1], sys.argv[2])
+        """))
+    nc = tmp_path / "s.nc"
+    partial = tmp_path / "s.nc.partial"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, str(script), str(tmp_path / "s.toml"), str(nc)],
+                            env=env)
+    try:
+        deadline = time.monotonic() + 600  # a fresh install compiles the numba kernels first
+        while len(list(partial.glob("block_*.npz"))) < 5:
+            assert proc.poll() is None, "the run ended before it could be killed"
+            assert time.monotonic() < deadline, "no blocks saved in 10 minutes"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    saved = len(list(partial.glob("block_*.npz")))
+    assert 5 <= saved and not nc.exists()
+    ds = workbench.run_study(parse_study(text), nc)
+    assert ds.attrs["blocks_reused"] == saved
+    assert ds.attrs["evaluations_reused"] == 100 * saved
+    fresh = workbench.run_study(parse_study(text))
+    for name in (N.PROBABILITY, N.PROBABILITY_HIGH, "inputs", "y", "status"):
+        np.testing.assert_array_equal(ds[name].values, fresh[name].values)
