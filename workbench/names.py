@@ -22,7 +22,9 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "FIRST_ORDER", "DELTA",
+           "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
+           "SOURCE_STUDY_HASH"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,6 +46,30 @@ N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
 #: failures depend on which inputs (their indices are then conditional on success).
 FAILURE_PVALUE = "failure_ks_pvalue"
 FAILURE_DEPENDENCE = "failure_dependence"
+
+#: First-order (main-effect) index, whatever the estimator (Sobol', eFAST, PCE, RBD-FAST, and
+#: the given-data estimate of SALib's delta analyser), ``(output, parameter)``.
+FIRST_ORDER = "S1"
+
+#: Borgonovo's moment-independent delta, ``(output, parameter)``; its half-width is
+#: ``conf_name(DELTA)``.
+DELTA = "delta"
+
+#: The statistics of the PAWN index over the conditioning slides, each a variable
+#: ``pawn_<statistic>`` ``(output, parameter)`` (:func:`pawn_name`); the median is the index.
+PAWN_STATISTICS = ("median", "mean", "minimum", "maximum", "cv")
+
+#: Global attributes of an archive written by ``haor analyse``: the archive analysed (file
+#: name), its SHA-256, its method and its study hash.
+SOURCE_ARCHIVE = "source_archive"
+SOURCE_SHA256 = "source_sha256"
+SOURCE_METHOD = "source_method"
+SOURCE_STUDY_HASH = "source_study_hash"
+
+
+def pawn_name(statistic: str) -> str:
+    """Return the variable of a PAWN statistic (``median`` -> ``pawn_median``)."""
+    return "pawn_" + statistic
 
 
 def variable_name(label: str) -> str:

@@ -1,7 +1,8 @@
 """UQ methods: one module per method, sampler and analyser paired over one problem.
 
 Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
-:mod:`.montecarlo`) has the same call shape::
+:mod:`.montecarlo`), and each given-data method of :mod:`.given_data` (``delta``, ``pawn``,
+``rbd_fast``: objects with the same attributes), has the same call shape::
 
     Options: pydantic model                          # the options, their types and defaults
     OPTIONS: dict[str, object]                       # the defaults
@@ -46,6 +47,7 @@ from __future__ import annotations
 from types import ModuleType
 
 from . import fast, montecarlo, morris, pce, sobol
+from .given_data import GIVEN_DATA
 from ._design import Design
 from ._failures import FailedSamplesError
 from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
@@ -62,13 +64,15 @@ __all__ = [
     "support",
 ]
 
-#: Method name -> module with ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
+#: Method name -> module (or given-data method object) with ``OPTIONS``, ``sample``,
+#: ``analyse``, ``n_evaluations``.
 METHODS: dict[str, ModuleType] = {
     "sobol": sobol,
     "morris": morris,
     "fast": fast,
     "pce": pce,
     "montecarlo": montecarlo,
+    **GIVEN_DATA,
 }
 
 

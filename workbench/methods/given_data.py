@@ -1,0 +1,407 @@
+"""Moment-independent and given-data indices: Borgonovo's delta, PAWN and RBD-FAST (SALib).
+
+Three study methods, :data:`delta`, :data:`pawn` and :data:`rbd_fast`, with the call shape of
+every method (:mod:`workbench.methods`): ``Options``, ``OPTIONS``, ``sample``, ``analyse``,
+``n_evaluations``. They are *given-data* estimators: each needs only a sample of the inputs
+and the outputs, so they also run on the rows of an existing Monte Carlo (or, for delta and
+PAWN, Sobol') archive without evaluating the model again (``haor analyse``,
+:func:`workbench.analyse_archive`).
+
+Design
+------
+``n`` rows of a Latin hypercube in the unit cube (:func:`SALib.sample.latin.sample`, seeded),
+mapped to input values by the inverse CDF of each marginal (:meth:`Problem.transform`), so
+every declared marginal (normal, lognormal, ...) is sampled as declared. The analysers get
+the *input values* and a SALib problem whose bounds are the marginals' supports (infinite
+for a normal input; SALib's three analysers read only the names: each works on the ranks of
+the inputs).
+
+Estimators (SALib's, called as they are)
+----------------------------------------
+``delta`` (:func:`SALib.analyze.delta.analyze`; Borgonovo 2007, Plischke, Borgonovo & Smith 2013)
+    :math:`\\delta_i = \\tfrac12 E_{X_i}\\left[\\int |f_Y(y) - f_{Y|X_i}(y)|\\,dy\\right]`,
+    estimated from the kernel densities of :math:`Y` and of :math:`Y` within equal-frequency
+    classes of :math:`X_i`, bias-reduced by the bootstrap (Plischke et al. 2013, eq. 30).
+    ``delta`` is SALib's ``delta_raw`` (the sample as given). SALib's ``delta_balanced``
+    and ``delta_step`` re-weight the sample (equal-width classes of :math:`X_i`; the sign of
+    :math:`X_i`), which answers another question than the declared marginals': they are
+    not reported (on y = x1 + x2 with standard normal inputs, N = 4096, ``delta_balanced``
+    reads 0.49 against the exact 0.306, ``delta_raw`` 0.28-0.31). ``S1`` is SALib's
+    given-data first-order index from the same classes (:math:`\\mathrm{Var}` of the class
+    means over :math:`\\mathrm{Var}(Y)`).
+``pawn`` (:func:`SALib.analyze.pawn.analyze`; Pianosi & Wagener 2015, 2018)
+    The Kolmogorov-Smirnov distance between the distribution of :math:`Y` and that of
+    :math:`Y` within each of ``slides`` equal-frequency slides of :math:`X_i`; the index is
+    the median over the slides (``pawn_median``), with the mean, minimum, maximum and
+    coefficient of variation (:data:`workbench.names.PAWN_STATISTICS`).
+``rbd_fast`` (:func:`SALib.analyze.rbd_fast.analyze`; Tarantola, Gatelli & Mara 2006; Plischke 2010)
+    First-order indices from the power spectrum of :math:`Y` reordered along :math:`X_i`
+    (``M`` harmonics), with the bias correction of Tissot & Prieur (2012).
+
+Intervals
+---------
+``delta_conf`` and ``S1_conf`` are SALib's bootstrap half-widths: :math:`z` times the
+standard deviation of the estimator over ``num_resamples`` resamples of the rows with
+replacement (``rbd_fast``: resamples of N/2 rows, so the spread is that of an estimator on
+half the data). The bootstrap treats the rows as independent draws; on a Latin hypercube
+it is conservative for the main effects (LHS has no larger variance than independent
+sampling, Stein 1987) and it does not see an estimator's bias (the kernel smoothing of
+delta, the truncation at M harmonics of RBD-FAST). PAWN has no interval (SALib gives
+none); the min-max range over the slides is a spread, not a confidence interval. The
+archive says this in the ``interval`` and ``interval_caveat`` attributes.
+
+Failures
+--------
+``on_failure = "drop"`` leaves out the failed rows (the estimators need no structure of the
+design); the inputs the failures depend on are reported as for every method
+(:func:`~workbench.methods._failures.add_failure_dependence`).
+
+References
+----------
+Borgonovo, E. (2007). A new uncertainty importance measure. RESS 92, 771-784.
+Plischke, E., Borgonovo, E., Smith, C. L. (2013). Global sensitivity measures from given
+data. EJOR 226, 536-550.
+Pianosi, F., Wagener, T. (2015). A simple and efficient method for global sensitivity
+analysis based on cumulative distribution functions. EMS 67, 1-11.
+Tarantola, S., Gatelli, D., Mara, T. (2006). Random balance designs for the estimation of
+first order global sensitivity indices. RESS 91, 717-727.
+Tissot, J.-Y., Prieur, C. (2012). Bias correction for the estimation of sensitivity indices
+based on random balance designs. RESS 107, 205-213.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import warnings
+from dataclasses import dataclass
+from typing import Annotated, Callable, Mapping
+
+import numpy as np
+import xarray as xr
+from pydantic import Field
+
+from workbench.names import DELTA, FIRST_ORDER, PAWN_STATISTICS, conf_name, pawn_name
+
+from ._design import (INDEX, ConfLevel, Design, MethodOptions, Resamples, base_dataset,
+                      check_design, check_int, check_problem, check_seed, derived_seed,
+                      is_constant, put, resolve_options)
+from ._failures import add_failure_dependence, clean_outputs
+from .distributions import Problem
+
+__all__ = ["GivenDataMethod", "delta", "pawn", "rbd_fast", "GIVEN_DATA", "salib_problem",
+           "check_source"]
+
+DROP_HELP = ("drops the failed samples (the indices of the remaining ones; n_effective "
+             "reports how many)")
+
+#: Why the bootstrap half-widths of delta and RBD-FAST are what they are (archive attribute).
+BOOTSTRAP_CAVEAT = (
+    "are SALib's bootstrap: z x the standard deviation of the estimator over resamples of the "
+    "rows with replacement (rbd_fast: of N/2 rows); they treat the rows as independent draws "
+    "(conservative on a Latin hypercube, not calibrated on the correlated rows of a Sobol' "
+    "design) and leave out the estimator's bias (kernel smoothing of delta, M harmonics of "
+    "RBD-FAST); see docs/uncertainty.md")
+
+#: Why PAWN has no interval (archive attribute).
+PAWN_NO_INTERVAL = ("none: SALib's PAWN gives no confidence interval; pawn_minimum .. "
+                    "pawn_maximum is the spread over the conditioning slides, not an interval")
+
+#: Source designs whose rows each method can analyse (``haor analyse``), and why not others.
+_ROWS_ARE_DRAWS = ("montecarlo", "pce", "delta", "pawn", "rbd_fast")
+_ACCEPTS = {"delta": _ROWS_ARE_DRAWS + ("sobol",), "pawn": _ROWS_ARE_DRAWS + ("sobol",),
+            "rbd_fast": _ROWS_ARE_DRAWS}
+_REFUSED = {
+    "sobol": "a Sobol' (Saltelli) design repeats each base point's coordinates in d of its "
+             "d + 2 rows, so its rows are not the distinct random draws that the random-balance "
+             "estimator and its bias correction assume: run an rbd_fast study, or analyse a "
+             "montecarlo archive",
+    "morris": "a Morris design lies on a grid of p levels along one-at-a-time trajectories, "
+              "not a sample of the input distribution",
+    "fast": "an eFAST design lies on d search curves, not a random sample of the input "
+            "distribution",
+    "sweep": "a sweep archive holds one design per cell: analyse a cell's study instead",
+}
+
+
+class DeltaOptions(MethodOptions):
+    """Options of delta: SALib's bootstrap resamples and the interval level."""
+
+    num_resamples: Resamples = 100
+    conf_level: ConfLevel = 0.95
+
+
+class PawnOptions(MethodOptions):
+    """Options of PAWN: the number of conditioning slides of each input (SALib's ``S``)."""
+
+    slides: Annotated[int, Field(ge=2)] = 10
+
+
+class RbdFastOptions(MethodOptions):
+    """Options of RBD-FAST: ``M`` harmonics, SALib's bootstrap resamples, the interval level."""
+
+    M: Annotated[int, Field(ge=1)] = 10
+    num_resamples: Resamples = 100
+    conf_level: ConfLevel = 0.95
+
+
+@contextlib.contextmanager
+def _salib_state(method: str, output: str):
+    """Run a SALib analyser without its side effects: numpy's global generator (delta seeds
+    it), the warning filters and format (delta changes both) are restored afterwards, and
+    its warnings are re-issued prefixed by the method and output (the notices about the
+    re-weighted delta modes, which are not reported, are left out)."""
+    state = np.random.get_state()
+    fmt = warnings.formatwarning
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            yield
+    finally:
+        warnings.formatwarning = fmt
+        np.random.set_state(state)
+    seen = set()
+    for w in caught:
+        text = str(w.message).strip()
+        if "[balanced]" in text or "[step]" in text or "Potential Bias Notice" in text or text in seen:
+            continue
+        seen.add(text)
+        warnings.warn(f"{method}: output {output!r}: SALib: {text}", UserWarning, stacklevel=4)
+
+
+def salib_problem(problem: Problem) -> dict:
+    """Return the SALib problem of input *values*: names and the marginals' supports.
+
+    Parameters
+    ----------
+    problem : Problem
+        The uncertain inputs.
+
+    Returns
+    -------
+    dict
+        ``{"num_vars": d, "names": [...], "bounds": [[lower, upper], ...]}`` (bounds may be
+        infinite; the given-data analysers read only the names and the ranks of the values).
+    """
+    return {"num_vars": problem.num_vars, "names": list(problem.names),
+            "bounds": problem.support().tolist()}
+
+
+def _delta(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> dict:
+    from SALib.analyze import delta as salib_delta
+
+    res = salib_delta.analyze(problem, x, y, num_resamples=o["num_resamples"],
+                              conf_level=o["conf_level"], seed=seed)
+    return {DELTA: res["delta_raw"], conf_name(DELTA): res["delta_raw_conf"],
+            FIRST_ORDER: res["S1"], conf_name(FIRST_ORDER): res["S1_conf"]}
+
+
+def _pawn(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> dict:
+    from SALib.analyze import pawn as salib_pawn
+
+    res = salib_pawn.analyze(problem, x, y, S=o["slides"], seed=None)  # no randomness
+    keys = {"median": "median", "mean": "mean", "minimum": "minimum", "maximum": "maximum",
+            "cv": "CV"}
+    return {pawn_name(s): res[keys[s]] for s in PAWN_STATISTICS}
+
+
+def _rbd_fast(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> dict:
+    from SALib.analyze import rbd_fast as salib_rbd
+
+    res = salib_rbd.analyze(problem, x, y, M=o["M"], num_resamples=o["num_resamples"],
+                            conf_level=o["conf_level"], seed=seed)
+    return {FIRST_ORDER: res["S1"], conf_name(FIRST_ORDER): res["S1_conf"]}
+
+
+@dataclass(frozen=True)
+class GivenDataMethod:
+    """One given-data method: its options, minimum N, SALib analyser and result variables.
+
+    An instance has the call shape of a method module (:mod:`workbench.methods`):
+    ``Options``, ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
+
+    Attributes
+    ----------
+    name : str
+        The study method.
+    Options : type of MethodOptions
+        Its options.
+    minimum : callable ``(options) -> (int, str)``
+        The smallest N at which the estimator is defined, and why.
+    analyser : callable ``(salib problem, X, y, options, seed) -> {variable: array (d,)}``
+        The SALib call.
+    variables : tuple of (str, str)
+        ``(variable, long_name)`` of the results, in archive order.
+    interval : str
+        What the ``*_conf`` half-widths are (the archive's ``interval`` attribute).
+    """
+
+    name: str
+    Options: type
+    minimum: Callable[[dict], tuple[int, str]]
+    analyser: Callable
+    variables: tuple
+    interval: str
+
+    @property
+    def OPTIONS(self) -> dict:  # noqa: N802 - the method protocol's name
+        """dict: the options and their defaults."""
+        return self.Options.defaults()
+
+    def _check_n(self, n: object, o: dict, what: str = "N") -> int:
+        n = check_int(what, n, 2, self.name)
+        low, why = self.minimum(o)
+        if n < low:
+            raise ValueError(f"{self.name}: {what} must be at least {low} ({why}); got {n}")
+        return n
+
+    def n_evaluations(self, num_vars: int, n: int, **options) -> int:
+        """Return the number of model evaluations of the design: ``n`` (after the checks).
+
+        ``num_vars`` is :math:`d`; ``n`` and ``**options`` are as for :meth:`sample`.
+        """
+        o = resolve_options(self.name, self.Options, options)
+        check_int("num_vars", num_vars, 1, self.name)
+        return self._check_n(n, o)
+
+    def sample(self, problem: Problem, n: int, seed: int, **options) -> Design:
+        """Generate ``n`` Latin-hypercube rows of the inputs (SALib's ``latin`` sampler).
+
+        Parameters
+        ----------
+        n : int
+            Number of samples (at least the method's minimum). ``problem``, ``seed``:
+            :mod:`workbench.methods`.
+        **options
+            The method's ``Options``.
+        """
+        from SALib.sample import latin
+
+        problem = check_problem(problem)
+        o = resolve_options(self.name, self.Options, options)
+        n = self._check_n(n, o)
+        seed = check_seed(seed, self.name)
+        unit = latin.sample(problem.salib_problem(), n, seed=seed)
+        return Design(self.name, problem, unit, problem.transform(unit), seed, n, o)
+
+    def analyse(self, design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+                on_failure: str = "error", fill_value=None) -> xr.Dataset:
+        """Estimate the method's indices of every output with SALib's analyser.
+
+        Parameters
+        ----------
+        design, outputs, status, on_failure, fill_value
+            As in the method protocol (:mod:`workbench.methods`); ``"drop"`` leaves out
+            the failed rows.
+
+        Returns
+        -------
+        xarray.Dataset
+            The method's variables ``(output, parameter)`` (module notes), ``n_effective``
+            and ``n_failed (output)``, ``failure_ks_pvalue``; attributes ``interval`` (and
+            ``interval_caveat`` where the half-widths are SALib's bootstrap).
+        """
+        design = check_design(design, self.name)
+        cleaned = clean_outputs(design, outputs, status, on_failure, fill_value,
+                                method=self.name, drop_help=DROP_HELP)
+        o = design.options
+        d = design.problem.num_vars
+        problem = salib_problem(design.problem)
+        values = np.asarray(design.values)
+        low, why = self.minimum(o)
+        results = {name: np.full((len(cleaned), d), np.nan) for name, _ in self.variables}
+        n_eff = np.array([int(c.keep.sum()) for c in cleaned], dtype=np.int64)
+        for k, c in enumerate(cleaned):
+            y = c.y[c.keep]
+            if n_eff[k] < low:
+                warnings.warn(f"{self.name}: output {c.name!r} has {n_eff[k]} usable samples, "
+                              f"fewer than {low} ({why}); its indices are NaN")
+                continue
+            if is_constant(y):
+                warnings.warn(f"{self.name}: output {c.name!r} is constant; its indices are "
+                              "undefined (NaN)")
+                continue
+            seed = derived_seed(design.seed, f"{self.name}-bootstrap-{c.name}") % (2**32)
+            with _salib_state(self.name, c.name):
+                got = self.analyser(problem, values[c.keep], y, o, seed)
+            for name in results:
+                results[name][k] = np.asarray(got[name], dtype=float)
+
+        ds = base_dataset(design, [c.name for c in cleaned])
+        dims = ("output", "parameter")
+        for name, long_name in self.variables:
+            put(ds, name, dims, results[name], INDEX, long_name)
+        ds.attrs["interval"] = self.interval
+        if self.interval != PAWN_NO_INTERVAL:
+            ds.attrs["interval_caveat"] = BOOTSTRAP_CAVEAT
+            for name, _ in self.variables:
+                if name.endswith("_conf"):
+                    ds[name].attrs["comment"] = "SALib's bootstrap half-width: " + BOOTSTRAP_CAVEAT
+        put(ds, "n_effective", ("output",), n_eff, INDEX, "samples used")
+        put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX,
+            "failed samples")
+        add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
+        return ds
+
+
+delta = GivenDataMethod(
+    name="delta", Options=DeltaOptions,
+    # SALib's delta splits each input into 10 classes of at least 10 samples
+    minimum=lambda o: (100, "SALib's delta needs 10 classes of at least 10 samples per input"),
+    analyser=_delta,
+    variables=((DELTA, "Borgonovo's moment-independent delta (SALib delta_raw: Plischke et "
+                       "al. 2013, bias-reduced)"),
+               (conf_name(DELTA), "half-width of SALib's bootstrap interval of delta"),
+               (FIRST_ORDER, "first-order index from the same classes (given data)"),
+               (conf_name(FIRST_ORDER), "half-width of SALib's bootstrap interval of S1")),
+    interval="SALib's bootstrap over resampled rows (delta: Plischke et al. 2013 bias "
+             "reduction); half-widths at conf_level",
+)
+
+pawn = GivenDataMethod(
+    name="pawn", Options=PawnOptions,
+    minimum=lambda o: (2 * o["slides"], f"two samples in each of the slides = {o['slides']} "
+                                        "conditioning slides"),
+    analyser=_pawn,
+    variables=tuple((pawn_name(s), f"PAWN index: {s} over the slides of the KS distance "
+                                   "between the conditional and unconditional CDFs")
+                    for s in PAWN_STATISTICS),
+    interval=PAWN_NO_INTERVAL,
+)
+
+rbd_fast = GivenDataMethod(
+    name="rbd_fast", Options=RbdFastOptions,
+    # the bias correction 1 - 2M/n needs n > 2M; SALib's bootstrap uses n = N/2 rows
+    minimum=lambda o: (4 * o["M"] + 1, f"more than 4 M = {4 * o['M']}: the bias correction "
+                                       "divides by 1 - 2M/n on bootstrap resamples of N/2 rows"),
+    analyser=_rbd_fast,
+    variables=((FIRST_ORDER, "first-order index (RBD-FAST, Tissot & Prieur 2012 bias "
+                             "correction)"),
+               (conf_name(FIRST_ORDER), "half-width of SALib's bootstrap interval of S1")),
+    interval="SALib's bootstrap over resamples of N/2 rows; half-widths at conf_level",
+)
+
+#: The given-data methods by name.
+GIVEN_DATA: dict[str, GivenDataMethod] = {m.name: m for m in (delta, pawn, rbd_fast)}
+
+
+def check_source(method: str, source_method: str) -> None:
+    """Refuse to run a given-data method on the rows of a design it cannot read.
+
+    Parameters
+    ----------
+    method : str
+        The given-data method (``delta``, ``pawn``, ``rbd_fast``).
+    source_method : str
+        The method of the archive's design.
+
+    Raises
+    ------
+    ValueError
+        Naming both methods and why.
+    """
+    if source_method in _ACCEPTS[method]:
+        return
+    why = _REFUSED.get(source_method, "its design is not a sample of the input distribution")
+    usable = ", ".join(_ACCEPTS[method])
+    raise ValueError(f"{method} cannot analyse the rows of a {source_method!r} archive: {why} "
+                     f"({method} reads archives of {usable})")
