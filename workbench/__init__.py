@@ -6,6 +6,7 @@ Public entry points::
     workbench.load_study(path)              # validated TOML study
     workbench.run_study(path_or_study)      # sample, evaluate, analyse -> xarray.Dataset
     workbench.open_archive(path)            # a NetCDF archive written by `haor run`
+    workbench.analyse_archive(path, "delta")  # a given-data method on an archive's samples
     workbench.register_model(name, function, inputs, outputs)   # a study can then use it
 """
 
@@ -18,6 +19,7 @@ _EXPORTS = {
     "load_study": "workbench.study",
     "parse_study": "workbench.study",
     "run_study": "workbench.runner",
+    "analyse_archive": "workbench.runner",
     "open_archive": "workbench.archive",
     "write_archive": "workbench.archive",
     "run_sweep": "workbench.sweep",

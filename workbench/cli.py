@@ -1,7 +1,7 @@
 """The ``haor`` command line: the edge where the workbench meets a terminal.
 
-Subcommands: ``parameters``, ``outputs``, ``models``, ``envelope``, ``validate``, ``run``, ``show``,
-``report``. Errors the user can fix are printed as one clear message with exit code 2, never
+Subcommands: ``parameters``, ``outputs``, ``models``, ``envelope``, ``validate``, ``run``,
+``analyse``, ``show``, ``report``. Errors the user can fix are printed as one clear message with exit code 2, never
 as a traceback.
 """
 
@@ -246,6 +246,37 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _option_values(items) -> dict:
+    """``KEY=VALUE`` pairs of ``haor analyse --option``, each value read as TOML."""
+    import tomllib
+
+    options = {}
+    for item in items or ():
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--option takes KEY=VALUE (e.g. --option num_resamples=200), got "
+                             f"{item!r}")
+        try:
+            options[key.strip()] = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            raise ValueError(f"--option {key.strip()}: {text.strip()!r} is not a TOML value "
+                             "(a number, true/false or a quoted string)") from None
+    return options
+
+
+def _cmd_analyse(args) -> int:
+    from workbench.runner import analyse_archive, default_analysis_path
+    from workbench.summary import summarize
+
+    out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
+    _open_workbench_archive(args.archive).close()  # refuse a non-archive in words
+    ds = analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
+                         **_option_values(args.option))
+    print(summarize(ds))
+    print(f"\nwrote {out}")
+    return 0
+
+
 def _open_workbench_archive(path: str):
     """Open an archive lazily, refusing a NetCDF file that the workbench did not write."""
     from workbench.archive import open_archive
@@ -359,6 +390,19 @@ def build_parser() -> argparse.ArgumentParser:
                           "an archive); the same study's archive is always replaced")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no log lines")
     run.set_defaults(func=_cmd_run)
+
+    ana = sub.add_parser("analyse", help="run a given-data method (delta, pawn, rbd_fast) on "
+                                          "an archive's samples, without the model")
+    ana.add_argument("archive", help="a Monte Carlo (or, for delta and pawn, Sobol') archive "
+                                     "written by haor run")
+    ana.add_argument("--method", required=True, help="delta, pawn or rbd_fast")
+    ana.add_argument("-o", "--output", help="archive to write (default <archive stem>-<method>"
+                                            ".nc beside it; never the archive itself)")
+    ana.add_argument("--option", action="append", metavar="KEY=VALUE",
+                     help="a method option, e.g. --option num_resamples=200 (repeatable)")
+    ana.add_argument("--overwrite", action="store_true",
+                     help="replace an output that is not this analysis of this archive")
+    ana.set_defaults(func=_cmd_analyse)
 
     show = sub.add_parser("show", help="print an archive's summary and index tables")
     show.add_argument("archive", help="a NetCDF archive written by haor run")

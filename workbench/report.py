@@ -53,6 +53,8 @@ div.scroll { overflow-x: auto; }
 _CAPTIONS = {
     "sobol_indices": "First- (S1) and total-order (ST) indices per input; whiskers: the "
                      "half-width of the confidence interval where the method gives one.",
+    "given_data_indices": "Moment-independent indices per input: Borgonovo's delta (whiskers: "
+                          "SALib's bootstrap half-width) or the PAWN median (no interval).",
     "second_order": "Second-order indices S2 of every input pair.",
     "morris": "Morris screening: sigma against mu* per input, with the interval of mu*.",
     "convergence": "S1 and ST re-estimated on the first N' base samples of this archive's "

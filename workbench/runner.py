@@ -276,3 +276,132 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     attrs.update(provenance())
     ds.attrs = attrs
     return ds
+
+
+def default_analysis_path(archive, method: str) -> Path:
+    """Return ``<archive stem>-<method>.nc`` beside the archive."""
+    archive = Path(archive)
+    return archive.with_name(f"{archive.stem}-{method}.nc")
+
+
+def analyse_archive(archive: str | os.PathLike, method: str,
+                    output: str | os.PathLike | None = None, *, overwrite: bool = False,
+                    on_failure: str | None = None, fill_value=None, **options) -> xr.Dataset:
+    """Run a given-data method on the rows of an existing archive, without the model.
+
+    The archive's input values, analysed outputs and status are analysed by ``method``
+    (``delta``, ``pawn`` or ``rbd_fast``: :mod:`workbench.methods.given_data`); the result is
+    written as a new archive that keeps those rows and says where they came from
+    (``source_archive``, ``source_sha256``, ``source_method``, ``source_study_hash``). The
+    input archive is never changed.
+
+    Parameters
+    ----------
+    archive : path
+        An archive written by ``haor run`` (Monte Carlo, PCE, a given-data method, or, for
+        delta and PAWN, Sobol').
+    method : str
+        The given-data method.
+    output : path, optional
+        Where to write (default: :func:`default_analysis_path`, ``<stem>-<method>.nc``
+        beside the archive); never the archive itself.
+    overwrite : bool
+        Replace an existing ``output`` that is not this same analysis of this archive.
+    on_failure, fill_value
+        The failure policy (default: the archive's study's).
+    **options
+        The method's options (``num_resamples``, ``slides``, ``M``, ...).
+
+    Returns
+    -------
+    xarray.Dataset
+        The written archive, in memory.
+
+    Raises
+    ------
+    ValueError
+        Not a workbench archive, a method that is not a given-data method, a design the
+        method cannot read (``rbd_fast`` on a Sobol' archive, any method on Morris, eFAST or
+        sweep archives), bad options, too few rows, or ``output`` equal to ``archive``.
+    FileNotFoundError
+        No archive at ``archive``.
+    """
+    import hashlib
+    import json
+    import tomllib
+
+    from workbench.execution import hard_only
+    from workbench.methods import ParameterSpec, Problem
+    from workbench.methods.given_data import GIVEN_DATA, check_source
+    from workbench.names import (SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
+                                 SOURCE_STUDY_HASH)
+
+    archive = Path(archive)
+    if method not in GIVEN_DATA:
+        from workbench.registry import suggest
+
+        raise ValueError(f"analyse runs a given-data method ({', '.join(GIVEN_DATA)}), got "
+                         f"{method!r}{suggest(str(method), GIVEN_DATA)}; the other methods need "
+                         "their own design: run a study")
+    target = Path(output) if output is not None else default_analysis_path(archive, method)
+    if target.resolve() == archive.resolve():
+        raise ValueError(f"output {str(target)!r} is the archive being analysed: an analysis "
+                         "never replaces its source; choose another output (-o)")
+    source = open_archive(archive)
+    a = source.attrs
+    if "workbench_version" not in a or "study_text" not in a:
+        raise ValueError(f"{archive} is not an archive written by haor run (no study_text / "
+                         "workbench_version attributes)")
+    check_source(method, str(a.get("method")))
+    module = GIVEN_DATA[method]
+    try:
+        tables = tomllib.loads(str(a["study_text"])).get("parameters", {})
+        problem = Problem(tuple(ParameterSpec(name, t["distribution"],
+                                              {k: v for k, v in t.items() if k != "distribution"})
+                                for name, t in tables.items()))
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{archive}: the study_text attribute does not declare the uncertain "
+                         f"inputs ([parameters]): {exc}") from None
+    if "inputs" not in source or list(map(str, source["parameter"].values)) != list(problem.names):
+        raise ValueError(f"{archive}: its inputs variable does not hold the parameters "
+                         f"{', '.join(problem.names)} of its study")
+    values = np.asarray(source["inputs"].transpose("sample", "parameter").values, dtype=float)
+    seed = int(a.get("seed", 0))
+    design = module.given_design(problem, values, seed, **options)
+    names = [str(v) for v in source["output"].values]
+    study_options = json.loads(str(a.get("options", "{}")))
+    policy = on_failure or study_options.get("on_failure", "error")
+    fill = fill_value if fill_value is not None else study_options.get("fill_value")
+    analysis = module.analyse(design, {v: source[v].values for v in names},
+                              hard_only(source["status"].values), on_failure=policy,
+                              fill_value=fill)
+
+    keep = ["inputs", "status", *names]
+    ds = source[keep].merge(analysis, compat="override", combine_attrs="drop_conflicts")
+    ds = ds.drop_vars([c for c in ds.coords if c not in ("parameter", "parameter_units",
+                                                         "output")])
+    digest = hashlib.sha256()
+    with open(archive, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    run = {k: a[k] for k in ("study_name", "study_description", "study_text", "study_path",
+                             "model", "fixed_inputs") if k in a}
+    run.update({
+        "title": f"HAOR workbench: {method} on the rows of {archive.name}",
+        "method": method, "seed": seed, "samples": design.n, "n_evaluations": 0,
+        "options": json.dumps({**design.options, "on_failure": policy, "fill_value": fill},
+                              sort_keys=True, default=str),
+        "history": f"created by `haor analyse {archive.name} --method {method}` (no model "
+                   "evaluation)",
+        SOURCE_ARCHIVE: archive.name, SOURCE_SHA256: digest.hexdigest(),
+        SOURCE_METHOD: str(a.get("method")), SOURCE_STUDY_HASH: str(a.get("study_hash", "")),
+    })
+    run["study_hash"] = hashlib.sha256(json.dumps(
+        [run[SOURCE_SHA256], method, run["options"]]).encode()).hexdigest()
+    run.update({f"design_{k}": v for k, v in design.attrs().items()})
+    run.update(analysis.attrs)
+    run.update(provenance())
+    ds.attrs = run
+    check_overwrite(target, run["study_hash"], str(a.get("study_name", "?")), overwrite)
+    write_archive(ds, target)
+    return open_archive(target)

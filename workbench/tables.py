@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from workbench.names import FAILURE_PVALUE, conf_name
+from workbench.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS, SOURCE_ARCHIVE,
+                             SOURCE_METHOD, SOURCE_SHA256, conf_name, pawn_name)
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
            "number"]
@@ -122,17 +123,25 @@ def _sample_table(ds, out) -> Table | None:
 
 def _index_tables(ds, out, params, level) -> list[Table]:
     tables = []
-    if _dims(ds, "S1") == _PP and _dims(ds, "ST") == _PP:
-        rows = []
-        for p in params:
-            row = [p]
-            for name in ("S1", "ST"):
-                _with_conf(ds, name, {"output": out, "parameter": p}, row)
-            rows.append(tuple(row))
-        tables.append(Table(f"Sobol' indices ({ds.attrs.get('method', '')}); ± is the "
-                            f"half-width of the {level:g} interval",
-                            ("parameter", "S1", "± S1", f"S1 {level:g} interval", "ST", "± ST",
-                             f"ST {level:g} interval"), rows, tuple(range(1, 7))))
+    indices = [n for n in (FIRST_ORDER, "ST") if _dims(ds, n) == _PP]
+    if FIRST_ORDER in indices:  # Sobol', eFAST, PCE: S1 and ST; RBD-FAST, delta: S1 alone
+        tables.append(_per_parameter_table(
+            ds, out, params, indices, level,
+            f"{'Sobol' + chr(39) + ' indices' if len(indices) == 2 else 'first-order index'} "
+            f"({ds.attrs.get('method', '')}); ± is the half-width of the {level:g} interval"))
+    if _dims(ds, DELTA) == _PP:
+        tables.append(_per_parameter_table(
+            ds, out, params, [DELTA], level,
+            "Borgonovo's moment-independent delta (0: the output's distribution does not "
+            f"depend on the input; 1: it is decided by it); ± is the half-width of the "
+            f"{level:g} interval"))
+    stats = [pawn_name(s) for s in PAWN_STATISTICS]
+    if all(_dims(ds, n) == _PP for n in stats):
+        rows = [(p, *(number(ds[n].sel(output=out, parameter=p)) for n in stats)) for p in params]
+        tables.append(Table("PAWN index: KS distance between the output's CDF and its CDF "
+                            "within slides of each input, over the slides (median = the index; "
+                            "no confidence interval)",
+                            ("parameter", *PAWN_STATISTICS), rows, tuple(range(1, 6))))
     if _dims(ds, "S2") == (*_PP, "parameter_j") and len(params) > 1:
         rows = []
         for i, p in enumerate(params):
@@ -162,6 +171,20 @@ def _index_tables(ds, out, params, level) -> list[Table]:
                                                                             "quantile"):
         tables += _statistics_tables(ds, out, level)
     return tables
+
+
+def _per_parameter_table(ds, out, params, names, level, caption) -> Table:
+    """Value, half-width and interval of each index in ``names``, one row per parameter."""
+    rows = []
+    for p in params:
+        row = [p]
+        for name in names:
+            _with_conf(ds, name, {"output": out, "parameter": p}, row)
+        rows.append(tuple(row))
+    headers = ["parameter"]
+    for name in names:
+        headers += [name, f"± {name}", f"{name} {level:g} interval"]
+    return Table(caption, tuple(headers), rows, tuple(range(1, len(headers))))
 
 
 def _statistics_tables(ds, out, level) -> list[Table]:
@@ -224,7 +247,7 @@ def sections(ds: xr.Dataset) -> list[Section]:
             section.notes.append(f"used by the analysis: {int(ds['n_effective'].sel(output=out))}"
                                  " (samples, groups or trajectories, as the method counts "
                                  f"them); failed samples: {failed}")
-        for note in (_failure_note(ds, out, params), _interval_note(ds)):
+        for note in (_failure_note(ds, out, params), _interval_note(ds), _source_note(ds)):
             if note:
                 section.notes.append(note)
         section.tables += _index_tables(ds, out, params, level)
@@ -239,6 +262,16 @@ def _interval_note(ds: xr.Dataset) -> str:
         return "intervals " + caveat
     interval = str(ds.attrs.get("interval", ""))
     return "intervals: " + interval if interval.startswith("none") else ""
+
+
+def _source_note(ds: xr.Dataset) -> str:
+    """Where the rows of a given-data analysis (``haor analyse``) came from, or ""."""
+    a = ds.attrs
+    if SOURCE_ARCHIVE not in a:
+        return ""
+    return (f"given-data analysis of the {a.get(SOURCE_METHOD, '?')} archive "
+            f"{a[SOURCE_ARCHIVE]} (sha256 {str(a.get(SOURCE_SHA256, '?'))[:12]}): its samples "
+            "and outputs, no model evaluation")
 
 
 def _failure_note(ds: xr.Dataset, out: str, params: list) -> str:

@@ -283,6 +283,36 @@ class GivenDataMethod:
         unit = latin.sample(problem.salib_problem(), n, seed=seed)
         return Design(self.name, problem, unit, problem.transform(unit), seed, n, o)
 
+    def given_design(self, problem: Problem, values, seed: int = 0, **options) -> Design:
+        """Return the design of rows sampled elsewhere (an archive's), for :meth:`analyse`.
+
+        Parameters
+        ----------
+        problem : Problem
+            The inputs the rows were drawn from.
+        values : array_like (n, d)
+            Their input values (column ``j`` is ``problem.names[j]``).
+        seed : int
+            Seed of the analysers' bootstraps.
+        **options
+            The method's ``Options``.
+
+        Returns
+        -------
+        Design
+            ``unit`` holds the marginal CDFs of the values (the failure test reads them).
+        """
+        problem = check_problem(problem)
+        o = resolve_options(self.name, self.Options, options)
+        values = np.asarray(values, dtype=float)
+        if values.ndim != 2 or values.shape[1] != problem.num_vars:
+            raise ValueError(f"{self.name}: input values must have shape (n, {problem.num_vars})"
+                             f"; got {values.shape}")
+        n = self._check_n(values.shape[0], o, "the number of rows")
+        unit = np.column_stack([np.asarray(m.fwd(values[:, j]), dtype=float)
+                                for j, m in enumerate(problem.marginals)])
+        return Design(self.name, problem, unit, values, check_seed(seed, self.name), n, o)
+
     def analyse(self, design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
                 on_failure: str = "error", fill_value=None) -> xr.Dataset:
         """Estimate the method's indices of every output with SALib's analyser.

@@ -12,7 +12,8 @@ holds (names from :mod:`workbench.names`).
 =========================  ==============================================================
 function                   applies to
 =========================  ==============================================================
-:func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
+:func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce; ``S1`` alone: rbd_fast, delta): bars with interval whiskers
+:func:`given_data_indices` ``delta`` (delta) or ``pawn_median`` (pawn): bars
 :func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
 :func:`morris`             ``mu_star``/``sigma`` (morris)
 :func:`convergence`        ``S1_convergence`` (sobol): indices on the first N' base samples
@@ -42,14 +43,15 @@ import xarray as xr
 from ._base import conf_level, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
-from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
-                      sobol_time_series)
-from workbench.names import convergence_name, series_name
+from .indices import (convergence, given_data_indices, morris, pce_validation, second_order,
+                      sobol_indices, sobol_time_series)
+from workbench.names import DELTA, FIRST_ORDER, convergence_name, pawn_name, series_name
 
 __all__ = [
     "applicable",
     "conf_level",
     "sobol_indices",
+    "given_data_indices",
     "second_order",
     "morris",
     "convergence",
@@ -106,8 +108,10 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
     m = method(ds)
     per_parameter = ("output", "parameter")
     out: list[tuple[str, Callable]] = []
-    if _dims(ds, "S1") == per_parameter and _dims(ds, "ST") == per_parameter:
+    if _dims(ds, FIRST_ORDER) == per_parameter and _dims(ds, "ST") in (per_parameter, None):
         out.append(("sobol_indices", sobol_indices))
+    if per_parameter in (_dims(ds, DELTA), _dims(ds, pawn_name("median"))):
+        out.append(("given_data_indices", given_data_indices))
     if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
         out.append(("second_order", second_order))
     if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:

@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import conf_name, convergence_name, series_name
+from workbench.names import DELTA, FIRST_ORDER, conf_name, convergence_name, pawn_name, series_name
 
 from ._base import conf_level, method, new_figure, output_label, output_names, output_title, units
 
 __all__ = ["sobol_indices", "second_order", "morris", "convergence", "pce_validation",
-           "sobol_time_series"]
+           "sobol_time_series", "given_data_indices"]
 _S1_COLOR, _ST_COLOR = "#1f77b4", "#d62728"
 
 
@@ -30,8 +30,9 @@ def _index_units(ds: xr.Dataset, name: str) -> str:
 def sobol_indices(ds: xr.Dataset, output=None):
     """First- and total-order indices per parameter as bars, with confidence whiskers.
 
-    Works for every archive with ``S1`` and ``ST (output, parameter)``: Sobol' (whiskers
-    are the bootstrap half-widths ``S1_conf``/``ST_conf``), eFAST, and PCE (no whiskers).
+    Works for every archive with ``S1 (output, parameter)``: Sobol' (whiskers are the
+    half-widths ``S1_conf``/``ST_conf``), eFAST, PCE (no whiskers), and RBD-FAST and delta
+    (``S1`` only, with SALib's bootstrap whiskers).
 
     Parameters
     ----------
@@ -45,33 +46,71 @@ def sobol_indices(ds: xr.Dataset, output=None):
     matplotlib.figure.Figure
         One axes per output; the bar containers are labelled ``"S1 ..."`` and ``"ST ..."``.
     """
+    bars = [("S1", _S1_COLOR, "S1 (first order)"), ("ST", _ST_COLOR, "ST (total order)")]
+    bars = [b for b in bars if b[0] in ds]
+    return _index_bars(ds, output, bars, "Sobol' index", "Sobol' indices")
+
+
+def _index_bars(ds: xr.Dataset, output, bars, ylabel: str, title: str):
+    """Side-by-side bars per parameter of the indices ``bars`` = [(variable, colour, label)],
+    with the ``*_conf`` half-widths as whiskers where the archive has them."""
     outs = output_names(ds, output)
     params = [str(p) for p in ds["parameter"].values]
     fig, axes = new_figure(len(outs), 1)
     x = np.arange(len(params))
-    w = 0.38
+    w = 0.76 / len(bars)
     level = conf_level(ds)
     for ax, out in zip(axes[:, 0], outs):
-        for k, (name, color, shift, text) in enumerate((
-                ("S1", _S1_COLOR, -w / 2, "S1 (first order)"),
-                ("ST", _ST_COLOR, w / 2, "ST (total order)"))):
+        for k, (name, color, text) in enumerate(bars):
             vals = ds[name].sel(output=out).transpose("parameter").values.astype(float)
             conf = None
-            if f"{name}_conf" in ds:
-                conf = ds[f"{name}_conf"].sel(output=out).transpose("parameter").values
+            if conf_name(name) in ds:
+                conf = ds[conf_name(name)].sel(output=out).transpose("parameter").values
                 text = f"{text}, ± {level:g} interval"
-            ax.bar(x + shift, np.nan_to_num(vals), w, yerr=conf, capsize=3, color=color,
-                   alpha=0.85, label=text, error_kw={"elinewidth": 1.0, "ecolor": "0.2"})
+            ax.bar(x + (k - (len(bars) - 1) / 2) * w, np.nan_to_num(vals), w, yerr=conf,
+                   capsize=3, color=color, alpha=0.85, label=text,
+                   error_kw={"elinewidth": 1.0, "ecolor": "0.2"})
         ax.axhline(0.0, color="0.3", lw=0.8)
         ax.set_xticks(x, params)
         ax.set_xlabel("uncertain input parameter")
-        ax.set_ylabel(f"Sobol' index [{_index_units(ds, 'S1')}]")
+        ax.set_ylabel(f"{ylabel} [{_index_units(ds, bars[0][0])}]")
         by = f" ({method(ds)})" if method(ds) else ""
-        ax.set_title(f"{output_title(ds, out)}: Sobol' indices{by}")
+        ax.set_title(f"{output_title(ds, out)}: {title}{by}")
         ax.set_ylim(min(0.0, ax.get_ylim()[0]), max(1.05, ax.get_ylim()[1]))
         ax.legend(fontsize="small", loc="upper right")
         ax.grid(axis="y", alpha=0.3)
     return fig
+
+
+def given_data_indices(ds: xr.Dataset, output=None):
+    """Moment-independent indices per parameter as bars: Borgonovo's delta (whiskers: the
+    half-width of SALib's bootstrap interval) or the PAWN median (no interval).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``delta`` or ``pawn`` archive (``delta`` or ``pawn_median (output, parameter)``).
+    output : str or list of str, optional
+        Analysed output(s) to draw (default: all, one axes each).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per output; the bar containers are labelled ``"delta ..."`` or
+        ``"PAWN ..."``.
+
+    Raises
+    ------
+    ValueError
+        The archive holds neither index.
+    """
+    bars = [(DELTA, _S1_COLOR, "delta (Borgonovo)"),
+            (pawn_name("median"), _ST_COLOR, "PAWN median over the slides")]
+    bars = [b for b in bars if b[0] in ds]
+    if not bars:
+        raise ValueError(f"the archive has no moment-independent indices ({DELTA} or "
+                         f"{pawn_name('median')}; method {method(ds)!r})")
+    return _index_bars(ds, output, bars, "moment-independent index", "moment-independent indices")
 
 
 # ---- S2 heatmap ----------------------------------------------------------------------
