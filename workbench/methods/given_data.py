@@ -26,9 +26,9 @@ Estimators (SALib's, called as they are)
     and ``delta_step`` re-weight the sample (equal-width classes of :math:`X_i`; the sign of
     :math:`X_i`), which answers another question than the declared marginals': they are
     not reported (on y = x1 + x2 with standard normal inputs, N = 4096, ``delta_balanced``
-    reads 0.49 against the exact 0.306, ``delta_raw`` 0.28-0.31). ``S1`` is SALib's
-    given-data first-order index from the same classes (:math:`\\mathrm{Var}` of the class
-    means over :math:`\\mathrm{Var}(Y)`).
+    reads 0.49 against the exact 0.306, ``delta_raw`` 0.26-0.31). SALib's ``S1`` from the
+    same classes is not reported either: with its few classes (6 at N = 1024) it smooths
+    away non-monotone main effects (Ishigami x2: 0.29 against 0.44); use ``rbd_fast`` for S1.
 ``pawn`` (:func:`SALib.analyze.pawn.analyze`; Pianosi & Wagener 2015, 2018)
     The Kolmogorov-Smirnov distance between the distribution of :math:`Y` and that of
     :math:`Y` within each of ``slides`` equal-frequency slides of :math:`X_i`; the index is
@@ -40,7 +40,7 @@ Estimators (SALib's, called as they are)
 
 Intervals
 ---------
-``delta_conf`` and ``S1_conf`` are SALib's bootstrap half-widths: :math:`z` times the
+``delta_conf`` (delta) and ``S1_conf`` (rbd_fast) are SALib's bootstrap half-widths: :math:`z` times the
 standard deviation of the estimator over ``num_resamples`` resamples of the rows with
 replacement (``rbd_fast``: resamples of N/2 rows, so the spread is that of an estimator on
 half the data). The bootstrap treats the rows as independent draws; on a Latin hypercube
@@ -191,8 +191,7 @@ def _delta(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> d
 
     res = salib_delta.analyze(problem, x, y, num_resamples=o["num_resamples"],
                               conf_level=o["conf_level"], seed=seed)
-    return {DELTA: res["delta_raw"], conf_name(DELTA): res["delta_raw_conf"],
-            FIRST_ORDER: res["S1"], conf_name(FIRST_ORDER): res["S1_conf"]}
+    return {DELTA: res["delta_raw"], conf_name(DELTA): res["delta_raw_conf"]}
 
 
 def _pawn(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> dict:
@@ -380,9 +379,7 @@ delta = GivenDataMethod(
     analyser=_delta,
     variables=((DELTA, "Borgonovo's moment-independent delta (SALib delta_raw: Plischke et "
                        "al. 2013, bias-reduced)"),
-               (conf_name(DELTA), "half-width of SALib's bootstrap interval of delta"),
-               (FIRST_ORDER, "first-order index from the same classes (given data)"),
-               (conf_name(FIRST_ORDER), "half-width of SALib's bootstrap interval of S1")),
+               (conf_name(DELTA), "half-width of SALib's bootstrap interval of delta")),
     interval="SALib's bootstrap over resampled rows (delta: Plischke et al. 2013 bias "
              "reduction); half-widths at conf_level",
 )
