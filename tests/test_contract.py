@@ -28,6 +28,9 @@ METHODS = {  # method -> (samples, extra [study] keys)
     "fast": (66, ""),
     "pce": (16, "order = 2\nq2_warn = 0.01\n"),
     "montecarlo": (16, ""),
+    "delta": (128, "num_resamples = 3\n"),
+    "pawn": (32, "slides = 8\n"),
+    "rbd_fast": (64, "M = 4\nnum_resamples = 20\n"),
     "sweep": (8, 'sweep_method = "montecarlo"\n'),
 }
 
@@ -112,6 +115,10 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, 
         func(ds)  # every applicable figure draws from the archive alone
     if method == "sobol":
         assert "convergence" in dict(figures)
+    if method in ("delta", "pawn"):  # the moment-independent bars; RBD-FAST's S1 bars
+        assert "given_data_indices" in dict(figures)
+    if method == "rbd_fast":
+        assert "sobol_indices" in dict(figures)
     if method == "sobol" and kind == "trajectory":
         # the time-resolved indices and their bands, under the one name both sides use
         for index in ("S1", "ST"):

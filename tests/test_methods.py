@@ -161,7 +161,8 @@ def test_docstring_examples():
 
 
 def test_registry_and_nearest_name():
-    assert set(METHODS) == {"sobol", "morris", "fast", "pce", "montecarlo"}
+    assert set(METHODS) == {"sobol", "morris", "fast", "pce", "montecarlo", "delta", "pawn",
+                            "rbd_fast"}
     for name, mod in METHODS.items():
         assert get_method(name) is mod
         for attr in ("OPTIONS", "sample", "analyse", "n_evaluations"):
