@@ -521,7 +521,8 @@ def test_every_method_option_written_with_its_default_validates():
             return "[" + ", ".join(toml(x) for x in v) + "]"
         return repr(v) if not isinstance(v, str) else f'"{v}"'
 
-    samples = {"sobol": 64, "morris": 10, "fast": 65, "pce": 50, "montecarlo": 100}
+    samples = {"sobol": 64, "morris": 10, "fast": 65, "pce": 50, "montecarlo": 100, "delta": 100,
+               "pawn": 100, "rbd_fast": 100}
     for method, module in METHODS.items():
         written = {k: toml(v) for k, v in module.OPTIONS.items() if v is not None}
         s = parse_study(doc(study_table(method=f'"{method}"', samples=str(samples[method]),
