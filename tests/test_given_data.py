@@ -111,6 +111,7 @@ def test_delta_against_known_values():
     own, other = d.sel(output="x1").values
     assert own > 0.8 and other < 0.1 and own > 10 * other
     assert "S1" not in res  # SALib's S1 from delta's few classes is not reported (module notes)
+    assert "NOT calibrated" in res.attrs["interval_caveat"]  # measured: docs/uncertainty.md
 
 
 def test_pawn_ranks_ishigami():

@@ -40,15 +40,16 @@ Estimators (SALib's, called as they are)
 
 Intervals
 ---------
-``delta_conf`` (delta) and ``S1_conf`` (rbd_fast) are SALib's bootstrap half-widths: :math:`z` times the
-standard deviation of the estimator over ``num_resamples`` resamples of the rows with
-replacement (``rbd_fast``: resamples of N/2 rows, so the spread is that of an estimator on
-half the data). The bootstrap treats the rows as independent draws; on a Latin hypercube
-it is conservative for the main effects (LHS has no larger variance than independent
-sampling, Stein 1987) and it does not see an estimator's bias (the kernel smoothing of
-delta, the truncation at M harmonics of RBD-FAST). PAWN has no interval (SALib gives
-none); the min-max range over the slides is a spread, not a confidence interval. The
-archive says this in the ``interval`` and ``interval_caveat`` attributes.
+``delta_conf`` (delta) and ``S1_conf`` (rbd_fast) are SALib's bootstrap half-widths:
+:math:`z` times the standard deviation of the estimator over ``num_resamples`` resamples
+of the rows with replacement (``rbd_fast``: resamples of N/2 rows, so the spread is that
+of an estimator on half the data). They treat the rows as independent draws and do not
+see an estimator's bias. Measured (``docs/uncertainty.md``): delta's intervals are too
+narrow and miss its kernel-smoothing bias (coverage 38-65 % for a nominal 95 % on a
+linear Gaussian model at N = 1024), RBD-FAST's are conservative (99-100 %, 1.4-2.6 times
+too wide on Ishigami). PAWN has no interval (SALib gives none); the min-max range over the
+slides is a spread, not a confidence interval. The archive says this in the ``interval``
+and ``interval_caveat`` attributes.
 
 Failures
 --------
@@ -94,13 +95,19 @@ __all__ = ["GivenDataMethod", "delta", "pawn", "rbd_fast", "GIVEN_DATA", "salib_
 DROP_HELP = ("drops the failed samples (the indices of the remaining ones; n_effective "
              "reports how many)")
 
-#: Why the bootstrap half-widths of delta and RBD-FAST are what they are (archive attribute).
-BOOTSTRAP_CAVEAT = (
-    "are SALib's bootstrap: z x the standard deviation of the estimator over resamples of the "
-    "rows with replacement (rbd_fast: of N/2 rows); they treat the rows as independent draws "
-    "(conservative on a Latin hypercube, not calibrated on the correlated rows of a Sobol' "
-    "design) and leave out the estimator's bias (kernel smoothing of delta, M harmonics of "
-    "RBD-FAST); see docs/uncertainty.md")
+#: What SALib's bootstrap half-widths of delta and RBD-FAST are, and how well they cover
+#: (archive attribute ``interval_caveat``; measured in docs/uncertainty.md).
+DELTA_CAVEAT = (
+    "are SALib's bootstrap (z x the standard deviation of the bias-reduced estimator over "
+    "resamples of the rows) and are NOT calibrated: they leave out the kernel estimator's bias "
+    "(y = x1 + x2 with normal inputs, N = 1024, 40 seeds: 95 % intervals hold the exact delta "
+    "in 38-65 % of runs, mean error -0.02 to -0.03, half-widths 0.35-0.45 x 1.96 RMSE); read "
+    "delta as a ranking; see docs/uncertainty.md")
+RBD_FAST_CAVEAT = (
+    "are SALib's bootstrap over resamples of N/2 rows: conservative (Ishigami, N = 1024 and "
+    "4096, 100 seeds: 95 % intervals hold the analytic S1 in 99-100 % of runs and are 1.4-2.6 "
+    "times wider than 1.96 x the RMSE); they leave out the truncation bias at M harmonics; "
+    "see docs/uncertainty.md")
 
 #: Why PAWN has no interval (archive attribute).
 PAWN_NO_INTERVAL = ("none: SALib's PAWN gives no confidence interval; pawn_minimum .. "
@@ -232,6 +239,8 @@ class GivenDataMethod:
         ``(variable, long_name)`` of the results, in archive order.
     interval : str
         What the ``*_conf`` half-widths are (the archive's ``interval`` attribute).
+    caveat : str
+        How well they cover (``interval_caveat``; "" when there is no interval).
     """
 
     name: str
@@ -240,6 +249,7 @@ class GivenDataMethod:
     analyser: Callable
     variables: tuple
     interval: str
+    caveat: str = ""
 
     @property
     def OPTIONS(self) -> dict:  # noqa: N802 - the method protocol's name
@@ -360,11 +370,11 @@ class GivenDataMethod:
         for name, long_name in self.variables:
             put(ds, name, dims, results[name], INDEX, long_name)
         ds.attrs["interval"] = self.interval
-        if self.interval != PAWN_NO_INTERVAL:
-            ds.attrs["interval_caveat"] = BOOTSTRAP_CAVEAT
+        if self.caveat:
+            ds.attrs["interval_caveat"] = self.caveat
             for name, _ in self.variables:
                 if name.endswith("_conf"):
-                    ds[name].attrs["comment"] = "SALib's bootstrap half-width: " + BOOTSTRAP_CAVEAT
+                    ds[name].attrs["comment"] = "the half-widths " + self.caveat
         put(ds, "n_effective", ("output",), n_eff, INDEX, "samples used")
         put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX,
             "failed samples")
@@ -380,8 +390,9 @@ delta = GivenDataMethod(
     variables=((DELTA, "Borgonovo's moment-independent delta (SALib delta_raw: Plischke et "
                        "al. 2013, bias-reduced)"),
                (conf_name(DELTA), "half-width of SALib's bootstrap interval of delta")),
-    interval="SALib's bootstrap over resampled rows (delta: Plischke et al. 2013 bias "
-             "reduction); half-widths at conf_level",
+    interval="SALib's bootstrap over resampled rows (Plischke et al. 2013 bias reduction); "
+             "half-widths at conf_level, not calibrated (interval_caveat)",
+    caveat=DELTA_CAVEAT,
 )
 
 pawn = GivenDataMethod(
@@ -405,6 +416,7 @@ rbd_fast = GivenDataMethod(
                              "correction)"),
                (conf_name(FIRST_ORDER), "half-width of SALib's bootstrap interval of S1")),
     interval="SALib's bootstrap over resamples of N/2 rows; half-widths at conf_level",
+    caveat=RBD_FAST_CAVEAT,
 )
 
 #: The given-data methods by name.
