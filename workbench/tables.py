@@ -124,7 +124,7 @@ def _sample_table(ds, out) -> Table | None:
 def _index_tables(ds, out, params, level) -> list[Table]:
     tables = []
     indices = [n for n in (FIRST_ORDER, "ST") if _dims(ds, n) == _PP]
-    if FIRST_ORDER in indices:  # Sobol', eFAST, PCE: S1 and ST; RBD-FAST, delta: S1 alone
+    if FIRST_ORDER in indices:  # Sobol', eFAST, PCE: S1 and ST; RBD-FAST: S1 alone
         tables.append(_per_parameter_table(
             ds, out, params, indices, level,
             f"{'Sobol' + chr(39) + ' indices' if len(indices) == 2 else 'first-order index'} "
@@ -372,7 +372,7 @@ def _sweep_notes(ds: xr.Dataset, out: str, dims: list) -> list[str]:
         best = finite.argmax(dim=dims)
         where = ", ".join(f"{d} = {_cell_label(ds[d].values[int(best[d])])}" for d in dims)
         notes.append(f"largest {what}: {number(finite.isel(best))} at {where}")
-    for index in ("S1", "ST", "mu_star"):
+    for index in ("S1", "ST", "mu_star", DELTA, pawn_name("median")):
         if index in ds and "parameter" in ds[index].dims:
             for par in ds["parameter"].values:
                 x = ds[index].sel(output=out, parameter=par)

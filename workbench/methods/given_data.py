@@ -13,8 +13,8 @@ Design
 mapped to input values by the inverse CDF of each marginal (:meth:`Problem.transform`), so
 every declared marginal (normal, lognormal, ...) is sampled as declared. The analysers get
 the *input values* and a SALib problem whose bounds are the marginals' supports (infinite
-for a normal input; SALib's three analysers read only the names: each works on the ranks of
-the inputs).
+for a normal input; SALib's three analysers read only the names from it: the reported
+indices depend on the input values through their ranks).
 
 Estimators (SALib's, called as they are)
 ----------------------------------------
@@ -187,7 +187,7 @@ def salib_problem(problem: Problem) -> dict:
     -------
     dict
         ``{"num_vars": d, "names": [...], "bounds": [[lower, upper], ...]}`` (bounds may be
-        infinite; the given-data analysers read only the names and the ranks of the values).
+        infinite; SALib's given-data analysers read only the names and the number of inputs).
     """
     return {"num_vars": problem.num_vars, "names": list(problem.names),
             "bounds": problem.support().tolist()}

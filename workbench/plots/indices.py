@@ -31,8 +31,8 @@ def sobol_indices(ds: xr.Dataset, output=None):
     """First- and total-order indices per parameter as bars, with confidence whiskers.
 
     Works for every archive with ``S1 (output, parameter)``: Sobol' (whiskers are the
-    half-widths ``S1_conf``/``ST_conf``), eFAST, PCE (no whiskers), and RBD-FAST and delta
-    (``S1`` only, with SALib's bootstrap whiskers).
+    half-widths ``S1_conf``/``ST_conf``), eFAST, PCE (no whiskers), and RBD-FAST (``S1``
+    only, with SALib's bootstrap whiskers).
 
     Parameters
     ----------
