@@ -203,6 +203,17 @@ def test_haor_analyse_equals_the_method_on_the_same_rows(tmp_path, capsys):
     # the same from Python, to another output; and rbd_fast / pawn on a Monte Carlo archive
     again = analyse_archive(nc, "delta", tmp_path / "again.nc", num_resamples=5)
     np.testing.assert_array_equal(again["delta"].values, ds["delta"].values)
+    # an analysis of this archive by this method is replaced (other options) ...
+    other = analyse_archive(nc, "delta", tmp_path / "again.nc", num_resamples=6)
+    assert other.attrs["num_resamples"] == 6 and other.attrs["study_hash"] == again.attrs["study_hash"]
+    # ... anything else (here another method's analysis, or a study's archive) only with overwrite
+    with pytest.raises(ValueError, match="--overwrite"):
+        analyse_archive(nc, "pawn", tmp_path / "again.nc")
+    study_archive = tmp_path / "mc-copy.nc"
+    study_archive.write_bytes(nc.read_bytes())
+    with pytest.raises(ValueError, match="--overwrite"):
+        analyse_archive(nc, "pawn", study_archive)
+    assert analyse_archive(nc, "pawn", study_archive, overwrite=True).attrs["method"] == "pawn"
     assert main(["analyse", str(nc), "--method", "rbd_fast", "-o", str(tmp_path / "r.nc")]) == 0
     # RBD-FAST on the Monte Carlo rows against the analytic Ishigami S1
     np.testing.assert_allclose(open_archive(tmp_path / "r.nc")["S1"].values[0], ISHIGAMI_S1,

@@ -306,7 +306,8 @@ def analyse_archive(archive: str | os.PathLike, method: str,
         Where to write (default: :func:`default_analysis_path`, ``<stem>-<method>.nc``
         beside the archive); never the archive itself.
     overwrite : bool
-        Replace an existing ``output`` that is not this same analysis of this archive.
+        Replace an existing ``output`` that is not an analysis of this archive by this method
+        (one is always replaced, whatever its options).
     on_failure, fill_value
         The failure policy (default: the archive's study's).
     **options
@@ -396,8 +397,9 @@ def analyse_archive(archive: str | os.PathLike, method: str,
         SOURCE_ARCHIVE: archive.name, SOURCE_SHA256: digest.hexdigest(),
         SOURCE_METHOD: str(a.get("method")), SOURCE_STUDY_HASH: str(a.get("study_hash", "")),
     })
-    run["study_hash"] = hashlib.sha256(json.dumps(
-        [run[SOURCE_SHA256], method, run["options"]]).encode()).hexdigest()
+    # the identity check_overwrite compares: an analysis of this archive by this method
+    # replaces an earlier one (other options); anything else needs overwrite
+    run["study_hash"] = hashlib.sha256(json.dumps([run[SOURCE_SHA256], method]).encode()).hexdigest()
     run.update({f"design_{k}": v for k, v in design.attrs().items()})
     run.update(analysis.attrs)
     run.update(provenance())
