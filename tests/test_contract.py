@@ -140,3 +140,17 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, 
     assert page.count("<img ") == len(figures)
     assert "no analysed outputs" not in page
     assert np.isfinite(ds["status"].values).all()
+    if method == "montecarlo":  # a given-data method on the rows of this archive, no model run
+        assert main(["analyse", str(nc), "--method", "pawn", "--option", "slides=4"]) == 0
+        given = open_archive(tmp_path / "out-pawn.nc")
+        assert given.attrs["source_method"] == "montecarlo" and "pawn_median" in given
+        figures = plots.applicable(given)
+        assert "given_data_indices" in dict(figures)
+        capsys.readouterr()
+        assert main(["show", str(tmp_path / "out-pawn.nc")]) == 0
+        shown = capsys.readouterr().out
+        assert "PAWN index" in shown and "no model evaluation" in shown
+        for out in given["output"].values:
+            assert str(given[str(out)].attrs.get("label", out)) in shown
+        assert main(["report", str(tmp_path / "out-pawn.nc"), "-o", str(tmp_path / "r2")]) == 0
+        assert (tmp_path / "r2" / "report.html").read_text().count("<img ") == len(figures)

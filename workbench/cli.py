@@ -270,7 +270,6 @@ def _cmd_analyse(args) -> int:
     from workbench.summary import summarize
 
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
-    _open_workbench_archive(args.archive).close()  # refuse a non-archive in words
     ds = analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
                          **_option_values(args.option))
     print(summarize(ds))
