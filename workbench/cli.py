@@ -1,8 +1,8 @@
 """The ``haor`` command line: the edge where the workbench meets a terminal.
 
 Subcommands: ``parameters``, ``outputs``, ``models``, ``envelope``, ``validate``, ``run``,
-``analyse``, ``show``, ``report``. Errors the user can fix are printed as one clear message with exit code 2, never
-as a traceback.
+``analyse``, ``show``, ``report``. Errors the user can fix are printed as one clear message
+with exit code 2, never as a traceback.
 """
 
 from __future__ import annotations

@@ -399,7 +399,8 @@ def analyse_archive(archive: str | os.PathLike, method: str,
     })
     # the identity check_overwrite compares: an analysis of this archive by this method
     # replaces an earlier one (other options); anything else needs overwrite
-    run["study_hash"] = hashlib.sha256(json.dumps([run[SOURCE_SHA256], method]).encode()).hexdigest()
+    identity = json.dumps([run[SOURCE_SHA256], method]).encode()
+    run["study_hash"] = hashlib.sha256(identity).hexdigest()
     run.update({f"design_{k}": v for k, v in design.attrs().items()})
     run.update(analysis.attrs)
     run.update(provenance())

@@ -125,10 +125,10 @@ def _index_tables(ds, out, params, level) -> list[Table]:
     tables = []
     indices = [n for n in (FIRST_ORDER, "ST") if _dims(ds, n) == _PP]
     if FIRST_ORDER in indices:  # Sobol', eFAST, PCE: S1 and ST; RBD-FAST: S1 alone
+        what = "Sobol' indices" if len(indices) == 2 else "first-order index"
         tables.append(_per_parameter_table(
-            ds, out, params, indices, level,
-            f"{'Sobol' + chr(39) + ' indices' if len(indices) == 2 else 'first-order index'} "
-            f"({ds.attrs.get('method', '')}); ± is the half-width of the {level:g} interval"))
+            ds, out, params, indices, level, f"{what} ({ds.attrs.get('method', '')}); ± is the "
+                                             f"half-width of the {level:g} interval"))
     if _dims(ds, DELTA) == _PP:
         tables.append(_per_parameter_table(
             ds, out, params, [DELTA], level,
