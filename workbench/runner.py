@@ -42,7 +42,7 @@ from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
 __all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
-           "RunInterrupted", "IN_MEMORY_RESULT_BYTES"]
+           "RunInterrupted", "IN_MEMORY_RESULT_BYTES", "analyse_archive", "default_analysis_path"]
 
 #: Results up to this size are returned by :func:`run_study` in memory (the file closed);
 #: larger ones as the archive opened lazily.
