@@ -261,3 +261,33 @@ def test_delta_study_runs_and_validate_refuses_a_small_one(tmp_path, capsys):
     small = _mc_study(tmp_path, "rbd_fast", 30)
     assert main(["validate", str(small)]) == 2
     assert "at least 41" in capsys.readouterr().err
+
+
+def test_haor_analyse_keeps_the_failure_policy_and_detects_dependence(tmp_path, capsys):
+    from workbench import models
+
+    def failing(x1, x2):
+        return {"y": np.where(x1 > 0.8, np.nan, x1 + x2)}  # fails where x1 > 0.8
+
+    models.register_model("given-data-failing", failing, inputs={"x1": (0, 1), "x2": (0, 1)},
+                          outputs=["y"])
+    try:
+        study = tmp_path / "fail.toml"
+        study.write_text('[study]\nname = "fail"\nmethod = "montecarlo"\nsamples = 512\n'
+                         'outputs = ["y"]\non_failure = "drop"\n[model]\n'
+                         'name = "given-data-failing"\n' + uniform(x1=(0, 1), x2=(0, 1)))
+        nc = tmp_path / "fail.nc"
+        assert main(["run", str(study), "-o", str(nc), "--quiet"]) == 0
+        capsys.readouterr()
+        assert main(["analyse", str(nc), "--method", "rbd_fast"]) == 0
+        shown = capsys.readouterr().out
+        assert "failures depend on the inputs x1" in shown
+        ds = open_archive(tmp_path / "fail-rbd_fast.nc")
+        n_ok = int(np.isfinite(open_archive(nc)["y"].values).sum())
+        assert 0 < n_ok < 512 and int(ds["n_effective"][0]) == n_ok
+        assert '"on_failure": "drop"' in ds.attrs["options"]
+        # the refused policy: the source's "drop" overridden by "error" from Python
+        with pytest.raises(ValueError, match="samples failed"):
+            analyse_archive(nc, "pawn", on_failure="error")
+    finally:
+        models.unregister_model("given-data-failing")
