@@ -28,6 +28,9 @@ METHODS = {  # method -> (samples, extra [study] keys)
     "fast": (66, ""),
     "pce": (16, "order = 2\nq2_warn = 0.01\n"),
     "montecarlo": (16, ""),
+    "delta": (128, "num_resamples = 3\n"),
+    "pawn": (32, "slides = 8\n"),
+    "rbd_fast": (64, "M = 4\nnum_resamples = 20\n"),
     "sweep": (8, 'sweep_method = "montecarlo"\n'),
 }
 
@@ -112,6 +115,10 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, 
         func(ds)  # every applicable figure draws from the archive alone
     if method == "sobol":
         assert "convergence" in dict(figures)
+    if method in ("delta", "pawn"):  # the moment-independent bars; RBD-FAST's S1 bars
+        assert "given_data_indices" in dict(figures)
+    if method == "rbd_fast":
+        assert "sobol_indices" in dict(figures)
     if method == "sobol" and kind == "trajectory":
         # the time-resolved indices and their bands, under the one name both sides use
         for index in ("S1", "ST"):
@@ -133,6 +140,20 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, 
     assert page.count("<img ") == len(figures)
     assert "no analysed outputs" not in page
     assert np.isfinite(ds["status"].values).all()
+    if method == "montecarlo":  # a given-data method on the rows of this archive, no model run
+        assert main(["analyse", str(nc), "--method", "pawn", "--option", "slides=4"]) == 0
+        given = open_archive(tmp_path / "out-pawn.nc")
+        assert given.attrs["source_method"] == "montecarlo" and "pawn_median" in given
+        figures = plots.applicable(given)
+        assert "given_data_indices" in dict(figures)
+        capsys.readouterr()
+        assert main(["show", str(tmp_path / "out-pawn.nc")]) == 0
+        shown = capsys.readouterr().out
+        assert "PAWN index" in shown and "no model evaluation" in shown
+        for out in given["output"].values:
+            assert str(given[str(out)].attrs.get("label", out)) in shown
+        assert main(["report", str(tmp_path / "out-pawn.nc"), "-o", str(tmp_path / "r2")]) == 0
+        assert (tmp_path / "r2" / "report.html").read_text().count("<img ") == len(figures)
 
 
 RELIABILITY = {  # method -> (samples, extra [study] keys): tiny, the point is the plumbing
