@@ -25,13 +25,16 @@ import xarray as xr
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
            "check_overwrite", "archive_study"]
 
+#: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
+CONVENTIONS = "CF-1.8"
+
 _PACKAGES = ("haor-workbench", "numpy", "scipy", "SALib", "chaospy", "xarray", "netCDF4",
              "dask")
 
 
 def provenance() -> dict[str, str]:
     """Versions of the workbench and its numerical libraries, the creation time, Conventions."""
-    attrs = {"Conventions": "CF-1.10"}
+    attrs = {"Conventions": CONVENTIONS}
     for pkg in _PACKAGES:
         try:
             version = importlib.metadata.version(pkg)
@@ -229,8 +232,12 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
+            encoding = _encoding(ds)
+            for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
+                if name in ds.variables:
+                    encoding.setdefault(name, {})["_FillValue"] = None
             with dask.config.set(scheduler="synchronous"):
-                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=encoding)
             if final_attrs is not None:
                 import netCDF4
 

@@ -22,7 +22,8 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "INPUTS",
+           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,6 +45,18 @@ N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
 #: failures depend on which inputs (their indices are then conditional on success).
 FAILURE_PVALUE = "failure_ks_pvalue"
 FAILURE_DEPENDENCE = "failure_dependence"
+
+
+#: The uncertain input values of every sample, ``(sample, parameter)``.
+INPUTS = "inputs"
+
+#: The units of each uncertain input ``(parameter)`` and of each analysed output
+#: ``(output)``: CF gives a variable one ``units``, so a variable whose units vary along
+#: ``parameter`` (``inputs``) or ``output`` (``mean``, ``quantile_value``, ...) has none and
+#: names these coordinates in its :data:`UNITS_NOTE` attribute.
+PARAMETER_UNITS = "parameter_units"
+OUTPUT_UNITS = "output_units"
+UNITS_NOTE = "units_note"
 
 
 def variable_name(label: str) -> str:

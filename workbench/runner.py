@@ -36,8 +36,9 @@ from workbench import execution as ex
 from workbench import registry
 from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
+from workbench.execution.assemble import INPUTS_ATTRS, cf_conform
 from workbench.methods import get_method
-from workbench.names import stored_name, variable_name
+from workbench.names import INPUTS, stored_name, variable_name
 from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
@@ -226,9 +227,8 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     """
     specs = tuple(study.outputs)
     coords = ex.parameter_coords(model, design.names)
-    data = {"inputs": (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
-                       {"long_name": "uncertain input values of every sample",
-                        "units": "various (see parameter_units)"})}
+    data = {INPUTS: (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
+                     dict(INPUTS_ATTRS))}
     analysed = {}  # what the analysers read: chunk columns, read by blocks
     for spec in specs:
         var = variable_name(spec.label)
@@ -275,4 +275,4 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     attrs.update(analysis.attrs)
     attrs.update(provenance())
     ds.attrs = attrs
-    return ds
+    return cf_conform(ds)

@@ -46,7 +46,8 @@ from workbench import execution as ex
 from workbench import registry
 from workbench.archive import check_overwrite, provenance, write_archive
 from workbench.methods import Design, FailedSamplesError, get_method
-from workbench.names import stored_name, variable_name
+from workbench.execution.assemble import INPUTS_ATTRS, cf_conform
+from workbench.names import INPUTS, stored_name, variable_name
 from workbench.study import Study, load_study
 
 __all__ = ["run_sweep", "sweep_cells"]
@@ -221,14 +222,14 @@ def _assemble(study: Study, model, dims: list[str], sizes: tuple, cell_results: 
     sample_dims = ("sample",) if with_samples else ()
     coords: dict = {d: _coordinate(d, study.sweep[d], model) for d in dims}
     if with_samples:
-        coords["sample"] = np.arange(design.n_samples)
+        coords["sample"] = ("sample", np.arange(design.n_samples, dtype=np.int32),
+                            {"long_name": "sample (row of the design)"})
         coords.update(ex.parameter_coords(model, design.names))
     data: dict = {}
     if with_samples:
-        data["inputs"] = (("sample", "parameter"), design.values,
-                          {"long_name": "uncertain input values of every sample (the same "
-                                        "design in every sweep cell: common random numbers)",
-                           "units": "various (see parameter_units)"})
+        data[INPUTS] = (("sample", "parameter"), design.values,
+                        {**INPUTS_ATTRS, "long_name": "uncertain input values of every sample "
+                         "(the same design in every sweep cell: common random numbers)"})
 
     status = {idx: np.array(cell_results[idx]["status"], dtype=np.int8, copy=True)
               for idx in order}
@@ -301,7 +302,7 @@ def _assemble(study: Study, model, dims: list[str], sizes: tuple, cell_results: 
         attrs.update({k: v for k, v in analysis_attrs.items() if k not in attrs})
     attrs.update(provenance())
     ds.attrs = attrs
-    return ds
+    return cf_conform(ds)
 
 
 def _cell_values(study: Study, dims: list[str], idx: tuple) -> list:

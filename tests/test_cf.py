@@ -1,0 +1,168 @@
+"""Archives follow the CF conventions they declare (CF-1.8), checked by a real CF checker.
+
+The IOOS compliance checker (``compliance-checker``, suite ``cf:1.8``; UDUNITS comes bundled
+in the ``cf-units`` wheel) checks one tiny archive of every method (Sobol', Morris, eFAST,
+PCE, Monte Carlo), a trajectory study with stored time series, and a sweep.
+
+Accepted: the checker's *low*-priority suggestions (recommended, not required, e.g. a
+``standard_name`` where none fits a model quantity), and one high-priority result that is
+the checker's heuristic, not a CF rule: section 5.1 expects a dimension called ``time`` to
+be a calendar time axis (``standard_name = "time"``, units ``s since <date>``). The archive's
+``time`` is the time since burnout in ``s``, which has no date; a made-up epoch would make
+xarray decode it as dates. Everything else at high or medium priority (CF's "must" and
+"should") fails the test.
+"""
+
+import textwrap
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from helpers import DRAG_AND_EFFICIENCY, uniform
+from workbench.archive import CONVENTIONS
+from workbench.execution.assemble import cf_conform
+from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
+from workbench.runner import run_study
+from workbench.study import parse_study
+
+suite = pytest.importorskip("compliance_checker.suite")
+cf_units = pytest.importorskip("cf_units")
+
+STEADY = ('outputs = ["sustainable_mach", "log10(thrust_to_drag)"]\n'
+          'store = ["excess_thrust_curve"]\non_failure = "drop"\n',
+          '[model]\nthrust = "energy"\ncapture_area_m2 = 0.05\nreference_area_m2 = 0.05\n'
+          + uniform(**DRAG_AND_EFFICIENCY))
+TRAJECTORY = ('outputs = ["final_mach", "range_km"]\nstore = ["altitude_km"]\n'
+              'on_failure = "drop"\n',
+              '[model]\nthrust = "paper"\ndynamics = "point-mass"\ninduced_drag_factor = 0.0\n'
+              'reference_area_m2 = 0.05\ncapture_area_m2 = 0.05\ninitial_altitude_km = 30.0\n'
+              'duration_s = 300.0\noutput_interval_s = 20.0\n'
+              + uniform(drag_coefficient=(0.001, 0.003), initial_speed=(900.0, 1000.0)))
+
+STUDIES = {  # name -> (method, samples, extra [study] keys, (outputs, [model] + parameters))
+    "sobol": ("sobol", 8, "num_resamples = 20\n", STEADY),
+    "morris": ("morris", 4, "num_resamples = 20\n", STEADY),
+    "fast": ("fast", 66, "", (STEADY[0].replace('"drop"', '"fill"\nfill_value = 0.0'),
+                              STEADY[1])),
+    "pce": ("pce", 16, "order = 2\nq2_warn = 0.01\n", STEADY),
+    "montecarlo": ("montecarlo", 16, "", STEADY),
+    "sobol-trajectory": ("sobol", 8, "num_resamples = 20\n", TRAJECTORY),
+    "sweep": ("sweep", 8, 'sweep_method = "montecarlo"\n',
+              (STEADY[0], STEADY[1] + '[sweep]\natmosphere = ["us-standard", "tropical"]\n'
+                                      'altitude_km = [25.0, 30.0]\n')),
+}
+
+#: The one high-priority result accepted (see the module notes).
+_TIME_AXIS = "Coordinate variable 'time' should have standard_name='time'"
+
+
+def _study(name: str):
+    method, samples, extra, (outputs, model) = STUDIES[name]
+    return parse_study(textwrap.dedent(f"""\
+        [study]
+        name = "cf-{name}"
+        method = "{method}"
+        samples = {samples}
+        seed = 5
+        """) + outputs + extra + model)
+
+
+def check_cf(path) -> tuple[list[str], list[str]]:
+    """Run the compliance checker's ``cf:1.8`` suite on ``path``.
+
+    Returns
+    -------
+    problems : list of str
+        Failed high- and medium-priority checks, with the checker's messages.
+    crashed : list of str
+        Checks that raised inside the checker.
+    """
+    cs = suite.CheckSuite()
+    cs.load_all_available_checkers()
+    ds = cs.load_dataset(str(path))
+    try:
+        results = cs.run_all(ds, ["cf:1.8"], skip_checks=[])
+    finally:
+        ds.close()
+    groups, errors = results["cf:1.8"]
+    problems = []
+    for result in groups:
+        passed, total = result.value if isinstance(result.value, tuple) else (
+            int(bool(result.value)), 1)
+        if result.weight >= 2 and passed < total:
+            msgs = [m for m in result.msgs if not m.startswith(_TIME_AXIS)]
+            if msgs:
+                problems.append(f"{result.name}: " + "; ".join(msgs))
+    return problems, sorted(errors)
+
+
+@pytest.fixture(scope="module")
+def archives(tmp_path_factory):
+    """One archive per study, written by the real run."""
+    root = tmp_path_factory.mktemp("cf")
+    out = {}
+    for name in STUDIES:
+        out[name] = root / f"{name}.nc"
+        run_study(_study(name), output=out[name], quiet=True)
+    return out
+
+
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_archive_passes_the_cf_checker(archives, name):
+    problems, crashed = check_cf(archives[name])
+    assert not problems, "\n".join(problems)
+    # The checker's own bug on string coordinates (``parameter``, ``output``) is the only
+    # check allowed to raise.
+    assert set(crashed) <= {"check_coordinate_variables_strict_monotonicity"}, crashed
+
+
+@pytest.mark.parametrize("name", list(STUDIES))
+def test_archive_units_types_and_conventions(archives, name):
+    """The rules the checker applies, restated: UDUNITS units, CF-1.8 types, Conventions."""
+    ds = xr.open_dataset(archives[name], decode_cf=False)
+    assert ds.attrs["Conventions"] == CONVENTIONS == "CF-1.8"
+    for var in ds.variables.values():
+        assert var.dtype != np.int64 and var.dtype.kind != "u", var.name
+        if "units" in var.attrs:
+            cf_units.Unit(var.attrs["units"])  # raises on anything UDUNITS cannot parse
+        else:  # without units CF means dimensionless; a note says whose units apply
+            assert var.dtype.kind in "OSUb" or UNITS_NOTE in var.attrs or var.name in (
+                "status",) or var.attrs.get("units", "1") == "1", var.name
+    for coord in (PARAMETER_UNITS, OUTPUT_UNITS):
+        for unit in ds[coord].values:
+            cf_units.Unit(str(unit))
+    # every analysed output's units are in output_units, in the order of ``output``
+    assert list(ds[OUTPUT_UNITS].values) == [ds[str(v)].attrs["units"]
+                                            for v in ds["output"].values]
+    assert "units" not in ds["inputs"].attrs and PARAMETER_UNITS in ds["inputs"].attrs[UNITS_NOTE]
+    ds.close()
+
+
+def test_checker_finds_what_the_archives_used_to_have(archives, tmp_path):
+    """The check can fail: the checker reports int64 counts, non-UDUNITS units, fill values
+    on coordinates and a missing Conventions."""
+    ds = xr.open_dataset(archives["montecarlo"])
+    ds["n_failed"] = ds["n_failed"].astype(np.int64)
+    ds["inputs"].attrs["units"] = "various (see parameter_units)"
+    ds.attrs["Conventions"] = "none"
+    bad = tmp_path / "bad.nc"
+    ds.to_netcdf(bad, encoding={"quantile": {"_FillValue": np.nan}})
+    ds.close()
+    text = "\n".join(check_cf(bad)[0])
+    for expected in ("n_failed", "various (see parameter_units)", "'quantile' must not have",
+                     "CF-1.8"):
+        assert expected in text, text
+
+
+def test_cf_conform_counts_and_output_units():
+    """int64 counts become int32 (float64 beyond int32), "as output" units become a note."""
+    ds = xr.Dataset({"n": ("output", np.array([3, 2**40])), "k": ("output", np.array([1, 2])),
+                     "mean": ("output", [1.0, 2.0], {"units": "as output", "long_name": "m"}),
+                     "var": ("output", [1.0, 2.0], {"units": "as output squared"})})
+    out = cf_conform(ds)
+    assert out["k"].dtype == np.int32 and out["n"].dtype == np.float64
+    assert out["n"].values[1] == 2**40
+    assert "units" not in out["mean"].attrs and OUTPUT_UNITS in out["mean"].attrs[UNITS_NOTE]
+    assert "squares" in out["var"].attrs[UNITS_NOTE]
+    assert ds["mean"].attrs["units"] == "as output"  # the input is not modified
