@@ -614,3 +614,61 @@ def test_long_runs_get_chunks_sized_by_time(monkeypatch):
         return {}
     monkeypatch.setattr(executor, "evaluate_rows", fast)
     assert executor.timed_chunk_size(*args, 65536) == 65536
+
+
+# ---------------------------------------------------------------------------------------
+# evaluate: the type of every input is checked and named
+# ---------------------------------------------------------------------------------------
+
+NOT_A_NUMBER = "input 'mass_kg': expected a real number or an array of real numbers, got "
+
+
+@pytest.mark.parametrize("inputs, message", [
+    ({"mass_kg": True}, NOT_A_NUMBER + "bool True"),  # numpy would take it as 1 kg
+    ({"mass_kg": np.bool_(False)}, NOT_A_NUMBER + "bool False"),
+    ({"mass_kg": [True, False]}, NOT_A_NUMBER + "list [True, False]"),
+    ({"mass_kg": "abc"}, NOT_A_NUMBER + "str 'abc'"),
+    ({"mass_kg": "20"}, NOT_A_NUMBER + "str '20'"),  # a string is not a number
+    ({"mass_kg": b"20"}, NOT_A_NUMBER + "bytes b'20'"),
+    ({"mass_kg": 20 + 1j}, NOT_A_NUMBER + "complex (20+1j)"),
+    ({"mass_kg": np.array([20.0, 21.0], dtype=complex)}, NOT_A_NUMBER + "an array of dtype complex128"),
+    ({"mass_kg": None}, NOT_A_NUMBER.replace(", got ", " ((0, 1e+06] kg), got ") + "None"),
+    ({"mass_kg": np.array([20.0, 21.0], dtype=object)}, NOT_A_NUMBER + "an array of dtype object"),
+    ({"mass_kg": [20.0, None]}, NOT_A_NUMBER + "list [20.0, None]"),
+    ({"mass_kg": [[20.0], [21.0, 22.0]]}, NOT_A_NUMBER + "list [[20.0], [21.0, 22.0]]"),
+    ({"mass_kg": np.inf}, "input 'mass_kg' = inf is outside (0, 1e+06] kg"),
+    ({"mass_kg": [20.0, -np.inf]}, "input 'mass_kg' = -inf is outside (0, 1e+06] kg (1 of 2 samples)"),
+    ({"mass_kg": [np.inf, -1.0, np.nan]}, "offending values from -1 to inf and 1 NaN"),
+    ({"mass_kg": np.nan}, "input 'mass_kg' = nan is outside (0, 1e+06] kg"),
+    ({"atmosphere": 1}, "input 'atmosphere' is a setting: expected one string (one of 'tropical'"),
+    ({"atmosphere": None}, "input 'atmosphere' is a setting: expected one string"),
+    ({"thrust": True}, "input 'thrust' is a setting: expected one string (one of 'paper', "
+                       "'energy', 'ramjet'), got bool True"),
+    ({"preset": 3}, "input 'preset' is a setting: expected one string (one of 'realistic', "
+                    "'paper'), got int 3"),
+    ({"centrifugal_relief": 1}, "input 'centrifugal_relief': expected true or false (a bool), "
+                                "got int 1"),
+    ({"centrifugal_relief": "yes"}, "got str 'yes'"),
+])
+def test_evaluate_refuses_inputs_of_the_wrong_type_naming_them(inputs, message):
+    with pytest.raises(ValueError) as info:
+        workbench.evaluate(["sustainable_mach"], **inputs)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("value", [20, 20.0, np.float32(20.0), np.int64(20), [20, 21],
+                                   np.array([20.0, 21.0]), np.array(20.0)])
+def test_evaluate_takes_real_numbers_of_any_numeric_type(value):
+    """Integers, floats and numeric arrays give the same numbers as the float value."""
+    got = workbench.evaluate(["sustainable_mach"], mass_kg=value)
+    ref = workbench.evaluate(["sustainable_mach"], mass_kg=np.asarray(value, dtype=float))
+    np.testing.assert_array_equal(got["sustainable_mach"].values, ref["sustainable_mach"].values)
+    assert got.sizes["sample"] == np.size(value)
+
+
+def test_evaluate_takes_none_for_an_optional_input():
+    """None means "computed by the model" where the input is optional (energy_density)."""
+    a = workbench.evaluate(["sustainable_mach"], energy_density=None)
+    b = workbench.evaluate(["sustainable_mach"])
+    np.testing.assert_array_equal(a["sustainable_mach"].values, b["sustainable_mach"].values)

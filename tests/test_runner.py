@@ -94,7 +94,9 @@ def test_archive_layout_and_provenance(tmp_path):
     assert ds.S1.dims == ("output", "parameter") and ds.ST_conf.dims == ("output", "parameter")
     assert ds.log10_thrust_to_drag.attrs["label"] == "log10(thrust_to_drag)"
     for name, var in ds.data_vars.items():
-        assert "units" in var.attrs and "long_name" in var.attrs, name
+        # CF: one units per variable; inputs (and per-output statistics) name the
+        # coordinate holding theirs (parameter_units, output_units) in units_note
+        assert ("units" in var.attrs or "units_note" in var.attrs) and "long_name" in var.attrs, name
     assert ds.status.attrs["flag_meanings"].split()[0] == "ok"
     for key in ("study_text", "method", "seed", "workbench_version", "numpy_version",
                 "scipy_version", "salib_version", "chaospy_version", "xarray_version",

@@ -80,7 +80,7 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
         if spec.is_setting:
             settings[name] = _check_setting(spec, value)
             continue
-        arr = np.asarray(np.nan if value is None else value, dtype=float)
+        arr = _as_numbers(spec, value)
         if arr.ndim > 1:
             raise ValueError(f"input {name!r} must be a scalar or a 1-D array, got shape "
                              f"{arr.shape}")
@@ -134,14 +134,50 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
     return ResolvedInputs(settings, numbers, invalid, n)
 
 
+def _described(value) -> str:
+    """A value and its type in words, for messages: ``str 'abc'``, ``bool True``."""
+    if value is None:
+        return "None"
+    if isinstance(value, np.ndarray):
+        return f"an array of dtype {value.dtype} {np.array2string(value, threshold=4)}"
+    if isinstance(value, np.generic):  # numpy scalars: np.False_ -> bool False
+        value = value.item()
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+
+
+def _as_numbers(spec: registry.Input, value) -> np.ndarray:
+    """Return a numeric input as a float array, refusing what is not a real number.
+
+    Booleans, strings, bytes, complex numbers, dates and object arrays are refused (numpy
+    would take ``True`` as 1 and ``"20"`` as 20); ``None`` is NaN ("computed by the model")
+    for optional inputs only.
+    """
+    expected = f"input {spec.name!r}: expected a real number or an array of real numbers"
+    if value is None:
+        if spec.optional:
+            return np.asarray(np.nan)
+        raise ValueError(f"{expected} ({spec.range_text()} {spec.units}".rstrip()
+                         + "), got None; only optional inputs take None")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise ValueError(f"{expected}, got {_described(value)} ({type(exc).__name__}: "
+                         "not a regular array)") from None
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{expected}, got {_described(value)}")
+    return arr.astype(float)
+
+
 def _check_setting(spec: registry.Input, value):
     if isinstance(spec.default, bool):
         if not isinstance(value, (bool, np.bool_)):
-            raise ValueError(f"input {spec.name!r} must be true or false, got {value!r}")
+            raise ValueError(f"input {spec.name!r}: expected true or false (a bool), got "
+                             f"{_described(value)}")
         return bool(value)
     if not isinstance(value, str):
-        raise ValueError(f"input {spec.name!r} is a setting and takes one string "
-                         f"({spec.range_text()}), got {value!r}")
+        raise ValueError(f"input {spec.name!r} is a setting: expected one string "
+                         f"({spec.range_text()}), got {_described(value)}")
     if value not in spec.choices:
         raise ValueError(f"input {spec.name!r}: {value!r} is not {spec.range_text()}"
                          f"{registry.suggest(value, spec.choices)}")
@@ -149,12 +185,20 @@ def _check_setting(spec: registry.Input, value):
 
 
 def _range_message(spec: registry.Input, arr: np.ndarray, bad: np.ndarray) -> str:
+    """The refusal of out-of-range values: the value itself for a scalar (``inf``, ``nan``),
+    else the extent of the offending values, infinite ones included."""
+    where = f"{spec.range_text()} {spec.units}".rstrip()
     vals = arr[bad]
-    finite = vals[np.isfinite(vals)]
-    extent = (f" (offending values from {finite.min():g} to {finite.max():g})"
-              if finite.size else " (offending values are NaN)")
-    return (f"input {spec.name!r} must be in {spec.range_text()} {spec.units}".rstrip()
-            + f"; {bad.sum()} of {arr.size} samples are outside{extent}")
+    if np.unique(vals).size == 1 or np.isnan(vals).all():  # one offending value
+        value = "nan" if np.isnan(vals[0]) else f"{vals[0]:g}"
+        count = "" if arr.size == 1 else f" ({bad.sum()} of {arr.size} samples)"
+        return f"input {spec.name!r} = {value} is outside {where}{count}"
+    numbers = vals[~np.isnan(vals)]
+    extent = f"offending values from {numbers.min():g} to {numbers.max():g}"
+    if numbers.size < vals.size:
+        extent += f" and {vals.size - numbers.size} NaN"
+    return (f"input {spec.name!r} must be in {where}; {bad.sum()} of {arr.size} samples are "
+            f"outside ({extent})")
 
 
 def local_atmosphere(atmosphere: str, altitude_m, reference_altitude_m, ozone_scale=1.0,
