@@ -672,3 +672,69 @@ def test_evaluate_takes_none_for_an_optional_input():
     a = workbench.evaluate(["sustainable_mach"], energy_density=None)
     b = workbench.evaluate(["sustainable_mach"])
     np.testing.assert_array_equal(a["sustainable_mach"].values, b["sustainable_mach"].values)
+
+
+# ---------------------------------------------------------------------------------------
+# sweeps: the disk space and time-sized chunks of a run
+# ---------------------------------------------------------------------------------------
+
+SWEEP = textwrap.dedent("""
+    [study]
+    name = "tiny-sweep"
+    method = "sweep"
+    samples = 8
+    seed = 2
+    outputs = ["log10(thrust_to_drag)"]
+    sweep_method = "montecarlo"
+    [sweep]
+    atmosphere = ["tropical", "us-standard"]
+    altitude_km = [25.0, 30.0]
+""") + uniform(**DRAG_AND_EFFICIENCY)
+
+
+def test_a_sweep_that_cannot_fit_the_disk_is_refused_before_computing(tmp_path, capsys,
+                                                                      monkeypatch,
+                                                                      no_evaluation):
+    import shutil
+
+    study = tmp_path / "sweep.toml"
+    study.write_text(SWEEP)
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: type(usage)(usage.total, usage.used, 10))
+    code, _, err = haor(capsys, "run", study, "-o", tmp_path / "s.nc", "--quiet")
+    one_line_error(code, err, "chunk files need", "10 bytes free", "s.nc")
+    assert not (tmp_path / "s.nc").exists()
+
+
+def test_a_sweep_gets_chunks_sized_by_time_with_the_same_numbers(tmp_path, monkeypatch):
+    from workbench.sweep import run_sweep
+
+    whole = run_sweep(parse_study(SWEEP))  # 2 groups of 2 x 8 rows: one chunk each
+    assert whole.attrs["chunk_size"] == ex_default_chunk()
+    probed, rows = [], []
+
+    def timed(model, fixed, source, names, outputs, chunk, log=lambda m: None):
+        probed.append((fixed["atmosphere"], len(source), chunk))
+        return 4  # what a slow model would get
+
+    real = executor.evaluate_rows
+
+    def spy(model, fixed, names, values, outputs):
+        rows.append(len(values))
+        return real(model, fixed, names, values, outputs)
+    monkeypatch.setattr(executor, "timed_chunk_size", timed)
+    monkeypatch.setattr(executor, "evaluate_rows", spy)
+    chunked = run_sweep(parse_study(SWEEP), output=tmp_path / "s.nc")
+    assert probed == [("tropical", 16, ex_default_chunk())]  # the first group, probed once
+    assert chunked.attrs["chunk_size"] == 4 and rows and max(rows) <= 4
+    assert sum(rows) == 2 * 16
+    assert np.unique(whole["log10_thrust_to_drag"].values).size == 2 * 2 * 8  # all differ
+    for name in ("log10_thrust_to_drag", "status", "quantile_value", "mean", "inputs"):
+        np.testing.assert_array_equal(chunked[name].values, whole[name].values)
+
+
+def ex_default_chunk() -> int:
+    """The memory-sized default chunk of a study without stored curves."""
+    from workbench.execution import DEFAULT_CHUNK_SIZE
+
+    return DEFAULT_CHUNK_SIZE

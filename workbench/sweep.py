@@ -28,7 +28,11 @@ grid) are passed as arrays, with the design's rows repeated for every cell. Each
 evaluated in checkpointed chunks by :func:`workbench.execution.execute`, as a run is
 (``OUT.nc.partial/group_NNNN/``, keyed by the same evaluation hash): an interrupted sweep
 resumes, an analysis-only change reuses every chunk, ``fresh=True`` discards them, and
-results are identical bit for bit whatever the chunk size.
+results are identical bit for bit whatever the chunk size. Without ``chunk_size`` the chunks
+are sized as a run's, by memory and then by time (the first group is probed: a long sweep
+gets chunks of tens of seconds), and the free space of the output's disk is checked against
+the estimated chunk files before anything is evaluated
+(:func:`workbench.runner.check_disk`).
 """
 
 from __future__ import annotations
@@ -45,10 +49,11 @@ import xarray as xr
 from workbench import execution as ex
 from workbench import registry
 from workbench.archive import check_overwrite, provenance, write_archive
-from workbench.methods import Design, FailedSamplesError, get_method
 from workbench.execution.assemble import INPUTS_ATTRS, cf_conform
+from workbench.methods import Design, FailedSamplesError, get_method
 from workbench.names import INPUTS, stored_name, variable_name
 from workbench.study import Study, load_study
+from workbench.study import cost as study_cost
 
 __all__ = ["run_sweep", "sweep_cells"]
 
@@ -114,6 +119,10 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
     ------
     ValueError
         The study is not a sweep.
+    workbench.study.StudyError
+        The estimated cost exceeds a limit (:mod:`workbench.study.cost`).
+    OSError
+        ENOSPC: the chunk files cannot fit the free space of the output's disk.
     workbench.methods.FailedSamplesError
         Samples of a cell failed and ``on_failure = "error"`` (the message names the cell).
     workbench.runner.RunInterrupted
@@ -150,24 +159,34 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
 
     outputs = ex.model_outputs(study)
     names = tuple(number_dims) + params
-    chunk = int(study.execution.get("chunk_size", ex.DEFAULT_CHUNK_SIZE))
+    # Every group evaluates the same rows (its cells' numeric values, then the design)
+    # under its own settings.
+    values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
+                       for idx in numeric], dtype=float).reshape(len(numeric), len(number_dims))
+    if design is not None:
+        values = np.hstack([np.repeat(values, per_cell, axis=0),
+                            np.tile(design.values, (len(numeric), 1))])
+    group_settings = [{d: study.sweep[d][i] for d, i in zip(setting_dims, gidx)}
+                      for gidx in groups]
+    chunk = study.execution.get("chunk_size")
+    if chunk is None:  # as a run's: by memory, then by time (probed on the first group)
+        first = {**study.fixed, **group_settings[0]}
+        chunk = ex.default_chunk_size(model, first, values, names, outputs)
+        chunk = ex.executor.timed_chunk_size(model, first, values, names, outputs, chunk, log)
+    cost = study_cost.check(study, chunk_rows=int(chunk))
     with ex.output_target(output, log) as target:
         check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        if cost is not None:
+            from workbench.runner import check_disk  # the runner imports this module
+
+            check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, names, n_cells * per_cell, outputs,
                                  sweep=study.sweep)
-        root = ex.Checkpoint.beside(target, key, chunk, n_cells * per_cell, fresh, log)
+        root = ex.Checkpoint.beside(target, key, int(chunk), n_cells * per_cell, fresh, log)
         cell_results: dict[tuple, dict] = {}
         reused_total = 0
         reused_rows = 0
-        cell_values = np.array([[study.sweep[d][i] for d, i in zip(number_dims, idx)]
-                                for idx in numeric], dtype=float).reshape(len(numeric),
-                                                                          len(number_dims))
-        for g, gidx in enumerate(groups):
-            settings = {d: study.sweep[d][i] for d, i in zip(setting_dims, gidx)}
-            values = cell_values
-            if design is not None:
-                values = np.hstack([np.repeat(cell_values, per_cell, axis=0),
-                                    np.tile(design.values, (len(numeric), 1))])
+        for g, (gidx, settings) in enumerate(zip(groups, group_settings)):
             fixed = {**study.fixed, **settings}
             checkpoint = ex.Checkpoint(
                 root.dir / f"group_{g:04d}",
@@ -195,7 +214,7 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
         ds = _assemble(study, model, dims, sizes, cell_results, design, method)
         wall = time.perf_counter() - t0
         ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
-                         "chunks_reused": reused_total,
+                         "chunks_reused": reused_total, "chunk_size": root.chunk_size,
                          "evaluations_reused": int(reused_rows),
                          "evaluations_computed": int(n_cells * per_cell - reused_rows)})
         if output is not None:

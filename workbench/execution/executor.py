@@ -249,8 +249,9 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
 def _local_chunks(source, slices, todo, args, checkpoint):
     """Evaluate the chunks ``todo`` here, saving each; yields its index."""
     for i in todo:
-        s = slices[i]
-        checkpoint.save(i, evaluate_chunk(*args, source, s.start, s.stop))
+        s = slices[i]  # an array source: only this chunk's rows (a design makes its own)
+        rows = source if isinstance(source, Design) else rows_of(source, s)
+        checkpoint.save(i, evaluate_chunk(*args, rows, s.start, s.stop))
         yield i
 
 
