@@ -15,9 +15,11 @@ xarray decode it as dates. Everything else at high or medium priority (CF's "mus
 
 import textwrap
 
+import cf_units
 import numpy as np
 import pytest
 import xarray as xr
+from compliance_checker import suite
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench.archive import CONVENTIONS
@@ -25,9 +27,6 @@ from workbench.execution.assemble import cf_conform
 from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
 from workbench.runner import run_study
 from workbench.study import parse_study
-
-suite = pytest.importorskip("compliance_checker.suite")
-cf_units = pytest.importorskip("cf_units")
 
 STEADY = ('outputs = ["sustainable_mach", "log10(thrust_to_drag)"]\n'
           'store = ["excess_thrust_curve"]\non_failure = "drop"\n',
@@ -126,9 +125,11 @@ def test_archive_units_types_and_conventions(archives, name):
         assert var.dtype != np.int64 and var.dtype.kind != "u", var.name
         if "units" in var.attrs:
             cf_units.Unit(var.attrs["units"])  # raises on anything UDUNITS cannot parse
-        else:  # without units CF means dimensionless; a note says whose units apply
-            assert var.dtype.kind in "OSUb" or UNITS_NOTE in var.attrs or var.name in (
-                "status",) or var.attrs.get("units", "1") == "1", var.name
+        elif var.dtype.kind not in "OSU":
+            # without units CF means dimensionless: only index coordinates (row numbers)
+            # are; any other variable says which coordinate holds its units
+            index = var.name in ds.dims and var.dtype.kind == "i"
+            assert index or UNITS_NOTE in var.attrs, var.name
     for coord in (PARAMETER_UNITS, OUTPUT_UNITS):
         for unit in ds[coord].values:
             cf_units.Unit(str(unit))
