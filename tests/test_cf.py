@@ -22,8 +22,7 @@ import xarray as xr
 from compliance_checker import suite
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
-from workbench.archive import CONVENTIONS
-from workbench.execution.assemble import cf_conform
+from workbench.archive import CONVENTIONS, cf_conform
 from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
 from workbench.runner import run_study
 from workbench.study import parse_study
@@ -121,15 +120,15 @@ def test_archive_units_types_and_conventions(archives, name):
     """The rules the checker applies, restated: UDUNITS units, CF-1.8 types, Conventions."""
     ds = xr.open_dataset(archives[name], decode_cf=False)
     assert ds.attrs["Conventions"] == CONVENTIONS == "CF-1.8"
-    for var in ds.variables.values():
-        assert var.dtype != np.int64 and var.dtype.kind != "u", var.name
+    for name, var in ds.variables.items():
+        assert var.dtype != np.int64 and var.dtype.kind != "u", name
         if "units" in var.attrs:
             cf_units.Unit(var.attrs["units"])  # raises on anything UDUNITS cannot parse
         elif var.dtype.kind not in "OSU":
             # without units CF means dimensionless: only index coordinates (row numbers)
             # are; any other variable says which coordinate holds its units
-            index = var.name in ds.dims and var.dtype.kind == "i"
-            assert index or UNITS_NOTE in var.attrs, var.name
+            index = name in ds.dims and var.dtype.kind == "i"
+            assert index or UNITS_NOTE in var.attrs, name
     for coord in (PARAMETER_UNITS, OUTPUT_UNITS):
         for unit in ds[coord].values:
             cf_units.Unit(str(unit))
@@ -138,6 +137,17 @@ def test_archive_units_types_and_conventions(archives, name):
                                             for v in ds["output"].values]
     assert "units" not in ds["inputs"].attrs and PARAMETER_UNITS in ds["inputs"].attrs[UNITS_NOTE]
     ds.close()
+
+
+def test_envelope_archive_passes_the_cf_checker(tmp_path, capsys):
+    """``haor envelope -o`` writes an archive too (the evaluate Dataset of one point)."""
+    from workbench.cli import main
+
+    out = tmp_path / "envelope.nc"
+    assert main(["envelope", "-o", str(out)]) == 0, capsys.readouterr().err
+    problems, crashed = check_cf(out)
+    assert not problems, "\n".join(problems)
+    assert not crashed, crashed
 
 
 def test_checker_finds_what_the_archives_used_to_have(archives, tmp_path):

@@ -22,8 +22,10 @@ import dask
 import numpy as np
 import xarray as xr
 
+from workbench.names import OUTPUT_UNITS, UNITS_NOTE
+
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
-           "check_overwrite", "archive_study"]
+           "check_overwrite", "archive_study", "cf_conform", "CONVENTIONS"]
 
 #: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
 CONVENTIONS = "CF-1.8"
@@ -44,6 +46,47 @@ def provenance() -> dict[str, str]:
         attrs[key] = version
     attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     return attrs
+
+
+#: Units the methods give to statistics in the units of their output (``mean``,
+#: ``quantile_value``, Morris ``mu``, ``pce_coefficients``, ...), which vary along ``output``.
+_OUTPUT_UNITS_NOTES = {"as output": f"the units of each output: coordinate {OUTPUT_UNITS}",
+                       "as output squared": "the squares of the units of each output "
+                                            f"(coordinate {OUTPUT_UNITS})"}
+
+#: Integer dtypes CF-1.8 allows (section 2.2: no 64-bit integers).
+_CF_INTEGERS = (np.int8, np.int16, np.int32)
+
+
+def cf_conform(ds: xr.Dataset) -> xr.Dataset:
+    """Return the archive Dataset ``ds`` following CF-1.8 (``docs/archive.md``).
+
+    * 64-bit (and unsigned) integer variables become int32 (CF-1.8 has no int64), or float64
+      when a value does not fit int32 (exact up to 2^53);
+    * a statistic whose units are those of its output (``"as output"``, varying along
+      ``output``) has no ``units`` and a ``units_note`` naming ``output_units`` instead.
+
+    Variables backed by chunk files (dask) are float or int8 and are left lazy.
+    """
+    ds = ds.copy()
+    for name in list(ds.variables):
+        var = ds.variables[name]
+        if var.dtype.kind in "iu" and var.dtype not in _CF_INTEGERS and not var.chunks:
+            values = np.asarray(var.values)
+            info = np.iinfo(np.int32)
+            fits = values.size == 0 or (values.min() >= info.min and values.max() <= info.max)
+            new = xr.Variable(var.dims, values.astype(np.int32 if fits else np.float64),
+                              var.attrs, var.encoding)
+            if name in ds.coords:
+                ds = ds.assign_coords({name: new})
+            else:
+                ds[name] = new
+        note = _OUTPUT_UNITS_NOTES.get(str(ds.variables[name].attrs.get("units")))
+        if note is not None:
+            attrs = ds.variables[name].attrs
+            del attrs["units"]
+            attrs[UNITS_NOTE] = note
+    return ds
 
 
 #: Target size of one compressed HDF5 chunk of a variable written chunk by chunk.
@@ -225,7 +268,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
     """
     path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ds = _clean_attrs(ds)
+    ds = cf_conform(_clean_attrs(ds))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)

@@ -176,7 +176,7 @@ def _cmd_envelope(args) -> int:
     print(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
     if args.output:
         ds.attrs.update({"title": "HAOR level-flight envelope", "inputs": repr(inputs),
-                         **provenance()})
+                         "history": "created by `haor envelope`", **provenance()})
         write_archive(ds, args.output)
         print(f"\nwrote {args.output}")
     return 0

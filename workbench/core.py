@@ -338,7 +338,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         codes = np.array([registry.STATUS[k] for k in flight.ENVELOPE_STATUS], dtype=np.int8)
         _mark(status, env.status != 0, codes[env.status])
 
-    coords = {"sample": np.arange(n)}
+    coords = {"sample": ("sample", np.arange(n), {"long_name": "sample (row of the inputs)"})}
     if "excess_thrust_curve" in names:
         speeds = np.asarray(DEFAULT_CURVE_SPEEDS if curve_speeds is None else curve_speeds,
                             dtype=float)

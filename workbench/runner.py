@@ -34,9 +34,10 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import check_overwrite, open_archive, provenance, write_archive
+from workbench.archive import (cf_conform, check_overwrite, open_archive, provenance,
+                               write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
-from workbench.execution.assemble import INPUTS_ATTRS, cf_conform
+from workbench.execution.assemble import INPUTS_ATTRS
 from workbench.methods import get_method
 from workbench.names import INPUTS, stored_name, variable_name
 from workbench.study import Study, load_study

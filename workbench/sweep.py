@@ -48,8 +48,8 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import check_overwrite, provenance, write_archive
-from workbench.execution.assemble import INPUTS_ATTRS, cf_conform
+from workbench.archive import cf_conform, check_overwrite, provenance, write_archive
+from workbench.execution.assemble import INPUTS_ATTRS
 from workbench.methods import Design, FailedSamplesError, get_method
 from workbench.names import INPUTS, stored_name, variable_name
 from workbench.study import Study, load_study

@@ -9,15 +9,13 @@ from __future__ import annotations
 import json
 import sys
 
-import numpy as np
 import xarray as xr
 
 from workbench import registry
 from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
 
 __all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs",
-           "summary_line", "label_output_coord", "model_outputs", "logger", "cf_conform",
-           "INPUTS_ATTRS"]
+           "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]
 
 #: Attributes of the ``inputs(sample, parameter)`` matrix. CF gives a variable one unit, and
 #: the inputs have one each: the matrix has no ``units`` (CF reads that as dimensionless, so
@@ -75,47 +73,6 @@ def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:
     ds = ds.assign_coords({OUTPUT_UNITS: ("output", [str(ds[v].attrs.get("units", "1"))
                                                      for v in labels],
                                           {"long_name": "units of the analysed output"})})
-    return ds
-
-
-#: Units the methods give to statistics in the units of their output (``mean``,
-#: ``quantile_value``, Morris ``mu``, ``pce_coefficients``, ...), which vary along ``output``.
-_OUTPUT_UNITS_NOTES = {"as output": f"the units of each output: coordinate {OUTPUT_UNITS}",
-                       "as output squared": "the squares of the units of each output "
-                                            f"(coordinate {OUTPUT_UNITS})"}
-
-#: Integer dtypes CF-1.8 allows (section 2.2: no 64-bit integers).
-_CF_INTEGERS = (np.int8, np.int16, np.int32)
-
-
-def cf_conform(ds: xr.Dataset) -> xr.Dataset:
-    """Return the archive Dataset ``ds`` following CF-1.8 (``docs/archive.md``).
-
-    * 64-bit (and unsigned) integer variables become int32 (CF-1.8 has no int64), or float64
-      when a value does not fit int32 (exact up to 2^53);
-    * a statistic whose units are those of its output (``"as output"``, varying along
-      ``output``) has no ``units`` and a ``units_note`` naming ``output_units`` instead.
-
-    Variables backed by chunk files (dask) are float or int8 and are left lazy.
-    """
-    ds = ds.copy()
-    for name in list(ds.variables):
-        var = ds.variables[name]
-        if var.dtype.kind in "iu" and var.dtype not in _CF_INTEGERS and not var.chunks:
-            values = np.asarray(var.values)
-            info = np.iinfo(np.int32)
-            fits = values.size == 0 or (values.min() >= info.min and values.max() <= info.max)
-            new = xr.Variable(var.dims, values.astype(np.int32 if fits else np.float64),
-                              var.attrs, var.encoding)
-            if name in ds.coords:
-                ds = ds.assign_coords({name: new})
-            else:
-                ds[name] = new
-        note = _OUTPUT_UNITS_NOTES.get(str(ds.variables[name].attrs.get("units")))
-        if note is not None:
-            attrs = ds.variables[name].attrs
-            del attrs["units"]
-            attrs[UNITS_NOTE] = note
     return ds
 
 
