@@ -631,13 +631,15 @@ NOT_A_NUMBER = "input 'mass_kg': expected a real number or an array of real numb
     ({"mass_kg": "20"}, NOT_A_NUMBER + "str '20'"),  # a string is not a number
     ({"mass_kg": b"20"}, NOT_A_NUMBER + "bytes b'20'"),
     ({"mass_kg": 20 + 1j}, NOT_A_NUMBER + "complex (20+1j)"),
-    ({"mass_kg": np.array([20.0, 21.0], dtype=complex)}, NOT_A_NUMBER + "an array of dtype complex128"),
+    ({"mass_kg": np.array([20.0, 21.0], dtype=complex)},
+     NOT_A_NUMBER + "an array of dtype complex128"),
     ({"mass_kg": None}, NOT_A_NUMBER.replace(", got ", " ((0, 1e+06] kg), got ") + "None"),
     ({"mass_kg": np.array([20.0, 21.0], dtype=object)}, NOT_A_NUMBER + "an array of dtype object"),
     ({"mass_kg": [20.0, None]}, NOT_A_NUMBER + "list [20.0, None]"),
     ({"mass_kg": [[20.0], [21.0, 22.0]]}, NOT_A_NUMBER + "list [[20.0], [21.0, 22.0]]"),
     ({"mass_kg": np.inf}, "input 'mass_kg' = inf is outside (0, 1e+06] kg"),
-    ({"mass_kg": [20.0, -np.inf]}, "input 'mass_kg' = -inf is outside (0, 1e+06] kg (1 of 2 samples)"),
+    ({"mass_kg": [20.0, -np.inf]},
+     "input 'mass_kg' = -inf is outside (0, 1e+06] kg (1 of 2 samples)"),
     ({"mass_kg": [np.inf, -1.0, np.nan]}, "offending values from -1 to inf and 1 NaN"),
     ({"mass_kg": np.nan}, "input 'mass_kg' = nan is outside (0, 1e+06] kg"),
     ({"atmosphere": 1}, "input 'atmosphere' is a setting: expected one string (one of 'tropical'"),
@@ -710,7 +712,7 @@ def test_a_sweep_gets_chunks_sized_by_time_with_the_same_numbers(tmp_path, monke
     from workbench.sweep import run_sweep
 
     whole = run_sweep(parse_study(SWEEP))  # 2 groups of 2 x 8 rows: one chunk each
-    assert whole.attrs["chunk_size"] == ex_default_chunk()
+    assert whole.attrs["chunk_size"] == executor.DEFAULT_CHUNK_SIZE
     probed, rows = [], []
 
     def timed(model, fixed, source, names, outputs, chunk, log=lambda m: None):
@@ -725,16 +727,10 @@ def test_a_sweep_gets_chunks_sized_by_time_with_the_same_numbers(tmp_path, monke
     monkeypatch.setattr(executor, "timed_chunk_size", timed)
     monkeypatch.setattr(executor, "evaluate_rows", spy)
     chunked = run_sweep(parse_study(SWEEP), output=tmp_path / "s.nc")
-    assert probed == [("tropical", 16, ex_default_chunk())]  # the first group, probed once
+    # the first group is probed, once
+    assert probed == [("tropical", 16, executor.DEFAULT_CHUNK_SIZE)]
     assert chunked.attrs["chunk_size"] == 4 and rows and max(rows) <= 4
     assert sum(rows) == 2 * 16
     assert np.unique(whole["log10_thrust_to_drag"].values).size == 2 * 2 * 8  # all differ
     for name in ("log10_thrust_to_drag", "status", "quantile_value", "mean", "inputs"):
         np.testing.assert_array_equal(chunked[name].values, whole[name].values)
-
-
-def ex_default_chunk() -> int:
-    """The memory-sized default chunk of a study without stored curves."""
-    from workbench.execution import DEFAULT_CHUNK_SIZE
-
-    return DEFAULT_CHUNK_SIZE
