@@ -30,7 +30,8 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "LEVEL_CONDITIONAL_PROBABILITY", "EVALUATION_BLOCK",
            "FIRST_ORDER", "DELTA",
            "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
-           "SOURCE_STUDY_HASH"]
+           "SOURCE_STUDY_HASH", "INPUTS",
+           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -105,6 +106,18 @@ SOURCE_STUDY_HASH = "source_study_hash"
 def pawn_name(statistic: str) -> str:
     """Return the variable of a PAWN statistic (``median`` -> ``pawn_median``)."""
     return "pawn_" + statistic
+
+
+#: The uncertain input values of every sample, ``(sample, parameter)``.
+INPUTS = "inputs"
+
+#: The units of each uncertain input ``(parameter)`` and of each analysed output
+#: ``(output)``: CF gives a variable one ``units``, so a variable whose units vary along
+#: ``parameter`` (``inputs``) or ``output`` (``mean``, ``quantile_value``, ...) has none and
+#: names these coordinates in its :data:`UNITS_NOTE` attribute.
+PARAMETER_UNITS = "parameter_units"
+OUTPUT_UNITS = "output_units"
+UNITS_NOTE = "units_note"
 
 
 def variable_name(label: str) -> str:
