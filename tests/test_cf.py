@@ -2,7 +2,7 @@
 
 The IOOS compliance checker (``compliance-checker``, suite ``cf:1.8``; UDUNITS comes bundled
 in the ``cf-units`` wheel) checks one tiny archive of every method (Sobol', Morris, eFAST,
-PCE, Monte Carlo), a trajectory study with stored time series, and a sweep.
+PCE, Monte Carlo, delta, PAWN, RBD-FAST, subset simulation), a trajectory study with stored time series, and a sweep.
 
 Accepted: the checker's *low*-priority suggestions (recommended, not required, e.g. a
 ``standard_name`` where none fits a model quantity), and one high-priority result that is
@@ -45,6 +45,13 @@ STUDIES = {  # name -> (method, samples, extra [study] keys, (outputs, [model] +
                               STEADY[1])),
     "pce": ("pce", 16, "order = 2\nq2_warn = 0.01\n", STEADY),
     "montecarlo": ("montecarlo", 16, "", STEADY),
+    "delta": ("delta", 128, "num_resamples = 10\n", STEADY),
+    "pawn": ("pawn", 64, "slides = 4\n", STEADY),
+    "rbd_fast": ("rbd_fast", 64, "", STEADY),
+    "subset": ("subset", 200, 'max_levels = 3\n',
+               (STEADY[0].replace('"drop"', '"outside"'),
+                STEADY[1] + '[event]\noutput = "log10(thrust_to_drag)"\n'
+                            'threshold = -3.95\ndirection = ">="\n')),
     "sobol-trajectory": ("sobol", 8, "num_resamples = 20\n", TRAJECTORY),
     "sweep": ("sweep", 8, 'sweep_method = "montecarlo"\n',
               (STEADY[0], STEADY[1] + '[sweep]\natmosphere = ["us-standard", "tropical"]\n'
@@ -129,12 +136,14 @@ def test_archive_units_types_and_conventions(archives, name):
             # are; any other variable says which coordinate holds its units
             index = name in ds.dims and var.dtype.kind == "i"
             assert index or UNITS_NOTE in var.attrs, name
-    for coord in (PARAMETER_UNITS, OUTPUT_UNITS):
-        for unit in ds[coord].values:
+    for unit in ds[PARAMETER_UNITS].values:
+        cf_units.Unit(str(unit))
+    if "output" in ds.dims:  # (a reliability archive analyses one event, not outputs)
+        # every analysed output's units are in output_units, in the order of ``output``
+        assert list(ds[OUTPUT_UNITS].values) == [ds[str(v)].attrs["units"]
+                                                for v in ds["output"].values]
+        for unit in ds[OUTPUT_UNITS].values:
             cf_units.Unit(str(unit))
-    # every analysed output's units are in output_units, in the order of ``output``
-    assert list(ds[OUTPUT_UNITS].values) == [ds[str(v)].attrs["units"]
-                                            for v in ds["output"].values]
     assert "units" not in ds["inputs"].attrs and PARAMETER_UNITS in ds["inputs"].attrs[UNITS_NOTE]
     ds.close()
 

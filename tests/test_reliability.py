@@ -204,6 +204,14 @@ def test_subset_budget_stops_with_an_upper_bound():
     assert res.probability >= 1e-8 and res.level_thresholds[-1] < t
 
 
+def test_subset_on_a_constant_output_stops_with_a_clear_error():
+    """Reference: a constant output has no intermediate level (OpenTURNS would loop for
+    ever): the run stops one level beyond its budget and says why."""
+    with pytest.raises(ValueError, match="levels stopped moving.*hardly varies"):
+        subset(lambda x: np.zeros(len(x)), standard_normals(2), Event("q", 1.0, ">="),
+               n_per_level=100, seed=1, max_evaluations=300)
+
+
 # ---------------------------------------------------------------- importance sampling
 
 

@@ -354,12 +354,12 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
 
     rows = evaluator.rows(study.outputs)
     coords = ex.parameter_coords(model, evaluator.names)
-    data = {"inputs": (("sample", "parameter"), rows["input_values"],
-                       {"long_name": "input values of every evaluated point, in the order "
-                                     "OpenTURNS asked for them",
-                        "units": "various (see parameter_units)"}),
+    data = {INPUTS: (("sample", "parameter"), rows["input_values"],
+                     {**ex.INPUTS_ATTRS, "long_name": "input values of every evaluated point, "
+                                                      "in the order OpenTURNS asked for them"}),
             N.EVALUATION_BLOCK: (("sample",), rows["block"],
-                                 {"long_name": "block (call of the method) of each point"})}
+                                 {"long_name": "block (call of the method) of each point",
+                                  "units": "1"})}
     for spec in study.outputs:
         with np.errstate(all="ignore"):
             values = np.asarray(spec.apply(rows[spec.name]), dtype=float)
@@ -372,10 +372,11 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     data["status"] = (("sample",), rows["status"], registry.status_attrs())
     ds = xr.Dataset(data, coords=coords)
     res = result.to_dataset().drop_vars("parameter")
-    ds = ds.merge(res, combine_attrs="drop")
+    ds = ds.merge(res, combine_attrs="override")  # the variables keep their attributes
     medians = Problem(tuple(study.parameters)).transform(np.full((1, len(evaluator.names)), 0.5))
     ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0],
-                              {"long_name": "median of each input (the origin of standard space)"})
+                              {"long_name": "median of each input (the origin of standard space)",
+                               N.UNITS_NOTE: ex.INPUTS_ATTRS[N.UNITS_NOTE]})
     attrs = ex.study_attrs(study)
     attrs.update(res.attrs)
     attrs.update({"n_evaluations": int(ds.sizes["sample"]),

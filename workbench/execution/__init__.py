@@ -11,7 +11,7 @@ The one public layer that :func:`workbench.runner.run_study` and
 * :mod:`.assemble`: the archive's variable attributes and global attributes.
 """
 
-from workbench.execution.assemble import (label_output_coord, logger, model_outputs, output_attrs,
+from workbench.execution.assemble import (INPUTS_ATTRS, label_output_coord, logger, model_outputs, output_attrs,
                                           parameter_coords, stored_attrs, study_attrs,
                                           summary_line)
 from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
@@ -28,4 +28,4 @@ __all__ = ["Checkpoint", "evaluation_hash", "output_target", "run_lock", "load_m
            "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES", "ChunkColumn", "lazy_chunks", "chunked",
            "chunk_output", "chunk_status", "chunk_hard_status", "hard_only", "output_attrs",
            "stored_attrs", "parameter_coords", "study_attrs", "summary_line",
-           "label_output_coord", "model_outputs", "logger"]
+           "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]

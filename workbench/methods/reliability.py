@@ -345,7 +345,8 @@ class ReliabilityResult:
         put(N.IMPORTANCE_FACTOR, ("parameter",), self.importance_factors, "1",
             "importance factor (u*_i / |u*|)^2")
         if self.level_thresholds is not None:
-            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, np.arange(1, len(self.level_thresholds) + 1))})
+            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, np.arange(1, len(self.level_thresholds) + 1),
+                                             {"long_name": "subset-simulation level", "units": "1"})})
             put(N.LEVEL_THRESHOLD, (N.LEVEL,), self.level_thresholds, "",
                 f"intermediate threshold of {self.event.output} per subset level")
             put(N.LEVEL_PROBABILITY, (N.LEVEL,), self.level_probabilities, "1",
@@ -563,6 +564,9 @@ class _Model:
         self.evaluations = 0
         self.failed = 0
         self.calls = 0
+        #: Hard cap on evaluations (None: none); a block beyond it raises :attr:`over_budget`.
+        self.budget: int | None = None
+        self.over_budget = ""
         self.error: BaseException | None = None
         self.last: tuple[np.ndarray, np.ndarray] | None = None  # the last block (x, y)
         # The replacement of a failed value: far outside the event, finite for OpenTURNS.
@@ -600,6 +604,8 @@ class _Model:
     def _block(self, X) -> np.ndarray:
         try:
             x = np.asarray(X, dtype=float).reshape(-1, self.d)
+            if self.budget is not None and self.evaluations + len(x) > self.budget:
+                raise ValueError(self.over_budget)
             y = self.evaluate(x)
             bad = ~np.isfinite(y)
             if bad.any():
@@ -1071,6 +1077,16 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     levels = budget // n
     default_min = float(algo.getMinimumProbability())
     algo.setMinimumProbability(max(default_min, 1.5 * p0**levels))
+    # OpenTURNS never ends a level whose threshold cannot move (an output that is constant
+    # over the sampled region keeps every point at the quantile, so P(F_k) stays 1): a hard cap
+    # of one level beyond the budget turns that endless run into a clear error.
+    wrapped.budget = budget + n
+    wrapped.over_budget = (
+        f"subset: the levels stopped moving towards the threshold {event.threshold:g} (over "
+        f"{budget + n} evaluations, max_evaluations = {budget}): {event.output!r} hardly varies "
+        "over the sampled inputs, so no intermediate level exists; check that the event can "
+        "happen (a constant output, e.g. 0 wherever nothing flies), or use form, or "
+        "montecarlo to see the output's distribution")
     too_small = False
     try:
         wrapped.run(algo.run)
