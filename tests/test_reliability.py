@@ -205,11 +205,12 @@ def test_subset_budget_stops_with_an_upper_bound():
 
 
 def test_subset_on_a_constant_output_stops_with_a_clear_error():
-    """Reference: a constant output has no intermediate level (OpenTURNS would loop for
-    ever): the run stops one level beyond its budget and says why."""
+    """Reference: a constant output far below the threshold (as every failed evaluation
+    counted "outside" is) has no intermediate level, and OpenTURNS 1.27 would loop for ever:
+    the run stops one level beyond its budget and says why."""
     with pytest.raises(ValueError, match="levels stopped moving.*hardly varies"):
-        subset(lambda x: np.zeros(len(x)), standard_normals(2), Event("q", 1.0, ">="),
-               n_per_level=100, seed=1, max_evaluations=300)
+        subset(lambda x: np.full(len(x), -3e6), standard_normals(2), Event("q", 3.0, ">="),
+               n_per_level=200, seed=1, max_evaluations=600)
 
 
 # ---------------------------------------------------------------- importance sampling
