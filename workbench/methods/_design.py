@@ -214,6 +214,7 @@ class Design:
         }
         for p in self.problem.parameters:
             out[f"distribution_{p.name}"] = str(p)
+        out.update(self.problem.attrs())
         for key, value in self.options.items():
             out[key] = netcdf_attr(value)
         return out

@@ -25,7 +25,28 @@ truncnormal   ``mean, std, low, high``         :math:`N(\\mu, \\sigma^2)` trunca
 lognormal     ``mu, sigma``                    :math:`\\ln X \\sim N(\\mu, \\sigma^2)`
 triangular    ``low, mode, high``              triangular on [low, high] with peak at mode
 beta          ``alpha, beta, low, high``       :math:`a + (b - a) B`, :math:`B \\sim \\mathrm{Beta}(\\alpha, \\beta)`
+choice        ``values[, weights]``            one of ``values`` with probabilities ``weights``
+                                               (normalised; equal by default)
 ============  ===============================  ==========================================
+
+Categorical inputs (``choice``)
+-------------------------------
+A unit-cube coordinate :math:`u` picks value :math:`k` when
+:math:`W_{k-1} \\le u < W_k` (:math:`W` the cumulative normalised weights). A design
+carries numbers: numeric values themselves, and for string values (atmosphere profiles) the
+*code* of the value, its index in ``levels`` (the model input's declared choices, filled in
+by the study; ``values`` when not given). Models decode the code (:meth:`Choice.decode`).
+
+Dependent inputs (:class:`Dependence`, a Gaussian copula)
+---------------------------------------------------------
+The columns of a Gaussian copula are correlated in normal-score space before the marginals
+are applied (the Nataf transform, as OpenTURNS' ``NormalCopula``):
+
+.. math:: z = \\Phi^{-1}(u), \\quad z' = L z, \\quad u' = \\Phi(z'), \\quad x = F^{-1}(u')
+
+with :math:`L L^T = R` the Cholesky factor of the copula correlation :math:`R` (the
+correlation of the normal scores :math:`\\Phi^{-1}(F_j(x_j))`, not Pearson's of
+:math:`x`; equal to it for normal marginals).
 """
 
 from __future__ import annotations
@@ -39,7 +60,7 @@ from typing import Annotated, Iterable, Literal, Mapping, Union
 
 import chaospy
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from workbench.messages import fmt, issue
 
@@ -51,6 +72,8 @@ __all__ = [
     "UNIT_EPS",
     "ParameterSpec",
     "Problem",
+    "Dependence",
+    "correlation_issues",
     "make_distribution",
     "support",
 ]
@@ -196,17 +219,107 @@ class Beta(Family):
         return chaospy.Beta(self.alpha, self.beta, self.low, self.high)
 
 
+def _choice_values(value):
+    """A list of numbers or of strings (not mixed, not booleans)."""
+    if not isinstance(value, (list, tuple)):
+        raise ValueError(f"values must be a list, got {value!r}")
+    value = [v.item() if isinstance(v, np.generic) else v for v in value]
+    kinds = {type(v) for v in value}
+    if any(isinstance(v, bool) for v in value) or not (
+            kinds <= {str} or kinds <= {int, float}):
+        raise issue("values must be all strings or all numbers, e.g. [\"tropical\", "
+                    "\"us76\"] or [0.1, 0.2]")
+    if any(isinstance(v, float) and not math.isfinite(v) for v in value):
+        raise issue("values must be finite")
+    return tuple(float(v) if not isinstance(v, str) else v for v in value)
+
+
+class Choice(Family):
+    """``choice(values[, weights])``: a categorical input, one of ``values`` with the
+    probabilities ``weights`` (normalised; equal when not given)."""
+
+    distribution: Literal["choice"]
+    values: Annotated[tuple, BeforeValidator(_choice_values), Field(min_length=2)]
+    weights: tuple[Positive, ...] | None = None
+    #: The model input's declared choices: string values are coded as their index here
+    #: (the study fills it in; ``values`` when not given). Not written in study files.
+    levels: tuple[str, ...] | None = None
+
+    def checks(self):
+        """Also: unique values, one weight per value, values among the levels."""
+        seen = [v for i, v in enumerate(self.values) if v in self.values[:i]]
+        if seen:
+            yield "values", f"{seen[0]!r} is listed twice"
+        if self.weights is not None and len(self.weights) != len(self.values):
+            yield "weights", (f"needs one weight per value ({len(self.values)}), got "
+                              f"{len(self.weights)}")
+        if self.levels is not None:
+            bad = [v for v in self.values if v not in self.levels]
+            if bad:
+                yield "values", f"{bad[0]!r} is not one of {', '.join(map(repr, self.levels))}"
+
+    @property
+    def numeric(self) -> bool:
+        """bool: the values are numbers (carried as themselves, not as codes)."""
+        return not isinstance(self.values[0], str)
+
+    def probabilities(self) -> np.ndarray:
+        """Return the normalised weights, one per value."""
+        w = np.ones(len(self.values)) if self.weights is None else np.asarray(self.weights)
+        return w / w.sum()
+
+    def codes(self) -> np.ndarray:
+        """Return the number that stands for each value in a design (the value itself, or
+        its index in ``levels``)."""
+        if self.numeric:
+            return np.asarray(self.values, dtype=float)
+        levels = self.levels or self.values
+        return np.array([levels.index(v) for v in self.values], dtype=float)
+
+    def quantile(self, u: np.ndarray) -> np.ndarray:
+        """Map unit-cube coordinates to codes by the cumulative weights (vectorised)."""
+        edges = np.cumsum(self.probabilities())[:-1]
+        return self.codes()[np.searchsorted(edges, u, side="right")]
+
+    def decode(self, codes: np.ndarray) -> np.ndarray:
+        """Return the values a design's codes stand for (strings as an object array)."""
+        if self.numeric:
+            return np.asarray(codes, dtype=float)
+        return np.asarray(self.levels or self.values, dtype=object)[np.asarray(codes, dtype=int)]
+
+    def params(self) -> dict:
+        """Return ``values``, ``weights`` (``None``: equal) and ``levels`` (``None``: the
+        values) as lists."""
+        return {k: (list(v) if v is not None else None)
+                for k, v in (("values", self.values), ("weights", self.weights),
+                             ("levels", self.levels))}
+
+    def chaospy(self):
+        """Refuse: a categorical input has no continuous distribution (no PCE, no FORM)."""
+        raise ValueError("a choice (categorical input) has no continuous distribution")
+
+    def support(self):
+        """Return ``(min, max)`` of the numbers a design carries (values or codes)."""
+        c = self.codes()
+        return (float(c.min()), float(c.max()))
+
+
 #: Family name -> its pydantic model (the one declaration of the families).
 FAMILIES: dict[str, type[Family]] = {
     typing.get_args(cls.model_fields["distribution"].annotation)[0]: cls
-    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta)
+    for cls in (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangular, Beta,
+                Choice)
 }
 
-#: Distribution name -> required parameter names (in the order used by ``str(spec)``).
+#: Distribution name -> parameter names (in the order used by ``str(spec)``); ``choice``'s
+#: ``weights`` is optional and its ``levels`` is filled in by the study, never written.
 DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
-    name: tuple(k for k in cls.model_fields if k != "distribution")
+    name: tuple(k for k in cls.model_fields if k not in ("distribution", "levels"))
     for name, cls in FAMILIES.items()
 }
+
+#: Optional parameters of a family.
+OPTIONAL: dict[str, tuple[str, ...]] = {"choice": ("weights", "levels")}
 
 #: The pydantic type of one ``[parameters.<input>]`` table (discriminated by family).
 DistributionType = Annotated[Union[tuple(FAMILIES.values())], Field(discriminator="distribution")]
@@ -280,9 +393,10 @@ class ParameterSpec:
                 f"parameter {self.name!r}: " + unknown_name_message("distribution", dist, DISTRIBUTIONS)
             )
         required = DISTRIBUTIONS[dist]
+        optional = OPTIONAL.get(dist, ())
         given = dict(self.params)
-        missing = [p for p in required if p not in given]
-        extra = [p for p in given if p not in required]
+        missing = [p for p in required if p not in given and p not in optional]
+        extra = [p for p in given if p not in required + optional]
         if missing or extra:
             parts = []
             if missing:
@@ -292,6 +406,16 @@ class ParameterSpec:
             raise ValueError(
                 f"parameter {self.name!r}: {dist} takes ({', '.join(required)}); " + "; ".join(parts)
             )
+        if dist == "choice":
+            try:
+                family = Choice.model_validate({"distribution": dist, **given})
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                key = ((err.get("ctx") or {}).get("key") or err["loc"] or ("",))[0]
+                raise ValueError(f"parameter {self.name!r}: choice: {key}: "
+                                 f"{(err.get('ctx') or {}).get('message', err['msg'])}") from None
+            object.__setattr__(self, "params", family.params())
+            return
         values: dict[str, float] = {}
         for key in required:
             try:
@@ -317,11 +441,36 @@ class ParameterSpec:
     @property
     def family(self) -> Family:
         """Family: the validated pydantic model of the distribution."""
-        return FAMILIES[self.distribution](distribution=self.distribution, **self.params)
+        return FAMILIES[self.distribution].model_validate(
+            {"distribution": self.distribution, **self.params})
+
+    @property
+    def categorical(self) -> bool:
+        """bool: a ``choice`` (categorical input)."""
+        return self.distribution == "choice"
 
     def __str__(self) -> str:
+        if self.categorical:
+            shown = [k for k in DISTRIBUTIONS["choice"] if self.params[k] is not None]
+            return f"choice({', '.join(f'{k}={self.params[k]!r}' for k in shown)})"
         args = ", ".join(f"{k}={self.params[k]:.12g}" for k in DISTRIBUTIONS[self.distribution])
         return f"{self.distribution}({args})"
+
+
+def dependence_refusal(method: str, names) -> str:
+    """Return the message of a method that assumes independent inputs."""
+    return (f"{method} assumes independent inputs, but [dependence] correlates "
+            f"{', '.join(names)}: use method = \"shapley\" (Shapley effects: importance of "
+            "dependent inputs) or \"montecarlo\" (the output's distribution)")
+
+
+def choice_refusal(method: str, names) -> str:
+    """Return the message of a method that needs continuous inputs."""
+    why = {"morris": "elementary effects need a gradient",
+           "pce": "polynomials need a continuous input"}.get(method, "it needs continuous inputs")
+    return (f"{method} cannot take the categorical input(s) {', '.join(names)} "
+            f"(distribution = \"choice\"; {why}): use method = \"sobol\", \"shapley\" or "
+            "\"montecarlo\", or compare the values in a sweep")
 
 
 def make_distribution(spec: ParameterSpec) -> chaospy.Distribution:
@@ -336,6 +485,116 @@ def support(spec: ParameterSpec) -> tuple[float, float]:
 
 
 _TRANSFORM_BLOCK = 1 << 17  # rows per inverse-CDF call in Problem.transform
+
+
+def correlation_issues(matrix) -> list[tuple[tuple, str]]:
+    """Return what makes ``matrix`` no copula correlation, as ``(key path, message)`` pairs.
+
+    A Gaussian copula's correlation must be a square list of lists of finite numbers,
+    symmetric, with unit diagonal, entries in [-1, 1] and positive definite (its Cholesky
+    factor exists).
+
+    Parameters
+    ----------
+    matrix : list of list of float
+        The correlation as written.
+
+    Returns
+    -------
+    list of tuple
+        ``((row, column), message)``, ``((row,), message)`` or ``((), message)``; empty
+        when the matrix is valid.
+    """
+    if not isinstance(matrix, (list, tuple, np.ndarray)) or not len(matrix):
+        return [((), "must be a non-empty list of rows [[...], [...]]")]
+    n = len(matrix)
+    out = []
+    for i, row in enumerate(matrix):
+        if not isinstance(row, (list, tuple, np.ndarray)) or len(row) != n:
+            out.append(((i,), f"row {i} must be a list of {n} numbers (the matrix is "
+                               f"{n} x {n}), got {row!r}"))
+            continue
+        for j, v in enumerate(row):
+            if isinstance(v, (bool, str)) or not isinstance(v, (int, float, np.number)) \
+                    or not math.isfinite(v):
+                out.append(((i, j), f"expected a finite number, got {v!r}"))
+            elif not -1.0 <= v <= 1.0:
+                out.append(((i, j), f"must lie in [-1, 1] (got {fmt(float(v))})"))
+            elif i == j and v != 1.0:
+                out.append(((i, j), f"a diagonal entry must be 1 (got {fmt(float(v))})"))
+    if out:
+        return out
+    r = np.asarray(matrix, dtype=float)
+    for i, j in zip(*np.nonzero(np.triu(r != r.T))):
+        out.append(((int(j), int(i)), f"must equal correlation[{i}][{j}] = {fmt(r[i, j])} "
+                                      f"(the matrix must be symmetric), got {fmt(r[j, i])}"))
+    if out:
+        return out
+    smallest = float(np.linalg.eigvalsh(r)[0])
+    if smallest <= 1e-10:
+        out.append(((), f"is not positive definite (smallest eigenvalue {smallest:.3g}): no "
+                        "joint distribution has these correlations; lower the largest ones"))
+    return out
+
+
+@dataclass(frozen=True)
+class Dependence:
+    """A Gaussian copula over some of a problem's inputs (``[dependence]`` of a study).
+
+    Parameters
+    ----------
+    parameters : tuple of str
+        The dependent inputs, in the order of the rows of ``correlation``.
+    correlation : tuple of tuple of float
+        The copula correlation (normal scores): symmetric, unit diagonal, positive definite.
+    copula : str
+        ``"gaussian"`` (the only one).
+
+    Raises
+    ------
+    ValueError
+        A matrix that is no correlation (:func:`correlation_issues`), of the wrong size,
+        repeated names or fewer than two inputs.
+    """
+
+    parameters: tuple[str, ...]
+    correlation: tuple[tuple[float, ...], ...]
+    copula: str = "gaussian"
+
+    def __post_init__(self) -> None:
+        names = tuple(self.parameters)
+        if self.copula != "gaussian":
+            raise ValueError(f"dependence: copula {self.copula!r} is not supported; "
+                             "use \"gaussian\"")
+        if len(names) < 2 or len(set(names)) != len(names):
+            raise ValueError(f"dependence: parameters must be at least two distinct inputs, "
+                             f"got {list(names)}")
+        problems = correlation_issues(self.correlation)
+        if problems:
+            key, message = problems[0]
+            raise ValueError(f"dependence: correlation{''.join(f'[{k}]' for k in key)}: "
+                             f"{message}")
+        if len(self.correlation) != len(names):
+            raise ValueError(f"dependence: correlation is {len(self.correlation)} x "
+                             f"{len(self.correlation)} for {len(names)} parameters")
+        object.__setattr__(self, "parameters", names)
+        object.__setattr__(self, "correlation",
+                           tuple(tuple(float(v) for v in row) for row in self.correlation))
+
+    @cached_property
+    def cholesky(self) -> np.ndarray:
+        """numpy.ndarray: the lower Cholesky factor :math:`L` of the correlation."""
+        return np.linalg.cholesky(np.asarray(self.correlation))
+
+    def correlate(self, unit: np.ndarray, columns) -> np.ndarray:
+        """Return ``unit`` with ``columns`` correlated by the copula (the Nataf step
+        :math:`u' = \\Phi(L\\,\\Phi^{-1}(u))`), clipped to ``[UNIT_EPS, 1 - UNIT_EPS]``."""
+        from scipy.special import ndtr, ndtri
+
+        out = np.array(unit, dtype=float)
+        z = ndtri(np.clip(out[:, columns], UNIT_EPS, 1.0 - UNIT_EPS))
+        out[:, columns] = np.clip(ndtr(z @ self.cholesky.T), UNIT_EPS, 1.0 - UNIT_EPS)
+        return out
 
 
 @dataclass(frozen=True)
@@ -360,6 +619,7 @@ class Problem:
     """
 
     parameters: tuple[ParameterSpec, ...]
+    dependence: Dependence | None = None
 
     def __post_init__(self) -> None:
         params = tuple(self.parameters)
@@ -373,6 +633,59 @@ class Problem:
         if dupes:
             raise ValueError(f"duplicate parameter names: {', '.join(dupes)}")
         object.__setattr__(self, "parameters", params)
+        dep = self.dependence
+        if dep is not None:
+            unknown = [n for n in dep.parameters if n not in names]
+            if unknown:
+                raise ValueError(f"dependence: {unknown[0]!r} is not an uncertain parameter "
+                                 f"({', '.join(names)})")
+            loose = [n for n in dep.parameters if params[names.index(n)].categorical]
+            if loose:
+                raise ValueError(f"dependence: {loose[0]!r} is categorical (choice): a "
+                                 "Gaussian copula correlates continuous inputs only")
+
+    @property
+    def categorical(self) -> tuple[str, ...]:
+        """tuple of str: the categorical (``choice``) inputs."""
+        return tuple(p.name for p in self.parameters if p.categorical)
+
+    def require(self, method: str, accepts=()) -> "Problem":
+        """Refuse dependent or categorical inputs that ``method`` cannot analyse.
+
+        Parameters
+        ----------
+        method : str
+            The method's name, for the message.
+        accepts : collection of str
+            What the method takes beyond independent continuous inputs: ``"dependent"``
+            (a :class:`Dependence`), ``"choice"`` (categorical inputs).
+
+        Raises
+        ------
+        ValueError
+            Naming the inputs and the methods that take them.
+        """
+        if self.dependence is not None and "dependent" not in accepts:
+            raise ValueError(dependence_refusal(method, self.dependence.parameters))
+        if self.categorical and "choice" not in accepts:
+            raise ValueError(choice_refusal(method, self.categorical))
+        return self
+
+    def attrs(self) -> dict:
+        """Return NetCDF attributes of the copula and the categorical codes: ``copula``,
+        ``copula_parameters``, ``copula_correlation`` (row-major), and per categorical input
+        ``flag_values_<name>`` / ``flag_meanings_<name>`` (CF style: codes and the
+        space-separated values they stand for)."""
+        out: dict = {}
+        if self.dependence is not None:
+            out.update(copula=self.dependence.copula,
+                       copula_parameters=",".join(self.dependence.parameters),
+                       copula_correlation=np.asarray(self.dependence.correlation).ravel())
+        for p in self.parameters:
+            if p.categorical and not p.family.numeric:
+                out[f"flag_values_{p.name}"] = p.family.codes().astype(np.int32)
+                out[f"flag_meanings_{p.name}"] = " ".join(p.family.values)
+        return out
 
     @classmethod
     def from_dict(cls, spec: Mapping[str, tuple[str, Mapping[str, float]]]) -> "Problem":
@@ -396,9 +709,10 @@ class Problem:
         return len(self.parameters)
 
     @cached_property
-    def marginals(self) -> tuple[chaospy.Distribution, ...]:
-        """tuple of chaospy.Distribution: one marginal per parameter."""
-        return tuple(make_distribution(p) for p in self.parameters)
+    def marginals(self) -> tuple[chaospy.Distribution | None, ...]:
+        """tuple of chaospy.Distribution: one marginal per parameter (``None`` for a
+        categorical input)."""
+        return tuple(None if p.categorical else make_distribution(p) for p in self.parameters)
 
     @cached_property
     def joint(self) -> chaospy.Distribution:
@@ -442,12 +756,35 @@ class Problem:
         if u.size and (u.min() < -1e-12 or u.max() > 1 + 1e-12):
             raise ValueError(f"unit points must lie in [0, 1]; got range [{u.min():g}, {u.max():g}]")
         x = np.empty_like(u)
+        cont = [j for j, p in enumerate(self.parameters) if not p.categorical]
+        joint = chaospy.J(*(self.marginals[j] for j in cont)) if len(cont) < self.num_vars \
+            else self.joint
         # In blocks of rows, so the temporaries of the inverse CDF stay small at any N.
         for start in range(0, u.shape[0], _TRANSFORM_BLOCK):
             block = np.clip(u[start:start + _TRANSFORM_BLOCK], UNIT_EPS, 1.0 - UNIT_EPS)
-            x[start:start + _TRANSFORM_BLOCK] = np.asarray(
-                self.joint.inv(block.T), dtype=float).reshape(self.num_vars, -1).T
+            if self.dependence is not None:
+                block = self.dependence.correlate(block, self._copula_columns)
+            rows = slice(start, start + _TRANSFORM_BLOCK)
+            if cont:
+                x[rows, cont] = np.asarray(joint.inv(block[:, cont].T),
+                                           dtype=float).reshape(len(cont), -1).T
+            for j, p in enumerate(self.parameters):
+                if p.categorical:
+                    x[rows, j] = p.family.quantile(block[:, j])
         return x
+
+    @property
+    def _copula_columns(self) -> list[int]:
+        return [self.names.index(n) for n in self.dependence.parameters]
+
+    def correlation(self) -> np.ndarray:
+        """Return the ``(d, d)`` copula correlation of all inputs (identity where
+        independent)."""
+        r = np.eye(self.num_vars)
+        if self.dependence is not None:
+            cols = self._copula_columns
+            r[np.ix_(cols, cols)] = np.asarray(self.dependence.correlation)
+        return r
 
     def salib_problem(self) -> dict:
         """Return the SALib problem dictionary over the unit cube.

@@ -71,6 +71,9 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "fast"
 
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset({"choice"})
+
 #: Options and their defaults.
 class Options(MethodOptions):
     """Options of eFAST: ``M`` interference harmonics; ``num_resamples`` and ``conf_level``
@@ -130,6 +133,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
     n = _check_n(n, o["M"])
+    problem.require(METHOD, ACCEPTS)
     seed = check_seed(seed, METHOD)
     if n % 2:
         warnings.warn(

@@ -60,6 +60,9 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "quantile
 
 METHOD = "montecarlo"
 
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset({"dependent", "choice"})
+
 #: Options and their defaults.
 def _threshold_lists(value):
     """``None`` is no thresholds; a single number is a list of one."""
@@ -106,6 +109,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(samples)")
+    problem.require(METHOD, ACCEPTS)
     return Design.generated(METHOD, problem, SobolRows(problem.num_vars, seed), n_samples=n,
                             seed=seed, n=n, options=o)
 

@@ -76,6 +76,9 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
 METHOD = "morris"
 
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset()
+
 #: Options and their defaults.
 def _even(value: int) -> int:
     if value % 2:
@@ -146,6 +149,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
+    problem.require(METHOD, ACCEPTS)
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:

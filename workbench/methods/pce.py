@@ -86,6 +86,9 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"
 
 METHOD = "pce"
 
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset()
+
 #: Options and their defaults.
 #: The regressions of the coefficients.
 REGRESSIONS = ("lstsq", "lars")
@@ -171,6 +174,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
+    problem.require(METHOD, ACCEPTS)
     _check_min(problem.num_vars, n, o)
     unit = sobol_unit_points(problem.num_vars, n, seed)
     return Design(

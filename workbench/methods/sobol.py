@@ -90,6 +90,9 @@ __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli
 
 METHOD = "sobol"
 
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset({"choice"})
+
 #: Options and their defaults.
 #: The interval schemes of :func:`analyse`.
 INTERVALS = ("replicates", "bootstrap")
@@ -273,6 +276,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
     n = _check_n(n)
+    problem.require(METHOD, ACCEPTS)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
     R = n_replicates(o, n)
