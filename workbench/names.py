@@ -22,7 +22,8 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "SHAPLEY",
+           "SHAPLEY_VARIANCE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -88,3 +89,9 @@ def stored_name(name: str, taken) -> str:
         Names already used (analysed outputs, sweep dimensions).
     """
     return name + SERIES_SUFFIX if name in taken else name
+
+
+#: Shapley effects (normalised: shares of the output variance that sum to 1) and the same in
+#: output-variance units; each with its ``_conf`` half-width (:func:`conf_name`).
+SHAPLEY = "shapley"
+SHAPLEY_VARIANCE = "shapley_variance"

@@ -1,13 +1,15 @@
 """UQ methods: one module per method, sampler and analyser paired over one problem.
 
 Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
-:mod:`.montecarlo`) has the same call shape::
+:mod:`.montecarlo`, :mod:`.shapley`) has the same call shape::
 
     Options: pydantic model                          # the options, their types and defaults
     OPTIONS: dict[str, object]                       # the defaults
     sample(problem, n, seed, **options) -> Design
     analyse(design, outputs, status=None, *, on_failure="error", fill_value=None) -> xarray.Dataset
     n_evaluations(num_vars, n, **options) -> int
+    ACCEPTS: frozenset                               # "dependent", "choice": beyond independent
+                                                     # continuous inputs (Problem.require)
 
 The arguments every method shares:
 
@@ -45,7 +47,7 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from . import fast, montecarlo, morris, pce, sobol
+from . import fast, montecarlo, morris, pce, shapley, sobol
 from ._design import Design
 from ._failures import FailedSamplesError
 from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
@@ -69,6 +71,7 @@ METHODS: dict[str, ModuleType] = {
     "fast": fast,
     "pce": pce,
     "montecarlo": montecarlo,
+    "shapley": shapley,
 }
 
 

@@ -723,8 +723,10 @@ class Problem:
         """Return the supports as an array ``(d, 2)`` of ``[lower, upper]`` (may be infinite)."""
         return np.array([support(p) for p in self.parameters], dtype=float)
 
-    def transform(self, unit: np.ndarray) -> np.ndarray:
-        """Map unit-cube points to input values by the inverse CDF of each marginal.
+    def transform(self, unit: np.ndarray, copula: bool = True) -> np.ndarray:
+        """Map unit-cube points to input values by the inverse CDF of each marginal (after
+        the copula's Nataf step on the dependent columns; ``copula=False``: points already
+        correlated, e.g. conditional samples).
 
         .. math:: x_{ij} = F_j^{-1}(\\min(\\max(u_{ij}, \\varepsilon), 1 - \\varepsilon))
 
@@ -762,7 +764,7 @@ class Problem:
         # In blocks of rows, so the temporaries of the inverse CDF stay small at any N.
         for start in range(0, u.shape[0], _TRANSFORM_BLOCK):
             block = np.clip(u[start:start + _TRANSFORM_BLOCK], UNIT_EPS, 1.0 - UNIT_EPS)
-            if self.dependence is not None:
+            if copula and self.dependence is not None:
                 block = self.dependence.correlate(block, self._copula_columns)
             rows = slice(start, start + _TRANSFORM_BLOCK)
             if cont:

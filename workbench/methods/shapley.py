@@ -1,0 +1,241 @@
+"""Shapley effects: the importance of dependent (and independent) inputs.
+
+Sampler: :func:`SALib.sample.shapley.sample`. Analyser: :func:`SALib.analyze.shapley.analyze`
+(Goda 2021's Monte Carlo estimator over random permutations).
+
+The Shapley effect of input :math:`i` (Owen 2014; Song, Nelson & Staum 2016) shares the
+output variance among the inputs,
+
+.. math:: Sh_i = \\frac{1}{d\\,V}\\sum_{u \\subseteq -i} \\binom{d-1}{|u|}^{-1}
+          \\left(c(u \\cup \\{i\\}) - c(u)\\right), \\qquad
+          c(u) = \\operatorname{Var}(E[Y \\mid X_u]),
+
+so that :math:`\\sum_i Sh_i = 1` whether or not the inputs are dependent; with dependent
+inputs an input correlated with an influential one gets part of its share (Owen & Prieur
+2017), unlike Sobol' indices, which assume independence.
+
+Design and the bridge to dependent inputs
+-----------------------------------------
+SALib's sampler draws, for each of the ``N`` trajectories, two independent points
+:math:`a, b` of the unit cube and a random permutation :math:`\\pi`; row :math:`k` of the
+trajectory is :math:`a` with the coordinates :math:`S_k = \\{\\pi_1..\\pi_k\\}` taken from
+:math:`b` (``N (d + 1)`` rows). SALib's estimator assumes independent inputs: then row
+:math:`k` mapped by the marginals is a draw of :math:`X` that shares :math:`X_{-S_k}` with
+row 0, and the estimator's step terms average to :math:`c(-S_{k-1}) - c(-S_k)`.
+
+With a Gaussian copula (``[dependence]``), row :math:`k` must instead be a draw of
+:math:`X_{S_k}` from its *conditional* distribution given :math:`X_{-S_k}` of row 0. In
+normal-score space :math:`z = L\\,\\Phi^{-1}(u)` (correlation :math:`R`) that is exact:
+
+.. math:: z_S = A\\,z^a_{-S} + \\left(z^b_S - A\\,z^b_{-S}\\right), \\qquad
+          z_{-S} = z^a_{-S}, \\qquad A = R_{S,-S} R_{-S,-S}^{-1}
+
+(the residual of :math:`z^b_S` on :math:`z^b_{-S}` is independent of :math:`z^b_{-S}`
+with the conditional covariance :math:`R_{SS} - A R_{-S,S}`), then
+:math:`x = F^{-1}(\\Phi(z))`. The design keeps SALib's unit-cube rows (:attr:`Design.unit`,
+from which SALib's analyser reads which input each step changes) and evaluates the model on
+these conditional draws (:attr:`Design.values`); the estimator's terms then average to the
+same :math:`c` differences (each row is distributed as :math:`X`, so the control terms
+still cancel in expectation). Without ``[dependence]`` the values are the plain inverse CDF
+of the rows, i.e. Goda's estimator unchanged. The conditional draws are vectorised over
+the rows that share a set :math:`S` (at most :math:`2^m` sets for :math:`m` dependent
+inputs).
+
+Interval: SALib's normal-approximation half-width of the normalised effects (delta method
+over the independent trajectories, ``conf_level``).
+
+References
+----------
+Goda, T. (2021). A simple algorithm for global sensitivity analysis with Shapley effects.
+Reliability Engineering & System Safety 213, 107702.
+
+Owen, A. B., Prieur, C. (2017). On Shapley value for measuring importance of dependent
+inputs. SIAM/ASA Journal on Uncertainty Quantification 5, 986-1002.
+
+Song, E., Nelson, B. L., Staum, J. (2016). Shapley effects for global sensitivity analysis:
+theory and computation. SIAM/ASA Journal on Uncertainty Quantification 4, 1060-1083.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Mapping
+
+import numpy as np
+import xarray as xr
+
+from workbench.names import SHAPLEY, SHAPLEY_VARIANCE, conf_name
+
+from ._design import (INDEX, ConfLevel, Design, MethodOptions, base_dataset,
+                      check_design, check_int, check_problem, check_seed, put, resolve_options)
+from ._failures import add_failure_dependence, clean_outputs
+from .distributions import UNIT_EPS, Problem
+
+__all__ = ["Options", "OPTIONS", "ACCEPTS", "sample", "analyse", "n_evaluations",
+           "conditional_values"]
+
+METHOD = "shapley"
+
+#: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
+ACCEPTS = frozenset({"dependent", "choice"})
+
+DROP_HELP = "drops whole trajectories (n_effective reports how many are left)"
+
+
+class Options(MethodOptions):
+    """Options of the Shapley effects: the interval level."""
+
+    conf_level: ConfLevel = 0.95
+
+
+#: Options and their defaults (from :class:`Options`).
+OPTIONS: dict[str, object] = Options.defaults()
+
+
+def n_evaluations(num_vars: int, n: int, **options) -> int:
+    """Return the number of model evaluations: ``n (d + 1)`` for ``n`` trajectories."""
+    resolve_options(METHOD, Options, options)
+    d = check_int("num_vars", num_vars, 1, METHOD)
+    return check_int("N", n, 2, METHOD) * (d + 1)
+
+
+def conditional_values(problem: Problem, unit: np.ndarray) -> np.ndarray:
+    """Map SALib's Shapley rows to input values, drawing the replaced coordinates of every
+    row from their conditional distribution given the kept ones (module notes).
+
+    Parameters
+    ----------
+    problem : Problem
+        The inputs (with or without a :class:`~workbench.methods.distributions.Dependence`).
+    unit : numpy.ndarray, shape (N (d + 1), d)
+        Rows of :func:`SALib.sample.shapley.sample` on the unit cube.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N (d + 1), d)
+    """
+    from scipy.special import ndtr, ndtri
+
+    d = problem.num_vars
+    unit = np.asarray(unit, dtype=float)
+    if problem.dependence is None:
+        return problem.transform(unit)
+    traj = unit.reshape(-1, d + 1, d)
+    first = np.repeat(traj[:, :1, :], d + 1, axis=1).reshape(-1, d)
+    second = np.repeat(traj[:, -1:, :], d + 1, axis=1).reshape(-1, d)
+    cols = [problem.names.index(n) for n in problem.dependence.parameters]
+    r = np.asarray(problem.dependence.correlation)
+    chol = problem.dependence.cholesky
+
+    def scores(u):
+        return ndtri(np.clip(u[:, cols], UNIT_EPS, 1.0 - UNIT_EPS)) @ chol.T
+
+    za, zb = scores(first), scores(second)
+    replaced = unit[:, cols] != first[:, cols]
+    key = replaced @ (1 << np.arange(len(cols)))
+    z = za.copy()
+    for k in np.unique(key):
+        rows = key == k
+        s = replaced[np.argmax(rows)]
+        if not s.any():
+            continue
+        if s.all():
+            z[rows] = zb[rows]
+            continue
+        a = np.linalg.solve(r[np.ix_(~s, ~s)], r[np.ix_(~s, s)]).T   # R_S,-S R_-S,-S^-1
+        z[np.ix_(rows, s)] = za[np.ix_(rows, ~s)] @ a.T + zb[np.ix_(rows, s)] \
+            - zb[np.ix_(rows, ~s)] @ a.T
+    correlated = unit.copy()
+    correlated[:, cols] = ndtr(z)
+    return problem.transform(np.clip(correlated, UNIT_EPS, 1.0 - UNIT_EPS), copula=False)
+
+
+def sample(problem: Problem, n: int, seed: int, **options) -> Design:
+    """Generate ``n`` Shapley trajectories (SALib's sampler, conditional draws under a copula).
+
+    Parameters
+    ----------
+    n : int
+        Number of trajectories; ``n (d + 1)`` evaluations. ``problem``, ``seed``:
+        :mod:`workbench.methods`.
+    **options
+        ``conf_level`` (0.95).
+
+    Returns
+    -------
+    Design
+        ``unit``: SALib's rows; ``values``: :func:`conditional_values`; ``group``: the
+        trajectory.
+    """
+    from SALib.sample import shapley as salib_shapley
+
+    problem = check_problem(problem)
+    o = resolve_options(METHOD, Options, options)
+    problem.require(METHOD, ACCEPTS)
+    n = check_int("N", n, 2, METHOD)
+    seed = check_seed(seed, METHOD)
+    unit = salib_shapley.sample(problem.salib_problem(), n, seed=seed)
+    return Design(METHOD, problem, unit, conditional_values(problem, unit), seed, n, o,
+                  np.arange(unit.shape[0]) // (problem.num_vars + 1))
+
+
+def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
+            on_failure: str = "error", fill_value=None) -> xr.Dataset:
+    """Estimate the Shapley effects of every output (:func:`SALib.analyze.shapley.analyze`).
+
+    Parameters
+    ----------
+    design, outputs, status, on_failure, fill_value
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole
+        trajectories.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``shapley, shapley_conf (output, parameter)`` (normalised: they sum to 1 over the
+        parameters), ``shapley_variance, shapley_variance_conf`` (in output units squared:
+        they sum to the output variance), ``n_effective (output)`` (trajectories used) and
+        ``n_failed (output)``.
+    """
+    from SALib.analyze import shapley as salib_shapley
+
+    design = check_design(design, METHOD)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD,
+                            drop_help=DROP_HELP)
+    d = design.problem.num_vars
+    stats = {k: np.full((len(cleaned), d), np.nan) for k in
+             ("shapley_normalized", "shapley_normalized_conf", "shapley", "shapley_conf")}
+    n_eff = np.zeros(len(cleaned), dtype=np.int64)
+    unit = np.asarray(design.unit)
+    for k, c in enumerate(cleaned):
+        keep = np.repeat(c.keep.reshape(-1, d + 1).all(axis=1), d + 1)
+        n_eff[k] = int(keep.sum()) // (d + 1)
+        if n_eff[k] < 2:
+            warnings.warn(f"shapley: output {c.name!r} has {n_eff[k]} complete trajectories "
+                          "left; effects are NaN")
+            continue
+        if np.ptp(c.y[keep]) == 0:
+            warnings.warn(f"shapley: output {c.name!r} is constant; its Shapley effects are NaN")
+        res = salib_shapley.analyze(design.problem.salib_problem(), unit[keep], c.y[keep],
+                                    conf_level=design.options["conf_level"])
+        for key, arr in stats.items():
+            arr[k] = np.asarray(res[key], dtype=float)
+
+    gamma = design.options["conf_level"]
+    ds = base_dataset(design, [c.name for c in cleaned])
+    dims = ("output", "parameter")
+    put(ds, SHAPLEY, dims, stats["shapley_normalized"], INDEX,
+        "Shapley effect (share of the output variance; sums to 1)")
+    put(ds, conf_name(SHAPLEY), dims, stats["shapley_normalized_conf"], INDEX,
+        f"half-width of the {gamma:g} normal interval of the Shapley effect (delta method)")
+    put(ds, SHAPLEY_VARIANCE, dims, stats["shapley"], "square of the output's units",
+        "Shapley effect in output variance (sums to the variance)")
+    put(ds, conf_name(SHAPLEY_VARIANCE), dims, stats["shapley_conf"], "square of the output's units",
+        f"half-width of the {gamma:g} normal interval of shapley_variance")
+    ds.attrs["interval"] = ("normal approximation over the independent trajectories (SALib's "
+                            "delta method for the normalised effects)")
+    put(ds, "n_effective", ("output",), n_eff, INDEX, "trajectories used")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX,
+        "failed samples (rows)")
+    add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
+    return ds
