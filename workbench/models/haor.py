@@ -61,7 +61,37 @@ class HaorModel(Model):
 
     def evaluate(self, n, inputs, outputs, settings):
         """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not
-        raised)."""
+        raised).
+
+        A categorical setting sampled per row (``[parameters.atmosphere] distribution =
+        "choice"``) arrives as codes, the indices of its values in the setting's declared
+        choices; the rows that share a value are evaluated in one vectorised call each and
+        put back in row order."""
+        codes = {k: np.asarray(v) for k, v in inputs.items()
+                 if registry.INPUTS.get(k) is not None and registry.INPUTS[k].choices
+                 is not None and np.ndim(v) == 1}
+        if not codes:
+            return self._evaluate(inputs, outputs, settings)
+        keys, group = np.unique(np.stack(list(codes.values()), axis=1).astype(np.int64),
+                                axis=0, return_inverse=True)
+        parts = []
+        for g, key in enumerate(keys):
+            rows = np.flatnonzero(group.ravel() == g)
+            sub = {k: (v[rows] if np.ndim(v) == 1 else v) for k, v in inputs.items()}
+            sub.update({k: registry.INPUTS[k].choices[c] for k, c in zip(codes, key)})
+            parts.append((rows, self._evaluate(sub, outputs, settings)))
+        out = {}
+        for name, first in parts[0][1].items():
+            if name.startswith("coord:"):
+                out[name] = first
+                continue
+            out[name] = np.empty((n,) + first.shape[1:], dtype=first.dtype)
+            for rows, part in parts:
+                out[name][rows] = part[name]
+        return out
+
+    @staticmethod
+    def _evaluate(inputs, outputs, settings):
         from workbench.core import evaluate
 
         extra = {k: v for k, v in settings.items() if v is not None}

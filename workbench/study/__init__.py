@@ -136,6 +136,7 @@ class Study:
     sweep_method: str | None
     source_text: str = field(repr=False)
     source_path: str | None = None
+    dependence: object = None  # workbench.methods.distributions.Dependence or None
 
     def content(self) -> dict:
         """Return the validated content that determines the results (what :meth:`hash` hashes).
@@ -162,7 +163,8 @@ class Study:
             "fixed": self.fixed,
             "parameters": [[p.name, p.distribution, dict(p.params)] for p in self.parameters],
             "sweep": [[k, list(v)] for k, v in self.sweep.items()],
-        }
+        } | ({} if self.dependence is None else {"dependence": [
+            list(self.dependence.parameters), [list(r) for r in self.dependence.correlation]]})
 
     def __hash__(self) -> int:
         # Equal studies have equal content, so hashing the content agrees with ``==``.
@@ -256,7 +258,8 @@ class Study:
         method = self.sweep_method if self.method == SWEEP else self.method
         if method is None or not self.parameters:
             return None
-        return get_method(method).sample(Problem(tuple(self.parameters)), self.samples,
+        return get_method(method).sample(Problem(tuple(self.parameters), self.dependence),
+                                         self.samples,
                                          self.seed, **self.sample_options())
 
     def model_object(self):
@@ -332,7 +335,7 @@ def load_study(path: str | PathLike) -> Study:
 
 
 def _build(text: str, source: str, path: str | None) -> Study:
-    from workbench.methods.distributions import ParameterSpec
+    from workbench.methods.distributions import Dependence, ParameterSpec
 
     raw = parse_toml(text, source)
     validated = validate_document(raw, source)
@@ -375,6 +378,8 @@ def _build(text: str, source: str, path: str | None) -> Study:
         sweep_method=study.sweep_method,
         source_text=text,
         source_path=path,
+        dependence=None if doc.dependence is None else Dependence(
+            tuple(doc.dependence.parameters), tuple(map(tuple, doc.dependence.correlation))),
     )
     from workbench.study import cost
 

@@ -50,7 +50,9 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 
 from workbench.messages import fmt, issue, no_repeats
-from workbench.methods.distributions import FAMILIES, DistributionType, Family
+from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, DistributionType,
+                                             Family, choice_refusal, correlation_issues,
+                                             dependence_refusal)
 from workbench.models import DEFAULT_MODEL, get_model, model_names
 from workbench.names import variable_name
 from workbench.registry import Input, Output, suggest
@@ -77,7 +79,7 @@ __all__ = [
 SWEEP = "sweep"
 
 
-_SECTIONS = ("study", "model", "parameters", "execution", "sweep")
+_SECTIONS = ("study", "model", "parameters", "dependence", "execution", "sweep")
 
 
 # ---------------------------------------------------------------------------------------
@@ -226,7 +228,7 @@ def _value_type(inp: Input):
 
 
 def _family_params(family: str) -> tuple[str, ...]:
-    return tuple(k for k in FAMILIES[family].model_fields if k != "distribution")
+    return DISTRIBUTIONS[family]
 
 
 def _signature(family: str) -> str:
@@ -272,6 +274,8 @@ def _uncertain_check(inp: Input):
             raise _declared_twice(inp.name, "fixed", "uncertain")
         if inp.name in ctx.swept:
             raise _declared_twice(inp.name, "swept", "uncertain")
+        if isinstance(dist, Choice) and not dist.numeric:
+            raise issue(f"{inp.name} is a number: its choice values must be numbers", "values")
         lo, hi = dist.support()
         if not inp.contains_interval(lo, hi):
             family = dist.distribution
@@ -321,6 +325,27 @@ def _mass_outside(dist: Family, inp: Input) -> float | None:
         return None
     total = max(below, 0.0) + max(above, 0.0)
     return total if math.isfinite(total) else None
+
+
+def _choice_check(inp: Input):
+    """Validator of ``[parameters.<setting>]``: a ``choice`` among the setting's values, coded
+    by its declared choices (``levels``)."""
+
+    def check(dist: Family, info: ValidationInfo) -> Family:
+        ctx = _ctx(info)
+        for role in ("fixed", "swept"):
+            if inp.name in getattr(ctx, role):
+                raise _declared_twice(inp.name, role, "uncertain")
+        if not isinstance(dist, Choice):
+            raise issue(f"{inp.name} is a setting ({inp.range_text()}): an uncertain setting "
+                        f"takes distribution = \"choice\" with values = [...] among them")
+        for i, value in enumerate(dist.values):
+            if value not in inp.choices:
+                raise issue(f"{value!r} is not {inp.range_text()}{suggest(str(value), inp.choices)}",
+                            ("values", i))
+        return dist.model_copy(update={"levels": tuple(inp.choices)})
+
+    return check
 
 
 def _setting_not_uncertain(inp: Input):
@@ -626,7 +651,10 @@ def _parameters_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
         fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
                                                                           "uncertain"))], None)
     for name, inp in inputs.items():
-        if inp.is_setting:
+        if inp.is_setting and inp.choices is not None:
+            fields[name] = (Annotated[DistributionType, AfterValidator(_choice_check(inp))]
+                            | None, None)
+        elif inp.is_setting:
             fields[name] = (Annotated[Any, AfterValidator(_setting_not_uncertain(inp))], None)
         else:
             fields[name] = (Annotated[DistributionType, AfterValidator(_uncertain_check(inp))]
@@ -735,6 +763,9 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     if ctx.method is not None and ctx.method != SWEEP and not given:
         raise issue(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
+    categorical = [k for k, v in given.items() if isinstance(v, Choice)]
+    if categorical and "choice" not in _accepts(ctx):
+        raise issue(choice_refusal(ctx.analysis, categorical), categorical[0])
     if ctx.model_obj is not None and ctx.inputs:
         loose = [n for n in ctx.model_obj.required_inputs(ctx.inputs)
                  if n not in ctx.fixed | ctx.uncertain | ctx.swept]
@@ -743,6 +774,56 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
                         "fixed ([model]), uncertain ([parameters]) nor swept; they have no "
                         "defaults")
     return section
+
+
+def _accepts(ctx: _Context) -> frozenset:
+    """What the method in force takes beyond independent continuous inputs (``ACCEPTS``);
+    everything when the method is unknown (its own error is reported)."""
+    from workbench.methods import METHODS
+
+    if ctx.analysis is None or ctx.analysis not in METHODS:
+        return frozenset({"dependent", "choice"})
+    return getattr(METHODS[ctx.analysis], "ACCEPTS", frozenset())
+
+
+def _check_correlation(matrix: list, info: ValidationInfo) -> list:
+    problems = correlation_issues(matrix)
+    if problems:
+        key, message = problems[0]
+        raise issue(message, key or None)
+    names = info.data.get("parameters")
+    if names is not None and len(matrix) != len(names):
+        raise issue(f"is {len(matrix)} x {len(matrix)}, but parameters lists {len(names)} "
+                    f"inputs: give one row and one column per parameter, in its order")
+    return matrix
+
+
+def _check_dependent(names: list, info: ValidationInfo) -> list:
+    ctx = _ctx(info)
+    for i, name in enumerate(names):
+        if name not in ctx.uncertain:
+            raise issue(f"{name!r} is not an uncertain input (the [parameters] are "
+                        f"{', '.join(sorted(ctx.uncertain)) or 'none'})"
+                        f"{suggest(name, ctx.uncertain)}", i)
+    return no_repeats(names)
+
+
+class DependenceSection(_Section):
+    """``[dependence]``: a Gaussian copula over some uncertain inputs."""
+
+    copula: Literal["gaussian"] = Field(description='"gaussian"')
+    parameters: Annotated[list[StrictStr], Field(min_length=2),
+                          AfterValidator(_check_dependent)] = Field(
+        description="the dependent inputs (at least two of [parameters]), in matrix order")
+    correlation: Annotated[list[list[Any]], AfterValidator(_check_correlation)] = Field(
+        description="the copula correlation [[1, r], [r, 1]]: symmetric, positive definite")
+
+    @model_validator(mode="after")
+    def _method_takes_it(self, info: ValidationInfo):
+        ctx = _ctx(info)
+        if "dependent" not in _accepts(ctx):
+            raise issue(dependence_refusal(ctx.analysis, self.parameters))
+        return self
 
 
 def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
@@ -771,6 +852,13 @@ class _Document(BaseModel):
     def _design(self, info: ValidationInfo):
         """Ask the method whether samples and options make a valid design."""
         ctx = _ctx(info)
+        dependence = getattr(self, "dependence", None)
+        if dependence is not None:
+            given = _given(self.parameters)  # type: ignore[attr-defined]
+            for i, name in enumerate(dependence.parameters):
+                if isinstance(given.get(name), Choice):
+                    raise issue(f"{name} is categorical (choice): a Gaussian copula "
+                                "correlates continuous inputs only", ("dependence", "parameters", i))
         if ctx.analysis is None:
             return self
         from workbench.methods import METHODS
@@ -852,6 +940,7 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
         model=(model_cls, Field(default_factory=dict, validate_default=True)),
         parameters=(Annotated[params_cls, AfterValidator(_check_parameters)],
                     Field(default_factory=dict, validate_default=True)),
+        dependence=(DependenceSection | None, None),
         execution=(FileExecutionSection, Field(default_factory=dict, validate_default=True)),
         sweep=(Annotated[sweep_cls | None, BeforeValidator(_sweep_wanted),
                          AfterValidator(_check_sweep)],
