@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from workbench.names import FAILURE_PVALUE, conf_name
+from workbench.names import FAILURE_PVALUE, SHAPLEY, SHAPLEY_VARIANCE, conf_name
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
            "number"]
@@ -158,6 +158,21 @@ def _index_tables(ds, out, params, level) -> list[Table]:
         tables.append(Table("Morris elementary effects, per unit quantile of each input",
                             ("parameter", "mu", "mu*", "± mu*", f"mu* {level:g} interval",
                              "sigma"), rows, tuple(range(1, 6))))
+    if _dims(ds, SHAPLEY) == _PP:
+        rows = []
+        for p in params:
+            row = [p]
+            for name in (SHAPLEY, SHAPLEY_VARIANCE):
+                _with_conf(ds, name, {"output": out, "parameter": p}, row)
+            rows.append(tuple(row))
+        copula = ds.attrs.get("design_copula_parameters") or ds.attrs.get("copula_parameters")
+        dep = f"; inputs {copula.replace(',', ', ')} dependent (Gaussian copula)" if copula \
+            else "; independent inputs"
+        tables.append(Table(f"Shapley effects (shares of the variance, sum 1){dep}; ± is the "
+                            f"half-width of the {level:g} interval",
+                            ("parameter", "Sh", "± Sh", f"Sh {level:g} interval", "Sh x Var",
+                             "± Sh x Var", f"Sh x Var {level:g} interval"), rows,
+                            tuple(range(1, 7))))
     if _dims(ds, "mean") == ("output",) and _dims(ds, "quantile_value") == ("output",
                                                                             "quantile"):
         tables += _statistics_tables(ds, out, level)
