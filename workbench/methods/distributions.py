@@ -759,8 +759,8 @@ class Problem:
             raise ValueError(f"unit points must lie in [0, 1]; got range [{u.min():g}, {u.max():g}]")
         x = np.empty_like(u)
         cont = [j for j, p in enumerate(self.parameters) if not p.categorical]
-        joint = chaospy.J(*(self.marginals[j] for j in cont)) if len(cont) < self.num_vars \
-            else self.joint
+        joint = self.joint if len(cont) == self.num_vars else \
+            chaospy.J(*(self.marginals[j] for j in cont)) if cont else None
         # In blocks of rows, so the temporaries of the inverse CDF stay small at any N.
         for start in range(0, u.shape[0], _TRANSFORM_BLOCK):
             block = np.clip(u[start:start + _TRANSFORM_BLOCK], UNIT_EPS, 1.0 - UNIT_EPS)
