@@ -41,6 +41,16 @@ def test_weights_are_honoured_to_sampling_noise():
         ["us76", "tropical", "subarctic-winter"]
 
 
+def test_codes_are_the_inverse_cdf_of_the_discrete_law():
+    from scipy import stats
+
+    values, p = [0.1, 0.2, 0.4], [0.2, 0.3, 0.5]
+    spec = ParameterSpec("k", "choice", {"values": values, "weights": [2, 3, 5]})
+    u = np.array([0.01, 0.19, 0.21, 0.49, 0.51, 0.99])
+    x = Problem((spec,)).transform(u[:, None])[:, 0]
+    np.testing.assert_array_equal(x, stats.rv_discrete(values=(values, p)).ppf(u))
+
+
 def test_equal_weights_by_default_and_numeric_values_carried_as_themselves():
     spec = ParameterSpec("drag_coefficient", "choice", {"values": [0.1, 0.2, 0.4]})
     x = Problem((spec,)).transform(np.array([[0.1], [0.5], [0.9]]))[:, 0]

@@ -250,3 +250,17 @@ def test_shapley_study_runs_with_show_table():
     assert float(ds["shapley"].sum()) == pytest.approx(1.0)
     text = render_text(sections(ds))
     assert "Shapley effects" in text and "x1, x3 dependent (Gaussian copula)" in text
+
+
+@pytest.mark.parametrize("rho", [-0.5, 0.7])
+def test_form_takes_the_copula_linear_limit_state_exact(rho):
+    # y = x0 + x1 with x ~ N(0, [[1, rho], [rho, 1]]): P(y >= t) = Phi(-t / sqrt(2 + 2 rho))
+    from workbench.methods.reliability import Event, form
+
+    pb = Problem((ParameterSpec("x0", "normal", {"mean": 0.0, "std": 1.0}),
+                  ParameterSpec("x1", "normal", {"mean": 0.0, "std": 1.0})),
+                 Dependence(("x0", "x1"), ((1.0, rho), (rho, 1.0))))
+    t = 4.0
+    res = form(lambda x: x.sum(axis=1), pb, Event("y", t, ">="))
+    exact = stats.norm.sf(t / math.sqrt(2 + 2 * rho))
+    assert res.probability == pytest.approx(exact, rel=1e-6)

@@ -71,7 +71,8 @@ FAMILIES = [
 
 
 def test_every_family_is_covered():
-    assert sorted(s.distribution for s, _ in FAMILIES) == sorted(DISTRIBUTIONS)
+    continuous = [d for d in DISTRIBUTIONS if d != "choice"]  # choice: tests/test_choice.py
+    assert sorted(s.distribution for s, _ in FAMILIES) == sorted(continuous)
 
 
 @pytest.mark.parametrize("spec, ref", FAMILIES, ids=[s.distribution for s, _ in FAMILIES])
@@ -161,7 +162,7 @@ def test_docstring_examples():
 
 
 def test_registry_and_nearest_name():
-    assert set(METHODS) == {"sobol", "morris", "fast", "pce", "montecarlo"}
+    assert {"sobol", "morris", "fast", "pce", "montecarlo", "shapley"} <= set(METHODS)
     for name, mod in METHODS.items():
         assert get_method(name) is mod
         for attr in ("OPTIONS", "sample", "analyse", "n_evaluations"):

@@ -514,15 +514,20 @@ def joint_distribution(marginals) -> ot.Distribution:
     Returns
     -------
     openturns.JointDistribution
-        Independent copula, marginals in the given order, described by the input names.
+        Marginals in the given order, described by the input names; independent, or with
+        OpenTURNS' ``NormalCopula`` of a Problem's :class:`Dependence` (the same Gaussian
+        copula as :meth:`Problem.transform`).
     """
     names, dists = _marginals(marginals)
-    return _joint(names, dists)
+    return _joint(names, dists, marginals)
 
 
-def _joint(names, dists) -> ot.Distribution:
+def _joint(names, dists, marginals=None) -> ot.Distribution:
     joint = ot.JointDistribution(dists)
     joint.setDescription(list(names))
+    if isinstance(marginals, Problem) and marginals.dependence is not None:  # [dependence]
+        joint.setCopula(ot.NormalCopula(ot.CorrelationMatrix(
+            len(names), marginals.correlation().ravel().tolist())))
     return joint
 
 
@@ -688,7 +693,7 @@ def _setup(model, marginals, event, on_failure, seed):
         raise ValueError(f"event must be an Event(output, threshold, direction), got {type(event).__name__}")
     seed = _check_seed(seed)
     names, dists = _marginals(marginals)
-    joint = _joint(names, dists)
+    joint = _joint(names, dists, marginals)
     wrapped = _Model(model, len(names), event, on_failure, dists)
     ot.RandomGenerator.SetSeed(seed)
     y = ot.CompositeRandomVector(wrapped.function, ot.RandomVector(joint))
