@@ -19,7 +19,9 @@ import workbench
 from workbench import registry
 from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.models import get_model
-from workbench.study import StudyError, parse_study
+from workbench.study import parse_study
+
+from helpers import study_issues
 
 PROFILES = registry.INPUTS["atmosphere"].choices
 
@@ -131,12 +133,6 @@ def _study(method="montecarlo", samples=64, values='["tropical", "us76"]', extra
     return _STUDY.format(method=method, samples=samples, values=values, extra=extra)
 
 
-def _issues(text):
-    with pytest.raises(StudyError) as err:
-        parse_study(text)
-    return {i.path: i.message for i in err.value.issues}
-
-
 @pytest.mark.parametrize("values, extra, path, words", [
     ('["tropical", "mars"]', "", "parameters.atmosphere.values[1]", "'mars' is not one of"),
     ('["tropical", "us76"]', "weights = [1.0]", "parameters.atmosphere.weights",
@@ -145,7 +141,7 @@ def _issues(text):
     ('["tropical", "tropical"]', "", "parameters.atmosphere.values", "listed twice"),
 ])
 def test_bad_choice_reported_at_its_key_path(values, extra, path, words):
-    issues = _issues(_study(values=values, extra=extra))
+    issues = study_issues(_study(values=values, extra=extra))
     assert path in issues and words in issues[path], issues
 
 
@@ -153,14 +149,14 @@ def test_a_numeric_input_takes_numeric_values_only():
     text = _study().replace('low = 0.05\nhigh = 0.3', '').replace(
         '[parameters.drag_coefficient]\ndistribution = "uniform"',
         '[parameters.drag_coefficient]\ndistribution = "choice"\nvalues = ["a", "b"]')
-    issues = _issues(text)
+    issues = study_issues(text)
     assert "must be numbers" in issues["parameters.drag_coefficient.values"]
 
 
 @pytest.mark.parametrize("method, samples, why", [("pce", 64, "polynomials"),
                                                   ("morris", 10, "gradient")])
 def test_pce_and_morris_refuse_a_category(method, samples, why):
-    issues = _issues(_study(method=method, samples=samples))
+    issues = study_issues(_study(method=method, samples=samples))
     message = issues["parameters.atmosphere"]
     assert "categorical" in message and why in message and '"sobol"' in message
 

@@ -22,7 +22,9 @@ from scipy import stats
 import workbench
 from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.methods.distributions import Dependence
-from workbench.study import StudyError, parse_study
+from workbench.study import parse_study
+
+from helpers import study_issues
 
 R3 = ((1.0, 0.6, -0.3), (0.6, 1.0, 0.2), (-0.3, 0.2, 1.0))
 
@@ -118,12 +120,6 @@ def _study(method="montecarlo", samples=256, names='["x1", "x3"]',
     return _STUDY.format(method=method, samples=samples, names=names, matrix=matrix)
 
 
-def _issues(text):
-    with pytest.raises(StudyError) as err:
-        parse_study(text)
-    return {i.path: i.message for i in err.value.issues}
-
-
 @pytest.mark.parametrize("names, matrix, path, words", [
     ('["x1", "x3"]', "[[1, 0.5], [0.4, 1]]", "dependence.correlation[1][0]", "symmetric"),
     ('["x1", "x3"]', "[[1, 1.5], [1.5, 1]]", "dependence.correlation[0][1]", "[-1, 1]"),
@@ -138,20 +134,20 @@ def _issues(text):
     ('["x1"]', "[[1]]", "dependence.parameters", "empty"),
 ])
 def test_bad_dependence_reported_at_its_key_path(names, matrix, path, words):
-    issues = _issues(_study(names=names, matrix=matrix))
+    issues = study_issues(_study(names=names, matrix=matrix))
     assert path in issues, issues
     assert words in issues[path] if words != "empty" else issues[path]
 
 
 def test_unknown_copula_is_refused():
-    issues = _issues(_study().replace('copula = "gaussian"', 'copula = "clayton"'))
+    issues = study_issues(_study().replace('copula = "gaussian"', 'copula = "clayton"'))
     assert "'clayton' is not one of 'gaussian'" in issues["dependence.copula"]
 
 
 @pytest.mark.parametrize("method, samples", [("sobol", 256), ("morris", 10), ("fast", 256),
                                              ("pce", 64)])
 def test_methods_that_assume_independence_refuse_and_name_the_alternative(method, samples):
-    issues = _issues(_study(method=method, samples=samples))
+    issues = study_issues(_study(method=method, samples=samples))
     message = issues["dependence"]
     assert f"{method} assumes independent inputs" in message
     assert 'method = "shapley"' in message and '"montecarlo"' in message
