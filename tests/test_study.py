@@ -364,7 +364,7 @@ def test_parameter_given_as_a_number():
 def test_families_match_the_methods_layer():
     from workbench.methods.distributions import DISTRIBUTIONS
 
-    assert {name: tuple(k for k in cls.model_fields if k != "distribution")
+    assert {name: tuple(k for k in cls.model_fields if k not in ("distribution", "levels"))
             for name, cls in FAMILIES.items()} == DISTRIBUTIONS
 
 
@@ -521,7 +521,7 @@ def test_every_method_option_written_with_its_default_validates():
             return "[" + ", ".join(toml(x) for x in v) + "]"
         return repr(v) if not isinstance(v, str) else f'"{v}"'
 
-    samples = {"sobol": 64, "morris": 10, "fast": 65, "pce": 50, "montecarlo": 100}
+    samples = {"sobol": 64, "morris": 10, "fast": 65, "pce": 50, "montecarlo": 100, "shapley": 10}
     for method, module in METHODS.items():
         written = {k: toml(v) for k, v in module.OPTIONS.items() if v is not None}
         s = parse_study(doc(study_table(method=f'"{method}"', samples=str(samples[method]),

@@ -337,8 +337,11 @@ def _choice_check(inp: Input):
             if inp.name in getattr(ctx, role):
                 raise _declared_twice(inp.name, role, "uncertain")
         if not isinstance(dist, Choice):
-            raise issue(f"{inp.name} is a setting ({inp.range_text()}): an uncertain setting "
-                        f"takes distribution = \"choice\" with values = [...] among them")
+            raise issue(f"{inp.name} is a setting ({inp.range_text()}), not a number: it "
+                        "cannot be uncertain as a number. Make it a categorical input "
+                        "(distribution = \"choice\", values = [...] among these), or compare "
+                        f"its values in a sweep: [study] method = \"sweep\" and [sweep] "
+                        f"{inp.name} = [...]")
         for i, value in enumerate(dist.values):
             if value not in inp.choices:
                 raise issue(f"{value!r} is not {inp.range_text()}{suggest(str(value), inp.choices)}",
