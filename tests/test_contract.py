@@ -28,6 +28,7 @@ METHODS = {  # method -> (samples, extra [study] keys)
     "fast": (66, ""),
     "pce": (16, "order = 2\nq2_warn = 0.01\n"),
     "montecarlo": (16, ""),
+    "shapley": (8, ""),
     "sweep": (8, 'sweep_method = "montecarlo"\n'),
 }
 
