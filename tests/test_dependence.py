@@ -246,6 +246,11 @@ def test_shapley_study_runs_with_show_table():
     assert float(ds["shapley"].sum()) == pytest.approx(1.0)
     text = render_text(sections(ds))
     assert "Shapley effects" in text and "x1, x3 dependent (Gaussian copula)" in text
+    from workbench import plots
+
+    fig = dict(plots.applicable(ds))["shapley_effects"](ds)
+    heights = [bar.get_height() for bar in fig.axes[0].patches]
+    np.testing.assert_allclose(heights, ds["shapley"].sel(output="y").values)
 
 
 @pytest.mark.parametrize("rho", [-0.5, 0.7])

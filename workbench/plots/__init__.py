@@ -13,6 +13,7 @@ holds (names from :mod:`workbench.names`).
 function                   applies to
 =========================  ==============================================================
 :func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
+:func:`shapley_effects`    ``shapley`` (shapley): bars with interval whiskers
 :func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
 :func:`morris`             ``mu_star``/``sigma`` (morris)
 :func:`convergence`        ``S1_convergence`` (sobol): indices on the first N' base samples
@@ -42,14 +43,15 @@ import xarray as xr
 from ._base import conf_level, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
-from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
-                      sobol_time_series)
-from workbench.names import convergence_name, series_name
+from .indices import (convergence, morris, pce_validation, second_order, shapley_effects,
+                      sobol_indices, sobol_time_series)
+from workbench.names import SHAPLEY, convergence_name, series_name
 
 __all__ = [
     "applicable",
     "conf_level",
     "sobol_indices",
+    "shapley_effects",
     "second_order",
     "morris",
     "convergence",
@@ -108,6 +110,8 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
     out: list[tuple[str, Callable]] = []
     if _dims(ds, "S1") == per_parameter and _dims(ds, "ST") == per_parameter:
         out.append(("sobol_indices", sobol_indices))
+    if _dims(ds, SHAPLEY) == per_parameter:
+        out.append(("shapley_effects", shapley_effects))
     if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
         out.append(("second_order", second_order))
     if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:

@@ -1,4 +1,4 @@
-"""Figures of sensitivity indices: Sobol'/eFAST/PCE bars, second-order heatmaps, Morris
+"""Figures of sensitivity indices: Sobol'/eFAST/PCE and Shapley bars, second-order heatmaps, Morris
 screening, convergence against N, PCE validation and time-resolved Sobol' indices.
 
 Every figure only reads the archive: the indices against N' and along time are computed
@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import conf_name, convergence_name, series_name
+from workbench.names import SHAPLEY, conf_name, convergence_name, series_name
 
 from ._base import conf_level, method, new_figure, output_label, output_names, output_title, units
 
-__all__ = ["sobol_indices", "second_order", "morris", "convergence", "pce_validation",
+__all__ = ["sobol_indices", "shapley_effects", "second_order", "morris", "convergence", "pce_validation",
            "sobol_time_series"]
 _S1_COLOR, _ST_COLOR = "#1f77b4", "#d62728"
 
@@ -45,29 +45,54 @@ def sobol_indices(ds: xr.Dataset, output=None):
     matplotlib.figure.Figure
         One axes per output; the bar containers are labelled ``"S1 ..."`` and ``"ST ..."``.
     """
+    return _index_bars(ds, output, (("S1", _S1_COLOR, "S1 (first order)"),
+                                    ("ST", _ST_COLOR, "ST (total order)")),
+                       f"Sobol' index [{_index_units(ds, 'S1')}]", "Sobol' indices")
+
+
+def shapley_effects(ds: xr.Dataset, output=None):
+    """Shapley effects ``shapley (output, parameter)`` as bars with their interval whiskers.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``shapley`` archive.
+    output : str or list of str, optional
+        Analysed output(s) to draw (default: all, one axes each).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per output; the bar container is labelled ``"Shapley effect ..."``.
+    """
+    return _index_bars(ds, output, ((SHAPLEY, _S1_COLOR, "Shapley effect"),),
+                       "share of the output variance [1]", "Shapley effects")
+
+
+def _index_bars(ds, output, bars, ylabel: str, what: str):
+    """Bars of indices ``(output, parameter)``, side by side, with ``_conf`` whiskers."""
     outs = output_names(ds, output)
     params = [str(p) for p in ds["parameter"].values]
     fig, axes = new_figure(len(outs), 1)
     x = np.arange(len(params))
-    w = 0.38
+    w = 0.76 / len(bars)
     level = conf_level(ds)
     for ax, out in zip(axes[:, 0], outs):
-        for k, (name, color, shift, text) in enumerate((
-                ("S1", _S1_COLOR, -w / 2, "S1 (first order)"),
-                ("ST", _ST_COLOR, w / 2, "ST (total order)"))):
+        for k, (name, color, text) in enumerate(bars):
+            shift = (k - (len(bars) - 1) / 2) * w
             vals = ds[name].sel(output=out).transpose("parameter").values.astype(float)
             conf = None
-            if f"{name}_conf" in ds:
-                conf = ds[f"{name}_conf"].sel(output=out).transpose("parameter").values
+            if conf_name(name) in ds:
+                conf = ds[conf_name(name)].sel(output=out).transpose("parameter").values
                 text = f"{text}, ± {level:g} interval"
             ax.bar(x + shift, np.nan_to_num(vals), w, yerr=conf, capsize=3, color=color,
                    alpha=0.85, label=text, error_kw={"elinewidth": 1.0, "ecolor": "0.2"})
         ax.axhline(0.0, color="0.3", lw=0.8)
         ax.set_xticks(x, params)
         ax.set_xlabel("uncertain input parameter")
-        ax.set_ylabel(f"Sobol' index [{_index_units(ds, 'S1')}]")
+        ax.set_ylabel(ylabel)
         by = f" ({method(ds)})" if method(ds) else ""
-        ax.set_title(f"{output_title(ds, out)}: Sobol' indices{by}")
+        ax.set_title(f"{output_title(ds, out)}: {what}{by}")
         ax.set_ylim(min(0.0, ax.get_ylim()[0]), max(1.05, ax.get_ylim()[1]))
         ax.legend(fontsize="small", loc="upper right")
         ax.grid(axis="y", alpha=0.3)
