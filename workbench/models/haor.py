@@ -70,8 +70,9 @@ class HaorModel(Model):
         codes = {k: np.asarray(v) for k, v in inputs.items()
                  if registry.INPUTS.get(k) is not None and registry.INPUTS[k].choices
                  is not None and np.ndim(v) == 1}
-        if not codes:
-            return self._evaluate(inputs, outputs, settings)
+        if not codes or n == 0:  # no rows: any value gives the empty outputs
+            return self._evaluate({k: (registry.INPUTS[k].choices[0] if k in codes else v)
+                                   for k, v in inputs.items()}, outputs, settings)
         keys, group = np.unique(np.stack(list(codes.values()), axis=1).astype(np.int64),
                                 axis=0, return_inverse=True)
         parts = []
