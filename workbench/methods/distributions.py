@@ -467,7 +467,9 @@ def dependence_refusal(method: str, names) -> str:
 def choice_refusal(method: str, names) -> str:
     """Return the message of a method that needs continuous inputs."""
     why = {"morris": "elementary effects need a gradient",
-           "pce": "polynomials need a continuous input"}.get(method, "it needs continuous inputs")
+           "pce": "polynomials need a continuous input",
+           "form": "a standard normal space needs continuous inputs"}.get(
+               method, "it needs continuous inputs")
     return (f"{method} cannot take the categorical input(s) {', '.join(names)} "
             f"(distribution = \"choice\"; {why}): use method = \"sobol\", \"shapley\" or "
             "\"montecarlo\", or compare the values in a sweep")

@@ -105,6 +105,10 @@ __all__ = [
     "importance_sampling",
 ]
 
+#: Beyond independent continuous inputs, what the reliability methods take
+#: (:meth:`Problem.require`): a Gaussian copula (OpenTURNS' NormalCopula), no categories.
+ACCEPTS = frozenset({"dependent"})
+
 #: Event direction -> OpenTURNS comparison operator class.
 DIRECTIONS: dict[str, type] = {
     ">=": ot.GreaterOrEqual,

@@ -374,7 +374,8 @@ def _option_not_variable(model: str, name: str, section: str):
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 _SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per parameter; "
-                 "pce: design points; montecarlo: total samples; sweep: samples per cell")
+                 "pce: design points; montecarlo: total samples; shapley: trajectories; "
+                 "sweep: samples per cell")
 
 
 #: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
@@ -504,7 +505,7 @@ class _StudyBase(BaseModel):
         description="the study's name (letters, digits, '.', '_', '-')")
     description: StrictStr = ""
     method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
-        description="sobol, morris, fast, pce, montecarlo or sweep")
+        description="sobol, morris, fast, pce, montecarlo, shapley or sweep")
     samples: PositiveInt | None = Field(None, validate_default=True, description=_SAMPLES_TEXT)
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     outputs: Annotated[
