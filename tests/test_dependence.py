@@ -74,6 +74,19 @@ def test_copula_sampling_matches_openturns_normal_copula():
     assert stats.kstest(x[:, 3], "uniform").pvalue > 1e-3
 
 
+def test_transform_is_chaospy_nataf_pointwise():
+    # the same map as chaospy's Nataf copula (L Phi^-1(u), then the marginals), row by row
+    import chaospy
+
+    pb = _problem()
+    u = np.random.default_rng(8).random((500, 4))
+    marg = chaospy.J(chaospy.LogNormal(0.0, 0.5), chaospy.Uniform(1.0, 3.0),
+                     chaospy.Normal(2.0, 0.5))
+    ref = chaospy.Nataf(marg, np.array(R3)).inv(u[:, :3].T).T
+    np.testing.assert_allclose(pb.transform(u)[:, :3], ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(pb.transform(u)[:, 3], u[:, 3])
+
+
 def test_copula_design_is_deterministic_and_chunking_free():
     pb = _problem()
     d1 = get_method("montecarlo").sample(pb, 4096, seed=2)

@@ -47,6 +47,8 @@ are applied (the Nataf transform, as OpenTURNS' ``NormalCopula``):
 with :math:`L L^T = R` the Cholesky factor of the copula correlation :math:`R` (the
 correlation of the normal scores :math:`\\Phi^{-1}(F_j(x_j))`, not Pearson's of
 :math:`x`; equal to it for normal marginals).
+The map equals the inverse of ``chaospy.Nataf`` point by point and its samples agree in law
+with OpenTURNS' ``NormalCopula`` (both checked in ``tests/test_dependence.py``).
 """
 
 from __future__ import annotations
