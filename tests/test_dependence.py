@@ -278,3 +278,62 @@ def test_form_takes_the_copula_linear_limit_state_exact(rho):
     res = form(lambda x: x.sum(axis=1), pb, Event("y", t, ">="))
     exact = stats.norm.sf(t / math.sqrt(2 + 2 * rho))
     assert res.probability == pytest.approx(exact, rel=1e-6)
+
+
+def test_form_study_with_dependence_and_refused_choice():
+    # y = x0 + x1, x ~ N(0, [[1, rho], [rho, 1]]) through a study file: P = Phi(-t / sqrt(2 + 2 rho))
+    import textwrap
+
+    name = "correlated-sum-test"
+    workbench.register_model(name, lambda x0, x1: {"y": x0 + x1},
+                             inputs={"x0": (-math.inf, math.inf), "x1": (-math.inf, math.inf)},
+                             outputs=["y"])
+    try:
+        text = textwrap.dedent(f"""\
+            [study]
+            name = "corr-form"
+            method = "form"
+            outputs = ["y"]
+            [model]
+            name = "{name}"
+            [parameters.x0]
+            distribution = "normal"
+            mean = 0.0
+            std = 1.0
+            [parameters.x1]
+            distribution = "normal"
+            mean = 0.0
+            std = 1.0
+            [dependence]
+            copula = "gaussian"
+            parameters = ["x0", "x1"]
+            correlation = [[1.0, 0.5], [0.5, 1.0]]
+            [event]
+            output = "y"
+            threshold = 4.0
+            direction = ">="
+            """)
+        ds = workbench.run_study(parse_study(text))
+        exact = stats.norm.sf(4.0 / math.sqrt(3.0))
+        assert float(ds["probability"].squeeze()) == pytest.approx(exact, rel=1e-6)
+    finally:
+        workbench.models.unregister_model(name)
+    choice = textwrap.dedent("""\
+        [study]
+        name = "choice-form"
+        method = "form"
+        outputs = ["sustainable_mach"]
+        [parameters.atmosphere]
+        distribution = "choice"
+        values = ["tropical", "us76"]
+        [parameters.drag_coefficient]
+        distribution = "uniform"
+        low = 0.05
+        high = 0.3
+        [event]
+        output = "sustainable_mach"
+        threshold = 5.0
+        direction = ">="
+        """)
+    message = study_issues(choice)["parameters.atmosphere"]
+    assert "form cannot take the categorical input(s) atmosphere" in message
