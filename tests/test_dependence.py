@@ -24,7 +24,7 @@ from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.methods.distributions import Dependence
 from workbench.study import parse_study
 
-from helpers import study_issues
+from helpers import study_issues, y_study
 
 R3 = ((1.0, 0.6, -0.3), (0.6, 1.0, 0.2), (-0.3, 0.2, 1.0))
 
@@ -96,41 +96,13 @@ def test_copula_design_is_deterministic_and_chunking_free():
     assert np.array_equal(whole, np.vstack([d1.value_rows(0, 1000), d1.value_rows(1000, 4096)]))
 
 
-_STUDY = """
-[study]
-name = "dep"
-method = "{method}"
-samples = {samples}
-outputs = ["y"]
-
-[model]
-name = "ishigami"
-
-[parameters.x1]
-distribution = "uniform"
-low = -3.14159
-high = 3.14159
-
-[parameters.x2]
-distribution = "uniform"
-low = -3.14159
-high = 3.14159
-
-[parameters.x3]
-distribution = "uniform"
-low = -3.14159
-high = 3.14159
-
-[dependence]
-copula = "gaussian"
-parameters = {names}
-correlation = {matrix}
-"""
+PI = (-3.14159, 3.14159)
 
 
 def _study(method="montecarlo", samples=256, names='["x1", "x3"]',
            matrix="[[1, 0.5], [0.5, 1]]"):
-    return _STUDY.format(method=method, samples=samples, names=names, matrix=matrix)
+    return y_study(method, samples, 'name = "ishigami"', x1=PI, x2=PI, x3=PI) + (
+        f'[dependence]\ncopula = "gaussian"\nparameters = {names}\ncorrelation = {matrix}\n')
 
 
 @pytest.mark.parametrize("names, matrix, path, words", [

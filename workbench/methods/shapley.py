@@ -175,8 +175,8 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     n = check_int("N", n, 2, METHOD)
     seed = check_seed(seed, METHOD)
     unit = salib_shapley.sample(problem.salib_problem(), n, seed=seed)
-    return Design(METHOD, problem, unit, conditional_values(problem, unit), seed, n, o,
-                  np.arange(unit.shape[0]) // (problem.num_vars + 1))
+    trajectory = np.repeat(np.arange(n), problem.num_vars + 1)
+    return Design(METHOD, problem, unit, conditional_values(problem, unit), seed, n, o, trajectory)
 
 
 def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
@@ -186,8 +186,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     Parameters
     ----------
     design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole
-        trajectories.
+        See :mod:`workbench.methods`; ``on_failure="drop"`` removes whole trajectories.
 
     Returns
     -------
