@@ -118,6 +118,9 @@ class Study:
         The file's text, verbatim (archives store it; parsing it again reproduces the run).
     source_path : str or None
         Where it was read from.
+    dependence : workbench.methods.distributions.Dependence or None
+        ``[dependence]``: the Gaussian copula over some of the parameters (in the hash when
+        given).
     """
 
     name: str
