@@ -31,6 +31,7 @@ METHODS = {  # method -> (samples, extra [study] keys)
     "delta": (128, "num_resamples = 3\n"),
     "pawn": (32, "slides = 8\n"),
     "rbd_fast": (64, "M = 4\nnum_resamples = 20\n"),
+    "shapley": (8, ""),
     "sweep": (8, 'sweep_method = "montecarlo"\n'),
 }
 

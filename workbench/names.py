@@ -31,7 +31,8 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "FIRST_ORDER", "DELTA",
            "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
            "SOURCE_STUDY_HASH", "INPUTS",
-           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE"]
+           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE", "SHAPLEY",
+           "SHAPLEY_VARIANCE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -162,3 +163,9 @@ def stored_name(name: str, taken) -> str:
         Names already used (analysed outputs, sweep dimensions).
     """
     return name + SERIES_SUFFIX if name in taken else name
+
+
+#: Shapley effects (normalised: shares of the output variance that sum to 1) and the same in
+#: output-variance units; each with its ``_conf`` half-width (:func:`conf_name`).
+SHAPLEY = "shapley"
+SHAPLEY_VARIANCE = "shapley_variance"

@@ -314,7 +314,8 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
         options = {k: v for k, v in study.sample_options().items() if k != "event"}
         try:
             result = get_method(study.method).run(
-                evaluator.event_function(spec), Problem(tuple(study.parameters)), event,
+                evaluator.event_function(spec),
+                Problem(tuple(study.parameters), study.dependence), event,
                 seed=study.seed, on_failure=study.options["on_failure"],
                 samples=study.samples, **options)
         except KeyboardInterrupt:

@@ -1,14 +1,16 @@
 """UQ methods: one module per method, sampler and analyser paired over one problem.
 
 Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
-:mod:`.montecarlo`), and each given-data method of :mod:`.given_data` (``delta``, ``pawn``,
-``rbd_fast``: objects with the same attributes), has the same call shape::
+:mod:`.montecarlo`, :mod:`.shapley`), and each given-data method of :mod:`.given_data`
+(``delta``, ``pawn``, ``rbd_fast``: objects with the same attributes), has the same call shape::
 
     Options: pydantic model                          # the options, their types and defaults
     OPTIONS: dict[str, object]                       # the defaults
     sample(problem, n, seed, **options) -> Design
     analyse(design, outputs, status=None, *, on_failure="error", fill_value=None) -> xarray.Dataset
     n_evaluations(num_vars, n, **options) -> int
+    ACCEPTS: frozenset                               # "dependent", "choice": beyond independent
+                                                     # continuous inputs (Problem.require)
 
 The arguments every method shares:
 
@@ -46,7 +48,7 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from . import fast, montecarlo, morris, pce, sobol
+from . import fast, montecarlo, morris, pce, shapley, sobol
 from .reliability import STUDY_METHODS as RELIABILITY
 from .given_data import GIVEN_DATA
 from ._design import Design
@@ -76,6 +78,7 @@ METHODS: dict[str, ModuleType] = {
     "pce": pce,
     "montecarlo": montecarlo,
     **GIVEN_DATA,
+    "shapley": shapley,
 }
 
 

@@ -12,6 +12,7 @@ holds (names from :mod:`workbench.names`).
 function                   applies to
 =========================  ==============================================================
 :func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
+:func:`shapley_effects`    ``shapley`` (shapley): bars with interval whiskers
 :func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
 :func:`morris`             ``mu_star``/``sigma`` (morris)
 :func:`convergence`        ``S1_convergence`` (sobol): indices on the first N' base samples
@@ -62,9 +63,9 @@ from ._base import conf_level, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
 from .indices import (convergence, given_data_indices, morris, pce_validation, second_order,
-                      sobol_indices, sobol_time_series)
+                      shapley_effects, sobol_indices, sobol_time_series)
 from .reliability import importance_factors, subset_levels
-from workbench.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD,
+from workbench.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD, SHAPLEY,
                              convergence_name, pawn_name, series_name)
 
 __all__ = [
@@ -72,6 +73,7 @@ __all__ = [
     "conf_level",
     "sobol_indices",
     "given_data_indices",
+    "shapley_effects",
     "second_order",
     "morris",
     "convergence",
@@ -134,6 +136,8 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
         out.append(("sobol_indices", sobol_indices))
     if per_parameter in (_dims(ds, DELTA), _dims(ds, pawn_name("median"))):
         out.append(("given_data_indices", given_data_indices))
+    if _dims(ds, SHAPLEY) == per_parameter:
+        out.append(("shapley_effects", shapley_effects))
     if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
         out.append(("second_order", second_order))
     if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:

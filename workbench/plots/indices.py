@@ -1,4 +1,4 @@
-"""Figures of sensitivity indices: Sobol'/eFAST/PCE bars, second-order heatmaps, Morris
+"""Figures of sensitivity indices: Sobol'/eFAST/PCE and Shapley bars, second-order heatmaps, Morris
 screening, convergence against N, PCE validation and time-resolved Sobol' indices.
 
 Every figure only reads the archive: the indices against N' and along time are computed
@@ -12,12 +12,13 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import DELTA, FIRST_ORDER, conf_name, convergence_name, pawn_name, series_name
+from workbench.names import (DELTA, FIRST_ORDER, SHAPLEY, conf_name, convergence_name, pawn_name,
+                             series_name)
 
 from ._base import conf_level, method, new_figure, output_label, output_names, output_title, units
 
-__all__ = ["sobol_indices", "second_order", "morris", "convergence", "pce_validation",
-           "sobol_time_series", "given_data_indices"]
+__all__ = ["sobol_indices", "shapley_effects", "second_order", "morris", "convergence",
+           "pce_validation", "sobol_time_series", "given_data_indices"]
 _S1_COLOR, _ST_COLOR = "#1f77b4", "#d62728"
 
 
@@ -49,6 +50,25 @@ def sobol_indices(ds: xr.Dataset, output=None):
     bars = [("S1", _S1_COLOR, "S1 (first order)"), ("ST", _ST_COLOR, "ST (total order)")]
     bars = [b for b in bars if b[0] in ds]
     return _index_bars(ds, output, bars, "Sobol' index", "Sobol' indices")
+
+
+def shapley_effects(ds: xr.Dataset, output=None):
+    """Shapley effects ``shapley (output, parameter)`` as bars with their interval whiskers.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``shapley`` archive.
+    output : str or list of str, optional
+        Analysed output(s) to draw (default: all, one axes each).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per output; the bar container is labelled ``"Shapley effect ..."``.
+    """
+    return _index_bars(ds, output, [(SHAPLEY, _S1_COLOR, "Shapley effect")],
+                       "share of the output variance", "Shapley effects")
 
 
 def _index_bars(ds: xr.Dataset, output, bars, ylabel: str, title: str):
