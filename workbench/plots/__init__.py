@@ -9,28 +9,12 @@ labels come from the ``long_name`` and ``units`` attributes.
 The plots know nothing of the physics and compute no analysis: they draw what the archive
 holds (names from :mod:`workbench.names`).
 
-function                   applies to
-=========================  ==============================================================
-:func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
-:func:`shapley_effects`    ``shapley`` (shapley): bars with interval whiskers
-:func:`second_order`       ``S2`` (sobol with second order, pce): heatmap
-:func:`morris`             ``mu_star``/``sigma`` (morris)
-:func:`convergence`        ``S1_convergence`` (sobol): indices on the first N' base samples
-:func:`pce_validation`     pce: leave-one-out prediction against evaluation, Q2
-:func:`distributions`      analysed outputs: histogram and ECDF, exceedance probabilities
-:func:`excess_thrust_band` ``excess_thrust_curve (sample, speed)``: Fig. 4 band
-:func:`altitude_fan`       ``altitude_km (sample, time)``: Fig. 3 percentile fan
-:func:`sobol_time_series`  ``S1_series`` (sobol with stored time series)
-:func:`flight_table`       ``sustainable_mach (atmosphere, altitude_km[, quantile])``
-:func:`importance_factors` ``importance_factor (parameter)`` (reliability methods): bars
-:func:`subset_levels`      ``subset_level_* (level)`` (subset simulation): the levels
-=========================  ==============================================================
-=======
 ===========================  ==============================================================
 function                     applies to
 ===========================  ==============================================================
 :func:`sobol_indices`        ``S1``/``ST`` (sobol, fast, pce; ``S1`` alone: rbd_fast): bars, whiskers
 :func:`given_data_indices`   ``delta`` (delta) or ``pawn_median`` (pawn): bars
+:func:`shapley_effects`      ``shapley`` (shapley): bars with interval whiskers
 :func:`second_order`         ``S2`` (sobol with second order, pce): heatmap
 :func:`morris`               ``mu_star``/``sigma`` (morris)
 :func:`convergence`          ``S1_convergence`` (sobol): indices on the first N' base samples
