@@ -22,7 +22,8 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "PCE_Q2",
+           "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,6 +45,14 @@ N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
 #: failures depend on which inputs (their indices are then conditional on success).
 FAILURE_PVALUE = "failure_ks_pvalue"
 FAILURE_DEPENDENCE = "failure_dependence"
+
+#: PCE accuracy per output: the cross-validated Q2 with the selection redone per fold (the
+#: honest one), the leave-one-out Q2 with the selected basis held fixed (optimistic after a
+#: selection), the Q2 on the independent validation rows and how many of them were used.
+PCE_Q2 = "pce_q2"
+PCE_Q2_FIXED_BASIS = "pce_q2_fixed_basis"
+PCE_Q2_VALIDATION = "pce_q2_validation"
+PCE_N_VALIDATION = "pce_n_validation"
 
 
 def variable_name(label: str) -> str:

@@ -76,11 +76,12 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, is_constant, put,
-                      Finite, MethodOptions, n_is_evaluations, resolve_options, sobol_points_arguments,
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, derived_seed,
+                      is_constant, put, Finite, MethodOptions, n_is_evaluations, resolve_options, sobol_points_arguments,
                       sobol_unit_points)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
+from workbench.names import PCE_N_VALIDATION, PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
 
@@ -98,6 +99,7 @@ class Options(MethodOptions):
     max_order: Annotated[int, Field(ge=1)] = 8
     regression: Literal[REGRESSIONS] = "lstsq"
     q2_warn: Annotated[Finite, Field(gt=0, le=1)] = 0.99
+    validation_samples: Annotated[int, Field(ge=0)] = 0
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
@@ -106,6 +108,8 @@ DROP_HELP = "drops the failed design points (the regression uses the remaining o
 _POINTS_PER_TERM = 1.5
 _LARS_TERMS_PER_POINT = 1.0
 _EARLY_STOP = 2  # stop the order search after this many orders worse than the best
+#: Folds of the cross-validation that redoes the selection (order and LARS terms) per fold.
+CV_FOLDS = 10
 
 
 def n_terms(num_vars: int, order: int) -> int:
@@ -129,7 +133,7 @@ def min_samples(num_vars: int, options) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a PCE design: ``n``.
+    """Return the number of model evaluations of a PCE design: ``n + validation_samples``.
 
     ``num_vars`` is :math:`d`; ``n`` (design points) and ``**options`` are as for
     :func:`sample`.
@@ -137,7 +141,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     n = n_is_evaluations(METHOD, Options, num_vars, n, options)
     o = resolve_options(METHOD, Options, options)
     _check_min(num_vars, n, o)
-    return n
+    return n + o["validation_samples"]
 
 
 def _check_min(num_vars: int, n: int, o: dict) -> None:
@@ -166,13 +170,26 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``. ``problem``, ``seed``:
         :mod:`workbench.methods`.
     **options
-        ``order`` (int or None: choose by LOO), ``max_order`` (8), ``regression``
-        (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99).
+        ``order`` (int or None: choose by cross-validation), ``max_order`` (8),
+        ``regression`` (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99),
+        ``validation_samples`` (0: none).
+
+    Returns
+    -------
+    Design
+        ``n`` design rows, then ``validation_samples`` validation rows: independent uniform
+        points (:func:`numpy.random.default_rng` seeded with
+        :func:`~workbench.methods._design.derived_seed` ``(seed, "pce-validation")``) mapped
+        by the same inverse CDF, i.e. a plain Monte Carlo sample of the inputs that the fit
+        never sees.
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
     _check_min(problem.num_vars, n, o)
     unit = sobol_unit_points(problem.num_vars, n, seed)
+    if o["validation_samples"]:
+        rng = np.random.default_rng(derived_seed(seed, "pce-validation"))
+        unit = np.vstack([unit, rng.random((o["validation_samples"], problem.num_vars))])
     return Design(
         method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o
     )
@@ -252,13 +269,13 @@ def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None
     return coef, resid / (1.0 - h)
 
 
-def _fit(basis: _Basis, y: np.ndarray, mask: np.ndarray, regression: str):
-    """Fit one output on one basis; return ``(coefficients (P,), LOO residuals)`` or None.
+def _fit(psi: np.ndarray, y: np.ndarray, regression: str):
+    """Fit one output on a basis matrix; return ``(coefficients (P,), LOO residuals)`` or None.
 
     This is ``chaospy.fit_regression(expansion, samples, y, model=...)`` done on the
-    precomputed basis matrix (chaospy would re-evaluate the polynomials for every fit).
+    precomputed basis matrix (chaospy would re-evaluate the polynomials for every fit). The
+    LOO residuals hold the basis (and, for LARS, the selected terms) fixed.
     """
-    psi = basis.matrix[mask]
     if regression == "lstsq":
         return _loo(psi, y)
     from sklearn.linear_model import LarsCV
@@ -277,6 +294,96 @@ def _fit(basis: _Basis, y: np.ndarray, mask: np.ndarray, regression: str):
     full = np.zeros(psi.shape[1])
     full[active] = loo[0]
     return full, loo[1]
+
+
+def _orders(num_vars: int, m: int, o: Mapping) -> list[int]:
+    """The orders tried for ``m`` usable points: the given one, or every order whose basis
+    the points can fit (``P <= m / 1.5``, ``P <= m`` for LARS), up to ``max_order``."""
+    if o["order"] is not None:
+        return [o["order"]]
+    cap = m / _POINTS_PER_TERM if o["regression"] == "lstsq" else m * _LARS_TERMS_PER_POINT
+    return [p for p in range(1, o["max_order"] + 1) if n_terms(num_vars, p) <= cap]
+
+
+def _select(basis, y: np.ndarray, rows: np.ndarray, o: Mapping, orders: list[int]):
+    """The whole fitting procedure on the design rows ``rows`` (outputs ``y``): the order
+    search by LOO error (stopping after :data:`_EARLY_STOP` worse orders) and the fit.
+
+    Returns
+    -------
+    tuple or None
+        ``(order, coefficients (P,), LOO residuals with the basis fixed)``; None when every
+        order is singular.
+    """
+    best, worse = None, 0
+    for p in orders:
+        fit = _fit(basis(p).matrix[rows], y, o["regression"])
+        err = np.inf if fit is None else float(np.mean(fit[1] ** 2))
+        if best is None or err < best[0]:
+            best, worse = (err, p, fit), 0
+        else:
+            worse += 1
+            if worse >= _EARLY_STOP:
+                break
+    if best is None or best[2] is None:
+        return None
+    return best[1], best[2][0], best[2][1]
+
+
+def _fixed_procedure(o: Mapping) -> bool:
+    """True when nothing is selected from the data (least squares at a given order): the
+    analytic LOO residuals are then exactly those of refitting without each point."""
+    return o["regression"] == "lstsq" and o["order"] is not None
+
+
+def cross_validated_residuals(basis, y: np.ndarray, rows: np.ndarray, o: Mapping, num_vars: int,
+                              folds: int | None = None) -> np.ndarray:
+    """Residuals at every design point of a PCE fitted without it, selection included.
+
+    Point ``k`` (in design order) is in fold ``k % folds``; each fold is predicted by the
+    whole procedure (:func:`_orders`, :func:`_select`: order search and LARS term
+    selection) redone on the other folds, so neither the order nor the terms have seen the
+    points they predict (Hastie, Tibshirani & Friedman 2009, section 7.10.2: selection
+    outside the cross-validation makes it optimistic). A fold whose training points fit no
+    basis gives NaN residuals.
+
+    Parameters
+    ----------
+    basis : callable
+        ``basis(order)`` -> basis evaluated at every design row (``.matrix``).
+    y : numpy.ndarray (m,)
+        Outputs at the rows ``rows``.
+    rows : numpy.ndarray of int (m,)
+        Design rows used.
+    o : mapping
+        Resolved options.
+    num_vars : int
+        Number of inputs :math:`d`.
+    folds : int, optional
+        Number of folds (at most ``m``; default :data:`CV_FOLDS`).
+    """
+    m = y.size
+    folds = max(2, min(int(CV_FOLDS if folds is None else folds), m))
+    fold = np.arange(m) % folds
+    pred = np.full(m, np.nan)
+    for f in range(folds):
+        test = fold == f
+        orders = _orders(num_vars, int(m - test.sum()), o)
+        if o["regression"] == "lstsq" and o["order"] is not None \
+                and n_terms(num_vars, o["order"]) >= m - test.sum():
+            orders = []
+        fit = _select(basis, y[~test], rows[~test], o, orders) if orders else None
+        if fit is not None:
+            pred[test] = basis(fit[0]).matrix[rows[test]] @ fit[1]
+    return y - pred
+
+
+def q2_score(y: np.ndarray, residuals: np.ndarray) -> float:
+    """Return :math:`Q^2 = 1 - \\sum_i e_i^2 / \\sum_i (y_i - \\bar y)^2` (NaN if any residual is)."""
+    y = np.asarray(y, dtype=float)
+    if y.size < 2:
+        return np.nan
+    return 1.0 - float(np.sum(np.asarray(residuals) ** 2) / np.sum((y - y.mean()) ** 2))
 
 
 def _sobol_from_coefficients(coef: np.ndarray, alpha: np.ndarray):
@@ -340,62 +447,55 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             bases[order] = _Basis(order, uni)
         return bases[order]
 
+    n_design = design.n
     results = []
     for c in cleaned:
-        mask = c.keep
-        y = c.y[mask]
+        rows = np.flatnonzero(c.keep[:n_design])
+        checks = np.flatnonzero(c.keep[n_design:]) + n_design  # validation rows kept
+        y = c.y[rows]
         m = y.size
         if is_constant(y):
             warnings.warn(f"pce: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
             const = float(y[0]) if m else np.nan
-            results.append(dict(order=0, coef=np.array([const]), alpha=np.zeros((1, d), int), loo=np.zeros(m),
-                                q2=np.nan, mean=const, var=0.0, s1=np.full(d, np.nan), st=np.full(d, np.nan),
-                                s2=np.full((d, d), np.nan), mask=mask, y=y))
+            results.append(dict(order=0, coef=np.array([const]), alpha=np.zeros((1, d), int), resid=np.zeros(m),
+                                q2=np.nan, q2_fixed=np.nan, q2_val=np.nan, mean=const, var=0.0,
+                                s1=np.full(d, np.nan), st=np.full(d, np.nan), s2=np.full((d, d), np.nan),
+                                rows=rows, y=y, checks=checks, pred_checks=np.full(checks.size, const)))
             continue
-        cap = m / _POINTS_PER_TERM if o["regression"] == "lstsq" else m * _LARS_TERMS_PER_POINT
-        if o["order"] is not None:
-            orders = [o["order"]]
-            if o["regression"] == "lstsq" and n_terms(d, o["order"]) >= m:
-                raise ValueError(
-                    f"pce: output {c.name!r}: order {o['order']} needs more than {n_terms(d, o['order'])} "
-                    f"points for least squares; only {m} usable points"
-                )
-        else:
-            orders = [p for p in range(1, o["max_order"] + 1) if n_terms(d, p) <= cap]
-            if not orders:
-                raise ValueError(
-                    f"pce: output {c.name!r}: {m} usable points are too few even for order 1 "
-                    f"({n_terms(d, 1)} terms need about {math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)"
-                )
-        best = None
-        worse = 0
-        for p in orders:
-            fit = _fit(basis(p), y, mask, o["regression"])
-            err = np.inf if fit is None else float(np.mean(fit[1] ** 2))
-            if best is None or err < best[0]:
-                best, worse = (err, p, fit), 0
-            else:
-                worse += 1
-                if worse >= _EARLY_STOP:
-                    break
-        if best is not None and best[2] is None:
-            best = None
-        if best is None:
+        if o["order"] is not None and o["regression"] == "lstsq" and n_terms(d, o["order"]) >= m:
+            raise ValueError(
+                f"pce: output {c.name!r}: order {o['order']} needs more than {n_terms(d, o['order'])} "
+                f"points for least squares; only {m} usable points"
+            )
+        orders = _orders(d, m, o)
+        if not orders:
+            raise ValueError(
+                f"pce: output {c.name!r}: {m} usable points are too few even for order 1 "
+                f"({n_terms(d, 1)} terms need about {math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)"
+            )
+        fit = _select(basis, y, rows, o, orders)
+        if fit is None:
             raise ValueError(f"pce: output {c.name!r}: the regression matrix is singular for every order tried")
-        _, p, (coef, loo) = best
+        p, coef, loo = fit
         alpha = basis(p).multi_index
-        q2 = 1.0 - float(np.sum(loo**2) / np.sum((y - y.mean()) ** 2))
+        resid = loo if _fixed_procedure(o) else cross_validated_residuals(basis, y, rows, o, d)
+        q2, q2_fixed = q2_score(y, resid), q2_score(y, loo)
+        pred_checks = basis(p).matrix[checks] @ coef
+        q2_val = q2_score(c.y[checks], c.y[checks] - pred_checks) if o["validation_samples"] else np.nan
         mean, var, s1, st, s2 = _sobol_from_coefficients(coef, alpha)
-        if q2 < o["q2_warn"]:
+        honest, what = (q2_val, f"validation Q2 ({checks.size} Monte Carlo points)") \
+            if o["validation_samples"] else (q2, "cross-validated Q2 (selection redone per fold)")
+        if not honest >= o["q2_warn"]:
             warnings.warn(
-                f"pce: output {c.name!r}: leave-one-out Q2 = {q2:.4f} < q2_warn = {o['q2_warn']:g} "
+                f"pce: output {c.name!r}: {what} = {honest:.4f} < q2_warn = {o['q2_warn']:g} "
                 f"(order {p}, {m} points); the surrogate and its Sobol' indices may be inaccurate: add "
                 'design points, change the order, or use regression="lars"',
                 UserWarning,
                 stacklevel=2,
             )
-        results.append(dict(order=p, coef=coef, alpha=alpha, loo=loo, q2=q2, mean=mean, var=var,
-                            s1=s1, st=st, s2=s2, mask=mask, y=y))
+        results.append(dict(order=p, coef=coef, alpha=alpha, resid=resid, q2=q2, q2_fixed=q2_fixed,
+                            q2_val=q2_val, mean=mean, var=var, s1=s1, st=st, s2=s2, rows=rows, y=y,
+                            checks=checks, pred_checks=pred_checks))
 
     n_out = len(cleaned)
     n_term = max(r["coef"].size for r in results)
@@ -405,7 +505,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     for k, r in enumerate(results):
         coefs[k, : r["coef"].size] = r["coef"]
         alphas[k, : r["coef"].size] = r["alpha"]
-        loo_pred[k, r["mask"]] = r["y"] - r["loo"]
+        loo_pred[k, r["rows"]] = r["y"] - r["resid"]
+        loo_pred[k, r["checks"]] = r["pred_checks"]
 
     ds = base_dataset(design, [c.name for c in cleaned])
     ds = ds.assign_coords(
@@ -425,17 +526,27 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     put(ds, "pce_mean", ("output",), stack("mean"), AS_OUTPUT, "mean of the output from the PCE (c_0)")
     put(ds, "pce_variance", ("output",), stack("var"), "as output squared",
         "variance of the output from the PCE (sum of squared non-constant coefficients)")
-    put(ds, "pce_q2", ("output",), stack("q2"), INDEX, "leave-one-out coefficient of determination Q2")
+    put(ds, PCE_Q2, ("output",), stack("q2"), INDEX,
+        "cross-validated Q2, the order and term selection redone without the points predicted "
+        "(exact leave-one-out for least squares at a given order)")
+    put(ds, PCE_Q2_FIXED_BASIS, ("output",), stack("q2_fixed"), INDEX,
+        "leave-one-out Q2 with the selected basis held fixed (optimistic after selection)")
+    if o["validation_samples"]:
+        put(ds, PCE_Q2_VALIDATION, ("output",), stack("q2_val"), INDEX,
+            "Q2 on the independent Monte Carlo validation rows (never used by the fit)")
+        put(ds, PCE_N_VALIDATION, ("output",), np.array([r["checks"].size for r in results]), INDEX,
+            "validation rows used")
     put(ds, "pce_order", ("output",), stack("order").astype(np.int64), INDEX, "total polynomial degree")
     put(ds, "pce_n_terms", ("output",), np.array([r["coef"].size for r in results]), INDEX,
         "terms in the basis of that degree")
     put(ds, "pce_loo_prediction", ("output", "sample"), loo_pred, AS_OUTPUT,
-        "leave-one-out PCE prediction at each design point")
+        "cross-validated PCE prediction at each design point (as pce_q2), the surrogate's "
+        "prediction at the validation rows")
     put(ds, "pce_coefficients", ("output", "term"), coefs, AS_OUTPUT,
         "coefficients on the orthonormal basis (NaN padded)")
     put(ds, "pce_multi_index", ("output", "term", "parameter"), alphas, INDEX,
         "degree of each parameter in each term (-1 padded)")
-    put(ds, "n_effective", ("output",), np.array([int(r["mask"].sum()) for r in results]), INDEX,
+    put(ds, "n_effective", ("output",), np.array([r["rows"].size for r in results]), INDEX,
         "design points used")
     put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
     ds.attrs["regression"] = o["regression"]
