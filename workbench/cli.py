@@ -240,7 +240,7 @@ def _cmd_run(args) -> int:
                                    ("scheduler", args.scheduler)) if v is not None}
     out = Path(args.output) if args.output else default_output_path(args.study, study)
     ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
-                   overwrite=args.overwrite, **overrides)
+                   overwrite=args.overwrite, extend=args.extend, **overrides)
     print(summarize(ds))
     print(f"\nwrote {out}")
     return 0
@@ -358,6 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="replace an output that holds another study's archive (or is not "
                           "an archive); the same study's archive is always replaced")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no log lines")
+    run.add_argument("--extend", type=int, metavar="N",
+                     help="grow the existing Sobol' archive of this study to N base samples, "
+                          "reusing every evaluation (only the new rows are evaluated)")
     run.set_defaults(func=_cmd_run)
 
     show = sub.add_parser("show", help="print an archive's summary and index tables")

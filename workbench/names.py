@@ -23,7 +23,8 @@ import re
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
            "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "PCE_Q2",
-           "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION"]
+           "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE",
+           "AUTO_TARGET", "AUTO_CONVERGED", "EXTENDED_FROM"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -53,6 +54,16 @@ PCE_Q2 = "pce_q2"
 PCE_Q2_FIXED_BASIS = "pce_q2_fixed_basis"
 PCE_Q2_VALIDATION = "pce_q2_validation"
 PCE_N_VALIDATION = "pce_n_validation"
+
+#: ``samples = "auto"`` (Sobol'): the widest 95 % half-width of the reported indices at each
+#: stage, ``(n_base)`` beside the ``<index>_convergence`` variables of the stages; and the
+#: archive attributes holding the target and whether the last stage met it (0/1).
+MAX_HALFWIDTH_CONVERGENCE = "max_halfwidth" + CONVERGENCE_SUFFIX
+AUTO_TARGET = "auto_target_halfwidth"
+AUTO_CONVERGED = "auto_converged"
+
+#: ``haor run --extend``: the archive attribute holding the N the design was grown from.
+EXTENDED_FROM = "extended_from_samples"
 
 
 def variable_name(label: str) -> str:

@@ -24,6 +24,7 @@ block (:func:`workbench.methods.sobol.streamed_estimates`). See ``docs/running.m
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import warnings
@@ -37,7 +38,8 @@ from workbench import registry
 from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import get_method
-from workbench.names import stored_name, variable_name
+from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, EXTENDED_FROM, MAX_HALFWIDTH_CONVERGENCE,
+                             stored_name, variable_name)
 from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
@@ -57,7 +59,7 @@ def default_output_path(study_path, study: Study) -> Path:
 def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None = None, *,
               fresh: bool = False, quiet: bool = True, chunk_size: int | None = None,
               workers: int | None = None, scheduler: str | None = None,
-              overwrite: bool = False) -> xr.Dataset:
+              overwrite: bool = False, extend: int | None = None) -> xr.Dataset:
     """Run a study: sample, evaluate, analyse; return (and optionally write) the archive.
 
     Parameters
@@ -78,6 +80,16 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         Replace an existing ``output`` that is not an archive of this study (another
         study's, or not an archive); without it that is refused before computing. An
         archive of the same study is always replaced.
+    extend : int, optional
+        Grow the Sobol' archive ``output`` of this study to ``extend`` base samples: its
+        evaluations are reused (the first rows of the larger design are the old design) and
+        only the new rows are evaluated; the result is that of the study with ``samples =
+        extend`` (its text is stored so), bit for bit.
+
+    A Sobol' study with ``samples = "auto"`` evaluates the design at N = 64, 128, ... (up
+    to ``max_samples``), each stage only its new rows, and stops at the first N whose
+    widest 95 % half-width (:func:`workbench.methods.sobol.max_halfwidth`) is below
+    ``target_halfwidth``; the archive keeps every stage's indices (``S1_convergence`` ...).
 
     Returns
     -------
@@ -100,6 +112,9 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         study = load_study(study)
     study = study.with_overrides(chunk_size=chunk_size, workers=workers,
                                  scheduler=scheduler_address(scheduler, workers))
+    given = study
+    if extend is not None:
+        study = extended_study(study, extend, output)
     cost = study_cost.check(study)  # again: --chunk-size and --workers may change it
     if study.method == "sweep":
         from workbench.sweep import run_sweep
@@ -120,16 +135,36 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         chunk = ex.executor.timed_chunk_size(model, study.fixed, design, design.names, outputs,
                                              chunk, log)
     with ex.output_target(output, log) as target:
-        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        old_rows = 0
+        if extend is not None:
+            old_rows = _check_extendable(target, given, study)
+        else:
+            check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         if cost is not None:
             check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
-        checkpoint = ex.Checkpoint.beside(target, key, int(chunk), design.n_samples, fresh, log)
-        reused = ex.execute(model, study.fixed, design.names, outputs, design, checkpoint,
-                            execution=study.execution, quiet=quiet, log=log)
+        stages = _stages(study, design)
+        breaks = [rows for _, rows in stages[:-1]] + ([old_rows] if old_rows else [])
+        computed = reused = 0
+        widths = []  # samples = "auto": the widest half-width of every stage
+        for k, (n_base, rows) in enumerate(stages):
+            stage = design if rows == design.n_samples else design.prefix(rows, n_base)
+            checkpoint = ex.Checkpoint.beside(target, key, int(chunk), rows, fresh and k == 0,
+                                              log, breaks=breaks)
+            if old_rows:
+                _seed_checkpoint(checkpoint, target, study, old_rows)
+            reused += ex.execute(model, study.fixed, design.names, outputs, stage, checkpoint,
+                                 execution=study.execution, quiet=quiet, log=log)
+            computed += rows - checkpoint.reused_rows
+            if len(stages) > 1:
+                widths.append(_stage_width(study, stage, checkpoint, log))
+                if widths[-1] < study.options["target_halfwidth"]:
+                    break
+        design = stage
+        sizes = [n for n, _ in stages[:len(widths)]] if widths else None
         t_eval = time.perf_counter()
         try:
-            ds = _assemble(study, model, design, checkpoint)
+            ds = _assemble(study, model, design, checkpoint, sizes, widths)
         except KeyboardInterrupt:
             raise RunInterrupted(
                 f"interrupted during the analysis: all chunks are saved in {checkpoint.dir}; "
@@ -139,9 +174,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
                          "chunks_reused": reused, "chunk_size": checkpoint.chunk_size,
-                         "evaluations_reused": int(checkpoint.reused_rows),
-                         "evaluations_computed": int(design.n_samples
-                                                     - checkpoint.reused_rows)})
+                         "evaluations_reused": int(design.n_samples - computed),
+                         "evaluations_computed": int(computed)})
+        if old_rows:
+            ds.attrs[EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
         times = {}
 
         def finish() -> dict:
@@ -167,6 +203,148 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         checkpoint.remove()
         log(ex.summary_line(ds, times["wall_time_s"]))
     return ds
+
+
+def _stages(study: Study, design) -> list[tuple[int, int]]:
+    """``(N, rows)`` of every stage of the run: one, or the doublings of ``samples = "auto"``."""
+    if study.samples != "auto":
+        return [(design.n, design.n_samples)]
+    from workbench.methods import sobol
+
+    per = design.n_samples // design.n
+    return [(n, n * per) for n in sobol.auto_sizes(study.options)]
+
+
+def _analysis_inputs(study: Study, checkpoint) -> tuple[dict, object]:
+    """The analysed outputs and the hard status of a run, as chunk columns (read by slices)."""
+    analysed = {variable_name(spec.label): ex.ChunkColumn(checkpoint, ex.chunk_output, spec, float)
+                for spec in study.outputs}
+    hard = ex.ChunkColumn(checkpoint, ex.chunk_hard_status, tuple(study.outputs), np.int8)
+    return analysed, hard
+
+
+def _stage_width(study: Study, design, checkpoint, log) -> float:
+    """Analyse one stage of ``samples = "auto"``; return its widest half-width
+    (:func:`workbench.methods.sobol.max_halfwidth`)."""
+    from workbench.methods import sobol
+
+    analysed, hard = _analysis_inputs(study, checkpoint)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the final stage's analysis warns once, in the run
+        result = sobol.analyse(design, analysed, hard,
+                               on_failure=study.options.get("on_failure", "error"),
+                               fill_value=study.options.get("fill_value"))
+    widest, target = sobol.max_halfwidth(result), study.options["target_halfwidth"]
+    met = widest < target
+    log(f"N = {design.n}: widest half-width {widest:.4g} "
+        f"{'<' if met else '>='} target {target:g}" + ("" if met else "; doubling N"))
+    return widest
+
+
+def with_samples(study: Study, n: int) -> Study:
+    """Return ``study`` with ``samples = n`` (an int), its text rewritten to say so.
+
+    ``target_halfwidth`` and ``max_samples`` (of ``samples = "auto"``) are removed. The
+    result is what parsing the edited file gives: same :meth:`~Study.hash` as a fresh file
+    with that ``samples``.
+
+    Raises
+    ------
+    ValueError
+        The file's ``samples`` is not on a line of its own (``samples = ...``).
+    """
+    import re
+
+    from workbench.study import parse_study
+
+    text, count = re.subn(r'(?m)^([ \t]*samples[ \t]*=[ \t]*)("auto"|[0-9_]+)', rf"\g<1>{int(n)}",
+                          study.source_text)
+    if count != 1:
+        raise ValueError(f"{study.source_path or 'the study'}: cannot set samples = {n}: write "
+                         "samples = ... on a line of its own in [study]")
+    text = re.sub(r"(?m)^[ \t]*(target_halfwidth|max_samples)[ \t]*=.*\n?", "", text)
+    grown = parse_study(text, study.source_path or "<string>")
+    return dataclasses.replace(grown, source_path=study.source_path, execution=study.execution)
+
+
+def extended_study(study: Study, n: int, output) -> Study:
+    """Return the study of ``haor run --extend n``: checked, with ``samples = n``.
+
+    Raises
+    ------
+    ValueError
+        Not a Sobol' study, no output, or ``n`` not a valid N.
+    """
+    if study.method != "sobol":
+        raise ValueError(f"--extend grows a Sobol' design (whose first rows at a larger N are "
+                         f"the design at a smaller one); this study's method is {study.method}")
+    if output is None:
+        raise ValueError("--extend needs the archive to grow (output)")
+    from workbench.methods import sobol
+
+    try:
+        sobol.n_evaluations(len(study.parameters), n, **{
+            k: v for k, v in study.sample_options().items()
+            if k not in ("target_halfwidth", "max_samples")})
+    except ValueError as exc:
+        raise ValueError(f"--extend {n}: {exc}") from None
+    return with_samples(study, n)
+
+
+def _check_extendable(target: Path, given: Study, grown: Study) -> int:
+    """Check that ``target`` is an archive of ``given`` (at its own N) smaller than ``grown``;
+    return its number of rows."""
+    from workbench.archive import archive_study
+
+    held = archive_study(target) if Path(target).is_file() else None
+    if held is None:
+        raise ValueError(f"--extend: {str(target)!r} is not an archive of this study: run the "
+                         "study first (without --extend), or give its archive with -o")
+    old = open_archive(target, lazy=True)
+    try:
+        n_old, rows = int(old.attrs.get("design_N", 0)), int(old.sizes.get("sample", 0))
+        hashes = {given.hash()}
+        if n_old and given.samples != n_old:
+            hashes.add(with_samples(given, n_old).hash())
+        if old.attrs.get("study_hash") not in hashes:
+            raise ValueError(f"--extend: {str(target)!r} holds the archive of another study "
+                             f"({old.attrs.get('study_name', '?')!r}); only the samples may "
+                             "differ between the archive's study and this one")
+    finally:
+        old.close()
+    if n_old >= grown.samples:
+        raise ValueError(f"--extend {grown.samples}: the archive already has N = {n_old} base "
+                         "samples; give a larger N (e.g. twice as many)")
+    return rows
+
+
+def _seed_checkpoint(checkpoint, target: Path, study: Study, old_rows: int) -> None:
+    """Write the archive's evaluations as the checkpoint's chunks of its first ``old_rows``
+    rows (missing ones only): inputs, status, analysed outputs (as they are) and stored
+    outputs with their coordinates."""
+    from workbench.execution.chunks import ANALYSED_MEMBER
+
+    todo = [(i, s) for i, s in enumerate(checkpoint.slices) if s.stop <= old_rows
+            and not checkpoint.path(i).exists()]
+    if not todo:
+        return
+    old = open_archive(target, lazy=True)
+    try:
+        analysed = [variable_name(spec.label) for spec in study.outputs]
+        for i, s in todo:
+            part = old.isel(sample=s)
+            chunk = {"input_values": np.asarray(part["inputs"], dtype=float),
+                     "status": np.asarray(part["status"], dtype=np.int8)}
+            for spec, var in zip(study.outputs, analysed):
+                chunk[ANALYSED_MEMBER + spec.label] = np.asarray(part[var], dtype=float)
+            for name in study.store:
+                var = stored_name(name, analysed)
+                chunk[name] = np.asarray(part[var])
+                for dim in part[var].dims[1:]:
+                    chunk[f"coord:{dim}"] = np.asarray(old[dim])
+            checkpoint.save(i, chunk)
+    finally:
+        old.close()
 
 
 def check_disk(target: Path, cost) -> None:
@@ -215,7 +393,18 @@ def _load(ds: xr.Dataset) -> xr.Dataset:
         return ds.load()
 
 
-def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
+def _auto_record(study: Study, sizes, widths) -> xr.Dataset:
+    """``max_halfwidth_convergence (n_base)``: the widest half-width at every stage."""
+    out = xr.Dataset({MAX_HALFWIDTH_CONVERGENCE: ("n_base", np.array(widths, dtype=float))},
+                     coords={"n_base": ("n_base", np.array(sizes))})
+    out[MAX_HALFWIDTH_CONVERGENCE].attrs.update(
+        units="1", long_name="widest confidence half-width of the reported indices at each "
+                             "stage N' (the stopping rule's)",
+        target_halfwidth=study.options["target_halfwidth"])
+    return out
+
+
+def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) -> xr.Dataset:
     """Build the archive Dataset from the chunk files and the analysis.
 
     Nothing per sample is read into memory here: the archive's variables are lazy dask
@@ -229,12 +418,11 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     data = {"inputs": (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
                        {"long_name": "uncertain input values of every sample",
                         "units": "various (see parameter_units)"})}
-    analysed = {}  # what the analysers read: chunk columns, read by blocks
+    analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
     for spec in specs:
-        var = variable_name(spec.label)
-        analysed[var] = ex.ChunkColumn(checkpoint, ex.chunk_output, spec, float)
-        data[var] = (("sample",), ex.lazy_chunks(checkpoint, ex.chunk_output, spec, float),
-                     ex.output_attrs(model, spec))
+        data[variable_name(spec.label)] = (
+            ("sample",), ex.lazy_chunks(checkpoint, ex.chunk_output, spec, float),
+            ex.output_attrs(model, spec))
     series = {}
     for name in study.store:
         dims, attrs = ex.stored_attrs(model, name)
@@ -249,7 +437,6 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     ds = xr.Dataset(data, coords=coords)
 
     method = get_method(study.method)
-    hard = ex.ChunkColumn(checkpoint, ex.chunk_hard_status, specs, np.int8)
     if study.method != "sobol":  # the other analysers take their outputs in memory
         analysed = {v: np.asarray(a) for v, a in analysed.items()}
         hard = np.asarray(hard)
@@ -264,13 +451,18 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     if hasattr(method, "convergence") and design.n_samples <= method.IN_MEMORY_ROWS:
         ds = ds.merge(method.convergence(
             design, analysed, hard, on_failure=study.options.get("on_failure", "error"),
-            fill_value=study.options.get("fill_value"), full=analysis))
+            fill_value=study.options.get("fill_value"), full=analysis, sizes=sizes))
+    if sizes is not None:  # samples = "auto": what the stopping rule compared, per stage
+        ds = ds.merge(_auto_record(study, sizes, widths))
     if hasattr(method, "time_resolved") and series:
         ds = ds.merge(method.time_resolved(design, {n: ds[v] for n, v in series.items()},
                                            hard))
 
     attrs = ex.study_attrs(study)
-    attrs.update({"samples": int(study.samples), "n_evaluations": int(design.n_samples)})
+    attrs.update({"samples": int(design.n), "n_evaluations": int(design.n_samples)})
+    if sizes is not None:
+        attrs.update({"samples_rule": "auto", AUTO_TARGET: study.options["target_halfwidth"],
+                      AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])})
     attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
     attrs.update(analysis.attrs)
     attrs.update(provenance())

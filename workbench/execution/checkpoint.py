@@ -77,13 +77,22 @@ class ChunkSlices(Sequence):
 
     ``len``, indexing and iteration cost nothing per chunk up front (a run of 2^40 rows
     would otherwise build a list of millions of slices before evaluating anything).
+
+    ``breaks`` are row counts where a chunk must end (the designs of earlier stages of a
+    growing run: ``samples = "auto"``, ``--extend``): the slices of a shorter run with the
+    same breaks are then the first slices of the longer one.
     """
 
-    def __init__(self, n_rows: int, chunk_size: int):
+    def __init__(self, n_rows: int, chunk_size: int, breaks=()):
         self.n_rows, self.chunk_size = int(n_rows), int(chunk_size)
+        self.breaks = tuple(sorted({int(b) for b in breaks if 0 < int(b) < self.n_rows}))
+        bounds = (0,) + self.breaks + (self.n_rows,)
+        self._segments = list(zip(bounds[:-1], bounds[1:]))
+        counts = [-(-(b - a) // self.chunk_size) for a, b in self._segments]
+        self._first = np.cumsum([0] + counts)  # first chunk index of every segment
 
     def __len__(self) -> int:
-        return -(-self.n_rows // self.chunk_size)
+        return int(self._first[-1])
 
     def __getitem__(self, index):
         if isinstance(index, slice):
@@ -94,15 +103,19 @@ class ChunkSlices(Sequence):
             index += n
         if not 0 <= index < n:
             raise IndexError(f"chunk {index} of {n}")
-        start = index * self.chunk_size
-        return slice(start, min(start + self.chunk_size, self.n_rows))
+        seg = int(np.searchsorted(self._first, index, side="right")) - 1
+        lo, hi = self._segments[seg]
+        start = lo + (index - int(self._first[seg])) * self.chunk_size
+        return slice(start, min(start + self.chunk_size, hi))
 
     def __iter__(self):
-        for start in range(0, self.n_rows, self.chunk_size):
-            yield slice(start, min(start + self.chunk_size, self.n_rows))
+        for lo, hi in self._segments:
+            for start in range(lo, hi, self.chunk_size):
+                yield slice(start, min(start + self.chunk_size, hi))
 
     def __repr__(self) -> str:
-        return f"ChunkSlices(n_rows={self.n_rows}, chunk_size={self.chunk_size})"
+        extra = f", breaks={list(self.breaks)}" if self.breaks else ""
+        return f"ChunkSlices(n_rows={self.n_rows}, chunk_size={self.chunk_size}{extra})"
 
 
 class Checkpoint:
@@ -126,13 +139,17 @@ class Checkpoint:
         Discard what the folder holds first.
     log : callable
         ``log(message)`` for what is discarded or kept.
+    breaks : sequence of int
+        Row counts where a chunk must end (:class:`ChunkSlices`); a resume adds the
+        folder's own.
     """
 
     def __init__(self, folder: Path, key: str, chunk_size: int, n_rows: int, fresh: bool,
-                 log):
+                 log, breaks=()):
         self.dir = Path(folder)
         self.log = log
-        manifest = {"evaluation_hash": key, "chunk_size": int(chunk_size), "rows": int(n_rows)}
+        manifest = {"evaluation_hash": key, "chunk_size": int(chunk_size), "rows": int(n_rows),
+                    "breaks": sorted(int(b) for b in breaks)}
         path = self.dir / "manifest.json"
         if fresh and self.dir.exists():
             shutil.rmtree(self.dir)
@@ -146,7 +163,9 @@ class Checkpoint:
                 log(f"resuming with the checkpoint's chunk size {old['chunk_size']} "
                     f"(not {chunk_size})")
                 manifest = old
+            manifest["breaks"] = sorted(set(old.get("breaks", [])) | set(manifest["breaks"]))
         self.chunk_size = int(manifest["chunk_size"])
+        self.breaks = tuple(manifest["breaks"])
         self.n_rows = int(n_rows)
         self.reused_rows = 0  # rows of the chunks reused by the last execute()
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -161,7 +180,7 @@ class Checkpoint:
     @property
     def slices(self) -> "ChunkSlices":
         """The chunks' row slices, in order (a lazy sequence: nothing is built up front)."""
-        return ChunkSlices(self.n_rows, self.chunk_size)
+        return ChunkSlices(self.n_rows, self.chunk_size, self.breaks)
 
     def changed(self, why: str) -> ValueError:
         """Return the error for chunks of a different study."""

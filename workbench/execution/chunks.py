@@ -12,7 +12,7 @@ import numpy as np
 from workbench import registry
 from workbench.execution.checkpoint import load_member
 
-__all__ = ["ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
+__all__ = ["ANALYSED_MEMBER", "ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
            "chunk_hard_status", "hard_only"]
 
 
@@ -44,10 +44,19 @@ def chunked(checkpoint, key: str):
     return lazy_chunks(checkpoint, load_member, key, first.dtype, first.shape[1:])
 
 
+#: Prefix of a chunk member that holds an analysed output as it is (chunks rebuilt from an
+#: archive by ``haor run --extend``: the archive keeps ``log10(x)``, not ``x``).
+ANALYSED_MEMBER = "analysed:"
+
+
 def chunk_output(path: str, spec) -> np.ndarray:
     """Return an analysed output of one chunk: the model output with the study's transform."""
+    with np.load(path, allow_pickle=False) as z:
+        if ANALYSED_MEMBER + spec.label in z.files:
+            return np.asarray(z[ANALYSED_MEMBER + spec.label], dtype=float)
+        raw = z[spec.name]
     with np.errstate(all="ignore"):
-        return np.asarray(spec.apply(load_member(path, spec.name)), dtype=float)
+        return np.asarray(spec.apply(raw), dtype=float)
 
 
 def chunk_status(path: str, specs) -> np.ndarray:

@@ -72,7 +72,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Annotated, Literal, Mapping
+from typing import Annotated, Literal, Mapping, Optional
 
 from pydantic import Field
 
@@ -86,7 +86,7 @@ from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
-           "convergence", "base_sizes"]
+           "convergence", "base_sizes", "auto_sizes", "max_halfwidth"]
 
 METHOD = "sobol"
 
@@ -117,6 +117,8 @@ class Options(MethodOptions):
     replicates: Annotated[int, Field(ge=2)] = 8
     num_resamples: Resamples = 1000
     conf_level: ConfLevel = 0.95
+    target_halfwidth: Optional[Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]] = None
+    max_samples: Optional[Annotated[int, Field(ge=MIN_N)]] = None
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
@@ -140,6 +142,47 @@ def _pairs(d: int, second_order: bool) -> list[tuple[int, int]]:
 
 def _rows_per_group(num_vars: int, second_order: bool) -> int:
     return 2 * num_vars + 2 if second_order else num_vars + 2
+
+
+#: ``samples = "auto"``: the first base sample size of the doubling (or ``max_samples`` if
+#: smaller): 8 base samples per replicate.
+AUTO = "auto"
+AUTO_START = 64
+
+
+def auto_sizes(options: Mapping) -> list[int]:
+    """Return the base sample sizes of ``samples = "auto"``: :data:`AUTO_START` doubled while
+    it stays within ``max_samples`` (``[max_samples]`` if that is smaller).
+
+    Parameters
+    ----------
+    options : mapping
+        With ``target_halfwidth`` and ``max_samples``.
+
+    Raises
+    ------
+    ValueError
+        ``target_halfwidth`` or ``max_samples`` missing.
+    """
+    missing = [k for k in ("target_halfwidth", "max_samples") if options.get(k) is None]
+    if missing:
+        raise ValueError(f"sobol: samples = \"auto\" needs {' and '.join(missing)} (e.g. "
+                         "target_halfwidth = 0.02, max_samples = 65536)")
+    top = int(options["max_samples"])
+    sizes = [min(AUTO_START, top)]
+    while sizes[-1] * 2 <= top:
+        sizes.append(sizes[-1] * 2)
+    return sizes
+
+
+def _resolve_n(n: object, o: Mapping) -> int:
+    """``n``, or for ``samples = "auto"`` the largest base sample size it may reach."""
+    if isinstance(n, str) and n == AUTO:
+        return auto_sizes(o)[-1]
+    if o.get("target_halfwidth") is not None or o.get("max_samples") is not None:
+        raise ValueError("sobol: target_halfwidth and max_samples apply only with samples = "
+                         f"\"auto\" (got samples = {n!r})")
+    return n
 
 
 def n_replicates(options: Mapping, n: int) -> int:
@@ -167,7 +210,7 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     """
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
-    n = _check_n(n)
+    n = _check_n(_resolve_n(n, o))
     return n * _rows_per_group(d, o["second_order"])
 
 
@@ -251,13 +294,17 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
     Parameters
     ----------
-    n : int
-        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning). ``problem``, ``seed``:
-        :mod:`workbench.methods`.
+    n : int or "auto"
+        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
+        ``"auto"``: the design at the largest size of :func:`auto_sizes`, whose first
+        ``N' (d + 2)`` rows are the design of every smaller ``N'`` (the runner evaluates and
+        analyses those prefixes until the half-widths meet ``target_halfwidth``).
+        ``problem``, ``seed``: :mod:`workbench.methods`.
     **options
         ``second_order`` (bool, default False), ``interval`` (``"replicates"`` or
         ``"bootstrap"``), ``replicates`` (int, 8), ``num_resamples`` (int, 1000, bootstrap
-        only), ``conf_level`` (float, 0.95); see :class:`Options`.
+        only), ``conf_level`` (float, 0.95), ``target_halfwidth`` and ``max_samples`` (only
+        with ``"auto"``); see :class:`Options`.
 
     Returns
     -------
@@ -272,7 +319,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     """
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
-    n = _check_n(n)
+    n = _check_n(_resolve_n(n, o))
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
     R = n_replicates(o, n)
@@ -1027,7 +1074,7 @@ def base_sizes(n: int, halvings: int = 4, min_base: int = 4) -> list[int]:
 
 def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: str = "error",
                 fill_value=None, halvings: int = 4, min_base: int = 4,
-                full: xr.Dataset | None = None) -> xr.Dataset:
+                full: xr.Dataset | None = None, sizes=None) -> xr.Dataset:
     """Sobol' indices re-estimated on the first N' base samples of a design.
 
     For N' = N/2^halvings, ..., N/2, N the first N' Saltelli groups (the design's first
@@ -1049,6 +1096,9 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
         As for :func:`base_sizes`.
     full : xarray.Dataset, optional
         :func:`analyse` of the whole design, if already computed (reused for N' = N).
+    sizes : sequence of int, optional
+        The N' to use instead of :func:`base_sizes` (a ``samples = "auto"`` run: its
+        stages, so the archive holds the indices each stage's stopping rule saw).
 
     Returns
     -------
@@ -1061,7 +1111,7 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
 
     design = check_design(design, METHOD)
     step = _rows_per_group(design.problem.num_vars, design.options["second_order"])
-    sizes = base_sizes(design.n, halvings, min_base)
+    sizes = base_sizes(design.n, halvings, min_base) if sizes is None else [int(k) for k in sizes]
     keys = ("S1", conf_name("S1"), "ST", conf_name("ST"), "n_effective")
     results = []
     for n_base in sizes:
@@ -1086,3 +1136,30 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
     out = out.assign_coords(n_base=("n_base", np.array(sizes)))
     out["n_base"].attrs.update(long_name="base samples N'", units="1")
     return out
+
+
+def max_halfwidth(result: xr.Dataset) -> float:
+    """Return the widest confidence half-width of the reported indices of an analysis.
+
+    Over ``S1_conf``, ``ST_conf`` (and ``S2_conf`` with second order), every output and
+    parameter; an index that is undefined (NaN: a constant output) has nothing to converge
+    and is skipped, a NaN half-width of a defined index counts as infinitely wide. The
+    stopping rule of ``samples = "auto"`` compares it with ``target_halfwidth``.
+
+    Parameters
+    ----------
+    result : xarray.Dataset
+        From :func:`analyse` (or one ``n_base`` of :func:`convergence`, renamed back).
+    """
+    from workbench.names import conf_name
+
+    widest = 0.0
+    for index in ("S1", "ST", "S2"):
+        if index not in result or conf_name(index) not in result:
+            continue
+        value = np.asarray(result[index], dtype=float)
+        half = np.asarray(result[conf_name(index)], dtype=float)
+        defined = np.isfinite(value)
+        if defined.any():
+            widest = max(widest, float(np.max(np.where(np.isfinite(half), half, np.inf)[defined])))
+    return widest

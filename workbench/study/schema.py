@@ -345,8 +345,9 @@ def _option_not_variable(model: str, name: str, section: str):
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
-_SAMPLES_TEXT = ("sobol: base N; morris: trajectories; fast: samples per parameter; "
-                 "pce: design points; montecarlo: total samples; sweep: samples per cell")
+_SAMPLES_TEXT = ("sobol: base N (or \"auto\" with target_halfwidth and max_samples); morris: "
+                 "trajectories; fast: samples per parameter; pce: design points; montecarlo: "
+                 "total samples; sweep: samples per cell")
 
 
 #: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
@@ -477,7 +478,8 @@ class _StudyBase(BaseModel):
     description: StrictStr = ""
     method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
         description="sobol, morris, fast, pce, montecarlo or sweep")
-    samples: PositiveInt | None = Field(None, validate_default=True, description=_SAMPLES_TEXT)
+    samples: PositiveInt | Literal["auto"] | None = Field(None, validate_default=True,
+                                                          description=_SAMPLES_TEXT)
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     outputs: Annotated[
         list[Annotated[StrictStr, AfterValidator(_check_output)]],
@@ -500,6 +502,13 @@ class _StudyBase(BaseModel):
         | None
     ) = Field(None, validate_default=True)
 
+    @field_validator("samples", mode="before")
+    @classmethod
+    def _samples_text(cls, value: Any) -> Any:
+        if isinstance(value, str) and value != "auto":
+            raise issue(f"expected a positive integer or \"auto\", got {value!r}")
+        return value
+
     @field_validator("samples", mode="after")
     @classmethod
     def _samples(cls, value: int | None, info: ValidationInfo) -> int | None:
@@ -510,6 +519,9 @@ class _StudyBase(BaseModel):
         if value is not None and deterministic:
             raise issue("a sweep without [parameters] evaluates each cell once: remove samples "
                         "(or add [parameters] to sample inputs in every cell)")
+        if value == "auto" and ctx.method != "sobol":
+            raise issue(f"samples = \"auto\" applies to method = \"sobol\" only (the method is "
+                        f"{ctx.method}): give a number")
         return value
 
     @field_validator("store", mode="after")
@@ -788,6 +800,9 @@ class _Document(BaseModel):
         except (TypeError, ValueError) as exc:
             message = str(exc)
             key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
+            named = [k for k in ("target_halfwidth", "max_samples") if k in message.split("(")[0]]
+            if named and "samples = \"auto\"" in message:  # sobol's auto-stop keys
+                key = ("study", named[0])
             raise issue(message, key) from None
         _check_design_like_run(ctx.analysis, module, num_vars, study.samples, given)
         return self
@@ -796,7 +811,9 @@ class _Document(BaseModel):
 def _check_design_like_run(method: str, module, num_vars: int, samples, given: dict) -> None:
     """What the method's sampler refuses beyond ``n_evaluations``, refused by validation too
     (``haor validate`` must refuse what ``haor run`` refuses)."""
-    if method == "pce" and samples is not None:
+    if not isinstance(samples, int):  # None (a sweep without parameters) or "auto"
+        return
+    if method == "pce":
         order, regression = given.get("order"), given.get("regression", "lstsq")
         if order is not None and regression == "lstsq":
             terms = module.n_terms(num_vars, order)
@@ -814,7 +831,7 @@ def _check_design_like_run(method: str, module, num_vars: int, samples, given: d
                             f"({terms} terms for {num_vars} parameter(s) need at least "
                             f"{math.ceil(per_term * terms)} points): raise samples",
                             ("study", "samples"))
-    if method == "sobol" and samples is not None and samples & (samples - 1):
+    if method == "sobol" and samples & (samples - 1):
         import warnings
 
         low = 1 << (samples.bit_length() - 1)
