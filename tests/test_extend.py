@@ -213,3 +213,17 @@ def test_cli_extend_error_exits_2(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert "not an archive of this study" in proc.stderr
+
+
+def test_convergence_figure_shows_the_stages_and_the_target(tmp_path):
+    from workbench.plots import indices
+
+    text = study_text('"auto"', "target_halfwidth = 0.001\nmax_samples = 128")
+    ds = quiet_run(parse_study(text), tmp_path / "auto.nc")
+    fig = indices.convergence(ds, "y")
+    twin = [ax for ax in fig.axes if ax.get_ylabel() == "widest half-width [1]"]
+    assert len(twin) == 1
+    line = twin[0].get_lines()[0]
+    np.testing.assert_array_equal(line.get_xdata(), [64, 128])
+    np.testing.assert_allclose(line.get_ydata(), ds[MAX_HALFWIDTH_CONVERGENCE].values)
+    assert "not met" in fig.axes[0].get_title()

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import conf_name, convergence_name, series_name
+from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, MAX_HALFWIDTH_CONVERGENCE, conf_name,
+                             convergence_name, series_name)
 
 from ._base import conf_level, method, new_figure, output_label, output_names, output_title, units
 
@@ -201,7 +202,10 @@ def convergence(ds: xr.Dataset, output=None):
     -------
     matplotlib.figure.Figure
         Per output and index one axes with one line per parameter (x: N', log 2 scale)
-        and the interval as a shaded band.
+        and the interval as a shaded band. A ``samples = "auto"`` archive (its N' are the
+        stages the run evaluated, ``max_halfwidth_convergence``) also gets, on a twin axis,
+        the widest half-width of each stage against the target (dashed), and says in the
+        title whether the run stopped on the target or at ``max_samples``.
 
     Raises
     ------
@@ -238,7 +242,24 @@ def convergence(ds: xr.Dataset, output=None):
                          f"(band: {level:g} interval)", fontsize="medium")
             ax.grid(alpha=0.3)
         axes[row, 1].legend(fontsize="small", loc="best")
+        if MAX_HALFWIDTH_CONVERGENCE in ds and AUTO_TARGET in ds.attrs:
+            _auto_stages(ds, axes[row, 0], n)
     return fig
+
+
+def _auto_stages(ds: xr.Dataset, ax, n) -> None:
+    """The widest half-width of every stage of a ``samples = "auto"`` run and its target."""
+    target = float(ds.attrs[AUTO_TARGET])
+    twin = ax.twinx()
+    twin.plot(n, ds[MAX_HALFWIDTH_CONVERGENCE].values.astype(float), "k^:", ms=5,
+              label="widest half-width (all indices)")
+    twin.axhline(target, color="k", ls="--", lw=0.9, label=f"target {target:g}")
+    twin.set_yscale("log")
+    twin.set_ylabel("widest half-width [1]")
+    twin.legend(fontsize="small", loc="upper right")
+    met = "met" if int(ds.attrs.get(AUTO_CONVERGED, 0)) else "not met: stopped at max_samples"
+    ax.set_title(f"{ax.get_title()}\nsamples = \"auto\": target {met} at N = {int(n[-1])}",
+                 fontsize="medium")
 
 
 # ---- PCE validation ------------------------------------------------------------------
