@@ -29,17 +29,27 @@ done on that matrix:
   the active terms, then ordinary least squares on the active terms ("hybrid LAR",
   Blatman & Sudret 2011), so the kept coefficients are not shrunk.
 
-Accuracy: leave-one-out (LOO)
------------------------------
-For least squares the LOO residuals are exact from the hat matrix
+Accuracy: cross-validation with the selection inside, and a validation sample
+------------------------------------------------------------------------------
+For least squares on a fixed basis the LOO residuals are exact from the hat matrix
 :math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (computed by QR):
 
 .. math:: e_i = \\frac{y_i - \\hat f(\\mathbf x_i)}{1 - h_{ii}}, \\qquad
-          Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2}
+          Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2}.
 
-(for ``"lars"`` the same on the active terms; slightly optimistic since the terms were
-selected on all the data). ``pce_q2`` is reported per output and a warning is issued when
-:math:`Q^2` < ``q2_warn``.
+They are the errors of refitting without point :math:`i` only when nothing was chosen from
+the data. When the order is chosen (``order=None``) or the terms are selected
+(``"lars"``), the points being predicted took part in the choice and the LOO Q2 on the
+selected basis is optimistic (issue 12: +0.08 on Sobol' G, 8 inputs, 256 points). So
+``pce_q2`` is the Q2 of :func:`cross_validated_residuals`: :data:`CV_FOLDS`-fold
+cross-validation (point k in fold k mod 10) with the whole procedure, order search and LARS
+selection included, redone on each training part; for least squares at a given order it is
+the exact LOO above. The optimistic LOO on the selected basis is kept as
+``pce_q2_fixed_basis``. With ``validation_samples = M`` the design gets M extra rows, a
+plain Monte Carlo sample of the inputs with its own derived seed, evaluated with the design
+(same chunks and checkpoints) and never used by the fit; ``pce_q2_validation`` is the Q2
+of the surrogate on them. A warning is issued when the honest Q2 (the validation one if
+present, else the cross-validated one) is below ``q2_warn``.
 
 Order selection: with ``order=None`` every total degree :math:`p = 1 .. \\text{max\\_order}`
 whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m` for ``"lars"``) is
@@ -418,9 +428,13 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     -------
     xarray.Dataset
         ``S1, ST (output, parameter)``, ``S2 (output, parameter, parameter_j)`` (symmetric,
-        NaN diagonal), ``pce_mean, pce_variance, pce_q2, pce_order, pce_n_terms (output)``,
-        ``pce_loo_prediction (output, sample)`` (LOO prediction :math:`y_i - e_i` at every
-        design point, NaN at dropped points), ``pce_coefficients (output, term)`` and
+        NaN diagonal), ``pce_mean, pce_variance, pce_q2, pce_q2_fixed_basis, pce_order,
+        pce_n_terms (output)`` (``pce_q2``: cross-validated with the selection redone per
+        fold; ``pce_q2_fixed_basis``: LOO on the selected basis), with
+        ``validation_samples`` also ``pce_q2_validation`` and ``pce_n_validation
+        (output)``; ``pce_loo_prediction (output, sample)`` (the cross-validated prediction
+        :math:`y_i - e_i` at every design point, the surrogate's prediction at the
+        validation rows, NaN at dropped points), ``pce_coefficients (output, term)`` and
         ``pce_multi_index (output, term, parameter)`` (NaN / -1 padded beyond
         ``pce_n_terms``; the basis is ``chaospy.generate_expansion(pce_order, joint,
         normed=True)`` in that term order, see :func:`predict`), ``n_effective`` (points
