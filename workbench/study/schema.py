@@ -505,8 +505,14 @@ class _StudyBase(BaseModel):
     @field_validator("samples", mode="before")
     @classmethod
     def _samples_text(cls, value: Any) -> Any:
-        if isinstance(value, str) and value != "auto":
-            raise issue(f"expected a positive integer or \"auto\", got {value!r}")
+        # one message for the union int | "auto" (pydantic would give one per member)
+        if value is None or value == "auto":
+            return value
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise issue(f"expected an integer (or \"auto\" for sobol), got {value!r} "
+                        f"(a {type(value).__name__.replace('str', 'string')})")
+        if value <= 0:
+            raise issue(f"must be > 0 (got {value})")
         return value
 
     @field_validator("samples", mode="after")
