@@ -10,13 +10,13 @@ half-width meets the target), and a model that counts the rows it evaluates.
 import math
 import subprocess
 import sys
-import textwrap
 import warnings
 
 import numpy as np
 import pytest
 import xarray as xr
 
+from helpers import uniform
 from workbench import models, runner
 from workbench.execution.checkpoint import ChunkSlices
 from workbench.methods import sobol
@@ -45,26 +45,13 @@ def counted_model():
     models.unregister_model("counted-ishigami")
 
 
-PARAMETERS = "".join(textwrap.dedent(f"""
-    [parameters.x{i}]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-""") for i in (1, 2, 3))
+PARAMETERS = uniform(**{f"x{i}": (-math.pi, math.pi) for i in (1, 2, 3)})
 
 
 def study_text(samples, extra="", name="grow", method="sobol"):
-    return textwrap.dedent(f"""
-        [study]
-        name = "{name}"
-        method = "{method}"
-        samples = {samples}
-        seed = 3
-        outputs = ["y", "log10(z)"]
-        {extra}
-        [model]
-        name = "counted-ishigami"
-    """) + PARAMETERS
+    return (f'[study]\nname = "{name}"\nmethod = "{method}"\nsamples = {samples}\nseed = 3\n'
+            f'outputs = ["y", "log10(z)"]\n{extra}\n[model]\nname = "counted-ishigami"\n'
+            + PARAMETERS)
 
 
 def quiet_run(*args, **kwargs):

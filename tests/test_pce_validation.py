@@ -7,12 +7,13 @@ a least-squares chaos on the same points (a second library), and the Q2 on a lar
 sample drawn in the test (the quantity the Q2 figures estimate).
 """
 
-import textwrap
+import math
 import warnings
 
 import numpy as np
 import pytest
 
+from helpers import uniform
 from workbench import runner
 from workbench.methods import Design, pce
 from workbench.names import PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
@@ -111,30 +112,9 @@ def test_without_validation_the_cross_validated_q2_warns():
     assert PCE_Q2_VALIDATION not in res
 
 
-STUDY = textwrap.dedent("""
-    [study]
-    name = "pce-validation"
-    method = "pce"
-    samples = 64
-    seed = 5
-    outputs = ["y"]
-    regression = "lstsq"
-    validation_samples = {v}
-    [model]
-    name = "ishigami"
-    [parameters.x1]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-    [parameters.x2]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-    [parameters.x3]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-""")
+STUDY = ('[study]\nname = "pce-validation"\nmethod = "pce"\nsamples = 64\nseed = 5\n'
+         'outputs = ["y"]\nregression = "lstsq"\nvalidation_samples = {v}\n'
+         '[model]\nname = "ishigami"\n' + uniform(**{f"x{i}": (-math.pi, math.pi) for i in (1, 2, 3)}))
 
 
 def test_validation_rows_go_through_the_runner_and_do_not_depend_on_chunks():
