@@ -25,11 +25,14 @@ from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, EXTENDED_FROM,
 from workbench.study import StudyError, parse_study
 from workbench.verification import ishigami, ishigami_problem
 
-ROWS = {"n": 0}
+ROWS = {"n": 0, "stop_after": None}
 
 
 def counted(x1, x2, x3):
-    """Ishigami, and a positive output for a log10 transform; counts the rows evaluated."""
+    """Ishigami, and a positive output for a log10 transform; counts the rows evaluated
+    (and acts as Ctrl-C once ``stop_after`` rows are done)."""
+    if ROWS["stop_after"] is not None and ROWS["n"] >= ROWS["stop_after"]:
+        raise KeyboardInterrupt
     ROWS["n"] += np.size(x1)
     y = ishigami(x1, x2, x3)
     return {"y": y, "z": np.exp(y / 10.0)}
@@ -40,7 +43,7 @@ def counted_model():
     models.register_model("counted-ishigami", counted,
                           inputs={f"x{i}": (-math.pi, math.pi) for i in (1, 2, 3)},
                           outputs=["y", "z"])
-    ROWS["n"] = 0
+    ROWS.update(n=0, stop_after=None)
     yield
     models.unregister_model("counted-ishigami")
 
@@ -214,3 +217,18 @@ def test_convergence_figure_shows_the_stages_and_the_target(tmp_path):
     np.testing.assert_array_equal(line.get_xdata(), [64, 128])
     np.testing.assert_allclose(line.get_ydata(), ds[MAX_HALFWIDTH_CONVERGENCE].values)
     assert "not met" in fig.axes[0].get_title()
+
+
+def test_an_interrupted_auto_run_resumes_its_stages(tmp_path):
+    out = tmp_path / "auto.nc"
+    text = study_text('"auto"', "target_halfwidth = 0.001\nmax_samples = 512")
+    ROWS["stop_after"] = 128 * 5 + 64  # inside the third stage (N = 256)
+    with pytest.raises(runner.RunInterrupted):
+        quiet_run(parse_study(text), out, chunk_size=64)
+    done = ROWS["n"]
+    assert done == 128 * 5 + 64
+    ROWS.update(n=0, stop_after=None)
+    ds = quiet_run(parse_study(text), out, chunk_size=64)
+    assert ROWS["n"] == 512 * 5 - done  # every saved chunk reused, each row evaluated once
+    assert ds.attrs["evaluations_reused"] == done
+    assert_same_results(ds, quiet_run(parse_study(text)))
