@@ -32,7 +32,9 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
            "SOURCE_STUDY_HASH", "INPUTS",
            "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE", "SHAPLEY",
-           "SHAPLEY_VARIANCE"]
+           "SHAPLEY_VARIANCE", "PCE_Q2",
+           "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE",
+           "AUTO_TARGET", "AUTO_CONVERGED", "EXTENDED_FROM"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -119,6 +121,24 @@ INPUTS = "inputs"
 PARAMETER_UNITS = "parameter_units"
 OUTPUT_UNITS = "output_units"
 UNITS_NOTE = "units_note"
+
+#: PCE accuracy per output: the cross-validated Q2 with the selection redone per fold (the
+#: honest one), the leave-one-out Q2 with the selected basis held fixed (optimistic after a
+#: selection), the Q2 on the independent validation rows and how many of them were used.
+PCE_Q2 = "pce_q2"
+PCE_Q2_FIXED_BASIS = "pce_q2_fixed_basis"
+PCE_Q2_VALIDATION = "pce_q2_validation"
+PCE_N_VALIDATION = "pce_n_validation"
+
+#: ``samples = "auto"`` (Sobol'): the widest 95 % half-width of the reported indices at each
+#: stage, ``(n_base)`` beside the ``<index>_convergence`` variables of the stages; and the
+#: archive attributes holding the target and whether the last stage met it (0/1).
+MAX_HALFWIDTH_CONVERGENCE = "max_halfwidth" + CONVERGENCE_SUFFIX
+AUTO_TARGET = "auto_target_halfwidth"
+AUTO_CONVERGED = "auto_converged"
+
+#: ``haor run --extend``: the archive attribute holding the N the design was grown from.
+EXTENDED_FROM = "extended_from_samples"
 
 
 def variable_name(label: str) -> str:
