@@ -70,6 +70,7 @@ Communications 117, 35-43.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 from typing import Annotated, Literal, Mapping
@@ -434,11 +435,11 @@ def _result(d: int, pairs: list, estimates, halfwidths) -> dict:
     (s1, st, s2), (s1c, stc, s2c) = estimates, halfwidths
     out = {"S1": s1, "ST": st, "S1_conf": s1c, "ST_conf": stc}
     if pairs:
-        out["S2"] = np.full((d, d), np.nan)
-        out["S2_conf"] = np.full((d, d), np.nan)
+        out["S2"] = np.full(np.shape(s2)[:-1] + (d, d), np.nan)
+        out["S2_conf"] = np.full(np.shape(s2)[:-1] + (d, d), np.nan)
         for m, (i, j) in enumerate(pairs):
-            out["S2"][i, j] = s2[m]
-            out["S2_conf"][i, j] = s2c[m]
+            out["S2"][..., i, j] = s2[..., m]
+            out["S2_conf"][..., i, j] = s2c[..., m]
     return out
 
 
@@ -473,27 +474,36 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
     independent and the half-width is :math:`t_{R-1,(1+\\gamma)/2}\\sqrt{\\widehat{\\operatorname{Var}}}`.
     Replicates left empty by ``on_failure="drop"`` are left out; with fewer than 2
     replicates the half-widths are NaN.
+
+    ``sums`` is ``(R, ..., k)`` and ``counts`` ``(R, ...)``: the leading axis is the
+    replicate, the middle axes (none for one output, time for :func:`time_resolved`) are
+    analysed independently, each with its own empty replicates left out. The results have
+    the middle axes in front, e.g. ``S1`` of shape ``(..., d)``.
     """
     from scipy.stats import t as student
 
+    counts = np.asarray(counts)
     used = counts > 0
-    sums, counts = sums[used], counts[used].astype(float)
-    R = counts.size
-    n = counts.sum()
+    c = counts.astype(float)
+    R = np.asarray(used.sum(axis=0))
+    n = np.asarray(c.sum(axis=0))
     total = sums.sum(axis=0)
-    full = _indices_from_means(total / n, d, pairs)
-    if R < 2:
+    full = _indices_from_means(total / n[..., None], d, pairs)
+    if np.all(R < 2):
         return _result(d, pairs, full, tuple(np.full_like(np.asarray(f, float), np.nan) for f in full))
-    loo = _indices_from_means((total - sums) / (n - counts)[:, None], d, pairs)
-    h = (n / counts)[:, None]
-    w = (1.0 - counts / n)[:, None]
-    q = float(student.ppf(0.5 + conf_level / 2.0, R - 1))
-    half = []
-    for theta, theta_loo in zip(full, loo):
-        tau = h * theta - (h - 1.0) * theta_loo
-        theta_j = R * theta - (w * theta_loo).sum(axis=0)
-        var = ((tau - theta_j) ** 2 / (h - 1.0)).sum(axis=0) / R
-        half.append(q * np.sqrt(var))
+    with np.errstate(divide="ignore", invalid="ignore"):  # empty replicates: masked below
+        loo = _indices_from_means((total - sums) / (n - c)[..., None], d, pairs)
+        h = (n / c)[..., None]
+        w = (1.0 - c / n)[..., None]
+        q = student.ppf(0.5 + conf_level / 2.0, np.where(R >= 2, R - 1, 1)).astype(float)
+        q = np.where(R >= 2, q, np.nan)[..., None]
+        mask = used[..., None]
+        half = []
+        for theta, theta_loo in zip(full, loo):
+            tau = h * theta - (h - 1.0) * theta_loo
+            theta_j = R[..., None] * theta - np.sum(w * theta_loo, axis=0, where=mask)
+            var = np.sum((tau - theta_j) ** 2 / (h - 1.0), axis=0, where=mask) / R[..., None]
+            half.append(q * np.sqrt(var))
     return _result(d, pairs, full, tuple(half))
 
 
@@ -942,12 +952,160 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
 SERIES_BLOCK_BYTES = 256 * 2**20
 
 
-def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
+@functools.cache
+def _series_kernel():
+    """The compiled one-pass kernel of :func:`series_estimates` (numba imported on first use)."""
+    from numba import njit
+
+    @njit(cache=True, error_model="numpy")
+    def kernel(values, hard, step, d, R, sums, counts, stats):  # pragma: no cover (compiled)
+        # values (n_samples, m): rows in design order, one column per output, read row by
+        # row (the archive's layout); per column sums of each group first, then over groups
+        n, m = values.shape
+        G = n // step
+        keep = np.empty((G, m), np.bool_)
+        part = np.empty(m)
+        total = np.zeros(m)
+        n_eff = np.zeros(m, np.int64)
+        hi, lo = np.full(m, -np.inf), np.full(m, np.inf)
+        ab_hi, ab_lo = np.full(m, -np.inf), np.full(m, np.inf)
+        # pass 1: complete groups, extremes and the sum of the kept rows
+        for g in range(G):
+            r0 = g * step
+            k = keep[g]
+            k[:] = True
+            part[:] = 0.0
+            for j in range(r0, r0 + step):
+                if hard[j]:
+                    k[:] = False
+                for c in range(m):
+                    if not np.isfinite(values[j, c]):
+                        k[c] = False
+            for j in range(r0, r0 + step):
+                for c in range(m):
+                    if k[c]:
+                        v = values[j, c]
+                        part[c] += v
+                        hi[c] = max(hi[c], v)
+                        lo[c] = min(lo[c], v)
+            for c in range(m):
+                if k[c]:
+                    n_eff[c] += 1
+                    total[c] += part[c]
+                    a, b = values[r0, c], values[r0 + step - 1, c]
+                    ab_hi[c] = max(ab_hi[c], max(a, b))
+                    ab_lo[c] = min(ab_lo[c], min(a, b))
+        mean = total / np.maximum(n_eff * step, 1)
+        # pass 2: the variance of the kept rows (the standardisation)
+        ss = np.zeros(m)
+        for g in range(G):
+            r0 = g * step
+            k = keep[g]
+            part[:] = 0.0
+            for j in range(r0, r0 + step):
+                for c in range(m):
+                    if k[c]:
+                        dv = values[j, c] - mean[c]
+                        part[c] += dv * dv
+            for c in range(m):
+                if k[c]:
+                    ss[c] += part[c]
+        std = np.sqrt(ss / np.maximum(n_eff * step, 1))
+        # pass 3: the estimator terms of the standardised output, summed by replicate
+        # (sums is (R, term, column): the inner loop runs along contiguous columns)
+        inv = 1.0 / std
+        for g in range(G):
+            r0 = g * step
+            r = g % R
+            k = keep[g]
+            for c in range(m):
+                w = 1.0 if k[c] else 0.0
+                A = (values[r0, c] - mean[c]) * inv[c] if k[c] else 0.0
+                B = (values[r0 + step - 1, c] - mean[c]) * inv[c] if k[c] else 0.0
+                counts[r, c] += w
+                sums[r, 0, c] += A
+                sums[r, 1, c] += B
+                sums[r, 2, c] += A * A
+                sums[r, 3, c] += B * B
+            for i in range(d):
+                row = values[r0 + 1 + i]
+                for c in range(m):
+                    A = (values[r0, c] - mean[c]) * inv[c] if k[c] else 0.0
+                    B = (values[r0 + step - 1, c] - mean[c]) * inv[c] if k[c] else 0.0
+                    diff = (row[c] - mean[c]) * inv[c] - A if k[c] else 0.0
+                    sums[r, 4 + i, c] += B * diff
+                    sums[r, 4 + d + i, c] += 0.5 * diff * diff
+        stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3] = hi, lo, ab_hi, ab_lo
+        stats[:, 4] = n_eff
+
+    return kernel
+
+
+def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> dict[str, np.ndarray]:
+    """Sobol' indices and jackknife intervals of many outputs at once (time columns).
+
+    The same numbers as :func:`analyse` with ``on_failure="drop"`` on every column alone
+    (to rounding: ``tests/test_time_resolved.py`` checks 1e-12), in one vectorised pass:
+    the failure policy, the standardisation, the estimator terms and their
+    per-replicate sums are computed for all columns together, and the
+    delete-one-replicate jackknife (:func:`jackknife_estimates`) runs on the
+    ``(replicate, column, term)`` sums. The replicates are those of the design, shared by
+    every column (each column leaves out its own empty replicates).
+
+    Parameters
+    ----------
+    values : numpy.ndarray (n_samples, m)
+        One output per column (e.g. the time steps of a series), every design row.
+    hard : numpy.ndarray of bool (n_samples,)
+        Rows that failed whatever the output (hard status).
+    design : Design
+        A replicated Sobol' design (``interval = "replicates"``).
+
+    Returns
+    -------
+    dict
+        ``S1, S1_conf, ST, ST_conf`` (m, d), NaN for a column with fewer than 2 complete
+        groups, constant, or constant on its A and B rows; ``n_effective`` (m,).
+    """
+    d = design.problem.num_vars
+    step = _rows_per_group(d, design.options["second_order"])
+    R = n_replicates(design.options, design.n)
+    n, m = values.shape
+    sums = np.zeros((R, 4 + 2 * d, m))
+    counts = np.zeros((R, m))
+    stats = np.empty((m, 5))
+    _series_kernel()(np.asarray(values, dtype=float), np.asarray(hard, dtype=bool), step, d, R,
+                     sums, counts, stats)
+    sums = sums.transpose(0, 2, 1)  # (replicate, column, term)
+    counts = counts.astype(np.int64)
+    hi, lo, ab_hi, ab_lo = stats[:, :4].T
+    n_eff = stats[:, 4].astype(np.int64)
+    big = np.maximum(np.abs(hi), np.abs(lo))
+    ab_big = np.maximum(np.abs(ab_hi), np.abs(ab_lo))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # the variance of the A and B rows (the output's is 1), as _ab_degenerate
+        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]
+        ab_var = 0.5 * (total[:, 2] + total[:, 3]) - (0.5 * (total[:, 0] + total[:, 1])) ** 2
+        res = jackknife_estimates(sums, counts, d, [], design.options["conf_level"])
+    # as _in_memory_estimates: too few groups, a constant column, constant A and B rows
+    undefined = ((n_eff < 2) | (hi - lo <= 1e-13 * big) | (ab_hi - ab_lo <= 1e-13 * ab_big)
+                 | ~(ab_var > VARIANCE_RTOL))
+    out = {k: np.where(undefined[:, None], np.nan, res[k]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
+    out["n_effective"] = n_eff
+    return out
+
+
+def time_resolved(design: Design, series: Mapping, status=None, *, per_column: bool = False) -> xr.Dataset:
     """Sobol' indices along time of stored time series: ``S1_series(series, parameter, time)``.
 
-    Each series is analysed at every stored time by :func:`analyse` (one output per time
-    step) with ``on_failure="drop"``: base-sample groups with a NaN at a time step (a
-    crashed trajectory) are dropped at that step, so the estimator stays valid.
+    Each series is analysed at every stored time as :func:`analyse` would analyse it (one
+    output per time step) with ``on_failure="drop"``: base-sample groups with a NaN at a
+    time step (a crashed trajectory) are dropped at that step, so the estimator stays
+    valid. With the replicated design (the default interval) all time steps of a block are
+    analysed together (:func:`series_estimates`: one vectorised pass, the replicates
+    shared); with ``interval = "bootstrap"`` (or ``per_column=True``, the reference the
+    tests and ``benchmarks/bench_time_resolved.py`` compare with) every time step is
+    analysed on its own by :func:`analyse`'s code, its bootstrap seeded per time step.
 
     Parameters
     ----------
@@ -958,6 +1116,8 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
         most :data:`SERIES_BLOCK_BYTES` at once; lazy arrays stay lazy).
     status : array of int (n_samples,), optional
         Hard failures (as for :func:`analyse`).
+    per_column : bool
+        Analyse every time step on its own (slow; the same numbers to rounding).
 
     Returns
     -------
@@ -970,6 +1130,9 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
 
     from workbench.names import N_EFFECTIVE_SERIES, conf_name, series_name
 
+    design = check_design(design, METHOD)
+    vectorised = not per_column and n_replicates(design.options, design.n) > 1
+    hard = _status_block(status, 0, design.n_samples) != 0 if vectorised else None
     keys = ("S1", "S1_conf", "ST", "ST_conf", "n_effective")
     out: dict[str, list] = {k: [] for k in keys}
     for name, da in series.items():
@@ -980,12 +1143,16 @@ def time_resolved(design: Design, series: Mapping, status=None) -> xr.Dataset:
             with dask.config.set(scheduler="synchronous"):
                 values = np.asarray(da.isel(time=slice(t0, t0 + step))
                                     .transpose("sample", "time").values, dtype=float)
-            cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
-                res = _analyse(design, cols, status, "drop", None, failure_test=False)
+            if vectorised:
+                res = series_estimates(values, hard, design)
+            else:
+                cols = {f"t{t0 + i}": values[:, i] for i in range(values.shape[1])}
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
+                    res = _analyse(design, cols, status, "drop", None, failure_test=False)
+                res = {k: res[k].values for k in keys}
             for key in keys:
-                blocks[key].append(res[key].values)
+                blocks[key].append(res[key])
         for key in keys:
             out[key].append(np.concatenate(blocks[key], axis=0))
     coords = {"series": ("series", list(series), {"long_name": "analysed time series"}),
