@@ -47,11 +47,23 @@ def provenance() -> dict[str, str]:
 _HDF5_CHUNK_BYTES = 2**20
 
 
-def _encoding(ds: xr.Dataset) -> dict[str, dict]:
+#: Compression of every numeric variable, chosen by measurement (``benchmarks/bench_archive.py``,
+#: ``docs/performance.md``): zlib level 1 with the shuffle filter writes a steady Sobol'
+#: archive several times faster than zlib level 4 (the former default, ~40 MB/s) in a file of
+#: about the same size, and zlib (unlike zstd and blosc, which need HDF5 filter plugins) is
+#: read by every netCDF-4 build: plain ``xarray.open_dataset``, ``ncdump``, the netCDF4 wheel.
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+
+
+def _encoding(ds: xr.Dataset, compression: dict | None = None) -> dict[str, dict]:
+    """NetCDF encoding of every numeric variable: ``compression`` (default :data:`COMPRESSION`;
+    netCDF4's ``zlib``/``complevel``/``shuffle`` or ``compression=`` keys) and, for variables
+    written block by block, their HDF5 chunks (:func:`_hdf5_chunks`)."""
+    compression = COMPRESSION if compression is None else compression
     enc = {}
     for name, var in ds.variables.items():
         if var.dtype.kind in "fiub" and var.ndim > 0:
-            enc[name] = {"zlib": True, "complevel": 4}
+            enc[name] = dict(compression)
             if var.chunks:
                 enc[name]["chunksizes"] = _hdf5_chunks(var)
     return enc
@@ -201,7 +213,8 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
                          "(overwrite=True) to replace it, or choose another output (-o)")
 
 
-def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> Path:
+def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
+                  compression: dict | None = None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -214,6 +227,9 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
         ``final_attrs() -> dict`` of global attributes known only once the data are written
         (the write's own time, the run's wall time): set in the temporary file before it is
         renamed, so the archive at ``path`` is complete with them.
+    compression : dict, optional
+        netCDF4 compression keys of every numeric variable (default :data:`COMPRESSION`;
+        ``benchmarks/bench_archive.py`` compares the choices).
 
     Returns
     -------
@@ -230,7 +246,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
             with dask.config.set(scheduler="synchronous"):
-                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds))
+                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=_encoding(ds, compression))
             if final_attrs is not None:
                 import netCDF4
 

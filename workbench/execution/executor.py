@@ -126,12 +126,16 @@ LONG_RUN_S = 60.0
 #: A long run gets at least this many chunks, so that a kill loses little of it.
 MIN_CHUNKS = 32
 
+#: :func:`timed_chunk_size` times at least this long a probe (more rows until it does).
+PROBE_S = 0.05
+
 
 def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
                      log=lambda msg: None) -> int:
     """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
 
-    A few rows are evaluated twice (the first call compiles) and timed; when the whole run
+    A few rows are evaluated (the first call compiles), then timed on 8 times more rows
+    until the probe takes :data:`PROBE_S` (or reaches ``chunk`` rows); when the whole run
     would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
     work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
     so that a kill or a lost worker costs little. Results do not depend on the chunk size
@@ -141,13 +145,22 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
     n = n_rows_of(source)
     if n < 4096:
         return chunk
-    probe_rows = rows_of(source, slice(0, 32))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
-        t0 = time.perf_counter()
-        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
-        per_row = (time.perf_counter() - t0) / len(probe_rows)
+        rows = 32
+        evaluate_rows(model, dict(fixed), tuple(names), rows_of(source, slice(0, rows)), tuple(outputs))
+        while True:
+            # Timed on enough rows that the per-call overhead (ms) does not pass for the cost
+            # of a row: 32 rows of the steady core took 1 ms, so 2.6 million rows looked like
+            # minutes and got chunks of 8192 rows, whose per-chunk costs then dominated.
+            probe_rows = rows_of(source, slice(0, rows))
+            t0 = time.perf_counter()
+            evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+            elapsed = time.perf_counter() - t0
+            if elapsed >= PROBE_S or rows >= min(n, chunk):
+                break
+            rows = min(n, chunk, rows * 8)
+        per_row = elapsed / len(probe_rows)
     if n * per_row < LONG_RUN_S:
         return chunk
     fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
