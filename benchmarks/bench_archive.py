@@ -11,14 +11,16 @@ without the shuffle filter, and zstd / blosc (lz4, zstd) when this netCDF4 build
 (``netCDF4.__has_zstandard_support__``, ``__has_blosc_support__``). For each: the write
 time, the rate (uncompressed bytes of the numeric variables / write time), the file size
 and its ratio to zlib level 4 (the former default, the baseline), and whether the file
-opens with plain ``xarray.open_dataset`` (values equal) and with ``ncdump -h`` (when
-installed). The criterion (issue 15): >= 150 MB/s, <= 1.3 x the zlib-4 size, readable by
+opens with plain ``xarray.open_dataset`` (values equal) and with a plain ``ncdump`` (when
+installed; run without the ``HDF5_PLUGIN_PATH`` that importing netCDF4 sets to the filter
+plugins of its wheel, as a user's shell would: zstd and blosc need those plugins). The criterion (issue 15): >= 150 MB/s, <= 1.3 x the zlib-4 size, readable by
 both; ``*`` marks the workbench's default (:data:`workbench.archive.COMPRESSION`).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import subprocess
 import sys
@@ -39,7 +41,7 @@ from bench_study import STUDY  # noqa: E402  (the benchmark study, one definitio
 
 def variants(quick: bool) -> dict[str, dict]:
     """Label -> netCDF4 compression keys."""
-    out = {}
+    out = {"none": {"zlib": False}}  # the cost of writing alone
     levels = (1, 4, 9) if quick else range(1, 10)
     for shuffle in (False, True):
         for level in levels:
@@ -68,9 +70,14 @@ def readable(path: Path, reference: xr.Dataset) -> tuple[bool, str]:
         ok = False
     if shutil.which("ncdump") is None:
         return ok, "n/a"
-    dump = subprocess.run(["ncdump", "-h", str(path)], capture_output=True, text=True)
-    head = subprocess.run(["ncdump", "-v", "status", str(path)], capture_output=True, text=True)
-    return ok, "yes" if dump.returncode == 0 and head.returncode == 0 else "no"
+    # -h: the header; -v n_effective: a variable's data through the filter (an unreadable
+    # filter fails here)
+    # filter), as a plain ncdump runs: without the HDF5_PLUGIN_PATH that importing netCDF4
+    # sets to the wheel's own filter plugins
+    env = {k: v for k, v in os.environ.items() if k != "HDF5_PLUGIN_PATH"}
+    runs = [subprocess.run(["ncdump", *flags, str(path)], capture_output=True, text=True, env=env)
+            for flags in (["-h"], ["-v", "n_effective"])]
+    return ok, "yes" if all(r.returncode == 0 and "error" not in r.stderr.lower() for r in runs) else "no"
 
 
 def main(argv=None):
@@ -94,25 +101,30 @@ def main(argv=None):
         print(f"steady Sobol' archive, N = {args.n}: {ds.sizes['sample']:,} rows, "
               f"{raw / 1e6:.0f} MB uncompressed, written in blocks of {chunk:,} rows; "
               f"netCDF {netCDF4.__netcdf4libversion__}, HDF5 {netCDF4.__hdf5libversion__}")
+        print(f"{'compression':22s} {'write s':>8s} {'MB/s':>7s} {'file MB':>8s} {'x zlib-4':>8s} "
+              f"{'xarray':>7s} {'ncdump':>7s} {'criterion':>10s}", flush=True)
         rows = []
-        for label, comp in variants(args.quick).items():
+        todo = variants(args.quick)
+        for label in ["zlib 4"] + [k for k in todo if k != "zlib 4"]:  # the baseline first
+            comp = todo[label]
             path = tmp / "v.nc"
             t = time.perf_counter()
-            write_archive(blocks, path, compression=comp)
+            try:
+                write_archive(blocks, path, compression=comp)
+            except OSError as exc:  # e.g. this build's blosc refusing incompressible blocks
+                print(f"{label:22s} write failed: {str(exc)[:60]}", flush=True)
+                continue
             dt = time.perf_counter() - t
             ok, dump = readable(path, ds)
-            rows.append((label, comp, dt, path.stat().st_size, ok, dump))
+            size = path.stat().st_size
             path.unlink()
-    base = next(r for r in rows if r[0] == "zlib 4")
-    print(f"{'compression':22s} {'write s':>8s} {'MB/s':>7s} {'file MB':>8s} {'x zlib-4':>8s} "
-          f"{'xarray':>7s} {'ncdump':>7s} {'criterion':>10s}")
-    for label, comp, dt, size, ok, dump in rows:
-        rate = raw / dt / 1e6
-        rel = size / base[3]
-        met = rate >= 150 and rel <= 1.3 and ok and dump != "no"
-        star = "*" if comp == COMPRESSION else " "
-        print(f"{label + star:22s} {dt:8.2f} {rate:7.0f} {size / 1e6:8.1f} {rel:8.2f} "
-              f"{'yes' if ok else 'no':>7s} {dump:>7s} {'met' if met else '-':>10s}")
+            rows.append((label, comp, dt, size, ok, dump))
+            rate, rel = raw / dt / 1e6, size / rows[0][3]
+            met = rate >= 150 and rel <= 1.3 and ok and dump != "no"
+            star = "*" if comp == COMPRESSION else " "
+            print(f"{label + star:22s} {dt:8.2f} {rate:7.0f} {size / 1e6:8.1f} {rel:8.2f} "
+                  f"{'yes' if ok else 'no':>7s} {dump:>7s} {'met' if met else '-':>10s}", flush=True)
+    base = rows[0]
     default = next((r for r in rows if r[1] == COMPRESSION), None)
     if default is not None:
         print(f"default ({default[0]}) against zlib 4: {base[2] / default[2]:.1f} x faster, "

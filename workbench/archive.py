@@ -48,11 +48,13 @@ _HDF5_CHUNK_BYTES = 2**20
 
 
 #: Compression of every numeric variable, chosen by measurement (``benchmarks/bench_archive.py``,
-#: ``docs/performance.md``): zlib level 1 with the shuffle filter writes a steady Sobol'
-#: archive several times faster than zlib level 4 (the former default, ~40 MB/s) in a file of
-#: about the same size, and zlib (unlike zstd and blosc, which need HDF5 filter plugins) is
-#: read by every netCDF-4 build: plain ``xarray.open_dataset``, ``ncdump``, the netCDF4 wheel.
-COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": True}
+#: ``docs/performance.md``): zlib level 1 writes a steady Sobol' archive about twice as fast
+#: as level 4 (the former default) in a file 1.10 times its size; the shuffle filter makes
+#: these files 1.4-1.6 times larger (the Saltelli rows repeat whole doubles, which zlib finds
+#: byte for byte and shuffle scatters). zstd level 1 is faster still, but a plain ``ncdump``
+#: (netCDF-C without the HDF5 filter plugins the netCDF4 wheel carries) cannot read it, and
+#: every netCDF-4 reader reads zlib.
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": False}
 
 
 def _encoding(ds: xr.Dataset, compression: dict | None = None) -> dict[str, dict]:

@@ -1045,12 +1045,15 @@ def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> di
     """Sobol' indices and jackknife intervals of many outputs at once (time columns).
 
     The same numbers as :func:`analyse` with ``on_failure="drop"`` on every column alone
-    (to rounding: ``tests/test_time_resolved.py`` checks 1e-12), in one vectorised pass:
-    the failure policy, the standardisation, the estimator terms and their
-    per-replicate sums are computed for all columns together, and the
-    delete-one-replicate jackknife (:func:`jackknife_estimates`) runs on the
-    ``(replicate, column, term)`` sums. The replicates are those of the design, shared by
-    every column (each column leaves out its own empty replicates).
+    (to rounding: ``tests/test_time_resolved.py`` checks 1e-12), for all columns together:
+    a compiled kernel reads the ``(sample, column)`` block row by row in three passes
+    (complete groups, extremes and mean; variance; the estimator terms of the
+    standardised output summed by replicate), and the delete-one-replicate jackknife
+    (:func:`jackknife_estimates`) runs once on the ``(replicate, column, term)`` sums. The
+    replicates are those of the design, shared by every column (each column leaves out
+    its own empty replicates). Before (``per_column=True`` of :func:`time_resolved`) every
+    column went through the whole analyser; the Fig. 3 study at N = 4096 (722 columns)
+    took 3.2 s that way and 0.18 s this way (``benchmarks/bench_time_resolved.py``).
 
     Parameters
     ----------
