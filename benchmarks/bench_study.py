@@ -7,7 +7,8 @@ Issue 5 (scale): N = 2^20 (10.5 million evaluations), serial and with 2 dask wor
     python benchmarks/bench_study.py --n 1048576 --resamples 100 --workers 2
 Trajectory outputs (one-hour point-mass flights, trajectory_damping), serial and 2 workers:
     python benchmarks/bench_study.py --trajectory --n 1024 --resamples 100 [--workers 2]
-Prints where the time goes and the peak resident memory.
+Prints where the time goes and the peak resident memory; with ``--trajectory`` also the
+engine's own rate on the same rows (one model call, in-process) and the study's share of it.
 """
 
 import argparse
@@ -112,6 +113,15 @@ def main(argv=None):
     text = TRAJECTORY if args.trajectory else STUDY
     study = parse_study(text.format(n=args.n, resamples=args.resamples), source="bench")
     t_validate = time.perf_counter() - t0
+    if args.trajectory:  # load the compiled engine once (numba's cache), timed apart
+        from workbench.execution import evaluate_rows, model_outputs
+
+        t = time.perf_counter()
+        design = study.design()
+        evaluate_rows(study.model_object(), study.fixed, design.names, design.value_rows(0, 2),
+                      model_outputs(study))
+        print(f"  engine start-up (numba cache load, this process): {time.perf_counter() - t:.2f} s")
+        t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         ds = run_study(study, output=Path(tmp) / "bench.nc", workers=args.workers,
                        chunk_size=args.chunk_size)
@@ -128,6 +138,15 @@ def main(argv=None):
         print(f"  {key:9s} {a[f'timing_{key}_s']:8.3f} s")
     print(f"  total     {wall:8.3f} s   ({n_eval / a['timing_evaluate_s']:,.0f} evaluations/s "
           f"in the model; archive {size / 1e6:.1f} MB; peak RSS {peak:,.0f} MB)")
+    if args.trajectory:
+        # the engine's own rate on the same rows: one call of the model, no chunks
+        t = time.perf_counter()
+        evaluate_rows(study.model_object(), study.fixed, design.names,
+                      design.value_rows(0, design.n_samples), model_outputs(study))
+        engine = design.n_samples / (time.perf_counter() - t)
+        study_rate = n_eval / a["timing_evaluate_s"]
+        print(f"  engine    {engine:8,.0f} evaluations/s (one call on all rows, in-process); the "
+              f"study runs at {study_rate / engine:.0%} of it (target >= 80 %)")
 
 
 if __name__ == "__main__":

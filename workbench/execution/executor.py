@@ -127,7 +127,7 @@ LONG_RUN_S = 60.0
 MIN_CHUNKS = 32
 
 #: :func:`timed_chunk_size` times at least this long a probe (more rows until it does).
-PROBE_S = 0.05
+PROBE_S = 0.01
 
 
 def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
