@@ -67,8 +67,10 @@ def values_from_unit(study, unit: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def report(label: str, peer: float, ours: float, what: str) -> None:
-    print(f"  {label:44s} {peer:9.3f} s  workbench {ours:8.3f} s  ratio {peer / ours:7.1f} x  {what}")
+def report(label: str, peer: float, ours: float, what: str, unit: str = "s") -> None:
+    scale = 1e3 if unit == "ms" else 1.0
+    print(f"  {label:44s} {peer * scale:9.3f} {unit}  workbench {ours * scale:8.3f} {unit}  "
+          f"ratio {peer / ours:7.1f} x  {what}")
 
 
 def compare_sobol(n: int, resamples: int) -> None:
@@ -150,7 +152,7 @@ def compare_trajectory(n_engine: int, n_reference: int, rtol: float) -> None:
     print(f"Trajectories: one-hour point-mass flights, engine on {n_engine}, solve_ivp (RK45, "
           f"rtol {rtol:g}) on {n_reference}; per trajectory")
     report("solve_ivp loop vs the engine", per_peer, per_ours,
-           f"(max relative damping difference {err:.1e})")
+           f"(max relative damping difference {err:.1e})", unit="ms")
 
 
 def main(argv=None):
