@@ -22,7 +22,16 @@ import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
            "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE"]
+           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "RELIABILITY",
+           "PROBABILITY", "PROBABILITY_LOW", "PROBABILITY_HIGH", "LOG10_PROBABILITY",
+           "RELIABILITY_INDEX", "COEFFICIENT_OF_VARIATION", "EVALUATIONS", "FAILED_EVALUATIONS",
+           "CONVERGED", "DESIGN_POINT", "DESIGN_POINT_STANDARD", "IMPORTANCE_FACTOR",
+           "PARAMETER_MEDIAN", "LEVEL", "LEVEL_THRESHOLD", "LEVEL_PROBABILITY",
+           "LEVEL_CONDITIONAL_PROBABILITY", "EVALUATION_BLOCK",
+           "FIRST_ORDER", "DELTA",
+           "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
+           "SOURCE_STUDY_HASH", "INPUTS",
+           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,6 +53,71 @@ N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX
 #: failures depend on which inputs (their indices are then conditional on success).
 FAILURE_PVALUE = "failure_ks_pvalue"
 FAILURE_DEPENDENCE = "failure_dependence"
+
+#: Reliability methods (``docs/archive.md``, ``docs/reliability.md``): scalars of the event's
+#: probability and its 95 % interval, the generalised reliability index, the evaluations ...
+PROBABILITY = "probability"
+PROBABILITY_LOW = "probability_low"
+PROBABILITY_HIGH = "probability_high"
+LOG10_PROBABILITY = "log10_probability"
+RELIABILITY_INDEX = "reliability_index"
+COEFFICIENT_OF_VARIATION = "coefficient_of_variation"
+EVALUATIONS = "evaluations"
+FAILED_EVALUATIONS = "failed_evaluations"
+CONVERGED = "converged"
+#: ... per ``parameter``: the design point in input units and in standard normal space, the
+#: importance factors and the inputs' medians (the standard-space origin) beside them ...
+DESIGN_POINT = "design_point"
+DESIGN_POINT_STANDARD = "design_point_standard"
+IMPORTANCE_FACTOR = "importance_factor"
+PARAMETER_MEDIAN = "parameter_median"
+#: ... per subset-simulation ``level``: its threshold, the probability reached after it and
+#: the conditional probability ``P(F_k | F_k-1)``; and per ``sample`` the block (the call
+#: of the adaptive algorithm, numbered from 0) each evaluated point belongs to.
+LEVEL = "level"
+LEVEL_THRESHOLD = "subset_level_threshold"
+LEVEL_PROBABILITY = "subset_level_probability"
+LEVEL_CONDITIONAL_PROBABILITY = "subset_level_conditional_probability"
+EVALUATION_BLOCK = "evaluation_block"
+
+#: The reliability (rare-event) study methods.
+RELIABILITY = ("form", "sorm", "subset", "importance_sampling")
+
+#: First-order (main-effect) index, whatever the estimator (Sobol', eFAST, PCE, RBD-FAST, and
+#: the given-data estimate of SALib's delta analyser), ``(output, parameter)``.
+FIRST_ORDER = "S1"
+
+#: Borgonovo's moment-independent delta, ``(output, parameter)``; its half-width is
+#: ``conf_name(DELTA)``.
+DELTA = "delta"
+
+#: The statistics of the PAWN index over the conditioning slides, each a variable
+#: ``pawn_<statistic>`` ``(output, parameter)`` (:func:`pawn_name`); the median is the index.
+PAWN_STATISTICS = ("median", "mean", "minimum", "maximum", "cv")
+
+#: Global attributes of an archive written by ``haor analyse``: the archive analysed (file
+#: name), its SHA-256, its method and its study hash.
+SOURCE_ARCHIVE = "source_archive"
+SOURCE_SHA256 = "source_sha256"
+SOURCE_METHOD = "source_method"
+SOURCE_STUDY_HASH = "source_study_hash"
+
+
+def pawn_name(statistic: str) -> str:
+    """Return the variable of a PAWN statistic (``median`` -> ``pawn_median``)."""
+    return "pawn_" + statistic
+
+
+#: The uncertain input values of every sample, ``(sample, parameter)``.
+INPUTS = "inputs"
+
+#: The units of each uncertain input ``(parameter)`` and of each analysed output
+#: ``(output)``: CF gives a variable one ``units``, so a variable whose units vary along
+#: ``parameter`` (``inputs``) or ``output`` (``mean``, ``quantile_value``, ...) has none and
+#: names these coordinates in its :data:`UNITS_NOTE` attribute.
+PARAMETER_UNITS = "parameter_units"
+OUTPUT_UNITS = "output_units"
+UNITS_NOTE = "units_note"
 
 
 def variable_name(label: str) -> str:

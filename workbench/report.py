@@ -53,6 +53,8 @@ div.scroll { overflow-x: auto; }
 _CAPTIONS = {
     "sobol_indices": "First- (S1) and total-order (ST) indices per input; whiskers: the "
                      "half-width of the confidence interval where the method gives one.",
+    "given_data_indices": "Moment-independent indices per input: Borgonovo's delta (whiskers: "
+                          "SALib's bootstrap half-width) or the PAWN median (no interval).",
     "second_order": "Second-order indices S2 of every input pair.",
     "morris": "Morris screening: sigma against mu* per input, with the interval of mu*.",
     "convergence": "S1 and ST re-estimated on the first N' base samples of this archive's "
@@ -67,6 +69,12 @@ _CAPTIONS = {
                     "(the paper's Fig. 3).",
     "sobol_time_series": "Sobol' indices of the time series at each stored time.",
     "flight_table": "Flight table: the tabulated value in every cell.",
+    "importance_factors": "Importance factors (u*_i/|u*|)^2 of the design point (they sum to "
+                          "1), annotated with the design point in input units: what must be "
+                          "true for the event.",
+    "subset_levels": "Subset simulation: the intermediate threshold of each level and the "
+                     "probability reached after it, annotated with the conditional "
+                     "probabilities P(F_k | F_k-1); whisker: the 95 % interval.",
 }
 
 

@@ -34,15 +34,17 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import check_overwrite, open_archive, provenance, write_archive
+from workbench.archive import (cf_conform, check_overwrite, open_archive, provenance,
+                               write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
+from workbench.execution.assemble import INPUTS_ATTRS
 from workbench.methods import get_method
-from workbench.names import stored_name, variable_name
+from workbench.names import INPUTS, RELIABILITY, stored_name, variable_name
 from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
 __all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
-           "RunInterrupted", "IN_MEMORY_RESULT_BYTES"]
+           "RunInterrupted", "IN_MEMORY_RESULT_BYTES", "analyse_archive", "default_analysis_path"]
 
 #: Results up to this size are returned by :func:`run_study` in memory (the file closed);
 #: larger ones as the archive opened lazily.
@@ -105,6 +107,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         from workbench.sweep import run_sweep
 
         return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
+    if study.method in RELIABILITY:
+        return _run_adaptive(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
     model = study.model_object()
@@ -226,9 +230,8 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     """
     specs = tuple(study.outputs)
     coords = ex.parameter_coords(model, design.names)
-    data = {"inputs": (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
-                       {"long_name": "uncertain input values of every sample",
-                        "units": "various (see parameter_units)"})}
+    data = {INPUTS: (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
+                     dict(INPUTS_ATTRS))}
     analysed = {}  # what the analysers read: chunk columns, read by blocks
     for spec in specs:
         var = variable_name(spec.label)
@@ -275,4 +278,250 @@ def _assemble(study: Study, model, design, checkpoint) -> xr.Dataset:
     attrs.update(analysis.attrs)
     attrs.update(provenance())
     ds.attrs = attrs
+    return cf_conform(ds)
+
+
+def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: bool
+                  ) -> xr.Dataset:
+    """The reliability methods: OpenTURNS asks for blocks of points; each is evaluated through
+    the model protocol, cached by content and recorded (:mod:`workbench.execution.adaptive`);
+    the archive holds every evaluated point in order and the method's result."""
+    from workbench.execution import adaptive
+    from workbench.methods import Problem
+    from workbench.methods.reliability import Event, FailedEvaluationError
+    from workbench.study import StudyError, StudyIssue
+
+    if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
+        key = "execution.workers" if study.execution.get("workers") else "execution.scheduler"
+        raise StudyError(study.source_path or "<string>", [StudyIssue(key, (
+            f"{study.method} evaluates the blocks of points OpenTURNS asks for one after "
+            "another in this process (each block depends on the last): run without "
+            "--workers/--scheduler"))])
+    log = ex.logger(quiet)
+    t0 = time.perf_counter()
+    model = study.model_object()
+    names = tuple(p.name for p in study.parameters)
+    outputs = ex.model_outputs(study)
+    event = Event(**study.options["event"])
+    spec = next(o for o in study.outputs if o.label == event.output)
+    with ex.output_target(output, log) as target:
+        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        cache = adaptive.open_block_cache(target, model, study.fixed, names, outputs, fresh, log)
+        if cache.blocks():
+            log(f"{cache.blocks()} evaluated block(s) in {cache.dir}: reused where OpenTURNS "
+                "asks for them again")
+        evaluator = adaptive.BlockEvaluator(model, study.fixed, names, outputs, cache)
+        options = {k: v for k, v in study.sample_options().items() if k != "event"}
+        try:
+            result = get_method(study.method).run(
+                evaluator.event_function(spec), Problem(tuple(study.parameters)), event,
+                seed=study.seed, on_failure=study.options["on_failure"],
+                samples=study.samples, **options)
+        except KeyboardInterrupt:
+            raise RunInterrupted(
+                f"interrupted: the {len(evaluator.records)} evaluated block(s) are saved in "
+                f"{cache.dir}; run the same command again to resume (same seed: OpenTURNS asks "
+                "for the same blocks and every saved one is reused)") from None
+        except RuntimeError as exc:  # the solver or a failed evaluation: one line, blocks kept
+            kept = (f" (the {len(evaluator.records)} evaluated block(s) are kept in {cache.dir}"
+                    " and reused by the next run)")
+            if isinstance(exc, FailedEvaluationError):
+                raise FailedEvaluationError(f"{exc}{kept}", exc.point, exc.count) from None
+            raise ValueError(f"{exc}{kept}") from None
+        t_eval = time.perf_counter()
+        ds = _adaptive_dataset(study, model, evaluator, result)
+        ds.attrs.update({"timing_evaluate_s": round(t_eval - t0, 3),
+                         "evaluations_reused": evaluator.reused_rows,
+                         "evaluations_computed": evaluator.computed_rows,
+                         "blocks_reused": evaluator.reused_blocks})
+        if output is not None:
+            try:
+                write_archive(ds, target, final_attrs=lambda: {
+                    "wall_time_s": round(time.perf_counter() - t0, 3)})
+            except OSError as exc:
+                raise cache.kept(exc, "writing the archive") from None
+            ds = open_archive(target, lazy=False)
+        ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
+        cache.remove()
+        log(ex.summary_line(ds, ds.attrs["wall_time_s"]))
     return ds
+
+
+def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
+    """The archive of a reliability run: the evaluated rows and the method's result."""
+    from workbench import names as N
+    from workbench.methods import Problem
+
+    rows = evaluator.rows(study.outputs)
+    coords = ex.parameter_coords(model, evaluator.names)
+    data = {"inputs": (("sample", "parameter"), rows["input_values"],
+                       {"long_name": "input values of every evaluated point, in the order "
+                                     "OpenTURNS asked for them",
+                        "units": "various (see parameter_units)"}),
+            N.EVALUATION_BLOCK: (("sample",), rows["block"],
+                                 {"long_name": "block (call of the method) of each point"})}
+    for spec in study.outputs:
+        with np.errstate(all="ignore"):
+            values = np.asarray(spec.apply(rows[spec.name]), dtype=float)
+        data[variable_name(spec.label)] = (("sample",), values, ex.output_attrs(model, spec))
+    for name in study.store:
+        dims, attrs = ex.stored_attrs(model, name)
+        data[stored_name(name, data)] = (("sample",) + dims, rows[name], attrs)
+        for dim in dims:
+            coords[dim] = (dim, evaluator.records[0][f"coord:{dim}"], model.coords.get(dim, {}))
+    data["status"] = (("sample",), rows["status"], registry.status_attrs())
+    ds = xr.Dataset(data, coords=coords)
+    res = result.to_dataset().drop_vars("parameter")
+    ds = ds.merge(res, combine_attrs="drop")
+    medians = Problem(tuple(study.parameters)).transform(np.full((1, len(evaluator.names)), 0.5))
+    ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0],
+                              {"long_name": "median of each input (the origin of standard space)"})
+    attrs = ex.study_attrs(study)
+    attrs.update(res.attrs)
+    attrs.update({"n_evaluations": int(ds.sizes["sample"]),
+                  "reliability_details": _details_text(result.details)})
+    if study.samples is not None:  # form and sorm draw no samples
+        attrs["samples"] = int(study.samples)
+    attrs.update(provenance())
+    ds.attrs = attrs
+    return ds
+
+
+def _details_text(details: dict) -> str:
+    """The method's extras as JSON (arrays as lists)."""
+    import json
+
+    return json.dumps({k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
+                       for k, v in details.items()}, default=str, sort_keys=True)
+
+
+def default_analysis_path(archive, method: str) -> Path:
+    """Return ``<archive stem>-<method>.nc`` beside the archive."""
+    archive = Path(archive)
+    return archive.with_name(f"{archive.stem}-{method}.nc")
+
+
+def analyse_archive(archive: str | os.PathLike, method: str,
+                    output: str | os.PathLike | None = None, *, overwrite: bool = False,
+                    on_failure: str | None = None, fill_value=None, **options) -> xr.Dataset:
+    """Run a given-data method on the rows of an existing archive, without the model.
+
+    The archive's input values, analysed outputs and status are analysed by ``method``
+    (``delta``, ``pawn`` or ``rbd_fast``: :mod:`workbench.methods.given_data`); the result is
+    written as a new archive that keeps those rows and says where they came from
+    (``source_archive``, ``source_sha256``, ``source_method``, ``source_study_hash``). The
+    input archive is never changed.
+
+    Parameters
+    ----------
+    archive : path
+        An archive written by ``haor run`` (Monte Carlo, PCE, a given-data method, or, for
+        delta and PAWN, Sobol').
+    method : str
+        The given-data method.
+    output : path, optional
+        Where to write (default: :func:`default_analysis_path`, ``<stem>-<method>.nc``
+        beside the archive); never the archive itself.
+    overwrite : bool
+        Replace an existing ``output`` that is not an analysis of this archive by this method
+        (one is always replaced, whatever its options).
+    on_failure, fill_value
+        The failure policy (default: the archive's study's).
+    **options
+        The method's options (``num_resamples``, ``slides``, ``M``, ...).
+
+    Returns
+    -------
+    xarray.Dataset
+        The written archive, in memory.
+
+    Raises
+    ------
+    ValueError
+        Not a workbench archive, a method that is not a given-data method, a design the
+        method cannot read (``rbd_fast`` on a Sobol' archive, any method on Morris, eFAST or
+        sweep archives), bad options, too few rows, or ``output`` equal to ``archive``.
+    FileNotFoundError
+        No archive at ``archive``.
+    """
+    import hashlib
+    import json
+    import tomllib
+
+    from workbench.execution import hard_only
+    from workbench.methods import ParameterSpec, Problem
+    from workbench.methods.given_data import GIVEN_DATA, check_source
+    from workbench.names import (SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
+                                 SOURCE_STUDY_HASH)
+
+    archive = Path(archive)
+    if method not in GIVEN_DATA:
+        from workbench.registry import suggest
+
+        raise ValueError(f"analyse runs a given-data method ({', '.join(GIVEN_DATA)}), got "
+                         f"{method!r}{suggest(str(method), GIVEN_DATA)}; the other methods need "
+                         "their own design: run a study")
+    target = Path(output) if output is not None else default_analysis_path(archive, method)
+    if target.resolve() == archive.resolve():
+        raise ValueError(f"output {str(target)!r} is the archive being analysed: an analysis "
+                         "never replaces its source; choose another output (-o)")
+    source = open_archive(archive)
+    a = source.attrs
+    if "workbench_version" not in a or "study_text" not in a:
+        raise ValueError(f"{archive} is not an archive written by haor run (no study_text / "
+                         "workbench_version attributes)")
+    check_source(method, str(a.get("method")))
+    module = GIVEN_DATA[method]
+    try:
+        tables = tomllib.loads(str(a["study_text"])).get("parameters", {})
+        problem = Problem(tuple(ParameterSpec(name, t["distribution"],
+                                              {k: v for k, v in t.items() if k != "distribution"})
+                                for name, t in tables.items()))
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{archive}: the study_text attribute does not declare the uncertain "
+                         f"inputs ([parameters]): {exc}") from None
+    if "inputs" not in source or list(map(str, source["parameter"].values)) != list(problem.names):
+        raise ValueError(f"{archive}: its inputs variable does not hold the parameters "
+                         f"{', '.join(problem.names)} of its study")
+    values = np.asarray(source["inputs"].transpose("sample", "parameter").values, dtype=float)
+    seed = int(a.get("seed", 0))
+    design = module.given_design(problem, values, seed, **options)
+    names = [str(v) for v in source["output"].values]
+    study_options = json.loads(str(a.get("options", "{}")))
+    policy = on_failure or study_options.get("on_failure", "error")
+    fill = fill_value if fill_value is not None else study_options.get("fill_value")
+    analysis = module.analyse(design, {v: source[v].values for v in names},
+                              hard_only(source["status"].values), on_failure=policy,
+                              fill_value=fill)
+
+    keep = ["inputs", "status", *names]
+    ds = source[keep].merge(analysis, compat="override", combine_attrs="drop_conflicts")
+    ds = ds.drop_vars([c for c in ds.coords if c not in ("parameter", "parameter_units",
+                                                         "output")])
+    digest = hashlib.sha256()
+    with open(archive, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    run = {k: a[k] for k in ("study_name", "study_description", "study_text", "study_path",
+                             "model", "fixed_inputs") if k in a}
+    run.update({
+        "title": f"HAOR workbench: {method} on the rows of {archive.name}",
+        "method": method, "seed": seed, "samples": design.n, "n_evaluations": 0,
+        "options": json.dumps({**design.options, "on_failure": policy, "fill_value": fill},
+                              sort_keys=True, default=str),
+        "history": f"created by `haor analyse {archive.name} --method {method}` (no model "
+                   "evaluation)",
+        SOURCE_ARCHIVE: archive.name, SOURCE_SHA256: digest.hexdigest(),
+        SOURCE_METHOD: str(a.get("method")), SOURCE_STUDY_HASH: str(a.get("study_hash", "")),
+    })
+    # the identity check_overwrite compares: an analysis of this archive by this method
+    # replaces an earlier one (other options); anything else needs overwrite
+    identity = json.dumps([run[SOURCE_SHA256], method]).encode()
+    run["study_hash"] = hashlib.sha256(identity).hexdigest()
+    run.update({f"design_{k}": v for k, v in design.attrs().items()})
+    run.update(analysis.attrs)
+    run.update(provenance())
+    ds.attrs = run
+    check_overwrite(target, run["study_hash"], str(a.get("study_name", "?")), overwrite)
+    write_archive(ds, target)
+    return open_archive(target)

@@ -12,9 +12,16 @@ import sys
 import xarray as xr
 
 from workbench import registry
+from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
 
 __all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs",
-           "summary_line", "label_output_coord", "model_outputs", "logger"]
+           "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]
+
+#: Attributes of the ``inputs(sample, parameter)`` matrix. CF gives a variable one unit, and
+#: the inputs have one each: the matrix has no ``units`` (CF reads that as dimensionless, so
+#: ``units_note`` says where the units are) and ``parameter_units`` holds every input's.
+INPUTS_ATTRS = {"long_name": "uncertain input values of every sample",
+                UNITS_NOTE: f"the units of each input: coordinate {PARAMETER_UNITS}"}
 
 
 def model_outputs(study) -> tuple[str, ...]:
@@ -53,14 +60,19 @@ def stored_attrs(model, name: str) -> tuple[tuple[str, ...], dict]:
 def parameter_coords(model, names) -> dict:
     """Return the ``parameter`` and ``parameter_units`` coordinates."""
     return {"parameter": ("parameter", list(names), {"long_name": "uncertain input"}),
-            "parameter_units": ("parameter", [model.unit(p) for p in names],
-                                {"long_name": "units of the uncertain input"})}
+            PARAMETER_UNITS: ("parameter", [model.unit(p) for p in names],
+                              {"long_name": "units of the uncertain input"})}
 
 
 def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:
-    """Return ``ds`` with the ``output`` coordinate (the analysed outputs' variables)."""
-    ds = ds.assign_coords(output=("output", list(labels)))
+    """Return ``ds`` with the ``output`` coordinate (the analysed outputs' variables) and
+    ``output_units`` (each output's ``units``)."""
+    labels = list(labels)
+    ds = ds.assign_coords(output=("output", labels))
     ds["output"].attrs["long_name"] = "analysed output"
+    ds = ds.assign_coords({OUTPUT_UNITS: ("output", [str(ds[v].attrs.get("units", "1"))
+                                                     for v in labels],
+                                          {"long_name": "units of the analysed output"})})
     return ds
 
 

@@ -1,7 +1,8 @@
 """UQ methods: one module per method, sampler and analyser paired over one problem.
 
 Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
-:mod:`.montecarlo`) has the same call shape::
+:mod:`.montecarlo`), and each given-data method of :mod:`.given_data` (``delta``, ``pawn``,
+``rbd_fast``: objects with the same attributes), has the same call shape::
 
     Options: pydantic model                          # the options, their types and defaults
     OPTIONS: dict[str, object]                       # the defaults
@@ -46,12 +47,15 @@ from __future__ import annotations
 from types import ModuleType
 
 from . import fast, montecarlo, morris, pce, sobol
+from .reliability import STUDY_METHODS as RELIABILITY
+from .given_data import GIVEN_DATA
 from ._design import Design
 from ._failures import FailedSamplesError
 from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
 
 __all__ = [
     "METHODS",
+    "RELIABILITY",
     "DISTRIBUTIONS",
     "Design",
     "FailedSamplesError",
@@ -62,13 +66,16 @@ __all__ = [
     "support",
 ]
 
-#: Method name -> module with ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
+#: Method name -> module (or given-data method object) with ``OPTIONS``, ``sample``,
+#: ``analyse``, ``n_evaluations``. (``RELIABILITY``: the adaptive reliability methods,
+#: name -> ``StudyMethod``.)
 METHODS: dict[str, ModuleType] = {
     "sobol": sobol,
     "morris": morris,
     "fast": fast,
     "pce": pce,
     "montecarlo": montecarlo,
+    **GIVEN_DATA,
 }
 
 
@@ -78,12 +85,14 @@ def get_method(name: str) -> ModuleType:
     Parameters
     ----------
     name : str
-        One of ``METHODS``.
+        One of ``METHODS`` or of ``RELIABILITY`` (the adaptive reliability methods:
+        :class:`~workbench.methods.reliability.StudyMethod`).
 
     Returns
     -------
-    module
-        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations``.
+    module or StudyMethod
+        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations`` (a reliability
+        method: ``OPTIONS``, ``n_evaluations`` and ``run``).
 
     Raises
     ------
@@ -91,6 +100,6 @@ def get_method(name: str) -> ModuleType:
         Unknown name; the message suggests the nearest valid one.
     """
     try:
-        return METHODS[name]
+        return METHODS[name] if name in METHODS else RELIABILITY[name]
     except (KeyError, TypeError):
-        raise ValueError(unknown_name_message("method", name, METHODS)) from None
+        raise ValueError(unknown_name_message("method", name, {**METHODS, **RELIABILITY})) from None

@@ -81,13 +81,17 @@ import math
 import numbers
 import re
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Annotated, Callable, Literal, Sequence
 
 import chaospy
 import numpy as np
 import openturns as ot
+from pydantic import Field
 from scipy import special
 
+from workbench import names as N
+
+from ._design import Finite, MethodOptions, check_int, resolve_options
 from .distributions import Problem, make_distribution, unknown_name_message
 
 __all__ = [
@@ -103,6 +107,12 @@ __all__ = [
     "sorm",
     "subset",
     "importance_sampling",
+    "FormOptions",
+    "SormOptions",
+    "SubsetOptions",
+    "ImportanceSamplingOptions",
+    "StudyMethod",
+    "STUDY_METHODS",
 ]
 
 #: Event direction -> OpenTURNS comparison operator class.
@@ -125,8 +135,11 @@ _Z95 = 1.959963984540054  # Phi^-1(0.975)
 _LN10 = math.log(10.0)
 
 
-class FailedEvaluationError(RuntimeError):
+class FailedEvaluationError(RuntimeError, ValueError):
     """The model returned a non-finite value where the method cannot use one.
+
+    A ``ValueError`` too, so that ``haor run`` reports it in one line (exit code 2), as it
+    reports the other methods' :class:`~workbench.methods.FailedSamplesError`.
 
     Attributes
     ----------
@@ -313,31 +326,31 @@ class ReliabilityResult:
 
         interval = ("95 % sampling interval" if np.isfinite(self.probability_low)
                     else "NaN: FORM/SORM are approximations without a sampling interval")
-        put("probability", (), self.probability, "1", f"probability of {self.event}")
-        put("probability_low", (), self.probability_low, "1", f"lower bound, {interval}")
-        put("probability_high", (), self.probability_high, "1", f"upper bound, {interval}")
-        put("log10_probability", (), self.log10_probability, "1", "log10 of the probability")
-        put("reliability_index", (), self.reliability_index, "1",
+        put(N.PROBABILITY, (), self.probability, "1", f"probability of {self.event}")
+        put(N.PROBABILITY_LOW, (), self.probability_low, "1", f"lower bound, {interval}")
+        put(N.PROBABILITY_HIGH, (), self.probability_high, "1", f"upper bound, {interval}")
+        put(N.LOG10_PROBABILITY, (), self.log10_probability, "1", "log10 of the probability")
+        put(N.RELIABILITY_INDEX, (), self.reliability_index, "1",
             "generalised reliability index -Phi^-1(probability)")
-        put("coefficient_of_variation", (), self.coefficient_of_variation, "1",
+        put(N.COEFFICIENT_OF_VARIATION, (), self.coefficient_of_variation, "1",
             "coefficient of variation of the probability estimate")
-        put("evaluations", (), self.evaluations, "1", "model evaluations")
-        put("failed_evaluations", (), self.failed_evaluations, "1",
+        put(N.EVALUATIONS, (), self.evaluations, "1", "model evaluations")
+        put(N.FAILED_EVALUATIONS, (), self.failed_evaluations, "1",
             "model evaluations with a non-finite value")
-        put("converged", (), np.int8(self.converged), "1", "1 if the method converged")
-        put("design_point", ("parameter",), self.design_point_physical, "",
+        put(N.CONVERGED, (), np.int8(self.converged), "1", "1 if the method converged")
+        put(N.DESIGN_POINT, ("parameter",), self.design_point_physical, "",
             "design point (most probable point of the event) in input units")
-        put("design_point_standard", ("parameter",), self.design_point_standard, "1",
+        put(N.DESIGN_POINT_STANDARD, ("parameter",), self.design_point_standard, "1",
             "design point in standard normal space")
-        put("importance_factor", ("parameter",), self.importance_factors, "1",
+        put(N.IMPORTANCE_FACTOR, ("parameter",), self.importance_factors, "1",
             "importance factor (u*_i / |u*|)^2")
         if self.level_thresholds is not None:
-            ds = ds.assign_coords(level=("level", np.arange(1, len(self.level_thresholds) + 1)))
-            put("subset_level_threshold", ("level",), self.level_thresholds, "",
+            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, np.arange(1, len(self.level_thresholds) + 1))})
+            put(N.LEVEL_THRESHOLD, (N.LEVEL,), self.level_thresholds, "",
                 f"intermediate threshold of {self.event.output} per subset level")
-            put("subset_level_probability", ("level",), self.level_probabilities, "1",
+            put(N.LEVEL_PROBABILITY, (N.LEVEL,), self.level_probabilities, "1",
                 "probability reached after each subset level")
-            put("subset_level_conditional_probability", ("level",),
+            put(N.LEVEL_CONDITIONAL_PROBABILITY, (N.LEVEL,),
                 self.level_conditional_probabilities, "1",
                 "conditional probability P(F_k | F_k-1) per subset level")
         ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
@@ -551,6 +564,7 @@ class _Model:
         self.failed = 0
         self.calls = 0
         self.error: BaseException | None = None
+        self.last: tuple[np.ndarray, np.ndarray] | None = None  # the last block (x, y)
         # The replacement of a failed value: far outside the event, finite for OpenTURNS.
         big = 1e6 * max(1.0, abs(event.threshold))
         self.outside = event.threshold - big if event.upper else event.threshold + big
@@ -596,6 +610,7 @@ class _Model:
                         f"points (first at {x[i].tolist()}); pass on_failure='outside' to count "
                         "failed evaluations as outside the event", x[i].copy(), int(bad.sum()))
                 y = np.where(bad, self.outside, y)
+            self.last = (x, y)  # importance sampling recomputes its weights from these
             return y.reshape(-1, 1)
         except BaseException as exc:  # re-raised by _run: OpenTURNS would only keep the text
             if self.error is None:
@@ -1040,12 +1055,7 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     if not 0.0 < p0 <= 0.5:
         raise ValueError(f"conditional_probability must be in (0, 0.5], got {conditional_probability!r}")
     n = _check_int("n_per_level", n_per_level, 10)
-    chains = p0 * n
-    if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
-        raise ValueError(f"n_per_level ({n}) times conditional_probability ({p0:g}) must be a "
-                         f"whole number of chains that divides n_per_level (e.g. n_per_level = "
-                         f"{max(10, round(n * p0)) * round(1 / p0)})")
-    chains = int(round(chains))
+    chains = _chains(n, p0)
     budget = _check_int("max_evaluations", max_evaluations, n)
     if not (isinstance(proposal_range, numbers.Real) and proposal_range > 0):
         raise ValueError(f"proposal_range must be > 0, got {proposal_range!r}")
@@ -1180,11 +1190,23 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     algo.setMaximumOuterSampling(1)
     algo.setMaximumCoefficientOfVariation(-1.0)
     wrapped.run(algo.run)
-    res = algo.getResult()
-    p = float(res.getProbabilityEstimate())
-    var = float(res.getVarianceEstimate())
-    sd = math.sqrt(var) if var > 0 else 0.0
-    cv = sd / p if p > 0 else math.nan
+    p = float(algo.getResult().getProbabilityEstimate())
+    # OpenTURNS' variance estimate is p^2-sized and underflows to 0 below P ~ 1e-160 (a zero
+    # interval at P = 1e-212 in the shipped study): the weights are recomputed in logarithms
+    # from the block evaluated, log w = -u.u* + |u*|^2 / 2, and the coefficient of variation
+    # and log10 P taken from their scaled values (the same estimator, without underflow).
+    x, y = wrapped.last
+    u = np.array(joint.getIsoProbabilisticTransformation()(ot.Sample(x)), dtype=float)
+    log_terms = np.where(event.occurs(y), -u @ u_star + 0.5 * float(u_star @ u_star), -np.inf)
+    if np.isfinite(log_terms).any():
+        top = float(log_terms.max())
+        scaled = np.exp(log_terms - top)
+        log10_p = (top + math.log(float(scaled.mean()))) / _LN10
+        cv = float(scaled.std(ddof=1) / (scaled.mean() * math.sqrt(n)))
+        p = p if p > 0 else 10.0 ** log10_p
+    else:
+        log10_p, cv = -math.inf, math.nan
+    sd = p * cv if math.isfinite(cv) else 0.0
     low, high = max(0.0, p - _Z95 * sd), p + _Z95 * sd
     alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if np.any(u_star) else _nan(d)
     message = f"{n} samples around the design point"
@@ -1195,9 +1217,164 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     return ReliabilityResult(
         method="importance_sampling", event=event, names=names, probability=p,
         probability_low=low, probability_high=high,
-        log10_probability=math.log10(p) if p > 0 else -math.inf,
-        reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
+        log10_probability=log10_p,
+        reliability_index=_index_from_log10(log10_p) if math.isfinite(log10_p) else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
         design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
-        coefficient_of_variation=cv, converged=bool(p > 0), message=message,
+        coefficient_of_variation=cv, converged=bool(math.isfinite(log10_p)), message=message,
         details={"n": n, "standard_deviation": sd})
+
+
+# --------------------------------------------------------------------------------------------
+# Study methods: [study] method = "form" | "sorm" | "subset" | "importance_sampling"
+# --------------------------------------------------------------------------------------------
+
+_Positive = Annotated[Finite, Field(gt=0)]
+
+
+class FormOptions(MethodOptions):
+    """Options of FORM (also of SORM and of the FORM run importance sampling starts from)."""
+
+    solver: Literal["AbdoRackwitz", "Cobyla", "SQP"] = "AbdoRackwitz"
+    max_iterations: Annotated[int, Field(ge=1)] = 100
+    tolerance: Annotated[Finite, Field(gt=0, lt=1)] = 1e-10
+    limit_state_tolerance: _Positive | None = None
+
+
+class SormOptions(FormOptions):
+    """Options of SORM: FORM's and the second-order formula reported."""
+
+    formula: Literal["breitung", "hohenbichler", "tvedt"] = "breitung"
+
+
+class SubsetOptions(MethodOptions):
+    """Options of subset simulation (``samples`` is the number of points per level)."""
+
+    conditional_probability: Annotated[Finite, Field(gt=0, le=0.5)] = 0.1
+    max_levels: Annotated[int, Field(ge=1)] = 20
+    proposal_range: _Positive = 2.0
+
+
+class ImportanceSamplingOptions(FormOptions):
+    """Options of importance sampling: those of the FORM run that finds its design point
+    (``samples`` is the number of points drawn around it)."""
+
+
+@dataclass(frozen=True)
+class StudyMethod:
+    """A reliability method as a study method (``workbench.methods.RELIABILITY``).
+
+    Unlike the design methods it has no design up front: OpenTURNS asks for blocks of points
+    as it goes (an *adaptive* method); the runner evaluates each block through the model
+    protocol and records it (:mod:`workbench.execution.adaptive`).
+
+    Attributes
+    ----------
+    name : str
+        ``"form"``, ``"sorm"``, ``"subset"`` or ``"importance_sampling"``.
+    Options : type of MethodOptions
+        The ``[study]`` options.
+    samples : str
+        What ``[study] samples`` means for this method ("" when the method takes none).
+    """
+
+    name: str
+    Options: type
+    samples: str
+
+    ADAPTIVE = True
+
+    @property
+    def OPTIONS(self) -> dict:
+        """dict: the options' defaults."""
+        return self.Options.defaults()
+
+    def n_evaluations(self, num_vars: int, n: int | None = None, **options) -> int:
+        """Return an estimate of the model evaluations (an upper bound for subset simulation).
+
+        FORM/SORM: ``max_iterations`` solver iterations of one value and one ``2 d``-point
+        gradient each, plus the start and the design point (SORM: and one ``2 d^2 + 1``-point
+        Hessian); subset simulation ``max_levels * samples``; importance sampling FORM's
+        estimate plus ``samples``.
+
+        Raises
+        ------
+        ValueError
+            Unknown or invalid options, ``samples`` given to FORM/SORM or missing for the
+            others, or a subset ``samples`` that is not a whole number of chains.
+        """
+        options = {k: v for k, v in options.items() if k != "event"}
+        o = resolve_options(self.name, self.Options, options)
+        d = check_int("num_vars", num_vars, 1, self.name)
+        if not self.samples:
+            if n is not None:
+                raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
+                                 "samples): remove samples")
+        else:
+            n = check_int("N", n, 2 if self.name == "importance_sampling" else 10, self.name)
+        if self.name == "subset":
+            _chains(n, o["conditional_probability"], "N = samples")
+            return o["max_levels"] * n
+        form_cost = o["max_iterations"] * (2 * d + 1) + 2
+        if self.name == "sorm":
+            return form_cost + 2 * d * d + 1
+        return form_cost + (n or 0)
+
+    def run(self, model: Callable, problem: Problem, event: Event, *, seed: int,
+            on_failure: str, samples: int | None = None, **options) -> ReliabilityResult:
+        """Run the method on a block-evaluated model (the runner's adaptive path).
+
+        Parameters
+        ----------
+        model, event
+            As for :func:`form`.
+        problem : Problem
+            The study's uncertain inputs.
+        seed : int
+        on_failure : {"error", "outside"}
+        samples : int or None
+            Subset: points per level; importance sampling: points around the design point.
+        **options
+            The method's ``Options``.
+        """
+        o = resolve_options(self.name, self.Options, options)
+        if self.name == "form":
+            return form(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        if self.name == "sorm":
+            return sorm(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        if self.name == "subset":
+            return subset(model, problem, event, n_per_level=samples, seed=seed,
+                          conditional_probability=o["conditional_probability"],
+                          max_evaluations=o["max_levels"] * samples,
+                          proposal_range=o["proposal_range"], on_failure=on_failure)
+        start = form(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        res = importance_sampling(model, problem, event, design_point=start, n=samples,
+                                  seed=seed, on_failure=on_failure)
+        res.evaluations += start.evaluations
+        res.failed_evaluations += start.failed_evaluations
+        res.message += (f"; centred on FORM's design point (beta = "
+                        f"{start.reliability_index:.4g}, {start.evaluations} evaluations"
+                        + ("" if start.converged else f", FORM: {start.message}") + ")")
+        res.details["form_reliability_index"] = start.reliability_index
+        res.details["form_evaluations"] = start.evaluations
+        return res
+
+
+def _chains(n: int, p0: float, what: str = "n_per_level") -> int:
+    """Markov chains of a subset level (``p0 N``), refused unless a whole divisor of ``N``."""
+    chains = p0 * n
+    if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
+        raise ValueError(f"subset: {what} ({n}) times conditional_probability ({p0:g}) must "
+                         f"be a whole number of chains that divides it (e.g. {what.split()[-1]} = "
+                         f"{max(10, round(n * p0)) * round(1 / p0)})")
+    return int(round(chains))
+
+
+#: The reliability methods of study files, by name.
+STUDY_METHODS: dict[str, StudyMethod] = {
+    "form": StudyMethod("form", FormOptions, ""),
+    "sorm": StudyMethod("sorm", SormOptions, ""),
+    "subset": StudyMethod("subset", SubsetOptions, "points per level"),
+    "importance_sampling": StudyMethod("importance_sampling", ImportanceSamplingOptions,
+                                       "points around the design point"),
+}

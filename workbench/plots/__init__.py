@@ -9,7 +9,6 @@ labels come from the ``long_name`` and ``units`` attributes.
 The plots know nothing of the physics and compute no analysis: they draw what the archive
 holds (names from :mod:`workbench.names`).
 
-=========================  ==============================================================
 function                   applies to
 =========================  ==============================================================
 :func:`sobol_indices`      ``S1``/``ST`` (sobol, fast, pce): bars with interval whiskers
@@ -22,7 +21,27 @@ function                   applies to
 :func:`altitude_fan`       ``altitude_km (sample, time)``: Fig. 3 percentile fan
 :func:`sobol_time_series`  ``S1_series`` (sobol with stored time series)
 :func:`flight_table`       ``sustainable_mach (atmosphere, altitude_km[, quantile])``
+:func:`importance_factors` ``importance_factor (parameter)`` (reliability methods): bars
+:func:`subset_levels`      ``subset_level_* (level)`` (subset simulation): the levels
 =========================  ==============================================================
+=======
+===========================  ==============================================================
+function                     applies to
+===========================  ==============================================================
+:func:`sobol_indices`        ``S1``/``ST`` (sobol, fast, pce; ``S1`` alone: rbd_fast): bars, whiskers
+:func:`given_data_indices`   ``delta`` (delta) or ``pawn_median`` (pawn): bars
+:func:`second_order`         ``S2`` (sobol with second order, pce): heatmap
+:func:`morris`               ``mu_star``/``sigma`` (morris)
+:func:`convergence`          ``S1_convergence`` (sobol): indices on the first N' base samples
+:func:`pce_validation`       pce: leave-one-out prediction against evaluation, Q2
+:func:`distributions`        analysed outputs: histogram and ECDF, exceedance probabilities
+:func:`excess_thrust_band`   ``excess_thrust_curve (sample, speed)``: Fig. 4 band
+:func:`altitude_fan`         ``altitude_km (sample, time)``: Fig. 3 percentile fan
+:func:`sobol_time_series`    ``S1_series`` (sobol with stored time series)
+:func:`flight_table`         ``sustainable_mach (atmosphere, altitude_km[, quantile])``
+:func:`importance_factors`   ``importance_factor (parameter)`` (reliability methods): bars
+:func:`subset_levels`        ``subset_level_* (level)`` (subset simulation): the levels
+===========================  ==============================================================
 
 Examples
 --------
@@ -42,14 +61,17 @@ import xarray as xr
 from ._base import conf_level, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
-from .indices import (convergence, morris, pce_validation, second_order, sobol_indices,
-                      sobol_time_series)
-from workbench.names import convergence_name, series_name
+from .indices import (convergence, given_data_indices, morris, pce_validation, second_order,
+                      sobol_indices, sobol_time_series)
+from .reliability import importance_factors, subset_levels
+from workbench.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD,
+                             convergence_name, pawn_name, series_name)
 
 __all__ = [
     "applicable",
     "conf_level",
     "sobol_indices",
+    "given_data_indices",
     "second_order",
     "morris",
     "convergence",
@@ -62,6 +84,8 @@ __all__ = [
     "flight_table_data",
     "exceedance_rows",
     "percentile_band",
+    "importance_factors",
+    "subset_levels",
 ]
 
 
@@ -106,8 +130,10 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
     m = method(ds)
     per_parameter = ("output", "parameter")
     out: list[tuple[str, Callable]] = []
-    if _dims(ds, "S1") == per_parameter and _dims(ds, "ST") == per_parameter:
+    if _dims(ds, FIRST_ORDER) == per_parameter and _dims(ds, "ST") in (per_parameter, None):
         out.append(("sobol_indices", sobol_indices))
+    if per_parameter in (_dims(ds, DELTA), _dims(ds, pawn_name("median"))):
+        out.append(("given_data_indices", given_data_indices))
     if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
         out.append(("second_order", second_order))
     if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:
@@ -127,4 +153,8 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
         out.append(("sobol_time_series", sobol_time_series))
     if _is_flight_table(ds):
         out.append(("flight_table", flight_table))
+    if _dims(ds, IMPORTANCE_FACTOR) == ("parameter",):
+        out.append(("importance_factors", importance_factors))
+    if _dims(ds, LEVEL_THRESHOLD) == ("level",):
+        out.append(("subset_levels", subset_levels))
     return out
