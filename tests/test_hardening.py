@@ -627,6 +627,22 @@ def test_long_runs_get_chunks_sized_by_time(monkeypatch):
     assert executor.timed_chunk_size(*args, 65536) == 65536
 
 
+def test_the_chunk_probe_does_not_mistake_the_call_overhead_for_the_rows(monkeypatch):
+    import time
+
+    # 2^21 rows at 0.1 us each (0.2 s) behind a 40 ms cost per call: timed on 32 rows the
+    # call looked like 1.25 ms per row, a run of 44 min, and the chunks were cut to 8192
+    study = parse_study(TINY.replace("samples = 16", "samples = 524288"))
+    design = study.design()
+    args = (study.model_object(), study.fixed, design, design.names, ("sustainable_mach",))
+
+    def overhead(model, fixed, names, values, outputs):
+        time.sleep(0.04 + 1e-7 * len(values))
+        return {}
+    monkeypatch.setattr(executor, "evaluate_rows", overhead)
+    assert executor.timed_chunk_size(*args, 65536) == 65536
+
+
 # ---------------------------------------------------------------------------------------
 # evaluate: the type of every input is checked and named
 # ---------------------------------------------------------------------------------------

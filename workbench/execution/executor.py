@@ -134,8 +134,9 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
                      log=lambda msg: None) -> int:
     """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
 
-    A few rows are evaluated (the first call compiles), then timed on 8 times more rows
-    until the probe takes :data:`PROBE_S` (or reaches ``chunk`` rows); when the whole run
+    A few rows are evaluated (the first call compiles), then 32 rows and 256 (8 times more
+    until that probe takes :data:`PROBE_S` or reaches ``chunk`` rows) are timed, and the
+    difference is the cost of a row (the per-call cost cancels); when the whole run
     would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
     work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
     so that a kill or a lost worker costs little. Results do not depend on the chunk size
@@ -145,22 +146,29 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
     n = n_rows_of(source)
     if n < 4096:
         return chunk
+
+    def timed(rows):
+        probe_rows = rows_of(source, slice(0, rows))
+        t0 = time.perf_counter()
+        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+        return time.perf_counter() - t0
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rows = 32
-        evaluate_rows(model, dict(fixed), tuple(names), rows_of(source, slice(0, rows)), tuple(outputs))
-        while True:
-            # Timed on enough rows that the per-call overhead (ms) does not pass for the cost
-            # of a row: 32 rows of the steady core took 1 ms, so 2.6 million rows looked like
-            # minutes and got chunks of 8192 rows, whose per-chunk costs then dominated.
-            probe_rows = rows_of(source, slice(0, rows))
-            t0 = time.perf_counter()
-            evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
-            elapsed = time.perf_counter() - t0
-            if elapsed >= PROBE_S or rows >= min(n, chunk):
-                break
-            rows = min(n, chunk, rows * 8)
-        per_row = elapsed / len(probe_rows)
+        timed(32)  # compiles
+        # The cost of a row is the difference between two probes: one probe also pays the
+        # per-call cost (validation, the Dataset; ms), which on 32 steady rows passed for
+        # ~1 ms per row and gave a 2.6-million-row run chunks of 8192 rows, whose per-chunk
+        # costs then dominated. The larger probe grows 8-fold until it takes PROBE_S.
+        small, t_small = 32, timed(32)
+        big = 8 * small
+        t_big = timed(big)
+        while t_big < PROBE_S and big < min(n, chunk):
+            big = min(n, chunk, big * 8)
+            t_big = timed(big)
+        per_row = (t_big - t_small) / (big - small)
+        if per_row <= 0.0:  # timing noise: the average (an upper bound)
+            per_row = t_big / big
     if n * per_row < LONG_RUN_S:
         return chunk
     fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
