@@ -134,11 +134,12 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
                      log=lambda msg: None) -> int:
     """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
 
-    A few rows are evaluated (the first call compiles), then 32 rows and 256 (8 times more
-    until that probe takes :data:`PROBE_S` or reaches ``chunk`` rows) are timed, and the
-    difference is the cost of a row (the per-call cost cancels); when the whole run
-    would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
-    work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
+    A few rows are evaluated (the first call compiles), then 32 rows are timed: a run that
+    is short even at that cost per row keeps ``chunk``. Else 256 rows (8 times more until
+    that probe takes :data:`PROBE_S` or reaches ``chunk`` rows) are timed too, and the
+    difference is the cost of a row (the per-call cost cancels). When the whole run would
+    take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of work and
+    the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
     so that a kill or a lost worker costs little. Results do not depend on the chunk size
     (bit for bit), only the checkpoints' granularity does. Runs of fewer than 4096 rows are
     not probed.
@@ -161,6 +162,8 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
         # ~1 ms per row and gave a 2.6-million-row run chunks of 8192 rows, whose per-chunk
         # costs then dominated. The larger probe grows 8-fold until it takes PROBE_S.
         small, t_small = 32, timed(32)
+        if n * t_small / small < LONG_RUN_S:  # short even at this upper bound: done
+            return chunk
         big = 8 * small
         t_big = timed(big)
         while t_big < PROBE_S and big < min(n, chunk):
