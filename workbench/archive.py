@@ -93,11 +93,25 @@ def cf_conform(ds: xr.Dataset) -> xr.Dataset:
 _HDF5_CHUNK_BYTES = 2**20
 
 
-def _encoding(ds: xr.Dataset) -> dict[str, dict]:
+#: Compression of every numeric variable, chosen by measurement (``benchmarks/bench_archive.py``,
+#: ``docs/performance.md``): zlib level 1 writes a steady Sobol' archive about twice as fast
+#: as level 4 (the former default) in a file 1.10 times its size; the shuffle filter makes
+#: these files 1.4-1.6 times larger (the Saltelli rows repeat whole doubles, which zlib finds
+#: byte for byte and shuffle scatters). zstd level 1 is faster still, but a plain ``ncdump``
+#: (netCDF-C without the HDF5 filter plugins the netCDF4 wheel carries) cannot read it, and
+#: every netCDF-4 reader reads zlib.
+COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": False}
+
+
+def _encoding(ds: xr.Dataset, compression: dict | None = None) -> dict[str, dict]:
+    """NetCDF encoding of every numeric variable: ``compression`` (default :data:`COMPRESSION`;
+    netCDF4's ``zlib``/``complevel``/``shuffle`` or ``compression=`` keys) and, for variables
+    written block by block, their HDF5 chunks (:func:`_hdf5_chunks`)."""
+    compression = COMPRESSION if compression is None else compression
     enc = {}
     for name, var in ds.variables.items():
         if var.dtype.kind in "fiub" and var.ndim > 0:
-            enc[name] = {"zlib": True, "complevel": 4}
+            enc[name] = dict(compression)
             if var.chunks:
                 enc[name]["chunksizes"] = _hdf5_chunks(var)
     return enc
@@ -247,7 +261,8 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
                          "(overwrite=True) to replace it, or choose another output (-o)")
 
 
-def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> Path:
+def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
+                  compression: dict | None = None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -260,6 +275,9 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
         ``final_attrs() -> dict`` of global attributes known only once the data are written
         (the write's own time, the run's wall time): set in the temporary file before it is
         renamed, so the archive at ``path`` is complete with them.
+    compression : dict, optional
+        netCDF4 compression keys of every numeric variable (default :data:`COMPRESSION`;
+        ``benchmarks/bench_archive.py`` compares the choices).
 
     Returns
     -------
@@ -275,7 +293,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None) -> 
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
-            encoding = _encoding(ds)
+            encoding = _encoding(ds, compression)
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
                     encoding.setdefault(name, {})["_FillValue"] = None

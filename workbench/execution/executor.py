@@ -126,14 +126,20 @@ LONG_RUN_S = 60.0
 #: A long run gets at least this many chunks, so that a kill loses little of it.
 MIN_CHUNKS = 32
 
+#: :func:`timed_chunk_size` times at least this long a probe (more rows until it does).
+PROBE_S = 0.01
+
 
 def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
                      log=lambda msg: None) -> int:
     """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
 
-    A few rows are evaluated twice (the first call compiles) and timed; when the whole run
-    would take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of
-    work and the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
+    A few rows are evaluated (the first call compiles), then 32 rows are timed: a run that
+    is short even at that cost per row keeps ``chunk``. Else 256 rows (8 times more until
+    that probe takes :data:`PROBE_S` or reaches ``chunk`` rows) are timed too, and the
+    difference is the cost of a row (the per-call cost cancels). When the whole run would
+    take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of work and
+    the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
     so that a kill or a lost worker costs little. Results do not depend on the chunk size
     (bit for bit), only the checkpoints' granularity does. Runs of fewer than 4096 rows are
     not probed.
@@ -141,13 +147,31 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
     n = n_rows_of(source)
     if n < 4096:
         return chunk
-    probe_rows = rows_of(source, slice(0, 32))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
+
+    def timed(rows):
+        probe_rows = rows_of(source, slice(0, rows))
         t0 = time.perf_counter()
         evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
-        per_row = (time.perf_counter() - t0) / len(probe_rows)
+        return time.perf_counter() - t0
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        timed(32)  # compiles
+        # The cost of a row is the difference between two probes: one probe also pays the
+        # per-call cost (validation, the Dataset; ms), which on 32 steady rows passed for
+        # ~1 ms per row and gave a 2.6-million-row run chunks of 8192 rows, whose per-chunk
+        # costs then dominated. The larger probe grows 8-fold until it takes PROBE_S.
+        small, t_small = 32, timed(32)
+        if n * t_small / small < LONG_RUN_S:  # short even at this upper bound: done
+            return chunk
+        big = 8 * small
+        t_big = timed(big)
+        while t_big < PROBE_S and big < min(n, chunk):
+            big = min(n, chunk, big * 8)
+            t_big = timed(big)
+        per_row = (t_big - t_small) / (big - small)
+        if per_row <= 0.0:  # timing noise: the average (an upper bound)
+            per_row = t_big / big
     if n * per_row < LONG_RUN_S:
         return chunk
     fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
