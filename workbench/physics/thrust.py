@@ -45,11 +45,25 @@ __all__ = [
 ]
 
 
-def ufunc(equation, n_args, *, flags=()):
+class ufunc:
     """A float64 numpy ufunc compiled from the scalar ``equation`` of
-    :mod:`workbench.physics.equations` (``flags``: positions of boolean arguments)."""
-    types = ["boolean" if i in flags else "float64" for i in range(n_args)]
-    return vectorize([f"float64({', '.join(types)})"], cache=True)(equation.py_func)
+    :mod:`workbench.physics.equations` (``flags``: positions of boolean arguments).
+
+    Built (loaded from numba's cache, ~80 ms each) on its first call, so that a process
+    pays only for the equations it uses; called like the ufunc itself.
+    """
+
+    def __init__(self, equation, n_args, *, flags=()):
+        self.equation, self.n_args, self.flags = equation, n_args, tuple(flags)
+        self.__doc__ = equation.__doc__
+        self._ufunc = None
+
+    def __call__(self, *args, **kwargs):
+        if self._ufunc is None:
+            types = ["boolean" if i in self.flags else "float64" for i in range(self.n_args)]
+            self._ufunc = vectorize([f"float64({', '.join(types)})"], cache=True)(
+                self.equation.py_func)
+        return self._ufunc(*args, **kwargs)
 
 
 def _out(x):

@@ -12,7 +12,6 @@ import json
 
 import numpy as np
 import xarray as xr
-from matplotlib.figure import Figure
 
 __all__ = ["new_figure", "label", "units", "long_name", "output_names", "output_label",
            "method", "options", "finite", "conf_level"]
@@ -35,6 +34,8 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = WIDTH,
     **subplot_kw
         Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ...).
     """
+    from matplotlib.figure import Figure  # imported here: tables and `haor run` need no matplotlib
+
     fig = Figure(figsize=(width, max(2.6, row_height * nrows)), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
     return fig, axes
