@@ -25,7 +25,7 @@ import xarray as xr
 from workbench.names import OUTPUT_UNITS, UNITS_NOTE
 
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
-           "check_overwrite", "archive_study", "cf_conform", "CONVENTIONS"]
+           "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
 
 #: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
 CONVENTIONS = "CF-1.8"
@@ -184,24 +184,31 @@ def check_output_path(path: str | os.PathLike) -> Path:
             kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
             raise ValueError(f"output {str(path)!r} exists and is {kind}: an archive would "
                              "replace it; give the path of a (new or existing) regular file")
-    for parent in path.parents:
+    parent = writable_ancestor(path.parents, f"output {str(path)!r}")
+    limit = _name_max(parent)
+    # the longest name made from it: ".<name>.XXXXXXXX.tmp" and "<name>.partial"
+    if len(path.name.encode()) + _NAME_EXTRA > limit:
+        raise ValueError(f"output {str(path)!r}: the file name is "
+                         f"{len(path.name.encode())} bytes long, too long for the "
+                         f"file system (at most {limit - _NAME_EXTRA} here, to leave "
+                         "room for the checkpoint and temporary files); choose a "
+                         "shorter name")
+    return path
+
+
+def writable_ancestor(folders, what: str) -> Path:
+    """The first of ``folders`` (a path's parents, nearest first) that exists, refused with
+    a one-line ValueError starting with ``what`` unless it is a folder you can write in."""
+    for parent in folders:
         if os.path.lexists(parent):
             if not parent.is_dir():
-                raise ValueError(f"output {str(path)!r}: {str(parent)!r} is not a folder; "
-                                 "choose a path inside a folder")
+                raise ValueError(f"{what}: {str(parent)!r} is not a folder; choose a path "
+                                 "inside a folder (-o)")
             if not os.access(parent, os.W_OK | os.X_OK):
-                raise ValueError(f"output {str(path)!r}: the folder {str(parent)!r} is not "
-                                 "writable by you; choose another output path (-o)")
-            limit = _name_max(parent)
-            # the longest name made from it: ".<name>.XXXXXXXX.tmp" and "<name>.partial"
-            if len(path.name.encode()) + _NAME_EXTRA > limit:
-                raise ValueError(f"output {str(path)!r}: the file name is "
-                                 f"{len(path.name.encode())} bytes long, too long for the "
-                                 f"file system (at most {limit - _NAME_EXTRA} here, to leave "
-                                 "room for the checkpoint and temporary files); choose a "
-                                 "shorter name")
-            break
-    return path
+                raise ValueError(f"{what}: the folder {str(parent)!r} is not writable by you; "
+                                 "choose another output path (-o)")
+            return parent
+    return Path(".")
 
 
 #: Bytes a file name gains in the checkpoint and temporary names made from it.

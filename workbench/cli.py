@@ -310,18 +310,12 @@ def _cmd_report(args) -> int:
 
 def _check_report_folder(out: Path) -> None:
     """Refuse a report folder that is a file (or under one) or cannot be written."""
+    from workbench.archive import writable_ancestor
+
     if os.path.lexists(out) and not out.is_dir():
         raise ValueError(f"report folder {str(out)!r} exists and is not a folder: give a new or "
                          "existing folder with -o")
-    for parent in (out, *out.parents):
-        if os.path.lexists(parent):
-            if not parent.is_dir():
-                raise ValueError(f"report folder {str(out)!r}: {str(parent)!r} is not a "
-                                 "folder; choose another -o")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise ValueError(f"report folder {str(out)!r}: {str(parent)!r} is not "
-                                 "writable by you; choose another -o")
-            return
+    writable_ancestor((out, *out.parents), f"report folder {str(out)!r}")
 
 
 def _version() -> str:
@@ -331,6 +325,11 @@ def _version() -> str:
         return importlib.metadata.version("haor-workbench")
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
         return "unknown"
+
+
+def _overwrite_flag(parser, what: str) -> None:
+    """Add ``--overwrite`` (what it replaces: ``what``) to a subcommand."""
+    parser.add_argument("--overwrite", action="store_true", help=what)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -385,9 +384,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "(default: $DASK_SCHEDULER_ADDRESS if set; a study file cannot "
                           "name one)")
     run.add_argument("--fresh", action="store_true", help="discard checkpointed chunks")
-    run.add_argument("--overwrite", action="store_true",
-                     help="replace an output that holds another study's archive (or is not "
-                          "an archive); the same study's archive is always replaced")
+    _overwrite_flag(run, "replace an output that holds another study's archive (or is not an "
+                         "archive); the same study's archive is always replaced")
     run.add_argument("--quiet", action="store_true", help="no progress bar and no log lines")
     run.add_argument("--extend", type=int, metavar="N",
                      help="grow the existing Sobol' archive of this study to N base samples, "
@@ -403,8 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             ".nc beside it; never the archive itself)")
     ana.add_argument("--option", action="append", metavar="KEY=VALUE",
                      help="a method option, e.g. --option num_resamples=200 (repeatable)")
-    ana.add_argument("--overwrite", action="store_true",
-                     help="replace an output that is not this analysis of this archive")
+    _overwrite_flag(ana, "replace an output that is not this analysis of this archive")
     ana.set_defaults(func=_cmd_analyse)
 
     show = sub.add_parser("show", help="print an archive's summary and index tables")
