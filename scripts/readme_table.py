@@ -57,7 +57,16 @@ def _sobol_margins(ds):
 
 def _pce_margins(ds):
     q2 = float(ds.pce_q2.sel(output="log10_required_ozone_scale"))
-    return _margins(ds, lambda d: f"; LOO Q2 = {q2:.4f}")
+    return _margins(ds, lambda d: f"; cross-validated Q2 = {q2:.4f}")
+
+
+def _atmosphere_choice(ds):
+    out = "log10_required_ozone_scale"
+    scale = ds[out].values
+    shares = ", ".join(f"{label} {_pct(_st(ds, out, p))}" for label, p in (
+        ("profile", "atmosphere"), ("drag", "drag_coefficient"), ("efficiency", "efficiency")))
+    return (f"over the six AFGL profiles it would need 10^{scale.min():.1f}-10^{scale.max():.1f} "
+            f"x the real ozone; ST: {shares}")
 
 
 def _ramjet_cycle(ds):
@@ -143,6 +152,8 @@ STUDIES = [
      "which real-data inputs decide how far from flying it is? (the quick-start job)",
      _sobol_margins),
     ("pce_sustainable_mach.toml", "the same with a PCE surrogate (512 runs)", _pce_margins),
+    ("sobol_atmosphere_choice.toml", "does the choice of atmosphere profile matter?",
+     _atmosphere_choice),
     ("sobol_ramjet_cycle.toml", "real ramjet cycle: ozone or inlet?", _ramjet_cycle),
     ("morris_screening.toml", "which ramjet-cycle inputs matter at all?", _morris),
     ("montecarlo_viability.toml", "P(Mach > 5) from the paper's assumptions to real ones",

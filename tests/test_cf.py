@@ -23,7 +23,7 @@ from compliance_checker import suite
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench.archive import CONVENTIONS, cf_conform
-from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
+from workbench.names import INPUT_PARAMETER, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, input_name
 from workbench.runner import run_study
 from workbench.study import parse_study
 
@@ -144,7 +144,12 @@ def test_archive_units_types_and_conventions(archives, name):
                                                 for v in ds["output"].values]
         for unit in ds[OUTPUT_UNITS].values:
             cf_units.Unit(str(unit))
-    assert "units" not in ds["inputs"].attrs and PARAMETER_UNITS in ds["inputs"].attrs[UNITS_NOTE]
+    # each input is its own variable with its own units, those of parameter_units
+    assert "inputs" not in ds.variables
+    for p, unit in zip(ds["parameter"].values, ds[PARAMETER_UNITS].values):
+        var = ds[input_name(str(p))]
+        assert var.dims == ("sample",) and var.attrs["units"] == str(unit)
+        assert var.attrs[INPUT_PARAMETER] == str(p)
     ds.close()
 
 
@@ -164,7 +169,7 @@ def test_checker_finds_what_the_archives_used_to_have(archives, tmp_path):
     on coordinates and a missing Conventions."""
     ds = xr.open_dataset(archives["montecarlo"])
     ds["n_failed"] = ds["n_failed"].astype(np.int64)
-    ds["inputs"].attrs["units"] = "various (see parameter_units)"
+    ds[input_name(str(ds["parameter"].values[0]))].attrs["units"] = "various (see parameter_units)"
     ds.attrs["Conventions"] = "none"
     bad = tmp_path / "bad.nc"
     ds.to_netcdf(bad, encoding={"quantile": {"_FillValue": np.nan}})

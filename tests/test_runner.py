@@ -368,8 +368,11 @@ def test_archive_chunks_align_with_the_run_chunks(tmp_path):
     out = tmp_path / "h.nc"
     workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
     with netCDF4.Dataset(out) as nc:
-        rows = nc["inputs"].chunking()[0]
-        assert 1000 % rows == 0 and nc["inputs"].chunking()[1] == 4
+        names = [v for v in nc.variables if v.startswith("input_")]
+        assert len(names) == 4  # one variable per input
+        for name in names:
+            rows = nc[name].chunking()[0]
+            assert 1000 % rows == 0
         assert 1000 % nc["status"].chunking()[0] == 0
 
 

@@ -22,7 +22,8 @@ import dask
 import numpy as np
 import xarray as xr
 
-from workbench.names import OUTPUT_UNITS, UNITS_NOTE
+from workbench.names import (INPUT_PARAMETER, INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE,
+                             input_name)
 
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
            "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
@@ -293,7 +294,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     """
     path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ds = cf_conform(_clean_attrs(ds))
+    ds = _split_inputs(cf_conform(_clean_attrs(ds)))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
@@ -406,4 +407,42 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
         raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
     if "status" in out and "flag_values" in out["status"].attrs:
         out["status"].attrs["flag_values"] = np.asarray(out["status"].attrs["flag_values"])
+    return _join_inputs(out, lazy)
+
+
+def _split_inputs(ds: xr.Dataset) -> xr.Dataset:
+    """The file layout of the inputs: the ``inputs (sample, parameter)`` matrix as one
+    variable per input, each with its own units (:func:`workbench.names.input_name`)."""
+    if INPUTS not in ds.data_vars or ds[INPUTS].dims != ("sample", "parameter"):
+        return ds
+    matrix = ds[INPUTS]
+    units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
+    out = ds.drop_vars(INPUTS)
+    for j, p in enumerate(ds["parameter"].values):
+        attrs = {"long_name": f"value of the uncertain input {p} in every sample",
+                 INPUT_PARAMETER: str(p)}
+        if units is not None:
+            attrs["units"] = str(units[j])
+        out[input_name(str(p))] = matrix.isel(parameter=j, drop=True).variable.copy(
+            deep=False).to_base_variable()
+        out[input_name(str(p))].attrs = attrs
+    return out
+
+
+def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
+    """Rebuild the ``inputs (sample, parameter)`` matrix from the file's per-input variables
+    (lazily, as dask arrays over the file, when ``lazy``)."""
+    if INPUTS in ds or "parameter" not in ds.coords:
+        return ds
+    names = [input_name(str(p)) for p in ds["parameter"].values]
+    if not names or not all(n in ds.data_vars for n in names):
+        return ds
+    from workbench.execution.assemble import INPUTS_ATTRS
+
+    columns = [ds[n].chunk() if lazy else ds[n] for n in names]
+    matrix = xr.concat([c.drop_attrs() if hasattr(c, "drop_attrs") else c for c in columns],
+                       dim=ds["parameter"], coords="minimal", compat="override")
+    out = ds.drop_vars(names)
+    out[INPUTS] = matrix.transpose("sample", "parameter", ...)
+    out[INPUTS].attrs = dict(INPUTS_ATTRS)
     return out

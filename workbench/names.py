@@ -30,7 +30,7 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "LEVEL_CONDITIONAL_PROBABILITY", "EVALUATION_BLOCK",
            "FIRST_ORDER", "DELTA",
            "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
-           "SOURCE_STUDY_HASH", "INPUTS",
+           "SOURCE_STUDY_HASH", "INPUTS", "INPUT_PARAMETER", "input_name",
            "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE", "SHAPLEY",
            "SHAPLEY_VARIANCE", "PCE_Q2",
            "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE",
@@ -111,8 +111,17 @@ def pawn_name(statistic: str) -> str:
     return "pawn_" + statistic
 
 
-#: The uncertain input values of every sample, ``(sample, parameter)``.
+#: The uncertain input values of every sample, ``(sample, parameter)``: the matrix that
+#: :func:`workbench.open_archive` and every in-memory result hold. In the NetCDF file each
+#: input is its own variable :func:`input_name` ``(sample)`` with its own ``units`` (CF gives
+#: a variable one unit), naming its column in the attribute :data:`INPUT_PARAMETER`.
 INPUTS = "inputs"
+INPUT_PARAMETER = "parameter"
+
+
+def input_name(parameter: str) -> str:
+    """Return the file variable of one uncertain input (``mass_kg`` -> ``input_mass_kg``)."""
+    return "input_" + variable_name(parameter)
 
 #: The units of each uncertain input ``(parameter)`` and of each analysed output
 #: ``(output)``: CF gives a variable one ``units``, so a variable whose units vary along
