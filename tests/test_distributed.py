@@ -62,9 +62,30 @@ def _same(a, b):
         assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
 
 
-def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path):
+def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatch):
+    from workbench.execution import executor
+
+    monkeypatch.setattr(executor, "CLUSTER_START_S", 0.0)  # a cluster even for this short run
     ds = workbench.run_study(parse_study(STUDY), output=tmp_path / "d.nc", chunk_size=1024,
                              workers=2)
+    _same(serial, ds)
+
+
+def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path, monkeypatch):
+    """Reference: the decision rule of executor.local_is_faster. A run that takes less than
+    starting two workers is evaluated here (no cluster is made), with the same numbers."""
+    from workbench.execution import executor
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("the chunks were sent to a dask cluster")
+
+    monkeypatch.setattr(executor, "_dask_chunks", no_cluster)
+    study = parse_study(STUDY)
+    faster, t = executor.local_is_faster(study.model_object(), study.fixed, study.design(),
+                                         study.design().names, ("sustainable_mach",), 2)
+    assert faster and 0 < t < 2 * executor.CLUSTER_START_S
+    ds = workbench.run_study(study, output=tmp_path / "e.nc", chunk_size=1024, workers=2,
+                             quiet=True)
     _same(serial, ds)
 
 

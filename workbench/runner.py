@@ -138,6 +138,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
         chunk = ex.executor.timed_chunk_size(model, study.fixed, design, design.names, outputs,
                                              chunk, log)
+    execution = _placement(study, model, design, outputs, log)
     with ex.output_target(output, log) as target:
         old_rows = 0
         if extend is not None:
@@ -158,7 +159,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
             if old_rows:
                 _seed_checkpoint(checkpoint, target, study, old_rows)
             reused += ex.execute(model, study.fixed, design.names, outputs, stage, checkpoint,
-                                 execution=study.execution, quiet=quiet, log=log)
+                                 execution=execution, quiet=quiet, log=log)
             computed += rows - checkpoint.reused_rows
             if len(stages) > 1:
                 widths.append(_stage_width(study, stage, checkpoint, log))
@@ -217,6 +218,23 @@ def _stages(study: Study, design) -> list[tuple[int, int]]:
 
     per = design.n_samples // design.n
     return [(n, n * per) for n in sobol.auto_sizes(study.options)]
+
+
+def _placement(study: Study, model, design, outputs, log) -> dict:
+    """The study's ``[execution]``, with ``workers`` dropped when the whole run takes less
+    here than starting the local cluster would (:func:`workbench.execution.executor.
+    local_is_faster`): on one machine, dask is never slower than in-process."""
+    execution = dict(study.execution)
+    workers = int(execution.get("workers") or 0)
+    if workers > 1 and not execution.get("scheduler"):
+        faster, t = ex.executor.local_is_faster(model, study.fixed, design, design.names,
+                                                outputs, workers)
+        if faster:
+            log(f"evaluating in this process: the whole run takes about {t:.2g} s here, less "
+                f"than starting {workers} dask workers would "
+                f"(~{ex.executor.CLUSTER_START_S:g} s; docs/performance.md)")
+            execution.pop("workers")
+    return execution
 
 
 def _analysis_inputs(study: Study, checkpoint) -> tuple[dict, object]:

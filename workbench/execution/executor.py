@@ -182,6 +182,34 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
     return min(rows, chunk)
 
 
+#: What a local dask cluster costs before its first result [s]: the scheduler (~2.8 s) and
+#: each worker process importing the workbench and loading its compiled kernels (~2.3 s,
+#: in parallel), measured on 2 cores (``docs/performance.md``).
+CLUSTER_START_S = 5.0
+
+
+def local_is_faster(model, fixed: dict, source, names, outputs, workers: int) -> tuple[bool, float]:
+    """Whether evaluating every row here beats starting a local cluster of ``workers``.
+
+    32 rows are timed (after a first call that compiles); ``n`` times their cost per row
+    is an upper bound ``t`` of the in-process time (it includes the per-call cost). The
+    cluster finishes at best at :data:`CLUSTER_START_S` + ``t / workers``, so it cannot be
+    faster when ``t`` < ``CLUSTER_START_S`` ``workers / (workers - 1)``. Returns
+    ``(local is faster, t)``. Results are bit-identical either way.
+    """
+    n = n_rows_of(source)
+    if workers < 2 or n == 0:
+        return True, 0.0
+    rows = rows_of(source, slice(0, min(32, n)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        evaluate_rows(model, dict(fixed), tuple(names), rows, tuple(outputs))  # compiles
+        t0 = time.perf_counter()
+        evaluate_rows(model, dict(fixed), tuple(names), rows, tuple(outputs))
+        t = (time.perf_counter() - t0) * n / len(rows)
+    return t < CLUSTER_START_S * workers / (workers - 1), t
+
+
 def _progress(total: int, quiet: bool):
     if quiet:
         return None
