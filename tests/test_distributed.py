@@ -65,7 +65,8 @@ def _same(a, b):
 def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatch):
     from workbench.execution import executor
 
-    monkeypatch.setattr(executor, "CLUSTER_START_S", 0.0)  # a cluster even for this short run
+    # a cluster even though this model runs on every core and the run is short
+    monkeypatch.setattr(executor, "local_is_faster", lambda *args: (False, 0.0))
     ds = workbench.run_study(parse_study(STUDY), output=tmp_path / "d.nc", chunk_size=1024,
                              workers=2)
     _same(serial, ds)
@@ -87,6 +88,23 @@ def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path,
     ds = workbench.run_study(study, output=tmp_path / "e.nc", chunk_size=1024, workers=2,
                              quiet=True)
     _same(serial, ds)
+
+
+def test_the_cluster_rule_for_a_single_threaded_model(monkeypatch):
+    """A model that does not use every core itself gets the cluster when the run is long
+    enough to pay for its start (the rule's two sides, with the start cost set)."""
+    from workbench.execution import executor
+    from workbench.models import get_model
+
+    model = get_model("ishigami")
+    assert not model.uses_all_cores and get_model("haor").uses_all_cores
+    rows = np.random.default_rng(0).uniform(-3, 3, (10**5, 3))
+    args = (model, {}, rows, ("x1", "x2", "x3"), ("y",), 2)
+    monkeypatch.setattr(executor, "available_cores", lambda: 2)
+    monkeypatch.setattr(executor, "CLUSTER_START_S", 1e9)
+    assert executor.local_is_faster(*args)[0]
+    monkeypatch.setattr(executor, "CLUSTER_START_S", 0.0)
+    assert not executor.local_is_faster(*args)[0]
 
 
 def test_killed_worker_is_survived(serial, tmp_path):

@@ -230,9 +230,13 @@ def _placement(study: Study, model, design, outputs, log) -> dict:
         faster, t = ex.executor.local_is_faster(model, study.fixed, design, design.names,
                                                 outputs, workers)
         if faster:
-            log(f"evaluating in this process: the whole run takes about {t:.2g} s here, less "
-                f"than starting {workers} dask workers would "
-                f"(~{ex.executor.CLUSTER_START_S:g} s; docs/performance.md)")
+            why = ("the model already runs on every core in one call"
+                   if getattr(model, "uses_all_cores", False) else
+                   f"the whole run takes about {t:.2g} s here, less than starting {workers} "
+                   f"dask workers would gain (~{ex.executor.CLUSTER_START_S:g} s to start)")
+            log(f"evaluating in this process, not on {workers} local dask workers: {why}, so "
+                "a local cluster could only be slower (docs/performance.md); --scheduler "
+                "sends the work to a cluster of other machines")
             execution.pop("workers")
     return execution
 

@@ -192,13 +192,16 @@ def local_is_faster(model, fixed: dict, source, names, outputs, workers: int) ->
     """Whether evaluating every row here beats starting a local cluster of ``workers``.
 
     32 rows are timed (after a first call that compiles); ``n`` times their cost per row
-    is an upper bound ``t`` of the in-process time (it includes the per-call cost). The
-    cluster finishes at best at :data:`CLUSTER_START_S` + ``t / workers``, so it cannot be
-    faster when ``t`` < ``CLUSTER_START_S`` ``workers / (workers - 1)``. Returns
-    ``(local is faster, t)``. Results are bit-identical either way.
+    is an upper bound ``t`` of the in-process time (it includes the per-call cost). With
+    ``c`` = min(workers, cores) processes the cluster finishes at best at
+    :data:`CLUSTER_START_S` + ``t / c``, so it cannot be faster when ``t`` <
+    ``CLUSTER_START_S c / (c - 1)``; and never when the model already runs on every core
+    (:attr:`~workbench.models.Model.uses_all_cores`: one call is as fast as the cluster
+    can be). Returns ``(local is faster, t)``. Results are bit-identical either way.
     """
     n = n_rows_of(source)
-    if workers < 2 or n == 0:
+    c = min(workers, available_cores())
+    if c < 2 or n == 0:
         return True, 0.0
     rows = rows_of(source, slice(0, min(32, n)))
     with warnings.catch_warnings():
@@ -207,7 +210,7 @@ def local_is_faster(model, fixed: dict, source, names, outputs, workers: int) ->
         t0 = time.perf_counter()
         evaluate_rows(model, dict(fixed), tuple(names), rows, tuple(outputs))
         t = (time.perf_counter() - t0) * n / len(rows)
-    return t < CLUSTER_START_S * workers / (workers - 1), t
+    return bool(getattr(model, "uses_all_cores", False)) or t < CLUSTER_START_S * c / (c - 1), t
 
 
 def _progress(total: int, quiet: bool):

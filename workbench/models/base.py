@@ -46,6 +46,10 @@ class Model:
         Extra output dimension -> its coordinate's attributes (``units``, ``long_name``).
     version : str
         Enters the checkpoint hash: bump it when the model's numbers change.
+    uses_all_cores : bool
+        True when one call already runs on every core (the HAOR engines are numba-parallel):
+        a dask cluster on the same machine can then only add its start-up cost, so
+        ``--workers`` evaluates in-process (``workbench.execution.executor.local_is_faster``).
     """
 
     name: str = ""
@@ -53,6 +57,7 @@ class Model:
     settings: dict[str, tuple[Any, Any]] = {}
     coords: dict[str, dict] = {}
     version: str = "1"
+    uses_all_cores: bool = False
 
     # ---- declarations ------------------------------------------------------------------
 
