@@ -294,7 +294,9 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     """
     path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    ds = _split_inputs(cf_conform(_clean_attrs(ds)))
+    ds = cf_conform(_clean_attrs(ds))
+    ds, inputs = _take_inputs(ds)
+    units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
@@ -307,12 +309,16 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
                     encoding.setdefault(name, {})["_FillValue"] = None
             with dask.config.set(scheduler="synchronous"):
                 ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=encoding)
-            if final_attrs is not None:
+            if inputs is not None or final_attrs is not None:
                 import netCDF4
 
                 with netCDF4.Dataset(tmp, mode="a") as nc:
-                    for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
-                        nc.setncattr(key, value)
+                    if inputs is not None:
+                        with dask.config.set(scheduler="synchronous"):
+                            _write_inputs(nc, inputs, units, compression)
+                    if final_attrs is not None:
+                        for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
+                            nc.setncattr(key, value)
             with open(tmp, "rb") as fh:
                 os.fsync(fh.fileno())
         except (OSError, RuntimeError) as exc:
@@ -401,8 +407,9 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
 
             out = xr.open_dataset(xr.backends.NetCDF4DataStore(netCDF4.Dataset(path, mode="r")))
         else:
-            with xr.open_dataset(path, engine="netcdf4") as ds:
-                out = ds.load()
+            # cache=False: a column read into the matrix is not kept a second time
+            with xr.open_dataset(path, engine="netcdf4", cache=False) as ds:
+                out = _join_inputs(ds, lazy=False).load()  # the matrix filled column by column
     except OSError as exc:
         raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
     if "status" in out and "flag_values" in out["status"].attrs:
@@ -410,23 +417,48 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
     return _join_inputs(out, lazy)
 
 
-def _split_inputs(ds: xr.Dataset) -> xr.Dataset:
-    """The file layout of the inputs: the ``inputs (sample, parameter)`` matrix as one
-    variable per input, each with its own units (:func:`workbench.names.input_name`)."""
+def _take_inputs(ds: xr.Dataset) -> tuple[xr.Dataset, xr.DataArray | None]:
+    """Split the ``inputs (sample, parameter)`` matrix off a Dataset to write: the file holds
+    one variable per input instead (:func:`_write_inputs`)."""
     if INPUTS not in ds.data_vars or ds[INPUTS].dims != ("sample", "parameter"):
-        return ds
-    matrix = ds[INPUTS]
-    units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
-    out = ds.drop_vars(INPUTS)
-    for j, p in enumerate(ds["parameter"].values):
-        attrs = {"long_name": f"value of the uncertain input {p} in every sample",
-                 INPUT_PARAMETER: str(p)}
+        return ds, None
+    return ds.drop_vars(INPUTS), ds[INPUTS]
+
+
+def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> None:
+    """Write the input matrix as one variable per input (:func:`workbench.names.input_name`,
+    each with its own ``units``), a block of samples at a time: the matrix is read once
+    (a block of rows of a dask matrix over the chunk files is one chunk file) and no more
+    than one block is held."""
+    params = [str(p) for p in inputs["parameter"].values]
+    data = inputs.data
+    if hasattr(data, "blocks"):  # dask: its own blocks of rows
+        edges = np.cumsum((0,) + tuple(data.chunks[0]))
+    else:
+        edges = np.append(np.arange(0, inputs.shape[0], 1 << 16), inputs.shape[0])
+    step = int(max(np.diff(edges), default=1)) or 1
+    rows = min(step, max(1, _HDF5_CHUNK_BYTES // 8))
+    while step % rows:  # HDF5 chunks that divide the blocks (no recompression)
+        rows -= 1
+    keys = dict(COMPRESSION if compression is None else compression)
+    variables = []
+    for j, p in enumerate(params):
+        # a small chunk cache: each chunk is written once, whole (netCDF's default cache,
+        # tens of MB per variable, held 600 MB for the 8 inputs of a 10^7-row archive)
+        var = nc.createVariable(input_name(p), inputs.dtype, ("sample",),
+                                chunksizes=(max(1, min(rows, inputs.shape[0])),),
+                                chunk_cache=4 * 2**20, **keys)
+        var.setncattr("long_name", f"value of the uncertain input {p} in every sample")
         if units is not None:
-            attrs["units"] = str(units[j])
-        out[input_name(str(p))] = matrix.isel(parameter=j, drop=True).variable.copy(
-            deep=False).to_base_variable()
-        out[input_name(str(p))].attrs = attrs
-    return out
+            var.setncattr("units", str(units[j]))
+        var.setncattr(INPUT_PARAMETER, p)
+        variables.append(var)
+    for k in range(len(edges) - 1):
+        start, stop = int(edges[k]), int(edges[k + 1])
+        block = np.asarray(data.blocks[k].compute() if hasattr(data, "blocks")
+                           else data[start:stop])
+        for j, var in enumerate(variables):
+            var[start:stop] = block[:, j]
 
 
 def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
@@ -439,10 +471,14 @@ def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
         return ds
     from workbench.execution.assemble import INPUTS_ATTRS
 
-    columns = [ds[n].chunk() if lazy else ds[n] for n in names]
-    matrix = xr.concat([c.drop_attrs() if hasattr(c, "drop_attrs") else c for c in columns],
-                       dim=ds["parameter"], coords="minimal", compat="override")
+    if lazy:
+        import dask.array as da
+
+        data = da.stack([ds[n].chunk().data for n in names], axis=1)
+    else:  # one column in memory at a time beside the matrix
+        data = np.empty((ds.sizes["sample"], len(names)), dtype=ds[names[0]].dtype)
+        for j, n in enumerate(names):
+            data[:, j] = ds[n].values
     out = ds.drop_vars(names)
-    out[INPUTS] = matrix.transpose("sample", "parameter", ...)
-    out[INPUTS].attrs = dict(INPUTS_ATTRS)
+    out[INPUTS] = (("sample", "parameter"), data, dict(INPUTS_ATTRS))
     return out
