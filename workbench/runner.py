@@ -146,7 +146,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         else:
             check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         if cost is not None:
-            check_disk(target, cost)
+            ex.check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         stages = _stages(study, design)
         breaks = [rows for _, rows in stages[:-1]] + ([old_rows] if old_rows else [])
@@ -373,30 +373,6 @@ def _seed_checkpoint(checkpoint, target: Path, study: Study, old_rows: int) -> N
         old.close()
 
 
-def check_disk(target: Path, cost) -> None:
-    """Refuse a run whose chunk files cannot fit the free space of the output's disk.
-
-    Raises
-    ------
-    OSError
-        ENOSPC, naming the folder, the estimate and the space free.
-    """
-    import errno
-    import shutil
-
-    folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
-    partial = Path(target).with_name(Path(target).name + ".partial")
-    saved = sum(f.stat().st_size for f in partial.glob("chunk_*.npz")) if partial.is_dir() else 0
-    free = shutil.disk_usage(folder).free
-    need = cost.archive_bytes - saved
-    if need > free:
-        raise OSError(errno.ENOSPC, f"this run's chunk files need ~{study_cost.size_text(need)} "
-                                    f"on the disk of {str(folder)!r}, which has "
-                                    f"{study_cost.size_text(free)} free: free some space, "
-                                    "choose an output (-o) on a disk with room, or lower "
-                                    "samples", str(target))
-
-
 def scheduler_address(given: str | None = None, workers: int | None = None) -> str | None:
     """Return the dask scheduler a run sends its chunks to, or None (compute here).
 
@@ -596,6 +572,8 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     attrs.update(res.attrs)
     attrs.update({"n_evaluations": int(ds.sizes["sample"]),
                   "reliability_details": _details_text(result.details)})
+    if model.event_meaning:
+        attrs["event_meaning"] = model.event_meaning
     if study.samples is not None:  # form and sorm draw no samples
         attrs["samples"] = int(study.samples)
     attrs.update(provenance())

@@ -32,7 +32,7 @@ results are identical bit for bit whatever the chunk size. Without ``chunk_size`
 are sized as a run's, by memory and then by time (the first group is probed: a long sweep
 gets chunks of tens of seconds), and the free space of the output's disk is checked against
 the estimated chunk files before anything is evaluated
-(:func:`workbench.runner.check_disk`).
+(:func:`workbench.execution.check_disk`).
 """
 
 from __future__ import annotations
@@ -177,9 +177,8 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
     with ex.output_target(output, log) as target:
         check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         if cost is not None:
-            from workbench.runner import check_disk  # the runner imports this module
 
-            check_disk(target, cost)
+            ex.check_disk(target, cost)
         key = ex.evaluation_hash(model, study.fixed, names, n_cells * per_cell, outputs,
                                  sweep=study.sweep)
         root = ex.Checkpoint.beside(target, key, int(chunk), n_cells * per_cell, fresh, log)

@@ -275,9 +275,9 @@ def sections(ds: xr.Dataset) -> list[Section]:
 
 
 def design_point_caption(ds: xr.Dataset) -> str:
-    """The design point's caption: "what must be true for it to fly" on the HAOR model."""
-    what = "for it to fly" if ds.attrs.get("model") == "haor" else \
-        f"for {ds.attrs.get('event', 'the event')}"
+    """The design point's caption: "what must be true" plus the model's ``event_meaning``
+    ("for it to fly" on the HAOR model), else "for <the event>"."""
+    what = ds.attrs.get("event_meaning") or f"for {ds.attrs.get('event', 'the event')}"
     return f"what must be true {what}: the design point (most probable point of the event)"
 
 

@@ -14,7 +14,7 @@ The one public layer that :func:`workbench.runner.run_study` and
 from workbench.execution.assemble import (INPUTS_ATTRS, label_output_coord, logger, model_outputs, output_attrs,
                                           parameter_coords, stored_attrs, study_attrs,
                                           summary_line)
-from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
+from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, check_disk, evaluation_hash,
                                             load_member, output_target, run_lock)
 from workbench.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
                                         chunk_status, chunked, hard_only, lazy_chunks)
@@ -22,7 +22,7 @@ from workbench.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE
                                           RunInterrupted, default_chunk_size, evaluate_chunk,
                                           evaluate_rows, execute, n_rows_of, rows_of)
 
-__all__ = ["Checkpoint", "evaluation_hash", "output_target", "run_lock", "load_member",
+__all__ = ["Checkpoint", "check_disk", "evaluation_hash", "output_target", "run_lock", "load_member",
            "atomic_write_text", "execute", "evaluate_chunk", "evaluate_rows",
            "default_chunk_size", "rows_of", "n_rows_of", "RunInterrupted",
            "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES", "ChunkColumn", "lazy_chunks", "chunked",

@@ -46,6 +46,9 @@ class Model:
         Extra output dimension -> its coordinate's attributes (``units``, ``long_name``).
     version : str
         Enters the checkpoint hash: bump it when the model's numbers change.
+    event_meaning : str
+        What a reliability event of this model means, for the design point's caption
+        ("what must be true ..."; empty: "for <the event>").
     uses_all_cores : bool
         True when one call already runs on every core (the HAOR engines are numba-parallel):
         a dask cluster on the same machine can then only add its start-up cost, so
@@ -58,6 +61,7 @@ class Model:
     coords: dict[str, dict] = {}
     version: str = "1"
     uses_all_cores: bool = False
+    event_meaning: str = ""
 
     # ---- declarations ------------------------------------------------------------------
 

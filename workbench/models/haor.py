@@ -25,6 +25,7 @@ class HaorModel(Model):
     name = "haor"
     description = "the HAOR physics core (workbench.core.evaluate)"
     uses_all_cores = True  # the envelope and trajectory kernels run one sample per thread
+    event_meaning = "for it to fly"
     coords = {"time": {"units": "s", "long_name": "time since burnout"},
               "speed": {"units": "m/s", "long_name": "flight speed"}}
 
