@@ -474,7 +474,8 @@ def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
     if lazy:
         import dask.array as da
 
-        data = da.stack([ds[n].chunk().data for n in names], axis=1)
+        # blocks of 2^16 samples: a slice of the matrix reads only the blocks it touches
+        data = da.stack([ds[n].chunk({"sample": 1 << 16}).data for n in names], axis=1)
     else:  # one column in memory at a time beside the matrix
         data = np.empty((ds.sizes["sample"], len(names)), dtype=ds[names[0]].dtype)
         for j, n in enumerate(names):
