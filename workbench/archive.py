@@ -432,33 +432,31 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
     than one block is held."""
     params = [str(p) for p in inputs["parameter"].values]
     data = inputs.data
-    if hasattr(data, "blocks"):  # dask: its own blocks of rows
-        edges = np.cumsum((0,) + tuple(data.chunks[0]))
-    else:
-        edges = np.append(np.arange(0, inputs.shape[0], 1 << 16), inputs.shape[0])
-    step = int(max(np.diff(edges), default=1)) or 1
-    rows = min(step, max(1, _HDF5_CHUNK_BYTES // 8))
-    while step % rows:  # HDF5 chunks that divide the blocks (no recompression)
-        rows -= 1
+    lazy = hasattr(data, "blocks")  # dask over the chunk files: written block by block
+    # HDF5 chunks as for every variable written by blocks (dividing the blocks, ~1 MB)
+    chunks = _hdf5_chunks(inputs.isel(parameter=0).variable) if lazy else None
     keys = dict(COMPRESSION if compression is None else compression)
     variables = []
     for j, p in enumerate(params):
         # a small chunk cache: each chunk is written once, whole (netCDF's default cache,
         # tens of MB per variable, held 600 MB for the 8 inputs of a 10^7-row archive)
-        var = nc.createVariable(input_name(p), inputs.dtype, ("sample",),
-                                chunksizes=(max(1, min(rows, inputs.shape[0])),),
+        var = nc.createVariable(input_name(p), inputs.dtype, ("sample",), chunksizes=chunks,
                                 chunk_cache=4 * 2**20, **keys)
         var.setncattr("long_name", f"value of the uncertain input {p} in every sample")
         if units is not None:
             var.setncattr("units", str(units[j]))
         var.setncattr(INPUT_PARAMETER, p)
         variables.append(var)
-    for k in range(len(edges) - 1):
-        start, stop = int(edges[k]), int(edges[k + 1])
-        block = np.asarray(data.blocks[k].compute() if hasattr(data, "blocks")
-                           else data[start:stop])
+    if not lazy:  # already in memory
         for j, var in enumerate(variables):
-            var[start:stop] = block[:, j]
+            var[:] = np.asarray(data[:, j])
+        return
+    start = 0
+    for k, n in enumerate(data.chunks[0]):
+        block = np.asarray(data.blocks[k].compute())
+        for j, var in enumerate(variables):
+            var[start:start + n] = block[:, j]
+        start += n
 
 
 def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:

@@ -338,21 +338,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"haor {_version()}",
                    help="print the workbench's version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    par = sub.add_parser("parameters", help="table of model inputs")
-    par.add_argument("--wide", action="store_true",
-                     help=f"one line per input, however wide (default: fit {TABLE_WIDTH} "
-                          "columns, wrapping the meaning)")
-    par.set_defaults(func=_cmd_parameters)
-    out = sub.add_parser("outputs", help="table of model outputs")
-    out.add_argument("--wide", action="store_true",
-                     help=f"one line per output, however wide (default: fit {TABLE_WIDTH} "
-                          "columns)")
-    out.set_defaults(func=_cmd_outputs)
-    mod = sub.add_parser("models", help="table of the models a study can name")
-    mod.add_argument("--wide", action="store_true",
-                     help=f"one line per model, however wide (default: fit {TABLE_WIDTH} "
-                          "columns)")
-    mod.set_defaults(func=_cmd_models)
+    for name, what, func in (("parameters", "input", _cmd_parameters),
+                             ("outputs", "output", _cmd_outputs),
+                             ("models", "model", _cmd_models)):
+        table = sub.add_parser(name, help=f"table of the {what}s" + (
+            " a study can name" if name == "models" else " of the models"))
+        table.add_argument("--wide", action="store_true",
+                           help=f"one line per {what}, however wide (default: fit "
+                                f"{TABLE_WIDTH} columns" + (", wrapping the meaning)"
+                                                            if name == "parameters" else ")"))
+        table.set_defaults(func=func)
 
     env = sub.add_parser("envelope", help="sustainable Mach and excess thrust for one vehicle")
     for name, spec in registry.INPUTS.items():
