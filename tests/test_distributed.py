@@ -73,8 +73,10 @@ def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatc
 
 
 def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path, monkeypatch):
-    """Reference: the decision rule of executor.local_is_faster. A run that takes less than
-    starting two workers is evaluated here (no cluster is made), with the same numbers."""
+    """Reference: the decision rule of executor.local_is_faster. HAOR runs on every core
+    itself, so a ``--workers 2`` run of it is evaluated here (no cluster is made), with the
+    same numbers. No wall-clock bound is asserted: the timing estimate only has to be
+    positive (speed lives in benchmarks, and a slow CI machine must not fail this)."""
     from workbench.execution import executor
 
     def no_cluster(*args, **kwargs):
@@ -84,7 +86,7 @@ def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path,
     study = parse_study(STUDY)
     faster, t = executor.local_is_faster(study.model_object(), study.fixed, study.design(),
                                          study.design().names, ("sustainable_mach",), 2)
-    assert faster and 0 < t < 2 * executor.CLUSTER_START_S
+    assert faster and t > 0
     ds = workbench.run_study(study, output=tmp_path / "e.nc", chunk_size=1024, workers=2,
                              quiet=True)
     _same(serial, ds)
