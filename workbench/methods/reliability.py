@@ -1,62 +1,27 @@
 """Reliability methods: the probability of a threshold event, its design point and importance.
 
-Every function of this module has the same call shape::
+Every method has the call shape ``method(model, marginals, event, *, seed, ...) ->
+ReliabilityResult`` on OpenTURNS' algorithms (conventions, choices and verification:
+``docs/reliability.md``):
 
-    method(model, marginals, event, *, seed, ...) -> ReliabilityResult
+* ``model``: a vectorised ``f(X (n, d)) -> y (n,)``, wrapped in ``ot.PythonFunction`` so that
+  OpenTURNS always calls it on whole blocks of points;
+* ``marginals``: a list of ``(name, chaospy distribution)`` pairs or a
+  :class:`~workbench.methods.distributions.Problem`, converted by :func:`to_openturns`;
+* ``event``: an :class:`Event`, the limit state ``g = threshold - y`` (``>=``, ``>``) or
+  ``g = y - threshold`` (``<=``, ``<``), the event being ``g <= 0``.
 
-* ``model`` is a vectorised Python callable ``f(X) -> y``: ``X`` is an array ``(n, d)`` of
-  input values in the column order of ``marginals``, ``y`` an array ``(n,)`` of the event's
-  output. It is wrapped in ``openturns.PythonFunction(d, 1, func_sample=...)`` so that
-  OpenTURNS always calls it on whole blocks of points (a FORM gradient is one block of
-  ``2 d`` points, a subset-simulation Markov step one block of ``conditional_probability *
-  n_per_level`` points, importance sampling one block of ``n`` points).
-* ``marginals`` are the independent inputs: a list of ``(name, chaospy distribution)`` pairs
-  as :mod:`workbench.methods.distributions` builds them, or a
-  :class:`~workbench.methods.distributions.Problem`. Each marginal is converted to the
-  equivalent :mod:`openturns` distribution (:func:`to_openturns`, checked on its quantiles).
-* ``event`` is an :class:`Event`: ``output direction threshold``, e.g.
-  ``Event("sustainable_mach", 5.0, ">=")``.
-
-Conventions
------------
-Limit state
-    The event is OpenTURNS' ``ThresholdEvent(Y, operator, threshold)`` with ``Y = f(X)`` and the
-    operator of ``direction`` (``">="`` -> ``GreaterOrEqual`` ...). Written as a limit-state
-    function, ``g(x) = threshold - f(x)`` for ``">="``/``">"`` and ``g(x) = f(x) - threshold``
-    for ``"<="``/``"<"``; the event (the "failure" of reliability texts) is ``g <= 0``
-    (:meth:`Event.limit_state`). Strict and non-strict directions have the same probability
-    for a continuous output.
-Standard space
-    OpenTURNS' iso-probabilistic transformation of the joint distribution; for independent
-    marginals it is ``u_i = Phi^-1(F_i(x_i))`` for each input. Design points are given in both
-    spaces; importance factors are ``alpha_i^2 = (u*_i / |u*|)^2`` (they sum to 1).
-Probability and interval
-    ``probability`` with a 95 % interval ``[probability_low, probability_high]``. FORM and
-    SORM are approximations without a sampling error: their bounds are NaN (run
-    :func:`importance_sampling` around the FORM design point for an interval). Subset
-    simulation reports a log-normal interval from its coefficient of variation, importance
-    sampling the normal (CLT) interval clipped at 0. ``reliability_index`` is the
-    generalised index ``-Phi^-1(probability)``; ``log10_probability`` stays finite for
-    probabilities that underflow a double (FORM/SORM at reliability indices above ~37).
-Failed evaluations
-    A non-finite model value (NaN or +-inf) is a failed evaluation; every result counts them
-    (``failed_evaluations``). ``on_failure="error"`` (default) raises
-    :class:`FailedEvaluationError` at the first block containing one. ``on_failure="outside"``
-    replaces it by a value far outside the event (the point is counted as not in the event,
-    so sampling estimates become lower bounds when failures are frequent); FORM and SORM
-    still refuse a design point whose own evaluation failed.
-Randomness
-    OpenTURNS has one global random generator. Each call sets it with
-    ``ot.RandomGenerator.SetSeed(seed)`` and leaves it in the state the run produced: the same
-    seed gives the same numbers, and any other code using OpenTURNS' generator must seed it
-    itself. FORM and SORM draw no random numbers (the seed is accepted for the common call
-    shape).
+Standard space is OpenTURNS' iso-probabilistic transformation (``u_i = Phi^-1(F_i(x_i))``
+for independent inputs); the importance factors are ``alpha_i^2 = (u*_i / |u*|)^2``. A
+non-finite model value is a failed evaluation: ``on_failure="error"`` raises
+:class:`FailedEvaluationError`, ``"outside"`` counts the point outside the event. Each call
+seeds OpenTURNS' global generator (``ot.RandomGenerator.SetSeed(seed)``): same seed, same
+numbers.
 
 References
 ----------
-* Hasofer, A. M. & Lind, N. C. (1974). Exact and invariant second-moment code format. *J.
-  Eng. Mech. Div.* 100(1), 111-121. Rackwitz, R. & Fiessler, B. (1978). Structural
-  reliability under combined random load sequences. *Comput. Struct.* 9, 489-494 (FORM).
+* Hasofer, A. M. & Lind, N. C. (1974). *J. Eng. Mech. Div.* 100(1), 111-121; Rackwitz, R. &
+  Fiessler, B. (1978). *Comput. Struct.* 9, 489-494 (FORM).
 * Breitung, K. (1984). Asymptotic approximations for multinormal integrals. *J. Eng. Mech.*
   110(3), 357-366 (SORM).
 * Au, S.-K. & Beck, J. L. (2001). Estimation of small failure probabilities in high
@@ -76,6 +41,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 import numbers
@@ -91,41 +57,22 @@ from scipy import special
 
 from workbench import names as N
 
-from ._design import Finite, MethodOptions, check_int, resolve_options
+from ._design import Finite, MethodOptions, check_int, put, resolve_options
 from .distributions import Problem, make_distribution, unknown_name_message
 
-__all__ = [
-    "DIRECTIONS",
-    "SOLVERS",
-    "SORM_FORMULAS",
-    "Event",
-    "FailedEvaluationError",
-    "ReliabilityResult",
-    "to_openturns",
-    "joint_distribution",
-    "form",
-    "sorm",
-    "subset",
-    "importance_sampling",
-    "FormOptions",
-    "SormOptions",
-    "SubsetOptions",
-    "ImportanceSamplingOptions",
-    "StudyMethod",
-    "STUDY_METHODS",
-]
+__all__ = ["DIRECTIONS", "SOLVERS", "SORM_FORMULAS", "Event", "FailedEvaluationError",
+           "ReliabilityResult", "to_openturns", "joint_distribution", "form", "sorm", "subset",
+           "importance_sampling", "FormOptions", "SormOptions", "SubsetOptions",
+           "ImportanceSamplingOptions", "StudyMethod", "STUDY_METHODS"]
 
 #: Beyond independent continuous inputs, what the reliability methods take
 #: (:meth:`Problem.require`): a Gaussian copula (OpenTURNS' NormalCopula), no categories.
 ACCEPTS = frozenset({"dependent"})
 
 #: Event direction -> OpenTURNS comparison operator class.
-DIRECTIONS: dict[str, type] = {
-    ">=": ot.GreaterOrEqual,
-    ">": ot.Greater,
-    "<=": ot.LessOrEqual,
-    "<": ot.Less,
-}
+DIRECTIONS: dict[str, type] = {">=": ot.GreaterOrEqual, ">": ot.Greater, "<=": ot.LessOrEqual,
+                               "<": ot.Less}
+_OCCURS = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
 
 #: FORM/SORM nearest-point solvers (OpenTURNS optimisation algorithms).
 SOLVERS: tuple[str, ...] = ("AbdoRackwitz", "Cobyla", "SQP")
@@ -142,26 +89,15 @@ _LN10 = math.log(10.0)
 class FailedEvaluationError(RuntimeError, ValueError):
     """The model returned a non-finite value where the method cannot use one.
 
-    A ``ValueError`` too, so that ``haor run`` reports it in one line (exit code 2), as it
-    reports the other methods' :class:`~workbench.methods.FailedSamplesError`.
-
-    Attributes
-    ----------
-    point : numpy.ndarray, shape (d,)
-        The first input point (physical units) whose evaluation failed.
-    count : int
-        Failed evaluations in the block.
+    A ``ValueError`` too, so that ``haor run`` reports it in one line (exit code 2).
+    ``point`` is the first failed input point (physical units), ``count`` the failed
+    evaluations in its block.
     """
 
     def __init__(self, message: str, point: np.ndarray, count: int):
         super().__init__(message)
         self.point = point
         self.count = count
-
-
-# --------------------------------------------------------------------------------------------
-# Event
-# --------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -175,19 +111,13 @@ class Event:
     threshold : float
         A finite threshold.
     direction : {">=", ">", "<=", "<"}
-        The event is ``output >= threshold`` (and so on).
-
-    Notes
-    -----
-    Limit state: ``g = threshold - y`` for ``>=``/``>``, ``g = y - threshold`` for ``<=``/``<``;
-    the event is ``g <= 0``. In OpenTURNS it is ``ThresholdEvent(Y, operator, threshold)``
-    with the operator of :data:`DIRECTIONS`.
+        The event is ``output >= threshold`` (and so on); in OpenTURNS
+        ``ThresholdEvent(Y, operator, threshold)`` with the operator of :data:`DIRECTIONS`.
 
     Raises
     ------
     ValueError
-        Empty output name, non-finite threshold, unknown direction (the message names the
-        valid ones).
+        Empty output name, non-finite threshold, unknown direction (naming the valid ones).
 
     Examples
     --------
@@ -208,7 +138,8 @@ class Event:
             raise ValueError(f"event threshold must be finite, got {self.threshold!r}")
         object.__setattr__(self, "threshold", float(self.threshold))
         if self.direction not in DIRECTIONS:
-            raise ValueError("event direction: " + unknown_name_message("direction", self.direction, DIRECTIONS))
+            raise ValueError("event direction: "
+                             + unknown_name_message("direction", self.direction, DIRECTIONS))
 
     @property
     def upper(self) -> bool:
@@ -226,17 +157,10 @@ class Event:
 
     def occurs(self, y) -> np.ndarray:
         """Return whether the event occurs for output values ``y`` (bool array)."""
-        y = np.asarray(y, dtype=float)
-        ops = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
-        return ops[self.direction](y, self.threshold)
+        return _OCCURS[self.direction](np.asarray(y, dtype=float), self.threshold)
 
     def __str__(self) -> str:
         return f"{self.output} {self.direction} {self.threshold:g}"
-
-
-# --------------------------------------------------------------------------------------------
-# Result
-# --------------------------------------------------------------------------------------------
 
 
 @dataclass
@@ -250,37 +174,28 @@ class ReliabilityResult:
     event : Event
     names : tuple of str
         Input names, the order of the design point and importance factors.
-    probability : float
-        The event's probability (FORM: ``Phi(-beta)``; SORM: the formula asked for, Breitung
-        by default). May underflow to 0 for FORM/SORM: see ``log10_probability``.
-    probability_low, probability_high : float
-        95 % interval. NaN for FORM and SORM (approximations without a sampling error).
+    probability, probability_low, probability_high : float
+        The event's probability and its 95 % interval (NaN for FORM and SORM, approximations
+        without a sampling error). FORM/SORM's probability may underflow to 0.
     log10_probability : float
         ``log10(probability)``, computed without underflow for FORM/SORM.
     reliability_index : float
         Generalised reliability index ``-Phi^-1(probability)`` (FORM: the Hasofer-Lind index).
-    evaluations : int
-        Model evaluations used (points, not calls), including failed ones.
-    failed_evaluations : int
-        Evaluations with a non-finite value.
+    evaluations, failed_evaluations : int
+        Model evaluations used (points, not calls), and those with a non-finite value.
     design_point_physical, design_point_standard : numpy.ndarray, shape (d,)
-        Most probable point of the event in input units and in standard space. Subset
-        simulation: the event sample closest to the origin in standard space; importance
-        sampling: the design point it was centred on.
+        Most probable point of the event in input units and in standard space (subset
+        simulation: the event sample nearest the origin; importance sampling: its centre).
     importance_factors : numpy.ndarray, shape (d,)
-        ``(u*_i / |u*|)^2``, summing to 1 (subset simulation: from the mean of the event
-        samples in standard space, OpenTURNS' convention for simulation results).
+        ``(u*_i / |u*|)^2``, summing to 1 (subset simulation: of the mean event sample).
     coefficient_of_variation : float
         Of the probability estimate (NaN for FORM/SORM).
     converged : bool
     message : str
         How the run ended, in words.
-    level_thresholds, level_probabilities : numpy.ndarray or None
-        Subset simulation only: the intermediate threshold of each level (the last one is the
-        event's threshold) and the probability reached after it (cumulative product of the
-        conditional probabilities).
-    level_conditional_probabilities : numpy.ndarray or None
-        Subset simulation only: ``P(F_k | F_{k-1})`` per level.
+    level_thresholds, level_probabilities, level_conditional_probabilities : numpy.ndarray
+        Subset simulation only (else None): per level the intermediate threshold (the last is
+        the event's), the probability reached ``P(F_k)`` and ``P(F_k | F_{k-1})``.
     details : dict
         Method-specific extras (SORM: every formula and the curvatures; FORM: the Hasofer
         index, the limit-state value at the design point, the solver ...).
@@ -310,52 +225,43 @@ class ReliabilityResult:
     def to_dataset(self):
         """Return the result as an :class:`xarray.Dataset` with the archive's variable names.
 
-        Scalars ``probability``, ``probability_low``, ``probability_high``,
-        ``log10_probability``, ``reliability_index``, ``coefficient_of_variation``,
-        ``evaluations``, ``failed_evaluations``, ``converged``; per ``parameter``:
-        ``design_point``, ``design_point_standard``, ``importance_factor``; subset simulation
-        per ``level``: ``subset_level_threshold``, ``subset_level_probability`` (cumulative)
-        and ``subset_level_conditional_probability``. Attributes: ``method``, ``event``
-        (``"output direction threshold"``), ``event_output``, ``event_direction``,
-        ``event_threshold``, ``message``.
+        Scalars, ``(parameter)`` and subset ``(level)`` variables as in ``docs/archive.md``;
+        attributes ``method``, ``event`` (``"output direction threshold"``), ``event_output``,
+        ``event_direction``, ``event_threshold``, ``message``.
         """
         import xarray as xr
 
         ds = xr.Dataset(coords={"parameter": ("parameter", np.array(self.names, dtype=object),
                                               {"long_name": "uncertain input parameter"})})
-
-        def put(name, dims, data, units, long_name):
-            ds[name] = (dims, np.asarray(data))
-            ds[name].attrs.update(units=units, long_name=long_name)
-
         interval = ("95 % sampling interval" if np.isfinite(self.probability_low)
                     else "NaN: FORM/SORM are approximations without a sampling interval")
-        put(N.PROBABILITY, (), self.probability, "1", f"probability of {self.event}")
-        put(N.PROBABILITY_LOW, (), self.probability_low, "1", f"lower bound, {interval}")
-        put(N.PROBABILITY_HIGH, (), self.probability_high, "1", f"upper bound, {interval}")
-        put(N.LOG10_PROBABILITY, (), self.log10_probability, "1", "log10 of the probability")
-        put(N.RELIABILITY_INDEX, (), self.reliability_index, "1",
+        put(ds, N.PROBABILITY, (), self.probability, "1", f"probability of {self.event}")
+        put(ds, N.PROBABILITY_LOW, (), self.probability_low, "1", f"lower bound, {interval}")
+        put(ds, N.PROBABILITY_HIGH, (), self.probability_high, "1", f"upper bound, {interval}")
+        put(ds, N.LOG10_PROBABILITY, (), self.log10_probability, "1", "log10 of the probability")
+        put(ds, N.RELIABILITY_INDEX, (), self.reliability_index, "1",
             "generalised reliability index -Phi^-1(probability)")
-        put(N.COEFFICIENT_OF_VARIATION, (), self.coefficient_of_variation, "1",
+        put(ds, N.COEFFICIENT_OF_VARIATION, (), self.coefficient_of_variation, "1",
             "coefficient of variation of the probability estimate")
-        put(N.EVALUATIONS, (), self.evaluations, "1", "model evaluations")
-        put(N.FAILED_EVALUATIONS, (), self.failed_evaluations, "1",
+        put(ds, N.EVALUATIONS, (), self.evaluations, "1", "model evaluations")
+        put(ds, N.FAILED_EVALUATIONS, (), self.failed_evaluations, "1",
             "model evaluations with a non-finite value")
-        put(N.CONVERGED, (), np.int8(self.converged), "1", "1 if the method converged")
-        put(N.DESIGN_POINT, ("parameter",), self.design_point_physical, "",
+        put(ds, N.CONVERGED, (), np.int8(self.converged), "1", "1 if the method converged")
+        put(ds, N.DESIGN_POINT, ("parameter",), self.design_point_physical, "",
             "design point (most probable point of the event) in input units")
-        put(N.DESIGN_POINT_STANDARD, ("parameter",), self.design_point_standard, "1",
+        put(ds, N.DESIGN_POINT_STANDARD, ("parameter",), self.design_point_standard, "1",
             "design point in standard normal space")
-        put(N.IMPORTANCE_FACTOR, ("parameter",), self.importance_factors, "1",
+        put(ds, N.IMPORTANCE_FACTOR, ("parameter",), self.importance_factors, "1",
             "importance factor (u*_i / |u*|)^2")
         if self.level_thresholds is not None:
-            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, np.arange(1, len(self.level_thresholds) + 1),
-                                             {"long_name": "subset-simulation level", "units": "1"})})
-            put(N.LEVEL_THRESHOLD, (N.LEVEL,), self.level_thresholds, "",
+            level = np.arange(1, len(self.level_thresholds) + 1)
+            ds = ds.assign_coords({N.LEVEL: (N.LEVEL, level, {
+                "long_name": "subset-simulation level", "units": "1"})})
+            put(ds, N.LEVEL_THRESHOLD, (N.LEVEL,), self.level_thresholds, "",
                 f"intermediate threshold of {self.event.output} per subset level")
-            put(N.LEVEL_PROBABILITY, (N.LEVEL,), self.level_probabilities, "1",
+            put(ds, N.LEVEL_PROBABILITY, (N.LEVEL,), self.level_probabilities, "1",
                 "probability reached after each subset level")
-            put(N.LEVEL_CONDITIONAL_PROBABILITY, (N.LEVEL,),
+            put(ds, N.LEVEL_CONDITIONAL_PROBABILITY, (N.LEVEL,),
                 self.level_conditional_probabilities, "1",
                 "conditional probability P(F_k | F_k-1) per subset level")
         ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
@@ -381,9 +287,7 @@ class ReliabilityResult:
         return "\n".join(lines)
 
 
-# --------------------------------------------------------------------------------------------
 # Marginals: chaospy -> OpenTURNS
-# --------------------------------------------------------------------------------------------
 
 _NUMBER = re.compile(r"^(?:np\.)?(?:float\d*|int\d*)?\(?\s*([-+0-9.eEinfa]+)\s*\)?$")
 
@@ -395,14 +299,15 @@ def _chaospy_args(dist: chaospy.Distribution) -> dict[str, float]:
         params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
         raw = list(dist._repr_args)
     except (AttributeError, TypeError, ValueError):
-        raise ValueError(f"marginal {dist!r}: cannot read the parameters of a {cls.__name__}") from None
+        raise ValueError(f"marginal {dist!r}: cannot read the parameters of a "
+                         f"{cls.__name__}") from None
     out: dict[str, float] = {}
     for i, item in enumerate(raw):
         if isinstance(item, str) and "=" in item:
             key, text = item.split("=", 1)
+        elif i >= len(params):
+            raise ValueError(f"marginal {dist!r}: unexpected parameter {item!r}")
         else:
-            if i >= len(params):
-                raise ValueError(f"marginal {dist!r}: unexpected parameter {item!r}")
             key, text = params[i], item
         if isinstance(item, numbers.Real) and not isinstance(item, bool):
             value = float(item)
@@ -416,23 +321,31 @@ def _chaospy_args(dist: chaospy.Distribution) -> dict[str, float]:
     return out
 
 
+_CHECK_P = np.array([1e-6, 1e-3, 0.05, 0.25, 0.5, 0.75, 0.95, 0.999, 1 - 1e-6])
+
+#: chaospy family -> its OpenTURNS equal, from chaospy's arguments by name (``g(name, default)``).
+_TO_OPENTURNS = {
+    "Uniform": lambda g: ot.Uniform(g("lower", 0.0), g("upper", 1.0)),
+    "LogUniform": lambda g: ot.LogUniform(g("lower", 0.0), g("upper", 1.0)),
+    "Normal": lambda g: ot.Normal(g("mu", 0.0), g("sigma", 1.0)),
+    "TruncNormal": lambda g: ot.TruncatedNormal(g("mu", 0.0), g("sigma", 1.0), g("lower", -1.0),
+                                                g("upper", 1.0)),
+    "LogNormal": lambda g: ot.LogNormal(g("mu", 0.0) + math.log(g("scale", 1.0)), g("sigma", 1.0),
+                                        g("shift", 0.0)),
+    "Triangle": lambda g: ot.Triangular(g("lower", -1.0), g("midpoint", 0.0), g("upper", 1.0)),
+    "Beta": lambda g: ot.Beta(g("alpha"), g("beta"), g("lower", 0.0), g("upper", 1.0)),
+}
+
+
 def to_openturns(dist) -> ot.Distribution:
     """Return the OpenTURNS distribution equal to a chaospy marginal (or a ParameterSpec).
 
-    Supported: the workbench families (:data:`workbench.methods.distributions.DISTRIBUTIONS`)
-    as :func:`~workbench.methods.distributions.make_distribution` builds them:
-
-    ===========================================  ==============================================
-    chaospy                                      OpenTURNS
-    ===========================================  ==============================================
-    ``Uniform(lower, upper)``                    ``Uniform(a, b)``
-    ``LogUniform(ln a, ln b)``                   ``LogUniform(ln a, ln b)``
-    ``Normal(mu, sigma)``                        ``Normal(mu, sigma)``
-    ``TruncNormal(lower, upper, mu, sigma)``     ``TruncatedNormal(mu, sigma, a, b)``
-    ``LogNormal(mu, sigma, shift, scale)``       ``LogNormal(mu + ln scale, sigma, shift)``
-    ``Triangle(lower, midpoint, upper)``         ``Triangular(a, m, b)``
-    ``Beta(alpha, beta, lower, upper)``          ``Beta(alpha, beta, a, b)``
-    ===========================================  ==============================================
+    Supported: the workbench families as
+    :func:`~workbench.methods.distributions.make_distribution` builds them: chaospy
+    ``Uniform(lower, upper)``, ``LogUniform(ln a, ln b)``, ``Normal(mu, sigma)``,
+    ``TruncNormal(lower, upper, mu, sigma)``, ``Triangle(lower, midpoint, upper)``,
+    ``Beta(alpha, beta, lower, upper)`` become the OpenTURNS family of the same parameters;
+    ``LogNormal(mu, sigma, shift, scale)`` becomes ``LogNormal(mu + ln scale, sigma, shift)``.
 
     Parameters
     ----------
@@ -456,47 +369,24 @@ def to_openturns(dist) -> ot.Distribution:
     if not isinstance(dist, chaospy.Distribution):
         raise ValueError(f"marginal must be a chaospy distribution, got {type(dist).__name__}")
     name = type(dist).__name__
-    a = _chaospy_args(dist)
-    g = a.get
-    if name == "Uniform":
-        out = ot.Uniform(g("lower", 0.0), g("upper", 1.0))
-    elif name == "LogUniform":
-        out = ot.LogUniform(g("lower", 0.0), g("upper", 1.0))
-    elif name == "Normal":
-        out = ot.Normal(g("mu", 0.0), g("sigma", 1.0))
-    elif name == "TruncNormal":
-        out = ot.TruncatedNormal(g("mu", 0.0), g("sigma", 1.0), g("lower", -1.0), g("upper", 1.0))
-    elif name == "LogNormal":
-        scale = g("scale", 1.0)
-        if scale <= 0:
-            raise ValueError(f"marginal {dist!r}: LogNormal scale must be > 0")
-        out = ot.LogNormal(g("mu", 0.0) + math.log(scale), g("sigma", 1.0), g("shift", 0.0))
-    elif name == "Triangle":
-        out = ot.Triangular(g("lower", -1.0), g("midpoint", 0.0), g("upper", 1.0))
-    elif name == "Beta":
-        out = ot.Beta(g("alpha"), g("beta"), g("lower", 0.0), g("upper", 1.0))
-    else:
+    if name not in _TO_OPENTURNS:
         raise ValueError(f"marginal {dist!r}: {name} has no OpenTURNS conversion; supported: "
-                         "Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangle, Beta "
-                         "(the workbench's distribution families)")
-    _check_conversion(dist, out)
+                         f"{', '.join(_TO_OPENTURNS)} (the workbench's distribution families)")
+    args = _chaospy_args(dist)
+    if name == "LogNormal" and args.get("scale", 1.0) <= 0:
+        raise ValueError(f"marginal {dist!r}: LogNormal scale must be > 0")
+    out = _TO_OPENTURNS[name](args.get)
+    q_ot = np.array(out.computeQuantile(_CHECK_P)).ravel()
+    q_cp = np.asarray(dist.inv(_CHECK_P), dtype=float).ravel()
+    err = np.max(np.abs(q_ot - q_cp)) / max(float(np.ptp(q_ot)), 1e-300)
+    if not err <= 1e-9:
+        raise ValueError(f"marginal {dist!r}: the OpenTURNS conversion {out} differs from it "
+                         f"(quantile error {err:.2g} of its range); please report this")
     return out
 
 
-_CHECK_P = np.array([1e-6, 1e-3, 0.05, 0.25, 0.5, 0.75, 0.95, 0.999, 1 - 1e-6])
-
-
-def _check_conversion(cdist: chaospy.Distribution, odist: ot.Distribution) -> None:
-    q_ot = np.array(odist.computeQuantile(_CHECK_P)).ravel()
-    q_cp = np.asarray(cdist.inv(_CHECK_P), dtype=float).ravel()
-    scale = max(float(np.ptp(q_ot)), 1e-300)
-    err = np.max(np.abs(q_ot - q_cp)) / scale
-    if not err <= 1e-9:
-        raise ValueError(f"marginal {cdist!r}: the OpenTURNS conversion {odist} differs from it "
-                         f"(quantile error {err:.2g} of its range); please report this")
-
-
 def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
+    """Names and OpenTURNS marginals of a Problem or of ``(name, chaospy)`` pairs, checked."""
     if isinstance(marginals, Problem):
         return marginals.names, [to_openturns(p) for p in marginals.parameters]
     if isinstance(marginals, (str, bytes)) or not isinstance(marginals, Sequence):
@@ -507,7 +397,8 @@ def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
     names, dists = [], []
     for i, item in enumerate(marginals):
         if not (isinstance(item, (tuple, list)) and len(item) == 2):
-            raise ValueError(f"marginals[{i}] must be a (name, chaospy distribution) pair, got {item!r}")
+            raise ValueError(f"marginals[{i}] must be a (name, chaospy distribution) pair, "
+                             f"got {item!r}")
         name, dist = item
         if not isinstance(name, str) or not name:
             raise ValueError(f"marginals[{i}]: the name must be a non-empty string, got {name!r}")
@@ -523,7 +414,7 @@ def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
 
 
 def joint_distribution(marginals) -> ot.Distribution:
-    """Return the OpenTURNS joint distribution of independent marginals.
+    """Return the OpenTURNS joint distribution of the marginals.
 
     Parameters
     ----------
@@ -536,11 +427,10 @@ def joint_distribution(marginals) -> ot.Distribution:
         OpenTURNS' ``NormalCopula`` of a Problem's :class:`Dependence` (the same Gaussian
         copula as :meth:`Problem.transform`).
     """
-    names, dists = _marginals(marginals)
-    return _joint(names, dists, marginals)
+    return _joint(marginals, *_marginals(marginals))
 
 
-def _joint(names, dists, marginals=None) -> ot.Distribution:
+def _joint(marginals, names, dists) -> ot.Distribution:
     joint = ot.JointDistribution(dists)
     joint.setDescription(list(names))
     if isinstance(marginals, Problem) and marginals.dependence is not None:  # [dependence]
@@ -549,9 +439,20 @@ def _joint(names, dists, marginals=None) -> ot.Distribution:
     return joint
 
 
-# --------------------------------------------------------------------------------------------
 # The wrapped model
-# --------------------------------------------------------------------------------------------
+
+
+def _keeps_error(callback):
+    """Let :meth:`_Model.run` re-raise a callback's exception (OpenTURNS keeps only its text)."""
+    @functools.wraps(callback)
+    def wrapper(self, X):
+        try:
+            return callback(self, X)
+        except BaseException as exc:
+            if self.error is None:
+                self.error = exc
+            raise
+    return wrapper
 
 
 class _Model:
@@ -562,17 +463,17 @@ class _Model:
     GRADIENT_STEP = 1e-5
     HESSIAN_STEP = 1e-4
 
-    def __init__(self, model: Callable, d: int, event: Event, on_failure: str,
-                 dists: Sequence[ot.Distribution] = ()):
+    def __init__(self, model: Callable, event: Event, on_failure: str,
+                 dists: Sequence[ot.Distribution]):
         if not callable(model):
             raise ValueError(f"model must be a callable f(X: (n, d) array) -> (n,) array, got "
                              f"{type(model).__name__}")
         if on_failure not in FAILURE_POLICIES:
-            raise ValueError("on_failure: " + unknown_name_message("policy", on_failure, FAILURE_POLICIES))
-        self.model, self.d, self.event, self.on_failure = model, d, event, on_failure
+            raise ValueError("on_failure: "
+                             + unknown_name_message("policy", on_failure, FAILURE_POLICIES))
+        self.model, self.d, self.event, self.on_failure = model, len(dists), event, on_failure
         self.evaluations = 0
         self.failed = 0
-        self.calls = 0
         #: Hard cap on evaluations (None: none); a block beyond it raises :attr:`over_budget`.
         self.budget: int | None = None
         self.over_budget = ""
@@ -581,15 +482,13 @@ class _Model:
         # The replacement of a failed value: far outside the event, finite for OpenTURNS.
         big = 1e6 * max(1.0, abs(event.threshold))
         self.outside = event.threshold - big if event.upper else event.threshold + big
-        # Finite-difference scale and support of every input: steps are relative to
-        # max(|x_i|, sd_i) and kept inside the support (a lognormal design point at 1e-6
-        # must not be differentiated at a negative value).
-        self.scale = np.array([_scale(di) for di in dists]) if dists else np.ones(d)
-        self.lower = np.array([di.getRange().getLowerBound()[0] for di in dists]) if dists \
-            else np.full(d, -np.inf)
-        self.upper = np.array([di.getRange().getUpperBound()[0] for di in dists]) if dists \
-            else np.full(d, np.inf)
-        self.function = ot.PythonFunction(d, 1, func_sample=self._block,
+        # Finite-difference steps are relative to max(|x_i|, sd_i) and kept inside the support
+        # (a lognormal design point at 1e-6 must not be differentiated at a negative value).
+        sds = [float(di.getStandardDeviation()[0]) for di in dists]
+        self.scale = np.array([sd if math.isfinite(sd) and sd > 0 else 1.0 for sd in sds])
+        self.lower = np.array([di.getRange().getLowerBound()[0] for di in dists])
+        self.upper = np.array([di.getRange().getUpperBound()[0] for di in dists])
+        self.function = ot.PythonFunction(self.d, 1, func_sample=self._block,
                                           gradient=self._gradient, hessian=self._hessian)
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
@@ -604,87 +503,64 @@ class _Model:
         if y.shape not in ((len(x),), (len(x), 1)):
             raise ValueError(f"model must return an array of shape ({len(x)},) for {len(x)} "
                              f"points of shape ({len(x)}, {self.d}); got shape {y.shape}")
-        self.calls += 1
         self.evaluations += len(x)
         y = y.reshape(-1)
         self.failed += int(np.count_nonzero(~np.isfinite(y)))
         return y
 
+    @_keeps_error
     def _block(self, X) -> np.ndarray:
-        try:
-            x = np.asarray(X, dtype=float).reshape(-1, self.d)
-            if self.budget is not None and self.evaluations + len(x) > self.budget:
-                raise ValueError(self.over_budget)
-            y = self.evaluate(x)
-            bad = ~np.isfinite(y)
-            if bad.any():
-                if self.on_failure == "error":
-                    i = int(np.flatnonzero(bad)[0])
-                    raise FailedEvaluationError(
-                        f"model returned {bad.sum()} non-finite value(s) in a block of {len(y)} "
-                        f"points (first at {x[i].tolist()}); pass on_failure='outside' to count "
-                        "failed evaluations as outside the event", x[i].copy(), int(bad.sum()))
-                y = np.where(bad, self.outside, y)
-            self.last = (x, y)  # importance sampling recomputes its weights from these
-            return y.reshape(-1, 1)
-        except BaseException as exc:  # re-raised by _run: OpenTURNS would only keep the text
-            if self.error is None:
-                self.error = exc
-            raise
+        x = np.asarray(X, dtype=float).reshape(-1, self.d)
+        if self.budget is not None and self.evaluations + len(x) > self.budget:
+            raise ValueError(self.over_budget)
+        y = self.evaluate(x)
+        bad = ~np.isfinite(y)
+        if bad.any():
+            if self.on_failure == "error":
+                i = int(np.flatnonzero(bad)[0])
+                raise FailedEvaluationError(
+                    f"model returned {bad.sum()} non-finite value(s) in a block of {len(y)} "
+                    f"points (first at {x[i].tolist()}); pass on_failure='outside' to count "
+                    "failed evaluations as outside the event", x[i].copy(), int(bad.sum()))
+            y = np.where(bad, self.outside, y)
+        self.last = (x, y)  # importance sampling recomputes its weights from these
+        return y.reshape(-1, 1)
 
     def _steps(self, x: np.ndarray, rel: float) -> np.ndarray:
         h = rel * np.maximum(np.abs(x), self.scale)
         room = 0.5 * np.minimum(x - self.lower, self.upper - x)
         return np.where(room > 0, np.minimum(h, room), h)
 
-    def _values(self, points: np.ndarray) -> np.ndarray:
-        y = self._block(points).reshape(-1)
-        return y
-
+    @_keeps_error
     def _gradient(self, X) -> list:
-        # One block of 2 d points: centred differences with relative steps.
-        try:
-            x = np.asarray(X, dtype=float).reshape(self.d)
-            h = self._steps(x, self.GRADIENT_STEP)
-            eye = np.diag(h)
-            y = self._values(np.vstack([x + eye, x - eye]))
-            grad = (y[:self.d] - y[self.d:]) / (2.0 * h)
-            return grad.reshape(self.d, 1).tolist()
-        except BaseException as exc:
-            if self.error is None:
-                self.error = exc
-            raise
+        """Centred differences with relative steps: one block of ``2 d`` points."""
+        x = np.asarray(X, dtype=float).reshape(self.d)
+        h = self._steps(x, self.GRADIENT_STEP)
+        eye = np.diag(h)
+        y = self._block(np.vstack([x + eye, x - eye])).reshape(-1)
+        return ((y[:self.d] - y[self.d:]) / (2.0 * h)).reshape(self.d, 1).tolist()
 
+    @_keeps_error
     def _hessian(self, X):
-        # One block: f(x +- h_i e_i +- h_j e_j) for i < j and f(x +- 2 h_i e_i), f(x).
-        try:
-            x = np.asarray(X, dtype=float).reshape(self.d)
-            d = self.d
-            h = self._steps(x, self.HESSIAN_STEP)
-            rows, index = [x], {}
-            for i in range(d):
-                for s_i in (1, -1):
-                    index[(i, s_i)] = len(rows)
-                    rows.append(x + 2 * s_i * h[i] * np.eye(d)[i])
-            for i in range(d):
-                for j in range(i + 1, d):
-                    for s_i in (1, -1):
-                        for s_j in (1, -1):
-                            index[(i, j, s_i, s_j)] = len(rows)
-                            rows.append(x + s_i * h[i] * np.eye(d)[i] + s_j * h[j] * np.eye(d)[j])
-            y = self._values(np.array(rows))
-            hess = np.empty((d, d, 1))
-            for i in range(d):
-                hess[i, i, 0] = (y[index[(i, 1)]] - 2 * y[0] + y[index[(i, -1)]]) / (4 * h[i] ** 2)
-                for j in range(i + 1, d):
-                    v = (y[index[(i, j, 1, 1)]] - y[index[(i, j, 1, -1)]]
-                         - y[index[(i, j, -1, 1)]] + y[index[(i, j, -1, -1)]]) / (4 * h[i] * h[j])
-                    hess[i, j, 0] = hess[j, i, 0] = v
-            return hess.tolist()
-        except BaseException as exc:
-            if self.error is None:
-                self.error = exc
-            raise
+        """One block: ``f(x)``, ``f(x +- 2 h_i e_i)``, ``f(x +- h_i e_i +- h_j e_j)`` (i < j)."""
+        x = np.asarray(X, dtype=float).reshape(self.d)
+        d = self.d
+        h = self._steps(x, self.HESSIAN_STEP)
+        axial = np.tile(x, (2 * d, 1))
+        k = np.arange(2 * d)
+        axial[k, k // 2] += np.tile([2.0, -2.0], d) * np.repeat(h, 2)
+        ii, jj = np.triu_indices(d, 1)
+        pi, pj = np.repeat(ii, 4), np.repeat(jj, 4)
+        pairs = np.tile(x, (len(pi), 1))
+        k = np.arange(len(pi))
+        pairs[k, pi] += np.tile([1.0, 1.0, -1.0, -1.0], len(ii)) * h[pi]
+        pairs[k, pj] += np.tile([1.0, -1.0, 1.0, -1.0], len(ii)) * h[pj]
+        y = self._block(np.vstack([x[None, :], axial, pairs])).reshape(-1)
+        ya, yp = y[1:2 * d + 1].reshape(d, 2), y[2 * d + 1:].reshape(-1, 4)
+        hess = np.diag((ya[:, 0] - 2 * y[0] + ya[:, 1]) / (4 * h ** 2))
+        off = (yp[:, 0] - yp[:, 1] - yp[:, 2] + yp[:, 3]) / (4 * h[ii] * h[jj])
+        hess[ii, jj] = hess[jj, ii] = off
+        return hess[:, :, None].tolist()
 
     def run(self, thunk):
         """Run an OpenTURNS algorithm, re-raising the model's own exception if it raised."""
@@ -696,13 +572,9 @@ class _Model:
             raise
 
 
-def _scale(dist: ot.Distribution) -> float:
-    sd = float(dist.getStandardDeviation()[0])
-    return sd if math.isfinite(sd) and sd > 0 else 1.0
-
-
 def _check_seed(seed) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**32:
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) \
+            or not 0 <= int(seed) < 2**32:
         raise ValueError(f"seed must be an integer in [0, 2**32), got {seed!r}")
     return int(seed)
 
@@ -714,30 +586,29 @@ def _check_int(name: str, value, low: int) -> int:
 
 
 def _setup(model, marginals, event, on_failure, seed):
+    """Check the common arguments, seed OpenTURNS; the names, joint, model and event."""
     if not isinstance(event, Event):
-        raise ValueError(f"event must be an Event(output, threshold, direction), got {type(event).__name__}")
+        raise ValueError("event must be an Event(output, threshold, direction), got "
+                         f"{type(event).__name__}")
     seed = _check_seed(seed)
     names, dists = _marginals(marginals)
-    joint = _joint(names, dists, marginals)
-    wrapped = _Model(model, len(names), event, on_failure, dists)
+    joint = _joint(marginals, names, dists)
+    wrapped = _Model(model, event, on_failure, dists)
     ot.RandomGenerator.SetSeed(seed)
     y = ot.CompositeRandomVector(wrapped.function, ot.RandomVector(joint))
-    ot_event = ot.ThresholdEvent(y, event.operator(), event.threshold)
-    return names, joint, wrapped, ot_event
-
-
-def _log10_normal_tail(beta: float) -> float:
-    """log10 Phi(-beta) without underflow."""
-    return float(special.log_ndtr(-beta)) / _LN10
+    return names, joint, wrapped, ot.ThresholdEvent(y, event.operator(), event.threshold)
 
 
 def _nan(d: int) -> np.ndarray:
     return np.full(d, np.nan)
 
 
-# --------------------------------------------------------------------------------------------
+def _factors(u: np.ndarray) -> np.ndarray:
+    """Importance factors ``(u_i / |u|)^2`` of a standard-space point (NaN at the origin)."""
+    return (u / np.linalg.norm(u)) ** 2 if np.any(u) else _nan(len(u))
+
+
 # FORM / SORM
-# --------------------------------------------------------------------------------------------
 
 
 def _solver(name: str, max_iterations: int, tolerance: float,
@@ -755,26 +626,35 @@ def _solver(name: str, max_iterations: int, tolerance: float,
 
 
 def _start(joint: ot.Distribution, names, start) -> ot.Point:
+    """The physical starting point: ``start``, checked, or every marginal's median."""
     d = len(names)
-    if start is None:  # the median of every marginal: the origin of standard space
+    if start is None:  # the origin of standard space
         return ot.Point([joint.getMarginal(i).computeQuantile(0.5)[0] for i in range(d)])
     s = np.asarray(start, dtype=float)
     if s.shape != (d,) or not np.all(np.isfinite(s)):
-        raise ValueError(f"start must be {d} finite input values ({', '.join(names)}), got {start!r}")
+        raise ValueError(f"start must be {d} finite input values ({', '.join(names)}), "
+                         f"got {start!r}")
     for i in range(d):
         rng = joint.getMarginal(i).getRange()
         if not (rng.getLowerBound()[0] <= s[i] <= rng.getUpperBound()[0]):
-            raise ValueError(f"start: {names[i]} = {s[i]:g} is outside its distribution's support")
+            raise ValueError(f"start: {names[i]} = {s[i]:g} is outside its distribution's "
+                             "support")
     return ot.Point(s.tolist())
+
+
+def _check_positive(name: str, value, below: float | None = None) -> float:
+    if not (isinstance(value, numbers.Real) and value > 0 and (below is None or value < below)):
+        raise ValueError(f"{name} must be " + ("> 0" if below is None else f"in (0, {below:g})")
+                         + f", got {value!r}")
+    return float(value)
 
 
 def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
                 max_iterations, tolerance, limit_state_tolerance, formula="breitung"):
+    """FORM or SORM (OpenTURNS), the design point checked on the limit state."""
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
-    d = len(names)
     x0 = _start(joint, names, start)
-    if not (isinstance(tolerance, numbers.Real) and 0 < tolerance < 1):
-        raise ValueError(f"tolerance must be in (0, 1), got {tolerance!r}")
+    tolerance = _check_positive("tolerance", tolerance, 1.0)
     y_ref = float(wrapped.evaluate(np.array(x0, dtype=float)[None, :])[0])
     if not math.isfinite(y_ref):
         raise FailedEvaluationError(f"{method}: the model failed (non-finite value) at the "
@@ -783,13 +663,11 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
     g_ref = max(abs(float(event.limit_state(y_ref))), 1e-300)
     if limit_state_tolerance is None:
         limit_state_tolerance = 1e-8 * max(1.0, g_ref)
-    if not (isinstance(limit_state_tolerance, numbers.Real) and limit_state_tolerance > 0):
-        raise ValueError(f"limit_state_tolerance must be > 0, got {limit_state_tolerance!r}")
-    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), float(tolerance),
-                   float(limit_state_tolerance))
+    limit_state_tolerance = _check_positive("limit_state_tolerance", limit_state_tolerance)
+    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), tolerance,
+                   limit_state_tolerance)
     algo.setStartingPoint(x0)  # OpenTURNS: the starting point is given in physical space
-    cls = ot.FORM if method == "form" else ot.SORM
-    analysis = cls(algo, ot_event)
+    analysis = (ot.FORM if method == "form" else ot.SORM)(algo, ot_event)
     try:
         wrapped.run(analysis.run)
     except RuntimeError as exc:
@@ -801,57 +679,35 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
             "model is noisy at that level, raise limit_state_tolerance; otherwise try another "
             "solver or start") from None
     res = analysis.getResult()
-    opt = res.getOptimizationResult()
     u_star = np.array(res.getStandardSpaceDesignPoint(), dtype=float)
     x_star = np.array(res.getPhysicalSpaceDesignPoint(), dtype=float)
     beta = float(res.getHasoferReliabilityIndex())
     origin_in = bool(res.getIsStandardPointOriginInFailureSpace())
-
-    # The design point must be a successful evaluation on the limit state.
     y_star = float(wrapped.evaluate(x_star[None, :])[0])
     if not math.isfinite(y_star):
         raise FailedEvaluationError(
             f"{method}: the model failed (non-finite value) at the design point "
             f"{dict(zip(names, x_star.tolist()))}; no {method.upper()} result", x_star, 1)
     g_star = float(event.limit_state(y_star))
-    on_surface = abs(g_star) <= 1.01 * float(limit_state_tolerance)
-
-    n_iter = int(opt.getIterationNumber())
+    on_surface = abs(g_star) <= 1.01 * limit_state_tolerance
+    n_iter = int(res.getOptimizationResult().getIterationNumber())
     hit_limit = n_iter >= algo.getMaximumIterationNumber()
     details = {"hasofer_index": beta, "solver": solver, "iterations": n_iter,
                "limit_state_at_design_point": g_star,
                "limit_state_at_start": float(event.limit_state(y_ref)),
                "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
-
-    log10_form = (_log10_normal_tail(-beta) if origin_in else _log10_normal_tail(beta))
+    # log10 Phi(-+beta) without underflow
+    log10_form = float(special.log_ndtr(beta if origin_in else -beta)) / _LN10
     if method == "form":
-        log10_p = log10_form
+        log10_p, index = log10_form, -beta if origin_in else beta
         p = 10.0 ** log10_p
         message = "design point found"
     else:
-        curv = np.array(res.getSortedCurvatures(), dtype=float)
-        details["curvatures"] = curv
-        probs = {}
-        for f in SORM_FORMULAS:
-            try:
-                probs[f] = float(getattr(res, f"getEventProbability{f.capitalize()}")())
-            except Exception:  # OpenTURNS refuses a formula outside its domain (1 + beta k <= 0)
-                probs[f] = math.nan
-        details.update({f"probability_{f}": probs[f] for f in SORM_FORMULAS})
-        details["probability_form"] = 10.0 ** log10_form
-        p = probs[formula]
-        if p > 1e-300 or not math.isfinite(p):
-            log10_p = math.log10(p) if p > 0 else (-math.inf if p == 0 else math.nan)
-        elif formula == "breitung" and not origin_in and np.all(1 + beta * curv > 0):
-            # OpenTURNS' Breitung formula in logarithms, where the product underflows.
-            log10_p = log10_form - 0.5 * float(np.sum(np.log1p(beta * curv))) / _LN10
-            p = 10.0 ** log10_p
-        else:
-            log10_p = math.log10(p) if p > 0 else -math.inf
-        message = f"design point found; probability: {formula.capitalize()}'s formula"
-        if not math.isfinite(p):
-            message = f"{formula.capitalize()}'s formula undefined at these curvatures"
-
+        p, log10_p = _sorm_probability(res, formula, beta, origin_in, log10_form, details)
+        index = _index_from_log10(log10_p) if math.isfinite(log10_p) else math.nan
+        message = (f"design point found; probability: {formula.capitalize()}'s formula"
+                   if math.isfinite(p)
+                   else f"{formula.capitalize()}'s formula undefined at these curvatures")
     converged = on_surface and not hit_limit and math.isfinite(p)
     if not on_surface:
         message = (f"the solver stopped off the limit state (g = {g_star:.3g} at the design point, "
@@ -859,19 +715,39 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
                    " try another solver or start")
     elif hit_limit:
         message = f"the solver reached max_iterations ({n_iter}); result may be inaccurate"
-    if wrapped.failed:
-        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
-    if method == "form":
-        index = -beta if origin_in else beta
-    else:  # -Phi^-1(P), from log10 P where P underflows
-        index = _index_from_log10(log10_p) if math.isfinite(log10_p) else math.nan
-    alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if beta > 0 else _nan(d)
     return ReliabilityResult(
         method=method, event=event, names=names, probability=p, probability_low=math.nan,
         probability_high=math.nan, log10_probability=log10_p, reliability_index=index,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
-        design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
-        coefficient_of_variation=math.nan, converged=converged, message=message, details=details)
+        design_point_physical=x_star, design_point_standard=u_star,
+        importance_factors=_factors(u_star) if beta > 0 else _nan(len(names)),
+        coefficient_of_variation=math.nan, converged=converged,
+        message=message + _failed_note(wrapped), details=details)
+
+
+def _sorm_probability(res, formula, beta, origin_in, log10_form, details):
+    """SORM's probability and its log10 (Breitung's in logarithms where it underflows)."""
+    curv = np.array(res.getSortedCurvatures(), dtype=float)
+    details["curvatures"] = curv
+    for f in SORM_FORMULAS:
+        try:
+            p = float(getattr(res, f"getEventProbability{f.capitalize()}")())
+        except Exception:  # OpenTURNS refuses a formula outside its domain (1 + beta k <= 0)
+            p = math.nan
+        details[f"probability_{f}"] = p
+    details["probability_form"] = 10.0 ** log10_form
+    p = details[f"probability_{formula}"]
+    if p > 1e-300 or not math.isfinite(p):
+        return p, math.log10(p) if p > 0 else (-math.inf if p == 0 else math.nan)
+    if formula == "breitung" and not origin_in and np.all(1 + beta * curv > 0):
+        log10_p = log10_form - 0.5 * float(np.sum(np.log1p(beta * curv))) / _LN10
+        return 10.0 ** log10_p, log10_p
+    return p, math.log10(p) if p > 0 else -math.inf
+
+
+def _failed_note(wrapped: _Model) -> str:
+    return (f"; {wrapped.failed} failed evaluation(s) counted outside the event"
+            if wrapped.failed else "")
 
 
 def _index_from_log10(log10_p: float) -> float:
@@ -900,9 +776,9 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     ----------
     model : callable
         ``f(X: ndarray (n, d)) -> ndarray (n,)`` of the event's output. Gradients are
-        OpenTURNS' centred finite differences, one block of ``2 d`` points each.
+        centred finite differences, one block of ``2 d`` points each.
     marginals : list of (str, chaospy.Distribution) or Problem
-        Independent inputs.
+        The inputs.
     event : Event
     start : array_like (d,), optional
         Physical starting point (default: every marginal's median, the standard-space origin).
@@ -913,22 +789,22 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
         Seeds OpenTURNS' global generator (FORM itself draws no random numbers).
     on_failure : {"error", "outside"}
         Failed (non-finite) evaluations: raise, or count them as outside the event. A failed
-        design point always raises :class:`FailedEvaluationError`.
+        start or design point always raises :class:`FailedEvaluationError`.
     max_iterations : int
         Solver iterations.
     tolerance : float
         Solver's absolute, relative and residual tolerances.
     limit_state_tolerance : float, optional
-        Largest ``|g|`` accepted at the design point (OpenTURNS' constraint error and its
-        check of the design point); default ``1e-8 max(1, |g(start)|)``. Raise it for a model
-        whose output is only known to some precision (an inner root-finding, an ODE).
+        Largest ``|g|`` accepted at the design point; default ``1e-8 max(1, |g(start)|)``.
+        Raise it for a model whose output is only known to some precision (an inner
+        root-finding, an ODE).
 
     Returns
     -------
     ReliabilityResult
-        ``probability_low``/``probability_high`` are NaN: FORM has no sampling interval (use
-        :func:`importance_sampling` around the design point). ``converged`` is False when the
-        solver stopped off the limit state or at ``max_iterations``.
+        NaN interval (use :func:`importance_sampling` around the design point for one).
+        ``converged`` is False when the solver stopped off the limit state or at
+        ``max_iterations``.
 
     Raises
     ------
@@ -950,11 +826,10 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     """Second-order reliability method (OpenTURNS ``SORM``).
 
     FORM's design point, then the main curvatures ``kappa_i`` of the limit state there (from
-    OpenTURNS' finite-difference Hessian, one block of points) and a second-order formula:
-
-    * Breitung (1984), reported by default: ``P ~ Phi(-beta) prod (1 + beta kappa_i)^-1/2``,
-      exact as ``beta -> inf`` with ``beta kappa_i`` fixed;
-    * Hohenbichler-Rackwitz and Tvedt's refinements (``formula=``), all three in ``details``.
+    a finite-difference Hessian, one block of ``2 d^2 + 1`` points) and a second-order
+    formula: Breitung (1984), by default, ``P ~ Phi(-beta) prod (1 + beta kappa_i)^-1/2``
+    (exact as ``beta -> inf`` with ``beta kappa_i`` fixed), or Hohenbichler-Rackwitz's or
+    Tvedt's refinement.
 
     Parameters
     ----------
@@ -967,12 +842,12 @@ limit_state_tolerance
     Returns
     -------
     ReliabilityResult
-        NaN interval (an approximation, not an estimate). ``details``: ``curvatures``,
-        ``probability_breitung``/``_hohenbichler``/``_tvedt``, ``probability_form``.
+        NaN interval. ``details``: ``curvatures``, ``probability_breitung``,
+        ``probability_hohenbichler``, ``probability_tvedt``, ``probability_form``.
 
     Raises
     ------
-    ValueError, FailedEvaluationError
+    ValueError, FailedEvaluationError, RuntimeError
         As for :func:`form`.
     """
     if formula not in SORM_FORMULAS:
@@ -981,28 +856,15 @@ limit_state_tolerance
                        max_iterations, tolerance, limit_state_tolerance, formula)
 
 
-# --------------------------------------------------------------------------------------------
 # Simulation: subset and importance sampling
-# --------------------------------------------------------------------------------------------
 
 
 def _interval_lognormal(p: float, cv: float) -> tuple[float, float]:
+    """``P exp(-+1.96 sqrt(ln(1 + cv^2)))``: the log-normal 95 % interval (NaN without cv)."""
     if not (p > 0 and math.isfinite(cv)):
         return (math.nan, math.nan)
     s = math.sqrt(math.log1p(cv * cv))
     return (p * math.exp(-_Z95 * s), p * math.exp(_Z95 * s))
-
-
-def _event_summary(joint, x_event: np.ndarray, d: int):
-    """Most probable event sample and the importance factors of the event samples."""
-    if x_event.size == 0:
-        return _nan(d), _nan(d), _nan(d)
-    t = joint.getIsoProbabilisticTransformation()
-    u = np.array(t(ot.Sample(x_event)), dtype=float)
-    i = int(np.argmin(np.einsum("ij,ij->i", u, u)))
-    mean = u.mean(axis=0)
-    alpha2 = mean**2 / np.sum(mean**2) if np.any(mean) else _nan(d)
-    return x_event[i].copy(), u[i].copy(), alpha2
 
 
 def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000,
@@ -1014,52 +876,35 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     points, then levels whose intermediate threshold is the ``conditional_probability``
     quantile of the previous level's outputs, each populated by Markov chains (component-wise
     Metropolis in standard space, uniform proposal of width ``proposal_range``) started from
-    the previous level's event samples, until the threshold reaches the event's.
+    the previous level's event samples, until the threshold reaches the event's. Each Markov
+    step is one block of all the chains (``docs/reliability.md``: why the block is not larger).
 
     Parameters
     ----------
-    model, marginals, event
+    model, marginals, event, seed, on_failure
         As for :func:`form`.
     n_per_level : int
-        Samples per level ``N``; ``conditional_probability * N`` must be a whole number that
-        divides ``N`` (the number of chains). Every Markov step advances all chains at once:
-        the model is called on blocks of ``conditional_probability * N`` points.
+        Samples per level ``N``; ``conditional_probability * N`` (the number of chains) must
+        be a whole number that divides ``N``.
     conditional_probability : float
         ``p0`` in (0, 0.5].
-    seed : int
-        Seeds OpenTURNS' global generator.
     max_evaluations : int
-        Budget. Subset simulation evaluates ``N`` points per level, so at most
-        ``max_evaluations // N`` levels are run; a run stopped before the event's threshold
-        has ``converged`` False and ``probability`` the upper bound ``P(F_k)`` of the last
-        level (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
+        Budget: at most ``max_evaluations // N`` levels. A run stopped before the event's
+        threshold has ``converged`` False and ``probability`` the upper bound ``P(F_k)`` of
+        the last level (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
     proposal_range : float
         Width of the uniform Metropolis proposal in standard space (OpenTURNS' default 2).
-    on_failure : {"error", "outside"}
-        As for :func:`form`.
 
     Returns
     -------
     ReliabilityResult
-        ``probability_low``/``probability_high``: log-normal 95 % interval
-        ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` from Au & Beck's coefficient of variation
+        The log-normal 95 % interval ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` of Au & Beck's
         ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)`` (``gamma_k``:
-        OpenTURNS' estimate of the chains' correlation). It ignores the correlation between
-        levels and so is optimistic: measured coverage of the nominal 95 % interval 82 % at
-        P = 1e-8, N = 4000 (benchmarks/bench_reliability.py). ``details`` also gives Au &
-        Beck's fully correlated upper bound ``sum_k delta_k``
-        (``coefficient_of_variation_correlated_bound``). ``level_thresholds``,
-        ``level_conditional_probabilities``, ``level_probabilities`` per level.
-        Design point: the event sample nearest the origin in standard space; importance
-        factors from the mean event sample in standard space.
-
-    Notes
-    -----
-    OpenTURNS advances each Markov chain only between blocks: with a block larger than the
-    number of chains every copy of a seed would take one independent step from the seed
-    (a star, not a chain), which in our tests biased ``P ~ 1e-8`` low by a factor 2 and
-    made the reported coefficient of variation 4-10 times too small. The block size is
-    therefore fixed to the number of chains.
+        OpenTURNS' chain correlation), optimistic since it ignores the correlation between
+        levels (coverage in ``docs/reliability.md``); ``details`` holds their fully
+        correlated bound ``coefficient_of_variation_correlated_bound``. The levels; the event
+        sample nearest the origin in standard space as design point, the importance factors
+        of the mean event sample.
 
     Raises
     ------
@@ -1068,27 +913,26 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     """
     p0 = float(conditional_probability)
     if not 0.0 < p0 <= 0.5:
-        raise ValueError(f"conditional_probability must be in (0, 0.5], got {conditional_probability!r}")
+        raise ValueError("conditional_probability must be in (0, 0.5], got "
+                         f"{conditional_probability!r}")
     n = _check_int("n_per_level", n_per_level, 10)
     chains = _chains(n, p0)
     budget = _check_int("max_evaluations", max_evaluations, n)
-    if not (isinstance(proposal_range, numbers.Real) and proposal_range > 0):
-        raise ValueError(f"proposal_range must be > 0, got {proposal_range!r}")
+    _check_positive("proposal_range", proposal_range)
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     d = len(names)
     algo = ot.SubsetSampling(ot_event, float(proposal_range), p0)
     algo.setBlockSize(chains)
     algo.setMaximumOuterSampling(n // chains)
     algo.setKeepSample(True)
-    # The budget as a number of levels: OpenTURNS stops (with an exception, its per-level
-    # results kept) once the probability falls below its minimum probability, here set just
-    # above p0^levels. (A stop callback interrupting a level can crash OpenTURNS 1.27.)
+    # The budget as levels: OpenTURNS stops (with an exception, its per-level results kept)
+    # below its minimum probability, set just above p0^levels (a stop callback interrupting a
+    # level can crash OpenTURNS 1.27).
     levels = budget // n
     default_min = float(algo.getMinimumProbability())
     algo.setMinimumProbability(max(default_min, 1.5 * p0**levels))
-    # OpenTURNS never ends a level whose threshold cannot move (an output that is constant
-    # over the sampled region keeps every point at the quantile, so P(F_k) stays 1): a hard cap
-    # of one level beyond the budget turns that endless run into a clear error.
+    # A level whose threshold cannot move (a constant output) never ends in OpenTURNS: a hard
+    # cap of one level beyond the budget turns that endless run into this error.
     wrapped.budget = budget + n
     wrapped.over_budget = (
         f"subset: the levels stopped moving towards the threshold {event.threshold:g} (over "
@@ -1121,16 +965,21 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     if steps > 1 and 0 < conditional[0] < 1:
         delta2[0] = (1 - conditional[0]) / (conditional[0] * n)
         cv = math.sqrt(float(np.sum(delta2)))
-    cv_correlated = float(np.sum(np.sqrt(np.maximum(delta2, 0.0))))
     reached = bool(thresholds[-1] == event.threshold)
-    stopped = {"flag": not reached}
-    x_event = np.empty((0, d))
+    x_star, u_star, alpha2 = _nan(d), _nan(d), _nan(d)
     if reached:
         try:
-            x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1), dtype=float)
+            x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1),
+                               dtype=float).reshape(-1, d)
         except Exception:  # not kept when OpenTURNS stopped on its minimum probability
-            pass
-    x_star, u_star, alpha2 = _event_summary(joint, x_event.reshape(-1, d), d)
+            x_event = np.empty((0, d))
+        if x_event.size:  # the most probable event sample; factors of the mean event sample
+            u = np.array(joint.getIsoProbabilisticTransformation()(ot.Sample(x_event)),
+                         dtype=float)
+            i = int(np.argmin(np.einsum("ij,ij->i", u, u)))
+            mean = u.mean(axis=0)
+            x_star, u_star = x_event[i].copy(), u[i].copy()
+            alpha2 = mean**2 / np.sum(mean**2) if np.any(mean) else _nan(d)
     low, high = _interval_lognormal(p, cv)
     if reached:
         message = f"{steps} level(s) to the event's threshold"
@@ -1140,22 +989,20 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         message = (f"stopped by {why} after {steps} level(s) at threshold "
                    f"{thresholds[-1]:.6g}: probability is the upper bound P(F_{steps})")
         low = 0.0
-    if wrapped.failed:
-        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
-    log10_p = math.log10(p) if p > 0 else -math.inf
     return ReliabilityResult(
         method="subset", event=event, names=names, probability=p, probability_low=low,
-        probability_high=high, log10_probability=log10_p,
+        probability_high=high, log10_probability=math.log10(p) if p > 0 else -math.inf,
         reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
         design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
-        coefficient_of_variation=cv, converged=bool(reached), message=message,
+        coefficient_of_variation=cv, converged=reached, message=message + _failed_note(wrapped),
         level_thresholds=thresholds, level_probabilities=cumulative,
         level_conditional_probabilities=conditional,
         details={"n_per_level": n, "conditional_probability": p0, "chains": chains,
                  "proposal_range": float(proposal_range),
                  "coefficient_of_variation_per_level": np.sqrt(np.cumsum(delta2)),
-                 "coefficient_of_variation_correlated_bound": cv_correlated,
+                 "coefficient_of_variation_correlated_bound":
+                     float(np.sum(np.sqrt(np.maximum(delta2, 0.0)))),
                  "gamma_per_level": np.array(algo.getGammaPerStep(), dtype=float)})
 
 
@@ -1173,22 +1020,17 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
 
     Parameters
     ----------
-    model, marginals, event
+    model, marginals, event, seed, on_failure
         As for :func:`form`.
     design_point : array_like (d,) or ReliabilityResult
         The physical design point (``form(...).design_point_physical``) or a FORM/SORM result.
     n : int
         Number of model evaluations (one block).
-    seed : int
-        Seeds OpenTURNS' global generator.
-    on_failure : {"error", "outside"}
-        As for :func:`form`.
 
     Returns
     -------
     ReliabilityResult
-        ``design_point_*`` and ``importance_factors`` are those of the design point given
-        (``(u*_i / |u*|)^2``).
+        ``design_point_*`` and ``importance_factors`` are those of the design point given.
 
     Raises
     ------
@@ -1204,24 +1046,23 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     if x_star.shape != (d,) or not np.all(np.isfinite(x_star)):
         raise ValueError(f"design_point must be {d} finite input values ({', '.join(names)}), "
                          f"got {design_point!r}")
-    u_star = np.array(joint.getIsoProbabilisticTransformation()(x_star.tolist()), dtype=float)
+    to_standard = joint.getIsoProbabilisticTransformation()
+    u_star = np.array(to_standard(x_star.tolist()), dtype=float)
     if not np.all(np.isfinite(u_star)):
         raise ValueError("design_point: a coordinate is at or beyond its distribution's bounds")
-    std_event = ot.StandardEvent(ot_event)
     instrumental = ot.Normal(u_star.tolist(), [1.0] * d, ot.CorrelationMatrix(d))
-    experiment = ot.ImportanceSamplingExperiment(instrumental)
-    algo = ot.ProbabilitySimulationAlgorithm(std_event, experiment)
+    algo = ot.ProbabilitySimulationAlgorithm(ot.StandardEvent(ot_event),
+                                             ot.ImportanceSamplingExperiment(instrumental))
     algo.setBlockSize(n)
     algo.setMaximumOuterSampling(1)
     algo.setMaximumCoefficientOfVariation(-1.0)
     wrapped.run(algo.run)
     p = float(algo.getResult().getProbabilityEstimate())
-    # OpenTURNS' variance estimate is p^2-sized and underflows to 0 below P ~ 1e-160 (a zero
-    # interval at P = 1e-212 in the shipped study): the weights are recomputed in logarithms
-    # from the block evaluated, log w = -u.u* + |u*|^2 / 2, and the coefficient of variation
-    # and log10 P taken from their scaled values (the same estimator, without underflow).
+    # OpenTURNS' variance estimate is p^2-sized and underflows to 0 below P ~ 1e-160: the
+    # weights are recomputed in logarithms from the block evaluated, log w = -u.u* + |u*|^2/2,
+    # and the coefficient of variation and log10 P taken from their scaled values.
     x, y = wrapped.last
-    u = np.array(joint.getIsoProbabilisticTransformation()(ot.Sample(x)), dtype=float)
+    u = np.array(to_standard(ot.Sample(x)), dtype=float)
     log_terms = np.where(event.occurs(y), -u @ u_star + 0.5 * float(u_star @ u_star), -np.inf)
     if np.isfinite(log_terms).any():
         top = float(log_terms.max())
@@ -1232,27 +1073,22 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     else:
         log10_p, cv = -math.inf, math.nan
     sd = p * cv if math.isfinite(cv) else 0.0
-    low, high = max(0.0, p - _Z95 * sd), p + _Z95 * sd
-    alpha2 = (u_star / np.linalg.norm(u_star)) ** 2 if np.any(u_star) else _nan(d)
     message = f"{n} samples around the design point"
     if p == 0:
         message += "; no sample in the event (check the design point)"
-    if wrapped.failed:
-        message += f"; {wrapped.failed} failed evaluation(s) counted outside the event"
     return ReliabilityResult(
         method="importance_sampling", event=event, names=names, probability=p,
-        probability_low=low, probability_high=high,
+        probability_low=max(0.0, p - _Z95 * sd), probability_high=p + _Z95 * sd,
         log10_probability=log10_p,
         reliability_index=_index_from_log10(log10_p) if math.isfinite(log10_p) else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
-        design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
-        coefficient_of_variation=cv, converged=bool(math.isfinite(log10_p)), message=message,
+        design_point_physical=x_star, design_point_standard=u_star,
+        importance_factors=_factors(u_star), coefficient_of_variation=cv,
+        converged=bool(math.isfinite(log10_p)), message=message + _failed_note(wrapped),
         details={"n": n, "standard_deviation": sd})
 
 
-# --------------------------------------------------------------------------------------------
 # Study methods: [study] method = "form" | "sorm" | "subset" | "importance_sampling"
-# --------------------------------------------------------------------------------------------
 
 _Positive = Annotated[Finite, Field(gt=0)]
 
@@ -1260,7 +1096,7 @@ _Positive = Annotated[Finite, Field(gt=0)]
 class FormOptions(MethodOptions):
     """Options of FORM (also of SORM and of the FORM run importance sampling starts from)."""
 
-    solver: Literal["AbdoRackwitz", "Cobyla", "SQP"] = "AbdoRackwitz"
+    solver: Literal[SOLVERS] = "AbdoRackwitz"
     max_iterations: Annotated[int, Field(ge=1)] = 100
     tolerance: Annotated[Finite, Field(gt=0, lt=1)] = 1e-10
     limit_state_tolerance: _Positive | None = None
@@ -1269,7 +1105,7 @@ class FormOptions(MethodOptions):
 class SormOptions(FormOptions):
     """Options of SORM: FORM's and the second-order formula reported."""
 
-    formula: Literal["breitung", "hohenbichler", "tvedt"] = "breitung"
+    formula: Literal[SORM_FORMULAS] = "breitung"
 
 
 class SubsetOptions(MethodOptions):
@@ -1289,18 +1125,10 @@ class ImportanceSamplingOptions(FormOptions):
 class StudyMethod:
     """A reliability method as a study method (``workbench.methods.RELIABILITY``).
 
-    Unlike the design methods it has no design up front: OpenTURNS asks for blocks of points
-    as it goes (an *adaptive* method); the runner evaluates each block through the model
-    protocol and records it (:mod:`workbench.execution.adaptive`).
-
-    Attributes
-    ----------
-    name : str
-        ``"form"``, ``"sorm"``, ``"subset"`` or ``"importance_sampling"``.
-    Options : type of MethodOptions
-        The ``[study]`` options.
-    samples : str
-        What ``[study] samples`` means for this method ("" when the method takes none).
+    An *adaptive* method: OpenTURNS asks for blocks of points as it goes, which the runner
+    evaluates through the model protocol and records (:mod:`workbench.execution.adaptive`).
+    ``name`` is the method, ``Options`` its ``[study]`` options, ``samples`` what
+    ``[study] samples`` means for it ("" when it takes none).
     """
 
     name: str
@@ -1318,10 +1146,8 @@ class StudyMethod:
     def n_evaluations(self, num_vars: int, n: int | None = None, **options) -> int:
         """Return an estimate of the model evaluations (an upper bound for subset simulation).
 
-        FORM/SORM: ``max_iterations`` solver iterations of one value and one ``2 d``-point
-        gradient each, plus the start and the design point (SORM: and one ``2 d^2 + 1``-point
-        Hessian); subset simulation ``max_levels * samples``; importance sampling FORM's
-        estimate plus ``samples``.
+        FORM: ``max_iterations (2 d + 1) + 2``; SORM: that plus ``2 d^2 + 1``; subset
+        simulation ``max_levels * samples``; importance sampling FORM's plus ``samples``.
 
         Raises
         ------
@@ -1350,33 +1176,22 @@ class StudyMethod:
             on_failure: str, samples: int | None = None, **options) -> ReliabilityResult:
         """Run the method on a block-evaluated model (the runner's adaptive path).
 
-        Parameters
-        ----------
-        model, event
-            As for :func:`form`.
-        problem : Problem
-            The study's uncertain inputs.
-        seed : int
-        on_failure : {"error", "outside"}
-        samples : int or None
-            Subset: points per level; importance sampling: points around the design point.
-        **options
-            The method's ``Options``.
+        ``model``, ``event``, ``seed``, ``on_failure`` as for :func:`form`; ``problem`` the
+        study's inputs; ``samples`` the points per subset level or around the design point;
+        ``**options`` the method's ``Options``.
         """
         o = resolve_options(self.name, self.Options, options)
         problem.require(self.name, self.ACCEPTS)
-        if self.name == "form":
-            return form(model, problem, event, seed=seed, on_failure=on_failure, **o)
-        if self.name == "sorm":
-            return sorm(model, problem, event, seed=seed, on_failure=on_failure, **o)
+        common = {"seed": seed, "on_failure": on_failure}
+        if self.name in ("form", "sorm"):
+            return (form if self.name == "form" else sorm)(model, problem, event, **common, **o)
         if self.name == "subset":
-            return subset(model, problem, event, n_per_level=samples, seed=seed,
+            return subset(model, problem, event, n_per_level=samples,
                           conditional_probability=o["conditional_probability"],
                           max_evaluations=o["max_levels"] * samples,
-                          proposal_range=o["proposal_range"], on_failure=on_failure)
-        start = form(model, problem, event, seed=seed, on_failure=on_failure, **o)
-        res = importance_sampling(model, problem, event, design_point=start, n=samples,
-                                  seed=seed, on_failure=on_failure)
+                          proposal_range=o["proposal_range"], **common)
+        start = form(model, problem, event, **common, **o)
+        res = importance_sampling(model, problem, event, design_point=start, n=samples, **common)
         res.evaluations += start.evaluations
         res.failed_evaluations += start.failed_evaluations
         res.message += (f"; centred on FORM's design point (beta = "
@@ -1392,8 +1207,8 @@ def _chains(n: int, p0: float, what: str = "n_per_level") -> int:
     chains = p0 * n
     if abs(chains - round(chains)) > 1e-9 or round(chains) < 1 or n % round(chains):
         raise ValueError(f"subset: {what} ({n}) times conditional_probability ({p0:g}) must "
-                         f"be a whole number of chains that divides it (e.g. {what.split()[-1]} = "
-                         f"{max(10, round(n * p0)) * round(1 / p0)})")
+                         f"be a whole number of chains that divides it (e.g. {what.split()[-1]} "
+                         f"= {max(10, round(n * p0)) * round(1 / p0)})")
     return int(round(chains))
 
 
