@@ -1,61 +1,26 @@
 """Moment-independent and given-data indices: Borgonovo's delta, PAWN and RBD-FAST (SALib).
 
 Three study methods, :data:`delta`, :data:`pawn` and :data:`rbd_fast`, with the call shape of
-every method (:mod:`workbench.methods`): ``Options``, ``OPTIONS``, ``sample``, ``analyse``,
-``n_evaluations``. They are *given-data* estimators: each needs only a sample of the inputs
-and the outputs, so they also run on the rows of an existing Monte Carlo (or, for delta and
-PAWN, Sobol') archive without evaluating the model again (``haor analyse``,
-:func:`workbench.analyse_archive`).
+every method (:mod:`workbench.methods`). Each needs only a sample of the inputs and the
+outputs, so they also run on the rows of an existing archive (``haor analyse``). Their design
+is a seeded Latin hypercube (:func:`SALib.sample.latin.sample`) mapped by the inverse CDF of
+each marginal; SALib's analysers get the input values. What the estimators compute, which of
+SALib's outputs are left out and why, and how well the intervals cover:
+``docs/uncertainty.md``.
 
-Design
-------
-``n`` rows of a Latin hypercube in the unit cube (:func:`SALib.sample.latin.sample`, seeded),
-mapped to input values by the inverse CDF of each marginal (:meth:`Problem.transform`), so
-every declared marginal (normal, lognormal, ...) is sampled as declared. The analysers get
-the *input values* and a SALib problem whose bounds are the marginals' supports (infinite
-for a normal input; SALib's three analysers read only the names from it: the reported
-indices depend on the input values through their ranks).
+* ``delta`` (:func:`SALib.analyze.delta.analyze`, its ``delta_raw``; Borgonovo 2007,
+  Plischke, Borgonovo & Smith 2013): :math:`\\delta_i = \\tfrac12 E_{X_i}\\left[\\int
+  |f_Y(y) - f_{Y|X_i}(y)|\\,dy\\right]` from kernel densities within equal-frequency classes
+  of :math:`X_i`, bias-reduced by the bootstrap.
+* ``pawn`` (:func:`SALib.analyze.pawn.analyze`; Pianosi & Wagener 2015, 2018): statistics
+  over ``slides`` equal-frequency slides of :math:`X_i` of the Kolmogorov-Smirnov distance
+  between the CDFs of :math:`Y` and of :math:`Y` in the slide (the index is the median).
+* ``rbd_fast`` (:func:`SALib.analyze.rbd_fast.analyze`; Tarantola, Gatelli & Mara 2006;
+  Plischke 2010): first-order indices from the power spectrum of :math:`Y` reordered along
+  :math:`X_i` (``M`` harmonics), bias-corrected as Tissot & Prieur (2012).
 
-Estimators (SALib's, called as they are)
-----------------------------------------
-``delta`` (:func:`SALib.analyze.delta.analyze`; Borgonovo 2007, Plischke, Borgonovo & Smith 2013)
-    :math:`\\delta_i = \\tfrac12 E_{X_i}\\left[\\int |f_Y(y) - f_{Y|X_i}(y)|\\,dy\\right]`,
-    estimated from the kernel densities of :math:`Y` and of :math:`Y` within equal-frequency
-    classes of :math:`X_i`, bias-reduced by the bootstrap (Plischke et al. 2013, eq. 30).
-    ``delta`` is SALib's ``delta_raw`` (the sample as given). SALib's ``delta_balanced``
-    and ``delta_step`` re-weight the sample (equal-width classes of :math:`X_i`; the sign of
-    :math:`X_i`), which answers another question than the declared marginals': they are
-    not reported (on y = x1 + x2 with standard normal inputs, N = 4096, ``delta_balanced``
-    reads 0.49 against the exact 0.306, ``delta_raw`` 0.26-0.31). SALib's ``S1`` from the
-    same classes is not reported either: with its few classes (6 at N = 1024) it smooths
-    away non-monotone main effects (Ishigami x2: 0.29 against 0.44); use ``rbd_fast`` for S1.
-``pawn`` (:func:`SALib.analyze.pawn.analyze`; Pianosi & Wagener 2015, 2018)
-    The Kolmogorov-Smirnov distance between the distribution of :math:`Y` and that of
-    :math:`Y` within each of ``slides`` equal-frequency slides of :math:`X_i`; the index is
-    the median over the slides (``pawn_median``), with the mean, minimum, maximum and
-    coefficient of variation (:data:`workbench.names.PAWN_STATISTICS`).
-``rbd_fast`` (:func:`SALib.analyze.rbd_fast.analyze`; Tarantola, Gatelli & Mara 2006; Plischke 2010)
-    First-order indices from the power spectrum of :math:`Y` reordered along :math:`X_i`
-    (``M`` harmonics), with the bias correction of Tissot & Prieur (2012).
-
-Intervals
----------
-``delta_conf`` (delta) and ``S1_conf`` (rbd_fast) are SALib's bootstrap half-widths:
-:math:`z` times the standard deviation of the estimator over ``num_resamples`` resamples
-of the rows with replacement (``rbd_fast``: resamples of N/2 rows, so the spread is that
-of an estimator on half the data). They treat the rows as independent draws and do not
-see an estimator's bias. Measured (``docs/uncertainty.md``): delta's intervals are too
-narrow and miss its kernel-smoothing bias (coverage 38-65 % for a nominal 95 % on a
-linear Gaussian model at N = 1024), RBD-FAST's are conservative (99-100 %, 1.4-2.6 times
-too wide on Ishigami). PAWN has no interval (SALib gives none); the min-max range over the
-slides is a spread, not a confidence interval. The archive says this in the ``interval``
-and ``interval_caveat`` attributes.
-
-Failures
---------
-``on_failure = "drop"`` leaves out the failed rows (the estimators need no structure of the
-design); the inputs the failures depend on are reported as for every method
-(:func:`~workbench.methods._failures.add_failure_dependence`).
+``delta_conf`` and ``S1_conf`` are SALib's bootstrap half-widths (archive attributes
+``interval`` and ``interval_caveat``); PAWN has no interval.
 
 References
 ----------
@@ -153,10 +118,8 @@ class RbdFastOptions(MethodOptions):
 
 @contextlib.contextmanager
 def _salib_state(method: str, output: str):
-    """Run a SALib analyser without its side effects: numpy's global generator (delta seeds
-    it), the warning filters and format (delta changes both) are restored afterwards, and
-    its warnings are re-issued prefixed by the method and output (the notices about the
-    re-weighted delta modes, which are not reported, are left out)."""
+    """Run a SALib analyser without its side effects on numpy's generator and the warnings;
+    re-issue its warnings prefixed by method and output (not those of the unreported modes)."""
     state = np.random.get_state()
     fmt = warnings.formatwarning
     try:
@@ -169,26 +132,16 @@ def _salib_state(method: str, output: str):
     seen = set()
     for w in caught:
         text = str(w.message).strip()
-        if "[balanced]" in text or "[step]" in text or "Potential Bias Notice" in text or text in seen:
+        if text in seen or any(k in text for k in ("[balanced]", "[step]",
+                                                    "Potential Bias Notice")):
             continue
         seen.add(text)
         warnings.warn(f"{method}: output {output!r}: SALib: {text}", UserWarning, stacklevel=4)
 
 
 def salib_problem(problem: Problem) -> dict:
-    """Return the SALib problem of input *values*: names and the marginals' supports.
-
-    Parameters
-    ----------
-    problem : Problem
-        The uncertain inputs.
-
-    Returns
-    -------
-    dict
-        ``{"num_vars": d, "names": [...], "bounds": [[lower, upper], ...]}`` (bounds may be
-        infinite; SALib's given-data analysers read only the names and the number of inputs).
-    """
+    """Return the SALib problem of input *values*: ``num_vars``, ``names`` and the marginals'
+    supports as ``bounds`` (maybe infinite: SALib's given-data analysers read only the names)."""
     return {"num_vars": problem.num_vars, "names": list(problem.names),
             "bounds": problem.support().tolist()}
 
@@ -205,9 +158,7 @@ def _pawn(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> di
     from SALib.analyze import pawn as salib_pawn
 
     res = salib_pawn.analyze(problem, x, y, S=o["slides"], seed=None)  # no randomness
-    keys = {"median": "median", "mean": "mean", "minimum": "minimum", "maximum": "maximum",
-            "cv": "CV"}
-    return {pawn_name(s): res[keys[s]] for s in PAWN_STATISTICS}
+    return {pawn_name(s): res["CV" if s == "cv" else s] for s in PAWN_STATISTICS}
 
 
 def _rbd_fast(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -> dict:
@@ -220,27 +171,13 @@ def _rbd_fast(problem: dict, x: np.ndarray, y: np.ndarray, o: dict, seed: int) -
 
 @dataclass(frozen=True)
 class GivenDataMethod:
-    """One given-data method: its options, minimum N, SALib analyser and result variables.
+    """One given-data method, with the call shape of a method module (:mod:`workbench.methods`).
 
-    An instance has the call shape of a method module (:mod:`workbench.methods`):
-    ``Options``, ``OPTIONS``, ``sample``, ``analyse``, ``n_evaluations``.
-
-    Attributes
-    ----------
-    name : str
-        The study method.
-    Options : type of MethodOptions
-        Its options.
-    minimum : callable ``(options) -> (int, str)``
-        The smallest N at which the estimator is defined, and why.
-    analyser : callable ``(salib problem, X, y, options, seed) -> {variable: array (d,)}``
-        The SALib call.
-    variables : tuple of (str, str)
-        ``(variable, long_name)`` of the results, in archive order.
-    interval : str
-        What the ``*_conf`` half-widths are (the archive's ``interval`` attribute).
-    caveat : str
-        How well they cover (``interval_caveat``; "" when there is no interval).
+    ``minimum(options) -> (N, why)`` is the smallest N at which the estimator is defined;
+    ``analyser(salib problem, X, y, options, seed) -> {variable: array (d,)}`` the SALib
+    call; ``variables`` the ``(variable, long_name)`` of its results in archive order;
+    ``interval`` and ``caveat`` the archive's ``interval`` and ``interval_caveat``
+    attributes (what the half-widths are, how well they cover; "" without an interval).
     """
 
     name: str
@@ -264,25 +201,14 @@ class GivenDataMethod:
         return n
 
     def n_evaluations(self, num_vars: int, n: int, **options) -> int:
-        """Return the number of model evaluations of the design: ``n`` (after the checks).
-
-        ``num_vars`` is :math:`d`; ``n`` and ``**options`` are as for :meth:`sample`.
-        """
+        """Return the number of model evaluations of the design: ``n`` (after the checks)."""
         o = resolve_options(self.name, self.Options, options)
         check_int("num_vars", num_vars, 1, self.name)
         return self._check_n(n, o)
 
     def sample(self, problem: Problem, n: int, seed: int, **options) -> Design:
-        """Generate ``n`` Latin-hypercube rows of the inputs (SALib's ``latin`` sampler).
-
-        Parameters
-        ----------
-        n : int
-            Number of samples (at least the method's minimum). ``problem``, ``seed``:
-            :mod:`workbench.methods`.
-        **options
-            The method's ``Options``.
-        """
+        """Generate ``n`` Latin-hypercube rows of the inputs (SALib's ``latin`` sampler;
+        ``n`` at least the method's minimum, the arguments of :mod:`workbench.methods`)."""
         from SALib.sample import latin
 
         problem = check_problem(problem)
@@ -295,21 +221,9 @@ class GivenDataMethod:
     def given_design(self, problem: Problem, values, seed: int = 0, **options) -> Design:
         """Return the design of rows sampled elsewhere (an archive's), for :meth:`analyse`.
 
-        Parameters
-        ----------
-        problem : Problem
-            The inputs the rows were drawn from.
-        values : array_like (n, d)
-            Their input values (column ``j`` is ``problem.names[j]``).
-        seed : int
-            Seed of the analysers' bootstraps.
-        **options
-            The method's ``Options``.
-
-        Returns
-        -------
-        Design
-            ``unit`` holds the marginal CDFs of the values (the failure test reads them).
+        ``values`` (n, d) are the input values drawn from ``problem`` (column ``j`` is
+        ``problem.names[j]``), ``seed`` seeds the bootstraps; the design's ``unit`` holds the
+        marginal CDFs of the values (the failure test reads them).
         """
         problem = check_problem(problem)
         o = resolve_options(self.name, self.Options, options)
@@ -326,18 +240,10 @@ class GivenDataMethod:
                 on_failure: str = "error", fill_value=None) -> xr.Dataset:
         """Estimate the method's indices of every output with SALib's analyser.
 
-        Parameters
-        ----------
-        design, outputs, status, on_failure, fill_value
-            As in the method protocol (:mod:`workbench.methods`); ``"drop"`` leaves out
-            the failed rows.
-
-        Returns
-        -------
-        xarray.Dataset
-            The method's variables ``(output, parameter)`` (module notes), ``n_effective``
-            and ``n_failed (output)``, ``failure_ks_pvalue``; attributes ``interval`` (and
-            ``interval_caveat`` where the half-widths are SALib's bootstrap).
+        The arguments are the method protocol's (:mod:`workbench.methods`; ``"drop"`` leaves
+        out the failed rows). The dataset holds the method's variables ``(output,
+        parameter)``, ``n_effective`` and ``n_failed (output)``, the failure test, and the
+        attributes ``interval`` (and ``interval_caveat``).
         """
         design = check_design(design, self.name)
         cleaned = clean_outputs(design, outputs, status, on_failure, fill_value,
@@ -424,20 +330,8 @@ GIVEN_DATA: dict[str, GivenDataMethod] = {m.name: m for m in (delta, pawn, rbd_f
 
 
 def check_source(method: str, source_method: str) -> None:
-    """Refuse to run a given-data method on the rows of a design it cannot read.
-
-    Parameters
-    ----------
-    method : str
-        The given-data method (``delta``, ``pawn``, ``rbd_fast``).
-    source_method : str
-        The method of the archive's design.
-
-    Raises
-    ------
-    ValueError
-        Naming both methods and why.
-    """
+    """Refuse (``ValueError`` naming both methods and why) to run the given-data ``method``
+    on the rows of a ``source_method`` archive it cannot read."""
     if source_method in _ACCEPTS[method]:
         return
     why = _REFUSED.get(source_method, "its design is not a sample of the input distribution")

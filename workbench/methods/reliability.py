@@ -1,33 +1,17 @@
-"""Reliability methods: the probability of a threshold event, its design point and importance.
+"""Reliability methods on OpenTURNS: the probability of a threshold event, its design point
+and importance factors (conventions, choices, verification and sources:
+``docs/reliability.md``).
 
 Every method has the call shape ``method(model, marginals, event, *, seed, ...) ->
-ReliabilityResult`` on OpenTURNS' algorithms (conventions, choices and verification:
-``docs/reliability.md``):
-
-* ``model``: a vectorised ``f(X (n, d)) -> y (n,)``, wrapped in ``ot.PythonFunction`` so that
-  OpenTURNS always calls it on whole blocks of points;
-* ``marginals``: a list of ``(name, chaospy distribution)`` pairs or a
-  :class:`~workbench.methods.distributions.Problem`, converted by :func:`to_openturns`;
-* ``event``: an :class:`Event`, the limit state ``g = threshold - y`` (``>=``, ``>``) or
-  ``g = y - threshold`` (``<=``, ``<``), the event being ``g <= 0``.
-
-Standard space is OpenTURNS' iso-probabilistic transformation (``u_i = Phi^-1(F_i(x_i))``
-for independent inputs); the importance factors are ``alpha_i^2 = (u*_i / |u*|)^2``. A
-non-finite model value is a failed evaluation: ``on_failure="error"`` raises
-:class:`FailedEvaluationError`, ``"outside"`` counts the point outside the event. Each call
-seeds OpenTURNS' global generator (``ot.RandomGenerator.SetSeed(seed)``): same seed, same
-numbers.
-
-References
-----------
-* Hasofer, A. M. & Lind, N. C. (1974). *J. Eng. Mech. Div.* 100(1), 111-121; Rackwitz, R. &
-  Fiessler, B. (1978). *Comput. Struct.* 9, 489-494 (FORM).
-* Breitung, K. (1984). Asymptotic approximations for multinormal integrals. *J. Eng. Mech.*
-  110(3), 357-366 (SORM).
-* Au, S.-K. & Beck, J. L. (2001). Estimation of small failure probabilities in high
-  dimensions by subset simulation. *Probab. Eng. Mech.* 16(4), 263-277.
-* OpenTURNS documentation: FORM, SORM, SubsetSampling, ProbabilitySimulationAlgorithm,
-  ImportanceSamplingExperiment (https://openturns.github.io/openturns/latest/).
+ReliabilityResult``: ``model`` is a vectorised ``f(X (n, d)) -> y (n,)`` that OpenTURNS
+calls on whole blocks of points; ``marginals`` a list of ``(name, chaospy distribution)``
+pairs or a :class:`~workbench.methods.distributions.Problem`; ``event`` an :class:`Event`,
+whose limit state is ``g = threshold - y`` (``>=``, ``>``) or ``g = y - threshold`` (``<=``,
+``<``), the event being ``g <= 0``. Standard space is OpenTURNS' iso-probabilistic
+transformation (``u_i = Phi^-1(F_i(x_i))`` for independent inputs); importance factors are
+``alpha_i^2 = (u*_i / |u*|)^2``. A non-finite model value is a failed evaluation
+(``on_failure``: ``"error"`` raises :class:`FailedEvaluationError`, ``"outside"`` counts it
+outside the event). Each call seeds OpenTURNS' global generator: same seed, same numbers.
 
 Examples
 --------
@@ -102,22 +86,11 @@ class FailedEvaluationError(RuntimeError, ValueError):
 
 @dataclass(frozen=True)
 class Event:
-    """A threshold event ``output direction threshold`` on one model output.
+    """A threshold event ``output direction threshold`` (``direction``: ``>=``, ``>``, ``<=``,
+    ``<``) on one model output; in OpenTURNS ``ThresholdEvent(Y, operator, threshold)``.
 
-    Parameters
-    ----------
-    output : str
-        The output's name (``"sustainable_mach"``, ``"required_ozone_scale"`` ...).
-    threshold : float
-        A finite threshold.
-    direction : {">=", ">", "<=", "<"}
-        The event is ``output >= threshold`` (and so on); in OpenTURNS
-        ``ThresholdEvent(Y, operator, threshold)`` with the operator of :data:`DIRECTIONS`.
-
-    Raises
-    ------
-    ValueError
-        Empty output name, non-finite threshold, unknown direction (naming the valid ones).
+    Raises ``ValueError`` for an empty output name, a non-finite threshold or an unknown
+    direction (naming the valid ones).
 
     Examples
     --------
@@ -167,38 +140,15 @@ class Event:
 class ReliabilityResult:
     """The result of one reliability method (the same fields for every method).
 
-    Attributes
-    ----------
-    method : str
-        ``"form"``, ``"sorm"``, ``"subset"`` or ``"importance_sampling"``.
-    event : Event
-    names : tuple of str
-        Input names, the order of the design point and importance factors.
-    probability, probability_low, probability_high : float
-        The event's probability and its 95 % interval (NaN for FORM and SORM, approximations
-        without a sampling error). FORM/SORM's probability may underflow to 0.
-    log10_probability : float
-        ``log10(probability)``, computed without underflow for FORM/SORM.
-    reliability_index : float
-        Generalised reliability index ``-Phi^-1(probability)`` (FORM: the Hasofer-Lind index).
-    evaluations, failed_evaluations : int
-        Model evaluations used (points, not calls), and those with a non-finite value.
-    design_point_physical, design_point_standard : numpy.ndarray, shape (d,)
-        Most probable point of the event in input units and in standard space (subset
-        simulation: the event sample nearest the origin; importance sampling: its centre).
-    importance_factors : numpy.ndarray, shape (d,)
-        ``(u*_i / |u*|)^2``, summing to 1 (subset simulation: of the mean event sample).
-    coefficient_of_variation : float
-        Of the probability estimate (NaN for FORM/SORM).
-    converged : bool
-    message : str
-        How the run ended, in words.
-    level_thresholds, level_probabilities, level_conditional_probabilities : numpy.ndarray
-        Subset simulation only (else None): per level the intermediate threshold (the last is
-        the event's), the probability reached ``P(F_k)`` and ``P(F_k | F_{k-1})``.
-    details : dict
-        Method-specific extras (SORM: every formula and the curvatures; FORM: the Hasofer
-        index, the limit-state value at the design point, the solver ...).
+    ``probability`` with its 95 % interval ``probability_low``, ``probability_high`` (NaN
+    for FORM/SORM, approximations without a sampling error), ``log10_probability`` (without
+    underflow), the generalised ``reliability_index`` ``-Phi^-1(probability)``,
+    ``evaluations`` and ``failed_evaluations`` (points), the design point in input units and
+    in standard space (``design_point_physical``, ``design_point_standard``, shape (d,), in
+    the order of ``names``), ``importance_factors`` ``(u*_i / |u*|)^2``,
+    ``coefficient_of_variation`` (NaN for FORM/SORM), ``converged`` and ``message``; subset
+    simulation's ``level_thresholds``, ``level_probabilities`` (``P(F_k)``) and
+    ``level_conditional_probabilities`` (``P(F_k | F_{k-1})``); method-specific ``details``.
     """
 
     method: str
@@ -223,12 +173,8 @@ class ReliabilityResult:
     details: dict = field(default_factory=dict)
 
     def to_dataset(self):
-        """Return the result as an :class:`xarray.Dataset` with the archive's variable names.
-
-        Scalars, ``(parameter)`` and subset ``(level)`` variables as in ``docs/archive.md``;
-        attributes ``method``, ``event`` (``"output direction threshold"``), ``event_output``,
-        ``event_direction``, ``event_threshold``, ``message``.
-        """
+        """Return the result as an :class:`xarray.Dataset` with the archive's variable names
+        and attributes (``docs/archive.md``)."""
         import xarray as xr
 
         ds = xr.Dataset(coords={"parameter": ("parameter", np.array(self.names, dtype=object),
@@ -340,27 +286,10 @@ _TO_OPENTURNS = {
 def to_openturns(dist) -> ot.Distribution:
     """Return the OpenTURNS distribution equal to a chaospy marginal (or a ParameterSpec).
 
-    Supported: the workbench families as
-    :func:`~workbench.methods.distributions.make_distribution` builds them: chaospy
-    ``Uniform(lower, upper)``, ``LogUniform(ln a, ln b)``, ``Normal(mu, sigma)``,
-    ``TruncNormal(lower, upper, mu, sigma)``, ``Triangle(lower, midpoint, upper)``,
-    ``Beta(alpha, beta, lower, upper)`` become the OpenTURNS family of the same parameters;
-    ``LogNormal(mu, sigma, shift, scale)`` becomes ``LogNormal(mu + ln scale, sigma, shift)``.
-
-    Parameters
-    ----------
-    dist : chaospy.Distribution or ParameterSpec
-        One marginal.
-
-    Returns
-    -------
-    openturns.Distribution
-
-    Raises
-    ------
-    ValueError
-        Another family, or a conversion whose quantiles differ from chaospy's by more than
-        1e-9 (relative to the distribution's scale) at probabilities 1e-6 ... 1 - 1e-6.
+    The workbench's families (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangle,
+    Beta) have the same parameters in both libraries except ``LogNormal(mu, sigma, shift, scale)`` = OpenTURNS' ``LogNormal(mu +
+    ln scale, sigma, shift)``. Raises ``ValueError`` for another family, or a conversion whose
+    quantiles differ from chaospy's by more than 1e-9 of its range at 1e-6 ... 1 - 1e-6.
     """
     from .distributions import ParameterSpec
 
@@ -414,19 +343,9 @@ def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
 
 
 def joint_distribution(marginals) -> ot.Distribution:
-    """Return the OpenTURNS joint distribution of the marginals.
-
-    Parameters
-    ----------
-    marginals : list of (str, chaospy.Distribution) or Problem
-
-    Returns
-    -------
-    openturns.JointDistribution
-        Marginals in the given order, described by the input names; independent, or with
-        OpenTURNS' ``NormalCopula`` of a Problem's :class:`Dependence` (the same Gaussian
-        copula as :meth:`Problem.transform`).
-    """
+    """Return the OpenTURNS joint distribution of ``(name, chaospy)`` pairs or a Problem: the
+    marginals described by their names, independent or with the ``NormalCopula`` of the
+    Problem's :class:`Dependence` (the Gaussian copula of :meth:`Problem.transform`)."""
     return _joint(marginals, *_marginals(marginals))
 
 
@@ -774,36 +693,28 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
 
     Parameters
     ----------
-    model : callable
-        ``f(X: ndarray (n, d)) -> ndarray (n,)`` of the event's output. Gradients are
-        centred finite differences, one block of ``2 d`` points each.
-    marginals : list of (str, chaospy.Distribution) or Problem
-        The inputs.
-    event : Event
+    model, marginals, event
+        The module's call shape; gradients are centred differences, a block of ``2 d`` points.
     start : array_like (d,), optional
         Physical starting point (default: every marginal's median, the standard-space origin).
     solver : {"AbdoRackwitz", "Cobyla", "SQP"}
-        ``"AbdoRackwitz"`` (default): the gradient-based Rackwitz-Fiessler iteration with
-        Abdo's step control; ``"Cobyla"``: derivative-free, for non-smooth models.
+        ``"AbdoRackwitz"``: the Rackwitz-Fiessler iteration with Abdo's step control;
+        ``"Cobyla"``: derivative-free, for non-smooth models.
     seed : int
         Seeds OpenTURNS' global generator (FORM itself draws no random numbers).
     on_failure : {"error", "outside"}
         Failed (non-finite) evaluations: raise, or count them as outside the event. A failed
         start or design point always raises :class:`FailedEvaluationError`.
-    max_iterations : int
-        Solver iterations.
-    tolerance : float
-        Solver's absolute, relative and residual tolerances.
+    max_iterations, tolerance : int, float
+        Solver iterations; its absolute, relative and residual tolerances.
     limit_state_tolerance : float, optional
-        Largest ``|g|`` accepted at the design point; default ``1e-8 max(1, |g(start)|)``.
-        Raise it for a model whose output is only known to some precision (an inner
-        root-finding, an ODE).
+        Largest ``|g|`` accepted at the design point (default ``1e-8 max(1, |g(start)|)``);
+        raise it for a model known only to some precision (an inner root-finding, an ODE).
 
     Returns
     -------
     ReliabilityResult
-        NaN interval (use :func:`importance_sampling` around the design point for one).
-        ``converged`` is False when the solver stopped off the limit state or at
+        NaN interval; ``converged`` False if the solver stopped off the limit state or at
         ``max_iterations``.
 
     Raises
@@ -831,24 +742,10 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     (exact as ``beta -> inf`` with ``beta kappa_i`` fixed), or Hohenbichler-Rackwitz's or
     Tvedt's refinement.
 
-    Parameters
-    ----------
-    model, marginals, event, start, solver, seed, on_failure, max_iterations, tolerance, \
-limit_state_tolerance
-        As for :func:`form`.
-    formula : {"breitung", "hohenbichler", "tvedt"}
-        The formula given as ``probability``.
-
-    Returns
-    -------
-    ReliabilityResult
-        NaN interval. ``details``: ``curvatures``, ``probability_breitung``,
-        ``probability_hohenbichler``, ``probability_tvedt``, ``probability_form``.
-
-    Raises
-    ------
-    ValueError, FailedEvaluationError, RuntimeError
-        As for :func:`form`.
+    The other arguments, the result and the exceptions are those of :func:`form`;
+    ``formula`` (``"breitung"``, ``"hohenbichler"``, ``"tvedt"``) is the one reported as
+    ``probability``, and ``details`` holds the ``curvatures`` and every formula's
+    ``probability_<formula>`` with ``probability_form``.
     """
     if formula not in SORM_FORMULAS:
         raise ValueError("formula: " + unknown_name_message("formula", formula, SORM_FORMULAS))
@@ -890,26 +787,18 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         ``p0`` in (0, 0.5].
     max_evaluations : int
         Budget: at most ``max_evaluations // N`` levels. A run stopped before the event's
-        threshold has ``converged`` False and ``probability`` the upper bound ``P(F_k)`` of
-        the last level (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
+        threshold has ``converged`` False and the upper bound ``P(F_k)`` as ``probability``
+        (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
     proposal_range : float
-        Width of the uniform Metropolis proposal in standard space (OpenTURNS' default 2).
+        Width of the uniform Metropolis proposal in standard space.
 
     Returns
     -------
     ReliabilityResult
         The log-normal 95 % interval ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` of Au & Beck's
-        ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)`` (``gamma_k``:
-        OpenTURNS' chain correlation), optimistic since it ignores the correlation between
-        levels (coverage in ``docs/reliability.md``); ``details`` holds their fully
-        correlated bound ``coefficient_of_variation_correlated_bound``. The levels; the event
-        sample nearest the origin in standard space as design point, the importance factors
-        of the mean event sample.
-
-    Raises
-    ------
-    ValueError, FailedEvaluationError
-        As for :func:`form`; ``n_per_level`` and ``conditional_probability`` inconsistent.
+        ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)``, optimistic
+        (it ignores the correlation between levels: ``docs/reliability.md``); the levels;
+        the event sample nearest the origin as design point.
     """
     p0 = float(conditional_probability)
     if not 0.0 < p0 <= 0.5:
@@ -1018,24 +907,10 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     this mean, clipped at 0. It gives a sampling interval to a FORM probability and corrects
     it for the curvature of the limit state.
 
-    Parameters
-    ----------
-    model, marginals, event, seed, on_failure
-        As for :func:`form`.
-    design_point : array_like (d,) or ReliabilityResult
-        The physical design point (``form(...).design_point_physical``) or a FORM/SORM result.
-    n : int
-        Number of model evaluations (one block).
-
-    Returns
-    -------
-    ReliabilityResult
-        ``design_point_*`` and ``importance_factors`` are those of the design point given.
-
-    Raises
-    ------
-    ValueError, FailedEvaluationError
-        As for :func:`form`; a design point of the wrong size or outside the support.
+    ``design_point`` is the physical design point (array_like (d,)) or a FORM/SORM result,
+    ``n`` the number of model evaluations (one block); the other arguments and the errors
+    are those of :func:`form`. The result's design point and importance factors are those
+    of the point given.
     """
     n = _check_int("n", n, 2)
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
@@ -1144,17 +1019,8 @@ class StudyMethod:
         return self.Options.defaults()
 
     def n_evaluations(self, num_vars: int, n: int | None = None, **options) -> int:
-        """Return an estimate of the model evaluations (an upper bound for subset simulation).
-
-        FORM: ``max_iterations (2 d + 1) + 2``; SORM: that plus ``2 d^2 + 1``; subset
-        simulation ``max_levels * samples``; importance sampling FORM's plus ``samples``.
-
-        Raises
-        ------
-        ValueError
-            Unknown or invalid options, ``samples`` given to FORM/SORM or missing for the
-            others, or a subset ``samples`` that is not a whole number of chains.
-        """
+        """Return an estimate of the model evaluations (``docs/reliability.md``; subset
+        simulation: an upper bound), after checking the options and ``n`` = ``samples``."""
         options = {k: v for k, v in options.items() if k != "event"}
         o = resolve_options(self.name, self.Options, options)
         d = check_int("num_vars", num_vars, 1, self.name)
