@@ -1,6 +1,5 @@
 """Reliability methods on OpenTURNS: the probability of a threshold event, its design point
-and importance factors (conventions, choices, verification and sources:
-``docs/reliability.md``).
+and importance factors (conventions, verification and sources: ``docs/reliability.md``).
 
 Every method has the call shape ``method(model, marginals, event, *, seed, ...) ->
 ReliabilityResult``: ``model`` is a vectorised ``f(X (n, d)) -> y (n,)`` that OpenTURNS
@@ -42,7 +41,7 @@ from scipy import special
 from workbench import names as N
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
-from .distributions import Problem, make_distribution, unknown_name_message
+from .distributions import ParameterSpec, Problem, make_distribution, unknown_name_message
 
 __all__ = ["DIRECTIONS", "SOLVERS", "SORM_FORMULAS", "Event", "FailedEvaluationError",
            "ReliabilityResult", "to_openturns", "joint_distribution", "form", "sorm", "subset",
@@ -87,10 +86,8 @@ class FailedEvaluationError(RuntimeError, ValueError):
 @dataclass(frozen=True)
 class Event:
     """A threshold event ``output direction threshold`` (``direction``: ``>=``, ``>``, ``<=``,
-    ``<``) on one model output; in OpenTURNS ``ThresholdEvent(Y, operator, threshold)``.
-
-    Raises ``ValueError`` for an empty output name, a non-finite threshold or an unknown
-    direction (naming the valid ones).
+    ``<``) on one model output; ``ValueError`` for an empty output, a non-finite threshold
+    or an unknown direction.
 
     Examples
     --------
@@ -142,13 +139,11 @@ class ReliabilityResult:
 
     ``probability`` with its 95 % interval ``probability_low``, ``probability_high`` (NaN
     for FORM/SORM, approximations without a sampling error), ``log10_probability`` (without
-    underflow), the generalised ``reliability_index`` ``-Phi^-1(probability)``,
-    ``evaluations`` and ``failed_evaluations`` (points), the design point in input units and
-    in standard space (``design_point_physical``, ``design_point_standard``, shape (d,), in
-    the order of ``names``), ``importance_factors`` ``(u*_i / |u*|)^2``,
-    ``coefficient_of_variation`` (NaN for FORM/SORM), ``converged`` and ``message``; subset
-    simulation's ``level_thresholds``, ``level_probabilities`` (``P(F_k)``) and
-    ``level_conditional_probabilities`` (``P(F_k | F_{k-1})``); method-specific ``details``.
+    underflow), the generalised ``reliability_index`` ``-Phi^-1(probability)``, the
+    ``evaluations`` and ``failed_evaluations`` (points), ``design_point_physical`` and
+    ``design_point_standard`` (d,) in the order of ``names``, ``importance_factors``
+    ``(u*_i / |u*|)^2``, ``coefficient_of_variation``, ``converged``, ``message``, subset
+    simulation's ``level_*`` arrays and method-specific ``details`` (``docs/reliability.md``).
     """
 
     method: str
@@ -234,7 +229,6 @@ class ReliabilityResult:
 
 
 # Marginals: chaospy -> OpenTURNS
-
 _NUMBER = re.compile(r"^(?:np\.)?(?:float\d*|int\d*)?\(?\s*([-+0-9.eEinfa]+)\s*\)?$")
 
 
@@ -287,12 +281,11 @@ def to_openturns(dist) -> ot.Distribution:
     """Return the OpenTURNS distribution equal to a chaospy marginal (or a ParameterSpec).
 
     The workbench's families (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangle,
-    Beta) have the same parameters in both libraries except ``LogNormal(mu, sigma, shift, scale)`` = OpenTURNS' ``LogNormal(mu +
-    ln scale, sigma, shift)``. Raises ``ValueError`` for another family, or a conversion whose
-    quantiles differ from chaospy's by more than 1e-9 of its range at 1e-6 ... 1 - 1e-6.
+    Beta) have the same parameters in both libraries except chaospy's ``LogNormal(mu, sigma,
+    shift, scale)`` = OpenTURNS' ``LogNormal(mu + ln scale, sigma, shift)``. Raises
+    ``ValueError`` for another family, or a conversion whose quantiles differ from chaospy's
+    by more than 1e-9 of its range at 1e-6 ... 1 - 1e-6.
     """
-    from .distributions import ParameterSpec
-
     if isinstance(dist, ParameterSpec):
         dist = make_distribution(dist)
     if not isinstance(dist, chaospy.Distribution):
@@ -359,8 +352,6 @@ def _joint(marginals, names, dists) -> ot.Distribution:
 
 
 # The wrapped model
-
-
 def _keeps_error(callback):
     """Let :meth:`_Model.run` re-raise a callback's exception (OpenTURNS keeps only its text)."""
     @functools.wraps(callback)
@@ -391,8 +382,7 @@ class _Model:
             raise ValueError("on_failure: "
                              + unknown_name_message("policy", on_failure, FAILURE_POLICIES))
         self.model, self.d, self.event, self.on_failure = model, len(dists), event, on_failure
-        self.evaluations = 0
-        self.failed = 0
+        self.evaluations = self.failed = 0
         #: Hard cap on evaluations (None: none); a block beyond it raises :attr:`over_budget`.
         self.budget: int | None = None
         self.over_budget = ""
@@ -528,8 +518,6 @@ def _factors(u: np.ndarray) -> np.ndarray:
 
 
 # FORM / SORM
-
-
 def _solver(name: str, max_iterations: int, tolerance: float,
             constraint_tolerance: float) -> ot.OptimizationAlgorithm:
     if name not in SOLVERS:
@@ -568,17 +556,23 @@ def _check_positive(name: str, value, below: float | None = None) -> float:
     return float(value)
 
 
+def _value_at(wrapped: _Model, x: np.ndarray, method: str, names, where: str, advice: str):
+    """The model's value at one point, which must not fail (FORM's start and design point)."""
+    y = float(wrapped.evaluate(x[None, :])[0])
+    if not math.isfinite(y):
+        raise FailedEvaluationError(f"{method}: the model failed (non-finite value) at the "
+                                    f"{where} {dict(zip(names, x.tolist()))}; {advice}", x, 1)
+    return y
+
+
 def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
                 max_iterations, tolerance, limit_state_tolerance, formula="breitung"):
     """FORM or SORM (OpenTURNS), the design point checked on the limit state."""
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     x0 = _start(joint, names, start)
     tolerance = _check_positive("tolerance", tolerance, 1.0)
-    y_ref = float(wrapped.evaluate(np.array(x0, dtype=float)[None, :])[0])
-    if not math.isfinite(y_ref):
-        raise FailedEvaluationError(f"{method}: the model failed (non-finite value) at the "
-                                    f"starting point {dict(zip(names, list(x0)))}; give another "
-                                    "start", np.array(x0, dtype=float), 1)
+    y_ref = _value_at(wrapped, np.array(x0, dtype=float), method, names, "starting point",
+                      "give another start")
     g_ref = max(abs(float(event.limit_state(y_ref))), 1e-300)
     if limit_state_tolerance is None:
         limit_state_tolerance = 1e-8 * max(1.0, g_ref)
@@ -602,12 +596,8 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
     x_star = np.array(res.getPhysicalSpaceDesignPoint(), dtype=float)
     beta = float(res.getHasoferReliabilityIndex())
     origin_in = bool(res.getIsStandardPointOriginInFailureSpace())
-    y_star = float(wrapped.evaluate(x_star[None, :])[0])
-    if not math.isfinite(y_star):
-        raise FailedEvaluationError(
-            f"{method}: the model failed (non-finite value) at the design point "
-            f"{dict(zip(names, x_star.tolist()))}; no {method.upper()} result", x_star, 1)
-    g_star = float(event.limit_state(y_star))
+    g_star = float(event.limit_state(_value_at(wrapped, x_star, method, names, "design point",
+                                               f"no {method.upper()} result")))
     on_surface = abs(g_star) <= 1.01 * limit_state_tolerance
     n_iter = int(res.getOptimizationResult().getIterationNumber())
     hit_limit = n_iter >= algo.getMaximumIterationNumber()
@@ -703,8 +693,8 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     seed : int
         Seeds OpenTURNS' global generator (FORM itself draws no random numbers).
     on_failure : {"error", "outside"}
-        Failed (non-finite) evaluations: raise, or count them as outside the event. A failed
-        start or design point always raises :class:`FailedEvaluationError`.
+        Failed (non-finite) evaluations: raise :class:`FailedEvaluationError`, or count them
+        as outside the event (a failed start or design point always raises).
     max_iterations, tolerance : int, float
         Solver iterations; its absolute, relative and residual tolerances.
     limit_state_tolerance : float, optional
@@ -715,16 +705,8 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     -------
     ReliabilityResult
         NaN interval; ``converged`` False if the solver stopped off the limit state or at
-        ``max_iterations``.
-
-    Raises
-    ------
-    ValueError
-        Bad arguments (named) or a model returning the wrong shape.
-    FailedEvaluationError
-        A failed evaluation under ``on_failure="error"``, or at the start or design point.
-    RuntimeError
-        The solver stopped off the limit state by more than ``limit_state_tolerance``.
+        ``max_iterations``. Bad arguments raise ``ValueError`` (naming them), a solver that
+        stops off the limit state by more than ``limit_state_tolerance`` ``RuntimeError``.
     """
     return _analytical("form", model, marginals, event, start, solver, seed, on_failure,
                        max_iterations, tolerance, limit_state_tolerance)
@@ -736,16 +718,12 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
          formula: str = "breitung") -> ReliabilityResult:
     """Second-order reliability method (OpenTURNS ``SORM``).
 
-    FORM's design point, then the main curvatures ``kappa_i`` of the limit state there (from
-    a finite-difference Hessian, one block of ``2 d^2 + 1`` points) and a second-order
-    formula: Breitung (1984), by default, ``P ~ Phi(-beta) prod (1 + beta kappa_i)^-1/2``
-    (exact as ``beta -> inf`` with ``beta kappa_i`` fixed), or Hohenbichler-Rackwitz's or
-    Tvedt's refinement.
-
-    The other arguments, the result and the exceptions are those of :func:`form`;
-    ``formula`` (``"breitung"``, ``"hohenbichler"``, ``"tvedt"``) is the one reported as
-    ``probability``, and ``details`` holds the ``curvatures`` and every formula's
-    ``probability_<formula>`` with ``probability_form``.
+    FORM's design point, the main curvatures ``kappa_i`` of the limit state there (a
+    finite-difference Hessian, one block of ``2 d^2 + 1`` points) and the ``formula``
+    reported as ``probability``: ``"breitung"`` (Breitung 1984, exact as ``beta -> inf``),
+    ``P ~ Phi(-beta) prod (1 + beta kappa_i)^-1/2``, or Hohenbichler-Rackwitz's or Tvedt's
+    refinement (``details``: ``curvatures``, every ``probability_<formula>``,
+    ``probability_form``). The other arguments, the result and the errors are :func:`form`'s.
     """
     if formula not in SORM_FORMULAS:
         raise ValueError("formula: " + unknown_name_message("formula", formula, SORM_FORMULAS))
@@ -754,8 +732,6 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
 
 
 # Simulation: subset and importance sampling
-
-
 def _interval_lognormal(p: float, cv: float) -> tuple[float, float]:
     """``P exp(-+1.96 sqrt(ln(1 + cv^2)))``: the log-normal 95 % interval (NaN without cv)."""
     if not (p > 0 and math.isfinite(cv)):
@@ -770,35 +746,19 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     """Subset simulation (Au & Beck 2001; OpenTURNS ``SubsetSampling``).
 
     ``P = P(F_1) prod_k P(F_k | F_{k-1})``: a crude Monte Carlo level of ``n_per_level``
-    points, then levels whose intermediate threshold is the ``conditional_probability``
-    quantile of the previous level's outputs, each populated by Markov chains (component-wise
-    Metropolis in standard space, uniform proposal of width ``proposal_range``) started from
-    the previous level's event samples, until the threshold reaches the event's. Each Markov
-    step is one block of all the chains (``docs/reliability.md``: why the block is not larger).
+    points ``N``, then levels whose intermediate threshold is the ``conditional_probability``
+    (``p0`` in (0, 0.5]) quantile of the previous level's outputs, each populated by
+    ``p0 N`` Markov chains (a whole divisor of ``N``; component-wise Metropolis in standard
+    space, uniform proposal of width ``proposal_range``; each step one block of all the
+    chains), until the threshold reaches the event's. At most ``max_evaluations // N``
+    levels: a run stopped before the event's threshold has ``converged`` False and the upper
+    bound ``P(F_k)`` as ``probability`` (``probability_low`` 0); OpenTURNS also stops below
+    ~1e-154. The other arguments and the errors are :func:`form`'s.
 
-    Parameters
-    ----------
-    model, marginals, event, seed, on_failure
-        As for :func:`form`.
-    n_per_level : int
-        Samples per level ``N``; ``conditional_probability * N`` (the number of chains) must
-        be a whole number that divides ``N``.
-    conditional_probability : float
-        ``p0`` in (0, 0.5].
-    max_evaluations : int
-        Budget: at most ``max_evaluations // N`` levels. A run stopped before the event's
-        threshold has ``converged`` False and the upper bound ``P(F_k)`` as ``probability``
-        (``probability_low`` 0). OpenTURNS also stops below ~1e-154.
-    proposal_range : float
-        Width of the uniform Metropolis proposal in standard space.
-
-    Returns
-    -------
-    ReliabilityResult
-        The log-normal 95 % interval ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` of Au & Beck's
-        ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)``, optimistic
-        (it ignores the correlation between levels: ``docs/reliability.md``); the levels;
-        the event sample nearest the origin as design point.
+    The log-normal 95 % interval ``P exp(+-1.96 sqrt(ln(1 + cv^2)))`` is of Au & Beck's
+    ``cv^2 = (1 - p_1)/(p_1 N) + sum_{k>1} (1 + gamma_k)(1 - p_k)/(p_k N)``, optimistic (it
+    ignores the correlation between levels: ``docs/reliability.md``); the design point is
+    the event sample nearest the origin.
     """
     p0 = float(conditional_probability)
     if not 0.0 < p0 <= 0.5:
@@ -855,8 +815,10 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         delta2[0] = (1 - conditional[0]) / (conditional[0] * n)
         cv = math.sqrt(float(np.sum(delta2)))
     reached = bool(thresholds[-1] == event.threshold)
+    low, high = _interval_lognormal(p, cv)
     x_star, u_star, alpha2 = _nan(d), _nan(d), _nan(d)
     if reached:
+        message = f"{steps} level(s) to the event's threshold"
         try:
             x_event = np.array(algo.getInputSample(steps - 1, ot.SubsetSampling.EVENT1),
                                dtype=float).reshape(-1, d)
@@ -869,9 +831,6 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
             mean = u.mean(axis=0)
             x_star, u_star = x_event[i].copy(), u[i].copy()
             alpha2 = mean**2 / np.sum(mean**2) if np.any(mean) else _nan(d)
-    low, high = _interval_lognormal(p, cv)
-    if reached:
-        message = f"{steps} level(s) to the event's threshold"
     else:
         why = (f"max_evaluations ({budget})" if budget // n <= steps
                else f"OpenTURNS' minimum probability {default_min:.3g}")
@@ -901,16 +860,10 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     """Importance sampling around a design point (OpenTURNS ``ProbabilitySimulationAlgorithm``
     with an ``ImportanceSamplingExperiment``).
 
-    In standard space, ``n`` points from the instrumental density ``N(u*, I)`` centred on the
-    design point, weighted by ``phi(u) / phi(u - u*)``:
-    ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``; the 95 % interval is the normal (CLT) interval of
-    this mean, clipped at 0. It gives a sampling interval to a FORM probability and corrects
-    it for the curvature of the limit state.
-
-    ``design_point`` is the physical design point (array_like (d,)) or a FORM/SORM result,
-    ``n`` the number of model evaluations (one block); the other arguments and the errors
-    are those of :func:`form`. The result's design point and importance factors are those
-    of the point given.
+    ``n`` points (one block) of ``N(u*, I)`` in standard space around ``design_point`` (the
+    physical point, array_like (d,), or a FORM/SORM result), weighted by ``phi(u) / phi(u -
+    u*)``: ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``, with the normal (CLT) 95 % interval of this
+    mean clipped at 0. The other arguments and the errors are those of :func:`form`.
     """
     n = _check_int("n", n, 2)
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
@@ -964,7 +917,6 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
 
 
 # Study methods: [study] method = "form" | "sorm" | "subset" | "importance_sampling"
-
 _Positive = Annotated[Finite, Field(gt=0)]
 
 
@@ -998,13 +950,9 @@ class ImportanceSamplingOptions(FormOptions):
 
 @dataclass(frozen=True)
 class StudyMethod:
-    """A reliability method as a study method (``workbench.methods.RELIABILITY``).
-
-    An *adaptive* method: OpenTURNS asks for blocks of points as it goes, which the runner
-    evaluates through the model protocol and records (:mod:`workbench.execution.adaptive`).
-    ``name`` is the method, ``Options`` its ``[study]`` options, ``samples`` what
-    ``[study] samples`` means for it ("" when it takes none).
-    """
+    """A reliability method as an *adaptive* study method (``workbench.methods.RELIABILITY``):
+    OpenTURNS asks for blocks of points as it goes (:mod:`workbench.execution.adaptive`).
+    ``samples`` says what ``[study] samples`` means for it ("" when it takes none)."""
 
     name: str
     Options: type
@@ -1024,11 +972,10 @@ class StudyMethod:
         options = {k: v for k, v in options.items() if k != "event"}
         o = resolve_options(self.name, self.Options, options)
         d = check_int("num_vars", num_vars, 1, self.name)
-        if not self.samples:
-            if n is not None:
-                raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
-                                 "samples): remove samples")
-        else:
+        if not self.samples and n is not None:
+            raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
+                             "samples): remove samples")
+        if self.samples:
             n = check_int("N", n, 2 if self.name == "importance_sampling" else 10, self.name)
         if self.name == "subset":
             _chains(n, o["conditional_probability"], "N = samples")
@@ -1040,12 +987,8 @@ class StudyMethod:
 
     def run(self, model: Callable, problem: Problem, event: Event, *, seed: int,
             on_failure: str, samples: int | None = None, **options) -> ReliabilityResult:
-        """Run the method on a block-evaluated model (the runner's adaptive path).
-
-        ``model``, ``event``, ``seed``, ``on_failure`` as for :func:`form`; ``problem`` the
-        study's inputs; ``samples`` the points per subset level or around the design point;
-        ``**options`` the method's ``Options``.
-        """
+        """Run the method on a block-evaluated model and the study's ``problem``, with the
+        method's ``Options`` (``samples``: points per subset level or around the design point)."""
         o = resolve_options(self.name, self.Options, options)
         problem.require(self.name, self.ACCEPTS)
         common = {"seed": seed, "on_failure": on_failure}

@@ -1,48 +1,35 @@
 """Shapley effects: the importance of dependent (and independent) inputs.
 
 Sampler: :func:`SALib.sample.shapley.sample`. Analyser: :func:`SALib.analyze.shapley.analyze`
-(Goda 2021's Monte Carlo estimator over random permutations).
-
-The Shapley effect of input :math:`i` (Owen 2014; Song, Nelson & Staum 2016) shares the
-output variance among the inputs,
+(Goda 2021's Monte Carlo estimator over random permutations; its interval is SALib's
+delta-method half-width over the independent trajectories). The Shapley effect of input
+:math:`i` (Owen 2014; Song, Nelson & Staum 2016) shares the output variance among the inputs,
 
 .. math:: Sh_i = \\frac{1}{d\\,V}\\sum_{u \\subseteq -i} \\binom{d-1}{|u|}^{-1}
           \\left(c(u \\cup \\{i\\}) - c(u)\\right), \\qquad
           c(u) = \\operatorname{Var}(E[Y \\mid X_u]),
 
-so that :math:`\\sum_i Sh_i = 1` whether or not the inputs are dependent; with dependent
-inputs an input correlated with an influential one gets part of its share (Owen & Prieur
-2017), unlike Sobol' indices, which assume independence.
+so that :math:`\\sum_i Sh_i = 1` with or without dependence (an input correlated with an
+influential one gets part of its share: Owen & Prieur 2017).
 
-Design and the bridge to dependent inputs
------------------------------------------
-SALib's sampler draws, for each of the ``N`` trajectories, two independent points
-:math:`a, b` of the unit cube and a random permutation :math:`\\pi`; row :math:`k` of the
-trajectory is :math:`a` with the coordinates :math:`S_k = \\{\\pi_1..\\pi_k\\}` taken from
-:math:`b` (``N (d + 1)`` rows). SALib's estimator assumes independent inputs: then row
-:math:`k` mapped by the marginals is a draw of :math:`X` that shares :math:`X_{-S_k}` with
-row 0, and the estimator's step terms average to :math:`c(-S_{k-1}) - c(-S_k)`.
-
-With a Gaussian copula (``[dependence]``), row :math:`k` must instead be a draw of
-:math:`X_{S_k}` from its *conditional* distribution given :math:`X_{-S_k}` of row 0. In
-normal-score space :math:`z = L\\,\\Phi^{-1}(u)` (correlation :math:`R`) that is exact:
+Dependent inputs
+----------------
+Row :math:`k` of SALib's trajectory is a point :math:`a` of the unit cube with the
+coordinates :math:`S_k = \\{\\pi_1..\\pi_k\\}` of a random permutation taken from a second
+point :math:`b`; Goda's estimator needs it to be a draw of :math:`X` sharing
+:math:`X_{-S_k}` with row 0. For independent inputs the inverse CDF of the row is one; with
+a Gaussian copula (``[dependence]``) :math:`X_{S_k}` is drawn from its conditional
+distribution given :math:`X_{-S_k}` of row 0, exactly, in normal-score space
+:math:`z = L\\,\\Phi^{-1}(u)` (correlation :math:`R`):
 
 .. math:: z_S = A\\,z^a_{-S} + \\left(z^b_S - A\\,z^b_{-S}\\right), \\qquad
           z_{-S} = z^a_{-S}, \\qquad A = R_{S,-S} R_{-S,-S}^{-1}
 
-(the residual of :math:`z^b_S` on :math:`z^b_{-S}` is independent of :math:`z^b_{-S}`
-with the conditional covariance :math:`R_{SS} - A R_{-S,S}`), then
-:math:`x = F^{-1}(\\Phi(z))`. The design keeps SALib's unit-cube rows (:attr:`Design.unit`,
-from which SALib's analyser reads which input each step changes) and evaluates the model on
-these conditional draws (:attr:`Design.values`); the estimator's terms then average to the
-same :math:`c` differences (each row is distributed as :math:`X`, so the control terms
-still cancel in expectation). Without ``[dependence]`` the values are the plain inverse CDF
-of the rows, i.e. Goda's estimator unchanged. The conditional draws are vectorised over
-the rows that share a set :math:`S` (at most :math:`2^m` sets for :math:`m` dependent
-inputs).
-
-Interval: SALib's normal-approximation half-width of the normalised effects (delta method
-over the independent trajectories, ``conf_level``).
+(the residual of :math:`z^b_S` on :math:`z^b_{-S}` is independent of it, with the
+conditional covariance :math:`R_{SS} - A R_{-S,S}`), then :math:`x = F^{-1}(\\Phi(z))`. The
+design keeps SALib's rows (:attr:`Design.unit`, from which the analyser reads which input
+each step changes) and evaluates the model on these draws (:attr:`Design.values`),
+vectorised over the rows that share a set :math:`S`.
 
 References
 ----------
@@ -100,20 +87,10 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def conditional_values(problem: Problem, unit: np.ndarray) -> np.ndarray:
-    """Map SALib's Shapley rows to input values, drawing the replaced coordinates of every
-    row from their conditional distribution given the kept ones (module notes).
-
-    Parameters
-    ----------
-    problem : Problem
-        The inputs (with or without a :class:`~workbench.methods.distributions.Dependence`).
-    unit : numpy.ndarray, shape (N (d + 1), d)
-        Rows of :func:`SALib.sample.shapley.sample` on the unit cube.
-
-    Returns
-    -------
-    numpy.ndarray, shape (N (d + 1), d)
-    """
+    """Map SALib's Shapley rows ``unit`` (N (d + 1), d) to input values (same shape), drawing
+    the replaced coordinates of every row from their conditional distribution given the kept
+    ones under the problem's :class:`~workbench.methods.distributions.Dependence` (module
+    notes)."""
     from scipy.special import ndtr, ndtri
 
     d = problem.num_vars
@@ -151,22 +128,8 @@ def conditional_values(problem: Problem, unit: np.ndarray) -> np.ndarray:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate ``n`` Shapley trajectories (SALib's sampler, conditional draws under a copula).
-
-    Parameters
-    ----------
-    n : int
-        Number of trajectories; ``n (d + 1)`` evaluations. ``problem``, ``seed``:
-        :mod:`workbench.methods`.
-    **options
-        ``conf_level`` (0.95).
-
-    Returns
-    -------
-    Design
-        ``unit``: SALib's rows; ``values``: :func:`conditional_values`; ``group``: the
-        trajectory.
-    """
+    """Generate ``n`` Shapley trajectories, ``n (d + 1)`` evaluations (SALib's sampler;
+    ``values``: :func:`conditional_values`; ``group``: the trajectory)."""
     from SALib.sample import shapley as salib_shapley
 
     problem = check_problem(problem)
@@ -183,18 +146,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate the Shapley effects of every output (:func:`SALib.analyze.shapley.analyze`).
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        See :mod:`workbench.methods`; ``on_failure="drop"`` removes whole trajectories.
-
-    Returns
-    -------
-    xarray.Dataset
-        ``shapley, shapley_conf (output, parameter)`` (normalised: they sum to 1 over the
-        parameters), ``shapley_variance, shapley_variance_conf`` (in output units squared:
-        they sum to the output variance), ``n_effective (output)`` (trajectories used) and
-        ``n_failed (output)``.
+    The arguments are those of :mod:`workbench.methods` (``on_failure="drop"`` removes whole
+    trajectories). Returns ``shapley, shapley_conf (output, parameter)`` (they sum to 1),
+    ``shapley_variance, shapley_variance_conf`` (in output units squared: they sum to the
+    variance), ``n_effective (output)`` (trajectories used) and ``n_failed (output)``.
     """
     from SALib.analyze import shapley as salib_shapley
 
@@ -229,7 +184,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         f"half-width of the {gamma:g} normal interval of the Shapley effect (delta method)")
     put(ds, SHAPLEY_VARIANCE, dims, stats["shapley"], "square of the output's units",
         "Shapley effect in output variance (sums to the variance)")
-    put(ds, conf_name(SHAPLEY_VARIANCE), dims, stats["shapley_conf"], "square of the output's units",
+    put(ds, conf_name(SHAPLEY_VARIANCE), dims, stats["shapley_conf"],
+        "square of the output's units",
         f"half-width of the {gamma:g} normal interval of shapley_variance")
     ds.attrs["interval"] = ("normal approximation over the independent trajectories (SALib's "
                             "delta method for the normalised effects)")

@@ -17,21 +17,9 @@ __all__ = ["importance_factors", "subset_levels"]
 
 
 def importance_factors(ds: xr.Dataset):
-    """Importance factors ``alpha_i^2`` of the design point as horizontal bars (sum 1).
-
-    Each bar is annotated with the design point in input units and the sign of its
-    standard-space coordinate (``u* > 0``: above the input's median).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A reliability archive (``importance_factor (parameter)``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes; one bar per input, largest on top.
-    """
+    """Importance factors ``alpha_i^2`` of a reliability archive's design point as horizontal
+    bars, largest on top, each annotated with the design point in input units and coloured by
+    the sign of its standard-space coordinate (``u* > 0``: above the input's median)."""
     params = [str(p) for p in ds["parameter"].values]
     alpha2 = np.asarray(ds[N.IMPORTANCE_FACTOR].values, dtype=float)
     u = np.asarray(ds[N.DESIGN_POINT_STANDARD].values, dtype=float)
@@ -54,20 +42,9 @@ def importance_factors(ds: xr.Dataset):
 
 
 def subset_levels(ds: xr.Dataset):
-    """Subset simulation's levels: the threshold and the probability reached per level.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A subset-simulation archive (``subset_level_* (level)``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Two axes: the intermediate threshold against the level (the event's threshold
-        dashed), and the cumulative probability ``P(F_k)`` (log scale) with the conditional
-        probabilities annotated.
-    """
+    """Subset simulation's levels (an archive's ``subset_level_* (level)``): the intermediate
+    threshold per level (the event's dashed), and ``P(F_k)`` (log scale) with the conditional
+    probabilities annotated."""
     level = np.asarray(ds[N.LEVEL].values)
     thresholds = np.asarray(ds[N.LEVEL_THRESHOLD].values, dtype=float)
     cumulative = np.asarray(ds[N.LEVEL_PROBABILITY].values, dtype=float)
@@ -85,12 +62,11 @@ def subset_levels(ds: xr.Dataset):
     ax.semilogy(level, cumulative, "o-", label="P(F_k)")
     for k, p, c in zip(level, cumulative, conditional):
         ax.annotate(f"{c:.2g}", (k, p), textcoords="offset points", xytext=(4, 4), fontsize=8)
-    low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
+    p_hat, low, high = (float(ds[k]) for k in (N.PROBABILITY, N.PROBABILITY_LOW,
+                                                N.PROBABILITY_HIGH))
     if np.isfinite(low) and np.isfinite(high) and high > 0:
-        ax.errorbar([level[-1]], [float(ds[N.PROBABILITY])],
-                    yerr=[[float(ds[N.PROBABILITY]) - max(low, 1e-300)],
-                          [high - float(ds[N.PROBABILITY])]], fmt="none", color="k",
-                    capsize=4, label="95 % interval")
+        ax.errorbar([level[-1]], [p_hat], yerr=[[p_hat - max(low, 1e-300)], [high - p_hat]],
+                    fmt="none", color="k", capsize=4, label="95 % interval")
     ax.set_xlabel("level k (annotated: P(F_k | F_k-1))")
     ax.set_ylabel("probability")
     ax.legend(fontsize=8)
