@@ -290,7 +290,6 @@ class GivenDataMethod:
 
 delta = GivenDataMethod(
     name="delta", Options=DeltaOptions,
-    # SALib's delta splits each input into 10 classes of at least 10 samples
     minimum=lambda o: (100, "SALib's delta needs 10 classes of at least 10 samples per input"),
     analyser=_delta,
     variables=((DELTA, "Borgonovo's moment-independent delta (SALib delta_raw: Plischke et "
@@ -314,7 +313,6 @@ pawn = GivenDataMethod(
 
 rbd_fast = GivenDataMethod(
     name="rbd_fast", Options=RbdFastOptions,
-    # the bias correction 1 - 2M/n needs n > 2M; SALib's bootstrap uses n = N/2 rows
     minimum=lambda o: (4 * o["M"] + 1, f"more than 4 M = {4 * o['M']}: the bias correction "
                                        "divides by 1 - 2M/n on bootstrap resamples of N/2 rows"),
     analyser=_rbd_fast,

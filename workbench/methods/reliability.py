@@ -732,14 +732,6 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
 
 
 # Simulation: subset and importance sampling
-def _interval_lognormal(p: float, cv: float) -> tuple[float, float]:
-    """``P exp(-+1.96 sqrt(ln(1 + cv^2)))``: the log-normal 95 % interval (NaN without cv)."""
-    if not (p > 0 and math.isfinite(cv)):
-        return (math.nan, math.nan)
-    s = math.sqrt(math.log1p(cv * cv))
-    return (p * math.exp(-_Z95 * s), p * math.exp(_Z95 * s))
-
-
 def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000,
            conditional_probability: float = 0.1, seed: int = 0, max_evaluations: int = 10**6,
            proposal_range: float = 2.0, on_failure: str = "error") -> ReliabilityResult:
@@ -815,7 +807,8 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         delta2[0] = (1 - conditional[0]) / (conditional[0] * n)
         cv = math.sqrt(float(np.sum(delta2)))
     reached = bool(thresholds[-1] == event.threshold)
-    low, high = _interval_lognormal(p, cv)
+    s_ln = math.sqrt(math.log1p(cv * cv)) if p > 0 and math.isfinite(cv) else math.nan
+    low, high = p * math.exp(-_Z95 * s_ln), p * math.exp(_Z95 * s_ln)  # log-normal interval
     x_star, u_star, alpha2 = _nan(d), _nan(d), _nan(d)
     if reached:
         message = f"{steps} level(s) to the event's threshold"
