@@ -35,6 +35,7 @@ from typing import Annotated, Callable, Literal, Sequence
 import chaospy
 import numpy as np
 import openturns as ot
+import xarray as xr
 from pydantic import Field
 from scipy import special
 
@@ -167,11 +168,9 @@ class ReliabilityResult:
     level_conditional_probabilities: np.ndarray | None = None
     details: dict = field(default_factory=dict)
 
-    def to_dataset(self):
+    def to_dataset(self) -> xr.Dataset:
         """Return the result as an :class:`xarray.Dataset` with the archive's variable names
         and attributes (``docs/archive.md``)."""
-        import xarray as xr
-
         ds = xr.Dataset(coords={"parameter": ("parameter", np.array(self.names, dtype=object),
                                               {"long_name": "uncertain input parameter"})})
         interval = ("95 % sampling interval" if np.isfinite(self.probability_low)
