@@ -353,6 +353,7 @@ def _joint(marginals, names, dists) -> ot.Distribution:
 # The wrapped model
 def _keeps_error(callback):
     """Let :meth:`_Model.run` re-raise a callback's exception (OpenTURNS keeps only its text)."""
+
     @functools.wraps(callback)
     def wrapper(self, X):
         try:
