@@ -33,6 +33,7 @@ __all__ = [
     "PRESETS",
     "preset_defaults",
     "suggest",
+    "nearest",
     "get_input",
     "get_output",
     "status_attrs",
@@ -504,10 +505,16 @@ def count_statuses(status, block: int = 1 << 22) -> dict[int, int]:
     return dict(sorted(counts.items()))
 
 
+def nearest(name: str, valid) -> str:
+    """Return the valid name nearest to ``name`` (difflib, cutoff 0.5), or ``""``."""
+    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return close[0] if close else ""
+
+
 def suggest(name: str, valid) -> str:
     """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
-    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    close = nearest(name, valid)
+    return f" (did you mean {close!r}?)" if close else ""
 
 
 def get_input(name: str) -> Input:

@@ -20,13 +20,10 @@ and, for ``method = "sweep"``, a flight table (``[sweep]``)::
     low = 0.5
     high = 0.95
 
-:func:`load_study` reads and validates a file and returns a :class:`Study`; every problem in
-the file is reported at once in one :class:`StudyError`, each with its key path and what was
-expected (see :mod:`workbench.study.schema` for the rules).
-
-Defaults: ``seed = 0``, ``description = ""``, ``on_failure = "error"``, ``[model] name =
-"haor"``, method options from the method's ``OPTIONS``, and for a sweep with
-``[parameters]`` ``sweep_method = "montecarlo"``.
+:func:`load_study` returns a :class:`Study` or raises one :class:`StudyError` listing every
+problem with its key path (rules: :mod:`workbench.study.schema`). Defaults: ``seed = 0``,
+``on_failure = "error"``, ``[model] name = "haor"``, the method's ``OPTIONS``, and
+``sweep_method = "montecarlo"`` for a sweep with ``[parameters]``.
 """
 
 from __future__ import annotations
@@ -44,6 +41,7 @@ from workbench.study.schema import (
     OutputSpec,
     StudyError,
     StudyIssue,
+    given_values,
     parse_toml,
     validate_document,
     validate_execution,
@@ -75,52 +73,29 @@ HASH_FORMAT = "haor-study/1"
 
 @dataclass(frozen=True)
 class Study:
-    """A validated study.
-
-    Build it with :func:`load_study` or :func:`parse_study`, not directly (the constructor
-    does not validate). Treat the dicts as read-only.
+    """A validated study (build it with :func:`load_study` or :func:`parse_study`; the
+    constructor does not validate; treat the dicts as read-only).
 
     Attributes
     ----------
-    name, description : str
-        From ``[study]``.
-    method : str
-        ``"sobol"``, ``"morris"``, ``"fast"``, ``"pce"``, ``"montecarlo"`` or ``"sweep"``.
-    samples : int or None
-        Sobol': base N; Morris: trajectories; FAST: per parameter; PCE: design points;
-        Monte Carlo: total; sweep: per cell. ``None`` only for a sweep without
-        ``[parameters]`` (each cell evaluated once).
-    seed : int
-        ``>= 0`` (default 0).
+    name, description, method, seed, sweep_method
+        From ``[study]`` (``samples``: ``None`` for FORM/SORM and for a sweep without
+        ``[parameters]``; ``sweep_method``: ``None`` unless a sweep with parameters).
     outputs : tuple of OutputSpec
-        The analysed outputs, in file order.
-    store : tuple of str
-        Outputs stored but not analysed (curves, time series).
+        The analysed outputs, in file order; ``store``: outputs stored, not analysed.
     options : dict
-        The method options resolved with the method's defaults (``sweep``: those of
-        ``sweep_method``; none for a sweep without parameters), plus ``on_failure`` and
-        ``fill_value``.
-    model : str
-        ``"haor"``, ``"ishigami"`` or ``"sobol-g"``.
-    fixed : dict
-        ``[model]`` as written (without ``name``); numbers as floats.
+        The method options with the method's defaults (a sweep: ``sweep_method``'s), plus
+        ``on_failure``, ``fill_value`` and a reliability method's ``event``.
+    model, fixed : str, dict
+        The model's name and ``[model]`` as written (without ``name``).
     parameters : tuple of workbench.methods.distributions.ParameterSpec
         The uncertain inputs, in file order (the column order of the design).
-    execution : dict
-        ``[execution]`` as written (``chunk_size``, ``workers``, ``scheduler``) plus any
-        :meth:`with_overrides`.
-    sweep : dict
-        ``[sweep]``: input -> list of values, in file order (empty unless ``method =
-        "sweep"``).
-    sweep_method : str or None
-        The method run in every sweep cell (``None`` unless a sweep with parameters).
-    source_text : str
-        The file's text, verbatim (archives store it; parsing it again reproduces the run).
-    source_path : str or None
-        Where it was read from.
+    execution, sweep : dict
+        ``[execution]`` (plus any :meth:`with_overrides`) and ``[sweep]`` (input -> values).
+    source_text, source_path : str, str or None
+        The file's text verbatim (archives store it) and where it was read from.
     dependence : workbench.methods.distributions.Dependence or None
-        ``[dependence]``: the Gaussian copula over some of the parameters (in the hash when
-        given).
+        ``[dependence]``: the Gaussian copula over some of the parameters.
     """
 
     name: str
@@ -142,17 +117,8 @@ class Study:
     dependence: object = None  # workbench.methods.distributions.Dependence or None
 
     def content(self) -> dict:
-        """Return the validated content that determines the results (what :meth:`hash` hashes).
-
-        Everything except ``name``, ``description`` and ``execution`` (renaming a study,
-        editing its description or running it with other workers or chunks does not change
-        a single number); comments and layout of the file never enter it.
-
-        Returns
-        -------
-        dict
-            JSON-compatible.
-        """
+        """Return the JSON-compatible content that determines the results (what :meth:`hash`
+        hashes): everything but ``name``, ``description``, ``execution`` and the layout."""
         return {
             "format": HASH_FORMAT,
             "model": self.model,
@@ -174,17 +140,11 @@ class Study:
         return hash(self.hash())
 
     def hash(self) -> str:
-        """Return the SHA-256 (hex) of the canonical JSON of :meth:`content`.
+        """Return the SHA-256 (64 hex digits) of the canonical JSON of :meth:`content`.
 
-        The checkpoint identity of a run: equal for files that differ only in comments,
-        whitespace, key order within a table, ``30`` vs ``30.0``, the name, description or
-        ``[execution]``; different when any value that changes the results differs (the
-        order of ``[parameters]`` tables does: it is the design's column order).
-
-        Returns
-        -------
-        str
-            64 hex digits.
+        The checkpoint identity of a run: blind to comments, key order within a table,
+        ``30`` vs ``30.0``, the name, description and ``[execution]``; the order of the
+        ``[parameters]`` tables counts (the design's column order).
         """
         # allow_nan: an unlimited input (max_lift_coefficient = inf) hashes as "Infinity"
         text = json.dumps(self.content(), sort_keys=True, separators=(",", ":"),
@@ -194,21 +154,9 @@ class Study:
     def with_overrides(self, **execution) -> "Study":
         """Return a copy with ``[execution]`` settings replaced (the CLI's ``--chunk-size``...).
 
-        Parameters
-        ----------
-        **execution
-            ``chunk_size``, ``workers``, ``scheduler``; ``None`` values are ignored. Giving
-            ``workers`` drops a ``scheduler`` of the file and vice versa.
-
-        Returns
-        -------
-        Study
-            Same content and :meth:`hash`; :attr:`source_text` unchanged.
-
-        Raises
-        ------
-        StudyError
-            An unknown setting or an invalid value.
+        ``chunk_size``, ``workers``, ``scheduler``: ``None`` is ignored; ``workers`` drops a
+        ``scheduler`` of the file and vice versa. Same :meth:`hash`; raises
+        :class:`StudyError` for an unknown setting or an invalid value.
         """
         given = {k: v for k, v in execution.items() if v is not None}
         merged = dict(self.execution)
@@ -221,14 +169,8 @@ class Study:
         return dataclasses.replace(self, execution=validate_execution(merged, source))
 
     def n_evaluations(self) -> int:
-        """Return the number of model evaluations of the whole run.
-
-        Returns
-        -------
-        int
-            The design's evaluations (``method.n_evaluations``) times the number of sweep
-            cells (the product of the sweep lists' lengths).
-        """
+        """Return the model evaluations of the whole run: the design's (``n_evaluations`` of
+        the method) times the sweep cells."""
         cells = math.prod(len(v) for v in self.sweep.values()) if self.sweep else 1
         method = self.sweep_method if self.method == SWEEP else self.method
         if method is None:
@@ -239,23 +181,13 @@ class Study:
                                                          **self.sample_options()))
 
     def sample_options(self) -> dict:
-        """Return the options that shape the design (:attr:`options` but the analysis-only).
-
-        Returns
-        -------
-        dict
-            Without :data:`ANALYSIS_ONLY` (``on_failure``, ``fill_value``).
-        """
+        """Return the options that shape the design (:attr:`options` but
+        :data:`ANALYSIS_ONLY`)."""
         return {k: v for k, v in self.options.items() if k not in ANALYSIS_ONLY}
 
     def design(self):
-        """Return the design of the study's method (a sweep's ``sweep_method``).
-
-        Returns
-        -------
-        workbench.methods.Design or None
-            ``None`` for a sweep without ``[parameters]``.
-        """
+        """Return the :class:`~workbench.methods.Design` of the study's method (a sweep's
+        ``sweep_method``; ``None`` for a sweep without ``[parameters]``)."""
         from workbench.methods import Problem, get_method
 
         method = self.sweep_method if self.method == SWEEP else self.method
@@ -282,41 +214,18 @@ def _json_default(value):
 
 
 def parse_study(text: str, source: str = "<string>") -> Study:
-    """Validate a study given as TOML text.
+    """Validate a study given as TOML text (``source``: its name in messages).
 
-    Parameters
-    ----------
-    text : str
-        The TOML.
-    source : str
-        Name for messages.
-
-    Returns
-    -------
-    Study
-        With ``source_path`` None.
-
-    Raises
-    ------
-    StudyError
-        Every problem found, at once.
+    Raises :class:`StudyError` with every problem found, at once.
     """
     return _build(text, source, None)
 
 
 def load_study(path: str | PathLike) -> Study:
-    """Read and validate a study file.
+    """Read and validate a study file (``.toml``).
 
-    Parameters
-    ----------
-    path : str or path-like
-        The ``.toml`` file.
-
-    Raises
-    ------
-    StudyError
-        The file cannot be read, is not UTF-8 or not TOML, or is not a valid study (every
-        problem found, at once).
+    Raises :class:`StudyError` when the file cannot be read, is not UTF-8 or not TOML, or is
+    not a valid study (every problem found, at once).
     """
     source = str(path)
     try:
@@ -347,7 +256,7 @@ def _build(text: str, source: str, path: str | None) -> Study:
     study = doc.study
 
     order = list(raw.get("parameters", {}))
-    given = {k: v for k, v in _items(doc.parameters)}
+    given = given_values(doc.parameters)
     parameters = tuple(ParameterSpec(k, given[k].distribution, given[k].params())
                        for k in order if k in given)
 
@@ -363,7 +272,7 @@ def _build(text: str, source: str, path: str | None) -> Study:
 
     fixed = doc.model.model_dump(exclude_unset=True)
     fixed.pop("name", None)
-    sweep_given = dict(_items(doc.sweep))
+    sweep_given = given_values(doc.sweep)
     sweep = {k: list(sweep_given[k]) for k in raw.get("sweep", {}) if k in sweep_given}
 
     built = Study(
@@ -390,10 +299,3 @@ def _build(text: str, source: str, path: str | None) -> Study:
 
     cost.check(built, source)  # refuse what cannot fit, before anything is allocated
     return built
-
-
-def _items(section):
-    """``(key, value)`` of the keys given in a section model (``None``: not given)."""
-    if section is None:
-        return []
-    return [(k, v) for k, v in section if v is not None]

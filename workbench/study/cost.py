@@ -1,24 +1,12 @@
 """What a study costs, estimated before anything is allocated, and the limits it must fit.
 
-:func:`estimate` counts the evaluations (the methods' own ``n_evaluations``, arithmetic
-only), the memory of one chunk in flight, the peak memory of the run (the chunks in flight
-plus what the analysis holds whole: Morris, eFAST and PCE designs, the outputs of every
-analysis but a streamed Sobol' one, a PCE's regression matrix, a sweep's table) and the size
-of the archive (uncompressed: what the checkpoint's chunk files take on disk). :func:`check`
-refuses a study that exceeds a limit, saying the estimate and the override.
-
-Limits (environment variables; sizes take ``kB``, ``MB``, ``GB``, ``TB`` suffixes):
-
-``HAOR_MAX_MEMORY``
-    Default: this machine's physical memory.
-``HAOR_MAX_EVALUATIONS``
-    Default: :data:`MAX_EVALUATIONS` (10^11).
-``HAOR_MAX_ARCHIVE``
-    Default: :data:`MAX_ARCHIVE_BYTES` (1 TB). At run time the free space of the output's
-    disk is checked as well.
-
-The estimates are deliberately rough (within a small factor); they exist to refuse typos
-such as ``samples = 2^40`` at once, not to budget a run to the megabyte.
+:func:`estimate` counts the evaluations (arithmetic only), the memory of a chunk in flight,
+the run's peak memory (chunks in flight plus what the analysis holds whole) and the archive
+(uncompressed); :func:`check` refuses a study beyond a limit, saying the estimate and the
+override: ``HAOR_MAX_MEMORY`` (default: the physical memory), ``HAOR_MAX_EVALUATIONS``
+(:data:`MAX_EVALUATIONS`), ``HAOR_MAX_ARCHIVE`` (:data:`MAX_ARCHIVE_BYTES`; sizes take
+``kB``...``TB`` suffixes). The estimates are rough (a small factor): they refuse typos such
+as ``samples = 2^40`` at once (``docs/running.md``).
 """
 
 from __future__ import annotations
@@ -47,24 +35,9 @@ _STREAMED_BYTES = 512 * 2**20
 
 @dataclass(frozen=True)
 class Cost:
-    """The estimated cost of a run.
-
-    Attributes
-    ----------
-    evaluations : int
-        Model evaluations (rows).
-    chunk_rows : int
-        Rows per chunk.
-    chunk_bytes : int
-        Memory of one chunk in flight.
-    memory_bytes : int
-        Peak memory of the run (chunks in flight and what the analysis holds).
-    archive_bytes : int
-        The archive uncompressed (the checkpoint's chunk files take about as much).
-    wide : bool
-        Stored curves or time series: their width is known only once a row is evaluated,
-        so the memory and archive here are lower bounds.
-    """
+    """The estimated cost of a run: evaluations (rows), rows per chunk, memory of a chunk in
+    flight, peak memory, archive bytes (uncompressed), and ``wide``: stored curves or time
+    series, whose width is known only once evaluated (memory and archive are lower bounds)."""
 
     evaluations: int
     chunk_rows: int
@@ -87,7 +60,6 @@ def size_text(n: float) -> str:
         if abs(n) < 1000 or unit == "EB":
             return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
         n /= 1000
-    return f"{n:.3g} EB"  # pragma: no cover
 
 
 _UNITS = {"": 1, "b": 1, "k": 10**3, "kb": 10**3, "m": 10**6, "mb": 10**6, "g": 10**9,
@@ -97,12 +69,9 @@ _UNITS = {"": 1, "b": 1, "k": 10**3, "kb": 10**3, "m": 10**6, "mb": 10**6, "g": 
 
 def _parse_size(name: str, text: str) -> float:
     m = re.fullmatch(r"\s*([0-9.eE+]+)\s*([A-Za-z]*)\s*", text)
-    if not m or m[2].lower() not in _UNITS:
-        raise ValueError(f"environment variable {name}={text!r} is not a size: give e.g. "
-                         "64GB, 500MB or 1e9")
     try:
         return float(m[1]) * _UNITS[m[2].lower()]
-    except ValueError:
+    except (TypeError, KeyError, ValueError):  # no match, unknown unit, not a number
         raise ValueError(f"environment variable {name}={text!r} is not a size: give e.g. "
                          "64GB, 500MB or 1e9") from None
 

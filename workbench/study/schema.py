@@ -1,21 +1,10 @@
-"""Schema of TOML study files: the pydantic models built per model, and the translation of
-their errors into :class:`~workbench.study.StudyIssue` lines.
+"""Schema of TOML study files: pydantic models built per model and method, and the
+translation of their errors into :class:`~workbench.study.StudyIssue` lines.
 
-A study file is validated in one pass so that every problem is reported at once:
-
-1. :func:`parse_toml` reads the TOML (syntax errors become a :class:`StudyError` with the
-   line and column).
-2. :func:`validate_document` peeks at the few raw values the rest depends on (the model
-   name, the method, which inputs are fixed / uncertain / swept, the output labels), puts
-   them in the pydantic *validation context*, and validates the whole document against a
-   schema built for that model (:func:`document_schema`). Cross-section rules are field
-   validators that read the context, so they run even when another section has errors.
-3. Only when everything above passed, the method's own ``n_evaluations`` is asked whether
-   ``samples`` and the options make a valid design (for example FAST's ``N > 4 M^2``).
-
-Every pydantic error is translated into a :class:`StudyIssue` naming the key path
-(``parameters.efficiency.low``) and what was expected, with the nearest valid name
-suggested for unknown names.
+:func:`validate_document` peeks at the raw values the rest depends on (model, method, which
+inputs are fixed / uncertain / swept, the output labels), puts them in the validation
+context and validates the whole file at once against :func:`document_schema`, so every
+problem is reported together; the method's ``n_evaluations`` then judges the design.
 """
 
 from __future__ import annotations
@@ -25,7 +14,8 @@ import re
 import tomllib
 import types
 import typing
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
 
@@ -50,12 +40,13 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 
 from workbench.messages import fmt, issue, no_repeats
+from workbench.methods import METHODS, RELIABILITY as ADAPTIVE, get_method
 from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, DistributionType,
-                                             Family, choice_refusal, correlation_issues,
+                                             Family, Number, choice_refusal, correlation_issues,
                                              dependence_refusal)
 from workbench.models import DEFAULT_MODEL, get_model, model_names
 from workbench.names import RELIABILITY, variable_name
-from workbench.registry import Input, Output, suggest
+from workbench.registry import Input, Output, nearest, suggest
 from workbench.study.errors import StudyError, StudyIssue
 from workbench.study.outputs import OutputSpec, is_transform_call
 
@@ -80,11 +71,6 @@ SWEEP = "sweep"
 
 
 _SECTIONS = ("study", "model", "parameters", "dependence", "execution", "sweep", "event")
-
-
-# ---------------------------------------------------------------------------------------
-# issues and the error
-# ---------------------------------------------------------------------------------------
 
 
 def _show(value: Any) -> str:
@@ -119,14 +105,14 @@ def _kind(value: Any) -> str:
 class _Context:
     """What the validators need to know about the rest of the file (peeked, raw)."""
 
-    model: str | None                      # valid model name, else None
-    inputs: dict[str, Input] | None        # the model's inputs (None: unknown model)
-    outputs: dict[str, Output] | None
-    method_options: dict[str, dict]        # METHODS[m].OPTIONS for every method
-    method: str | None                     # valid method (incl. "sweep"), else None
-    analysis: str | None                   # method whose options apply (sweep -> sweep_method)
-    analysis_known: bool                   # False: method/sweep_method invalid, skip checks
-    has_parameters: bool
+    model: str | None = None               # valid model name, else None
+    inputs: dict[str, Input] | None = None  # the model's inputs (None: unknown model)
+    outputs: dict[str, Output] | None = None
+    method_options: dict[str, dict] = field(default_factory=dict)  # OPTIONS of every method
+    method: str | None = None              # valid method (incl. "sweep"), else None
+    analysis: str | None = None            # method whose options apply (sweep -> sweep_method)
+    analysis_known: bool = False           # False: method/sweep_method invalid, skip checks
+    has_parameters: bool = False
     fixed: frozenset = frozenset()
     uncertain: frozenset = frozenset()
     swept: frozenset = frozenset()
@@ -138,56 +124,50 @@ def _ctx(info: ValidationInfo) -> _Context:
     return info.context["study"]
 
 
-def method_options() -> dict[str, dict]:
-    """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS`` and
-    ``RELIABILITY``."""
-    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
+def _methods() -> dict:
+    """Every study method, name -> module (``METHODS`` and the reliability ``ADAPTIVE``)."""
+    return {**METHODS, **ADAPTIVE}
 
-    return {name: dict(module.OPTIONS) for name, module in {**METHODS, **ADAPTIVE}.items()}
+
+def method_options() -> dict[str, dict]:
+    """Return ``{method: OPTIONS}`` of every study method."""
+    return {name: dict(module.OPTIONS) for name, module in _methods().items()}
 
 
 def _peek(raw: dict) -> _Context:
     """Read the raw values every section's validation depends on, defensively."""
-
-    def table(key):
-        value = raw.get(key)
-        return value if isinstance(value, dict) else {}
-
-    study, model, params, sweep = table("study"), table("model"), table("parameters"), table("sweep")
+    study, model, params, sweep = (raw[k] if isinstance(raw.get(k), dict) else {}
+                                   for k in ("study", "model", "parameters", "sweep"))
     options = method_options()
-    methods = (*options, SWEEP)
     method = study.get("method")
-    method = method if isinstance(method, str) and method in methods else None
-    has_parameters = bool(params)
+    method = method if isinstance(method, str) and method in (*options, SWEEP) else None
     analysis, known = method, method is not None
     if method == SWEEP:
         sm = study.get("sweep_method")
         if sm is None:
-            analysis = "montecarlo" if has_parameters else None
+            analysis = "montecarlo" if params else None
         elif isinstance(sm, str) and sm in options:
             analysis = sm
         else:
             analysis, known = None, False
     name = model.get("name", DEFAULT_MODEL)
     found = get_model(name) if isinstance(name, str) and name in model_names() else None
-    name = found.name if found is not None else None
-    inputs = found.inputs(model, (*model, *params, *sweep)) if found is not None else None
-    labels = tuple(o for o in study.get("outputs", ()) if isinstance(o, str)) \
-        if isinstance(study.get("outputs"), list) else ()
+    outputs = study.get("outputs")
     return _Context(
-        model=name,
+        model=found.name if found is not None else None,
         model_obj=found,
-        inputs=inputs,
+        inputs=found.inputs(model, (*model, *params, *sweep)) if found is not None else None,
         outputs=found.outputs() if found is not None else None,
         method_options=options,
         method=method,
         analysis=analysis,
         analysis_known=known,
-        has_parameters=has_parameters,
+        has_parameters=bool(params),
         fixed=frozenset(k for k in model if k != "name"),
         uncertain=frozenset(params),
         swept=frozenset(sweep),
-        labels=labels,
+        labels=tuple(o for o in outputs if isinstance(o, str)) if isinstance(outputs, list)
+        else (),
     )
 
 
@@ -195,8 +175,6 @@ def _peek(raw: dict) -> _Context:
 # value types
 # ---------------------------------------------------------------------------------------
 
-#: A finite number: TOML integer or float, not a boolean or a string.
-Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 PositiveInt = Annotated[StrictInt, Field(gt=0)]
 
 
@@ -228,12 +206,8 @@ def _value_type(inp: Input):
 # ---------------------------------------------------------------------------------------
 
 
-def _family_params(family: str) -> tuple[str, ...]:
-    return DISTRIBUTIONS[family]
-
-
 def _signature(family: str) -> str:
-    return f"{family}({', '.join(_family_params(family))})"
+    return f"{family}({', '.join(DISTRIBUTIONS[family])})"
 
 
 def _families_text() -> str:
@@ -257,7 +231,8 @@ def _support_text(family: str, lo: float, hi: float) -> str:
     return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
 
 
-_WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]", "uncertain": "[parameters.{0}]"}
+_WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]",
+          "uncertain": "[parameters.{0}]"}
 
 
 def _declared_twice(name: str, first: str, second: str):
@@ -266,54 +241,55 @@ def _declared_twice(name: str, first: str, second: str):
                  f"({_WHERE[second].format(name)}): remove one of them")
 
 
-def _uncertain_check(inp: Input):
-    """Validator of a ``[parameters.<input>]`` table for a numeric input."""
-
-    def check(dist: Family, info: ValidationInfo) -> Family:
-        ctx = _ctx(info)
-        if inp.name in ctx.fixed:
-            raise _declared_twice(inp.name, "fixed", "uncertain")
-        if inp.name in ctx.swept:
-            raise _declared_twice(inp.name, "swept", "uncertain")
-        if isinstance(dist, Choice) and not dist.numeric:
-            raise issue(f"{inp.name} is a number: its choice values must be numbers", "values")
-        lo, hi = dist.support()
-        if not inp.contains_interval(lo, hi):
-            family = dist.distribution
-            where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
-                    f"{inp.range_text()} of {inp.name}"
-            outside = _mass_outside(dist, inp)
-            # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
-            # a bounded support outside it is a mistake in the bounds, whatever its mass
-            tails = ((lo >= inp.low if not inp.low_open else lo > inp.low)
-                     or math.isinf(lo) or (family == "lognormal" and lo == 0 and inp.low <= 0)) \
-                and ((hi <= inp.high if not inp.high_open else hi < inp.high) or math.isinf(hi))
-            if outside is not None and tails and outside <= SUPPORT_TOLERANCE:
-                import warnings
-
-                warnings.warn(f"parameters.{inp.name}: {family}: {where}, but with "
-                              f"probability {outside:.2g} (at most {SUPPORT_TOLERANCE:g}): "
-                              "accepted; a sample there would get status invalid-input",
-                              UserWarning, stacklevel=2)
-                return dist
-            mass = (f" (its probability outside the range is {outside:.3g}, more than the "
-                    f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
-            if family == "normal":
-                hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
-            elif family == "lognormal":
-                hint = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
-                        f"loguniform(low, high), with {_range_hint(inp)}")
-            else:
-                hint = f"choose {_range_hint(inp)}"
-            raise issue(f"{family}: {where}: {hint}{mass}")
-        return dist
-
-    return check
+def _only_uncertain(name: str, ctx: _Context) -> None:
+    """Refuse an uncertain input that is also fixed or swept."""
+    for role in ("fixed", "swept"):
+        if name in getattr(ctx, role):
+            raise _declared_twice(name, role, "uncertain")
 
 
 #: Largest probability outside an input's valid range that a distribution may have (a
 #: lognormal on a bounded range, a normal far from its bounds): accepted and reported.
 SUPPORT_TOLERANCE = 1e-9
+
+
+def _uncertain_check(inp: Input):
+    """Validator of a ``[parameters.<input>]`` table for a numeric input."""
+
+    def check(dist: Family, info: ValidationInfo) -> Family:
+        _only_uncertain(inp.name, _ctx(info))
+        if isinstance(dist, Choice) and not dist.numeric:
+            raise issue(f"{inp.name} is a number: its choice values must be numbers", "values")
+        lo, hi = dist.support()
+        if inp.contains_interval(lo, hi):
+            return dist
+        family = dist.distribution
+        where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
+                f"{inp.range_text()} of {inp.name}"
+        outside = _mass_outside(dist, inp)
+        # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
+        # a bounded support outside it is a mistake in the bounds, whatever its mass
+        tails = ((lo >= inp.low if not inp.low_open else lo > inp.low)
+                 or math.isinf(lo) or (family == "lognormal" and lo == 0 and inp.low <= 0)) \
+            and ((hi <= inp.high if not inp.high_open else hi < inp.high) or math.isinf(hi))
+        if outside is not None and tails and outside <= SUPPORT_TOLERANCE:
+            warnings.warn(f"parameters.{inp.name}: {family}: {where}, but with "
+                          f"probability {outside:.2g} (at most {SUPPORT_TOLERANCE:g}): "
+                          "accepted; a sample there would get status invalid-input",
+                          UserWarning, stacklevel=2)
+            return dist
+        mass = (f" (its probability outside the range is {outside:.3g}, more than the "
+                f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
+        if family == "normal":
+            hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
+        elif family == "lognormal":
+            hint = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
+                    f"loguniform(low, high), with {_range_hint(inp)}")
+        else:
+            hint = f"choose {_range_hint(inp)}"
+        raise issue(f"{family}: {where}: {hint}{mass}")
+
+    return check
 
 
 def _mass_outside(dist: Family, inp: Input) -> float | None:
@@ -333,10 +309,7 @@ def _choice_check(inp: Input):
     by its declared choices (``levels``)."""
 
     def check(dist: Family, info: ValidationInfo) -> Family:
-        ctx = _ctx(info)
-        for role in ("fixed", "swept"):
-            if inp.name in getattr(ctx, role):
-                raise _declared_twice(inp.name, role, "uncertain")
+        _only_uncertain(inp.name, _ctx(info))
         if not isinstance(dist, Choice):
             raise issue(f"{inp.name} is a setting ({inp.range_text()}), not a number: it "
                         "cannot be uncertain as a number. Make it a categorical input "
@@ -345,27 +318,25 @@ def _choice_check(inp: Input):
                         f"{inp.name} = [...]")
         for i, value in enumerate(dist.values):
             if value not in inp.choices:
-                raise issue(f"{value!r} is not {inp.range_text()}{suggest(str(value), inp.choices)}",
-                            ("values", i))
+                raise issue(f"{value!r} is not {inp.range_text()}"
+                            f"{suggest(str(value), inp.choices)}", ("values", i))
         return dist.model_copy(update={"levels": tuple(inp.choices)})
 
     return check
 
 
-def _setting_not_uncertain(inp: Input):
+def _refused(message: str):
+    """The type of a key that is always refused with ``message`` (when given)."""
+
     def check(value: Any) -> Any:
-        what = inp.range_text()
-        raise issue(f"{inp.name} is a setting ({what}), not a number: it cannot be uncertain. "
-                    f"To compare its values, use a sweep: [study] method = \"sweep\" and "
-                    f"[sweep] {inp.name} = [...] (or fix it in [model])")
-    return check
+        raise issue(message)
+
+    return Annotated[Any, AfterValidator(check)]
 
 
 def _option_not_variable(model: str, name: str, section: str):
-    def check(value: Any) -> Any:
-        raise issue(f"{name} is a fixed option of the {model} model: set it in [model], "
+    return _refused(f"{name} is a fixed option of the {model} model: set it in [model], "
                     f"it cannot be {section}")
-    return check
 
 
 # ---------------------------------------------------------------------------------------
@@ -416,7 +387,7 @@ def _check_output(label: str, info: ValidationInfo) -> str:
     if outputs is None:  # unknown model: reported under model.name
         return label
     if spec.name not in outputs:
-        near = _nearest(spec.name, outputs)
+        near = nearest(spec.name, outputs)
         if near and spec.transform != "identity":
             near = f"{spec.transform}({near})"
         guess = f" (did you mean {near!r}?)" if near else ""
@@ -427,14 +398,6 @@ def _check_output(label: str, info: ValidationInfo) -> str:
                     f"cannot be analysed; list it in [study] store = [...] to keep it in the "
                     "archive")
     return label
-
-
-def _nearest(name: str, valid) -> str:
-    """The nearest valid name (as :func:`workbench.registry.suggest` picks it), or ``""``."""
-    import difflib
-
-    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
-    return close[0] if close else ""
 
 
 def _check_store(name: str, info: ValidationInfo) -> str:
@@ -485,12 +448,10 @@ def _applies(option: str):
         ctx = _ctx(info)
         if not ctx.analysis_known:
             return value
-        owners = [m for m, opts in ctx.method_options.items() if option in opts]
         if ctx.analysis is not None and option in ctx.method_options[ctx.analysis]:
             return value
-        owners_text = ", ".join(owners)
-        scope = f"applies to {owners_text} only" if len(owners) == 1 else \
-            f"applies to {owners_text}"
+        owners = [m for m, opts in ctx.method_options.items() if option in opts]
+        scope = f"applies to {', '.join(owners)}" + (" only" if len(owners) == 1 else "")
         if ctx.method == SWEEP and ctx.analysis is None:
             raise issue(f"{option} {scope}; a sweep without [parameters] takes no method options")
         shown = ctx.analysis if ctx.method != SWEEP else f"sweep with sweep_method = {ctx.analysis!r}"
@@ -636,17 +597,15 @@ class _StudyBase(BaseModel):
 def _study_section() -> type[BaseModel]:
     """``[study]`` with one optional field per method option, typed by the methods' own
     ``Options`` models (validated strictly: TOML types, no coercion)."""
-    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
-
     fields: dict[str, Any] = {}
-    for module in (*METHODS.values(), *ADAPTIVE.values()):
-        for name, field in module.Options.model_fields.items():
+    for module in _methods().values():
+        for name, spec in module.Options.model_fields.items():
             if name in fields or name in _StudyBase.model_fields:
                 continue
-            checks = [*field.metadata, AfterValidator(_applies(name))]
+            checks = [*spec.metadata, AfterValidator(_applies(name))]
             if name == "thresholds":  # keyed by the study's outputs
                 checks.insert(-1, AfterValidator(_check_labels_table("thresholds", False)))
-            fields[name] = (Annotated[(field.annotation, *checks)] | None, None)
+            fields[name] = (Annotated[(spec.annotation, *checks)] | None, None)
     return create_model("StudySection", __base__=_StudyBase, **fields)
 
 
@@ -673,9 +632,7 @@ class _Section(BaseModel):
 class _UnknownModelSection(BaseModel):
     """``[model]`` when ``name`` is not a model: only the name is checked."""
 
-    # The inputs depend on the model, which is unknown: ignore them rather than report
-    # every key as unknown.
-    model_config = ConfigDict(extra="ignore")
+    model_config = ConfigDict(extra="ignore")  # the inputs of an unknown model are unknown
 
     name: ModelName
 
@@ -688,42 +645,34 @@ def _model_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
     return create_model(f"ModelSection_{model.name}", __base__=_Section, **fields)
 
 
-def _parameters_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
-    fields: dict[str, Any] = {}
-    for name in model.settings:
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
-                                                                          "uncertain"))], None)
-    for name, inp in inputs.items():
-        if inp.is_setting and inp.choices is not None:
-            fields[name] = (Annotated[DistributionType, AfterValidator(_choice_check(inp))]
-                            | None, None)
-        elif inp.is_setting:
-            fields[name] = (Annotated[Any, AfterValidator(_setting_not_uncertain(inp))], None)
-        else:
-            fields[name] = (Annotated[DistributionType, AfterValidator(_uncertain_check(inp))]
-                            | None, None)
-    return create_model(f"ParametersSection_{model.name}", __base__=_Section, **fields)
-
-
 def _sweep_values_check(inp: Input):
     def check(values: list, info: ValidationInfo) -> list:
-        ctx = _ctx(info)
-        if inp.name in ctx.fixed:
+        if inp.name in _ctx(info).fixed:
             raise _declared_twice(inp.name, "fixed", "swept")
         return no_repeats(values)
     return check
 
 
-def _sweep_section(model, inputs: dict[str, Input]) -> type[BaseModel]:
-    fields: dict[str, Any] = {}
-    for name in model.settings:
-        fields[name] = (Annotated[Any, AfterValidator(_option_not_variable(model.name, name,
-                                                                          "swept"))], None)
+def _variable_section(model, inputs: dict[str, Input], role: str) -> type[BaseModel]:
+    """``[parameters]`` (``role = "uncertain"``) or ``[sweep]`` (``"swept"``) of a model."""
+    fields: dict[str, Any] = {name: (_option_not_variable(model.name, name, role), None)
+                              for name in model.settings}
     for name, inp in inputs.items():
-        values = Annotated[list[_value_type(inp)], Field(min_length=1),
-                           AfterValidator(_sweep_values_check(inp))]
-        fields[name] = (values | None, None)
-    return create_model(f"SweepSection_{model.name}", __base__=_Section, **fields)
+        if role == "swept":
+            kind = Annotated[list[_value_type(inp)], Field(min_length=1),
+                             AfterValidator(_sweep_values_check(inp))] | None
+        elif inp.choices is not None:
+            kind = Annotated[DistributionType, AfterValidator(_choice_check(inp))] | None
+        elif inp.is_setting:
+            kind = _refused(f"{name} is a setting ({inp.range_text()}), not a number: it "
+                            "cannot be uncertain. To compare its values, use a sweep: [study] "
+                            f"method = \"sweep\" and [sweep] {name} = [...] (or fix it in "
+                            "[model])")
+        else:
+            kind = Annotated[DistributionType, AfterValidator(_uncertain_check(inp))] | None
+        fields[name] = (kind, None)
+    title = "ParametersSection" if role == "uncertain" else "SweepSection"
+    return create_model(f"{title}_{model.name}", __base__=_Section, **fields)
 
 
 class ExecutionSection(_Section):
@@ -743,22 +692,21 @@ class ExecutionSection(_Section):
         return value
 
 
-def _scheduler_not_in_files(value: Any) -> Any:
-    raise issue("a study file cannot choose where its work goes (dask exchanges pickled data "
-                "with its scheduler, so running a shared file would mean trusting its "
-                "server): remove scheduler, and give the address on the command line "
-                "(haor run --scheduler tcp://HOST:8786) or in the environment "
-                "(DASK_SCHEDULER_ADDRESS)")
+_NoScheduler = _refused(
+    "a study file cannot choose where its work goes (dask exchanges pickled data with its "
+    "scheduler, so running a shared file would mean trusting its server): remove scheduler, "
+    "and give the address on the command line (haor run --scheduler tcp://HOST:8786) or in "
+    "the environment (DASK_SCHEDULER_ADDRESS)")
 
 
 class FileExecutionSection(ExecutionSection):
     """``[execution]`` as a study file may give it: no ``scheduler``."""
 
-    scheduler: Annotated[Any, AfterValidator(_scheduler_not_in_files)] = None
+    scheduler: _NoScheduler = None
 
 
-def _given(section: BaseModel | dict | None) -> dict:
-    """The keys given in a section (a model with optional fields, or a plain dict)."""
+def given_values(section: BaseModel | dict | None) -> dict:
+    """Return the keys given in a section (a model with optional fields, or a plain dict)."""
     if section is None:
         return {}
     if isinstance(section, dict):
@@ -773,36 +721,22 @@ class _Overrides(BaseModel):
 
 
 def validate_execution(settings: dict, source: str) -> dict:
-    """Validate ``[execution]`` settings on their own (command-line overrides).
+    """Validate ``[execution]`` settings (``chunk_size``, ``workers``, ``scheduler``) on their
+    own, as command-line overrides; return those given (without ``None``).
 
-    Parameters
-    ----------
-    settings : dict
-        ``chunk_size``, ``workers``, ``scheduler``.
-    source : str
-        Name for messages.
-
-    Returns
-    -------
-    dict
-        The settings given (without ``None``).
-
-    Raises
-    ------
-    StudyError
+    Raises :class:`StudyError` naming ``source``.
     """
     try:
         doc = _Overrides.model_validate({"execution": settings})
     except ValidationError as exc:
-        empty = _Context(model=None, inputs=None, outputs=None, method_options={}, method=None,
-                         analysis=None, analysis_known=False, has_parameters=False)
-        raise StudyError(source, issues_from_validation_error(exc, _Overrides, empty)) from None
+        raise StudyError(source, issues_from_validation_error(exc, _Overrides, _Context())) \
+            from None
     return doc.execution.model_dump(exclude_none=True)
 
 
 def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     ctx = _ctx(info)
-    given = _given(section)
+    given = given_values(section)
     if ctx.method is not None and ctx.method != SWEEP and not given:
         raise issue(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
@@ -822,9 +756,7 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
 def _accepts(ctx: _Context) -> frozenset:
     """What the method in force takes beyond independent continuous inputs (``ACCEPTS``);
     everything when the method is unknown (its own error is reported)."""
-    from workbench.methods import METHODS, RELIABILITY
-
-    methods = {**METHODS, **RELIABILITY}
+    methods = _methods()
     if ctx.analysis is None or ctx.analysis not in methods:
         return frozenset({"dependent", "choice"})
     return getattr(methods[ctx.analysis], "ACCEPTS", frozenset())
@@ -882,7 +814,7 @@ def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
 
 
 def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
-    if section is not None and not _given(section):
+    if section is not None and not given_values(section):
         raise issue("[sweep] is empty: give at least one input with a list of values")
     return section
 
@@ -898,15 +830,13 @@ class _Document(BaseModel):
         ctx = _ctx(info)
         dependence = getattr(self, "dependence", None)
         if dependence is not None:
-            given = _given(self.parameters)  # type: ignore[attr-defined]
+            given = given_values(self.parameters)  # type: ignore[attr-defined]
             for i, name in enumerate(dependence.parameters):
                 if isinstance(given.get(name), Choice):
                     raise issue(f"{name} is categorical (choice): a Gaussian copula "
                                 "correlates continuous inputs only", ("dependence", "parameters", i))
         if ctx.analysis is None:
             return self
-        from workbench.methods import get_method
-
         module = get_method(ctx.analysis)
         if ctx.analysis in RELIABILITY:
             _check_adaptive_execution(ctx.analysis, self.execution)  # type: ignore[attr-defined]
@@ -916,7 +846,7 @@ class _Document(BaseModel):
         study = self.study  # type: ignore[attr-defined]
         given = {k: getattr(study, k) for k in ctx.method_options[ctx.analysis]
                  if getattr(study, k, None) is not None}
-        num_vars = len(_given(self.parameters))  # type: ignore[attr-defined]
+        num_vars = len(given_values(self.parameters))  # type: ignore[attr-defined]
         try:
             check(num_vars, study.samples, **given)
         except (TypeError, ValueError) as exc:
@@ -963,8 +893,6 @@ def _check_design_like_run(method: str, module, num_vars: int, samples, given: d
                             f"{math.ceil(per_term * terms)} points): raise samples",
                             ("study", "samples"))
     if method == "sobol" and samples & (samples - 1):
-        import warnings
-
         low = 1 << (samples.bit_length() - 1)
         warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
                       f"sequence keeps its balance properties only at powers of 2 (e.g. "
@@ -1024,16 +952,8 @@ def _event_wanted(section: Any, info: ValidationInfo) -> Any:
 
 @lru_cache(maxsize=64)
 def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
-    """Build (and cache) the pydantic model of a whole study file.
-
-    Parameters
-    ----------
-    model : workbench.models.Model or None
-        The model named in ``[model] name`` (``None``: not a valid model; the model,
-        parameter and sweep names are then not checked).
-    inputs : tuple of Input
-        The model's inputs for this file (Sobol' G's depend on its ``a``).
-    """
+    """Build (and cache) the pydantic model of a study file for ``model`` (``None``: not a
+    valid model, its sections' names go unchecked) and its ``inputs`` in this file."""
     study = _study_section()
     if model is None:
         model_cls: Any = _UnknownModelSection
@@ -1042,8 +962,8 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
     else:
         inputs = {inp.name: inp for inp in inputs}
         model_cls = _model_section(model, inputs)
-        params_cls = _parameters_section(model, inputs)
-        sweep_cls = _sweep_section(model, inputs)
+        params_cls = _variable_section(model, inputs, "uncertain")
+        sweep_cls = _variable_section(model, inputs, "swept")
     return create_model(
         "StudyFile",
         __base__=_Document,
@@ -1069,19 +989,8 @@ _POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)$")
 
 
 def parse_toml(text: str, source: str) -> dict:
-    """Parse TOML text; a syntax error becomes a :class:`StudyError` with line and column.
-
-    Parameters
-    ----------
-    text : str
-        The file's text.
-    source : str
-        File name for messages.
-
-    Raises
-    ------
-    StudyError
-    """
+    """Parse TOML text; a syntax error becomes a :class:`StudyError` naming ``source`` (the
+    file's name in messages), the line and column."""
     try:
         return tomllib.loads(text)
     except RecursionError:
@@ -1096,20 +1005,16 @@ def parse_toml(text: str, source: str) -> dict:
         if pos:
             line, col = int(pos[1]), int(pos[2])
             message = message[: pos.start()]
-        elif message.endswith("(at end of document)"):
-            message = message[: -len("(at end of document)")].rstrip()
+        else:  # tomllib's other position: "(at end of document)"
+            message = message.removesuffix("(at end of document)").rstrip()
             line = max(len(lines), 1)
             col = len(lines[-1]) + 1 if lines else 1
-        else:  # pragma: no cover - tomllib always gives a position
-            line = col = None
-        text_msg = f"TOML syntax error: {message[:1].lower()}{message[1:]}"
-        if line is not None:
-            where = f"line {line}, column {col}: "
-            if 1 <= line <= len(lines):
-                excerpt = lines[line - 1].replace("\t", " ")
-                text_msg += f"\n    {excerpt}\n    {' ' * (col - 1)}^"
-            raise StudyError(source, [StudyIssue("", where + text_msg, line, col)]) from None
-        raise StudyError(source, [StudyIssue("", text_msg)]) from None
+        text_msg = f"line {line}, column {col}: TOML syntax error: " \
+                   f"{message[:1].lower()}{message[1:]}"
+        if 1 <= line <= len(lines):
+            excerpt = lines[line - 1].replace("\t", " ")
+            text_msg += f"\n    {excerpt}\n    {' ' * (col - 1)}^"
+        raise StudyError(source, [StudyIssue("", text_msg, line, col)]) from None
 
 
 @dataclass(frozen=True)
@@ -1121,19 +1026,9 @@ class Validated:
 
 
 def validate_document(raw: dict, source: str) -> Validated:
-    """Validate a parsed study file, collecting every problem.
+    """Validate a parsed study file (``source``: its name in messages).
 
-    Parameters
-    ----------
-    raw : dict
-        The parsed TOML.
-    source : str
-        File name for messages.
-
-    Raises
-    ------
-    StudyError
-        With one :class:`StudyIssue` per problem, in the file order of the sections.
+    Raises :class:`StudyError` with one :class:`StudyIssue` per problem, in file order.
     """
     ctx = _peek(raw)
     schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()))
@@ -1215,20 +1110,16 @@ def _locate(schema: type[BaseModel], loc: tuple) -> _Where:
             if part in FAMILIES:
                 where.family = part
             continue
+        where.path.append(part)
         where.holder, where.field = None, None
+        origin = typing.get_origin(ann)
         if _is_model(ann):
-            where.path.append(part)
             where.holder = ann
             where.field = ann.model_fields.get(part) if isinstance(part, str) else None
             ann = where.field.annotation if where.field is not None else None
-        elif typing.get_origin(ann) in (list, tuple):
-            where.path.append(part)
-            ann = typing.get_args(ann)[0]
-        elif typing.get_origin(ann) is dict:
-            where.path.append(part)
-            ann = typing.get_args(ann)[1]
+        elif origin in (list, tuple, dict):
+            ann = typing.get_args(ann)[1 if origin is dict else 0]
         else:
-            where.path.append(part)
             ann = None
     return where
 
@@ -1247,11 +1138,10 @@ def _path_text(parts: list) -> str:
 def _unknown_key_message(key: str, where: _Where, ctx: _Context, value: Any) -> str:
     depth = len(where.path)
     section = where.path[0] if where.path else ""
-    holder = where.holder
-    valid = [k for k in (holder.model_fields if holder else ())]
+    valid = list(where.holder.model_fields) if where.holder else []
     if depth == 1:
         if isinstance(value, dict):
-            near = _nearest(key, _SECTIONS)
+            near = nearest(key, _SECTIONS)
             hint = f" (did you mean [{near}]?)" if near else ""
             return f"unknown section [{key}]{hint}; sections: " \
                    f"{', '.join(f'[{s}]' for s in _SECTIONS)}"
@@ -1259,7 +1149,7 @@ def _unknown_key_message(key: str, where: _Where, ctx: _Context, value: Any) -> 
         return f"unknown top-level key {key!r}: keys go in a section" + \
             (f" ({key} belongs in {home})" if home else ", e.g. [study]")
     if where.family is not None:
-        params = _family_params(where.family)
+        params = DISTRIBUTIONS[where.family]
         return f"{where.family} takes no parameter {key!r}" \
                f"{suggest(key, params)}; it takes {', '.join(params)}"
     if section in ("model", "parameters", "sweep") and depth == 2:
@@ -1289,19 +1179,12 @@ def _home_of(key: str, ctx: _Context) -> str:
 
 
 _TYPE_WORDS = {
-    "float_type": "a number",
-    "float_parsing": "a number",
-    "int_type": "an integer",
-    "int_from_float": "an integer",
-    "int_parsing": "an integer",
-    "bool_type": "true or false",
-    "bool_parsing": "true or false",
+    **dict.fromkeys(("float_type", "float_parsing"), "a number"),
+    **dict.fromkeys(("int_type", "int_from_float", "int_parsing"), "an integer"),
+    **dict.fromkeys(("bool_type", "bool_parsing"), "true or false"),
+    **dict.fromkeys(("dict_type", "model_type", "model_attributes_type"), "a table"),
     "string_type": "a string",
     "list_type": "a list [...]",
-    "dict_type": "a table",
-    "model_type": "a table",
-    "model_attributes_type": "a table",
-    "literal_error": None,
 }
 
 _BOUNDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="),
@@ -1358,30 +1241,13 @@ def _message(err: dict, where: _Where, ctx: _Context) -> str:
 
 def issues_from_validation_error(exc: ValidationError, schema: type[BaseModel],
                                  ctx: _Context) -> list[StudyIssue]:
-    """Translate a pydantic ``ValidationError`` into :class:`StudyIssue` objects.
-
-    Parameters
-    ----------
-    exc : pydantic.ValidationError
-    schema : type of pydantic.BaseModel
-        The model that raised it (its fields give the valid keys for suggestions).
-    ctx : _Context
-        The validation context.
-
-    Returns
-    -------
-    list of StudyIssue
-        One per distinct problem.
-    """
-    issues: list[StudyIssue] = []
+    """Translate a pydantic ``ValidationError`` raised by ``schema`` (whose fields give the
+    valid keys for suggestions) into one :class:`StudyIssue` per distinct problem."""
+    issues = []
     for err in exc.errors(include_url=False):
-        loc = tuple(err["loc"])
-        extra = (err.get("ctx") or {}).get("key") if err["type"] == "study" else None
-        where = _locate(schema, loc)
+        where = _locate(schema, tuple(err["loc"]))
         message = _message(err, where, ctx)
-        if extra is not None:
-            where.path.extend(extra)
-        issue = StudyIssue(_path_text(where.path), message)
-        if issue not in issues:
-            issues.append(issue)
-    return issues
+        if err["type"] == "study":  # a check of a whole table may name the key at fault
+            where.path.extend((err.get("ctx") or {}).get("key", ()))
+        issues.append(StudyIssue(_path_text(where.path), message))
+    return list(dict.fromkeys(issues))
