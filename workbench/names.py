@@ -1,19 +1,7 @@
 """Archive variable names, defined once for the producers (runs, sweeps, methods) and the
-readers (plots, tables, report).
-
-Rules (``docs/archive.md``):
-
-* an analysed output's variable is :func:`variable_name` of its study label
-  (``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``);
-* a stored output keeps its name, or gets :data:`SERIES_SUFFIX` when an analysed output
-  already took the name (:func:`stored_name`);
-* the confidence half-width of a variable ``X`` is ``X_conf`` (:func:`conf_name`), for the
-  scalar indices (``S1_conf``) and the time-resolved ones (``S1_series_conf``) alike;
-* time-resolved Sobol' indices of stored time series are ``<index>_series``
-  (:func:`series_name`) with dims ``(series, parameter, time)``, and
-  ``n_effective_series(series, time)``;
-* Sobol' indices re-estimated on the first N' base samples are ``<index>_convergence``
-  (:func:`convergence_name`) with dims ``(n_base, output, parameter)``.
+readers (plots, tables, report); the layout and its rules are in ``docs/archive.md`` (an
+analysed output's variable is :func:`variable_name` of its label, a half-width ``X_conf``,
+time-resolved indices ``<index>_series``, convergence ``<index>_convergence``).
 """
 
 from __future__ import annotations
@@ -21,20 +9,18 @@ from __future__ import annotations
 import re
 
 __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "stored_name",
-           "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "TIME_RESOLVED_INDICES",
-           "N_EFFECTIVE_SERIES", "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "RELIABILITY",
-           "PROBABILITY", "PROBABILITY_LOW", "PROBABILITY_HIGH", "LOG10_PROBABILITY",
-           "RELIABILITY_INDEX", "COEFFICIENT_OF_VARIATION", "EVALUATIONS", "FAILED_EVALUATIONS",
-           "CONVERGED", "DESIGN_POINT", "DESIGN_POINT_STANDARD", "IMPORTANCE_FACTOR",
-           "PARAMETER_MEDIAN", "LEVEL", "LEVEL_THRESHOLD", "LEVEL_PROBABILITY",
-           "LEVEL_CONDITIONAL_PROBABILITY", "EVALUATION_BLOCK",
-           "FIRST_ORDER", "DELTA",
-           "PAWN_STATISTICS", "pawn_name", "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD",
-           "SOURCE_STUDY_HASH", "INPUTS", "INPUT_PARAMETER", "input_name",
-           "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE", "SHAPLEY",
-           "SHAPLEY_VARIANCE", "PCE_Q2",
-           "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION", "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE",
-           "AUTO_TARGET", "AUTO_CONVERGED", "EXTENDED_FROM"]
+           "SERIES_SUFFIX", "CONF_SUFFIX", "CONVERGENCE_SUFFIX", "N_EFFECTIVE_SERIES",
+           "FAILURE_PVALUE", "FAILURE_DEPENDENCE", "RELIABILITY", "PROBABILITY", "PROBABILITY_LOW",
+           "PROBABILITY_HIGH", "LOG10_PROBABILITY", "RELIABILITY_INDEX", "COEFFICIENT_OF_VARIATION",
+           "EVALUATIONS", "FAILED_EVALUATIONS", "CONVERGED", "DESIGN_POINT",
+           "DESIGN_POINT_STANDARD", "IMPORTANCE_FACTOR", "PARAMETER_MEDIAN", "LEVEL",
+           "LEVEL_THRESHOLD", "LEVEL_PROBABILITY", "LEVEL_CONDITIONAL_PROBABILITY",
+           "EVALUATION_BLOCK", "FIRST_ORDER", "DELTA", "PAWN_STATISTICS", "pawn_name",
+           "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD", "SOURCE_STUDY_HASH", "INPUTS",
+           "INPUT_PARAMETER", "input_name", "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE",
+           "SHAPLEY", "SHAPLEY_VARIANCE", "PCE_Q2", "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION",
+           "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE", "AUTO_TARGET", "AUTO_CONVERGED",
+           "EXTENDED_FROM"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -44,9 +30,6 @@ SERIES_SUFFIX = "_series"
 
 #: Suffix of the indices re-estimated on growing prefixes of a Sobol' design.
 CONVERGENCE_SUFFIX = "_convergence"
-
-#: The Sobol' indices computed along time for stored time series.
-TIME_RESOLVED_INDICES = ("S1", "ST")
 
 #: Base samples used at each time step of the time-resolved indices.
 N_EFFECTIVE_SERIES = "n_effective" + SERIES_SUFFIX

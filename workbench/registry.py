@@ -21,23 +21,9 @@ from dataclasses import dataclass, field
 
 from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
 
-__all__ = [
-    "Input",
-    "Output",
-    "INPUTS",
-    "OUTPUTS",
-    "STATUS",
-    "STATUS_MEANINGS",
-    "THRUST_MODELS",
-    "DYNAMICS",
-    "PRESETS",
-    "preset_defaults",
-    "suggest",
-    "nearest",
-    "get_input",
-    "get_output",
-    "status_attrs",
-]
+__all__ = ["Input", "Output", "INPUTS", "OUTPUTS", "STATUS", "STATUS_MEANINGS", "THRUST_MODELS",
+           "DYNAMICS", "PRESETS", "preset_defaults", "suggest", "nearest", "get_input",
+           "get_output", "status_attrs"]
 
 THRUST_MODELS = ("paper", "energy", "ramjet")
 #: Worlds an evaluation can start from (``preset`` input): "realistic" is the registry's
@@ -48,26 +34,11 @@ DYNAMICS = ("point-mass", "rigid-body")
 
 @dataclass(frozen=True)
 class Input:
-    """One model input.
-
-    Parameters
-    ----------
-    name : str
-        The input's name, as used everywhere (``evaluate`` keywords, study-file keys).
-    units : str
-        UDUNITS-style units (``"1"`` for dimensionless, ``""`` for settings).
-    default : float, str, bool or None
-        Default value. ``None`` means "computed by the model" (for example the local
-        atmosphere's energy density); in numeric arrays NaN plays the same role.
-    description : str
-        One line saying what the input means.
-    low, high : float
-        Valid range. ``low_open`` / ``high_open`` make the bound exclusive.
-    choices : tuple of str, optional
-        For settings: the allowed values.
-    group : str
-        ``"steady"``, ``"trajectory"`` or ``"rigid-body"``: which part of the model uses it.
-    """
+    """One model input: its name (``evaluate`` keyword, study-file key), UDUNITS ``units``
+    (``"1"`` dimensionless, ``""`` a setting), ``default`` (``None``: computed by the model, as
+    NaN in arrays), one-line ``description``, valid range ``low``-``high`` (``low_open`` /
+    ``high_open``: exclusive), a setting's ``choices`` and the model part (``group``:
+    ``"steady"``, ``"trajectory"``, ``"rigid-body"``) that uses it."""
 
     name: str
     units: str
@@ -98,7 +69,7 @@ class Input:
             return "true or false"
         lo = "(" if self.low_open else "["
         hi = ")" if self.high_open else "]"
-        return f"{lo}{_fmt(self.low)}, {_fmt(self.high)}{hi}"
+        return f"{lo}{self.low:g}, {self.high:g}{hi}"
 
     def violations(self, values: np.ndarray) -> np.ndarray:
         """Boolean mask of values outside the valid range (NaN allowed only if optional)."""
@@ -123,20 +94,10 @@ class Input:
 
 @dataclass(frozen=True)
 class Output:
-    """One model output.
-
-    Parameters
-    ----------
-    name, units, long_name, description : str
-        As stored in the archive (``units`` and ``long_name`` attributes).
-    dims : tuple of str
-        Dimensions besides ``sample`` (``("speed",)`` for curves, ``("time",)`` for series).
-    nan_is_valid : bool
-        NaN is a legitimate value (e.g. no minimum speed without an envelope), not a failure.
-    group : str
-        Which part of the model computes it: ``"atmosphere"``, ``"steady"``,
-        ``"trajectory"``, ``"linear"``.
-    """
+    """One model output: ``name``, ``units``, ``long_name`` and ``description`` as stored in
+    the archive, ``dims`` besides ``sample`` (``("speed",)`` curves, ``("time",)`` series),
+    the model part (``group``) that computes it, and ``nan_is_valid``: NaN is a legitimate
+    value (no minimum speed without an envelope), not a failure."""
 
     name: str
     units: str
@@ -145,12 +106,6 @@ class Output:
     dims: tuple[str, ...] = field(default=())
     group: str = "steady"
     nan_is_valid: bool = False
-
-
-def _fmt(x: float) -> str:
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return f"{x:g}"
 
 
 _STEADY_INPUTS = [
@@ -483,12 +438,9 @@ def status_attrs() -> dict[str, object]:
 
 
 def count_statuses(status, block: int = 1 << 22) -> dict[int, int]:
-    """Samples per status code, ``{code: count}`` sorted by code.
-
-    ``status`` is an array or a (lazily loaded) DataArray of codes of any shape; it is read
-    ``block`` entries of its first dimension at a time, so counting the statuses of an
-    archive of 10^8 samples does not load them all.
-    """
+    """Return the samples per status code, ``{code: count}`` sorted by code, reading
+    ``status`` (an array or a lazy DataArray) ``block`` entries of its first dimension at a
+    time."""
     import numpy as np
 
     counts: dict[int, int] = {}
@@ -517,21 +469,19 @@ def suggest(name: str, valid) -> str:
     return f" (did you mean {close!r}?)" if close else ""
 
 
+def _lookup(table: dict, kind: str, name: str, command: str):
+    try:
+        return table[name]
+    except KeyError:
+        raise ValueError(f"unknown {kind} {name!r}{suggest(name, table)}; `haor {command}` "
+                         "lists them") from None
+
+
 def get_input(name: str) -> Input:
     """Look up an input by name; unknown names raise ValueError with a suggestion."""
-    try:
-        return INPUTS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown input {name!r}{suggest(name, INPUTS)}; `haor parameters` lists them"
-        ) from None
+    return _lookup(INPUTS, "input", name, "parameters")
 
 
 def get_output(name: str) -> Output:
     """Look up an output by name; unknown names raise ValueError with a suggestion."""
-    try:
-        return OUTPUTS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown output {name!r}{suggest(name, OUTPUTS)}; `haor outputs` lists them"
-        ) from None
+    return _lookup(OUTPUTS, "output", name, "outputs")

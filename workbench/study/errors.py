@@ -9,18 +9,9 @@ __all__ = ["StudyIssue", "StudyError"]
 
 @dataclass(frozen=True)
 class StudyIssue:
-    """One problem in a study file.
-
-    Parameters
-    ----------
-    path : str
-        Key path in the file, e.g. ``"parameters.efficiency.low"``; ``""`` for problems of
-        the whole file (TOML syntax).
-    message : str
-        What is wrong and what was expected.
-    line, column : int, optional
-        Position in the file, where known (TOML syntax errors).
-    """
+    """One problem in a study file: its key ``path`` (``"parameters.efficiency.low"``; ``""``
+    for the whole file), the ``message`` (what is wrong, what was expected) and, for TOML
+    syntax errors, the ``line`` and ``column``."""
 
     path: str
     message: str
@@ -32,14 +23,7 @@ class StudyIssue:
 
 
 class StudyError(ValueError):
-    """A study file is invalid; :attr:`issues` lists every problem found.
-
-    Parameters
-    ----------
-    source : str
-        The file name (or ``"<string>"``) used in the message.
-    issues : sequence of StudyIssue
-        The problems, in file order of their sections.
+    """A study file (``source``: its name) is invalid; :attr:`issues` lists every problem found.
 
     Examples
     --------

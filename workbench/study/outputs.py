@@ -20,18 +20,8 @@ _TRANSFORMS = ("log10",)
 
 @dataclass(frozen=True)
 class OutputSpec:
-    """One analysed output: a registry name and an optional transform.
-
-    Parameters
-    ----------
-    name : str
-        The model output (a key of ``registry.OUTPUTS``, or ``"y"`` for the verification
-        models).
-    transform : {"identity", "log10"}
-        Applied to the model's values before the analysis.
-    label : str
-        The string as written in the study, e.g. ``"log10(thrust_to_drag)"``; the name of
-        the analysed quantity in the archive.
+    """One analysed output: a model output ``name``, a ``transform`` applied to its values
+    before the analysis, and the ``label`` as written in the study.
 
     Examples
     --------
@@ -52,18 +42,8 @@ class OutputSpec:
 
     @classmethod
     def parse(cls, text: str) -> "OutputSpec":
-        """Parse ``"name"`` or ``"log10(name)"`` (no registry check).
-
-        Parameters
-        ----------
-        text : str
-            The output as written.
-
-        Raises
-        ------
-        ValueError
-            Not a name, an unknown transform, or spaces inside the parentheses.
-        """
+        """Parse ``"name"`` or ``"log10(name)"`` (no registry check); ValueError for anything
+        else (an unknown transform, spaces inside the parentheses)."""
         if _IDENT.fullmatch(text):
             return cls(text, "identity", text)
         call = _CALL.fullmatch(text)
@@ -71,10 +51,8 @@ class OutputSpec:
             raise ValueError(f"{text!r} is not an output name or log10(name)")
         fn, arg = call["fn"], call["arg"]
         if fn not in _TRANSFORMS:
-            raise ValueError(
-                f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
-                "only log10(name) is supported"
-            )
+            raise ValueError(f"unknown transform {fn!r} in {text!r}{suggest(fn, _TRANSFORMS)}: "
+                             "only log10(name) is supported")
         if not _IDENT.fullmatch(arg):
             tidy = f"{fn}({arg.strip()})" if _IDENT.fullmatch(arg.strip()) else f"{fn}(name)"
             raise ValueError(f"{text!r} is not an output name or log10(name); write {tidy!r}")
@@ -82,22 +60,13 @@ class OutputSpec:
 
     @property
     def variable(self) -> str:
-        """The archive variable name: ``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``.
-
-        Also the key of this output in the resolved ``thresholds`` and ``fill_value`` tables
-        (the names the runner gives the analysers).
-        """
+        """The archive variable name (``log10(thrust_to_drag)`` -> ``log10_thrust_to_drag``),
+        also its key in the resolved ``thresholds`` and ``fill_value`` tables."""
         return variable_name(self.label)
 
     def apply(self, values):
-        """Apply the transform to an array of output values.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``values`` (``identity``) or ``log10(values)``: non-positive values give NaN
-            (a failed sample for the analysis), without a warning.
-        """
+        """Return the transform of an array of output values (``log10``: NaN, a failed sample,
+        for non-positive values, without a warning)."""
         v = np.asarray(values, dtype=float)
         if self.transform == "identity":
             return v

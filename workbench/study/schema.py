@@ -20,23 +20,9 @@ from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
-    Discriminator,
-    Field,
-    StrictBool,
-    StrictInt,
-    StrictStr,
-    Tag,
-    ValidationError,
-    ValidationInfo,
-    create_model,
-    field_validator,
-    model_validator,
-)
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field,
+                      StrictBool, StrictInt, StrictStr, Tag, ValidationError, ValidationInfo,
+                      create_model, field_validator, model_validator)
 from pydantic.fields import FieldInfo
 
 from workbench.messages import fmt, issue, no_repeats
@@ -50,21 +36,10 @@ from workbench.registry import Input, Output, nearest, suggest
 from workbench.study.errors import StudyError, StudyIssue
 from workbench.study.outputs import OutputSpec, is_transform_call
 
-__all__ = [
-    "StudyIssue",
-    "StudyError",
-    "OutputSpec",
-    "variable_name",
-    "FAMILIES",
-    "SWEEP",
-    "parse_toml",
-    "validate_document",
-    "document_schema",
-    "ExecutionSection",
-    "FileExecutionSection",
-    "validate_execution",
-    "issues_from_validation_error",
-]
+__all__ = ["StudyIssue", "StudyError", "OutputSpec", "variable_name", "FAMILIES", "SWEEP",
+           "parse_toml", "validate_document", "document_schema", "ExecutionSection",
+           "FileExecutionSection", "validate_execution", "issues_from_validation_error",
+           "given_values"]
 
 #: The pseudo-method of a flight table over settings and numbers.
 SWEEP = "sweep"
@@ -96,28 +71,27 @@ def _kind(value: Any) -> str:
     return type(value).__name__
 
 
-# ---------------------------------------------------------------------------------------
-# the validation context
-# ---------------------------------------------------------------------------------------
-
 
 @dataclass(frozen=True)
 class _Context:
     """What the validators need to know about the rest of the file (peeked, raw)."""
 
-    model: str | None = None               # valid model name, else None
     inputs: dict[str, Input] | None = None  # the model's inputs (None: unknown model)
     outputs: dict[str, Output] | None = None
     method_options: dict[str, dict] = field(default_factory=dict)  # OPTIONS of every method
     method: str | None = None              # valid method (incl. "sweep"), else None
     analysis: str | None = None            # method whose options apply (sweep -> sweep_method)
     analysis_known: bool = False           # False: method/sweep_method invalid, skip checks
-    has_parameters: bool = False
     fixed: frozenset = frozenset()
     uncertain: frozenset = frozenset()
     swept: frozenset = frozenset()
     labels: tuple = ()                     # analysed output labels as written
     model_obj: Any = None                  # the model's Model, else None
+
+    @property
+    def model(self) -> str | None:
+        """The model's name (``None``: not a valid model)."""
+        return self.model_obj.name if self.model_obj is not None else None
 
 
 def _ctx(info: ValidationInfo) -> _Context:
@@ -154,7 +128,6 @@ def _peek(raw: dict) -> _Context:
     found = get_model(name) if isinstance(name, str) and name in model_names() else None
     outputs = study.get("outputs")
     return _Context(
-        model=found.name if found is not None else None,
         model_obj=found,
         inputs=found.inputs(model, (*model, *params, *sweep)) if found is not None else None,
         outputs=found.outputs() if found is not None else None,
@@ -162,7 +135,6 @@ def _peek(raw: dict) -> _Context:
         method=method,
         analysis=analysis,
         analysis_known=known,
-        has_parameters=bool(params),
         fixed=frozenset(k for k in model if k != "name"),
         uncertain=frozenset(params),
         swept=frozenset(sweep),
@@ -170,10 +142,6 @@ def _peek(raw: dict) -> _Context:
         else (),
     )
 
-
-# ---------------------------------------------------------------------------------------
-# value types
-# ---------------------------------------------------------------------------------------
 
 PositiveInt = Annotated[StrictInt, Field(gt=0)]
 
@@ -200,10 +168,6 @@ def _value_type(inp: Input):
         return Annotated[unbounded, AfterValidator(check_range)]  # NaN fails the range
     return Annotated[Number, AfterValidator(check_range)]
 
-
-# ---------------------------------------------------------------------------------------
-# distributions
-# ---------------------------------------------------------------------------------------
 
 
 def _signature(family: str) -> str:
@@ -339,17 +303,16 @@ def _option_not_variable(model: str, name: str, section: str):
                     f"it cannot be {section}")
 
 
-# ---------------------------------------------------------------------------------------
-# [study]
-# ---------------------------------------------------------------------------------------
-
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+#: Reliability methods that take no ``samples`` (they follow a solver).
+_NO_SAMPLES = tuple(name for name, m in ADAPTIVE.items() if not m.samples)
 
 _SAMPLES_TEXT = ("sobol: base N (or \"auto\" with target_halfwidth and max_samples); morris: "
                  "trajectories; fast: samples per parameter; pce: design points; montecarlo, "
                  "delta, pawn, rbd_fast: total samples; shapley: trajectories; sweep: samples "
-                 "per cell; subset: points per level; importance_sampling: points around the "
-                 "design point; form, sorm: none")
+                 "per cell; " + "; ".join(f"{k}: {m.samples}" for k, m in ADAPTIVE.items()
+                                          if m.samples) + f"; {', '.join(_NO_SAMPLES)}: none")
 
 
 #: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
@@ -454,7 +417,8 @@ def _applies(option: str):
         scope = f"applies to {', '.join(owners)}" + (" only" if len(owners) == 1 else "")
         if ctx.method == SWEEP and ctx.analysis is None:
             raise issue(f"{option} {scope}; a sweep without [parameters] takes no method options")
-        shown = ctx.analysis if ctx.method != SWEEP else f"sweep with sweep_method = {ctx.analysis!r}"
+        shown = ctx.analysis if ctx.method != SWEEP else \
+            f"sweep with sweep_method = {ctx.analysis!r}"
         raise issue(f"{option} {scope} (the method is {shown})")
 
     return check
@@ -512,7 +476,7 @@ class _StudyBase(BaseModel):
     @classmethod
     def _samples(cls, value: int | None, info: ValidationInfo) -> int | None:
         ctx = _ctx(info)
-        deterministic = ctx.method == SWEEP and not ctx.has_parameters
+        deterministic = ctx.method == SWEEP and not ctx.uncertain
         if ctx.method in _NO_SAMPLES:
             if value is not None:
                 raise issue(f"{ctx.method} draws no samples (it follows its solver to the design "
@@ -542,7 +506,7 @@ class _StudyBase(BaseModel):
     def _sweep_method(cls, value: str | None, info: ValidationInfo) -> str | None:
         ctx = _ctx(info)
         if value is None:
-            return "montecarlo" if ctx.method == SWEEP and ctx.has_parameters else None
+            return "montecarlo" if ctx.method == SWEEP and ctx.uncertain else None
         if ctx.method is not None and ctx.method != SWEEP:
             raise issue(f"sweep_method applies only with method = \"sweep\" "
                         f"(the method is {ctx.method})")
@@ -553,7 +517,7 @@ class _StudyBase(BaseModel):
         if value not in ctx.method_options:
             raise issue(f"unknown method {value!r}{suggest(value, designs)}; "
                         f"sweep_method is one of {', '.join(designs)}")
-        if not ctx.has_parameters:
+        if not ctx.uncertain:
             raise issue("sweep_method needs uncertain inputs in [parameters]; without them each "
                         "sweep cell is evaluated once")
         return value
@@ -608,10 +572,6 @@ def _study_section() -> type[BaseModel]:
             fields[name] = (Annotated[(spec.annotation, *checks)] | None, None)
     return create_model("StudySection", __base__=_StudyBase, **fields)
 
-
-# ---------------------------------------------------------------------------------------
-# [model], [parameters], [sweep], [execution]
-# ---------------------------------------------------------------------------------------
 
 
 def _check_model_name(value: str) -> str:
@@ -833,8 +793,8 @@ class _Document(BaseModel):
             given = given_values(self.parameters)  # type: ignore[attr-defined]
             for i, name in enumerate(dependence.parameters):
                 if isinstance(given.get(name), Choice):
-                    raise issue(f"{name} is categorical (choice): a Gaussian copula "
-                                "correlates continuous inputs only", ("dependence", "parameters", i))
+                    raise issue(f"{name} is categorical (choice): a Gaussian copula correlates "
+                                "continuous inputs only", ("dependence", "parameters", i))
         if ctx.analysis is None:
             return self
         module = get_method(ctx.analysis)
@@ -856,7 +816,7 @@ class _Document(BaseModel):
             if named and "samples = \"auto\"" in message:  # sobol's auto-stop keys
                 key = ("study", named[0])
             raise issue(message, key) from None
-        _check_design_like_run(ctx.analysis, module, num_vars, study.samples, given)
+        _check_design_like_run(ctx.analysis, study.samples)
         return self
 
 
@@ -869,42 +829,14 @@ def _check_adaptive_execution(method: str, execution) -> None:
                     "workers (or set it to 1)", ("execution", "workers"))
 
 
-def _check_design_like_run(method: str, module, num_vars: int, samples, given: dict) -> None:
-    """What the method's sampler refuses beyond ``n_evaluations``, refused by validation too
-    (``haor validate`` must refuse what ``haor run`` refuses)."""
-    if not isinstance(samples, int):  # None (a sweep without parameters) or "auto"
-        return
-    if method == "pce":
-        order, regression = given.get("order"), given.get("regression", "lstsq")
-        if order is not None and regression == "lstsq":
-            terms = module.n_terms(num_vars, order)
-            if terms >= samples:  # the analysis needs more points than terms
-                raise issue(f"pce: order {order} has {terms:,} terms for {num_vars} "
-                            f"parameter(s), as many as or more than the N={samples} design "
-                            "points; use more points, a lower order, or regression = "
-                            "\"lars\"", ("study", "order"))
-        if order is None:  # the order is chosen by LOO among those the points can fit
-            per_term = getattr(module, "_POINTS_PER_TERM", 1.5) if regression == "lstsq" \
-                else 1.0 / getattr(module, "_LARS_TERMS_PER_POINT", 1.0)
-            terms = module.n_terms(num_vars, 1)
-            if terms > samples / per_term:
-                raise issue(f"pce: N={samples} design points are too few even for order 1 "
-                            f"({terms} terms for {num_vars} parameter(s) need at least "
-                            f"{math.ceil(per_term * terms)} points): raise samples",
-                            ("study", "samples"))
-    if method == "sobol" and samples & (samples - 1):
+def _check_design_like_run(method: str, samples) -> None:
+    """Warn of a Sobol' N that is not a power of 2 (what ``haor run`` warns of, validation
+    warns of too); the methods' ``n_evaluations`` refuse the rest."""
+    if method == "sobol" and isinstance(samples, int) and samples & (samples - 1):
         low = 1 << (samples.bit_length() - 1)
         warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
                       f"sequence keeps its balance properties only at powers of 2 (e.g. "
                       f"{low} or {low * 2})", UserWarning, stacklevel=2)
-
-
-# ---------------------------------------------------------------------------------------
-# [event] (the reliability methods)
-# ---------------------------------------------------------------------------------------
-
-#: Reliability methods that take no ``samples`` (they follow a solver).
-_NO_SAMPLES = ("form", "sorm")
 
 
 def _check_event_output(label: str, info: ValidationInfo) -> str:
@@ -981,10 +913,6 @@ def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
     )
 
 
-# ---------------------------------------------------------------------------------------
-# parsing and validation
-# ---------------------------------------------------------------------------------------
-
 _POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)$")
 
 
@@ -1051,10 +979,6 @@ def _file_position(raw: dict, path: str) -> tuple[int, int]:
     second = parts[1] if len(parts) > 1 else None
     return first, (keys.index(second) if second in keys else -1 if second is None else len(keys))
 
-
-# ---------------------------------------------------------------------------------------
-# translating pydantic errors
-# ---------------------------------------------------------------------------------------
 
 
 def _unwrap(ann: Any) -> Any:
