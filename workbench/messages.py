@@ -1,9 +1,4 @@
-"""Message helpers shared by every validator (study files, distributions, method options).
-
-:func:`fmt` prints a number short but exact; :func:`issue` makes the pydantic error that
-carries a ready message (and, optionally, the key it is about), which
-:mod:`workbench.study.schema` turns into a :class:`~workbench.study.StudyIssue`.
-"""
+"""Message helpers shared by every validator (study files, distributions, method options)."""
 
 from __future__ import annotations
 
@@ -27,20 +22,9 @@ def fmt(x: float) -> str:
 
 
 def issue(message: str, key: str | int | tuple | None = None) -> PydanticCustomError:
-    """Return a pydantic error carrying our own message.
-
-    Parameters
-    ----------
-    message : str
-    key : str, int or tuple, optional
-        Appended to the error's path, so that a check of a whole table can point at the key
-        that is wrong.
-
-    Returns
-    -------
-    pydantic_core.PydanticCustomError
-        Of type ``"study"``; raise it from a validator.
-    """
+    """Return a pydantic error of type ``"study"`` carrying a ready ``message`` (raise it from
+    a validator; :mod:`workbench.study.schema` makes it a ``StudyIssue``); ``key`` is appended
+    to the error's path, so that a check of a whole table can point at the key at fault."""
     ctx: dict[str, Any] = {"message": message}
     if key is not None:
         ctx["key"] = key if isinstance(key, tuple) else (key,)

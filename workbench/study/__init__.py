@@ -35,31 +35,16 @@ import math
 from dataclasses import dataclass, field
 from os import PathLike
 
-from workbench.study.schema import (
-    FAMILIES,
-    SWEEP,
-    OutputSpec,
-    StudyError,
-    StudyIssue,
-    given_values,
-    parse_toml,
-    validate_document,
-    validate_execution,
-    variable_name,
-)
+from workbench.methods import Problem, get_method
+from workbench.methods.distributions import Dependence, ParameterSpec
+from workbench.models import get_model
+from workbench.study import cost
+from workbench.study.schema import (FAMILIES, SWEEP, OutputSpec, StudyError, StudyIssue,
+                                    given_values, parse_toml, validate_document,
+                                    validate_execution, variable_name)
 
-__all__ = [
-    "Study",
-    "OutputSpec",
-    "StudyError",
-    "StudyIssue",
-    "load_study",
-    "parse_study",
-    "FAMILIES",
-    "variable_name",
-    "HASH_FORMAT",
-    "ANALYSIS_ONLY",
-]
+__all__ = ["Study", "OutputSpec", "StudyError", "StudyIssue", "load_study", "parse_study",
+           "FAMILIES", "variable_name", "HASH_FORMAT", "ANALYSIS_ONLY"]
 
 #: Largest study file read (a study is a few kB; this stops ``/dev/zero`` and friends).
 MAX_FILE_BYTES = 2**20
@@ -172,13 +157,15 @@ class Study:
         """Return the model evaluations of the whole run: the design's (``n_evaluations`` of
         the method) times the sweep cells."""
         cells = math.prod(len(v) for v in self.sweep.values()) if self.sweep else 1
-        method = self.sweep_method if self.method == SWEEP else self.method
-        if method is None:
+        if self.analysis is None:
             return cells
-        from workbench.methods import get_method
+        return cells * int(get_method(self.analysis).n_evaluations(
+            len(self.parameters), self.samples, **self.sample_options()))
 
-        return cells * int(get_method(method).n_evaluations(len(self.parameters), self.samples,
-                                                         **self.sample_options()))
+    @property
+    def analysis(self) -> str | None:
+        """The method whose design is run: :attr:`method`, a sweep's :attr:`sweep_method`."""
+        return self.sweep_method if self.method == SWEEP else self.method
 
     def sample_options(self) -> dict:
         """Return the options that shape the design (:attr:`options` but
@@ -188,19 +175,13 @@ class Study:
     def design(self):
         """Return the :class:`~workbench.methods.Design` of the study's method (a sweep's
         ``sweep_method``; ``None`` for a sweep without ``[parameters]``)."""
-        from workbench.methods import Problem, get_method
-
-        method = self.sweep_method if self.method == SWEEP else self.method
-        if method is None or not self.parameters:
+        if self.analysis is None or not self.parameters:
             return None
-        return get_method(method).sample(Problem(tuple(self.parameters), self.dependence),
-                                         self.samples,
-                                         self.seed, **self.sample_options())
+        return get_method(self.analysis).sample(Problem(tuple(self.parameters), self.dependence),
+                                                self.samples, self.seed, **self.sample_options())
 
     def model_object(self):
         """Return the study's model (:func:`workbench.models.get_model`)."""
-        from workbench.models import get_model
-
         return get_model(self.model)
 
 
@@ -228,27 +209,26 @@ def load_study(path: str | PathLike) -> Study:
     not a valid study (every problem found, at once).
     """
     source = str(path)
+
+    def error(message: str) -> StudyError:
+        return StudyError(source, [StudyIssue("", message)])
+
     try:
         with open(path, "rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)  # never more: /dev/zero is not a study
     except OSError as exc:
-        raise StudyError(source, [StudyIssue("", f"cannot read the file: "
-                                                 f"{exc.strerror or exc}")]) from None
+        raise error(f"cannot read the file: {exc.strerror or exc}") from None
     if len(data) > MAX_FILE_BYTES:
-        raise StudyError(source, [StudyIssue("", f"larger than {MAX_FILE_BYTES // 2**20} MB: "
-                                                 "not a study file (a study is a few kB of "
-                                                 "TOML)")])
+        raise error(f"larger than {MAX_FILE_BYTES // 2**20} MB: not a study file (a study is "
+                    "a few kB of TOML)")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise StudyError(source, [StudyIssue("", f"not UTF-8 text (byte {exc.start}): TOML "
-                                                 "files must be UTF-8")]) from None
+        raise error(f"not UTF-8 text (byte {exc.start}): TOML files must be UTF-8") from None
     return _build(text, source, source)
 
 
 def _build(text: str, source: str, path: str | None) -> Study:
-    from workbench.methods.distributions import Dependence, ParameterSpec
-
     raw = parse_toml(text, source)
     validated = validate_document(raw, source)
     doc = validated.document
@@ -295,7 +275,5 @@ def _build(text: str, source: str, path: str | None) -> Study:
         dependence=None if doc.dependence is None else Dependence(
             tuple(doc.dependence.parameters), tuple(map(tuple, doc.dependence.correlation))),
     )
-    from workbench.study import cost
-
     cost.check(built, source)  # refuse what cannot fit, before anything is allocated
     return built

@@ -141,7 +141,7 @@ def estimate(study, chunk_rows: int | None = None) -> Cost:
     workers = int(study.execution.get("workers") or 1)
     in_flight = chunk_bytes * (1 + min(workers, 4))
 
-    method = study.sweep_method if study.method == "sweep" else study.method
+    method = study.analysis
     n_out = max(1, len(study.outputs))
     held = 0
     if study.method == "sweep":  # every cell's rows are held, then analysed cell by cell

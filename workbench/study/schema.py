@@ -341,11 +341,15 @@ def _check_method(value: str, info: ValidationInfo) -> str:
     return value
 
 
-def _check_output(label: str, info: ValidationInfo) -> str:
+def _parse_output(label: str) -> OutputSpec:
     try:
-        spec = OutputSpec.parse(label)
+        return OutputSpec.parse(label)
     except ValueError as exc:
         raise issue(str(exc)) from None
+
+
+def _check_output(label: str, info: ValidationInfo) -> str:
+    spec = _parse_output(label)
     outputs = _ctx(info).outputs
     if outputs is None:  # unknown model: reported under model.name
         return label
@@ -375,18 +379,12 @@ def _check_store(name: str, info: ValidationInfo) -> str:
 
 
 def _check_labels_table(what: str, required: bool):
-    """Validator of a table keyed by the study's outputs (``thresholds``, ``fill_value``).
-
-    A key is an output as written in ``outputs`` (``"log10(thrust_to_drag)"``, quoted in
-    TOML) or its archive variable name (``log10_thrust_to_drag``); the validated table is
-    keyed by the variable names, the names the runner gives the analysers.
-    """
+    """Validator of a table keyed by the study's outputs (``thresholds``, ``fill_value``): as
+    written in ``outputs`` or as archive variables; the result is keyed by the variables."""
 
     def check(table: dict, info: ValidationInfo) -> dict:
         labels = _ctx(info).labels
-        keys = {}
-        for label in labels:
-            keys[label] = keys[variable_name(label)] = variable_name(label)
+        keys = {k: variable_name(lab) for lab in labels for k in (lab, variable_name(lab))}
         out = {}
         for key, value in table.items():
             if key not in keys:
@@ -762,15 +760,27 @@ class DependenceSection(_Section):
         return self
 
 
-def _sweep_wanted(section: Any, info: ValidationInfo) -> Any:
-    """Before the values are checked: ``[sweep]`` if and only if ``method = "sweep"``."""
-    ctx = _ctx(info)
-    if ctx.method == SWEEP and section is None:
-        raise issue("method = \"sweep\" needs a [sweep] section: input name -> list of values")
-    if ctx.method is not None and ctx.method != SWEEP and section is not None:
-        raise issue(f"[sweep] applies only with method = \"sweep\" (the method is "
-                    f"{ctx.method}); uncertain inputs go in [parameters]")
-    return section
+def _only_with(methods: tuple, missing: str, unwanted: str):
+    """Validator (before the values are checked): the section is given if and only if the
+    method is one of ``methods``; the messages may name the ``{method}``."""
+
+    def check(section: Any, info: ValidationInfo) -> Any:
+        method = _ctx(info).method
+        if method is not None and (method in methods) != (section is not None):
+            raise issue((missing if section is None else unwanted).format(method=method))
+        return section
+
+    return check
+
+
+_sweep_wanted = _only_with(
+    (SWEEP,), "method = \"sweep\" needs a [sweep] section: input name -> list of values",
+    "[sweep] applies only with method = \"sweep\" (the method is {method}); uncertain inputs "
+    "go in [parameters]")
+_event_wanted = _only_with(
+    RELIABILITY, "method {method} needs an [event] section: output = \"...\", threshold = "
+    "number, direction = \">=\" (or \">\", \"<=\", \"<\")", "[event] applies only to the "
+    f"reliability methods ({', '.join(RELIABILITY)}); the method is {{method}}")
 
 
 def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
@@ -843,10 +853,7 @@ def _check_event_output(label: str, info: ValidationInfo) -> str:
     ctx = _ctx(info)
     if ctx.outputs is None:  # unknown model: reported under model.name
         return label
-    try:
-        spec = OutputSpec.parse(label)
-    except ValueError as exc:
-        raise issue(str(exc)) from None
+    spec = _parse_output(label)
     if spec.name not in ctx.outputs:
         raise issue(f"{label!r} is not one of the model's outputs{suggest(spec.name, ctx.outputs)}"
                     f"{ctx.model_obj.outputs_hint()}")
@@ -868,18 +875,6 @@ class EventSection(_Section):
     threshold: Number = Field(description="a finite number, e.g. 5.0")
     direction: Literal[">=", ">", "<=", "<"] = Field(
         description='">=", ">", "<=" or "<": the event is output direction threshold')
-
-
-def _event_wanted(section: Any, info: ValidationInfo) -> Any:
-    """``[event]`` if and only if the method is a reliability method."""
-    method = _ctx(info).method
-    if method in RELIABILITY and section is None:
-        raise issue(f"method {method} needs an [event] section: output = \"...\", threshold = "
-                    "number, direction = \">=\" (or \">\", \"<=\", \"<\")")
-    if method is not None and method not in RELIABILITY and section is not None:
-        raise issue(f"[event] applies only to the reliability methods ({', '.join(RELIABILITY)}); "
-                    f"the method is {method}")
-    return section
 
 
 @lru_cache(maxsize=64)
