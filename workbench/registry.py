@@ -67,9 +67,8 @@ class Input:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if isinstance(self.default, bool):
             return "true or false"
-        lo = "(" if self.low_open else "["
-        hi = ")" if self.high_open else "]"
-        return f"{lo}{self.low:g}, {self.high:g}{hi}"
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}" \
+               f"{')' if self.high_open else ']'}"
 
     def violations(self, values: np.ndarray) -> np.ndarray:
         """Boolean mask of values outside the valid range (NaN allowed only if optional)."""
@@ -85,11 +84,14 @@ class Input:
             bad |= nan
         return bad
 
+    def bounds_hold(self, low: float, high: float) -> tuple[bool, bool]:
+        """Whether ``low`` respects the lower bound and ``high`` the upper one."""
+        return (bool(low > self.low if self.low_open else low >= self.low),
+                bool(high < self.high if self.high_open else high <= self.high))
+
     def contains_interval(self, low: float, high: float) -> bool:
         """True when the closed interval [low, high] lies inside the valid range."""
-        ok_low = low > self.low if self.low_open else low >= self.low
-        ok_high = high < self.high if self.high_open else high <= self.high
-        return bool(ok_low and ok_high)
+        return all(self.bounds_hold(low, high))
 
 
 @dataclass(frozen=True)

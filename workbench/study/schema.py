@@ -225,7 +225,8 @@ def _uncertain_check(inp: Input):
         if isinstance(dist, Choice) and not dist.numeric:
             raise issue(f"{inp.name} is a number: its choice values must be numbers", "values")
         lo, hi = dist.support()
-        if inp.contains_interval(lo, hi):
+        low_ok, high_ok = inp.bounds_hold(lo, hi)
+        if low_ok and high_ok:
             return dist
         family = dist.distribution
         where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
@@ -233,9 +234,8 @@ def _uncertain_check(inp: Input):
         outside = _mass_outside(dist, inp)
         # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
         # a bounded support outside it is a mistake in the bounds, whatever its mass
-        tails = ((lo >= inp.low if not inp.low_open else lo > inp.low)
-                 or math.isinf(lo) or (family == "lognormal" and lo == 0 and inp.low <= 0)) \
-            and ((hi <= inp.high if not inp.high_open else hi < inp.high) or math.isinf(hi))
+        tails = (low_ok or math.isinf(lo) or (family == "lognormal" and lo == 0
+                                               and inp.low <= 0)) and (high_ok or math.isinf(hi))
         if outside is not None and tails and outside <= SUPPORT_TOLERANCE:
             warnings.warn(f"parameters.{inp.name}: {family}: {where}, but with "
                           f"probability {outside:.2g} (at most {SUPPORT_TOLERANCE:g}): "
@@ -431,8 +431,7 @@ class _StudyBase(BaseModel):
         description="the study's name (letters, digits, '.', '_', '-')")
     description: StrictStr = ""
     method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
-        description="sobol, morris, fast, pce, montecarlo, delta, pawn, rbd_fast, shapley, sweep, "
-                    "form, sorm, subset or importance_sampling")
+        description=", ".join([*METHODS, SWEEP, *ADAPTIVE][:-1]) + f" or {[*ADAPTIVE][-1]}")
     samples: PositiveInt | Literal["auto"] | None = Field(None, validate_default=True,
                                                           description=_SAMPLES_TEXT)
     seed: Annotated[StrictInt, Field(ge=0)] = 0
@@ -1000,13 +999,9 @@ def _union_member(ann: Any, tag: Any) -> Any:
     if typing.get_origin(ann) not in (Union, types.UnionType):
         return None
     for member in typing.get_args(ann):
-        if typing.get_origin(member) is Annotated:
-            if any(isinstance(m, Tag) and m.tag == tag for m in member.__metadata__):
-                return member
-        base = _unwrap(member)
-        if _is_model(base) and "distribution" in base.model_fields:
-            if typing.get_args(base.model_fields["distribution"].annotation) == (tag,):
-                return base
+        if member is FAMILIES.get(tag) or typing.get_origin(member) is Annotated and any(
+                isinstance(m, Tag) and m.tag == tag for m in member.__metadata__):
+            return member
     return None
 
 
