@@ -1,23 +1,17 @@
 """The single registry of every model input, output and per-sample status code.
 
-Everything the user can set (in ``workbench.evaluate``, on the ``haor`` command line or in a
-study file) is declared here once: its units, default, valid range and a one-line meaning.
-``haor parameters`` and ``haor outputs`` print these tables, and the study validator checks
-study files against them.
-
-Defaults describe the realistic world: the paper's vehicle (20 kg, 0.05 m^2, 30 km) in the
-real atmosphere with real ozone (AFGL 1986), realistic drag (C_D0 = 0.3, k = 0.5), a lift
-limit (C_L,max = 1) and thrust bounded by the ideal ram cycle (``docs/physics.md`` sections 3-5).
-The paper's own world is the preset :data:`PRESETS` ``["paper"]`` (``[model] preset =
-"paper"``, ``evaluate(..., preset="paper")``): every value the paper states or implies. An
-input given explicitly overrides the preset.
+Everything the user can set (``workbench.evaluate``, the ``haor`` command line, study files) is
+declared here once: units, default, valid range, meaning (``haor parameters``, ``haor
+outputs``). Defaults describe the realistic world (``docs/physics.md`` sections 3-5); the
+preset ``"paper"`` (:data:`PRESETS`) is every value the paper states or implies, and an input
+given explicitly overrides it.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
 
@@ -110,6 +104,12 @@ class Output:
     nan_is_valid: bool = False
 
 
+def _in_group(group: str, specs: list) -> list:
+    """``specs`` (inputs or outputs) with their ``group`` set: the part of the model they
+    belong to."""
+    return [replace(spec, group=group) for spec in specs]
+
+
 _STEADY_INPUTS = [
     Input("preset", "", "realistic",
           "Starting world: 'realistic' (these defaults) or 'paper' (every value the paper "
@@ -173,29 +173,27 @@ _STEADY_INPUTS = [
           "Level flight needs L = m (g - v^2/(R+h)); false: L = m g (flat Earth)"),
 ]
 
-_TRAJECTORY_INPUTS = [
-    Input("dynamics", "", "point-mass", "Trajectory dynamics", choices=DYNAMICS,
-          group="trajectory"),
+_TRAJECTORY_INPUTS = _in_group("trajectory", [
+    Input("dynamics", "", "point-mass", "Trajectory dynamics", choices=DYNAMICS),
     Input("initial_speed", "m/s", 950.0, "Speed at booster burnout (paper: 950 m/s)",
-          low=0.0, high=20000.0, low_open=True, group="trajectory"),
+          low=0.0, high=20000.0, low_open=True),
     Input("initial_flight_path_deg", "degree", 70.0,
           "Flight-path angle above the local horizontal at burnout (paper: 70 deg)",
-          low=-90.0, high=90.0, group="trajectory"),
-    Input("initial_altitude_km", "km", 30.0, "Altitude at burnout", low=0.0, high=120.0,
-          group="trajectory"),
+          low=-90.0, high=90.0),
+    Input("initial_altitude_km", "km", 30.0, "Altitude at burnout", low=0.0, high=120.0),
     Input("lift_coefficient", "1", None,
           "Fixed (trimmed) lift coefficient C_L; default: level-flight trim at the "
           "equilibrium at altitude_km (at the burnout state where there is no equilibrium)",
-          low=-10.0, high=10.0, group="trajectory"),
+          low=-10.0, high=10.0),
     Input("duration_s", "s", 3600.0, "Simulated flight time", low=0.0, high=1e6,
-          low_open=True, group="trajectory"),
+          low_open=True),
     Input("time_step_s", "s", None,
           "RK4 time step, reduced to divide output_interval_s (default: phugoid period / 100; "
           "rigid body: 0.2 / fastest rotational frequency)", low=0.0,
-          high=1000.0, low_open=True, group="trajectory"),
+          high=1000.0, low_open=True),
     Input("output_interval_s", "s", 10.0, "Interval of stored time series", low=0.0,
-          high=1e5, low_open=True, group="trajectory"),
-]
+          high=1e5, low_open=True),
+])
 
 # Rigid-body (6-DOF) inputs. The paper gives only m = 20 kg and a 2.5 m span; the defaults
 # describe a fin-stabilised slender body of length 2.5 m and diameter d = 0.252 m
@@ -203,65 +201,63 @@ _TRAJECTORY_INPUTS = [
 # Missile Design*, 2nd ed., 2006, ch. 2 conventions). Force and moment coefficients follow the
 # paper's eqs. 12-17 (F_axial = -q S C_A, F_side = -q S C_Y_beta beta,
 # F_normal = -q S C_N_alpha alpha; moments q S L C, with the S the paper dropped).
-_RIGID_BODY_INPUTS = [
+_RIGID_BODY_INPUTS = _in_group("rigid-body", [
     Input("inertia_xx_kg_m2", "kg m^2", 0.159,
           "Roll moment of inertia I_xx (default: uniform cylinder m d^2/8, d = 0.252 m)",
-          low=0.0, high=1e8, low_open=True, group="rigid-body"),
+          low=0.0, high=1e8, low_open=True),
     Input("inertia_yy_kg_m2", "kg m^2", 10.5,
           "Pitch moment of inertia I_yy (default: uniform cylinder m (l^2/12 + d^2/16), "
-          "l = 2.5 m)", low=0.0, high=1e8, low_open=True, group="rigid-body"),
+          "l = 2.5 m)", low=0.0, high=1e8, low_open=True),
     Input("inertia_zz_kg_m2", "kg m^2", 10.5,
           "Yaw moment of inertia I_zz (axisymmetric body: = I_yy)", low=0.0, high=1e8,
-          low_open=True, group="rigid-body"),
+          low_open=True),
     Input("reference_length_m", "m", 0.252,
           "Reference length L of the moment coefficients (default: body diameter)", low=0.0,
-          high=1e3, low_open=True, group="rigid-body"),
+          high=1e3, low_open=True),
     Input("C_A", "1", None,
           "Axial-force coefficient (paper eq. 12); default: drag_coefficient (C_D0 = C_A, "
-          "docs/physics.md section 6)", low=0.0, high=10.0, group="rigid-body"),
+          "docs/physics.md section 6)", low=0.0, high=10.0),
     Input("C_N_alpha", "1/rad", 2.0,
           "Normal-force slope (eq. 14); default 2/rad, slender-body theory (Munk 1924; "
-          "Nielsen, Missile Aerodynamics, 1960, ch. 3)", low=0.0, high=100.0, low_open=True,
-          group="rigid-body"),
+          "Nielsen, Missile Aerodynamics, 1960, ch. 3)", low=0.0, high=100.0, low_open=True),
     Input("C_Y_beta", "1/rad", 2.0,
           "Side-force slope (eq. 13; positive opposes sideslip); default = C_N_alpha "
-          "(axisymmetric body)", low=0.0, high=100.0, group="rigid-body"),
+          "(axisymmetric body)", low=0.0, high=100.0),
     Input("C_m_alpha", "1/rad", -2.0,
           "Pitch stiffness (eq. 16); default -C_N_alpha x static margin of one caliber "
-          "(Fleeman ch. 2)", low=-1000.0, high=1000.0, group="rigid-body"),
+          "(Fleeman ch. 2)", low=-1000.0, high=1000.0),
     Input("C_m_q", "1/rad", -20.0,
           "Pitch damping per q L/(2V) (eq. 16); default: tail-arm estimate "
           "-2 C_N_alpha,tail (l_t/L)^2 with C_N_alpha,tail = 0.4, l_t = 5 L "
-          "(Etkin & Reid section 5.5)", low=-1e5, high=1e5, group="rigid-body"),
+          "(Etkin & Reid section 5.5)", low=-1e5, high=1e5),
     Input("C_m_alphadot", "1/rad", 0.0,
           "Pitch damping per alphadot L/(2V) (eq. 16, summed with C_m_q as in the paper); "
-          "default 0 (no downwash lag on a slender body)", low=-1e5, high=1e5,
-          group="rigid-body"),
+          "default 0 (no downwash lag on a slender body)", low=-1e5, high=1e5),
     Input("C_n_beta", "1/rad", 2.0,
           "Yaw stiffness (eq. 17; positive is weathercock-stable); default -C_m_alpha "
-          "(axisymmetric)", low=-1000.0, high=1000.0, group="rigid-body"),
+          "(axisymmetric)", low=-1000.0, high=1000.0),
     Input("C_n_r", "1/rad", -20.0, "Yaw damping per r L/(2V) (eq. 17); default = C_m_q",
-          low=-1e5, high=1e5, group="rigid-body"),
+          low=-1e5, high=1e5),
     Input("C_n_p", "1/rad", 0.0,
           "Yaw moment per roll rate p L/(2V) (eq. 17; the paper calls it the pitch-rate "
           "derivative, physics notes section 7); default 0 (axisymmetric)", low=-1e5,
-          high=1e5, group="rigid-body"),
+          high=1e5),
     Input("C_l", "1", 0.0, "Roll-moment coefficient (eq. 15; fin cant / asymmetry)",
-          low=-10.0, high=10.0, group="rigid-body"),
+          low=-10.0, high=10.0),
     Input("C_l_p", "1/rad", -5.0,
           "Roll damping per p L/(2V) (eq. 15); default -5/rad (cruciform fins, order of "
-          "magnitude, Fleeman ch. 2)", low=-1e5, high=1e5, group="rigid-body"),
+          "magnitude, Fleeman ch. 2)", low=-1e5, high=1e5),
     Input("earth_rotation", "", False,
           "Rigid body: spherical Earth rotating at 7.292e-5 rad/s (false: non-rotating; "
-          "centrifugal_relief = false: flat Earth)", group="rigid-body"),
+          "centrifugal_relief = false: flat Earth)"),
     Input("initial_latitude_deg", "degree", 45.0, "Rigid body: latitude at burnout",
-          low=-89.0, high=89.0, group="rigid-body"),
+          low=-89.0, high=89.0),
     Input("initial_longitude_deg", "degree", 0.0, "Rigid body: longitude at burnout",
-          low=-360.0, high=360.0, group="rigid-body"),
+          low=-360.0, high=360.0),
     Input("initial_heading_deg", "degree", 90.0,
           "Rigid body: heading (azimuth of the velocity from north) at burnout",
-          low=-360.0, high=360.0, group="rigid-body"),
-]
+          low=-360.0, high=360.0),
+])
 
 #: Inputs that only some thrust models use (the others ignore them).
 THRUST_MODEL_INPUTS: dict[str, tuple[str, ...]] = {
@@ -297,22 +293,19 @@ def preset_defaults(preset: str = "realistic") -> dict[str, object]:
     values["preset"] = preset
     return values
 
-_OUTPUTS = [
-    Output("temperature", "K", "air temperature at altitude", "Atmosphere temperature T(h)",
-           group="atmosphere"),
-    Output("pressure", "Pa", "air pressure at altitude", "Atmosphere pressure p(h)",
-           group="atmosphere"),
+_OUTPUTS = _in_group("atmosphere", [
+    Output("temperature", "K", "air temperature at altitude", "Atmosphere temperature T(h)"),
+    Output("pressure", "Pa", "air pressure at altitude", "Atmosphere pressure p(h)"),
     Output("density", "kg/m^3", "air density at altitude",
-           "Air density rho(h) (the paper-mode override where given)", group="atmosphere"),
+           "Air density rho(h) (the paper-mode override where given)"),
     Output("speed_of_sound", "m/s", "speed of sound at altitude",
-           "a = sqrt(gamma R T), gamma = 1.4, R = 287.05 J/(kg K)", group="atmosphere"),
+           "a = sqrt(gamma R T), gamma = 1.4, R = 287.05 J/(kg K)"),
     Output("ozone_number_density", "m^-3", "ozone number density at altitude",
-           "n_O3(h) times ozone_scale", group="atmosphere"),
+           "n_O3(h) times ozone_scale"),
     Output("energy_density", "J/m^3", "ozone chemical energy per unit volume",
-           "e = n_O3 dH / N_A, dH = 142.67 kJ/mol (or the paper-mode override)",
-           group="atmosphere"),
-    Output("specific_energy", "J/kg", "ozone chemical energy per kg of air", "q = e / rho",
-           group="atmosphere"),
+           "e = n_O3 dH / N_A, dH = 142.67 kJ/mol (or the paper-mode override)"),
+    Output("specific_energy", "J/kg", "ozone chemical energy per kg of air", "q = e / rho"),
+]) + [
     Output("flight_speed", "m/s", "flight speed of the point outputs",
            "speed, or mach times the speed of sound"),
     Output("thrust", "N", "net thrust", "Net thrust of the chosen thrust model at mach/speed"),
@@ -344,64 +337,46 @@ _OUTPUTS = [
     Output("excess_thrust_curve", "N", "excess thrust against speed",
            "T - D over the speed grid (the paper's Fig. 4); NaN below the stall speed",
            dims=("speed",)),
-    # ---- simulated trajectory (workbench.physics.trajectory / rigid_body) ----
+] + _in_group("trajectory", [  # workbench.physics.trajectory / rigid_body
     Output("trajectory_damping", "1", "phugoid damping ratio of the simulated trajectory",
            "zeta = delta/sqrt(4 pi^2 + delta^2), delta the logarithmic decrement of "
-           "peak-to-trough altitude amplitudes over the last cycles", group="trajectory"),
+           "peak-to-trough altitude amplitudes over the last cycles"),
     Output("oscillation_period_s", "s", "period of the simulated altitude oscillation",
-           "Twice the mean spacing of the last altitude extrema", group="trajectory"),
+           "Twice the mean spacing of the last altitude extrema"),
     Output("equilibrium_altitude_km", "km", "mean altitude of the last oscillation cycles",
-           "Mean of the peak-to-trough midpoints over the last cycles", group="trajectory"),
+           "Mean of the peak-to-trough midpoints over the last cycles"),
     Output("final_mach", "1", "Mach number at the end of the flight",
-           "V / a(h) at the end (or at the event)", group="trajectory"),
+           "V / a(h) at the end (or at the event)"),
     Output("range_km", "km", "ground range flown",
-           "Distance along the Earth's surface at sea level", group="trajectory"),
+           "Distance along the Earth's surface at sea level"),
     Output("max_load_factor_g", "1", "largest load factor along the trajectory",
            "max of L / (m g(h)) over the flight (the aerodynamic force normal to the velocity "
-           "for the rigid body)", group="trajectory"),
+           "for the rigid body)"),
     Output("min_altitude_km", "km", "lowest altitude along the trajectory",
-           "Minimum altitude over every integration step", group="trajectory"),
+           "Minimum altitude over every integration step"),
     Output("max_altitude_km", "km", "highest altitude along the trajectory",
-           "Maximum altitude over every integration step", group="trajectory"),
+           "Maximum altitude over every integration step"),
     Output("flight_time_s", "s", "time flown",
-           "duration_s, or the time of ground impact / escape / divergence",
-           group="trajectory"),
+           "duration_s, or the time of ground impact / escape / divergence"),
     Output("altitude_km", "km", "altitude along the trajectory",
-           "Altitude at the output times (every output_interval_s)", dims=("time",),
-           group="trajectory"),
+           "Altitude at the output times (every output_interval_s)", dims=("time",)),
     Output("mach", "1", "Mach number along the trajectory",
-           "V / a(h) at the output times (every output_interval_s)", dims=("time",),
-           group="trajectory"),
-    # ---- linearised at the level-flight equilibrium (workbench.physics.linear) ----
+           "V / a(h) at the output times (every output_interval_s)", dims=("time",)),
+]) + _in_group("linear", [  # linearised at the level-flight equilibrium
     Output("phugoid_damping", "1", "linear phugoid damping ratio",
            "-Re(lambda)/|lambda| of the complex pair of the (V, gamma, h) Jacobian at the "
-           "level-flight equilibrium at altitude_km", group="linear"),
+           "level-flight equilibrium at altitude_km"),
     Output("phugoid_period_s", "s", "linear phugoid period",
-           "2 pi / |Im(lambda)| (damped period) of the phugoid pair", group="linear"),
+           "2 pi / |Im(lambda)| (damped period) of the phugoid pair"),
     Output("height_mode_rate", "1/s", "linear height-mode root",
-           "Real eigenvalue of the (V, gamma, h) Jacobian (> 0: slowly divergent)",
-           group="linear"),
-]
+           "Real eigenvalue of the (V, gamma, h) Jacobian (> 0: slowly divergent)"),
+])
 
 #: Every output of the HAOR model, by name.
 OUTPUTS: dict[str, Output] = {o.name: o for o in _OUTPUTS}
 
-#: Per-sample status codes (CF flag_values / flag_meanings).
-STATUS: dict[str, int] = {
-    "ok": 0,
-    "no-equilibrium": 1,
-    "invalid-input": 2,
-    "non-finite": 3,
-    "beyond-search-range": 4,
-    "no-oscillation": 5,
-    "crashed": 6,
-    "escaped": 7,
-    "diverged": 8,
-    "lift-limited": 9,
-    "insufficient-ozone": 10,
-    "above-max-lift": 11,
-}
-
+#: Per-sample statuses and their meanings; a status's code (CF flag_values / flag_meanings) is
+#: its position here, so new statuses go at the end (archives hold the codes).
 STATUS_MEANINGS: dict[str, str] = {
     "ok": "evaluated normally",
     "no-equilibrium": "thrust < drag at every lift-feasible level-flight speed: sustainable "
@@ -419,6 +394,9 @@ STATUS_MEANINGS: dict[str, str] = {
     "above-max-lift": "level flight at the requested speed (mach, speed) needs C_L > C_L,max: "
                       "drag, trim C_L and T/D there describe no real flight",
 }
+
+#: Per-sample status codes, ``{status: code}``.
+STATUS: dict[str, int] = {name: code for code, name in enumerate(STATUS_MEANINGS)}
 
 
 #: Statuses that invalidate a whole sample for analysis. The others describe a valid physical

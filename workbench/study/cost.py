@@ -16,6 +16,8 @@ import os
 import re
 from dataclasses import dataclass
 
+from workbench.study.errors import StudyError, StudyIssue
+
 __all__ = ["Cost", "estimate", "check", "limits", "physical_memory", "size_text",
            "MAX_EVALUATIONS", "MAX_ARCHIVE_BYTES", "ROW_BYTES"]
 
@@ -182,15 +184,13 @@ def check(study, source: str | None = None, chunk_rows: int | None = None) -> Co
         At ``study.samples`` (or ``execution.chunk_size`` for a chunk that does not fit),
         with the estimate, the limit and the override.
     """
-    from workbench.study.errors import StudyError, StudyIssue
-
     try:
         cost = estimate(study, chunk_rows)
     except (AttributeError, KeyError, NotImplementedError):  # a method or model that cannot
         return None                                          # count its evaluations: no check
     lim = limits()
     issues = []
-    what = _samples_key(study)
+    what = "study.samples" if study.samples is not None else "sweep"
     mem, mem_from = lim["memory"]
     if cost.evaluations > lim["evaluations"][0]:
         issues.append(StudyIssue(what, (
@@ -218,7 +218,3 @@ def check(study, source: str | None = None, chunk_rows: int | None = None) -> Co
     if issues:
         raise StudyError(source or study.source_path or "<string>", issues)
     return cost
-
-
-def _samples_key(study) -> str:
-    return "study.samples" if study.samples is not None else "sweep"

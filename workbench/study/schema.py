@@ -189,12 +189,6 @@ def _range_hint(inp: Input) -> str:
     return "".join(parts)
 
 
-def _support_text(family: str, lo: float, hi: float) -> str:
-    left = "(" if math.isinf(lo) or family == "lognormal" else "["
-    right = ")" if math.isinf(hi) else "]"
-    return f"{left}{fmt(lo)}, {fmt(hi)}{right}"
-
-
 _WHERE = {"fixed": "[model] {0} = ...", "swept": "[sweep] {0} = [...]",
           "uncertain": "[parameters.{0}]"}
 
@@ -229,8 +223,9 @@ def _uncertain_check(inp: Input):
         if low_ok and high_ok:
             return dist
         family = dist.distribution
-        where = f"its support {_support_text(family, lo, hi)} leaves the valid range " \
-                f"{inp.range_text()} of {inp.name}"
+        support = f"{'(' if math.isinf(lo) or family == 'lognormal' else '['}{fmt(lo)}, " \
+                  f"{fmt(hi)}{')' if math.isinf(hi) else ']'}"
+        where = f"its support {support} leaves the valid range {inp.range_text()} of {inp.name}"
         outside = _mass_outside(dist, inp)
         # only an unbounded tail (or a lognormal's 0, never drawn) may leave the range;
         # a bounded support outside it is a mistake in the bounds, whatever its mass
@@ -296,11 +291,6 @@ def _refused(message: str):
         raise issue(message)
 
     return Annotated[Any, AfterValidator(check)]
-
-
-def _option_not_variable(model: str, name: str, section: str):
-    return _refused(f"{name} is a fixed option of the {model} model: set it in [model], "
-                    f"it cannot be {section}")
 
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -435,26 +425,17 @@ class _StudyBase(BaseModel):
     samples: PositiveInt | Literal["auto"] | None = Field(None, validate_default=True,
                                                           description=_SAMPLES_TEXT)
     seed: Annotated[StrictInt, Field(ge=0)] = 0
-    outputs: Annotated[
-        list[Annotated[StrictStr, AfterValidator(_check_output)]],
-        Field(min_length=1),
-        AfterValidator(no_repeats),
-    ] = Field(description='list of outputs, e.g. ["sustainable_mach", "log10(thrust_to_drag)"]')
-    store: Annotated[
-        list[Annotated[StrictStr, AfterValidator(_check_store)]], AfterValidator(no_repeats)
-    ] = Field(default_factory=list)
+    outputs: Annotated[list[Annotated[StrictStr, AfterValidator(_check_output)]],
+                       Field(min_length=1), AfterValidator(no_repeats)] = Field(
+        description='list of outputs, e.g. ["sustainable_mach", "log10(thrust_to_drag)"]')
+    store: Annotated[list[Annotated[StrictStr, AfterValidator(_check_store)]],
+                     AfterValidator(no_repeats)] = Field(default_factory=list)
     sweep_method: StrictStr | None = Field(None, validate_default=True)
     on_failure: Literal["error", "drop", "fill", "outside"] = "error"
-    fill_value: (
-        Annotated[
-            Union[
-                Annotated[Number, Tag("number")],
-                Annotated[dict[str, Number], Tag("table")],
-            ],
-            Discriminator(lambda v: "table" if isinstance(v, dict) else "number"),
-        ]
-        | None
-    ) = Field(None, validate_default=True)
+    fill_value: Annotated[Union[Annotated[Number, Tag("number")],
+                                Annotated[dict[str, Number], Tag("table")]],
+                          Discriminator(lambda v: "table" if isinstance(v, dict) else "number")
+                          ] | None = Field(None, validate_default=True)
 
     @field_validator("samples", mode="before")
     @classmethod
@@ -612,8 +593,9 @@ def _sweep_values_check(inp: Input):
 
 def _variable_section(model, inputs: dict[str, Input], role: str) -> type[BaseModel]:
     """``[parameters]`` (``role = "uncertain"``) or ``[sweep]`` (``"swept"``) of a model."""
-    fields: dict[str, Any] = {name: (_option_not_variable(model.name, name, role), None)
-                              for name in model.settings}
+    fields: dict[str, Any] = {name: (_refused(f"{name} is a fixed option of the {model.name} "
+                                              f"model: set it in [model], it cannot be {role}"),
+                                     None) for name in model.settings}
     for name, inp in inputs.items():
         if role == "swept":
             kind = Annotated[list[_value_type(inp)], Field(min_length=1),
@@ -807,8 +789,11 @@ class _Document(BaseModel):
         if ctx.analysis is None:
             return self
         module = get_method(ctx.analysis)
-        if ctx.analysis in RELIABILITY:
-            _check_adaptive_execution(ctx.analysis, self.execution)  # type: ignore[attr-defined]
+        workers = self.execution.workers  # type: ignore[attr-defined]
+        if ctx.analysis in RELIABILITY and workers is not None and workers > 1:
+            raise issue(f"{ctx.analysis} evaluates the blocks of points OpenTURNS asks for one "
+                        "after another in this process (each block depends on the last): remove "
+                        "workers (or set it to 1)", ("execution", "workers"))
         check = getattr(module, "n_evaluations", None)
         if check is None:
             return self
@@ -827,15 +812,6 @@ class _Document(BaseModel):
             raise issue(message, key) from None
         _check_design_like_run(ctx.analysis, study.samples)
         return self
-
-
-def _check_adaptive_execution(method: str, execution) -> None:
-    """A reliability method evaluates its blocks one after another, in this process."""
-    workers = getattr(execution, "workers", None)
-    if workers is not None and workers > 1:
-        raise issue(f"{method} evaluates the blocks of points OpenTURNS asks for one after "
-                    "another in this process (each block depends on the last): remove "
-                    "workers (or set it to 1)", ("execution", "workers"))
 
 
 def _check_design_like_run(method: str, samples) -> None:
@@ -990,10 +966,6 @@ def _unwrap(ann: Any) -> Any:
         return ann
 
 
-def _is_model(ann: Any) -> bool:
-    return isinstance(ann, type) and issubclass(ann, BaseModel)
-
-
 def _union_member(ann: Any, tag: Any) -> Any:
     """The member of a tagged union selected by ``tag`` (``None``: not a tagged union)."""
     if typing.get_origin(ann) not in (Union, types.UnionType):
@@ -1027,7 +999,7 @@ def _locate(schema: type[BaseModel], loc: tuple) -> _Where:
         where.path.append(part)
         where.holder, where.field = None, None
         origin = typing.get_origin(ann)
-        if _is_model(ann):
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
             where.holder = ann
             where.field = ann.model_fields.get(part) if isinstance(part, str) else None
             ann = where.field.annotation if where.field is not None else None
