@@ -164,8 +164,8 @@ def _value_type(inp: Input):
                         f"of {inp.name}")
         return value
     if inp.high == math.inf and not inp.high_open:  # e.g. max_lift_coefficient = inf
-        unbounded = Annotated[float, Field(strict=True, allow_inf_nan=True)]
-        return Annotated[unbounded, AfterValidator(check_range)]  # NaN fails the range
+        unbounded = Annotated[float, Field(strict=True, allow_inf_nan=True)]  # NaN: range fails
+        return Annotated[unbounded, AfterValidator(check_range)]
     return Annotated[Number, AfterValidator(check_range)]
 
 
