@@ -1,8 +1,5 @@
-"""Plain-text summaries of archives: what ``haor run`` and ``haor show`` print.
-
-Kept apart from the physics and the analysis (RocketPy's prints/ idea): it only reads a
-Dataset; the result tables are :mod:`workbench.tables`' (shared with ``haor report``).
-"""
+"""Plain-text summaries of archives (``haor run``, ``haor show``); tables from
+:mod:`workbench.tables`."""
 
 from __future__ import annotations
 
@@ -23,8 +20,6 @@ def _status_line(ds: xr.Dataset) -> str:
 
 def summarize(ds: xr.Dataset) -> str:
     """Text summary of an archive: the run, sample statuses and the result tables.
-
-    The tables are :func:`workbench.tables.sections`, the same as the report's.
 
     Parameters
     ----------
@@ -67,9 +62,7 @@ def _summarize_plain(ds: xr.Dataset) -> str:
     if "status" in ds:
         lines.append(f"  samples: {_status_line(ds)}")
     rows = []
-    for name, var in ds.data_vars.items():
-        if name == "status":
-            continue
+    for name, var in ds.drop_vars("status", errors="ignore").data_vars.items():
         v = np.asarray(var.values, dtype=float).ravel()
         v = v[np.isfinite(v)]
         summary = (f"{number(v.min())} .. {number(v.max())}" if v.size > 1 else

@@ -1,9 +1,4 @@
-"""Analytic test functions for verifying the UQ methods.
-
-Both functions take numpy arrays that broadcast against each other and never loop over
-samples, like the HAOR model: ``ishigami(**design.inputs())`` evaluates a whole design.
-Their Sobol' indices, mean and variance are known in closed form (``*_indices``), so every
-method in :mod:`workbench.methods` can be checked against the truth, and against each other.
+"""Analytic test functions (vectorised) with closed-form Sobol' indices, mean and variance.
 
 References
 ----------
@@ -26,14 +21,8 @@ import numpy as np
 
 from workbench.methods.distributions import ParameterSpec, Problem
 
-__all__ = [
-    "ishigami",
-    "ishigami_indices",
-    "ishigami_problem",
-    "sobol_g",
-    "sobol_g_indices",
-    "sobol_g_problem",
-]
+__all__ = ["ishigami", "ishigami_indices", "ishigami_problem", "sobol_g", "sobol_g_indices",
+           "sobol_g_problem"]
 
 
 def ishigami(x1, x2, x3, a: float = 7.0, b: float = 0.1) -> np.ndarray:
@@ -92,20 +81,14 @@ def ishigami_indices(a: float = 7.0, b: float = 0.1) -> dict[str, np.ndarray | f
     s2 = np.zeros((3, 3))
     s2[0, 2] = s2[2, 0] = v13 / var
     np.fill_diagonal(s2, np.nan)
-    return {
-        "S1": np.array([v1, v2, 0.0]) / var,
-        "ST": np.array([v1 + v13, v2, v13]) / var,
-        "S2": s2,
-        "mean": a / 2.0,
-        "variance": var,
-    }
+    return {"S1": np.array([v1, v2, 0.0]) / var, "ST": np.array([v1 + v13, v2, v13]) / var,
+            "S2": s2, "mean": a / 2.0, "variance": var}
 
 
 def ishigami_problem() -> Problem:
     """Return the Ishigami problem: ``x1, x2, x3 ~ uniform(-pi, pi)``."""
-    return Problem(
-        tuple(ParameterSpec(f"x{i}", "uniform", {"low": -math.pi, "high": math.pi}) for i in (1, 2, 3))
-    )
+    return Problem(tuple(ParameterSpec(f"x{i}", "uniform", {"low": -math.pi, "high": math.pi})
+                         for i in (1, 2, 3)))
 
 
 def sobol_g(x, a: Sequence[float]) -> np.ndarray:
@@ -129,10 +112,10 @@ def sobol_g(x, a: Sequence[float]) -> np.ndarray:
     numpy.ndarray, shape (...)
         :math:`g`.
     """
-    x = np.asarray(x, dtype=float)
-    a = np.asarray(a, dtype=float)
+    x, a = np.asarray(x, dtype=float), np.asarray(a, dtype=float)
     if x.shape[-1:] != a.shape:
-        raise ValueError(f"sobol_g: x has {x.shape[-1:]} parameters on its last axis but a has {a.shape}")
+        raise ValueError(f"sobol_g: x has {x.shape[-1:]} parameters on its last axis but a has "
+                         f"{a.shape}")
     return np.prod((np.abs(4.0 * x - 2.0) + a) / (1.0 + a), axis=-1)
 
 
@@ -167,4 +150,5 @@ def sobol_g_indices(a: Sequence[float]) -> dict[str, np.ndarray | float]:
 
 def sobol_g_problem(d: int) -> Problem:
     """Return the Sobol' G problem: ``x1 .. xd ~ uniform(0, 1)``."""
-    return Problem(tuple(ParameterSpec(f"x{i + 1}", "uniform", {"low": 0.0, "high": 1.0}) for i in range(d)))
+    return Problem(tuple(ParameterSpec(f"x{i + 1}", "uniform", {"low": 0.0, "high": 1.0})
+                         for i in range(d)))

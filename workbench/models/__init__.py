@@ -1,26 +1,13 @@
 """Models: what a study evaluates (``[model] name = "..."``).
 
-Every model is an instance of :class:`~workbench.models.base.Model`: it declares its inputs,
-outputs and settings and evaluates a block of rows to output arrays plus per-sample status.
-Three are built in: ``"haor"`` (the physics core, the default), ``"ishigami"`` and
-``"sobol-g"`` (analytic verification functions). Users add their own
+Built in: ``"haor"`` (the default), ``"ishigami"`` and ``"sobol-g"``. Users add theirs with
+:func:`register_model` (README, "Your own model") or an entry point of an installed package::
 
-* from a script or notebook, with :func:`register_model`::
+    [project.entry-points."workbench.models"]
+    wave = "mypackage.models:wave_model"    # a Model, a Model subclass or a factory
 
-      def wave(x, k):
-          return {"y": np.sin(k * x)}
-
-      workbench.register_model("wave", wave, inputs={"x": (0, 3.14), "k": (1, 4)},
-                               outputs=["y"])
-
-* or from an installed package, with an entry point in its ``pyproject.toml``::
-
-      [project.entry-points."workbench.models"]
-      wave = "mypackage.models:wave_model"    # a Model, a Model subclass or a factory
-
-A study names a model; the name is looked up among the registered models and then among
-the entry points *of that name*. It is never read as a module path: a study file cannot
-make the workbench import a module or run code that is not installed as a model.
+A study's name is looked up among the registered models, then among the entry points of
+that name; it is never read as a module path.
 """
 
 from __future__ import annotations
@@ -54,17 +41,10 @@ def register_model(name, function=None, inputs=None, outputs=None, *, descriptio
     name : str
         The name a study gives in ``[model] name = "..."``.
     function : callable or Model
-        ``function(**columns) -> dict[str, ndarray]``: one 1-D array per input in, one 1-D
-        array per output out. Or a ready :class:`Model` (then ``inputs``/``outputs`` are not
-        given).
-    inputs : dict
-        Input name -> valid ``(low, high)`` range or a registry
-        :class:`~workbench.registry.Input`.
-    outputs : iterable of str or Output
-    description : str
-        One line (default: the first line of the function's docstring).
-    version : str
-        Enters the checkpoint hash; change it when the function's numbers change.
+        ``function(**columns) -> dict[str, ndarray]``, or a ready :class:`Model` (then
+        without ``inputs``/``outputs``).
+    inputs, outputs, description, version
+        As for :class:`FunctionModel`.
     replace : bool
         Replace a model registered earlier under this name (a built-in cannot be replaced).
 
@@ -92,19 +72,17 @@ def register_model(name, function=None, inputs=None, outputs=None, *, descriptio
         raise ValueError(f"{name!r} is a built-in model and cannot be replaced")
     if name in _REGISTERED and not replace:
         raise ValueError(f"a model {name!r} is already registered")
-    if isinstance(function, Model):
-        if inputs is not None or outputs is not None:
-            raise ValueError("give inputs and outputs only with a function, not with a Model")
-        model = function
-        if model.name != name:
-            raise ValueError(f"the model is named {model.name!r}, not {name!r}")
-    else:
+    if not isinstance(function, Model):
         if inputs is None or outputs is None:
             raise ValueError(f"model {name!r}: give its inputs and outputs")
-        model = FunctionModel(name, function, inputs, outputs, description=description,
-                              version=version)
-    _REGISTERED[name] = model
-    return model
+        function = FunctionModel(name, function, inputs, outputs, description=description,
+                                 version=version)
+    elif inputs is not None or outputs is not None:
+        raise ValueError("give inputs and outputs only with a function, not with a Model")
+    elif function.name != name:
+        raise ValueError(f"the model is named {function.name!r}, not {name!r}")
+    _REGISTERED[name] = function
+    return function
 
 
 def unregister_model(name: str) -> None:
@@ -113,6 +91,7 @@ def unregister_model(name: str) -> None:
 
 
 def _entry_points():
+    """The installed entry points of :data:`ENTRY_POINT_GROUP` by name."""
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
@@ -122,10 +101,9 @@ def model_names() -> tuple[str, ...]:
 
 
 def _load(ep) -> Model:
+    """The model of an entry point (a Model, a Model subclass or a factory)."""
     obj = ep.load()
-    if isinstance(obj, type) and issubclass(obj, Model):
-        obj = obj()
-    elif not isinstance(obj, Model) and callable(obj):
+    if not isinstance(obj, Model) and callable(obj):
         obj = obj()
     if not isinstance(obj, Model):
         raise TypeError(f"entry point {ep.name!r} ({ep.value}) of group {ENTRY_POINT_GROUP!r} "
@@ -150,13 +128,13 @@ def get_model(name: str) -> Model:
     """
     if isinstance(name, Model):
         return name
-    for table in (_BUILT_IN, _REGISTERED):
-        if name in table:
-            return table[name]
+    known = {**_REGISTERED, **_BUILT_IN}
+    if name in known:
+        return known[name]
     ep = _entry_points().get(name)
     if ep is not None:
-        model = _REGISTERED[name] = _load(ep)
-        return model
+        _REGISTERED[name] = _load(ep)
+        return _REGISTERED[name]
     names = model_names()
     raise ValueError(f"unknown model {name!r}{suggest(str(name), names)}; models: "
                      f"{', '.join(names)}")

@@ -1,19 +1,8 @@
-"""The model protocol: what every model declares and how a block of rows is evaluated.
+"""The model protocol: declared inputs, outputs and settings; a block of rows evaluated.
 
-In the spirit of xarray's ``BackendEntrypoint``, a model is an object (a subclass of
-:class:`Model`) that declares
-
-* its **inputs** and **outputs** as registry :class:`~workbench.registry.Input` /
-  :class:`~workbench.registry.Output` specs (units, valid range, dimensions), plus the
-  attributes of any extra output dimension (:attr:`Model.coords`);
-* its **settings**: keys of a study's ``[model]`` table that are not inputs (Ishigami's
-  ``a`` and ``b``), each a pydantic annotation and a default, which the study schema checks;
-* :meth:`Model.evaluate`: a block of rows (one 1-D array per input, settings as scalars) to
-  one array per output plus ``status`` (int8, ``registry.STATUS`` codes), never raising for
-  a bad sample.
-
-The execution layer calls :meth:`Model.evaluate_rows` (design rows as a 2-D array plus the
-study's fixed values) locally or on dask workers, so a model must be picklable.
+A model (like xarray's ``BackendEntrypoint``) is an object that declares its inputs and
+outputs as registry specs and evaluates a block of rows to one array per output plus
+``status``, never raising for a bad sample. It must be picklable (chunks run on dask).
 """
 
 from __future__ import annotations
@@ -47,12 +36,9 @@ class Model:
     version : str
         Enters the checkpoint hash: bump it when the model's numbers change.
     event_meaning : str
-        What a reliability event of this model means, for the design point's caption
-        ("what must be true ..."; empty: "for <the event>").
+        What a reliability event means, for the design point's caption ("for it to fly").
     uses_all_cores : bool
-        True when one call already runs on every core (the HAOR engines are numba-parallel):
-        a dask cluster on the same machine can then only add its start-up cost, so
-        ``--workers`` evaluates in-process (``workbench.execution.executor.local_is_faster``).
+        One call already runs on every core, so ``--workers`` evaluates in-process.
     """
 
     name: str = ""
@@ -62,8 +48,6 @@ class Model:
     version: str = "1"
     uses_all_cores: bool = False
     event_meaning: str = ""
-
-    # ---- declarations ------------------------------------------------------------------
 
     def inputs(self, settings: dict | None = None, names=()) -> dict[str, Input]:
         """Return the model's inputs by name.
@@ -83,13 +67,8 @@ class Model:
         raise NotImplementedError
 
     def required_inputs(self, inputs: dict[str, Input]) -> list[str]:
-        """Return the inputs a study must fix, sample or sweep (default: those without default).
-
-        Parameters
-        ----------
-        inputs : dict of str to Input
-            The model's inputs (:meth:`inputs`).
-        """
+        """Return the inputs (of :meth:`inputs`) a study must fix, sample or sweep (default:
+        those without default)."""
         return [n for n, inp in inputs.items() if inp.default is None]
 
     def inputs_hint(self, inputs: dict[str, Input]) -> str:
@@ -103,15 +82,8 @@ class Model:
         return f"; the {self.name} model's {word} {', '.join(repr(n) for n in names)}"
 
     def warnings(self, fixed: dict, uncertain) -> list[str]:
-        """Return warnings about a study's choices (e.g. inputs the model will ignore).
-
-        Parameters
-        ----------
-        fixed : dict
-            The study's ``[model]`` values.
-        uncertain : iterable of str
-            The uncertain inputs.
-        """
+        """Return warnings about a study's ``[model]`` values (``fixed``) and ``uncertain``
+        input names (e.g. inputs the model will ignore)."""
         return []
 
     def unit(self, name: str) -> str:
@@ -120,12 +92,9 @@ class Model:
         return (spec.units or "1") if spec is not None else "1"
 
     def is_setting(self, name: str) -> bool:
-        """Return True for an input taking strings or booleans (a sweep groups cells by
-        them)."""
+        """Return True for an input taking strings or booleans (a sweep groups cells by them)."""
         spec = self.inputs({}, (name,)).get(name)
         return spec is not None and spec.is_setting
-
-    # ---- evaluation --------------------------------------------------------------------
 
     def evaluate(self, n: int, inputs: dict[str, Any], outputs: tuple[str, ...],
                  settings: dict) -> dict[str, np.ndarray]:
@@ -187,31 +156,15 @@ def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndar
                     outputs: dict[str, Output]) -> dict[str, np.ndarray]:
     """Status codes and checked outputs of a plain array function's results.
 
-    Rows with an input outside its valid range are ``invalid-input`` (their outputs NaN);
-    rows with a NaN or infinite output (not declared ``nan_is_valid``) are ``non-finite``.
-
-    Parameters
-    ----------
-    n : int
-        Rows.
-    inputs : dict of str to Input
-        The function's input specs.
-    columns : dict of str to ndarray
-        The ``(n,)`` input columns the function got.
-    results : dict of str to array_like
-        What it returned (each broadcastable to ``(n,)``).
-    outputs : dict of str to Output
-        The outputs to return.
-
-    Returns
-    -------
-    dict
-        The outputs as float arrays ``(n,)`` and ``"status"``.
+    Rows with an input (``columns``, specs ``inputs``) outside its valid range are
+    ``invalid-input`` (their outputs NaN); rows with a NaN or infinite output (not declared
+    ``nan_is_valid``) are ``non-finite``. ``results`` are what the function returned (each
+    broadcastable to ``(n,)``); the result has the ``outputs`` as float arrays ``(n,)`` and
+    ``"status"``.
     """
     invalid = np.zeros(n, dtype=bool)
-    for name, spec in inputs.items():
-        if name in columns:
-            invalid |= spec.violations(columns[name])
+    for name in inputs.keys() & columns.keys():
+        invalid |= inputs[name].violations(columns[name])
     status = np.where(invalid, registry.STATUS["invalid-input"], registry.STATUS["ok"])
     out = {}
     for name, spec in outputs.items():

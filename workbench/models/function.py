@@ -1,10 +1,4 @@
-"""Models made of a vectorised Python function: users' own models and the verification ones.
-
-A :class:`FunctionModel` wraps ``function(**columns) -> dict[str, ndarray]``: it gets one
-1-D array per input (fixed inputs broadcast to the block's rows) and returns one 1-D array
-per output. Rows with an input outside its declared range get ``invalid-input`` and NaN
-outputs; rows with a non-finite output get ``non-finite`` (:func:`function_status`).
-"""
+"""Models made of a vectorised Python function: users' own models and the verification ones."""
 
 from __future__ import annotations
 
@@ -25,21 +19,9 @@ __all__ = ["FunctionModel", "Ishigami", "SobolG", "as_inputs", "as_outputs"]
 _Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 
 
-def as_inputs(inputs, group: str = "user") -> dict[str, Input]:
-    """Normalise declared inputs: name -> ``(low, high)`` or a registry ``Input``.
-
-    Parameters
-    ----------
-    inputs : dict
-        Name -> ``(low, high)`` (a valid closed range, no default) or an ``Input``.
-    group : str
-        The ``group`` of the Inputs made from ranges.
-
-    Raises
-    ------
-    ValueError
-        A range that is not two increasing numbers, or an ``Input`` under another name.
-    """
+def as_inputs(inputs) -> dict[str, Input]:
+    """Normalise declared inputs: name -> ``(low, high)`` (a closed range, no default) or a
+    registry ``Input`` (of that name); anything else is a ``ValueError``."""
     out = {}
     for name, spec in dict(inputs).items():
         if isinstance(spec, Input):
@@ -54,16 +36,16 @@ def as_inputs(inputs, group: str = "user") -> dict[str, Input]:
                              f"not {spec!r}") from None
         if not low < high:
             raise ValueError(f"input {name!r}: low {low:g} must be below high {high:g}")
-        out[name] = Input(name, "1", None, f"input {name}", low=low, high=high, group=group)
+        out[name] = Input(name, "1", None, f"input {name}", low=low, high=high, group="user")
     return out
 
 
-def as_outputs(outputs, group: str = "user") -> dict[str, Output]:
+def as_outputs(outputs) -> dict[str, Output]:
     """Normalise declared outputs: names or registry ``Output`` specs."""
     out = {}
     for spec in outputs:
         if not isinstance(spec, Output):
-            spec = Output(str(spec), "1", f"output {spec}", f"output {spec}", group=group)
+            spec = Output(str(spec), "1", f"output {spec}", f"output {spec}", group="user")
         if spec.dims:
             raise ValueError(f"output {spec.name!r}: function models return one value per "
                              "row (no extra dimensions)")
@@ -79,9 +61,10 @@ class FunctionModel(Model):
     name : str
         The name studies use (``[model] name = "..."``).
     function : callable
-        ``function(**columns) -> dict[str, ndarray]``: one 1-D array per input in, one
-        1-D array (or scalar) per output out; it must not loop over rows in Python to be
-        fast, and must be picklable (a module-level function) to run on dask workers.
+        ``function(**columns) -> dict[str, ndarray]``: one 1-D array per input in (fixed
+        inputs broadcast to the block's rows), one 1-D array (or scalar) per output out;
+        picklable (a module-level function) to run on dask workers. Rows with an input
+        out of range get ``invalid-input`` and NaN outputs (:func:`function_status`).
     inputs : dict
         Name -> ``(low, high)`` or a registry ``Input``.
     outputs : iterable of str or Output
@@ -101,8 +84,7 @@ class FunctionModel(Model):
         self._outputs = as_outputs(outputs)
         if not self._inputs or not self._outputs:
             raise ValueError(f"model {name!r} needs at least one input and one output")
-        self.description = description or (getattr(function, "__doc__", None) or "").strip() \
-            .split("\n")[0]
+        self.description = description or (function.__doc__ or "").strip().split("\n")[0]
         self.version = str(version)
 
     def inputs(self, settings=None, names=()):
@@ -120,8 +102,7 @@ class FunctionModel(Model):
     def evaluate(self, n, inputs, outputs, settings):
         """Broadcast the inputs to ``n`` rows, call the function, check its results."""
         specs = self.inputs(settings, inputs)
-        missing = [name for name in specs if name not in inputs]
-        if missing:
+        if missing := [name for name in specs if name not in inputs]:
             raise ValueError(f"model {self.name!r}: no value for input(s) {', '.join(missing)}")
         columns = {name: np.array(np.broadcast_to(np.asarray(inputs[name], dtype=float), (n,)))
                    for name in specs}
@@ -130,8 +111,8 @@ class FunctionModel(Model):
         if not isinstance(results, dict):
             raise TypeError(f"model {self.name!r}: the function must return a dict of "
                             f"output name -> array, not {type(results).__name__}")
-        wanted = {name: self.outputs()[name] for name in outputs}
-        return function_status(n, specs, columns, results, wanted)
+        return function_status(n, specs, columns, results,
+                               {name: self.outputs()[name] for name in outputs})
 
 
 class Ishigami(FunctionModel):

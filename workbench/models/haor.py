@@ -1,8 +1,5 @@
-"""The HAOR physics core as a model: a thin wrapper of :func:`workbench.core.evaluate`.
-
-Inputs, outputs and status codes are read from :mod:`workbench.registry` when asked for
-(never copied here), so the physics can grow inputs and outputs without touching this file.
-"""
+"""The HAOR physics core as a model: :func:`workbench.core.evaluate` over
+:mod:`workbench.registry`'s inputs and outputs."""
 
 from __future__ import annotations
 
@@ -17,9 +14,8 @@ __all__ = ["HaorModel"]
 class HaorModel(Model):
     """The high-altitude ozone ramjet (``[model] name = "haor"``, the default).
 
-    Every input has a default (``None``: computed by the model), so a study fixes or samples
-    only what it wants to change; ``[model] preset = "paper"`` (a registry setting) starts
-    from the paper's values instead of the realistic defaults.
+    Every input has a default, so a study fixes or samples only what it changes
+    (``preset = "paper"`` starts from the paper's values).
     """
 
     name = "haor"
@@ -62,39 +58,32 @@ class HaorModel(Model):
         return out
 
     def evaluate(self, n, inputs, outputs, settings):
-        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not
-        raised).
+        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not raised).
 
-        A categorical setting sampled per row (``[parameters.atmosphere] distribution =
-        "choice"``) arrives as codes, the indices of its values in the setting's declared
-        choices; the rows that share a value are evaluated in one vectorised call each and
-        put back in row order."""
-        codes = {k: np.asarray(v) for k, v in inputs.items()
-                 if registry.INPUTS.get(k) is not None and registry.INPUTS[k].choices
-                 is not None and np.ndim(v) == 1}
-        if not codes or n == 0:  # no rows: any value gives the empty outputs
-            return self._evaluate({k: (registry.INPUTS[k].choices[0] if k in codes else v)
+        A categorical input sampled per row arrives as codes (indices into its choices); the
+        rows sharing a value are evaluated in one call each and put back in row order."""
+        choices = {k: registry.INPUTS[k].choices for k, v in inputs.items() if np.ndim(v) == 1
+                   and getattr(registry.INPUTS.get(k), "choices", None) is not None}
+        if not choices or n == 0:  # no rows: any value gives the empty outputs
+            return self._evaluate({k: (choices[k][0] if k in choices else v)
                                    for k, v in inputs.items()}, outputs, settings)
-        keys, group = np.unique(np.stack(list(codes.values()), axis=1).astype(np.int64),
+        keys, group = np.unique(np.stack([inputs[k] for k in choices], axis=1).astype(np.int64),
                                 axis=0, return_inverse=True)
-        parts = []
+        out = {}
         for g, key in enumerate(keys):
             rows = np.flatnonzero(group.ravel() == g)
             sub = {k: (v[rows] if np.ndim(v) == 1 else v) for k, v in inputs.items()}
-            sub.update({k: registry.INPUTS[k].choices[c] for k, c in zip(codes, key)})
-            parts.append((rows, self._evaluate(sub, outputs, settings)))
-        out = {}
-        for name, first in parts[0][1].items():
-            if name.startswith("coord:"):
-                out[name] = first
-                continue
-            out[name] = np.empty((n,) + first.shape[1:], dtype=first.dtype)
-            for rows, part in parts:
-                out[name][rows] = part[name]
+            sub.update({k: choices[k][c] for k, c in zip(choices, key)})
+            for name, part in self._evaluate(sub, outputs, settings).items():
+                if name.startswith("coord:"):
+                    out.setdefault(name, part)
+                    continue
+                out.setdefault(name, np.empty((n,) + part.shape[1:], dtype=part.dtype))[rows] = part
         return out
 
     @staticmethod
     def _evaluate(inputs, outputs, settings):
+        """One call of :func:`workbench.core.evaluate`, as model outputs."""
         from workbench.core import evaluate
 
         extra = {k: v for k, v in settings.items() if v is not None}
