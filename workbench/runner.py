@@ -1,30 +1,12 @@
-"""Run a study end to end: design -> chunks -> model -> analysis -> archive.
+"""Run a study end to end: design -> checkpointed chunks -> model -> analysis -> archive.
 
-The study's method samples a :class:`~workbench.methods.Design`; the design's rows are
-evaluated by the study's model in checkpointed chunks (:mod:`workbench.execution`); the
-outputs are analysed by the same method, read back from the chunk files; everything lands in
-one self-describing :class:`xarray.Dataset`, written atomically as NetCDF.
-
-Chunks, checkpoints and resume
-------------------------------
-Rows are split into fixed chunks (``[execution] chunk_size`` or ``--chunk-size``). Each
-finished chunk is saved as ``OUT.nc.partial/chunk_NNNNNN.npz`` next to a ``manifest.json``
-holding the run's evaluation hash and the chunk size. Running the same study again reuses
-the finished chunks (and says how many), a changed study refuses to (and says so), an
-analysis-only change reuses them, ``fresh=True`` discards them. The partial folder is
-removed only after the archive is complete.
-
-Memory
-------
-Nothing is held whole: a generated design (Sobol', Monte Carlo) makes each chunk's rows on
-demand, every chunk file keeps its input values, outputs and status, the archive is written
-from the chunk files one chunk at a time, and a large Sobol' analysis reads them block by
-block (:func:`workbench.methods.sobol.streamed_estimates`). See ``docs/running.md``.
+Chunks, checkpoints, resume and memory: ``docs/running.md``; the archive: ``docs/archive.md``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import time
 import warnings
@@ -34,19 +16,19 @@ import numpy as np
 import xarray as xr
 
 from workbench import execution as ex
+from workbench import names as N
 from workbench import registry
-from workbench.archive import (cf_conform, check_overwrite, open_archive, provenance,
-                               write_archive)
+from workbench.archive import (archive_study, cf_conform, check_overwrite, open_archive,
+                               provenance, write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
-from workbench.execution.assemble import INPUTS_ATTRS
-from workbench.methods import get_method
-from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, EXTENDED_FROM, INPUTS,
-                             MAX_HALFWIDTH_CONVERGENCE, RELIABILITY, stored_name, variable_name)
-from workbench.study import Study, load_study
+from workbench.methods import ParameterSpec, Problem, get_method
+from workbench.names import INPUTS, stored_name, variable_name
+from workbench.study import Study, StudyError, StudyIssue, load_study, parse_study
 from workbench.study import cost as study_cost
 
-__all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name", "DEFAULT_CHUNK_SIZE",
-           "RunInterrupted", "IN_MEMORY_RESULT_BYTES", "analyse_archive", "default_analysis_path"]
+__all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name",
+           "DEFAULT_CHUNK_SIZE", "RunInterrupted", "IN_MEMORY_RESULT_BYTES", "analyse_archive",
+           "default_analysis_path"]
 
 #: Results up to this size are returned by :func:`run_study` in memory (the file closed);
 #: larger ones as the archive opened lazily.
@@ -76,30 +58,22 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     quiet : bool
         No progress bar and no log lines (the CLI passes ``False``).
     chunk_size, workers, scheduler
-        Override the study's ``[execution]`` settings (``scheduler``: else the environment's
-        ``DASK_SCHEDULER_ADDRESS``; a study file never names one).
+        Override the study's ``[execution]`` (``scheduler``: else the environment's
+        ``DASK_SCHEDULER_ADDRESS``, :func:`scheduler_address`).
     overwrite : bool
-        Replace an existing ``output`` that is not an archive of this study (another
-        study's, or not an archive); without it that is refused before computing. An
-        archive of the same study is always replaced.
+        Replace an existing ``output`` that is not an archive of this study (else refused
+        before computing); an archive of the same study is always replaced.
     extend : int, optional
-        Grow the Sobol' archive ``output`` of this study to ``extend`` base samples: its
-        evaluations are reused (the first rows of the larger design are the old design) and
-        only the new rows are evaluated; the result is that of the study with ``samples =
-        extend`` (its text is stored so), bit for bit.
-
-    A Sobol' study with ``samples = "auto"`` evaluates the design at N = 64, 128, ... (up
-    to ``max_samples``), each stage only its new rows, and stops at the first N whose
-    widest 95 % half-width (:func:`workbench.methods.sobol.max_halfwidth`) is below
-    ``target_halfwidth``; the archive keeps every stage's indices (``S1_convergence`` ...).
+        Grow the Sobol' archive ``output`` of this study to ``extend`` base samples,
+        evaluating only the new rows: bit for bit the study with ``samples = extend``.
+        ``samples = "auto"`` grows N the same way until ``target_halfwidth`` is met
+        (``docs/running.md``).
 
     Returns
     -------
     xarray.Dataset
-        The archive (layout in ``docs/archive.md``). Results of more than
-        :data:`IN_MEMORY_RESULT_BYTES` come back as the written archive opened lazily
-        (variables are read from the file when used; ``ds.close()`` releases it); smaller
-        ones, and every run without ``output``, in memory.
+        The archive (``docs/archive.md``); above :data:`IN_MEMORY_RESULT_BYTES`, the written
+        archive opened lazily (``ds.close()`` releases it).
 
     Raises
     ------
@@ -122,7 +96,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         from workbench.sweep import run_sweep
 
         return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
-    if study.method in RELIABILITY:
+    if study.method in N.RELIABILITY:
         return _run_adaptive(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
@@ -140,10 +114,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                                              chunk, log)
     execution = _placement(study, model, design, outputs, log)
     with ex.output_target(output, log) as target:
-        old_rows = 0
-        if extend is not None:
-            old_rows = _check_extendable(target, given, study)
-        else:
+        old_rows = 0 if extend is None else _check_extendable(target, given, study)
+        if extend is None:
             check_overwrite(target, study.hash(), study.name, overwrite or output is None)
         if cost is not None:
             ex.check_disk(target, cost)
@@ -182,32 +154,47 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                          "evaluations_reused": int(design.n_samples - computed),
                          "evaluations_computed": int(computed)})
         if old_rows:
-            ds.attrs[EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
-        times = {}
+            ds.attrs[N.EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
+        return _finish(ds, output, target, checkpoint, log, t0, t_analyse)
 
-        def finish() -> dict:
-            # One wall time for the run, the same in the file, the Dataset and the summary.
-            wall = time.perf_counter() - t0
-            times.update(timing_write_s=round(wall - (t_analyse - t0), 3),
-                         wall_time_s=round(wall, 3))
-            return times
 
-        if output is not None:
-            # The inputs and stored series stream from the chunk files into the archive;
-            # the Dataset returned is the archive, in memory if small, else opened lazily.
-            small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
-            try:
-                write_archive(ds, target, final_attrs=finish)
-            except OSError as exc:
-                raise checkpoint.kept(exc, "writing the archive") from None
-            ds = open_archive(target, lazy=not small)
-        else:
-            ds = _load(ds)
-            finish()
-        ds.attrs.update(times)
-        checkpoint.remove()
-        log(ex.summary_line(ds, times["wall_time_s"]))
+def _finish(ds: xr.Dataset, output, target, keeper, log, t0: float, t_analysed=None
+            ) -> xr.Dataset:
+    """Write ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log; return the
+    archive, in memory unless above :data:`IN_MEMORY_RESULT_BYTES`. The wall time is one
+    number in the file, the Dataset and the log."""
+    times = {}
+
+    def final() -> dict:
+        wall = time.perf_counter() - t0
+        if t_analysed is not None:
+            times["timing_write_s"] = round(wall - (t_analysed - t0), 3)
+        times["wall_time_s"] = round(wall, 3)
+        return times
+
+    if output is not None:  # chunk-backed variables stream into the file
+        small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
+        try:
+            write_archive(ds, target, final_attrs=final)
+        except OSError as exc:
+            raise keeper.kept(exc, "writing the archive") from None
+        ds = open_archive(target, lazy=not small)
+    else:
+        import dask
+
+        with dask.config.set(scheduler="synchronous"):  # one chunk file at a time
+            ds = ds.load()
+        final()
+    ds.attrs.update(times)
+    keeper.remove()
+    log(ex.summary_line(ds, times["wall_time_s"]))
     return ds
+
+
+def _policy(study: Study) -> dict:
+    """The study's failure policy, as the analysers take it."""
+    return {"on_failure": study.options.get("on_failure", "error"),
+            "fill_value": study.options.get("fill_value")}
 
 
 def _stages(study: Study, design) -> list[tuple[int, int]]:
@@ -221,9 +208,8 @@ def _stages(study: Study, design) -> list[tuple[int, int]]:
 
 
 def _placement(study: Study, model, design, outputs, log) -> dict:
-    """The study's ``[execution]``, with ``workers`` dropped when the whole run takes less
-    here than starting the local cluster would (:func:`workbench.execution.executor.
-    local_is_faster`): on one machine, dask is never slower than in-process."""
+    """The study's ``[execution]``, without ``workers`` when in-process is faster here
+    (:func:`workbench.execution.executor.local_is_faster`)."""
     execution = dict(study.execution)
     workers = int(execution.get("workers") or 0)
     if workers > 1 and not execution.get("scheduler"):
@@ -250,16 +236,13 @@ def _analysis_inputs(study: Study, checkpoint) -> tuple[dict, object]:
 
 
 def _stage_width(study: Study, design, checkpoint, log) -> float:
-    """Analyse one stage of ``samples = "auto"``; return its widest half-width
-    (:func:`workbench.methods.sobol.max_halfwidth`)."""
+    """The widest half-width of one stage of ``samples = "auto"`` (``sobol.max_halfwidth``)."""
     from workbench.methods import sobol
 
     analysed, hard = _analysis_inputs(study, checkpoint)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the final stage's analysis warns once, in the run
-        result = sobol.analyse(design, analysed, hard,
-                               on_failure=study.options.get("on_failure", "error"),
-                               fill_value=study.options.get("fill_value"))
+        result = sobol.analyse(design, analysed, hard, **_policy(study))
     widest, target = sobol.max_halfwidth(result), study.options["target_halfwidth"]
     met = widest < target
     log(f"N = {design.n}: widest half-width {widest:.4g} "
@@ -268,11 +251,8 @@ def _stage_width(study: Study, design, checkpoint, log) -> float:
 
 
 def with_samples(study: Study, n: int) -> Study:
-    """Return ``study`` with ``samples = n`` (an int), its text rewritten to say so.
-
-    ``target_halfwidth`` and ``max_samples`` (of ``samples = "auto"``) are removed. The
-    result is what parsing the edited file gives: same :meth:`~Study.hash` as a fresh file
-    with that ``samples``.
+    """Return ``study`` with ``samples = n``, as parsing its text so edited gives (without
+    ``target_halfwidth`` and ``max_samples``; the same :meth:`~Study.hash`).
 
     Raises
     ------
@@ -280,8 +260,6 @@ def with_samples(study: Study, n: int) -> Study:
         The file's ``samples`` is not on a line of its own (``samples = ...``).
     """
     import re
-
-    from workbench.study import parse_study
 
     text, count = re.subn(r'(?m)^([ \t]*samples[ \t]*=[ \t]*)("auto"|[0-9_]+)', rf"\g<1>{int(n)}",
                           study.source_text)
@@ -318,16 +296,11 @@ def extended_study(study: Study, n: int, output) -> Study:
 
 
 def _check_extendable(target: Path, given: Study, grown: Study) -> int:
-    """Check that ``target`` is an archive of ``given`` (at its own N) smaller than ``grown``;
-    return its number of rows."""
-    from workbench.archive import archive_study
-
-    held = archive_study(target) if Path(target).is_file() else None
-    if held is None:
+    """The rows of ``target``, checked to be an archive of ``given`` smaller than ``grown``."""
+    if not Path(target).is_file() or archive_study(target) is None:
         raise ValueError(f"--extend: {str(target)!r} is not an archive of this study: run the "
                          "study first (without --extend), or give its archive with -o")
-    old = open_archive(target, lazy=True)
-    try:
+    with open_archive(target, lazy=True) as old:
         n_old, rows = int(old.attrs.get("design_N", 0)), int(old.sizes.get("sample", 0))
         hashes = {given.hash()}
         if n_old and given.samples != n_old:
@@ -336,8 +309,6 @@ def _check_extendable(target: Path, given: Study, grown: Study) -> int:
             raise ValueError(f"--extend: {str(target)!r} holds the archive of another study "
                              f"({old.attrs.get('study_name', '?')!r}); only the samples may "
                              "differ between the archive's study and this one")
-    finally:
-        old.close()
     if n_old >= grown.samples:
         raise ValueError(f"--extend {grown.samples}: the archive already has N = {n_old} base "
                          "samples; give a larger N (e.g. twice as many)")
@@ -345,18 +316,15 @@ def _check_extendable(target: Path, given: Study, grown: Study) -> int:
 
 
 def _seed_checkpoint(checkpoint, target: Path, study: Study, old_rows: int) -> None:
-    """Write the archive's evaluations as the checkpoint's chunks of its first ``old_rows``
-    rows (missing ones only): inputs, status, analysed outputs (as they are) and stored
-    outputs with their coordinates."""
+    """Write the archive's evaluations as the missing chunks of its first ``old_rows`` rows."""
     from workbench.execution.chunks import ANALYSED_MEMBER
 
     todo = [(i, s) for i, s in enumerate(checkpoint.slices) if s.stop <= old_rows
             and not checkpoint.path(i).exists()]
     if not todo:
         return
-    old = open_archive(target, lazy=True)
-    try:
-        analysed = [variable_name(spec.label) for spec in study.outputs]
+    analysed = [variable_name(spec.label) for spec in study.outputs]
+    with open_archive(target, lazy=True) as old:
         for i, s in todo:
             part = old.isel(sample=s)
             chunk = {"input_values": np.asarray(part["inputs"], dtype=float),
@@ -369,56 +337,25 @@ def _seed_checkpoint(checkpoint, target: Path, study: Study, old_rows: int) -> N
                 for dim in part[var].dims[1:]:
                     chunk[f"coord:{dim}"] = np.asarray(old[dim])
             checkpoint.save(i, chunk)
-    finally:
-        old.close()
 
 
 def scheduler_address(given: str | None = None, workers: int | None = None) -> str | None:
     """Return the dask scheduler a run sends its chunks to, or None (compute here).
 
-    Only the caller chooses: ``given`` (``--scheduler``), else, unless ``workers`` were
-    given, the environment's ``DASK_SCHEDULER_ADDRESS`` (dask's own convention). A study file
-    never does (a ``scheduler`` in ``[execution]`` is refused by validation).
+    ``given`` (``--scheduler``), else, unless ``workers`` were given, the environment's
+    ``DASK_SCHEDULER_ADDRESS`` (dask's convention); never a study file.
     """
-    if given:
-        return given
-    if workers is None:
-        return os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    return None
-
-
-def _load(ds: xr.Dataset) -> xr.Dataset:
-    """Read the chunk-backed variables into memory (one chunk at a time)."""
-    import dask
-
-    with dask.config.set(scheduler="synchronous"):
-        return ds.load()
-
-
-def _auto_record(study: Study, sizes, widths) -> xr.Dataset:
-    """``max_halfwidth_convergence (n_base)``: the widest half-width at every stage."""
-    out = xr.Dataset({MAX_HALFWIDTH_CONVERGENCE: ("n_base", np.array(widths, dtype=float))},
-                     coords={"n_base": ("n_base", np.array(sizes))})
-    out[MAX_HALFWIDTH_CONVERGENCE].attrs.update(
-        units="1", long_name="widest confidence half-width of the reported indices at each "
-                             "stage N' (the stopping rule's)",
-        target_halfwidth=study.options["target_halfwidth"])
-    return out
+    if given or workers is not None:
+        return given or None
+    return os.environ.get("DASK_SCHEDULER_ADDRESS") or None
 
 
 def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) -> xr.Dataset:
-    """Build the archive Dataset from the chunk files and the analysis.
-
-    Nothing per sample is read into memory here: the archive's variables are lazy dask
-    arrays over the chunk files (read chunk by chunk when the archive is written), and the
-    analysers get :class:`~workbench.execution.ChunkColumn` views of the analysed outputs
-    and the status (the Sobol' analyser reads them by blocks when the design is large, the
-    others whole).
-    """
+    """Build the archive from the chunk files (as lazy dask arrays) and the analysis."""
     specs = tuple(study.outputs)
     coords = ex.parameter_coords(model, design.names)
     data = {INPUTS: (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
-                     dict(INPUTS_ATTRS))}
+                     dict(ex.INPUTS_ATTRS))}
     analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
     for spec in specs:
         data[variable_name(spec.label)] = (
@@ -441,20 +378,21 @@ def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) ->
     if study.method != "sobol":  # the other analysers take their outputs in memory
         analysed = {v: np.asarray(a) for v, a in analysed.items()}
         hard = np.asarray(hard)
-    analysis = method.analyse(design, analysed, hard,
-                              on_failure=study.options.get("on_failure", "error"),
-                              fill_value=study.options.get("fill_value"))
+    analysis = method.analyse(design, analysed, hard, **_policy(study))
     analysis = analysis.rename({d: f"design_{d}" for d in analysis.dims if d == "sample"})
     ds = ds.merge(analysis, compat="override", combine_attrs="override")
     ds = ex.label_output_coord(ds, list(analysed))
-    # Methods with more to say about their design (Sobol': indices against N' and along
-    # time) say it here, so that plots and reports only read the archive.
+    # Sobol' indices against N' and along time: plots and reports only read the archive
     if hasattr(method, "convergence") and design.n_samples <= method.IN_MEMORY_ROWS:
-        ds = ds.merge(method.convergence(
-            design, analysed, hard, on_failure=study.options.get("on_failure", "error"),
-            fill_value=study.options.get("fill_value"), full=analysis, sizes=sizes))
+        ds = ds.merge(method.convergence(design, analysed, hard, **_policy(study),
+                                         full=analysis, sizes=sizes))
     if sizes is not None:  # samples = "auto": what the stopping rule compared, per stage
-        ds = ds.merge(_auto_record(study, sizes, widths))
+        ds = ds.merge(xr.Dataset({N.MAX_HALFWIDTH_CONVERGENCE: (
+            "n_base", np.array(widths, dtype=float), {
+                "units": "1", "long_name": "widest confidence half-width of the reported "
+                                           "indices at each stage N' (the stopping rule's)",
+                "target_halfwidth": study.options["target_halfwidth"]})},
+            coords={"n_base": ("n_base", np.array(sizes))}))
     if hasattr(method, "time_resolved") and series:
         ds = ds.merge(method.time_resolved(design, {n: ds[v] for n, v in series.items()},
                                            hard))
@@ -462,8 +400,8 @@ def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) ->
     attrs = ex.study_attrs(study)
     attrs.update({"samples": int(design.n), "n_evaluations": int(design.n_samples)})
     if sizes is not None:
-        attrs.update({"samples_rule": "auto", AUTO_TARGET: study.options["target_halfwidth"],
-                      AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])})
+        attrs.update({"samples_rule": "auto", N.AUTO_TARGET: study.options["target_halfwidth"],
+                      N.AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])})
     attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
     attrs.update(analysis.attrs)
     attrs.update(provenance())
@@ -473,13 +411,10 @@ def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) ->
 
 def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: bool
                   ) -> xr.Dataset:
-    """The reliability methods: OpenTURNS asks for blocks of points; each is evaluated through
-    the model protocol, cached by content and recorded (:mod:`workbench.execution.adaptive`);
-    the archive holds every evaluated point in order and the method's result."""
+    """The reliability methods: every block of points OpenTURNS asks for is evaluated, cached
+    and recorded (:mod:`workbench.execution.adaptive`) and archived in order."""
     from workbench.execution import adaptive
-    from workbench.methods import Problem
     from workbench.methods.reliability import Event, FailedEvaluationError
-    from workbench.study import StudyError, StudyIssue
 
     if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
         key = "execution.workers" if study.execution.get("workers") else "execution.scheduler"
@@ -525,24 +460,11 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
                          "evaluations_reused": evaluator.reused_rows,
                          "evaluations_computed": evaluator.computed_rows,
                          "blocks_reused": evaluator.reused_blocks})
-        if output is not None:
-            try:
-                write_archive(ds, target, final_attrs=lambda: {
-                    "wall_time_s": round(time.perf_counter() - t0, 3)})
-            except OSError as exc:
-                raise cache.kept(exc, "writing the archive") from None
-            ds = open_archive(target, lazy=False)
-        ds.attrs["wall_time_s"] = round(time.perf_counter() - t0, 3)
-        cache.remove()
-        log(ex.summary_line(ds, ds.attrs["wall_time_s"]))
-    return ds
+        return _finish(ds, output, target, cache, log, t0)
 
 
 def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     """The archive of a reliability run: the evaluated rows and the method's result."""
-    from workbench import names as N
-    from workbench.methods import Problem
-
     rows = evaluator.rows(study.outputs)
     coords = ex.parameter_coords(model, evaluator.names)
     data = {INPUTS: (("sample", "parameter"), rows["input_values"],
@@ -571,7 +493,9 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     attrs = ex.study_attrs(study)
     attrs.update(res.attrs)
     attrs.update({"n_evaluations": int(ds.sizes["sample"]),
-                  "reliability_details": _details_text(result.details)})
+                  "reliability_details": json.dumps(
+                      {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                       for k, v in result.details.items()}, default=str, sort_keys=True)})
     if model.event_meaning:
         attrs["event_meaning"] = model.event_meaning
     if study.samples is not None:  # form and sorm draw no samples
@@ -579,14 +503,6 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     attrs.update(provenance())
     ds.attrs = attrs
     return ds
-
-
-def _details_text(details: dict) -> str:
-    """The method's extras as JSON (arrays as lists)."""
-    import json
-
-    return json.dumps({k: (np.asarray(v).tolist() if isinstance(v, np.ndarray) else v)
-                       for k, v in details.items()}, default=str, sort_keys=True)
 
 
 def default_analysis_path(archive, method: str) -> Path:
@@ -600,11 +516,8 @@ def analyse_archive(archive: str | os.PathLike, method: str,
                     on_failure: str | None = None, fill_value=None, **options) -> xr.Dataset:
     """Run a given-data method on the rows of an existing archive, without the model.
 
-    The archive's input values, analysed outputs and status are analysed by ``method``
-    (``delta``, ``pawn`` or ``rbd_fast``: :mod:`workbench.methods.given_data`); the result is
-    written as a new archive that keeps those rows and says where they came from
-    (``source_archive``, ``source_sha256``, ``source_method``, ``source_study_hash``). The
-    input archive is never changed.
+    The result keeps the archive's rows and says where they came from (``source_archive``,
+    ``source_sha256``, ...; ``docs/uncertainty.md``); the archive is never changed.
 
     Parameters
     ----------
@@ -612,13 +525,11 @@ def analyse_archive(archive: str | os.PathLike, method: str,
         An archive written by ``haor run`` (Monte Carlo, PCE, a given-data method, or, for
         delta and PAWN, Sobol').
     method : str
-        The given-data method.
+        ``delta``, ``pawn`` or ``rbd_fast`` (:mod:`workbench.methods.given_data`).
     output : path, optional
-        Where to write (default: :func:`default_analysis_path`, ``<stem>-<method>.nc``
-        beside the archive); never the archive itself.
+        Where to write (default: :func:`default_analysis_path`); never the archive itself.
     overwrite : bool
-        Replace an existing ``output`` that is not an analysis of this archive by this method
-        (one is always replaced, whatever its options).
+        Replace an existing ``output`` that is not an analysis of this archive by this method.
     on_failure, fill_value
         The failure policy (default: the archive's study's).
     **options
@@ -632,29 +543,21 @@ def analyse_archive(archive: str | os.PathLike, method: str,
     Raises
     ------
     ValueError
-        Not a workbench archive, a method that is not a given-data method, a design the
-        method cannot read (``rbd_fast`` on a Sobol' archive, any method on Morris, eFAST or
-        sweep archives), bad options, too few rows, or ``output`` equal to ``archive``.
+        Not a workbench archive or a given-data method, a design the method cannot read, bad
+        options, too few rows, or ``output`` equal to ``archive``.
     FileNotFoundError
         No archive at ``archive``.
     """
     import hashlib
-    import json
     import tomllib
 
-    from workbench.execution import hard_only
-    from workbench.methods import ParameterSpec, Problem
     from workbench.methods.given_data import GIVEN_DATA, check_source
-    from workbench.names import (SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
-                                 SOURCE_STUDY_HASH)
 
     archive = Path(archive)
     if method not in GIVEN_DATA:
-        from workbench.registry import suggest
-
         raise ValueError(f"analyse runs a given-data method ({', '.join(GIVEN_DATA)}), got "
-                         f"{method!r}{suggest(str(method), GIVEN_DATA)}; the other methods need "
-                         "their own design: run a study")
+                         f"{method!r}{registry.suggest(str(method), GIVEN_DATA)}; the other "
+                         "methods need their own design: run a study")
     target = Path(output) if output is not None else default_analysis_path(archive, method)
     if target.resolve() == archive.resolve():
         raise ValueError(f"output {str(target)!r} is the archive being analysed: an analysis "
@@ -665,7 +568,6 @@ def analyse_archive(archive: str | os.PathLike, method: str,
         raise ValueError(f"{archive} is not an archive written by haor run (no study_text / "
                          "workbench_version attributes)")
     check_source(method, str(a.get("method")))
-    module = GIVEN_DATA[method]
     try:
         tables = tomllib.loads(str(a["study_text"])).get("parameters", {})
         problem = Problem(tuple(ParameterSpec(name, t["distribution"],
@@ -679,23 +581,20 @@ def analyse_archive(archive: str | os.PathLike, method: str,
                          f"{', '.join(problem.names)} of its study")
     values = np.asarray(source["inputs"].transpose("sample", "parameter").values, dtype=float)
     seed = int(a.get("seed", 0))
-    design = module.given_design(problem, values, seed, **options)
+    design = GIVEN_DATA[method].given_design(problem, values, seed, **options)
     names = [str(v) for v in source["output"].values]
     study_options = json.loads(str(a.get("options", "{}")))
     policy = on_failure or study_options.get("on_failure", "error")
     fill = fill_value if fill_value is not None else study_options.get("fill_value")
-    analysis = module.analyse(design, {v: source[v].values for v in names},
-                              hard_only(source["status"].values), on_failure=policy,
-                              fill_value=fill)
-
-    keep = ["inputs", "status", *names]
-    ds = source[keep].merge(analysis, compat="override", combine_attrs="drop_conflicts")
+    analysis = GIVEN_DATA[method].analyse(design, {v: source[v].values for v in names},
+                                          ex.hard_only(source["status"].values), on_failure=policy,
+                                          fill_value=fill)
+    ds = source[["inputs", "status", *names]].merge(analysis, compat="override",
+                                                     combine_attrs="drop_conflicts")
     ds = ds.drop_vars([c for c in ds.coords if c not in ("parameter", "parameter_units",
                                                          "output")])
-    digest = hashlib.sha256()
     with open(archive, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
+        digest = hashlib.file_digest(fh, "sha256")
     run = {k: a[k] for k in ("study_name", "study_description", "study_text", "study_path",
                              "model", "fixed_inputs") if k in a}
     run.update({
@@ -705,13 +604,14 @@ def analyse_archive(archive: str | os.PathLike, method: str,
                               sort_keys=True, default=str),
         "history": f"created by `haor analyse {archive.name} --method {method}` (no model "
                    "evaluation)",
-        SOURCE_ARCHIVE: archive.name, SOURCE_SHA256: digest.hexdigest(),
-        SOURCE_METHOD: str(a.get("method")), SOURCE_STUDY_HASH: str(a.get("study_hash", "")),
+        N.SOURCE_ARCHIVE: archive.name, N.SOURCE_SHA256: digest.hexdigest(),
+        N.SOURCE_METHOD: str(a.get("method")),
+        N.SOURCE_STUDY_HASH: str(a.get("study_hash", "")),
     })
-    # the identity check_overwrite compares: an analysis of this archive by this method
-    # replaces an earlier one (other options); anything else needs overwrite
-    identity = json.dumps([run[SOURCE_SHA256], method]).encode()
-    run["study_hash"] = hashlib.sha256(identity).hexdigest()
+    # check_overwrite's identity: this archive and method (an analysis with other options
+    # is replaced)
+    run["study_hash"] = hashlib.sha256(json.dumps([run[N.SOURCE_SHA256], method]).encode()
+                                       ).hexdigest()
     run.update({f"design_{k}": v for k, v in design.attrs().items()})
     run.update(analysis.attrs)
     run.update(provenance())

@@ -83,14 +83,10 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
     ------
     ValueError
         The study is not a sweep.
-    workbench.study.StudyError
-        The estimated cost exceeds a limit (:mod:`workbench.study.cost`).
-    OSError
-        ENOSPC: the chunk files cannot fit the free space of the output's disk.
+    workbench.study.StudyError, OSError, workbench.runner.RunInterrupted
+        A cost over a limit, no room on the disk for the chunk files, Ctrl-C (chunks kept).
     workbench.methods.FailedSamplesError
         Samples of a cell failed and ``on_failure = "error"`` (the message names the cell).
-    workbench.runner.RunInterrupted
-        Ctrl-C; finished chunks are kept for a resume.
     """
     if not isinstance(study, Study):
         study = load_study(study)

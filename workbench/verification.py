@@ -34,14 +34,9 @@ def ishigami(x1, x2, x3, a: float = 7.0, b: float = 0.1) -> np.ndarray:
     Parameters
     ----------
     x1, x2, x3 : array_like
-        Inputs (radians); broadcast against each other.
+        Inputs (radians); broadcast against each other to the shape of the result.
     a, b : float
         Coefficients (7 and 0.1 are the published values).
-
-    Returns
-    -------
-    numpy.ndarray
-        :math:`f`, with the broadcast shape of the inputs.
     """
     x1, x2, x3 = (np.asarray(v, dtype=float) for v in (x1, x2, x3))
     return np.sin(x1) + a * np.sin(x2) ** 2 + b * x3**4 * np.sin(x1)
@@ -62,16 +57,8 @@ def ishigami_indices(a: float = 7.0, b: float = 0.1) -> dict[str, np.ndarray | f
     :math:`S_{T3} = V_{13} / V` (for a = 7, b = 0.1: S1 = 0.3139, 0.4424, 0;
     ST = 0.5576, 0.4424, 0.2437).
 
-    Parameters
-    ----------
-    a, b : float
-        Coefficients.
-
-    Returns
-    -------
-    dict
-        ``S1`` and ``ST`` (arrays of 3), ``S2`` (3x3 symmetric, NaN diagonal), ``mean``,
-        ``variance``.
+    Returns a dict: ``S1`` and ``ST`` (arrays of 3), ``S2`` (3x3 symmetric, NaN diagonal),
+    ``mean``, ``variance``.
     """
     pi4 = math.pi**4
     v1 = 0.5 * (1.0 + b * pi4 / 5.0) ** 2
@@ -103,14 +90,10 @@ def sobol_g(x, a: Sequence[float]) -> np.ndarray:
     Parameters
     ----------
     x : array_like, shape (..., d)
-        Inputs, the last axis over the parameters (a design's ``values``).
+        Inputs, the last axis over the parameters (a design's ``values``); the result has
+        shape ``(...)``.
     a : sequence of float, length d
         Non-negative coefficients.
-
-    Returns
-    -------
-    numpy.ndarray, shape (...)
-        :math:`g`.
     """
     x, a = np.asarray(x, dtype=float), np.asarray(a, dtype=float)
     if x.shape[-1:] != a.shape:
@@ -128,16 +111,8 @@ def sobol_g_indices(a: Sequence[float]) -> dict[str, np.ndarray | float]:
         S_i = V_i / V, \\quad S_{Ti} = V_i \\prod_{j \\ne i}(1 + V_j) / V,
         \\quad S_{ij} = V_i V_j / V
 
-    Parameters
-    ----------
-    a : sequence of float
-        Coefficients.
-
-    Returns
-    -------
-    dict
-        ``S1``, ``ST`` (arrays of d), ``S2`` (d x d, NaN diagonal), ``mean`` (1) and
-        ``variance``.
+    Returns a dict: ``S1``, ``ST`` (arrays of d), ``S2`` (d x d, NaN diagonal), ``mean`` (1)
+    and ``variance``.
     """
     a = np.asarray(a, dtype=float)
     vi = 1.0 / (3.0 * (1.0 + a) ** 2)

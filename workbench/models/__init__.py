@@ -57,15 +57,6 @@ def register_model(name, function=None, inputs=None, outputs=None, *, descriptio
     ------
     ValueError
         A built-in name, an existing name with ``replace=False``, or bad declarations.
-
-    Examples
-    --------
-    >>> import numpy as np, workbench
-    >>> def wave(x, k):
-    ...     return {"y": np.sin(k * x)}
-    >>> m = workbench.register_model("wave", wave, {"x": (0, 3), "k": (1, 4)}, ["y"])
-    >>> sorted(m.inputs())
-    ['k', 'x']
     """
     name = str(name)
     if name in _BUILT_IN:

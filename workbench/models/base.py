@@ -52,13 +52,9 @@ class Model:
     def inputs(self, settings: dict | None = None, names=()) -> dict[str, Input]:
         """Return the model's inputs by name.
 
-        Parameters
-        ----------
-        settings : dict, optional
-            The study's ``[model]`` values (a model whose inputs depend on a setting, like
-            Sobol' G's ``a``, reads them here; values may be unvalidated).
-        names : iterable of str
-            Input names a study mentions anywhere (a fallback for such models).
+        A model whose inputs depend on a setting (Sobol' G's ``a``) reads the study's
+        ``[model]`` values, maybe unvalidated, in ``settings``, else the input ``names`` a
+        study mentions anywhere.
         """
         raise NotImplementedError
 
@@ -100,42 +96,19 @@ class Model:
                  settings: dict) -> dict[str, np.ndarray]:
         """Evaluate a block of ``n`` rows.
 
-        Parameters
-        ----------
-        n : int
-            Rows in the block.
-        inputs : dict
-            Input name -> 1-D array of ``n`` values (uncertain inputs) or a scalar (fixed).
-        outputs : tuple of str
-            Outputs to compute.
-        settings : dict
-            The model's settings given in the study (not the defaults).
-
-        Returns
-        -------
-        dict
-            Output name -> array ``(n, ...)``, ``"status"`` -> int8 ``(n,)`` and, for
-            outputs with extra dimensions, ``"coord:<dim>"`` -> the coordinate.
+        ``inputs`` maps each input to ``n`` values (uncertain) or a scalar (fixed),
+        ``settings`` holds the settings the study gives (not the defaults). Returns output
+        name -> array ``(n, ...)`` for each of ``outputs``, ``"status"`` -> int8 ``(n,)`` and,
+        for outputs with extra dimensions, ``"coord:<dim>"`` -> the coordinate.
         """
         raise NotImplementedError
 
     def evaluate_rows(self, fixed: dict, names, values, outputs) -> dict[str, np.ndarray]:
         """Evaluate design rows: the call every chunk makes (locally or on a dask worker).
 
-        Parameters
-        ----------
-        fixed : dict
-            The study's ``[model]`` values: settings and fixed inputs.
-        names : sequence of str
-            The uncertain (or swept) inputs, the columns of ``values``.
-        values : array_like, shape (rows, len(names))
-        outputs : sequence of str
-            Outputs to compute.
-
-        Returns
-        -------
-        dict
-            As :meth:`evaluate`.
+        ``fixed`` holds the study's ``[model]`` values (settings and fixed inputs), ``values``
+        ``(rows, len(names))`` the uncertain or swept inputs ``names``; returns as
+        :meth:`evaluate`.
         """
         values = np.asarray(values, dtype=float).reshape(-1, len(names))
         settings = {k: v for k, v in fixed.items() if k in self.settings}
