@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import errno
+import itertools
 import math
 import os
 import signal
 import sys
+import textwrap
+import threading
 import warnings
 from pathlib import Path
 
@@ -25,13 +28,11 @@ __all__ = ["main"]
 TABLE_WIDTH = 100
 
 
-def _table(rows, headers, wide: bool = True, width: int = TABLE_WIDTH,
-           below: bool = False) -> str:
-    """A text table; unless ``wide``, it fits ``width`` columns: the widest columns (never
-    the first) are narrowed and their cells wrapped, and with ``below`` the last column (a
-    long meaning) is printed wrapped under its row instead."""
-    import textwrap
-
+def _table(rows, headers, wide: bool = True, below: bool = False) -> str:
+    """A text table; unless ``wide``, it fits ``TABLE_WIDTH`` columns: the widest columns
+    (never the first) are narrowed and their cells wrapped, and with ``below`` the last
+    column (a long meaning) is printed wrapped under its row instead."""
+    width = TABLE_WIDTH
     from workbench.tables import Table, text_table
 
     rows = [tuple(str(c) for c in r) for r in rows]
@@ -56,8 +57,7 @@ def _table(rows, headers, wide: bool = True, width: int = TABLE_WIDTH,
     for r in rows:
         cells = [textwrap.wrap(c, w, break_on_hyphens=False) or [""] if len(c) > w else [c]
                  for c, w in zip(r, widths)]
-        lines_of.append([tuple(c[k] if k < len(c) else "" for c in cells)
-                         for k in range(max(len(c) for c in cells))])
+        lines_of.append(list(itertools.zip_longest(*cells, fillvalue="")))
     flat = [line for lines in lines_of for line in lines]
     text = text_table(Table("", headers, flat), indent="")
     out, k = text[:2], 2
@@ -72,14 +72,10 @@ def _table(rows, headers, wide: bool = True, width: int = TABLE_WIDTH,
 def _cmd_parameters(args) -> int:
     paper = registry.preset_defaults("paper")
     shown = lambda v: "(model)" if v is None else v  # noqa: E731
-    rows = []
-    for spec in registry.INPUTS.values():
-        rows.append((spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
-                     spec.range_text(), spec.group, spec.description))
+    rows = [(spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
+             spec.range_text(), spec.group, spec.description) for spec in registry.INPUTS.values()]
     print(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning"),
                  wide=args.wide, below=True))
-    import textwrap
-
     note = ("default: the realistic world; paper: preset = \"paper\" (explicit inputs override "
             "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
     print("\n" + (note if args.wide else textwrap.fill(note, TABLE_WIDTH)))
@@ -136,13 +132,9 @@ def _cmd_envelope(args) -> int:
     speeds = _envelope_speeds(args.max_speed, args.speed_step)  # checked before any work
     if args.output:
         check_output_path(args.output)
-    inputs = {}
-    for name, spec in registry.INPUTS.items():
-        if spec.group != "steady":
-            continue
-        text = getattr(args, name, None)
-        if text is not None:
-            inputs[name] = _input_value(spec, text)
+    inputs = {name: _input_value(spec, getattr(args, name))
+              for name, spec in registry.INPUTS.items()
+              if spec.group == "steady" and getattr(args, name, None) is not None}
     outputs = ["sustainable_speed", "sustainable_mach", "min_speed", "min_mach", "stall_speed",
                "max_thrust_to_drag", "best_mach", "required_ozone_scale", "speed_of_sound",
                "energy_density", "specific_energy", "density", "excess_thrust_curve"]
@@ -168,9 +160,8 @@ def _cmd_envelope(args) -> int:
     print(f"  closed by: {_envelope_limits(label, v)}")
     print(f"  best thrust/drag  {v['max_thrust_to_drag']:.4g} at Mach {v['best_mach']:.3f}; "
           f"level flight needs {v['required_ozone_scale']:.4g} x this ozone")
-    curve = ds.excess_thrust_curve[0].values
-    a = float(ds.speed_of_sound[0])
-    rows = [(f"{v:.0f}", f"{v / a:.2f}", f"{c:.4g}") for v, c in zip(speeds, curve)]
+    rows = [(f"{s:.0f}", f"{s / a:.2f}", f"{c:.4g}")
+            for s, c in zip(speeds, ds.excess_thrust_curve[0].values)]
     print("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
     print(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
     if args.output:
@@ -218,9 +209,7 @@ def _envelope_limits(label: str, v: dict) -> str:
 
 
 def _cmd_validate(args) -> int:
-    from workbench.study import load_study
-
-    from workbench.study import cost
+    from workbench.study import cost, load_study
 
     study = load_study(args.study)
     print(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
@@ -242,8 +231,7 @@ def _cmd_run(args) -> int:
     out = Path(args.output) if args.output else default_output_path(args.study, study)
     ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
                    overwrite=args.overwrite, extend=args.extend, **overrides)
-    print(summarize(ds))
-    print(f"\nwrote {out}")
+    print(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
@@ -272,8 +260,7 @@ def _cmd_analyse(args) -> int:
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
     ds = analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
                          **_option_values(args.option))
-    print(summarize(ds))
-    print(f"\nwrote {out}")
+    print(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
@@ -298,24 +285,16 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_report(args) -> int:
+    from workbench.archive import writable_ancestor
     from workbench.report import write_report
 
     out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
-    _check_report_folder(out)
-    ds = _open_workbench_archive(args.archive)
-    page = write_report(ds, out)
-    print(f"wrote {page}")
-    return 0
-
-
-def _check_report_folder(out: Path) -> None:
-    """Refuse a report folder that is a file (or under one) or cannot be written."""
-    from workbench.archive import writable_ancestor
-
-    if os.path.lexists(out) and not out.is_dir():
+    if os.path.lexists(out) and not out.is_dir():  # checked before the archive is read
         raise ValueError(f"report folder {str(out)!r} exists and is not a folder: give a new or "
                          "existing folder with -o")
     writable_ancestor((out, *out.parents), f"report folder {str(out)!r}")
+    print(f"wrote {write_report(_open_workbench_archive(args.archive), out)}")
+    return 0
 
 
 def _version() -> str:
@@ -325,11 +304,6 @@ def _version() -> str:
         return importlib.metadata.version("haor-workbench")
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover - not installed
         return "unknown"
-
-
-def _overwrite_flag(parser, what: str) -> None:
-    """Add ``--overwrite`` (what it replaces: ``what``) to a subcommand."""
-    parser.add_argument("--overwrite", action="store_true", help=what)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -362,52 +336,48 @@ def build_parser() -> argparse.ArgumentParser:
     env.add_argument("-o", "--output", help="also write the results to this NetCDF file")
     env.set_defaults(func=_cmd_envelope)
 
-    val = sub.add_parser("validate", help="check a study file and print its estimated cost")
-    val.add_argument("study", help="the study file (TOML)")
-    val.set_defaults(func=_cmd_validate)
-
-    run = sub.add_parser("run", help="run a study to a NetCDF archive")
-    run.add_argument("study", help="the study file (TOML)")
-    run.add_argument("-o", "--output", help="archive path (default results/<name>.nc beside "
-                                            "the study)")
-    run.add_argument("--chunk-size", type=int, help="samples per chunk (a resume keeps the "
-                                                    "checkpoint's)")
-    run.add_argument("--workers", type=int, help="start a local dask cluster with N workers "
-                                                 "(at most one per core)")
-    run.add_argument("--scheduler", metavar="ADDRESS",
-                     help="address of an existing dask scheduler, e.g. tcp://host:8786 "
-                          "(default: $DASK_SCHEDULER_ADDRESS if set; a study file cannot "
-                          "name one)")
-    run.add_argument("--fresh", action="store_true", help="discard checkpointed chunks")
-    _overwrite_flag(run, "replace an output that holds another study's archive (or is not an "
-                         "archive); the same study's archive is always replaced")
-    run.add_argument("--quiet", action="store_true", help="no progress bar and no log lines")
-    run.add_argument("--extend", type=int, metavar="N",
-                     help="grow the existing Sobol' archive of this study to N base samples, "
-                          "reusing every evaluation (only the new rows are evaluated)")
-    run.set_defaults(func=_cmd_run)
-
-    ana = sub.add_parser("analyse", help="run a given-data method (delta, pawn, rbd_fast) on "
-                                          "an archive's samples, without the model")
-    ana.add_argument("archive", help="a Monte Carlo (or, for delta and pawn, Sobol') archive "
-                                     "written by haor run")
-    ana.add_argument("--method", required=True, help="delta, pawn or rbd_fast")
-    ana.add_argument("-o", "--output", help="archive to write (default <archive stem>-<method>"
-                                            ".nc beside it; never the archive itself)")
-    ana.add_argument("--option", action="append", metavar="KEY=VALUE",
-                     help="a method option, e.g. --option num_resamples=200 (repeatable)")
-    _overwrite_flag(ana, "replace an output that is not this analysis of this archive")
-    ana.set_defaults(func=_cmd_analyse)
-
-    show = sub.add_parser("show", help="print an archive's summary and index tables")
-    show.add_argument("archive", help="a NetCDF archive written by haor run")
-    show.set_defaults(func=_cmd_show)
-
-    rep = sub.add_parser("report", help="figures and an HTML report from an archive")
-    rep.add_argument("archive", help="a NetCDF archive written by haor run")
-    rep.add_argument("-o", "--output", help="output folder (default: the archive's path "
-                                            "without .nc)")
-    rep.set_defaults(func=_cmd_report)
+    arg = lambda *flags, **kw: (flags, kw)  # noqa: E731
+    study = arg("study", help="the study file (TOML)")
+    archive = arg("archive", help="a NetCDF archive written by haor run")
+    overwrite = lambda what: arg("--overwrite", action="store_true", help=what)  # noqa: E731
+    for name, func, what, arguments in (
+        ("validate", _cmd_validate, "check a study file and print its estimated cost", [study]),
+        ("run", _cmd_run, "run a study to a NetCDF archive", [
+            study,
+            arg("-o", "--output", help="archive path (default results/<name>.nc beside the study)"),
+            arg("--chunk-size", type=int,
+                help="samples per chunk (a resume keeps the checkpoint's)"),
+            arg("--workers", type=int,
+                help="start a local dask cluster with N workers (at most one per core)"),
+            arg("--scheduler", metavar="ADDRESS",
+                help="address of an existing dask scheduler, e.g. tcp://host:8786 (default: "
+                     "$DASK_SCHEDULER_ADDRESS if set; a study file cannot name one)"),
+            arg("--fresh", action="store_true", help="discard checkpointed chunks"),
+            overwrite("replace an output that holds another study's archive (or is not an "
+                      "archive); the same study's archive is always replaced"),
+            arg("--quiet", action="store_true", help="no progress bar and no log lines"),
+            arg("--extend", type=int, metavar="N",
+                help="grow the existing Sobol' archive of this study to N base samples, "
+                     "reusing every evaluation (only the new rows are evaluated)")]),
+        ("analyse", _cmd_analyse, "run a given-data method (delta, pawn, rbd_fast) on an "
+                                  "archive's samples, without the model", [
+            arg("archive", help="a Monte Carlo (or, for delta and pawn, Sobol') archive written "
+                                "by haor run"),
+            arg("--method", required=True, help="delta, pawn or rbd_fast"),
+            arg("-o", "--output", help="archive to write (default <archive stem>-<method>.nc "
+                                       "beside it; never the archive itself)"),
+            arg("--option", action="append", metavar="KEY=VALUE",
+                help="a method option, e.g. --option num_resamples=200 (repeatable)"),
+            overwrite("replace an output that is not this analysis of this archive")]),
+        ("show", _cmd_show, "print an archive's summary and index tables", [archive]),
+        ("report", _cmd_report, "figures and an HTML report from an archive", [
+            archive, arg("-o", "--output",
+                         help="output folder (default: the archive's path without .nc)")]),
+    ):
+        command = sub.add_parser(name, help=what)
+        for flags, kw in arguments:
+            command.add_argument(*flags, **kw)
+        command.set_defaults(func=func)
     return p
 
 
@@ -455,8 +425,6 @@ def main(argv=None) -> int:
 
 def _set_sigterm(handler):
     """Install a SIGTERM handler (main thread only); return the previous one."""
-    import threading
-
     if handler is None or threading.current_thread() is not threading.main_thread():
         return None
     try:

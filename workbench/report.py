@@ -3,10 +3,8 @@
 The page is self-contained (figures embedded as base64 PNG, plain CSS, no scripts, no
 external resources): the study's question and settings, the sample status counts, the
 figures, the index tables with their intervals, the plain-text summary of ``haor show``,
-the study file verbatim and the provenance attributes. Every text is HTML-escaped.
-
-This module is the I/O edge of :mod:`workbench.plots`: the figure functions only return
-Figures; here they are saved.
+the study file verbatim and the provenance attributes. Every text is HTML-escaped. The
+figure functions only return Figures; here they are saved.
 """
 
 from __future__ import annotations
@@ -20,13 +18,13 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from workbench import registry
 from workbench.tables import Table, html_table, render_html, sections
 
-__all__ = ["write_report", "render_page", "index_tables", "status_counts"]
+__all__ = ["write_report", "render_page", "status_counts"]
 
-#: File name of the page inside the output folder.
-PAGE = "report.html"
-DPI = 100
+#: File name of the page inside the output folder, and the resolution of the figures.
+PAGE, DPI = "report.html", 100
 
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", Roboto, sans-serif; margin: 2em auto;
@@ -82,89 +80,35 @@ def _e(x) -> str:
     return html.escape(str(x), quote=True)
 
 
-# ---- samples -------------------------------------------------------------------------
-
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
-    """``(code, meaning, count)`` of the sample statuses, from the CF flag attributes.
-
-    Falls back to :data:`workbench.registry.STATUS` when the archive's ``status`` has no
-    ``flag_values``/``flag_meanings``.
-    """
+    """``(code, meaning, count)`` of the sample statuses, from the CF flag attributes (else
+    :data:`workbench.registry.STATUS`)."""
     if "status" not in ds:
         return []
-    attrs = ds["status"].attrs
-    values = attrs.get("flag_values")
-    meanings = attrs.get("flag_meanings")
+    values, meanings = (ds["status"].attrs.get(k) for k in ("flag_values", "flag_meanings"))
     if values is not None and meanings:
         names = dict(zip((int(v) for v in np.atleast_1d(values)), str(meanings).split()))
     else:
-        from workbench import registry
-
         names = {v: k.replace("-", "_") for k, v in registry.STATUS.items()}
-    from workbench.registry import count_statuses
-
-    counts = count_statuses(ds["status"])
-    return [(code, names.get(code, f"code {code}"), n) for code, n in counts.items()]
-
-
-def index_tables(ds: xr.Dataset) -> str:
-    """HTML tables of the method's results per analysed output, with their intervals.
-
-    The tables of :func:`workbench.tables.sections` (the same as ``haor show``'s); sweep
-    archives get their flight tables.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive.
-
-    Returns
-    -------
-    str
-        HTML (empty when the archive has no analysed outputs).
-    """
-    return render_html(sections(ds))
-
-
-# ---- the page ------------------------------------------------------------------------
-
-def _provenance_rows(ds: xr.Dataset):
-    for key, value in ds.attrs.items():
-        if key == "study_text":
-            continue
-        if isinstance(value, np.ndarray):
-            value = ", ".join(str(v) for v in value.tolist())
-        yield key, value
+    return [(code, names.get(code, f"code {code}"), n)
+            for code, n in registry.count_statuses(ds["status"]).items()]
 
 
 def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) -> str:
-    """The report page.
+    """The report page of the archive ``ds``: a complete, self-contained HTML document.
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        The archive.
-    figures : list of (name, png bytes or None, note)
-        Figures in order; ``None`` for a figure that failed (``note`` says why).
-
-    Returns
-    -------
-    str
-        A complete, self-contained HTML document.
+    ``figures`` are ``(name, png bytes, note)`` in order, the bytes ``None`` for a figure
+    that failed (``note`` says why).
     """
     a = ds.attrs
     title = a.get("title") or f"HAOR workbench report: {a.get('study_name', 'archive')}"
     desc = a.get("study_description", "")
-    meta = [f"method {a['method']}" if "method" in a else "",
-            f"model {a['model']}" if "model" in a else "",
-            f"N = {a['samples']}" if "samples" in a else "",
-            f"{a['n_evaluations']} evaluations" if "n_evaluations" in a else "",
-            f"seed {a['seed']}" if "seed" in a else "",
-            f"created {a['created']}" if "created" in a else ""]
-    meta_line = ", ".join(m for m in meta if m)
-    sections = [("samples", "Samples"), ("figures", "Figures"), ("indices", "Index tables"),
-                ("summary", "Text summary"), ("study", "Study file"),
-                ("provenance", "Provenance")]
+    meta_line = ", ".join(text.format(a[key]) for key, text in (
+        ("method", "method {}"), ("model", "model {}"), ("samples", "N = {}"),
+        ("n_evaluations", "{} evaluations"), ("seed", "seed {}"), ("created", "created {}"))
+        if key in a)
+    nav = [("samples", "Samples"), ("figures", "Figures"), ("indices", "Index tables"),
+           ("summary", "Text summary"), ("study", "Study file"), ("provenance", "Provenance")]
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{_e(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
@@ -174,76 +118,50 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     if meta_line:
         out.append(f'<p class="meta">{_e(meta_line)}</p>')
     out.append("<nav><ul>" + "".join(f'<li><a href="#{k}">{_e(v)}</a></li>'
-                                      for k, v in sections) + "</ul></nav>")
-
-    out.append('<h2 id="samples">Samples</h2>')
+                                      for k, v in nav) + "</ul></nav>")
+    body = {key: [f'<h2 id="{key}">{heading}</h2>'] for key, heading in nav}
     counts = status_counts(ds)
-    if counts:
-        out.append(html_table(Table("", ("status code", "status", "samples"), counts, (0, 2))))
-    else:
-        out.append("<p>no per-sample status in this archive</p>")
-
-    out.append('<h2 id="figures">Figures</h2>')
+    body["samples"].append(html_table(Table("", ("status code", "status", "samples"), counts,
+                                            (0, 2))) if counts else
+                           "<p>no per-sample status in this archive</p>")
     if not figures:
-        out.append("<p>no figure applies to this archive</p>")
+        body["figures"].append("<p>no figure applies to this archive</p>")
     for name, png, note in figures:
-        out.append(f'<figure id="fig-{_e(name)}">')
         if png is not None:
             data = base64.b64encode(png).decode("ascii")
-            out.append(f'<img alt="{_e(name)}" src="data:image/png;base64,{data}">')
-            out.append(f"<figcaption><strong>{_e(name)}</strong>: "
-                       f"{_e(_CAPTIONS.get(name, ''))}</figcaption>")
+            shown = [f'<img alt="{_e(name)}" src="data:image/png;base64,{data}">',
+                     f"<figcaption><strong>{_e(name)}</strong>: "
+                     f"{_e(_CAPTIONS.get(name, ''))}</figcaption>"]
         else:
-            out.append(f'<figcaption class="warn"><strong>{_e(name)}</strong>: not drawn '
-                       f"({_e(note)})</figcaption>")
-        out.append("</figure>")
-
-    out.append('<h2 id="indices">Index tables</h2>')
-    tables = index_tables(ds)
-    out.append(tables or "<p>no analysed outputs in this archive</p>")
-
-    out.append('<h2 id="summary">Text summary</h2>')
+            shown = [f'<figcaption class="warn"><strong>{_e(name)}</strong>: not drawn '
+                     f"({_e(note)})</figcaption>"]
+        body["figures"] += [f'<figure id="fig-{_e(name)}">', *shown, "</figure>"]
+    body["indices"].append(render_html(sections(ds))
+                           or "<p>no analysed outputs in this archive</p>")
     try:
         from workbench.summary import summarize
 
-        out.append(f"<pre>{_e(summarize(ds))}</pre>")
+        body["summary"].append(f"<pre>{_e(summarize(ds))}</pre>")
     except Exception as exc:  # noqa: BLE001 - the summary is a convenience here
-        out.append(f'<p class="warn">no text summary: {_e(exc)}</p>')
-
-    out.append('<h2 id="study">Study file</h2>')
-    path = a.get("study_path")
-    if path:
-        out.append(f'<p class="meta">{_e(path)}</p>')
+        body["summary"].append(f'<p class="warn">no text summary: {_e(exc)}</p>')
+    if a.get("study_path"):
+        body["study"].append(f'<p class="meta">{_e(a["study_path"])}</p>')
     text = a.get("study_text")
-    out.append(f"<pre>{_e(text)}</pre>" if text else "<p>the archive holds no study text</p>")
-
-    out.append('<h2 id="provenance">Provenance</h2>')
-    out.append(html_table(Table("", ("attribute", "value"), list(_provenance_rows(ds)))))
-    out.append("</body>")
-    out.append("</html>")
+    body["study"].append(f"<pre>{_e(text)}</pre>" if text else
+                         "<p>the archive holds no study text</p>")
+    rows = [(k, ", ".join(str(x) for x in v.tolist()) if isinstance(v, np.ndarray) else v)
+            for k, v in a.items() if k != "study_text"]
+    body["provenance"].append(html_table(Table("", ("attribute", "value"), rows)))
+    out += [line for key, _ in nav for line in body[key]] + ["</body>", "</html>"]
     return "\n".join(out) + "\n"
 
 
 def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
     """Write every applicable figure as PNG and the self-contained HTML report.
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive (``workbench.open_archive``).
-    out_dir : path-like
-        Output folder (created if missing). It receives ``<name>.png`` for every figure of
-        :func:`workbench.plots.applicable` and ``report.html``.
-
-    Returns
-    -------
-    pathlib.Path
-        The HTML page.
-
-    Notes
-    -----
-    A figure that fails is left out with a warning and a note on the page, so that one
-    unexpected archive layout does not cost the whole report.
+    The folder ``out_dir`` (created if missing) receives ``<name>.png`` for every figure of
+    :func:`workbench.plots.applicable` and ``report.html``, whose path is returned. A figure
+    that fails is left out with a warning and a note on the page.
     """
     from workbench import plots
 
@@ -253,8 +171,7 @@ def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
     for name, func in plots.applicable(ds):
         path = out_dir / f"{name}.png"
         try:
-            fig = func(ds)
-            fig.savefig(path, dpi=DPI, format="png")
+            func(ds).savefig(path, dpi=DPI, format="png")
         except Exception as exc:  # noqa: BLE001 - reported on the page and as a warning
             warnings.warn(f"haor report: figure {name!r} failed: {exc}", RuntimeWarning,
                           stacklevel=2)

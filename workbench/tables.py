@@ -1,14 +1,11 @@
 """The result tables of an archive, built once and rendered as text or HTML.
 
-:func:`sections` reads an archive and returns one :class:`Section` per analysed output
-(sample statistics, the method's indices or statistics with their intervals; flight
-tables for sweeps). :func:`render_text` prints them for ``haor run`` / ``haor show``,
-:func:`render_html` for ``haor report``: the same numbers, formatted by one function
-(:func:`number`), in both.
-
-Conventions: the sample standard deviation is the unbiased one (``ddof = 1``), in these
-tables as in the Monte Carlo analysis; an interval is ``[value - half-width, value +
-half-width]`` of the archive's ``*_conf`` variable (:func:`workbench.names.conf_name`).
+:func:`sections` returns one :class:`Section` per analysed output (sample statistics, the
+method's indices or statistics with their intervals; flight tables for sweeps);
+:func:`render_text` prints them (``haor run``, ``haor show``), :func:`render_html` for
+``haor report``, every number formatted by :func:`number`. The standard deviation is the
+unbiased one (``ddof = 1``); an interval is ``[value - half-width, value + half-width]`` of
+the archive's ``*_conf`` variable (:func:`workbench.names.conf_name`).
 """
 
 from __future__ import annotations
@@ -23,26 +20,18 @@ from workbench import names as N
 from workbench.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS, SHAPLEY,
                              SHAPLEY_VARIANCE, SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
                              conf_name, pawn_name)
+from workbench.plots import conf_level, exceedance_rows, flight_table_data, table_variables
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
-           "number", "reliability_section", "design_point_caption"]
+           "number", "reliability_section"]
 
 _PP = ("output", "parameter")
 
 
 @dataclass
 class Table:
-    """One table: a caption, headers and rows of cells (already formatted strings).
-
-    Attributes
-    ----------
-    caption : str
-        One line above the table ("" for none).
-    headers : tuple of str
-    rows : list of tuple
-    numeric : tuple of int
-        Columns holding numbers (right-aligned in HTML).
-    """
+    """One table: a caption ("" for none), headers, rows of formatted cells, and the indices
+    of the columns holding numbers (right-aligned in HTML)."""
 
     caption: str
     headers: tuple
@@ -52,16 +41,8 @@ class Table:
 
 @dataclass
 class Section:
-    """The tables of one analysed output (or of one flight-table variable).
-
-    Attributes
-    ----------
-    title : str
-        The output's study label.
-    notes : list of str
-        Lines of text after the tables.
-    tables : list of Table
-    """
+    """The tables of one analysed output (or flight-table variable): its study label, the
+    tables and lines of text after them."""
 
     title: str
     notes: list = field(default_factory=list)
@@ -74,15 +55,9 @@ def number(x, digits: int = 4) -> str:
         v = float(x)
     except (TypeError, ValueError):
         return str(x)
-    if np.isnan(v):
-        return "nan"
-    if np.isinf(v):
-        return "inf" if v > 0 else "-inf"
     if v == 0:
         return "0"
-    if 1e-3 <= abs(v) < 1e5:
-        return f"{v:.{digits}g}"
-    return f"{v:.{digits - 1}e}"
+    return f"{v:.{digits}g}" if 1e-3 <= abs(v) < 1e5 else f"{v:.{digits - 1}e}"  # nan, inf too
 
 
 def _interval(v, c, digits: int = 4) -> str:
@@ -100,27 +75,27 @@ def _label(ds: xr.Dataset, out: str) -> str:
     return str(ds[out].attrs.get("label", out)) if out in ds else out
 
 
-def _with_conf(ds, name, sel, cols: list) -> None:
-    """Append value, half-width and interval of ``name`` (and its ``_conf``) at ``sel``."""
-    value = ds[name].sel(sel)
-    cols.append(number(value))
-    conf = conf_name(name)
-    cols.append(number(ds[conf].sel(sel)) if conf in ds else "")
-    cols.append(_interval(value, ds[conf].sel(sel)) if conf in ds else "")
+def _conf_cells(ds, name, sel) -> tuple:
+    """Value, half-width and interval of ``name`` (and its ``_conf``) at ``sel``."""
+    value, conf = ds[name].sel(sel), conf_name(name)
+    if conf not in ds:
+        return number(value), "", ""
+    return number(value), number(ds[conf].sel(sel)), _interval(value, ds[conf].sel(sel))
 
 
-def _sample_table(ds, out) -> Table | None:
+def _sample_table(ds, out) -> list[Table]:
+    """The statistics of the output's finite samples (none for a non-sampled output)."""
     if _dims(ds, out) != ("sample",):
-        return None
+        return []
     v = np.asarray(ds[out].values, dtype=float)
     fv = v[np.isfinite(v)]
     if not fv.size:
-        return None
+        return []
     std = fv.std(ddof=1) if fv.size > 1 else np.nan
-    return Table("sampled values (std with ddof = 1)",
+    return [Table("sampled values (std with ddof = 1)",
                  ("samples", "finite", "mean", "std", "min", "max", "units"),
                  [(v.size, fv.size, number(fv.mean()), number(std), number(fv.min()),
-                   number(fv.max()), ds[out].attrs.get("units", ""))], tuple(range(6)))
+                   number(fv.max()), ds[out].attrs.get("units", ""))], tuple(range(6)))]
 
 
 def _index_tables(ds, out, params, level) -> list[Table]:
@@ -128,15 +103,12 @@ def _index_tables(ds, out, params, level) -> list[Table]:
     indices = [n for n in (FIRST_ORDER, "ST") if _dims(ds, n) == _PP]
     if FIRST_ORDER in indices:  # Sobol', eFAST, PCE: S1 and ST; RBD-FAST: S1 alone
         what = "Sobol' indices" if len(indices) == 2 else "first-order index"
-        tables.append(_per_parameter_table(
-            ds, out, params, indices, level, f"{what} ({ds.attrs.get('method', '')}); ± is the "
-                                             f"half-width of the {level:g} interval"))
+        tables.append(_per_parameter_table(ds, out, params, indices, level,
+                                           f"{what} ({ds.attrs.get('method', '')})"))
     if _dims(ds, DELTA) == _PP:
         tables.append(_per_parameter_table(
-            ds, out, params, [DELTA], level,
-            "Borgonovo's moment-independent delta (0: the output's distribution does not "
-            f"depend on the input; 1: it is decided by it); ± is the half-width of the "
-            f"{level:g} interval"))
+            ds, out, params, [DELTA], level, "Borgonovo's moment-independent delta (0: the "
+            "output's distribution does not depend on the input; 1: it is decided by it)"))
     stats = [pawn_name(s) for s in PAWN_STATISTICS]
     if all(_dims(ds, n) == _PP for n in stats):
         rows = [(p, *(number(ds[n].sel(output=out, parameter=p)) for n in stats)) for p in params]
@@ -145,45 +117,33 @@ def _index_tables(ds, out, params, level) -> list[Table]:
                             "no confidence interval)",
                             ("parameter", *PAWN_STATISTICS), rows, tuple(range(1, 6))))
     if _dims(ds, "S2") == (*_PP, "parameter_j") and len(params) > 1:
-        rows = []
-        for i, p in enumerate(params):
-            for q in params[i + 1:]:
-                row = [f"{p} x {q}"]
-                _with_conf(ds, "S2", {"output": out, "parameter": p, "parameter_j": q}, row)
-                rows.append(tuple(row))
+        rows = [(f"{p} x {q}", *_conf_cells(ds, "S2", {"output": out, "parameter": p,
+                                                       "parameter_j": q}))
+                for i, p in enumerate(params) for q in params[i + 1:]]
         tables.append(Table("second-order indices", ("pair", "S2", "± S2",
                                                      f"{level:g} interval"), rows, (1, 2, 3)))
     if _dims(ds, "pce_q2") == ("output",):
-        get = lambda name, d=4: number(ds[name].sel(output=out), d) if name in ds else ""  # noqa: E731
+        cells = [number(ds[n].sel(output=out), 6 if n == "pce_q2" else 4) if n in ds else ""
+                 for n in ("pce_order", "pce_n_terms", "pce_q2", "pce_mean", "pce_variance")]
         tables.append(Table("polynomial chaos expansion", ("PCE order", "terms", "LOO Q2",
                                                            "mean", "variance"),
-                            [(get("pce_order"), get("pce_n_terms"), get("pce_q2", 6),
-                              get("pce_mean"), get("pce_variance"))], tuple(range(5))))
+                            [tuple(cells)], tuple(range(5))))
     if _dims(ds, "mu_star") == _PP and _dims(ds, "sigma") == _PP:
         rows = []
         for p in params:
             sel = {"output": out, "parameter": p}
-            row = [p, number(ds["mu"].sel(sel)) if "mu" in ds else ""]
-            _with_conf(ds, "mu_star", sel, row)
-            rows.append((*row, number(ds["sigma"].sel(sel))))
+            mu = number(ds["mu"].sel(sel)) if "mu" in ds else ""
+            rows.append((p, mu, *_conf_cells(ds, "mu_star", sel), number(ds["sigma"].sel(sel))))
         tables.append(Table("Morris elementary effects, per unit quantile of each input",
                             ("parameter", "mu", "mu*", "± mu*", f"mu* {level:g} interval",
                              "sigma"), rows, tuple(range(1, 6))))
     if _dims(ds, SHAPLEY) == _PP:
-        rows = []
-        for p in params:
-            row = [p]
-            for name in (SHAPLEY, SHAPLEY_VARIANCE):
-                _with_conf(ds, name, {"output": out, "parameter": p}, row)
-            rows.append(tuple(row))
         copula = ds.attrs.get("design_copula_parameters") or ds.attrs.get("copula_parameters")
         dep = f"; inputs {copula.replace(',', ', ')} dependent (Gaussian copula)" if copula \
             else "; independent inputs"
-        tables.append(Table(f"Shapley effects (shares of the variance, sum 1){dep}; ± is the "
-                            f"half-width of the {level:g} interval",
-                            ("parameter", "Sh", "± Sh", f"Sh {level:g} interval", "Sh x Var",
-                             "± Sh x Var", f"Sh x Var {level:g} interval"), rows,
-                            tuple(range(1, 7))))
+        tables.append(_per_parameter_table(
+            ds, out, params, {SHAPLEY: "Sh", SHAPLEY_VARIANCE: "Sh x Var"}, level,
+            f"Shapley effects (shares of the variance, sum 1){dep}"))
     if _dims(ds, "mean") == ("output",) and _dims(ds, "quantile_value") == ("output",
                                                                             "quantile"):
         tables += _statistics_tables(ds, out, level)
@@ -191,36 +151,25 @@ def _index_tables(ds, out, params, level) -> list[Table]:
 
 
 def _per_parameter_table(ds, out, params, names, level, caption) -> Table:
-    """Value, half-width and interval of each index in ``names``, one row per parameter."""
-    rows = []
-    for p in params:
-        row = [p]
-        for name in names:
-            _with_conf(ds, name, {"output": out, "parameter": p}, row)
-        rows.append(tuple(row))
-    headers = ["parameter"]
-    for name in names:
-        headers += [name, f"± {name}", f"{name} {level:g} interval"]
-    return Table(caption, tuple(headers), rows, tuple(range(1, len(headers))))
+    """Value, half-width and interval of each index in ``names`` (a list, or a dict of
+    variable -> column label), one row per parameter; the caption says what ± is."""
+    rows = [(p, *(c for n in names for c in _conf_cells(ds, n, {"output": out, "parameter": p})))
+            for p in params]
+    labels = names.values() if isinstance(names, dict) else names
+    headers = ("parameter", *(h for n in labels for h in (n, f"± {n}", f"{n} {level:g} interval")))
+    return Table(f"{caption}; ± is the half-width of the {level:g} interval", headers, rows,
+                 tuple(range(1, len(headers))))
 
 
 def _statistics_tables(ds, out, level) -> list[Table]:
-    from workbench.plots import exceedance_rows
-
     sel = {"output": out}
-    rows = [("mean", number(ds["mean"].sel(sel)),
-             _interval(ds["mean"].sel(sel), ds["mean_conf"].sel(sel))
-             if "mean_conf" in ds else "")]
-    if "std" in ds:
-        rows.append(("standard deviation (ddof = 1)", number(ds["std"].sel(sel)),
-                     _interval(ds["std"].sel(sel), ds["std_conf"].sel(sel))
-                     if "std_conf" in ds else ""))
-    for q in ds["quantile"].values:
-        qs = {"output": out, "quantile": q}
-        lo = ds["quantile_low"].sel(qs) if "quantile_low" in ds else np.nan
-        hi = ds["quantile_high"].sel(qs) if "quantile_high" in ds else np.nan
-        rows.append((f"quantile {float(q):g}", number(ds["quantile_value"].sel(qs)),
-                     f"[{number(lo)}, {number(hi)}]"))
+    rows = [(what, number(ds[n].sel(sel)),
+             _interval(ds[n].sel(sel), ds[conf_name(n)].sel(sel)) if conf_name(n) in ds else "")
+            for n, what in (("mean", "mean"), ("std", "standard deviation (ddof = 1)")) if n in ds]
+    at = lambda n, q: ds[n].sel(output=out, quantile=q) if n in ds else np.nan  # noqa: E731
+    rows += [(f"quantile {float(q):g}", number(at("quantile_value", q)),
+              f"[{number(at('quantile_low', q))}, {number(at('quantile_high', q))}]")
+             for q in ds["quantile"].values]
     tables = [Table("Monte Carlo statistics", ("statistic", "value", f"{level:g} interval"),
                     rows, (1, 2))]
     events = [(f"P({_label(ds, out)} > {tv:g})", number(p), f"[{number(lo)}, {number(hi)}]")
@@ -233,59 +182,39 @@ def _statistics_tables(ds, out, level) -> list[Table]:
 
 
 def sections(ds: xr.Dataset) -> list[Section]:
-    """Build the result tables of an archive, one section per analysed output.
+    """The result tables of an archive, one section per analysed output (none without).
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A run archive, a sweep archive or a bare flight table
-        (``sustainable_mach (d1, d2[, quantile])``).
-
-    Returns
-    -------
-    list of Section
-        Empty when the archive has no analysed outputs.
+    ``ds`` is a run archive, a sweep archive or a bare flight table (``sustainable_mach (d1,
+    d2[, quantile])``).
     """
     if str(ds.attrs.get("method", "")) in N.RELIABILITY and N.PROBABILITY in ds:
         return [reliability_section(ds)]
     if str(ds.attrs.get("method", "")) == "sweep" or (
             "output" not in ds.coords and "sustainable_mach" in ds.data_vars):
         return _sweep_sections(ds)
-    from workbench.plots import conf_level
-
     level = conf_level(ds)
     params = [str(p) for p in ds["parameter"].values] if "parameter" in ds.coords else []
     out_sections = []
     for out in ([str(o) for o in ds["output"].values] if "output" in ds.coords else []):
-        section = Section(_label(ds, out))
-        sample = _sample_table(ds, out)
-        if sample is not None:
-            section.tables.append(sample)
+        section = Section(_label(ds, out), tables=_sample_table(ds, out))
         if _dims(ds, "n_effective") == ("output",):
             failed = int(ds["n_failed"].sel(output=out)) if "n_failed" in ds else 0
             section.notes.append(f"used by the analysis: {int(ds['n_effective'].sel(output=out))}"
                                  " (samples, groups or trajectories, as the method counts "
                                  f"them); failed samples: {failed}")
-        for note in (_failure_note(ds, out, params), _interval_note(ds), _source_note(ds)):
-            if note:
-                section.notes.append(note)
+        section.notes += [note for note in (_failure_note(ds, out, params), _interval_note(ds),
+                                            _source_note(ds)) if note]
         section.tables += _index_tables(ds, out, params, level)
         out_sections.append(section)
     return out_sections
-
-
-def design_point_caption(ds: xr.Dataset) -> str:
-    """The design point's caption: "what must be true" plus the model's ``event_meaning``
-    ("for it to fly" on the HAOR model), else "for <the event>"."""
-    what = ds.attrs.get("event_meaning") or f"for {ds.attrs.get('event', 'the event')}"
-    return f"what must be true {what}: the design point (most probable point of the event)"
 
 
 def reliability_section(ds: xr.Dataset) -> Section:
     """The tables of a reliability archive (form, sorm, subset, importance_sampling).
 
     The probability with its 95 % interval, the reliability index and the evaluations; the
-    design point in input units beside each input's median, in standard space and the
+    design point ("what must be true" plus the model's ``event_meaning``, else "for <the
+    event>") in input units beside each input's median, in standard space and the
     importance factors; for subset simulation the levels.
     """
     low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
@@ -310,7 +239,9 @@ def reliability_section(ds: xr.Dataset) -> Section:
               number(ds[N.DESIGN_POINT_STANDARD].sel(parameter=p), 3),
               number(ds[N.IMPORTANCE_FACTOR].sel(parameter=p), 3))
              for p, u in zip(ds["parameter"].values, units)]
-    section.tables.append(Table(design_point_caption(ds),
+    what = ds.attrs.get("event_meaning") or f"for {ds.attrs.get('event', 'the event')}"
+    section.tables.append(Table(f"what must be true {what}: the design point (most probable "
+                                "point of the event)",
                                 ("input", "units", "design point", "median", "u (standard)",
                                  "importance"), point, (2, 3, 4, 5)))
     if N.LEVEL_THRESHOLD in ds:
@@ -364,14 +295,11 @@ def _cell_label(value) -> str:
 
 def _sweep_sections(ds: xr.Dataset) -> list[Section]:
     """One section per tabulated variable: a table per page of the dims beyond two."""
-    from workbench.plots import flight_table_data, table_variables
-
     dims = [d for d in str(ds.attrs.get("sweep_dims", "")).split(",") if d]
+    rest = [d for d in dims[2:] if d in ds.dims]
+    pages = [dict(zip(rest, combo)) for combo in np.ndindex(*(ds.sizes[d] for d in rest))]
     out = []
     for name in table_variables(ds):
-        rest = [d for d in dims[2:] if d in ds.dims]
-        pages = [dict(zip(rest, combo)) for combo in
-                 np.ndindex(*(ds.sizes[d] for d in rest))] if rest else [{}]
         section = Section(_label(ds, name))
         for page in pages:
             try:
@@ -387,27 +315,22 @@ def _sweep_sections(ds: xr.Dataset) -> list[Section]:
 
 
 def _flight_table(da: xr.DataArray, page: dict, ds: xr.Dataset) -> Table:
+    """The text table of one page of a sweep: the median [lowest, highest quantile] (or the
+    value) of every cell."""
     rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
-    has_q = "quantile" in da.dims
-    if has_q:
+    if "quantile" in da.dims:
         qs = da["quantile"].values.astype(float)
         mid = float(qs[np.argmin(np.abs(qs - 0.5))])
         what = f"quantile {mid:g} [quantiles {qs.min():g}, {qs.max():g}] over the samples " \
                "of each cell"
+        m, lo, hi = (da.sel(quantile=q).values for q in (mid, qs.min(), qs.max()))
+        cell = lambda i, j: (f"{number(m[i, j], 3)} [{number(lo[i, j], 3)}, "  # noqa: E731
+                             f"{number(hi[i, j], 3)}]")
     else:
-        what = "value of each cell"
-    rows = []
-    for r in da[rows_dim].values:
-        row = [_cell_label(r)]
-        for c in da[cols_dim].values:
-            cell = da.sel({rows_dim: r, cols_dim: c})
-            if has_q:
-                row.append(f"{number(cell.sel(quantile=mid), 3)} "
-                           f"[{number(cell.sel(quantile=qs.min()), 3)}, "
-                           f"{number(cell.sel(quantile=qs.max()), 3)}]")
-            else:
-                row.append(number(cell, 4))
-        rows.append(tuple(row))
+        values = da.values
+        what, cell = "value of each cell", lambda i, j: number(values[i, j], 4)
+    rows = [(_cell_label(r), *(cell(i, j) for j in range(da.sizes[cols_dim])))
+            for i, r in enumerate(da[rows_dim].values)]
     unit = da.attrs.get("units", "")
     where = ", ".join(f"{d} = {_cell_label(ds[d].values[i])}" for d, i in page.items())
     caption = (f"{where}: " if where else "") + what + (f"; units {unit}" if unit else "") + \
@@ -462,23 +385,27 @@ def text_table(table: Table, indent: str = "    ") -> list[str]:
     """Render one table as lines of aligned plain text."""
     grid = [tuple(table.headers), *table.rows]
     widths = [max(len(str(r[i])) for r in grid) for i in range(len(table.headers))]
-    lines = ["  ".join(str(h).ljust(w) for h, w in zip(table.headers, widths)),
-             "  ".join("-" * w for w in widths)]
-    lines += ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)) for r in table.rows]
-    return [indent + line.rstrip() for line in lines]
+    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths))  # noqa: E731
+    lines = [line(table.headers), "  ".join("-" * w for w in widths), *map(line, table.rows)]
+    return [indent + text.rstrip() for text in lines]
+
+
+def _render(parts: list[Section], title, caption, table, note) -> str:
+    """Sections as lines: ``title(text)`` (a list), per table ``caption(text)`` and
+    ``table(Table)`` (a list), then ``note(text)`` per note."""
+    lines = []
+    for section in parts:
+        lines += title(section.title)
+        for t in section.tables:
+            lines += ([caption(t.caption)] if t.caption else []) + table(t)
+        lines += [note(n) for n in section.notes]
+    return "\n".join(lines)
 
 
 def render_text(parts: list[Section]) -> str:
     """Render sections as plain text (``haor show``)."""
-    lines = []
-    for section in parts:
-        lines += ["", f"{section.title}:"]
-        for table in section.tables:
-            if table.caption:
-                lines.append(f"  {table.caption}:")
-            lines += text_table(table)
-        lines += [f"  {note}" for note in section.notes]
-    return "\n".join(lines)
+    return _render(parts, lambda t: ["", f"{t}:"], lambda c: f"  {c}:", text_table,
+                   lambda n: f"  {n}")
 
 
 def _e(x) -> str:
@@ -499,12 +426,5 @@ def html_table(table: Table) -> str:
 
 def render_html(parts: list[Section]) -> str:
     """Render sections as HTML (``haor report``)."""
-    out = []
-    for section in parts:
-        out.append(f"<h3>{_e(section.title)}</h3>")
-        for table in section.tables:
-            if table.caption:
-                out.append(f"<p>{_e(table.caption)}</p>")
-            out.append(html_table(table))
-        out += [f"<p>{_e(note)}</p>" for note in section.notes]
-    return "\n".join(out)
+    return _render(parts, lambda t: [f"<h3>{_e(t)}</h3>"], lambda c: f"<p>{_e(c)}</p>",
+                   lambda t: [html_table(t)], lambda n: f"<p>{_e(n)}</p>")

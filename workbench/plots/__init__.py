@@ -1,18 +1,15 @@
 """Matplotlib figures from archive Datasets.
 
 Every function takes an archive :class:`xarray.Dataset` (plus optional selections) and
-returns a :class:`matplotlib.figure.Figure`; none shows or writes anything (the report does
-the I/O: ``fig.savefig(path)``). Figures are built without :mod:`matplotlib.pyplot`, so
-they need no backend and no closing. Variables are selected by named dimensions and axis
-labels come from the ``long_name`` and ``units`` attributes.
-
-The plots know nothing of the physics and compute no analysis: they draw what the archive
-holds (names from :mod:`workbench.names`).
+returns a :class:`matplotlib.figure.Figure`, built without :mod:`matplotlib.pyplot` (no
+backend, nothing to close); none shows or writes anything (the report does the I/O). Axis
+labels come from the ``long_name`` and ``units`` attributes. The plots know nothing of the
+physics and compute no analysis: they draw what the archive holds (:mod:`workbench.names`).
 
 ===========================  ==============================================================
 function                     applies to
 ===========================  ==============================================================
-:func:`sobol_indices`        ``S1``/``ST`` (sobol, fast, pce; ``S1`` alone: rbd_fast): bars, whiskers
+:func:`sobol_indices`        ``S1``/``ST`` (sobol, fast, pce; ``S1`` alone: rbd_fast): bars
 :func:`given_data_indices`   ``delta`` (delta) or ``pawn_median`` (pawn): bars
 :func:`shapley_effects`      ``shapley`` (shapley): bars with interval whiskers
 :func:`second_order`         ``S2`` (sobol with second order, pce): heatmap
@@ -52,37 +49,11 @@ from .reliability import importance_factors, subset_levels
 from workbench.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD, SHAPLEY,
                              convergence_name, pawn_name, series_name)
 
-__all__ = [
-    "applicable",
-    "conf_level",
-    "sobol_indices",
-    "given_data_indices",
-    "shapley_effects",
-    "second_order",
-    "morris",
-    "convergence",
-    "pce_validation",
-    "distributions",
-    "excess_thrust_band",
-    "altitude_fan",
-    "sobol_time_series",
-    "flight_table",
-    "flight_table_data",
-    "exceedance_rows",
-    "percentile_band",
-    "importance_factors",
-    "subset_levels",
-]
-
-
-def _dims(ds: xr.Dataset, name: str) -> tuple | None:
-    return tuple(ds[name].dims) if name in ds.data_vars else None
-
-
-def _has_sample_output(ds: xr.Dataset) -> bool:
-    if "output" not in ds.coords:
-        return False
-    return any(_dims(ds, str(o)) == ("sample",) for o in ds["output"].values)
+__all__ = ["applicable", "conf_level", "sobol_indices", "given_data_indices", "shapley_effects",
+           "second_order", "morris", "convergence", "pce_validation", "distributions",
+           "excess_thrust_band", "altitude_fan", "sobol_time_series", "flight_table",
+           "flight_table_data", "exceedance_rows", "percentile_band", "importance_factors",
+           "subset_levels"]
 
 
 def _is_flight_table(ds: xr.Dataset) -> bool:
@@ -97,52 +68,30 @@ def _is_flight_table(ds: xr.Dataset) -> bool:
 
 
 def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
-    """The figures that apply to an archive, by its method and its variables.
+    """The figures that apply to an archive (or flight table), by its method and variables.
 
-    Every rule checks the exact dimensions the function draws, so sweep archives (whose
-    analysis variables carry the sweep dimensions first) only get the flight table.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive (or a flight table).
-
-    Returns
-    -------
-    list of (str, callable)
-        ``(name, function)`` in report order; ``function(ds)`` returns the Figure and
-        ``name`` is a file-name-safe identifier (the report writes ``<name>.png``).
+    Returns ``(name, function)`` in report order: ``function(ds)`` returns the Figure,
+    ``name`` is file-name safe (the report writes ``<name>.png``). Every rule checks the
+    exact dimensions the function draws, so a sweep archive (whose analysis variables carry
+    the sweep dimensions first) gets only the flight table.
     """
-    m = method(ds)
-    per_parameter = ("output", "parameter")
-    out: list[tuple[str, Callable]] = []
-    if _dims(ds, FIRST_ORDER) == per_parameter and _dims(ds, "ST") in (per_parameter, None):
-        out.append(("sobol_indices", sobol_indices))
-    if per_parameter in (_dims(ds, DELTA), _dims(ds, pawn_name("median"))):
-        out.append(("given_data_indices", given_data_indices))
-    if _dims(ds, SHAPLEY) == per_parameter:
-        out.append(("shapley_effects", shapley_effects))
-    if _dims(ds, "S2") == ("output", "parameter", "parameter_j"):
-        out.append(("second_order", second_order))
-    if _dims(ds, "mu_star") == per_parameter and _dims(ds, "sigma") == per_parameter:
-        out.append(("morris", morris))
-    if (_dims(ds, convergence_name("S1")) == ("n_base",) + per_parameter
-            and ds.sizes["n_base"] >= 2):
-        out.append(("convergence", convergence))
-    if _dims(ds, "pce_loo_prediction") == ("output", "design_sample"):
-        out.append(("pce_validation", pce_validation))
-    if m != "morris" and _has_sample_output(ds):
-        out.append(("distributions", distributions))
-    if set(_dims(ds, "excess_thrust_curve") or ()) == {"sample", "speed"}:
-        out.append(("excess_thrust_band", excess_thrust_band))
-    if set(_dims(ds, "altitude_km") or ()) == {"sample", "time"}:
-        out.append(("altitude_fan", altitude_fan))
-    if _dims(ds, series_name("S1")) is not None or _dims(ds, series_name("ST")) is not None:
-        out.append(("sobol_time_series", sobol_time_series))
-    if _is_flight_table(ds):
-        out.append(("flight_table", flight_table))
-    if _dims(ds, IMPORTANCE_FACTOR) == ("parameter",):
-        out.append(("importance_factors", importance_factors))
-    if _dims(ds, LEVEL_THRESHOLD) == ("level",):
-        out.append(("subset_levels", subset_levels))
-    return out
+    pp = ("output", "parameter")
+    d = lambda name: tuple(ds[name].dims) if name in ds.data_vars else None  # noqa: E731
+    rules = [
+        (sobol_indices, d(FIRST_ORDER) == pp and d("ST") in (pp, None)),
+        (given_data_indices, pp in (d(DELTA), d(pawn_name("median")))),
+        (shapley_effects, d(SHAPLEY) == pp),
+        (second_order, d("S2") == (*pp, "parameter_j")),
+        (morris, d("mu_star") == pp == d("sigma")),
+        (convergence, d(convergence_name("S1")) == ("n_base", *pp) and ds.sizes["n_base"] >= 2),
+        (pce_validation, d("pce_loo_prediction") == ("output", "design_sample")),
+        (distributions, method(ds) != "morris" and "output" in ds.coords
+         and any(d(str(o)) == ("sample",) for o in ds["output"].values)),
+        (excess_thrust_band, set(d("excess_thrust_curve") or ()) == {"sample", "speed"}),
+        (altitude_fan, set(d("altitude_km") or ()) == {"sample", "time"}),
+        (sobol_time_series, (d(series_name("S1")), d(series_name("ST"))) != (None, None)),
+        (flight_table, _is_flight_table(ds)),
+        (importance_factors, d(IMPORTANCE_FACTOR) == ("parameter",)),
+        (subset_levels, d(LEVEL_THRESHOLD) == ("level",)),
+    ]
+    return [(func.__name__, func) for func, applies in rules if applies]

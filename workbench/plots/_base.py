@@ -1,9 +1,5 @@
-"""Shared helpers of the figure functions: figures, labels from attributes, selections.
-
-Every figure is a :class:`matplotlib.figure.Figure` built without :mod:`matplotlib.pyplot`
-(no global figure manager, nothing to close, safe under any backend); ``Figure.savefig``
-renders it with Agg.
-"""
+"""Shared helpers of the figure functions: figures (a :class:`matplotlib.figure.Figure`, no
+:mod:`matplotlib.pyplot` state), labels from attributes, selections."""
 
 from __future__ import annotations
 
@@ -13,32 +9,18 @@ import json
 import numpy as np
 import xarray as xr
 
-__all__ = ["new_figure", "label", "units", "long_name", "output_names", "output_label",
-           "method", "options", "finite", "conf_level"]
 
-#: Width of a figure [inch]; rows are ``ROW_HEIGHT`` high.
-WIDTH = 8.0
-ROW_HEIGHT = 3.4
+def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 8.0, row_height: float = 3.4,
+               **subplot_kw):
+    """Return ``(figure, axes)``, ``axes`` a 2-D object array ``(nrows, ncols)``.
 
-
-def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = WIDTH,
-               row_height: float = ROW_HEIGHT, **subplot_kw):
-    """Return ``(figure, axes)`` with ``axes`` a 2-D object array ``(nrows, ncols)``.
-
-    Parameters
-    ----------
-    nrows, ncols : int
-        Grid of axes.
-    width, row_height : float
-        Figure width and height per row, in inches.
-    **subplot_kw
-        Passed to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ...).
+    ``width`` and ``row_height`` are in inches; ``subplot_kw`` goes to
+    :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ...).
     """
     from matplotlib.figure import Figure  # imported here: tables and `haor run` need no matplotlib
 
     fig = Figure(figsize=(width, max(2.6, row_height * nrows)), layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
-    return fig, axes
+    return fig, fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
 
 
 def units(obj, default: str = "") -> str:
@@ -48,28 +30,14 @@ def units(obj, default: str = "") -> str:
     return str(value) if value is not None else default
 
 
-def long_name(obj, default: str = "") -> str:
-    """Return the ``long_name`` attribute (else ``default``, else the variable's name)."""
-    attrs = obj if isinstance(obj, dict) else getattr(obj, "attrs", {})
-    name = attrs.get("long_name") or default or getattr(obj, "name", "") or ""
-    return str(name)
-
-
 def label(obj, default: str = "", *, units_default: str = "", max_len: int | None = None) -> str:
-    """Axis label ``"long_name [units]"`` from a DataArray's attributes.
+    """Axis label ``"long_name [units]"`` of a DataArray (or a dict of attributes).
 
-    Parameters
-    ----------
-    obj : xarray.DataArray or dict
-        The variable (or coordinate), or its attributes.
-    default : str
-        Name used when there is no ``long_name``.
-    units_default : str
-        Units used when there is no ``units`` attribute (nothing is shown if empty).
-    max_len : int, optional
-        A ``long_name`` longer than this is replaced by ``default`` (or the name).
+    Without ``long_name``: ``default``, else the variable's name (also when the
+    ``long_name`` is longer than ``max_len``); without ``units``: ``units_default``.
     """
-    text = long_name(obj, default)
+    attrs = obj if isinstance(obj, dict) else getattr(obj, "attrs", {})
+    text = str(attrs.get("long_name") or default or getattr(obj, "name", "") or "")
     if max_len is not None and len(text) > max_len:
         text = default or str(getattr(obj, "name", text))
     u = units(obj, units_default)
@@ -81,51 +49,30 @@ def method(ds: xr.Dataset) -> str:
     return str(ds.attrs.get("method", ""))
 
 
-def options(ds: xr.Dataset) -> dict:
-    """The archive's resolved method options (``attrs["options"]``, JSON), or ``{}``."""
-    text = ds.attrs.get("options")
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except (TypeError, ValueError):
-        return {}
-    return value if isinstance(value, dict) else {}
-
-
 def conf_level(ds: xr.Dataset) -> float:
     """Confidence level of the archive's intervals (0.95 when not recorded)."""
     for key in ("design_conf_level", "conf_level"):
         if key in ds.attrs:
             return float(ds.attrs[key])
-    return float(options(ds).get("conf_level", 0.95))
+    try:
+        options = json.loads(ds.attrs.get("options") or "{}")
+    except (TypeError, ValueError):
+        options = {}
+    return float(options.get("conf_level", 0.95) if isinstance(options, dict) else 0.95)
 
 
 def output_names(ds: xr.Dataset, output=None) -> list[str]:
-    """The analysed outputs to draw: all of ``ds.output``, or the one(s) asked for.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive with an ``output`` dimension.
-    output : str or list of str, optional
-        Archive variable name(s) of analysed outputs (``ds.output`` values) or their study
-        labels (``log10(thrust_to_drag)``).
-
-    Raises
-    ------
-    ValueError
-        The archive has no analysed outputs, or an unknown output (the nearest is named).
-    """
+    """The analysed outputs to draw: all of ``ds.output``, or the one(s) ``output`` names by
+    archive name or study label (``log10(thrust_to_drag)``); an unknown one is a
+    ``ValueError`` naming the nearest."""
     if "output" not in ds.coords:
         raise ValueError("the archive has no analysed outputs (no 'output' coordinate)")
     valid = [str(o) for o in ds["output"].values]
     if output is None:
         return valid
-    asked = [output] if isinstance(output, str) else list(output)
     by_label = {str(ds[o].attrs.get("label", o)): o for o in valid if o in ds}
     out = []
-    for name in asked:
+    for name in [output] if isinstance(output, str) else list(output):
         name = by_label.get(name, name)
         if name not in valid:
             near = difflib.get_close_matches(str(name), valid, n=1)
@@ -136,21 +83,18 @@ def output_names(ds: xr.Dataset, output=None) -> list[str]:
     return out
 
 
-def output_label(ds: xr.Dataset, out: str, *, with_units: bool = True) -> str:
-    """Label of an analysed output: its long name (and units) when the archive has them."""
+def output_label(ds: xr.Dataset, out: str) -> str:
+    """Axis label of an analysed output: its long name (else study label) and units."""
     if out not in ds:
         return out
-    da = ds[out]
-    text = str(da.attrs.get("long_name") or da.attrs.get("label") or out)
-    u = units(da)
-    return f"{text} [{u}]" if (with_units and u) else text
+    text = str(ds[out].attrs.get("long_name") or ds[out].attrs.get("label") or out)
+    u = units(ds[out])
+    return f"{text} [{u}]" if u else text
 
 
 def output_title(ds: xr.Dataset, out: str) -> str:
     """Short title of an analysed output: the study label (``log10(thrust_to_drag)``)."""
-    if out in ds:
-        return str(ds[out].attrs.get("label", out))
-    return out
+    return str(ds[out].attrs.get("label", out)) if out in ds else out
 
 
 def finite(values) -> np.ndarray:
@@ -162,7 +106,19 @@ def finite(values) -> np.ndarray:
 def sample_values(ds: xr.Dataset, var: str, dim: str) -> np.ndarray:
     """Values of ``var`` as ``(sample, dim)``, whatever the stored dimension order."""
     da = ds[var]
-    others = [d for d in da.dims if d not in ("sample", dim)]
-    if others:
+    if any(d not in ("sample", dim) for d in da.dims):
         raise ValueError(f"{var} has dimensions {da.dims}; expected ('sample', {dim!r})")
     return np.asarray(da.transpose("sample", dim).values, dtype=float)
+
+
+def tick(value) -> str:
+    """A coordinate value as a tick or cell label (floats with ``:g``)."""
+    return f"{float(value):g}" if isinstance(value, (float, np.floating)) else str(value)
+
+
+def annotate_cells(ax, grid: np.ndarray, text, dark) -> None:
+    """Write ``text(i, j)`` on every finite cell of an image of ``grid``; white where
+    ``dark(value)``, else black."""
+    for i, j in zip(*np.nonzero(np.isfinite(grid))):
+        ax.text(j, i, text(i, j), ha="center", va="center", fontsize="small",
+                color="white" if dark(grid[i, j]) else "black")

@@ -2,8 +2,7 @@
 percentile bands of curves (excess thrust against speed, the paper's Fig. 4) and of
 trajectories (altitude against time, the paper's Fig. 3), and the flight-table heatmap.
 
-These functions draw what the archive holds; they compute only order statistics
-(percentiles, empirical CDFs) and know nothing of the physics behind the numbers.
+They compute only order statistics (percentiles, empirical CDFs), nothing of the physics.
 """
 
 from __future__ import annotations
@@ -11,64 +10,39 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ._base import (conf_level, finite, label, new_figure, output_label, output_names,
-                    output_title, sample_values)
+from ._base import (annotate_cells, conf_level, finite, label, new_figure, output_label,
+                    output_names, output_title, sample_values, tick)
 
 __all__ = ["distributions", "excess_thrust_band", "altitude_fan", "flight_table",
-           "flight_table_data", "table_variables", "percentile_band"]
+           "flight_table_data", "table_variables", "percentile_band", "exceedance_rows"]
 
-
-# ---- histogram and ECDF --------------------------------------------------------------
 
 def exceedance_rows(ds: xr.Dataset, out: str) -> list[tuple[float, float, float, float]]:
     """``(threshold, P, low, high)`` of every declared threshold of an output (Monte Carlo
     archives; NaN where an interval is missing), for the figures and the report."""
     if "exceedance_probability" not in ds or "threshold_value" not in ds:
         return []
-    rows = []
-    for t in ds["threshold"].values:
-        sel = {"output": out, "threshold": t}
-        tv = float(ds["threshold_value"].sel(sel))
-        if not np.isfinite(tv):
-            continue
-        get = lambda name: float(ds[name].sel(sel)) if name in ds else np.nan  # noqa: E731
-        rows.append((tv, get("exceedance_probability"), get("exceedance_low"),
-                     get("exceedance_high")))
-    return rows
+    columns = [ds[n].sel(output=out).transpose("threshold").values.astype(float) if n in ds
+               else np.full(ds.sizes["threshold"], np.nan) for n in
+               ("threshold_value", "exceedance_probability", "exceedance_low", "exceedance_high")]
+    return [tuple(map(float, row)) for row in zip(*columns) if np.isfinite(row[0])]
 
 
 def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
-    """Histogram and empirical CDF of every analysed output, thresholds marked.
+    """Histogram and empirical CDF of the analysed outputs (``output``, default all; a row
+    each), thresholds marked.
 
-    For Monte Carlo archives the declared thresholds are drawn on both panels and the
-    estimated exceedance probability ``P(Y > t)`` with its Wilson interval is drawn on the
-    ECDF at height ``1 - P`` (with the archive's numbers); the quantiles with their
-    order-statistic intervals are marked as well.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive (every method except Morris, whose grid is not a random sample).
-    output : str or list of str, optional
-        Analysed output(s) (default: all; one row of two axes each).
-    bins : int or str
-        Histogram bins (:func:`numpy.histogram_bin_edges`).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Row per output: ``[histogram, ECDF]``. The ECDF is the first line of its axes
-        (``x`` sorted finite values, ``y`` = rank / m, from 0 to 1).
+    For an archive of any method but Morris (whose grid is not a random sample); ``bins`` as
+    :func:`numpy.histogram_bin_edges`. Monte Carlo archives add the declared thresholds,
+    ``P(Y > t)`` with its Wilson interval on the ECDF at ``1 - P``, and the quantiles with
+    their order-statistic intervals.
     """
     outs = output_names(ds, output)
     fig, axes = new_figure(len(outs), 2, width=10.0)
     level = conf_level(ds)
-    for row, out in enumerate(outs):
-        ax_h, ax_e = axes[row]
+    for (ax_h, ax_e), out in zip(axes, outs):
         y = finite(ds[out].values)
-        n_all = int(ds[out].size)
-        lab = output_label(ds, out)
-        title = output_title(ds, out)
+        lab, title = output_label(ds, out), output_title(ds, out)
         if y.size == 0:
             for ax in (ax_h, ax_e):
                 ax.text(0.5, 0.5, "no finite values", ha="center", transform=ax.transAxes)
@@ -79,7 +53,7 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
         u = str(ds[out].attrs.get("units", "1") or "1")
         ax_h.set_ylabel("probability density [1]" if u == "1" else
                         f"probability density [1/({u})]")
-        ax_h.set_title(f"{title}: histogram ({y.size} of {n_all} samples finite)",
+        ax_h.set_title(f"{title}: histogram ({y.size} of {int(ds[out].size)} samples finite)",
                        fontsize="medium")
         xs = np.sort(y)
         ps = np.arange(1, xs.size + 1) / xs.size
@@ -93,22 +67,21 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
             for ax in (ax_h, ax_e):
                 ax.axvline(t, color="#d62728", ls="--", lw=1.0)
             if np.isfinite(p):
-                yerr = None
-                if np.isfinite(lo) and np.isfinite(hi):
-                    yerr = [[max(0.0, hi - p)], [max(0.0, p - lo)]]  # of 1 - P
+                yerr = [[max(0.0, hi - p)], [max(0.0, p - lo)]] if (  # of 1 - P
+                    np.isfinite(lo) and np.isfinite(hi)) else None
                 ax_e.errorbar([t], [1.0 - p], yerr=yerr, fmt="o", color="#d62728", ms=5,
                               capsize=3, label="P(Y > t), Wilson interval" if k == 0 else None)
                 ax_e.annotate(f"P(Y > {t:g}) = {p:.3g}\n[{lo:.3g}, {hi:.3g}]", (t, 1.0 - p),
                               xytext=(6, -14 if p < 0.5 else 8), textcoords="offset points",
                               fontsize="x-small", color="#d62728")
         if "quantile_value" in ds and "quantile" in ds.coords:
-            qs = ds["quantile"].values
             qv = ds["quantile_value"].sel(output=out).values.astype(float)
-            lo = ds["quantile_low"].sel(output=out).values if "quantile_low" in ds else qv
-            hi = ds["quantile_high"].sel(output=out).values if "quantile_high" in ds else qv
+            lo, hi = (ds[n].sel(output=out).values if n in ds else qv
+                      for n in ("quantile_low", "quantile_high"))
             lo = np.where(np.isfinite(lo), lo, xs[0])
             hi = np.where(np.isfinite(hi), hi, xs[-1])
-            ax_e.errorbar(qv, qs, xerr=[np.maximum(qv - lo, 0), np.maximum(hi - qv, 0)],
+            ax_e.errorbar(qv, ds["quantile"].values,
+                          xerr=[np.maximum(qv - lo, 0), np.maximum(hi - qv, 0)],
                           fmt="s", color="0.2", ms=4, capsize=3,
                           label=f"quantiles, {level:g} interval")
         ax_e.legend(fontsize="x-small", loc="lower right")
@@ -116,8 +89,6 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
             ax.grid(alpha=0.3)
     return fig
 
-
-# ---- percentile bands ----------------------------------------------------------------
 
 def percentile_band(values: np.ndarray, percentiles) -> np.ndarray:
     """Percentiles over samples (axis 0), ignoring NaN: shape ``(len(percentiles), n)``."""
@@ -129,48 +100,18 @@ def percentile_band(values: np.ndarray, percentiles) -> np.ndarray:
     return out
 
 
-def _claim_speed(ds: xr.Dataset, claim_mach, speed_of_sound):
-    if claim_mach is None:
-        return None, None
-    a = speed_of_sound
-    if a is None and "speed_of_sound" in ds:
-        v = finite(ds["speed_of_sound"].values)
-        a = float(np.median(v)) if v.size else None
-    if a is None:
-        return None, None
-    return float(claim_mach) * float(a), float(a)
-
-
 def excess_thrust_band(ds: xr.Dataset, variable: str = "excess_thrust_curve", *,
                        band=(5.0, 95.0), claim_mach: float | None = 6.0,
                        speed_of_sound: float | None = None, yscale: str = "linear"):
     """Excess thrust against speed: median and percentile band (the paper's Fig. 4).
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive with ``excess_thrust_curve (sample, speed)`` (study ``store =
-        ["excess_thrust_curve"]``), or the output of ``haor envelope -o``.
-    variable : str
-        The curve variable.
-    band : tuple of float
-        Lower and upper percentile of the shaded band (default 5-95 %).
-    claim_mach : float or None
-        Mach number claimed by the paper (6), drawn as a vertical line at
-        ``claim_mach * speed_of_sound``; ``None`` draws no line.
-    speed_of_sound : float, optional
-        Speed of sound [m/s] for the Mach line and the upper Mach axis; default: the
-        median of the archive's ``speed_of_sound`` (store it with the curve). Without
-        either, the Mach line is omitted (this module knows no atmosphere).
-    yscale : {"linear", "symlog"}
-        ``"symlog"`` shows a thin positive region and kilonewtons of net drag on one axis
-        (linear within 1 % of the largest ``|T - D|``).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes: the band (first collection), the median (first line, labelled
-        ``"median"``), the zero line and the claimed-Mach line.
+    ``ds`` holds ``variable (sample, speed)`` (study ``store = ["excess_thrust_curve"]``, or
+    ``haor envelope -o``); ``band`` is the lower and upper percentile of the shaded band. The
+    paper's claimed Mach number ``claim_mach`` (``None``: none) is a vertical line at
+    ``claim_mach * speed_of_sound`` [m/s], by default the median of the archive's
+    ``speed_of_sound`` (without either, no line and no Mach axis). ``yscale = "symlog"`` is
+    linear within 1 % of the largest ``|T - D|``: a thin positive region and kilonewtons of
+    net drag on one axis.
     """
     if variable not in ds:
         raise ValueError(f"the archive has no {variable!r}; add store = [\"{variable}\"] to "
@@ -186,8 +127,11 @@ def excess_thrust_band(ds: xr.Dataset, variable: str = "excess_thrust_curve", *,
                     label=f"{lo_p:g}-{hi_p:g} % of {values.shape[0]} samples")
     ax.plot(v, med, color="#1f77b4", lw=2, label="median")
     ax.axhline(0.0, color="black", lw=1.0, label="T = D")
-    claim, a = _claim_speed(ds, claim_mach, speed_of_sound)
-    if claim is not None:
+    a = speed_of_sound
+    if a is None and "speed_of_sound" in ds and finite(ds["speed_of_sound"].values).size:
+        a = float(np.median(finite(ds["speed_of_sound"].values)))
+    if claim_mach is not None and a is not None:
+        a, claim = float(a), float(claim_mach) * float(a)
         ax.axvline(claim, color="#d62728", ls="--", lw=1.2,
                    label=f"paper's claim: Mach {claim_mach:g} ({claim:.0f} m/s)")
         ax.secondary_xaxis("top", functions=(lambda s: s / a, lambda m: m * a)) \
@@ -195,7 +139,6 @@ def excess_thrust_band(ds: xr.Dataset, variable: str = "excess_thrust_curve", *,
     ax.set_xlabel(label(speed, "flight speed", units_default="m/s"))
     ax.set_ylabel(label(ds[variable], "excess thrust T - D"))
     ax.set_title("Excess thrust against speed (paper's Fig. 4)", fontsize="medium")
-    # symmetric log keeps both the tiny positive region and the large drag visible
     finite_vals = finite(np.r_[lo, hi])
     if yscale == "symlog" and finite_vals.size and np.nanmax(np.abs(finite_vals)) > 0:
         small = 0.01 * float(np.nanmax(np.abs(finite_vals)))
@@ -211,24 +154,9 @@ def altitude_fan(ds: xr.Dataset, variable: str = "altitude_km", *,
                  percentiles=(5.0, 25.0, 50.0, 75.0, 95.0), n_lines: int = 0):
     """Trajectory fan: percentile bands of a time series over the samples (paper's Fig. 3).
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive with ``altitude_km (sample, time)`` (or another ``variable``).
-    variable : str
-        The time series.
-    percentiles : sequence of float
-        Symmetric percentiles, lowest first, with the median in the middle (default
-        5/25/50/75/95: bands 5-95 % and 25-75 % around the median). NaN (after a crash)
-        is ignored at each time.
-    n_lines : int
-        Also draw this many individual trajectories (thin grey lines).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes: one band per percentile pair (collections, outermost first) and the
-        median (line labelled ``"median"``).
+    ``ds`` holds the time series ``variable (sample, time)``; ``percentiles`` are symmetric,
+    lowest first, the median in the middle (one band per pair, NaN after a crash ignored);
+    ``n_lines`` individual trajectories are drawn as thin grey lines.
     """
     if variable not in ds:
         raise ValueError(f"the archive has no time series {variable!r}")
@@ -259,11 +187,6 @@ def altitude_fan(ds: xr.Dataset, variable: str = "altitude_km", *,
     return fig
 
 
-# ---- flight table --------------------------------------------------------------------
-
-_TABLE_QUANTILES = (0.05, 0.5, 0.95)
-
-
 def table_variables(ds: xr.Dataset) -> list[str]:
     """Variables a flight table can show: the analysed outputs, else ``sustainable_mach``."""
     if "output" in ds.coords:
@@ -275,29 +198,13 @@ def flight_table_data(ds: xr.Dataset, variable: str = "sustainable_mach", *,
                       sel: dict | None = None) -> xr.DataArray:
     """The two-dimensional table of one variable, with a ``quantile`` dim when there is one.
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A table ``variable (d1, d2[, quantile])``; a sweep archive without parameters
-        (``variable (d1, d2)``); or a sweep with parameters, whose
-        ``quantile_value (d1, d2, output, quantile)`` is used (else the quantiles 0.05, 0.5,
-        0.95 of ``variable (d1, d2, sample)`` over the samples).
-    variable : str
-        The tabulated variable (an analysed output of a sweep).
-    sel : dict, optional
-        Selection of further dimensions (``{"mach": 6.0}``) so that two remain; dimensions
-        of length 1 are dropped.
-
-    Returns
-    -------
-    xarray.DataArray
-        Dims ``(rows, columns)`` or ``(rows, columns, quantile)``, in the order of the
-        sweep (``attrs["sweep_dims"]``) or of the variable.
-
-    Raises
-    ------
-    ValueError
-        No such variable, or not exactly two table dimensions.
+    ``ds`` is a table ``variable (d1, d2[, quantile])``, a sweep archive without parameters
+    (``variable (d1, d2)``) or a sweep with parameters, whose ``quantile_value (d1, d2,
+    output, quantile)`` is used (else the quantiles 0.05, 0.5, 0.95 over the samples of
+    ``variable (d1, d2, sample)``). ``sel`` selects further dimensions (``{"mach": 6.0}``)
+    so that two remain; dimensions of length 1 are dropped. Returns dims ``(rows,
+    columns[, quantile])`` in the order of ``attrs["sweep_dims"]`` (else the variable's);
+    ``ValueError`` without the variable or without exactly two table dimensions.
     """
     if sel:
         ds = ds.sel(sel)
@@ -310,8 +217,7 @@ def flight_table_data(ds: xr.Dataset, variable: str = "sustainable_mach", *,
             da = da.assign_attrs(ds[variable].attrs)
     elif variable in ds and "sample" in ds[variable].dims:
         src = ds[variable]
-        da = src.quantile(list(_TABLE_QUANTILES), dim="sample", skipna=True)
-        da = da.assign_attrs(src.attrs)
+        da = src.quantile([0.05, 0.5, 0.95], dim="sample", skipna=True).assign_attrs(src.attrs)
     elif variable in ds:
         da = ds[variable]
     else:
@@ -331,82 +237,44 @@ def flight_table(ds: xr.Dataset, variable=None, *, quantile: float = 0.5,
                  fmt: str = "{:.3g}", sel: dict | None = None):
     """Heatmap of a flight table (e.g. ``sustainable_mach (atmosphere, altitude_km)``).
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A table or sweep archive (see :func:`flight_table_data`).
-    variable : str or list of str, optional
-        Tabulated variable(s), one axes each (default: the analysed outputs, else
-        ``sustainable_mach``).
-    quantile : float
-        With a ``quantile`` dimension, the cell colour is this quantile (nearest stored)
-        and each cell is annotated ``value`` over ``[lowest, highest]`` quantile.
-    fmt : str
-        Format of the annotations.
-    sel : dict, optional
-        Selection of further sweep dimensions.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per variable: the image (its array is the coloured values, rows x
-        columns: the first table dimension down, the second across) and one text per
-        finite cell.
+    ``ds`` and ``sel`` as in :func:`flight_table_data`; one axes per ``variable`` (default:
+    :func:`table_variables`). With a ``quantile`` dimension the colour is ``quantile``
+    (nearest stored) and each cell reads ``value`` over ``[lowest, highest]`` quantile, in
+    the format ``fmt``.
     """
     names = table_variables(ds) if variable is None else (
         [variable] if isinstance(variable, str) else list(variable))
     if not names:
         raise ValueError("no variable to tabulate")
     tables = [flight_table_data(ds, v, sel=sel) for v in names]
-    rows_dim, cols_dim = [d for d in tables[0].dims if d != "quantile"]
-    nr, nc = tables[0].sizes[rows_dim], tables[0].sizes[cols_dim]
+    nr, nc = (tables[0].sizes[d] for d in tables[0].dims if d != "quantile")
     fig, axes = new_figure(len(names), 1, width=max(6.0, 1.25 * nc + 3.5),
                            row_height=max(3.0, 0.62 * nr + 1.9))
     for ax, name, da in zip(axes[:, 0], names, tables):
-        _draw_table(fig, ax, ds, name, da, quantile, fmt)
+        rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
+        title = str(ds[name].attrs.get("label", name)) if name in ds else name
+        if "quantile" in da.dims:
+            qs = da["quantile"].values.astype(float)
+            q = float(qs[np.argmin(np.abs(qs - quantile))])
+            centre = da.sel(quantile=q)
+            low, high = (da.sel(quantile=x).values.astype(float) for x in (qs.min(), qs.max()))
+            extra = lambda i, j: (  # noqa: E731
+                f"\n[{fmt.format(low[i, j])}, {fmt.format(high[i, j])}]")
+            title = (f"{title}: quantile {q:g} (colour, first line) and "
+                     f"[{qs.min():g}, {qs.max():g}] quantiles")
+        else:
+            centre, extra = da, lambda i, j: ""
+        grid = centre.values.astype(float)
+        im = ax.imshow(np.ma.masked_invalid(grid), cmap="viridis", aspect="auto", origin="upper")
+        vals = grid[np.isfinite(grid)]
+        mid = float(0.5 * (vals.min() + vals.max())) if vals.size else 0.0
+        annotate_cells(ax, grid, lambda i, j: fmt.format(grid[i, j]) + extra(i, j),
+                       lambda v: not v > mid)
+        ax.set_xticks(np.arange(grid.shape[1]), [tick(v) for v in da[cols_dim].values])
+        ax.set_yticks(np.arange(grid.shape[0]), [tick(v) for v in da[rows_dim].values])
+        coord = lambda d: ds[d] if d in ds.coords else da[d]  # noqa: E731
+        ax.set_xlabel(label(coord(cols_dim), cols_dim, max_len=40))
+        ax.set_ylabel(label(coord(rows_dim), rows_dim, max_len=40))
+        ax.set_title(title, fontsize="medium")
+        fig.colorbar(im, ax=ax, label=label(da, name))
     return fig
-
-
-def _draw_table(fig, ax, ds, name, da, quantile, fmt):
-    rows_dim, cols_dim = [d for d in da.dims if d != "quantile"]
-    has_q = "quantile" in da.dims
-    if has_q:
-        qs = da["quantile"].values.astype(float)
-        q = float(qs[np.argmin(np.abs(qs - quantile))])
-        centre = da.sel(quantile=q)
-        low = da.sel(quantile=qs.min()).values.astype(float)
-        high = da.sel(quantile=qs.max()).values.astype(float)
-    else:
-        centre, low, high = da, None, None
-    grid = centre.values.astype(float)
-    nr, nc = grid.shape
-    im = ax.imshow(np.ma.masked_invalid(grid), cmap="viridis", aspect="auto", origin="upper")
-    vals = grid[np.isfinite(grid)]
-    mid = float(0.5 * (vals.min() + vals.max())) if vals.size else 0.0
-    for i in range(nr):
-        for j in range(nc):
-            if not np.isfinite(grid[i, j]):
-                continue
-            text = fmt.format(grid[i, j])
-            if has_q:
-                text += f"\n[{fmt.format(low[i, j])}, {fmt.format(high[i, j])}]"
-            ax.text(j, i, text, ha="center", va="center", fontsize="small",
-                    color="black" if grid[i, j] > mid else "white")
-    ax.set_xticks(np.arange(nc), [_tick(v) for v in da[cols_dim].values])
-    ax.set_yticks(np.arange(nr), [_tick(v) for v in da[rows_dim].values])
-    coord = lambda d: ds[d] if d in ds.coords else da[d]  # noqa: E731
-    ax.set_xlabel(label(coord(cols_dim), cols_dim, max_len=40))
-    ax.set_ylabel(label(coord(rows_dim), rows_dim, max_len=40))
-    what = label(da, name)
-    title = str(ds[name].attrs.get("label", name)) if name in ds else name
-    if has_q:
-        title = (f"{title}: quantile {q:g} (colour, first line) and "
-                 f"[{qs.min():g}, {qs.max():g}] quantiles")
-    ax.set_title(title, fontsize="medium")
-    fig.colorbar(im, ax=ax, label=what)
-
-
-def _tick(v) -> str:
-    if isinstance(v, (float, np.floating)):
-        return f"{v:g}"
-    return str(v)

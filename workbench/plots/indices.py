@@ -1,10 +1,11 @@
 """Figures of sensitivity indices: Sobol'/eFAST/PCE and Shapley bars, second-order heatmaps, Morris
 screening, convergence against N, PCE validation and time-resolved Sobol' indices.
 
-Every figure only reads the archive: the indices against N' and along time are computed
-during the run by :mod:`workbench.methods.sobol` (:func:`~workbench.methods.sobol.convergence`,
-:func:`~workbench.methods.sobol.time_resolved`) and stored under the names of
-:mod:`workbench.names`.
+Every function takes an archive ``ds`` and ``output``, the analysed output(s) to draw (archive
+names or study labels; default: all, one axes or row each), and returns a
+:class:`matplotlib.figure.Figure`. The indices against N' and along time are computed during
+the run by :mod:`workbench.methods.sobol` (:func:`~workbench.methods.sobol.convergence`,
+:func:`~workbench.methods.sobol.time_resolved`); the figures only read them.
 """
 
 from __future__ import annotations
@@ -12,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, DELTA, FIRST_ORDER,
-                             MAX_HALFWIDTH_CONVERGENCE, SHAPLEY, conf_name, convergence_name,
-                             pawn_name, series_name)
+from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, DELTA, MAX_HALFWIDTH_CONVERGENCE,
+                             SHAPLEY, conf_name, convergence_name, pawn_name, series_name)
 
-from ._base import conf_level, method, new_figure, output_label, output_names, output_title, units
+from ._base import (annotate_cells, conf_level, label, method, new_figure, output_label,
+                    output_names, output_title, units)
 
 __all__ = ["sobol_indices", "shapley_effects", "second_order", "morris", "convergence",
            "pce_validation", "sobol_time_series", "given_data_indices"]
@@ -27,54 +28,44 @@ def _index_units(ds: xr.Dataset, name: str) -> str:
     return units(ds[name], "1") if name in ds else "1"
 
 
-# ---- S1 / ST bars --------------------------------------------------------------------
-
 def sobol_indices(ds: xr.Dataset, output=None):
     """First- and total-order indices per parameter as bars, with confidence whiskers.
 
-    Works for every archive with ``S1 (output, parameter)``: Sobol' (whiskers are the
-    half-widths ``S1_conf``/``ST_conf``), eFAST, PCE (no whiskers), and RBD-FAST (``S1``
-    only, with SALib's bootstrap whiskers).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive.
-    output : str or list of str, optional
-        Analysed output(s) to draw (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per output; the bar containers are labelled ``"S1 ..."`` and ``"ST ..."``.
+    For every archive with ``S1 (output, parameter)``: Sobol' (whiskers: the half-widths
+    ``S1_conf``/``ST_conf``), eFAST, PCE (no whiskers) and RBD-FAST (``S1`` only, with
+    SALib's bootstrap whiskers). The bar containers are labelled ``"S1 ..."``, ``"ST ..."``.
     """
     bars = [("S1", _S1_COLOR, "S1 (first order)"), ("ST", _ST_COLOR, "ST (total order)")]
-    bars = [b for b in bars if b[0] in ds]
-    return _index_bars(ds, output, bars, "Sobol' index", "Sobol' indices")
+    return _index_bars(ds, output, [b for b in bars if b[0] in ds], "Sobol' index",
+                       "Sobol' indices")
 
 
 def shapley_effects(ds: xr.Dataset, output=None):
-    """Shapley effects ``shapley (output, parameter)`` as bars with their interval whiskers.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A ``shapley`` archive.
-    output : str or list of str, optional
-        Analysed output(s) to draw (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per output; the bar container is labelled ``"Shapley effect ..."``.
-    """
+    """Shapley effects ``shapley (output, parameter)`` as bars with their interval whiskers
+    (bar container labelled ``"Shapley effect ..."``)."""
     return _index_bars(ds, output, [(SHAPLEY, _S1_COLOR, "Shapley effect")],
                        "share of the output variance", "Shapley effects")
 
 
+def given_data_indices(ds: xr.Dataset, output=None):
+    """Moment-independent indices per parameter as bars: Borgonovo's delta (whiskers: the
+    half-width of SALib's bootstrap interval) or the PAWN median (no interval).
+
+    For a ``delta`` or ``pawn`` archive (``delta`` or ``pawn_median (output, parameter)``;
+    bar containers labelled ``"delta ..."``, ``"PAWN ..."``); ``ValueError`` without either.
+    """
+    bars = [(DELTA, _S1_COLOR, "delta (Borgonovo)"),
+            (pawn_name("median"), _ST_COLOR, "PAWN median over the slides")]
+    bars = [b for b in bars if b[0] in ds]
+    if not bars:
+        raise ValueError(f"the archive has no moment-independent indices ({DELTA} or "
+                         f"{pawn_name('median')}; method {method(ds)!r})")
+    return _index_bars(ds, output, bars, "moment-independent index", "moment-independent indices")
+
+
 def _index_bars(ds: xr.Dataset, output, bars, ylabel: str, title: str):
-    """Side-by-side bars per parameter of the indices ``bars`` = [(variable, colour, label)],
-    with the ``*_conf`` half-widths as whiskers where the archive has them."""
+    """Side-by-side bars per parameter of ``bars`` = [(variable, colour, label)], with the
+    ``*_conf`` half-widths as whiskers where the archive has them."""
     outs = output_names(ds, output)
     params = [str(p) for p in ds["parameter"].values]
     fig, axes = new_figure(len(outs), 1)
@@ -103,54 +94,11 @@ def _index_bars(ds: xr.Dataset, output, bars, ylabel: str, title: str):
     return fig
 
 
-def given_data_indices(ds: xr.Dataset, output=None):
-    """Moment-independent indices per parameter as bars: Borgonovo's delta (whiskers: the
-    half-width of SALib's bootstrap interval) or the PAWN median (no interval).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A ``delta`` or ``pawn`` archive (``delta`` or ``pawn_median (output, parameter)``).
-    output : str or list of str, optional
-        Analysed output(s) to draw (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per output; the bar containers are labelled ``"delta ..."`` or
-        ``"PAWN ..."``.
-
-    Raises
-    ------
-    ValueError
-        The archive holds neither index.
-    """
-    bars = [(DELTA, _S1_COLOR, "delta (Borgonovo)"),
-            (pawn_name("median"), _ST_COLOR, "PAWN median over the slides")]
-    bars = [b for b in bars if b[0] in ds]
-    if not bars:
-        raise ValueError(f"the archive has no moment-independent indices ({DELTA} or "
-                         f"{pawn_name('median')}; method {method(ds)!r})")
-    return _index_bars(ds, output, bars, "moment-independent index", "moment-independent indices")
-
-
-# ---- S2 heatmap ----------------------------------------------------------------------
-
 def second_order(ds: xr.Dataset, output=None):
     """Second-order indices ``S2 (output, parameter, parameter_j)`` as an annotated heatmap.
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A Sobol' archive with ``second_order = true``, or a PCE archive.
-    output : str or list of str, optional
-        Analysed output(s) (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One image per output (the diagonal is empty); cells are annotated with the value
-        and, for Sobol', the half-width of its interval.
+    For a Sobol' archive with ``second_order = true`` or a PCE archive: one image per output
+    (the diagonal empty), cells annotated with the value and, for Sobol', the half-width.
     """
     if "S2" not in ds:
         raise ValueError("the archive has no second-order indices S2 (run sobol with "
@@ -164,18 +112,12 @@ def second_order(ds: xr.Dataset, output=None):
         s2 = ds["S2"].sel(output=out).transpose("parameter", "parameter_j").values.astype(float)
         conf = (ds["S2_conf"].sel(output=out).transpose("parameter", "parameter_j").values
                 if "S2_conf" in ds else None)
-        masked = np.ma.masked_invalid(s2)
         vmax = max(0.05, float(np.nanmax(np.abs(s2))) if np.isfinite(s2).any() else 0.05)
-        im = ax.imshow(masked, cmap="RdBu_r", vmin=-vmax, vmax=vmax, origin="upper")
-        for i in range(d):
-            for j in range(d):
-                if not np.isfinite(s2[i, j]):
-                    continue
-                text = f"{s2[i, j]:.3f}"
-                if conf is not None and np.isfinite(conf[i, j]):
-                    text += f"\n± {conf[i, j]:.3f}"
-                ax.text(j, i, text, ha="center", va="center", fontsize="small",
-                        color="white" if abs(s2[i, j]) > 0.6 * vmax else "black")
+        im = ax.imshow(np.ma.masked_invalid(s2), cmap="RdBu_r", vmin=-vmax, vmax=vmax,
+                       origin="upper")
+        annotate_cells(ax, s2, lambda i, j: f"{s2[i, j]:.3f}" + (
+            f"\n± {conf[i, j]:.3f}" if conf is not None and np.isfinite(conf[i, j]) else ""),
+            lambda v: abs(v) > 0.6 * vmax)
         ax.set_xticks(np.arange(d), params, rotation=30, ha="right")
         ax.set_yticks(np.arange(d), params)
         ax.set_xlabel("uncertain input parameter j")
@@ -186,26 +128,12 @@ def second_order(ds: xr.Dataset, output=None):
     return fig
 
 
-# ---- Morris --------------------------------------------------------------------------
-
 def morris(ds: xr.Dataset, output=None):
     """Morris screening: ``sigma`` against ``mu_star`` (with its interval) per parameter.
 
     The dashed lines are ``sigma / mu_star`` = 0.1, 0.5 and 1: below 0.1 an input acts
     almost linearly, above 1 its effect is strongly non-linear or interacting (Garcia
-    Sanchez et al. 2014).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A Morris archive (``mu_star``, ``mu_star_conf``, ``sigma``).
-    output : str or list of str, optional
-        Analysed output(s) (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        One axes per output; the first collection holds the points ``(mu_star, sigma)``.
+    Sanchez et al. 2014). The first collection of each axes holds ``(mu_star, sigma)``.
     """
     outs = output_names(ds, output)
     params = [str(p) for p in ds["parameter"].values]
@@ -241,56 +169,39 @@ def morris(ds: xr.Dataset, output=None):
     return fig
 
 
-# ---- indices against N' ---------------------------------------------------------------
+def _lines_with_bands(ax, x, res: xr.Dataset, var: str, sel: dict, dim: str, *fmt, **line_kw):
+    """One line per parameter of ``res[var].sel(sel)`` along ``dim`` against ``x``, and its
+    ``*_conf`` half-width (where stored) as a band."""
+    for i, p in enumerate(str(p) for p in res["parameter"].values):
+        at = {**sel, "parameter": p}
+        v = res[var].sel(at).transpose(dim).values.astype(float)
+        ax.plot(x, v, *fmt, color=f"C{i % 10}", label=p, **line_kw)
+        if conf_name(var) in res:
+            c = res[conf_name(var)].sel(at).transpose(dim).values.astype(float)
+            ax.fill_between(x, v - c, v + c, color=f"C{i % 10}", alpha=0.15, lw=0)
+
 
 def convergence(ds: xr.Dataset, output=None):
-    """S1 and ST with their intervals against the number of base samples N'.
+    """S1 and ST with their intervals (bands) against the number of base samples N'.
 
-    Draws ``S1_convergence``/``ST_convergence (n_base, output, parameter)`` and their
-    ``*_conf`` half-widths, which a Sobol' run stores
-    (:func:`workbench.methods.sobol.convergence`).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A Sobol' archive.
-    output : str or list of str, optional
-        Analysed output(s) (default: all; one row of two axes, S1 and ST, each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Per output and index one axes with one line per parameter (x: N', log 2 scale)
-        and the interval as a shaded band. A ``samples = "auto"`` archive (its N' are the
-        stages the run evaluated, ``max_halfwidth_convergence``) also gets, on a twin axis,
-        the widest half-width of each stage against the target (dashed), and says in the
-        title whether the run stopped on the target or at ``max_samples``.
-
-    Raises
-    ------
-    ValueError
-        The archive holds no indices against N' (not a Sobol' archive).
+    Draws a Sobol' archive's ``S1_convergence``/``ST_convergence (n_base, output,
+    parameter)`` and ``*_conf``: a row (S1, ST) per output, a line per parameter. A
+    ``samples = "auto"`` archive adds, on a twin axis, each stage's widest half-width against
+    the target, and whether the run stopped on the target or at ``max_samples``.
     """
     if convergence_name("S1") not in ds:
         raise ValueError(f"not a Sobol' archive with indices against N' (no "
                          f"{convergence_name('S1')}; method {ds.attrs.get('method', '?')!r})")
     conv = ds.sel(output=output_names(ds, output))
     outs = [str(o) for o in conv["output"].values]
-    params = [str(p) for p in conv["parameter"].values]
     n = conv["n_base"].values
     fig, axes = new_figure(len(outs), 2, width=10.0, sharey="row")
-    colors = [f"C{i % 10}" for i in range(len(params))]
     level = conf_level(ds)
     for row, out in enumerate(outs):
         for col, name in enumerate(("S1", "ST")):
             ax = axes[row, col]
-            for p, color in zip(params, colors):
-                var = convergence_name(name)
-                v = conv[var].sel(output=out, parameter=p).values.astype(float)
-                ax.plot(n, v, "o-", color=color, label=p, ms=4)
-                if conf_name(var) in conv:
-                    c = conv[conf_name(var)].sel(output=out, parameter=p).values.astype(float)
-                    ax.fill_between(n, v - c, v + c, color=color, alpha=0.15, lw=0)
+            _lines_with_bands(ax, n, conv, convergence_name(name), {"output": out}, "n_base",
+                              "o-", ms=4)
             ax.set_xscale("log", base=2)
             ax.set_xticks(n, [str(int(k)) for k in n])
             ax.minorticks_off()
@@ -321,23 +232,12 @@ def _auto_stages(ds: xr.Dataset, ax, n) -> None:
                  fontsize="medium")
 
 
-# ---- PCE validation ------------------------------------------------------------------
-
 def pce_validation(ds: xr.Dataset, output=None):
     """Leave-one-out PCE predictions against the evaluated outputs, with Q2.
 
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A PCE archive (``pce_loo_prediction (output, design_sample)``, ``pce_q2``).
-    output : str or list of str, optional
-        Analysed output(s) (default: all, one axes each).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        Per output the scatter (first collection: x evaluated, y predicted) and the 1:1
-        line; the title gives Q2 and the order.
+    For a PCE archive (``pce_loo_prediction (output, design_sample)``, ``pce_q2``): per
+    output the scatter (first collection: x evaluated, y predicted) and the 1:1 line; the
+    title gives Q2 and the order.
     """
     if "pce_loo_prediction" not in ds:
         raise ValueError("the archive has no PCE leave-one-out predictions (method pce)")
@@ -355,36 +255,24 @@ def pce_validation(ds: xr.Dataset, output=None):
             pad = 0.03 * (hi - lo or 1.0)
             ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="0.3", lw=1, ls="--",
                     label="1:1")
-        lab = output_label(ds, out)
-        ax.set_xlabel(f"evaluated {lab}")
+        ax.set_xlabel(f"evaluated {output_label(ds, out)}")
         ax.set_ylabel(f"leave-one-out PCE prediction [{units(ds[out]) or '-'}]")
         q2 = float(ds["pce_q2"].sel(output=out)) if "pce_q2" in ds else np.nan
-        order = int(ds["pce_order"].sel(output=out)) if "pce_order" in ds else None
-        extra = f", order {order}" if order is not None else ""
-        ax.set_title(f"{output_title(ds, out)}: Q2 = {q2:.4f}{extra}")
+        order = f", order {int(ds['pce_order'].sel(output=out))}" if "pce_order" in ds else ""
+        ax.set_title(f"{output_title(ds, out)}: Q2 = {q2:.4f}{order}")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize="small", loc="upper left")
         ax.grid(alpha=0.3)
     return fig
 
 
-# ---- time-resolved Sobol' indices ----------------------------------------------------
-
 def sobol_time_series(ds: xr.Dataset, series=None, *, indices=("S1", "ST")):
     """Sobol' indices along a trajectory: one line per parameter against time.
 
     Draws ``S1_series``/``ST_series (series, parameter, time)`` with their
     ``S1_series_conf``/``ST_series_conf`` bands, which a Sobol' run with stored time series
-    writes (:func:`workbench.methods.sobol.time_resolved`).
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An archive with ``S1_series`` or ``ST_series``.
-    series : str or list of str, optional
-        Series to draw (default: all; one row each).
-    indices : tuple of {"S1", "ST"}
-        Indices to draw (one column each).
+    writes (:func:`workbench.methods.sobol.time_resolved`): a row per ``series`` (default:
+    all), a column per index of ``indices``.
     """
     res = ds
     if series is not None:
@@ -393,33 +281,19 @@ def sobol_time_series(ds: xr.Dataset, series=None, *, indices=("S1", "ST")):
     if not indices:
         raise ValueError(f"no {series_name('S1')} or {series_name('ST')} to draw")
     names = [str(s) for s in res["series"].values]
-    params = [str(p) for p in res["parameter"].values]
     fig, axes = new_figure(len(names), len(indices), width=5.0 * len(indices) + 1.0,
                            sharex=True)
     t = res["time"]
     for r, name in enumerate(names):
         for c, key in enumerate(indices):
             ax = axes[r, c]
-            for i, p in enumerate(params):
-                var = series_name(key)
-                v = res[var].sel(series=name, parameter=p).transpose("time").values
-                ax.plot(t.values, v, color=f"C{i % 10}", label=p, lw=1.5)
-                if conf_name(var) in res:
-                    cf = res[conf_name(var)].sel(series=name, parameter=p)
-                    cf = cf.transpose("time").values
-                    ax.fill_between(t.values, v - cf, v + cf, color=f"C{i % 10}", alpha=0.15,
-                                    lw=0)
+            _lines_with_bands(ax, t.values, res, series_name(key), {"series": name}, "time",
+                              lw=1.5)
             ax.set_ylim(-0.05, 1.05)
             what = ds[name].attrs.get("long_name", name) if name in ds else name
             ax.set_title(f"{key} of {what}", fontsize="medium")
             ax.set_ylabel(f"{key} [{units(res[series_name(key)], '1')}]")
-            ax.set_xlabel(_time_label(t))
+            ax.set_xlabel(label(t, "time"))
             ax.grid(alpha=0.3)
         axes[r, -1].legend(fontsize="small", loc="best")
     return fig
-
-
-def _time_label(t) -> str:
-    u = t.attrs.get("units", "")
-    name = t.attrs.get("long_name", "time")
-    return f"{name} [{u}]" if u else str(name)
