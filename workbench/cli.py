@@ -58,14 +58,10 @@ def _table(rows, headers, wide: bool = True, below: bool = False) -> str:
         cells = [textwrap.wrap(c, w, break_on_hyphens=False) or [""] if len(c) > w else [c]
                  for c, w in zip(r, widths)]
         lines_of.append(list(itertools.zip_longest(*cells, fillvalue="")))
-    flat = [line for lines in lines_of for line in lines]
-    text = text_table(Table("", headers, flat), indent="")
-    out, k = text[:2], 2
+    text = iter(text_table(Table("", headers, [ln for lines in lines_of for ln in lines]), ""))
+    out = [next(text), next(text)]  # the headers and the rule
     for i, lines in enumerate(lines_of):
-        out += text[k:k + len(lines)]
-        k += len(lines)
-        if notes is not None:
-            out += ["    " + note for note in notes[i]]
+        out += [next(text) for _ in lines] + (["    " + n for n in notes[i]] if notes else [])
     return "\n".join(out)
 
 
