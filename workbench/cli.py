@@ -308,35 +308,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"haor {_version()}",
                    help="print the workbench's version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, what, func in (("parameters", "input", _cmd_parameters),
-                             ("outputs", "output", _cmd_outputs),
-                             ("models", "model", _cmd_models)):
-        table = sub.add_parser(name, help=f"table of the {what}s" + (
-            " a study can name" if name == "models" else " of the models"))
-        table.add_argument("--wide", action="store_true",
-                           help=f"one line per {what}, however wide (default: fit "
-                                f"{TABLE_WIDTH} columns" + (", wrapping the meaning)"
-                                                            if name == "parameters" else ")"))
-        table.set_defaults(func=func)
-
-    env = sub.add_parser("envelope", help="sustainable Mach and excess thrust for one vehicle")
-    for name, spec in registry.INPUTS.items():
-        if spec.group == "steady":
-            env.add_argument(f"--{name.replace('_', '-')}", dest=name, metavar="VALUE",
-                             help=f"{spec.description} [{spec.units or spec.range_text()}]")
-    env.add_argument("--max-speed", type=float, default=3000.0,
-                     help="top of the excess-thrust table [m/s] (default 3000)")
-    env.add_argument("--speed-step", type=float, default=250.0,
-                     help=f"step of the excess-thrust table [m/s] (default 250; at most "
-                          f"{MAX_ENVELOPE_ROWS} rows)")
-    env.add_argument("-o", "--output", help="also write the results to this NetCDF file")
-    env.set_defaults(func=_cmd_envelope)
-
     arg = lambda *flags, **kw: (flags, kw)  # noqa: E731
+    wide = lambda what, more="": arg("--wide", action="store_true",  # noqa: E731
+                                     help=f"one line per {what}, however wide (default: fit "
+                                          f"{TABLE_WIDTH} columns{more})")
     study = arg("study", help="the study file (TOML)")
     archive = arg("archive", help="a NetCDF archive written by haor run")
     overwrite = lambda what: arg("--overwrite", action="store_true", help=what)  # noqa: E731
     for name, func, what, arguments in (
+        ("parameters", _cmd_parameters, "table of the inputs of the models",
+         [wide("input", ", wrapping the meaning")]),
+        ("outputs", _cmd_outputs, "table of the outputs of the models", [wide("output")]),
+        ("models", _cmd_models, "table of the models a study can name", [wide("model")]),
+        ("envelope", _cmd_envelope, "sustainable Mach and excess thrust for one vehicle", [
+            *(arg(f"--{name.replace('_', '-')}", dest=name, metavar="VALUE",
+                  help=f"{spec.description} [{spec.units or spec.range_text()}]")
+              for name, spec in registry.INPUTS.items() if spec.group == "steady"),
+            arg("--max-speed", type=float, default=3000.0,
+                help="top of the excess-thrust table [m/s] (default 3000)"),
+            arg("--speed-step", type=float, default=250.0, help="step of the excess-thrust "
+                f"table [m/s] (default 250; at most {MAX_ENVELOPE_ROWS} rows)"),
+            arg("-o", "--output", help="also write the results to this NetCDF file")]),
         ("validate", _cmd_validate, "check a study file and print its estimated cost", [study]),
         ("run", _cmd_run, "run a study to a NetCDF archive", [
             study,
@@ -447,11 +439,8 @@ _OS_HINTS = {
 
 
 def os_error_message(exc: OSError) -> str:
-    """Return one line for an operating-system error: the path, what happened, what to do.
-
-    A message of the workbench's own (an ``OSError`` raised with a sentence) is kept; a
-    plain one from the system gets the hint for its errno.
-    """
+    """One line for an operating-system error: the path, what happened, what to do (the
+    workbench's own sentence is kept, the system's message replaced by its errno's hint)."""
     if exc.errno is None or not exc.strerror:
         text = str(exc) or type(exc).__name__
     elif exc.strerror != os.strerror(exc.errno):

@@ -10,7 +10,6 @@ figure functions only return Figures; here they are saved.
 from __future__ import annotations
 
 import base64
-import html
 import os
 import warnings
 from pathlib import Path
@@ -19,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import registry
-from workbench.tables import Table, html_table, render_html, sections
+from workbench.tables import Table, escape as _e, html_table, render_html, sections
 
 __all__ = ["write_report", "render_page", "status_counts"]
 
@@ -74,10 +73,6 @@ _CAPTIONS = {
                      "probability reached after it, annotated with the conditional "
                      "probabilities P(F_k | F_k-1); whisker: the 95 % interval.",
 }
-
-
-def _e(x) -> str:
-    return html.escape(str(x), quote=True)
 
 
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
@@ -177,8 +172,8 @@ def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
                           stacklevel=2)
             path.unlink(missing_ok=True)
             figures.append((name, None, f"{type(exc).__name__}: {exc}"))
-            continue
-        figures.append((name, path.read_bytes(), ""))
+        else:
+            figures.append((name, path.read_bytes(), ""))
     page = out_dir / PAGE
     tmp = page.with_name(page.name + ".tmp")
     tmp.write_text(render_page(ds, figures), encoding="utf-8")

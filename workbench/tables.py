@@ -23,7 +23,7 @@ from workbench.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS
 from workbench.plots import conf_level, exceedance_rows, flight_table_data, table_variables
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
-           "number", "reliability_section"]
+           "number", "reliability_section", "escape"]
 
 _PP = ("output", "parameter")
 
@@ -408,17 +408,18 @@ def render_text(parts: list[Section]) -> str:
                    lambda n: f"  {n}")
 
 
-def _e(x) -> str:
+def escape(x) -> str:
+    """``str(x)`` escaped for HTML, quotes included."""
     return html.escape(str(x), quote=True)
 
 
 def html_table(table: Table) -> str:
     """Render one table as HTML (cells escaped, numeric columns right-aligned)."""
-    head = "".join(f"<th>{_e(h)}</th>" for h in table.headers)
+    head = "".join(f"<th>{escape(h)}</th>" for h in table.headers)
     body = []
     for r in table.rows:
-        cells = "".join(f'<td class="num">{_e(c)}</td>' if i in table.numeric
-                        else f"<td>{_e(c)}</td>" for i, c in enumerate(r))
+        cells = "".join(f'<td class="num">{escape(c)}</td>' if i in table.numeric
+                        else f"<td>{escape(c)}</td>" for i, c in enumerate(r))
         body.append(f"<tr>{cells}</tr>")
     return (f'<div class="scroll"><table><thead><tr>{head}</tr></thead>'
             f"<tbody>{''.join(body)}</tbody></table></div>")
@@ -426,5 +427,5 @@ def html_table(table: Table) -> str:
 
 def render_html(parts: list[Section]) -> str:
     """Render sections as HTML (``haor report``)."""
-    return _render(parts, lambda t: [f"<h3>{_e(t)}</h3>"], lambda c: f"<p>{_e(c)}</p>",
-                   lambda t: [html_table(t)], lambda n: f"<p>{_e(n)}</p>")
+    return _render(parts, lambda t: [f"<h3>{escape(t)}</h3>"], lambda c: f"<p>{escape(c)}</p>",
+                   lambda t: [html_table(t)], lambda n: f"<p>{escape(n)}</p>")

@@ -85,11 +85,7 @@ def output_names(ds: xr.Dataset, output=None) -> list[str]:
 
 def output_label(ds: xr.Dataset, out: str) -> str:
     """Axis label of an analysed output: its long name (else study label) and units."""
-    if out not in ds:
-        return out
-    text = str(ds[out].attrs.get("long_name") or ds[out].attrs.get("label") or out)
-    u = units(ds[out])
-    return f"{text} [{u}]" if u else text
+    return label(ds[out], str(ds[out].attrs.get("label") or out)) if out in ds else out
 
 
 def output_title(ds: xr.Dataset, out: str) -> str:

@@ -139,12 +139,11 @@ def excess_thrust_band(ds: xr.Dataset, variable: str = "excess_thrust_curve", *,
     ax.set_xlabel(label(speed, "flight speed", units_default="m/s"))
     ax.set_ylabel(label(ds[variable], "excess thrust T - D"))
     ax.set_title("Excess thrust against speed (paper's Fig. 4)", fontsize="medium")
-    finite_vals = finite(np.r_[lo, hi])
-    if yscale == "symlog" and finite_vals.size and np.nanmax(np.abs(finite_vals)) > 0:
-        small = 0.01 * float(np.nanmax(np.abs(finite_vals)))
-        ax.set_yscale("symlog", linthresh=max(small, 1e-12))
-    elif yscale != "symlog":
+    top = float(np.max(np.abs(finite(np.r_[lo, hi])), initial=0.0))
+    if yscale != "symlog":
         ax.set_yscale(yscale)
+    elif top > 0:
+        ax.set_yscale("symlog", linthresh=max(0.01 * top, 1e-12))
     ax.legend(fontsize="small", loc="lower left")
     ax.grid(alpha=0.3)
     return fig
