@@ -26,8 +26,9 @@ import numpy as np
 
 from ._design import Design
 
-__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "failed_samples_error", "POLICIES",
-           "failure_dependence", "add_failure_dependence", "FAILURE_ALPHA"]
+__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "check_outputs", "status_codes",
+           "fill_values", "failed_samples_error", "POLICIES", "failure_dependence",
+           "add_failure_dependence", "FAILURE_ALPHA"]
 
 #: Family-wise level of the per-input tests of :func:`failure_dependence` (Bonferroni over
 #: the inputs of an output).
@@ -128,40 +129,12 @@ def clean_outputs(
         Bad shapes, unknown policy, ``"drop"`` for a method that cannot drop, ``"fill"``
         without a finite ``fill_value``.
     """
-    if on_failure not in POLICIES:
-        raise ValueError(f"{method}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
-    if on_failure == "drop" and drop_help is None:
-        raise ValueError(
-            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier transform '
-            'of the complete periodic search curve, so no sample can be left out. Use on_failure="fill" '
-            'with a fill_value, or on_failure="error" (and fix or re-run the failed samples).'
-        )
-    if not isinstance(outputs, Mapping) or not outputs:
-        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
+    check_outputs(method, outputs, status, design.n_samples, on_failure, drop_help)
     n = design.n_samples
-    if status is None:
-        st = np.zeros(n, dtype=np.int64)
-    else:
-        st_raw = np.asarray(status)
-        if st_raw.shape != (n,):
-            raise ValueError(f"{method}: status must have shape ({n},) like the design; got {st_raw.shape}")
-        if st_raw.dtype.kind not in "iub" and not np.all(np.isfinite(st_raw) & (st_raw == np.round(st_raw))):
-            raise ValueError(f"{method}: status must hold integer codes (0 = ok)")
-        st = st_raw.astype(np.int64)
+    st = np.zeros(n, dtype=np.int64) if status is None else status_codes(method, status)
     bad_status = st != 0
 
-    arrays: dict[str, np.ndarray] = {}
-    for name, values in outputs.items():
-        if not isinstance(name, str):
-            raise ValueError(f"{method}: output names must be strings, got {name!r}")
-        y = np.asarray(values)
-        if y.shape != (n,):
-            hint = " (one value per design row, in design order)" if y.ndim == 1 else ""
-            raise ValueError(f"{method}: output {name!r} must have shape ({n},){hint}; got {y.shape}")
-        if y.dtype.kind not in "iufb":
-            raise ValueError(f"{method}: output {name!r} must be numeric, got dtype {y.dtype}")
-        arrays[name] = y.astype(float)
-
+    arrays = {name: np.asarray(values).astype(float) for name, values in outputs.items()}
     failed = {name: bad_status | ~np.isfinite(y) for name, y in arrays.items()}
     any_failed = np.zeros(n, dtype=bool)
     for f in failed.values():
@@ -171,12 +144,11 @@ def clean_outputs(
         raise _error(method, n, st, arrays, any_failed, drop_help)
 
     if on_failure == "fill":
-        fills = _fill_values(method, fill_value, arrays, failed)
+        fills = fill_values(method, fill_value, [name for name in arrays if failed[name].any()])
 
     cleaned = []
     for name, y in arrays.items():
         f = failed[name]
-        y = y.copy()
         keep = np.ones(n, dtype=bool)
         if f.any():
             if on_failure == "fill":
@@ -189,9 +161,45 @@ def clean_outputs(
     return cleaned
 
 
-def _fill_values(method: str, fill_value: object, arrays: dict, failed: dict) -> dict[str, float]:
-    """Resolve ``fill_value`` into one finite number per output that needs one."""
-    need = [name for name in arrays if failed[name].any()]
+def check_outputs(method: str, outputs: Mapping, status, n: int, on_failure: str,
+                  drop_help: str | None) -> None:
+    """Raise ``ValueError`` unless the policy is known and ``outputs`` and ``status`` (numpy or
+    dask arrays) fit a design of ``n`` rows (``drop_help`` as for :func:`clean_outputs`)."""
+    if on_failure not in POLICIES:
+        raise ValueError(f"{method}: on_failure must be one of {', '.join(map(repr, POLICIES))}; "
+                         f"got {on_failure!r}")
+    if on_failure == "drop" and drop_help is None:
+        raise ValueError(
+            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier transform '
+            'of the complete periodic search curve, so no sample can be left out. Use on_failure="fill" '
+            'with a fill_value, or on_failure="error" (and fix or re-run the failed samples).'
+        )
+    if not isinstance(outputs, Mapping) or not outputs:
+        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
+    if status is not None and np.shape(status) != (n,):
+        raise ValueError(f"{method}: status must have shape ({n},) like the design; got {np.shape(status)}")
+    for name, values in outputs.items():
+        if not isinstance(name, str):
+            raise ValueError(f"{method}: output names must be strings, got {name!r}")
+        if np.shape(values) != (n,):
+            hint = " (one value per design row, in design order)" if np.ndim(values) == 1 else ""
+            raise ValueError(f"{method}: output {name!r} must have shape ({n},){hint}; "
+                             f"got {np.shape(values)}")
+        dtype = values.dtype if hasattr(values, "dtype") else np.asarray(values).dtype
+        if dtype.kind not in "iufb":
+            raise ValueError(f"{method}: output {name!r} must be numeric, got dtype {dtype}")
+
+
+def status_codes(method: str, status) -> np.ndarray:
+    """Return ``status`` as int64 codes; ``ValueError`` when it holds non-integer values."""
+    st = np.asarray(status)
+    if st.dtype.kind not in "iub" and not np.all(np.isfinite(st) & (st == np.round(st))):
+        raise ValueError(f"{method}: status must hold integer codes (0 = ok)")
+    return st.astype(np.int64)
+
+
+def fill_values(method: str, fill_value: object, need: list) -> dict[str, float]:
+    """Resolve ``fill_value`` into one finite number per output named in ``need``."""
     if isinstance(fill_value, Mapping):
         missing = [name for name in need if name not in fill_value]
         if missing:

@@ -1,10 +1,9 @@
 """Variance-based (Sobol') sensitivity indices with the Saltelli design.
 
-Sampler: :func:`SALib.sample.sobol.sample` (scrambled Sobol' sequence of dimension 2d,
-Saltelli's cross-sampling). Analyser: the estimators and bootstrap of
-:func:`SALib.analyze.sobol.analyze`, computed by :func:`saltelli_estimates` (same numbers,
-checked against SALib in the tests; vectorised over parameters and chunked over resamples
-so that large N and many parameters stay fast and within memory).
+Sampler: the design of :func:`SALib.sample.sobol.sample` (scrambled Sobol' sequence of
+dimension 2d, Saltelli's cross-sampling), generated block by block. Analyser: the
+estimators of :func:`SALib.analyze.sobol.analyze` (same numbers, tested against SALib),
+vectorised over parameters. Intervals and their measured coverage: ``docs/uncertainty.md``.
 
 Design
 ------
@@ -15,15 +14,13 @@ For every base sample :math:`k = 1..N` the design holds the rows
     A_k,\\; (A_B^{(1)})_k, \\dots, (A_B^{(d)})_k,\\; [(B_A^{(1)})_k, \\dots, (B_A^{(d)})_k,]\\; B_k
 
 where :math:`A_B^{(i)}` is :math:`A` with column :math:`i` taken from :math:`B` (and
-:math:`B_A^{(i)}` the reverse, only with ``second_order=True``): :math:`N(d + 2)` rows, or
-:math:`N(2d + 2)` rows with second order. These :math:`d + 2` (or :math:`2d + 2`) rows are one
-*group*: ``on_failure="drop"`` removes whole groups, which leaves a valid Saltelli design with
-``n_effective`` base samples.
+:math:`B_A^{(i)}` the reverse, only with ``second_order=True``): one *group* of
+:math:`d + 2` (or :math:`2d + 2`) rows, which ``on_failure="drop"`` removes whole.
 
 Estimators
 ----------
-With :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` estimated over the A and B rows
-(SALib standardises the output first):
+Dimensionless; :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` over the A and B
+rows of the standardised output (as SALib):
 
 * first order, Saltelli et al. (2010), eq. (b) of Table 2:
 
@@ -40,20 +37,11 @@ With :math:`f_A = f(A)`, :math:`V = \\operatorname{Var}[f]` estimated over the A
       S_{ij} = \\frac{1}{V} \\frac{1}{N} \\sum_k \\left(f(B_A^{(i)})_k f(A_B^{(j)})_k - f(A)_k f(B)_k\\right)
                - S_i - S_j
 
-Confidence intervals (``interval``, ``docs/uncertainty.md``):
-
-* ``"replicates"`` (default): the N base samples are R = ``replicates`` independently
-  scrambled Sobol' sequences, interleaved (base sample k is point k // R of replicate
-  k % R); the indices are the estimators above on all N base samples and the half-width
-  is :math:`t_{R-1,(1+\\gamma)/2}` times the delete-one-replicate jackknife standard error
-  (:func:`jackknife_estimates`). Calibrated for randomised QMC: measured coverage 93.5-97.5 %
-  on Ishigami at N = 512 and 2048 over 200 seeds.
-* ``"bootstrap"``: SALib's design (one sequence) and bootstrap half-widths
-  :math:`z_{(1+\\gamma)/2}\\,\\hat\\sigma_{boot}` at ``conf_level`` :math:`\\gamma` over
-  ``num_resamples`` resamples of the base samples. It treats the quasi-random points as
-  independent draws and is not calibrated (:data:`BOOTSTRAP_CAVEAT`, stored in the archive).
-Designs beyond :data:`IN_MEMORY_ROWS` rows are analysed block by block
-(:func:`streamed_estimates`), so memory does not grow with N.
+Intervals (``interval``): ``"replicates"`` (default), R interleaved, independently
+scrambled sequences and the delete-one-replicate jackknife (:func:`jackknife_estimates`);
+``"bootstrap"``, SALib's bootstrap over base samples (not calibrated:
+:data:`BOOTSTRAP_CAVEAT`). Designs beyond :data:`IN_MEMORY_ROWS` rows are analysed block by
+block (:func:`streamed_estimates`), so memory does not grow with N.
 
 References
 ----------
@@ -81,40 +69,31 @@ import numpy as np
 import xarray as xr
 
 from ._design import (INDEX, Design, base_dataset, check_design, check_int, check_problem,
-                      check_seed, derived_seed, is_constant, put, ConfLevel, MethodOptions,
-                      Resamples, resolve_options, sobol_unit_points, warn_not_power_of_two)
-from ._failures import add_failure_dependence, clean_outputs
+                      check_seed, derived_seed, is_constant, normal_quantile, put, ConfLevel,
+                      MethodOptions, Resamples, resolve_options, sobol_unit_points,
+                      warn_not_power_of_two)
+from ._failures import (add_failure_dependence, check_outputs, clean_outputs,
+                        failed_samples_error, fill_values, status_codes)
 from .distributions import Problem
 
-__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates", "time_resolved",
-           "convergence", "base_sizes", "auto_sizes", "max_halfwidth"]
+__all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates",
+           "time_resolved", "convergence", "base_sizes", "auto_sizes", "max_halfwidth"]
 
 METHOD = "sobol"
 
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset({"choice"})
 
-#: Options and their defaults.
 #: The interval schemes of :func:`analyse`.
 INTERVALS = ("replicates", "bootstrap")
 
 #: Smallest base sample size N: below, the leave-one-replicate-out estimates rest on fewer
-#: than 3 base samples (6 points for the variance) and the interval on fewer than 3
-#: degrees of freedom; N = 2 or 3 gives indices such as S1 = -1.57 with nothing to say so.
+#: than 3 base samples and the interval on fewer than 3 degrees of freedom.
 MIN_N = 4
 
 
 class Options(MethodOptions):
-    """Options of the Sobol' method.
-
-    ``interval = "replicates"`` (default): the N base samples are ``replicates``
-    independently scrambled Sobol' sequences, interleaved (base sample k is point k // R of
-    replicate k % R); the interval is the delete-one-replicate jackknife with Student's t
-    on R - 1 degrees of freedom (calibrated for randomised QMC, ``docs/uncertainty.md``).
-    ``interval = "bootstrap"``: one scrambled sequence (SALib's design) and SALib's
-    bootstrap over base samples (``num_resamples``), which treats the quasi-random points
-    as independent draws and is not calibrated.
-    """
+    """Options of the Sobol' method (the intervals: module notes, ``docs/uncertainty.md``)."""
 
     second_order: bool = False
     interval: Literal[INTERVALS] = "replicates"
@@ -123,6 +102,7 @@ class Options(MethodOptions):
     conf_level: ConfLevel = 0.95
     target_halfwidth: Optional[Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]] = None
     max_samples: Optional[Annotated[int, Field(ge=MIN_N)]] = None
+
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
@@ -139,6 +119,10 @@ DROP_HELP = (
     "sample, so the estimator stays valid with a smaller effective N (reported as n_effective)"
 )
 
+#: ``samples = "auto"`` doubles the base sample size from :data:`AUTO_START`.
+AUTO = "auto"
+AUTO_START = 64
+
 
 def _pairs(d: int, second_order: bool) -> list[tuple[int, int]]:
     return [(i, j) for i in range(d) for j in range(i + 1, d)] if second_order else []
@@ -148,25 +132,19 @@ def _rows_per_group(num_vars: int, second_order: bool) -> int:
     return 2 * num_vars + 2 if second_order else num_vars + 2
 
 
-#: ``samples = "auto"``: the first base sample size of the doubling (or ``max_samples`` if
-#: smaller): 8 base samples per replicate.
-AUTO = "auto"
-AUTO_START = 64
+def _step(design: Design) -> int:
+    """Rows per base-sample group of a Sobol' design."""
+    return _rows_per_group(design.problem.num_vars, design.options["second_order"])
 
 
 def auto_sizes(options: Mapping) -> list[int]:
     """Return the base sample sizes of ``samples = "auto"``: :data:`AUTO_START` doubled while
     it stays within ``max_samples`` (``[max_samples]`` if that is smaller).
 
-    Parameters
-    ----------
-    options : mapping
-        With ``target_halfwidth`` and ``max_samples``.
-
     Raises
     ------
     ValueError
-        ``target_halfwidth`` or ``max_samples`` missing.
+        ``target_halfwidth`` or ``max_samples`` missing from ``options``.
     """
     missing = [k for k in ("target_halfwidth", "max_samples") if options.get(k) is None]
     if missing:
@@ -180,65 +158,44 @@ def auto_sizes(options: Mapping) -> list[int]:
 
 
 def _resolve_n(n: object, o: Mapping) -> int:
-    """``n``, or for ``samples = "auto"`` the largest base sample size it may reach."""
+    """``n`` checked, or for ``samples = "auto"`` the largest base sample size it may reach."""
     if isinstance(n, str) and n == AUTO:
-        return auto_sizes(o)[-1]
-    if o.get("target_halfwidth") is not None or o.get("max_samples") is not None:
+        n = auto_sizes(o)[-1]
+    elif o.get("target_halfwidth") is not None or o.get("max_samples") is not None:
         raise ValueError("sobol: target_halfwidth and max_samples apply only with samples = "
                          f"\"auto\" (got samples = {n!r})")
+    n = check_int("N", n, 1, METHOD)
+    if n < MIN_N:
+        raise ValueError(
+            f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below {MIN_N} the estimators "
+            "rest on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)")
     return n
 
 
 def n_replicates(options: Mapping, n: int) -> int:
-    """Return the number R of independently scrambled Sobol' sequences of a design of N base
-    samples: 1 for ``interval="bootstrap"``, else ``min(replicates, N)``.
-
-    With ``min``, the first N' base samples of a design (:func:`convergence`) are exactly
-    the design of ``samples = N'`` with the same seed, for every N'.
-    """
+    """Return the number R of scrambled sequences of a design of N base samples: 1 for
+    ``interval="bootstrap"``, else ``min(replicates, N)`` (so every prefix of N' base
+    samples is the design of ``samples = N'``)."""
     return 1 if options["interval"] == "bootstrap" else min(int(options["replicates"]), int(n))
 
 
 def replicate_seed(seed: int, r: int) -> int:
-    """Seed of the scrambling of replicate ``r`` (replicate 0 uses ``seed`` itself, so a
-    one-replicate design is SALib's)."""
+    """Seed of the scrambling of replicate ``r`` (replicate 0 uses ``seed``: SALib's design)."""
     return int(seed) if r == 0 else derived_seed(seed, f"sobol-replicate-{r}")
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a Sobol' design: :math:`N(d + 2)`, or
-    :math:`N(2d + 2)` with ``second_order=True``.
-
-    ``num_vars`` is :math:`d`; ``n`` (the base sample size :math:`N`) and ``**options`` are
-    as for :func:`sample`.
-    """
+    :math:`N(2d + 2)` with ``second_order=True`` (arguments as for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
-    n = _check_n(_resolve_n(n, o))
-    return n * _rows_per_group(d, o["second_order"])
+    return _resolve_n(n, o) * _rows_per_group(d, o["second_order"])
 
 
-def _check_n(n: object) -> int:
-    n = check_int("N", n, 1, METHOD)
-    if n < MIN_N:
-        raise ValueError(
-            f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below {MIN_N} the estimators rest "
-            "on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)")
-    return n
-
-
-def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool, replicates: int = 1) -> np.ndarray:
-    """The Saltelli design in the unit cube, exactly as ``SALib.sample.sobol.sample`` makes it.
-
-    A scrambled Sobol' sequence of dimension 2d (``scipy.stats.qmc.Sobol(2 d, scramble=True,
-    seed=seed)``, N points) gives A (first d columns) and B (last d); each base sample i
-    contributes the rows A_i, AB_i^(1..d) (A_i with column k from B_i), [BA_i^(1..d)], B_i
-    (Saltelli 2002, 2010). SALib builds this with a Python loop over rows; this is the same
-    array (bit for bit: ``tests/test_methods.py`` compares them), built with numpy, which
-    matters at N = 2^20. A run never builds it whole: see :class:`SaltelliRows`.
-    With ``replicates`` R > 1 the base samples are R interleaved, independently scrambled
-    sequences (:class:`SaltelliRows`); R = 1 is SALib's design.
-    """
+def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool,
+                         replicates: int = 1) -> np.ndarray:
+    """Return the whole Saltelli design in the unit cube (:class:`SaltelliRows`); with
+    ``replicates=1`` bit for bit ``SALib.sample.sobol.sample``'s array."""
     return SaltelliRows(d, seed, second_order, replicates)(0, n * _rows_per_group(d, second_order))
 
 
@@ -246,14 +203,9 @@ def saltelli_unit_design(d: int, n: int, seed: int, second_order: bool, replicat
 class SaltelliRows:
     """Rows ``start .. stop - 1`` of the Saltelli design, generated without the rest.
 
-    Row ``r`` belongs to base sample ``k = r // (d + 2)`` (``2 d + 2`` with second order);
-    the base samples ``k0 .. k1 - 1`` that a block touches are drawn from the Sobol'
-    sequence fast-forwarded to ``k0`` (:func:`~workbench.methods._design.sobol_unit_points`),
-    so every block equals the same rows of :func:`saltelli_unit_design`, bit for bit.
-
-    With ``replicates`` R > 1, base sample ``k`` is point ``k // R`` of replicate ``k % R``,
-    an independent scrambling of the sequence (seed :func:`replicate_seed`); each replicate
-    is fast-forwarded the same way, so blocks are again bit-identical to the whole design.
+    Base sample ``k`` is point ``k // R`` of replicate ``k % R`` (seed
+    :func:`replicate_seed`), each replicate's Sobol' sequence fast-forwarded to the block,
+    so every block equals the same rows of the whole design, bit for bit.
     """
 
     d: int
@@ -270,8 +222,8 @@ class SaltelliRows:
         for r in range(R):
             j0, j1 = -(-(k0 - r) // R), -(-(k1 - r) // R)  # points j with k0 <= jR + r < k1
             if j1 > j0:
-                first = j0 * R + r - k0
-                base[first::R][: j1 - j0] = sobol_unit_points(2 * self.d, j1 - j0, replicate_seed(self.seed, r), j0)
+                points = sobol_unit_points(2 * self.d, j1 - j0, replicate_seed(self.seed, r), j0)
+                base[j0 * R + r - k0::R][: j1 - j0] = points
         return base
 
     def __call__(self, start: int, stop: int) -> np.ndarray:
@@ -280,8 +232,7 @@ class SaltelliRows:
         k0, k1 = start // step, -(-stop // step)
         base = self.base_points(k0, k1)
         a, b = base[:, :d], base[:, d:]
-        # Written in place into one (N, rows per base sample, d) array: no temporary blocks.
-        out = np.empty((k1 - k0, step, d))
+        out = np.empty((k1 - k0, step, d))  # (base sample, row of its group, column)
         out[:, 0] = a
         for k in range(d):
             out[:, 1 + k] = a
@@ -294,64 +245,53 @@ class SaltelliRows:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the Saltelli design from a scrambled Sobol' sequence.
+    """Generate the Saltelli design from scrambled Sobol' sequences.
 
     Parameters
     ----------
     n : int or "auto"
         Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
-        ``"auto"``: the design at the largest size of :func:`auto_sizes`, whose first
-        ``N' (d + 2)`` rows are the design of every smaller ``N'`` (the runner evaluates and
-        analyses those prefixes until the half-widths meet ``target_halfwidth``).
-        ``problem``, ``seed``: :mod:`workbench.methods`.
+        ``"auto"``: the design at the largest size of :func:`auto_sizes`, whose prefixes
+        are the designs of the smaller sizes. ``problem``, ``seed``: :mod:`workbench.methods`.
     **options
-        ``second_order`` (bool, default False), ``interval`` (``"replicates"`` or
-        ``"bootstrap"``), ``replicates`` (int, 8), ``num_resamples`` (int, 1000, bootstrap
-        only), ``conf_level`` (float, 0.95), ``target_halfwidth`` and ``max_samples`` (only
-        with ``"auto"``); see :class:`Options`.
+        The fields of :class:`Options`.
 
     Returns
     -------
     Design
-        ``n_evaluations(d, n, ...)`` rows, generated block by block on demand
-        (:class:`SaltelliRows`); ``group`` is the base-sample index.
-
-    Raises
-    ------
-    ValueError
-        Unknown option or invalid value.
+        ``n_evaluations(d, n, ...)`` rows, generated on demand; ``group`` is the base sample.
     """
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
-    n = _check_n(_resolve_n(n, o))
+    n = _resolve_n(n, o)
     problem.require(METHOD, ACCEPTS)
     seed = check_seed(seed, METHOD)
     warn_not_power_of_two(METHOD, n, "(base samples)")
     R = n_replicates(o, n)
     if R > 1 and n % R:
-        warnings.warn(f"sobol: N={n} is not a multiple of replicates={R}; the replicates differ in size "
-                      "by one base sample (a power of 2 for both keeps them balanced)", UserWarning,
-                      stacklevel=2)
-    step = _rows_per_group(problem.num_vars, o["second_order"])
-    return Design.generated(METHOD, problem, SaltelliRows(problem.num_vars, seed, o["second_order"], R),
+        warnings.warn(f"sobol: N={n} is not a multiple of replicates={R}; the replicates differ "
+                      "in size by one base sample (a power of 2 for both keeps them balanced)",
+                      UserWarning, stacklevel=2)
+    d = problem.num_vars
+    step = _rows_per_group(d, o["second_order"])
+    return Design.generated(METHOD, problem, SaltelliRows(d, seed, o["second_order"], R),
                             n_samples=n * step, seed=seed, n=n, options=o, group_size=step)
 
 
-def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(S1, ST, S2 of the pairs) from the means of the per-base-sample terms; ``means`` is (..., k).
+#: Smallest variance of the A and B rows, relative to the variance of all rows, that the
+#: estimators divide by: below, the design is degenerate (constant A and B blocks gave
+#: S1 ~ -1e15) and the indices are NaN.
+VARIANCE_RTOL = 1e-10
 
-    The terms are ``[A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]`` of the
-    standardised output (see :func:`saltelli_estimates`); the variance is that of the A and
-    B rows together, as in SALib.
-    """
+
+def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndarray, ...]:
+    """(S1, ST, S2 of the pairs) from the means (..., k) of the per-base-sample terms
+    ``[A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]``; the variance is that
+    of the A and B rows together, as in SALib."""
     mean_ab = 0.5 * (means[..., 0] + means[..., 1])
     var = 0.5 * (means[..., 2] + means[..., 3]) - mean_ab**2
     var = var[..., None]
-    # The output is standardised over all rows (variance 1), and the A and B rows estimate
-    # the same variance as the cross-sampled ones: a variance of the A and B rows below
-    # VARIANCE_RTOL of that is a degenerate design (constant A and B blocks), not a
-    # small number to divide by (it gave S1 ~ -1e15). Those indices are NaN.
-    ok = var > VARIANCE_RTOL
+    ok = var > VARIANCE_RTOL  # the output is standardised: all rows have variance 1
 
     def ratio(num):
         return np.divide(num, var, out=np.full(np.broadcast(num, var).shape, np.nan), where=ok)
@@ -359,14 +299,9 @@ def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndar
     s1 = ratio(means[..., 4 : 4 + d])
     st = ratio(means[..., 4 + d : 4 + 2 * d])
     v2 = ratio(means[..., 4 + 2 * d :])
-    s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)], axis=-1) \
-        if pairs else v2
+    s2 = np.stack([v2[..., m] - s1[..., i] - s1[..., j] for m, (i, j) in enumerate(pairs)],
+                  axis=-1) if pairs else v2
     return s1, st, s2
-
-
-#: Smallest variance of the A and B rows, relative to the variance of all rows, that the
-#: estimators divide by (:func:`_indices_from_means`).
-VARIANCE_RTOL = 1e-10
 
 
 def _ab_degenerate(ab: np.ndarray, y: np.ndarray) -> bool:
@@ -388,30 +323,26 @@ def _terms(y: np.ndarray, d: int, step: int, second_order: bool, pairs: list) ->
     return np.column_stack(terms)
 
 
-def saltelli_estimates(
-    y: np.ndarray,
-    num_vars: int,
-    *,
-    second_order: bool,
-    num_resamples: int,
-    conf_level: float,
-    seed: int,
-) -> dict[str, np.ndarray]:
+def _standard_terms(y: np.ndarray, d: int, second_order: bool) -> tuple[np.ndarray, list]:
+    """The terms (:func:`_terms`) of ``y`` standardised as SALib does, and the pairs."""
+    step = _rows_per_group(d, second_order)
+    n = y.size // step
+    y = (y - y.mean()) / y.std()
+    pairs = _pairs(d, second_order)
+    return _terms(y[: n * step], d, step, second_order, pairs), pairs
+
+
+def saltelli_estimates(y: np.ndarray, num_vars: int, *, second_order: bool, num_resamples: int,
+                       conf_level: float, seed: int) -> dict[str, np.ndarray]:
     """The estimators and bootstrap of :func:`SALib.analyze.sobol.analyze`, fast and lean.
 
-    Gives the numbers of ``SALib.analyze.sobol.analyze(problem, y, calc_second_order,
-    num_resamples, conf_level, seed=seed)`` to rounding (same standardisation of ``y``, same
-    estimators, same bootstrap resamples ``numpy.random.default_rng(seed).integers(N,
-    size=(N, R))``; the test suite checks the agreement). Every estimator is a mean over
-    base samples of a per-sample term, so a bootstrap replicate is a weighted mean with the
-    resample's counts :math:`w_{bk}`:
-
-    .. math:: \\hat\\theta_b = \\frac{1}{N}\\sum_k w_{bk}\\, t_k, \\qquad
-              \\operatorname{Var}_b = \\overline{y^2}_b - \\bar y_b^2 \\text{ over the A and B rows},
-
-    computed for all terms at once as one matrix product :math:`W T`, in chunks of
-    resamples. SALib instead gathers several ``N x R`` arrays per parameter; this is one to
-    two orders of magnitude faster for many parameters and keeps memory at a few tens of MB.
+    The numbers of ``SALib.analyze.sobol.analyze(problem, y, calc_second_order,
+    num_resamples, conf_level, seed=seed)`` to rounding (same resamples
+    ``numpy.random.default_rng(seed).integers(N, size=(N, R))`` up to 2^25 draws, one seeded
+    stream per chunk of resamples beyond). A bootstrap replicate of a mean of per-sample
+    terms :math:`t_k` is the mean weighted by the resample's counts :math:`w_{bk}`,
+    :math:`\\hat\\theta_b = \\frac{1}{N}\\sum_k w_{bk} t_k`: all terms at once as one matrix
+    product, in chunks of resamples.
 
     Parameters
     ----------
@@ -421,12 +352,8 @@ def saltelli_estimates(
         Number of parameters :math:`d`.
     second_order : bool
         Whether the design has the :math:`B_A^{(i)}` rows.
-    num_resamples : int
-        Bootstrap resamples :math:`R`.
-    conf_level : float
-        Confidence level of the half-widths.
-    seed : int
-        Bootstrap seed.
+    num_resamples, conf_level, seed
+        Bootstrap resamples, confidence level of the half-widths, bootstrap seed.
 
     Returns
     -------
@@ -434,28 +361,11 @@ def saltelli_estimates(
         ``S1, S1_conf, ST, ST_conf`` (d,), and with second order ``S2, S2_conf`` (d, d),
         upper triangle filled, NaN elsewhere.
     """
-    from scipy.stats import norm
-
     d = num_vars
-    step = _rows_per_group(d, second_order)
-    n = y.size // step
-    y = (y - y.mean()) / y.std()
-    pairs = _pairs(d, second_order)
-    # per-base-sample terms: [A, B, A^2, B^2, S1 terms (d), ST terms (d), S2 terms (pairs)]
-    T = _terms(y[: n * step], d, step, second_order, pairs)  # (n, k)
-    A, B = T[:, 0], T[:, 1]
-    # SALib draws all resample indices at once, an (N, R) integer array: 8 GB at N = 2^20,
-    # R = 1000. Up to 2^25 indices we draw exactly SALib's array (same numbers as SALib);
-    # beyond, each chunk of resamples draws its own indices from one seeded stream (equally
-    # valid resamples, deterministic, memory bounded by the chunk).
+    T, pairs = _standard_terms(y, d, second_order)  # (n, k)
+    n = T.shape[0]
     rng = np.random.default_rng(seed)
     r = rng.integers(n, size=(n, num_resamples)) if n * num_resamples <= 1 << 25 else None
-    z = norm.ppf(0.5 + conf_level / 2)
-
-    def indices(means):
-        return _indices_from_means(means, d, pairs)
-
-    s1, st, s2 = indices(T.mean(axis=0))
     boot = np.empty((num_resamples, T.shape[1]))
     chunk = max(1, (1 << 22) // max(n, 1))
     offsets = np.arange(chunk) * n
@@ -466,12 +376,12 @@ def saltelli_estimates(
         flat = (idx + offsets[:c]).ravel()  # resample b's draws land in b*n .. b*n + n - 1
         W = np.bincount(flat, minlength=c * n).reshape(c, n).astype(float)
         boot[start:stop] = W @ T / n
-    spread = np.ptp(np.r_[A, B]) != 0.0
-    return _pack(T.mean(axis=0), boot, d, pairs, z, spread)
+    spread = np.ptp(np.r_[T[:, 0], T[:, 1]]) != 0.0
+    return _pack(T.mean(axis=0), boot, d, pairs, normal_quantile(conf_level), spread)
 
 
 def _pack(means: np.ndarray, boot: np.ndarray, d: int, pairs: list, z: float, spread: bool) -> dict:
-    """The result dict of :func:`saltelli_estimates` from the term means and their replicates."""
+    """The result of :func:`saltelli_estimates` from the term means and their resamples."""
     s1, st, s2 = _indices_from_means(means, d, pairs)
     s1_b, st_b, s2_b = _indices_from_means(boot, d, pairs)
     zero = np.zeros(d)
@@ -495,10 +405,8 @@ def _result(d: int, pairs: list, estimates, halfwidths) -> dict:
 
 
 def replicate_sums(T: np.ndarray, replicate: np.ndarray, R: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-replicate sums of the per-base-sample terms ``T`` (n, k) and the base-sample counts.
-
-    ``replicate`` (n,) is the replicate of every base sample (``k % R``).
-    """
+    """Per-replicate sums (R, k) of the per-base-sample terms ``T`` (n, k) and the counts (R,)
+    of base samples; ``replicate`` (n,) is the replicate of every base sample."""
     sums = np.zeros((R, T.shape[1]))
     for r in range(R):
         sums[r] = T[replicate == r].sum(axis=0)
@@ -509,9 +417,8 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
                         conf_level: float) -> dict:
     """Indices and their intervals from the per-replicate term sums (replicated design).
 
-    The indices are the Saltelli/Jansen estimators on the pooled design (the means of the
-    terms over all base samples, exactly as on one sequence of N points). Their variance
-    is the delete-one-replicate jackknife: with replicates of :math:`m_r` base samples
+    The indices are the estimators on the pooled design. Their variance is the
+    delete-one-replicate jackknife: with replicates of :math:`m_r` base samples
     (:math:`N = \\sum m_r`), :math:`\\hat\\theta_{(-r)}` the estimate without replicate
     :math:`r`, :math:`h_r = N/m_r`, pseudo-values
     :math:`\\tau_r = h_r\\hat\\theta - (h_r - 1)\\hat\\theta_{(-r)}` and
@@ -519,17 +426,13 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
 
     .. math:: \\widehat{\\operatorname{Var}} = \\frac1R \\sum_r \\frac{(\\tau_r - \\hat\\theta_J)^2}{h_r - 1}
 
-    (Busing, Meijer & van der Leeden 1999; for equal replicates the textbook
-    :math:`\\frac{R-1}{R}\\sum_r(\\hat\\theta_{(-r)} - \\bar\\theta_{(\\cdot)})^2`). The
-    replicates are independent randomisations of the sequence, so the R pseudo-values are
-    independent and the half-width is :math:`t_{R-1,(1+\\gamma)/2}\\sqrt{\\widehat{\\operatorname{Var}}}`.
-    Replicates left empty by ``on_failure="drop"`` are left out; with fewer than 2
-    replicates the half-widths are NaN.
+    (Busing, Meijer & van der Leeden 1999), and the half-width is
+    :math:`t_{R-1,(1+\\gamma)/2}\\sqrt{\\widehat{\\operatorname{Var}}}`. Empty replicates
+    (``on_failure="drop"``) are left out; with fewer than 2 the half-widths are NaN.
 
-    ``sums`` is ``(R, ..., k)`` and ``counts`` ``(R, ...)``: the leading axis is the
-    replicate, the middle axes (none for one output, time for :func:`time_resolved`) are
-    analysed independently, each with its own empty replicates left out. The results have
-    the middle axes in front, e.g. ``S1`` of shape ``(..., d)``.
+    ``sums`` is ``(R, ..., k)`` and ``counts`` ``(R, ...)``: the middle axes (time for
+    :func:`time_resolved`) are analysed independently and come first in the results, e.g.
+    ``S1`` of shape ``(..., d)``.
     """
     from scipy.stats import t as student
 
@@ -541,7 +444,8 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
     total = sums.sum(axis=0)
     full = _indices_from_means(total / n[..., None], d, pairs)
     if np.all(R < 2):
-        return _result(d, pairs, full, tuple(np.full_like(np.asarray(f, float), np.nan) for f in full))
+        nan = tuple(np.full_like(np.asarray(f, float), np.nan) for f in full)
+        return _result(d, pairs, full, nan)
     with np.errstate(divide="ignore", invalid="ignore"):  # empty replicates: masked below
         loo = _indices_from_means((total - sums) / (n - c)[..., None], d, pairs)
         h = (n / c)[..., None]
@@ -562,71 +466,32 @@ def replicate_estimates(y: np.ndarray, num_vars: int, replicate: np.ndarray, *, 
                         second_order: bool, conf_level: float) -> dict:
     """Sobol' indices of a replicated Saltelli design and their jackknife intervals.
 
-    Parameters
-    ----------
-    y : numpy.ndarray
-        Outputs of complete Saltelli groups, in design order.
-    num_vars : int
-        Number of parameters :math:`d`.
-    replicate : numpy.ndarray of int (n_groups,)
-        Replicate of every group (base sample ``k`` is in replicate ``k % R``).
-    replicates : int
-        R.
-    second_order : bool
-    conf_level : float
-
-    Returns
-    -------
-    dict
-        As :func:`saltelli_estimates` (:func:`jackknife_estimates`).
+    ``y``, ``num_vars``, ``second_order`` as for :func:`saltelli_estimates`; ``replicate``
+    (n_groups,) is the replicate of every group, ``replicates`` R. Returns the dict of
+    :func:`jackknife_estimates`.
     """
-    d = num_vars
-    step = _rows_per_group(d, second_order)
-    n = y.size // step
-    y = (y - y.mean()) / y.std()
-    pairs = _pairs(d, second_order)
-    T = _terms(y[: n * step], d, step, second_order, pairs)
-    sums, counts = replicate_sums(T, np.asarray(replicate)[:n], replicates)
-    return jackknife_estimates(sums, counts, d, pairs, conf_level)
+    T, pairs = _standard_terms(y, num_vars, second_order)
+    sums, counts = replicate_sums(T, np.asarray(replicate)[: T.shape[0]], replicates)
+    return jackknife_estimates(sums, counts, num_vars, pairs, conf_level)
 
 
-#: Designs with more rows than this are analysed block by block (:func:`streamed_estimates`)
-#: instead of with all outputs in memory: 2^22 rows are 32 MB per output, and the in-memory
-#: estimator needs about ten times that.
+#: Designs with more rows than this are analysed block by block (:func:`streamed_estimates`):
+#: 2^22 rows are 32 MB per output, and the in-memory estimator needs about ten times that.
 IN_MEMORY_ROWS = 1 << 22
 
-
-#: Bootstrap draws per block of :func:`streamed_estimates` (R x base samples per block):
-#: bounds its memory to a few times 32 MB.
+#: Bootstrap draws per block of :func:`streamed_estimates` (bounds its memory).
 STREAM_BLOCK_DRAWS = 1 << 22
 
 
-def block_weights(seed: int, block: int, left: np.ndarray, groups_left: int, groups: int) -> np.ndarray:
-    """Bootstrap counts of one block's kept groups for every replicate (streamed bootstrap).
+def block_weights(seed: int, block: int, left: np.ndarray, groups_left: int,
+                  groups: int) -> np.ndarray:
+    """Bootstrap counts (R, groups) of one block's kept groups for every replicate.
 
     Each of the R replicates draws ``n_eff`` groups with replacement from all kept groups.
-    Visiting the blocks in order, the number of a replicate's draws that land in this block
-    is binomial in its draws not yet placed (``left``, updated in place) with this block's
-    share ``groups / groups_left`` of the groups not yet visited -- the sequential
-    construction of the multinomial -- and those draws are uniform over the block's groups.
-
-    Parameters
-    ----------
-    seed : int
-        The output's bootstrap seed.
-    block : int
-        Block index (with ``seed``, seeds this block's random numbers).
-    left : numpy.ndarray of int (R,)
-        Draws of each replicate not yet placed; reduced by this block's.
-    groups_left : int
-        Kept groups in this and the following blocks.
-    groups : int
-        Kept groups in this block.
-
-    Returns
-    -------
-    numpy.ndarray, shape (R, groups)
-        Counts (as floats): how often each replicate drew each of the block's groups.
+    Visiting the blocks in order, a replicate's draws in this block are binomial in its
+    draws not yet placed (``left`` (R,), reduced in place) with this block's share
+    ``groups / groups_left`` of the groups not yet visited (the sequential construction of
+    the multinomial), and uniform over the block's groups; ``(seed, block)`` seeds them.
     """
     R = left.size
     c = np.random.default_rng([seed, 0, block]).binomial(left, min(groups / groups_left, 1.0))
@@ -640,10 +505,7 @@ def _status_block(status, start: int, stop: int) -> np.ndarray:
     """Status codes of rows ``start:stop`` as int64 (zeros without a status)."""
     if status is None:
         return np.zeros(stop - start, np.int64)
-    st = _read(status, start, stop)
-    if st.dtype.kind not in "iub" and not np.all(np.isfinite(st) & (st == np.round(st))):
-        raise ValueError(f"{METHOD}: status must hold integer codes (0 = ok)")
-    return st.astype(np.int64)
+    return status_codes(METHOD, _read(status, start, stop))
 
 
 def _read(arr, start: int, stop: int) -> np.ndarray:
@@ -654,23 +516,16 @@ def _read(arr, start: int, stop: int) -> np.ndarray:
     return np.asarray(part)
 
 
-def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str, fill_value) -> list[dict]:
+def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str,
+                       fill_value) -> list[dict]:
     """Sobol' indices of a large design without holding its outputs: two passes over blocks.
 
-    The same estimators as :func:`saltelli_estimates` (and the same standardisation of the
-    output), accumulated over blocks of base samples. Pass 1 applies the failure policy
-    (counts failures per status code, finds the complete Saltelli groups) and accumulates
-    the mean and variance of the output (Chan et al. 1979 pairwise update). Pass 2 sums
-    the per-base-sample terms and the bootstrap replicates.
-
-    The bootstrap is the same nonparametric one (each replicate draws the kept base samples
-    ``n_eff`` times with replacement), drawn block by block: the number of a replicate's
-    draws that fall in each block is multinomial with the blocks' shares of the kept groups,
-    generated one block at a time as binomials of the draws left (the standard sequential
-    construction of the multinomial), and within a block the draws are uniform. This is exactly the distribution of SALib's
-    resamples, but not SALib's random numbers, so the intervals differ from an in-memory
-    analysis by bootstrap noise only. The blocks are fixed by base-sample index and the
-    resample count (never by the run's chunks), so the numbers are deterministic.
+    The estimators and standardisation of :func:`saltelli_estimates`, accumulated over
+    fixed blocks of base samples (never the run's chunks, so the numbers are deterministic).
+    Pass 1 applies the failure policy and accumulates the mean and variance of the output
+    (Chan, Golub & LeVeque 1979 pairwise update); pass 2 sums the per-base-sample terms by
+    replicate, or their bootstrap resamples (:func:`block_weights`: the distribution of
+    SALib's resamples, not its random numbers).
 
     Parameters
     ----------
@@ -689,160 +544,118 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
         Per output: ``name``, ``n_effective``, ``n_failed`` and ``result`` (the dict of
         :func:`saltelli_estimates`, or None when fewer than 2 groups are left or the output
         is constant; ``reason`` then says which).
-
-    References
-    ----------
-    Chan, T. F., Golub, G. H., LeVeque, R. J. (1979). Updating formulae and a pairwise
-    algorithm for computing sample variances. Stanford report STAN-CS-79-773.
     """
-    from scipy.stats import norm
-
-    from ._failures import POLICIES, _fill_values, failed_samples_error
-
-    if on_failure not in POLICIES:
-        raise ValueError(f"{METHOD}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
     o = design.options
     d, so = design.problem.num_vars, o["second_order"]
     n_rep = n_replicates(o, design.n)
     R = o["num_resamples"] if n_rep == 1 else 1  # bootstrap replicates (none with replicates)
-    step = _rows_per_group(d, so)
-    n = design.n_samples
-    n_base = n // step
-    if not isinstance(outputs, Mapping) or not outputs:
-        raise ValueError(f"{METHOD}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
-    names = list(outputs)
-    for name in names:
-        if np.shape(outputs[name]) != (n,):
-            raise ValueError(f"{METHOD}: output {name!r} must have shape ({n},); got {np.shape(outputs[name])}")
-    if status is not None and np.shape(status) != (n,):
-        raise ValueError(f"{METHOD}: status must have shape ({n},) like the design; got {np.shape(status)}")
+    step, n = _step(design), design.n_samples
+    check_outputs(METHOD, outputs, status, n, on_failure, DROP_HELP)
     pairs = _pairs(d, so)
     k_terms = 4 + 2 * d + len(pairs)
+    n_base = n // step
     # base samples per block: R x size bootstrap weights and size x k_terms terms in flight
     size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, k_terms)))
-    blocks = [(k0, min(k0 + size, n_base)) for k0 in range(0, n_base, size)]
+    blocks = [(k0 * step, min(k0 + size, n_base) * step) for k0 in range(0, n_base, size)]
     fills = {}
     if on_failure == "fill":  # a bad fill value is an error only for an output that needs it
-        for name in names:
+        for name in outputs:
             try:
-                fills[name] = _fill_values(METHOD, fill_value, {name: None}, {name: np.ones(1, bool)})[name]
+                fills.update(fill_values(METHOD, fill_value, [name]))
             except ValueError:
                 pass
 
-    def cleaned(name, y, bad):
-        """Failed mask, the kept groups, and y of the kept groups (filled where asked)."""
+    def cleaned(name, r0, r1, bad):
+        """Output rows, failed mask, kept groups and y of the kept groups (filled if asked)."""
+        y = _read(outputs[name], r0, r1).astype(float)
         f = bad | ~np.isfinite(y)
         if on_failure == "drop":
             keep = ~f.reshape(-1, step).any(axis=1)
-            return f, keep, y.reshape(-1, step)[keep].ravel()
+            return y, f, keep, y.reshape(-1, step)[keep].ravel()
+        yk = y
         if on_failure == "fill" and f.any():
-            y = y.copy()
-            y[f] = fills.get(name, np.nan)
-        return f, np.ones(f.size // step, bool), y
+            yk = y.copy()
+            yk[f] = fills.get(name, np.nan)
+        return y, f, np.ones(f.size // step, bool), yk
 
-    # pass 1: failures and the moments of the output
+    acc = {name: dict(kept=np.zeros(len(blocks), np.int64), n_failed=0, nonfinite=0, count=0,
+                      mean=0.0, m2=0.0, lo=np.inf, hi=-np.inf, ab_lo=np.inf, ab_hi=-np.inf)
+           for name in outputs}
     codes: dict[int, int] = {}
-    nonfinite = dict.fromkeys(names, 0)
-    n_failed = dict.fromkeys(names, 0)
     failed_rows = []
-    kept = {name: np.zeros(len(blocks), np.int64) for name in names}
-    count = dict.fromkeys(names, 0)
-    mean = dict.fromkeys(names, 0.0)
-    m2 = dict.fromkeys(names, 0.0)
-    lo = dict.fromkeys(names, np.inf)
-    hi = dict.fromkeys(names, -np.inf)
-    ab_lo = dict.fromkeys(names, np.inf)
-    ab_hi = dict.fromkeys(names, -np.inf)
-    for b, (k0, k1) in enumerate(blocks):
-        r0, r1 = k0 * step, k1 * step
+    for b, (r0, r1) in enumerate(blocks):  # pass 1: failures and the moments of the output
         st = _status_block(status, r0, r1)
         bad = st != 0
         for c, k in zip(*np.unique(st[bad], return_counts=True)):
             codes[int(c)] = codes.get(int(c), 0) + int(k)
         any_failed = bad.copy()
-        for name in names:
-            y = _read(outputs[name], r0, r1).astype(float)
-            f, keep, yk = cleaned(name, y, bad)
-            nonfinite[name] += int((~np.isfinite(y) & ~bad).sum())
-            n_failed[name] += int(f.sum())
+        for name, a in acc.items():
+            y, f, keep, yk = cleaned(name, r0, r1, bad)
+            a["nonfinite"] += int((~np.isfinite(y) & ~bad).sum())
+            a["n_failed"] += int(f.sum())
             any_failed |= f
-            kept[name][b] = int(keep.sum())
+            a["kept"][b] = int(keep.sum())
             if yk.size and np.all(np.isfinite(yk)):
                 bm = float(yk.mean())
-                bm2 = float(((yk - bm) ** 2).sum())
-                tot = count[name] + yk.size
-                delta = bm - mean[name]
-                mean[name] += delta * yk.size / tot
-                m2[name] += bm2 + delta**2 * count[name] * yk.size / tot
-                count[name] = tot
-                lo[name], hi[name] = min(lo[name], float(yk.min())), max(hi[name], float(yk.max()))
+                tot = a["count"] + yk.size
+                delta = bm - a["mean"]
+                a["mean"] += delta * yk.size / tot
+                a["m2"] += float(((yk - bm) ** 2).sum()) + delta**2 * a["count"] * yk.size / tot
+                a["count"] = tot
+                a["lo"], a["hi"] = min(a["lo"], float(yk.min())), max(a["hi"], float(yk.max()))
                 ab = yk.reshape(-1, step)[:, [0, -1]]
-                ab_lo[name], ab_hi[name] = min(ab_lo[name], float(ab.min())), max(ab_hi[name], float(ab.max()))
+                a["ab_lo"] = min(a["ab_lo"], float(ab.min()))
+                a["ab_hi"] = max(a["ab_hi"], float(ab.max()))
         if on_failure == "error":  # the indices are only reported by the error
             failed_rows.append(np.flatnonzero(any_failed) + r0)
-    idx = np.concatenate(failed_rows) if failed_rows else np.zeros(0, np.int64)
-    if on_failure == "error" and idx.size:
-        raise failed_samples_error(METHOD, n, codes, nonfinite, idx, DROP_HELP)
-    if on_failure == "fill":
-        need = [name for name in names if n_failed[name] and name not in fills]
-        if need:  # raises the policy's own message (missing entry, not a finite number)
-            _fill_values(METHOD, fill_value, dict.fromkeys(need), {k: np.ones(1, bool) for k in need})
+    if on_failure == "error" and any(rows.size for rows in failed_rows):
+        raise failed_samples_error(METHOD, n, codes, {k: a["nonfinite"] for k, a in acc.items()},
+                                   np.concatenate(failed_rows), DROP_HELP)
+    if on_failure == "fill":  # raises the policy's own message (missing entry, not a number)
+        fill_values(METHOD, fill_value, [k for k, a in acc.items() if a["n_failed"] and k not in fills])
 
-    # pass 2: the terms and their bootstrap replicates
-    z = norm.ppf(0.5 + o["conf_level"] / 2)
-    results = []
-    todo = []
-    for name in names:
-        n_eff = int(kept[name].sum())
-        entry = {"name": name, "n_effective": n_eff, "n_failed": n_failed[name], "result": None}
+    results, todo = [], {}
+    for name, a in acc.items():
+        n_eff = int(a["kept"].sum())
+        entry = {"name": name, "n_effective": n_eff, "n_failed": a["n_failed"], "result": None}
         results.append(entry)
         if n_eff < 2:
             entry["reason"] = "few"
-        elif is_constant(np.array([lo[name], hi[name]])):  # the same test on the extremes
+        elif is_constant(np.array([a["lo"], a["hi"]])):  # the in-memory test, on the extremes
             entry["reason"] = "constant"
-        elif is_constant(np.array([ab_lo[name], ab_hi[name]])):
+        elif is_constant(np.array([a["ab_lo"], a["ab_hi"]])):
             entry["reason"] = "constant-ab"
-        else:
-            todo.append(entry)
-    state = {}
-    for entry in todo:
-        name, n_eff = entry["name"], entry["n_effective"]
-        seed = derived_seed(design.seed, f"sobol-bootstrap-{name}")
-        # draws of every replicate not yet placed in a block, and kept groups not yet visited
-        state[name] = dict(seed=seed, left=np.full(R, n_eff, np.int64), groups_left=n_eff,
-                           tsum=np.zeros(k_terms), boot=np.zeros((R, k_terms)),
-                           rsum=np.zeros((n_rep, k_terms)), rcount=np.zeros(n_rep, np.int64),
-                           std=np.sqrt(m2[name] / count[name]))
-    for b, (k0, k1) in enumerate(blocks):
-        if not todo:
-            break
-        r0, r1 = k0 * step, k1 * step
-        st = _status_block(status, r0, r1)
-        for entry in todo:
-            name = entry["name"]
-            s_ = state[name]
-            kb = int(kept[name][b])
+        else:  # left: draws of every resample not yet placed, groups_left: not yet visited
+            todo[name] = a
+            a.update(entry=entry, seed=derived_seed(design.seed, f"sobol-bootstrap-{name}"),
+                     left=np.full(R, n_eff, np.int64), groups_left=n_eff, tsum=np.zeros(k_terms),
+                     boot=np.zeros((R, k_terms)), rsum=np.zeros((n_rep, k_terms)),
+                     rcount=np.zeros(n_rep, np.int64), std=np.sqrt(a["m2"] / a["count"]))
+    for b, (r0, r1) in enumerate(blocks if todo else []):  # pass 2: the terms
+        bad = _status_block(status, r0, r1) != 0
+        for name, a in todo.items():
+            kb = int(a["kept"][b])
             if kb == 0:
                 continue
-            _, keep, yk = cleaned(name, _read(outputs[name], r0, r1).astype(float), st != 0)
-            T = _terms((yk - mean[name]) / s_["std"], d, step, so, pairs)
+            _, _, keep, yk = cleaned(name, r0, r1, bad)
+            T = _terms((yk - a["mean"]) / a["std"], d, step, so, pairs)
             if n_rep > 1:
-                sums, counts = replicate_sums(T, (k0 + np.flatnonzero(keep)) % n_rep, n_rep)
-                s_["rsum"] += sums
-                s_["rcount"] += counts
+                sums, counts = replicate_sums(T, (r0 // step + np.flatnonzero(keep)) % n_rep, n_rep)
+                a["rsum"] += sums
+                a["rcount"] += counts
                 continue
-            s_["tsum"] += T.sum(axis=0)
-            W = block_weights(s_["seed"], b, s_["left"], s_["groups_left"], kb)
-            s_["groups_left"] -= kb
-            s_["boot"] += W @ T
-    for entry in todo:
-        s_ = state[entry["name"]]
-        n_eff = entry["n_effective"]
+            a["tsum"] += T.sum(axis=0)
+            W = block_weights(a["seed"], b, a["left"], a["groups_left"], kb)
+            a["groups_left"] -= kb
+            a["boot"] += W @ T
+    z = normal_quantile(o["conf_level"])
+    for a in todo.values():
+        n_eff, entry = a["entry"]["n_effective"], a["entry"]
         if n_rep > 1:
-            entry["result"] = jackknife_estimates(s_["rsum"], s_["rcount"], d, pairs, o["conf_level"])
-            continue
-        spread = ab_hi[entry["name"]] - ab_lo[entry["name"]] != 0.0
-        entry["result"] = _pack(s_["tsum"] / n_eff, s_["boot"] / n_eff, d, pairs, z, spread)
+            entry["result"] = jackknife_estimates(a["rsum"], a["rcount"], d, pairs, o["conf_level"])
+        else:
+            spread = a["ab_hi"] - a["ab_lo"] != 0.0
+            entry["result"] = _pack(a["tsum"] / n_eff, a["boot"] / n_eff, d, pairs, z, spread)
     return results
 
 
@@ -850,15 +663,16 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first-, total- (and second-) order Sobol' indices.
 
-    With failed samples, ``failure_ks_pvalue (output, parameter)`` and the attribute
-    ``failure_dependence`` say whether the failures depend on the inputs
-    (:func:`~workbench.methods._failures.add_failure_dependence`).
+    Designs of up to :data:`IN_MEMORY_ROWS` rows are analysed in memory with SALib's
+    resample indices (:func:`saltelli_estimates`), larger ones block by block
+    (:func:`streamed_estimates`: the same estimates to rounding, other bootstrap draws);
+    the choice depends only on the design's size.
 
     Parameters
     ----------
     design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole base-sample groups; ``outputs`` may be arrays read by
-        blocks (dask arrays, chunk columns) when the design is large.
+        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole
+        base-sample groups; ``outputs`` may be dask arrays or chunk columns.
 
     Returns
     -------
@@ -866,17 +680,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         ``S1, S1_conf, ST, ST_conf (output, parameter)``; with ``second_order`` also
         ``S2, S2_conf (output, parameter, parameter_j)``, symmetric with NaN on the
         diagonal; ``n_effective(output)`` (base samples used) and ``n_failed(output)``.
-        The ``*_conf`` variables are half-widths of the ``conf_level`` interval. Indices of
-        a constant output (or of one with fewer than 2 groups left) are NaN, with a warning.
-        The ``bootstrap`` attribute says how the intervals were resampled.
-
-    Notes
-    -----
-    Designs of up to :data:`IN_MEMORY_ROWS` rows are analysed in memory with SALib's
-    resample indices (:func:`saltelli_estimates`); larger ones block by block
-    (:func:`streamed_estimates`): the same point estimates to rounding, the same kind of
-    bootstrap with other random draws. Which one is used depends only on the design's
-    size, so a study always gives the same numbers.
+        The ``*_conf`` are half-widths of the ``conf_level`` interval. Indices of a
+        constant output (or of one with fewer than 2 groups left) are NaN, with a warning.
+        With failed samples, ``failure_ks_pvalue (output, parameter)`` and the attribute
+        ``failure_dependence`` (:func:`~workbench.methods._failures.add_failure_dependence`).
 
     Raises
     ------
@@ -886,13 +693,20 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     return _analyse(design, outputs, status, on_failure, fill_value, failure_test=True)
 
 
+_UNDEFINED = {
+    "few": "has {n} complete base samples left; indices are NaN",
+    "constant-ab": "is constant on the A and B rows of the design (its variance estimate is 0 "
+                   "while the cross-sampled rows vary); its Sobol' indices are undefined (NaN)",
+    "constant": "is constant; its Sobol' indices are undefined (NaN)",
+}
+
+
 def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_value, *,
              failure_test: bool) -> xr.Dataset:
     """:func:`analyse`; ``failure_test=False`` skips the failure test (convergence, series)."""
     design = check_design(design, METHOD)
     o = design.options
     d = design.problem.num_vars
-    so = o["second_order"]
     n_rep = n_replicates(o, design.n)
     if design.n_samples > IN_MEMORY_ROWS:
         per_output = streamed_estimates(design, outputs, status, on_failure, fill_value)
@@ -905,51 +719,45 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
                     f"delete-one-replicate jackknife, Student t with {n_rep - 1} degrees of freedom")
         kind = "replicate-jackknife"
     else:
-        interval = ("bootstrap: " + bootstrap + "; " + BOOTSTRAP_CAVEAT)
+        interval = "bootstrap: " + bootstrap + "; " + BOOTSTRAP_CAVEAT
         kind = "bootstrap"
-    names = [e["name"] for e in per_output]
-    n_out = len(names)
+    n_out = len(per_output)
     S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
     S2, S2c = (np.full((n_out, d, d), np.nan) for _ in range(2))
     n_eff = np.array([e["n_effective"] for e in per_output], dtype=np.int64)
+    iu = np.triu_indices(d, 1)
     for k, e in enumerate(per_output):
-        res = e["result"]
+        res, what = e["result"], f"sobol: output {e['name']!r}"
         if res is None:
-            if e.get("reason") == "few":
-                warnings.warn(f"sobol: output {e['name']!r} has {n_eff[k]} complete base samples left; indices are NaN")
-            elif e.get("reason") == "constant-ab":
-                warnings.warn(f"sobol: output {e['name']!r} is constant on the A and B rows of the design "
-                              "(its variance estimate is 0 while the cross-sampled rows vary); its Sobol' "
-                              "indices are undefined (NaN)")
-            else:
-                warnings.warn(f"sobol: output {e['name']!r} is constant; its Sobol' indices are undefined (NaN)")
+            warnings.warn(f"{what} " + _UNDEFINED[e["reason"]].format(n=n_eff[k]))
             continue
         S1[k], S1c[k], ST[k], STc[k] = res["S1"], res["S1_conf"], res["ST"], res["ST_conf"]
         if np.isnan(res["S1"]).any():
-            warnings.warn(f"sobol: output {e['name']!r}: the variance of the A and B rows is below "
-                          f"{VARIANCE_RTOL:g} of the output's variance; its Sobol' indices are undefined (NaN)")
+            warnings.warn(f"{what}: the variance of the A and B rows is below {VARIANCE_RTOL:g} "
+                          "of the output's variance; its Sobol' indices are undefined (NaN)")
         elif np.isnan(res["S1_conf"]).any() and n_rep > 1:
-            warnings.warn(f"sobol: output {e['name']!r}: fewer than 2 replicates, or a replicate whose removal "
-                          "leaves no variance, so its intervals are undefined (NaN)")
-        if so:
-            s2, s2c = np.asarray(res["S2"], float), np.asarray(res["S2_conf"], float)
-            iu = np.triu_indices(d, 1)
-            for m, src in ((S2, s2), (S2c, s2c)):
+            warnings.warn(f"{what}: fewer than 2 replicates, or a replicate whose removal leaves "
+                          "no variance, so its intervals are undefined (NaN)")
+        if o["second_order"]:
+            for m, src in ((S2, res["S2"]), (S2c, res["S2_conf"])):
+                src = np.asarray(src, float)
                 m[k][iu] = src[iu]
                 m[k][(iu[1], iu[0])] = src[iu]
 
-    ds = base_dataset(design, names)
+    ds = base_dataset(design, [e["name"] for e in per_output])
+    half = f"half-width of the {o['conf_level']:g} {kind} interval of"
     dims = ("output", "parameter")
     put(ds, "S1", dims, S1, INDEX, "first-order Sobol' index (Saltelli 2010)")
-    put(ds, "S1_conf", dims, S1c, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of S1")
+    put(ds, "S1_conf", dims, S1c, INDEX, f"{half} S1")
     put(ds, "ST", dims, ST, INDEX, "total-order Sobol' index (Jansen 1999)")
-    put(ds, "ST_conf", dims, STc, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of ST")
-    if so:
-        ds = ds.assign_coords(parameter_j=("parameter_j", np.array(design.problem.names, dtype=object)))
+    put(ds, "ST_conf", dims, STc, INDEX, f"{half} ST")
+    if o["second_order"]:
+        names = np.array(design.problem.names, dtype=object)
+        ds = ds.assign_coords(parameter_j=("parameter_j", names))
         ds["parameter_j"].attrs.update(long_name="second uncertain input parameter")
         dims3 = ("output", "parameter", "parameter_j")
         put(ds, "S2", dims3, S2, INDEX, "second-order Sobol' index (Saltelli 2002), symmetric")
-        put(ds, "S2_conf", dims3, S2c, INDEX, f"half-width of the {o['conf_level']:g} {kind} interval of S2")
+        put(ds, "S2_conf", dims3, S2c, INDEX, f"{half} S2")
     put(ds, "n_effective", ("output",), n_eff, INDEX, "base samples N used (complete Saltelli groups)")
     put(ds, "n_failed", ("output",), np.array([e["n_failed"] for e in per_output]), INDEX,
         "failed samples (rows)")
@@ -965,21 +773,22 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
     return ds
 
 
-def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: str, fill_value) -> list[dict]:
+def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: str,
+                         fill_value) -> list[dict]:
     """Per output, as :func:`streamed_estimates`, with every output in memory (SALib's numbers)."""
     n = design.n_samples
     outputs = {k: v if isinstance(v, np.ndarray) else _read(v, 0, n) for k, v in outputs.items()}
     if status is not None and not isinstance(status, np.ndarray):
         status = _read(status, 0, n)
-    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD,
+                            drop_help=DROP_HELP)
     o = design.options
-    step = _rows_per_group(design.problem.num_vars, o["second_order"])
-    R = n_replicates(o, design.n)
+    d, step, R = design.problem.num_vars, _step(design), n_replicates(o, design.n)
     results = []
     for c in cleaned:
         y = c.y[c.keep]
-        entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed, "result": None,
-                 "failed": c.failed}
+        entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed,
+                 "result": None, "failed": c.failed}
         results.append(entry)
         if entry["n_effective"] < 2:
             entry["reason"] = "few"
@@ -989,12 +798,12 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
             entry["reason"] = "constant-ab"
         elif R > 1:
             kept = np.flatnonzero(c.keep.reshape(-1, step).all(axis=1))
-            entry["result"] = replicate_estimates(
-                y, design.problem.num_vars, kept % R, replicates=R, second_order=o["second_order"],
-                conf_level=o["conf_level"])
+            entry["result"] = replicate_estimates(y, d, kept % R, replicates=R,
+                                                  second_order=o["second_order"],
+                                                  conf_level=o["conf_level"])
         else:
             entry["result"] = saltelli_estimates(
-                y, design.problem.num_vars, second_order=o["second_order"], num_resamples=o["num_resamples"],
+                y, d, second_order=o["second_order"], num_resamples=o["num_resamples"],
                 conf_level=o["conf_level"], seed=derived_seed(design.seed, f"sobol-bootstrap-{c.name}"))
     return results
 
@@ -1010,8 +819,7 @@ def _series_kernel():
 
     @njit(cache=True, error_model="numpy")
     def kernel(values, hard, step, d, R, sums, counts, stats):  # pragma: no cover (compiled)
-        # values (n_samples, m): rows in design order, one column per output, read row by
-        # row (the archive's layout); per column sums of each group first, then over groups
+        # values (n_samples, m): design rows, one column per output, read row by row
         n, m = values.shape
         G = n // step
         keep = np.empty((G, m), np.bool_)
@@ -1062,8 +870,7 @@ def _series_kernel():
                 if k[c]:
                     ss[c] += part[c]
         std = np.sqrt(ss / np.maximum(n_eff * step, 1))
-        # pass 3: the estimator terms of the standardised output, summed by replicate
-        # (sums is (R, term, column): the inner loop runs along contiguous columns)
+        # pass 3: the terms of the standardised output, summed by replicate (R, term, column)
         inv = 1.0 / std
         for g in range(G):
             r0 = g * step
@@ -1095,16 +902,9 @@ def _series_kernel():
 def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> dict[str, np.ndarray]:
     """Sobol' indices and jackknife intervals of many outputs at once (time columns).
 
-    The same numbers as :func:`analyse` with ``on_failure="drop"`` on every column alone
-    (to rounding: ``tests/test_time_resolved.py`` checks 1e-12), for all columns together:
-    a compiled kernel reads the ``(sample, column)`` block row by row in three passes
-    (complete groups, extremes and mean; variance; the estimator terms of the
-    standardised output summed by replicate), and the delete-one-replicate jackknife
-    (:func:`jackknife_estimates`) runs once on the ``(replicate, column, term)`` sums. The
-    replicates are those of the design, shared by every column (each column leaves out
-    its own empty replicates). Before (``per_column=True`` of :func:`time_resolved`) every
-    column went through the whole analyser; the Fig. 3 study at N = 4096 (722 columns)
-    took 3.2 s that way and 0.18 s this way (``benchmarks/bench_time_resolved.py``).
+    The numbers of :func:`analyse` with ``on_failure="drop"`` on every column alone (to
+    1e-12, ``tests/test_time_resolved.py``), from one compiled pass over the ``(sample,
+    column)`` block and one :func:`jackknife_estimates` on the per-replicate sums.
 
     Parameters
     ----------
@@ -1122,26 +922,22 @@ def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> di
         groups, constant, or constant on its A and B rows; ``n_effective`` (m,).
     """
     d = design.problem.num_vars
-    step = _rows_per_group(d, design.options["second_order"])
     R = n_replicates(design.options, design.n)
     n, m = values.shape
     sums = np.zeros((R, 4 + 2 * d, m))
     counts = np.zeros((R, m))
     stats = np.empty((m, 5))
-    _series_kernel()(np.asarray(values, dtype=float), np.asarray(hard, dtype=bool), step, d, R,
-                     sums, counts, stats)
+    _series_kernel()(np.asarray(values, dtype=float), np.asarray(hard, dtype=bool), _step(design),
+                     d, R, sums, counts, stats)
     sums = sums.transpose(0, 2, 1)  # (replicate, column, term)
-    counts = counts.astype(np.int64)
     hi, lo, ab_hi, ab_lo = stats[:, :4].T
     n_eff = stats[:, 4].astype(np.int64)
     big = np.maximum(np.abs(hi), np.abs(lo))
     ab_big = np.maximum(np.abs(ab_hi), np.abs(ab_lo))
     with np.errstate(invalid="ignore", divide="ignore"):
-        # the variance of the A and B rows (the output's is 1), as _ab_degenerate
-        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]
+        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]  # A and B variance: as _ab_degenerate
         ab_var = 0.5 * (total[:, 2] + total[:, 3]) - (0.5 * (total[:, 0] + total[:, 1])) ** 2
-        res = jackknife_estimates(sums, counts, d, [], design.options["conf_level"])
-    # as _in_memory_estimates: too few groups, a constant column, constant A and B rows
+        res = jackknife_estimates(sums, counts.astype(np.int64), d, [], design.options["conf_level"])
     undefined = ((n_eff < 2) | (hi - lo <= 1e-13 * big) | (ab_hi - ab_lo <= 1e-13 * ab_big)
                  | ~(ab_var > VARIANCE_RTOL))
     out = {k: np.where(undefined[:, None], np.nan, res[k]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
@@ -1149,29 +945,27 @@ def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> di
     return out
 
 
-def time_resolved(design: Design, series: Mapping, status=None, *, per_column: bool = False) -> xr.Dataset:
+def time_resolved(design: Design, series: Mapping, status=None, *,
+                  per_column: bool = False) -> xr.Dataset:
     """Sobol' indices along time of stored time series: ``S1_series(series, parameter, time)``.
 
-    Each series is analysed at every stored time as :func:`analyse` would analyse it (one
-    output per time step) with ``on_failure="drop"``: base-sample groups with a NaN at a
-    time step (a crashed trajectory) are dropped at that step, so the estimator stays
-    valid. With the replicated design (the default interval) all time steps of a block are
-    analysed together (:func:`series_estimates`: one vectorised pass, the replicates
-    shared); with ``interval = "bootstrap"`` (or ``per_column=True``, the reference the
-    tests and ``benchmarks/bench_time_resolved.py`` compare with) every time step is
-    analysed on its own by :func:`analyse`'s code, its bootstrap seeded per time step.
+    Every time step is analysed as :func:`analyse` would analyse it with
+    ``on_failure="drop"`` (groups with a NaN at that step are dropped there): all steps of
+    a block at once by :func:`series_estimates` with the replicated design; one by one with
+    ``interval = "bootstrap"`` or ``per_column=True`` (the slow reference, the same numbers
+    to rounding).
 
     Parameters
     ----------
     design : Design
         The Sobol' design the series were evaluated on.
     series : mapping of str to xarray.DataArray
-        Name -> values with dims ``sample`` and ``time`` (read in blocks of time steps, at
-        most :data:`SERIES_BLOCK_BYTES` at once; lazy arrays stay lazy).
+        Name -> values with dims ``sample`` and ``time`` (read in blocks of at most
+        :data:`SERIES_BLOCK_BYTES`; lazy arrays stay lazy).
     status : array of int (n_samples,), optional
         Hard failures (as for :func:`analyse`).
     per_column : bool
-        Analyse every time step on its own (slow; the same numbers to rounding).
+        Analyse every time step on its own.
 
     Returns
     -------
@@ -1190,10 +984,9 @@ def time_resolved(design: Design, series: Mapping, status=None, *, per_column: b
     keys = ("S1", "S1_conf", "ST", "ST_conf", "n_effective")
     out: dict[str, list] = {k: [] for k in keys}
     for name, da in series.items():
-        n_time = da.sizes["time"]
         step = max(1, SERIES_BLOCK_BYTES // (8 * max(1, da.sizes["sample"])))
         blocks: dict[str, list] = {k: [] for k in keys}
-        for t0 in range(0, n_time, step):
+        for t0 in range(0, da.sizes["time"], step):
             with dask.config.set(scheduler="synchronous"):
                 values = np.asarray(da.isel(time=slice(t0, t0 + step))
                                     .transpose("sample", "time").values, dtype=float)
@@ -1227,21 +1020,8 @@ def time_resolved(design: Design, series: Mapping, status=None, *, per_column: b
 
 
 def base_sizes(n: int, halvings: int = 4, min_base: int = 4) -> list[int]:
-    """Return the base-sample counts N' of a convergence study: N/2^halvings .. N.
-
-    Parameters
-    ----------
-    n : int
-        The design's N.
-    halvings : int
-    min_base : int
-        Smallest N' kept.
-
-    Returns
-    -------
-    list of int
-        Increasing; ``[n]`` when every halving is below ``min_base``.
-    """
+    """Return the base-sample counts N' of a convergence study, N/2^halvings .. N (at least
+    ``min_base``; ``[n]`` when every halving is below it), increasing."""
     sizes = sorted({n // 2**k for k in range(halvings + 1) if n // 2**k >= min_base})
     return sizes or [n]
 
@@ -1251,28 +1031,20 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
                 full: xr.Dataset | None = None, sizes=None) -> xr.Dataset:
     """Sobol' indices re-estimated on the first N' base samples of a design.
 
-    For N' = N/2^halvings, ..., N/2, N the first N' Saltelli groups (the design's first
-    ``N' (d + 2)`` rows, ``N' (2d + 2)`` with second order) are analysed with
-    :func:`analyse`, the same failure policy and options. The prefix of a scrambled Sobol'
-    sequence is itself a Saltelli design, identical to a run with ``samples = N'`` and the
-    same seed.
+    For N' in :func:`base_sizes` the first N' Saltelli groups are analysed with
+    :func:`analyse`, the same failure policy and options: the design of a run with
+    ``samples = N'`` and the same seed.
 
     Parameters
     ----------
-    design : Design
-        From :func:`sample`.
-    outputs : mapping of str to array (n_samples,)
+    design, outputs, status, on_failure, fill_value
         As for :func:`analyse` (sliced by prefixes).
-    status : array of int (n_samples,), optional
-    on_failure, fill_value
-        As for :func:`analyse`.
     halvings, min_base : int
         As for :func:`base_sizes`.
     full : xarray.Dataset, optional
         :func:`analyse` of the whole design, if already computed (reused for N' = N).
     sizes : sequence of int, optional
-        The N' to use instead of :func:`base_sizes` (a ``samples = "auto"`` run: its
-        stages, so the archive holds the indices each stage's stopping rule saw).
+        The N' instead of :func:`base_sizes` (the stages of a ``samples = "auto"`` run).
 
     Returns
     -------
@@ -1284,7 +1056,6 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
     from workbench.names import conf_name, convergence_name
 
     design = check_design(design, METHOD)
-    step = _rows_per_group(design.problem.num_vars, design.options["second_order"])
     sizes = base_sizes(design.n, halvings, min_base) if sizes is None else [int(k) for k in sizes]
     keys = ("S1", conf_name("S1"), "ST", conf_name("ST"), "n_effective")
     results = []
@@ -1292,11 +1063,11 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
         if n_base == design.n and full is not None:
             res = full
         else:
-            rows = n_base * step
-            sub = design.prefix(rows, n_base)
+            rows = n_base * _step(design)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = _analyse(sub, {k: _read(v, 0, rows) for k, v in outputs.items()},
+                res = _analyse(design.prefix(rows, n_base),
+                               {k: _read(v, 0, rows) for k, v in outputs.items()},
                                None if status is None else _status_block(status, 0, rows),
                                on_failure, fill_value, failure_test=False)
         results.append(res[list(keys)])
@@ -1315,15 +1086,9 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
 def max_halfwidth(result: xr.Dataset) -> float:
     """Return the widest confidence half-width of the reported indices of an analysis.
 
-    Over ``S1_conf``, ``ST_conf`` (and ``S2_conf`` with second order), every output and
-    parameter; an index that is undefined (NaN: a constant output) has nothing to converge
-    and is skipped, a NaN half-width of a defined index counts as infinitely wide. The
-    stopping rule of ``samples = "auto"`` compares it with ``target_halfwidth``.
-
-    Parameters
-    ----------
-    result : xarray.Dataset
-        From :func:`analyse` (or one ``n_base`` of :func:`convergence`, renamed back).
+    Over ``S1_conf``, ``ST_conf`` (and ``S2_conf``) of every output and parameter, from
+    :func:`analyse`; an undefined index (NaN) is skipped, a NaN half-width of a defined
+    index counts as infinite. The stopping rule of ``samples = "auto"``.
     """
     from workbench.names import conf_name
 
