@@ -1,9 +1,7 @@
 """The :class:`Design` carried from a sampler to its analyser, and shared helpers.
 
-The design (unit-cube points, input values, method, N, seed, resolved options and the
-sample-group of every row) travels with the samples, so an analyser can never be handed
-outputs in an order or a layout that the sampler did not produce (the silent
-sample/analyse mismatch of SALib issues #172 and #397).
+The design travels with the samples, so an analyser can never be handed outputs in an
+order or a layout that the sampler did not produce (SALib issues #172 and #397).
 """
 
 from __future__ import annotations
@@ -27,11 +25,8 @@ __all__ = ["Design"]
 class Design:
     """A sampled experimental design, fully determined by ``(problem, n, seed, options)``.
 
-    A design either holds its rows (``unit`` and ``values`` arrays) or generates any block
-    of rows on demand (:meth:`generated`): the Sobol' and Monte Carlo designs at N = 2^20
-    are 10^7 rows, which a run never needs in memory at once. Both kinds answer
-    :meth:`unit_rows` and :meth:`value_rows` with the same numbers, bit for bit, whatever
-    the block boundaries.
+    A design holds its rows (read-only ``unit`` and ``values`` arrays) or generates any
+    block of rows on demand (:meth:`generated`), bit for bit the same whatever the blocks.
 
     Parameters
     ----------
@@ -55,13 +50,6 @@ class Design:
     group : numpy.ndarray of int, shape (n_samples,)
         Group of every row for the ``on_failure="drop"`` policy: the Saltelli base sample
         (``sobol``), the trajectory (``morris``), the row itself otherwise.
-
-    Notes
-    -----
-    The arrays are made read-only. Rows are in the order the analyser expects; evaluate the
-    model on ``values`` (or :meth:`inputs`) and pass outputs in the same row order. On a
-    generated design, ``unit``, ``values`` and ``group`` build the whole array each time
-    they are read; the runner reads blocks instead.
     """
 
     def __init__(self, method: str, problem: Problem, unit=None, values=None, seed: int = 0,
@@ -73,7 +61,6 @@ class Design:
         self.options = dict(options or {})
         self._generator = None
         self._group_size = 1
-        # Read-only views, not copies: a design at N = 2^20 is hundreds of MB per array.
         unit = np.asarray(unit, dtype=float).view()
         values = np.asarray(values, dtype=float).view()
         d = problem.num_vars
@@ -92,19 +79,11 @@ class Design:
     @classmethod
     def generated(cls, method: str, problem: Problem, generator: Callable[[int, int], np.ndarray], *,
                   n_samples: int, seed: int, n: int, options: Mapping, group_size: int = 1) -> "Design":
-        """A design whose rows are generated block by block.
+        """A design of ``n_samples`` rows generated block by block.
 
-        Parameters
-        ----------
-        method, problem, seed, n, options
-            As for :class:`Design`.
-        generator : callable ``(start, stop) -> ndarray (stop - start, d)``
-            Unit-cube rows ``start .. stop - 1``; must be picklable (it travels to dask
-            workers) and give the same rows whatever the block boundaries.
-        n_samples : int
-            Number of rows.
-        group_size : int
-            Rows per failure group: row ``i`` is in group ``i // group_size``.
+        ``generator(start, stop)`` gives the unit-cube rows ``start .. stop - 1`` (picklable,
+        the same rows whatever the blocks); row ``i`` is in failure group
+        ``i // group_size``; the other arguments as for :class:`Design`.
         """
         self = cls.__new__(cls)
         self.method, self.problem, self.seed, self.n = method, problem, seed, n
@@ -170,15 +149,7 @@ class Design:
         return self.problem.names
 
     def prefix(self, n_rows: int, n: int) -> "Design":
-        """Return the design of the first ``n_rows`` rows (held or generated, as this one).
-
-        Parameters
-        ----------
-        n_rows : int
-            Rows kept (whole groups: a Sobol' design's first N' base samples).
-        n : int
-            The user's N of the shorter design.
-        """
+        """Return the design of the first ``n_rows`` rows (whole groups), whose N is ``n``."""
         if self._generator is not None:
             return Design.generated(self.method, self.problem, self._generator,
                                     n_samples=n_rows, seed=self.seed, n=n,
@@ -192,26 +163,12 @@ class Design:
         return {name: values[:, j] for j, name in enumerate(self.problem.names)}
 
     def attrs(self) -> dict[str, Any]:
-        """Return flat, NetCDF-safe metadata of the design.
-
-        Returns
-        -------
-        dict
-            ``method``, ``N``, ``seed``, ``num_vars``, ``n_samples``, ``parameters``
-            (comma-separated names), ``distribution_<name>`` (e.g.
-            ``"uniform(low=-3.14159, high=3.14159)"``) and every resolved option under its
-            own name. Booleans become 0/1, ``None`` becomes ``"none"``, lists become float
-            arrays and mappings become JSON strings, so the dict can be written as NetCDF
-            attributes as it is.
-        """
-        out: dict[str, Any] = {
-            "method": self.method,
-            "N": int(self.n),
-            "seed": int(self.seed),
-            "num_vars": int(self.problem.num_vars),
-            "n_samples": self.n_samples,
-            "parameters": ",".join(self.problem.names),
-        }
+        """Return flat, NetCDF-safe metadata of the design: ``method``, ``N``, ``seed``,
+        ``num_vars``, ``n_samples``, ``parameters`` (comma-separated), ``distribution_<name>``
+        and every resolved option (:func:`netcdf_attr`)."""
+        out: dict[str, Any] = dict(method=self.method, N=int(self.n), seed=int(self.seed),
+                                   num_vars=int(self.problem.num_vars), n_samples=self.n_samples,
+                                   parameters=",".join(self.problem.names))
         for p in self.problem.parameters:
             out[f"distribution_{p.name}"] = str(p)
         out.update(self.problem.attrs())
@@ -231,7 +188,8 @@ def _rebuild_generated(method, problem, generator, n_samples, seed, n, options, 
 
 
 def netcdf_attr(value: Any) -> Any:
-    """Return ``value`` in a form NetCDF attributes accept (see :meth:`Design.attrs`)."""
+    """Return ``value`` in a form NetCDF attributes accept: booleans as 0/1, ``None`` as
+    ``"none"``, lists as float arrays, mappings as JSON strings."""
     if value is None:
         return "none"
     if isinstance(value, (bool, np.bool_)):
@@ -243,25 +201,11 @@ def netcdf_attr(value: Any) -> Any:
     if isinstance(value, str):
         return value
     if isinstance(value, Mapping):
-        return json.dumps({str(k): _jsonable(v) for k, v in value.items()}, sort_keys=True)
+        return json.dumps({str(k): v for k, v in value.items()}, sort_keys=True,
+                          default=lambda v: v.tolist())
     if isinstance(value, (list, tuple, np.ndarray)):
         return np.asarray(value, dtype=float)
     return str(value)
-
-
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
-
-
-# ---------------------------------------------------------------------------------------
-# argument checks shared by the methods
-# ---------------------------------------------------------------------------------------
 
 
 def check_problem(problem: object) -> Problem:
@@ -296,13 +240,8 @@ Resamples = Annotated[int, Field(ge=2)]
 
 
 class MethodOptions(BaseModel):
-    """Base of every method's options: one pydantic model per method, declared next to its
-    sampler, whose fields are the options, their types and defaults.
-
-    The study schema validates ``[study]`` keys against these fields (strictly: TOML types);
-    :func:`resolve_options` validates the options of a Python call (leniently: numpy
-    numbers are fine).
-    """
+    """Base of every method's options (one pydantic model per method): validated strictly
+    by the study schema, leniently by :func:`resolve_options` (numpy numbers are fine)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -314,28 +253,9 @@ class MethodOptions(BaseModel):
 
 def resolve_options(method: str, options_cls: type[MethodOptions],
                     options: Mapping[str, object]) -> dict:
-    """Fill in defaults, reject unknown option names and validate the values.
-
-    Parameters
-    ----------
-    method : str
-        Method name, for messages.
-    options_cls : type of MethodOptions
-        The method's ``Options``.
-    options : mapping
-        The options the user gave.
-
-    Returns
-    -------
-    dict
-        The resolved options, in declaration order.
-
-    Raises
-    ------
-    ValueError
-        An unknown option (naming the method, the nearest option and the valid ones) or
-        an invalid value (naming the option).
-    """
+    """Return ``options`` validated by ``options_cls`` with the defaults filled in, in
+    declaration order; ``ValueError`` naming ``method`` and the option (an unknown one: with
+    the nearest valid name)."""
     defaults = options_cls.defaults()
     unknown = [k for k in options if k not in defaults]
     if unknown:
@@ -359,14 +279,8 @@ def n_is_evaluations(method: str, options_cls, num_vars: int, n: int, options) -
 
 
 def sobol_points_arguments(method: str, options_cls, problem, n, seed, options, what: str):
-    """Check the arguments of a sampler of scrambled Sobol' points and warn when ``n`` is not
-    a power of 2 (``what`` names N in the warning).
-
-    Returns
-    -------
-    tuple
-        ``(problem, resolved options, n, seed)``.
-    """
+    """Return ``(problem, resolved options, n, seed)`` of a sampler of scrambled Sobol'
+    points, checked, warning when ``n`` is not a power of 2 (``what`` names N)."""
     problem = check_problem(problem)
     o = resolve_options(method, options_cls, options)
     n = check_int("N", n, 2, method)
@@ -388,10 +302,7 @@ def check_design(design: object, method: str) -> Design:
 
 
 def derived_seed(seed: int, tag: str) -> int:
-    """Return a positive seed derived from ``(seed, tag)`` (for the analysers' bootstraps).
-
-    SALib's analysers treat ``seed=0`` as "no seed"; the derived seed is never 0.
-    """
+    """Return a seed derived from ``(seed, tag)``, never 0 (SALib reads 0 as "no seed")."""
     state = np.random.SeedSequence([int(seed), zlib.crc32(tag.encode())]).generate_state(1)[0]
     return int(state) | 1
 
@@ -409,12 +320,8 @@ def warn_not_power_of_two(method: str, n: int, what: str) -> None:
 
 
 def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
-    """Return points ``start .. start + n - 1`` of the scrambled Sobol' sequence in ``[0, 1)^d``.
-
-    ``scipy.stats.qmc.Sobol(d, scramble=True, seed=seed)``, fast-forwarded to ``start``: the
-    same numbers as rows ``start:start + n`` of one long draw (scipy's own warning about
-    non-power-of-2 sizes is silenced; the samplers warn about N themselves).
-    """
+    """Return points ``start .. start + n - 1`` of ``scipy.stats.qmc.Sobol(d, scramble=True,
+    seed=seed)`` (fast-forwarded; scipy's power-of-2 warning silenced: the samplers warn)."""
     from scipy.stats import qmc
 
     with warnings.catch_warnings():
@@ -435,10 +342,6 @@ class SobolRows:
     def __call__(self, start: int, stop: int) -> np.ndarray:
         return sobol_unit_points(self.d, stop - start, self.seed, start)
 
-
-# ---------------------------------------------------------------------------------------
-# result Datasets
-# ---------------------------------------------------------------------------------------
 
 INDEX = "1"
 AS_OUTPUT = "as output"

@@ -64,21 +64,8 @@ class FailedSamplesError(ValueError):
 
 @dataclass
 class Cleaned:
-    """One output after the failure policy.
-
-    Attributes
-    ----------
-    name : str
-        Output name.
-    y : numpy.ndarray, shape (n_samples,)
-        Values; failed values replaced by the fill value (``"fill"``) or NaN (``"drop"``).
-    failed : numpy.ndarray of bool
-        Rows that failed for this output.
-    keep : numpy.ndarray of bool
-        Rows the estimator uses (all rows unless ``"drop"``).
-    n_failed : int
-        Number of failed rows.
-    """
+    """One output after the failure policy: ``y`` (failed values filled, or NaN with
+    ``"drop"``), the ``failed`` rows, the rows to ``keep`` (all unless ``"drop"``)."""
 
     name: str
     y: np.ndarray
@@ -99,35 +86,11 @@ def clean_outputs(
 ) -> list[Cleaned]:
     """Validate outputs and status against the design and apply the failure policy.
 
-    Parameters
-    ----------
-    design : Design
-        The design the outputs were computed on.
-    outputs : mapping of str to array (n_samples,)
-        Model outputs, rows in design order.
-    status : array of int (n_samples,) or None
-        Per-sample status; 0 is success. ``None`` means all 0.
-    on_failure : {"error", "drop", "fill"}
-        The policy.
-    fill_value : float or mapping of str to float or None
-        Needed for ``"fill"``.
-    method : str
-        Method name, for messages.
-    drop_help : str or None
-        What ``"drop"`` does for this method; ``None`` when the method cannot drop.
-
-    Returns
-    -------
-    list of Cleaned
-        One per output, in the order of ``outputs``.
-
-    Raises
-    ------
-    FailedSamplesError
-        ``on_failure="error"`` and at least one sample failed.
-    ValueError
-        Bad shapes, unknown policy, ``"drop"`` for a method that cannot drop, ``"fill"``
-        without a finite ``fill_value``.
+    ``outputs``, ``status``, ``on_failure`` and ``fill_value`` are those of the method
+    protocol (:mod:`workbench.methods`); ``method`` names the method in messages and
+    ``drop_help`` says what ``"drop"`` does for it (``None``: it cannot drop). Returns one
+    :class:`Cleaned` per output; raises :class:`FailedSamplesError` for failed samples with
+    ``on_failure="error"``, ``ValueError`` for bad input.
     """
     check_outputs(method, outputs, status, design.n_samples, on_failure, drop_help)
     n = design.n_samples
@@ -228,37 +191,17 @@ def _error(method, n, st, arrays, any_failed, drop_help) -> FailedSamplesError:
 
 def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: dict, idx: np.ndarray,
                          drop_help: str | None) -> FailedSamplesError:
-    """The ``FailedSamplesError`` from counts (also used by analysers that stream the outputs).
-
-    Parameters
-    ----------
-    method : str
-        Method name.
-    n : int
-        Number of samples.
-    status_counts : dict of int to int
-        Samples per non-zero status code.
-    nonfinite : dict of str to int
-        Per output, samples with status 0 and a NaN or infinite value.
-    idx : numpy.ndarray of int
-        Failed sample indices, sorted.
-    drop_help : str or None
-        As for :func:`clean_outputs`.
-    """
+    """The ``FailedSamplesError`` of ``n`` samples from the counts per status code and of
+    non-finite outputs, the sorted failed rows ``idx`` and ``drop_help`` (:func:`clean_outputs`)."""
     nonfinite = {k: v for k, v in nonfinite.items() if v}
     parts = [f"status {c}: {k}" for c, k in sorted(status_counts.items())]
     parts += [f"NaN/inf in output {name!r} (status 0): {k}" for name, k in nonfinite.items()]
     shown = ", ".join(str(i) for i in idx[:_SHOW]) + (", ..." if idx.size > _SHOW else "")
+    fill = 'on_failure="fill" with fill_value=<number> replaces the failed values'
     if drop_help is None:
-        policies = (
-            'on_failure="fill" with fill_value=<number> replaces the failed values '
-            '(on_failure="drop" is not possible for FAST)'
-        )
+        policies = fill + ' (on_failure="drop" is not possible for FAST)'
     else:
-        policies = (
-            f'on_failure="drop" {drop_help}; on_failure="fill" with fill_value=<number> '
-            "replaces the failed values"
-        )
+        policies = f'on_failure="drop" {drop_help}; {fill}'
     msg = (
         f"{method}: {idx.size} of {n} samples failed ({'; '.join(parts)}). "
         f"First failed sample indices: {shown}. Choose a failure policy: {policies}."
@@ -267,31 +210,9 @@ def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: di
 
 
 def failure_dependence(unit: np.ndarray, failed: np.ndarray) -> np.ndarray:
-    """p-values of the two-sample Kolmogorov-Smirnov test, per input, of the failed samples'
-    inputs against the kept samples' inputs.
-
-    Parameters
-    ----------
-    unit : numpy.ndarray (n_samples, d)
-        The design's unit-cube points (quantiles of the inputs: the test is the same on the
-        input values, the KS statistic being invariant under monotone maps).
-    failed : numpy.ndarray of bool (n_samples,)
-        Rows that failed for one output.
-
-    Returns
-    -------
-    numpy.ndarray (d,)
-        NaN when no sample (or every sample) failed.
-
-    Notes
-    -----
-    When failures do not depend on the inputs, the failed rows are a random subset and
-    the two samples share one distribution; a small p-value says failures depend on that
-    input, so that dropping (or filling) them changes the question: the indices describe
-    the inputs conditioned on success. The rows of one design are not independent draws
-    (a Saltelli group shares coordinates, Sobol' points are balanced), so the p-values are
-    approximate; they are a detector, compared with :data:`FAILURE_ALPHA` / d.
-    """
+    """p-values (d,) of the two-sample Kolmogorov-Smirnov test, per input, of the failed rows'
+    unit-cube points ``unit`` (n_samples, d) against the kept ones' (NaN when none or all of
+    ``failed`` (n_samples,) failed); approximate, a detector (``docs/uncertainty.md``)."""
     from scipy.stats import ks_2samp
 
     failed = np.asarray(failed, bool)
@@ -307,20 +228,9 @@ def _p_text(p: float) -> str:
 
 
 def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray], on_failure: str) -> None:
-    """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An analysis result with ``output`` and ``parameter`` coordinates (changed in place).
-    design : Design
-        Its design (``unit`` is read when some sample failed).
-    failed : mapping of output name to bool array (n_samples,), or None values
-        The failed rows of every output; ``None`` for an output that was not tested (a
-        streamed analysis).
-    on_failure : str
-        The policy that was applied.
-    """
+    """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute
+    to the result ``ds`` of ``design`` (in place); ``failed`` maps every output to its
+    failed rows, ``None`` (nothing failed) or a note (not tested)."""
     from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
 
     names = [str(o) for o in ds["output"].values]

@@ -25,23 +25,11 @@ With the Fourier spectrum :math:`\\Lambda_p = |\\hat f_p|^2` of the curve of par
     S_i = \\frac{2 \\sum_{q=1}^{M} \\Lambda_{q\\omega_i}}{V}, \\qquad
     S_{Ti} = 1 - \\frac{2 \\sum_{p=1}^{\\omega_i / 2} \\Lambda_p}{V}
 
-No interval is reported (``S1_conf``, ``ST_conf`` are NaN, and the archive says why):
-SALib's bootstrap over sub-curves gives half-widths of about 1e-14 that exclude the truth
-(SALib issue #649), and random-phase replicates (Saltelli et al. 1999's resampling) measure
-only the spread over the random phases, which is far smaller than the estimator's
-systematic error: on Ishigami at N = 1024, M = 4 the spread of 8 phase replicates gives
-half-widths <= 7e-4, while S1(x1) is off by -0.0063 and ST(x2) by +0.020 (truncation at
-M harmonics and interference; at M = 8: -0.0007 and +0.0026). An interval that leaves
-out the dominant error would not mean what it says (``docs/uncertainty.md``). For an
-interval use ``method = "sobol"``; to reduce the bias, raise M (N > 4 M^2).
-
-Use an even N: for odd N (notably the textbook :math:`N = 2M\\omega_i + 1`) the
-estimates of SALib's implementation pick up spurious first-order variance from
-interactions (measured on Ishigami: :math:`S_3` = 0.029 instead of 0 for every
-:math:`N = 8k + 1`, exactly 0 for even N), so :func:`sample` warns on odd N.
-
-Failed samples cannot be dropped: the estimator is a discrete Fourier transform of the
-complete periodic curve. Use ``on_failure="fill"`` or fix the failed samples.
+No interval is reported (``S1_conf``, ``ST_conf`` are NaN; :data:`NO_INTERVAL` and
+``docs/uncertainty.md`` say why). Use an even N: with odd N SALib's spectrum leaks
+interaction variance into :math:`S_i` (Ishigami: :math:`S_3` = 0.029 instead of 0), so
+:func:`sample` warns. Failed samples cannot be dropped (the estimator is a Fourier
+transform of the complete periodic curve): use ``on_failure="fill"``.
 
 References
 ----------
@@ -74,7 +62,6 @@ METHOD = "fast"
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset({"choice"})
 
-#: Options and their defaults.
 class Options(MethodOptions):
     """Options of eFAST: ``M`` interference harmonics; ``num_resamples`` and ``conf_level``
     are accepted for compatibility and unused (no interval is reported)."""
@@ -82,6 +69,7 @@ class Options(MethodOptions):
     M: Annotated[int, Field(ge=1)] = 4
     num_resamples: Resamples = 100
     conf_level: ConfLevel = 0.95
+
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
@@ -102,11 +90,8 @@ def _check_n(n: object, M: int) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of an eFAST design: :math:`N d`.
-
-    ``num_vars`` is :math:`d`; ``n`` (points per search curve, > 4 M^2) and ``**options``
-    are as for :func:`sample`.
-    """
+    """Return the number of model evaluations of an eFAST design: :math:`N d` (arguments as
+    for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     return _check_n(n, o["M"]) * d
@@ -121,7 +106,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         Points per search curve (per parameter), > 4 M^2. ``problem``, ``seed``:
         :mod:`workbench.methods`.
     **options
-        ``M`` (interference factor, 4), ``num_resamples`` (100), ``conf_level`` (0.95).
+        The fields of :class:`Options`.
 
     Returns
     -------
@@ -139,10 +124,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         warnings.warn(
             f"fast: N={n} is odd; with odd N the eFAST spectrum leaks interaction variance into the "
             "first-order index of interacting parameters (Ishigami x3: S1 = 0.029 instead of 0 for "
-            f"N = 8k + 1, 0 for even N); use an even N such as {n + 1}",
-            UserWarning,
-            stacklevel=2,
-        )
+            f"N = 8k + 1, 0 for even N); use an even N such as {n + 1}", UserWarning, stacklevel=2)
     unit = fast_sampler.sample(problem.salib_problem(), n, M=o["M"], seed=seed)
     return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
                   np.arange(unit.shape[0]))
@@ -152,10 +134,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate first- and total-order indices by eFAST.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``on_failure="drop"`` raises ``ValueError`` (see the module notes).
+    The arguments are those of the method protocol (:mod:`workbench.methods`);
+    ``on_failure="drop"`` raises ``ValueError``.
 
     Returns
     -------
@@ -176,8 +156,6 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if is_constant(c.y):
             warnings.warn(f"fast: output {c.name!r} is constant; its indices are undefined (NaN)")
             continue
-        # SALib's FAST bootstrap draws from numpy's global generator (np.random.seed);
-        # seed it deterministically and restore the caller's state afterwards.
         state = np.random.get_state()
         try:
             np.random.seed(derived_seed(design.seed, f"fast-bootstrap-{c.name}") % (2**32))
@@ -185,9 +163,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
                 warnings.filterwarnings("ignore", message="FAST confidence intervals are estimated")
                 res = salib_fast.analyze(
                     design.problem.salib_problem(), c.y, M=o["M"], num_resamples=o["num_resamples"],
-                    conf_level=o["conf_level"], seed=None,
-                )
-        finally:
+                    conf_level=o["conf_level"], seed=None)
+        finally:  # SALib's bootstrap draws from numpy's global generator: seeded, then restored
             np.random.set_state(state)
         S1[k], ST[k] = res["S1"], res["ST"]  # SALib's S1_conf/ST_conf are not reported
 

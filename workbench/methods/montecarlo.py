@@ -63,7 +63,6 @@ METHOD = "montecarlo"
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset({"dependent", "choice"})
 
-#: Options and their defaults.
 def _threshold_lists(value):
     """``None`` is no thresholds; a single number is a list of one."""
     if not isinstance(value, Mapping):
@@ -81,6 +80,7 @@ class Options(MethodOptions):
                          AfterValidator(no_repeats)] = [0.05, 0.5, 0.95]
     conf_level: ConfLevel = 0.95
 
+
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
 
@@ -88,10 +88,8 @@ DROP_HELP = "drops the failed samples (statistics over the remaining ones; n_eff
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Monte Carlo design: ``n``.
-
-    ``num_vars`` is :math:`d`; ``n`` (samples) and ``**options`` are as for :func:`sample`.
-    """
+    """Return the number of model evaluations of a Monte Carlo design: ``n`` (arguments as
+    for :func:`sample`)."""
     return n_is_evaluations(METHOD, Options, num_vars, n, options)
 
 
@@ -104,8 +102,7 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
         Number of samples (a power of 2 is recommended). ``problem``, ``seed``:
         :mod:`workbench.methods`.
     **options
-        ``thresholds`` ({output: [numbers]}, {}), ``quantiles`` ([0.05, 0.5, 0.95]),
-        ``conf_level`` (0.95).
+        The fields of :class:`Options`.
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(samples)")
@@ -115,23 +112,9 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
 
 
 def quantile_interval(sorted_y: np.ndarray, p: float, conf_level: float) -> tuple[float, float]:
-    """Return the distribution-free order-statistic interval of the ``p``-quantile.
-
-    Parameters
-    ----------
-    sorted_y : numpy.ndarray
-        The sample, sorted ascending.
-    p : float
-        Probability of the quantile.
-    conf_level : float
-        Confidence level :math:`\\gamma`.
-
-    Returns
-    -------
-    tuple of float
-        :math:`(y_{(l)}, y_{(u)})` (see the module notes); -inf / +inf when the sample is
-        too small for that bound.
-    """
+    """Return the order-statistic interval :math:`(y_{(l)}, y_{(u)})` of the ``p``-quantile
+    of the ascending sample ``sorted_y`` at level ``conf_level`` (module notes); -inf / +inf
+    when the sample is too small for that bound."""
     from scipy.stats import binom
 
     m = sorted_y.size
@@ -144,20 +127,8 @@ def quantile_interval(sorted_y: np.ndarray, p: float, conf_level: float) -> tupl
 
 
 def wilson_interval(k: int, m: int, conf_level: float) -> tuple[float, float]:
-    """Return the Wilson score interval of a binomial proportion ``k / m``.
-
-    Parameters
-    ----------
-    k, m : int
-        Successes and trials.
-    conf_level : float
-        Confidence level.
-
-    Returns
-    -------
-    tuple of float
-        ``(low, high)`` within [0, 1].
-    """
+    """Return the Wilson score interval ``(low, high)`` of a binomial proportion ``k / m``
+    (successes over trials) at level ``conf_level`` (module notes)."""
     z = normal_quantile(conf_level)
     p = k / m
     den = 1.0 + z * z / m
@@ -186,10 +157,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Estimate moments, quantiles and exceedance probabilities of every output.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes the failed samples.
+    The arguments are those of the method protocol (:mod:`workbench.methods`); ``"drop"``
+    removes the failed samples.
 
     Returns
     -------

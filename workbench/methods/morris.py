@@ -36,15 +36,10 @@ Over the :math:`r` trajectories:
     \\mu_i^* = \\frac{1}{r}\\sum_t |EE_i^{(t)}|, \\quad
     \\sigma_i = \\sqrt{\\frac{1}{r-1}\\sum_t (EE_i^{(t)} - \\mu_i)^2}
 
-``mu_star_conf`` is the bootstrap half-width of the ``conf_level`` interval of
-:math:`\\mu_i^*` over the trajectories (SALib's: the elementary effects of the trajectories
-resampled with replacement, normal interval). It is an interval for the expectation of
-:math:`|EE_i|` over random trajectories on this grid (what :math:`\\mu_i^*` estimates), valid
-because the trajectories are independent draws; tested by its coverage of that expectation
-(``tests/test_intervals.py``). With ``optimal_trajectories`` the kept trajectories are
-*selected* to spread out (Campolongo 2007), not independent, so no interval is reported
-(NaN, and the archive says why). A large :math:`\\mu^*` marks an influential input, a large
-:math:`\\sigma` a non-linear or interacting one.
+``mu_star_conf`` is SALib's bootstrap half-width of the ``conf_level`` interval of
+:math:`\\mu_i^*` over the independent trajectories (its coverage: ``docs/uncertainty.md``);
+with ``optimal_trajectories`` (selected, not independent) it is NaN. A large :math:`\\mu^*`
+marks an influential input, a large :math:`\\sigma` a non-linear or interacting one.
 
 References
 ----------
@@ -79,7 +74,6 @@ METHOD = "morris"
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset()
 
-#: Options and their defaults.
 def _even(value: int) -> int:
     if value % 2:
         raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
@@ -96,6 +90,7 @@ class Options(MethodOptions):
     conf_level: ConfLevel = 0.95
     tail: Annotated[Finite, Field(ge=0, lt=0.5)] = 0.01
 
+
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
 
@@ -107,11 +102,8 @@ def _trajectories(n: int, o: dict) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`.
-
-    ``num_vars`` is :math:`d`; ``n`` (trajectories :math:`r`; ``optimal_trajectories`` when
-    given) and ``**options`` are as for :func:`sample`.
-    """
+    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`, with
+    :math:`r` = ``optimal_trajectories`` if given, else ``n`` (arguments as for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
@@ -132,13 +124,11 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     Parameters
     ----------
     n : int
-        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set). ``problem``, ``seed``:
-        :mod:`workbench.methods`.
+        Number of trajectories (the candidates when ``optimal_trajectories`` is set).
+        ``problem``, ``seed``: :mod:`workbench.methods`.
     **options
-        ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
-        of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
-        ``num_resamples`` (1000), ``conf_level`` (0.95), ``tail`` (0.01, see the module
-        notes).
+        The fields of :class:`Options` (``optimal_trajectories``: keep this many of the
+        candidates, Campolongo 2007 with Ruano's local optimisation; ``tail``: module notes).
 
     Returns
     -------
@@ -155,16 +145,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:
         raise ValueError(
             f"morris: optimal_trajectories ({o['optimal_trajectories']}) must not exceed N ({n}), "
-            "the number of candidate trajectories"
-        )
-    grid = salib_morris.sample(
-        problem.salib_problem(),
-        n,
-        num_levels=o["levels"],
-        optimal_trajectories=o["optimal_trajectories"],
-        local_optimization=True,
-        seed=seed,
-    )
+            "the number of candidate trajectories")
+    grid = salib_morris.sample(problem.salib_problem(), n, num_levels=o["levels"],
+                               optimal_trajectories=o["optimal_trajectories"],
+                               local_optimization=True, seed=seed)
     lo, hi = _quantile_span(problem, o["tail"])
     unit = lo + (hi - lo) * grid
     return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
@@ -175,10 +159,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Compute the Morris statistics of the elementary effects.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole trajectories.
+    The arguments are those of the method protocol (:mod:`workbench.methods`); ``"drop"``
+    removes whole trajectories.
 
     Returns
     -------
@@ -203,15 +185,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if n_eff[k] < 2:
             warnings.warn(f"morris: output {c.name!r} has {n_eff[k]} complete trajectories left; statistics are NaN")
             continue
-        res = salib_morris.analyze(
-            design.problem.salib_problem(),
-            grid[c.keep],
-            c.y[c.keep],
-            num_resamples=o["num_resamples"],
-            conf_level=o["conf_level"],
-            num_levels=o["levels"],
-            seed=derived_seed(design.seed, f"morris-bootstrap-{c.name}"),
-        )
+        res = salib_morris.analyze(design.problem.salib_problem(), grid[c.keep], c.y[c.keep],
+                                   num_resamples=o["num_resamples"], conf_level=o["conf_level"],
+                                   num_levels=o["levels"],
+                                   seed=derived_seed(design.seed, f"morris-bootstrap-{c.name}"))
         for key, arr in stats.items():
             arr[k] = np.ma.filled(np.ma.asarray(res[key], dtype=float), np.nan)
         if o["optimal_trajectories"] is not None:

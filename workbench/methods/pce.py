@@ -1,63 +1,48 @@
 """Polynomial chaos expansion (PCE) by regression, and Sobol' indices from its coefficients.
 
-Design
-------
-``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) in the unit cube,
-mapped to input values by the inverse CDF of the joint distribution.
+Design: ``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) mapped to
+input values by the inverse CDF, then ``validation_samples`` plain Monte Carlo rows that
+the fit never sees. How far to trust the surrogate (the three Q2, measured):
+``docs/uncertainty.md``.
 
 Surrogate
 ---------
 The model is expanded on the orthonormal polynomial basis of the (independent) joint input
-distribution, total degree :math:`\\le p` (``chaospy.generate_expansion(p, joint,
-normed=True)``, Wiener-Askey type polynomials built by three-term recurrence):
+distribution, total degree :math:`\\le p` (the terms of ``chaospy.generate_expansion(p,
+joint, normed=True)``, in chaospy's order):
 
 .. math:: f(\\mathbf{x}) \\approx \\sum_{\\boldsymbol\\alpha \\in \\mathcal A} c_{\\boldsymbol\\alpha}
           \\Psi_{\\boldsymbol\\alpha}(\\mathbf{x}), \\qquad
+          \\Psi_{\\boldsymbol\\alpha}(\\mathbf x) = \\prod_j \\phi^{(j)}_{\\alpha_j}(x_j), \\qquad
           \\mathbb E[\\Psi_{\\boldsymbol\\alpha}\\Psi_{\\boldsymbol\\beta}] = \\delta_{\\boldsymbol\\alpha\\boldsymbol\\beta},
 
-with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms, in chaospy's term order. For
-independent inputs each term is a product of the marginals' orthonormal univariate
-polynomials, :math:`\\Psi_{\\boldsymbol\\alpha}(\\mathbf x) = \\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)`;
-the basis matrix is built from those products once per analysis (equal to evaluating
-``chaospy.generate_expansion`` to rounding, and much faster in many dimensions), and the
-regression is that of ``chaospy.fit_regression(expansion, samples, evals, model=...)``
-done on that matrix:
+with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms; the coefficients are those of
+``chaospy.fit_regression`` on the basis matrix :math:`\\Psi`:
 
 * ``regression="lstsq"``: ordinary least squares :math:`c = (\\Psi^T\\Psi)^{-1}\\Psi^T y`;
-* ``regression="lars"``: sparse PCE by least-angle regression
-  (``sklearn.linear_model.LarsCV(fit_intercept=False)``, 5-fold CV of the path) to select
-  the active terms, then ordinary least squares on the active terms ("hybrid LAR",
-  Blatman & Sudret 2011), so the kept coefficients are not shrunk.
+* ``regression="lars"``: the terms selected by least-angle regression
+  (``sklearn.linear_model.LarsCV(fit_intercept=False)``), then least squares on them
+  ("hybrid LAR", Blatman & Sudret 2011).
 
-Accuracy: cross-validation with the selection inside, and a validation sample
-------------------------------------------------------------------------------
-For least squares on a fixed basis the LOO residuals are exact from the hat matrix
-:math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (computed by QR):
+Accuracy: the leave-one-out residuals of least squares on a fixed basis come from the hat
+matrix :math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (computed by QR),
 
 .. math:: e_i = \\frac{y_i - \\hat f(\\mathbf x_i)}{1 - h_{ii}}, \\qquad
-          Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2}.
+          Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2};
 
-They are the errors of refitting without point :math:`i` only when nothing was chosen from
-the data. When the order is chosen (``order=None``) or the terms are selected
-(``"lars"``), the points being predicted took part in the choice and the LOO Q2 on the
-selected basis is optimistic (issue 12: +0.08 on Sobol' G, 8 inputs, 256 points). So
-``pce_q2`` is the Q2 of :func:`cross_validated_residuals`: :data:`CV_FOLDS`-fold
-cross-validation (point k in fold k mod 10) with the whole procedure, order search and LARS
-selection included, redone on each training part; for least squares at a given order it is
-the exact LOO above. The optimistic LOO on the selected basis is kept as
-``pce_q2_fixed_basis``. With ``validation_samples = M`` the design gets M extra rows, a
-plain Monte Carlo sample of the inputs with its own derived seed, evaluated with the design
-(same chunks and checkpoints) and never used by the fit; ``pce_q2_validation`` is the Q2
-of the surrogate on them. A warning is issued when the honest Q2 (the validation one if
-present, else the cross-validated one) is below ``q2_warn``.
+``pce_q2`` is the Q2 of :func:`cross_validated_residuals` (:data:`CV_FOLDS` folds, the
+order search and LARS selection redone per fold; exactly the LOO above for least squares
+at a given order), ``pce_q2_fixed_basis`` the LOO on the selected basis (optimistic after a
+selection), ``pce_q2_validation`` the Q2 on the validation rows. A warning is issued when
+the honest one (validation if present, else cross-validated) is below ``q2_warn``.
 
-Order selection: with ``order=None`` every total degree :math:`p = 1 .. \\text{max\\_order}`
-whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m` for ``"lars"``) is
-fitted in increasing order and the one with the smallest LOO error is kept, per output; the
-search stops early after two consecutive orders worse than the best so far.
+Order selection (``order=None``): every total degree :math:`p \\le` ``max_order`` whose
+:math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m` for ``"lars"``) is fitted
+in increasing order and the smallest LOO error wins, per output; the search stops after
+two consecutive orders worse than the best.
 
-Moments and Sobol' indices (Sudret 2008)
-----------------------------------------
+Moments and Sobol' indices (Sudret 2008), dimensionless indices:
+
 .. math::
 
     \\mu = c_{\\mathbf 0}, \\qquad V = \\sum_{\\boldsymbol\\alpha \\ne \\mathbf 0} c_{\\boldsymbol\\alpha}^2,
@@ -87,8 +72,8 @@ import xarray as xr
 from pydantic import Field
 
 from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, derived_seed,
-                      is_constant, put, Finite, MethodOptions, n_is_evaluations, resolve_options, sobol_points_arguments,
-                      sobol_unit_points)
+                      is_constant, put, Finite, MethodOptions, n_is_evaluations,
+                      resolve_options, sobol_points_arguments, sobol_unit_points)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 from workbench.names import PCE_N_VALIDATION, PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
@@ -100,19 +85,19 @@ METHOD = "pce"
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset()
 
-#: Options and their defaults.
 #: The regressions of the coefficients.
 REGRESSIONS = ("lstsq", "lars")
 
 
 class Options(MethodOptions):
-    """Options of the polynomial chaos expansion."""
+    """Options of the polynomial chaos expansion (``order=None``: chosen by LOO error)."""
 
     order: Optional[Annotated[int, Field(ge=1)]] = None
     max_order: Annotated[int, Field(ge=1)] = 8
     regression: Literal[REGRESSIONS] = "lstsq"
     q2_warn: Annotated[Finite, Field(gt=0, le=1)] = 0.99
     validation_samples: Annotated[int, Field(ge=0)] = 0
+
 
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
@@ -133,10 +118,9 @@ def n_terms(num_vars: int, order: int) -> int:
 def min_samples(num_vars: int, options) -> int:
     """Return the fewest design points for which the PCE estimator is defined.
 
-    Least squares with the order chosen by LOO: the order-1 basis (``d + 1`` terms) needs
-    ``1.5 (d + 1)`` points (the analyser's rule); with a given order, one point more than
-    its terms (a leave-one-out residual needs :math:`h_{ii} < 1`). LARS: ``d + 2`` points,
-    and at least 5 for its 5-fold cross-validation.
+    Least squares with the order chosen: ``1.5 (d + 1)`` (the order-1 basis); with a given
+    order one point more than its terms (a LOO residual needs :math:`h_{ii} < 1`); LARS:
+    ``d + 2`` and at least 5 (its 5-fold cross-validation).
     """
     if options["regression"] == "lars":
         return max(n_terms(num_vars, 1) + 1, 5)
@@ -146,26 +130,27 @@ def min_samples(num_vars: int, options) -> int:
 
 
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a PCE design: ``n + validation_samples``.
-
-    ``num_vars`` is :math:`d`; ``n`` (design points) and ``**options`` are as for
-    :func:`sample`.
-    """
+    """Return the number of model evaluations of a PCE design: ``n + validation_samples``
+    (arguments as for :func:`sample`)."""
     n = n_is_evaluations(METHOD, Options, num_vars, n, options)
     o = resolve_options(METHOD, Options, options)
     _check_min(num_vars, n, o)
     return n + o["validation_samples"]
 
 
+def _fixed_procedure(o: Mapping) -> bool:
+    """True when nothing is selected from the data (least squares at a given order)."""
+    return o["regression"] == "lstsq" and o["order"] is not None
+
+
 def _check_min(num_vars: int, n: int, o: dict) -> None:
     """Raise when ``n`` is below :func:`min_samples` (saying the minimum)."""
-    if o["order"] is not None and o["regression"] == "lstsq" and n_terms(num_vars, o["order"]) >= n:
+    terms = n_terms(num_vars, o["order"] or 1)
+    if _fixed_procedure(o) and terms >= n:
         raise ValueError(
-            f"pce: order {o['order']} has {n_terms(num_vars, o['order'])} terms for "
-            f"{num_vars} parameters, so N must be >= {n_terms(num_vars, o['order']) + 1} "
-            f"design points (leave-one-out needs more points than terms); got N={n}; use more points, "
-            'a lower order, or regression="lars"'
-        )
+            f"pce: order {o['order']} has {terms} terms for {num_vars} parameters, so N must be "
+            f">= {terms + 1} design points (leave-one-out needs more points than terms); got N={n}; "
+            'use more points, a lower order, or regression="lars"')
     least = min_samples(num_vars, o)
     if n < least:
         raise ValueError(f"pce: N must be >= {least} design points for {num_vars} parameters "
@@ -179,22 +164,18 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     Parameters
     ----------
     n : int
-        Number of design points (a power of 2 is recommended). An order-``p`` basis needs
-        about ``1.5 * comb(p + d, d)`` points for ``"lstsq"``. ``problem``, ``seed``:
+        Number of design points (a power of 2 is recommended; an order-``p`` basis needs
+        about ``1.5 * comb(p + d, d)`` for ``"lstsq"``). ``problem``, ``seed``:
         :mod:`workbench.methods`.
     **options
-        ``order`` (int or None: choose by cross-validation), ``max_order`` (8),
-        ``regression`` (``"lstsq"`` or ``"lars"``), ``q2_warn`` (0.99),
-        ``validation_samples`` (0: none).
+        The fields of :class:`Options`.
 
     Returns
     -------
     Design
-        ``n`` design rows, then ``validation_samples`` validation rows: independent uniform
-        points (:func:`numpy.random.default_rng` seeded with
-        :func:`~workbench.methods._design.derived_seed` ``(seed, "pce-validation")``) mapped
-        by the same inverse CDF, i.e. a plain Monte Carlo sample of the inputs that the fit
-        never sees.
+        ``n`` design rows, then ``validation_samples`` rows of independent uniform points
+        (``numpy.random.default_rng(derived_seed(seed, "pce-validation"))``) mapped by the
+        same inverse CDF.
     """
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
@@ -204,21 +185,16 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     if o["validation_samples"]:
         rng = np.random.default_rng(derived_seed(seed, "pce-validation"))
         unit = np.vstack([unit, rng.random((o["validation_samples"], problem.num_vars))])
-    return Design(
-        method=METHOD, problem=problem, unit=unit, values=problem.transform(unit), seed=seed, n=n, options=o
-    )
+    return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o)
 
 
 def multi_indices(num_vars: int, order: int) -> np.ndarray:
-    """Return the total-degree multi-indices :math:`\\alpha`, shape ``(P, d)``.
-
-    The order is chaospy's (graded, reverse lexicographic: ``numpoly.glexindex``), the same
-    as the terms of ``chaospy.generate_expansion(order, joint, normed=True)``.
-    """
+    """Return the total-degree multi-indices :math:`\\alpha`, shape ``(P, d)``, in chaospy's
+    term order (``numpoly.glexindex``, graded reverse lexicographic)."""
     import numpoly
 
-    idx = numpoly.glexindex(start=0, stop=order + 1, dimensions=num_vars, graded=True, reverse=True,
-                            cross_truncation=1.0)
+    idx = numpoly.glexindex(start=0, stop=order + 1, dimensions=num_vars, graded=True,
+                            reverse=True, cross_truncation=1.0)
     return np.asarray(idx, dtype=np.int64).reshape(-1, num_vars)
 
 
@@ -233,40 +209,20 @@ def _univariate(problem: Problem, order: int, values: np.ndarray) -> list[np.nda
     return out
 
 
-def basis_matrix(problem: Problem, alpha: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Evaluate the orthonormal product basis :math:`\\Psi_\\alpha(x) = \\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)`.
-
-    Parameters
-    ----------
-    problem : Problem
-        Gives the marginals; :math:`\\phi^{(j)}_k` are chaospy's orthonormal polynomials of
-        marginal ``j`` (the factors of ``chaospy.generate_expansion(order, joint,
-        normed=True)`` for independent inputs).
-    alpha : numpy.ndarray of int, shape (P, d)
-        Multi-indices.
-    values : numpy.ndarray, shape (n, d)
-        Input values.
-    """
-    values = np.asarray(values, dtype=float)
-    alpha = np.asarray(alpha, dtype=np.int64)
-    uni = _univariate(problem, int(alpha.max(initial=0)), values)
-    psi = np.ones((values.shape[0], alpha.shape[0]))
+def _product(uni: list[np.ndarray], alpha: np.ndarray) -> np.ndarray:
+    """The basis matrix (n, P), :math:`\\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)` from :func:`_univariate`."""
+    psi = np.ones((uni[0].shape[1], alpha.shape[0]))
     for j, u in enumerate(uni):
         psi *= u[alpha[:, j]].T
     return psi
 
 
-class _Basis:
-    """Total-degree orthonormal basis of one order, evaluated on the design."""
-
-    def __init__(self, order: int, uni: list[np.ndarray]):
-        d = len(uni)
-        self.order = order
-        self.multi_index = multi_indices(d, order)
-        psi = np.ones((uni[0].shape[1], self.multi_index.shape[0]))
-        for j, u in enumerate(uni):
-            psi *= u[self.multi_index[:, j]].T
-        self.matrix = psi  # (n, P)
+def basis_matrix(problem: Problem, alpha: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Evaluate the orthonormal product basis :math:`\\Psi_\\alpha` of ``problem``'s marginals
+    for the multi-indices ``alpha`` (P, d) at the input values ``values`` (n, d): (n, P)."""
+    values = np.asarray(values, dtype=float)
+    alpha = np.asarray(alpha, dtype=np.int64)
+    return _product(_univariate(problem, int(alpha.max(initial=0)), values), alpha)
 
 
 def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
@@ -284,12 +240,8 @@ def _loo(psi: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None
 
 
 def _fit(psi: np.ndarray, y: np.ndarray, regression: str):
-    """Fit one output on a basis matrix; return ``(coefficients (P,), LOO residuals)`` or None.
-
-    This is ``chaospy.fit_regression(expansion, samples, y, model=...)`` done on the
-    precomputed basis matrix (chaospy would re-evaluate the polynomials for every fit). The
-    LOO residuals hold the basis (and, for LARS, the selected terms) fixed.
-    """
+    """Fit one output on a basis matrix: ``(coefficients (P,), LOO residuals)`` or None (the
+    LOO holds the basis and, for LARS, the selected terms fixed)."""
     if regression == "lstsq":
         return _loo(psi, y)
     from sklearn.linear_model import LarsCV
@@ -311,27 +263,19 @@ def _fit(psi: np.ndarray, y: np.ndarray, regression: str):
 
 
 def _orders(num_vars: int, m: int, o: Mapping) -> list[int]:
-    """The orders tried for ``m`` usable points: the given one, or every order whose basis
-    the points can fit (``P <= m / 1.5``, ``P <= m`` for LARS), up to ``max_order``."""
+    """The orders tried for ``m`` usable points (see the module notes)."""
     if o["order"] is not None:
-        return [o["order"]]
+        return [] if _fixed_procedure(o) and n_terms(num_vars, o["order"]) >= m else [o["order"]]
     cap = m / _POINTS_PER_TERM if o["regression"] == "lstsq" else m * _LARS_TERMS_PER_POINT
     return [p for p in range(1, o["max_order"] + 1) if n_terms(num_vars, p) <= cap]
 
 
 def _select(basis, y: np.ndarray, rows: np.ndarray, o: Mapping, orders: list[int]):
-    """The whole fitting procedure on the design rows ``rows`` (outputs ``y``): the order
-    search by LOO error (stopping after :data:`_EARLY_STOP` worse orders) and the fit.
-
-    Returns
-    -------
-    tuple or None
-        ``(order, coefficients (P,), LOO residuals with the basis fixed)``; None when every
-        order is singular.
-    """
+    """The order search by LOO error and the fit on the design rows ``rows`` (outputs ``y``):
+    ``(order, coefficients (P,), LOO residuals)``, or None when every order is singular."""
     best, worse = None, 0
     for p in orders:
-        fit = _fit(basis(p).matrix[rows], y, o["regression"])
+        fit = _fit(basis(p)[1][rows], y, o["regression"])
         err = np.inf if fit is None else float(np.mean(fit[1] ** 2))
         if best is None or err < best[0]:
             best, worse = (err, p, fit), 0
@@ -344,37 +288,16 @@ def _select(basis, y: np.ndarray, rows: np.ndarray, o: Mapping, orders: list[int
     return best[1], best[2][0], best[2][1]
 
 
-def _fixed_procedure(o: Mapping) -> bool:
-    """True when nothing is selected from the data (least squares at a given order): the
-    analytic LOO residuals are then exactly those of refitting without each point."""
-    return o["regression"] == "lstsq" and o["order"] is not None
-
-
 def cross_validated_residuals(basis, y: np.ndarray, rows: np.ndarray, o: Mapping, num_vars: int,
                               folds: int | None = None) -> np.ndarray:
     """Residuals at every design point of a PCE fitted without it, selection included.
 
-    Point ``k`` (in design order) is in fold ``k % folds``; each fold is predicted by the
-    whole procedure (:func:`_orders`, :func:`_select`: order search and LARS term
-    selection) redone on the other folds, so neither the order nor the terms have seen the
-    points they predict (Hastie, Tibshirani & Friedman 2009, section 7.10.2: selection
-    outside the cross-validation makes it optimistic). A fold whose training points fit no
-    basis gives NaN residuals.
-
-    Parameters
-    ----------
-    basis : callable
-        ``basis(order)`` -> basis evaluated at every design row (``.matrix``).
-    y : numpy.ndarray (m,)
-        Outputs at the rows ``rows``.
-    rows : numpy.ndarray of int (m,)
-        Design rows used.
-    o : mapping
-        Resolved options.
-    num_vars : int
-        Number of inputs :math:`d`.
-    folds : int, optional
-        Number of folds (at most ``m``; default :data:`CV_FOLDS`).
+    Point ``k`` is in fold ``k % folds`` (default :data:`CV_FOLDS`, at most ``m``); each fold
+    is predicted by the whole procedure (order search and LARS selection) redone on the
+    other folds (Hastie, Tibshirani & Friedman 2009, section 7.10.2). ``basis(order)`` gives
+    ``(multi-indices, basis matrix at every design row)``, ``y`` (m,) the outputs at the
+    design rows ``rows`` (m,), ``o`` the resolved options. A fold whose training points fit
+    no basis gives NaN residuals.
     """
     m = y.size
     folds = max(2, min(int(CV_FOLDS if folds is None else folds), m))
@@ -383,12 +306,9 @@ def cross_validated_residuals(basis, y: np.ndarray, rows: np.ndarray, o: Mapping
     for f in range(folds):
         test = fold == f
         orders = _orders(num_vars, int(m - test.sum()), o)
-        if o["regression"] == "lstsq" and o["order"] is not None \
-                and n_terms(num_vars, o["order"]) >= m - test.sum():
-            orders = []
         fit = _select(basis, y[~test], rows[~test], o, orders) if orders else None
         if fit is not None:
-            pred[test] = basis(fit[0]).matrix[rows[test]] @ fit[1]
+            pred[test] = basis(fit[0])[1][rows[test]] @ fit[1]
     return y - pred
 
 
@@ -423,26 +343,21 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Fit a PCE per output and derive its moments and Sobol' indices.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes the failed points from the regression.
+    The arguments are those of the method protocol (:mod:`workbench.methods`); ``"drop"``
+    removes the failed points from the regression.
 
     Returns
     -------
     xarray.Dataset
         ``S1, ST (output, parameter)``, ``S2 (output, parameter, parameter_j)`` (symmetric,
         NaN diagonal), ``pce_mean, pce_variance, pce_q2, pce_q2_fixed_basis, pce_order,
-        pce_n_terms (output)`` (``pce_q2``: cross-validated with the selection redone per
-        fold; ``pce_q2_fixed_basis``: LOO on the selected basis), with
-        ``validation_samples`` also ``pce_q2_validation`` and ``pce_n_validation
-        (output)``; ``pce_loo_prediction (output, sample)`` (the cross-validated prediction
-        :math:`y_i - e_i` at every design point, the surrogate's prediction at the
-        validation rows, NaN at dropped points), ``pce_coefficients (output, term)`` and
-        ``pce_multi_index (output, term, parameter)`` (NaN / -1 padded beyond
-        ``pce_n_terms``; the basis is ``chaospy.generate_expansion(pce_order, joint,
-        normed=True)`` in that term order, see :func:`predict`), ``n_effective`` (points
-        used) and ``n_failed (output)``.
+        pce_n_terms (output)`` (the Q2: module notes), with ``validation_samples`` also
+        ``pce_q2_validation`` and ``pce_n_validation (output)``; ``pce_loo_prediction
+        (output, sample)`` (the cross-validated prediction at every design point, the
+        surrogate's at the validation rows, NaN at dropped points), ``pce_coefficients
+        (output, term)`` and ``pce_multi_index (output, term, parameter)`` (NaN / -1 padded
+        beyond ``pce_n_terms``; see :func:`predict`), ``n_effective`` (points used) and
+        ``n_failed (output)``.
 
     Raises
     ------
@@ -450,22 +365,21 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         Too few usable points for the requested (or the lowest) order.
     """
     design = check_design(design, METHOD)
-    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=DROP_HELP)
+    cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD,
+                            drop_help=DROP_HELP)
     o = design.options
     problem = design.problem
     d = problem.num_vars
-    values = np.asarray(design.values)
-    n = design.n_samples
-    top = o["order"] if o["order"] is not None else o["max_order"]
-    uni = _univariate(problem, top, values)
-    bases: dict[int, _Basis] = {}
+    n, n_design = design.n_samples, design.n
+    uni = _univariate(problem, o["order"] or o["max_order"], np.asarray(design.values))
+    bases: dict[int, tuple] = {}
 
-    def basis(order: int) -> _Basis:
+    def basis(order: int) -> tuple[np.ndarray, np.ndarray]:
         if order not in bases:
-            bases[order] = _Basis(order, uni)
+            alpha = multi_indices(d, order)
+            bases[order] = (alpha, _product(uni, alpha))
         return bases[order]
 
-    n_design = design.n
     results = []
     for c in cleaned:
         rows = np.flatnonzero(c.keep[:n_design])
@@ -475,42 +389,40 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if is_constant(y):
             warnings.warn(f"pce: output {c.name!r} is constant; its Sobol' indices are undefined (NaN)")
             const = float(y[0]) if m else np.nan
-            results.append(dict(order=0, coef=np.array([const]), alpha=np.zeros((1, d), int), resid=np.zeros(m),
-                                q2=np.nan, q2_fixed=np.nan, q2_val=np.nan, mean=const, var=0.0,
-                                s1=np.full(d, np.nan), st=np.full(d, np.nan), s2=np.full((d, d), np.nan),
-                                rows=rows, y=y, checks=checks, pred_checks=np.full(checks.size, const)))
-            continue
-        if o["order"] is not None and o["regression"] == "lstsq" and n_terms(d, o["order"]) >= m:
-            raise ValueError(
-                f"pce: output {c.name!r}: order {o['order']} needs more than {n_terms(d, o['order'])} "
-                f"points for least squares; only {m} usable points"
-            )
-        orders = _orders(d, m, o)
-        if not orders:
-            raise ValueError(
-                f"pce: output {c.name!r}: {m} usable points are too few even for order 1 "
-                f"({n_terms(d, 1)} terms need about {math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)"
-            )
-        fit = _select(basis, y, rows, o, orders)
-        if fit is None:
-            raise ValueError(f"pce: output {c.name!r}: the regression matrix is singular for every order tried")
-        p, coef, loo = fit
-        alpha = basis(p).multi_index
-        resid = loo if _fixed_procedure(o) else cross_validated_residuals(basis, y, rows, o, d)
-        q2, q2_fixed = q2_score(y, resid), q2_score(y, loo)
-        pred_checks = basis(p).matrix[checks] @ coef
-        q2_val = q2_score(c.y[checks], c.y[checks] - pred_checks) if o["validation_samples"] else np.nan
+            p, coef, alpha, resid = 0, np.array([const]), np.zeros((1, d), int), np.zeros(m)
+            q2 = q2_fixed = q2_val = np.nan
+            pred_checks = np.full(checks.size, const)
+        else:
+            if _fixed_procedure(o) and n_terms(d, o["order"]) >= m:
+                raise ValueError(
+                    f"pce: output {c.name!r}: order {o['order']} needs more than "
+                    f"{n_terms(d, o['order'])} points for least squares; only {m} usable points")
+            orders = _orders(d, m, o)
+            if not orders:
+                raise ValueError(
+                    f"pce: output {c.name!r}: {m} usable points are too few even for order 1 "
+                    f"({n_terms(d, 1)} terms need about "
+                    f"{math.ceil(_POINTS_PER_TERM * n_terms(d, 1))} points)")
+            fit = _select(basis, y, rows, o, orders)
+            if fit is None:
+                raise ValueError(f"pce: output {c.name!r}: the regression matrix is singular for "
+                                 "every order tried")
+            p, coef, loo = fit
+            alpha, psi = basis(p)
+            resid = loo if _fixed_procedure(o) else cross_validated_residuals(basis, y, rows, o, d)
+            q2, q2_fixed = q2_score(y, resid), q2_score(y, loo)
+            pred_checks = psi[checks] @ coef
+            q2_val = q2_score(c.y[checks], c.y[checks] - pred_checks) \
+                if o["validation_samples"] else np.nan
+            honest, what = (q2_val, f"validation Q2 ({checks.size} Monte Carlo points)") \
+                if o["validation_samples"] else (q2, "cross-validated Q2 (selection redone per fold)")
+            if not honest >= o["q2_warn"]:
+                warnings.warn(
+                    f"pce: output {c.name!r}: {what} = {honest:.4f} < q2_warn = {o['q2_warn']:g} "
+                    f"(order {p}, {m} points); the surrogate and its Sobol' indices may be "
+                    'inaccurate: add design points, change the order, or use regression="lars"',
+                    UserWarning, stacklevel=2)
         mean, var, s1, st, s2 = _sobol_from_coefficients(coef, alpha)
-        honest, what = (q2_val, f"validation Q2 ({checks.size} Monte Carlo points)") \
-            if o["validation_samples"] else (q2, "cross-validated Q2 (selection redone per fold)")
-        if not honest >= o["q2_warn"]:
-            warnings.warn(
-                f"pce: output {c.name!r}: {what} = {honest:.4f} < q2_warn = {o['q2_warn']:g} "
-                f"(order {p}, {m} points); the surrogate and its Sobol' indices may be inaccurate: add "
-                'design points, change the order, or use regression="lars"',
-                UserWarning,
-                stacklevel=2,
-            )
         results.append(dict(order=p, coef=coef, alpha=alpha, resid=resid, q2=q2, q2_fixed=q2_fixed,
                             q2_val=q2_val, mean=mean, var=var, s1=s1, st=st, s2=s2, rows=rows, y=y,
                             checks=checks, pred_checks=pred_checks))
@@ -527,16 +439,16 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         loo_pred[k, r["checks"]] = r["pred_checks"]
 
     ds = base_dataset(design, [c.name for c in cleaned])
-    ds = ds.assign_coords(
-        parameter_j=("parameter_j", np.array(problem.names, dtype=object)),
-        sample=("sample", np.arange(n)),
-        term=("term", np.arange(n_term)),
-    )
+    ds = ds.assign_coords(parameter_j=("parameter_j", np.array(problem.names, dtype=object)),
+                          sample=("sample", np.arange(n)), term=("term", np.arange(n_term)))
     ds["parameter_j"].attrs.update(long_name="second uncertain input parameter")
     ds["sample"].attrs.update(long_name="design row")
     ds["term"].attrs.update(long_name="polynomial term (chaospy.generate_expansion order)")
     dims = ("output", "parameter")
-    stack = lambda key: np.array([r[key] for r in results])  # noqa: E731
+
+    def stack(key):
+        return np.array([r[key] for r in results])
+
     put(ds, "S1", dims, stack("s1"), INDEX, "first-order Sobol' index from the PCE (Sudret 2008)")
     put(ds, "ST", dims, stack("st"), INDEX, "total-order Sobol' index from the PCE (Sudret 2008)")
     put(ds, "S2", ("output", "parameter", "parameter_j"), stack("s2"), INDEX,
@@ -552,8 +464,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     if o["validation_samples"]:
         put(ds, PCE_Q2_VALIDATION, ("output",), stack("q2_val"), INDEX,
             "Q2 on the independent Monte Carlo validation rows (never used by the fit)")
-        put(ds, PCE_N_VALIDATION, ("output",), np.array([r["checks"].size for r in results]), INDEX,
-            "validation rows used")
+        put(ds, PCE_N_VALIDATION, ("output",), np.array([r["checks"].size for r in results]),
+            INDEX, "validation rows used")
     put(ds, "pce_order", ("output",), stack("order").astype(np.int64), INDEX, "total polynomial degree")
     put(ds, "pce_n_terms", ("output",), np.array([r["coef"].size for r in results]), INDEX,
         "terms in the basis of that degree")
@@ -566,31 +478,16 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "degree of each parameter in each term (-1 padded)")
     put(ds, "n_effective", ("output",), np.array([r["rows"].size for r in results]), INDEX,
         "design points used")
-    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX, "failed samples (rows)")
+    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX,
+        "failed samples (rows)")
     ds.attrs["regression"] = o["regression"]
     add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds
 
 
 def predict(problem: Problem, result: xr.Dataset, output: str, values: np.ndarray) -> np.ndarray:
-    """Evaluate the fitted PCE of one output at new input values.
-
-    Parameters
-    ----------
-    problem : Problem
-        The problem of the design the PCE was fitted on.
-    result : xarray.Dataset
-        Returned by :func:`analyse`.
-    output : str
-        Output name.
-    values : numpy.ndarray, shape (n, d)
-        Input values (not unit-cube points).
-
-    Returns
-    -------
-    numpy.ndarray, shape (n,)
-        Surrogate predictions.
-    """
+    """Evaluate the fitted PCE of ``output`` (from :func:`analyse` of a design of ``problem``)
+    at new input values ``values`` (n, d), not unit-cube points: shape (n,)."""
     r = result.sel(output=output)
     n_term = int(r["pce_n_terms"])
     coef = np.asarray(r["pce_coefficients"])[:n_term]

@@ -336,30 +336,13 @@ def saltelli_estimates(y: np.ndarray, num_vars: int, *, second_order: bool, num_
                        conf_level: float, seed: int) -> dict[str, np.ndarray]:
     """The estimators and bootstrap of :func:`SALib.analyze.sobol.analyze`, fast and lean.
 
-    The numbers of ``SALib.analyze.sobol.analyze(problem, y, calc_second_order,
-    num_resamples, conf_level, seed=seed)`` to rounding (same resamples
-    ``numpy.random.default_rng(seed).integers(N, size=(N, R))`` up to 2^25 draws, one seeded
-    stream per chunk of resamples beyond). A bootstrap replicate of a mean of per-sample
-    terms :math:`t_k` is the mean weighted by the resample's counts :math:`w_{bk}`,
-    :math:`\\hat\\theta_b = \\frac{1}{N}\\sum_k w_{bk} t_k`: all terms at once as one matrix
-    product, in chunks of resamples.
-
-    Parameters
-    ----------
-    y : numpy.ndarray
-        Outputs of complete Saltelli groups, in design order.
-    num_vars : int
-        Number of parameters :math:`d`.
-    second_order : bool
-        Whether the design has the :math:`B_A^{(i)}` rows.
-    num_resamples, conf_level, seed
-        Bootstrap resamples, confidence level of the half-widths, bootstrap seed.
-
-    Returns
-    -------
-    dict
-        ``S1, S1_conf, ST, ST_conf`` (d,), and with second order ``S2, S2_conf`` (d, d),
-        upper triangle filled, NaN elsewhere.
+    The numbers of ``SALib.analyze.sobol.analyze`` on the outputs ``y`` of complete Saltelli
+    groups (design order) of ``num_vars`` parameters, to rounding: the same resamples
+    (``numpy.random.default_rng(seed).integers(N, size=(N, num_resamples))`` up to 2^25
+    draws, one seeded stream per chunk of resamples beyond). A resample of a mean of terms
+    :math:`t_k` is the mean weighted by its counts, :math:`\\frac{1}{N}\\sum_k w_{bk} t_k`:
+    one matrix product per chunk of resamples. Returns ``S1, S1_conf, ST, ST_conf`` (d,) and
+    with second order ``S2, S2_conf`` (d, d), upper triangle filled, NaN elsewhere.
     """
     d = num_vars
     T, pairs = _standard_terms(y, d, second_order)  # (n, k)
@@ -521,29 +504,17 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     """Sobol' indices of a large design without holding its outputs: two passes over blocks.
 
     The estimators and standardisation of :func:`saltelli_estimates`, accumulated over
-    fixed blocks of base samples (never the run's chunks, so the numbers are deterministic).
-    Pass 1 applies the failure policy and accumulates the mean and variance of the output
-    (Chan, Golub & LeVeque 1979 pairwise update); pass 2 sums the per-base-sample terms by
-    replicate, or their bootstrap resamples (:func:`block_weights`: the distribution of
-    SALib's resamples, not its random numbers).
-
-    Parameters
-    ----------
-    design : Design
-        A Sobol' design.
-    outputs : mapping of str to array-like (n_samples,)
-        numpy or dask arrays (read block by block).
-    status : array-like of int (n_samples,) or None
-        0 = ok.
-    on_failure, fill_value
-        As for :func:`analyse`.
+    fixed blocks of base samples (never the run's chunks: deterministic). Pass 1 applies the
+    failure policy and accumulates the mean and variance of the output (Chan, Golub &
+    LeVeque 1979 pairwise update); pass 2 sums the terms by replicate, or their bootstrap
+    resamples (:func:`block_weights`: SALib's distribution, not its random numbers).
+    Arguments as for :func:`analyse` (``outputs`` numpy or dask arrays, read by block).
 
     Returns
     -------
     list of dict
         Per output: ``name``, ``n_effective``, ``n_failed`` and ``result`` (the dict of
-        :func:`saltelli_estimates`, or None when fewer than 2 groups are left or the output
-        is constant; ``reason`` then says which).
+        :func:`saltelli_estimates`, or None and a ``reason``: too few groups, constant).
     """
     o = design.options
     d, so = design.problem.num_vars, o["second_order"]
@@ -668,27 +639,18 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     (:func:`streamed_estimates`: the same estimates to rounding, other bootstrap draws);
     the choice depends only on the design's size.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole
-        base-sample groups; ``outputs`` may be dask arrays or chunk columns.
+    The arguments are those of the method protocol (:mod:`workbench.methods`); ``"drop"``
+    removes whole base-sample groups; ``outputs`` may be dask arrays or chunk columns.
 
     Returns
     -------
     xarray.Dataset
         ``S1, S1_conf, ST, ST_conf (output, parameter)``; with ``second_order`` also
         ``S2, S2_conf (output, parameter, parameter_j)``, symmetric with NaN on the
-        diagonal; ``n_effective(output)`` (base samples used) and ``n_failed(output)``.
+        diagonal; ``n_effective(output)`` (base samples used), ``n_failed(output)`` and
+        ``failure_ks_pvalue`` (:func:`~workbench.methods._failures.add_failure_dependence`).
         The ``*_conf`` are half-widths of the ``conf_level`` interval. Indices of a
         constant output (or of one with fewer than 2 groups left) are NaN, with a warning.
-        With failed samples, ``failure_ks_pvalue (output, parameter)`` and the attribute
-        ``failure_dependence`` (:func:`~workbench.methods._failures.add_failure_dependence`).
-
-    Raises
-    ------
-    FailedSamplesError
-        Failed samples and ``on_failure="error"``.
     """
     return _analyse(design, outputs, status, on_failure, fill_value, failure_test=True)
 
@@ -814,7 +776,7 @@ SERIES_BLOCK_BYTES = 256 * 2**20
 
 @functools.cache
 def _series_kernel():
-    """The compiled one-pass kernel of :func:`series_estimates` (numba imported on first use)."""
+    """The compiled kernel of :func:`series_estimates` (numba imported on first use)."""
     from numba import njit
 
     @njit(cache=True, error_model="numpy")
@@ -872,15 +834,16 @@ def _series_kernel():
         std = np.sqrt(ss / np.maximum(n_eff * step, 1))
         # pass 3: the terms of the standardised output, summed by replicate (R, term, column)
         inv = 1.0 / std
+        a_row, b_row = np.empty(m), np.empty(m)
         for g in range(G):
             r0 = g * step
             r = g % R
             k = keep[g]
             for c in range(m):
-                w = 1.0 if k[c] else 0.0
                 A = (values[r0, c] - mean[c]) * inv[c] if k[c] else 0.0
                 B = (values[r0 + step - 1, c] - mean[c]) * inv[c] if k[c] else 0.0
-                counts[r, c] += w
+                a_row[c], b_row[c] = A, B
+                counts[r, c] += 1.0 if k[c] else 0.0
                 sums[r, 0, c] += A
                 sums[r, 1, c] += B
                 sums[r, 2, c] += A * A
@@ -888,10 +851,8 @@ def _series_kernel():
             for i in range(d):
                 row = values[r0 + 1 + i]
                 for c in range(m):
-                    A = (values[r0, c] - mean[c]) * inv[c] if k[c] else 0.0
-                    B = (values[r0 + step - 1, c] - mean[c]) * inv[c] if k[c] else 0.0
-                    diff = (row[c] - mean[c]) * inv[c] - A if k[c] else 0.0
-                    sums[r, 4 + i, c] += B * diff
+                    diff = (row[c] - mean[c]) * inv[c] - a_row[c] if k[c] else 0.0
+                    sums[r, 4 + i, c] += b_row[c] * diff
                     sums[r, 4 + d + i, c] += 0.5 * diff * diff
         stats[:, 0], stats[:, 1], stats[:, 2], stats[:, 3] = hi, lo, ab_hi, ab_lo
         stats[:, 4] = n_eff
@@ -902,24 +863,12 @@ def _series_kernel():
 def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> dict[str, np.ndarray]:
     """Sobol' indices and jackknife intervals of many outputs at once (time columns).
 
-    The numbers of :func:`analyse` with ``on_failure="drop"`` on every column alone (to
-    1e-12, ``tests/test_time_resolved.py``), from one compiled pass over the ``(sample,
-    column)`` block and one :func:`jackknife_estimates` on the per-replicate sums.
-
-    Parameters
-    ----------
-    values : numpy.ndarray (n_samples, m)
-        One output per column (e.g. the time steps of a series), every design row.
-    hard : numpy.ndarray of bool (n_samples,)
-        Rows that failed whatever the output (hard status).
-    design : Design
-        A replicated Sobol' design (``interval = "replicates"``).
-
-    Returns
-    -------
-    dict
-        ``S1, S1_conf, ST, ST_conf`` (m, d), NaN for a column with fewer than 2 complete
-        groups, constant, or constant on its A and B rows; ``n_effective`` (m,).
+    The numbers of :func:`analyse` with ``on_failure="drop"`` on every column of ``values``
+    (n_samples, m) alone, to 1e-12, from one compiled pass over the block and one
+    :func:`jackknife_estimates`; ``hard`` (n_samples,) marks the rows failed whatever the
+    column, ``design`` is replicated. Returns ``S1, S1_conf, ST, ST_conf`` (m, d), NaN for a
+    column with fewer than 2 complete groups or constant (on its A and B rows), and
+    ``n_effective`` (m,).
     """
     d = design.problem.num_vars
     R = n_replicates(design.options, design.n)
