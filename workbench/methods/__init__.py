@@ -53,55 +53,24 @@ from .reliability import STUDY_METHODS as RELIABILITY
 from .given_data import GIVEN_DATA
 from ._design import Design
 from ._failures import FailedSamplesError
-from .distributions import DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support, unknown_name_message
+from .distributions import (DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support,
+                            unknown_name_message)
 
-__all__ = [
-    "METHODS",
-    "RELIABILITY",
-    "DISTRIBUTIONS",
-    "Design",
-    "FailedSamplesError",
-    "ParameterSpec",
-    "Problem",
-    "get_method",
-    "make_distribution",
-    "support",
-]
+__all__ = ["METHODS", "RELIABILITY", "DISTRIBUTIONS", "Design", "FailedSamplesError",
+           "ParameterSpec", "Problem", "get_method", "make_distribution", "support"]
 
 #: Method name -> module (or given-data method object) with ``OPTIONS``, ``sample``,
 #: ``analyse``, ``n_evaluations``. (``RELIABILITY``: the adaptive reliability methods,
 #: name -> ``StudyMethod``.)
-METHODS: dict[str, ModuleType] = {
-    "sobol": sobol,
-    "morris": morris,
-    "fast": fast,
-    "pce": pce,
-    "montecarlo": montecarlo,
-    **GIVEN_DATA,
-    "shapley": shapley,
-}
+METHODS: dict[str, ModuleType] = {"sobol": sobol, "morris": morris, "fast": fast, "pce": pce,
+                                  "montecarlo": montecarlo, **GIVEN_DATA, "shapley": shapley}
 
 
 def get_method(name: str) -> ModuleType:
-    """Return the module of a UQ method.
-
-    Parameters
-    ----------
-    name : str
-        One of ``METHODS`` or of ``RELIABILITY`` (the adaptive reliability methods:
-        :class:`~workbench.methods.reliability.StudyMethod`).
-
-    Returns
-    -------
-    module or StudyMethod
-        With ``OPTIONS``, ``sample``, ``analyse`` and ``n_evaluations`` (a reliability
-        method: ``OPTIONS``, ``n_evaluations`` and ``run``).
-
-    Raises
-    ------
-    ValueError
-        Unknown name; the message suggests the nearest valid one.
-    """
+    """Return the module of the UQ method ``name`` (one of ``METHODS``), or the
+    :class:`~workbench.methods.reliability.StudyMethod` of one of ``RELIABILITY`` (with
+    ``OPTIONS``, ``n_evaluations`` and ``run``); ``ValueError`` suggesting the nearest valid
+    name for an unknown one."""
     try:
         return METHODS[name] if name in METHODS else RELIABILITY[name]
     except (KeyError, TypeError):

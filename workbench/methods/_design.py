@@ -31,25 +31,17 @@ class Design:
     Parameters
     ----------
     method : str
-        Name of the method that made it (``"sobol"``, ``"morris"``, ``"fast"``, ``"pce"``,
-        ``"montecarlo"``).
+        Name of the method that made it.
     problem : Problem
         The uncertain inputs.
-    unit : numpy.ndarray, shape (n_samples, d)
-        Points in the unit cube (quantiles of the inputs).
-    values : numpy.ndarray, shape (n_samples, d)
-        Input values, ``problem.transform(unit)``; column ``j`` feeds ``problem.names[j]``.
-    seed : int
-        Seed of the sampler.
-    n : int
-        The user's N: base samples for ``sobol``, trajectories for ``morris``, samples per
-        parameter for ``fast``, design points for ``pce``, total samples for
-        ``montecarlo``.
+    unit, values : numpy.ndarray, shape (n_samples, d)
+        Points in the unit cube (quantiles of the inputs) and ``problem.transform(unit)``.
+    seed, n : int
+        Seed of the sampler and the user's N (its meaning is the method's).
     options : dict
         Resolved method options (defaults filled in).
     group : numpy.ndarray of int, shape (n_samples,)
-        Group of every row for the ``on_failure="drop"`` policy: the Saltelli base sample
-        (``sobol``), the trajectory (``morris``), the row itself otherwise.
+        Group of every row for ``on_failure="drop"`` (default: the row itself).
     """
 
     def __init__(self, method: str, problem: Problem, unit=None, values=None, seed: int = 0,

@@ -1,19 +1,10 @@
 """Failed samples: detection and the ``on_failure`` policies shared by every analyser.
 
-A sample *fails* for an output when its status code is not 0 or when the output value is
-NaN or infinite. Per-sample failures are data, never exceptions, until an analyser is asked
-to use them; then the policy decides:
-
-``"error"`` (default)
-    raise :class:`FailedSamplesError` with the counts per status code, the first failed
-    sample indices and the two other policies;
-``"drop"``
-    leave out the failed samples in a way that keeps the estimator valid: whole groups of
-    rows (``Design.group``: a Saltelli base sample for Sobol', a trajectory for Morris, the
-    point itself for PCE and Monte Carlo). FAST cannot drop (its estimator is a Fourier
-    transform of the full periodic search curve);
-``"fill"``
-    replace failed values by ``fill_value`` (a number, or ``{output: number}``).
+A sample *fails* for an output when its status code is not 0 or its value is NaN or
+infinite. ``"error"`` (default) raises :class:`FailedSamplesError` (counts per status code,
+the first failed rows, the other policies); ``"drop"`` leaves out whole groups of rows
+(``Design.group``), which keeps the estimator valid (FAST cannot drop); ``"fill"``
+replaces failed values by ``fill_value`` (a number, or ``{output: number}``).
 """
 
 from __future__ import annotations

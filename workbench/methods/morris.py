@@ -4,27 +4,21 @@ Sampler: :func:`SALib.sample.morris.sample` (``levels``-level grid, one-at-a-tim
 trajectories, optionally Campolongo's optimal trajectories). Analyser:
 :func:`SALib.analyze.morris.analyze`.
 
-Where the effects are measured (the unit cube)
-----------------------------------------------
-The trajectories live on the grid :math:`\\{0, 1/(p-1), \\dots, 1\\}^d` of the unit cube
-(quantile space) and the elementary effects are computed there:
+Effects in the unit cube
+------------------------
+The trajectories live on the grid :math:`\\{0, 1/(p-1), \\dots, 1\\}^d` of quantile space,
+where the elementary effects are computed:
 
 .. math::
 
     EE_i^{(t)} = \\frac{f(\\mathbf{x}(\\mathbf{u} + \\Delta \\mathbf{e}_i)) - f(\\mathbf{x}(\\mathbf{u}))}{\\Delta},
     \\qquad \\Delta = \\frac{p}{2(p - 1)},
 
-i.e. an effect is the output change per unit of the input's quantile range, whatever the
-input's distribution and units (Saltelli et al. 2008, *Global Sensitivity Analysis: The
-Primer*, sec. 3.4), so effects of inputs with different units are comparable. For a
-``uniform(low, high)`` input the grid spans [low, high] exactly as in classical Morris; the
-model is evaluated at ``problem.transform`` of the points.
-
-Inputs with an unbounded side (``normal``, the upper side of ``lognormal``) would put the
-extreme grid levels at the :math:`10^{-10}` quantile; the option ``tail`` (default 0.01)
-maps the grid of those inputs linearly onto the quantiles ``[tail, 1 - tail]`` on the
-unbounded side(s) instead (the unit points stored in the design are these quantiles; the
-effect is then per unit of that quantile span).
+in output units per unit of the input's quantile range, comparable across inputs whatever
+their units (Saltelli et al. 2008, *Global Sensitivity Analysis: The Primer*, sec. 3.4);
+for ``uniform(low, high)`` this is classical Morris on [low, high]. On an unbounded side
+(``normal``, the upper side of ``lognormal``) the grid maps onto the quantiles
+``[tail, 1 - tail]`` instead (option ``tail``, 0.01).
 
 Statistics (Morris 1991; Campolongo et al. 2007)
 ------------------------------------------------

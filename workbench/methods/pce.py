@@ -25,21 +25,17 @@ with :math:`|\\mathcal A| = P = \\binom{p + d}{d}` terms; the coefficients are t
   ("hybrid LAR", Blatman & Sudret 2011).
 
 Accuracy: the leave-one-out residuals of least squares on a fixed basis come from the hat
-matrix :math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (computed by QR),
+matrix :math:`H = \\Psi(\\Psi^T\\Psi)^{-1}\\Psi^T` (by QR),
 
 .. math:: e_i = \\frac{y_i - \\hat f(\\mathbf x_i)}{1 - h_{ii}}, \\qquad
           Q^2 = 1 - \\frac{\\sum_i e_i^2}{\\sum_i (y_i - \\bar y)^2};
 
-``pce_q2`` is the Q2 of :func:`cross_validated_residuals` (:data:`CV_FOLDS` folds, the
-order search and LARS selection redone per fold; exactly the LOO above for least squares
-at a given order), ``pce_q2_fixed_basis`` the LOO on the selected basis (optimistic after a
-selection), ``pce_q2_validation`` the Q2 on the validation rows. A warning is issued when
-the honest one (validation if present, else cross-validated) is below ``q2_warn``.
-
-Order selection (``order=None``): every total degree :math:`p \\le` ``max_order`` whose
-:math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m` for ``"lars"``) is fitted
-in increasing order and the smallest LOO error wins, per output; the search stops after
-two consecutive orders worse than the best.
+``pce_q2`` is the Q2 of :func:`cross_validated_residuals` (the selection redone per fold),
+``pce_q2_fixed_basis`` the LOO on the selected basis, ``pce_q2_validation`` that on the
+validation rows; ``q2_warn`` warns on the honest one. With ``order=None`` every degree up
+to ``max_order`` whose :math:`P \\le m / 1.5` (:math:`m` usable points; :math:`P \\le m`
+for ``"lars"``) is tried in increasing order and the smallest LOO error wins, per output
+(stopping after two worse orders).
 
 Moments and Sobol' indices (Sudret 2008), dimensionless indices:
 

@@ -58,6 +58,7 @@ Communications 117, 35-43.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import warnings
 from dataclasses import dataclass
@@ -445,19 +446,6 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
     return _result(d, pairs, full, tuple(half))
 
 
-def replicate_estimates(y: np.ndarray, num_vars: int, replicate: np.ndarray, *, replicates: int,
-                        second_order: bool, conf_level: float) -> dict:
-    """Sobol' indices of a replicated Saltelli design and their jackknife intervals.
-
-    ``y``, ``num_vars``, ``second_order`` as for :func:`saltelli_estimates`; ``replicate``
-    (n_groups,) is the replicate of every group, ``replicates`` R. Returns the dict of
-    :func:`jackknife_estimates`.
-    """
-    T, pairs = _standard_terms(y, num_vars, second_order)
-    sums, counts = replicate_sums(T, np.asarray(replicate)[: T.shape[0]], replicates)
-    return jackknife_estimates(sums, counts, num_vars, pairs, conf_level)
-
-
 #: Designs with more rows than this are analysed block by block (:func:`streamed_estimates`):
 #: 2^22 rows are 32 MB per output, and the in-memory estimator needs about ten times that.
 IN_MEMORY_ROWS = 1 << 22
@@ -531,10 +519,8 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     fills = {}
     if on_failure == "fill":  # a bad fill value is an error only for an output that needs it
         for name in outputs:
-            try:
+            with contextlib.suppress(ValueError):
                 fills.update(fill_values(METHOD, fill_value, [name]))
-            except ValueError:
-                pass
 
     def cleaned(name, r0, r1, bad):
         """Output rows, failed mask, kept groups and y of the kept groups (filled if asked)."""
@@ -759,10 +745,10 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
         elif _ab_degenerate(y.reshape(-1, step)[:, [0, -1]], y):
             entry["reason"] = "constant-ab"
         elif R > 1:
-            kept = np.flatnonzero(c.keep.reshape(-1, step).all(axis=1))
-            entry["result"] = replicate_estimates(y, d, kept % R, replicates=R,
-                                                  second_order=o["second_order"],
-                                                  conf_level=o["conf_level"])
+            T, pairs = _standard_terms(y, d, o["second_order"])
+            kept = np.flatnonzero(c.keep.reshape(-1, step).all(axis=1))[: T.shape[0]]
+            sums, counts = replicate_sums(T, kept % R, R)
+            entry["result"] = jackknife_estimates(sums, counts, d, pairs, o["conf_level"])
         else:
             entry["result"] = saltelli_estimates(
                 y, d, second_order=o["second_order"], num_resamples=o["num_resamples"],
