@@ -124,14 +124,16 @@ def check_outputs(method: str, outputs: Mapping, status, n: int, on_failure: str
                          f"got {on_failure!r}")
     if on_failure == "drop" and drop_help is None:
         raise ValueError(
-            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier transform '
-            'of the complete periodic search curve, so no sample can be left out. Use on_failure="fill" '
-            'with a fill_value, or on_failure="error" (and fix or re-run the failed samples).'
-        )
+            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier '
+            "transform of the complete periodic search curve, so no sample can be left out. Use "
+            'on_failure="fill" with a fill_value, or on_failure="error" (and fix or re-run the '
+            "failed samples).")
     if not isinstance(outputs, Mapping) or not outputs:
-        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
+        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> "
+                         "array (n_samples,)")
     if status is not None and np.shape(status) != (n,):
-        raise ValueError(f"{method}: status must have shape ({n},) like the design; got {np.shape(status)}")
+        raise ValueError(f"{method}: status must have shape ({n},) like the design; "
+                         f"got {np.shape(status)}")
     for name, values in outputs.items():
         if not isinstance(name, str):
             raise ValueError(f"{method}: output names must be strings, got {name!r}")

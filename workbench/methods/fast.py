@@ -98,21 +98,9 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the eFAST search curves.
-
-    Parameters
-    ----------
-    n : int
-        Points per search curve (per parameter), > 4 M^2. ``problem``, ``seed``:
-        :mod:`workbench.methods`.
-    **options
-        The fields of :class:`Options`.
-
-    Returns
-    -------
-    Design
-        ``N d`` rows; rows ``i N .. (i + 1) N - 1`` are the curve of parameter ``i``.
-    """
+    """Generate the eFAST search curves of ``n`` points each (> 4 M^2): ``N d`` rows, rows
+    ``i N .. (i + 1) N - 1`` the curve of parameter ``i`` (arguments: :mod:`workbench.methods`,
+    ``**options`` the fields of :class:`Options`)."""
     from SALib.sample import fast_sampler
 
     problem = check_problem(problem)

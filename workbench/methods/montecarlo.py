@@ -94,16 +94,8 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate ``n`` scrambled Sobol' samples of the inputs.
-
-    Parameters
-    ----------
-    n : int
-        Number of samples (a power of 2 is recommended). ``problem``, ``seed``:
-        :mod:`workbench.methods`.
-    **options
-        The fields of :class:`Options`.
-    """
+    """Generate ``n`` scrambled Sobol' samples of the inputs (a power of 2 is recommended;
+    arguments: :mod:`workbench.methods`, ``**options`` the fields of :class:`Options`)."""
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(samples)")
     problem.require(METHOD, ACCEPTS)

@@ -113,22 +113,10 @@ def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarra
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate Morris trajectories on the unit-cube grid.
-
-    Parameters
-    ----------
-    n : int
-        Number of trajectories (the candidates when ``optimal_trajectories`` is set).
-        ``problem``, ``seed``: :mod:`workbench.methods`.
-    **options
-        The fields of :class:`Options` (``optimal_trajectories``: keep this many of the
-        candidates, Campolongo 2007 with Ruano's local optimisation; ``tail``: module notes).
-
-    Returns
-    -------
-    Design
-        ``r (d + 1)`` rows; ``group`` is the trajectory index.
-    """
+    """Generate ``n`` Morris trajectories on the unit-cube grid: ``r (d + 1)`` rows, ``group``
+    the trajectory (arguments: :mod:`workbench.methods`, ``**options`` the fields of
+    :class:`Options`; ``optimal_trajectories`` keeps that many of the ``n`` candidates,
+    Campolongo 2007 with Ruano's local optimisation)."""
     from SALib.sample import morris as salib_morris
 
     problem = check_problem(problem)

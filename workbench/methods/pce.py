@@ -145,8 +145,8 @@ def _check_min(num_vars: int, n: int, o: dict) -> None:
     if _fixed_procedure(o) and terms >= n:
         raise ValueError(
             f"pce: order {o['order']} has {terms} terms for {num_vars} parameters, so N must be "
-            f">= {terms + 1} design points (leave-one-out needs more points than terms); got N={n}; "
-            'use more points, a lower order, or regression="lars"')
+            f">= {terms + 1} design points (leave-one-out needs more points than terms); "
+            f'got N={n}; use more points, a lower order, or regression="lars"')
     least = min_samples(num_vars, o)
     if n < least:
         raise ValueError(f"pce: N must be >= {least} design points for {num_vars} parameters "
@@ -155,24 +155,11 @@ def _check_min(num_vars: int, n: int, o: dict) -> None:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the PCE design: scrambled Sobol' points mapped by the inverse CDF.
-
-    Parameters
-    ----------
-    n : int
-        Number of design points (a power of 2 is recommended; an order-``p`` basis needs
-        about ``1.5 * comb(p + d, d)`` for ``"lstsq"``). ``problem``, ``seed``:
-        :mod:`workbench.methods`.
-    **options
-        The fields of :class:`Options`.
-
-    Returns
-    -------
-    Design
-        ``n`` design rows, then ``validation_samples`` rows of independent uniform points
-        (``numpy.random.default_rng(derived_seed(seed, "pce-validation"))``) mapped by the
-        same inverse CDF.
-    """
+    """Generate the PCE design: ``n`` scrambled Sobol' points (a power of 2 is recommended;
+    an order-``p`` basis needs about ``1.5 * comb(p + d, d)`` for ``"lstsq"``), then
+    ``validation_samples`` independent uniform points
+    (``numpy.random.default_rng(derived_seed(seed, "pce-validation"))``), all mapped by the
+    inverse CDF (arguments: :mod:`workbench.methods`, ``**options``: :class:`Options`)."""
     problem, o, n, seed = sobol_points_arguments(METHOD, Options, problem, n, seed, options,
                                                  "(design points)")
     problem.require(METHOD, ACCEPTS)
@@ -206,7 +193,7 @@ def _univariate(problem: Problem, order: int, values: np.ndarray) -> list[np.nda
 
 
 def _product(uni: list[np.ndarray], alpha: np.ndarray) -> np.ndarray:
-    """The basis matrix (n, P), :math:`\\prod_j \\phi^{(j)}_{\\alpha_j}(x_j)` from :func:`_univariate`."""
+    """The basis matrix (n, P), :math:`\\prod_j \\phi^{(j)}_{\\alpha_j}`, of :func:`_univariate`."""
     psi = np.ones((uni[0].shape[1], alpha.shape[0]))
     for j, u in enumerate(uni):
         psi *= u[alpha[:, j]].T
@@ -410,8 +397,9 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             pred_checks = psi[checks] @ coef
             q2_val = q2_score(c.y[checks], c.y[checks] - pred_checks) \
                 if o["validation_samples"] else np.nan
-            honest, what = (q2_val, f"validation Q2 ({checks.size} Monte Carlo points)") \
-                if o["validation_samples"] else (q2, "cross-validated Q2 (selection redone per fold)")
+            honest, what = (q2, "cross-validated Q2 (selection redone per fold)")
+            if o["validation_samples"]:
+                honest, what = q2_val, f"validation Q2 ({checks.size} Monte Carlo points)"
             if not honest >= o["q2_warn"]:
                 warnings.warn(
                     f"pce: output {c.name!r}: {what} = {honest:.4f} < q2_warn = {o['q2_warn']:g} "

@@ -140,22 +140,14 @@ def _step(design: Design) -> int:
 
 def auto_sizes(options: Mapping) -> list[int]:
     """Return the base sample sizes of ``samples = "auto"``: :data:`AUTO_START` doubled while
-    it stays within ``max_samples`` (``[max_samples]`` if that is smaller).
-
-    Raises
-    ------
-    ValueError
-        ``target_halfwidth`` or ``max_samples`` missing from ``options``.
-    """
+    it stays within ``max_samples`` (``[max_samples]`` if that is smaller); ``ValueError``
+    when ``options`` lack ``target_halfwidth`` or ``max_samples``."""
     missing = [k for k in ("target_halfwidth", "max_samples") if options.get(k) is None]
     if missing:
         raise ValueError(f"sobol: samples = \"auto\" needs {' and '.join(missing)} (e.g. "
                          "target_halfwidth = 0.02, max_samples = 65536)")
     top = int(options["max_samples"])
-    sizes = [min(AUTO_START, top)]
-    while sizes[-1] * 2 <= top:
-        sizes.append(sizes[-1] * 2)
-    return sizes
+    return [AUTO_START << k for k in range((top // AUTO_START).bit_length())] or [top]
 
 
 def _resolve_n(n: object, o: Mapping) -> int:
@@ -246,21 +238,12 @@ class SaltelliRows:
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate the Saltelli design from scrambled Sobol' sequences.
+    """Generate the Saltelli design from scrambled Sobol' sequences: ``n_evaluations(d, n,
+    ...)`` rows generated on demand, ``group`` the base sample.
 
-    Parameters
-    ----------
-    n : int or "auto"
-        Base sample size :math:`N` (a power of 2 is recommended; otherwise a warning).
-        ``"auto"``: the design at the largest size of :func:`auto_sizes`, whose prefixes
-        are the designs of the smaller sizes. ``problem``, ``seed``: :mod:`workbench.methods`.
-    **options
-        The fields of :class:`Options`.
-
-    Returns
-    -------
-    Design
-        ``n_evaluations(d, n, ...)`` rows, generated on demand; ``group`` is the base sample.
+    ``n`` is the base sample size :math:`N` (a power of 2 is recommended), or ``"auto"``: the
+    design at the largest size of :func:`auto_sizes`, whose prefixes are the designs of the
+    smaller sizes; the other arguments: :mod:`workbench.methods`, ``**options``: :class:`Options`.
     """
     problem = check_problem(problem)
     o = resolve_options(METHOD, Options, options)
@@ -569,7 +552,8 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
         raise failed_samples_error(METHOD, n, codes, {k: a["nonfinite"] for k, a in acc.items()},
                                    np.concatenate(failed_rows), DROP_HELP)
     if on_failure == "fill":  # raises the policy's own message (missing entry, not a number)
-        fill_values(METHOD, fill_value, [k for k, a in acc.items() if a["n_failed"] and k not in fills])
+        need = [k for k, a in acc.items() if a["n_failed"] and k not in fills]
+        fill_values(METHOD, fill_value, need)
 
     results, todo = [], {}
     for name, a in acc.items():
@@ -870,9 +854,10 @@ def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> di
     big = np.maximum(np.abs(hi), np.abs(lo))
     ab_big = np.maximum(np.abs(ab_hi), np.abs(ab_lo))
     with np.errstate(invalid="ignore", divide="ignore"):
-        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]  # A and B variance: as _ab_degenerate
+        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]  # as _ab_degenerate
         ab_var = 0.5 * (total[:, 2] + total[:, 3]) - (0.5 * (total[:, 0] + total[:, 1])) ** 2
-        res = jackknife_estimates(sums, counts.astype(np.int64), d, [], design.options["conf_level"])
+        res = jackknife_estimates(sums, counts.astype(np.int64), d, [],
+                                  design.options["conf_level"])
     undefined = ((n_eff < 2) | (hi - lo <= 1e-13 * big) | (ab_hi - ab_lo <= 1e-13 * ab_big)
                  | ~(ab_var > VARIANCE_RTOL))
     out = {k: np.where(undefined[:, None], np.nan, res[k]) for k in ("S1", "S1_conf", "ST", "ST_conf")}
