@@ -184,9 +184,7 @@ def netcdf_attr(value: Any) -> Any:
     ``"none"``, lists as float arrays, mappings as JSON strings."""
     if value is None:
         return "none"
-    if isinstance(value, (bool, np.bool_)):
-        return int(value)
-    if isinstance(value, numbers.Integral):
+    if isinstance(value, (bool, np.bool_, numbers.Integral)):
         return int(value)
     if isinstance(value, numbers.Real):
         return float(value)
@@ -284,12 +282,11 @@ def sobol_points_arguments(method: str, options_cls, problem, n, seed, options, 
 def check_design(design: object, method: str) -> Design:
     """Return ``design`` if it was made by ``method``'s sampler, else raise."""
     if not isinstance(design, Design):
-        raise TypeError(f"{method}.analyse needs the Design returned by {method}.sample, got {type(design).__name__}")
+        raise TypeError(f"{method}.analyse needs the Design returned by {method}.sample, "
+                        f"got {type(design).__name__}")
     if design.method != method:
-        raise ValueError(
-            f"{method}.analyse was given a {design.method!r} design; analyse it with "
-            f"workbench.methods.{design.method}.analyse"
-        )
+        raise ValueError(f"{method}.analyse was given a {design.method!r} design; analyse it with "
+                         f"workbench.methods.{design.method}.analyse")
     return design
 
 
@@ -303,12 +300,9 @@ def warn_not_power_of_two(method: str, n: int, what: str) -> None:
     """Warn when a Sobol'-sequence size is not a power of 2."""
     if n & (n - 1):
         lo = 1 << (n.bit_length() - 1)
-        warnings.warn(
-            f"{method}: N={n} {what} is not a power of 2; scrambled Sobol' points keep their "
-            f"balance (and convergence rate) only for N = 2^k, e.g. N={lo} or N={2 * lo}",
-            UserWarning,
-            stacklevel=3,
-        )
+        warnings.warn(f"{method}: N={n} {what} is not a power of 2; scrambled Sobol' points keep "
+                      f"their balance (and convergence rate) only for N = 2^k, e.g. N={lo} or "
+                      f"N={2 * lo}", UserWarning, stacklevel=3)
 
 
 def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
@@ -341,19 +335,16 @@ AS_OUTPUT = "as output"
 
 def base_dataset(design: Design, output_names: list[str]) -> xr.Dataset:
     """Return an empty result Dataset with the ``output`` and ``parameter`` coordinates."""
-    ds = xr.Dataset(
-        coords={
-            "output": ("output", np.array(output_names, dtype=object)),
-            "parameter": ("parameter", np.array(design.problem.names, dtype=object)),
-        }
-    )
+    ds = xr.Dataset(coords={"output": ("output", np.array(output_names, dtype=object)),
+                            "parameter": ("parameter", np.array(design.problem.names, dtype=object))})
     ds["output"].attrs.update(long_name="model output")
     ds["parameter"].attrs.update(long_name="uncertain input parameter")
     ds.attrs.update(design.attrs())
     return ds
 
 
-def put(ds: xr.Dataset, name: str, dims: tuple[str, ...], data: Any, units: str, long_name: str, **attrs: Any) -> None:
+def put(ds: xr.Dataset, name: str, dims: tuple[str, ...], data: Any, units: str, long_name: str,
+        **attrs: Any) -> None:
     """Add a variable with its ``units`` and ``long_name`` attributes."""
     ds[name] = (dims, np.asarray(data))
     ds[name].attrs.update(units=units, long_name=long_name, **attrs)
@@ -368,7 +359,5 @@ def normal_quantile(conf_level: float) -> float:
 
 def is_constant(y: np.ndarray) -> bool:
     """True when ``y`` has (numerically) zero spread."""
-    if y.size == 0:
-        return True
-    return bool(np.ptp(y) <= 1e-13 * float(np.max(np.abs(y))))
+    return y.size == 0 or bool(np.ptp(y) <= 1e-13 * float(np.max(np.abs(y))))
 

@@ -36,14 +36,9 @@ _SHOW = 10
 class FailedSamplesError(ValueError):
     """Some samples failed and ``on_failure="error"`` (the default) was in force.
 
-    Attributes
-    ----------
-    status_counts : dict of int to int
-        Number of samples per non-zero status code.
-    nonfinite_counts : dict of str to int
-        Per output, samples with status 0 but a NaN or infinite value.
-    indices : numpy.ndarray of int
-        All failed sample (row) indices, sorted.
+    Attributes: ``status_counts`` (samples per non-zero status code), ``nonfinite_counts``
+    (per output, samples with status 0 but a NaN or infinite value), ``indices`` (every
+    failed row, sorted).
     """
 
     def __init__(self, message: str, status_counts: dict, nonfinite_counts: dict, indices: np.ndarray):

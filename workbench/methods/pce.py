@@ -451,7 +451,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         put(ds, PCE_N_VALIDATION, ("output",), np.array([r["checks"].size for r in results]),
             INDEX, "validation rows used")
     put(ds, "pce_order", ("output",), stack("order").astype(np.int64), INDEX, "total polynomial degree")
-    put(ds, "pce_n_terms", ("output",), np.array([r["coef"].size for r in results]), INDEX,
+    put(ds, "pce_n_terms", ("output",), [r["coef"].size for r in results], INDEX,
         "terms in the basis of that degree")
     put(ds, "pce_loo_prediction", ("output", "sample"), loo_pred, AS_OUTPUT,
         "cross-validated PCE prediction at each design point (as pce_q2), the surrogate's "
@@ -460,10 +460,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "coefficients on the orthonormal basis (NaN padded)")
     put(ds, "pce_multi_index", ("output", "term", "parameter"), alphas, INDEX,
         "degree of each parameter in each term (-1 padded)")
-    put(ds, "n_effective", ("output",), np.array([r["rows"].size for r in results]), INDEX,
-        "design points used")
-    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), INDEX,
-        "failed samples (rows)")
+    put(ds, "n_effective", ("output",), [r["rows"].size for r in results], INDEX, "design points used")
+    put(ds, "n_failed", ("output",), [c.n_failed for c in cleaned], INDEX, "failed samples (rows)")
     ds.attrs["regression"] = o["regression"]
     add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds

@@ -226,13 +226,12 @@ class SaltelliRows:
         base = self.base_points(k0, k1)
         a, b = base[:, :d], base[:, d:]
         out = np.empty((k1 - k0, step, d))  # (base sample, row of its group, column)
-        out[:, 0] = a
-        for k in range(d):
-            out[:, 1 + k] = a
-            out[:, 1 + k, k] = b[:, k]
-            if self.second_order:
-                out[:, 1 + d + k] = b
-                out[:, 1 + d + k, k] = a[:, k]
+        cols = np.arange(d)
+        out[:, : d + 1] = a[:, None]
+        out[:, 1 + cols, cols] = b
+        if self.second_order:
+            out[:, d + 1 : 2 * d + 1] = b[:, None]
+            out[:, d + 1 + cols, cols] = a
         out[:, -1] = b
         return out.reshape(-1, d)[start - k0 * step: stop - k0 * step]
 
@@ -875,17 +874,9 @@ def time_resolved(design: Design, series: Mapping, status=None, *,
     ``interval = "bootstrap"`` or ``per_column=True`` (the slow reference, the same numbers
     to rounding).
 
-    Parameters
-    ----------
-    design : Design
-        The Sobol' design the series were evaluated on.
-    series : mapping of str to xarray.DataArray
-        Name -> values with dims ``sample`` and ``time`` (read in blocks of at most
-        :data:`SERIES_BLOCK_BYTES`; lazy arrays stay lazy).
-    status : array of int (n_samples,), optional
-        Hard failures (as for :func:`analyse`).
-    per_column : bool
-        Analyse every time step on its own.
+    ``series`` maps names to DataArrays with dims ``sample`` and ``time`` evaluated on
+    ``design`` (read in blocks of at most :data:`SERIES_BLOCK_BYTES`; lazy arrays stay lazy);
+    ``status`` marks hard failures (as for :func:`analyse`).
 
     Returns
     -------
@@ -951,20 +942,10 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
                 full: xr.Dataset | None = None, sizes=None) -> xr.Dataset:
     """Sobol' indices re-estimated on the first N' base samples of a design.
 
-    For N' in :func:`base_sizes` the first N' Saltelli groups are analysed with
-    :func:`analyse`, the same failure policy and options: the design of a run with
-    ``samples = N'`` and the same seed.
-
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As for :func:`analyse` (sliced by prefixes).
-    halvings, min_base : int
-        As for :func:`base_sizes`.
-    full : xarray.Dataset, optional
-        :func:`analyse` of the whole design, if already computed (reused for N' = N).
-    sizes : sequence of int, optional
-        The N' instead of :func:`base_sizes` (the stages of a ``samples = "auto"`` run).
+    For every N' of :func:`base_sizes` (``halvings``, ``min_base``), or of ``sizes`` (the
+    stages of a ``samples = "auto"`` run), the first N' Saltelli groups (the design of a run
+    with ``samples = N'`` and the same seed) are analysed as :func:`analyse` does, with the
+    same arguments; ``full``, the analysis of the whole design if at hand, is reused.
 
     Returns
     -------
