@@ -45,14 +45,15 @@ class Design:
     """
 
     def __init__(self, method: str, problem: Problem, unit=None, values=None, seed: int = 0,
-                 n: int = 0, options: Mapping | None = None, group=None) -> None:
-        self.method = method
-        self.problem = problem
-        self.seed = seed
-        self.n = n
+                 n: int = 0, options: Mapping | None = None, group=None, generator=None,
+                 n_samples: int = 0, group_size: int = 1) -> None:
+        self.method, self.problem, self.seed, self.n = method, problem, seed, n
         self.options = dict(options or {})
-        self._generator = None
-        self._group_size = 1
+        self._generator, self._group_size = generator, int(group_size)
+        if generator is not None:  # rows generated on demand (:meth:`generated`)
+            self._unit = self._values = self._group = None
+            self._n_samples = int(n_samples)
+            return
         unit = np.asarray(unit, dtype=float).view()
         values = np.asarray(values, dtype=float).view()
         d = problem.num_vars
@@ -77,22 +78,13 @@ class Design:
         the same rows whatever the blocks); row ``i`` is in failure group
         ``i // group_size``; the other arguments as for :class:`Design`.
         """
-        self = cls.__new__(cls)
-        self.method, self.problem, self.seed, self.n = method, problem, seed, n
-        self.options = dict(options)
-        self._generator = generator
-        self._group_size = int(group_size)
-        self._unit = self._values = self._group = None
-        self._n_samples = int(n_samples)
-        return self
+        return cls(method, problem, seed=seed, n=n, options=options, generator=generator,
+                   n_samples=n_samples, group_size=group_size)
 
-    def __reduce__(self):
-        # rebuild through the constructors: read-only arrays again, generators stay lazy
-        if self._generator is not None:
-            return (_rebuild_generated, (self.method, self.problem, self._generator, self._n_samples,
-                                         self.seed, self.n, self.options, self._group_size))
+    def __reduce__(self):  # through the constructor: read-only arrays again, generators lazy
         return (Design, (self.method, self.problem, self._unit, self._values, self.seed, self.n,
-                         self.options, self._group))
+                         self.options, self._group, self._generator, self._n_samples,
+                         self._group_size))
 
     @property
     def generated_rows(self) -> bool:
@@ -172,11 +164,6 @@ class Design:
 def _read_only(arr: np.ndarray) -> np.ndarray:
     arr.setflags(write=False)
     return arr
-
-
-def _rebuild_generated(method, problem, generator, n_samples, seed, n, options, group_size):
-    return Design.generated(method, problem, generator, n_samples=n_samples, seed=seed, n=n,
-                            options=options, group_size=group_size)
 
 
 def netcdf_attr(value: Any) -> Any:

@@ -178,16 +178,14 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if np.ptp(c.y[c.keep]) == 0:
             warnings.warn(f"morris: output {c.name!r} is constant; its elementary effects are all 0")
 
-    delta = o["levels"] / (2.0 * (o["levels"] - 1))
     ds = base_dataset(design, names)
-    ds.attrs["delta"] = delta
+    ds.attrs["delta"] = o["levels"] / (2.0 * (o["levels"] - 1))
     dims = ("output", "parameter")
     unit_note = "output change per unit of input quantile (unit-cube elementary effect)"
-    put(ds, "mu", dims, stats["mu"], AS_OUTPUT, "mean elementary effect (Morris 1991)", comment=unit_note)
-    put(ds, "mu_star", dims, stats["mu_star"], AS_OUTPUT,
-        "mean absolute elementary effect (Campolongo 2007)", comment=unit_note)
-    put(ds, "sigma", dims, stats["sigma"], AS_OUTPUT, "standard deviation of the elementary effects",
-        comment=unit_note)
+    for key, what in (("mu", "mean elementary effect (Morris 1991)"),
+                      ("mu_star", "mean absolute elementary effect (Campolongo 2007)"),
+                      ("sigma", "standard deviation of the elementary effects")):
+        put(ds, key, dims, stats[key], AS_OUTPUT, what, comment=unit_note)
     if o["optimal_trajectories"] is not None:
         interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
                     "independently, so a bootstrap over them has no stated coverage")
@@ -198,7 +196,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=f"{unit_note}; {interval}")
     ds.attrs["interval"] = interval
     put(ds, "n_effective", ("output",), n_eff, "1", "trajectories used")
-    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), "1", "failed samples (rows)")
+    put(ds, "n_failed", ("output",), [c.n_failed for c in cleaned], "1", "failed samples (rows)")
     add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds
 

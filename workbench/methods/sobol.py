@@ -656,7 +656,6 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
     S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
     S2, S2c = (np.full((n_out, d, d), np.nan) for _ in range(2))
     n_eff = np.array([e["n_effective"] for e in per_output], dtype=np.int64)
-    iu = np.triu_indices(d, 1)
     for k, e in enumerate(per_output):
         res, what = e["result"], f"sobol: output {e['name']!r}"
         if res is None:
@@ -669,11 +668,9 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
         elif np.isnan(res["S1_conf"]).any() and n_rep > 1:
             warnings.warn(f"{what}: fewer than 2 replicates, or a replicate whose removal leaves "
                           "no variance, so its intervals are undefined (NaN)")
-        if o["second_order"]:
+        if o["second_order"]:  # the upper triangle mirrored
             for m, src in ((S2, res["S2"]), (S2c, res["S2_conf"])):
-                src = np.asarray(src, float)
-                m[k][iu] = src[iu]
-                m[k][(iu[1], iu[0])] = src[iu]
+                m[k] = np.where(np.isnan(src), np.transpose(src), src)
 
     ds = base_dataset(design, [e["name"] for e in per_output])
     half = f"half-width of the {o['conf_level']:g} {kind} interval of"
