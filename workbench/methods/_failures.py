@@ -60,16 +60,9 @@ class Cleaned:
     n_failed: int
 
 
-def clean_outputs(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None,
-    on_failure: str,
-    fill_value: object,
-    *,
-    method: str,
-    drop_help: str | None,
-) -> list[Cleaned]:
+def clean_outputs(design: Design, outputs: Mapping[str, np.ndarray], status: np.ndarray | None,
+                  on_failure: str, fill_value: object, *, method: str,
+                  drop_help: str | None) -> list[Cleaned]:
     """Validate outputs and status against the design and apply the failure policy.
 
     ``outputs``, ``status``, ``on_failure`` and ``fill_value`` are those of the method
@@ -85,12 +78,12 @@ def clean_outputs(
 
     arrays = {name: np.asarray(values).astype(float) for name, values in outputs.items()}
     failed = {name: bad_status | ~np.isfinite(y) for name, y in arrays.items()}
-    any_failed = np.zeros(n, dtype=bool)
-    for f in failed.values():
-        any_failed |= f
-
+    any_failed = np.logical_or.reduce(list(failed.values()))
     if on_failure == "error" and any_failed.any():
-        raise _error(method, n, st, arrays, any_failed, drop_help)
+        codes, counts = np.unique(st[bad_status], return_counts=True)
+        nonfinite = {name: int((~np.isfinite(y) & ~bad_status).sum()) for name, y in arrays.items()}
+        raise failed_samples_error(method, n, dict(zip(codes.tolist(), counts.tolist())), nonfinite,
+                                   np.flatnonzero(any_failed), drop_help)
 
     if on_failure == "fill":
         fills = fill_values(method, fill_value, [name for name in arrays if failed[name].any()])
@@ -167,14 +160,6 @@ def fill_values(method: str, fill_value: object, need: list) -> dict[str, float]
             )
         out[name] = float(v)
     return out
-
-
-def _error(method, n, st, arrays, any_failed, drop_help) -> FailedSamplesError:
-    """Build the ``FailedSamplesError`` for ``on_failure="error"``."""
-    codes, counts = np.unique(st[st != 0], return_counts=True)
-    status_counts = {int(c): int(k) for c, k in zip(codes, counts)}
-    nonfinite = {name: int((~np.isfinite(y) & (st == 0)).sum()) for name, y in arrays.items()}
-    return failed_samples_error(method, n, status_counts, nonfinite, np.flatnonzero(any_failed), drop_help)
 
 
 def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: dict, idx: np.ndarray,

@@ -58,7 +58,6 @@ Communications 117, 35-43.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import warnings
 from dataclasses import dataclass
@@ -498,11 +497,6 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     # base samples per block: R x size bootstrap weights and size x k_terms terms in flight
     size = max(1, min(n_base, STREAM_BLOCK_DRAWS // max(R, k_terms)))
     blocks = [(k0 * step, min(k0 + size, n_base) * step) for k0 in range(0, n_base, size)]
-    fills = {}
-    if on_failure == "fill":  # a bad fill value is an error only for an output that needs it
-        for name in outputs:
-            with contextlib.suppress(ValueError):
-                fills.update(fill_values(METHOD, fill_value, [name]))
 
     def cleaned(name, r0, r1, bad):
         """Output rows, failed mask, kept groups and y of the kept groups (filled if asked)."""
@@ -512,9 +506,9 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
             keep = ~f.reshape(-1, step).any(axis=1)
             return y, f, keep, y.reshape(-1, step)[keep].ravel()
         yk = y
-        if on_failure == "fill" and f.any():
+        if on_failure == "fill" and f.any():  # a bad fill value is an error only where needed
             yk = y.copy()
-            yk[f] = fills.get(name, np.nan)
+            yk[f] = fill_values(METHOD, fill_value, [name])[name]
         return y, f, np.ones(f.size // step, bool), yk
 
     acc = {name: dict(kept=np.zeros(len(blocks), np.int64), n_failed=0, nonfinite=0, count=0,
@@ -550,9 +544,6 @@ def streamed_estimates(design: Design, outputs: Mapping, status, on_failure: str
     if on_failure == "error" and any(rows.size for rows in failed_rows):
         raise failed_samples_error(METHOD, n, codes, {k: a["nonfinite"] for k, a in acc.items()},
                                    np.concatenate(failed_rows), DROP_HELP)
-    if on_failure == "fill":  # raises the policy's own message (missing entry, not a number)
-        need = [k for k, a in acc.items() if a["n_failed"] and k not in fills]
-        fill_values(METHOD, fill_value, need)
 
     results, todo = [], {}
     for name, a in acc.items():
