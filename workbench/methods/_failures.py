@@ -196,10 +196,6 @@ def failure_dependence(unit: np.ndarray, failed: np.ndarray) -> np.ndarray:
     return np.array([ks_2samp(unit[failed, j], unit[~failed, j]).pvalue for j in range(d)])
 
 
-def _p_text(p: float) -> str:
-    return "< 1e-16" if p < 1e-16 else f"= {p:.1e}"
-
-
 def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray], on_failure: str) -> None:
     """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute
     to the result ``ds`` of ``design`` (in place); ``failed`` maps every output to its
@@ -224,7 +220,8 @@ def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray],
         p[k] = failure_dependence(unit, np.asarray(f)[:rows])
         hit = [(design.problem.names[j], p[k, j]) for j in range(d) if p[k, j] < FAILURE_ALPHA / d]
         if hit:
-            which = ", ".join(f"{n} (KS p {_p_text(v)})" for n, v in hit)
+            which = ", ".join(f"{n} (KS p {'< 1e-16' if v < 1e-16 else f'= {v:.1e}'})"
+                              for n, v in hit)
             notes.append(f"{name}: failures depend on {which}; with on_failure={on_failure!r} the indices "
                          "describe the inputs conditioned on success")
     ds[FAILURE_PVALUE] = (("output", "parameter"), p)

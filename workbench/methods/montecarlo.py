@@ -1,9 +1,7 @@
 """Monte Carlo (quasi-Monte Carlo) propagation: moments, quantiles, exceedance probabilities.
 
-Design
-------
-``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) in the unit cube,
-mapped to input values by the inverse CDF of each marginal.
+Design: ``n`` scrambled Sobol' points (:class:`scipy.stats.qmc.Sobol`, seeded) mapped to
+input values by the inverse CDF of each marginal.
 
 Estimators (:math:`m` usable samples :math:`y_1..y_m`, confidence level :math:`\\gamma`,
 :math:`z = \\Phi^{-1}((1 + \\gamma)/2)`)
@@ -31,10 +29,9 @@ The intervals assume independent samples; for scrambled Sobol' points they are
 conservative (randomised QMC has no larger variance than MC for these estimators in
 practice).
 
-Thresholds differ per output: option ``thresholds = {output: [t1, t2, ...]}``. The result has
-a ``threshold`` dimension (index ``0 .. K-1``, ``K`` = the largest number declared for one
-output) and ``threshold_value(output, threshold)`` holding the thresholds, NaN-padded; the
-exceedance variables are NaN where ``threshold_value`` is NaN.
+Thresholds differ per output (``thresholds = {output: [t1, t2, ...]}``): the ``threshold``
+dimension indexes them, ``threshold_value(output, threshold)`` holds them, NaN-padded (and
+the exceedance variables are NaN there).
 """
 
 from __future__ import annotations

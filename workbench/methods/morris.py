@@ -91,17 +91,13 @@ OPTIONS: dict[str, object] = Options.defaults()
 DROP_HELP = "drops every trajectory that holds a failed sample (n_effective trajectories are used)"
 
 
-def _trajectories(n: int, o: dict) -> int:
-    return o["optimal_trajectories"] if o["optimal_trajectories"] is not None else n
-
-
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`, with
     :math:`r` = ``optimal_trajectories`` if given, else ``n`` (arguments as for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
-    return _trajectories(n, o) * (d + 1)
+    return (o["optimal_trajectories"] or n) * (d + 1)
 
 
 def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarray]:

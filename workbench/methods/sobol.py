@@ -395,9 +395,8 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
     :math:`t_{R-1,(1+\\gamma)/2}\\sqrt{\\widehat{\\operatorname{Var}}}`. Empty replicates
     (``on_failure="drop"``) are left out; with fewer than 2 the half-widths are NaN.
 
-    ``sums`` is ``(R, ..., k)`` and ``counts`` ``(R, ...)``: the middle axes (time for
-    :func:`time_resolved`) are analysed independently and come first in the results, e.g.
-    ``S1`` of shape ``(..., d)``.
+    ``sums`` is ``(R, ..., k)``, ``counts`` ``(R, ...)``: the middle axes (time) are analysed
+    independently and come first in the results (``S1`` of shape ``(..., d)``).
     """
     from scipy.stats import t as student
 
