@@ -58,9 +58,8 @@ class Design:
         values = np.asarray(values, dtype=float).view()
         d = problem.num_vars
         if unit.ndim != 2 or unit.shape[1] != d or values.shape != unit.shape:
-            raise ValueError(
-                f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, values {values.shape}"
-            )
+            raise ValueError(f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, "
+                             f"values {values.shape}")
         group = np.arange(unit.shape[0]) if group is None else np.asarray(group, dtype=np.int64).view()
         if group.shape != (unit.shape[0],):
             raise ValueError(f"group must have shape ({unit.shape[0]},); got {group.shape}")

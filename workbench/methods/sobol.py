@@ -37,11 +37,9 @@ rows of the standardised output (as SALib):
       S_{ij} = \\frac{1}{V} \\frac{1}{N} \\sum_k \\left(f(B_A^{(i)})_k f(A_B^{(j)})_k - f(A)_k f(B)_k\\right)
                - S_i - S_j
 
-Intervals (``interval``): ``"replicates"`` (default), R interleaved, independently
-scrambled sequences and the delete-one-replicate jackknife (:func:`jackknife_estimates`);
-``"bootstrap"``, SALib's bootstrap over base samples (not calibrated:
-:data:`BOOTSTRAP_CAVEAT`). Designs beyond :data:`IN_MEMORY_ROWS` rows are analysed block by
-block (:func:`streamed_estimates`), so memory does not grow with N.
+Intervals: ``"replicates"`` (R interleaved, independently scrambled sequences and the
+delete-one-replicate jackknife, :func:`jackknife_estimates`) or ``"bootstrap"`` (SALib's;
+:data:`BOOTSTRAP_CAVEAT`). Beyond :data:`IN_MEMORY_ROWS` rows: :func:`streamed_estimates`.
 
 References
 ----------
@@ -286,11 +284,6 @@ def _indices_from_means(means: np.ndarray, d: int, pairs: list) -> tuple[np.ndar
     return s1, st, s2
 
 
-def _ab_degenerate(ab: np.ndarray, y: np.ndarray) -> bool:
-    """True when the A and B rows of a design are (numerically) constant while ``y`` is not."""
-    return is_constant(ab) or float(np.var(ab)) <= VARIANCE_RTOL * float(np.var(y))
-
-
 def _terms(y: np.ndarray, d: int, step: int, second_order: bool, pairs: list) -> np.ndarray:
     """Per-base-sample terms of the estimators (rows: base samples), from standardised ``y``."""
     blocks = y.reshape(-1, step)
@@ -438,11 +431,10 @@ def block_weights(seed: int, block: int, left: np.ndarray, groups_left: int,
                   groups: int) -> np.ndarray:
     """Bootstrap counts (R, groups) of one block's kept groups for every replicate.
 
-    Each of the R replicates draws ``n_eff`` groups with replacement from all kept groups.
-    Visiting the blocks in order, a replicate's draws in this block are binomial in its
-    draws not yet placed (``left`` (R,), reduced in place) with this block's share
-    ``groups / groups_left`` of the groups not yet visited (the sequential construction of
-    the multinomial), and uniform over the block's groups; ``(seed, block)`` seeds them.
+    Each replicate draws ``n_eff`` groups with replacement from all kept groups: visiting
+    the blocks in order, its draws in this block are binomial in its draws not yet placed
+    (``left`` (R,), reduced in place) with the block's share ``groups / groups_left`` of the
+    groups not yet visited (the sequential multinomial), uniform over the block's groups.
     """
     R = left.size
     c = np.random.default_rng([seed, 0, block]).binomial(left, min(groups / groups_left, 1.0))
@@ -635,13 +627,10 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
     else:
         per_output = _in_memory_estimates(design, outputs, status, on_failure, fill_value)
         bootstrap = "multinomial, SALib's resample indices (saltelli_estimates)"
-    if n_rep > 1:
-        interval = (f"replicates: {n_rep} independently scrambled Sobol' sequences (interleaved), "
-                    f"delete-one-replicate jackknife, Student t with {n_rep - 1} degrees of freedom")
-        kind = "replicate-jackknife"
-    else:
-        interval = "bootstrap: " + bootstrap + "; " + BOOTSTRAP_CAVEAT
-        kind = "bootstrap"
+    kind = "replicate-jackknife" if n_rep > 1 else "bootstrap"
+    interval = (f"replicates: {n_rep} independently scrambled Sobol' sequences (interleaved), "
+                f"delete-one-replicate jackknife, Student t with {n_rep - 1} degrees of freedom"
+                if n_rep > 1 else f"bootstrap: {bootstrap}; {BOOTSTRAP_CAVEAT}")
     n_out = len(per_output)
     S1, S1c, ST, STc = (np.full((n_out, d), np.nan) for _ in range(4))
     S2, S2c = (np.full((n_out, d, d), np.nan) for _ in range(2))
@@ -705,6 +694,7 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
     results = []
     for c in cleaned:
         y = c.y[c.keep]
+        ab = y.reshape(-1, step)[:, [0, -1]]  # the A and B rows
         entry = {"name": c.name, "n_effective": y.size // step, "n_failed": c.n_failed,
                  "result": None, "failed": c.failed}
         results.append(entry)
@@ -712,7 +702,7 @@ def _in_memory_estimates(design: Design, outputs: Mapping, status, on_failure: s
             entry["reason"] = "few"
         elif is_constant(y):
             entry["reason"] = "constant"
-        elif _ab_degenerate(y.reshape(-1, step)[:, [0, -1]], y):
+        elif is_constant(ab) or float(np.var(ab)) <= VARIANCE_RTOL * float(np.var(y)):
             entry["reason"] = "constant-ab"
         elif R > 1:
             T, pairs = _standard_terms(y, d, o["second_order"])
@@ -840,7 +830,7 @@ def series_estimates(values: np.ndarray, hard: np.ndarray, design: Design) -> di
     big = np.maximum(np.abs(hi), np.abs(lo))
     ab_big = np.maximum(np.abs(ab_hi), np.abs(ab_lo))
     with np.errstate(invalid="ignore", divide="ignore"):
-        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]  # as _ab_degenerate
+        total = sums.sum(axis=0) / np.maximum(n_eff, 1)[:, None]  # as in memory
         ab_var = 0.5 * (total[:, 2] + total[:, 3]) - (0.5 * (total[:, 0] + total[:, 1])) ** 2
         res = jackknife_estimates(sums, counts.astype(np.int64), d, [],
                                   design.options["conf_level"])
@@ -883,7 +873,7 @@ def time_resolved(design: Design, series: Mapping, status=None, *,
     out: dict[str, list] = {k: [] for k in keys}
     for name, da in series.items():
         step = max(1, SERIES_BLOCK_BYTES // (8 * max(1, da.sizes["sample"])))
-        blocks: dict[str, list] = {k: [] for k in keys}
+        parts = []
         for t0 in range(0, da.sizes["time"], step):
             with dask.config.set(scheduler="synchronous"):
                 values = np.asarray(da.isel(time=slice(t0, t0 + step))
@@ -896,10 +886,9 @@ def time_resolved(design: Design, series: Mapping, status=None, *,
                     warnings.simplefilter("ignore")  # constant columns (t = 0) give NaN indices
                     res = _analyse(design, cols, status, "drop", None, failure_test=False)
                 res = {k: res[k].values for k in keys}
-            for key in keys:
-                blocks[key].append(res[key])
+            parts.append(res)
         for key in keys:
-            out[key].append(np.concatenate(blocks[key], axis=0))
+            out[key].append(np.concatenate([part[key] for part in parts], axis=0))
     coords = {"series": ("series", list(series), {"long_name": "analysed time series"}),
               "parameter": ("parameter", list(design.names))}
     first = next(iter(series.values()), None)
