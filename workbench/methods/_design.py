@@ -58,8 +58,8 @@ class Design:
         values = np.asarray(values, dtype=float).view()
         d = problem.num_vars
         if unit.ndim != 2 or unit.shape[1] != d or values.shape != unit.shape:
-            raise ValueError(f"design arrays must have shape (n_samples, {d}); got unit {unit.shape}, "
-                             f"values {values.shape}")
+            raise ValueError(f"design arrays must have shape (n_samples, {d}); got unit "
+                             f"{unit.shape}, values {values.shape}")
         group = np.arange(unit.shape[0]) if group is None else np.asarray(group, dtype=np.int64).view()
         if group.shape != (unit.shape[0],):
             raise ValueError(f"group must have shape ({unit.shape[0]},); got {group.shape}")
@@ -152,11 +152,9 @@ class Design:
         out: dict[str, Any] = dict(method=self.method, N=int(self.n), seed=int(self.seed),
                                    num_vars=int(self.problem.num_vars), n_samples=self.n_samples,
                                    parameters=",".join(self.problem.names))
-        for p in self.problem.parameters:
-            out[f"distribution_{p.name}"] = str(p)
+        out.update({f"distribution_{p.name}": str(p) for p in self.problem.parameters})
         out.update(self.problem.attrs())
-        for key, value in self.options.items():
-            out[key] = netcdf_attr(value)
+        out.update({key: netcdf_attr(value) for key, value in self.options.items()})
         return out
 
 
@@ -193,11 +191,9 @@ def check_problem(problem: object) -> Problem:
 
 def check_int(name: str, value: object, minimum: int, method: str) -> int:
     """Return ``value`` as an ``int >= minimum`` or raise ``ValueError``."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ValueError(f"{method}: {name} must be an integer, got {value!r}")
+    integral = isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+    if not (integral or isinstance(value, float) and value.is_integer()):
+        raise ValueError(f"{method}: {name} must be an integer, got {value!r}")
     value = int(value)
     if value < minimum:
         raise ValueError(f"{method}: {name} must be >= {minimum}, got {value}")
@@ -235,8 +231,7 @@ def resolve_options(method: str, options_cls: type[MethodOptions],
     defaults = options_cls.defaults()
     unknown = [k for k in options if k not in defaults]
     if unknown:
-        msg = unknown_name_message("option", unknown[0], defaults)
-        raise ValueError(f"{method}: {msg}")
+        raise ValueError(f"{method}: {unknown_name_message('option', unknown[0], defaults)}")
     try:
         return options_cls.model_validate(dict(options)).model_dump()
     except ValidationError as exc:
@@ -321,8 +316,9 @@ AS_OUTPUT = "as output"
 
 def base_dataset(design: Design, output_names: list[str]) -> xr.Dataset:
     """Return an empty result Dataset with the ``output`` and ``parameter`` coordinates."""
+    names = np.array(design.problem.names, dtype=object)
     ds = xr.Dataset(coords={"output": ("output", np.array(output_names, dtype=object)),
-                            "parameter": ("parameter", np.array(design.problem.names, dtype=object))})
+                            "parameter": ("parameter", names)})
     ds["output"].attrs.update(long_name="model output")
     ds["parameter"].attrs.update(long_name="uncertain input parameter")
     ds.attrs.update(design.attrs())

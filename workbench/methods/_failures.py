@@ -75,7 +75,6 @@ def clean_outputs(design: Design, outputs: Mapping[str, np.ndarray], status: np.
     n = design.n_samples
     st = np.zeros(n, dtype=np.int64) if status is None else status_codes(method, status)
     bad_status = st != 0
-
     arrays = {name: np.asarray(values).astype(float) for name, values in outputs.items()}
     failed = {name: bad_status | ~np.isfinite(y) for name, y in arrays.items()}
     any_failed = np.logical_or.reduce(list(failed.values()))
@@ -84,10 +83,8 @@ def clean_outputs(design: Design, outputs: Mapping[str, np.ndarray], status: np.
         nonfinite = {name: int((~np.isfinite(y) & ~bad_status).sum()) for name, y in arrays.items()}
         raise failed_samples_error(method, n, dict(zip(codes.tolist(), counts.tolist())), nonfinite,
                                    np.flatnonzero(any_failed), drop_help)
-
     if on_failure == "fill":
         fills = fill_values(method, fill_value, [name for name in arrays if failed[name].any()])
-
     cleaned = []
     for name, y in arrays.items():
         f = failed[name]

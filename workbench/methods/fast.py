@@ -138,8 +138,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     cleaned = clean_outputs(design, outputs, status, on_failure, fill_value, method=METHOD, drop_help=None)
     o = design.options
     d = design.problem.num_vars
-    names = [c.name for c in cleaned]
-    S1, S1c, ST, STc = (np.full((len(cleaned), d), np.nan) for _ in range(4))
+    S1, ST = (np.full((len(cleaned), d), np.nan) for _ in range(2))
     for k, c in enumerate(cleaned):
         if is_constant(c.y):
             warnings.warn(f"fast: output {c.name!r} is constant; its indices are undefined (NaN)")
@@ -156,12 +155,12 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             np.random.set_state(state)
         S1[k], ST[k] = res["S1"], res["ST"]  # SALib's S1_conf/ST_conf are not reported
 
-    ds = base_dataset(design, names)
+    ds = base_dataset(design, [c.name for c in cleaned])
     dims = ("output", "parameter")
-    put(ds, "S1", dims, S1, INDEX, "first-order index (eFAST, Saltelli 1999)")
-    put(ds, "S1_conf", dims, S1c, INDEX, "no interval (NaN): see the attribute comment", comment=NO_INTERVAL)
-    put(ds, "ST", dims, ST, INDEX, "total-order index (eFAST, Saltelli 1999)")
-    put(ds, "ST_conf", dims, STc, INDEX, "no interval (NaN): see the attribute comment", comment=NO_INTERVAL)
+    for index, value, order in (("S1", S1, "first"), ("ST", ST, "total")):
+        put(ds, index, dims, value, INDEX, f"{order}-order index (eFAST, Saltelli 1999)")
+        put(ds, f"{index}_conf", dims, np.full_like(value, np.nan), INDEX,
+            "no interval (NaN): see the attribute comment", comment=NO_INTERVAL)
     ds.attrs["interval"] = NO_INTERVAL
     put(ds, "n_effective", ("output",), np.full(len(cleaned), design.n, dtype=np.int64), INDEX,
         "points per search curve used")

@@ -191,12 +191,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if m >= 4 and std[k] > 0:
             std_conf[k] = z * std_standard_error(y, std[k])
         qv[k] = np.quantile(y, qs)
-        for j, p in enumerate(qs):
-            qlo[k, j], qhi[k, j] = quantile_interval(y, p, gamma)
+        qlo[k], qhi[k] = np.array([quantile_interval(y, p, gamma) for p in qs]).T
         for j, t in enumerate(o["thresholds"].get(c.name, [])):
             hits = int(m - np.searchsorted(y, t, side="right"))
-            tv[k, j] = t
-            pe[k, j] = hits / m
+            tv[k, j], pe[k, j] = t, hits / m
             plo[k, j], phi[k, j] = wilson_interval(hits, m, gamma)
 
     ds = base_dataset(design, [c.name for c in cleaned])

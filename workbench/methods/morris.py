@@ -155,7 +155,6 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     d = design.problem.num_vars
     lo, hi = _quantile_span(design.problem, o["tail"])
     grid = (np.asarray(design.unit) - lo) / (hi - lo)
-    names = [c.name for c in cleaned]
     stats = {k: np.full((len(cleaned), d), np.nan) for k in ("mu", "mu_star", "sigma", "mu_star_conf")}
     n_eff = np.zeros(len(cleaned), dtype=np.int64)
     for k, c in enumerate(cleaned):
@@ -174,7 +173,7 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if np.ptp(c.y[c.keep]) == 0:
             warnings.warn(f"morris: output {c.name!r} is constant; its elementary effects are all 0")
 
-    ds = base_dataset(design, names)
+    ds = base_dataset(design, [c.name for c in cleaned])
     ds.attrs["delta"] = o["levels"] / (2.0 * (o["levels"] - 1))
     dims = ("output", "parameter")
     unit_note = "output change per unit of input quantile (unit-cube elementary effect)"
@@ -182,12 +181,11 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
                       ("mu_star", "mean absolute elementary effect (Campolongo 2007)"),
                       ("sigma", "standard deviation of the elementary effects")):
         put(ds, key, dims, stats[key], AS_OUTPUT, what, comment=unit_note)
-    if o["optimal_trajectories"] is not None:
-        interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
-                    "independently, so a bootstrap over them has no stated coverage")
-    else:
-        interval = ("bootstrap over the independent trajectories (SALib's, normal interval): for the "
-                    "expectation of |EE| over random trajectories on this grid")
+    interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
+                "independently, so a bootstrap over them has no stated coverage"
+                if o["optimal_trajectories"] is not None else
+                "bootstrap over the independent trajectories (SALib's, normal interval): for the "
+                "expectation of |EE| over random trajectories on this grid")
     put(ds, "mu_star_conf", dims, stats["mu_star_conf"], AS_OUTPUT,
         f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=f"{unit_note}; {interval}")
     ds.attrs["interval"] = interval

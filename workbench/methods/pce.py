@@ -185,11 +185,10 @@ def _univariate(problem: Problem, order: int, values: np.ndarray) -> list[np.nda
     """Orthonormal univariate polynomials of degree 0..order of each marginal at ``values``."""
     import chaospy
 
-    out = []
-    for j, marginal in enumerate(problem.marginals):
-        polys = chaospy.generate_expansion(order, marginal, normed=True)
-        out.append(np.asarray(polys(values[:, j]), dtype=float).reshape(order + 1, -1))
-    return out
+    polys = [chaospy.generate_expansion(order, marginal, normed=True)
+             for marginal in problem.marginals]
+    return [np.asarray(p(values[:, j]), dtype=float).reshape(order + 1, -1)
+            for j, p in enumerate(polys)]
 
 
 def _product(uni: list[np.ndarray], alpha: np.ndarray) -> np.ndarray:
@@ -395,11 +394,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             resid = loo if _fixed_procedure(o) else cross_validated_residuals(basis, y, rows, o, d)
             q2, q2_fixed = q2_score(y, resid), q2_score(y, loo)
             pred_checks = psi[checks] @ coef
-            q2_val = q2_score(c.y[checks], c.y[checks] - pred_checks) \
-                if o["validation_samples"] else np.nan
-            honest, what = (q2, "cross-validated Q2 (selection redone per fold)")
+            q2_val, honest, what = np.nan, q2, "cross-validated Q2 (selection redone per fold)"
             if o["validation_samples"]:
-                honest, what = q2_val, f"validation Q2 ({checks.size} Monte Carlo points)"
+                q2_val = honest = q2_score(c.y[checks], c.y[checks] - pred_checks)
+                what = f"validation Q2 ({checks.size} Monte Carlo points)"
             if not honest >= o["q2_warn"]:
                 warnings.warn(
                     f"pce: output {c.name!r}: {what} = {honest:.4f} < q2_warn = {o['q2_warn']:g} "
@@ -460,7 +458,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         "coefficients on the orthonormal basis (NaN padded)")
     put(ds, "pce_multi_index", ("output", "term", "parameter"), alphas, INDEX,
         "degree of each parameter in each term (-1 padded)")
-    put(ds, "n_effective", ("output",), [r["rows"].size for r in results], INDEX, "design points used")
+    put(ds, "n_effective", ("output",), [r["rows"].size for r in results], INDEX,
+        "design points used")
     put(ds, "n_failed", ("output",), [c.n_failed for c in cleaned], INDEX, "failed samples (rows)")
     ds.attrs["regression"] = o["regression"]
     add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)

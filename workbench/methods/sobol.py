@@ -163,9 +163,8 @@ def _resolve_n(n: object, o: Mapping) -> int:
 
 
 def n_replicates(options: Mapping, n: int) -> int:
-    """Return the number R of scrambled sequences of a design of N base samples: 1 for
-    ``interval="bootstrap"``, else ``min(replicates, N)`` (so every prefix of N' base
-    samples is the design of ``samples = N'``)."""
+    """Return the number R of scrambled sequences of N base samples: 1 for the bootstrap, else
+    ``min(replicates, N)`` (so that a prefix of N' base samples is the design of N')."""
     return 1 if options["interval"] == "bootstrap" else min(int(options["replicates"]), int(n))
 
 
@@ -340,13 +339,10 @@ def saltelli_estimates(y: np.ndarray, num_vars: int, *, second_order: bool, num_
 
 def _pack(means: np.ndarray, boot: np.ndarray, d: int, pairs: list, z: float, spread: bool) -> dict:
     """The result of :func:`saltelli_estimates` from the term means and their resamples."""
-    s1, st, s2 = _indices_from_means(means, d, pairs)
-    s1_b, st_b, s2_b = _indices_from_means(boot, d, pairs)
-    zero = np.zeros(d)
-    return _result(d, pairs, (s1, st, s2),
-                   (z * s1_b.std(axis=0, ddof=1) if spread else zero,
-                    z * st_b.std(axis=0, ddof=1) if spread else zero,
-                    z * s2_b.std(axis=0, ddof=1)))
+    half = [z * b.std(axis=0, ddof=1) for b in _indices_from_means(boot, d, pairs)]
+    if not spread:  # constant A and B rows: S1 and ST half-widths 0, as SALib
+        half[:2] = np.zeros(d), np.zeros(d)
+    return _result(d, pairs, _indices_from_means(means, d, pairs), half)
 
 
 def _result(d: int, pairs: list, estimates, halfwidths) -> dict:
@@ -354,11 +350,10 @@ def _result(d: int, pairs: list, estimates, halfwidths) -> dict:
     (s1, st, s2), (s1c, stc, s2c) = estimates, halfwidths
     out = {"S1": s1, "ST": st, "S1_conf": s1c, "ST_conf": stc}
     if pairs:
-        out["S2"] = np.full(np.shape(s2)[:-1] + (d, d), np.nan)
-        out["S2_conf"] = np.full(np.shape(s2)[:-1] + (d, d), np.nan)
-        for m, (i, j) in enumerate(pairs):
-            out["S2"][..., i, j] = s2[..., m]
-            out["S2_conf"][..., i, j] = s2c[..., m]
+        i, j = np.array(pairs).T
+        for key, value in (("S2", s2), ("S2_conf", s2c)):
+            out[key] = np.full(np.shape(s2)[:-1] + (d, d), np.nan)
+            out[key][..., i, j] = value
     return out
 
 
@@ -446,9 +441,8 @@ def block_weights(seed: int, block: int, left: np.ndarray, groups_left: int,
 
 def _status_block(status, start: int, stop: int) -> np.ndarray:
     """Status codes of rows ``start:stop`` as int64 (zeros without a status)."""
-    if status is None:
-        return np.zeros(stop - start, np.int64)
-    return status_codes(METHOD, _read(status, start, stop))
+    return (np.zeros(stop - start, np.int64) if status is None
+            else status_codes(METHOD, _read(status, start, stop)))
 
 
 def _read(arr, start: int, stop: int) -> np.ndarray:
@@ -668,15 +662,13 @@ def _analyse(design: Design, outputs: Mapping, status, on_failure: str, fill_val
     put(ds, "n_effective", ("output",), n_eff, INDEX, "base samples N used (complete Saltelli groups)")
     put(ds, "n_failed", ("output",), np.array([e["n_failed"] for e in per_output]), INDEX,
         "failed samples (rows)")
-    ds.attrs["interval"] = interval
-    ds.attrs["replicates_used"] = int(n_rep)
+    ds.attrs.update(interval=interval, replicates_used=int(n_rep))
     if failure_test:
         untested = "failures not tested for input dependence (streamed analysis of a large design)"
         add_failure_dependence(ds, design, {e["name"]: e.get("failed", untested if e["n_failed"] else None)
                                             for e in per_output}, on_failure)
     if n_rep == 1:
-        ds.attrs["bootstrap"] = bootstrap
-        ds.attrs["interval_caveat"] = BOOTSTRAP_CAVEAT
+        ds.attrs.update(bootstrap=bootstrap, interval_caveat=BOOTSTRAP_CAVEAT)
     return ds
 
 
@@ -774,9 +766,7 @@ def _series_kernel():
                     if k[c]:
                         dv = values[j, c] - mean[c]
                         part[c] += dv * dv
-            for c in range(m):
-                if k[c]:
-                    ss[c] += part[c]
+            ss += part  # 0 for a column whose group is not kept
         std = np.sqrt(ss / np.maximum(n_eff * step, 1))
         # pass 3: the terms of the standardised output, summed by replicate (R, term, column)
         inv = 1.0 / std
@@ -971,11 +961,10 @@ def max_halfwidth(result: xr.Dataset) -> float:
 
     widest = 0.0
     for index in ("S1", "ST", "S2"):
-        if index not in result or conf_name(index) not in result:
-            continue
-        value = np.asarray(result[index], dtype=float)
-        half = np.asarray(result[conf_name(index)], dtype=float)
-        defined = np.isfinite(value)
-        if defined.any():
-            widest = max(widest, float(np.max(np.where(np.isfinite(half), half, np.inf)[defined])))
+        if index in result and conf_name(index) in result:
+            defined = np.isfinite(np.asarray(result[index], dtype=float))
+            half = np.asarray(result[conf_name(index)], dtype=float)
+            half = np.where(np.isfinite(half), half, np.inf)  # of a defined index: infinite
+            if defined.any():
+                widest = max(widest, float(half[defined].max()))
     return widest
