@@ -427,28 +427,28 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     ds["sample"].attrs.update(long_name="design row")
     ds["term"].attrs.update(long_name="polynomial term (chaospy.generate_expansion order)")
     dims = ("output", "parameter")
-
-    def stack(key):
-        return np.array([r[key] for r in results])
-
-    put(ds, "S1", dims, stack("s1"), INDEX, "first-order Sobol' index from the PCE (Sudret 2008)")
-    put(ds, "ST", dims, stack("st"), INDEX, "total-order Sobol' index from the PCE (Sudret 2008)")
-    put(ds, "S2", ("output", "parameter", "parameter_j"), stack("s2"), INDEX,
+    stack = {k: np.array([r[k] for r in results])
+             for k in ("s1", "st", "s2", "mean", "var", "q2", "q2_fixed", "q2_val", "order")}
+    put(ds, "S1", dims, stack["s1"], INDEX, "first-order Sobol' index from the PCE (Sudret 2008)")
+    put(ds, "ST", dims, stack["st"], INDEX, "total-order Sobol' index from the PCE (Sudret 2008)")
+    put(ds, "S2", ("output", "parameter", "parameter_j"), stack["s2"], INDEX,
         "second-order Sobol' index from the PCE (Sudret 2008), symmetric")
-    put(ds, "pce_mean", ("output",), stack("mean"), AS_OUTPUT, "mean of the output from the PCE (c_0)")
-    put(ds, "pce_variance", ("output",), stack("var"), "as output squared",
+    put(ds, "pce_mean", ("output",), stack["mean"], AS_OUTPUT,
+        "mean of the output from the PCE (c_0)")
+    put(ds, "pce_variance", ("output",), stack["var"], "as output squared",
         "variance of the output from the PCE (sum of squared non-constant coefficients)")
-    put(ds, PCE_Q2, ("output",), stack("q2"), INDEX,
+    put(ds, PCE_Q2, ("output",), stack["q2"], INDEX,
         "cross-validated Q2, the order and term selection redone without the points predicted "
         "(exact leave-one-out for least squares at a given order)")
-    put(ds, PCE_Q2_FIXED_BASIS, ("output",), stack("q2_fixed"), INDEX,
+    put(ds, PCE_Q2_FIXED_BASIS, ("output",), stack["q2_fixed"], INDEX,
         "leave-one-out Q2 with the selected basis held fixed (optimistic after selection)")
     if o["validation_samples"]:
-        put(ds, PCE_Q2_VALIDATION, ("output",), stack("q2_val"), INDEX,
+        put(ds, PCE_Q2_VALIDATION, ("output",), stack["q2_val"], INDEX,
             "Q2 on the independent Monte Carlo validation rows (never used by the fit)")
         put(ds, PCE_N_VALIDATION, ("output",), np.array([r["checks"].size for r in results]),
             INDEX, "validation rows used")
-    put(ds, "pce_order", ("output",), stack("order").astype(np.int64), INDEX, "total polynomial degree")
+    put(ds, "pce_order", ("output",), stack["order"].astype(np.int64), INDEX,
+        "total polynomial degree")
     put(ds, "pce_n_terms", ("output",), [r["coef"].size for r in results], INDEX,
         "terms in the basis of that degree")
     put(ds, "pce_loo_prediction", ("output", "sample"), loo_pred, AS_OUTPUT,
