@@ -1,19 +1,10 @@
 """Failed samples: detection and the ``on_failure`` policies shared by every analyser.
 
-A sample *fails* for an output when its status code is not 0 or when the output value is
-NaN or infinite. Per-sample failures are data, never exceptions, until an analyser is asked
-to use them; then the policy decides:
-
-``"error"`` (default)
-    raise :class:`FailedSamplesError` with the counts per status code, the first failed
-    sample indices and the two other policies;
-``"drop"``
-    leave out the failed samples in a way that keeps the estimator valid: whole groups of
-    rows (``Design.group``: a Saltelli base sample for Sobol', a trajectory for Morris, the
-    point itself for PCE and Monte Carlo). FAST cannot drop (its estimator is a Fourier
-    transform of the full periodic search curve);
-``"fill"``
-    replace failed values by ``fill_value`` (a number, or ``{output: number}``).
+A sample *fails* for an output when its status code is not 0 or its value is NaN or
+infinite. ``"error"`` (default) raises :class:`FailedSamplesError` (counts per status code,
+the first failed rows, the other policies); ``"drop"`` leaves out whole groups of rows
+(``Design.group``), which keeps the estimator valid (FAST cannot drop); ``"fill"``
+replaces failed values by ``fill_value`` (a number, or ``{output: number}``).
 """
 
 from __future__ import annotations
@@ -26,8 +17,9 @@ import numpy as np
 
 from ._design import Design
 
-__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "failed_samples_error", "POLICIES",
-           "failure_dependence", "add_failure_dependence", "FAILURE_ALPHA"]
+__all__ = ["FailedSamplesError", "Cleaned", "clean_outputs", "check_outputs", "status_codes",
+           "fill_values", "failed_samples_error", "POLICIES", "failure_dependence",
+           "add_failure_dependence", "FAILURE_ALPHA"]
 
 #: Family-wise level of the per-input tests of :func:`failure_dependence` (Bonferroni over
 #: the inputs of an output).
@@ -44,14 +36,9 @@ _SHOW = 10
 class FailedSamplesError(ValueError):
     """Some samples failed and ``on_failure="error"`` (the default) was in force.
 
-    Attributes
-    ----------
-    status_counts : dict of int to int
-        Number of samples per non-zero status code.
-    nonfinite_counts : dict of str to int
-        Per output, samples with status 0 but a NaN or infinite value.
-    indices : numpy.ndarray of int
-        All failed sample (row) indices, sorted.
+    Attributes: ``status_counts`` (samples per non-zero status code), ``nonfinite_counts``
+    (per output, samples with status 0 but a NaN or infinite value), ``indices`` (every
+    failed row, sorted).
     """
 
     def __init__(self, message: str, status_counts: dict, nonfinite_counts: dict, indices: np.ndarray):
@@ -63,21 +50,8 @@ class FailedSamplesError(ValueError):
 
 @dataclass
 class Cleaned:
-    """One output after the failure policy.
-
-    Attributes
-    ----------
-    name : str
-        Output name.
-    y : numpy.ndarray, shape (n_samples,)
-        Values; failed values replaced by the fill value (``"fill"``) or NaN (``"drop"``).
-    failed : numpy.ndarray of bool
-        Rows that failed for this output.
-    keep : numpy.ndarray of bool
-        Rows the estimator uses (all rows unless ``"drop"``).
-    n_failed : int
-        Number of failed rows.
-    """
+    """One output after the failure policy: ``y`` (failed values filled, or NaN with
+    ``"drop"``), the ``failed`` rows, the rows to ``keep`` (all unless ``"drop"``)."""
 
     name: str
     y: np.ndarray
@@ -86,97 +60,34 @@ class Cleaned:
     n_failed: int
 
 
-def clean_outputs(
-    design: Design,
-    outputs: Mapping[str, np.ndarray],
-    status: np.ndarray | None,
-    on_failure: str,
-    fill_value: object,
-    *,
-    method: str,
-    drop_help: str | None,
-) -> list[Cleaned]:
+def clean_outputs(design: Design, outputs: Mapping[str, np.ndarray], status: np.ndarray | None,
+                  on_failure: str, fill_value: object, *, method: str,
+                  drop_help: str | None) -> list[Cleaned]:
     """Validate outputs and status against the design and apply the failure policy.
 
-    Parameters
-    ----------
-    design : Design
-        The design the outputs were computed on.
-    outputs : mapping of str to array (n_samples,)
-        Model outputs, rows in design order.
-    status : array of int (n_samples,) or None
-        Per-sample status; 0 is success. ``None`` means all 0.
-    on_failure : {"error", "drop", "fill"}
-        The policy.
-    fill_value : float or mapping of str to float or None
-        Needed for ``"fill"``.
-    method : str
-        Method name, for messages.
-    drop_help : str or None
-        What ``"drop"`` does for this method; ``None`` when the method cannot drop.
-
-    Returns
-    -------
-    list of Cleaned
-        One per output, in the order of ``outputs``.
-
-    Raises
-    ------
-    FailedSamplesError
-        ``on_failure="error"`` and at least one sample failed.
-    ValueError
-        Bad shapes, unknown policy, ``"drop"`` for a method that cannot drop, ``"fill"``
-        without a finite ``fill_value``.
+    ``outputs``, ``status``, ``on_failure`` and ``fill_value`` are those of the method
+    protocol (:mod:`workbench.methods`); ``method`` names the method in messages and
+    ``drop_help`` says what ``"drop"`` does for it (``None``: it cannot drop). Returns one
+    :class:`Cleaned` per output; raises :class:`FailedSamplesError` for failed samples with
+    ``on_failure="error"``, ``ValueError`` for bad input.
     """
-    if on_failure not in POLICIES:
-        raise ValueError(f"{method}: on_failure must be one of {', '.join(map(repr, POLICIES))}; got {on_failure!r}")
-    if on_failure == "drop" and drop_help is None:
-        raise ValueError(
-            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier transform '
-            'of the complete periodic search curve, so no sample can be left out. Use on_failure="fill" '
-            'with a fill_value, or on_failure="error" (and fix or re-run the failed samples).'
-        )
-    if not isinstance(outputs, Mapping) or not outputs:
-        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> array (n_samples,)")
+    check_outputs(method, outputs, status, design.n_samples, on_failure, drop_help)
     n = design.n_samples
-    if status is None:
-        st = np.zeros(n, dtype=np.int64)
-    else:
-        st_raw = np.asarray(status)
-        if st_raw.shape != (n,):
-            raise ValueError(f"{method}: status must have shape ({n},) like the design; got {st_raw.shape}")
-        if st_raw.dtype.kind not in "iub" and not np.all(np.isfinite(st_raw) & (st_raw == np.round(st_raw))):
-            raise ValueError(f"{method}: status must hold integer codes (0 = ok)")
-        st = st_raw.astype(np.int64)
+    st = np.zeros(n, dtype=np.int64) if status is None else status_codes(method, status)
     bad_status = st != 0
-
-    arrays: dict[str, np.ndarray] = {}
-    for name, values in outputs.items():
-        if not isinstance(name, str):
-            raise ValueError(f"{method}: output names must be strings, got {name!r}")
-        y = np.asarray(values)
-        if y.shape != (n,):
-            hint = " (one value per design row, in design order)" if y.ndim == 1 else ""
-            raise ValueError(f"{method}: output {name!r} must have shape ({n},){hint}; got {y.shape}")
-        if y.dtype.kind not in "iufb":
-            raise ValueError(f"{method}: output {name!r} must be numeric, got dtype {y.dtype}")
-        arrays[name] = y.astype(float)
-
+    arrays = {name: np.asarray(values).astype(float) for name, values in outputs.items()}
     failed = {name: bad_status | ~np.isfinite(y) for name, y in arrays.items()}
-    any_failed = np.zeros(n, dtype=bool)
-    for f in failed.values():
-        any_failed |= f
-
+    any_failed = np.logical_or.reduce(list(failed.values()))
     if on_failure == "error" and any_failed.any():
-        raise _error(method, n, st, arrays, any_failed, drop_help)
-
+        codes, counts = np.unique(st[bad_status], return_counts=True)
+        nonfinite = {name: int((~np.isfinite(y) & ~bad_status).sum()) for name, y in arrays.items()}
+        raise failed_samples_error(method, n, dict(zip(codes.tolist(), counts.tolist())), nonfinite,
+                                   np.flatnonzero(any_failed), drop_help)
     if on_failure == "fill":
-        fills = _fill_values(method, fill_value, arrays, failed)
-
+        fills = fill_values(method, fill_value, [name for name in arrays if failed[name].any()])
     cleaned = []
     for name, y in arrays.items():
         f = failed[name]
-        y = y.copy()
         keep = np.ones(n, dtype=bool)
         if f.any():
             if on_failure == "fill":
@@ -189,9 +100,47 @@ def clean_outputs(
     return cleaned
 
 
-def _fill_values(method: str, fill_value: object, arrays: dict, failed: dict) -> dict[str, float]:
-    """Resolve ``fill_value`` into one finite number per output that needs one."""
-    need = [name for name in arrays if failed[name].any()]
+def check_outputs(method: str, outputs: Mapping, status, n: int, on_failure: str,
+                  drop_help: str | None) -> None:
+    """Raise ``ValueError`` unless the policy is known and ``outputs`` and ``status`` (numpy or
+    dask arrays) fit a design of ``n`` rows (``drop_help`` as for :func:`clean_outputs`)."""
+    if on_failure not in POLICIES:
+        raise ValueError(f"{method}: on_failure must be one of {', '.join(map(repr, POLICIES))}; "
+                         f"got {on_failure!r}")
+    if on_failure == "drop" and drop_help is None:
+        raise ValueError(
+            f'{method}: on_failure="drop" is not possible: the FAST estimator is a Fourier '
+            "transform of the complete periodic search curve, so no sample can be left out. Use "
+            'on_failure="fill" with a fill_value, or on_failure="error" (and fix or re-run the '
+            "failed samples).")
+    if not isinstance(outputs, Mapping) or not outputs:
+        raise ValueError(f"{method}: outputs must be a non-empty mapping of output name -> "
+                         "array (n_samples,)")
+    if status is not None and np.shape(status) != (n,):
+        raise ValueError(f"{method}: status must have shape ({n},) like the design; "
+                         f"got {np.shape(status)}")
+    for name, values in outputs.items():
+        if not isinstance(name, str):
+            raise ValueError(f"{method}: output names must be strings, got {name!r}")
+        if np.shape(values) != (n,):
+            hint = " (one value per design row, in design order)" if np.ndim(values) == 1 else ""
+            raise ValueError(f"{method}: output {name!r} must have shape ({n},){hint}; "
+                             f"got {np.shape(values)}")
+        dtype = values.dtype if hasattr(values, "dtype") else np.asarray(values).dtype
+        if dtype.kind not in "iufb":
+            raise ValueError(f"{method}: output {name!r} must be numeric, got dtype {dtype}")
+
+
+def status_codes(method: str, status) -> np.ndarray:
+    """Return ``status`` as int64 codes; ``ValueError`` when it holds non-integer values."""
+    st = np.asarray(status)
+    if st.dtype.kind not in "iub" and not np.all(np.isfinite(st) & (st == np.round(st))):
+        raise ValueError(f"{method}: status must hold integer codes (0 = ok)")
+    return st.astype(np.int64)
+
+
+def fill_values(method: str, fill_value: object, need: list) -> dict[str, float]:
+    """Resolve ``fill_value`` into one finite number per output named in ``need``."""
     if isinstance(fill_value, Mapping):
         missing = [name for name in need if name not in fill_value]
         if missing:
@@ -210,47 +159,19 @@ def _fill_values(method: str, fill_value: object, arrays: dict, failed: dict) ->
     return out
 
 
-def _error(method, n, st, arrays, any_failed, drop_help) -> FailedSamplesError:
-    """Build the ``FailedSamplesError`` for ``on_failure="error"``."""
-    codes, counts = np.unique(st[st != 0], return_counts=True)
-    status_counts = {int(c): int(k) for c, k in zip(codes, counts)}
-    nonfinite = {name: int((~np.isfinite(y) & (st == 0)).sum()) for name, y in arrays.items()}
-    return failed_samples_error(method, n, status_counts, nonfinite, np.flatnonzero(any_failed), drop_help)
-
-
 def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: dict, idx: np.ndarray,
                          drop_help: str | None) -> FailedSamplesError:
-    """The ``FailedSamplesError`` from counts (also used by analysers that stream the outputs).
-
-    Parameters
-    ----------
-    method : str
-        Method name.
-    n : int
-        Number of samples.
-    status_counts : dict of int to int
-        Samples per non-zero status code.
-    nonfinite : dict of str to int
-        Per output, samples with status 0 and a NaN or infinite value.
-    idx : numpy.ndarray of int
-        Failed sample indices, sorted.
-    drop_help : str or None
-        As for :func:`clean_outputs`.
-    """
+    """The ``FailedSamplesError`` of ``n`` samples from the counts per status code and of
+    non-finite outputs, the sorted failed rows ``idx`` and ``drop_help`` (:func:`clean_outputs`)."""
     nonfinite = {k: v for k, v in nonfinite.items() if v}
     parts = [f"status {c}: {k}" for c, k in sorted(status_counts.items())]
     parts += [f"NaN/inf in output {name!r} (status 0): {k}" for name, k in nonfinite.items()]
     shown = ", ".join(str(i) for i in idx[:_SHOW]) + (", ..." if idx.size > _SHOW else "")
+    fill = 'on_failure="fill" with fill_value=<number> replaces the failed values'
     if drop_help is None:
-        policies = (
-            'on_failure="fill" with fill_value=<number> replaces the failed values '
-            '(on_failure="drop" is not possible for FAST)'
-        )
+        policies = fill + ' (on_failure="drop" is not possible for FAST)'
     else:
-        policies = (
-            f'on_failure="drop" {drop_help}; on_failure="fill" with fill_value=<number> '
-            "replaces the failed values"
-        )
+        policies = f'on_failure="drop" {drop_help}; {fill}'
     msg = (
         f"{method}: {idx.size} of {n} samples failed ({'; '.join(parts)}). "
         f"First failed sample indices: {shown}. Choose a failure policy: {policies}."
@@ -259,31 +180,9 @@ def failed_samples_error(method: str, n: int, status_counts: dict, nonfinite: di
 
 
 def failure_dependence(unit: np.ndarray, failed: np.ndarray) -> np.ndarray:
-    """p-values of the two-sample Kolmogorov-Smirnov test, per input, of the failed samples'
-    inputs against the kept samples' inputs.
-
-    Parameters
-    ----------
-    unit : numpy.ndarray (n_samples, d)
-        The design's unit-cube points (quantiles of the inputs: the test is the same on the
-        input values, the KS statistic being invariant under monotone maps).
-    failed : numpy.ndarray of bool (n_samples,)
-        Rows that failed for one output.
-
-    Returns
-    -------
-    numpy.ndarray (d,)
-        NaN when no sample (or every sample) failed.
-
-    Notes
-    -----
-    When failures do not depend on the inputs, the failed rows are a random subset and
-    the two samples share one distribution; a small p-value says failures depend on that
-    input, so that dropping (or filling) them changes the question: the indices describe
-    the inputs conditioned on success. The rows of one design are not independent draws
-    (a Saltelli group shares coordinates, Sobol' points are balanced), so the p-values are
-    approximate; they are a detector, compared with :data:`FAILURE_ALPHA` / d.
-    """
+    """p-values (d,) of the two-sample Kolmogorov-Smirnov test, per input, of the failed rows'
+    unit-cube points ``unit`` (n_samples, d) against the kept ones' (NaN when none or all of
+    ``failed`` (n_samples,) failed); approximate, a detector (``docs/uncertainty.md``)."""
     from scipy.stats import ks_2samp
 
     failed = np.asarray(failed, bool)
@@ -294,25 +193,10 @@ def failure_dependence(unit: np.ndarray, failed: np.ndarray) -> np.ndarray:
     return np.array([ks_2samp(unit[failed, j], unit[~failed, j]).pvalue for j in range(d)])
 
 
-def _p_text(p: float) -> str:
-    return "< 1e-16" if p < 1e-16 else f"= {p:.1e}"
-
-
 def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray], on_failure: str) -> None:
-    """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        An analysis result with ``output`` and ``parameter`` coordinates (changed in place).
-    design : Design
-        Its design (``unit`` is read when some sample failed).
-    failed : mapping of output name to bool array (n_samples,), or None values
-        The failed rows of every output; ``None`` for an output that was not tested (a
-        streamed analysis).
-    on_failure : str
-        The policy that was applied.
-    """
+    """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute
+    to the result ``ds`` of ``design`` (in place); ``failed`` maps every output to its
+    failed rows, ``None`` (nothing failed) or a note (not tested)."""
     from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
 
     names = [str(o) for o in ds["output"].values]
@@ -333,7 +217,8 @@ def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray],
         p[k] = failure_dependence(unit, np.asarray(f)[:rows])
         hit = [(design.problem.names[j], p[k, j]) for j in range(d) if p[k, j] < FAILURE_ALPHA / d]
         if hit:
-            which = ", ".join(f"{n} (KS p {_p_text(v)})" for n, v in hit)
+            which = ", ".join(f"{n} (KS p {'< 1e-16' if v < 1e-16 else f'= {v:.1e}'})"
+                              for n, v in hit)
             notes.append(f"{name}: failures depend on {which}; with on_failure={on_failure!r} the indices "
                          "describe the inputs conditioned on success")
     ds[FAILURE_PVALUE] = (("output", "parameter"), p)

@@ -4,27 +4,21 @@ Sampler: :func:`SALib.sample.morris.sample` (``levels``-level grid, one-at-a-tim
 trajectories, optionally Campolongo's optimal trajectories). Analyser:
 :func:`SALib.analyze.morris.analyze`.
 
-Where the effects are measured (the unit cube)
-----------------------------------------------
-The trajectories live on the grid :math:`\\{0, 1/(p-1), \\dots, 1\\}^d` of the unit cube
-(quantile space) and the elementary effects are computed there:
+Effects in the unit cube
+------------------------
+The trajectories live on the grid :math:`\\{0, 1/(p-1), \\dots, 1\\}^d` of quantile space,
+where the elementary effects are computed:
 
 .. math::
 
     EE_i^{(t)} = \\frac{f(\\mathbf{x}(\\mathbf{u} + \\Delta \\mathbf{e}_i)) - f(\\mathbf{x}(\\mathbf{u}))}{\\Delta},
     \\qquad \\Delta = \\frac{p}{2(p - 1)},
 
-i.e. an effect is the output change per unit of the input's quantile range, whatever the
-input's distribution and units (Saltelli et al. 2008, *Global Sensitivity Analysis: The
-Primer*, sec. 3.4), so effects of inputs with different units are comparable. For a
-``uniform(low, high)`` input the grid spans [low, high] exactly as in classical Morris; the
-model is evaluated at ``problem.transform`` of the points.
-
-Inputs with an unbounded side (``normal``, the upper side of ``lognormal``) would put the
-extreme grid levels at the :math:`10^{-10}` quantile; the option ``tail`` (default 0.01)
-maps the grid of those inputs linearly onto the quantiles ``[tail, 1 - tail]`` on the
-unbounded side(s) instead (the unit points stored in the design are these quantiles; the
-effect is then per unit of that quantile span).
+in output units per unit of the input's quantile range, comparable across inputs whatever
+their units (Saltelli et al. 2008, *Global Sensitivity Analysis: The Primer*, sec. 3.4);
+for ``uniform(low, high)`` this is classical Morris on [low, high]. On an unbounded side
+(``normal``, the upper side of ``lognormal``) the grid maps onto the quantiles
+``[tail, 1 - tail]`` instead (option ``tail``, 0.01).
 
 Statistics (Morris 1991; Campolongo et al. 2007)
 ------------------------------------------------
@@ -36,15 +30,10 @@ Over the :math:`r` trajectories:
     \\mu_i^* = \\frac{1}{r}\\sum_t |EE_i^{(t)}|, \\quad
     \\sigma_i = \\sqrt{\\frac{1}{r-1}\\sum_t (EE_i^{(t)} - \\mu_i)^2}
 
-``mu_star_conf`` is the bootstrap half-width of the ``conf_level`` interval of
-:math:`\\mu_i^*` over the trajectories (SALib's: the elementary effects of the trajectories
-resampled with replacement, normal interval). It is an interval for the expectation of
-:math:`|EE_i|` over random trajectories on this grid (what :math:`\\mu_i^*` estimates), valid
-because the trajectories are independent draws; tested by its coverage of that expectation
-(``tests/test_intervals.py``). With ``optimal_trajectories`` the kept trajectories are
-*selected* to spread out (Campolongo 2007), not independent, so no interval is reported
-(NaN, and the archive says why). A large :math:`\\mu^*` marks an influential input, a large
-:math:`\\sigma` a non-linear or interacting one.
+``mu_star_conf`` is SALib's bootstrap half-width of the ``conf_level`` interval of
+:math:`\\mu_i^*` over the independent trajectories (its coverage: ``docs/uncertainty.md``);
+with ``optimal_trajectories`` (selected, not independent) it is NaN. A large :math:`\\mu^*`
+marks an influential input, a large :math:`\\sigma` a non-linear or interacting one.
 
 References
 ----------
@@ -79,7 +68,6 @@ METHOD = "morris"
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset()
 
-#: Options and their defaults.
 def _even(value: int) -> int:
     if value % 2:
         raise issue(f"must be even (4, 6, 8, ...): Morris designs with odd levels are biased "
@@ -96,26 +84,20 @@ class Options(MethodOptions):
     conf_level: ConfLevel = 0.95
     tail: Annotated[Finite, Field(ge=0, lt=0.5)] = 0.01
 
+
 #: Options and their defaults (from :class:`Options`).
 OPTIONS: dict[str, object] = Options.defaults()
 
 DROP_HELP = "drops every trajectory that holds a failed sample (n_effective trajectories are used)"
 
 
-def _trajectories(n: int, o: dict) -> int:
-    return o["optimal_trajectories"] if o["optimal_trajectories"] is not None else n
-
-
 def n_evaluations(num_vars: int, n: int, **options) -> int:
-    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`.
-
-    ``num_vars`` is :math:`d`; ``n`` (trajectories :math:`r`; ``optimal_trajectories`` when
-    given) and ``**options`` are as for :func:`sample`.
-    """
+    """Return the number of model evaluations of a Morris design: :math:`r(d + 1)`, with
+    :math:`r` = ``optimal_trajectories`` if given, else ``n`` (arguments as for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
     n = check_int("N", n, 2, METHOD)
-    return _trajectories(n, o) * (d + 1)
+    return (o["optimal_trajectories"] or n) * (d + 1)
 
 
 def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarray]:
@@ -127,24 +109,10 @@ def _quantile_span(problem: Problem, tail: float) -> tuple[np.ndarray, np.ndarra
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:
-    """Generate Morris trajectories on the unit-cube grid.
-
-    Parameters
-    ----------
-    n : int
-        Number of trajectories (the candidate pool when ``optimal_trajectories`` is set). ``problem``, ``seed``:
-        :mod:`workbench.methods`.
-    **options
-        ``levels`` (even int, 4), ``optimal_trajectories`` (int or None: keep this many
-        of the ``n`` candidates, Campolongo 2007 with Ruano's local optimisation),
-        ``num_resamples`` (1000), ``conf_level`` (0.95), ``tail`` (0.01, see the module
-        notes).
-
-    Returns
-    -------
-    Design
-        ``r (d + 1)`` rows; ``group`` is the trajectory index.
-    """
+    """Generate ``n`` Morris trajectories on the unit-cube grid: ``r (d + 1)`` rows, ``group``
+    the trajectory (arguments: :mod:`workbench.methods`, ``**options`` the fields of
+    :class:`Options`; ``optimal_trajectories`` keeps that many of the ``n`` candidates,
+    Campolongo 2007 with Ruano's local optimisation)."""
     from SALib.sample import morris as salib_morris
 
     problem = check_problem(problem)
@@ -155,16 +123,10 @@ def sample(problem: Problem, n: int, seed: int, **options) -> Design:
     if o["optimal_trajectories"] is not None and o["optimal_trajectories"] > n:
         raise ValueError(
             f"morris: optimal_trajectories ({o['optimal_trajectories']}) must not exceed N ({n}), "
-            "the number of candidate trajectories"
-        )
-    grid = salib_morris.sample(
-        problem.salib_problem(),
-        n,
-        num_levels=o["levels"],
-        optimal_trajectories=o["optimal_trajectories"],
-        local_optimization=True,
-        seed=seed,
-    )
+            "the number of candidate trajectories")
+    grid = salib_morris.sample(problem.salib_problem(), n, num_levels=o["levels"],
+                               optimal_trajectories=o["optimal_trajectories"],
+                               local_optimization=True, seed=seed)
     lo, hi = _quantile_span(problem, o["tail"])
     unit = lo + (hi - lo) * grid
     return Design(METHOD, problem, unit, problem.transform(unit), seed, n, o,
@@ -175,10 +137,8 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
             on_failure: str = "error", fill_value=None) -> xr.Dataset:
     """Compute the Morris statistics of the elementary effects.
 
-    Parameters
-    ----------
-    design, outputs, status, on_failure, fill_value
-        As in the method protocol (:mod:`workbench.methods`); ``"drop"`` removes whole trajectories.
+    The arguments are those of the method protocol (:mod:`workbench.methods`); ``"drop"``
+    removes whole trajectories.
 
     Returns
     -------
@@ -195,7 +155,6 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
     d = design.problem.num_vars
     lo, hi = _quantile_span(design.problem, o["tail"])
     grid = (np.asarray(design.unit) - lo) / (hi - lo)
-    names = [c.name for c in cleaned]
     stats = {k: np.full((len(cleaned), d), np.nan) for k in ("mu", "mu_star", "sigma", "mu_star_conf")}
     n_eff = np.zeros(len(cleaned), dtype=np.int64)
     for k, c in enumerate(cleaned):
@@ -203,15 +162,10 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if n_eff[k] < 2:
             warnings.warn(f"morris: output {c.name!r} has {n_eff[k]} complete trajectories left; statistics are NaN")
             continue
-        res = salib_morris.analyze(
-            design.problem.salib_problem(),
-            grid[c.keep],
-            c.y[c.keep],
-            num_resamples=o["num_resamples"],
-            conf_level=o["conf_level"],
-            num_levels=o["levels"],
-            seed=derived_seed(design.seed, f"morris-bootstrap-{c.name}"),
-        )
+        res = salib_morris.analyze(design.problem.salib_problem(), grid[c.keep], c.y[c.keep],
+                                   num_resamples=o["num_resamples"], conf_level=o["conf_level"],
+                                   num_levels=o["levels"],
+                                   seed=derived_seed(design.seed, f"morris-bootstrap-{c.name}"))
         for key, arr in stats.items():
             arr[k] = np.ma.filled(np.ma.asarray(res[key], dtype=float), np.nan)
         if o["optimal_trajectories"] is not None:
@@ -219,27 +173,24 @@ def analyse(design: Design, outputs: Mapping[str, np.ndarray], status=None, *,
         if np.ptp(c.y[c.keep]) == 0:
             warnings.warn(f"morris: output {c.name!r} is constant; its elementary effects are all 0")
 
-    delta = o["levels"] / (2.0 * (o["levels"] - 1))
-    ds = base_dataset(design, names)
-    ds.attrs["delta"] = delta
+    ds = base_dataset(design, [c.name for c in cleaned])
+    ds.attrs["delta"] = o["levels"] / (2.0 * (o["levels"] - 1))
     dims = ("output", "parameter")
     unit_note = "output change per unit of input quantile (unit-cube elementary effect)"
-    put(ds, "mu", dims, stats["mu"], AS_OUTPUT, "mean elementary effect (Morris 1991)", comment=unit_note)
-    put(ds, "mu_star", dims, stats["mu_star"], AS_OUTPUT,
-        "mean absolute elementary effect (Campolongo 2007)", comment=unit_note)
-    put(ds, "sigma", dims, stats["sigma"], AS_OUTPUT, "standard deviation of the elementary effects",
-        comment=unit_note)
-    if o["optimal_trajectories"] is not None:
-        interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
-                    "independently, so a bootstrap over them has no stated coverage")
-    else:
-        interval = ("bootstrap over the independent trajectories (SALib's, normal interval): for the "
-                    "expectation of |EE| over random trajectories on this grid")
+    for key, what in (("mu", "mean elementary effect (Morris 1991)"),
+                      ("mu_star", "mean absolute elementary effect (Campolongo 2007)"),
+                      ("sigma", "standard deviation of the elementary effects")):
+        put(ds, key, dims, stats[key], AS_OUTPUT, what, comment=unit_note)
+    interval = ("none (NaN): the optimal trajectories are selected to spread out, not drawn "
+                "independently, so a bootstrap over them has no stated coverage"
+                if o["optimal_trajectories"] is not None else
+                "bootstrap over the independent trajectories (SALib's, normal interval): for the "
+                "expectation of |EE| over random trajectories on this grid")
     put(ds, "mu_star_conf", dims, stats["mu_star_conf"], AS_OUTPUT,
         f"half-width of the {o['conf_level']:g} bootstrap interval of mu_star", comment=f"{unit_note}; {interval}")
     ds.attrs["interval"] = interval
     put(ds, "n_effective", ("output",), n_eff, "1", "trajectories used")
-    put(ds, "n_failed", ("output",), np.array([c.n_failed for c in cleaned]), "1", "failed samples (rows)")
+    put(ds, "n_failed", ("output",), [c.n_failed for c in cleaned], "1", "failed samples (rows)")
     add_failure_dependence(ds, design, {c.name: c.failed for c in cleaned}, on_failure)
     return ds
 
