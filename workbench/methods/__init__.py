@@ -49,7 +49,7 @@ from __future__ import annotations
 from types import ModuleType
 
 from . import fast, montecarlo, morris, pce, shapley, sobol
-from .reliability import STUDY_METHODS as RELIABILITY
+from workbench.names import RELIABILITY as _RELIABILITY_NAMES
 from .given_data import GIVEN_DATA
 from ._design import Design
 from ._failures import FailedSamplesError
@@ -103,6 +103,17 @@ def get_method(name: str) -> ModuleType:
         Unknown name; the message suggests the nearest valid one.
     """
     try:
-        return METHODS[name] if name in METHODS else RELIABILITY[name]
-    except (KeyError, TypeError):
-        raise ValueError(unknown_name_message("method", name, {**METHODS, **RELIABILITY})) from None
+        if name in METHODS or name in _RELIABILITY_NAMES:
+            return METHODS[name] if name in METHODS else __getattr__("RELIABILITY")[name]
+    except TypeError:  # an unhashable name
+        pass
+    raise ValueError(unknown_name_message("method", name, [*METHODS, *_RELIABILITY_NAMES]))
+
+
+def __getattr__(name: str):
+    """``RELIABILITY``, imported on first use (the reliability methods import OpenTURNS)."""
+    if name == "RELIABILITY":
+        from .reliability import STUDY_METHODS
+
+        return STUDY_METHODS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

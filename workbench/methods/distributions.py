@@ -10,7 +10,10 @@ the points to input values through the inverse CDF of each input's marginal dist
 
 so one distribution story holds for Sobol', Morris, FAST, PCE and Monte Carlo alike (the
 complaint in SALib issue #274). The marginals are :mod:`chaospy` distributions, which also
-give the orthonormal polynomials of the PCE.
+give the orthonormal polynomials of the PCE; the inverse CDF of every family
+(:meth:`Family.ppf`) is evaluated with numpy and :mod:`scipy.special` in the same arithmetic
+as chaospy's ``inv`` (its layers of shift, scale and bounds; ``tests/test_methods.py`` checks
+the two agree bit for bit), so sampling imports neither chaospy nor ``scipy.stats``.
 
 Families and parameters (``DISTRIBUTIONS``):
 
@@ -58,13 +61,15 @@ import math
 import typing
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Annotated, Iterable, Literal, Mapping, Union
+from typing import TYPE_CHECKING, Annotated, Iterable, Literal, Mapping, Union
 
-import chaospy
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from workbench.messages import fmt, issue
+
+if TYPE_CHECKING:  # chaospy is imported where a distribution object is asked for
+    import chaospy
 
 __all__ = [
     "FAMILIES",
@@ -111,6 +116,13 @@ class Family(BaseModel):
         """Return the :mod:`chaospy` distribution."""
         raise NotImplementedError
 
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``.
+
+        The families override it with the same arithmetic in numpy and
+        :mod:`scipy.special` (no chaospy import)."""
+        return np.asarray(self.chaospy().inv(np.asarray(u, dtype=float)), dtype=float)
+
     def support(self) -> tuple[float, float]:
         """Return the support ``(lower, upper)``; bounds may be infinite."""
         return (self.low, self.high)
@@ -125,7 +137,16 @@ class Uniform(Family):
 
     def chaospy(self):
         """Return ``chaospy.Uniform(low, high)``."""
+        import chaospy
+
         return chaospy.Uniform(self.low, self.high)
+
+    def ppf(self, u):
+        """x = (2u - 1) s + c, s = (b - a)/2, c = a + (b - a)/2: chaospy's U(-1, 1) scaled
+        to [a, b] (``LowerUpperDistribution``)."""
+        scale, shift = _lower_upper(self.low, self.high, -1.0, 1.0)
+        return _clipped((2 * np.asarray(u, dtype=float) - 1) * scale + shift,
+                        -1.0 * scale + shift, 1.0 * scale + shift)
 
 
 class LogUniform(Family):
@@ -137,7 +158,16 @@ class LogUniform(Family):
 
     def chaospy(self):
         """Return ``chaospy.LogUniform(ln low, ln high)``."""
+        import chaospy
+
         return chaospy.LogUniform(math.log(self.low), math.log(self.high))
+
+    def ppf(self, u):
+        """x = e^(u (ln b - ln a) + ln a), within [e^ln a, e^ln b] (chaospy ``log_uniform``)."""
+        lo, up = np.atleast_1d(math.log(self.low)), np.atleast_1d(math.log(self.high))
+        x = _clipped(np.e ** (np.asarray(u, dtype=float) * (up - lo) + lo), np.e ** lo,
+                     np.e ** up)
+        return _clipped(x * 1 + 0, np.e ** lo * 1 + 0, np.e ** up * 1 + 0)
 
 
 class Normal(Family):
@@ -149,7 +179,18 @@ class Normal(Family):
 
     def chaospy(self):
         """Return ``chaospy.Normal(mean, std)``."""
+        import chaospy
+
         return chaospy.Normal(self.mean, self.std)
+
+    def ppf(self, u):
+        """x = mu + sigma Phi^{-1}(u) (``scipy.special.ndtri``), Phi^{-1} within +-8.22 as
+        in chaospy."""
+        from scipy.special import ndtri
+
+        z = _clipped(ndtri(np.asarray(u, dtype=float)), -_NORMAL_BOUND, _NORMAL_BOUND)
+        return _clipped(z * self.std + self.mean, -_NORMAL_BOUND * self.std + self.mean,
+                        _NORMAL_BOUND * self.std + self.mean)
 
     def support(self):
         """Return ``(-inf, inf)``."""
@@ -168,7 +209,21 @@ class TruncNormal(Family):
 
     def chaospy(self):
         """Return ``chaospy.TruncNormal(low, high, mean, std)``."""
+        import chaospy
+
         return chaospy.TruncNormal(self.low, self.high, self.mean, self.std)
+
+    def ppf(self, u):
+        """x = mu + sigma Phi^{-1}(Phi(a') + u (Phi(b') - Phi(a'))), a' = (low - mu)/sigma,
+        b' = (high - mu)/sigma (``ndtr``, ``ndtri``; chaospy ``trunc_normal``)."""
+        from scipy.special import ndtr, ndtri
+
+        mu, sigma = self.mean, self.std
+        a, b = ndtr((self.low - mu) / sigma), ndtr((self.high - mu) / sigma)
+        x = ndtri((b - a) * np.asarray(u, dtype=float) + a) * sigma + mu
+        lower = max(self.low, -_NORMAL_BOUND * sigma + mu)
+        upper = min(self.high, _NORMAL_BOUND * sigma + mu)
+        return _clipped(_clipped(x, lower, upper) * 1 + 0, lower * 1 + 0, upper * 1 + 0)
 
 
 class LogNormal(Family):
@@ -180,7 +235,20 @@ class LogNormal(Family):
 
     def chaospy(self):
         """Return ``chaospy.LogNormal(mu, sigma)``."""
+        import chaospy
+
         return chaospy.LogNormal(self.mu, self.sigma)
+
+    def ppf(self, u):
+        """x = e^mu e^(sigma Phi^{-1}(u)) (``ndtri``), within [0, e^(6.37 sigma) e^mu] as in
+        chaospy's ``log_normal`` scaled by e^mu."""
+        from scipy.special import ndtri
+
+        a, scale = np.atleast_1d(self.sigma), np.atleast_1d(np.e ** self.mu)
+        top = np.e ** (a * 6.37)
+        x = _clipped(np.e ** (a * ndtri(np.asarray(u, dtype=float))), 0.0, top)
+        x = _clipped(x * scale + 0, 0.0 * scale + 0, top * scale + 0)
+        return _clipped(x * 1 + 0, (0.0 * scale + 0) * 1 + 0, (top * scale + 0) * 1 + 0)
 
     def support(self):
         """Return ``(0, inf)``."""
@@ -204,7 +272,18 @@ class Triangular(Family):
 
     def chaospy(self):
         """Return ``chaospy.Triangle(low, mode, high)``."""
+        import chaospy
+
         return chaospy.Triangle(self.low, self.mode, self.high)
+
+    def ppf(self, u):
+        """With c = (mode - low)/(high - low): t = sqrt(u c) for u < c, else
+        1 - sqrt(1 - c - u (1 - c)); x = low + (high - low) t (chaospy ``triangle``)."""
+        q = np.asarray(u, dtype=float)
+        c = (self.mode - self.low) * 1.0 / (self.high - self.low)
+        t = np.where(q < c, np.sqrt(q * c), 1 - np.sqrt(1 - c - q * (1 - c)))
+        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
+        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
 
 
 class Beta(Family):
@@ -218,7 +297,36 @@ class Beta(Family):
 
     def chaospy(self):
         """Return ``chaospy.Beta(alpha, beta, low, high)``."""
+        import chaospy
+
         return chaospy.Beta(self.alpha, self.beta, self.low, self.high)
+
+    def ppf(self, u):
+        """x = low + (high - low) I^{-1}_u(alpha, beta) (``scipy.special.betaincinv``)."""
+        from scipy.special import betaincinv
+
+        t = betaincinv(self.alpha, self.beta, np.asarray(u, dtype=float))
+        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
+        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
+
+
+#: chaospy's bounds of the standard normal (``normal._lower``/``_upper``), which clip its
+#: inverse CDF.
+_NORMAL_BOUND = 8.22
+
+
+def _lower_upper(low: float, high: float, low0: float, high0: float):
+    """(scale, shift) mapping a standard family on [low0, high0] to [low, high], in chaospy's
+    ``LowerUpperDistribution`` arithmetic."""
+    span = np.atleast_1d(high) - np.atleast_1d(low)
+    return span / (high0 - low0), np.atleast_1d(low) - low0 * span / (high0 - low0)
+
+
+def _clipped(x: np.ndarray, lower, upper) -> np.ndarray:
+    """``x`` with values below ``lower`` or above ``upper`` replaced by them (chaospy's
+    bounds step of ``inv``)."""
+    x = np.where(x < lower, lower, x)
+    return np.where(x > upper, upper, x)
 
 
 def _choice_values(value):
@@ -299,6 +407,10 @@ class Choice(Family):
     def chaospy(self):
         """Refuse: a categorical input has no continuous distribution (no PCE, no FORM)."""
         raise ValueError("a choice (categorical input) has no continuous distribution")
+
+    def ppf(self, u):
+        """The codes of :meth:`quantile` (a categorical input has no continuous inverse)."""
+        return self.quantile(u)
 
     def support(self):
         """Return ``(min, max)`` of the numbers a design carries (values or codes)."""
@@ -721,7 +833,14 @@ class Problem:
     @cached_property
     def joint(self) -> chaospy.Distribution:
         """chaospy.J: the joint distribution of the independent marginals."""
+        import chaospy
+
         return chaospy.J(*self.marginals)
+
+    @cached_property
+    def families(self) -> tuple[Family, ...]:
+        """tuple of Family: the validated family of every parameter, in column order."""
+        return tuple(p.family for p in self.parameters)
 
     def support(self) -> np.ndarray:
         """Return the supports as an array ``(d, 2)`` of ``[lower, upper]`` (may be infinite)."""
@@ -762,21 +881,14 @@ class Problem:
         if u.size and (u.min() < -1e-12 or u.max() > 1 + 1e-12):
             raise ValueError(f"unit points must lie in [0, 1]; got range [{u.min():g}, {u.max():g}]")
         x = np.empty_like(u)
-        cont = [j for j, p in enumerate(self.parameters) if not p.categorical]
-        joint = self.joint if len(cont) == self.num_vars else \
-            chaospy.J(*(self.marginals[j] for j in cont)) if cont else None
         # In blocks of rows, so the temporaries of the inverse CDF stay small at any N.
         for start in range(0, u.shape[0], _TRANSFORM_BLOCK):
             block = np.clip(u[start:start + _TRANSFORM_BLOCK], UNIT_EPS, 1.0 - UNIT_EPS)
             if copula and self.dependence is not None:
                 block = self.dependence.correlate(block, self._copula_columns)
             rows = slice(start, start + _TRANSFORM_BLOCK)
-            if cont:
-                x[rows, cont] = np.asarray(joint.inv(block[:, cont].T),
-                                           dtype=float).reshape(len(cont), -1).T
-            for j, p in enumerate(self.parameters):
-                if p.categorical:
-                    x[rows, j] = p.family.quantile(block[:, j])
+            for j, family in enumerate(self.families):  # a loop over inputs, not samples
+                x[rows, j] = family.ppf(block[:, j])
         return x
 
     @property

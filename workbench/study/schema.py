@@ -25,6 +25,7 @@ import re
 import tomllib
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
@@ -138,12 +139,33 @@ def _ctx(info: ValidationInfo) -> _Context:
     return info.context["study"]
 
 
-def method_options() -> dict[str, dict]:
+class _MethodOptions(Mapping):
+    """``{method: OPTIONS}``; a reliability method's module (OpenTURNS) is imported only
+    when its options are read."""
+
+    def __iter__(self):
+        from workbench.methods import METHODS
+
+        return iter((*METHODS, *RELIABILITY))
+
+    def __len__(self):
+        return len(tuple(self))
+
+    def __contains__(self, name):
+        return name in tuple(self)
+
+    def __getitem__(self, name):
+        from workbench.methods import get_method
+
+        if name not in self:
+            raise KeyError(name)
+        return dict(get_method(name).OPTIONS)
+
+
+def method_options() -> Mapping[str, dict]:
     """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS`` and
     ``RELIABILITY``."""
-    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
-
-    return {name: dict(module.OPTIONS) for name, module in {**METHODS, **ADAPTIVE}.items()}
+    return _MethodOptions()
 
 
 def _peek(raw: dict) -> _Context:
