@@ -25,7 +25,6 @@ import re
 import tomllib
 import types
 import typing
-from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
@@ -139,33 +138,12 @@ def _ctx(info: ValidationInfo) -> _Context:
     return info.context["study"]
 
 
-class _MethodOptions(Mapping):
-    """``{method: OPTIONS}``; a reliability method's module (OpenTURNS) is imported only
-    when its options are read."""
-
-    def __iter__(self):
-        from workbench.methods import METHODS
-
-        return iter((*METHODS, *RELIABILITY))
-
-    def __len__(self):
-        return len(tuple(self))
-
-    def __contains__(self, name):
-        return name in tuple(self)
-
-    def __getitem__(self, name):
-        from workbench.methods import get_method
-
-        if name not in self:
-            raise KeyError(name)
-        return dict(get_method(name).OPTIONS)
-
-
-def method_options() -> Mapping[str, dict]:
+def method_options() -> dict[str, dict]:
     """Return ``{method: OPTIONS}`` of every method in ``workbench.methods.METHODS`` and
     ``RELIABILITY``."""
-    return _MethodOptions()
+    from workbench.methods import METHODS, RELIABILITY as ADAPTIVE
+
+    return {name: dict(module.OPTIONS) for name, module in {**METHODS, **ADAPTIVE}.items()}
 
 
 def _peek(raw: dict) -> _Context:
