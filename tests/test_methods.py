@@ -85,6 +85,55 @@ def test_inverse_cdf_matches_scipy(spec, ref):
     assert lo == pytest.approx(ref.support()[0]) and hi == pytest.approx(ref.support()[1])
 
 
+#: More parameter sets per family for the fast path: skewed, far-off means, tiny ranges.
+PPF_CASES = [s for s, _ in FAMILIES] + [
+    ParameterSpec("u2", "uniform", {"low": -3.0, "high": 1e-3}),
+    ParameterSpec("l2", "loguniform", {"low": 0.5, "high": 0.7}),
+    ParameterSpec("n2", "normal", {"mean": -1e3, "std": 17.0}),
+    ParameterSpec("t2", "truncnormal", {"mean": 5.0, "std": 0.5, "low": 0.2, "high": 1.5}),
+    ParameterSpec("t3", "truncnormal", {"mean": 0.0, "std": 1.0, "low": -20.0, "high": 20.0}),
+    ParameterSpec("o2", "lognormal", {"mu": -2.0, "sigma": 1.5}),
+    ParameterSpec("r2", "triangular", {"low": 0.0, "mode": 0.0, "high": 1.0}),
+    ParameterSpec("r3", "triangular", {"low": 1.0, "mode": 3.0, "high": 3.0}),
+    ParameterSpec("b2", "beta", {"alpha": 0.5, "beta": 0.5, "low": 0.0, "high": 1.0}),
+]
+
+
+@pytest.mark.parametrize("spec", PPF_CASES, ids=[str(s) for s in PPF_CASES])
+def test_fast_inverse_cdf_equals_chaospy(spec):
+    """The numpy / scipy.special inverse CDF (no chaospy import) is chaospy's ``inv`` bit for
+    bit (the tolerance the brief asks, 1e-12 relative, is checked first), through
+    ``Problem.transform`` too, at the clipped cube edges as well."""
+    from workbench.methods.distributions import UNIT_EPS
+
+    u = np.random.default_rng(3).random(20000)
+    u = np.clip(np.concatenate([u, [0.0, UNIT_EPS, 0.25, 0.5, 1.0 - UNIT_EPS, 1.0]]),
+                UNIT_EPS, 1.0 - UNIT_EPS)
+    ref = np.asarray(make_distribution(spec).inv(u))
+    got = spec.family.ppf(u)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0.0)
+    assert np.array_equal(got, ref)
+    assert np.array_equal(Problem((spec,)).transform(u[:, None])[:, 0], ref)
+
+
+def test_sampling_imports_neither_chaospy_nor_scipy_stats():
+    """A design's inverse CDFs need no chaospy (and so no scipy.stats): a fresh process."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from workbench.methods.distributions import ParameterSpec, Problem\n"
+            "specs = [ParameterSpec(f'x{i}', d, p) for i, (d, p) in enumerate(["
+            "('uniform', {'low': 0, 'high': 1}), ('lognormal', {'mu': 0, 'sigma': 1}),"
+            "('truncnormal', {'mean': 0, 'std': 1, 'low': -1, 'high': 2}),"
+            "('beta', {'alpha': 2, 'beta': 3, 'low': 0, 'high': 1})])]\n"
+            "Problem(tuple(specs)).transform(np.full((5, 4), 0.3))\n"
+            "print(sorted(m for m in ('chaospy', 'scipy.stats') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+
+
 def test_transform_is_finite_at_the_cube_edges_and_respects_support():
     pb = Problem(tuple(s for s, _ in FAMILIES))
     x = pb.transform(np.array([[0.0] * 7, [1.0] * 7]))
