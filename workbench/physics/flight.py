@@ -276,6 +276,29 @@ def _objective(what, model, relief, v, c, i):
 
 
 @njit(cache=True, error_model="numpy")
+def _tabulate(model, relief, margins, c, i, g, tab):
+    """Rows 0, 1, 2 of ``tab``: the objectives 0, 1, 2 of :func:`_objective` at the speeds
+    ``g``, with T and D computed once per speed (rows 1 and 2 only with ``margins``). Each
+    value is the very expression :func:`_objective` evaluates, so it is the same number."""
+    rho = _at(c.density, i)
+    e = _at(c.energy_density, i)
+    temp = _at(c.temperature, i)
+    m, h, sref = _at(c.mass, i), _at(c.altitude, i), _at(c.reference_area, i)
+    cd0, k = _at(c.drag_coefficient, i), _at(c.induced_drag_factor, i)
+    ac, eta, pi_d = _at(c.capture_area, i), _at(c.efficiency, i), _at(c.inlet_recovery, i)
+    eta_b, eta_n = _at(c.combustion_efficiency, i), _at(c.nozzle_efficiency, i)
+    for j in range(g.shape[0]):
+        v = g[j]
+        drag = eq.level_flight_drag(m, h, rho, v, sref, cd0, k, relief)
+        t = eq.thrust(model, rho, e, temp, v, ac, eta, pi_d, eta_b, eta_n)
+        tab[0, j] = t - drag
+        if margins:
+            tab[1, j] = t / drag if drag > 0.0 else math.copysign(math.inf, t)
+            tab[2, j] = -eq.balancing_ozone_scale(model, drag, rho, e, temp, v, ac, eta, pi_d,
+                                                  eta_b, eta_n)
+
+
+@njit(cache=True, error_model="numpy")
 def _illinois(model, relief, a, b, fa, fb, c, i):
     """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
     the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
@@ -340,14 +363,14 @@ def _grid(lo, hi, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _grid_max(what, model, relief, lo, hi, c, i, g):
-    """Maximum of objective ``what`` on [lo, hi]: grid maximum refined by golden section on
-    the grid intervals on either side of it. Returns (v, value). ``g``: scratch (grid)."""
-    _grid(lo, hi, g)
+def _grid_max(what, model, relief, c, i, g, values):
+    """Maximum of objective ``what`` over the grid ``g`` (from :func:`_grid`): the grid
+    maximum of its ``values`` (:func:`_tabulate`) refined by golden section on the grid
+    intervals on either side of it. Returns (v, value)."""
     best = -math.inf
     peak = 0
     for j in range(_GRID_POINTS):
-        f = _objective(what, model, relief, g[j], c, i)
+        f = values[j]
         if f > best:
             best = f
             peak = j
@@ -361,24 +384,24 @@ def _grid_max(what, model, relief, lo, hi, c, i, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _edges(model, relief, lo, hi, c, i, g, ex):
+def _edges(model, relief, lo, c, i, g, ex):
     """The set {v in [lo, hi] : T(v) >= D(v)}: (code, v_min, v_max) with code _OK, _NO_EQ or
     _BEYOND; v_min = lo where T >= D at lo.
 
-    T - D is tabulated on the grid; the highest grid point with T >= D and the next one
+    T - D is tabulated on the grid ``g`` from lo to hi (``ex``, :func:`_tabulate`; NaN
+    become -inf here); the highest grid point with T >= D and the next one
     bracket the upper edge, the lowest such point and the previous one the lower edge, both
     refined by :func:`_illinois`. Where no grid point has T >= D, a parabola in ln v through
     the grid maximum and its neighbours estimates how far the true maximum rises above it;
     where twice that reaches zero the maximum is refined (:func:`_golden_max`) and, if
     T >= D there, both edges are found on either side of it (both equal it when the curves
-    are exactly tangent). ``g``, ``ex``: scratch arrays (grid, T - D on it).
+    are exactly tangent).
     """
-    _grid(lo, hi, g)
     first = -1
     last = -1
     peak = 0
     for j in range(_GRID_POINTS):
-        f = _objective(0, model, relief, g[j], c, i)
+        f = ex[j]
         if f != f:
             f = -math.inf
         ex[j] = f
@@ -425,8 +448,8 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
     ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
     """
     for i in prange(out.shape[1]):
-        work = np.empty(2 * _GRID_POINTS)  # scratch of this sample: grid, T - D on it
-        g, ex = work[:_GRID_POINTS], work[_GRID_POINTS:]
+        g = np.empty(_GRID_POINTS)  # scratch of this sample: the grid, objectives on it
+        tab = np.empty((3, _GRID_POINTS))
         v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
                                  _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
                                  relief)
@@ -437,21 +460,23 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
         out[0, i] = 0.0
         code = _NO_EQ
         if lo < v_hi:
-            code, v_min, v_max = _edges(model, relief, lo, v_hi, c, i, g, ex)
+            _tabulate(model, relief, margins, c, i, _grid(lo, v_hi, g), tab)
+            code, v_min, v_max = _edges(model, relief, lo, c, i, g, tab[0])
             if code != _NO_EQ:
                 out[0, i] = v_max
                 out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
             if margins:
-                v_best, td = _grid_max(1, model, relief, lo, v_hi, c, i, g)
+                v_best, td = _grid_max(1, model, relief, c, i, g, tab[1])
                 out[3, i] = v_best
                 out[4, i] = td
-                _v, neg_scale = _grid_max(2, model, relief, lo, v_hi, c, i, g)
+                _v, neg_scale = _grid_max(2, model, relief, c, i, g, tab[2])
                 out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
         elif margins:
             out[5, i] = math.inf
         if code == _NO_EQ and lo > v_lo:
             # Would thrust beat drag below the stall speed (where lift is not enough)?
-            below, _a, _b = _edges(model, relief, v_lo, min(lo, v_hi), c, i, g, ex)
+            _tabulate(model, relief, False, c, i, _grid(v_lo, min(lo, v_hi), g), tab)
+            below, _a, _b = _edges(model, relief, v_lo, c, i, g, tab[0])
             if below != _NO_EQ:
                 code = _LIFT
         status[i] = code
