@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import numba
 from numba import njit, prange
 from scipy.interpolate import PchipInterpolator
 
@@ -325,8 +326,20 @@ def _rows(table: AtmosphereTable, h: np.ndarray, gradients: bool) -> np.ndarray:
     if h.size > 1 and (h == h[0]).all():
         h = h[:1]
     out = np.empty((9, h.size))
-    _evaluate(table.args(), np.ascontiguousarray(h), out, gradients)
+    threads = numba.get_num_threads()
+    if h.size < _PARALLEL_FROM:  # waking the other threads would cost more than the rows
+        numba.set_num_threads(1)
+    try:
+        _evaluate(table.args(), np.ascontiguousarray(h), out, gradients)
+    finally:
+        numba.set_num_threads(threads)
     return out
+
+
+#: Fewer altitudes than this are evaluated in the calling thread only: a parallel launch
+#: costs ~0.05 ms on an idle machine and 1-20 ms when the cores are busy (measured under a
+#: load of 15 on 2 cores), against ~1 microsecond per altitude. Same numbers either way.
+_PARALLEL_FROM = 4096
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
