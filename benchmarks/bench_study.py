@@ -12,6 +12,7 @@ engine's own rate on the same rows (one model call, in-process) and the study's 
 """
 
 import argparse
+import os
 import resource
 import tempfile
 import time
@@ -110,6 +111,7 @@ def main(argv=None):
                    help="trajectory outputs (4 inputs) instead of the steady study (8 inputs)")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
+    cpu0 = time.process_time()
     text = TRAJECTORY if args.trajectory else STUDY
     study = parse_study(text.format(n=args.n, resamples=args.resamples), source="bench")
     t_validate = time.perf_counter() - t0
@@ -127,6 +129,7 @@ def main(argv=None):
                        chunk_size=args.chunk_size)
         size = (Path(tmp) / "bench.nc").stat().st_size
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - cpu0
     n_eval = ds.sizes["sample"]
     a = ds.attrs
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -138,6 +141,9 @@ def main(argv=None):
         print(f"  {key:9s} {a[f'timing_{key}_s']:8.3f} s")
     print(f"  total     {wall:8.3f} s   ({n_eval / a['timing_evaluate_s']:,.0f} evaluations/s "
           f"in the model; archive {size / 1e6:.1f} MB; peak RSS {peak:,.0f} MB)")
+    # CPU time of this process (every thread): the number to compare when other work shares
+    # the cores and wall times vary by tens of percent.
+    print(f"  cpu       {cpu:8.3f} s   (load average {os.getloadavg()[0]:.1f})")
     if args.trajectory:
         # the engine's own rate on the same rows: one call of the model, no chunks
         t = time.perf_counter()

@@ -292,6 +292,7 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
             if bar is not None:
                 bar.update(slices[i].stop - slices[i].start)
     except KeyboardInterrupt:
+        done = len(checkpoint.saved())  # the save in flight has finished: on disk, whole
         raise RunInterrupted(
             f"interrupted: {done} of {len(slices)} chunks are saved in {checkpoint.dir}; "
             "run the same command again to resume") from None
@@ -302,12 +303,28 @@ def execute(model, fixed: dict, names, outputs, source, checkpoint, *,
 
 
 def _local_chunks(source, slices, todo, args, checkpoint):
-    """Evaluate the chunks ``todo`` here, saving each; yields its index."""
-    for i in todo:
-        s = slices[i]  # an array source: only this chunk's rows (a design makes its own)
-        rows = source if isinstance(source, Design) else rows_of(source, s)
-        checkpoint.save(i, evaluate_chunk(*args, rows, s.start, s.stop))
-        yield i
+    """Evaluate the chunks ``todo`` here, saving each; yields its index once it is saved.
+
+    A chunk is saved (written, fsync'd, renamed: :meth:`Checkpoint.save`) in a background
+    thread while the next one is evaluated, one save in flight at a time (one chunk's
+    results held beyond the one being computed); a failed save raises here, and an
+    interrupted run waits for the save in flight, so what is on disk is whole.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="haor-save") as saver:
+        pending = None  # (index, future) of the save in flight
+        for i in todo:
+            s = slices[i]  # an array source: only this chunk's rows (a design makes its own)
+            rows = source if isinstance(source, Design) else rows_of(source, s)
+            result = evaluate_chunk(*args, rows, s.start, s.stop)
+            if pending is not None:
+                pending[1].result()
+                yield pending[0]
+            pending = (i, saver.submit(checkpoint.save, i, result))
+        if pending is not None:
+            pending[1].result()
+            yield pending[0]
 
 
 #: Seconds to wait for a dask scheduler to answer (``HAOR_SCHEDULER_TIMEOUT`` overrides).

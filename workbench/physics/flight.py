@@ -255,17 +255,22 @@ def _at(column, i):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _objective(what, model, relief, v, c, i):
+def _sample(c, i):
+    """The per-sample values of sample i of the :data:`Columns` ``c`` that the objectives
+    read, once (rho, e, T, m, h, S_ref, C_D0, k, A_c, eta, pi_d, eta_b, eta_n)."""
+    return (_at(c.density, i), _at(c.energy_density, i), _at(c.temperature, i),
+            _at(c.mass, i), _at(c.altitude, i), _at(c.reference_area, i),
+            _at(c.drag_coefficient, i), _at(c.induced_drag_factor, i), _at(c.capture_area, i),
+            _at(c.efficiency, i), _at(c.inlet_recovery, i), _at(c.combustion_efficiency, i),
+            _at(c.nozzle_efficiency, i))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _objective(what, model, relief, v, p):
     """0: T - D [N]; 1: T/D [-]; 2: minus the balancing ozone scale [-]; all at speed v in
-    level flight, for sample i of the :data:`Columns` ``c``."""
-    rho = _at(c.density, i)
-    e = _at(c.energy_density, i)
-    temp = _at(c.temperature, i)
-    drag = eq.level_flight_drag(_at(c.mass, i), _at(c.altitude, i), rho, v,
-                                _at(c.reference_area, i), _at(c.drag_coefficient, i),
-                                _at(c.induced_drag_factor, i), relief)
-    ac, eta, pi_d = _at(c.capture_area, i), _at(c.efficiency, i), _at(c.inlet_recovery, i)
-    eta_b, eta_n = _at(c.combustion_efficiency, i), _at(c.nozzle_efficiency, i)
+    level flight, for the sample whose values are ``p`` (:func:`_sample`)."""
+    rho, e, temp, m, h, sref, cd0, k, ac, eta, pi_d, eta_b, eta_n = p
+    drag = eq.level_flight_drag(m, h, rho, v, sref, cd0, k, relief)
     if what == 2:
         return -eq.balancing_ozone_scale(model, drag, rho, e, temp, v, ac, eta, pi_d, eta_b,
                                          eta_n)
@@ -276,17 +281,11 @@ def _objective(what, model, relief, v, c, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _tabulate(model, relief, margins, c, i, g, tab):
+def _tabulate(model, relief, margins, p, g, tab):
     """Rows 0, 1, 2 of ``tab``: the objectives 0, 1, 2 of :func:`_objective` at the speeds
     ``g``, with T and D computed once per speed (rows 1 and 2 only with ``margins``). Each
     value is the very expression :func:`_objective` evaluates, so it is the same number."""
-    rho = _at(c.density, i)
-    e = _at(c.energy_density, i)
-    temp = _at(c.temperature, i)
-    m, h, sref = _at(c.mass, i), _at(c.altitude, i), _at(c.reference_area, i)
-    cd0, k = _at(c.drag_coefficient, i), _at(c.induced_drag_factor, i)
-    ac, eta, pi_d = _at(c.capture_area, i), _at(c.efficiency, i), _at(c.inlet_recovery, i)
-    eta_b, eta_n = _at(c.combustion_efficiency, i), _at(c.nozzle_efficiency, i)
+    rho, e, temp, m, h, sref, cd0, k, ac, eta, pi_d, eta_b, eta_n = p
     for j in range(g.shape[0]):
         v = g[j]
         drag = eq.level_flight_drag(m, h, rho, v, sref, cd0, k, relief)
@@ -299,7 +298,7 @@ def _tabulate(model, relief, margins, c, i, g, tab):
 
 
 @njit(cache=True, error_model="numpy")
-def _illinois(model, relief, a, b, fa, fb, c, i):
+def _illinois(model, relief, a, b, fa, fb, p):
     """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
     the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
     if fa == 0.0:
@@ -313,7 +312,7 @@ def _illinois(model, relief, a, b, fa, fb, c, i):
         x = (a * fb - b * fa) / (fb - fa)
         if not (x >= min(a, b) and x <= max(a, b)):
             x = 0.5 * (a + b)
-        fx = _objective(0, model, relief, x, c, i)
+        fx = _objective(0, model, relief, x, p)
         if (fx > 0.0) == (fa > 0.0):
             if side == 1:
                 fb *= 0.5
@@ -330,24 +329,24 @@ def _illinois(model, relief, a, b, fa, fb, c, i):
 
 
 @njit(cache=True, error_model="numpy")
-def _golden_max(what, model, relief, lo, hi, c, i):
+def _golden_max(what, model, relief, lo, hi, p):
     """Golden-section maximum of objective ``what`` on [lo, hi] (relative width 1e-10)."""
     invphi = 0.6180339887498949
     x1 = hi - invphi * (hi - lo)
     x2 = lo + invphi * (hi - lo)
-    f1 = _objective(what, model, relief, x1, c, i)
-    f2 = _objective(what, model, relief, x2, c, i)
+    f1 = _objective(what, model, relief, x1, p)
+    f2 = _objective(what, model, relief, x2, p)
     for _ in range(200):
         if hi - lo <= 1e-10 * hi:
             break
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - invphi * (hi - lo)
-            f1 = _objective(what, model, relief, x1, c, i)
+            f1 = _objective(what, model, relief, x1, p)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + invphi * (hi - lo)
-            f2 = _objective(what, model, relief, x2, c, i)
+            f2 = _objective(what, model, relief, x2, p)
     return (x1, f1) if f1 > f2 else (x2, f2)
 
 
@@ -363,7 +362,7 @@ def _grid(lo, hi, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _grid_max(what, model, relief, c, i, g, values):
+def _grid_max(what, model, relief, p, g, values):
     """Maximum of objective ``what`` over the grid ``g`` (from :func:`_grid`): the grid
     maximum of its ``values`` (:func:`_tabulate`) refined by golden section on the grid
     intervals on either side of it. Returns (v, value)."""
@@ -377,14 +376,14 @@ def _grid_max(what, model, relief, c, i, g, values):
     if not best > -math.inf:
         return math.nan, best
     v, f = _golden_max(what, model, relief, g[max(peak - 1, 0)],
-                       g[min(peak + 1, _GRID_POINTS - 1)], c, i)
+                       g[min(peak + 1, _GRID_POINTS - 1)], p)
     if f < best:
         return g[peak], best
     return v, f
 
 
 @njit(cache=True, error_model="numpy")
-def _edges(model, relief, lo, c, i, g, ex):
+def _edges(model, relief, lo, p, g, ex):
     """The set {v in [lo, hi] : T(v) >= D(v)}: (code, v_min, v_max) with code _OK, _NO_EQ or
     _BEYOND; v_min = lo where T >= D at lo.
 
@@ -416,13 +415,13 @@ def _edges(model, relief, lo, c, i, g, ex):
             v_max = math.nan
             code = _BEYOND
         else:
-            v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1], c, i)
+            v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1], p)
             code = _OK
         if first == 0:
             v_min = lo
         else:
             v_min = _illinois(model, relief, g[first - 1], g[first], ex[first - 1], ex[first],
-                              c, i)
+                              p)
         return code, v_min, v_max
     peak = min(max(peak, 1), _GRID_POINTS - 2)
     y0, ym, yp = ex[peak], ex[peak - 1], ex[peak + 1]
@@ -432,11 +431,11 @@ def _edges(model, relief, lo, c, i, g, ex):
     rise = (yp - ym) ** 2 / (8.0 * (2.0 * y0 - ym - yp)) if curv < 0.0 else math.inf
     if y0 + 2.0 * rise + 1e-12 * abs(y0) < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_pk, f_pk = _golden_max(0, model, relief, g[peak - 1], g[peak + 1], c, i)
+    v_pk, f_pk = _golden_max(0, model, relief, g[peak - 1], g[peak + 1], p)
     if f_pk < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_max = _illinois(model, relief, v_pk, g[peak + 1], f_pk, yp, c, i)
-    v_min = _illinois(model, relief, g[peak - 1], v_pk, ym, f_pk, c, i)
+    v_max = _illinois(model, relief, v_pk, g[peak + 1], f_pk, yp, p)
+    v_min = _illinois(model, relief, g[peak - 1], v_pk, ym, f_pk, p)
     return _OK, v_min, v_max
 
 
@@ -453,6 +452,7 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
         v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
                                  _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
                                  relief)
+        p = _sample(c, i)
         lo = max(v_stall, v_lo)
         for r in range(6):
             out[r, i] = math.nan
@@ -460,23 +460,23 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
         out[0, i] = 0.0
         code = _NO_EQ
         if lo < v_hi:
-            _tabulate(model, relief, margins, c, i, _grid(lo, v_hi, g), tab)
-            code, v_min, v_max = _edges(model, relief, lo, c, i, g, tab[0])
+            _tabulate(model, relief, margins, p, _grid(lo, v_hi, g), tab)
+            code, v_min, v_max = _edges(model, relief, lo, p, g, tab[0])
             if code != _NO_EQ:
                 out[0, i] = v_max
                 out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
             if margins:
-                v_best, td = _grid_max(1, model, relief, c, i, g, tab[1])
+                v_best, td = _grid_max(1, model, relief, p, g, tab[1])
                 out[3, i] = v_best
                 out[4, i] = td
-                _v, neg_scale = _grid_max(2, model, relief, c, i, g, tab[2])
+                _v, neg_scale = _grid_max(2, model, relief, p, g, tab[2])
                 out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
         elif margins:
             out[5, i] = math.inf
         if code == _NO_EQ and lo > v_lo:
             # Would thrust beat drag below the stall speed (where lift is not enough)?
-            _tabulate(model, relief, False, c, i, _grid(v_lo, min(lo, v_hi), g), tab)
-            below, _a, _b = _edges(model, relief, v_lo, c, i, g, tab[0])
+            _tabulate(model, relief, False, p, _grid(v_lo, min(lo, v_hi), g), tab)
+            below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
             if below != _NO_EQ:
                 code = _LIFT
         status[i] = code
