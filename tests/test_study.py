@@ -844,3 +844,19 @@ def test_uniform_bounds_property(low, high):
     else:
         with pytest.raises(StudyError):
             parse_study(text)
+
+
+def test_validating_a_sobol_study_loads_neither_openturns_nor_chaospy():
+    """Reference: the import system (a fresh process). Every validation imports the
+    reliability options, whose module loads OpenTURNS and chaospy only on first use."""
+    import subprocess
+    import sys
+
+    code = ("import sys, types\n"
+            "from workbench.study import load_study\n"
+            f"load_study({str(STUDIES[0].with_name('sobol_sustainable_mach.toml'))!r})\n"
+            "print(sorted(m for m in ('openturns', 'chaospy') "
+            "if type(sys.modules.get(m)) is types.ModuleType))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

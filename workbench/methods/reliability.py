@@ -25,16 +25,16 @@ Examples
 from __future__ import annotations
 
 import functools
+import importlib.util
 import inspect
 import math
 import numbers
 import re
+import sys
 from dataclasses import dataclass, field
 from typing import Annotated, Callable, Literal, Sequence
 
-import chaospy
 import numpy as np
-import openturns as ot
 import xarray as xr
 from pydantic import Field
 from scipy import special
@@ -43,6 +43,26 @@ from workbench import names as N
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
 from .distributions import ParameterSpec, Problem, make_distribution, unknown_name_message
+
+
+def _lazy(name: str):
+    """Module ``name``, loaded on its first attribute access (:class:`importlib.util.LazyLoader`).
+
+    OpenTURNS and chaospy cost ~0.8 s to import; every study validation imports this module
+    (for the options below), and only a reliability run needs them.
+    """
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.find_spec(name)
+    spec.loader = importlib.util.LazyLoader(spec.loader)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+ot = _lazy("openturns")
+chaospy = _lazy("chaospy")
 
 __all__ = ["DIRECTIONS", "SOLVERS", "SORM_FORMULAS", "Event", "FailedEvaluationError",
            "ReliabilityResult", "to_openturns", "joint_distribution", "form", "sorm", "subset",
@@ -53,9 +73,9 @@ __all__ = ["DIRECTIONS", "SOLVERS", "SORM_FORMULAS", "Event", "FailedEvaluationE
 #: (:meth:`Problem.require`): a Gaussian copula (OpenTURNS' NormalCopula), no categories.
 ACCEPTS = frozenset({"dependent"})
 
-#: Event direction -> OpenTURNS comparison operator class.
-DIRECTIONS: dict[str, type] = {">=": ot.GreaterOrEqual, ">": ot.Greater, "<=": ot.LessOrEqual,
-                               "<": ot.Less}
+#: Event direction -> name of the OpenTURNS comparison operator class.
+DIRECTIONS: dict[str, str] = {">=": "GreaterOrEqual", ">": "Greater", "<=": "LessOrEqual",
+                              "<": "Less"}
 _OCCURS = {">=": np.greater_equal, ">": np.greater, "<=": np.less_equal, "<": np.less}
 
 #: FORM/SORM nearest-point solvers (OpenTURNS optimisation algorithms).
@@ -119,7 +139,7 @@ class Event:
 
     def operator(self) -> ot.ComparisonOperator:
         """Return the OpenTURNS comparison operator of the direction."""
-        return ot.ComparisonOperator(DIRECTIONS[self.direction]())
+        return ot.ComparisonOperator(getattr(ot, DIRECTIONS[self.direction])())
 
     def limit_state(self, y) -> np.ndarray:
         """Return the limit-state values ``g`` (event: ``g <= 0``) of output values ``y``."""
