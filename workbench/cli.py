@@ -225,9 +225,9 @@ def _cmd_run(args) -> int:
     overrides = {k: v for k, v in (("chunk_size", args.chunk_size), ("workers", args.workers),
                                    ("scheduler", args.scheduler)) if v is not None}
     out = Path(args.output) if args.output else default_output_path(args.study, study)
-    ds = run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
-                   overwrite=args.overwrite, extend=args.extend, **overrides)
-    print(f"{summarize(ds)}\n\nwrote {out}")
+    with run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
+                   overwrite=args.overwrite, extend=args.extend, **overrides) as ds:
+        print(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
@@ -254,14 +254,18 @@ def _cmd_analyse(args) -> int:
     from workbench.summary import summarize
 
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
-    ds = analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
-                         **_option_values(args.option))
-    print(f"{summarize(ds)}\n\nwrote {out}")
+    with analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
+                         **_option_values(args.option)) as ds:
+        print(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
 def _open_workbench_archive(path: str):
-    """Open an archive lazily, refusing a NetCDF file that the workbench did not write."""
+    """Open an archive lazily, refusing a NetCDF file that the workbench did not write.
+
+    The caller closes it (``with``): a lazy archive holds a netCDF4 handle, which the garbage
+    collector would otherwise close at an arbitrary moment, outside xarray's HDF5 lock.
+    """
     from workbench.archive import open_archive
 
     ds = open_archive(path, lazy=True)
@@ -276,7 +280,8 @@ def _open_workbench_archive(path: str):
 def _cmd_show(args) -> int:
     from workbench.summary import summarize
 
-    print(summarize(_open_workbench_archive(args.archive)))
+    with _open_workbench_archive(args.archive) as ds:  # closed here, not by the collector
+        print(summarize(ds))
     return 0
 
 
@@ -289,7 +294,8 @@ def _cmd_report(args) -> int:
         raise ValueError(f"report folder {str(out)!r} exists and is not a folder: give a new or "
                          "existing folder with -o")
     writable_ancestor((out, *out.parents), f"report folder {str(out)!r}")
-    print(f"wrote {write_report(_open_workbench_archive(args.archive), out)}")
+    with _open_workbench_archive(args.archive) as ds:
+        print(f"wrote {write_report(ds, out)}")
     return 0
 
 
