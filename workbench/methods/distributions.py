@@ -165,9 +165,8 @@ class LogUniform(Family):
     def ppf(self, u):
         """x = e^(u (ln b - ln a) + ln a), within [e^ln a, e^ln b] (chaospy ``log_uniform``)."""
         lo, up = np.atleast_1d(math.log(self.low)), np.atleast_1d(math.log(self.high))
-        x = _clipped(np.e ** (np.asarray(u, dtype=float) * (up - lo) + lo), np.e ** lo,
-                     np.e ** up)
-        return _clipped(x * 1 + 0, np.e ** lo * 1 + 0, np.e ** up * 1 + 0)
+        return _clipped(np.e ** (np.asarray(u, dtype=float) * (up - lo) + lo), np.e ** lo,
+                        np.e ** up)
 
 
 class Normal(Family):
@@ -223,7 +222,7 @@ class TruncNormal(Family):
         x = ndtri((b - a) * np.asarray(u, dtype=float) + a) * sigma + mu
         lower = max(self.low, -_NORMAL_BOUND * sigma + mu)
         upper = min(self.high, _NORMAL_BOUND * sigma + mu)
-        return _clipped(_clipped(x, lower, upper) * 1 + 0, lower * 1 + 0, upper * 1 + 0)
+        return _clipped(x, lower, upper)
 
 
 class LogNormal(Family):
@@ -247,8 +246,7 @@ class LogNormal(Family):
         a, scale = np.atleast_1d(self.sigma), np.atleast_1d(np.e ** self.mu)
         top = np.e ** (a * 6.37)
         x = _clipped(np.e ** (a * ndtri(np.asarray(u, dtype=float))), 0.0, top)
-        x = _clipped(x * scale + 0, 0.0 * scale + 0, top * scale + 0)
-        return _clipped(x * 1 + 0, (0.0 * scale + 0) * 1 + 0, (top * scale + 0) * 1 + 0)
+        return _clipped(x * scale, 0.0, top * scale)
 
     def support(self):
         """Return ``(0, inf)``."""
