@@ -134,6 +134,52 @@ def test_sampling_imports_neither_chaospy_nor_scipy_stats():
     assert out.strip() == "[]"
 
 
+@pytest.mark.parametrize("d", [1, 2, 5, 16, 41])
+def test_sobol_points_equal_scipy_qmc_sobol(d):
+    """Reference: ``scipy.stats.qmc.Sobol(d, scramble=True, seed=s)`` fast-forwarded to
+    ``start``; the workbench's numpy generator (no ``scipy.stats`` import) gives the same
+    bits for any block, across the 2^15 boundary of its two XOR tables too."""
+    from scipy.stats import qmc
+
+    from workbench.methods._design import sobol_unit_points
+
+    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 32760, 20),
+                           (99, 2 ** 20 + 3, 500), (8, 11, 0)]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            engine = qmc.Sobol(d, scramble=True, seed=seed)
+            if start:
+                engine.fast_forward(start)
+            ref = engine.random(n)
+        got = sobol_unit_points(d, n, seed, start)
+        assert got.shape == ref.shape and np.array_equal(got, ref), (seed, start, n)
+    with pytest.raises(ValueError, match="at most 2\*\*30 distinct Sobol"):
+        sobol_unit_points(d, 8, 1, 2 ** 30 - 4)
+
+
+def test_a_sobol_run_imports_no_scipy_stats():
+    """The Sobol' points, the intervals' t and normal quantiles use numpy and
+    ``scipy.special`` only (``scipy.stats`` costs 0.4-0.6 s of a small run): a fresh
+    process runs a Sobol' study and lists what it imported."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from workbench.models import get_model\n"
+            "from workbench.methods import sobol\n"
+            "from workbench.methods.distributions import ParameterSpec, Problem\n"
+            "pb = Problem(tuple(ParameterSpec(f'x{i}', 'uniform', {'low': -3.15, 'high': 3.15})"
+            " for i in range(3)))\n"
+            "d = sobol.sample(pb, 64, 5)\n"
+            "x = d.values\n"
+            "y = {'y': __import__('numpy').sin(x[:, 0]) + 7 * __import__('numpy').sin(x[:, 1]) ** 2}\n"
+            "sobol.analyse(d, y)\n"
+            "print('scipy.stats' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "False"
+
+
 def test_transform_is_finite_at_the_cube_edges_and_respects_support():
     pb = Problem(tuple(s for s, _ in FAMILIES))
     x = pb.transform(np.array([[0.0] * 7, [1.0] * 7]))

@@ -386,7 +386,7 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
     ``sums`` is ``(R, ..., k)``, ``counts`` ``(R, ...)``: the middle axes (time) are analysed
     independently and come first in the results (``S1`` of shape ``(..., d)``).
     """
-    from scipy.stats import t as student
+    from scipy.special import stdtrit  # Student's t quantile: scipy.stats.t.ppf's kernel
 
     counts = np.asarray(counts)
     used = counts > 0
@@ -402,7 +402,7 @@ def jackknife_estimates(sums: np.ndarray, counts: np.ndarray, d: int, pairs: lis
         loo = _indices_from_means((total - sums) / (n - c)[..., None], d, pairs)
         h = (n / c)[..., None]
         w = (1.0 - c / n)[..., None]
-        q = student.ppf(0.5 + conf_level / 2.0, np.where(R >= 2, R - 1, 1)).astype(float)
+        q = stdtrit(np.where(R >= 2, R - 1, 1), 0.5 + conf_level / 2.0).astype(float)
         q = np.where(R >= 2, q, np.nan)[..., None]
         mask = used[..., None]
         half = []
