@@ -29,8 +29,9 @@ The constants come from :mod:`workbench.physics.constants`.
 Interpolation
 -------------
 Between the AFGL levels, pressure, density, air number density and ozone number density are
-interpolated in **log space** with a monotone cubic Hermite (PCHIP, Fritsch-Carlson;
-:class:`scipy.interpolate.PchipInterpolator`): ``x(h) = exp(P[ln x](h))``. These quantities fall
+interpolated in **log space** with a monotone cubic Hermite (PCHIP, Fritsch-Butland;
+:func:`~workbench.atmosphere.profiles.pchip_coefficients`, the pieces of
+:class:`scipy.interpolate.PchipInterpolator` bit for bit): ``x(h) = exp(P[ln x](h))``. These quantities fall
 nearly exponentially with altitude, so ln x is close to linear and the interpolant is accurate
 even across the coarse 5 km levels above 50 km; PCHIP never overshoots (no spurious ozone
 maxima between levels) and, unlike linear interpolation of ln rho, it is C^1, so the density
@@ -45,7 +46,7 @@ formulas (hydrostatic d ln rho/dh, lapse rate times (r0/(r0+h))^2).
 
 One evaluator
 -------------
-scipy builds the PCHIP interpolants once (:class:`AtmosphereTable` holds their pieces); every
+The PCHIP interpolants are built once (:class:`AtmosphereTable` holds their pieces); every
 evaluation, of a steady state here or of a trajectory step in
 :mod:`workbench.physics.trajectory`, goes through the compiled :func:`profile_state` and
 :func:`profile_gradients` (numba). US76 is coded from its defining layer formulas with
