@@ -143,18 +143,17 @@ def test_full_disk_while_saving_a_chunk_keeps_the_others(tiny, tmp_path, capsys,
 def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, capsys,
                                                             monkeypatch):
     import shutil
-    import xarray as xr
 
     from workbench import archive
 
     full = []
 
-    def to_netcdf(self, path, *args, **kwargs):
+    def write_variables(ds, path, *args, **kwargs):
         with open(path, "wb") as fh:
             fh.write(b"\0" * 1000)
         full.append(True)  # the disk fills up during the write
         raise RuntimeError("NetCDF: HDF error")
-    monkeypatch.setattr(xr.Dataset, "to_netcdf", to_netcdf)
+    monkeypatch.setattr(archive, "_write_variables", write_variables)
     real = shutil.disk_usage
     usage = real("/")
     monkeypatch.setattr(archive.shutil, "disk_usage",

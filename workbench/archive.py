@@ -18,7 +18,8 @@ import stat
 import tempfile
 from pathlib import Path
 
-import dask
+import contextlib
+
 import numpy as np
 import xarray as xr
 
@@ -307,14 +308,13 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
                     encoding.setdefault(name, {})["_FillValue"] = None
-            with dask.config.set(scheduler="synchronous"):
-                ds.to_netcdf(tmp, format="NETCDF4", engine="netcdf4", encoding=encoding)
+            _write_variables(ds, tmp, encoding)
             if inputs is not None or final_attrs is not None:
                 import netCDF4
 
                 with netCDF4.Dataset(tmp, mode="a") as nc:
                     if inputs is not None:
-                        with dask.config.set(scheduler="synchronous"):
+                        with _one_chunk_at_a_time(inputs.chunks is not None):
                             _write_inputs(nc, inputs, units, compression)
                     if final_attrs is not None:
                         for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
@@ -423,6 +423,44 @@ def _take_inputs(ds: xr.Dataset) -> tuple[xr.Dataset, xr.DataArray | None]:
     if INPUTS not in ds.data_vars or ds[INPUTS].dims != ("sample", "parameter"):
         return ds, None
     return ds.drop_vars(INPUTS), ds[INPUTS]
+
+
+#: Results up to this size are read from their chunk files into memory and written in one
+#: pass; larger ones are streamed chunk by chunk (``Dataset.to_netcdf`` over dask).
+WRITE_IN_MEMORY_BYTES = 64 * 2**20
+
+
+def _one_chunk_at_a_time(lazy: bool):
+    """dask's synchronous scheduler (``dask.get``; given as a function, so that dask does not
+    import ``dask.distributed`` to look for a client) for variables backed by chunk files,
+    one chunk file read at a time; nothing (and no dask import) for data in memory."""
+    if not lazy:
+        return contextlib.nullcontext()
+    import dask
+
+    return dask.config.set(scheduler=dask.get)
+
+
+def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
+    """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding``.
+
+    Up to :data:`WRITE_IN_MEMORY_BYTES` the data are loaded and go through xarray's store
+    directly (``Dataset.dump_to_store``: the file ``to_netcdf`` writes, byte for byte);
+    ``to_netcdf`` (and ``NetCDF4DataStore.open``) ask dask which scheduler is active and so
+    import ``dask.distributed`` (0.2 s of a small run). Larger results are streamed by
+    ``to_netcdf``."""
+    lazy = any(v.chunks is not None for v in ds.variables.values())
+    if lazy and ds.nbytes > WRITE_IN_MEMORY_BYTES:
+        with _one_chunk_at_a_time(True):
+            ds.to_netcdf(path, format="NETCDF4", engine="netcdf4", encoding=encoding)
+        return
+    with _one_chunk_at_a_time(lazy):
+        ds = ds.load()
+    import netCDF4
+
+    # a store over an open file takes xarray's netCDF/HDF5 lock without asking dask
+    with netCDF4.Dataset(path, mode="w", format="NETCDF4") as nc:
+        ds.dump_to_store(xr.backends.NetCDF4DataStore(nc), encoding=encoding)
 
 
 def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> None:
