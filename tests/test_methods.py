@@ -138,12 +138,12 @@ def test_sampling_imports_neither_chaospy_nor_scipy_stats():
 def test_sobol_points_equal_scipy_qmc_sobol(d):
     """Reference: ``scipy.stats.qmc.Sobol(d, scramble=True, seed=s)`` fast-forwarded to
     ``start``; the workbench's numpy generator (no ``scipy.stats`` import) gives the same
-    bits for any block, across the 2^15 boundary of its two XOR tables too."""
+    bits for any block, across the 2^10 and 2^20 boundaries of its XOR tables too."""
     from scipy.stats import qmc
 
     from workbench.methods._design import sobol_unit_points
 
-    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 32760, 20),
+    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 1020, 20), (4, 2 ** 20 - 7, 30),
                            (99, 2 ** 20 + 3, 500), (8, 11, 0)]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

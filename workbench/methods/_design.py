@@ -354,8 +354,8 @@ def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
 
     Point k is ``(shift ^ XOR of the scrambled v[:, b] over the bits b of gray(k)) / 2^30``
     with ``gray(k) = k ^ (k >> 1)`` (Antonov & Saleev's Gray-code order, the order scipy
-    draws them in), so any block is computed at once: two tables of the XORs over the low
-    and the high 15 bits of gray(k), two gathers. Computed with numpy, without importing
+    draws them in), so any block is computed at once: three tables of the XORs over 10 bits
+    of gray(k) each, three gathers. Computed with numpy, without importing
     ``scipy.stats``; scipy's own engine is used if its data file is missing.
     ``tests/test_methods.py`` compares the two."""
     if start + n > 2 ** SOBOL_BITS:
@@ -371,25 +371,32 @@ def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
             if start:
                 engine.fast_forward(start)
             return engine.random(n)
-    sv, shift = _scrambled(v, np.random.default_rng(seed))
-    k = np.arange(start, start + n, dtype=np.int64)
-    gray = k ^ (k >> 1)
-    low = _xor_table(sv[:, :_HALF])
-    high = _xor_table(sv[:, _HALF:])
-    points = low[gray & ((1 << _HALF) - 1)] ^ high[gray >> _HALF] ^ shift.astype(np.uint32)
+    tables, shift = _xor_tables(d, seed)
+    gray = np.arange(start, start + n, dtype=np.int64)
+    gray ^= gray >> 1
+    points = np.broadcast_to(shift, (n, d)).copy()
+    for b, table in zip(range(0, SOBOL_BITS, _TABLE_BITS), tables):
+        points ^= table[(gray >> b) & ((1 << _TABLE_BITS) - 1)]
     return points * (1.0 / 2 ** SOBOL_BITS)
 
 
-_HALF = SOBOL_BITS // 2
+_TABLE_BITS = 10
 
 
-def _xor_table(v: np.ndarray) -> np.ndarray:
-    """Return ``t[g] = XOR of v[:, b] over the set bits b of g`` for every ``g < 2^m``
-    (``v`` of shape ``(d, m)``), built by doubling: ``t[2^b + g] = t[g] ^ v[:, b]``."""
-    table = np.zeros((1, v.shape[0]), np.uint32)
-    for column in v.T.astype(np.uint32):
-        table = np.concatenate([table, table ^ column])
-    return table
+@functools.lru_cache(maxsize=64)
+def _xor_tables(d: int, seed: int) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """The scrambled sequence of ``(d, seed)`` as XOR tables: for each group of
+    ``_TABLE_BITS`` bits of gray(k), ``t[g] = XOR of the scrambled v[:, b]`` over the set
+    bits b of g, built by doubling (``t[2^b + g] = t[g] ^ v[:, b]``); and the shift."""
+    sv, shift = _scrambled(_direction_numbers(d), np.random.default_rng(seed))
+    tables = []
+    for b in range(0, SOBOL_BITS, _TABLE_BITS):
+        table = np.zeros((1, d), np.uint32)
+        for column in sv[:, b:b + _TABLE_BITS].T.astype(np.uint32):
+            table = np.concatenate([table, table ^ column])
+        table.flags.writeable = False
+        tables.append(table)
+    return tuple(tables), shift.astype(np.uint32)
 
 
 @dataclass(frozen=True)
