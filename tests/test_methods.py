@@ -143,8 +143,8 @@ def test_sobol_points_equal_scipy_qmc_sobol(d):
 
     from workbench.methods._design import sobol_unit_points
 
-    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 1020, 20), (4, 2 ** 20 - 7, 30),
-                           (99, 2 ** 20 + 3, 500), (8, 11, 0)]:
+    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 1020, 20),
+                           (4, 2 ** 20 - 7, 30), (99, 2 ** 20 + 3, 500), (8, 11, 0)]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             engine = qmc.Sobol(d, scramble=True, seed=seed)
@@ -165,15 +165,14 @@ def test_a_sobol_run_imports_no_scipy_stats():
     import sys
 
     code = ("import sys\n"
-            "from workbench.models import get_model\n"
+            "import numpy as np\n"
             "from workbench.methods import sobol\n"
             "from workbench.methods.distributions import ParameterSpec, Problem\n"
             "pb = Problem(tuple(ParameterSpec(f'x{i}', 'uniform', {'low': -3.15, 'high': 3.15})"
             " for i in range(3)))\n"
             "d = sobol.sample(pb, 64, 5)\n"
             "x = d.values\n"
-            "y = {'y': __import__('numpy').sin(x[:, 0]) + 7 * __import__('numpy').sin(x[:, 1]) ** 2}\n"
-            "sobol.analyse(d, y)\n"
+            "sobol.analyse(d, {'y': np.sin(x[:, 0]) + 7 * np.sin(x[:, 1]) ** 2})\n"
             "print('scipy.stats' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
