@@ -17,7 +17,7 @@ from workbench import registry
 from workbench.atmosphere.profiles import get_atmosphere, local_state
 from workbench.physics import flight
 
-__all__ = ["evaluate", "resolve_inputs", "ResolvedInputs", "local_atmosphere",
+__all__ = ["evaluate", "evaluate_arrays", "resolve_inputs", "ResolvedInputs", "local_atmosphere",
            "DEFAULT_CURVE_SPEEDS"]
 
 #: Speed grid [m/s] of ``excess_thrust_curve`` (the paper's Fig. 4 spans 0-2500 m/s).
@@ -292,6 +292,21 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     >>> int(evaluate(["sustainable_mach"]).status[0])  # real world: 9, lift-limited
     9
     """
+    data_vars, coords = evaluate_arrays(outputs, on_invalid=on_invalid,
+                                        curve_speeds=curve_speeds, **inputs)
+    return xr.Dataset(data_vars, coords=coords)
+
+
+def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=None,
+                    **inputs) -> tuple[dict, dict]:
+    """:func:`evaluate` without building the Dataset (what the HAOR model calls per block).
+
+    Returns
+    -------
+    data_vars, coords : dict
+        ``name -> (dims, values, attrs)`` of each output and ``status``, and the coordinates
+        in the same form: the arguments of ``xarray.Dataset(data_vars, coords=coords)``.
+    """
     if isinstance(outputs, str):
         outputs = [outputs]
     specs = [registry.get_output(name) for name in outputs]
@@ -388,7 +403,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
         data_vars[spec.name] = (dims, values,
                                 {"units": spec.units, "long_name": spec.long_name})
     data_vars["status"] = (("sample",), status, registry.status_attrs())
-    return xr.Dataset(data_vars, coords=coords)
+    return data_vars, coords
 
 
 def _mark(status: np.ndarray, where: np.ndarray, label) -> None:

@@ -83,14 +83,14 @@ class HaorModel(Model):
 
     @staticmethod
     def _evaluate(inputs, outputs, settings):
-        """One call of :func:`workbench.core.evaluate`, as model outputs."""
-        from workbench.core import evaluate
+        """One call of :func:`workbench.core.evaluate_arrays`, as model outputs."""
+        from workbench.core import evaluate_arrays
 
         extra = {k: v for k, v in settings.items() if v is not None}
-        ds = evaluate(list(outputs), on_invalid="flag", **extra, **inputs)
-        out = {name: ds[name].values for name in outputs}
-        out["status"] = ds["status"].values.astype(np.int8)
-        for dim in ds.dims:
+        data_vars, coords = evaluate_arrays(list(outputs), on_invalid="flag", **extra, **inputs)
+        out = {name: np.asarray(data_vars[name][1]) for name in outputs}
+        out["status"] = np.asarray(data_vars["status"][1]).astype(np.int8)
+        for dim, (_, values, _) in coords.items():
             if dim != "sample":
-                out[f"coord:{dim}"] = ds[dim].values
+                out[f"coord:{dim}"] = np.asarray(values)
         return out
