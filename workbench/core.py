@@ -96,8 +96,9 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
     numbers = {}
     for name, arr in raw.items():
         spec = registry.INPUTS[name]
-        arr = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (n,)).astype(float)
-        bad = spec.violations(arr)
+        arr = arr.reshape(-1) if arr.ndim else arr
+        bad = np.broadcast_to(spec.violations(arr), (n,))  # a scalar is checked once
+        arr = np.broadcast_to(arr, (n,)).astype(float)
         if bad.any():
             if on_invalid == "raise":
                 raise ValueError(_range_message(spec, arr, bad))
