@@ -22,7 +22,7 @@ from workbench.archive import (archive_study, cf_conform, check_overwrite, open_
                                provenance, write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import ParameterSpec, Problem, get_method
-from workbench.names import INPUTS, stored_name, variable_name
+from workbench.names import stored_name, variable_name
 from workbench.study import Study, StudyError, StudyIssue, load_study, parse_study
 from workbench.study import cost as study_cost
 
@@ -107,18 +107,12 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     t_sample = time.perf_counter()
 
     outputs = ex.model_outputs(study)
-    chunk = study.execution.get("chunk_size")
-    if chunk is None:
-        chunk = ex.default_chunk_size(model, study.fixed, design, design.names, outputs)
-        chunk = ex.executor.timed_chunk_size(model, study.fixed, design, design.names, outputs,
-                                             chunk, log)
+    chunk = ex.choose_chunk_size(model, study.fixed, design, design.names, outputs,
+                                 study.execution.get("chunk_size"), log)
     execution = _placement(study, model, design, outputs, log)
     with ex.output_target(output, log) as target:
         old_rows = 0 if extend is None else _check_extendable(target, given, study)
-        if extend is None:
-            check_overwrite(target, study.hash(), study.name, overwrite or output is None)
-        if cost is not None:
-            ex.check_disk(target, cost)
+        ex.check_target(target, study, overwrite or output is None or extend is not None, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
         stages = _stages(study, design)
         breaks = [rows for _, rows in stages[:-1]] + ([old_rows] if old_rows else [])
@@ -126,7 +120,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         widths = []  # samples = "auto": the widest half-width of every stage
         for k, (n_base, rows) in enumerate(stages):
             stage = design if rows == design.n_samples else design.prefix(rows, n_base)
-            checkpoint = ex.Checkpoint.beside(target, key, int(chunk), rows, fresh and k == 0,
+            checkpoint = ex.Checkpoint.beside(target, key, chunk, rows, fresh and k == 0,
                                               log, breaks=breaks)
             if old_rows:
                 _seed_checkpoint(checkpoint, target, study, old_rows)
@@ -155,40 +149,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                          "evaluations_computed": int(computed)})
         if old_rows:
             ds.attrs[N.EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
-        return _finish(ds, output, target, checkpoint, log, t0, t_analyse)
-
-
-def _finish(ds: xr.Dataset, output, target, keeper, log, t0: float, t_analysed=None
-            ) -> xr.Dataset:
-    """Write ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log; return the
-    archive, in memory unless above :data:`IN_MEMORY_RESULT_BYTES`. The wall time is one
-    number in the file, the Dataset and the log."""
-    times = {}
-
-    def final() -> dict:
-        wall = time.perf_counter() - t0
-        if t_analysed is not None:
-            times["timing_write_s"] = round(wall - (t_analysed - t0), 3)
-        times["wall_time_s"] = round(wall, 3)
-        return times
-
-    if output is not None:  # chunk-backed variables stream into the file
-        small = sum(v.nbytes for v in ds.variables.values()) <= IN_MEMORY_RESULT_BYTES
-        try:
-            write_archive(ds, target, final_attrs=final)
-        except OSError as exc:
-            raise keeper.kept(exc, "writing the archive") from None
-        ds = open_archive(target, lazy=not small)
-    else:
-        import dask
-
-        with dask.config.set(scheduler="synchronous"):  # one chunk file at a time
-            ds = ds.load()
-        final()
-    ds.attrs.update(times)
-    keeper.remove()
-    log(ex.summary_line(ds, times["wall_time_s"]))
-    return ds
+        return ex.finish(ds, output, target, checkpoint, log, t0, t_analyse,
+                         lazy_above=IN_MEMORY_RESULT_BYTES)
 
 
 def _policy(study: Study) -> dict:
@@ -352,27 +314,16 @@ def scheduler_address(given: str | None = None, workers: int | None = None) -> s
 
 def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) -> xr.Dataset:
     """Build the archive from the chunk files (as lazy dask arrays) and the analysis."""
-    specs = tuple(study.outputs)
-    coords = ex.parameter_coords(model, design.names)
-    data = {INPUTS: (("sample", "parameter"), ex.chunked(checkpoint, "input_values"),
-                     dict(ex.INPUTS_ATTRS))}
-    analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
-    for spec in specs:
-        data[variable_name(spec.label)] = (
-            ("sample",), ex.lazy_chunks(checkpoint, ex.chunk_output, spec, float),
-            ex.output_attrs(model, spec))
-    series = {}
-    for name in study.store:
-        dims, attrs = ex.stored_attrs(model, name)
-        var = stored_name(name, analysed)
-        data[var] = (("sample",) + dims, ex.chunked(checkpoint, name), attrs)
-        for dim in dims:
-            coords[dim] = (dim, checkpoint.member(0, f"coord:{dim}"), model.coords.get(dim, {}))
-        if dims == ("time",):
-            series[name] = var
-    data["status"] = (("sample",), ex.lazy_chunks(checkpoint, ex.chunk_status, specs, np.int8),
-                      registry.status_attrs())
+    data, coords, stored = ex.row_variables(
+        study, model, inputs=ex.chunked(checkpoint, "input_values"), names=design.names,
+        outputs=lambda spec: ex.lazy_chunks(checkpoint, ex.chunk_output, spec, float),
+        stored=lambda name: ex.chunked(checkpoint, name),
+        coord=lambda name, dim: checkpoint.member(0, f"coord:{dim}"),
+        status=ex.lazy_chunks(checkpoint, ex.chunk_status, tuple(study.outputs), np.int8))
     ds = xr.Dataset(data, coords=coords)
+    analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
+    series = {name: var for name, var in stored.items()
+              if ex.stored_attrs(model, name)[0] == ("time",)}
 
     method = get_method(study.method)
     if study.method != "sobol":  # the other analysers take their outputs in memory
@@ -397,15 +348,12 @@ def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) ->
         ds = ds.merge(method.time_resolved(design, {n: ds[v] for n, v in series.items()},
                                            hard))
 
-    attrs = ex.study_attrs(study)
-    attrs.update({"samples": int(design.n), "n_evaluations": int(design.n_samples)})
-    if sizes is not None:
-        attrs.update({"samples_rule": "auto", N.AUTO_TARGET: study.options["target_halfwidth"],
-                      N.AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])})
-    attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
-    attrs.update(analysis.attrs)
-    attrs.update(provenance())
-    ds.attrs = attrs
+    auto = {} if sizes is None else {
+        "samples_rule": "auto", N.AUTO_TARGET: study.options["target_halfwidth"],
+        N.AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])}
+    ds.attrs = ex.archive_attrs(study, {"samples": int(design.n),
+                                        "n_evaluations": int(design.n_samples)},
+                                auto, ex.design_attrs(design), analysis.attrs)
     return cf_conform(ds)
 
 
@@ -430,7 +378,7 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
     event = Event(**study.options["event"])
     spec = next(o for o in study.outputs if o.label == event.output)
     with ex.output_target(output, log) as target:
-        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
+        ex.check_target(target, study, overwrite or output is None)
         cache = adaptive.open_block_cache(target, model, study.fixed, names, outputs, fresh, log)
         if cache.blocks():
             log(f"{cache.blocks()} evaluated block(s) in {cache.dir}: reused where OpenTURNS "
@@ -460,29 +408,25 @@ def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: 
                          "evaluations_reused": evaluator.reused_rows,
                          "evaluations_computed": evaluator.computed_rows,
                          "blocks_reused": evaluator.reused_blocks})
-        return _finish(ds, output, target, cache, log, t0)
+        return ex.finish(ds, output, target, cache, log, t0, lazy_above=IN_MEMORY_RESULT_BYTES)
 
 
 def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     """The archive of a reliability run: the evaluated rows and the method's result."""
     rows = evaluator.rows(study.outputs)
-    coords = ex.parameter_coords(model, evaluator.names)
-    data = {INPUTS: (("sample", "parameter"), rows["input_values"],
-                     {**ex.INPUTS_ATTRS, "long_name": "input values of every evaluated point, "
-                                                      "in the order OpenTURNS asked for them"}),
-            N.EVALUATION_BLOCK: (("sample",), rows["block"],
-                                 {"long_name": "block (call of the method) of each point",
-                                  "units": "1"})}
-    for spec in study.outputs:
+
+    def applied(spec):
         with np.errstate(all="ignore"):
-            values = np.asarray(spec.apply(rows[spec.name]), dtype=float)
-        data[variable_name(spec.label)] = (("sample",), values, ex.output_attrs(model, spec))
-    for name in study.store:
-        dims, attrs = ex.stored_attrs(model, name)
-        data[stored_name(name, data)] = (("sample",) + dims, rows[name], attrs)
-        for dim in dims:
-            coords[dim] = (dim, evaluator.records[0][f"coord:{dim}"], model.coords.get(dim, {}))
-    data["status"] = (("sample",), rows["status"], registry.status_attrs())
+            return np.asarray(spec.apply(rows[spec.name]), dtype=float)
+
+    data, coords, _ = ex.row_variables(
+        study, model, inputs=rows["input_values"], names=evaluator.names,
+        inputs_long_name="input values of every evaluated point, in the order OpenTURNS "
+                         "asked for them",
+        extra={N.EVALUATION_BLOCK: (("sample",), rows["block"], {
+            "long_name": "block (call of the method) of each point", "units": "1"})},
+        outputs=applied, stored=rows.__getitem__, status=rows["status"],
+        coord=lambda name, dim: evaluator.records[0][f"coord:{dim}"])
     ds = xr.Dataset(data, coords=coords)
     res = result.to_dataset().drop_vars("parameter")
     ds = ds.merge(res, combine_attrs="override")  # the variables keep their attributes
@@ -490,18 +434,13 @@ def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
     ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0],
                               {"long_name": "median of each input (the origin of standard space)",
                                N.UNITS_NOTE: ex.INPUTS_ATTRS[N.UNITS_NOTE]})
-    attrs = ex.study_attrs(study)
-    attrs.update(res.attrs)
-    attrs.update({"n_evaluations": int(ds.sizes["sample"]),
-                  "reliability_details": json.dumps(
-                      {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                       for k, v in result.details.items()}, default=str, sort_keys=True)})
-    if model.event_meaning:
-        attrs["event_meaning"] = model.event_meaning
-    if study.samples is not None:  # form and sorm draw no samples
-        attrs["samples"] = int(study.samples)
-    attrs.update(provenance())
-    ds.attrs = attrs
+    details = json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                          for k, v in result.details.items()}, default=str, sort_keys=True)
+    ds.attrs = ex.archive_attrs(
+        study, res.attrs, {"n_evaluations": int(ds.sizes["sample"]),
+                           "reliability_details": details},
+        {"event_meaning": model.event_meaning} if model.event_meaning else {},
+        {} if study.samples is None else {"samples": int(study.samples)})  # form, sorm: none
     return ds
 
 
@@ -612,7 +551,7 @@ def analyse_archive(archive: str | os.PathLike, method: str,
     # is replaced)
     run["study_hash"] = hashlib.sha256(json.dumps([run[N.SOURCE_SHA256], method]).encode()
                                        ).hexdigest()
-    run.update({f"design_{k}": v for k, v in design.attrs().items()})
+    run.update(ex.design_attrs(design))
     run.update(analysis.attrs)
     run.update(provenance())
     ds.attrs = run

@@ -21,10 +21,9 @@ import xarray as xr
 
 from workbench import execution as ex
 from workbench import registry
-from workbench.archive import cf_conform, check_overwrite, provenance, write_archive
-from workbench.execution.assemble import INPUTS_ATTRS
+from workbench.archive import cf_conform
 from workbench.methods import Design, FailedSamplesError, get_method
-from workbench.names import INPUTS, stored_name, variable_name
+from workbench.names import variable_name
 from workbench.study import Study, load_study
 from workbench.study import cost as study_cost
 
@@ -120,19 +119,15 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
     if design is not None:
         values = np.hstack([np.repeat(values, per_cell, axis=0),
                             np.tile(design.values, (len(values), 1))])
-    chunk = study.execution.get("chunk_size")
-    if chunk is None:  # as a run's: by memory, then by time (probed on the first group)
-        first = {**study.fixed, **groups[0]}
-        chunk = ex.default_chunk_size(model, first, values, names, outputs)
-        chunk = ex.executor.timed_chunk_size(model, first, values, names, outputs, chunk, log)
-    cost = study_cost.check(study, chunk_rows=int(chunk))
+    # as a run's: by memory, then by time (probed on the first group)
+    chunk = ex.choose_chunk_size(model, {**study.fixed, **groups[0]}, values, names, outputs,
+                                 study.execution.get("chunk_size"), log)
+    cost = study_cost.check(study, chunk_rows=chunk)
     with ex.output_target(output, log) as target:
-        check_overwrite(target, study.hash(), study.name, overwrite or output is None)
-        if cost is not None:
-            ex.check_disk(target, cost)
+        ex.check_target(target, study, overwrite or output is None, cost)
         key = ex.evaluation_hash(model, study.fixed, names, n_cells * per_cell, outputs,
                                  sweep=study.sweep)
-        root = ex.Checkpoint.beside(target, key, int(chunk), n_cells * per_cell, fresh, log)
+        root = ex.Checkpoint.beside(target, key, chunk, n_cells * per_cell, fresh, log)
         results, reused_chunks, reused_rows = [], 0, 0
         for g, group in enumerate(groups):
             fixed = {**study.fixed, **group}
@@ -151,19 +146,11 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False,
                             for k in parts[0] if k != "input_values"})
         t_eval = time.perf_counter() - t0
         ds = _assemble(study, model, groups, settings + numbers, results, design)
-        wall = time.perf_counter() - t0
-        ds.attrs.update({"wall_time_s": round(wall, 3), "timing_evaluate_s": round(t_eval, 3),
+        ds.attrs.update({"timing_evaluate_s": round(t_eval, 3),
                          "chunks_reused": reused_chunks, "chunk_size": root.chunk_size,
                          "evaluations_reused": int(reused_rows),
                          "evaluations_computed": int(n_cells * per_cell - reused_rows)})
-        if output is not None:
-            try:
-                write_archive(ds, target)
-            except OSError as exc:
-                raise root.kept(exc, "writing the archive") from None
-        root.remove()
-        log(ex.summary_line(ds, wall))
-    return ds
+        return ex.finish(ds, output, target, root, log, t0)
 
 
 def _assemble(study: Study, model, groups: list[dict], grouped: list[str], results: list,
@@ -183,16 +170,10 @@ def _assemble(study: Study, model, groups: list[dict], grouped: list[str], resul
         arr = arr.reshape(tuple(sizes[dims.index(d)] for d in grouped) + samples + arr.shape[2:])
         return np.ascontiguousarray(arr.transpose(perm + list(range(len(dims), arr.ndim))))
 
-    sample_dims = ("sample",) if design is not None else ()
     coords: dict = {d: _coordinate(d, study.sweep[d], model) for d in dims}
-    data: dict = {}
     if design is not None:
         coords["sample"] = ("sample", np.arange(design.n_samples, dtype=np.int32),
                             {"long_name": "sample (row of the design)"})
-        coords.update(ex.parameter_coords(model, design.names))
-        data[INPUTS] = (("sample", "parameter"), design.values,
-                        {**INPUTS_ATTRS, "long_name": "uncertain input values of every sample "
-                         "(the same design in every sweep cell: common random numbers)"})
     status = cells("status").astype(np.int8)
     analysed = {}
     for spec in study.outputs:
@@ -201,35 +182,38 @@ def _assemble(study: Study, model, groups: list[dict], grouped: list[str], resul
         status[~np.isfinite(val) & (status == registry.STATUS["ok"])] = registry.STATUS[
             "non-finite"]
         analysed[variable_name(spec.label)] = val
-        data[variable_name(spec.label)] = (tuple(dims) + sample_dims, val,
-                                           ex.output_attrs(model, spec))
-    for name in study.store:
-        extra, attrs = ex.stored_attrs(model, name)
-        for dim in extra:
-            coord = results[0].get(f"coord:{dim}")
-            if coord is None:
-                continue
-            bad = [g for g, r in enumerate(results) if not np.array_equal(r.get(f"coord:{dim}"),
-                                                                           coord)]
-            if bad:
-                cell = next(c for c in sweep_cells(study)
-                            if groups.index({d: c[d] for d in groups[0]}) in bad)
-                raise ValueError(
-                    f"stored output {name!r}: its {dim!r} axis differs between sweep "
-                    f"cells ({_cell_text(cell)}); a sweep can store it only on one common "
-                    f"{dim} grid")
-            coords[dim] = (dim, coord, model.coords.get(dim, {}))
-        data[stored_name(name, {*dims, *analysed})] = (tuple(dims) + sample_dims + extra,
-                                                       cells(name), attrs)
-    data["status"] = (tuple(dims) + sample_dims, status, registry.status_attrs())
-    ds = xr.Dataset(data, coords=coords)
+
+    def common_coord(name: str, dim: str):
+        """The ``dim`` axis of a stored output, the same in every group (else refused)."""
+        coord = results[0].get(f"coord:{dim}")
+        bad = [g for g, r in enumerate(results)
+               if coord is not None and not np.array_equal(r.get(f"coord:{dim}"), coord)]
+        if bad:
+            cell = next(c for c in sweep_cells(study)
+                        if groups.index({d: c[d] for d in groups[0]}) in bad)
+            raise ValueError(
+                f"stored output {name!r}: its {dim!r} axis differs between sweep "
+                f"cells ({_cell_text(cell)}); a sweep can store it only on one common "
+                f"{dim} grid")
+        return coord
+
+    data, more, _ = ex.row_variables(
+        study, model, dims=tuple(dims) + (("sample",) if design is not None else ()),
+        inputs=None if design is None else design.values,
+        names=() if design is None else design.names,
+        inputs_long_name="uncertain input values of every sample (the same design in every "
+                         "sweep cell: common random numbers)",
+        outputs=lambda spec: analysed[variable_name(spec.label)], stored=cells,
+        coord=common_coord, status=status)
+    ds = xr.Dataset(data, coords={**coords, **more})
     if design is not None:
         analysis = _analyse_cells(study, design, analysed, status)
         ds = ds.merge(analysis, compat="override", combine_attrs="override")
     ds = ex.label_output_coord(ds, list(analysed))
 
-    attrs = ex.study_attrs(study)
-    attrs.update({
+    # the analysis repeats the design's attributes (its "method" is the sweep_method): the
+    # sweep's keys win
+    ds.attrs = ex.archive_attrs(study, {
         "sweep_method": study.sweep_method or "none",
         "sweep_dims": ",".join(dims),
         "sweep": json.dumps(study.sweep, default=str),
@@ -237,14 +221,8 @@ def _assemble(study: Study, model, groups: list[dict], grouped: list[str], resul
         "samples": int(study.samples) if study.samples is not None else "none",
         "n_evaluations": math.prod(sizes) * (design.n_samples if design is not None else 1),
         "common_random_numbers": int(design is not None),
-    })
-    if design is not None:
-        attrs.update({f"design_{k}": v for k, v in design.attrs().items()})
-        # the analysis repeats the design's attributes (its "method" is the sweep_method):
-        # the sweep's keys above win
-        attrs.update({k: v for k, v in analysis.attrs.items() if k not in attrs})
-    attrs.update(provenance())
-    ds.attrs = attrs
+    }, {} if design is None else ex.design_attrs(design),
+        defaults=None if design is None else analysis.attrs)
     return cf_conform(ds)
 
 

@@ -12,9 +12,10 @@ import sys
 import xarray as xr
 
 from workbench import registry
-from workbench.names import OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE
+from workbench.names import (INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, stored_name,
+                             variable_name)
 
-__all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs",
+__all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs", "row_variables",
            "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]
 
 #: Attributes of the ``inputs(sample, parameter)`` matrix. CF gives a variable one unit, and
@@ -62,6 +63,45 @@ def parameter_coords(model, names) -> dict:
     return {"parameter": ("parameter", list(names), {"long_name": "uncertain input"}),
             PARAMETER_UNITS: ("parameter", [model.unit(p) for p in names],
                               {"long_name": "units of the uncertain input"})}
+
+
+def row_variables(study, model, *, outputs, stored, coord, status, dims=("sample",),
+                  inputs=None, names=(), inputs_long_name=None, extra=None
+                  ) -> tuple[dict, dict, dict]:
+    """Return the per-row variables of an archive: inputs, analysed and stored outputs, status.
+
+    ``outputs(spec)``, ``stored(name)`` and ``coord(name, dim)`` give the values of an
+    analysed output, a stored output and a stored output's extra dimension (``None``: no
+    coordinate); ``dims`` are those of one value per row (a sweep's dims, then ``sample``).
+    ``inputs`` (sample, parameter), when given, are the rows' input values (``names``: the
+    parameters; ``inputs_long_name`` replaces :data:`INPUTS_ATTRS`' long name), followed by
+    the ``extra`` variables.
+
+    Returns
+    -------
+    data, coords, variables : dict
+        ``xarray.Dataset`` variables and coordinates in archive order, and every stored
+        output's variable (``<name>_series`` when the name is taken).
+    """
+    coords = parameter_coords(model, names) if inputs is not None else {}
+    data = {}
+    if inputs is not None:
+        attrs = {**INPUTS_ATTRS, **({"long_name": inputs_long_name} if inputs_long_name else {})}
+        data[INPUTS] = (("sample", "parameter"), inputs, attrs)
+    data.update(extra or {})
+    for spec in study.outputs:
+        data[variable_name(spec.label)] = (dims, outputs(spec), output_attrs(model, spec))
+    taken, variables = {*data, *dims}, {}
+    for name in study.store:
+        extra_dims, attrs = stored_attrs(model, name)
+        variables[name] = stored_name(name, taken)
+        data[variables[name]] = (dims + extra_dims, stored(name), attrs)
+        for dim in extra_dims:
+            values = coord(name, dim)
+            if values is not None:
+                coords[dim] = (dim, values, model.coords.get(dim, {}))
+    data["status"] = (dims, status, registry.status_attrs())
+    return data, coords, variables
 
 
 def label_output_coord(ds: xr.Dataset, labels) -> xr.Dataset:

@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Checkpoint", "ChunkSlices", "run_lock", "remove_stale_temporaries", "evaluation_hash", "output_target", "load_member",
-           "atomic_write_text"]
+__all__ = ["Checkpoint", "ChunkSlices", "run_lock", "remove_stale_temporaries",
+           "evaluation_hash", "output_target", "load_member", "atomic_write_text"]
 
 
 def evaluation_hash(model, fixed: dict, names, n_rows: int, outputs, **extra) -> str:
@@ -403,28 +403,3 @@ def output_target(output, log=lambda msg: None):
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
 
-
-def check_disk(target: Path, cost) -> None:
-    """Refuse a run whose chunk files cannot fit the free space of the output's disk.
-
-    Raises
-    ------
-    OSError
-        ENOSPC, naming the folder, the estimate and the space free.
-    """
-    import errno
-    import shutil
-
-    from workbench.study.cost import size_text
-
-    folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
-    partial = Path(target).with_name(Path(target).name + ".partial")
-    saved = sum(f.stat().st_size for f in partial.glob("chunk_*.npz")) if partial.is_dir() else 0
-    free = shutil.disk_usage(folder).free
-    need = cost.archive_bytes - saved
-    if need > free:
-        raise OSError(errno.ENOSPC, f"this run's chunk files need ~{size_text(need)} "
-                                    f"on the disk of {str(folder)!r}, which has "
-                                    f"{size_text(free)} free: free some space, "
-                                    "choose an output (-o) on a disk with room, or lower "
-                                    "samples", str(target))

@@ -23,8 +23,9 @@ import numpy as np
 from workbench.methods import Design
 from workbench.models import get_model
 
-__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size", "timed_chunk_size",
-           "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES"]
+__all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size",
+           "timed_chunk_size", "choose_chunk_size", "RunInterrupted", "DEFAULT_CHUNK_SIZE",
+           "CHUNK_OUTPUT_BYTES"]
 
 #: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
 #: so 2^16 rows keep a chunk below 100 MB; trajectories chunk further inside.
@@ -180,6 +181,16 @@ def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
         log(f"chunks of {rows} rows (about {rows * per_row:.0f} s each; the run is estimated "
             f"at {n * per_row / 60:.0f} min): a kill loses little")
     return min(rows, chunk)
+
+
+def choose_chunk_size(model, fixed: dict, source, names, outputs, given: int | None = None,
+                      log=lambda msg: None) -> int:
+    """Return the rows per chunk: ``given`` (the study's ``chunk_size``), else sized by memory
+    (:func:`default_chunk_size`), then by time (:func:`timed_chunk_size`)."""
+    if given is not None:
+        return int(given)
+    chunk = default_chunk_size(model, fixed, source, names, outputs)
+    return timed_chunk_size(model, fixed, source, names, outputs, chunk, log)
 
 
 #: What a local dask cluster costs before its first result [s]: the scheduler (~2.8 s) and

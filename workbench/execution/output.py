@@ -1,0 +1,107 @@
+"""The output of a run: checked before anything is computed, described by its global
+attributes, written at the end (the checkpoint then removed, or kept when the write fails)."""
+
+from __future__ import annotations
+
+import errno
+import shutil
+import time
+from pathlib import Path
+
+import dask
+
+from workbench.archive import check_overwrite, open_archive, provenance, write_archive
+from workbench.execution.assemble import study_attrs, summary_line
+
+__all__ = ["check_target", "check_disk", "archive_attrs", "design_attrs", "finish"]
+
+
+def check_target(target: Path, study, overwrite: bool, cost=None) -> None:
+    """Refuse an output before anything is computed: a file that is not an archive of
+    ``study`` (unless ``overwrite``; :func:`workbench.archive.check_overwrite`), or a disk
+    without room for the chunk files of ``cost`` (:func:`check_disk`)."""
+    check_overwrite(target, study.hash(), study.name, overwrite)
+    if cost is not None:
+        check_disk(target, cost)
+
+
+def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float | None = None,
+           lazy_above: int | None = None):
+    """Write the archive ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log
+    the summary line; return the archive.
+
+    The wall time is one number in the file, the Dataset and the log; with ``t_analysed``
+    the write's own time (``timing_write_s``) too. A failed write keeps the checkpoint and
+    says so (:meth:`Checkpoint.kept`).
+
+    Parameters
+    ----------
+    lazy_above : int, optional
+        Return the written archive, opened lazily when its variables hold more bytes than
+        this (else in memory); ``None``: return ``ds`` itself, computed in memory.
+    """
+    times = {}
+
+    def final() -> dict:
+        wall = time.perf_counter() - t0
+        if t_analysed is not None:
+            times["timing_write_s"] = round(wall - (t_analysed - t0), 3)
+        times["wall_time_s"] = round(wall, 3)
+        return times
+
+    if output is not None:  # chunk-backed variables stream into the file
+        try:
+            write_archive(ds, target, final_attrs=final)
+        except OSError as exc:
+            raise keeper.kept(exc, "writing the archive") from None
+        if lazy_above is not None:
+            small = sum(v.nbytes for v in ds.variables.values()) <= lazy_above
+            ds = open_archive(target, lazy=not small)
+    else:
+        with dask.config.set(scheduler="synchronous"):  # one chunk file at a time
+            ds = ds.load()
+        final()
+    ds.attrs.update(times)
+    keeper.remove()
+    log(summary_line(ds, times["wall_time_s"]))
+    return ds
+
+
+def check_disk(target: Path, cost) -> None:
+    """Refuse a run whose chunk files cannot fit the free space of the output's disk.
+
+    Raises
+    ------
+    OSError
+        ENOSPC, naming the folder, the estimate and the space free.
+    """
+    from workbench.study.cost import size_text
+
+    folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
+    partial = Path(target).with_name(Path(target).name + ".partial")
+    saved = sum(f.stat().st_size for f in partial.glob("chunk_*.npz")) if partial.is_dir() else 0
+    free = shutil.disk_usage(folder).free
+    need = cost.archive_bytes - saved
+    if need > free:
+        raise OSError(errno.ENOSPC, f"this run's chunk files need ~{size_text(need)} "
+                                    f"on the disk of {str(folder)!r}, which has "
+                                    f"{size_text(free)} free: free some space, "
+                                    "choose an output (-o) on a disk with room, or lower "
+                                    "samples", str(target))
+
+
+def design_attrs(design) -> dict:
+    """Return a design's recipe as archive attributes: ``design_<key>``."""
+    return {f"design_{k}": v for k, v in design.attrs().items()}
+
+
+def archive_attrs(study, *parts: dict, defaults: dict | None = None) -> dict:
+    """Return an archive's global attributes: the study's (:func:`study_attrs`), then every
+    part in order (a later one wins), then ``defaults`` where no part set the key, then the
+    provenance (:func:`workbench.archive.provenance`)."""
+    attrs = study_attrs(study)
+    for part in parts:
+        attrs.update(part)
+    attrs.update({k: v for k, v in (defaults or {}).items() if k not in attrs})
+    attrs.update(provenance())
+    return attrs
