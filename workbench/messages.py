@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any
 
 from pydantic_core import PydanticCustomError
 
-__all__ = ["fmt", "issue", "no_repeats"]
+__all__ = ["fmt", "issue", "no_repeats", "OptionError", "about"]
 
 
 def fmt(x: float) -> str:
@@ -40,3 +41,27 @@ def no_repeats(values: list) -> list:
             raise issue(f"{shown} is listed twice", i)
         seen.add(v)
     return values
+
+
+class OptionError(ValueError):
+    """A bad value of one named argument: :attr:`key` is the study key it came from
+    (``"samples"``, an option), which the study schema reports the message under."""
+
+    def __init__(self, message: str, key: str):
+        super().__init__(message)
+        self.key = key
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.key))
+
+
+@contextlib.contextmanager
+def about(key: str):
+    """Re-raise a ``ValueError`` raised inside as an :class:`OptionError` at ``key``, with
+    the same message."""
+    try:
+        yield
+    except OptionError:
+        raise
+    except ValueError as exc:
+        raise OptionError(str(exc), key) from None

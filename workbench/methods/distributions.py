@@ -127,6 +127,11 @@ class Family(BaseModel):
         """Return the support ``(lower, upper)``; bounds may be infinite."""
         return (self.low, self.high)
 
+    def range_advice(self, valid: str) -> str:
+        """Return what to write when the support leaves an input's valid range (``valid``:
+        the bounds to keep, ``0 <= low < high <= 1``)."""
+        return f"choose {valid}"
+
 
 class Uniform(Family):
     """``uniform(low, high)``: U(low, high)."""
@@ -195,6 +200,10 @@ class Normal(Family):
         """Return ``(-inf, inf)``."""
         return (-math.inf, math.inf)
 
+    def range_advice(self, valid: str) -> str:
+        """Unbounded: advise the normal truncated to the valid range."""
+        return f"use truncnormal(mean, std, low, high) with {valid}"
+
 
 class TruncNormal(Family):
     """``truncnormal(mean, std, low, high)`` (the parent normal's mean and std; the mean may
@@ -251,6 +260,11 @@ class LogNormal(Family):
     def support(self):
         """Return ``(0, inf)``."""
         return (0.0, math.inf)
+
+    def range_advice(self, valid: str) -> str:
+        """Unbounded above: advise a bounded family on the valid range."""
+        return ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
+                f"loguniform(low, high), with {valid}")
 
 
 class Triangular(Family):

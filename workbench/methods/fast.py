@@ -54,6 +54,7 @@ from ._design import (INDEX, Design, base_dataset, check_design, check_int, chec
                       Resamples, resolve_options)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
+from workbench.messages import OptionError, about
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
@@ -61,6 +62,11 @@ METHOD = "fast"
 
 #: Beyond independent continuous inputs, what the method takes (:meth:`Problem.require`).
 ACCEPTS = frozenset({"choice"})
+
+#: Failure policies eFAST refuses, and why (the study schema reports it at ``on_failure``).
+REFUSED_POLICIES = {"drop": "on_failure = \"drop\" is not possible with fast (its estimator is "
+                            "a Fourier transform of the complete search curve): use \"fill\" "
+                            "with a fill_value, or \"error\""}
 
 class Options(MethodOptions):
     """Options of eFAST: ``M`` interference harmonics; ``num_resamples`` and ``conf_level``
@@ -83,9 +89,11 @@ NO_INTERVAL = (
 
 
 def _check_n(n: object, M: int) -> int:
-    n = check_int("N", n, 1, METHOD)
+    with about("samples"):
+        n = check_int("N", n, 1, METHOD)
     if n <= 4 * M * M:
-        raise ValueError(f"fast: N (samples per parameter) must be > 4*M^2 = {4 * M * M} for M={M}; got {n}")
+        raise OptionError(f"fast: N (samples per parameter) must be > 4*M^2 = {4 * M * M} for "
+                          f"M={M}; got {n}", "samples")
     return n
 
 

@@ -45,10 +45,10 @@ import numpy as np
 import xarray as xr
 from pydantic import AfterValidator, BeforeValidator, Field
 
-from workbench.messages import no_repeats
+from workbench.messages import about, no_repeats
 
-from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, normal_quantile,
-                      put, ConfLevel, Finite, MethodOptions, n_is_evaluations,
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
+                      normal_quantile, put, ConfLevel, Finite, MethodOptions, resolve_options,
                       sobol_points_arguments, SobolRows)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem, unknown_name_message
@@ -87,7 +87,10 @@ DROP_HELP = "drops the failed samples (statistics over the remaining ones; n_eff
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a Monte Carlo design: ``n`` (arguments as
     for :func:`sample`)."""
-    return n_is_evaluations(METHOD, Options, num_vars, n, options)
+    resolve_options(METHOD, Options, options)
+    check_int("num_vars", num_vars, 1, METHOD)
+    with about("samples"):
+        return check_int("N", n, 2, METHOD)
 
 
 def sample(problem: Problem, n: int, seed: int, **options) -> Design:

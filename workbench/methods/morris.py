@@ -53,7 +53,7 @@ import numpy as np
 import xarray as xr
 from pydantic import AfterValidator, Field
 
-from workbench.messages import issue
+from workbench.messages import about, issue
 
 from ._design import (AS_OUTPUT, Design, base_dataset, check_design, check_int, check_problem,
                       check_seed, derived_seed, put, ConfLevel, Finite, MethodOptions,
@@ -96,7 +96,8 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     :math:`r` = ``optimal_trajectories`` if given, else ``n`` (arguments as for :func:`sample`)."""
     o = resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
-    n = check_int("N", n, 2, METHOD)
+    with about("samples"):
+        n = check_int("N", n, 2, METHOD)
     return (o["optimal_trajectories"] or n) * (d + 1)
 
 

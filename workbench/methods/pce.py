@@ -67,11 +67,12 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, derived_seed,
-                      is_constant, put, Finite, MethodOptions, n_is_evaluations,
-                      resolve_options, sobol_points_arguments, sobol_unit_points)
+from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, check_int,
+                      derived_seed, is_constant, put, Finite, MethodOptions, resolve_options,
+                      sobol_points_arguments, sobol_unit_points)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
+from workbench.messages import about
 from workbench.names import PCE_N_VALIDATION, PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
@@ -128,9 +129,11 @@ def min_samples(num_vars: int, options) -> int:
 def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations of a PCE design: ``n + validation_samples``
     (arguments as for :func:`sample`)."""
-    n = n_is_evaluations(METHOD, Options, num_vars, n, options)
     o = resolve_options(METHOD, Options, options)
-    _check_min(num_vars, n, o)
+    check_int("num_vars", num_vars, 1, METHOD)
+    with about("samples"):
+        n = check_int("N", n, 2, METHOD)
+        _check_min(num_vars, n, o)
     return n + o["validation_samples"]
 
 

@@ -40,6 +40,7 @@ from pydantic import Field
 from scipy import special
 
 from workbench import names as N
+from workbench.messages import about
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
 from .distributions import ParameterSpec, Problem, make_distribution, unknown_name_message
@@ -985,13 +986,15 @@ class StudyMethod:
         options = {k: v for k, v in options.items() if k != "event"}
         o = resolve_options(self.name, self.Options, options)
         d = check_int("num_vars", num_vars, 1, self.name)
-        if not self.samples and n is not None:
-            raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
-                             "samples): remove samples")
-        if self.samples:
-            n = check_int("N", n, 2 if self.name == "importance_sampling" else 10, self.name)
+        with about("samples"):
+            if not self.samples and n is not None:
+                raise ValueError(f"{self.name}: N = samples is not used ({self.name} draws no "
+                                 "samples): remove samples")
+            if self.samples:
+                n = check_int("N", n, 2 if self.name == "importance_sampling" else 10, self.name)
+            if self.name == "subset":
+                _chains(n, o["conditional_probability"], "N = samples")
         if self.name == "subset":
-            _chains(n, o["conditional_probability"], "N = samples")
             return o["max_levels"] * n
         form_cost = o["max_iterations"] * (2 * d + 1) + 2
         if self.name == "sorm":

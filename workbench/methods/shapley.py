@@ -51,6 +51,7 @@ from typing import Mapping
 import numpy as np
 import xarray as xr
 
+from workbench.messages import about
 from workbench.names import SHAPLEY, SHAPLEY_VARIANCE, conf_name
 
 from ._design import (INDEX, ConfLevel, Design, MethodOptions, base_dataset,
@@ -83,7 +84,8 @@ def n_evaluations(num_vars: int, n: int, **options) -> int:
     """Return the number of model evaluations: ``n (d + 1)`` for ``n`` trajectories."""
     resolve_options(METHOD, Options, options)
     d = check_int("num_vars", num_vars, 1, METHOD)
-    return check_int("N", n, 2, METHOD) * (d + 1)
+    with about("samples"):
+        return check_int("N", n, 2, METHOD) * (d + 1)
 
 
 def conditional_values(problem: Problem, unit: np.ndarray) -> np.ndarray:

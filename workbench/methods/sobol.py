@@ -73,6 +73,7 @@ from ._design import (INDEX, Design, base_dataset, check_design, check_int, chec
 from ._failures import (add_failure_dependence, check_outputs, clean_outputs,
                         failed_samples_error, fill_values, status_codes)
 from .distributions import Problem
+from workbench.messages import OptionError, about
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates",
            "time_resolved", "convergence", "base_sizes", "auto_sizes", "max_halfwidth"]
@@ -141,8 +142,8 @@ def auto_sizes(options: Mapping) -> list[int]:
     when ``options`` lack ``target_halfwidth`` or ``max_samples``."""
     missing = [k for k in ("target_halfwidth", "max_samples") if options.get(k) is None]
     if missing:
-        raise ValueError(f"sobol: samples = \"auto\" needs {' and '.join(missing)} (e.g. "
-                         "target_halfwidth = 0.02, max_samples = 65536)")
+        raise OptionError(f"sobol: samples = \"auto\" needs {' and '.join(missing)} (e.g. "
+                          "target_halfwidth = 0.02, max_samples = 65536)", missing[0])
     top = int(options["max_samples"])
     return [AUTO_START << k for k in range((top // AUTO_START).bit_length())] or [top]
 
@@ -152,13 +153,15 @@ def _resolve_n(n: object, o: Mapping) -> int:
     if isinstance(n, str) and n == AUTO:
         n = auto_sizes(o)[-1]
     elif o.get("target_halfwidth") is not None or o.get("max_samples") is not None:
-        raise ValueError("sobol: target_halfwidth and max_samples apply only with samples = "
-                         f"\"auto\" (got samples = {n!r})")
-    n = check_int("N", n, 1, METHOD)
+        raise OptionError("sobol: target_halfwidth and max_samples apply only with samples = "
+                          f"\"auto\" (got samples = {n!r})", "target_halfwidth")
+    with about("samples"):
+        n = check_int("N", n, 1, METHOD)
     if n < MIN_N:
-        raise ValueError(
+        raise OptionError(
             f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below {MIN_N} the estimators "
-            "rest on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)")
+            "rest on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)",
+            "samples")
     return n
 
 

@@ -25,7 +25,7 @@ from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Di
                       create_model, field_validator, model_validator)
 from pydantic.fields import FieldInfo
 
-from workbench.messages import fmt, issue, no_repeats
+from workbench.messages import OptionError, fmt, issue, no_repeats
 from workbench.methods import METHODS, RELIABILITY as ADAPTIVE, get_method
 from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, DistributionType,
                                              Family, Number, choice_refusal, correlation_issues,
@@ -239,14 +239,7 @@ def _uncertain_check(inp: Input):
             return dist
         mass = (f" (its probability outside the range is {outside:.3g}, more than the "
                 f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
-        if family == "normal":
-            hint = f"use truncnormal(mean, std, low, high) with {_range_hint(inp)}"
-        elif family == "lognormal":
-            hint = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
-                    f"loguniform(low, high), with {_range_hint(inp)}")
-        else:
-            hint = f"choose {_range_hint(inp)}"
-        raise issue(f"{family}: {where}: {hint}{mass}")
+        raise issue(f"{family}: {where}: {dist.range_advice(_range_hint(inp))}{mass}")
 
     return check
 
@@ -512,10 +505,9 @@ class _StudyBase(BaseModel):
             raise issue(f"on_failure = \"outside\" applies to the reliability methods "
                         f"({', '.join(RELIABILITY)}) only; {method} takes \"error\", \"drop\" "
                         "or \"fill\"")
-        if value == "drop" and _ctx(info).analysis == "fast":
-            raise issue("on_failure = \"drop\" is not possible with fast (its estimator is a "
-                        "Fourier transform of the complete search curve): use \"fill\" with a "
-                        "fill_value, or \"error\"")
+        refused = getattr(_methods().get(_ctx(info).analysis), "REFUSED_POLICIES", {})
+        if value in refused:
+            raise issue(refused[value])
         return value
 
     @field_validator("fill_value", mode="after")
@@ -803,13 +795,9 @@ class _Document(BaseModel):
         num_vars = len(given_values(self.parameters))  # type: ignore[attr-defined]
         try:
             check(num_vars, study.samples, **given)
-        except (TypeError, ValueError) as exc:
-            message = str(exc)
-            key = ("study", "samples") if re.search(r"\bN\b", message) else ("study",)
-            named = [k for k in ("target_halfwidth", "max_samples") if k in message.split("(")[0]]
-            if named and "samples = \"auto\"" in message:  # sobol's auto-stop keys
-                key = ("study", named[0])
-            raise issue(message, key) from None
+        except (TypeError, ValueError) as exc:  # an OptionError names its key
+            key = ("study", exc.key) if isinstance(exc, OptionError) else ("study",)
+            raise issue(str(exc), key) from None
         _check_design_like_run(ctx.analysis, study.samples)
         return self
 
