@@ -47,12 +47,9 @@ class OptionError(ValueError):
     """A bad value of one named argument: :attr:`key` is the study key it came from
     (``"samples"``, an option), which the study schema reports the message under."""
 
-    def __init__(self, message: str, key: str):
+    def __init__(self, message: str, key: str | None = None):
         super().__init__(message)
         self.key = key
-
-    def __reduce__(self):
-        return (type(self), (str(self), self.key))
 
 
 @contextlib.contextmanager

@@ -20,7 +20,6 @@ import numpy as np
 import xarray as xr
 
 from workbench import execution as ex
-from workbench import registry
 from workbench.archive import cf_conform
 from workbench.methods import Design, FailedSamplesError, get_method
 from workbench.names import variable_name
@@ -174,14 +173,10 @@ def _assemble(study: Study, model, groups: list[dict], grouped: list[str], resul
     if design is not None:
         coords["sample"] = ("sample", np.arange(design.n_samples, dtype=np.int32),
                             {"long_name": "sample (row of the design)"})
-    status = cells("status").astype(np.int8)
-    analysed = {}
-    for spec in study.outputs:
-        with np.errstate(all="ignore"):
-            val = np.asarray(spec.apply(cells(spec.name)), dtype=float)
-        status[~np.isfinite(val) & (status == registry.STATUS["ok"])] = registry.STATUS[
-            "non-finite"]
-        analysed[variable_name(spec.label)] = val
+    with np.errstate(all="ignore"):
+        analysed = {variable_name(spec.label): np.asarray(spec.apply(cells(spec.name)),
+                                                          dtype=float) for spec in study.outputs}
+    status = ex.row_status(cells("status"), analysed.values())
 
     def common_coord(name: str, dim: str):
         """The ``dim`` axis of a stored output, the same in every group (else refused)."""

@@ -21,7 +21,8 @@ from workbench.execution.assemble import (INPUTS_ATTRS, label_output_coord, logg
 from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
                                             load_member, output_target, run_lock)
 from workbench.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
-                                        chunk_status, chunked, hard_only, lazy_chunks)
+                                        chunk_status, chunked, hard_only, lazy_chunks,
+                                        row_status)
 from workbench.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE,
                                           RunInterrupted, choose_chunk_size,
                                           default_chunk_size, evaluate_chunk,
@@ -34,6 +35,6 @@ __all__ = ["Checkpoint", "check_disk", "check_target", "finish", "evaluation_has
            "evaluate_chunk", "evaluate_rows", "default_chunk_size", "choose_chunk_size",
            "rows_of", "n_rows_of", "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES",
            "ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
-           "chunk_hard_status", "hard_only", "output_attrs", "stored_attrs", "parameter_coords",
+           "chunk_hard_status", "hard_only", "row_status", "output_attrs", "stored_attrs", "parameter_coords",
            "study_attrs", "archive_attrs", "design_attrs", "row_variables", "summary_line",
            "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]

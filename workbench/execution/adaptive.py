@@ -27,9 +27,8 @@ import hashlib
 
 import numpy as np
 
-from workbench import registry
 from workbench.execution.checkpoint import Checkpoint, evaluation_hash
-from workbench.execution.chunks import hard_only
+from workbench.execution.chunks import hard_only, row_status
 from workbench.execution.executor import evaluate_chunk
 
 __all__ = ["BlockCache", "BlockEvaluator", "block_key", "open_block_cache"]
@@ -139,13 +138,9 @@ class BlockEvaluator:
         for name in self.outputs:
             cat[name] = np.concatenate([np.asarray(r[name], dtype=float) for r in recs]) \
                 if recs else np.empty(0)
-        status = np.concatenate([r["status"] for r in recs]).astype(np.int8) if recs \
-            else np.empty(0, np.int8)
-        ok = status == registry.STATUS["ok"]
-        for spec in specs:
-            with np.errstate(all="ignore"):
-                bad = ~np.isfinite(np.asarray(spec.apply(cat[spec.name]), dtype=float))
-            status[bad & ok] = registry.STATUS["non-finite"]
-        cat["status"] = status
+        status = np.concatenate([r["status"] for r in recs]) if recs else np.empty(0, np.int8)
+        with np.errstate(all="ignore"):
+            cat["status"] = row_status(status, [np.asarray(spec.apply(cat[spec.name]),
+                                                           dtype=float) for spec in specs])
         cat["block"] = np.repeat(np.arange(len(recs)), [len(r["status"]) for r in recs])
         return cat

@@ -12,8 +12,8 @@ import numpy as np
 from workbench import registry
 from workbench.execution.checkpoint import load_member
 
-__all__ = ["ANALYSED_MEMBER", "ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
-           "chunk_hard_status", "hard_only"]
+__all__ = ["ANALYSED_MEMBER", "ChunkColumn", "lazy_chunks", "chunked", "chunk_output",
+           "chunk_status", "chunk_hard_status", "hard_only", "row_status"]
 
 
 def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
@@ -62,10 +62,16 @@ def chunk_output(path: str, spec) -> np.ndarray:
 def chunk_status(path: str, specs) -> np.ndarray:
     """Return the status codes of one chunk; an ok sample with a NaN/inf analysed output
     becomes ``non-finite``."""
-    status = load_member(path, "status").astype(np.int8)
-    for spec in specs:
-        bad = ~np.isfinite(chunk_output(path, spec)) & (status == registry.STATUS["ok"])
-        status[bad] = registry.STATUS["non-finite"]
+    return row_status(load_member(path, "status"), (chunk_output(path, s) for s in specs))
+
+
+def row_status(status, analysed) -> np.ndarray:
+    """Return status codes as archived (int8): an ``ok`` row with a NaN/inf value in one of
+    the ``analysed`` outputs (arrays shaped like ``status``) becomes ``non-finite``."""
+    status = np.asarray(status).astype(np.int8)
+    for values in analysed:
+        status[~np.isfinite(values) & (status == registry.STATUS["ok"])] = registry.STATUS[
+            "non-finite"]
     return status
 
 

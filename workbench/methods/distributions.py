@@ -61,7 +61,7 @@ import math
 import typing
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Annotated, Iterable, Literal, Mapping, Union
+from typing import TYPE_CHECKING, Annotated, ClassVar, Iterable, Literal, Mapping, Union
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
@@ -127,10 +127,9 @@ class Family(BaseModel):
         """Return the support ``(lower, upper)``; bounds may be infinite."""
         return (self.low, self.high)
 
-    def range_advice(self, valid: str) -> str:
-        """Return what to write when the support leaves an input's valid range (``valid``:
-        the bounds to keep, ``0 <= low < high <= 1``)."""
-        return f"choose {valid}"
+    #: What to write when the support leaves an input's valid range (``{valid}``: the
+    #: bounds to keep, ``0 <= low < high <= 1``).
+    ADVICE: ClassVar[str] = "choose {valid}"
 
 
 class Uniform(Family):
@@ -200,9 +199,7 @@ class Normal(Family):
         """Return ``(-inf, inf)``."""
         return (-math.inf, math.inf)
 
-    def range_advice(self, valid: str) -> str:
-        """Unbounded: advise the normal truncated to the valid range."""
-        return f"use truncnormal(mean, std, low, high) with {valid}"
+    ADVICE: ClassVar[str] = "use truncnormal(mean, std, low, high) with {valid}"
 
 
 class TruncNormal(Family):
@@ -261,10 +258,8 @@ class LogNormal(Family):
         """Return ``(0, inf)``."""
         return (0.0, math.inf)
 
-    def range_advice(self, valid: str) -> str:
-        """Unbounded above: advise a bounded family on the valid range."""
-        return ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
-                f"loguniform(low, high), with {valid}")
+    ADVICE: ClassVar[str] = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
+                             "loguniform(low, high), with {valid}")
 
 
 class Triangular(Family):

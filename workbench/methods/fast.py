@@ -54,7 +54,7 @@ from ._design import (INDEX, Design, base_dataset, check_design, check_int, chec
                       Resamples, resolve_options)
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
-from workbench.messages import OptionError, about
+from workbench.messages import about
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations"]
 
@@ -91,9 +91,9 @@ NO_INTERVAL = (
 def _check_n(n: object, M: int) -> int:
     with about("samples"):
         n = check_int("N", n, 1, METHOD)
-    if n <= 4 * M * M:
-        raise OptionError(f"fast: N (samples per parameter) must be > 4*M^2 = {4 * M * M} for "
-                          f"M={M}; got {n}", "samples")
+        if n <= 4 * M * M:
+            raise ValueError(f"fast: N (samples per parameter) must be > 4*M^2 = {4 * M * M} "
+                             f"for M={M}; got {n}")
     return n
 
 

@@ -46,7 +46,7 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from workbench.messages import OptionError, about
+from workbench.messages import about
 from workbench.names import DELTA, FIRST_ORDER, PAWN_STATISTICS, conf_name, pawn_name
 
 from ._design import (INDEX, ConfLevel, Design, MethodOptions, Resamples, base_dataset,
@@ -197,10 +197,9 @@ class GivenDataMethod:
     def _check_n(self, n: object, o: dict, what: str = "N") -> int:
         with about("samples"):
             n = check_int(what, n, 2, self.name)
-        low, why = self.minimum(o)
-        if n < low:
-            raise OptionError(f"{self.name}: {what} must be at least {low} ({why}); got {n}",
-                              "samples")
+            low, why = self.minimum(o)
+            if n < low:
+                raise ValueError(f"{self.name}: {what} must be at least {low} ({why}); got {n}")
         return n
 
     def n_evaluations(self, num_vars: int, n: int, **options) -> int:

@@ -157,11 +157,10 @@ def _resolve_n(n: object, o: Mapping) -> int:
                           f"\"auto\" (got samples = {n!r})", "target_halfwidth")
     with about("samples"):
         n = check_int("N", n, 1, METHOD)
-    if n < MIN_N:
-        raise OptionError(
-            f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below {MIN_N} the estimators "
-            "rest on too few base samples to be defined with an interval (N = 3 gives S1 = -1.57)",
-            "samples")
+        if n < MIN_N:
+            raise ValueError(f"sobol: N (base samples) must be >= {MIN_N}; got {n}. Below "
+                             f"{MIN_N} the estimators rest on too few base samples to be "
+                             "defined with an interval (N = 3 gives S1 = -1.57)")
     return n
 
 

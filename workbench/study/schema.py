@@ -239,7 +239,7 @@ def _uncertain_check(inp: Input):
             return dist
         mass = (f" (its probability outside the range is {outside:.3g}, more than the "
                 f"{SUPPORT_TOLERANCE:g} accepted)" if outside is not None and tails else "")
-        raise issue(f"{family}: {where}: {dist.range_advice(_range_hint(inp))}{mass}")
+        raise issue(f"{family}: {where}: {dist.ADVICE.format(valid=_range_hint(inp))}{mass}")
 
     return check
 
