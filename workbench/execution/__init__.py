@@ -35,6 +35,6 @@ __all__ = ["Checkpoint", "check_disk", "check_target", "finish", "evaluation_has
            "evaluate_chunk", "evaluate_rows", "default_chunk_size", "choose_chunk_size",
            "rows_of", "n_rows_of", "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES",
            "ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
-           "chunk_hard_status", "hard_only", "row_status", "output_attrs", "stored_attrs", "parameter_coords",
-           "study_attrs", "archive_attrs", "design_attrs", "row_variables", "summary_line",
-           "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]
+           "chunk_hard_status", "hard_only", "row_status", "output_attrs", "stored_attrs",
+           "parameter_coords", "study_attrs", "archive_attrs", "design_attrs", "row_variables",
+           "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]

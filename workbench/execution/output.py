@@ -28,17 +28,12 @@ def check_target(target: Path, study, overwrite: bool, cost=None) -> None:
 def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float | None = None,
            lazy_above: int | None = None):
     """Write the archive ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log
-    the summary line; return the archive.
+    the summary line; return the archive: the written one with ``lazy_above`` (opened lazily
+    when its variables hold more bytes), else ``ds`` computed in memory.
 
     The wall time is one number in the file, the Dataset and the log; with ``t_analysed``
     the write's own time (``timing_write_s``) too. A failed write keeps the checkpoint and
     says so (:meth:`Checkpoint.kept`).
-
-    Parameters
-    ----------
-    lazy_above : int, optional
-        Return the written archive, opened lazily when its variables hold more bytes than
-        this (else in memory); ``None``: return ``ds`` itself, computed in memory.
     """
     times = {}
 
