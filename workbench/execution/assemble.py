@@ -94,12 +94,12 @@ def row_variables(study, model, *, outputs, stored, coord, status, dims=("sample
     taken, variables = {*data, *dims}, {}
     for name in study.store:
         extra_dims, attrs = stored_attrs(model, name)
-        variables[name] = stored_name(name, taken)
-        data[variables[name]] = (dims + extra_dims, stored(name), attrs)
-        for dim in extra_dims:
+        for dim in extra_dims:  # first: a sweep refuses axes that differ between its cells
             values = coord(name, dim)
             if values is not None:
                 coords[dim] = (dim, values, model.coords.get(dim, {}))
+        variables[name] = stored_name(name, taken)
+        data[variables[name]] = (dims + extra_dims, stored(name), attrs)
     data["status"] = (dims, status, registry.status_attrs())
     return data, coords, variables
 
