@@ -61,7 +61,7 @@ import math
 import typing
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Annotated, Iterable, Literal, Mapping, Union
+from typing import TYPE_CHECKING, Annotated, ClassVar, Iterable, Literal, Mapping, Union
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
@@ -126,6 +126,10 @@ class Family(BaseModel):
     def support(self) -> tuple[float, float]:
         """Return the support ``(lower, upper)``; bounds may be infinite."""
         return (self.low, self.high)
+
+    #: What to write when the support leaves an input's valid range (``{valid}``: the
+    #: bounds to keep, ``0 <= low < high <= 1``).
+    ADVICE: ClassVar[str] = "choose {valid}"
 
 
 class Uniform(Family):
@@ -195,6 +199,8 @@ class Normal(Family):
         """Return ``(-inf, inf)``."""
         return (-math.inf, math.inf)
 
+    ADVICE: ClassVar[str] = "use truncnormal(mean, std, low, high) with {valid}"
+
 
 class TruncNormal(Family):
     """``truncnormal(mean, std, low, high)`` (the parent normal's mean and std; the mean may
@@ -251,6 +257,9 @@ class LogNormal(Family):
     def support(self):
         """Return ``(0, inf)``."""
         return (0.0, math.inf)
+
+    ADVICE: ClassVar[str] = ("use a bounded family, e.g. truncnormal(mean, std, low, high) or "
+                             "loguniform(low, high), with {valid}")
 
 
 class Triangular(Family):
