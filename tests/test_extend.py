@@ -178,6 +178,7 @@ def test_extend_refusals(tmp_path):
     ('"auto"', "target_halfwidth = 0.02", "study.max_samples"),
     ('"auto"', "max_samples = 1024", "study.target_halfwidth"),
     ("64", "target_halfwidth = 0.02", "study.target_halfwidth"),
+    ("64", "max_samples = 1024", "study.max_samples"),
     ('"auto"', "target_halfwidth = 0\nmax_samples = 1024", "study.target_halfwidth"),
     ('"auto"', "target_halfwidth = 0.02\nmax_samples = 2", "study.max_samples"),
     ('"many"', "", "study.samples"),

@@ -242,14 +242,6 @@ def resolve_options(method: str, options_cls: type[MethodOptions],
         raise ValueError(f"{method}: {where}: {message} (got {err.get('input')!r})") from None
 
 
-def n_is_evaluations(method: str, options_cls, num_vars: int, n: int, options) -> int:
-    """Return ``n`` for the methods whose N is the number of evaluations, after checking the
-    options, ``num_vars >= 1`` and ``n >= 2``."""
-    resolve_options(method, options_cls, options)
-    check_int("num_vars", num_vars, 1, method)
-    return check_int("N", n, 2, method)
-
-
 def sobol_points_arguments(method: str, options_cls, problem, n, seed, options, what: str):
     """Return ``(problem, resolved options, n, seed)`` of a sampler of scrambled Sobol'
     points, checked, warning when ``n`` is not a power of 2 (``what`` names N)."""

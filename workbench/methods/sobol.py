@@ -154,7 +154,9 @@ def _resolve_n(n: object, o: Mapping) -> int:
         n = auto_sizes(o)[-1]
     elif o.get("target_halfwidth") is not None or o.get("max_samples") is not None:
         raise OptionError("sobol: target_halfwidth and max_samples apply only with samples = "
-                          f"\"auto\" (got samples = {n!r})", "target_halfwidth")
+                          f"\"auto\" (got samples = {n!r})",
+                          "target_halfwidth" if o.get("target_halfwidth") is not None
+                          else "max_samples")
     with about("samples"):
         n = check_int("N", n, 1, METHOD)
         if n < MIN_N:
