@@ -8,8 +8,6 @@ import shutil
 import time
 from pathlib import Path
 
-import dask
-
 from workbench.archive import check_overwrite, open_archive, provenance, write_archive
 from workbench.execution.assemble import study_attrs, summary_line
 
@@ -53,7 +51,9 @@ def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float |
             small = sum(v.nbytes for v in ds.variables.values()) <= lazy_above
             ds = open_archive(target, lazy=not small)
     else:
-        with dask.config.set(scheduler="synchronous"):  # one chunk file at a time
+        import dask
+
+        with dask.config.set(scheduler=dask.get):  # synchronous: one chunk file at a time
             ds = ds.load()
         final()
     ds.attrs.update(times)
