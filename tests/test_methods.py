@@ -116,18 +116,22 @@ def test_fast_inverse_cdf_equals_chaospy(spec):
     assert np.array_equal(Problem((spec,)).transform(u[:, None])[:, 0], ref)
 
 
-def test_sampling_imports_neither_chaospy_nor_scipy_stats():
-    """A design's inverse CDFs need no chaospy (and so no scipy.stats): a fresh process."""
+def test_sampling_and_sobol_analysis_import_neither_chaospy_nor_scipy_stats():
+    """A design's inverse CDFs need no chaospy; the Sobol' points and the intervals' t and
+    normal quantiles no ``scipy.stats`` (0.4-0.6 s of a small run): a fresh process samples,
+    analyses and lists what it imported."""
     import subprocess
     import sys
 
     code = ("import sys, numpy as np\n"
+            "from workbench.methods import sobol\n"
             "from workbench.methods.distributions import ParameterSpec, Problem\n"
             "specs = [ParameterSpec(f'x{i}', d, p) for i, (d, p) in enumerate(["
             "('uniform', {'low': 0, 'high': 1}), ('lognormal', {'mu': 0, 'sigma': 1}),"
             "('truncnormal', {'mean': 0, 'std': 1, 'low': -1, 'high': 2}),"
             "('beta', {'alpha': 2, 'beta': 3, 'low': 0, 'high': 1})])]\n"
-            "Problem(tuple(specs)).transform(np.full((5, 4), 0.3))\n"
+            "d = sobol.sample(Problem(tuple(specs)), 64, 5)\n"
+            "sobol.analyse(d, {'y': np.sin(d.values[:, 0]) + 7 * d.values[:, 1] ** 2})\n"
             "print(sorted(m for m in ('chaospy', 'scipy.stats') if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
@@ -153,30 +157,8 @@ def test_sobol_points_equal_scipy_qmc_sobol(d):
             ref = engine.random(n)
         got = sobol_unit_points(d, n, seed, start)
         assert got.shape == ref.shape and np.array_equal(got, ref), (seed, start, n)
-    with pytest.raises(ValueError, match="at most 2\*\*30 distinct Sobol"):
+    with pytest.raises(ValueError, match=r"at most 2\*\*30 distinct Sobol"):
         sobol_unit_points(d, 8, 1, 2 ** 30 - 4)
-
-
-def test_a_sobol_run_imports_no_scipy_stats():
-    """The Sobol' points, the intervals' t and normal quantiles use numpy and
-    ``scipy.special`` only (``scipy.stats`` costs 0.4-0.6 s of a small run): a fresh
-    process runs a Sobol' study and lists what it imported."""
-    import subprocess
-    import sys
-
-    code = ("import sys\n"
-            "import numpy as np\n"
-            "from workbench.methods import sobol\n"
-            "from workbench.methods.distributions import ParameterSpec, Problem\n"
-            "pb = Problem(tuple(ParameterSpec(f'x{i}', 'uniform', {'low': -3.15, 'high': 3.15})"
-            " for i in range(3)))\n"
-            "d = sobol.sample(pb, 64, 5)\n"
-            "x = d.values\n"
-            "sobol.analyse(d, {'y': np.sin(x[:, 0]) + 7 * np.sin(x[:, 1]) ** 2})\n"
-            "print('scipy.stats' in sys.modules)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip() == "False"
 
 
 def test_transform_is_finite_at_the_cube_edges_and_respects_support():
