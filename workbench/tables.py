@@ -83,6 +83,16 @@ def _conf_cells(ds, name, sel) -> tuple:
     return number(value), number(ds[conf].sel(sel)), _interval(value, ds[conf].sel(sel))
 
 
+def _conf_columns(ds, name, out, params) -> list[tuple]:
+    """:func:`_conf_cells` of ``name`` at ``out`` for each of ``params``, selected once."""
+    value = ds[name].sel(output=out, parameter=list(params)).values
+    conf = conf_name(name)
+    if conf not in ds:
+        return [(number(v), "", "") for v in value]
+    half = ds[conf].sel(output=out, parameter=list(params)).values
+    return [(number(v), number(c), _interval(v, c)) for v, c in zip(value, half)]
+
+
 def _sample_table(ds, out) -> list[Table]:
     """The statistics of the output's finite samples (none for a non-sampled output)."""
     if _dims(ds, out) != ("sample",):
@@ -153,8 +163,8 @@ def _index_tables(ds, out, params, level) -> list[Table]:
 def _per_parameter_table(ds, out, params, names, level, caption) -> Table:
     """Value, half-width and interval of each index in ``names`` (a list, or a dict of
     variable -> column label), one row per parameter; the caption says what ± is."""
-    rows = [(p, *(c for n in names for c in _conf_cells(ds, n, {"output": out, "parameter": p})))
-            for p in params]
+    columns = [_conf_columns(ds, n, out, params) for n in names]
+    rows = [(p, *(c for cells in columns for c in cells[i])) for i, p in enumerate(params)]
     labels = names.values() if isinstance(names, dict) else names
     headers = ("parameter", *(h for n in labels for h in (n, f"± {n}", f"{n} {level:g} interval")))
     return Table(f"{caption}; ± is the half-width of the {level:g} interval", headers, rows,
