@@ -465,9 +465,9 @@ def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
 
 def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> None:
     """Write the input matrix as one variable per input (:func:`workbench.names.input_name`,
-    each with its own ``units``), a block of samples at a time: the matrix is read once
-    (a block of rows of a dask matrix over the chunk files is one chunk file) and no more
-    than one block is held."""
+    each with its own ``units``), a group of blocks of samples at a time: the matrix is read
+    once (a block of rows of a dask matrix over the chunk files is one chunk file) and no
+    more than ~32 MB of it is held."""
     params = [str(p) for p in inputs["parameter"].values]
     data = inputs.data
     lazy = hasattr(data, "blocks")  # dask over the chunk files: written block by block
@@ -489,12 +489,16 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
         for j, var in enumerate(variables):
             var[:] = np.asarray(data[:, j])
         return
+    # blocks read a group at a time (~32 MB): one dask compute per block cost ~10 ms of
+    # graph handling each (1.5-3 s of a 2^20-sample Sobol' archive)
+    row_bytes = data.dtype.itemsize * data.shape[1]
+    group = max(1, (32 * 2**20) // max(1, row_bytes * max(data.chunks[0])))
     start = 0
-    for k, n in enumerate(data.chunks[0]):
-        block = np.asarray(data.blocks[k].compute())
+    for k in range(0, len(data.chunks[0]), group):
+        block = np.asarray(data.blocks[k:k + group].compute())
         for j, var in enumerate(variables):
-            var[start:start + n] = block[:, j]
-        start += n
+            var[start:start + block.shape[0]] = block[:, j]
+        start += block.shape[0]
 
 
 def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
