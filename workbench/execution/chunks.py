@@ -16,14 +16,8 @@ __all__ = ["ANALYSED_MEMBER", "ChunkColumn", "lazy_chunks", "chunked", "chunk_ou
            "chunk_status", "chunk_hard_status", "hard_only", "row_status"]
 
 
-#: An array of a run's rows up to this size is read from the chunk files at once: building
-#: and computing a dask graph over them costs more than the read (0.1-0.3 s of a small run).
-EAGER_BYTES = 16 * 2**20
-
-
 def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
-    """Return ``func(chunk_path, arg)`` of every chunk file as one lazy dask array (read at
-    once, as a numpy array, when it holds at most :data:`EAGER_BYTES`).
+    """Return ``func(chunk_path, arg)`` of every chunk file as one lazy dask array.
 
     Parameters
     ----------
@@ -35,11 +29,6 @@ def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
     trailing : tuple of int
         Shape after the ``sample`` axis.
     """
-    if checkpoint.n_rows * int(np.prod(trailing)) * np.dtype(dtype).itemsize <= EAGER_BYTES:
-        parts = [np.asarray(func(path, arg), dtype=dtype)
-                 for path in checkpoint.paths()]
-        return np.concatenate(parts, axis=0) if parts else np.empty((0,) + tuple(trailing),
-                                                                     dtype)
     import dask
     import dask.array as da
 
