@@ -8,6 +8,7 @@ leaves a half-written archive at the output path.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import errno
 import importlib.metadata
@@ -17,8 +18,6 @@ import shutil
 import stat
 import tempfile
 from pathlib import Path
-
-import contextlib
 
 import numpy as np
 import xarray as xr
@@ -444,8 +443,9 @@ def _one_chunk_at_a_time(lazy: bool):
 def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
     """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding``.
 
-    Up to :data:`WRITE_IN_MEMORY_BYTES` the data are loaded and go through xarray's store
-    directly (``Dataset.dump_to_store``: the file ``to_netcdf`` writes, byte for byte);
+    Data in memory, and results backed by chunk files up to :data:`WRITE_IN_MEMORY_BYTES`
+    (loaded first), go through xarray's store directly (``Dataset.dump_to_store``: the
+    file ``to_netcdf`` writes, byte for byte);
     ``to_netcdf`` (and ``NetCDF4DataStore.open``) ask dask which scheduler is active and so
     import ``dask.distributed`` (0.2 s of a small run). Larger results are streamed by
     ``to_netcdf``."""
