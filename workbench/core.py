@@ -98,7 +98,8 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
         spec = registry.INPUTS[name]
         arr = arr.reshape(-1) if arr.ndim else arr
         bad = np.broadcast_to(spec.violations(arr), (n,))  # a scalar is checked once
-        arr = np.broadcast_to(arr, (n,)).astype(float)
+        # read-only views: a shared value stays one number (stride 0), never copied n times
+        arr = np.broadcast_to(arr.astype(float, copy=False), (n,))
         if bad.any():
             if on_invalid == "raise":
                 raise ValueError(_range_message(spec, arr, bad))
@@ -318,9 +319,10 @@ def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_
     names = {s.name for s in specs}
     results: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
 
-    h = x["altitude_km"] * 1e3
-    atm = local_atmosphere(x["atmosphere"], h, h, x["ozone_scale"], x["energy_density"],
-                           x["air_density"])
+    # one atmosphere state for a shared altitude (flight.per_sample), not one per sample
+    h = flight.per_sample(x["altitude_km"]) * 1e3
+    atm = local_atmosphere(x["atmosphere"], h, h, *(flight.per_sample(x[k]) for k in (
+        "ozone_scale", "energy_density", "air_density")))
     for name in names.intersection(_ATMOSPHERE_OUTPUTS):
         results[name] = (("sample",), atm[name])
 

@@ -54,6 +54,7 @@ __all__ = [
     "FlightCondition",
     "Envelope",
     "envelope",
+    "per_sample",
     "SPEED_SEARCH_RANGE",
     "ENVELOPE_STATUS",
 ]
@@ -143,7 +144,7 @@ class FlightCondition:
         """(n, the per-sample arrays as :data:`Columns`, by name): each a contiguous 1-D
         float array of length n, or of length 1 for a value shared by every sample (no copy
         of a scalar n times; the kernels read entry ``i`` or ``0``)."""
-        arrays = [np.ascontiguousarray(a.reshape(-1)) for a in self.arrays()]
+        arrays = [per_sample(a) for a in self.arrays()]
         n = max((a.size for a in arrays), default=1)
         bad = [f.name for f, a in zip(fields(self)[2:], arrays) if a.size not in (1, n)]
         if bad:
@@ -222,6 +223,13 @@ class Envelope:
     def status_names(self) -> np.ndarray:
         """The :data:`ENVELOPE_STATUS` name of every sample."""
         return np.array(ENVELOPE_STATUS)[self.status]
+
+
+def per_sample(values) -> np.ndarray:
+    """``values`` as a contiguous 1-D float array: its length n, or length 1 when it is one
+    value (a scalar, or one value broadcast to n samples, stride 0: no copy of it n times)."""
+    a = np.asarray(values, dtype=float).reshape(-1)
+    return a[:1].copy() if a.size > 1 and a.strides[0] == 0 else np.ascontiguousarray(a)
 
 
 def envelope(cond: FlightCondition, margins: bool = True) -> Envelope:
