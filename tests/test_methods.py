@@ -161,6 +161,22 @@ def test_sobol_points_equal_scipy_qmc_sobol(d):
         sobol_unit_points(d, 8, 1, 2 ** 30 - 4)
 
 
+def test_sobol_points_without_the_direction_file_come_from_scipy(monkeypatch):
+    """Reference: scipy's engine. Without the direction numbers' data file the generator
+    falls back to ``scipy.stats.qmc.Sobol``: the same points, not an error."""
+    from workbench.methods import _design
+
+    got = _design.sobol_unit_points(3, 40, 11, 5)
+    monkeypatch.setattr(_design, "_direction_numbers", lambda d: None)
+    _design._xor_tables.cache_clear()
+    try:
+        assert _design._xor_tables(3, 11) is None  # the numpy path is off
+        fallback = _design.sobol_unit_points(3, 40, 11, 5)
+    finally:
+        _design._xor_tables.cache_clear()
+    assert np.array_equal(fallback, got)
+
+
 def test_transform_is_finite_at_the_cube_edges_and_respects_support():
     pb = Problem(tuple(s for s, _ in FAMILIES))
     x = pb.transform(np.array([[0.0] * 7, [1.0] * 7]))

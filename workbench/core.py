@@ -55,7 +55,8 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
 
     Notes
     -----
-    Inputs not given take their default in the world of the ``preset`` input
+    The numbers are read-only arrays of length n; a value shared by every sample is one
+    number broadcast to n (stride 0, not copied). Inputs not given take their default in the world of the ``preset`` input
     (:func:`workbench.registry.preset_defaults`): the realistic defaults, or the paper's
     values with ``preset="paper"``. An explicit ``lift_coefficient`` larger in magnitude
     than ``max_lift_coefficient`` is out of range too.

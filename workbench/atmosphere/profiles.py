@@ -493,7 +493,7 @@ def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _afgl_table(name: str) -> AtmosphereTable:
     """The :class:`AtmosphereTable` of an AFGL 1986 profile (module docstring for the SI
-    conversion; PCHIP of scipy)."""
+    conversion; the PCHIP pieces of :func:`pchip_coefficients`)."""
     table = np.loadtxt(io.StringIO(_read_profile_text(_profile_filename(name))), delimiter=",",
                        skiprows=1)
     # AFGL-TR-86-0110 table 1 columns: z [km], p [mb], t [K], n [cm^-3], H2O, O3 [ppmv], ...

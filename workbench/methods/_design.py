@@ -280,6 +280,7 @@ def warn_not_power_of_two(method: str, n: int, what: str) -> None:
 
 
 SOBOL_BITS = 30  # scipy.stats.qmc.Sobol's default: points are integers / 2^30
+_TABLE_BITS = 10  # gray(k) is looked up 10 bits at a time (three tables of 1024 rows)
 
 
 @functools.lru_cache(maxsize=8)
@@ -353,8 +354,8 @@ def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
     if start + n > 2 ** SOBOL_BITS:
         raise ValueError(f"at most 2**{SOBOL_BITS} distinct Sobol' points can be generated; "
                          f"points {start} to {start + n - 1} were asked for")
-    v = _direction_numbers(d) if d else None
-    if v is None:                       # scipy's engine (and its error for d > 21201)
+    scrambled = _xor_tables(d, seed) if d else None
+    if scrambled is None:               # scipy's engine (and its error for d > 21201)
         from scipy.stats import qmc
 
         with warnings.catch_warnings():
@@ -363,7 +364,7 @@ def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
             if start:
                 engine.fast_forward(start)
             return engine.random(n)
-    tables, shift = _xor_tables(d, seed)
+    tables, shift = scrambled
     gray = np.arange(start, start + n, dtype=np.int64)
     gray ^= gray >> 1
     points = np.broadcast_to(shift, (n, d)).copy()
@@ -372,15 +373,16 @@ def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
     return points * (1.0 / 2 ** SOBOL_BITS)
 
 
-_TABLE_BITS = 10
-
-
 @functools.lru_cache(maxsize=64)
-def _xor_tables(d: int, seed: int) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+def _xor_tables(d: int, seed: int) -> tuple[tuple[np.ndarray, ...], np.ndarray] | None:
     """The scrambled sequence of ``(d, seed)`` as XOR tables: for each group of
     ``_TABLE_BITS`` bits of gray(k), ``t[g] = XOR of the scrambled v[:, b]`` over the set
-    bits b of g, built by doubling (``t[2^b + g] = t[g] ^ v[:, b]``); and the shift."""
-    sv, shift = _scrambled(_direction_numbers(d), np.random.default_rng(seed))
+    bits b of g, built by doubling (``t[2^b + g] = t[g] ^ v[:, b]``); and the shift. None
+    without the direction numbers."""
+    v = _direction_numbers(d)
+    if v is None:
+        return None
+    sv, shift = _scrambled(v, np.random.default_rng(seed))
     tables = []
     for b in range(0, SOBOL_BITS, _TABLE_BITS):
         table = np.zeros((1, d), np.uint32)
