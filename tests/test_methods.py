@@ -835,7 +835,7 @@ ALL_FAMILIES = Problem(tuple(spec for spec, _ in FAMILIES))
 
 
 @pytest.mark.parametrize("second_order", [False, True])
-def test_generated_sobol_rows_equal_the_whole_design_for_any_blocks(second_order):
+def test_generated_sobol_rows_equal_the_whole_design_for_any_blocks(second_order, monkeypatch):
     d = sobol.sample(ALL_FAMILIES, 64, 13, second_order=second_order)
     assert d.generated_rows
     R = sobol.OPTIONS["replicates"]
@@ -850,6 +850,13 @@ def test_generated_sobol_rows_equal_the_whole_design_for_any_blocks(second_order
     np.testing.assert_array_equal(d.group, np.arange(d.n_samples) // (d.n_samples // 64))
     back = pickle.loads(pickle.dumps(d))
     assert back.generated_rows and np.array_equal(back.value_rows(17, 250), values[17:250])
+    # the values come from the A and B points mapped once, not from every row mapped
+    mapped = []
+    transform = Problem.transform
+    monkeypatch.setattr(Problem, "transform",
+                        lambda self, u, copula=True: mapped.append(len(u)) or transform(self, u, copula))
+    assert np.array_equal(d.value_rows(0, d.n_samples), whole_values)
+    assert sum(mapped) == 2 * 64
 
 
 def test_generated_montecarlo_rows_equal_one_long_draw():

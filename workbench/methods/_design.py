@@ -105,9 +105,12 @@ class Design:
 
     def value_rows(self, start: int, stop: int) -> np.ndarray:
         """Input values of rows ``start .. stop - 1``, ``problem.transform(unit_rows(...))``."""
+        start, stop = max(0, int(start)), min(self._n_samples, int(stop))
         if self._generator is None:
-            start, stop = max(0, int(start)), min(self._n_samples, int(stop))
             return self._values[start:stop]
+        if self.problem.dependence is None and hasattr(self._generator, "value_rows"):
+            # a generator whose rows repeat points maps each point once (SaltelliRows)
+            return _read_only(self._generator.value_rows(self.problem.transform, start, stop))
         return _read_only(self.problem.transform(self.unit_rows(start, stop)))
 
     @property

@@ -59,7 +59,7 @@ from __future__ import annotations
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import Annotated, Literal, Mapping, Optional
+from typing import Annotated, Callable, Literal, Mapping, Optional
 
 from pydantic import Field
 
@@ -220,11 +220,24 @@ class SaltelliRows:
         return base
 
     def __call__(self, start: int, stop: int) -> np.ndarray:
+        return self._rows(start, stop, None)
+
+    def value_rows(self, transform: Callable[[np.ndarray], np.ndarray], start: int,
+                   stop: int) -> np.ndarray:
+        """Rows ``start .. stop - 1`` mapped by a column-wise ``transform`` (an inverse CDF
+        per column, no copula): the A and B points are mapped once and the rows of every
+        group assembled from them, ``(d + 2) / 2`` times fewer inverse CDFs than mapping
+        the rows, and the same numbers (the map of a value does not depend on its row)."""
+        return self._rows(start, stop, transform)
+
+    def _rows(self, start: int, stop: int, transform) -> np.ndarray:
         d = self.d
         step = _rows_per_group(d, self.second_order)
         k0, k1 = start // step, -(-stop // step)
         base = self.base_points(k0, k1)
         a, b = base[:, :d], base[:, d:]
+        if transform is not None:
+            a, b = transform(a), transform(b)
         out = np.empty((k1 - k0, step, d))  # (base sample, row of its group, column)
         cols = np.arange(d)
         out[:, : d + 1] = a[:, None]
