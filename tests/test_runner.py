@@ -376,6 +376,84 @@ def test_archive_chunks_align_with_the_run_chunks(tmp_path):
         assert 1000 % nc["status"].chunking()[0] == 0
 
 
+def _archive_content(path):
+    """Every variable's dims, dtype, attributes, values, filters and HDF5 chunks, and the
+    global attributes but the timings."""
+    import netCDF4
+
+    out = {}
+    with netCDF4.Dataset(path) as nc:
+        out["attrs"] = {k: str(nc.getncattr(k)) for k in nc.ncattrs()
+                        if not k.startswith(("timing", "wall_time")) and k != "date_created"}
+        out["dims"] = {k: len(d) for k, d in nc.dimensions.items()}
+        for name, v in nc.variables.items():
+            v.set_auto_maskandscale(False)
+            values = np.asarray(v[:])
+            out[name] = (v.dimensions, str(v.dtype), {k: str(v.getncattr(k)) for k in v.ncattrs()},
+                         values.tolist() if values.dtype == object else values.tobytes(),
+                         v.filters(), v.chunking())
+    return out
+
+
+def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, monkeypatch):
+    # A large run's input matrix is written into the archive's file by another process
+    # during the evaluation (archive.InputsFirst); a small run writes it after the rest.
+    # Both archives hold the same variables, bit for bit, with the same HDF5 chunks.
+    study = parse_study(HAOR)
+    after = tmp_path / "after.nc"
+    workbench.run_study(study, output=after, chunk_size=1000).close()
+    started = []
+    real = runner.InputsFirst
+    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
+    monkeypatch.setattr(runner, "InputsFirst", lambda *a, **k: started.append(1) or real(*a, **k))
+    first = tmp_path / "first.nc"
+    ds = workbench.run_study(study, output=first, chunk_size=1000)
+    assert started == [1]
+    assert _archive_content(first) == _archive_content(after)
+    xr.testing.assert_identical(ds.drop_attrs(), workbench.open_archive(after).drop_attrs())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "first.nc"]
+
+
+class _FullDisk:
+    """A design whose rows cannot be written (for the process of InputsFirst)."""
+
+    names = ("a", "b")
+    n_samples = 100
+
+    def value_rows(self, start, stop):
+        raise OSError(28, "No space left on device")
+
+
+def test_inputs_first_raises_what_its_process_met_and_leaves_no_file(tmp_path):
+    from workbench.archive import InputsFirst
+
+    with InputsFirst(tmp_path / "a.nc", _FullDisk(), ["1", "1"], 50) as early:
+        with pytest.raises(OSError, match="No space left") as info:
+            early.join()
+    assert info.value.errno == 28
+    assert not list(tmp_path.iterdir())  # the temporary file is gone
+
+
+def test_a_failed_run_stops_the_inputs_process_and_leaves_no_file(tmp_path, monkeypatch):
+    processes = []
+    real = runner.InputsFirst
+
+    def spy(*a, **k):
+        processes.append(real(*a, **k))
+        return processes[-1]
+    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
+    monkeypatch.setattr(runner, "InputsFirst", spy)
+
+    def broken(*a, **k):
+        raise RuntimeError("the analysis broke")
+    monkeypatch.setattr(runner, "_assemble", broken)
+    out = tmp_path / "h.nc"
+    with pytest.raises(RuntimeError, match="the analysis broke"):
+        workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
+    assert len(processes) == 1 and processes[0]._process.poll() is not None
+    assert not out.exists() and not list(tmp_path.glob(".h.nc*"))
+
+
 def test_count_statuses_agrees_with_a_direct_count():
     from collections import Counter
 

@@ -25,7 +25,7 @@ import xarray as xr
 from workbench.names import (INPUT_PARAMETER, INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE,
                              input_name)
 
-__all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
+__all__ = ["write_archive", "InputsFirst", "open_archive", "provenance", "check_output_path",
            "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
 
 #: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
@@ -123,18 +123,22 @@ def _hdf5_chunks(var: xr.Variable) -> tuple[int, ...]:
     number of rows that divides the blocks (when one near 1 MB exists), so that every write
     fills whole compressed chunks. Misaligned chunks are decompressed and recompressed at every write, which made
     a 10^7-row archive take minutes instead of seconds."""
-    rows = int(var.chunks[0][0])
     row_bytes = var.dtype.itemsize * int(np.prod(var.shape[1:], dtype=np.int64))
+    return (_chunk_rows(int(var.chunks[0][0]), row_bytes),) + tuple(int(n) for n in var.shape[1:])
+
+
+def _chunk_rows(rows: int, row_bytes: int) -> int:
+    """Rows of an HDF5 chunk of a variable written by blocks of ``rows`` rows
+    (:func:`_hdf5_chunks`)."""
     target = max(1, _HDF5_CHUNK_BYTES // max(1, row_bytes))
-    best = rows
-    if rows > target:
-        divisors = [k for k in range(1, math.isqrt(rows) + 1) if rows % k == 0]
-        divisors += [rows // k for k in divisors]
-        fitting = max(k for k in divisors if k <= target)
-        # no divisor near the target (a prime block size): ~1 MB chunks, misaligned only at
-        # the blocks' edges, rather than one huge chunk per block
-        best = fitting if fitting * 16 >= target else target
-    return (best,) + tuple(int(n) for n in var.shape[1:])
+    if rows <= target:
+        return rows
+    divisors = [k for k in range(1, math.isqrt(rows) + 1) if rows % k == 0]
+    divisors += [rows // k for k in divisors]
+    fitting = max(k for k in divisors if k <= target)
+    # no divisor near the target (a prime block size): ~1 MB chunks, misaligned only at
+    # the blocks' edges, rather than one huge chunk per block
+    return fitting if fitting * 16 >= target else target
 
 
 def _clean_attrs(ds: xr.Dataset) -> xr.Dataset:
@@ -270,7 +274,7 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
 
 
 def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
-                  compression: dict | None = None) -> Path:
+                  compression: dict | None = None, early: "InputsFirst | None" = None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -286,6 +290,10 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     compression : dict, optional
         netCDF4 compression keys of every numeric variable (default :data:`COMPRESSION`;
         ``benchmarks/bench_archive.py`` compares the choices).
+    early : InputsFirst, optional
+        The temporary file into which the input matrix is already being written (by
+        :class:`InputsFirst`, while the run analysed): the rest is added to it, and the
+        matrix of ``ds`` is not written again.
 
     Returns
     -------
@@ -293,21 +301,21 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
         The written path.
     """
     path = check_output_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     ds = cf_conform(_clean_attrs(ds))
     ds, inputs = _take_inputs(ds)
     units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
+    tmp = early.tmp if early is not None else _temporary(path)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
+            if early is not None:
+                early.join()  # the inputs are in the file: the rest is added to it
+                inputs = None
             encoding = _encoding(ds, compression)
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
                     encoding.setdefault(name, {})["_FillValue"] = None
-            _write_variables(ds, tmp, encoding)
+            _write_variables(ds, tmp, encoding, append=early is not None)
             if inputs is not None or final_attrs is not None:
                 import netCDF4
 
@@ -328,6 +336,138 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
             os.unlink(tmp)
         raise
     return path
+
+
+def _temporary(path: Path) -> str:
+    """A new, empty temporary file beside ``path`` (hidden, with the user's normal mode)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
+    return tmp
+
+
+#: A run whose input matrix holds more bytes than this has it written by
+#: :class:`InputsFirst` while it evaluates (smaller ones: not worth starting a process).
+INPUTS_FIRST_BYTES = 64 * 2**20
+
+
+class InputsFirst:
+    """The input matrix of a run written into its archive's temporary file by another
+    process while the run evaluates and analyses; :func:`write_archive` (``early=``) then
+    adds the rest to the same file and renames it.
+
+    The inputs are most of an archive's bytes (8 of the 9 numbers of a row of a Sobol' run
+    with 8 inputs) and their compression was a serial tail after the analysis (zlib inside
+    HDF5: 7.7 s of a 2^20-sample run). The process computes the rows from the design
+    (:meth:`workbench.methods.Design.value_rows`, the rows the chunks are evaluated on, bit
+    for bit) and writes them as :func:`_write_inputs` would, on whatever core the run leaves
+    free. A process, not a thread: netCDF-C and HDF5 are not thread-safe, and a file that
+    xarray or netCDF4 closes from the garbage collector would call into HDF5 from another
+    thread.
+
+    A context manager: leaving it without the archive written (an error, Ctrl-C) stops the
+    process and removes the temporary file, so no half-written archive stays.
+
+    Parameters
+    ----------
+    path : path-like
+        The archive's path (:func:`check_output_path` is applied).
+    design : workbench.methods.Design
+        The run's design (pickled to the process).
+    units : sequence of str
+        Every input's ``units``.
+    chunk_rows : int
+        Rows of the run's chunks (the HDF5 chunks divide them, as :func:`_hdf5_chunks`).
+    compression : dict, optional
+        As for :func:`write_archive`.
+    """
+
+    def __init__(self, path, design, units, chunk_rows: int, compression=None) -> None:
+        import pickle
+        import subprocess
+        import sys
+
+        self.path = check_output_path(path)
+        self.tmp = _temporary(self.path)
+        rows = _chunk_rows(int(chunk_rows), 8 * len(design.names))
+        work = pickle.dumps((self.tmp, design, list(units), rows, compression))
+        # a fresh interpreter (not multiprocessing: no __main__ to re-import, no fork of a
+        # process with threads); the run's sys.path first, so the design unpickles there
+        self._stderr = tempfile.TemporaryFile()  # a file: a full pipe cannot block it
+        self._process = subprocess.Popen(
+            [sys.executable, "-c", _INPUTS_PROCESS], stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, stderr=self._stderr)
+        try:
+            self._process.stdin.write(pickle.dumps((list(sys.path), work)))
+            self._process.stdin.close()
+        except OSError:  # it died at once: join() says why
+            pass
+
+    def join(self) -> None:
+        """Wait for the inputs to be written; raise what the process raised (an ``OSError``
+        with its errno, or a ``RuntimeError`` with its message)."""
+        import pickle
+
+        out = self._process.stdout.read()
+        self._process.wait()
+        try:
+            error = pickle.loads(out)
+        except Exception:  # ended without its word (killed, or no interpreter)
+            self._stderr.seek(0)
+            said = self._stderr.read().decode(errors="replace").strip()[-400:]
+            error = (None, f"the process writing the inputs ended with code "
+                           f"{self._process.returncode}: {said}")
+        if error is not None:
+            code, message = error
+            raise OSError(code, message) if code else RuntimeError(message)
+
+    def __enter__(self) -> "InputsFirst":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._process.poll() is None:
+            self._process.kill()
+        self._process.wait()
+        self._process.stdout.close()
+        self._stderr.close()
+        if os.path.exists(self.tmp):  # not renamed into the archive: nothing stays
+            os.unlink(self.tmp)
+
+
+#: What :class:`InputsFirst`'s interpreter runs: Ctrl-C is the run's (which stops it).
+_INPUTS_PROCESS = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+                   "from workbench.archive import _write_design_inputs; _write_design_inputs()")
+
+
+def _write_design_inputs() -> None:
+    """The work of :class:`InputsFirst`'s process: read ``(sys.path, pickled work)`` from
+    stdin, write the design's rows, ~32 MB at a time (whole HDF5 chunks), into a new NetCDF4
+    file, and pickle ``None`` or ``(errno, message)`` to stdout."""
+    import pickle
+    import sys
+
+    path, work = pickle.load(sys.stdin.buffer)
+    sys.path[:] = path
+    try:
+        import netCDF4
+
+        tmp, design, units, hdf5_rows, compression = pickle.loads(work)
+        n, d = design.n_samples, len(design.names)
+        with netCDF4.Dataset(tmp, mode="w", format="NETCDF4") as nc:
+            nc.createDimension("sample", n)
+            variables = _input_variables(nc, design.names, units, np.dtype(float),
+                                         (hdf5_rows,), compression)
+            group = max(1, (32 * 2**20) // (8 * d * hdf5_rows)) * hdf5_rows
+            for start in range(0, n, group):
+                block = design.value_rows(start, min(start + group, n))
+                for j, var in enumerate(variables):
+                    var[start:start + block.shape[0]] = block[:, j]
+        result = None
+    except BaseException as exc:  # told to the run, which raises it
+        result = (getattr(exc, "errno", None), f"{type(exc).__name__}: {exc}")
+    sys.stdout.buffer.write(pickle.dumps(result))
+    sys.stdout.flush()
 
 
 def _umask() -> int:
@@ -440,8 +580,9 @@ def _one_chunk_at_a_time(lazy: bool):
     return dask.config.set(scheduler=dask.get)
 
 
-def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
-    """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding``.
+def _write_variables(ds: xr.Dataset, path: str, encoding: dict, append: bool = False) -> None:
+    """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding`` (``append``: add
+    it to the file there).
 
     Data in memory, and results backed by chunk files up to :data:`WRITE_IN_MEMORY_BYTES`
     (loaded first), go through xarray's store directly (``Dataset.dump_to_store``: the
@@ -452,39 +593,28 @@ def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
     lazy = any(v.chunks is not None for v in ds.variables.values())
     if lazy and ds.nbytes > WRITE_IN_MEMORY_BYTES:
         with _one_chunk_at_a_time(True):
-            ds.to_netcdf(path, format="NETCDF4", engine="netcdf4", encoding=encoding)
+            ds.to_netcdf(path, mode="a" if append else "w", format="NETCDF4", engine="netcdf4",
+                         encoding=encoding)
         return
     with _one_chunk_at_a_time(lazy):
         ds = ds.load()
     import netCDF4
 
     # a store over an open file takes xarray's netCDF/HDF5 lock without asking dask
-    with netCDF4.Dataset(path, mode="w", format="NETCDF4") as nc:
+    with netCDF4.Dataset(path, mode="a" if append else "w", format="NETCDF4") as nc:
         ds.dump_to_store(xr.backends.NetCDF4DataStore(nc), encoding=encoding)
 
 
 def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> None:
-    """Write the input matrix as one variable per input (:func:`workbench.names.input_name`,
-    each with its own ``units``), a group of blocks of samples at a time: the matrix is read
-    once (a block of rows of a dask matrix over the chunk files is one chunk file) and no
-    more than ~32 MB of it is held."""
+    """Write the input matrix as one variable per input (:func:`_input_variables`), a group
+    of blocks of samples at a time: the matrix is read once (a block of rows of a dask
+    matrix over the chunk files is one chunk file) and no more than ~32 MB of it is held."""
     params = [str(p) for p in inputs["parameter"].values]
     data = inputs.data
     lazy = hasattr(data, "blocks")  # dask over the chunk files: written block by block
     # HDF5 chunks as for every variable written by blocks (dividing the blocks, ~1 MB)
     chunks = _hdf5_chunks(inputs.isel(parameter=0).variable) if lazy else None
-    keys = dict(COMPRESSION if compression is None else compression)
-    variables = []
-    for j, p in enumerate(params):
-        # a small chunk cache: each chunk is written once, whole (netCDF's default cache,
-        # tens of MB per variable, held 600 MB for the 8 inputs of a 10^7-row archive)
-        var = nc.createVariable(input_name(p), inputs.dtype, ("sample",), chunksizes=chunks,
-                                chunk_cache=4 * 2**20, **keys)
-        var.setncattr("long_name", f"value of the uncertain input {p} in every sample")
-        if units is not None:
-            var.setncattr("units", str(units[j]))
-        var.setncattr(INPUT_PARAMETER, p)
-        variables.append(var)
+    variables = _input_variables(nc, params, units, inputs.dtype, chunks, compression)
     if not lazy:  # already in memory
         for j, var in enumerate(variables):
             var[:] = np.asarray(data[:, j])
@@ -499,6 +629,24 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
         for j, var in enumerate(variables):
             var[start:start + block.shape[0]] = block[:, j]
         start += block.shape[0]
+
+
+def _input_variables(nc, params, units, dtype, chunks, compression: dict | None) -> list:
+    """Create one variable (sample) per input (:func:`workbench.names.input_name`), each
+    with its own ``units`` and the name of its input; return them in ``params``' order."""
+    keys = dict(COMPRESSION if compression is None else compression)
+    variables = []
+    for j, p in enumerate(params):
+        # a small chunk cache: each chunk is written once, whole (netCDF's default cache,
+        # tens of MB per variable, held 600 MB for the 8 inputs of a 10^7-row archive)
+        var = nc.createVariable(input_name(p), dtype, ("sample",), chunksizes=chunks,
+                                chunk_cache=4 * 2**20, **keys)
+        var.setncattr("long_name", f"value of the uncertain input {p} in every sample")
+        if units is not None:
+            var.setncattr("units", str(units[j]))
+        var.setncattr(INPUT_PARAMETER, p)
+        variables.append(var)
+    return variables
 
 
 def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
