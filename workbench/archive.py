@@ -449,6 +449,7 @@ def _write_design_inputs() -> None:
 
     path, work = pickle.load(sys.stdin.buffer)
     sys.path[:] = path
+    run = os.getppid()
     try:
         import netCDF4
 
@@ -460,9 +461,13 @@ def _write_design_inputs() -> None:
                                          (hdf5_rows,), compression)
             group = max(1, (32 * 2**20) // (8 * d * hdf5_rows)) * hdf5_rows
             for start in range(0, n, group):
+                if os.getppid() != run:  # the run was killed: its file is not wanted
+                    break
                 block = design.value_rows(start, min(start + group, n))
                 for j, var in enumerate(variables):
                     var[start:start + block.shape[0]] = block[:, j]
+        if os.getppid() != run:
+            os.unlink(tmp)
         result = None
     except BaseException as exc:  # told to the run, which raises it
         result = (getattr(exc, "errno", None), f"{type(exc).__name__}: {exc}")
