@@ -76,6 +76,7 @@ outputs = ["trajectory_damping"]
 num_resamples = {resamples}
 on_failure = "drop"
 [model]
+preset = "paper"  # the paper's world: every one-hour flight oscillates (realistic: all crash)
 thrust = "paper"
 energy_density = 33.532
 air_density = 0.01204
