@@ -550,6 +550,9 @@ def _solver(name: str, max_iterations: int, tolerance: float,
     algo.setMaximumRelativeError(tolerance)
     algo.setMaximumResidualError(tolerance)
     algo.setMaximumConstraintError(constraint_tolerance)
+    # a solver that stops unconverged returns its last point instead of raising (OpenTURNS
+    # >= 1.28 raises by default): _analytical checks it on the limit state and says why
+    algo.setCheckStatus(False)
     return algo
 
 
