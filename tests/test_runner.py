@@ -384,7 +384,7 @@ def _archive_content(path):
     out = {}
     with netCDF4.Dataset(path) as nc:
         out["attrs"] = {k: str(nc.getncattr(k)) for k in nc.ncattrs()
-                        if not k.startswith(("timing", "wall_time")) and k != "date_created"}
+                        if not k.startswith(("timing", "wall_time")) and k != "created"}
         out["dims"] = {k: len(d) for k, d in nc.dimensions.items()}
         for name, v in nc.variables.items():
             v.set_auto_maskandscale(False)
