@@ -29,11 +29,15 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from workbench.atmosphere.profiles import profile_point
+from workbench.atmosphere.profiles import KIND_PPOLY, profile_point
 from workbench.physics import equations as eq
 from workbench.physics.constants import EARTH_RADIUS, EARTH_ROTATION_RATE
+from workbench.physics.lanes import (LANES, N_RHS_ROWS, R_BAD, R_DH, R_DX, R_LOAD, R_SOUND, R_V,
+                                     R_X, lane_point_mass_rhs, load_parameters, reset_intervals)
 
-__all__ = ["FIELDS", "PARAMS", "STATUS_NAMES", "N_STATES", "integrate", "point_mass_rhs",
+__all__ = ["FIELDS", "PARAMS", "STATUS_NAMES", "N_STATES", "integrate", "integrate_lanes",
+           "integrate_scalar",
+           "point_mass_rhs",
            "rigid_body_rhs", "hermite_extremum", "record_extremum", "parameter_records"]
 
 #: Per-sample parameters of both models, by name: vehicle and thrust (SI), the trimmed
@@ -426,11 +430,246 @@ def _fly(i, dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
     extremes[i, 2] = load_max
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
+# ---- the lane integrator (point mass, AFGL tables) ------------------------------------------
+#: Rows of the lane buffer after :data:`workbench.physics.lanes.ROW_NAMES`: the state, the RK4
+#: sum, the new state, and the per-lane scalars of :func:`_fly`.
+_LANE_ROWS = ("y_x", "y_h", "y_v", "y_gamma", "acc_x", "acc_h", "acc_v", "acc_gamma", "yn_x",
+              "yn_h", "yn_v", "yn_gamma", "time_step", "duration", "t_stop", "last_h",
+              "max_amp", "h_min", "h_max", "load_max", "h_prev", "hd_prev", "hs_prev",
+              "t_prev", "t", "hs", "half", "stepping", "flag")
+#: (Offsets in the flat buffer, as :data:`workbench.physics.lanes.ROW_NAMES`.)
+(_Y, _ACC, _YN) = (N_RHS_ROWS * LANES, (N_RHS_ROWS + 4) * LANES, (N_RHS_ROWS + 8) * LANES)
+(_DT, _DUR, _TSTOP, _LASTH, _MAXAMP, _HMIN, _HMAX, _LOADMAX, _HPREV, _HDPREV, _HSPREV, _TPREV,
+ _T, _HS, _HALF, _STEPPING, _FLAG) = (k * LANES for k in range(N_RHS_ROWS + 12,
+                                                               N_RHS_ROWS + len(_LANE_ROWS)))
+_N_ROWS = N_RHS_ROWS + len(_LANE_ROWS)
+#: Integer rows (offsets in a flat int64 buffer): sample index, steps, steps per output, next
+#: output step, next output index, done, settled, status.
+(_I_IDX, _I_NST, _I_EVERY, _I_NEXT, _I_JJ, _I_DONE, _I_SETTLED, _I_STATUS) = (
+    k * LANES for k in range(8))
+_N_IROWS = 8
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lane_stage(model, relief, atm, prm, w, iw, seg, ys, ks, first):
+    """Derivatives of the stage input rows of every lane (:func:`lane_point_mass_rhs`); a
+    lane outside the inline functions' ranges is evaluated again by :func:`point_mass_rhs`
+    (libm), so that its numbers are the scalar engine's."""
+    if lane_point_mass_rhs(model, relief, atm, w, seg, first):
+        for l in range(LANES):
+            if w[R_BAD + l] != 0.0:
+                for m in range(4):
+                    ys[m] = w[R_X + m * LANES + l]
+                a_s, _v, load, _seg = point_mass_rhs(ys, ks, prm[iw[_I_IDX + l]], model,
+                                                     relief, atm, seg[l])
+                for m in range(4):
+                    w[R_DX + m * LANES + l] = ks[m]
+                w[R_SOUND + l] = a_s
+                w[R_LOAD + l] = load
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lane_bookkeeping(step, w, iw, amp_abs, amp_rel, ext_t, ext_h, n_ext, n_out_i, series_h,
+                      series_v, series_a, store):
+    """After k1 of global step ``step``: the load factor, the extremum test on the last
+    interval, the stored output and the end of each running lane (per lane, in the order of
+    :func:`_fly`), then the step sizes of the lanes that go on. Returns how many go on."""
+    n_flag = 0
+    for l in range(LANES):
+        live = iw[_I_DONE + l] == 0
+        w[_LOADMAX + l] = max(w[_LOADMAX + l], w[R_LOAD + l]) if live else w[_LOADMAX + l]
+        hd = w[R_DH + l]
+        hdp = w[_HDPREV + l]
+        # bitwise & and | of bools: no short circuit, no branch (the loop vectorises)
+        turn = (step > 0) & (((hdp > 0.0) & (hd <= 0.0)) | ((hdp < 0.0) & (hd >= 0.0)))
+        flag = live & (turn | (store & (step == iw[_I_NEXT + l])) | (step == iw[_I_NST + l]))
+        w[_FLAG + l] = 1.0 if flag else 0.0
+        n_flag += 1 if flag else 0
+    if n_flag:
+        for l in range(LANES):
+            if w[_FLAG + l] == 0.0:
+                continue
+            i = iw[_I_IDX + l]
+            hd = w[R_DH + l]
+            hdp = w[_HDPREV + l]
+            if step > 0 and ((hdp > 0.0 and hd <= 0.0) or (hdp < 0.0 and hd >= 0.0)):
+                hsp = w[_HSPREV + l]
+                s, he = hermite_extremum(w[_HPREV + l], w[_Y + LANES + l], hsp * hdp, hsp * hd)
+                w[_HMIN + l] = min(w[_HMIN + l], he)
+                w[_HMAX + l] = max(w[_HMAX + l], he)
+                last_h, max_amp, settled = record_extremum(
+                    i, w[_TPREV + l] + s * hsp, he, ext_t, ext_h, n_ext, w[_LASTH + l],
+                    w[_MAXAMP + l], iw[_I_SETTLED + l] != 0, amp_abs, amp_rel)
+                w[_LASTH + l] = last_h
+                w[_MAXAMP + l] = max_amp
+                iw[_I_SETTLED + l] = 1 if settled else 0
+            if store and step == iw[_I_NEXT + l]:
+                jj = iw[_I_JJ + l]
+                if jj < n_out_i[i]:
+                    series_h[i, jj] = w[_Y + LANES + l]
+                    series_v[i, jj] = w[R_V + l]
+                    series_a[i, jj] = w[R_SOUND + l]
+                iw[_I_JJ + l] = jj + 1
+                iw[_I_NEXT + l] = step + iw[_I_EVERY + l]
+            if step == iw[_I_NST + l]:
+                iw[_I_DONE + l] = 1
+    n_stepping = 0
+    for l in range(LANES):
+        go = iw[_I_DONE + l] == 0
+        n_stepping += 1 if go else 0
+        w[_STEPPING + l] = 1.0 if go else 0.0
+        t = step * w[_DT + l]
+        hs = w[_DT + l] if step < iw[_I_NST + l] - 1 else w[_DUR + l] - t
+        w[_HDPREV + l] = w[R_DH + l] if go else w[_HDPREV + l]
+        w[_T + l] = t if go else w[_T + l]
+        w[_HS + l] = hs if go else w[_HS + l]
+        w[_HALF + l] = 0.5 * hs if go else w[_HALF + l]
+    return n_stepping
+
+
+@njit(cache=True, error_model="numpy")
+def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+               amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
+               series_v, series_a, store):
+    """Point-mass samples start .. start + 15 in lock step (see :func:`integrate`).
+
+    Lane l flies sample start + l; past the end of the chunk, a copy of sample ``start`` that
+    is marked finished from the beginning (it computes every stage, its results are
+    discarded). All lanes take global step ``step`` together; a lane that has finished (its
+    last step, or an event) is masked: its state and scalars stay exactly as they were at its
+    end while the others go on. The common path is branch-free over the lanes; extrema,
+    stored outputs, the end of a lane and events are handled per lane in scalar code, in the
+    order :func:`_fly` does them.
+    """
+    n = prm.shape[0]
+    w = np.zeros(_N_ROWS * LANES)
+    iw = np.zeros(_N_IROWS * LANES, np.int64)
+    seg = np.zeros(LANES, np.int64)
+    ys = np.empty(4)
+    ks = np.empty(4)
+    reset_intervals(w, seg)
+    max_steps = 0
+    for l in range(LANES):
+        i = start + l if start + l < n else start
+        c = prm[i]
+        load_parameters(w, l, c)
+        iw[_I_IDX + l] = i
+        iw[_I_NST + l] = n_steps[i]
+        iw[_I_EVERY + l] = out_every[i]
+        iw[_I_DONE + l] = 0 if start + l < n else 1
+        iw[_I_STATUS + l] = _OK
+        for m in range(4):
+            w[_Y + m * LANES + l] = y0[i, m]
+        w[_DT + l] = c.time_step
+        w[_DUR + l] = c.duration
+        w[_TSTOP + l] = c.duration
+        w[_HMIN + l] = y0[i, 1]
+        w[_HMAX + l] = y0[i, 1]
+        w[_HPREV + l] = y0[i, 1]
+        if start + l < n:
+            n_ext[i] = 0
+            max_steps = max(max_steps, n_steps[i])
+    for step in range(max_steps + 1):
+        running = True
+        for stage in range(4):
+            # the stage input: y_n, y_n + dt/2 k1, y_n + dt/2 k2, y_n + dt k3 (a finished
+            # lane evaluates its frozen state)
+            if stage == 0:
+                for m in range(4):
+                    for l in range(LANES):
+                        w[R_X + m * LANES + l] = w[_Y + m * LANES + l]
+            else:
+                fr = _HALF if stage < 3 else _HS
+                for m in range(4):
+                    for l in range(LANES):
+                        y_m = w[_Y + m * LANES + l]
+                        w[R_X + m * LANES + l] = (y_m + w[fr + l] * w[R_DX + m * LANES + l]
+                                                  if w[_STEPPING + l] != 0.0 else y_m)
+            _lane_stage(model, relief, atm, prm, w, iw, seg, ys, ks, stage == 0)
+            if stage == 0:
+                if _lane_bookkeeping(step, w, iw, amp_abs, amp_rel, ext_t, ext_h, n_ext,
+                                     n_out_i, series_h, series_v, series_a, store) == 0:
+                    running = False
+                    break
+                for m in range(4):
+                    for l in range(LANES):
+                        w[_ACC + m * LANES + l] = w[R_DX + m * LANES + l]
+            elif stage < 3:
+                for m in range(4):
+                    for l in range(LANES):
+                        w[_ACC + m * LANES + l] = (w[_ACC + m * LANES + l]
+                                                   + 2.0 * w[R_DX + m * LANES + l])
+            else:
+                for m in range(4):
+                    for l in range(LANES):
+                        w[_ACC + m * LANES + l] = w[_ACC + m * LANES + l] + w[R_DX + m * LANES + l]
+        if not running:
+            break
+        # ---- y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the events
+        n_event = 0
+        for l in range(LANES):
+            sixth = w[_HS + l] / 6.0
+            finite = True
+            for m in range(4):
+                yn = w[_Y + m * LANES + l] + sixth * w[_ACC + m * LANES + l]
+                finite = finite & math.isfinite(yn)
+                w[_YN + m * LANES + l] = 0.0 if abs(yn) < 1e-280 else yn
+            hn = w[_YN + LANES + l]
+            event = ((w[_STEPPING + l] != 0.0)
+                     & ((not finite) | (not w[_YN + 2 * LANES + l] > 0.0) | (hn <= 0.0)
+                        | (hn > h_top)))
+            w[_FLAG + l] = 1.0 if event else 0.0
+            n_event += 1 if event else 0
+        if n_event:
+            for l in range(LANES):
+                if w[_FLAG + l] == 0.0:
+                    continue
+                finite = True
+                for m in range(4):
+                    if not math.isfinite(w[_YN + m * LANES + l]):
+                        finite = False
+                iw[_I_DONE + l] = 1
+                w[_STEPPING + l] = 0.0
+                if not finite or not w[_YN + 2 * LANES + l] > 0.0:
+                    iw[_I_STATUS + l] = _DIVERGED
+                    w[_TSTOP + l] = w[_T + l]
+                    continue
+                hn = w[_YN + LANES + l]
+                target = 0.0 if hn <= 0.0 else h_top
+                iw[_I_STATUS + l] = _CRASHED if hn <= 0.0 else _ESCAPED
+                f = (w[_Y + LANES + l] - target) / (w[_Y + LANES + l] - hn)
+                for m in range(4):
+                    w[_Y + m * LANES + l] = w[_Y + m * LANES + l] + f * (w[_YN + m * LANES + l] - w[_Y + m * LANES + l])
+                w[_Y + LANES + l] = target
+                w[_TSTOP + l] = w[_T + l] + f * w[_HS + l]
+                w[_HMIN + l] = min(w[_HMIN + l], target)
+                w[_HMAX + l] = max(w[_HMAX + l], target)
+        for l in range(LANES):
+            go = w[_STEPPING + l] != 0.0
+            w[_HPREV + l] = w[_Y + LANES + l] if go else w[_HPREV + l]
+            w[_HSPREV + l] = w[_HS + l] if go else w[_HSPREV + l]
+            w[_TPREV + l] = w[_T + l] if go else w[_TPREV + l]
+            for m in range(4):
+                w[_Y + m * LANES + l] = w[_YN + m * LANES + l] if go else w[_Y + m * LANES + l]
+            w[_HMIN + l] = min(w[_HMIN + l], w[_Y + LANES + l]) if go else w[_HMIN + l]
+            w[_HMAX + l] = max(w[_HMAX + l], w[_Y + LANES + l]) if go else w[_HMAX + l]
+    for l in range(LANES):
+        if start + l >= n:
+            break
+        i = start + l
+        for m in range(4):
+            y_out[i, m] = w[_Y + m * LANES + l]
+        t_end[i] = w[_TSTOP + l]
+        status[i] = iw[_I_STATUS + l]
+        extremes[i, 0] = w[_HMIN + l]
+        extremes[i, 1] = w[_HMAX + l]
+        extremes[i, 2] = w[_LOADMAX + l]
+
+
 def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
               amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h,
               series_v, series_a, store):
-    """Integrate every sample with classical RK4; one sample per thread.
+    """Integrate every sample with classical RK4.
 
     Parameters (first dimension n = samples)
     ----------------------------------------
@@ -451,9 +690,44 @@ def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_to
     y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the last step ends exactly at the duration.
     The rigid body's quaternion is renormalised after every step.
 
-    The loop over steps is :func:`_fly`, written once; each branch below inlines it with
-    the dynamics as a literal constant, so the state size is known to the compiler.
+    The point mass over an AFGL (piecewise-cubic) atmosphere is flown by
+    :func:`integrate_lanes` (:func:`_fly_lanes`):
+    groups of :data:`~workbench.physics.lanes.LANES` = 16 consecutive samples, one group per
+    ``prange`` iteration, every RK4 stage computed for the 16 lanes in vectorised loops with
+    inline exp, sin and cos (:mod:`workbench.physics.lanes`; a last, partial group is padded
+    with finished copies of its first sample). Its results equal the scalar loop's to the
+    ulps of those functions (~1e-12 relative after an hour of flight) and do not depend on a
+    sample's position in its group or on the chunk. The rigid body and the point mass over
+    US76 (layer formulas with a power law per layer, not written for lanes) use the scalar
+    loop :func:`_fly`, one sample per thread (:func:`integrate_scalar`, which flies any
+    case).
     """
+    engine = integrate_lanes if dyn == 0 and atm[0] == KIND_PPOLY else integrate_scalar
+    engine(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
+           amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes, series_h, series_v,
+           series_a, store)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def integrate_lanes(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
+                    amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes,
+                    series_h, series_v, series_a, store):
+    """:func:`integrate` for the point mass (``dyn`` must be 0) over an AFGL table: one
+    group of 16 consecutive samples (:func:`_fly_lanes`) per ``prange`` iteration."""
+    relief = earth != 0
+    for g in prange((prm.shape[0] + LANES - 1) // LANES):
+        _fly_lanes(g * LANES, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
+                   amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes,
+                   series_h, series_v, series_a, store)
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def integrate_scalar(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top,
+                     amp_abs, amp_rel, y_out, t_end, status, ext_t, ext_h, n_ext, extremes,
+                     series_h, series_v, series_a, store):
+    """:func:`integrate` with the scalar loop :func:`_fly` for every dynamics and atmosphere
+    (one sample per thread, libm exp/sin/cos): the reference the lane integrator is tested
+    against (``tests/test_lanes.py``). Same arguments and outputs as :func:`integrate`."""
     for i in prange(prm.shape[0]):
         if dyn == 0:
             _fly(i, 0, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_top, amp_abs,
