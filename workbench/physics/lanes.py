@@ -38,7 +38,6 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from workbench.atmosphere.profiles import _segment
 from workbench.physics import equations as eq
 from workbench.physics.constants import EARTH_RADIUS
 
@@ -185,6 +184,20 @@ def reset_intervals(w, seg):
 
 
 @_jit
+def _walk(z, x, i):
+    """The interval of :func:`workbench.atmosphere.profiles._segment` (z[i] <= x < z[i+1],
+    the last one with its top) found by walking from the interval ``i`` of the previous call
+    (h moves by an interval or two at most per stage; a binary search costs more). NaN
+    stays at ``i`` (such a lane is evaluated by the scalar fallback anyway)."""
+    last = z.shape[0] - 2
+    while i < last and x >= z[i + 1]:
+        i += 1
+    while i > 0 and x < z[i]:
+        i -= 1
+    return i
+
+
+@_jit
 def _load_interval(w, l, z, c, t_lev, i):
     """Cache interval i of the table (ends, T, dT/dh, the two cubics) in lane l."""
     w[R_ZLO + l] = z[i]
@@ -233,7 +246,7 @@ def lane_point_mass_rhs(model, relief, tab, w, seg, first):
         for l in range(LANES):
             hc = w[R_HC + l]
             if not (hc >= w[R_ZLO + l] and hc < w[R_ZHI + l]):
-                i = _segment(z, hc, seg[l])
+                i = _walk(z, hc, seg[l])
                 seg[l] = i
                 _load_interval(w, l, z, c, t_lev, i)
     # Short loops, one function each: a loop body as long as the whole right-hand side is

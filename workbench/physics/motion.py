@@ -477,7 +477,9 @@ def _lane_bookkeeping(step, w, iw, amp_abs, amp_rel, ext_t, ext_h, n_ext, n_out_
     n_flag = 0
     for l in range(LANES):
         live = iw[_I_DONE + l] == 0
-        w[_LOADMAX + l] = max(w[_LOADMAX + l], w[R_LOAD + l]) if live else w[_LOADMAX + l]
+        load_max = w[_LOADMAX + l]
+        new_max = max(load_max, w[R_LOAD + l])
+        w[_LOADMAX + l] = new_max if live else load_max
         hd = w[R_DH + l]
         hdp = w[_HDPREV + l]
         # bitwise & and | of bools: no short circuit, no branch (the loop vectorises)
@@ -518,12 +520,19 @@ def _lane_bookkeeping(step, w, iw, amp_abs, amp_rel, ext_t, ext_h, n_ext, n_out_
         go = iw[_I_DONE + l] == 0
         n_stepping += 1 if go else 0
         w[_STEPPING + l] = 1.0 if go else 0.0
-        t = step * w[_DT + l]
-        hs = w[_DT + l] if step < iw[_I_NST + l] - 1 else w[_DUR + l] - t
-        w[_HDPREV + l] = w[R_DH + l] if go else w[_HDPREV + l]
-        w[_T + l] = t if go else w[_T + l]
-        w[_HS + l] = hs if go else w[_HS + l]
-        w[_HALF + l] = 0.5 * hs if go else w[_HALF + l]
+        dt = w[_DT + l]
+        t = step * dt
+        rest = w[_DUR + l] - t
+        hs = dt if step < iw[_I_NST + l] - 1 else rest
+        hd = w[R_DH + l]
+        hd_prev = w[_HDPREV + l]
+        t_old = w[_T + l]
+        hs_old = w[_HS + l]
+        half_old = w[_HALF + l]
+        w[_HDPREV + l] = hd if go else hd_prev
+        w[_T + l] = t if go else t_old
+        w[_HS + l] = hs if go else hs_old
+        w[_HALF + l] = 0.5 * hs if go else half_old
     return n_stepping
 
 
@@ -573,47 +582,73 @@ def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, 
         running = True
         for stage in range(4):
             # the stage input: y_n, y_n + dt/2 k1, y_n + dt/2 k2, y_n + dt k3 (a finished
-            # lane evaluates its frozen state)
+            # lane evaluates its frozen state). Loops over lanes with the 4 components
+            # written out and every load before the select: so LLVM vectorises them (a nest
+            # over components and lanes, or a load inside a conditional, stays scalar).
             if stage == 0:
-                for m in range(4):
-                    for l in range(LANES):
-                        w[R_X + m * LANES + l] = w[_Y + m * LANES + l]
+                for l in range(LANES):
+                    w[R_X + l] = w[_Y + l]
+                    w[R_X + LANES + l] = w[_Y + LANES + l]
+                    w[R_X + 2 * LANES + l] = w[_Y + 2 * LANES + l]
+                    w[R_X + 3 * LANES + l] = w[_Y + 3 * LANES + l]
             else:
                 fr = _HALF if stage < 3 else _HS
-                for m in range(4):
-                    for l in range(LANES):
-                        y_m = w[_Y + m * LANES + l]
-                        w[R_X + m * LANES + l] = (y_m + w[fr + l] * w[R_DX + m * LANES + l]
-                                                  if w[_STEPPING + l] != 0.0 else y_m)
+                for l in range(LANES):
+                    go = w[_STEPPING + l] != 0.0
+                    f = w[fr + l]
+                    y_0 = w[_Y + l]
+                    y_1 = w[_Y + LANES + l]
+                    y_2 = w[_Y + 2 * LANES + l]
+                    y_3 = w[_Y + 3 * LANES + l]
+                    s_0 = y_0 + f * w[R_DX + l]
+                    s_1 = y_1 + f * w[R_DX + LANES + l]
+                    s_2 = y_2 + f * w[R_DX + 2 * LANES + l]
+                    s_3 = y_3 + f * w[R_DX + 3 * LANES + l]
+                    w[R_X + l] = s_0 if go else y_0
+                    w[R_X + LANES + l] = s_1 if go else y_1
+                    w[R_X + 2 * LANES + l] = s_2 if go else y_2
+                    w[R_X + 3 * LANES + l] = s_3 if go else y_3
             _lane_stage(model, relief, atm, prm, w, iw, seg, ys, ks, stage == 0)
             if stage == 0:
                 if _lane_bookkeeping(step, w, iw, amp_abs, amp_rel, ext_t, ext_h, n_ext,
                                      n_out_i, series_h, series_v, series_a, store) == 0:
                     running = False
                     break
-                for m in range(4):
-                    for l in range(LANES):
-                        w[_ACC + m * LANES + l] = w[R_DX + m * LANES + l]
+                for l in range(LANES):
+                    w[_ACC + l] = w[R_DX + l]
+                    w[_ACC + LANES + l] = w[R_DX + LANES + l]
+                    w[_ACC + 2 * LANES + l] = w[R_DX + 2 * LANES + l]
+                    w[_ACC + 3 * LANES + l] = w[R_DX + 3 * LANES + l]
             elif stage < 3:
-                for m in range(4):
-                    for l in range(LANES):
-                        w[_ACC + m * LANES + l] = (w[_ACC + m * LANES + l]
-                                                   + 2.0 * w[R_DX + m * LANES + l])
+                for l in range(LANES):
+                    w[_ACC + l] = w[_ACC + l] + 2.0 * w[R_DX + l]
+                    w[_ACC + LANES + l] = w[_ACC + LANES + l] + 2.0 * w[R_DX + LANES + l]
+                    w[_ACC + 2 * LANES + l] = (w[_ACC + 2 * LANES + l]
+                                               + 2.0 * w[R_DX + 2 * LANES + l])
+                    w[_ACC + 3 * LANES + l] = (w[_ACC + 3 * LANES + l]
+                                               + 2.0 * w[R_DX + 3 * LANES + l])
             else:
-                for m in range(4):
-                    for l in range(LANES):
-                        w[_ACC + m * LANES + l] = w[_ACC + m * LANES + l] + w[R_DX + m * LANES + l]
+                for l in range(LANES):
+                    w[_ACC + l] = w[_ACC + l] + w[R_DX + l]
+                    w[_ACC + LANES + l] = w[_ACC + LANES + l] + w[R_DX + LANES + l]
+                    w[_ACC + 2 * LANES + l] = w[_ACC + 2 * LANES + l] + w[R_DX + 2 * LANES + l]
+                    w[_ACC + 3 * LANES + l] = w[_ACC + 3 * LANES + l] + w[R_DX + 3 * LANES + l]
         if not running:
             break
-        # ---- y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4); the events
+        # ---- y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4), subnormals flushed; the events
         n_event = 0
         for l in range(LANES):
             sixth = w[_HS + l] / 6.0
-            finite = True
-            for m in range(4):
-                yn = w[_Y + m * LANES + l] + sixth * w[_ACC + m * LANES + l]
-                finite = finite & math.isfinite(yn)
-                w[_YN + m * LANES + l] = 0.0 if abs(yn) < 1e-280 else yn
+            yn_0 = w[_Y + l] + sixth * w[_ACC + l]
+            yn_1 = w[_Y + LANES + l] + sixth * w[_ACC + LANES + l]
+            yn_2 = w[_Y + 2 * LANES + l] + sixth * w[_ACC + 2 * LANES + l]
+            yn_3 = w[_Y + 3 * LANES + l] + sixth * w[_ACC + 3 * LANES + l]
+            finite = (math.isfinite(yn_0) & math.isfinite(yn_1) & math.isfinite(yn_2)
+                      & math.isfinite(yn_3))
+            w[_YN + l] = 0.0 if abs(yn_0) < 1e-280 else yn_0
+            w[_YN + LANES + l] = 0.0 if abs(yn_1) < 1e-280 else yn_1
+            w[_YN + 2 * LANES + l] = 0.0 if abs(yn_2) < 1e-280 else yn_2
+            w[_YN + 3 * LANES + l] = 0.0 if abs(yn_3) < 1e-280 else yn_3
             hn = w[_YN + LANES + l]
             event = ((w[_STEPPING + l] != 0.0)
                      & ((not finite) | (not w[_YN + 2 * LANES + l] > 0.0) | (hn <= 0.0)
@@ -644,15 +679,34 @@ def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, 
                 w[_TSTOP + l] = w[_T + l] + f * w[_HS + l]
                 w[_HMIN + l] = min(w[_HMIN + l], target)
                 w[_HMAX + l] = max(w[_HMAX + l], target)
-        for l in range(LANES):
+        for l in range(LANES):  # the lanes that took the step move on
             go = w[_STEPPING + l] != 0.0
-            w[_HPREV + l] = w[_Y + LANES + l] if go else w[_HPREV + l]
-            w[_HSPREV + l] = w[_HS + l] if go else w[_HSPREV + l]
-            w[_TPREV + l] = w[_T + l] if go else w[_TPREV + l]
-            for m in range(4):
-                w[_Y + m * LANES + l] = w[_YN + m * LANES + l] if go else w[_Y + m * LANES + l]
-            w[_HMIN + l] = min(w[_HMIN + l], w[_Y + LANES + l]) if go else w[_HMIN + l]
-            w[_HMAX + l] = max(w[_HMAX + l], w[_Y + LANES + l]) if go else w[_HMAX + l]
+            y_0 = w[_Y + l]
+            y_1 = w[_Y + LANES + l]
+            y_2 = w[_Y + 2 * LANES + l]
+            y_3 = w[_Y + 3 * LANES + l]
+            yn_0 = w[_YN + l]
+            yn_1 = w[_YN + LANES + l]
+            yn_2 = w[_YN + 2 * LANES + l]
+            yn_3 = w[_YN + 3 * LANES + l]
+            h_prev = w[_HPREV + l]
+            hs_prev = w[_HSPREV + l]
+            t_prev = w[_TPREV + l]
+            hs = w[_HS + l]
+            t = w[_T + l]
+            h_min = w[_HMIN + l]
+            h_max = w[_HMAX + l]
+            new_min = min(h_min, yn_1)
+            new_max = max(h_max, yn_1)
+            w[_HPREV + l] = y_1 if go else h_prev
+            w[_HSPREV + l] = hs if go else hs_prev
+            w[_TPREV + l] = t if go else t_prev
+            w[_Y + l] = yn_0 if go else y_0
+            w[_Y + LANES + l] = yn_1 if go else y_1
+            w[_Y + 2 * LANES + l] = yn_2 if go else y_2
+            w[_Y + 3 * LANES + l] = yn_3 if go else y_3
+            w[_HMIN + l] = new_min if go else h_min
+            w[_HMAX + l] = new_max if go else h_max
     for l in range(LANES):
         if start + l >= n:
             break
