@@ -18,8 +18,9 @@ it scalar. This module therefore writes exp, sin and cos in plain arithmetic:
 * :func:`lane_sincos`: x = k pi/2 + r, k = round(2 x / pi), r = ((x - k p1) - k p2) - k p3
   (pi/2 = p1 + p2 + p3, p1 and p2 of 33 bits: k p1 and k p2 exact for |k| < 2^20), then the
   fdlibm kernels (``__kernel_sin`` / ``__kernel_cos``, minimax on |r| <= pi/4) and the
-  quadrant k mod 4 by selects. Valid for |x| < :data:`TRIG_LIMIT` = 1e5 rad; max error 1 ulp
-  against ``numpy.sin`` / ``numpy.cos`` (``tests/test_lanes.py``).
+  quadrant k mod 4 by selects. Valid for |x| < :data:`TRIG_LIMIT` = 1e5 rad; max error
+  against ``numpy.sin`` / ``numpy.cos`` 1 ulp for |x| <= 100 rad (flight-path angles stay
+  within [-pi, pi]), 2 ulps up to 1e5 rad (``tests/test_lanes.py``).
 
 A lane whose exp arguments or flight-path angle leave those ranges (a non-finite state, an
 empty ozone layer with ln n_O3 = -inf, ...) is flagged by :func:`lane_point_mass_rhs`, and
@@ -130,7 +131,8 @@ def lane_exp(x):
 @_jit
 def lane_sincos(x):
     """(sin x, cos x) for |x| < :data:`TRIG_LIMIT` [rad], branch-free (module docstring);
-    max error 1 ulp. NaN and inf give NaN; larger |x| are meaningless (caller's fallback)."""
+    max error 1 ulp for |x| <= 100, 2 ulps beyond. NaN and inf give NaN; larger |x| are
+    meaningless (the caller's fallback)."""
     t = x * _TWO_OVER_PI + _SHIFTER
     kf = t - _SHIFTER
     q = (_bits(t) - _bits(_SHIFTER)) & 3  # quadrant k mod 4
@@ -221,9 +223,9 @@ def lane_point_mass_rhs(model, relief, tab, w, seg, first):
     Reads the stage input rows x, h, V, gamma (and the parameter rows), writes the rows
     dx/dt, dh/dt, dV/dt, dgamma/dt and, if ``first`` (the stage whose values the integrator
     records), the speed of sound a = sqrt(gamma_air R T) [m/s] and the load factor
-    |L|/(m g(h)); ``model`` is the thrust code, ``relief`` the centrifugal relief, ``tab`` an AFGL (piecewise-cubic)
-    :meth:`~workbench.atmosphere.AtmosphereTable.args`, ``seg`` (16,) int64 the lanes'
-    atmosphere intervals.
+    |L|/(m g(h)); ``model`` is the thrust code, ``relief`` the centrifugal relief, ``tab``
+    an AFGL (piecewise-cubic) :meth:`~workbench.atmosphere.AtmosphereTable.args`, ``seg``
+    (16,) int64 the lanes' atmosphere intervals.
 
     Atmosphere per lane (:func:`workbench.atmosphere.profile_point`): h clamped to the table,
     its interval kept while h stays in it (else looked up, scalar, and its coefficients

@@ -1,14 +1,18 @@
-"""Equations of motion of both trajectory models and the one compiled RK4 loop that flies them.
+"""Equations of motion of both trajectory models and the compiled RK4 loops that fly them.
 
 :func:`integrate` is the only time integrator of the package: classical fixed-step RK4
 (Butcher 1987; the paper's choice) with the events, the altitude-extremum detection and the
-decimated output, one sample per thread (numba ``prange``), every step of a sample inside one
-compiled loop. It flies either right-hand side:
+decimated output, every step of a sample inside one compiled loop. The scalar loop
+:func:`_fly` (one sample per thread, numba ``prange``) flies either right-hand side:
 
 * :func:`point_mass_rhs` (``dynamics = "point-mass"``, states x, h, V, gamma; equations in
   :mod:`workbench.physics.trajectory`);
 * :func:`rigid_body_rhs` (``dynamics = "rigid-body"``, 13 states; equations in
   :mod:`workbench.physics.rigid_body`).
+
+The point mass over an AFGL table is flown by :func:`_fly_lanes` instead: 16 samples in lock
+step, every stage in vectorised loops (:mod:`workbench.physics.lanes`), the same semantics
+and numbers equal to the scalar loop's to the ulps of its inline exp, sin and cos.
 
 Both evaluate the atmosphere with :func:`workbench.atmosphere.profile_state` and thrust, lift
 and drag with :mod:`workbench.physics.equations`, the same compiled functions as the steady
@@ -674,7 +678,8 @@ def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, 
                 iw[_I_STATUS + l] = _CRASHED if hn <= 0.0 else _ESCAPED
                 f = (w[_Y + LANES + l] - target) / (w[_Y + LANES + l] - hn)
                 for m in range(4):
-                    w[_Y + m * LANES + l] = w[_Y + m * LANES + l] + f * (w[_YN + m * LANES + l] - w[_Y + m * LANES + l])
+                    y_m = w[_Y + m * LANES + l]
+                    w[_Y + m * LANES + l] = y_m + f * (w[_YN + m * LANES + l] - y_m)
                 w[_Y + LANES + l] = target
                 w[_TSTOP + l] = w[_T + l] + f * w[_HS + l]
                 w[_HMIN + l] = min(w[_HMIN + l], target)
