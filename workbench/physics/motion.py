@@ -589,12 +589,9 @@ def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, 
             # lane evaluates its frozen state). Loops over lanes with the 4 components
             # written out and every load before the select: so LLVM vectorises them (a nest
             # over components and lanes, or a load inside a conditional, stays scalar).
-            if stage == 0:
-                for l in range(LANES):
-                    w[R_X + l] = w[_Y + l]
-                    w[R_X + LANES + l] = w[_Y + LANES + l]
-                    w[R_X + 2 * LANES + l] = w[_Y + 2 * LANES + l]
-                    w[R_X + 3 * LANES + l] = w[_Y + 3 * LANES + l]
+            if stage == 0:  # (4 consecutive rows: one flat loop)
+                for j in range(4 * LANES):
+                    w[R_X + j] = w[_Y + j]
             else:
                 fr = _HALF if stage < 3 else _HS
                 for l in range(LANES):
@@ -618,25 +615,14 @@ def _fly_lanes(start, model, relief, atm, prm, y0, n_steps, out_every, n_out_i, 
                                      n_out_i, series_h, series_v, series_a, store) == 0:
                     running = False
                     break
-                for l in range(LANES):
-                    w[_ACC + l] = w[R_DX + l]
-                    w[_ACC + LANES + l] = w[R_DX + LANES + l]
-                    w[_ACC + 2 * LANES + l] = w[R_DX + 2 * LANES + l]
-                    w[_ACC + 3 * LANES + l] = w[R_DX + 3 * LANES + l]
+                for j in range(4 * LANES):
+                    w[_ACC + j] = w[R_DX + j]
             elif stage < 3:
-                for l in range(LANES):
-                    w[_ACC + l] = w[_ACC + l] + 2.0 * w[R_DX + l]
-                    w[_ACC + LANES + l] = w[_ACC + LANES + l] + 2.0 * w[R_DX + LANES + l]
-                    w[_ACC + 2 * LANES + l] = (w[_ACC + 2 * LANES + l]
-                                               + 2.0 * w[R_DX + 2 * LANES + l])
-                    w[_ACC + 3 * LANES + l] = (w[_ACC + 3 * LANES + l]
-                                               + 2.0 * w[R_DX + 3 * LANES + l])
+                for j in range(4 * LANES):
+                    w[_ACC + j] = w[_ACC + j] + 2.0 * w[R_DX + j]
             else:
-                for l in range(LANES):
-                    w[_ACC + l] = w[_ACC + l] + w[R_DX + l]
-                    w[_ACC + LANES + l] = w[_ACC + LANES + l] + w[R_DX + LANES + l]
-                    w[_ACC + 2 * LANES + l] = w[_ACC + 2 * LANES + l] + w[R_DX + 2 * LANES + l]
-                    w[_ACC + 3 * LANES + l] = w[_ACC + 3 * LANES + l] + w[R_DX + 3 * LANES + l]
+                for j in range(4 * LANES):
+                    w[_ACC + j] = w[_ACC + j] + w[R_DX + j]
         if not running:
             break
         # ---- y_n+1 = y_n + dt/6 (k1 + 2 k2 + 2 k3 + k4), subnormals flushed; the events
