@@ -741,7 +741,7 @@ def integrate(dyn, model, earth, atm, prm, y0, n_steps, out_every, n_out_i, h_to
     ``prange`` iteration, every RK4 stage computed for the 16 lanes in vectorised loops with
     inline exp, sin and cos (:mod:`workbench.physics.lanes`; a last, partial group is padded
     with finished copies of its first sample). Its results equal the scalar loop's to the
-    ulps of those functions (~1e-12 relative after an hour of flight) and do not depend on a
+    ulps of those functions (~1e-11 relative after an hour of flight) and do not depend on a
     sample's position in its group or on the chunk. The rigid body and the point mass over
     US76 (layer formulas with a power law per layer, not written for lanes) use the scalar
     loop :func:`_fly`, one sample per thread (:func:`integrate_scalar`, which flies any
