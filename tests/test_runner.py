@@ -398,7 +398,11 @@ def _archive_content(path):
 def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, monkeypatch):
     # A large run's input matrix is written into the archive's file by another process
     # during the evaluation (archive.InputsFirst); a small run writes it after the rest.
-    # Both archives hold the same variables, bit for bit, with the same HDF5 chunks.
+    # Both archives hold the same variables, bit for bit, with the same HDF5 chunks (made
+    # smaller than the run's chunks here, so that they have to be chosen the same way).
+    from workbench import archive
+
+    monkeypatch.setattr(archive, "_HDF5_CHUNK_BYTES", 2**12)
     study = parse_study(HAOR)
     after = tmp_path / "after.nc"
     workbench.run_study(study, output=after, chunk_size=1000).close()

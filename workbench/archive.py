@@ -292,7 +292,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
         ``benchmarks/bench_archive.py`` compares the choices).
     early : InputsFirst, optional
         The temporary file into which the input matrix is already being written (by
-        :class:`InputsFirst`, while the run analysed): the rest is added to it, and the
+        :class:`InputsFirst`, while the run evaluated): the rest is added to it, and the
         matrix of ``ds`` is not written again.
 
     Returns
@@ -390,7 +390,7 @@ class InputsFirst:
 
         self.path = check_output_path(path)
         self.tmp = _temporary(self.path)
-        rows = _chunk_rows(int(chunk_rows), 8 * len(design.names))
+        rows = _chunk_rows(int(chunk_rows), 8)  # one float64 per row of each input variable
         work = pickle.dumps((self.tmp, design, list(units), rows, compression))
         # a fresh interpreter (not multiprocessing: no __main__ to re-import, no fork of a
         # process with threads); the run's sys.path first, so the design unpickles there
