@@ -438,6 +438,21 @@ def test_inputs_first_raises_what_its_process_met_and_leaves_no_file(tmp_path):
     assert not list(tmp_path.iterdir())  # the temporary file is gone
 
 
+def test_a_run_whose_inputs_process_fails_writes_them_itself(tmp_path, monkeypatch):
+    from workbench import archive
+
+    study = parse_study(HAOR)
+    after = tmp_path / "after.nc"
+    workbench.run_study(study, output=after, chunk_size=1000).close()
+    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
+    monkeypatch.setattr(archive, "_INPUTS_PROCESS", "import sys; sys.exit(3)")
+    out = tmp_path / "h.nc"
+    with pytest.warns(RuntimeWarning, match="ended with code 3.*writing them after the rest"):
+        workbench.run_study(study, output=out, chunk_size=1000).close()
+    assert _archive_content(out) == _archive_content(after)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "h.nc"]
+
+
 def test_a_failed_run_stops_the_inputs_process_and_leaves_no_file(tmp_path, monkeypatch):
     processes = []
     real = runner.InputsFirst

@@ -17,6 +17,7 @@ import os
 import shutil
 import stat
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -293,7 +294,8 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     early : InputsFirst, optional
         The temporary file into which the input matrix is already being written (by
         :class:`InputsFirst`, while the run evaluated): the rest is added to it, and the
-        matrix of ``ds`` is not written again.
+        matrix of ``ds`` is not written again. Should that process have failed, the matrix
+        is written here after the rest, as without it, with a ``RuntimeWarning``.
 
     Returns
     -------
@@ -304,13 +306,19 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     ds = cf_conform(_clean_attrs(ds))
     ds, inputs = _take_inputs(ds)
     units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
-    tmp = early.tmp if early is not None else _temporary(path)
+    if early is not None:
+        try:
+            early.join()  # the inputs are in its file: the rest is added to it
+            tmp, inputs = early.tmp, None
+        except (OSError, RuntimeError) as exc:  # written here instead, into a file of our own
+            warnings.warn(f"the process writing the archive's inputs failed ({exc}); writing "
+                          "them after the rest instead", RuntimeWarning, stacklevel=2)
+            early = None
+    if early is None:
+        tmp = _temporary(path)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
-            if early is not None:
-                early.join()  # the inputs are in the file: the rest is added to it
-                inputs = None
             encoding = _encoding(ds, compression)
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
@@ -393,13 +401,14 @@ class InputsFirst:
         rows = _chunk_rows(int(chunk_rows), 8)  # one float64 per row of each input variable
         work = pickle.dumps((self.tmp, design, list(units), rows, compression))
         # a fresh interpreter (not multiprocessing: no __main__ to re-import, no fork of a
-        # process with threads); the run's sys.path first, so the design unpickles there
+        # process with threads) that finds the modules this one imported, on its sys.path
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         self._stderr = tempfile.TemporaryFile()  # a file: a full pipe cannot block it
         self._process = subprocess.Popen(
             [sys.executable, "-c", _INPUTS_PROCESS], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, stderr=self._stderr)
+            stdout=subprocess.PIPE, stderr=self._stderr, env=env)
         try:
-            self._process.stdin.write(pickle.dumps((list(sys.path), work)))
+            self._process.stdin.write(work)
             self._process.stdin.close()
         except OSError:  # it died at once: join() says why
             pass
@@ -441,19 +450,17 @@ _INPUTS_PROCESS = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN);
 
 
 def _write_design_inputs() -> None:
-    """The work of :class:`InputsFirst`'s process: read ``(sys.path, pickled work)`` from
-    stdin, write the design's rows, ~32 MB at a time (whole HDF5 chunks), into a new NetCDF4
-    file, and pickle ``None`` or ``(errno, message)`` to stdout."""
+    """The work of :class:`InputsFirst`'s process: read the pickled work from stdin, write
+    the design's rows, ~32 MB at a time (whole HDF5 chunks), into a new NetCDF4 file, and
+    pickle ``None`` or ``(errno, message)`` to stdout."""
     import pickle
     import sys
 
-    path, work = pickle.load(sys.stdin.buffer)
-    sys.path[:] = path
     run = os.getppid()
     try:
         import netCDF4
 
-        tmp, design, units, hdf5_rows, compression = pickle.loads(work)
+        tmp, design, units, hdf5_rows, compression = pickle.load(sys.stdin.buffer)
         n, d = design.n_samples, len(design.names)
         with netCDF4.Dataset(tmp, mode="w", format="NETCDF4") as nc:
             nc.createDimension("sample", n)
