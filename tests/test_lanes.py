@@ -13,6 +13,7 @@ import copy
 import dataclasses
 import tomllib
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -21,7 +22,6 @@ from numba import njit
 from workbench.core import resolve_inputs
 from workbench.physics import lanes, motion
 from workbench.physics import trajectory as tr
-from workbench.physics.equations import THRUST_CODES
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 PAPER = dict(thrust="paper", energy_density=33.532, air_density=0.01204)
@@ -85,26 +85,11 @@ def test_lane_sincos_is_within_one_ulp_of_numpy():
 
 # ---- the engine against the scalar loop ----------------------------------------------------
 def fly(prep, engine, chunk_size=tr.CHUNK_SIZE, amp_abs=tr.AMPLITUDE_FLOOR, store=True):
-    """trajectory.integrate with a chosen motion engine and amplitude floor."""
-    n = prep.n
-    shape = (n, prep.n_out) if store else (1, 1)
-    raw = tr.Raw(np.empty((n, 4)), np.empty(n), np.empty(n, np.int8),
-                 np.full((n, tr.N_EXTREMA), np.nan), np.full((n, tr.N_EXTREMA), np.nan),
-                 np.zeros(n, np.int64), np.empty((n, 3)), np.full(shape, np.nan),
-                 np.full(shape, np.nan), np.full(shape, np.nan))
-    y0 = np.ascontiguousarray(tr.initial_states(prep))
-    earth = 1 if prep.problem.centrifugal_relief else 0
-    atm = prep.problem.table.args()
-    model = THRUST_CODES[prep.problem.thrust]
-    for start in range(0, n, chunk_size):
-        sl = slice(start, min(start + chunk_size, n))
-        series = ((raw.series_h[sl], raw.series_v[sl], raw.series_a[sl]) if store
-                  else (raw.series_h, raw.series_v, raw.series_a))
-        engine(0, model, earth, atm, prep.params[sl], y0[sl], prep.n_steps[sl],
-               prep.out_every[sl], prep.n_out_i[sl], prep.h_top, amp_abs,
-               tr.AMPLITUDE_FLOOR_REL, raw.y[sl], raw.t_end[sl], raw.status[sl], raw.ext_t[sl],
-               raw.ext_h[sl], raw.n_ext[sl], raw.extremes[sl], *series, store)
-    return raw
+    """``trajectory.integrate`` with the motion engine ``engine`` and the amplitude floor
+    ``amp_abs``."""
+    with mock.patch.object(tr.motion, "integrate", engine), \
+            mock.patch.object(tr, "AMPLITUDE_FLOOR", amp_abs):
+        return tr.integrate(prep, tr.initial_states(prep), store=store, chunk_size=chunk_size)
 
 
 def assert_close(a, b, rtol=1e-10):

@@ -470,9 +470,7 @@ def _write_design_inputs() -> None:
             for start in range(0, n, group):
                 if os.getppid() != run:  # the run was killed: its file is not wanted
                     break
-                block = design.value_rows(start, min(start + group, n))
-                for j, var in enumerate(variables):
-                    var[start:start + block.shape[0]] = block[:, j]
+                _put_rows(variables, start, design.value_rows(start, min(start + group, n)))
         if os.getppid() != run:
             os.unlink(tmp)
         result = None
@@ -628,8 +626,7 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
     chunks = _hdf5_chunks(inputs.isel(parameter=0).variable) if lazy else None
     variables = _input_variables(nc, params, units, inputs.dtype, chunks, compression)
     if not lazy:  # already in memory
-        for j, var in enumerate(variables):
-            var[:] = np.asarray(data[:, j])
+        _put_rows(variables, 0, np.asarray(data))
         return
     # blocks read a group at a time (~32 MB): one dask compute per block cost ~10 ms of
     # graph handling each (1.5-3 s of a 2^20-sample Sobol' archive)
@@ -638,9 +635,15 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
     start = 0
     for k in range(0, len(data.chunks[0]), group):
         block = np.asarray(data.blocks[k:k + group].compute())
-        for j, var in enumerate(variables):
-            var[start:start + block.shape[0]] = block[:, j]
+        _put_rows(variables, start, block)
         start += block.shape[0]
+
+
+def _put_rows(variables, start: int, block: np.ndarray) -> None:
+    """Write the rows ``block`` (rows, inputs) from row ``start`` on, column j into
+    ``variables[j]``."""
+    for j, var in enumerate(variables):
+        var[start:start + block.shape[0]] = block[:, j]
 
 
 def _input_variables(nc, params, units, dtype, chunks, compression: dict | None) -> list:

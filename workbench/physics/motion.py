@@ -40,9 +40,8 @@ from workbench.physics.lanes import (LANES, N_RHS_ROWS, R_BAD, R_DH, R_DX, R_LOA
                                      R_X, lane_point_mass_rhs, load_parameters, reset_intervals)
 
 __all__ = ["FIELDS", "PARAMS", "STATUS_NAMES", "N_STATES", "integrate", "integrate_lanes",
-           "integrate_scalar",
-           "point_mass_rhs",
-           "rigid_body_rhs", "hermite_extremum", "record_extremum", "parameter_records"]
+           "integrate_scalar", "point_mass_rhs", "rigid_body_rhs", "hermite_extremum",
+           "record_extremum", "parameter_records"]
 
 #: Per-sample parameters of both models, by name: vehicle and thrust (SI), the trimmed
 #: lift coefficient, the atmosphere factors (rho = density_factor rho_prof,
