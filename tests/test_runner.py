@@ -418,6 +418,35 @@ def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "first.nc"]
 
 
+def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collector(tmp_path,
+                                                                                 monkeypatch):
+    # netCDF4 releases the GIL while it opens a file; a handle the garbage collector closed
+    # meanwhile in another thread crashed a test worker. A lazily opened archive that nobody
+    # closed is therefore kept by the collector, and closed by the next open.
+    import gc
+
+    from workbench import archive
+
+    out = tmp_path / "u.nc"
+    workbench.run_study(parse_study(HAOR), output=out).close()
+    handles = []
+    real = archive._OwnFile
+    monkeypatch.setattr(archive, "_OwnFile", lambda path: handles.append(real(path)) or handles[-1])
+    lazy = workbench.open_archive(out, lazy=True)
+    nc = handles.pop()._value
+    expected = lazy["sustainable_mach"].values
+    del lazy
+    gc.collect()
+    assert nc.isopen() and any(h is nc for h in archive._UNCLOSED)
+    again = workbench.open_archive(out)  # closes it, in this thread, under the HDF5 lock
+    assert not nc.isopen() and not archive._UNCLOSED
+    assert np.array_equal(again["sustainable_mach"].values, expected, equal_nan=True)
+    with workbench.open_archive(out, lazy=True) as ds:  # closed by its owner: nothing kept
+        assert np.array_equal(ds["sustainable_mach"].values, expected, equal_nan=True)
+    gc.collect()
+    assert not archive._UNCLOSED
+
+
 class _FullDisk:
     """A design whose rows cannot be written (for the process of InputsFirst)."""
 

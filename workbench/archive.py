@@ -228,6 +228,69 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
+#: netCDF4 handles of lazily opened archives that the garbage collector found unclosed:
+#: closed by the next :func:`_nc_file` or :func:`open_archive`, in the thread that opens.
+_UNCLOSED: list = []
+
+
+def _hdf5_lock():
+    """xarray's lock around the HDF5 library (``xarray.backends.locks.HDF5_LOCK``), which
+    every netCDF4 file xarray opens, reads, writes or closes takes."""
+    from xarray.backends.locks import HDF5_LOCK
+
+    return HDF5_LOCK
+
+
+def _close_unclosed() -> None:
+    """Close the handles in :data:`_UNCLOSED` (the caller holds :func:`_hdf5_lock`)."""
+    while _UNCLOSED:
+        nc = _UNCLOSED.pop()
+        if nc.isopen():
+            nc.close()
+
+
+@contextlib.contextmanager
+def _nc_file(path, mode: str = "r", **kwargs):
+    """A ``netCDF4.Dataset`` opened and closed under :func:`_hdf5_lock`.
+
+    Neither HDF5 nor netCDF-C is thread-safe, and netCDF4 releases the GIL while it opens
+    or closes a file: a file closed meanwhile in another thread (xarray closing a cached
+    file, the garbage collector collecting a handle) crashed the process. Every open and
+    close of this module takes the lock xarray's own calls take.
+    """
+    import netCDF4
+
+    lock = _hdf5_lock()
+    with lock:
+        _close_unclosed()
+        nc = netCDF4.Dataset(path, mode=mode, **kwargs)
+    try:
+        yield nc
+    finally:
+        with lock:
+            nc.close()
+
+
+class _OwnFile(xr.backends.file_manager.DummyFileManager):
+    """The netCDF4 handle of a lazily opened archive (:func:`open_archive`), opened and
+    closed under :func:`_hdf5_lock`. Left unclosed, it is never closed by the garbage
+    collector, which may run in any thread: it is kept in :data:`_UNCLOSED` and closed by
+    the next open."""
+
+    def __init__(self, path):
+        import netCDF4
+
+        lock = _hdf5_lock()
+        with lock:
+            _close_unclosed()
+            nc = netCDF4.Dataset(path, mode="r")
+        super().__init__(nc, lock=lock)
+
+    def __del__(self):
+        if self._value.isopen():  # a flag of the Python object: no netCDF call
+            _UNCLOSED.append(self._value)
+
+
 def archive_study(path: str | os.PathLike) -> dict | None:
     """Return the study attributes of the archive at ``path`` (``study_name``,
     ``study_hash``, ``workbench_version``), or None when it is not a workbench archive.
@@ -235,9 +298,7 @@ def archive_study(path: str | os.PathLike) -> dict | None:
     Only the global attributes are read.
     """
     try:
-        import netCDF4
-
-        with netCDF4.Dataset(path, mode="r") as nc:
+        with _nc_file(path) as nc:
             attrs = {k: nc.getncattr(k) for k in ("study_name", "study_hash",
                                                    "workbench_version") if k in nc.ncattrs()}
     except (OSError, RuntimeError, ValueError):
@@ -325,9 +386,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
                     encoding.setdefault(name, {})["_FillValue"] = None
             _write_variables(ds, tmp, encoding, append=early is not None)
             if inputs is not None or final_attrs is not None:
-                import netCDF4
-
-                with netCDF4.Dataset(tmp, mode="a") as nc:
+                with _nc_file(tmp, mode="a") as nc:
                     if inputs is not None:
                         with _one_chunk_at_a_time(inputs.chunks is not None):
                             _write_inputs(nc, inputs, units, compression)
@@ -552,10 +611,10 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
         raise FileNotFoundError(f"no archive at {path}")
     try:
         if lazy:
-            import netCDF4
-
-            out = xr.open_dataset(xr.backends.NetCDF4DataStore(netCDF4.Dataset(path, mode="r")))
+            out = xr.open_dataset(xr.backends.NetCDF4DataStore(_OwnFile(path)))
         else:
+            with _hdf5_lock():
+                _close_unclosed()
             # cache=False: a column read into the matrix is not kept a second time
             with xr.open_dataset(path, engine="netcdf4", cache=False) as ds:
                 out = _join_inputs(ds, lazy=False).load()  # the matrix filled column by column
@@ -608,10 +667,8 @@ def _write_variables(ds: xr.Dataset, path: str, encoding: dict, append: bool = F
         return
     with _one_chunk_at_a_time(lazy):
         ds = ds.load()
-    import netCDF4
-
     # a store over an open file takes xarray's netCDF/HDF5 lock without asking dask
-    with netCDF4.Dataset(path, mode="a" if append else "w", format="NETCDF4") as nc:
+    with _nc_file(path, mode="a" if append else "w", format="NETCDF4") as nc:
         ds.dump_to_store(xr.backends.NetCDF4DataStore(nc), encoding=encoding)
 
 
