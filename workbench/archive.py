@@ -284,7 +284,15 @@ class _OwnFile(xr.backends.file_manager.DummyFileManager):
         with lock:
             _close_unclosed()
             nc = netCDF4.Dataset(path, mode="r")
-        super().__init__(nc, lock=lock)
+        super().__init__(nc)
+
+    def close(self, needs_lock: bool = True) -> None:
+        """Close the file (under :func:`_hdf5_lock` unless the caller holds it)."""
+        if needs_lock:
+            with _hdf5_lock():
+                self._value.close()
+        else:
+            self._value.close()
 
     def __del__(self):
         if self._value.isopen():  # a flag of the Python object: no netCDF call
