@@ -249,6 +249,16 @@ def _close_unclosed() -> None:
             nc.close()
 
 
+def _open_nc(path, mode: str = "r", **kwargs):
+    """``netCDF4.Dataset(path, mode, **kwargs)`` under :func:`_hdf5_lock`, after closing the
+    handles left in :data:`_UNCLOSED`."""
+    import netCDF4
+
+    with _hdf5_lock():
+        _close_unclosed()
+        return netCDF4.Dataset(path, mode=mode, **kwargs)
+
+
 @contextlib.contextmanager
 def _nc_file(path, mode: str = "r", **kwargs):
     """A ``netCDF4.Dataset`` opened and closed under :func:`_hdf5_lock`.
@@ -258,16 +268,11 @@ def _nc_file(path, mode: str = "r", **kwargs):
     file, the garbage collector collecting a handle) crashed the process. Every open and
     close of this module takes the lock xarray's own calls take.
     """
-    import netCDF4
-
-    lock = _hdf5_lock()
-    with lock:
-        _close_unclosed()
-        nc = netCDF4.Dataset(path, mode=mode, **kwargs)
+    nc = _open_nc(path, mode, **kwargs)
     try:
         yield nc
     finally:
-        with lock:
+        with _hdf5_lock():
             nc.close()
 
 
@@ -278,13 +283,7 @@ class _OwnFile(xr.backends.file_manager.DummyFileManager):
     the next open."""
 
     def __init__(self, path):
-        import netCDF4
-
-        lock = _hdf5_lock()
-        with lock:
-            _close_unclosed()
-            nc = netCDF4.Dataset(path, mode="r")
-        super().__init__(nc)
+        super().__init__(_open_nc(path))
 
     def close(self, needs_lock: bool = True) -> None:
         """Close the file (under :func:`_hdf5_lock` unless the caller holds it)."""
