@@ -229,7 +229,7 @@ def _name_max(folder: Path) -> int:
 
 
 #: netCDF4 handles of lazily opened archives that the garbage collector found unclosed:
-#: closed by the next :func:`_nc_file` or :func:`open_archive`, in the thread that opens.
+#: closed by the next :func:`_open_nc` (every open of this module), in the thread that opens.
 _UNCLOSED: list = []
 
 
@@ -617,14 +617,13 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
     if not path.exists():
         raise FileNotFoundError(f"no archive at {path}")
     try:
-        if lazy:
-            out = xr.open_dataset(xr.backends.NetCDF4DataStore(_OwnFile(path)))
-        else:
-            with _hdf5_lock():
-                _close_unclosed()
-            # cache=False: a column read into the matrix is not kept a second time
-            with xr.open_dataset(path, engine="netcdf4", cache=False) as ds:
+        # cache=False: a column read into the matrix is not kept a second time
+        ds = xr.open_dataset(xr.backends.NetCDF4DataStore(_OwnFile(path)), cache=lazy)
+        if not lazy:
+            with ds:  # closed here, under the HDF5 lock
                 out = _join_inputs(ds, lazy=False).load()  # the matrix filled column by column
+        else:
+            out = ds
     except OSError as exc:
         raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
     if "status" in out and "flag_values" in out["status"].attrs:
