@@ -330,6 +330,68 @@ def test_stall_speed_and_lift_limited_low_end():
     assert float(ds.sustainable_speed[0]) == 0.0 and np.isnan(ds.min_speed[0])
 
 
+@pytest.mark.parametrize("relief", [True, False])
+def test_minimum_drag_speed_minimises_level_drag(relief):
+    # References: scipy's bounded minimisation of the level-flight drag over ln v, and (flat
+    # Earth) the textbook v^2 = (2 m g / (rho S)) sqrt(k / C_D0).
+    from scipy.optimize import minimize_scalar
+
+    from workbench.physics import equations as eq
+
+    h, rho, s_ref = 30e3, 0.01841, 0.05
+    g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
+    for m, cd0, k in [(20.0, 0.2, 0.5), (5.0, 0.001, 0.01), (40.0, 0.02, 2.0)]:
+        v = eq.minimum_drag_speed(m, h, rho, s_ref, cd0, k, relief)
+        res = minimize_scalar(
+            lambda x: eq.level_flight_drag(m, h, rho, math.exp(x), s_ref, cd0, k, relief),
+            bounds=(0.0, math.log(2e4)), method="bounded", options={"xatol": 1e-9})
+        assert v == pytest.approx(math.exp(res.x), rel=1e-6)
+        if not relief:
+            assert v**2 == pytest.approx(2 * m * g / (rho * s_ref) * math.sqrt(k / cd0), rel=1e-12)
+    assert eq.minimum_drag_speed(20.0, h, rho, s_ref, 0.2, 0.0, relief) == 0.0
+
+
+@pytest.mark.parametrize("thrust", ["paper", "energy"])
+def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust):
+    # The kernel skips its search below the stall speed where flight._excess_bound proves
+    # T < D there (D convex in v^2, least at the minimum-drag speed; T non-decreasing in v).
+    # Reference: a dense scan of T - D on 4001 log-spaced speeds from 1 m/s to 20 km/s and at
+    # the stall speed.
+    from workbench.core import flight_condition, local_atmosphere, resolve_inputs
+
+    rng = np.random.default_rng(5)
+    n = 400
+    x = resolve_inputs(dict(
+        preset="paper", thrust=thrust, energy_density=rng.uniform(0.3, 40, n),
+        efficiency=rng.uniform(0.5, 0.95, n), drag_coefficient=rng.uniform(5e-4, 5e-3, n),
+        induced_drag_factor=rng.uniform(0.0, 0.01, n), mass_kg=rng.uniform(5, 40, n),
+        max_lift_coefficient=rng.uniform(0.02, 0.5, n)))
+    h = x["altitude_km"] * 1e3
+    cond = flight_condition(x, local_atmosphere("us-standard", h, h, 1.0, x["energy_density"],
+                                                x["air_density"]), h)
+    env = flight.envelope(cond, margins=False)
+    speeds = np.geomspace(*flight.SPEED_SEARCH_RANGE, 4001)[:, None]
+    excess = cond.excess_thrust_at(speeds)  # (speed, sample)
+    scale = cond.drag_at(speeds)
+    below = speeds < env.stall_speed
+    top_below = np.where(below, excess, -np.inf).max(axis=0)
+    top_above = np.maximum(np.where(below, -np.inf, excess).max(axis=0),
+                           cond.excess_thrust_at(env.stall_speed))
+    _n, c = cond.columns()
+    bounds = np.array([flight._excess_bound(
+        cond.thrust_code, cond.centrifugal_relief, flight._sample(c, i), 1.0, env.stall_speed[i])
+        for i in range(n)])
+    assert (bounds >= top_below).all()  # an upper bound, at every sample
+    proven = bounds < 0
+    assert proven.sum() > n / 2 and (~proven).sum() > 20  # both branches are exercised
+    expected = np.where(top_above >= 0, "ok",
+                        np.where(top_below >= 0, "lift-limited", "no-equilibrium"))
+    clear = np.abs(np.where(top_above >= 0, top_above, top_below)) > 1e-3 * scale.min(axis=0)
+    assert clear.sum() > 0.9 * n
+    assert (env.status_names[clear] == expected[clear]).all()
+    assert {"ok", "no-equilibrium", "lift-limited"} <= set(env.status_names.tolist())
+
+
 def _reference_margins(thrust, e, rho, temp, cd0, k, cl_max, eta, m=20.0, s=0.05, ac=0.05,
                        h=30e3):
     """max T/D over lift-feasible speeds, where, and the smallest ozone multiplier that gives

@@ -13,6 +13,8 @@ Gravity and level flight
     C_L  = L / (1/2 rho v^2 S_ref)                                 [-]
     D    = 1/2 rho v^2 S_ref (C_D0 + k C_L^2)                      [N]  (parabolic polar)
     v_stall^2 = m g / (1/2 rho S_ref C_L,max + m / (R + h))        [m^2/s^2] (C_L = C_L,max)
+    v_md^2 = g sqrt(b / (a + b/(R + h)^2)), a = 1/2 rho S_ref C_D0, b = 2 k m^2/(rho S_ref)
+                                                                   [m^2/s^2] (least level drag)
 
 Thrust (model codes :data:`THRUST_CODES`)
     paper:  T = eta e A_c                       (the paper's eq. 5 read as a force; notes 4, 5)
@@ -41,7 +43,7 @@ from workbench.physics.constants import EARTH_RADIUS, G0, GAMMA, GAS_CONSTANT_AI
 
 __all__ = [
     "THRUST_CODES", "MAX_OZONE_SCALE", "gravity", "level_flight_lift", "lift_coefficient",
-    "drag_polar", "level_flight_drag", "stall_speed", "speed_of_sound", "brayton_efficiency",
+    "drag_polar", "level_flight_drag", "stall_speed", "minimum_drag_speed", "speed_of_sound", "brayton_efficiency",
     "mil_e_5008b_recovery", "jet_speed_gain", "thrust_paper", "thrust_energy",
     "thrust_ramjet", "thrust", "balancing_ozone_scale",
 ]
@@ -105,6 +107,24 @@ def stall_speed(m, h, rho, sref, cl_max, relief):
         return 0.0
     inv_r = 1.0 / (EARTH_RADIUS + h) if relief else 0.0
     return math.sqrt(m * gravity(h) / (0.5 * rho * sref * cl_max + m * inv_r))
+
+
+@_jit
+def minimum_drag_speed(m, h, rho, sref, cd0, k, relief):
+    """Speed of least level-flight drag [m/s]: v^2 = g sqrt(b / (a + b/(R+h)^2)).
+
+    With a = 1/2 rho S_ref C_D0 and b = 2 k m^2 / (rho S_ref), :func:`level_flight_drag` is
+    D = a v^2 + b (g - v^2/(R+h))^2 / v^2 = (a + b/(R+h)^2) u + b g^2 / u - 2 b g/(R+h) in
+    u = v^2: convex for C_D0, k >= 0, least at u^2 = b g^2 / (a + b/(R+h)^2). Flat Earth (no
+    relief): the textbook v^2 = (2 m g / (rho S_ref)) sqrt(k / C_D0), where C_L^2 = C_D0/k
+    (Anderson, *Aircraft Performance and Design*, 1999, section 5.4). 0 for k = 0.
+    """
+    a = 0.5 * rho * sref * cd0
+    b = 2.0 * k * m * m / (rho * sref)
+    inv_r = 1.0 / (EARTH_RADIUS + h) if relief else 0.0
+    if b == 0.0:
+        return 0.0
+    return math.sqrt(gravity(h) * math.sqrt(b / (a + b * inv_r * inv_r)))
 
 
 @_jit

@@ -29,8 +29,10 @@ Search (vectorised over samples: one compiled kernel, one sample per thread): ea
 of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s) to 2e4 m/s; sign changes
 of T - D are refined by the Illinois method to 1e-12 relative; maxima (of T - D where the grid
 never shows T >= D, of T/D, of minus the balancing scale) by golden section on the two grid
-intervals around the grid maximum to 1e-10 relative. Each sample's arithmetic is independent
-of the others: results do not depend on how samples are batched.
+intervals around the grid maximum to 1e-10 relative. Below the stall speed (lift-limited or
+no equilibrium?) the search is skipped where :func:`_excess_bound` proves T < D there
+(``docs/physics.md`` section 5). Each sample's arithmetic is independent of the others:
+results do not depend on how samples are batched.
 """
 
 from __future__ import annotations
@@ -447,6 +449,32 @@ def _edges(model, relief, lo, p, g, ex):
     return _OK, v_min, v_max
 
 
+@njit(cache=True, error_model="numpy")
+def _excess_bound(model, relief, p, lo, hi):
+    """An upper bound of T - D [N] over the level-flight speeds [lo, hi]; +inf where the
+    thrust model gives none (ramjet, or a negative C_D0, k, A_c or eta e).
+
+    D is convex in v^2, least at :func:`~workbench.physics.equations.minimum_drag_speed`,
+    so D >= D(v*) with v* that speed clamped to [lo, hi]; paper thrust is constant, and
+    energy thrust T = rho A_c v c / (sqrt(v^2 + c) + v), c = 2 eta eta_th(M) q >= 0, grows
+    with v and with c, which grows with M: T <= T(hi). So T - D <= T(hi) - D(v*), plus a
+    relative 1e-12 that covers the rounding of the bound and of every T - D evaluated on
+    [lo, hi]. A negative bound proves no speed there has T >= D: the kernel then skips the
+    search below the stall speed, whose answer could only have been the same.
+    """
+    rho, e, temp, m, h, sref, cd0, k, ac, eta, pi_d, eta_b, eta_n = p
+    if not (model < 2 and cd0 >= 0.0 and k >= 0.0 and rho > 0.0 and sref > 0.0):
+        return math.inf
+    if model == 1 and not (eta * e >= 0.0 and ac >= 0.0):
+        return math.inf
+    v_md = eq.minimum_drag_speed(m, h, rho, sref, cd0, k, relief)
+    if v_md != v_md:
+        return math.inf
+    drag = eq.level_flight_drag(m, h, rho, min(max(v_md, lo), hi), sref, cd0, k, relief)
+    t = eq.thrust(model, rho, e, temp, hi, ac, eta, pi_d, eta_b, eta_n)
+    return t - drag + 1e-12 * (abs(t) + drag)
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
     """Envelope and margins of every sample of the :data:`Columns` ``c``, one sample per
@@ -481,7 +509,8 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
                 out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
         elif margins:
             out[5, i] = math.inf
-        if code == _NO_EQ and lo > v_lo:
+        if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
+                                                              min(lo, v_hi)) < 0.0:
             # Would thrust beat drag below the stall speed (where lift is not enough)?
             _tabulate(model, relief, False, p, _grid(v_lo, min(lo, v_hi), g), tab)
             below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
