@@ -25,11 +25,12 @@ Statuses: ``ok``; ``lift-limited`` (T >= D only at speeds where C_L > C_L,max);
 ``no-equilibrium`` (T < D at every speed); ``beyond-search-range`` (T >= D still at the top of
 :data:`SPEED_SEARCH_RANGE`).
 
-Search (vectorised over samples: one compiled kernel, one sample per thread): each function
-of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s) to 2e4 m/s; sign changes
-of T - D are refined by the Illinois method to 1e-12 relative; maxima (of T - D where the grid
-never shows T >= D, of T/D, of minus the balancing scale) by golden section on the two grid
-intervals around the grid maximum to 1e-10 relative. Below the stall speed (lift-limited or
+Search (vectorised over samples: one compiled kernel, blocks of samples across threads):
+each function of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s) to 2e4 m/s;
+sign changes of T - D are refined by the Illinois method to 1e-12 relative (both edges in one
+loop, :func:`_illinois_pair`); maxima (of T - D where the grid never shows T >= D, of T/D,
+of minus the balancing scale) by golden section on the two grid intervals around the grid
+maximum to 1e-10 relative. Below the stall speed (lift-limited or
 no equilibrium?) the search is skipped where :func:`_excess_bound` proves T < D there
 (``docs/physics.md`` section 5). Each sample's arithmetic is independent of the others:
 results do not depend on how samples are batched.
@@ -307,35 +308,70 @@ def _tabulate(model, relief, margins, p, g, tab):
                                                   eta_b, eta_n)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _illinois_step(model, relief, a, b, fa, fb, side, prev, p):
+    """One Illinois (modified regula falsi) iteration on the bracket [a, b] of a root of
+    T - D: returns the new (a, b, fa, fb, side), the iterate x and whether to stop there
+    (x moved by less than 1e-12 relative from ``prev``, the bracket is that narrow, or
+    f(x) = 0)."""
+    x = (a * fb - b * fa) / (fb - fa)
+    if not (x >= min(a, b) and x <= max(a, b)):
+        x = 0.5 * (a + b)
+    fx = _objective(0, model, relief, x, p)
+    if (fx > 0.0) == (fa > 0.0):
+        if side == 1:
+            fb *= 0.5
+        a, fa, side = x, fx, 1
+    else:
+        if side == -1:
+            fa *= 0.5
+        b, fb, side = x, fx, -1
+    tol = 1e-12 * abs(x)
+    return a, b, fa, fb, side, x, fx == 0.0 or abs(b - a) <= tol or abs(x - prev) <= tol
+
+
 @njit(cache=True, error_model="numpy")
 def _illinois(model, relief, a, b, fa, fb, p):
-    """Illinois (modified regula falsi) root of T - D in [a, b], f(a) f(b) <= 0; stops when
-    the iterate moves by less than 1e-12 relative, the bracket is that narrow, or f = 0."""
+    """Illinois root of T - D in [a, b], f(a) f(b) <= 0 (:func:`_illinois_step`, at most
+    100 iterations)."""
     if fa == 0.0:
         return a
     if fb == 0.0:
         return b
     side = 0
-    prev = math.nan
-    x = b
+    x = math.nan
     for _ in range(100):
-        x = (a * fb - b * fa) / (fb - fa)
-        if not (x >= min(a, b) and x <= max(a, b)):
-            x = 0.5 * (a + b)
-        fx = _objective(0, model, relief, x, p)
-        if (fx > 0.0) == (fa > 0.0):
-            if side == 1:
-                fb *= 0.5
-            a, fa, side = x, fx, 1
-        else:
-            if side == -1:
-                fa *= 0.5
-            b, fb, side = x, fx, -1
-        tol = 1e-12 * abs(x)
-        if fx == 0.0 or abs(b - a) <= tol or abs(x - prev) <= tol:
+        a, b, fa, fb, side, x, done = _illinois_step(model, relief, a, b, fa, fb, side, x, p)
+        if done:
             break
-        prev = x
     return x
+
+
+@njit(cache=True, error_model="numpy")
+def _illinois_pair(model, relief, a1, b1, fa1, fb1, a2, b2, fa2, fb2, p):
+    """The roots :func:`_illinois` finds in [a1, b1] and in [a2, b2], bit for bit, in one
+    loop: the searches are latency-bound chains of divisions and square roots, and the
+    processor overlaps two independent chains."""
+    x1 = a1 if fa1 == 0.0 else b1
+    x2 = a2 if fa2 == 0.0 else b2
+    done1 = fa1 == 0.0 or fb1 == 0.0
+    done2 = fa2 == 0.0 or fb2 == 0.0
+    if not done1:
+        x1 = math.nan
+    if not done2:
+        x2 = math.nan
+    side1 = 0
+    side2 = 0
+    for _ in range(100):
+        if done1 and done2:
+            break
+        if not done1:
+            a1, b1, fa1, fb1, side1, x1, done1 = _illinois_step(model, relief, a1, b1, fa1,
+                                                                fb1, side1, x1, p)
+        if not done2:
+            a2, b2, fa2, fb2, side2, x2, done2 = _illinois_step(model, relief, a2, b2, fa2,
+                                                                fb2, side2, x2, p)
+    return x1, x2
 
 
 @njit(cache=True, error_model="numpy")
@@ -425,10 +461,16 @@ def _edges(model, relief, lo, p, g, ex):
             v_max = math.nan
             code = _BEYOND
         else:
-            v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1], p)
             code = _OK
         if first == 0:
             v_min = lo
+            if code == _OK:
+                v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1],
+                                  p)
+        elif code == _OK:
+            v_max, v_min = _illinois_pair(model, relief, g[last], g[last + 1], ex[last],
+                                          ex[last + 1], g[first - 1], g[first], ex[first - 1],
+                                          ex[first], p)
         else:
             v_min = _illinois(model, relief, g[first - 1], g[first], ex[first - 1], ex[first],
                               p)
@@ -444,8 +486,8 @@ def _edges(model, relief, lo, p, g, ex):
     v_pk, f_pk = _golden_max(0, model, relief, g[peak - 1], g[peak + 1], p)
     if f_pk < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_max = _illinois(model, relief, v_pk, g[peak + 1], f_pk, yp, p)
-    v_min = _illinois(model, relief, g[peak - 1], v_pk, ym, f_pk, p)
+    v_max, v_min = _illinois_pair(model, relief, v_pk, g[peak + 1], f_pk, yp, g[peak - 1],
+                                  v_pk, ym, f_pk, p)
     return _OK, v_min, v_max
 
 
@@ -475,45 +517,51 @@ def _excess_bound(model, relief, p, lo, hi):
     return t - drag + 1e-12 * (abs(t) + drag)
 
 
+#: Samples per parallel task of the envelope kernel, which share its scratch arrays.
+_BLOCK = 64
+
+
 @njit(cache=True, error_model="numpy", parallel=True)
 def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
-    """Envelope and margins of every sample of the :data:`Columns` ``c``, one sample per
-    thread (see :func:`envelope`).
+    """Envelope and margins of every sample of the :data:`Columns` ``c``, a block of
+    :data:`_BLOCK` samples per thread, one after another (see :func:`envelope`).
 
     ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
     """
-    for i in prange(out.shape[1]):
-        g = np.empty(_GRID_POINTS)  # scratch of this sample: the grid, objectives on it
+    n = out.shape[1]
+    for block in prange((n + _BLOCK - 1) // _BLOCK):
+        g = np.empty(_GRID_POINTS)  # scratch of the block's samples: the grid, objectives
         tab = np.empty((3, _GRID_POINTS))
-        v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
-                                 _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
-                                 relief)
-        p = _sample(c, i)
-        lo = max(v_stall, v_lo)
-        for r in range(6):
-            out[r, i] = math.nan
-        out[2, i] = v_stall
-        out[0, i] = 0.0
-        code = _NO_EQ
-        if lo < v_hi:
-            _tabulate(model, relief, margins, p, _grid(lo, v_hi, g), tab)
-            code, v_min, v_max = _edges(model, relief, lo, p, g, tab[0])
-            if code != _NO_EQ:
-                out[0, i] = v_max
-                out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
-            if margins:
-                v_best, td = _grid_max(1, model, relief, p, g, tab[1])
-                out[3, i] = v_best
-                out[4, i] = td
-                _v, neg_scale = _grid_max(2, model, relief, p, g, tab[2])
-                out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
-        elif margins:
-            out[5, i] = math.inf
-        if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
-                                                              min(lo, v_hi)) < 0.0:
-            # Would thrust beat drag below the stall speed (where lift is not enough)?
-            _tabulate(model, relief, False, p, _grid(v_lo, min(lo, v_hi), g), tab)
-            below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
-            if below != _NO_EQ:
-                code = _LIFT
-        status[i] = code
+        for i in range(block * _BLOCK, min(n, (block + 1) * _BLOCK)):
+            v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
+                                     _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
+                                     relief)
+            p = _sample(c, i)
+            lo = max(v_stall, v_lo)
+            for r in range(6):
+                out[r, i] = math.nan
+            out[2, i] = v_stall
+            out[0, i] = 0.0
+            code = _NO_EQ
+            if lo < v_hi:
+                _tabulate(model, relief, margins, p, _grid(lo, v_hi, g), tab)
+                code, v_min, v_max = _edges(model, relief, lo, p, g, tab[0])
+                if code != _NO_EQ:
+                    out[0, i] = v_max
+                    out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
+                if margins:
+                    v_best, td = _grid_max(1, model, relief, p, g, tab[1])
+                    out[3, i] = v_best
+                    out[4, i] = td
+                    _v, neg_scale = _grid_max(2, model, relief, p, g, tab[2])
+                    out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
+            elif margins:
+                out[5, i] = math.inf
+            if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
+                                                                  min(lo, v_hi)) < 0.0:
+                # Would thrust beat drag below the stall speed (where lift is not enough)?
+                _tabulate(model, relief, False, p, _grid(v_lo, min(lo, v_hi), g), tab)
+                below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
+                if below != _NO_EQ:
+                    code = _LIFT
+            status[i] = code
