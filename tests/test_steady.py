@@ -347,12 +347,14 @@ def test_minimum_drag_speed_minimises_level_drag(relief):
             bounds=(0.0, math.log(2e4)), method="bounded", options={"xatol": 1e-9})
         assert v == pytest.approx(math.exp(res.x), rel=1e-6)
         if not relief:
-            assert v**2 == pytest.approx(2 * m * g / (rho * s_ref) * math.sqrt(k / cd0), rel=1e-12)
+            textbook = 2 * m * g / (rho * s_ref) * math.sqrt(k / cd0)
+            assert v**2 == pytest.approx(textbook, rel=1e-12)
     assert eq.minimum_drag_speed(20.0, h, rho, s_ref, 0.2, 0.0, relief) == 0.0
 
 
+@pytest.mark.parametrize("relief", [True, False])
 @pytest.mark.parametrize("thrust", ["paper", "energy"])
-def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust):
+def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust, relief):
     # The kernel skips its search below the stall speed where flight._excess_bound proves
     # T < D there (D convex in v^2, least at the minimum-drag speed; T non-decreasing in v).
     # Reference: a dense scan of T - D on 4001 log-spaced speeds from 1 m/s to 20 km/s and at
@@ -362,7 +364,8 @@ def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust):
     rng = np.random.default_rng(5)
     n = 400
     x = resolve_inputs(dict(
-        preset="paper", thrust=thrust, energy_density=rng.uniform(0.3, 40, n),
+        preset="paper", thrust=thrust, centrifugal_relief=relief,
+        energy_density=rng.uniform(0.3, 40, n),
         efficiency=rng.uniform(0.5, 0.95, n), drag_coefficient=rng.uniform(5e-4, 5e-3, n),
         induced_drag_factor=rng.uniform(0.0, 0.01, n), mass_kg=rng.uniform(5, 40, n),
         max_lift_coefficient=rng.uniform(0.02, 0.5, n)))
@@ -379,7 +382,8 @@ def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust):
                            cond.excess_thrust_at(env.stall_speed))
     _n, c = cond.columns()
     bounds = np.array([flight._excess_bound(
-        cond.thrust_code, cond.centrifugal_relief, flight._sample(c, i), 1.0, env.stall_speed[i])
+        cond.thrust_code, cond.centrifugal_relief, flight._sample(c, i), 1.0,
+        env.stall_speed[i])
         for i in range(n)])
     assert (bounds >= top_below).all()  # an upper bound, at every sample
     proven = bounds < 0

@@ -43,9 +43,9 @@ from workbench.physics.constants import EARTH_RADIUS, G0, GAMMA, GAS_CONSTANT_AI
 
 __all__ = [
     "THRUST_CODES", "MAX_OZONE_SCALE", "gravity", "level_flight_lift", "lift_coefficient",
-    "drag_polar", "level_flight_drag", "stall_speed", "minimum_drag_speed", "speed_of_sound", "brayton_efficiency",
-    "mil_e_5008b_recovery", "jet_speed_gain", "thrust_paper", "thrust_energy",
-    "thrust_ramjet", "thrust", "balancing_ozone_scale",
+    "drag_polar", "level_flight_drag", "stall_speed", "minimum_drag_speed", "speed_of_sound",
+    "brayton_efficiency", "mil_e_5008b_recovery", "jet_speed_gain", "thrust_paper",
+    "thrust_energy", "thrust_ramjet", "thrust", "balancing_ozone_scale",
 ]
 
 #: Thrust model name -> code used by the compiled kernels.

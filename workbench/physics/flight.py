@@ -30,10 +30,10 @@ each function of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s)
 sign changes of T - D are refined by the Illinois method to 1e-12 relative (both edges in one
 loop, :func:`_illinois_pair`); maxima (of T - D where the grid never shows T >= D, of T/D,
 of minus the balancing scale) by golden section on the two grid intervals around the grid
-maximum to 1e-10 relative. Below the stall speed (lift-limited or
-no equilibrium?) the search is skipped where :func:`_excess_bound` proves T < D there
-(``docs/physics.md`` section 5). Each sample's arithmetic is independent of the others:
-results do not depend on how samples are batched.
+maximum to 1e-10 relative. The search below the stall speed (lift-limited or no equilibrium?)
+is skipped where :func:`_excess_bound` proves T < D there (``docs/physics.md`` section 5).
+Each sample's arithmetic is independent of the others: results do not depend on how samples
+are batched.
 """
 
 from __future__ import annotations
@@ -352,14 +352,10 @@ def _illinois_pair(model, relief, a1, b1, fa1, fb1, a2, b2, fa2, fb2, p):
     """The roots :func:`_illinois` finds in [a1, b1] and in [a2, b2], bit for bit, in one
     loop: the searches are latency-bound chains of divisions and square roots, and the
     processor overlaps two independent chains."""
-    x1 = a1 if fa1 == 0.0 else b1
-    x2 = a2 if fa2 == 0.0 else b2
-    done1 = fa1 == 0.0 or fb1 == 0.0
+    done1 = fa1 == 0.0 or fb1 == 0.0  # an end is the root (as _illinois returns it)
     done2 = fa2 == 0.0 or fb2 == 0.0
-    if not done1:
-        x1 = math.nan
-    if not done2:
-        x2 = math.nan
+    x1 = (a1 if fa1 == 0.0 else b1) if done1 else math.nan
+    x2 = (a2 if fa2 == 0.0 else b2) if done2 else math.nan
     side1 = 0
     side2 = 0
     for _ in range(100):
