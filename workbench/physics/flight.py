@@ -553,10 +553,10 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
                     out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
             elif margins:
                 out[5, i] = math.inf
+            top = min(lo, v_hi)  # below the stall speed: is T >= D where lift is not enough?
             if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
-                                                                  min(lo, v_hi)) < 0.0:
-                # Would thrust beat drag below the stall speed (where lift is not enough)?
-                _tabulate(model, relief, False, p, _grid(v_lo, min(lo, v_hi), g), tab)
+                                                                  top) < 0.0:
+                _tabulate(model, relief, False, p, _grid(v_lo, top, g), tab)
                 below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
                 if below != _NO_EQ:
                     code = _LIFT
