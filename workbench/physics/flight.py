@@ -332,27 +332,18 @@ def _illinois_step(model, relief, a, b, fa, fb, side, prev, p):
 
 @njit(cache=True, error_model="numpy")
 def _illinois(model, relief, a, b, fa, fb, p):
-    """Illinois root of T - D in [a, b], f(a) f(b) <= 0 (:func:`_illinois_step`, at most
-    100 iterations)."""
-    if fa == 0.0:
-        return a
-    if fb == 0.0:
-        return b
-    side = 0
-    x = math.nan
-    for _ in range(100):
-        a, b, fa, fb, side, x, done = _illinois_step(model, relief, a, b, fa, fb, side, x, p)
-        if done:
-            break
-    return x
+    """Illinois root of T - D in [a, b], f(a) f(b) <= 0: :func:`_illinois_pair` with a
+    second search that is over before it starts."""
+    return _illinois_pair(model, relief, a, b, fa, fb, a, a, 0.0, 0.0, p)[0]
 
 
 @njit(cache=True, error_model="numpy")
 def _illinois_pair(model, relief, a1, b1, fa1, fb1, a2, b2, fa2, fb2, p):
-    """The roots :func:`_illinois` finds in [a1, b1] and in [a2, b2], bit for bit, in one
-    loop: the searches are latency-bound chains of divisions and square roots, and the
-    processor overlaps two independent chains."""
-    done1 = fa1 == 0.0 or fb1 == 0.0  # an end is the root (as _illinois returns it)
+    """The Illinois roots of T - D in [a1, b1] and in [a2, b2] (f(a) f(b) <= 0 on each), in
+    one loop of :func:`_illinois_step` (at most 100 iterations each): the searches are
+    latency-bound chains of divisions and square roots, and the processor overlaps two
+    independent chains."""
+    done1 = fa1 == 0.0 or fb1 == 0.0  # an end is the root
     done2 = fa2 == 0.0 or fb2 == 0.0
     x1 = (a1 if fa1 == 0.0 else b1) if done1 else math.nan
     x2 = (a2 if fa2 == 0.0 else b2) if done2 else math.nan
