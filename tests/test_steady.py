@@ -84,6 +84,24 @@ def test_envelope_with_induced_drag_matches_closed_form(relief):
     assert (ds.sustainable_speed.values[~ok] == 0).all()
 
 
+def test_beyond_search_range_keeps_the_lower_edge():
+    # C_D0 = 1e-8 puts the upper root of _quadratic_roots above the 2e4 m/s search range:
+    # the sustainable speed is unknown (NaN), the lower edge is still the closed form's
+    # smaller root; with k = 0 nothing bounds it from below (min_speed 0).
+    h, rho, s, cd0, m = 30e3, 0.01204, 0.05, 1e-8, 20.0
+    g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
+    kw = dict(PAPER, drag_coefficient=cd0, mass_kg=m, reference_area_m2=s, capture_area_m2=s,
+              centrifugal_relief=False, max_lift_coefficient=1e9)
+    ds = evaluate(["sustainable_speed", "min_speed"], **dict(kw, induced_drag_factor=[0.0, 0.3]))
+    vmax, vmin = _quadratic_roots(0.9 * 33.532 * s, 0.5 * rho * s * cd0,
+                                  0.3 * m**2 / (0.5 * rho * s), g, 0.0)
+    assert vmax > flight.SPEED_SEARCH_RANGE[1] > vmin > 1.0
+    assert (ds.status.values == STATUS["beyond-search-range"]).all()
+    assert np.isnan(ds.sustainable_speed.values).all()
+    assert float(ds.min_speed[0]) == 0.0
+    assert float(ds.min_speed[1]) == pytest.approx(vmin, rel=1e-9)
+
+
 @pytest.mark.parametrize("margin, expect_ok", [(1e-9, True), (-1e-6, False)])
 def test_tangent_thrust_and_drag(margin, expect_ok):
     # Thrust equal to the minimum drag D_min = 2 sqrt(a c g^2) (flat Earth) touches the drag

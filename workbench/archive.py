@@ -287,10 +287,7 @@ class _OwnFile(xr.backends.file_manager.DummyFileManager):
 
     def close(self, needs_lock: bool = True) -> None:
         """Close the file (under :func:`_hdf5_lock` unless the caller holds it)."""
-        if needs_lock:
-            with _hdf5_lock():
-                self._value.close()
-        else:
+        with _hdf5_lock() if needs_lock else contextlib.nullcontext():
             self._value.close()
 
     def __del__(self):

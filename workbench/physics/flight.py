@@ -444,21 +444,15 @@ def _edges(model, relief, lo, p, g, ex):
         if f > ex[peak]:
             peak = j
     if first >= 0:
-        if last == _GRID_POINTS - 1:
-            v_max = math.nan
-            code = _BEYOND
-        else:
-            code = _OK
-        if first == 0:
-            v_min = lo
-            if code == _OK:
-                v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1],
-                                  p)
-        elif code == _OK:
+        code = _BEYOND if last == _GRID_POINTS - 1 else _OK
+        v_min, v_max = lo, math.nan  # T >= D at lo; beyond the top of the grid
+        if code == _OK and first > 0:
             v_max, v_min = _illinois_pair(model, relief, g[last], g[last + 1], ex[last],
                                           ex[last + 1], g[first - 1], g[first], ex[first - 1],
                                           ex[first], p)
-        else:
+        elif code == _OK:
+            v_max = _illinois(model, relief, g[last], g[last + 1], ex[last], ex[last + 1], p)
+        elif first > 0:
             v_min = _illinois(model, relief, g[first - 1], g[first], ex[first - 1], ex[first],
                               p)
         return code, v_min, v_max
