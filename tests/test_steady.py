@@ -92,7 +92,8 @@ def test_beyond_search_range_keeps_the_lower_edge():
     g = G0 * (EARTH_RADIUS / (EARTH_RADIUS + h)) ** 2
     kw = dict(PAPER, drag_coefficient=cd0, mass_kg=m, reference_area_m2=s, capture_area_m2=s,
               centrifugal_relief=False, max_lift_coefficient=1e9)
-    ds = evaluate(["sustainable_speed", "min_speed"], **dict(kw, induced_drag_factor=[0.0, 0.3]))
+    ds = evaluate(["sustainable_speed", "min_speed"],
+                  **dict(kw, induced_drag_factor=[0.0, 0.3]))
     vmax, vmin = _quadratic_roots(0.9 * 33.532 * s, 0.5 * rho * s * cd0,
                                   0.3 * m**2 / (0.5 * rho * s), g, 0.0)
     assert vmax > flight.SPEED_SEARCH_RANGE[1] > vmin > 1.0
