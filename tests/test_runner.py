@@ -418,6 +418,47 @@ def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "first.nc"]
 
 
+def test_rows_read_into_memory_or_streamed_make_the_same_archive(tmp_path, monkeypatch):
+    # A small run's rows are read from the chunk files into memory (no dask graph); above
+    # WRITE_IN_MEMORY_BYTES they stay lazy and are streamed chunk by chunk. Reference: the
+    # streamed archive, bit for bit, with the same HDF5 chunks (smaller than the run's
+    # chunks here, so that both must divide the run's 1000-row chunks the same way).
+    from workbench import archive
+    from workbench.execution import output
+
+    monkeypatch.setattr(archive, "_HDF5_CHUNK_BYTES", 2**12)
+    lazy = []
+    real = output.write_archive
+    monkeypatch.setattr(output, "write_archive", lambda ds, *a, **k: lazy.append(
+        any(v.chunks is not None for v in ds.variables.values())) or real(ds, *a, **k))
+    study = parse_study(HAOR)
+    memory = tmp_path / "memory.nc"
+    workbench.run_study(study, output=memory, chunk_size=1000).close()
+    monkeypatch.setattr(runner, "WRITE_IN_MEMORY_BYTES", 0)
+    monkeypatch.setattr(archive, "WRITE_IN_MEMORY_BYTES", 0)
+    streamed = tmp_path / "streamed.nc"
+    workbench.run_study(study, output=streamed, chunk_size=1000).close()
+    assert lazy == [False, True]
+    content = _archive_content(memory)
+    assert content == _archive_content(streamed)
+    assert content["status"][-1] == [1000]  # the HDF5 chunks divide the run's chunks
+    assert 1000 % content["input_mach"][-1][0] == 0 and content["input_mach"][-1][0] < 1000
+
+
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")
+def test_an_archive_that_cannot_be_opened_leaves_nothing_to_collect(tmp_path):
+    # The handle of a failed open was half made: its __del__ raised AttributeError, which
+    # Python reported as an ignored exception from the garbage collector.
+    import gc
+
+    not_netcdf = tmp_path / "x.nc"
+    not_netcdf.write_text("not a netCDF file")
+    for _ in range(3):
+        with pytest.raises(ValueError, match="is not a NetCDF archive"):
+            workbench.open_archive(not_netcdf, lazy=True)
+    gc.collect()
+
+
 def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collector(tmp_path,
                                                                                  monkeypatch):
     # netCDF4 releases the GIL while it opens a file; a handle the garbage collector closed

@@ -848,14 +848,15 @@ def test_uniform_bounds_property(low, high):
 
 def test_validating_a_sobol_study_loads_neither_openturns_nor_chaospy():
     """Reference: the import system (a fresh process). Every validation imports the
-    reliability options, whose module loads OpenTURNS and chaospy only on first use."""
+    reliability options, whose module loads OpenTURNS and chaospy only on first use, and
+    ``scipy.special`` (0.2-0.3 s of ``haor validate``) only in the functions that use it."""
     import subprocess
     import sys
 
     code = ("import sys, types\n"
             "from workbench.study import load_study\n"
             f"load_study({str(STUDIES[0].with_name('sobol_sustainable_mach.toml'))!r})\n"
-            "print(sorted(m for m in ('openturns', 'chaospy') "
+            "print(sorted(m for m in ('openturns', 'chaospy', 'scipy.special') "
             "if type(sys.modules.get(m)) is types.ModuleType))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout

@@ -105,27 +105,39 @@ _HDF5_CHUNK_BYTES = 2**20
 COMPRESSION = {"zlib": True, "complevel": 1, "shuffle": False}
 
 
-def _encoding(ds: xr.Dataset, compression: dict | None = None) -> dict[str, dict]:
+def _encoding(ds: xr.Dataset, compression: dict | None = None,
+              block_rows: int | None = None) -> dict[str, dict]:
     """NetCDF encoding of every numeric variable: ``compression`` (default :data:`COMPRESSION`;
     netCDF4's ``zlib``/``complevel``/``shuffle`` or ``compression=`` keys) and, for variables
-    written block by block, their HDF5 chunks (:func:`_hdf5_chunks`)."""
+    written block by block or along ``sample`` with ``block_rows``, their HDF5 chunks
+    (:func:`_hdf5_chunks`)."""
     compression = COMPRESSION if compression is None else compression
     enc = {}
     for name, var in ds.variables.items():
         if var.dtype.kind in "fiub" and var.ndim > 0:
             enc[name] = dict(compression)
-            if var.chunks:
-                enc[name]["chunksizes"] = _hdf5_chunks(var)
+            chunks = _hdf5_chunks(var, block_rows)
+            if chunks is not None:
+                enc[name]["chunksizes"] = chunks
     return enc
 
 
-def _hdf5_chunks(var: xr.Variable) -> tuple[int, ...]:
-    """HDF5 chunk shape of a variable written block by block (dask): whole rows, and a
-    number of rows that divides the blocks (when one near 1 MB exists), so that every write
-    fills whole compressed chunks. Misaligned chunks are decompressed and recompressed at every write, which made
-    a 10^7-row archive take minutes instead of seconds."""
+def _hdf5_chunks(var: xr.Variable, block_rows: int | None = None) -> tuple[int, ...] | None:
+    """HDF5 chunk shape of a variable written block by block (dask), or of one along
+    ``sample`` of a run evaluated in blocks of ``block_rows`` rows (None for any other):
+    whole rows, and a number of rows that divides the blocks (when one near 1 MB exists),
+    so that every write fills whole compressed chunks, and a file is the same whether its
+    rows were read into memory or streamed. Misaligned chunks are decompressed and
+    recompressed at every write, which made a 10^7-row archive take minutes instead of
+    seconds."""
+    if var.chunks:
+        rows = int(var.chunks[0][0])
+    elif block_rows and var.ndim and var.dims[0] == "sample" and var.shape[0]:
+        rows = min(int(block_rows), int(var.shape[0]))
+    else:
+        return None
     row_bytes = var.dtype.itemsize * int(np.prod(var.shape[1:], dtype=np.int64))
-    return (_chunk_rows(int(var.chunks[0][0]), row_bytes),) + tuple(int(n) for n in var.shape[1:])
+    return (_chunk_rows(rows, row_bytes),) + tuple(int(n) for n in var.shape[1:])
 
 
 def _chunk_rows(rows: int, row_bytes: int) -> int:
@@ -291,8 +303,9 @@ class _OwnFile(xr.backends.file_manager.DummyFileManager):
             self._value.close()
 
     def __del__(self):
-        if self._value.isopen():  # a flag of the Python object: no netCDF call
-            _UNCLOSED.append(self._value)
+        value = getattr(self, "_value", None)  # None: the open itself failed
+        if value is not None and value.isopen():  # a flag of the Python object: no netCDF call
+            _UNCLOSED.append(value)
 
 
 def archive_study(path: str | os.PathLike) -> dict | None:
@@ -340,7 +353,8 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
 
 
 def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
-                  compression: dict | None = None, early: "InputsFirst | None" = None) -> Path:
+                  compression: dict | None = None, early: "InputsFirst | None" = None,
+                  block_rows: int | None = None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -361,6 +375,9 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
         :class:`InputsFirst`, while the run evaluated): the rest is added to it, and the
         matrix of ``ds`` is not written again. Should that process have failed, the matrix
         is written here after the rest, as without it, with a ``RuntimeWarning``.
+    block_rows : int, optional
+        The rows of the blocks the run was evaluated in: variables along ``sample`` in
+        memory get the HDF5 chunks of variables streamed block by block (:func:`_hdf5_chunks`).
 
     Returns
     -------
@@ -384,7 +401,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
-            encoding = _encoding(ds, compression)
+            encoding = _encoding(ds, compression, block_rows)
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
                     encoding.setdefault(name, {})["_FillValue"] = None
@@ -393,7 +410,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
                 with _nc_file(tmp, mode="a") as nc:
                     if inputs is not None:
                         with _one_chunk_at_a_time(inputs.chunks is not None):
-                            _write_inputs(nc, inputs, units, compression)
+                            _write_inputs(nc, inputs, units, compression, block_rows)
                     if final_attrs is not None:
                         for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
                             nc.setncattr(key, value)
@@ -675,7 +692,8 @@ def _write_variables(ds: xr.Dataset, path: str, encoding: dict, append: bool = F
         ds.dump_to_store(xr.backends.NetCDF4DataStore(nc), encoding=encoding)
 
 
-def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> None:
+def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None,
+                  block_rows: int | None = None) -> None:
     """Write the input matrix as one variable per input (:func:`_input_variables`), a group
     of blocks of samples at a time: the matrix is read once (a block of rows of a dask
     matrix over the chunk files is one chunk file) and no more than ~32 MB of it is held."""
@@ -683,7 +701,7 @@ def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None) -> 
     data = inputs.data
     lazy = hasattr(data, "blocks")  # dask over the chunk files: written block by block
     # HDF5 chunks as for every variable written by blocks (dividing the blocks, ~1 MB)
-    chunks = _hdf5_chunks(inputs.isel(parameter=0).variable) if lazy else None
+    chunks = _hdf5_chunks(inputs.isel(parameter=0).variable, block_rows)
     variables = _input_variables(nc, params, units, inputs.dtype, chunks, compression)
     if not lazy:  # already in memory
         _put_rows(variables, 0, np.asarray(data))

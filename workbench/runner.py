@@ -19,8 +19,9 @@ import xarray as xr
 from workbench import execution as ex
 from workbench import names as N
 from workbench import registry
-from workbench.archive import (INPUTS_FIRST_BYTES, InputsFirst, archive_study, cf_conform,
-                               check_overwrite, open_archive, provenance, write_archive)
+from workbench.archive import (INPUTS_FIRST_BYTES, WRITE_IN_MEMORY_BYTES, InputsFirst,
+                               archive_study, cf_conform, check_overwrite, open_archive,
+                               provenance, write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.names import stored_name, variable_name
@@ -155,7 +156,8 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         if old_rows:
             ds.attrs[N.EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
         return ex.finish(ds, output, target, checkpoint, log, t0, t_analyse,
-                         lazy_above=IN_MEMORY_RESULT_BYTES, early=early)
+                         lazy_above=IN_MEMORY_RESULT_BYTES, early=early,
+                         block_rows=checkpoint.chunk_size)
 
 
 def _inputs_first(output, target: Path, model, design, stages, checkpoint):
@@ -331,13 +333,18 @@ def scheduler_address(given: str | None = None, workers: int | None = None) -> s
 
 
 def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) -> xr.Dataset:
-    """Build the archive from the chunk files (as lazy dask arrays) and the analysis."""
+    """Build the archive from the chunk files and the analysis: lazy dask arrays over the
+    files, or, when they hold no more than :data:`~workbench.archive.WRITE_IN_MEMORY_BYTES`
+    (which the writer would load whole), arrays read now."""
+    lazy = checkpoint.nbytes() > WRITE_IN_MEMORY_BYTES
     data, coords, stored = ex.row_variables(
-        study, model, inputs=ex.chunked(checkpoint, "input_values"), names=design.names,
-        outputs=lambda spec: ex.lazy_chunks(checkpoint, ex.chunk_output, spec, float),
-        stored=lambda name: ex.chunked(checkpoint, name),
+        study, model, inputs=ex.chunked(checkpoint, "input_values", lazy), names=design.names,
+        outputs=lambda spec: ex.chunk_array(checkpoint, ex.chunk_output, spec, float,
+                                            lazy=lazy),
+        stored=lambda name: ex.chunked(checkpoint, name, lazy),
         coord=lambda name, dim: checkpoint.member(0, f"coord:{dim}"),
-        status=ex.lazy_chunks(checkpoint, ex.chunk_status, tuple(study.outputs), np.int8))
+        status=ex.chunk_array(checkpoint, ex.chunk_status, tuple(study.outputs), np.int8,
+                              lazy=lazy))
     ds = xr.Dataset(data, coords=coords)
     analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
     series = {name: var for name, var in stored.items()

@@ -9,7 +9,7 @@ The one public layer that :func:`workbench.runner.run_study` and
   attributes (:func:`archive_attrs`) and its write (:func:`finish`);
 * :mod:`.executor`: :func:`execute` (local or dask), :func:`evaluate_chunk`,
   :func:`choose_chunk_size`, :class:`RunInterrupted`;
-* :mod:`.chunks`: lazy readers of the chunk files (:func:`lazy_chunks`, :class:`ChunkColumn`);
+* :mod:`.chunks`: lazy readers of the chunk files (:func:`chunk_array`, :class:`ChunkColumn`);
 * :mod:`.assemble`: the archive's per-row variables (:func:`row_variables`) and their
   attributes.
 """
@@ -21,7 +21,7 @@ from workbench.execution.assemble import (INPUTS_ATTRS, label_output_coord, logg
 from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
                                             load_member, output_target, run_lock)
 from workbench.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
-                                        chunk_status, chunked, hard_only, lazy_chunks,
+                                        chunk_array, chunk_status, chunked, hard_only,
                                         row_status)
 from workbench.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE,
                                           RunInterrupted, choose_chunk_size,
@@ -34,7 +34,7 @@ __all__ = ["Checkpoint", "check_disk", "check_target", "finish", "evaluation_has
            "output_target", "run_lock", "load_member", "atomic_write_text", "execute",
            "evaluate_chunk", "evaluate_rows", "default_chunk_size", "choose_chunk_size",
            "rows_of", "n_rows_of", "RunInterrupted", "DEFAULT_CHUNK_SIZE", "CHUNK_OUTPUT_BYTES",
-           "ChunkColumn", "lazy_chunks", "chunked", "chunk_output", "chunk_status",
+           "ChunkColumn", "chunk_array", "chunked", "chunk_output", "chunk_status",
            "chunk_hard_status", "hard_only", "row_status", "output_attrs", "stored_attrs",
            "parameter_coords", "study_attrs", "archive_attrs", "design_attrs", "row_variables",
            "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]

@@ -196,6 +196,11 @@ class Checkpoint:
         """Return the files of every chunk, in order."""
         return [str(self.path(i)) for i in range(len(self.slices))]
 
+    def nbytes(self) -> int:
+        """Return the bytes of the chunk files present (an ``.npz`` holds its arrays
+        uncompressed: about the bytes of the run's per-row variables)."""
+        return sum(os.path.getsize(p) for p in self.paths() if os.path.exists(p))
+
     def saved(self) -> list[int]:
         """Return the indices of the chunk files present (finished or damaged), sorted.
 

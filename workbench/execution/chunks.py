@@ -1,8 +1,8 @@
 """Reading a run's outputs back from its chunk files, without holding them whole.
 
-:func:`lazy_chunks` makes one lazy dask array along ``sample`` (written to the archive
-chunk by chunk); :class:`ChunkColumn` is a 1-D view read by slices (what the analysers get:
-a slice costs the same whatever the number of chunks).
+:func:`chunk_array` makes one array along ``sample``: lazy (dask, written to the archive
+chunk by chunk) or, for a small run, read now; :class:`ChunkColumn` is a 1-D view read by
+slices (what the analysers get: a slice costs the same whatever the number of chunks).
 """
 
 from __future__ import annotations
@@ -12,12 +12,12 @@ import numpy as np
 from workbench import registry
 from workbench.execution.checkpoint import load_member
 
-__all__ = ["ANALYSED_MEMBER", "ChunkColumn", "lazy_chunks", "chunked", "chunk_output",
+__all__ = ["ANALYSED_MEMBER", "ChunkColumn", "chunk_array", "chunked", "chunk_output",
            "chunk_status", "chunk_hard_status", "hard_only", "row_status"]
 
 
-def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
-    """Return ``func(chunk_path, arg)`` of every chunk file as one lazy dask array.
+def chunk_array(checkpoint, func, arg, dtype, trailing=(), lazy=True):
+    """Return ``func(chunk_path, arg)`` of every chunk file as one array along ``sample``.
 
     Parameters
     ----------
@@ -28,7 +28,15 @@ def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
     dtype : dtype
     trailing : tuple of int
         Shape after the ``sample`` axis.
+    lazy : bool
+        One lazy dask array, a block per chunk file (streamed into the archive); else every
+        chunk read now into one ndarray (a small run, which the archive writer would load
+        whole anyway: no dask graph, and no ``dask.array`` import, ~0.25 s of a small run).
     """
+    if not lazy:
+        parts = [np.asarray(func(path, arg), dtype=dtype) for path in checkpoint.paths()]
+        return (np.concatenate(parts, axis=0) if parts
+                else np.zeros((0,) + tuple(trailing), dtype=dtype))
     import dask
     import dask.array as da
 
@@ -38,10 +46,11 @@ def lazy_chunks(checkpoint, func, arg, dtype, trailing=()):
     return da.concatenate(parts, axis=0)
 
 
-def chunked(checkpoint, key: str):
-    """Return one stored array of every chunk file, lazily (shape and dtype of chunk 0)."""
+def chunked(checkpoint, key: str, lazy: bool = True):
+    """Return one stored array of every chunk file (shape and dtype of chunk 0), lazily
+    unless not ``lazy`` (:func:`chunk_array`)."""
     first = checkpoint.member(0, key)
-    return lazy_chunks(checkpoint, load_member, key, first.dtype, first.shape[1:])
+    return chunk_array(checkpoint, load_member, key, first.dtype, first.shape[1:], lazy)
 
 
 #: Prefix of a chunk member that holds an analysed output as it is (chunks rebuilt from an

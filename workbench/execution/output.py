@@ -24,7 +24,7 @@ def check_target(target: Path, study, overwrite: bool, cost=None) -> None:
 
 
 def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float | None = None,
-           lazy_above: int | None = None, early=None):
+           lazy_above: int | None = None, early=None, block_rows=None):
     """Write the archive ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log
     the summary line; return the archive: the written one with ``lazy_above`` (opened lazily
     when its variables hold more bytes), else ``ds`` computed in memory.
@@ -32,7 +32,8 @@ def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float |
     The wall time is one number in the file, the Dataset and the log; with ``t_analysed``
     the write's own time (``timing_write_s``) too. A failed write keeps the checkpoint and
     says so (:meth:`Checkpoint.kept`). ``early``: the :class:`workbench.archive.InputsFirst`
-    already writing the input matrix into the archive's file.
+    already writing into the archive's file; ``block_rows``: the rows of the run's chunks
+    (both for :func:`~workbench.archive.write_archive`).
     """
     times = {}
 
@@ -45,17 +46,18 @@ def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float |
 
     if output is not None:  # chunk-backed variables stream into the file
         try:
-            write_archive(ds, target, final_attrs=final, early=early)
+            write_archive(ds, target, final_attrs=final, early=early, block_rows=block_rows)
         except OSError as exc:
             raise keeper.kept(exc, "writing the archive") from None
         if lazy_above is not None:
             small = sum(v.nbytes for v in ds.variables.values()) <= lazy_above
             ds = open_archive(target, lazy=not small)
     else:
-        import dask
+        if any(v.chunks is not None for v in ds.variables.values()):  # over chunk files
+            import dask
 
-        with dask.config.set(scheduler=dask.get):  # synchronous: one chunk file at a time
-            ds = ds.load()
+            with dask.config.set(scheduler=dask.get):  # synchronous: one file at a time
+                ds = ds.load()
         final()
     ds.attrs.update(times)
     keeper.remove()

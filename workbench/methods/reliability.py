@@ -37,7 +37,6 @@ from typing import Annotated, Callable, Literal, Sequence
 import numpy as np
 import xarray as xr
 from pydantic import Field
-from scipy import special
 
 from workbench import names as N
 from workbench.messages import about
@@ -629,8 +628,10 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
                "limit_state_at_design_point": g_star,
                "limit_state_at_start": float(event.limit_state(y_ref)),
                "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
+    from scipy.special import log_ndtr  # here: scipy.special costs ~0.2 s of every import
+
     # log10 Phi(-+beta) without underflow
-    log10_form = float(special.log_ndtr(beta if origin_in else -beta)) / _LN10
+    log10_form = float(log_ndtr(beta if origin_in else -beta)) / _LN10
     if method == "form":
         log10_p, index = log10_form, -beta if origin_in else beta
         p = 10.0 ** log10_p
@@ -685,13 +686,15 @@ def _failed_note(wrapped: _Model) -> str:
 
 def _index_from_log10(log10_p: float) -> float:
     """Return ``-Phi^-1(P)`` given ``log10 P`` (valid far below the double range)."""
+    from scipy.special import log_ndtr, ndtri
+
     if log10_p > -300:
-        return float(-special.ndtri(10.0 ** log10_p))
+        return float(-ndtri(10.0 ** log10_p))
     from scipy.optimize import brentq
 
     ln_p = log10_p * _LN10
     hi = math.sqrt(-2.0 * ln_p) + 1.0
-    return float(brentq(lambda b: special.log_ndtr(-b) - ln_p, 1.0, hi, xtol=1e-12))
+    return float(brentq(lambda b: log_ndtr(-b) - ln_p, 1.0, hi, xtol=1e-12))
 
 
 def form(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
@@ -854,10 +857,12 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
         message = (f"stopped by {why} after {steps} level(s) at threshold "
                    f"{thresholds[-1]:.6g}: probability is the upper bound P(F_{steps})")
         low = 0.0
+    from scipy.special import ndtri
+
     return ReliabilityResult(
         method="subset", event=event, names=names, probability=p, probability_low=low,
         probability_high=high, log10_probability=math.log10(p) if p > 0 else -math.inf,
-        reliability_index=float(-special.ndtri(p)) if p > 0 else math.inf,
+        reliability_index=float(-ndtri(p)) if p > 0 else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
         design_point_physical=x_star, design_point_standard=u_star, importance_factors=alpha2,
         coefficient_of_variation=cv, converged=reached, message=message + _failed_note(wrapped),
