@@ -15,6 +15,11 @@ opens with plain ``xarray.open_dataset`` (values equal) and with a plain ``ncdum
 installed; run without the ``HDF5_PLUGIN_PATH`` that importing netCDF4 sets to the filter
 plugins of its wheel, as a user's shell would: zstd and blosc need those plugins). The criterion (issue 15): >= 150 MB/s, <= 1.3 x the zlib-4 size, readable by
 both; ``*`` marks the workbench's default (:data:`workbench.archive.COMPRESSION`).
+
+Last, the ceiling of deflate (zlib, the one filter besides szip that every netCDF-4 reader
+has) on this machine: Python's ``zlib.compress`` at levels 1 and 4 on the same bytes, in
+blocks of ~1 MB of one variable (as the HDF5 chunks), on one core, with no HDF5 and no
+I/O. HDF5 runs its filters serially, so no zlib write through netCDF4 can be faster.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zlib
 from pathlib import Path
 
 import netCDF4
@@ -62,10 +68,12 @@ def variants(quick: bool) -> dict[str, dict]:
 
 def readable(path: Path, reference: xr.Dataset) -> tuple[bool, str]:
     """(plain ``xarray.open_dataset`` reads equal values, ``ncdump -h`` result)."""
-    try:
+    try:  # every variable (the inputs: one per input, as plain xarray shows them)
         with xr.open_dataset(path) as ds:
-            ok = all(np.array_equal(ds[v].values, reference[v].values, equal_nan=True)
-                     for v in ("inputs", "sustainable_mach", "status"))
+            ok = set(ds.variables) == set(reference.variables) and all(
+                np.array_equal(ds[v].values, reference[v].values,
+                               equal_nan=ds[v].dtype.kind == "f")
+                for v in reference.variables)
     except Exception:  # noqa: BLE001 - a filter this build cannot read: report, not crash
         ok = False
     if shutil.which("ncdump") is None:
@@ -78,6 +86,28 @@ def readable(path: Path, reference: xr.Dataset) -> tuple[bool, str]:
     runs = [subprocess.run(["ncdump", *flags, str(path)], capture_output=True, text=True, env=env)
             for flags in (["-h"], ["-v", "n_effective"])]
     return ok, "yes" if all(r.returncode == 0 and "error" not in r.stderr.lower() for r in runs) else "no"
+
+
+def deflate_rate(ds: xr.Dataset, level: int, block: int = 2**20) -> float:
+    """MB/s of ``zlib.compress(level)`` alone over the numeric bytes of ``ds``: every
+    variable one column at a time (the input matrix as its per-input variables), in
+    ``block``-byte pieces (module docstring)."""
+    columns = []
+    for name, var in ds.variables.items():
+        if var.dtype.kind not in "fiub" or var.ndim == 0:
+            continue
+        values = np.asarray(var.values)
+        if name == "inputs":
+            columns += [np.ascontiguousarray(values[:, j]) for j in range(values.shape[1])]
+        else:
+            columns.append(np.ascontiguousarray(values))
+    total, t = 0, time.perf_counter()
+    for col in columns:
+        data = memoryview(col.reshape(-1).view(np.uint8))
+        for start in range(0, len(data), block):
+            zlib.compress(data[start:start + block], level)
+        total += len(data)
+    return total / (time.perf_counter() - t) / 1e6
 
 
 def main(argv=None):
@@ -105,6 +135,7 @@ def main(argv=None):
               f"{'xarray':>7s} {'ncdump':>7s} {'criterion':>10s}", flush=True)
         rows = []
         todo = variants(args.quick)
+        ceiling = {level: deflate_rate(ds, level) for level in (1, 4)}
         for label in ["zlib 4"] + [k for k in todo if k != "zlib 4"]:  # the baseline first
             comp = todo[label]
             path = tmp / "v.nc"
@@ -129,6 +160,9 @@ def main(argv=None):
     if default is not None:
         print(f"default ({default[0]}) against zlib 4: {base[2] / default[2]:.1f} x faster, "
               f"{default[3] / base[3]:.2f} x the size")
+    print("deflate alone on the same bytes (zlib.compress, ~1 MB blocks, one core, no HDF5, "
+          "no I/O): " + ", ".join(f"level {k} {v:.0f} MB/s" for k, v in ceiling.items())
+          + ": the ceiling of a zlib write through netCDF4 (HDF5 filters serially)")
 
 
 if __name__ == "__main__":
