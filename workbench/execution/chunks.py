@@ -31,7 +31,7 @@ def chunk_array(checkpoint, func, arg, dtype, trailing=(), lazy=True):
     lazy : bool
         One lazy dask array, a block per chunk file (streamed into the archive); else every
         chunk read now into one ndarray (a small run, which the archive writer would load
-        whole anyway: no dask graph, and no ``dask.array`` import, ~0.25 s of a small run).
+        whole anyway: no dask graph built and then computed, 0.17 s of a 163,840-row run).
     """
     if not lazy:
         parts = [np.asarray(func(path, arg), dtype=dtype) for path in checkpoint.paths()]

@@ -628,7 +628,9 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
                "limit_state_at_design_point": g_star,
                "limit_state_at_start": float(event.limit_state(y_ref)),
                "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
-    from scipy.special import log_ndtr  # here: scipy.special costs ~0.2 s of every import
+    # scipy.special here, not at the top: every study validation imports this module, and
+    # scipy.special took 0.2-0.3 s of `haor validate`
+    from scipy.special import log_ndtr
 
     # log10 Phi(-+beta) without underflow
     log10_form = float(log_ndtr(beta if origin_in else -beta)) / _LN10
