@@ -30,13 +30,15 @@ FIELDS = ("y", "t_end", "status", "ext_t", "ext_h", "n_ext", "extremes", "series
 
 
 # ---- the inline functions ------------------------------------------------------------------
-@njit(cache=True)
+# Not cached: numba's cache would key them on this file alone and, after an edit of
+# lanes.py, test the old inline functions (workbench/physics/__init__.py).
+@njit
 def _exp_all(x, out):
     for j in range(x.shape[0]):
         out[j] = lanes.lane_exp(x[j])
 
 
-@njit(cache=True)
+@njit
 def _sincos_all(x, s, c):
     for j in range(x.shape[0]):
         s[j], c[j] = lanes.lane_sincos(x[j])
@@ -234,3 +236,61 @@ def test_us76_and_the_rigid_body_keep_the_scalar_loop():
     prep = tr.prepare(tr.PointMassProblem(**PAPER, atmosphere="us76", duration=300.0,
                                           initial_flight_path=np.radians([10.0, 60.0])))
     assert_bits(fly(prep, motion.integrate), fly(prep, motion.integrate_scalar))
+
+
+# ---- the compiled caches ---------------------------------------------------------------------
+def test_every_cached_kernel_is_stamped_with_the_sources_compiled_into_it():
+    """Reference: the source tree. Every module with numba functions cached on disk is in
+    ``JIT_SOURCES`` (whose hash guards the caches), but the Sobol' series kernel, which
+    calls nothing outside its own file; and so is every workbench module they import."""
+    import ast
+    import re
+
+    import workbench
+    from workbench import physics
+
+    root = Path(workbench.__file__).resolve().parent
+    cached = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
+              if re.search(r"(njit|jit|vectorize)\([^)]*cache=True", p.read_text())}
+    stamped = {Path(p).relative_to(root).as_posix() for p in physics.JIT_SOURCES}
+    assert cached - {"methods/sobol.py"} <= stamped
+    for rel in stamped:
+        for node in ast.walk(ast.parse((root / rel).read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("workbench"):
+                base = "/".join(node.module.split(".")[1:])
+                submodules = [f"{base}/{n.name}.py" for n in node.names
+                              if (root / f"{base}/{n.name}.py").is_file()]
+                inner = submodules or [m for m in (f"{base}.py", f"{base}/__init__.py")
+                                       if (root / m).is_file()]
+                # atmosphere/__init__.py: the names of the profiles, read in Python only
+                assert inner and set(inner) <= stamped | {"atmosphere/__init__.py"}, (
+                    rel, node.module)
+
+
+def test_stale_caches_are_dropped_once_and_others_kept(tmp_path):
+    """Reference: the files left in a fake ``__pycache__`` (no numba needed)."""
+    from workbench.physics import drop_stale_caches
+
+    (tmp_path / "__pycache__").mkdir()
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("x = 1\n")
+    b.write_text("y = 2\n")
+    stamp = tmp_path / "__pycache__" / "stamp"
+
+    def make():
+        for name in ("a.f-3.py311.nbi", "a.f-3.py311.1.nbc", "b.g-7.py311.nbi", "c.h-1.py311.nbi",
+                     "a.cpython-311.pyc"):
+            (tmp_path / "__pycache__" / name).write_text("cache")
+
+    def left():
+        return sorted(p.name for p in (tmp_path / "__pycache__").iterdir() if p != stamp)
+
+    make()
+    assert drop_stale_caches([a, b], stamp)  # no stamp yet: dropped
+    assert left() == ["a.cpython-311.pyc", "c.h-1.py311.nbi"]  # not numba's, not ours: kept
+    make()
+    assert not drop_stale_caches([a, b], stamp) and len(left()) == 5  # same sources: kept
+    b.write_text("y = 3\n")  # a dependency changed
+    assert drop_stale_caches([a, b], stamp)
+    assert left() == ["a.cpython-311.pyc", "c.h-1.py311.nbi"]
+    assert not drop_stale_caches([a, b], stamp)
