@@ -240,7 +240,7 @@ def reliability_section(ds: xr.Dataset) -> Section:
     section = Section(f"P({event})", notes=[
         f"{ds.attrs.get('method')}: {'converged' if int(ds[N.CONVERGED]) else 'NOT converged'}"
         f" ({ds.attrs.get('message', '')})"])
-    section.tables.append(Table(f"the event's probability (95 % interval)",
+    section.tables.append(Table("the event's probability (95 % interval)",
                                 ("quantity", "value", "interval / note"), rows, (1,)))
     units = [str(u) for u in ds["parameter_units"].values] if "parameter_units" in ds.coords \
         else [""] * ds.sizes["parameter"]

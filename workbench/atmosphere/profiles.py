@@ -31,7 +31,7 @@ __all__ = [
     "ozone_energy_density",
 ]
 
-from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE, PROFILES
+from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
 
 _DATA_PACKAGE = "workbench.atmosphere_profiles"
 _US76_TOP_M = 81e3  # ambiance's US76 implementation ends at 81.020 km geometric
