@@ -346,7 +346,11 @@ def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) ->
         status=ex.chunk_array(checkpoint, ex.chunk_status, tuple(study.outputs), np.int8,
                               lazy=lazy))
     ds = xr.Dataset(data, coords=coords)
-    analysed, hard = _analysis_inputs(study, checkpoint)  # chunk columns, read by blocks
+    if lazy:  # chunk columns, read by blocks
+        analysed, hard = _analysis_inputs(study, checkpoint)
+    else:  # the rows just read, not the chunk files again
+        analysed = {v: ds[v].values for v in (variable_name(s.label) for s in study.outputs)}
+        hard = ex.hard_only(ds["status"].values)
     series = {name: var for name, var in stored.items()
               if ex.stored_attrs(model, name)[0] == ("time",)}
 
