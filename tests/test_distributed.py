@@ -63,50 +63,18 @@ def _same(a, b):
 
 
 def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatch):
+    """--workers is honoured (the chunks go to a local dask cluster, even for a short run of
+    a model that uses every core itself) and gives the same numbers."""
     from workbench.execution import executor
 
-    # a cluster even though this model runs on every core and the run is short
-    monkeypatch.setattr(executor, "local_is_faster", lambda *args: (False, 0.0))
+    sent = []
+    real = executor._dask_chunks
+    monkeypatch.setattr(executor, "_dask_chunks",
+                        lambda *a, **k: sent.append(1) or real(*a, **k))
     ds = workbench.run_study(parse_study(STUDY), output=tmp_path / "d.nc", chunk_size=1024,
                              workers=2)
+    assert sent
     _same(serial, ds)
-
-
-def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path, monkeypatch):
-    """Reference: the decision rule of executor.local_is_faster. HAOR runs on every core
-    itself, so a ``--workers 2`` run of it is evaluated here (no cluster is made), with the
-    same numbers. No wall-clock bound is asserted: the timing estimate only has to be
-    positive (speed lives in benchmarks, and a slow CI machine must not fail this)."""
-    from workbench.execution import executor
-
-    def no_cluster(*args, **kwargs):
-        raise AssertionError("the chunks were sent to a dask cluster")
-
-    monkeypatch.setattr(executor, "_dask_chunks", no_cluster)
-    study = parse_study(STUDY)
-    faster, t = executor.local_is_faster(study.model_object(), study.fixed, study.design(),
-                                         study.design().names, ("sustainable_mach",), 2)
-    assert faster and t > 0
-    ds = workbench.run_study(study, output=tmp_path / "e.nc", chunk_size=1024, workers=2,
-                             quiet=True)
-    _same(serial, ds)
-
-
-def test_the_cluster_rule_for_a_single_threaded_model(monkeypatch):
-    """A model that does not use every core itself gets the cluster when the run is long
-    enough to pay for its start (the rule's two sides, with the start cost set)."""
-    from workbench.execution import executor
-    from workbench.models import get_model
-
-    model = get_model("ishigami")
-    assert not model.uses_all_cores and get_model("haor").uses_all_cores
-    rows = np.random.default_rng(0).uniform(-3, 3, (10**5, 3))
-    args = (model, {}, rows, ("x1", "x2", "x3"), ("y",), 2)
-    monkeypatch.setattr(executor, "available_cores", lambda: 2)
-    monkeypatch.setattr(executor, "CLUSTER_START_S", 1e9)
-    assert executor.local_is_faster(*args)[0]
-    monkeypatch.setattr(executor, "CLUSTER_START_S", 0.0)
-    assert not executor.local_is_faster(*args)[0]
 
 
 def test_killed_worker_is_survived(serial, tmp_path):

@@ -603,43 +603,20 @@ def test_a_lognormal_whose_tail_outside_the_range_is_negligible_is_accepted_and_
         parse_study(text.replace("sigma = 0.2", "sigma = 2.5"))
 
 
-def test_long_runs_get_chunks_sized_by_time(monkeypatch):
-    import time
-
+def test_the_chunk_size_is_a_rule_of_the_rows_not_a_timing_probe(monkeypatch):
+    """Every row is evaluated once, in its chunk: no probe evaluation chooses the chunks
+    (a steady output is one value a row: the default chunk size)."""
     study = parse_study(TINY.replace("samples = 16", "samples = 16384"))  # 65536 rows
-    design = study.design()
-    model = study.model_object()
-    args = (model, study.fixed, design, design.names, ("sustainable_mach",))
+    calls = []
+    real = executor.evaluate_rows
 
-    def slow(model, fixed, names, values, outputs):  # 1 ms per row: the run takes ~65 s
-        time.sleep(0.001 * len(values))
-        return {}
-    monkeypatch.setattr(executor, "evaluate_rows", slow)
-    messages = []
-    rows = executor.timed_chunk_size(*args, 65536, messages.append)
-    assert rows == 2048  # at least 32 chunks (65536 / 32), each well under 20 s
-    assert messages and "a kill loses little" in messages[0]
-
-    def fast(model, fixed, names, values, outputs):  # a short run keeps its chunks
-        return {}
-    monkeypatch.setattr(executor, "evaluate_rows", fast)
-    assert executor.timed_chunk_size(*args, 65536) == 65536
-
-
-def test_the_chunk_probe_does_not_mistake_the_call_overhead_for_the_rows(monkeypatch):
-    import time
-
-    # 2^21 rows at 0.1 us each (0.2 s) behind a 40 ms cost per call: timed on 32 rows the
-    # call looked like 1.25 ms per row, a run of 44 min, and the chunks were cut to 8192
-    study = parse_study(TINY.replace("samples = 16", "samples = 524288"))
-    design = study.design()
-    args = (study.model_object(), study.fixed, design, design.names, ("sustainable_mach",))
-
-    def overhead(model, fixed, names, values, outputs):
-        time.sleep(0.04 + 1e-7 * len(values))
-        return {}
-    monkeypatch.setattr(executor, "evaluate_rows", overhead)
-    assert executor.timed_chunk_size(*args, 65536) == 65536
+    def spy(model, fixed, names, values, outputs):
+        calls.append(len(values))
+        return real(model, fixed, names, values, outputs)
+    monkeypatch.setattr(executor, "evaluate_rows", spy)
+    ds = workbench.run_study(study)
+    assert ds.attrs["chunk_size"] == executor.DEFAULT_CHUNK_SIZE
+    assert sum(calls) == ds.sizes["sample"] == 65536 and calls == [65536]
 
 
 # ---------------------------------------------------------------------------------------
@@ -734,27 +711,19 @@ def test_a_sweep_that_cannot_fit_the_disk_is_refused_before_computing(tmp_path, 
     assert not (tmp_path / "s.nc").exists()
 
 
-def test_a_sweep_gets_chunks_sized_by_time_with_the_same_numbers(tmp_path, monkeypatch):
-    from workbench.sweep import run_sweep
+def test_a_sweep_in_small_chunks_gives_the_same_numbers(tmp_path, monkeypatch):
+    from workbench.runner import run_sweep
 
     whole = run_sweep(parse_study(SWEEP))  # 2 groups of 2 x 8 rows: one chunk each
     assert whole.attrs["chunk_size"] == executor.DEFAULT_CHUNK_SIZE
-    probed, rows = [], []
-
-    def timed(model, fixed, source, names, outputs, chunk, log=lambda m: None):
-        probed.append((fixed["atmosphere"], len(source), chunk))
-        return 4  # what a slow model would get
-
+    rows = []
     real = executor.evaluate_rows
 
     def spy(model, fixed, names, values, outputs):
         rows.append(len(values))
         return real(model, fixed, names, values, outputs)
-    monkeypatch.setattr(executor, "timed_chunk_size", timed)
     monkeypatch.setattr(executor, "evaluate_rows", spy)
-    chunked = run_sweep(parse_study(SWEEP), output=tmp_path / "s.nc")
-    # the first group is probed, once
-    assert probed == [("tropical", 16, executor.DEFAULT_CHUNK_SIZE)]
+    chunked = workbench.run_study(parse_study(SWEEP), output=tmp_path / "s.nc", chunk_size=4)
     assert chunked.attrs["chunk_size"] == 4 and rows and max(rows) <= 4
     assert sum(rows) == 2 * 16
     assert np.unique(whole["log10_thrust_to_drag"].values).size == 2 * 2 * 8  # all differ

@@ -17,7 +17,7 @@ import workbench
 from workbench import names as N
 from workbench.cli import main
 from workbench.execution import RunInterrupted
-from workbench.methods import RELIABILITY, get_method
+from workbench.methods import METHODS, get_method
 from workbench.study import StudyError, parse_study
 
 A, B = 1.0, 2.0                      # y = A x1 + B x2
@@ -71,9 +71,10 @@ def study(method: str, threshold: float = 12.0, *, samples: int | None = None,
 
 
 def test_registered_methods_match_the_archive_names():
-    assert tuple(RELIABILITY) == N.RELIABILITY
+    assert tuple(k for k, m in METHODS.items() if m.needs_event) == N.RELIABILITY
     for name in N.RELIABILITY:
-        assert get_method(name).ADAPTIVE and get_method(name).OPTIONS is not None
+        m = get_method(name)
+        assert m.sequential and not m.per_cell and m.OPTIONS is not None
 
 
 def test_form_study_matches_phi_of_minus_beta():

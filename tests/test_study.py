@@ -524,6 +524,8 @@ def test_every_method_option_written_with_its_default_validates():
     samples = {"sobol": 64, "morris": 10, "fast": 65, "pce": 50, "montecarlo": 100, "delta": 100,
                "pawn": 100, "rbd_fast": 100, "shapley": 10}
     for method, module in METHODS.items():
+        if not module.per_cell:  # the sweep and the reliability methods: other sections
+            continue
         written = {k: toml(v) for k, v in module.OPTIONS.items() if v is not None}
         s = parse_study(doc(study_table(method=f'"{method}"', samples=str(samples[method]),
                                         **written)), SRC)

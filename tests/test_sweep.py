@@ -19,7 +19,8 @@ import workbench
 from workbench.methods import FailedSamplesError
 from workbench.study import load_study, parse_study
 from workbench.summary import summarize
-from workbench.sweep import run_sweep, sweep_cells
+from workbench.methods.sweep import sweep_cells
+from workbench.runner import run_sweep
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 FLIGHT_TABLE = STUDIES / "flight_table.toml"

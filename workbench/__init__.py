@@ -8,6 +8,7 @@ Public entry points::
     workbench.open_archive(path)            # a NetCDF archive written by `haor run`
     workbench.analyse_archive(path, "delta")  # a given-data method on an archive's samples
     workbench.register_model(name, function, inputs, outputs)   # a study can then use it
+    workbench.register_method(method)       # a workbench.methods.Method, by its name
 """
 
 from importlib import import_module
@@ -22,9 +23,11 @@ _EXPORTS = {
     "analyse_archive": "workbench.runner",
     "open_archive": "workbench.archive",
     "write_archive": "workbench.archive",
-    "run_sweep": "workbench.sweep",
+    "run_sweep": "workbench.runner",
     "register_model": "workbench.models",
     "get_model": "workbench.models",
+    "register_method": "workbench.methods",
+    "get_method": "workbench.methods",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -19,16 +19,14 @@ import xarray as xr
 from workbench import execution as ex
 from workbench import names as N
 from workbench import registry
-from workbench.archive import (INPUTS_FIRST_BYTES, WRITE_IN_MEMORY_BYTES, InputsFirst,
-                               archive_study, cf_conform, check_overwrite, open_archive,
-                               provenance, write_archive)
+from workbench.archive import (WRITE_IN_MEMORY_BYTES, archive_study, cf_conform,
+                               check_overwrite, open_archive, provenance, write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
-from workbench.methods import ParameterSpec, Problem, get_method
+from workbench.methods import Block, Evaluated, ParameterSpec, Problem, get_method
 from workbench.names import stored_name, variable_name
 from workbench.study import Study, StudyError, StudyIssue, load_study, parse_study
-from workbench.study import cost as study_cost
 
-__all__ = ["run_study", "default_output_path", "scheduler_address", "variable_name",
+__all__ = ["run_study", "run_sweep", "default_output_path", "scheduler_address", "variable_name",
            "DEFAULT_CHUNK_SIZE", "RunInterrupted", "IN_MEMORY_RESULT_BYTES", "analyse_archive",
            "default_analysis_path"]
 
@@ -48,6 +46,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
               overwrite: bool = False, extend: int | None = None) -> xr.Dataset:
     """Run a study: sample, evaluate, analyse; return (and optionally write) the archive.
 
+    The runner only drives: the study (validated once, with its method, model and cost),
+    then the method's :class:`~workbench.methods.Plan`: every proposal evaluated with
+    checkpoints and told back, then its result, then the archive.
+
     Parameters
     ----------
     study : Study or path
@@ -66,10 +68,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         Replace an existing ``output`` that is not an archive of this study (else refused
         before computing); an archive of the same study is always replaced.
     extend : int, optional
-        Grow the Sobol' archive ``output`` of this study to ``extend`` base samples,
-        evaluating only the new rows: bit for bit the study with ``samples = extend``.
-        ``samples = "auto"`` grows N the same way until ``target_halfwidth`` is met
-        (``docs/running.md``).
+        Grow the archive ``output`` of this study (a method whose designs nest: Sobol') to
+        ``extend`` base samples, evaluating only the new rows: bit for bit the study with
+        ``samples = extend``. ``samples = "auto"`` grows N the same way until
+        ``target_halfwidth`` is met (``docs/running.md``).
 
     Returns
     -------
@@ -93,143 +95,288 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     given = study
     if extend is not None:
         study = extended_study(study, extend, output)
-    cost = study_cost.check(study)  # again: --chunk-size and --workers may change it
-    if study.method == "sweep":
-        from workbench.sweep import run_sweep
-
-        return run_sweep(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
-    if study.method in N.RELIABILITY:
-        return _run_adaptive(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
     log = ex.logger(quiet)
     t0 = time.perf_counter()
-    model = study.model_object()
+    model, method = study.model_object(), study.method_object()
     for message in model.warnings(study.fixed, [p.name for p in study.parameters]):
         warnings.warn(message, stacklevel=2)
-    design = study.design()
-    t_sample = time.perf_counter()
-
-    outputs = ex.model_outputs(study)
-    chunk = ex.choose_chunk_size(model, study.fixed, design, design.names, outputs,
-                                 study.execution.get("chunk_size"), log)
-    execution = _placement(study, model, design, outputs, log)
-    with ex.output_target(output, log) as target, contextlib.ExitStack() as stack:
+    with ex.output_target(output, log) as target:
         old_rows = 0 if extend is None else _check_extendable(target, given, study)
-        ex.check_target(target, study, overwrite or output is None or extend is not None, cost)
-        key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
-        stages = _stages(study, design)
-        breaks = [rows for _, rows in stages[:-1]] + ([old_rows] if old_rows else [])
-        computed = reused = 0
-        widths = []  # samples = "auto": the widest half-width of every stage
-        for k, (n_base, rows) in enumerate(stages):
-            stage = design if rows == design.n_samples else design.prefix(rows, n_base)
-            checkpoint = ex.Checkpoint.beside(target, key, chunk, rows, fresh and k == 0,
-                                              log, breaks=breaks)
-            if old_rows:
-                _seed_checkpoint(checkpoint, target, study, old_rows)
-            if k == 0:  # the inputs go to the archive's file while the run evaluates
-                early = _inputs_first(output, target, model, design, stages, checkpoint)
-                if early is not None:
-                    stack.enter_context(early)
-            reused += ex.execute(model, study.fixed, design.names, outputs, stage, checkpoint,
-                                 execution=execution, quiet=quiet, log=log)
-            computed += rows - checkpoint.reused_rows
-            if len(stages) > 1:
-                widths.append(_stage_width(study, stage, checkpoint, log))
-                if widths[-1] < study.options["target_halfwidth"]:
-                    break
-        design = stage
-        sizes = [n for n, _ in stages[:len(widths)]] if widths else None
+        ex.check_target(target, study, overwrite or output is None or extend is not None,
+                        study.cost)
+        plan = method.plan(study, model, log, extend_rows=old_rows)
+        keeper = _keeper(plan, study, model, target, fresh, log)
+        t_sample = time.perf_counter()
+        try:
+            while (proposal := plan.propose()) is not None:
+                plan.tell(keeper.evaluate(proposal, quiet))
+        except RunInterrupted:
+            raise
+        except KeyboardInterrupt:
+            raise keeper.interrupted() from None
+        except RuntimeError as exc:  # a solver's or a failed evaluation: one line, rows kept
+            raise keeper.failed(exc) from None
+        finally:
+            plan.close()
         t_eval = time.perf_counter()
         try:
-            ds = _assemble(study, model, design, checkpoint, sizes, widths)
+            ds = plan.result(keeper)
         except KeyboardInterrupt:
             raise RunInterrupted(
-                f"interrupted during the analysis: all chunks are saved in {checkpoint.dir}; "
-                "run the same command again to analyse without re-evaluating") from None
+                f"interrupted during the analysis: every evaluation is saved in "
+                f"{keeper.dir}; run the same command again to analyse without "
+                "re-evaluating") from None
         t_analyse = time.perf_counter()
+        ds.attrs = ex.archive_attrs(study, plan.attrs(ds), defaults=plan.defaults())
+        ds = cf_conform(ds)
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
                          "timing_evaluate_s": round(t_eval - t_sample, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
-                         "chunks_reused": reused, "chunk_size": checkpoint.chunk_size,
-                         "evaluations_reused": int(design.n_samples - computed),
-                         "evaluations_computed": int(computed)})
+                         **keeper.counts(ds)})
         if old_rows:
-            ds.attrs[N.EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
-        return ex.finish(ds, output, target, checkpoint, log, t0, t_analyse,
-                         lazy_above=IN_MEMORY_RESULT_BYTES, early=early,
-                         block_rows=checkpoint.chunk_size)
+            ds.attrs[N.EXTENDED_FROM] = int(old_rows // (plan.design.n_samples // plan.design.n))
+        return ex.finish(ds, output, target, keeper, log, t0, t_analyse,
+                         lazy_above=IN_MEMORY_RESULT_BYTES, block_rows=keeper.block_rows)
 
 
-def _inputs_first(output, target: Path, model, design, stages, checkpoint):
-    """The input matrix written into the archive's file by another process while the run
-    evaluates (:class:`workbench.archive.InputsFirst`), for a run with an ``output``, one
-    stage (the design is the final one) and inputs above
-    :data:`~workbench.archive.INPUTS_FIRST_BYTES`; else None (:func:`write_archive` writes
-    them after the rest)."""
-    if output is None or len(stages) > 1 or (
-            8 * design.n_samples * len(design.names) <= INPUTS_FIRST_BYTES):
-        return None
-    return InputsFirst(target, design, [model.unit(p) for p in design.names],
-                       checkpoint.slices[0].stop - checkpoint.slices[0].start)
+def _keeper(plan, study, model, target, fresh, log):
+    """Where the plan's proposals are evaluated and kept: chunked checkpoints for stages,
+    a block cache for blocks."""
+    if plan.proposes is Block:
+        return BlockKeeper(study, model, target, fresh, log)
+    return StageKeeper(study, model, plan, target, fresh, log)
 
 
-def _policy(study: Study) -> dict:
-    """The study's failure policy, as the analysers take it."""
-    return {"on_failure": study.options.get("on_failure", "error"),
-            "fill_value": study.options.get("fill_value")}
+class StageKeeper:
+    """Stages of rows by position: a :class:`~workbench.execution.Checkpoint` per stage (a
+    folder per sweep group), evaluated locally or on dask; the runner's view of the rows
+    for the plan's result (:meth:`dataset`, :meth:`groups`, :meth:`variables`)."""
+
+    def __init__(self, study, model, plan, target, fresh, log):
+        self.study, self.model, self.plan, self.log = study, model, plan, log
+        self.target, self.fresh = target, fresh
+        self.outputs = ex.model_outputs(study)
+        self.checkpoint = self.root = None
+        self.reused = self.computed = 0
+        self.results: list = []
+        self.evaluated = None
+
+    @property
+    def dir(self):
+        return (self.root or self.checkpoint).dir
+
+    @property
+    def block_rows(self) -> int:
+        return self.checkpoint.chunk_size
+
+    def _chunk(self, stage) -> int:
+        fixed = {**self.study.fixed, **stage.fixed}
+        names = stage.names
+        return ex.choose_chunk_size(self.model, fixed, stage.design, names, self.outputs,
+                                    self.study.execution.get("chunk_size"))
+
+    def evaluate(self, stage, quiet: bool):
+        study, model = self.study, self.model
+        names, rows = stage.names, stage.rows
+        fixed = {**study.fixed, **stage.fixed}
+        if stage.group is None:
+            if self.checkpoint is None:
+                self.chunk = self._chunk(stage)
+                self.key = ex.evaluation_hash(model, study.fixed, names,
+                                              self.plan.design.n_samples, self.outputs)
+            checkpoint = ex.Checkpoint.beside(self.target, self.key, self.chunk, rows,
+                                              self.fresh and self.checkpoint is None,
+                                              self.log, breaks=list(stage.breaks))
+            if self.plan.extend_rows:
+                _seed_checkpoint(checkpoint, self.target, study, self.plan.extend_rows)
+        else:
+            if self.root is None:
+                self.chunk = self._chunk(stage)
+                key = ex.evaluation_hash(model, study.fixed, names,
+                                         len(self.plan.groups) * rows, self.outputs,
+                                         sweep=study.sweep)
+                self.root = ex.Checkpoint.beside(self.target, key, self.chunk,
+                                                 len(self.plan.groups) * rows, self.fresh,
+                                                 self.log)
+            checkpoint = ex.Checkpoint(
+                self.root.dir / f"group_{stage.group:04d}",
+                ex.evaluation_hash(model, fixed, names, rows, self.outputs),
+                self.root.chunk_size, rows, False, self.log)
+        self.checkpoint = checkpoint
+        self.reused += ex.execute(model, fixed, names, self.outputs, stage.design, checkpoint,
+                                  execution=study.execution, quiet=quiet, log=self.log)
+        self.computed += rows - checkpoint.reused_rows
+        self.rows_total = rows
+        if stage.group is not None:
+            parts = [checkpoint.load(i) for i in range(len(checkpoint.slices))]
+            self.results.append({k: (parts[0][k] if k.startswith("coord:") else
+                                     np.concatenate([p[k] for p in parts], axis=0))
+                                 for k in parts[0] if k != "input_values"})
+            return Evaluated({}, None)
+        self.lazy = lazy = checkpoint.nbytes() > WRITE_IN_MEMORY_BYTES
+        specs = tuple(study.outputs)
+        if lazy:  # chunk columns, read by blocks
+            analysed = {variable_name(spec.label): ex.ChunkColumn(checkpoint, ex.chunk_output,
+                                                                  spec, float)
+                        for spec in specs}
+            hard = ex.ChunkColumn(checkpoint, ex.chunk_hard_status, specs, np.int8)
+        else:  # read once, for the analysis and the archive
+            analysed = {variable_name(spec.label): ex.chunk_array(
+                checkpoint, ex.chunk_output, spec, float, lazy=False) for spec in specs}
+        self.codes = ex.chunk_array(checkpoint, ex.chunk_status, specs, np.int8, lazy=lazy)
+        if not lazy:
+            hard = ex.hard_only(self.codes)
+        self.evaluated = Evaluated(analysed, hard)
+        return self.evaluated
+
+    # the runner's view of the rows, for the plan's result
+    def dataset(self) -> xr.Dataset:
+        """The per-row variables of the last stage (lazy over the chunk files when they
+        hold more than the writer loads whole)."""
+        checkpoint, lazy, study = self.checkpoint, self.lazy, self.study
+        analysed = self.evaluated.outputs
+        data, coords, self.stored = ex.row_variables(
+            study, self.model, inputs=ex.chunked(checkpoint, "input_values", lazy),
+            names=self.plan.design.names,
+            outputs=(lambda spec: ex.chunk_array(checkpoint, ex.chunk_output, spec, float,
+                                                 lazy=True)) if lazy else
+            (lambda spec: analysed[variable_name(spec.label)]),
+            stored=lambda name: ex.chunked(checkpoint, name, lazy),
+            coord=lambda name, dim: checkpoint.member(0, f"coord:{dim}"),
+            status=self.codes)
+        return xr.Dataset(data, coords=coords)
+
+    def groups(self) -> list[dict]:
+        """Every stage's rows, as arrays (a sweep's groups)."""
+        return self.results
+
+    def variables(self, **kwargs):
+        """:func:`workbench.execution.row_variables` of this study and model."""
+        return ex.row_variables(self.study, self.model, **kwargs)
+
+    #: The status of rows with their analysed outputs; the hard failures of a status.
+    row_status = staticmethod(ex.row_status)
+    hard = staticmethod(ex.hard_only)
+
+    def label(self, ds: xr.Dataset) -> xr.Dataset:
+        """``ds`` with the ``output`` coordinate of the analysed outputs."""
+        return ex.label_output_coord(ds, [variable_name(s.label) for s in self.study.outputs])
+
+    def series(self, ds: xr.Dataset) -> dict:
+        """The stored time series of ``ds``, by output name."""
+        return {name: ds[var] for name, var in getattr(self, "stored", {}).items()
+                if ex.stored_attrs(self.model, name)[0] == ("time",)}
+
+    def counts(self, ds) -> dict:
+        n = int(ds.attrs["n_evaluations"])
+        return {"chunks_reused": self.reused, "chunk_size": self.dir_chunk(),
+                "evaluations_reused": int(n - self.computed),
+                "evaluations_computed": int(self.computed)}
+
+    def dir_chunk(self) -> int:
+        return (self.root or self.checkpoint).chunk_size
+
+    def interrupted(self):
+        return RunInterrupted(f"interrupted: the finished chunks are saved in {self.dir}; run "
+                              "the same command again to resume")
+
+    def failed(self, exc):
+        return exc
+
+    def kept(self, exc, doing):
+        return (self.root or self.checkpoint).kept(exc, doing)
+
+    def remove(self):
+        (self.root or self.checkpoint).remove()
 
 
-def _stages(study: Study, design) -> list[tuple[int, int]]:
-    """``(N, rows)`` of every stage of the run: one, or the doublings of ``samples = "auto"``."""
-    if study.samples != "auto":
-        return [(design.n, design.n_samples)]
-    from workbench.methods import sobol
+class BlockKeeper:
+    """Blocks of rows by content, evaluated in this process one after another (each block
+    may depend on the last) and kept in a block cache
+    (:mod:`workbench.execution.adaptive`); the runner's view of every block in order."""
 
-    per = design.n_samples // design.n
-    return [(n, n * per) for n in sobol.auto_sizes(study.options)]
+    block_rows = None
 
+    def __init__(self, study, model, target, fresh, log):
+        from workbench.execution import adaptive
 
-def _placement(study: Study, model, design, outputs, log) -> dict:
-    """The study's ``[execution]``, without ``workers`` when in-process is faster here
-    (:func:`workbench.execution.executor.local_is_faster`)."""
-    execution = dict(study.execution)
-    workers = int(execution.get("workers") or 0)
-    if workers > 1 and not execution.get("scheduler"):
-        faster, t = ex.executor.local_is_faster(model, study.fixed, design, design.names,
-                                                outputs, workers)
-        if faster:
-            why = ("the model already runs on every core in one call"
-                   if getattr(model, "uses_all_cores", False) else
-                   f"the whole run takes about {t:.2g} s here, less than starting {workers} "
-                   f"dask workers would gain (~{ex.executor.CLUSTER_START_S:g} s to start)")
-            log(f"evaluating in this process, not on {workers} local dask workers: {why}, so "
-                "a local cluster could only be slower (docs/performance.md); --scheduler "
-                "sends the work to a cluster of other machines")
-            execution.pop("workers")
-    return execution
+        if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
+            key = "execution.workers" if study.execution.get("workers") else \
+                "execution.scheduler"
+            raise StudyError(study.source_path or "<string>", [StudyIssue(key, (
+                f"{study.method} evaluates the blocks of points it asks for one after another "
+                "in this process (each block depends on the last): run without "
+                "--workers/--scheduler"))])
+        self.study, self.model = study, model
+        names = tuple(p.name for p in study.parameters)
+        outputs = ex.model_outputs(study)
+        self.cache = adaptive.open_block_cache(target, model, study.fixed, names, outputs,
+                                               fresh, log)
+        if self.cache.blocks():
+            log(f"{self.cache.blocks()} evaluated block(s) in {self.cache.dir}: reused where "
+                "the method asks for them again")
+        self.evaluator = adaptive.BlockEvaluator(model, study.fixed, names, outputs, self.cache)
 
+    @property
+    def dir(self):
+        return self.cache.dir
 
-def _analysis_inputs(study: Study, checkpoint) -> tuple[dict, object]:
-    """The analysed outputs and the hard status of a run, as chunk columns (read by slices)."""
-    analysed = {variable_name(spec.label): ex.ChunkColumn(checkpoint, ex.chunk_output, spec, float)
-                for spec in study.outputs}
-    hard = ex.ChunkColumn(checkpoint, ex.chunk_hard_status, tuple(study.outputs), np.int8)
-    return analysed, hard
+    def evaluate(self, block, quiet: bool):
+        out = self.evaluator(block.values)
+        with np.errstate(all="ignore"):
+            analysed = {variable_name(spec.label): np.asarray(spec.apply(out[spec.name]),
+                                                              dtype=float).reshape(-1)
+                        for spec in self.study.outputs}
+        return Evaluated(analysed, ex.hard_only(out["status"]))
 
+    def dataset(self) -> xr.Dataset:
+        """Every evaluated row, in the order the method asked for them."""
+        rows = self.evaluator.rows(self.study.outputs)
 
-def _stage_width(study: Study, design, checkpoint, log) -> float:
-    """The widest half-width of one stage of ``samples = "auto"`` (``sobol.max_halfwidth``)."""
-    from workbench.methods import sobol
+        def applied(spec):
+            with np.errstate(all="ignore"):
+                return np.asarray(spec.apply(rows[spec.name]), dtype=float)
 
-    analysed, hard = _analysis_inputs(study, checkpoint)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the final stage's analysis warns once, in the run
-        result = sobol.analyse(design, analysed, hard, **_policy(study))
-    widest, target = sobol.max_halfwidth(result), study.options["target_halfwidth"]
-    met = widest < target
-    log(f"N = {design.n}: widest half-width {widest:.4g} "
-        f"{'<' if met else '>='} target {target:g}" + ("" if met else "; doubling N"))
-    return widest
+        data, coords, _ = ex.row_variables(
+            self.study, self.model, inputs=rows["input_values"], names=self.evaluator.names,
+            inputs_long_name="input values of every evaluated point, in the order the method "
+                             "asked for them",
+            extra={N.EVALUATION_BLOCK: (("sample",), rows["block"], {
+                "long_name": "block (call of the method) of each point", "units": "1"})},
+            outputs=applied, stored=rows.__getitem__, status=rows["status"],
+            coord=lambda name, dim: self.evaluator.records[0][f"coord:{dim}"])
+        return xr.Dataset(data, coords=coords)
+
+    def label(self, ds):
+        return ds
+
+    def counts(self, ds) -> dict:
+        return {"evaluations_reused": self.evaluator.reused_rows,
+                "evaluations_computed": self.evaluator.computed_rows,
+                "blocks_reused": self.evaluator.reused_blocks}
+
+    def _kept(self) -> str:
+        return (f" (the {len(self.evaluator.records)} evaluated block(s) are kept in "
+                f"{self.cache.dir} and reused by the next run)")
+
+    def interrupted(self):
+        return RunInterrupted(
+            f"interrupted: the {len(self.evaluator.records)} evaluated block(s) are saved in "
+            f"{self.cache.dir}; run the same command again to resume (same seed: the method "
+            "asks for the same blocks and every saved one is reused)")
+
+    def failed(self, exc):
+        from workbench.methods.reliability import FailedEvaluationError
+
+        if isinstance(exc, FailedEvaluationError):
+            return FailedEvaluationError(f"{exc}{self._kept()}", exc.point, exc.count)
+        return ValueError(f"{exc}{self._kept()}")
+
+    def kept(self, exc, doing):
+        return self.cache.kept(exc, doing)
+
+    def remove(self):
+        self.cache.remove()
 
 
 def with_samples(study: Study, n: int) -> Study:
@@ -261,15 +408,14 @@ def extended_study(study: Study, n: int, output) -> Study:
     ValueError
         Not a Sobol' study, no output, or ``n`` not a valid N.
     """
-    if study.method != "sobol":
+    method = study.method_object()
+    if not method.extendable:
         raise ValueError(f"--extend grows a Sobol' design (whose first rows at a larger N are "
                          f"the design at a smaller one); this study's method is {study.method}")
     if output is None:
         raise ValueError("--extend needs the archive to grow (output)")
-    from workbench.methods import sobol
-
     try:
-        sobol.n_evaluations(len(study.parameters), n, **{
+        method.n_evaluations(len(study.parameters), n, **{
             k: v for k, v in study.sample_options().items()
             if k not in ("target_halfwidth", "max_samples")})
     except ValueError as exc:
@@ -332,145 +478,31 @@ def scheduler_address(given: str | None = None, workers: int | None = None) -> s
     return os.environ.get("DASK_SCHEDULER_ADDRESS") or None
 
 
-def _assemble(study: Study, model, design, checkpoint, sizes=None, widths=()) -> xr.Dataset:
-    """Build the archive from the chunk files and the analysis: lazy dask arrays over the
-    files, or, when they hold no more than :data:`~workbench.archive.WRITE_IN_MEMORY_BYTES`
-    (which the writer would load whole), arrays read now."""
-    lazy = checkpoint.nbytes() > WRITE_IN_MEMORY_BYTES
-    data, coords, stored = ex.row_variables(
-        study, model, inputs=ex.chunked(checkpoint, "input_values", lazy), names=design.names,
-        outputs=lambda spec: ex.chunk_array(checkpoint, ex.chunk_output, spec, float,
-                                            lazy=lazy),
-        stored=lambda name: ex.chunked(checkpoint, name, lazy),
-        coord=lambda name, dim: checkpoint.member(0, f"coord:{dim}"),
-        status=ex.chunk_array(checkpoint, ex.chunk_status, tuple(study.outputs), np.int8,
-                              lazy=lazy))
-    ds = xr.Dataset(data, coords=coords)
-    if lazy:  # chunk columns, read by blocks
-        analysed, hard = _analysis_inputs(study, checkpoint)
-    else:  # the rows just read, not the chunk files again
-        analysed = {v: ds[v].values for v in (variable_name(s.label) for s in study.outputs)}
-        hard = ex.hard_only(ds["status"].values)
-    series = {name: var for name, var in stored.items()
-              if ex.stored_attrs(model, name)[0] == ("time",)}
+def run_sweep(study: Study | str, output=None, *, fresh: bool = False, quiet: bool = True,
+              overwrite: bool = False) -> xr.Dataset:
+    """Run a sweep study (a flight table): :func:`run_study` of a study whose method runs
+    its ``sweep_method`` in every cell of ``[sweep]`` (``ValueError`` for another study).
 
-    method = get_method(study.method)
-    if study.method != "sobol":  # the other analysers take their outputs in memory
-        analysed = {v: np.asarray(a) for v, a in analysed.items()}
-        hard = np.asarray(hard)
-    analysis = method.analyse(design, analysed, hard, **_policy(study))
-    analysis = analysis.rename({d: f"design_{d}" for d in analysis.dims if d == "sample"})
-    ds = ds.merge(analysis, compat="override", combine_attrs="override")
-    ds = ex.label_output_coord(ds, list(analysed))
-    # Sobol' indices against N' and along time: plots and reports only read the archive
-    if hasattr(method, "convergence") and design.n_samples <= method.IN_MEMORY_ROWS:
-        ds = ds.merge(method.convergence(design, analysed, hard, **_policy(study),
-                                         full=analysis, sizes=sizes))
-    if sizes is not None:  # samples = "auto": what the stopping rule compared, per stage
-        ds = ds.merge(xr.Dataset({N.MAX_HALFWIDTH_CONVERGENCE: (
-            "n_base", np.array(widths, dtype=float), {
-                "units": "1", "long_name": "widest confidence half-width of the reported "
-                                           "indices at each stage N' (the stopping rule's)",
-                "target_halfwidth": study.options["target_halfwidth"]})},
-            coords={"n_base": ("n_base", np.array(sizes))}))
-    if hasattr(method, "time_resolved") and series:
-        ds = ds.merge(method.time_resolved(design, {n: ds[v] for n, v in series.items()},
-                                           hard))
-
-    auto = {} if sizes is None else {
-        "samples_rule": "auto", N.AUTO_TARGET: study.options["target_halfwidth"],
-        N.AUTO_CONVERGED: int(widths[-1] < study.options["target_halfwidth"])}
-    ds.attrs = ex.archive_attrs(study, {"samples": int(design.n),
-                                        "n_evaluations": int(design.n_samples)},
-                                auto, ex.design_attrs(design), analysis.attrs)
-    return cf_conform(ds)
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions: one per ``[sweep]`` key in file order (coordinate = the listed values),
+        then ``sample`` / ``output`` / ... as in a run archive (``docs/archive.md``).
+    """
+    if not isinstance(study, Study):
+        study = load_study(study)
+    if not study.method_object().delegates:
+        raise ValueError(f"run_sweep needs a study with method = \"sweep\", got {study.method!r};"
+                         " use workbench.run_study")
+    return run_study(study, output, fresh=fresh, quiet=quiet, overwrite=overwrite)
 
 
-def _run_adaptive(study: Study, output, *, fresh: bool, quiet: bool, overwrite: bool
-                  ) -> xr.Dataset:
-    """The reliability methods: every block of points OpenTURNS asks for is evaluated, cached
-    and recorded (:mod:`workbench.execution.adaptive`) and archived in order."""
-    from workbench.execution import adaptive
-    from workbench.methods.reliability import Event, FailedEvaluationError
-
-    if int(study.execution.get("workers") or 1) > 1 or study.execution.get("scheduler"):
-        key = "execution.workers" if study.execution.get("workers") else "execution.scheduler"
-        raise StudyError(study.source_path or "<string>", [StudyIssue(key, (
-            f"{study.method} evaluates the blocks of points OpenTURNS asks for one after "
-            "another in this process (each block depends on the last): run without "
-            "--workers/--scheduler"))])
-    log = ex.logger(quiet)
-    t0 = time.perf_counter()
-    model = study.model_object()
-    names = tuple(p.name for p in study.parameters)
-    outputs = ex.model_outputs(study)
-    event = Event(**study.options["event"])
-    spec = next(o for o in study.outputs if o.label == event.output)
-    with ex.output_target(output, log) as target:
-        ex.check_target(target, study, overwrite or output is None)
-        cache = adaptive.open_block_cache(target, model, study.fixed, names, outputs, fresh, log)
-        if cache.blocks():
-            log(f"{cache.blocks()} evaluated block(s) in {cache.dir}: reused where OpenTURNS "
-                "asks for them again")
-        evaluator = adaptive.BlockEvaluator(model, study.fixed, names, outputs, cache)
-        options = {k: v for k, v in study.sample_options().items() if k != "event"}
-        try:
-            result = get_method(study.method).run(
-                evaluator.event_function(spec),
-                Problem(tuple(study.parameters), study.dependence), event,
-                seed=study.seed, on_failure=study.options["on_failure"],
-                samples=study.samples, **options)
-        except KeyboardInterrupt:
-            raise RunInterrupted(
-                f"interrupted: the {len(evaluator.records)} evaluated block(s) are saved in "
-                f"{cache.dir}; run the same command again to resume (same seed: OpenTURNS asks "
-                "for the same blocks and every saved one is reused)") from None
-        except RuntimeError as exc:  # the solver or a failed evaluation: one line, blocks kept
-            kept = (f" (the {len(evaluator.records)} evaluated block(s) are kept in {cache.dir}"
-                    " and reused by the next run)")
-            if isinstance(exc, FailedEvaluationError):
-                raise FailedEvaluationError(f"{exc}{kept}", exc.point, exc.count) from None
-            raise ValueError(f"{exc}{kept}") from None
-        t_eval = time.perf_counter()
-        ds = _adaptive_dataset(study, model, evaluator, result)
-        ds.attrs.update({"timing_evaluate_s": round(t_eval - t0, 3),
-                         "evaluations_reused": evaluator.reused_rows,
-                         "evaluations_computed": evaluator.computed_rows,
-                         "blocks_reused": evaluator.reused_blocks})
-        return ex.finish(ds, output, target, cache, log, t0, lazy_above=IN_MEMORY_RESULT_BYTES)
-
-
-def _adaptive_dataset(study: Study, model, evaluator, result) -> xr.Dataset:
-    """The archive of a reliability run: the evaluated rows and the method's result."""
-    rows = evaluator.rows(study.outputs)
-
-    def applied(spec):
-        with np.errstate(all="ignore"):
-            return np.asarray(spec.apply(rows[spec.name]), dtype=float)
-
-    data, coords, _ = ex.row_variables(
-        study, model, inputs=rows["input_values"], names=evaluator.names,
-        inputs_long_name="input values of every evaluated point, in the order OpenTURNS "
-                         "asked for them",
-        extra={N.EVALUATION_BLOCK: (("sample",), rows["block"], {
-            "long_name": "block (call of the method) of each point", "units": "1"})},
-        outputs=applied, stored=rows.__getitem__, status=rows["status"],
-        coord=lambda name, dim: evaluator.records[0][f"coord:{dim}"])
-    ds = xr.Dataset(data, coords=coords)
-    res = result.to_dataset().drop_vars("parameter")
-    ds = ds.merge(res, combine_attrs="override")  # the variables keep their attributes
-    medians = Problem(tuple(study.parameters)).transform(np.full((1, len(evaluator.names)), 0.5))
-    ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0],
-                              {"long_name": "median of each input (the origin of standard space)",
-                               N.UNITS_NOTE: ex.INPUTS_ATTRS[N.UNITS_NOTE]})
-    details = json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                          for k, v in result.details.items()}, default=str, sort_keys=True)
-    ds.attrs = ex.archive_attrs(
-        study, res.attrs, {"n_evaluations": int(ds.sizes["sample"]),
-                           "reliability_details": details},
-        {"event_meaning": model.event_meaning} if model.event_meaning else {},
-        {} if study.samples is None else {"samples": int(study.samples)})  # form, sorm: none
-    return ds
+def _known(name):
+    """The method of a name, or None when it cannot be loaded."""
+    try:
+        return get_method(name)
+    except (ValueError, TypeError):
+        return None
 
 
 def default_analysis_path(archive, method: str) -> Path:
@@ -519,13 +551,15 @@ def analyse_archive(archive: str | os.PathLike, method: str,
     import hashlib
     import tomllib
 
-    from workbench.methods.given_data import GIVEN_DATA, check_source
+    from workbench.methods import method_names
 
     archive = Path(archive)
-    if method not in GIVEN_DATA:
-        raise ValueError(f"analyse runs a given-data method ({', '.join(GIVEN_DATA)}), got "
-                         f"{method!r}{registry.suggest(str(method), GIVEN_DATA)}; the other "
+    readers = [k for k in method_names() if getattr(_known(k), "reads_archives", False)]
+    if method not in readers:
+        raise ValueError(f"analyse runs a given-data method ({', '.join(readers)}), got "
+                         f"{method!r}{registry.suggest(str(method), readers)}; the other "
                          "methods need their own design: run a study")
+    reader = get_method(method)
     target = Path(output) if output is not None else default_analysis_path(archive, method)
     if target.resolve() == archive.resolve():
         raise ValueError(f"output {str(target)!r} is the archive being analysed: an analysis "
@@ -535,7 +569,7 @@ def analyse_archive(archive: str | os.PathLike, method: str,
     if "workbench_version" not in a or "study_text" not in a:
         raise ValueError(f"{archive} is not an archive written by haor run (no study_text / "
                          "workbench_version attributes)")
-    check_source(method, str(a.get("method")))
+    reader.check_source(str(a.get("method")))
     try:
         tables = tomllib.loads(str(a["study_text"])).get("parameters", {})
         problem = Problem(tuple(ParameterSpec(name, t["distribution"],
@@ -549,12 +583,12 @@ def analyse_archive(archive: str | os.PathLike, method: str,
                          f"{', '.join(problem.names)} of its study")
     values = np.asarray(source["inputs"].transpose("sample", "parameter").values, dtype=float)
     seed = int(a.get("seed", 0))
-    design = GIVEN_DATA[method].given_design(problem, values, seed, **options)
+    design = reader.given_design(problem, values, seed, **options)
     names = [str(v) for v in source["output"].values]
     study_options = json.loads(str(a.get("options", "{}")))
     policy = on_failure or study_options.get("on_failure", "error")
     fill = fill_value if fill_value is not None else study_options.get("fill_value")
-    analysis = GIVEN_DATA[method].analyse(design, {v: source[v].values for v in names},
+    analysis = reader.analyse(design, {v: source[v].values for v in names},
                                           ex.hard_only(source["status"].values), on_failure=policy,
                                           fill_value=fill)
     ds = source[["inputs", "status", *names]].merge(analysis, compat="override",

@@ -118,110 +118,15 @@ def default_chunk_size(model, fixed: dict, source, names, outputs) -> int:
     return int(min(DEFAULT_CHUNK_SIZE, max(256, 1 << (fit.bit_length() - 1))))
 
 
-#: A chunk of a long run aims at this many seconds (:func:`timed_chunk_size`).
-CHUNK_SECONDS = 20.0
-
-#: Runs estimated shorter than this keep the memory-sized chunks.
-LONG_RUN_S = 60.0
-
-#: A long run gets at least this many chunks, so that a kill loses little of it.
-MIN_CHUNKS = 32
-
-#: :func:`timed_chunk_size` times at least this long a probe (more rows until it does).
-PROBE_S = 0.01
-
-
-def timed_chunk_size(model, fixed: dict, source, names, outputs, chunk: int,
-                     log=lambda msg: None) -> int:
-    """Return ``chunk`` (rows, sized by memory) made smaller for a long run, by time.
-
-    A few rows are evaluated (the first call compiles), then 32 rows are timed: a run that
-    is short even at that cost per row keeps ``chunk``. Else 256 rows (8 times more until
-    that probe takes :data:`PROBE_S` or reaches ``chunk`` rows) are timed too, and the
-    difference is the cost of a row (the per-call cost cancels). When the whole run would
-    take more than :data:`LONG_RUN_S`, a chunk gets about :data:`CHUNK_SECONDS` of work and
-    the run at least :data:`MIN_CHUNKS` chunks (a power of 2, at least 256 rows),
-    so that a kill or a lost worker costs little. Results do not depend on the chunk size
-    (bit for bit), only the checkpoints' granularity does. Runs of fewer than 4096 rows are
-    not probed.
-    """
-    n = n_rows_of(source)
-    if n < 4096:
-        return chunk
-
-    def timed(rows):
-        probe_rows = rows_of(source, slice(0, rows))
-        t0 = time.perf_counter()
-        evaluate_rows(model, dict(fixed), tuple(names), probe_rows, tuple(outputs))
-        return time.perf_counter() - t0
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        timed(32)  # compiles
-        # The cost of a row is the difference between two probes: one probe also pays the
-        # per-call cost (validation, the Dataset; ms), which on 32 steady rows passed for
-        # ~1 ms per row and gave a 2.6-million-row run chunks of 8192 rows, whose per-chunk
-        # costs then dominated. The larger probe grows 8-fold until it takes PROBE_S.
-        small, t_small = 32, timed(32)
-        if n * t_small / small < LONG_RUN_S:  # short even at this upper bound: done
-            return chunk
-        big = 8 * small
-        t_big = timed(big)
-        while t_big < PROBE_S and big < min(n, chunk):
-            big = min(n, chunk, big * 8)
-            t_big = timed(big)
-        per_row = (t_big - t_small) / (big - small)
-        if per_row <= 0.0:  # timing noise: the average (an upper bound)
-            per_row = t_big / big
-    if n * per_row < LONG_RUN_S:
-        return chunk
-    fit = min(chunk, int(CHUNK_SECONDS / max(per_row, 1e-12)), -(-n // MIN_CHUNKS))
-    rows = int(max(256, 1 << (max(1, fit).bit_length() - 1)))
-    if rows < chunk:
-        log(f"chunks of {rows} rows (about {rows * per_row:.0f} s each; the run is estimated "
-            f"at {n * per_row / 60:.0f} min): a kill loses little")
-    return min(rows, chunk)
-
-
-def choose_chunk_size(model, fixed: dict, source, names, outputs, given: int | None = None,
-                      log=lambda msg: None) -> int:
+def choose_chunk_size(model, fixed: dict, source, names, outputs, given: int | None = None
+                      ) -> int:
     """Return the rows per chunk: ``given`` (the study's ``chunk_size``), else sized by memory
-    (:func:`default_chunk_size`), then by time (:func:`timed_chunk_size`)."""
+    (:func:`default_chunk_size`): a deterministic rule of the rows and their width, never of
+    timing (results do not depend on it, bit for bit; only the checkpoints' granularity
+    does: a long run of an expensive model sets ``chunk_size`` so that a kill loses little)."""
     if given is not None:
         return int(given)
-    chunk = default_chunk_size(model, fixed, source, names, outputs)
-    return timed_chunk_size(model, fixed, source, names, outputs, chunk, log)
-
-
-#: What a local dask cluster costs before its first result [s]: the scheduler (~2.8 s) and
-#: each worker process importing the workbench and loading its compiled kernels (~2.3 s,
-#: in parallel), measured on 2 cores (``docs/performance.md``).
-CLUSTER_START_S = 5.0
-
-
-def local_is_faster(model, fixed: dict, source, names, outputs, workers: int) -> tuple[bool, float]:
-    """Whether evaluating every row here beats starting a local cluster of ``workers``.
-
-    32 rows are timed (after a first call that compiles); ``n`` times their cost per row
-    is an upper bound ``t`` of the in-process time (it includes the per-call cost). With
-    ``c`` = min(workers, cores) processes the cluster finishes at best at
-    :data:`CLUSTER_START_S` + ``t / c``, so it cannot be faster when ``t`` <
-    ``CLUSTER_START_S c / (c - 1)``; and never when the model already runs on every core
-    (:attr:`~workbench.models.Model.uses_all_cores`: one call is as fast as the cluster
-    can be). Returns ``(local is faster, t)``. Results are bit-identical either way.
-    """
-    n = n_rows_of(source)
-    c = min(workers, available_cores())
-    if c < 2 or n == 0:
-        return True, 0.0
-    rows = rows_of(source, slice(0, min(32, n)))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        evaluate_rows(model, dict(fixed), tuple(names), rows, tuple(outputs))  # compiles
-        t0 = time.perf_counter()
-        evaluate_rows(model, dict(fixed), tuple(names), rows, tuple(outputs))
-        t = (time.perf_counter() - t0) * n / len(rows)
-    return bool(getattr(model, "uses_all_cores", False)) or t < CLUSTER_START_S * c / (c - 1), t
+    return default_chunk_size(model, fixed, source, names, outputs)
 
 
 def _progress(total: int, quiet: bool):

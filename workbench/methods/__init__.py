@@ -1,8 +1,12 @@
 """UQ methods: one module per method, sampler and analyser paired over one problem.
 
-Every method module (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
-:mod:`.montecarlo`, :mod:`.shapley`), and each given-data method of :mod:`.given_data`
-(``delta``, ``pawn``, ``rbd_fast``: objects with the same attributes), has the same call shape::
+Every study method is a :class:`~workbench.methods.protocol.Method` (the protocol, its
+declarations and the ask-and-tell :class:`~workbench.methods.protocol.Plan` that drives its
+stages: :mod:`.protocol`), looked up by :func:`get_method`; users add theirs with
+:func:`register_method` or the ``workbench.methods`` entry points. The design methods are
+backed by one module each (:mod:`.sobol`, :mod:`.morris`, :mod:`.fast`, :mod:`.pce`,
+:mod:`.montecarlo`, :mod:`.shapley`; the given-data methods of :mod:`.given_data`:
+``delta``, ``pawn``, ``rbd_fast``), with the same call shape::
 
     Options: pydantic model                          # the options, their types and defaults
     OPTIONS: dict[str, object]                       # the defaults
@@ -46,43 +50,115 @@ Examples
 
 from __future__ import annotations
 
-from types import ModuleType
+from importlib.metadata import entry_points
 
 from . import fast, montecarlo, morris, pce, shapley, sobol
-from workbench.names import RELIABILITY as _RELIABILITY_NAMES
 from .given_data import GIVEN_DATA
 from ._design import Design
 from ._failures import FailedSamplesError
 from .distributions import (DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support,
                             unknown_name_message)
+from .protocol import Block, DesignMethod, Evaluated, Method, Plan, Stage
+from .reliability import RELIABILITY_METHODS
+from .sweep import SweepMethod
 
-__all__ = ["METHODS", "RELIABILITY", "DISTRIBUTIONS", "Design", "FailedSamplesError",
-           "ParameterSpec", "Problem", "get_method", "make_distribution", "support"]
+__all__ = ["METHODS", "DISTRIBUTIONS", "Design", "FailedSamplesError", "ParameterSpec",
+           "Problem", "get_method", "method_names", "register_method", "unregister_method",
+           "make_distribution", "support", "Method", "DesignMethod", "Plan", "Stage", "Block",
+           "Evaluated", "ENTRY_POINT_GROUP"]
 
-#: Method name -> module (or given-data method object) with ``OPTIONS``, ``sample``,
-#: ``analyse``, ``n_evaluations``. (``RELIABILITY``: the adaptive reliability methods,
-#: name -> ``StudyMethod``.)
-METHODS: dict[str, ModuleType] = {"sobol": sobol, "morris": morris, "fast": fast, "pce": pce,
-                                  "montecarlo": montecarlo, **GIVEN_DATA, "shapley": shapley}
+#: The entry-point group of methods installed by packages.
+ENTRY_POINT_GROUP = "workbench.methods"
 
 
-def get_method(name: str) -> ModuleType:
-    """Return the module of the UQ method ``name`` (one of ``METHODS``), or the
-    :class:`~workbench.methods.reliability.StudyMethod` of one of ``RELIABILITY`` (with
-    ``OPTIONS``, ``n_evaluations`` and ``run``); ``ValueError`` suggesting the nearest valid
-    name for an unknown one."""
+def _design_held(evaluations, n_outputs, n_inputs, options) -> int:
+    """The outputs and the design (a few copies) held by the analysis."""
+    return evaluations * (8 * n_outputs * 3 + 1) + evaluations * 8 * n_inputs * 2
+
+
+#: The built-in study methods by name (``sweep``: a flight table over settings).
+METHODS: dict[str, Method] = {
+    "sobol": sobol.SOBOL,
+    "morris": DesignMethod(morris, held=_design_held),
+    "fast": DesignMethod(fast, held=_design_held),
+    "pce": DesignMethod(pce, held=pce.held_bytes),
+    "montecarlo": DesignMethod(montecarlo),
+    **{name: DesignMethod(m, reads_archives=True) for name, m in GIVEN_DATA.items()},
+    "shapley": DesignMethod(shapley),
+    "sweep": SweepMethod(),
+    **RELIABILITY_METHODS,
+}
+_REGISTERED: dict[str, Method] = {}
+
+
+def register_method(method: Method, *, replace: bool = True) -> Method:
+    """Make a :class:`Method` available to studies as ``[study] method = method.name``.
+
+    Raises
+    ------
+    ValueError
+        Not a Method, a built-in name, or an existing name with ``replace=False``.
+    """
+    if not isinstance(method, Method):
+        raise ValueError(f"register_method takes a workbench.methods.Method, got "
+                         f"{type(method).__name__}")
+    name = str(method.name)
+    if name in METHODS:
+        raise ValueError(f"{name!r} is a built-in method and cannot be replaced")
+    if name in _REGISTERED and not replace:
+        raise ValueError(f"a method {name!r} is already registered")
+    if method.Options is None:
+        raise ValueError(f"method {name!r} declares no Options (a MethodOptions model)")
+    _REGISTERED[name] = method
+    return method
+
+
+def unregister_method(name: str) -> None:
+    """Forget a method registered with :func:`register_method` (no error if unknown)."""
+    _REGISTERED.pop(name, None)
+
+
+def _entry_points() -> dict:
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def method_names() -> tuple[str, ...]:
+    """Return every study method's name: built in, registered, installed."""
+    return tuple(dict.fromkeys([*METHODS, *_REGISTERED, *_entry_points()]))
+
+
+def _load(ep) -> Method:
+    """The method of an entry point (a Method, a Method subclass or a factory)."""
     try:
-        if name in METHODS or name in _RELIABILITY_NAMES:
-            return METHODS[name] if name in METHODS else __getattr__("RELIABILITY")[name]
+        obj = ep.load()
+        if not isinstance(obj, Method) and callable(obj):
+            obj = obj()
+    except Exception as exc:  # noqa: BLE001 - a broken package: one line naming it
+        raise ValueError(f"method {ep.name!r}: its entry point {ep.value} (group "
+                         f"{ENTRY_POINT_GROUP!r}) failed to load: {exc}") from None
+    if not isinstance(obj, Method):
+        raise ValueError(f"entry point {ep.name!r} ({ep.value}) of group {ENTRY_POINT_GROUP!r} "
+                         f"gives {type(obj).__name__}, not a workbench Method")
+    if obj.name != ep.name:
+        raise ValueError(f"entry point {ep.name!r} gives a method named {obj.name!r}")
+    return obj
+
+
+def get_method(name: str) -> Method:
+    """Return the study method ``name``: built in, registered, or an installed entry point
+    (a :class:`Method` is returned as it is); ``ValueError`` suggesting the nearest valid
+    name for an unknown one."""
+    if isinstance(name, Method):
+        return name
+    try:
+        known = {**_REGISTERED, **METHODS}
+        if name in known:
+            return known[name]
     except TypeError:  # an unhashable name
         pass
-    raise ValueError(unknown_name_message("method", name, [*METHODS, *_RELIABILITY_NAMES]))
-
-
-def __getattr__(name: str):
-    """``RELIABILITY``, imported on first use (the reliability methods import OpenTURNS)."""
-    if name == "RELIABILITY":
-        from .reliability import STUDY_METHODS
-
-        return STUDY_METHODS
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    else:
+        ep = _entry_points().get(name)
+        if ep is not None:
+            _REGISTERED[name] = _load(ep)
+            return _REGISTERED[name]
+    raise ValueError(unknown_name_message("method", name, list(method_names())))

@@ -202,6 +202,10 @@ class GivenDataMethod:
                 raise ValueError(f"{self.name}: {what} must be at least {low} ({why}); got {n}")
         return n
 
+    def check_source(self, source_method: str) -> None:
+        """:func:`check_source` of this method."""
+        check_source(self.name, source_method)
+
     def n_evaluations(self, num_vars: int, n: int, **options) -> int:
         """Return the number of model evaluations of the design: ``n`` (after the checks)."""
         o = resolve_options(self.name, self.Options, options)

@@ -477,3 +477,11 @@ def predict(problem: Problem, result: xr.Dataset, output: str, values: np.ndarra
     coef = np.asarray(r["pce_coefficients"])[:n_term]
     alpha = np.asarray(r["pce_multi_index"])[:n_term]
     return basis_matrix(problem, alpha, values) @ coef
+
+
+def held_bytes(evaluations: int, n_outputs: int, n_inputs: int, options) -> int:
+    """The bytes a PCE analysis holds: the outputs and the design (a few copies) and the
+    regression's matrices (points x terms, a few copies)."""
+    order = options.get("order") or options.get("max_order") or 8
+    return (evaluations * (8 * n_outputs * 3 + 1) + evaluations * 8 * n_inputs * 2
+            + 4 * 8 * evaluations * n_terms(max(1, n_inputs), int(order)))

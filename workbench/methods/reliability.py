@@ -27,10 +27,13 @@ from __future__ import annotations
 import functools
 import importlib.util
 import inspect
+import json
 import math
 import numbers
+import queue
 import re
 import sys
+import threading
 from dataclasses import dataclass, field
 from typing import Annotated, Callable, Literal, Sequence
 
@@ -43,6 +46,7 @@ from workbench.messages import about
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
 from .distributions import ParameterSpec, Problem, make_distribution, unknown_name_message
+from .protocol import Block, Method, Plan, problem_of
 
 
 def _lazy(name: str):
@@ -1055,3 +1059,123 @@ STUDY_METHODS: dict[str, StudyMethod] = {
     "importance_sampling": StudyMethod("importance_sampling", ImportanceSamplingOptions,
                                        "points around the design point"),
 }
+
+
+class _Stopped(BaseException):
+    """The run stopped (Ctrl-C, an error) while OpenTURNS waited for a block."""
+
+
+class ReliabilityPlan(Plan):
+    """The blocks of points OpenTURNS asks for, proposed one at a time.
+
+    OpenTURNS' algorithms call the model themselves; the method runs in a thread of its own
+    that hands each block it asks for to :meth:`propose` and waits for :meth:`tell`. The two
+    threads take turns strictly, so the points, their order and the result are those of a
+    direct call with the same seed.
+    """
+
+    proposes = Block
+
+    def __init__(self, method: "ReliabilityMethod", study):
+        self.method, self.study = method, study
+        self.event = Event(**study.options["event"])
+        self.variable = N.variable_name(self.event.output)
+        self.requests: queue.SimpleQueue = queue.SimpleQueue()
+        self.replies: queue.SimpleQueue = queue.SimpleQueue()
+        self.thread: threading.Thread | None = None
+        self.outcome: ReliabilityResult | None = None
+
+    def _function(self, x: np.ndarray) -> np.ndarray:
+        """The model OpenTURNS calls (in the method's thread): the event's output of a block,
+        NaN where the evaluation failed (a hard status or a non-finite value)."""
+        self.requests.put(("block", np.array(x, dtype=float)))
+        reply = self.replies.get()
+        if reply is None:
+            raise _Stopped()
+        y = np.asarray(reply.outputs[self.variable], dtype=float).reshape(-1)
+        return np.where(np.asarray(reply.status) != 0, np.nan, y)
+
+    def _solve(self) -> None:
+        study = self.study
+        options = {k: v for k, v in study.sample_options().items() if k != "event"}
+        try:
+            result = self.method.inner.run(
+                self._function, problem_of(study), self.event, seed=study.seed,
+                on_failure=study.options["on_failure"], samples=study.samples, **options)
+        except BaseException as exc:  # noqa: BLE001 - handed to the driving thread
+            self.requests.put(("error", exc))
+        else:
+            self.requests.put(("done", result))
+
+    def propose(self) -> Block | None:
+        if self.outcome is not None:
+            return None
+        if self.thread is None:
+            self.thread = threading.Thread(target=self._solve, name=f"haor-{self.method.name}",
+                                           daemon=True)
+            self.thread.start()
+        kind, value = self.requests.get()
+        if kind == "block":
+            return Block(value)
+        self.thread.join()
+        if kind == "error":
+            raise value
+        self.outcome = value
+        return None
+
+    def tell(self, evaluated) -> None:
+        self.replies.put(evaluated)
+
+    def close(self) -> None:
+        """Stop the method's thread if it still waits for a block."""
+        if self.thread is not None and self.thread.is_alive():
+            self.replies.put(None)
+            self.thread.join(timeout=60)
+
+    def result(self, rows) -> xr.Dataset:
+        res = self.outcome.to_dataset().drop_vars("parameter")
+        self.analysis_attrs = dict(res.attrs)
+        ds = rows.dataset().merge(res, combine_attrs="override")  # variables keep their attrs
+        problem = problem_of(self.study)
+        medians = problem.transform(np.full((1, problem.num_vars), 0.5))
+        ds[N.PARAMETER_MEDIAN] = (("parameter",), medians[0], {
+            "long_name": "median of each input (the origin of standard space)",
+            N.UNITS_NOTE: f"the units of each input: coordinate {N.PARAMETER_UNITS}"})
+        self.meaning = rows.model.event_meaning
+        return ds
+
+    def attrs(self, ds) -> dict:
+        details = json.dumps({k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                              for k, v in self.outcome.details.items()},
+                             default=str, sort_keys=True)
+        return {**self.analysis_attrs, "n_evaluations": int(ds.sizes["sample"]),
+                "reliability_details": details,
+                **({"event_meaning": self.meaning} if self.meaning else {}),
+                **({} if self.study.samples is None else {"samples": int(self.study.samples)})}
+
+
+class ReliabilityMethod(Method):
+    """A reliability method (:class:`StudyMethod`) on the method protocol: it needs an
+    ``[event]``, proposes :class:`~workbench.methods.protocol.Block` s one after another and
+    takes ``on_failure = "error"`` or ``"outside"``."""
+
+    accepts = ACCEPTS
+    policies = FAILURE_POLICIES
+    needs_event = True
+    sequential = True
+    per_cell = False
+
+    def __init__(self, inner: StudyMethod):
+        self.inner, self.name, self.Options = inner, inner.name, inner.Options
+        self.samples = inner.samples
+
+    def n_evaluations(self, num_vars: int, n=None, **options) -> int:
+        return self.inner.n_evaluations(num_vars, n, **options)
+
+    def plan(self, study, model, log=lambda msg: None, extend_rows=0) -> ReliabilityPlan:
+        return ReliabilityPlan(self, study)
+
+
+#: The reliability methods on the method protocol, by name.
+RELIABILITY_METHODS: dict[str, ReliabilityMethod] = {
+    name: ReliabilityMethod(m) for name, m in STUDY_METHODS.items()}

@@ -73,6 +73,7 @@ from ._design import (INDEX, Design, base_dataset, check_design, check_int, chec
 from ._failures import (add_failure_dependence, check_outputs, clean_outputs,
                         failed_samples_error, fill_values, status_codes)
 from .distributions import Problem
+from .protocol import DesignMethod, DesignPlan, policy_of
 from workbench.messages import OptionError, about
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "saltelli_estimates",
@@ -985,3 +986,103 @@ def max_halfwidth(result: xr.Dataset) -> float:
             if defined.any():
                 widest = max(widest, float(half[defined].max()))
     return widest
+
+
+#: What a streamed analysis holds, whatever N (its blocks).
+STREAMED_BYTES = 512 * 2**20
+
+
+class SobolMethod(DesignMethod):
+    """Sobol' indices as a study method: a fixed design, or with ``samples = "auto"`` its
+    prefixes N = 64, 128, ... proposed until the widest half-width is below
+    ``target_halfwidth``; the analysis adds the indices against N' (designs up to
+    :data:`IN_MEMORY_ROWS` rows) and along time (stored time series)."""
+
+    auto_samples = True
+    extendable = True
+    streams_outputs = True
+
+    def __init__(self):
+        import sys
+
+        super().__init__(sys.modules[__name__])
+
+    def held_bytes(self, evaluations, n_outputs, n_inputs, options) -> int:
+        return (evaluations * 8 * n_outputs * 6 if evaluations <= IN_MEMORY_ROWS
+                else STREAMED_BYTES)
+
+    def check(self, num_vars, samples, options) -> None:
+        if isinstance(samples, int) and samples & (samples - 1):
+            low = 1 << (samples.bit_length() - 1)
+            warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the "
+                          "Sobol' sequence keeps its balance properties only at powers of 2 "
+                          f"(e.g. {low} or {low * 2})", UserWarning, stacklevel=2)
+
+    def plan(self, study, model, log=lambda msg: None, extend_rows=0) -> "SobolPlan":
+        design = self.design(study)
+        stages = None
+        if study.samples == AUTO:
+            per = design.n_samples // design.n
+            stages = [(n, n * per) for n in auto_sizes(study.options)]
+        return SobolPlan(self, study, design, stages, extend_rows, log)
+
+    def finish(self, plan: "SobolPlan", ds: xr.Dataset, analysis: xr.Dataset,
+               rows) -> xr.Dataset:
+        from workbench import names as N
+
+        design = plan.design
+        if design.n_samples <= IN_MEMORY_ROWS:  # the indices against N'
+            outputs, status = plan.outputs()
+            ds = ds.merge(convergence(design, outputs, status, **policy_of(plan.study),
+                                      full=analysis, sizes=plan.sizes()))
+        if plan.widths:  # samples = "auto": what the stopping rule compared, per stage
+            ds = ds.merge(xr.Dataset({N.MAX_HALFWIDTH_CONVERGENCE: (
+                "n_base", np.array(plan.widths, dtype=float), {
+                    "units": "1", "long_name": "widest confidence half-width of the reported "
+                                               "indices at each stage N' (the stopping rule's)",
+                    "target_halfwidth": plan.study.options["target_halfwidth"]})},
+                coords={"n_base": ("n_base", np.array(plan.sizes()))}))
+        series = rows.series(ds)
+        if series:
+            ds = ds.merge(time_resolved(design, series, plan.evaluated.status))
+        return ds
+
+
+class SobolPlan(DesignPlan):
+    """The stages of a Sobol' study (one, or the doublings of ``samples = "auto"``)."""
+
+    def __init__(self, method, study, design, stages, extend_rows, log):
+        super().__init__(method, study, design, stages, extend_rows)
+        self.auto = stages is not None
+        self.widths: list[float] = []
+        self.log = log
+
+    def stop(self, evaluated) -> bool:
+        if not self.auto:
+            return True
+        from .protocol import quiet_analysis
+
+        result = quiet_analysis(self.method, self.design, evaluated, self.study)
+        widest, target = max_halfwidth(result), self.study.options["target_halfwidth"]
+        met = widest < target
+        self.widths.append(widest)
+        self.log(f"N = {self.design.n}: widest half-width {widest:.4g} "
+                 f"{'<' if met else '>='} target {target:g}" + ("" if met else "; doubling N"))
+        return met
+
+    def sizes(self):
+        """The base sizes of the stages run (``samples = "auto"``), else None."""
+        return [n for n, _ in self.stages[:len(self.widths)]] if self.widths else None
+
+    def run_attrs(self) -> dict:
+        from workbench import names as N
+
+        if not self.auto:
+            return {}
+        target = self.study.options["target_halfwidth"]
+        return {"samples_rule": "auto", N.AUTO_TARGET: target,
+                N.AUTO_CONVERGED: int(self.widths[-1] < target)}
+
+
+#: Sobol' indices as a study method.
+SOBOL = SobolMethod()

@@ -39,7 +39,7 @@ from workbench.methods import Problem, get_method
 from workbench.methods.distributions import Dependence, ParameterSpec
 from workbench.models import get_model
 from workbench.study import cost
-from workbench.study.schema import (FAMILIES, SWEEP, OutputSpec, StudyError, StudyIssue,
+from workbench.study.schema import (FAMILIES, OutputSpec, StudyError, StudyIssue,
                                     given_values, parse_toml, validate_document,
                                     validate_execution, variable_name)
 
@@ -100,6 +100,8 @@ class Study:
     source_text: str = field(repr=False)
     source_path: str | None = None
     dependence: object = None  # workbench.methods.distributions.Dependence or None
+    #: The estimated cost (:func:`workbench.study.cost.check`), set once validated.
+    cost: object = field(default=None, compare=False, repr=False)
 
     def content(self) -> dict:
         """Return the JSON-compatible content that determines the results (what :meth:`hash`
@@ -144,6 +146,8 @@ class Study:
         :class:`StudyError` for an unknown setting or an invalid value.
         """
         given = {k: v for k, v in execution.items() if v is not None}
+        if not given:
+            return self
         merged = dict(self.execution)
         if "workers" in given:
             merged.pop("scheduler", None)
@@ -151,7 +155,8 @@ class Study:
             merged.pop("workers", None)
         merged.update(given)
         source = f"{self.source_path or '<string>'} (overrides)"
-        return dataclasses.replace(self, execution=validate_execution(merged, source))
+        study = dataclasses.replace(self, execution=validate_execution(merged, source))
+        return dataclasses.replace(study, cost=cost.check(study))
 
     def n_evaluations(self) -> int:
         """Return the model evaluations of the whole run: the design's (``n_evaluations`` of
@@ -164,8 +169,9 @@ class Study:
 
     @property
     def analysis(self) -> str | None:
-        """The method whose design is run: :attr:`method`, a sweep's :attr:`sweep_method`."""
-        return self.sweep_method if self.method == SWEEP else self.method
+        """The method whose design is run: :attr:`method`, a sweep's :attr:`sweep_method`
+        (None for a sweep without ``[parameters]``)."""
+        return self.sweep_method if self.sweep else self.method
 
     def sample_options(self) -> dict:
         """Return the options that shape the design (:attr:`options` but
@@ -183,6 +189,10 @@ class Study:
     def model_object(self):
         """Return the study's model (:func:`workbench.models.get_model`)."""
         return get_model(self.model)
+
+    def method_object(self):
+        """Return the study's method (:func:`workbench.methods.get_method`)."""
+        return get_method(self.method)
 
 
 def _json_default(value):
@@ -275,5 +285,5 @@ def _build(text: str, source: str, path: str | None) -> Study:
         dependence=None if doc.dependence is None else Dependence(
             tuple(doc.dependence.parameters), tuple(map(tuple, doc.dependence.correlation))),
     )
-    cost.check(built, source)  # refuse what cannot fit, before anything is allocated
-    return built
+    # refuse what cannot fit, before anything is allocated
+    return dataclasses.replace(built, cost=cost.check(built, source))

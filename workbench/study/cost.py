@@ -16,6 +16,7 @@ import os
 import re
 from dataclasses import dataclass
 
+from workbench.methods import get_method
 from workbench.study.errors import StudyError, StudyIssue
 
 __all__ = ["Cost", "estimate", "check", "limits", "physical_memory", "size_text",
@@ -30,10 +31,6 @@ MAX_ARCHIVE_BYTES = 10**12
 #: Memory of one row of a chunk in flight, besides its stored values (the steady core needs
 #: about 1 kB per row; see docs/running.md).
 ROW_BYTES = 1024
-
-#: What a streamed Sobol' analysis holds, whatever N (its blocks).
-_STREAMED_BYTES = 512 * 2**20
-
 
 @dataclass(frozen=True)
 class Cost:
@@ -133,9 +130,7 @@ def estimate(study, chunk_rows: int | None = None) -> Cost:
     names = list(dict.fromkeys(outputs))
     width = len(names)  # values per row (one per output; curves counted as one)
     wide = any(_has_extra_dims(model, name) for name in names)
-    n_params = len(study.parameters)
-    if study.method == "sweep":
-        n_params += len(study.sweep)
+    n_params = len(study.parameters) + len(study.sweep)
     row_store = 8 * (n_params + width) + 1  # inputs, outputs, status
     rows = chunk_rows or study.execution.get("chunk_size") or DEFAULT_CHUNK_SIZE
     rows = max(1, min(int(rows), max(evaluations, 1)))
@@ -143,35 +138,15 @@ def estimate(study, chunk_rows: int | None = None) -> Cost:
     workers = int(study.execution.get("workers") or 1)
     in_flight = chunk_bytes * (1 + min(workers, 4))
 
-    method = study.analysis
     n_out = max(1, len(study.outputs))
-    held = 0
-    if study.method == "sweep":  # every cell's rows are held, then analysed cell by cell
-        held = evaluations * (row_store + 8 * n_out * 2)
-    elif method == "sobol":
-        from workbench.methods import sobol
-
-        held = (evaluations * 8 * n_out * 6 if evaluations <= sobol.IN_MEMORY_ROWS
-                else _STREAMED_BYTES)
-    elif method is not None:
-        held = evaluations * (8 * n_out * 3 + 1)
-        if method in ("morris", "fast", "pce"):  # the design is held
-            held += evaluations * 8 * n_params * 2
-    if method == "pce":
-        held += _pce_bytes(study, evaluations)
+    method = study.method_object()
+    held = method.held_bytes(evaluations, n_out, n_params, study.options)
+    if method.delegates and study.analysis is not None:  # a sweep's method, cell by cell
+        cells = math.prod(len(v) for v in study.sweep.values())
+        held += get_method(study.analysis).held_bytes(evaluations // max(1, cells), n_out,
+                                                      len(study.parameters), study.options)
     archive = evaluations * row_store
     return Cost(evaluations, rows, chunk_bytes, in_flight + held, archive, wide)
-
-
-def _pce_bytes(study, evaluations: int) -> int:
-    """The PCE regression's matrices: points x terms, a few copies."""
-    from workbench.methods import pce
-
-    order = study.options.get("order") or study.options.get("max_order") or 8
-    d = max(1, len(study.parameters))
-    points = evaluations // max(1, math.prod(len(v) for v in study.sweep.values())
-                                if study.sweep else 1)
-    return 4 * 8 * points * pce.n_terms(d, int(order))
 
 
 def check(study, source: str | None = None, chunk_rows: int | None = None) -> Cost | None:

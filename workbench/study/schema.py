@@ -26,24 +26,20 @@ from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Di
 from pydantic.fields import FieldInfo
 
 from workbench.messages import OptionError, fmt, issue, no_repeats
-from workbench.methods import METHODS, RELIABILITY as ADAPTIVE, get_method
+from workbench.methods import get_method, method_names
 from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, DistributionType,
                                              Family, Number, choice_refusal, correlation_issues,
                                              dependence_refusal)
 from workbench.models import DEFAULT_MODEL, get_model, model_names
-from workbench.names import RELIABILITY, variable_name
+from workbench.names import variable_name
 from workbench.registry import Input, Output, nearest, suggest
 from workbench.study.errors import StudyError, StudyIssue
 from workbench.study.outputs import OutputSpec, is_transform_call
 
-__all__ = ["StudyIssue", "StudyError", "OutputSpec", "variable_name", "FAMILIES", "SWEEP",
+__all__ = ["StudyIssue", "StudyError", "OutputSpec", "variable_name", "FAMILIES",
            "parse_toml", "validate_document", "document_schema", "ExecutionSection",
            "FileExecutionSection", "validate_execution", "issues_from_validation_error",
            "given_values"]
-
-#: The pseudo-method of a flight table over settings and numbers.
-SWEEP = "sweep"
-
 
 _SECTIONS = ("study", "model", "parameters", "dependence", "execution", "sweep", "event")
 
@@ -79,8 +75,11 @@ class _Context:
     inputs: dict[str, Input] | None = None  # the model's inputs (None: unknown model)
     outputs: dict[str, Output] | None = None
     method_options: dict[str, dict] = field(default_factory=dict)  # OPTIONS of every method
-    method: str | None = None              # valid method (incl. "sweep"), else None
+    method: str | None = None              # valid method, else None
     analysis: str | None = None            # method whose options apply (sweep -> sweep_method)
+    methods: dict = field(default_factory=dict)  # every study method, name -> Method
+    method_obj: Any = None                 # the method's Method (its declarations), else None
+    analysis_obj: Any = None               # the analysis' Method, else None
     analysis_known: bool = False           # False: method/sweep_method invalid, skip checks
     fixed: frozenset = frozenset()
     uncertain: frozenset = frozenset()
@@ -99,27 +98,38 @@ def _ctx(info: ValidationInfo) -> _Context:
 
 
 def _methods() -> dict:
-    """Every study method, name -> module (``METHODS`` and the reliability ``ADAPTIVE``)."""
-    return {**METHODS, **ADAPTIVE}
+    """Every study method, name -> :class:`~workbench.methods.Method` (built in, registered,
+    installed; an entry point that fails to load is left out here and reported when a study
+    names it)."""
+    out = {}
+    for name in method_names():
+        try:
+            out[name] = get_method(name)
+        except ValueError:
+            continue
+    return out
 
 
-def method_options() -> dict[str, dict]:
+def method_options(methods: dict | None = None) -> dict[str, dict]:
     """Return ``{method: OPTIONS}`` of every study method."""
-    return {name: dict(module.OPTIONS) for name, module in _methods().items()}
+    return {name: dict(m.OPTIONS) for name, m in (methods or _methods()).items()}
 
 
 def _peek(raw: dict) -> _Context:
     """Read the raw values every section's validation depends on, defensively."""
     study, model, params, sweep = (raw[k] if isinstance(raw.get(k), dict) else {}
                                    for k in ("study", "model", "parameters", "sweep"))
-    options = method_options()
+    methods = _methods()
+    options = method_options(methods)
     method = study.get("method")
-    method = method if isinstance(method, str) and method in (*options, SWEEP) else None
+    if isinstance(method, str) and method not in methods and method in method_names():
+        get_method(method)  # an installed method that fails to load: its own message
+    method = method if isinstance(method, str) and method in options else None
     analysis, known = method, method is not None
-    if method == SWEEP:
+    if method is not None and methods[method].delegates:
         sm = study.get("sweep_method")
         if sm is None:
-            analysis = "montecarlo" if params else None
+            analysis = methods[method].default_inner if params else None
         elif isinstance(sm, str) and sm in options:
             analysis = sm
         else:
@@ -134,6 +144,9 @@ def _peek(raw: dict) -> _Context:
         method_options=options,
         method=method,
         analysis=analysis,
+        methods=methods,
+        method_obj=methods.get(method),
+        analysis_obj=methods.get(analysis),
         analysis_known=known,
         fixed=frozenset(k for k in model if k != "name"),
         uncertain=frozenset(params),
@@ -288,14 +301,12 @@ def _refused(message: str):
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
-#: Reliability methods that take no ``samples`` (they follow a solver).
-_NO_SAMPLES = tuple(name for name, m in ADAPTIVE.items() if not m.samples)
-
-_SAMPLES_TEXT = ("sobol: base N (or \"auto\" with target_halfwidth and max_samples); morris: "
-                 "trajectories; fast: samples per parameter; pce: design points; montecarlo, "
-                 "delta, pawn, rbd_fast: total samples; shapley: trajectories; sweep: samples "
-                 "per cell; " + "; ".join(f"{k}: {m.samples}" for k, m in ADAPTIVE.items()
-                                          if m.samples) + f"; {', '.join(_NO_SAMPLES)}: none")
+def _samples_text() -> str:
+    """What ``samples`` means for every method."""
+    methods = _methods()
+    none = [k for k, m in methods.items() if not m.samples]
+    return "; ".join(f"{k}: {m.samples}" for k, m in methods.items() if m.samples) + (
+        f"; {', '.join(none)}: none" if none else "")
 
 
 #: Longest study name: it names the archive (``<name>.nc``), its checkpoint folder
@@ -317,7 +328,7 @@ def _check_name(value: str) -> str:
 
 
 def _check_method(value: str, info: ValidationInfo) -> str:
-    valid = (*_ctx(info).method_options, SWEEP)
+    valid = tuple(_ctx(info).method_options)
     if value not in valid:
         raise issue(f"unknown method {value!r}{suggest(value, valid)}; methods: "
                     f"{', '.join(valid)}")
@@ -396,9 +407,10 @@ def _applies(option: str):
             return value
         owners = [m for m, opts in ctx.method_options.items() if option in opts]
         scope = f"applies to {', '.join(owners)}" + (" only" if len(owners) == 1 else "")
-        if ctx.method == SWEEP and ctx.analysis is None:
+        delegates = ctx.method_obj is not None and ctx.method_obj.delegates
+        if delegates and ctx.analysis is None:
             raise issue(f"{option} {scope}; a sweep without [parameters] takes no method options")
-        shown = ctx.analysis if ctx.method != SWEEP else \
+        shown = ctx.analysis if not delegates else \
             f"sweep with sweep_method = {ctx.analysis!r}"
         raise issue(f"{option} {scope} (the method is {shown})")
 
@@ -414,9 +426,9 @@ class _StudyBase(BaseModel):
         description="the study's name (letters, digits, '.', '_', '-')")
     description: StrictStr = ""
     method: Annotated[StrictStr, AfterValidator(_check_method)] = Field(
-        description=", ".join([*METHODS, SWEEP, *ADAPTIVE][:-1]) + f" or {[*ADAPTIVE][-1]}")
-    samples: PositiveInt | Literal["auto"] | None = Field(None, validate_default=True,
-                                                          description=_SAMPLES_TEXT)
+        description="a study method (haor methods lists them)")
+    samples: PositiveInt | Literal["auto"] | None = Field(
+        None, validate_default=True, description="what it means is the method's (haor methods)")
     seed: Annotated[StrictInt, Field(ge=0)] = 0
     outputs: Annotated[list[Annotated[StrictStr, AfterValidator(_check_output)]],
                        Field(min_length=1), AfterValidator(no_repeats)] = Field(
@@ -447,18 +459,19 @@ class _StudyBase(BaseModel):
     @classmethod
     def _samples(cls, value: int | None, info: ValidationInfo) -> int | None:
         ctx = _ctx(info)
-        deterministic = ctx.method == SWEEP and not ctx.uncertain
-        if ctx.method in _NO_SAMPLES:
+        m = ctx.method_obj
+        deterministic = m is not None and m.delegates and not ctx.uncertain
+        if m is not None and not m.samples:
             if value is not None:
                 raise issue(f"{ctx.method} draws no samples (it follows its solver to the design "
                             "point): remove samples")
             return value
         if value is None and not deterministic:
-            raise issue(f"missing required key: {_SAMPLES_TEXT}")
+            raise issue(f"missing required key: {_samples_text()}")
         if value is not None and deterministic:
             raise issue("a sweep without [parameters] evaluates each cell once: remove samples "
                         "(or add [parameters] to sample inputs in every cell)")
-        if value == "auto" and ctx.method != "sobol":
+        if value == "auto" and m is not None and not m.auto_samples:
             raise issue(f"samples = \"auto\" applies to method = \"sobol\" only (the method is "
                         f"{ctx.method}): give a number")
         return value
@@ -476,13 +489,16 @@ class _StudyBase(BaseModel):
     @classmethod
     def _sweep_method(cls, value: str | None, info: ValidationInfo) -> str | None:
         ctx = _ctx(info)
+        m = ctx.method_obj
+        delegates = m is not None and m.delegates
         if value is None:
-            return "montecarlo" if ctx.method == SWEEP and ctx.uncertain else None
-        if ctx.method is not None and ctx.method != SWEEP:
+            return m.default_inner if delegates and ctx.uncertain else None
+        if m is not None and not delegates:
             raise issue(f"sweep_method applies only with method = \"sweep\" "
                         f"(the method is {ctx.method})")
-        designs = [m for m in ctx.method_options if m not in RELIABILITY]
-        if value in RELIABILITY:
+        methods = ctx.methods
+        designs = [k for k, v in methods.items() if v.per_cell]
+        if value in methods and not methods[value].per_cell:
             raise issue(f"sweep_method cannot be {value}: a reliability method is not run per "
                         f"sweep cell; sweep_method is one of {', '.join(designs)}")
         if value not in ctx.method_options:
@@ -496,16 +512,17 @@ class _StudyBase(BaseModel):
     @field_validator("on_failure", mode="after")
     @classmethod
     def _on_failure(cls, value: str, info: ValidationInfo) -> str:
-        method = _ctx(info).method
-        if method in RELIABILITY and value not in ("error", "outside"):
-            raise issue(f"{method} takes on_failure = \"error\" (stop at the first failed "
-                        "evaluation) or \"outside\" (count failed evaluations as outside the "
-                        f"event), not {value!r}")
-        if value == "outside" and method is not None and method not in RELIABILITY:
-            raise issue(f"on_failure = \"outside\" applies to the reliability methods "
-                        f"({', '.join(RELIABILITY)}) only; {method} takes \"error\", \"drop\" "
-                        "or \"fill\"")
-        refused = getattr(_methods().get(_ctx(info).analysis), "REFUSED_POLICIES", {})
+        ctx = _ctx(info)
+        method, m = ctx.method, ctx.method_obj
+        takers = [k for k, v in ctx.methods.items() if value in v.policies]
+        if m is not None and not m.delegates and value not in m.policies:
+            if "outside" in m.policies:
+                raise issue(f"{method} takes on_failure = \"error\" (stop at the first failed "
+                            "evaluation) or \"outside\" (count failed evaluations as outside "
+                            f"the event), not {value!r}")
+            raise issue(f"on_failure = {value!r} applies to {', '.join(takers)} only; "
+                        f"{method} takes {', '.join(map(repr, m.policies))}".replace("'", '"'))
+        refused = getattr(ctx.analysis_obj, "refused_policies", {})
         if value in refused:
             raise issue(refused[value])
         return value
@@ -527,13 +544,18 @@ class _StudyBase(BaseModel):
         return value
 
 
-@lru_cache(maxsize=None)
-def _study_section() -> type[BaseModel]:
+def _options_key() -> tuple:
+    """The methods' options models: what the ``[study]`` section is built from."""
+    return tuple((name, m.Options) for name, m in _methods().items())
+
+
+@lru_cache(maxsize=16)
+def _study_section(options: tuple) -> type[BaseModel]:
     """``[study]`` with one optional field per method option, typed by the methods' own
-    ``Options`` models (validated strictly: TOML types, no coercion)."""
+    ``Options`` models (:func:`_options_key`; validated strictly: TOML types, no coercion)."""
     fields: dict[str, Any] = {}
-    for module in _methods().values():
-        for name, spec in module.Options.model_fields.items():
+    for _, options_cls in options:
+        for name, spec in options_cls.model_fields.items():
             if name in fields or name in _StudyBase.model_fields:
                 continue
             checks = [*spec.metadata, AfterValidator(_applies(name))]
@@ -668,7 +690,7 @@ def validate_execution(settings: dict, source: str) -> dict:
 def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
     ctx = _ctx(info)
     given = given_values(section)
-    if ctx.method is not None and ctx.method != SWEEP and not given:
+    if ctx.method_obj is not None and ctx.method_obj.needs_parameters and not given:
         raise issue(f"method {ctx.method} needs at least one uncertain input: add a "
                     "[parameters.<input>] table with a distribution")
     categorical = [k for k, v in given.items() if isinstance(v, Choice)]
@@ -687,10 +709,9 @@ def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
 def _accepts(ctx: _Context) -> frozenset:
     """What the method in force takes beyond independent continuous inputs (``ACCEPTS``);
     everything when the method is unknown (its own error is reported)."""
-    methods = _methods()
-    if ctx.analysis is None or ctx.analysis not in methods:
+    if ctx.analysis_obj is None:
         return frozenset({"dependent", "choice"})
-    return getattr(methods[ctx.analysis], "ACCEPTS", frozenset())
+    return ctx.analysis_obj.accepts
 
 
 def _check_correlation(matrix: list, info: ValidationInfo) -> list:
@@ -733,27 +754,31 @@ class DependenceSection(_Section):
         return self
 
 
-def _only_with(methods: tuple, missing: str, unwanted: str):
+def _only_with(declaration: str, missing: str, unwanted: str):
     """Validator (before the values are checked): the section is given if and only if the
-    method is one of ``methods``; the messages may name the ``{method}``."""
+    method declares ``declaration``; the messages may name the ``{method}`` and the
+    ``{takers}`` (the methods that declare it)."""
 
     def check(section: Any, info: ValidationInfo) -> Any:
-        method = _ctx(info).method
-        if method is not None and (method in methods) != (section is not None):
-            raise issue((missing if section is None else unwanted).format(method=method))
+        ctx = _ctx(info)
+        m = ctx.method_obj
+        if m is not None and bool(getattr(m, declaration)) != (section is not None):
+            takers = ", ".join(k for k, v in ctx.methods.items() if getattr(v, declaration))
+            raise issue((missing if section is None else unwanted).format(
+                method=ctx.method, takers=takers))
         return section
 
     return check
 
 
 _sweep_wanted = _only_with(
-    (SWEEP,), "method = \"sweep\" needs a [sweep] section: input name -> list of values",
+    "delegates", "method = \"sweep\" needs a [sweep] section: input name -> list of values",
     "[sweep] applies only with method = \"sweep\" (the method is {method}); uncertain inputs "
     "go in [parameters]")
 _event_wanted = _only_with(
-    RELIABILITY, "method {method} needs an [event] section: output = \"...\", threshold = "
+    "needs_event", "method {method} needs an [event] section: output = \"...\", threshold = "
     "number, direction = \">=\" (or \">\", \"<=\", \"<\")", "[event] applies only to the "
-    f"reliability methods ({', '.join(RELIABILITY)}); the method is {{method}}")
+    "reliability methods ({takers}); the method is {method}")
 
 
 def _check_sweep(section: BaseModel | None, info: ValidationInfo) -> BaseModel | None:
@@ -780,36 +805,23 @@ class _Document(BaseModel):
                                 "continuous inputs only", ("dependence", "parameters", i))
         if ctx.analysis is None:
             return self
-        module = get_method(ctx.analysis)
+        module = ctx.analysis_obj
         workers = self.execution.workers  # type: ignore[attr-defined]
-        if ctx.analysis in RELIABILITY and workers is not None and workers > 1:
-            raise issue(f"{ctx.analysis} evaluates the blocks of points OpenTURNS asks for one "
+        if module.sequential and workers is not None and workers > 1:
+            raise issue(f"{ctx.analysis} evaluates the blocks of points it asks for one "
                         "after another in this process (each block depends on the last): remove "
                         "workers (or set it to 1)", ("execution", "workers"))
-        check = getattr(module, "n_evaluations", None)
-        if check is None:
-            return self
         study = self.study  # type: ignore[attr-defined]
         given = {k: getattr(study, k) for k in ctx.method_options[ctx.analysis]
                  if getattr(study, k, None) is not None}
         num_vars = len(given_values(self.parameters))  # type: ignore[attr-defined]
         try:
-            check(num_vars, study.samples, **given)
+            module.n_evaluations(num_vars, study.samples, **given)
         except (TypeError, ValueError) as exc:  # an OptionError names its key
             key = ("study", exc.key) if isinstance(exc, OptionError) else ("study",)
             raise issue(str(exc), key) from None
-        _check_design_like_run(ctx.analysis, study.samples)
+        module.check(num_vars, study.samples, given)
         return self
-
-
-def _check_design_like_run(method: str, samples) -> None:
-    """Warn of a Sobol' N that is not a power of 2 (what ``haor run`` warns of, validation
-    warns of too); the methods' ``n_evaluations`` refuse the rest."""
-    if method == "sobol" and isinstance(samples, int) and samples & (samples - 1):
-        low = 1 << (samples.bit_length() - 1)
-        warnings.warn(f"study.samples: sobol: N = {samples} is not a power of 2; the Sobol' "
-                      f"sequence keeps its balance properties only at powers of 2 (e.g. "
-                      f"{low} or {low * 2})", UserWarning, stacklevel=2)
 
 
 def _check_event_output(label: str, info: ValidationInfo) -> str:
@@ -841,10 +853,11 @@ class EventSection(_Section):
 
 
 @lru_cache(maxsize=64)
-def document_schema(model, inputs: tuple[Input, ...]) -> type[BaseModel]:
+def document_schema(model, inputs: tuple[Input, ...], options: tuple = ()) -> type[BaseModel]:
     """Build (and cache) the pydantic model of a study file for ``model`` (``None``: not a
-    valid model, its sections' names go unchecked) and its ``inputs`` in this file."""
-    study = _study_section()
+    valid model, its sections' names go unchecked), its ``inputs`` in this file and the
+    methods' ``options`` (:func:`_options_key`)."""
+    study = _study_section(options or _options_key())
     if model is None:
         model_cls: Any = _UnknownModelSection
         params_cls: Any = dict[str, DistributionType]
@@ -917,7 +930,7 @@ def validate_document(raw: dict, source: str) -> Validated:
     Raises :class:`StudyError` with one :class:`StudyIssue` per problem, in file order.
     """
     ctx = _peek(raw)
-    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()))
+    schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()), _options_key())
     try:
         document = schema.model_validate(raw, context={"study": ctx})
     except ValidationError as exc:
