@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from workbench.names import (INPUT_PARAMETER, INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE,
-                             input_name)
+from workbench.names import (INPUT_PARAMETER, INPUTS, INPUTS_ATTRS, OUTPUT_UNITS,
+                             PARAMETER_UNITS, UNITS_NOTE, input_name)
 
 __all__ = ["write_archive", "InputsFirst", "open_archive", "provenance", "check_output_path",
            "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
@@ -750,7 +750,6 @@ def _join_inputs(ds: xr.Dataset, lazy: bool) -> xr.Dataset:
     names = [input_name(str(p)) for p in ds["parameter"].values]
     if not names or not all(n in ds.data_vars for n in names):
         return ds
-    from workbench.execution.assemble import INPUTS_ATTRS
 
     if lazy:
         import dask.array as da

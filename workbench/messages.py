@@ -62,3 +62,11 @@ def about(key: str):
         raise
     except ValueError as exc:
         raise OptionError(str(exc), key) from None
+
+
+def size_text(n: float) -> str:
+    """A byte count in words: ``1.5 GB``."""
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB", "EB"):
+        if abs(n) < 1000 or unit == "EB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
+        n /= 1000

@@ -17,7 +17,7 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "LEVEL_THRESHOLD", "LEVEL_PROBABILITY", "LEVEL_CONDITIONAL_PROBABILITY",
            "EVALUATION_BLOCK", "FIRST_ORDER", "DELTA", "PAWN_STATISTICS", "pawn_name",
            "SOURCE_ARCHIVE", "SOURCE_SHA256", "SOURCE_METHOD", "SOURCE_STUDY_HASH", "INPUTS",
-           "INPUT_PARAMETER", "input_name", "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE",
+           "INPUT_PARAMETER", "input_name", "INPUTS_ATTRS", "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE",
            "SHAPLEY", "SHAPLEY_VARIANCE", "PCE_Q2", "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION",
            "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE", "AUTO_TARGET", "AUTO_CONVERGED",
            "EXTENDED_FROM"]
@@ -181,3 +181,10 @@ def stored_name(name: str, taken) -> str:
 #: output-variance units; each with its ``_conf`` half-width (:func:`conf_name`).
 SHAPLEY = "shapley"
 SHAPLEY_VARIANCE = "shapley_variance"
+
+
+#: Attributes of the ``inputs(sample, parameter)`` matrix. CF gives a variable one unit, and
+#: the inputs have one each: the matrix has no ``units`` (CF reads that as dimensionless, so
+#: ``units_note`` says where the units are) and ``parameter_units`` holds every input's.
+INPUTS_ATTRS = {"long_name": "uncertain input values of every sample",
+                UNITS_NOTE: f"the units of each input: coordinate {PARAMETER_UNITS}"}

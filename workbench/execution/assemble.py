@@ -12,18 +12,11 @@ import sys
 import xarray as xr
 
 from workbench import registry
-from workbench.names import (INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, stored_name,
+from workbench.names import (INPUTS, INPUTS_ATTRS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, stored_name,
                              variable_name)
 
 __all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs", "row_variables",
            "summary_line", "label_output_coord", "model_outputs", "logger", "INPUTS_ATTRS"]
-
-#: Attributes of the ``inputs(sample, parameter)`` matrix. CF gives a variable one unit, and
-#: the inputs have one each: the matrix has no ``units`` (CF reads that as dimensionless, so
-#: ``units_note`` says where the units are) and ``parameter_units`` holds every input's.
-INPUTS_ATTRS = {"long_name": "uncertain input values of every sample",
-                UNITS_NOTE: f"the units of each input: coordinate {PARAMETER_UNITS}"}
-
 
 def model_outputs(study) -> tuple[str, ...]:
     """Return the model outputs a study evaluates: analysed, then stored, each once."""

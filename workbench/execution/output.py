@@ -73,7 +73,7 @@ def check_disk(target: Path, cost) -> None:
     OSError
         ENOSPC, naming the folder, the estimate and the space free.
     """
-    from workbench.study.cost import size_text
+    from workbench.messages import size_text
 
     folder = next((p for p in Path(target).parents if p.is_dir()), Path("."))
     partial = Path(target).with_name(Path(target).name + ".partial")

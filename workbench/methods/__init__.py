@@ -54,7 +54,7 @@ from importlib.metadata import entry_points
 
 from . import fast, montecarlo, morris, pce, shapley, sobol
 from .given_data import GIVEN_DATA
-from ._design import Design
+from ._design import Design, MethodOptions
 from ._failures import FailedSamplesError
 from .distributions import (DISTRIBUTIONS, ParameterSpec, Problem, make_distribution, support,
                             unknown_name_message)
@@ -65,7 +65,7 @@ from .sweep import SweepMethod
 __all__ = ["METHODS", "DISTRIBUTIONS", "Design", "FailedSamplesError", "ParameterSpec",
            "Problem", "get_method", "method_names", "register_method", "unregister_method",
            "make_distribution", "support", "Method", "DesignMethod", "Plan", "Stage", "Block",
-           "Evaluated", "ENTRY_POINT_GROUP"]
+           "Evaluated", "MethodOptions", "ENTRY_POINT_GROUP"]
 
 #: The entry-point group of methods installed by packages.
 ENTRY_POINT_GROUP = "workbench.methods"

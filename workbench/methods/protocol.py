@@ -244,15 +244,17 @@ def policy_of(study) -> dict:
 
 
 class DesignMethod(Method):
-    """A method with a design up front, from one module of this package (SALib's pairing):
-    the module's ``Options``, ``ACCEPTS``, ``REFUSED_POLICIES``, ``sample``, ``analyse`` and
-    ``n_evaluations``.
+    """A method with a design up front: a sampler and its analyser (SALib's pairing), from
+    one module of this package (its ``Options``, ``ACCEPTS``, ``REFUSED_POLICIES``,
+    ``sample``, ``analyse`` and ``n_evaluations``), or a subclass that defines them (a
+    user's method: ``name``, ``Options``, ``n_evaluations``, ``sample``, ``analyse``).
 
     Parameters
     ----------
-    module : module or object
+    module : module or object, optional
         The method's module (:mod:`.sobol`, :mod:`.morris`, ...) or an object with the same
-        attributes (:class:`~workbench.methods.given_data.GivenDataMethod`).
+        attributes (:class:`~workbench.methods.given_data.GivenDataMethod`); None for a
+        subclass that defines the methods itself.
     name : str, optional
         Default: the module's ``METHOD`` (or ``name``).
     held : callable, optional
@@ -261,13 +263,17 @@ class DesignMethod(Method):
         Any :class:`Method` attribute (``per_cell``, ``reads_archives``...).
     """
 
-    def __init__(self, module, name: str | None = None, held=None, **declarations):
+    def __init__(self, module=None, name: str | None = None, held=None, **declarations):
         self.module = module
-        self.name = name or getattr(module, "METHOD", None) or module.name
-        self.Options = module.Options
-        self.accepts = frozenset(getattr(module, "ACCEPTS", frozenset()))
-        self.refused_policies = MappingProxyType(dict(getattr(module, "REFUSED_POLICIES", {})))
         self._held = held
+        if module is not None:
+            self.name = name or getattr(module, "METHOD", None) or module.name
+            self.Options = module.Options
+            self.accepts = frozenset(getattr(module, "ACCEPTS", frozenset()))
+            self.refused_policies = MappingProxyType(dict(getattr(module, "REFUSED_POLICIES",
+                                                                  {})))
+        elif name is not None:
+            self.name = name
         for key, value in declarations.items():
             if not hasattr(Method, key):
                 raise TypeError(f"{key!r} is not a Method declaration")

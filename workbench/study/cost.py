@@ -16,6 +16,7 @@ import os
 import re
 from dataclasses import dataclass
 
+from workbench.messages import size_text
 from workbench.methods import get_method
 from workbench.study.errors import StudyError, StudyIssue
 
@@ -51,14 +52,6 @@ class Cost:
         return (f"{self.evaluations:,} evaluations, {about}{size_text(self.archive_bytes)} "
                 f"archive, {about}{size_text(self.memory_bytes)} memory "
                 f"({self.chunk_rows:,}-row chunks)")
-
-
-def size_text(n: float) -> str:
-    """A byte count in words: ``1.5 GB``."""
-    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB", "EB"):
-        if abs(n) < 1000 or unit == "EB":
-            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
-        n /= 1000
 
 
 _UNITS = {"": 1, "b": 1, "k": 10**3, "kb": 10**3, "m": 10**6, "mb": 10**6, "g": 10**9,
