@@ -253,18 +253,25 @@ def test_docstring_examples():
         assert doctest.testmod(mod).failed == 0
 
 
+DESIGNS = sorted(name for name, m in METHODS.items() if m.per_cell)
+
+
 def test_registry_and_nearest_name():
     assert set(METHODS) == {"sobol", "morris", "fast", "pce", "montecarlo", "delta", "pawn",
-                            "rbd_fast", "shapley"}
+                            "rbd_fast", "shapley", "sweep", "form", "sorm", "subset",
+                            "importance_sampling"}
+    assert DESIGNS == sorted(["sobol", "morris", "fast", "pce", "montecarlo", "delta", "pawn",
+                              "rbd_fast", "shapley"])
     for name, mod in METHODS.items():
-        assert get_method(name) is mod
-        for attr in ("OPTIONS", "sample", "analyse", "n_evaluations"):
+        assert get_method(name) is mod and mod.name == name
+        for attr in ("OPTIONS", "n_evaluations", "plan"):
             assert hasattr(mod, attr)
+        assert all(hasattr(mod, a) for a in ("sample", "analyse")) == (name in DESIGNS)
     with pytest.raises(ValueError, match="did you mean 'morris'"):
         get_method("moris")
 
 
-@pytest.mark.parametrize("name", sorted(METHODS))
+@pytest.mark.parametrize("name", DESIGNS)
 def test_unknown_option_names_the_valid_ones(name):
     mod = METHODS[name]
     option = list(mod.OPTIONS)[-1]

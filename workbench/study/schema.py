@@ -520,8 +520,11 @@ class _StudyBase(BaseModel):
                 raise issue(f"{method} takes on_failure = \"error\" (stop at the first failed "
                             "evaluation) or \"outside\" (count failed evaluations as outside "
                             f"the event), not {value!r}")
-            raise issue(f"on_failure = {value!r} applies to {', '.join(takers)} only; "
-                        f"{method} takes {', '.join(map(repr, m.policies))}".replace("'", '"'))
+            what = "the reliability methods, those with an [event]" if any(
+                ctx.methods[k].needs_event for k in takers) else "the methods"
+            raise issue(f"on_failure = {value!r} applies to {what} ({', '.join(takers)}) "
+                        f"only; {method} takes {', '.join(map(repr, m.policies))}"
+                        .replace("'", '"'))
         refused = getattr(ctx.analysis_obj, "refused_policies", {})
         if value in refused:
             raise issue(refused[value])
@@ -682,9 +685,10 @@ def validate_execution(settings: dict, source: str) -> dict:
     try:
         doc = _Overrides.model_validate({"execution": settings})
     except ValidationError as exc:
-        raise StudyError(source, issues_from_validation_error(exc, _Overrides, _Context())) \
-            from None
-    return doc.execution.model_dump(exclude_none=True)
+        issues = issues_from_validation_error(exc, _Overrides, _Context())
+    else:
+        return doc.execution.model_dump(exclude_none=True)
+    raise StudyError(source, issues)  # outside the handler: see validate_document
 
 
 def _check_parameters(section: BaseModel, info: ValidationInfo) -> BaseModel:
@@ -936,8 +940,11 @@ def validate_document(raw: dict, source: str) -> Validated:
     except ValidationError as exc:
         issues = issues_from_validation_error(exc, schema, ctx)
         issues.sort(key=lambda issue: _file_position(raw, issue.path))
-        raise StudyError(source, issues) from None
-    return Validated(document, ctx)
+    else:
+        return Validated(document, ctx)
+    # raised outside the handler: no pydantic error as its context, which tblib's pickling
+    # (installed by dask) would pickle and fail to unpickle
+    raise StudyError(source, issues)
 
 
 def _file_position(raw: dict, path: str) -> tuple[int, int]:
