@@ -23,7 +23,7 @@ from workbench.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS
 from workbench.plots import conf_level, exceedance_rows, flight_table_data, table_variables
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
-           "number", "reliability_section", "escape"]
+           "number", "reliability_section", "escape", "degenerate_note"]
 
 _PP = ("output", "parameter")
 
@@ -106,6 +106,24 @@ def _sample_table(ds, out) -> list[Table]:
                  ("samples", "finite", "mean", "std", "min", "max", "units"),
                  [(v.size, fv.size, number(fv.mean()), number(std), number(fv.min()),
                    number(fv.max()), ds[out].attrs.get("units", ""))], tuple(range(6)))]
+
+
+def degenerate_note(ds: xr.Dataset, out: str) -> str:
+    """One line for an analysed output that leaves nothing to analyse: the same value in
+    every sample, or no finite sample ("" otherwise, and for an output without samples)."""
+    if _dims(ds, out) != ("sample",):
+        return ""
+    v = np.asarray(ds[out].values, dtype=float)
+    fv = v[np.isfinite(v)]
+    if v.size and not fv.size:
+        return (f"no finite value in any of the {v.size} samples (every sample failed): no "
+                "statistics and no indices")
+    if v.size > 1 and fv.size == v.size and np.all(fv == fv[0]):
+        units = ds[out].attrs.get("units", "")
+        unit = f" {units}" if units not in ("", "1") else ""
+        return (f"{number(fv[0])}{unit} in every sample ({v.size} of {v.size}): a constant "
+                "output, so its indices are undefined (NaN in the archive)")
+    return ""
 
 
 def _index_tables(ds, out, params, level) -> list[Table]:
@@ -206,6 +224,10 @@ def sections(ds: xr.Dataset) -> list[Section]:
     params = [str(p) for p in ds["parameter"].values] if "parameter" in ds.coords else []
     out_sections = []
     for out in ([str(o) for o in ds["output"].values] if "output" in ds.coords else []):
+        degenerate = degenerate_note(ds, out)
+        if degenerate:  # one line, not a table of undefined indices
+            out_sections.append(Section(_label(ds, out), notes=[degenerate]))
+            continue
         section = Section(_label(ds, out), tables=_sample_table(ds, out))
         if _dims(ds, "n_effective") == ("output",):
             failed = int(ds["n_failed"].sel(output=out)) if "n_failed" in ds else 0
