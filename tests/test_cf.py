@@ -113,6 +113,7 @@ def archives(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(STUDIES))
 def test_archive_passes_the_cf_checker(archives, name):
     problems, crashed = check_cf(archives[name])
@@ -122,6 +123,7 @@ def test_archive_passes_the_cf_checker(archives, name):
     assert set(crashed) <= {"check_coordinate_variables_strict_monotonicity"}, crashed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(STUDIES))
 def test_archive_units_types_and_conventions(archives, name):
     """The rules the checker applies, restated: UDUNITS units, CF-1.8 types, Conventions."""
@@ -153,6 +155,7 @@ def test_archive_units_types_and_conventions(archives, name):
     ds.close()
 
 
+@pytest.mark.slow
 def test_envelope_archive_passes_the_cf_checker(tmp_path, capsys):
     """``haor envelope -o`` writes an archive too (the evaluate Dataset of one point)."""
     from workbench.cli import main
@@ -164,6 +167,7 @@ def test_envelope_archive_passes_the_cf_checker(tmp_path, capsys):
     assert not crashed, crashed
 
 
+@pytest.mark.slow
 def test_checker_finds_what_the_archives_used_to_have(archives, tmp_path):
     """The check can fail: the checker reports int64 counts, non-UDUNITS units, fill values
     on coordinates and a missing Conventions."""

@@ -71,6 +71,7 @@ def test_bad_choice_from_python(params, words):
         ParameterSpec("atmosphere", "choice", params)
 
 
+@pytest.mark.slow
 def test_haor_per_row_profile_equals_evaluate_per_sample():
     rng = np.random.default_rng(3)
     n = 40

@@ -97,13 +97,14 @@ def plugin_path(tmp_path_factory):
     return [str(root), str(ROOT / "examples")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(MODELS))
 @pytest.mark.parametrize("method", list(METHODS))
-def test_cli_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys, plugin_path):
+def test_cli_run_then_every_reader(method, kind, tmp_path, study_file, monkeypatch, capsys,
+                                   plugin_path):
     for path in plugin_path:
         monkeypatch.syspath_prepend(path)
-    study = tmp_path / "study.toml"
-    study.write_text(study_text(method, kind))
+    study = study_file(study_text(method, kind), "study.toml")
     nc = tmp_path / "out.nc"
     assert main(["validate", str(study)]) == 0
     assert main(["run", str(study), "-o", str(nc), "--quiet"]) == 0, capsys.readouterr().err
@@ -179,19 +180,20 @@ RELIABILITY_MODELS = {  # kind -> ([model] table, outputs, event, parameters)
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", list(RELIABILITY_MODELS))
 @pytest.mark.parametrize("method", list(RELIABILITY))
-def test_cli_reliability_run_then_every_reader(method, kind, tmp_path, monkeypatch, capsys,
+def test_cli_reliability_run_then_every_reader(method, kind, tmp_path, study_file, monkeypatch,
+                                               capsys,
                                                plugin_path):
     for path in plugin_path:
         monkeypatch.syspath_prepend(path)
     samples, extra = RELIABILITY[method]
     model, outputs, event, params = RELIABILITY_MODELS[kind]
-    study = tmp_path / "study.toml"
-    study.write_text(f'[study]\nname = "contract-{method}-{kind}"\nmethod = "{method}"\n'
-                     + (f"samples = {samples}\n" if samples else "")
-                     + f'seed = 3\noutputs = {outputs}\non_failure = "outside"\n' + extra
-                     + "[model]\n" + model + params + "[event]\n" + event)
+    study = study_file(f'[study]\nname = "contract-{method}-{kind}"\nmethod = "{method}"\n'
+                       + (f"samples = {samples}\n" if samples else "")
+                       + f'seed = 3\noutputs = {outputs}\non_failure = "outside"\n' + extra
+                       + "[model]\n" + model + params + "[event]\n" + event, "study.toml")
     nc = tmp_path / "out.nc"
     assert main(["validate", str(study)]) == 0
     assert main(["run", str(study), "-o", str(nc), "--quiet"]) == 0, capsys.readouterr().err

@@ -62,6 +62,7 @@ def _same(a, b):
         assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatch):
     from workbench.execution import executor
 
@@ -72,6 +73,7 @@ def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatc
     _same(serial, ds)
 
 
+@pytest.mark.slow
 def test_a_run_shorter_than_the_cluster_start_stays_in_process(serial, tmp_path, monkeypatch):
     """Reference: the decision rule of executor.local_is_faster. HAOR runs on every core
     itself, so a ``--workers 2`` run of it is evaluated here (no cluster is made), with the
@@ -109,35 +111,61 @@ def test_the_cluster_rule_for_a_single_threaded_model(monkeypatch):
     assert not executor.local_is_faster(*args)[0]
 
 
+@pytest.mark.slow
 def test_killed_worker_is_survived(serial, tmp_path):
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                        dashboard_address=None)
     client = distributed.Client(cluster)
     out = tmp_path / "k.nc"
     partial = out.with_name(out.name + ".partial")
+    gate = tmp_path / "gate"
     killed = {}
+
+    def hold(partial=str(partial), gate=str(gate)):
+        # In each worker: once two chunks are saved, every chunk waits until the gate file
+        # exists, so the killer finds a worker with a chunk in flight however fast or loaded
+        # the machine is (a worker the nanny restarts runs without the hold).
+        import glob
+        import os
+        import time
+
+        from workbench.execution import executor
+
+        real = executor.evaluate_rows
+
+        def held(*args, **kwargs):
+            while (len(glob.glob(os.path.join(partial, "chunk_*.npz"))) >= 2
+                   and not os.path.exists(gate)):
+                time.sleep(0.01)
+            return real(*args, **kwargs)
+        executor.evaluate_rows = held
+
+    client.run(hold)
 
     def killer():
         # Kill, with SIGKILL, a worker that is processing a chunk right now, once two chunks
         # are finished: dask must reschedule its in-flight chunk for the run to complete.
-        deadline = time.time() + 120
-        while time.time() < deadline:
-            if len(list(partial.glob("chunk_*.npz"))) >= 2:
-                busy = {w: keys for w, keys in client.processing().items() if keys}
-                if busy:
-                    address, keys = sorted(busy.items())[0]
-                    pid = client.run(os.getpid, workers=[address])[address]
-                    os.kill(pid, signal.SIGKILL)
-                    killed.update(pid=pid, in_flight=list(keys))
-                    return
-            time.sleep(0.01)
+        try:
+            deadline = time.monotonic() + 600  # a guard against a hang, not a speed limit
+            while time.monotonic() < deadline:
+                if len(list(partial.glob("chunk_*.npz"))) >= 2:
+                    busy = {w: keys for w, keys in client.processing().items() if keys}
+                    if busy:
+                        address, keys = sorted(busy.items())[0]
+                        pid = client.run(os.getpid, workers=[address])[address]
+                        os.kill(pid, signal.SIGKILL)
+                        killed.update(pid=pid, in_flight=list(keys))
+                        return
+                time.sleep(0.01)
+        finally:
+            gate.touch()
 
     try:
         thread = threading.Thread(target=killer, daemon=True)
         thread.start()
         ds = workbench.run_study(parse_study(STUDY), output=out, chunk_size=256,
                                  scheduler=cluster.scheduler_address)
-        thread.join(timeout=5)
+        thread.join(timeout=60)
     finally:
         client.close()
         cluster.close()

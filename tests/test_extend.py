@@ -8,8 +8,6 @@ half-width meets the target), and a model that counts the rows it evaluates.
 """
 
 import math
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -195,13 +193,10 @@ def test_auto_is_sobol_only():
         parse_study(study_text('"auto"', method="montecarlo"))
 
 
-def test_cli_extend_error_exits_2(tmp_path):
-    study = tmp_path / "s.toml"
-    study.write_text(study_text(64).replace("counted-ishigami", "ishigami")
-                     .replace('"log10(z)"', '"log10(y)"'))
-    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", str(study), "-o",
-                           str(tmp_path / "none.nc"), "--extend", "128", "--quiet"],
-                          capture_output=True, text=True)
+def test_cli_extend_error_exits_2(tmp_path, study_file, haor_process):
+    study = study_file(study_text(64).replace("counted-ishigami", "ishigami")
+                       .replace('"log10(z)"', '"log10(y)"'), "s.toml")
+    proc = haor_process("run", study, "-o", tmp_path / "none.nc", "--extend", "128", "--quiet")
     assert proc.returncode == 2
     assert "not an archive of this study" in proc.stderr
 

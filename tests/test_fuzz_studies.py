@@ -152,6 +152,7 @@ def _cheap(study) -> bool:
     return not dims and not slow and study.n_evaluations() <= 4096
 
 
+@pytest.mark.slow
 @settings(max_examples=50, deadline=None, suppress_health_check=list(HealthCheck))
 @given(mutants())
 def test_mutated_study_files_validate_and_run_or_raise_the_study_error(tmp_path_factory,

@@ -43,7 +43,8 @@ def _mixed_model(v):
 
 
 @pytest.mark.parametrize("method, options, salib_keys", [
-    ("delta", {"num_resamples": 5}, {"delta": "delta_raw", "delta_conf": "delta_raw_conf"}),
+    pytest.param("delta", {"num_resamples": 5},
+                 {"delta": "delta_raw", "delta_conf": "delta_raw_conf"}, marks=pytest.mark.slow),
     ("pawn", {"slides": 8}, {"pawn_median": "median", "pawn_mean": "mean",
                              "pawn_minimum": "minimum", "pawn_maximum": "maximum",
                              "pawn_cv": "CV"}),
@@ -95,6 +96,7 @@ def _exact_delta_linear_gaussian() -> float:
     return float(np.sum(weights * np.array([tv(x) for x in nodes])) / math.sqrt(2.0 * PI))
 
 
+@pytest.mark.slow
 def test_delta_against_known_values():
     exact = _exact_delta_linear_gaussian()
     assert exact == pytest.approx(0.306, abs=1e-3)
@@ -175,6 +177,7 @@ def _mc_study(tmp_path, method="montecarlo", samples=1024, extra=""):
     return study
 
 
+@pytest.mark.slow
 def test_haor_analyse_equals_the_method_on_the_same_rows(tmp_path, capsys):
     study = _mc_study(tmp_path)
     nc = tmp_path / "mc.nc"
@@ -250,6 +253,7 @@ def test_haor_analyse_refusals(tmp_path, capsys):
     assert "not a NetCDF archive" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_delta_study_runs_and_validate_refuses_a_small_one(tmp_path, capsys):
     import workbench
 
@@ -263,7 +267,7 @@ def test_delta_study_runs_and_validate_refuses_a_small_one(tmp_path, capsys):
     assert "at least 41" in capsys.readouterr().err
 
 
-def test_haor_analyse_keeps_the_failure_policy_and_detects_dependence(tmp_path, capsys):
+def test_haor_analyse_keeps_the_failure_policy_and_detects_dependence(tmp_path, study_file, capsys):
     from workbench import models
 
     def failing(x1, x2):
@@ -272,10 +276,10 @@ def test_haor_analyse_keeps_the_failure_policy_and_detects_dependence(tmp_path, 
     models.register_model("given-data-failing", failing, inputs={"x1": (0, 1), "x2": (0, 1)},
                           outputs=["y"])
     try:
-        study = tmp_path / "fail.toml"
-        study.write_text('[study]\nname = "fail"\nmethod = "montecarlo"\nsamples = 512\n'
-                         'outputs = ["y"]\non_failure = "drop"\n[model]\n'
-                         'name = "given-data-failing"\n' + uniform(x1=(0, 1), x2=(0, 1)))
+        study = study_file('[study]\nname = "fail"\nmethod = "montecarlo"\nsamples = 512\n'
+                           'outputs = ["y"]\non_failure = "drop"\n[model]\n'
+                           'name = "given-data-failing"\n' + uniform(x1=(0, 1), x2=(0, 1)),
+                           "fail.toml")
         nc = tmp_path / "fail.nc"
         assert main(["run", str(study), "-o", str(nc), "--quiet"]) == 0
         capsys.readouterr()

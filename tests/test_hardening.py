@@ -29,13 +29,6 @@ TINY = textwrap.dedent("""
 """) + uniform(**DRAG_AND_EFFICIENCY)
 
 
-def haor(capsys, *args):
-    """Run ``haor ARGS`` in this process; return (exit code, stdout, stderr)."""
-    code = cli.main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def one_line_error(code, err, *words):
     assert code == 2, err
     assert "Traceback" not in err
@@ -54,9 +47,8 @@ def no_evaluation(monkeypatch):
 
 
 @pytest.fixture
-def tiny(tmp_path):
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
+def tiny(study_file):
+    path = study_file(TINY, "tiny.toml")
     return path
 
 
@@ -65,36 +57,34 @@ def tiny(tmp_path):
 # ---------------------------------------------------------------------------------------
 
 
-def test_deeply_nested_toml_is_a_study_error(tmp_path, capsys):
-    deep = tmp_path / "deep.toml"
-    deep.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+def test_deeply_nested_toml_is_a_study_error(study_file, haor):
+    deep = study_file("a = " + "[" * 5000 + "]" * 5000 + "\n", "deep.toml")
     with pytest.raises(StudyError, match="nested too deeply"):
         workbench.study.load_study(deep)
-    code, _, err = haor(capsys, "validate", deep)
+    code, _, err = haor("validate", deep)
     one_line_error(code, err, "deep.toml", "nested too deeply")
 
 
-def test_too_long_study_name_is_refused_by_validate(tmp_path, capsys):
-    path = tmp_path / "long.toml"
-    path.write_text(TINY.replace('name = "tiny"', f'name = "{"x" * 300}"'))
-    code, _, err = haor(capsys, "validate", path)
+def test_too_long_study_name_is_refused_by_validate(study_file, haor):
+    path = study_file(TINY.replace('name = "tiny"', f'name = "{"x" * 300}"'), "long.toml")
+    code, _, err = haor("validate", path)
     one_line_error(code, err, "study.name", "300 characters", "at most 128")
 
 
-def test_too_long_output_name_is_refused_before_computing(tiny, tmp_path, capsys,
+def test_too_long_output_name_is_refused_before_computing(tiny, tmp_path, haor,
                                                           no_evaluation):
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / ("y" * 250 + ".nc"), "--quiet")
+    code, _, err = haor("run", tiny, "-o", tmp_path / ("y" * 250 + ".nc"), "--quiet")
     one_line_error(code, err, "too long", "shorter name")
 
 
-def test_output_under_a_file_is_refused_before_computing(tiny, tmp_path, capsys,
+def test_output_under_a_file_is_refused_before_computing(tiny, tmp_path, haor,
                                                          no_evaluation):
     (tmp_path / "afile").write_text("x")
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "afile" / "x.nc", "--quiet")
+    code, _, err = haor("run", tiny, "-o", tmp_path / "afile" / "x.nc", "--quiet")
     one_line_error(code, err, "afile", "is not a folder")
 
 
-def test_read_only_output_folder_is_refused_before_computing(tiny, tmp_path, capsys,
+def test_read_only_output_folder_is_refused_before_computing(tiny, tmp_path, haor,
                                                              no_evaluation, monkeypatch):
     folder = tmp_path / "ro"
     folder.mkdir()
@@ -103,7 +93,7 @@ def test_read_only_output_folder_is_refused_before_computing(tiny, tmp_path, cap
         real = os.access
         monkeypatch.setattr(os, "access", lambda p, mode, **k: False if str(p) == str(folder)
                             else real(p, mode, **k))
-    code, _, err = haor(capsys, "run", tiny, "-o", folder / "x.nc", "--quiet")
+    code, _, err = haor("run", tiny, "-o", folder / "x.nc", "--quiet")
     one_line_error(code, err, str(folder), "not writable")
 
 
@@ -113,15 +103,15 @@ def test_read_only_output_folder_is_refused_before_computing(tiny, tmp_path, cap
     (errno.ENAMETOOLONG, ("file name too long",)),
     (errno.EROFS, ("read-only",)),
 ])
-def test_every_os_error_is_one_line(capsys, monkeypatch, errno_, words):
+def test_every_os_error_is_one_line(haor, monkeypatch, errno_, words):
     def fail(args):
         raise OSError(errno_, os.strerror(errno_), "/some/where.nc")
     monkeypatch.setattr(cli, "_cmd_parameters", fail)
-    code, _, err = haor(capsys, "parameters")
+    code, _, err = haor("parameters")
     one_line_error(code, err, "/some/where.nc", *words)
 
 
-def test_full_disk_while_saving_a_chunk_keeps_the_others(tiny, tmp_path, capsys, monkeypatch):
+def test_full_disk_while_saving_a_chunk_keeps_the_others(tiny, tmp_path, haor, monkeypatch):
     real = np.savez
     calls = []
 
@@ -133,14 +123,14 @@ def test_full_disk_while_saving_a_chunk_keeps_the_others(tiny, tmp_path, capsys,
         return real(fh, **arrays)
     monkeypatch.setattr(np, "savez", savez)
     out = tmp_path / "o.nc"
-    code, _, err = haor(capsys, "run", tiny, "-o", out, "--chunk-size", "16", "--quiet")
+    code, _, err = haor("run", tiny, "-o", out, "--chunk-size", "16", "--quiet")
     one_line_error(code, err, "no space left", "chunks are kept", "o.nc.partial",
                    "run the same command again")
     assert len(list((tmp_path / "o.nc.partial").glob("chunk_*.npz"))) == 2
     assert not list((tmp_path / "o.nc.partial").glob("*.tmp"))
 
 
-def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, capsys,
+def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, haor,
                                                             monkeypatch):
     import shutil
 
@@ -159,17 +149,17 @@ def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, caps
     monkeypatch.setattr(archive.shutil, "disk_usage",
                         lambda p: type(usage)(usage.total, usage.total, 0) if full else real(p))
     out = tmp_path / "o.nc"
-    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+    code, _, err = haor("run", tiny, "-o", out, "--quiet")
     one_line_error(code, err, "no space left", "o.nc", "0 bytes free", "chunks are kept")
     assert not out.exists() and not list(tmp_path.glob(".o.nc.*"))
     assert list((tmp_path / "o.nc.partial").glob("chunk_*.npz"))
 
 
-def test_report_into_an_existing_file_is_refused(tmp_path, capsys):
+def test_report_into_an_existing_file_is_refused(tmp_path, haor):
     ds = workbench.run_study(parse_study(TINY), output=tmp_path / "a.nc")
     ds.close()
     (tmp_path / "taken").write_text("x")
-    code, _, err = haor(capsys, "report", tmp_path / "a.nc", "-o", tmp_path / "taken")
+    code, _, err = haor("report", tmp_path / "a.nc", "-o", tmp_path / "taken")
     one_line_error(code, err, "taken", "not a folder")
 
 
@@ -181,13 +171,13 @@ def test_report_into_an_existing_file_is_refused(tmp_path, capsys):
     (("--max-speed", "inf"), ("--max-speed", "finite")),
     (("--max-speed", "-1"), ("--max-speed",)),
 ])
-def test_envelope_table_arguments_are_checked_before_any_evaluation(capsys, monkeypatch,
+def test_envelope_table_arguments_are_checked_before_any_evaluation(haor, monkeypatch,
                                                                     args, words):
     import workbench.core
 
     monkeypatch.setattr(workbench.core, "evaluate",
                         lambda *a, **k: pytest.fail("evaluated before checking"))
-    code, _, err = haor(capsys, "envelope", *args)
+    code, _, err = haor("envelope", *args)
     one_line_error(code, err, *words)
 
 
@@ -196,10 +186,9 @@ def test_envelope_table_arguments_are_checked_before_any_evaluation(capsys, monk
 # ---------------------------------------------------------------------------------------
 
 
-def test_a_study_file_cannot_name_a_scheduler(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(TINY + '[execution]\nscheduler = "tcp://203.0.113.1:8786"\n')
-    code, _, err = haor(capsys, "validate", path)
+def test_a_study_file_cannot_name_a_scheduler(study_file, haor):
+    path = study_file(TINY + '[execution]\nscheduler = "tcp://203.0.113.1:8786"\n', "s.toml")
+    code, _, err = haor("validate", path)
     one_line_error(code, err, "execution.scheduler", "--scheduler", "DASK_SCHEDULER_ADDRESS")
 
 
@@ -211,20 +200,27 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def test_an_unreachable_scheduler_is_one_line_within_seconds(tiny, tmp_path, capsys,
+def test_an_unreachable_scheduler_is_one_line_within_seconds(tiny, tmp_path, haor,
                                                              monkeypatch, no_evaluation):
-    import time
+    # No wall-clock ceiling (it failed on a loaded machine): the real Client is called, and
+    # the test checks that it was given the 2 s of HAOR_SCHEDULER_TIMEOUT to give up in.
+    import dask.distributed
 
+    real, timeouts = dask.distributed.Client, []
+
+    def client(*args, **kwargs):
+        timeouts.append(kwargs.get("timeout"))
+        return real(*args, **kwargs)
+    monkeypatch.setattr(dask.distributed, "Client", client)
     monkeypatch.setenv("HAOR_SCHEDULER_TIMEOUT", "2")
     address = f"tcp://127.0.0.1:{_free_port()}"
-    t0 = time.perf_counter()
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--scheduler", address,
+    code, _, err = haor("run", tiny, "-o", tmp_path / "o.nc", "--scheduler", address,
                         "--quiet")
-    assert time.perf_counter() - t0 < 30
+    assert timeouts == [2.0]
     one_line_error(code, err, address, "cannot reach the dask scheduler", "within 2 s")
 
 
-def test_the_scheduler_comes_from_the_environment(tiny, tmp_path, capsys, monkeypatch,
+def test_the_scheduler_comes_from_the_environment(tiny, tmp_path, haor, monkeypatch,
                                                   no_evaluation):
     from workbench.runner import scheduler_address
 
@@ -234,7 +230,7 @@ def test_the_scheduler_comes_from_the_environment(tiny, tmp_path, capsys, monkey
     assert scheduler_address() == address
     assert scheduler_address("tcp://given:1") == "tcp://given:1"
     assert scheduler_address(None, workers=2) is None  # --workers: a local cluster
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--quiet")
+    code, _, err = haor("run", tiny, "-o", tmp_path / "o.nc", "--quiet")
     one_line_error(code, err, address, "DASK_SCHEDULER_ADDRESS")
 
 
@@ -250,12 +246,11 @@ def test_workers_are_capped_by_the_cores(monkeypatch):
 # ---------------------------------------------------------------------------------------
 
 
-def test_samples_2_to_the_40_is_refused_at_validate_time_without_allocating(tmp_path,
-                                                                           capsys):
+def test_samples_2_to_the_40_is_refused_at_validate_time_without_allocating(study_file,
+                                                                           haor):
     import tracemalloc
 
-    path = tmp_path / "big.toml"
-    path.write_text(TINY.replace("samples = 16", "samples = 1099511627776"))
+    path = study_file(TINY.replace("samples = 16", "samples = 1099511627776"), "big.toml")
     tracemalloc.start()
     try:
         with pytest.raises(StudyError) as info:
@@ -267,7 +262,7 @@ def test_samples_2_to_the_40_is_refused_at_validate_time_without_allocating(tmp_
     text = str(info.value)
     assert "study.samples" in text and "4.4e+12 evaluations" in text
     assert "HAOR_MAX_EVALUATIONS" in text and "TB" in text
-    code, _, err = haor(capsys, "validate", path)
+    code, _, err = haor("validate", path)
     one_line_error(code, err, "study.samples", "HAOR_MAX_EVALUATIONS")
 
 
@@ -289,25 +284,25 @@ def test_the_limits_are_configurable(tmp_path, monkeypatch):
         parse_study(TINY)
 
 
-def test_a_chunk_that_cannot_fit_memory_is_refused(monkeypatch, tiny, tmp_path, capsys,
+def test_a_chunk_that_cannot_fit_memory_is_refused(monkeypatch, tiny, tmp_path, haor,
                                                    no_evaluation):
     monkeypatch.setenv("HAOR_MAX_MEMORY", "200MB")
     tiny.write_text(TINY.replace("samples = 16", "samples = 65536"))
-    code, _, err = haor(capsys, "validate", tiny)
+    code, _, err = haor("validate", tiny)
     assert code == 0, err
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--chunk-size",
+    code, _, err = haor("run", tiny, "-o", tmp_path / "o.nc", "--chunk-size",
                         str(2**20), "--quiet")
     one_line_error(code, err, "execution.chunk_size", "lower chunk_size")
 
 
-def test_a_run_that_cannot_fit_the_disk_is_refused_before_computing(tiny, tmp_path, capsys,
+def test_a_run_that_cannot_fit_the_disk_is_refused_before_computing(tiny, tmp_path, haor,
                                                                     monkeypatch,
                                                                     no_evaluation):
     import shutil
 
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(shutil, "disk_usage", lambda p: type(usage)(usage.total, usage.used, 10))
-    code, _, err = haor(capsys, "run", tiny, "-o", tmp_path / "o.nc", "--quiet")
+    code, _, err = haor("run", tiny, "-o", tmp_path / "o.nc", "--quiet")
     one_line_error(code, err, "chunk files need", "10 bytes free", "o.nc")
 
 
@@ -323,8 +318,8 @@ def test_chunk_slices_are_lazy():
         ChunkSlices(10, 4)[3]
 
 
-def test_validate_prints_the_estimated_cost(tiny, capsys):
-    code, out, _ = haor(capsys, "validate", tiny)
+def test_validate_prints_the_estimated_cost(tiny, haor):
+    code, out, _ = haor("validate", tiny)
     assert code == 0 and "64 evaluations" in out and "archive" in out and "memory" in out
 
 
@@ -336,10 +331,9 @@ PCE = TINY.replace('method = "sobol"', 'method = "pce"').replace(
     "num_resamples = 10", "order = 50").replace("samples = 16", "samples = 64")
 
 
-def test_validate_refuses_a_pce_order_that_run_refuses(tmp_path, capsys):
-    path = tmp_path / "pce.toml"
-    path.write_text(PCE)
-    code, _, err = haor(capsys, "validate", path)
+def test_validate_refuses_a_pce_order_that_run_refuses(study_file, haor):
+    path = study_file(PCE, "pce.toml")
+    code, _, err = haor("validate", path)
     one_line_error(code, err, "order 50", "terms", "lower order")
     # the key: study.order (this branch's check) or study.samples (pce.n_evaluations' own)
     assert "study.order" in err or "study.samples" in err
@@ -366,7 +360,7 @@ def _lock(path, pid, host=None):
         {"pid": pid, "host": host or socket.gethostname(), "started": "2026-12-15T09:00:00"}))
 
 
-def test_a_second_run_on_the_same_output_says_who_holds_it(tiny, tmp_path, capsys,
+def test_a_second_run_on_the_same_output_says_who_holds_it(tiny, tmp_path, haor,
                                                            no_evaluation):
     import subprocess
     import sys
@@ -375,7 +369,7 @@ def test_a_second_run_on_the_same_output_says_who_holds_it(tiny, tmp_path, capsy
     try:
         out = tmp_path / "o.nc"
         _lock(out, holder.pid)
-        code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+        code, _, err = haor("run", tiny, "-o", out, "--quiet")
         one_line_error(code, err, "being written by another haor run",
                        f"process {holder.pid}", "o.nc.lock")
         assert not (tmp_path / "o.nc.partial").exists()  # nothing touched
@@ -384,7 +378,7 @@ def test_a_second_run_on_the_same_output_says_who_holds_it(tiny, tmp_path, capsy
         holder.wait()
 
 
-def test_a_stale_lock_of_a_dead_process_is_taken_over(tiny, tmp_path, capsys):
+def test_a_stale_lock_of_a_dead_process_is_taken_over(tiny, tmp_path, haor):
     import subprocess
     import sys
 
@@ -392,7 +386,7 @@ def test_a_stale_lock_of_a_dead_process_is_taken_over(tiny, tmp_path, capsys):
     gone.wait()
     out = tmp_path / "o.nc"
     _lock(out, gone.pid)
-    code, _, err = haor(capsys, "run", tiny, "-o", out)
+    code, _, err = haor("run", tiny, "-o", out)
     assert code == 0, err
     assert f"taking over the lock" in err and f"process {gone.pid}" in err
     assert out.exists() and not (tmp_path / "o.nc.lock").exists()
@@ -419,14 +413,14 @@ def test_the_lock_is_held_during_the_run(tiny, tmp_path, monkeypatch):
 # ---------------------------------------------------------------------------------------
 
 
-def test_stale_temporary_files_of_this_output_are_removed(tiny, tmp_path, capsys):
+def test_stale_temporary_files_of_this_output_are_removed(tiny, tmp_path, haor):
     out = tmp_path / "o.nc"
     stale = [tmp_path / ".o.nc.abcd1234.tmp", tmp_path / "o.nc.partial" / "chunk_000000.npz.tmp"]
     other = tmp_path / ".other.nc.abcd1234.tmp"  # another output's: kept
     (tmp_path / "o.nc.partial").mkdir()
     for path in stale + [other]:
         path.write_bytes(b"half")
-    code, _, err = haor(capsys, "run", tiny, "-o", out)
+    code, _, err = haor("run", tiny, "-o", out)
     assert code == 0, err
     assert "removed 2 temporary file(s)" in err
     assert not any(p.exists() for p in stale) and other.exists()
@@ -472,16 +466,16 @@ def test_the_summary_of_a_resume_counts_reused_and_computed(tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize("command", ["show", "report"])
-def test_show_and_report_refuse_a_netcdf_that_is_not_an_archive(tmp_path, capsys, command):
+def test_show_and_report_refuse_a_netcdf_that_is_not_an_archive(tmp_path, haor, command):
     import xarray as xr
 
     path = tmp_path / "other.nc"
     xr.Dataset({"t": ("x", np.arange(3.0))}).to_netcdf(path)
-    code, _, err = haor(capsys, command, path)
+    code, _, err = haor(command, path)
     one_line_error(code, err, "other.nc", "not a workbench archive")
     assert not (tmp_path / "other").exists()
     (tmp_path / "text.nc").write_text("not netcdf")
-    code, _, err = haor(capsys, command, tmp_path / "text.nc")
+    code, _, err = haor(command, tmp_path / "text.nc")
     one_line_error(code, err, "text.nc", "not a NetCDF archive")
 
 
@@ -490,29 +484,29 @@ def test_show_and_report_refuse_a_netcdf_that_is_not_an_archive(tmp_path, capsys
 # ---------------------------------------------------------------------------------------
 
 
-def test_an_archive_of_another_study_is_replaced_only_with_overwrite(tiny, tmp_path, capsys):
+def test_an_archive_of_another_study_is_replaced_only_with_overwrite(tiny, tmp_path, study_file,
+                                                                      haor):
     out = tmp_path / "o.nc"
-    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+    code, _, err = haor("run", tiny, "-o", out, "--quiet")
     assert code == 0, err
     first = out.stat().st_mtime_ns
-    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")  # the same study: replaced
+    code, _, err = haor("run", tiny, "-o", out, "--quiet")  # the same study: replaced
     assert code == 0, err and out.stat().st_mtime_ns != first
-    other = tmp_path / "other.toml"
-    other.write_text(TINY.replace("seed = 1", "seed = 2"))
+    other = study_file(TINY.replace("seed = 1", "seed = 2"), "other.toml")
     before = out.read_bytes()
-    code, _, err = haor(capsys, "run", other, "-o", out, "--quiet")
+    code, _, err = haor("run", other, "-o", out, "--quiet")
     one_line_error(code, err, "o.nc", "another study", "--overwrite")
     assert out.read_bytes() == before
-    code, _, err = haor(capsys, "run", other, "-o", out, "--quiet", "--overwrite")
+    code, _, err = haor("run", other, "-o", out, "--quiet", "--overwrite")
     assert code == 0, err
     assert workbench.open_archive(out).attrs["seed"] == 2
 
 
-def test_a_file_that_is_not_an_archive_is_not_clobbered(tiny, tmp_path, capsys,
+def test_a_file_that_is_not_an_archive_is_not_clobbered(tiny, tmp_path, haor,
                                                         no_evaluation):
     out = tmp_path / "data.nc"
     out.write_text("precious")
-    code, _, err = haor(capsys, "run", tiny, "-o", out, "--quiet")
+    code, _, err = haor("run", tiny, "-o", out, "--quiet")
     one_line_error(code, err, "data.nc", "not a workbench archive", "--overwrite")
     assert out.read_text() == "precious"
 
@@ -553,14 +547,14 @@ def test_every_argument_has_help():
 
 
 @pytest.mark.parametrize("command", ["parameters", "outputs", "models"])
-def test_tables_fit_100_columns_unless_wide(capsys, command, monkeypatch):
+def test_tables_fit_100_columns_unless_wide(haor, command, monkeypatch):
     from workbench import models
 
     if command == "models":  # a user's model with a long description wraps too
         models.register_model("wordy-test-model", lambda x: {"y": x}, inputs={"x": (0, 1)},
                               outputs=["y"], description="a very long description " * 10)
     try:
-        code, out, _ = haor(capsys, command)
+        code, out, _ = haor(command)
     finally:
         models.unregister_model("wordy-test-model")
     assert code == 0
@@ -568,7 +562,7 @@ def test_tables_fit_100_columns_unless_wide(capsys, command, monkeypatch):
     if command == "parameters":
         for name in workbench.registry.INPUTS:  # nothing lost to the wrapping
             assert name in out
-        code, wide, _ = haor(capsys, command, "--wide")
+        code, wide, _ = haor(command, "--wide")
         assert max(len(line) for line in wide.splitlines()) > 100
 
 
@@ -582,15 +576,15 @@ def test_one_wall_time_everywhere_and_the_write_time_reaches_the_file(tmp_path, 
     assert f"{ds.attrs['wall_time_s']:.2f} s in all" in err
 
 
-def test_an_endless_or_huge_study_file_is_refused(tmp_path, capsys):
-    code, _, err = haor(capsys, "validate", "/dev/zero")
+def test_an_endless_or_huge_study_file_is_refused(study_file, haor):
+    code, _, err = haor("validate", "/dev/zero")
     one_line_error(code, err, "/dev/zero", "not a study file")
-    big = tmp_path / "big.toml"
-    big.write_text(TINY + "# " + "x" * 2**21 + "\n")
-    code, _, err = haor(capsys, "validate", big)
+    big = study_file(TINY + "# " + "x" * 2**21 + "\n", "big.toml")
+    code, _, err = haor("validate", big)
     one_line_error(code, err, "big.toml", "larger than 1 MB")
 
 
+@pytest.mark.slow
 def test_a_lognormal_whose_tail_outside_the_range_is_negligible_is_accepted_and_runs(tmp_path):
     # issue 13's example: lognormal capture_area_m2 against its range (0, 1e4]
     text = TINY + ('[parameters.capture_area_m2]\ndistribution = "lognormal"\n'
@@ -720,16 +714,15 @@ SWEEP = textwrap.dedent("""
 """) + uniform(**DRAG_AND_EFFICIENCY)
 
 
-def test_a_sweep_that_cannot_fit_the_disk_is_refused_before_computing(tmp_path, capsys,
+def test_a_sweep_that_cannot_fit_the_disk_is_refused_before_computing(tmp_path, study_file, haor,
                                                                       monkeypatch,
                                                                       no_evaluation):
     import shutil
 
-    study = tmp_path / "sweep.toml"
-    study.write_text(SWEEP)
+    study = study_file(SWEEP, "sweep.toml")
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr(shutil, "disk_usage", lambda p: type(usage)(usage.total, usage.used, 10))
-    code, _, err = haor(capsys, "run", study, "-o", tmp_path / "s.nc", "--quiet")
+    code, _, err = haor("run", study, "-o", tmp_path / "s.nc", "--quiet")
     one_line_error(code, err, "chunk files need", "10 bytes free", "s.nc")
     assert not (tmp_path / "s.nc").exists()
 

@@ -353,6 +353,7 @@ def test_fast_phase_spread_is_far_below_its_systematic_error():
     assert bias > 0.004 and bias > 10 * spread, (bias, spread)
 
 
+@pytest.mark.slow
 def test_morris_interval_covers_the_expected_mu_star_over_independent_trajectories():
     """mu_star_conf is an interval for E|EE| over random trajectories on the grid (the
     quantity mu_star estimates, here from 20000 trajectories); over 30 seeds of 30

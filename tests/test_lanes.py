@@ -60,6 +60,7 @@ def test_lane_exp_is_within_one_ulp_of_numpy():
     assert ulps(out, np.exp(x)).max() <= 1.0
 
 
+@pytest.mark.slow
 def test_lane_sincos_is_within_one_ulp_of_numpy():
     # Reference: numpy.sin / numpy.cos. Flight-path angles lie in [-pi, pi]: 1 ulp up to
     # |x| = 100 rad; the fast range goes on to 1e5 rad, where the reduced argument loses a
@@ -132,6 +133,7 @@ def study_problem(name, n, seed):
     return tr.PointMassProblem.from_inputs(resolve_inputs(inputs))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("study", ["trajectory_paper_fig3.toml", "trajectory_real_ozone.toml"])
 def test_lanes_match_the_scalar_loop_on_the_shipped_studies(study):
     # 40 samples: two full groups and a padded one (8 of 16 lanes)

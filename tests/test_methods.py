@@ -116,6 +116,7 @@ def test_fast_inverse_cdf_equals_chaospy(spec):
     assert np.array_equal(Problem((spec,)).transform(u[:, None])[:, 0], ref)
 
 
+@pytest.mark.slow
 def test_sampling_and_sobol_analysis_import_neither_chaospy_nor_scipy_stats():
     """A design's inverse CDFs need no chaospy; the Sobol' points and the intervals' t and
     normal quantiles no ``scipy.stats`` (0.4-0.6 s of a small run): a fresh process samples,
@@ -646,6 +647,7 @@ def pce_ishigami():
     return run("pce", ishigami_problem(), 1024, seed=3)
 
 
+@pytest.mark.slow
 def test_pce_recovers_ishigami(pce_ishigami):
     d, y, r = pce_ishigami
     r = r.sel(output="y")
@@ -664,6 +666,7 @@ def test_pce_recovers_ishigami(pce_ishigami):
     assert np.sqrt(np.mean((pred - ishigami(*x_new.T)) ** 2)) < 0.15 * math.sqrt(ISHIGAMI["variance"])
 
 
+@pytest.mark.slow
 def test_pce_agrees_with_sobol_method(pce_ishigami, sobol_ishigami):
     """Two independent estimators of the same indices."""
     rp, rs = pce_ishigami[2], sobol_ishigami[2]
@@ -678,6 +681,7 @@ def test_pce_fixed_order_is_more_accurate():
     assert int(r["pce_order"].sel(output="y")) == 10
 
 
+@pytest.mark.slow
 def test_pce_sobol_g_and_q2_warning():
     d = pce.sample(sobol_g_problem(4), 1024, 2)
     ref = sobol_g_indices(G_A[:4])
@@ -688,6 +692,7 @@ def test_pce_sobol_g_and_q2_warning():
     assert 0.9 < float(r["pce_q2"].sel(output="g")) < 0.99
 
 
+@pytest.mark.slow
 def test_pce_lars():
     _, _, r = run("pce", ishigami_problem(), 256, seed=1, regression="lars")
     r = r.sel(output="y")

@@ -195,13 +195,13 @@ def make_plugin(root: Path) -> Path:
     return root
 
 
-def test_entry_point_model(tmp_path, monkeypatch):
+def test_entry_point_model(tmp_path, study_file, monkeypatch):
     monkeypatch.syspath_prepend(str(make_plugin(tmp_path / "site")))
     assert "square-ep" in model_names()
     assert "wbplugin_test" not in sys.modules  # listed without importing it
-    study = tmp_path / "sq.toml"
-    study.write_text('[study]\nname = "sq"\nmethod = "montecarlo"\nsamples = 16\n'
-                     'outputs = ["y"]\n[model]\nname = "square-ep"\n' + uniform(x=(0, 2)))
+    study = study_file('[study]\nname = "sq"\nmethod = "montecarlo"\nsamples = 16\n'
+                       'outputs = ["y"]\n[model]\nname = "square-ep"\n' + uniform(x=(0, 2)),
+                       "sq.toml")
     from workbench.cli import main
 
     assert main(["run", str(study), "-o", str(tmp_path / "sq.nc"), "--quiet"]) == 0

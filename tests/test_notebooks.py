@@ -46,6 +46,7 @@ def test_notebook_is_stored_without_outputs(name):
     assert "assert" in code[-1].source, f"{name}: the last cell should assert a key number"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_notebook_executes(name):
     if name in NEEDS_TRAJECTORIES and "trajectory_damping" not in registry.OUTPUTS:

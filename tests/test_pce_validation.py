@@ -37,6 +37,7 @@ def _holdout_q2(problem, result, n, seed):
     return 1.0 - np.mean((y - pce.predict(problem, result, "y", v)) ** 2) / np.var(y)
 
 
+@pytest.mark.slow
 def test_cv_redoes_the_selection_in_every_fold():
     # The archive's cross-validated predictions equal fits of the whole procedure (order
     # search and LARS selection) on the other folds, made here with the public API.
@@ -79,6 +80,7 @@ def test_fixed_order_least_squares_q2_is_openturns_leave_one_out():
     assert q2 == pytest.approx(validation.computeR2Score()[0], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_validation_q2_is_within_noise_of_a_large_holdout_and_warns():
     # Ishigami, 128 points, LARS (issue 12): the fixed-basis LOO reads >= 0.99 and stays
     # silent while the hold-out Q2 is below 0.99; the validation Q2 (1000 Monte Carlo rows)
@@ -104,6 +106,7 @@ def test_validation_q2_is_within_noise_of_a_large_holdout_and_warns():
     np.testing.assert_allclose(pred[128:], pce.predict(problem, res, "y", design.values[128:]))
 
 
+@pytest.mark.slow
 def test_without_validation_the_cross_validated_q2_warns():
     problem = ishigami_problem()
     design = pce.sample(problem, 128, 0, regression="lars")

@@ -8,10 +8,10 @@ ECDF with the exceedance probabilities, the band's median with ``numpy.median``,
 
 from __future__ import annotations
 
+import io
 import json
 import textwrap
 
-import matplotlib
 import numpy as np
 import pytest
 import xarray as xr
@@ -19,34 +19,12 @@ from matplotlib.collections import PathCollection, PolyCollection
 from matplotlib.container import BarContainer
 from matplotlib.figure import Figure
 
-from helpers import DRAG_AND_EFFICIENCY, uniform
+from helpers import (ALTITUDES, ATMOSPHERES, DRAG_AND_EFFICIENCY, flight_dataset, ishigami_study,
+                     uniform)
 from workbench import plots
-from workbench.archive import open_archive
 from workbench.methods import ParameterSpec, Problem, sobol
 from workbench.runner import run_study
 from workbench.study import parse_study
-
-PI = "3.14159"
-ISHIGAMI = "".join(f"""
-[parameters.x{i}]
-distribution = "uniform"
-low = -{PI}
-high = {PI}
-""" for i in (1, 2, 3))
-
-
-def ishigami_study(method: str, samples: int, extra: str = "", name: str | None = None,
-                   description: str = "Ishigami check") -> str:
-    return textwrap.dedent(f"""\
-        [study]
-        name = "{name or method + '-ishigami'}"
-        description = "{description}"
-        method = "{method}"
-        samples = {samples}
-        seed = 7
-        outputs = ["y"]
-        """) + textwrap.dedent(extra) + '[model]\nname = "ishigami"\n' + ISHIGAMI
-
 
 HAOR_CURVE = textwrap.dedent("""\
     [study]
@@ -65,13 +43,6 @@ HAOR_CURVE = textwrap.dedent("""\
 """) + uniform(**DRAG_AND_EFFICIENCY)
 
 
-def archive(tmp_path_factory, text: str, name: str) -> xr.Dataset:
-    """Run a study to a NetCDF file and open it, as ``haor report`` sees it."""
-    path = tmp_path_factory.mktemp(name) / f"{name}.nc"
-    run_study(parse_study(text, f"{name}.toml"), output=path)
-    return open_archive(path)
-
-
 #: The archives the figures are drawn from: fixture name -> study text.
 STUDIES = {
     "sobol_ds": ishigami_study("sobol", 128, "second_order = true\nnum_resamples = 100\n"),
@@ -85,8 +56,8 @@ STUDIES = {
 
 def _archive_fixture(name: str):
     @pytest.fixture(scope="module", name=name)
-    def fixture(tmp_path_factory):
-        return archive(tmp_path_factory, STUDIES[name], name.removesuffix("_ds"))
+    def fixture(make_archive):
+        return make_archive(STUDIES[name], name.removesuffix("_ds"))
     return fixture
 
 
@@ -129,7 +100,9 @@ def test_figures_only_no_pyplot_state(sobol_ds):
     fig = plots.sobol_indices(sobol_ds)
     assert isinstance(fig, Figure)
     assert plt.get_fignums() == before  # no pyplot figure created, nothing to close
-    assert matplotlib.get_backend()  # any backend: Figure objects render with Agg
+    png = io.BytesIO()
+    fig.savefig(png, format="png")  # whatever pyplot's backend: a Figure renders with Agg
+    assert png.getvalue().startswith(b"\x89PNG") and plt.get_fignums() == before
 
 
 def test_unknown_output_names_the_nearest(sobol_ds):
@@ -382,26 +355,6 @@ def test_time_resolved_sobol_from_stored_series():
 
 
 # ---- flight table (synthetic) --------------------------------------------------------
-
-ATMOSPHERES = ["tropical", "midlatitude-summer", "subarctic-winter"]
-ALTITUDES = [20.0, 25.0, 30.0, 35.0]
-
-
-def flight_dataset(quantiles=True) -> xr.Dataset:
-    rng = np.random.default_rng(4)
-    median = rng.uniform(0.05, 0.25, (3, 4))
-    coords = {"atmosphere": ATMOSPHERES,
-              "altitude_km": ("altitude_km", ALTITUDES, {"units": "km",
-                                                         "long_name": "flight altitude"})}
-    attrs = {"units": "1", "long_name": "sustainable Mach number"}
-    if not quantiles:
-        return xr.Dataset({"sustainable_mach": (("atmosphere", "altitude_km"), median, attrs)},
-                          coords=coords)
-    data = np.stack([0.3 * median, median, 3 * median], axis=-1)
-    return xr.Dataset(
-        {"sustainable_mach": (("atmosphere", "altitude_km", "quantile"), data, attrs)},
-        coords={**coords, "quantile": [0.05, 0.5, 0.95]})
-
 
 def test_flight_table_heatmap():
     ds = flight_dataset()

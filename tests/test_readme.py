@@ -19,6 +19,8 @@ import workbench
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+#: The README's prose with its line breaks as spaces: a phrase is found however it is wrapped.
+PROSE = " ".join(README.split())
 
 
 def _script():
@@ -28,6 +30,7 @@ def _script():
     return module
 
 
+@pytest.mark.slow
 def test_studies_table_matches_a_fresh_run(tmp_path):
     script = _script()
     fresh = script.table(script.run_studies(tmp_path))
@@ -39,25 +42,29 @@ def test_fig3_paragraph_numbers():
     ds = workbench.evaluate(["trajectory_damping", "oscillation_period_s", "max_altitude_km",
                              "min_altitude_km", "max_load_factor_g", "phugoid_period_s",
                              "phugoid_damping"], preset="paper")
-    assert "~208 s on\nthe nominal case" in README and "zeta ~0.005" in README
+    assert "~208 s on the nominal case" in PROSE and "zeta ~0.005" in PROSE
     assert round(float(ds.oscillation_period_s[0])) == 208
     assert f"{float(ds.trajectory_damping[0]):.0e}" == "5e-03"
-    assert "~72 km" in README and round(float(ds.max_altitude_km[0])) == 72
+    assert "~72 km" in PROSE and round(float(ds.max_altitude_km[0])) == 72
     assert float(ds.min_altitude_km[0]) < 5.0  # "a few km"
     assert 10 <= float(ds.max_load_factor_g[0]) < 100  # "of order 10 g"
-    assert "~164 s with zeta ~3e-4" in README
+    assert "~164 s with zeta ~3e-4" in PROSE
     assert round(float(ds.phugoid_period_s[0])) == 164
     assert f"{float(ds.phugoid_damping[0]):.0e}" == "3e-04"
     # "the excess thrust at burnout is ~1 N on a 196 N vehicle"
     burnout = workbench.evaluate(["excess_thrust"], preset="paper", speed=950.0)
     assert round(float(burnout.excess_thrust[0])) == 1
-    assert round(20.0 * 9.80665) == 196
-    assert "~1 N on a 196 N vehicle" in README
+    # the vehicle's weight m g0 in the paper world (not a restatement of 20 kg x g0)
+    from workbench.physics.constants import G0
+    from workbench.registry import preset_defaults
+
+    assert round(preset_defaults("paper")["mass_kg"] * G0) == 196
+    assert "~1 N on a 196 N vehicle" in PROSE
 
 
 @pytest.mark.parametrize("phrase", ["2239 m/s", "ten thousand times the real ozone"])
 def test_intro_numbers(phrase):
-    assert phrase in README
+    assert phrase in PROSE
     if phrase == "2239 m/s":
         v = float(workbench.evaluate(["sustainable_speed"], preset="paper").sustainable_speed[0])
         assert round(v) == 2239

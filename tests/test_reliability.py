@@ -403,6 +403,7 @@ def haor_reference_log10(n_grid=40, iterations=45, sigma=HAOR_SIGMA):
     return float(special.logsumexp(log_f + np.log(w)[:, None] + np.log(w)[None, :])) / math.log(10)
 
 
+@pytest.mark.slow
 def test_haor_required_ozone_scale_rare_event():
     """The realistic HAOR at 30 km, drag_coefficient lognormal(ln 0.3, 0.3), efficiency
     U(0.5, 0.95), ozone_scale U(0.74, 1.41); event required_ozone_scale <= 1.
@@ -429,6 +430,7 @@ def test_haor_required_ozone_scale_rare_event():
     assert haor_model(f.design_point_physical[None, :])[0] == pytest.approx(1.0, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_haor_wide_drag_prior_subset_simulation():
     """The same HAOR event with a deliberately wide drag prior, lognormal(ln 0.3, 1.5), so
     that P ~ 1e-17 is within subset simulation's reach. Reference: the conditional quadrature

@@ -109,10 +109,9 @@ def test_form_study_gives_the_same_numbers_as_the_python_call():
     assert int(ds[N.EVALUATIONS]) == res.evaluations
 
 
-def test_subset_through_the_cli_covers_the_exact_value(tmp_path, capsys):
+def test_subset_through_the_cli_covers_the_exact_value(tmp_path, study_file, capsys):
     p, _ = exact(12.0)  # ~ 5e-5
-    path = tmp_path / "subset.toml"
-    path.write_text(study("subset", samples=2000))
+    path = study_file(study("subset", samples=2000), "subset.toml")
     nc = tmp_path / "subset.nc"
     assert main(["validate", str(path)]) == 0
     assert main(["run", str(path), "-o", str(nc), "--quiet"]) == 0
@@ -160,6 +159,7 @@ def test_failed_evaluations_follow_on_failure():
         int(ds[N.FAILED_EVALUATIONS])
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_resumes_with_every_evaluated_block(tmp_path):
     calls = {"n": 0}
 
@@ -208,7 +208,8 @@ BAD = [  # (what is changed, key path, words of the message)
 
 
 @pytest.mark.parametrize("change, key, words", BAD)
-def test_bad_studies_are_refused_with_their_key_path(change, key, words, tmp_path, capsys):
+def test_bad_studies_are_refused_with_their_key_path(change, key, words, tmp_path, study_file,
+                                                     capsys):
     text = study("form", **change)
     if "[execution]" in change.get("extra", ""):  # a section, after the [study] keys
         text = text.replace(change["extra"], "") + change["extra"]
@@ -217,8 +218,7 @@ def test_bad_studies_are_refused_with_their_key_path(change, key, words, tmp_pat
     found = [i for i in err.value.issues if i.path == key]
     assert found and words in found[0].message, str(err.value)
     # validate refuses what run refuses, with the same one-line message (exit code 2)
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
+    path = study_file(text, "bad.toml")
     assert main(["validate", str(path)]) == 2
     refused = capsys.readouterr().err
     assert main(["run", str(path), "-o", str(tmp_path / "bad.nc")]) == 2
@@ -242,9 +242,8 @@ def test_event_and_method_rules(text, key, words):
     assert found and words in found[0].message, str(err.value)
 
 
-def test_workers_on_the_command_line_are_refused(tmp_path, capsys):
-    path = tmp_path / "s.toml"
-    path.write_text(study("form"))
+def test_workers_on_the_command_line_are_refused(tmp_path, study_file, capsys):
+    path = study_file(study("form"), "s.toml")
     assert main(["run", str(path), "--workers", "2", "-o", str(tmp_path / "s.nc")]) == 2
     assert "one after another" in capsys.readouterr().err
 
@@ -268,13 +267,13 @@ def test_importance_sampling_far_below_the_double_range_of_its_variance():
     assert float(ds[N.RELIABILITY_INDEX]) == pytest.approx(30.0, abs=0.01)
 
 
-def test_a_solver_failure_is_one_line_and_keeps_the_blocks(tmp_path, capsys):
+@pytest.mark.slow
+def test_a_solver_failure_is_one_line_and_keeps_the_blocks(tmp_path, study_file, capsys):
     # y = tanh(x1) + tanh(x2) never reaches 3: the solver cannot reach the limit state
     workbench.register_model(MODEL, lambda x1, x2: {"y": np.tanh(x1) + np.tanh(x2), "y2": x1},
                              inputs={"x1": (-math.inf, math.inf), "x2": (-math.inf, math.inf)},
                              outputs=["y", "y2"])
-    path = tmp_path / "s.toml"
-    path.write_text(study("form", 3.0))
+    path = study_file(study("form", 3.0), "s.toml")
     code = main(["run", str(path), "-o", str(tmp_path / "s.nc")])
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("haor: error: form:") and "Traceback" not in err
@@ -305,6 +304,7 @@ def test_a_reliability_method_is_not_a_sweep_method():
         [("study.sweep_method", True)], str(err.value)
 
 
+@pytest.mark.slow
 def test_a_killed_process_resumes_from_its_blocks(tmp_path):
     """SIGKILL (no chance to clean up) half-way through a subset run; the rerun reuses every
     block the killed process saved and gives the uninterrupted run's numbers."""
@@ -318,12 +318,16 @@ def test_a_killed_process_resumes_from_its_blocks(tmp_path):
     text = study("subset", samples=1000)
     (tmp_path / "s.toml").write_text(text)
     script = tmp_path / "run.py"
+    # Once 5 blocks are saved, every further block waits in the model until the kill: the
+    # kill lands mid-run however fast or loaded the machine is (no sleep decides it).
     script.write_text(textwrap.dedent(f"""\
-        import math, time, sys, workbench
-        def slow(x1, x2):
-            time.sleep(0.2)
+        import glob, math, os, time, sys, workbench
+        PARTIAL = sys.argv[2] + ".partial"
+        def held(x1, x2):
+            while len(glob.glob(os.path.join(PARTIAL, "block_*.npz"))) >= 5:
+                time.sleep(0.02)
             return {{"y": {A} * x1 + {B} * x2, "y2": x1 - x2}}
-        workbench.register_model({MODEL!r}, slow, inputs={{"x1": (-math.inf, math.inf),
+        workbench.register_model({MODEL!r}, held, inputs={{"x1": (-math.inf, math.inf),
                                  "x2": (-math.inf, math.inf)}}, outputs=["y", "y2"])
         workbench.run_study(sys.argv[1], sys.argv[2])
         """))

@@ -12,7 +12,6 @@ import io
 import re
 import shutil
 import subprocess
-import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -20,28 +19,25 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from test_plots import archive, flight_dataset, ishigami_study  # noqa: E402
-
-from workbench import plots  # noqa: E402
-from workbench.cli import main  # noqa: E402
-from workbench.report import write_report  # noqa: E402
+from helpers import flight_dataset, ishigami_study
+from workbench import plots
+from workbench.cli import main
+from workbench.report import write_report
 
 DESCRIPTION = "Which input drives <b>y</b> & why?"
 
 
 @pytest.fixture(scope="module")
-def sobol_archive(tmp_path_factory):
-    ds = archive(tmp_path_factory, ishigami_study(
+def sobol_archive(make_archive):
+    ds = make_archive(ishigami_study(
         "sobol", 64, "second_order = true\nnum_resamples = 100\n", name="report-sobol",
         description=DESCRIPTION), "report_sobol")
     return ds
 
 
 @pytest.fixture(scope="module")
-def mc_archive(tmp_path_factory):
-    return archive(tmp_path_factory, ishigami_study(
+def mc_archive(make_archive):
+    return make_archive(ishigami_study(
         "montecarlo", 256, "thresholds = { y = [5.0] }\n"), "report_mc")
 
 
@@ -147,6 +143,7 @@ def _run_chromium(binary: str, profile: Path, *args: str) -> subprocess.Complete
     return subprocess.run(cmd, capture_output=True, text=True, timeout=180)
 
 
+@pytest.mark.slow
 def test_report_renders_in_headless_chromium(report, tmp_path):
     binary = _chromium()
     if binary is None:
@@ -198,8 +195,8 @@ high = 0.4
 """
 
 
-def test_report_of_a_sweep_archive(tmp_path_factory, tmp_path):
-    ds = archive(tmp_path_factory, SWEEP, "sweep")
+def test_report_of_a_sweep_archive(make_archive, tmp_path):
+    ds = make_archive(SWEEP, "sweep")
     assert [n for n, _ in plots.applicable(ds)] == ["flight_table"]
     text = write_report(ds, tmp_path).read_text()
     assert len(images(text)) == 1

@@ -5,8 +5,6 @@ method on the same HAOR problem (PCE vs Sobol'), and the pipeline's own determin
 guarantees (bit-for-bit equality across chunkings, resumes and reruns).
 """
 
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -133,6 +131,7 @@ def test_chunk_size_does_not_change_a_bit():
         assert np.array_equal(a[name].values, b[name].values, equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_pce_and_sobol_agree_on_haor_study():
     sobol = workbench.run_study(parse_study(HAOR.replace("samples = 512", "samples = 2048")))
     pce_text = HAOR.replace('method = "sobol"', 'method = "pce"').replace(
@@ -233,30 +232,24 @@ def test_failed_samples_drop_keeps_every_sample_in_archive():
     assert np.isnan(ds.sustainable_mach.values[ds.status.values == 2]).all()
 
 
-def _haor(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "workbench.cli", *args], capture_output=True,
-                          text=True, cwd=cwd)
-
-
-def test_cli_validate_reports_errors_without_traceback(tmp_path):
-    bad = tmp_path / "bad.toml"
-    bad.write_text(HAOR.replace("samples = 512", "sampels = 512").replace(
-        'distribution = "uniform"\nlow = 0.1', 'distribution = "uniform"\nlow = 0.5'))
-    res = _haor("validate", str(bad))
+def test_cli_validate_reports_errors_without_traceback(study_file, haor_process):
+    bad = study_file(HAOR.replace("samples = 512", "sampels = 512").replace(
+        'distribution = "uniform"\nlow = 0.1', 'distribution = "uniform"\nlow = 0.5'), "bad.toml")
+    res = haor_process("validate", bad)
     assert res.returncode == 2
     assert "Traceback" not in res.stderr
     assert "bad.toml" in res.stderr and "did you mean 'samples'" in res.stderr
 
 
-def test_cli_run_default_path_and_show(tmp_path):
-    study = tmp_path / "s.toml"
-    study.write_text(HAOR.replace("samples = 512", "samples = 64"))
-    res = _haor("run", str(study), "--quiet")
+@pytest.mark.slow
+def test_cli_run_default_path_and_show(tmp_path, study_file, haor_process):
+    study = study_file(HAOR.replace("samples = 512", "samples = 64"), "s.toml")
+    res = haor_process("run", study, "--quiet")
     assert res.returncode == 0, res.stderr
     out = tmp_path / "results" / "haor-small.nc"
     assert out.exists()
     assert "drag_coefficient" in res.stdout and "ST" in res.stdout
-    shown = _haor("show", str(out))
+    shown = haor_process("show", out)
     assert shown.returncode == 0 and "sustainable_mach" in shown.stdout
     with xr.open_dataset(out) as ds:  # a plain xarray user can read it
         assert "S1" in ds
@@ -285,13 +278,29 @@ def test_streamed_analysis_run_is_bit_identical_for_any_chunk_size(tmp_path, mon
     assert np.array_equal(a["inputs"].values, design.values)
 
 
+def _open_files() -> set[str]:
+    """The files this process holds open (Linux's /proc/self/fd)."""
+    import os
+
+    if not os.path.isdir("/proc/self/fd"):
+        pytest.skip("needs /proc/self/fd to see which files are open")
+    found = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            found.add(os.path.realpath(os.readlink(f"/proc/self/fd/{fd}")))
+        except OSError:  # closed meanwhile (the listing's own descriptor)
+            pass
+    return found
+
+
 def test_large_results_come_back_as_the_archive_opened_lazily(tmp_path, monkeypatch):
+    # Observed from outside (which files are open), not from xarray's private attributes.
     out = tmp_path / "l.nc"
     small = workbench.run_study(parse_study(HAOR), output=out)
-    assert small["inputs"].variable._in_memory  # small results: in memory, file closed
+    assert str(out.resolve()) not in _open_files()  # small results: in memory, file closed
     monkeypatch.setattr(runner, "IN_MEMORY_RESULT_BYTES", 0)
     ds = workbench.run_study(parse_study(HAOR), output=out)
-    assert not ds["inputs"].variable._in_memory  # read from the file when used
+    assert str(out.resolve()) in _open_files()  # large: the archive, read when used
     full = workbench.open_archive(out)
     for name in ("inputs", "sustainable_mach", "status", "S1", "ST_conf"):
         assert np.array_equal(ds[name].values, full[name].values, equal_nan=True), name
@@ -395,6 +404,7 @@ def _archive_content(path):
     return out
 
 
+@pytest.mark.slow
 def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, monkeypatch):
     # A large run's input matrix is written into the archive's file by another process
     # during the evaluation (archive.InputsFirst); a small run writes it after the rest.
@@ -459,6 +469,7 @@ def test_an_archive_that_cannot_be_opened_leaves_nothing_to_collect(tmp_path):
     gc.collect()
 
 
+@pytest.mark.slow
 def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collector(tmp_path,
                                                                                  monkeypatch):
     # netCDF4 releases the GIL while it opens a file; a handle the garbage collector closed
@@ -498,6 +509,7 @@ class _FullDisk:
         raise OSError(28, "No space left on device")
 
 
+@pytest.mark.slow
 def test_inputs_first_raises_what_its_process_met_and_leaves_no_file(tmp_path):
     from workbench.archive import InputsFirst
 
@@ -568,14 +580,14 @@ def test_hdf5_chunks_divide_the_blocks_or_stay_near_one_megabyte():
     assert width == 20 and rows * 20 * 8 <= 2**20 and rows > 2**20 // (20 * 8) // 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["device", "fifo", "directory", "symlink"])
-def test_output_that_is_not_a_regular_file_is_refused_before_computing(tmp_path, kind):
+def test_output_that_is_not_a_regular_file_is_refused_before_computing(tmp_path, study_file,
+                                                                       haor_process, kind):
     # Reference: the target is left exactly as it was (issue 13: `-o /dev/null` as root used
     # to turn the device into a regular file), and the CLI says so with exit code 2.
     import os
     import stat
-    import subprocess
-    import sys
 
     if kind == "device":
         target = "/dev/null"
@@ -590,10 +602,8 @@ def test_output_that_is_not_a_regular_file_is_refused_before_computing(tmp_path,
         target = str(tmp_path / "link.nc")
         os.symlink(tmp_path / "real.nc", target)
     before = os.lstat(target)
-    study = tmp_path / "s.toml"
-    study.write_text(ISHIGAMI)
-    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", str(study), "-o", target,
-                           "--quiet"], capture_output=True, text=True)
+    study = study_file(ISHIGAMI, "s.toml")
+    proc = haor_process("run", study, "-o", target, "--quiet")
     assert proc.returncode == 2, proc.stderr
     assert "exists and is" in proc.stderr and "regular file" in proc.stderr
     after = os.lstat(target)

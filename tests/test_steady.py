@@ -53,6 +53,7 @@ def _quadratic_roots(T, a, c, g, inv_r):
         return np.sqrt((B + np.sqrt(disc)) / (2 * A)), np.sqrt((B - np.sqrt(disc)) / (2 * A))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("relief", [True, False])
 def test_envelope_with_induced_drag_matches_closed_form(relief):
     # Constant (paper) thrust with a parabolic polar: the envelope edges are the roots of a
@@ -84,6 +85,7 @@ def test_envelope_with_induced_drag_matches_closed_form(relief):
     assert (ds.sustainable_speed.values[~ok] == 0).all()
 
 
+@pytest.mark.slow
 def test_beyond_search_range_keeps_the_lower_edge():
     # C_D0 = 1e-8 puts the upper root of _quadratic_roots above the 2e4 m/s search range:
     # the sustainable speed is unknown (NaN), the lower edge is still the closed form's
@@ -179,6 +181,7 @@ def test_excess_thrust_curve_dims_and_zero_crossing():
 _float = st.floats(allow_nan=False, allow_infinity=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(eta=st.floats(0.2, 0.9), d_eta=st.floats(0.01, 0.1), e=st.floats(5, 40),
        cd0=st.floats(5e-4, 5e-3), k=st.floats(0.0, 0.4), thrust=st.sampled_from(
@@ -201,6 +204,7 @@ def test_sustainable_speed_monotone(eta, d_eta, e, cd0, k, thrust):
         assert v_cd == 0
 
 
+@pytest.mark.slow
 def test_vectorised_equals_loop_of_scalars():
     rng = np.random.default_rng(7)
     n = 40
@@ -222,6 +226,7 @@ def test_vectorised_equals_loop_of_scalars():
             assert int(one.status[0]) == int(vec.status[i])
 
 
+@pytest.mark.slow
 def test_chunking_does_not_change_results():
     rng = np.random.default_rng(11)
     n = 3000
@@ -455,6 +460,7 @@ def _reference_margins(thrust, e, rho, temp, cd0, k, cl_max, eta, m=20.0, s=0.05
     return -neg_td, v_td / a, scale
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("thrust", ["paper", "energy"])
 def test_margins_match_a_direct_minimisation(thrust):
     # Reference: _reference_margins (scipy, written from the equations in docs/physics.md).
@@ -476,6 +482,7 @@ def test_margins_match_a_direct_minimisation(thrust):
     assert (ds.max_thrust_to_drag < 1).all() and (ds.required_ozone_scale > 1).all()
 
 
+@pytest.mark.slow
 def test_required_ozone_scale_is_infinite_without_heat():
     # A ramjet that releases none of the ozone's heat (combustion_efficiency = 0) can never
     # repay its inlet's total-pressure loss (physics notes section 5): no multiplier works.
@@ -505,18 +512,13 @@ def test_energy_thrust_is_bounded_by_the_ideal_ram_cycle():
     assert eta_th > 0.87  # Mach 6: 0.878 (physics notes section 5 table)
 
 
-def test_envelope_cli_reports_stall_speed_and_limit():
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, "-m", "workbench.cli", "envelope", "--atmosphere",
-                          "us-standard", "--drag-coefficient", "0.2", "--max-speed", "500"],
-                         capture_output=True, text=True, check=True).stdout
+@pytest.mark.slow
+def test_envelope_cli_reports_stall_speed_and_limit(haor_process):
+    out = haor_process("envelope", "--atmosphere", "us-standard", "--drag-coefficient", "0.2",
+                       "--max-speed", "500", check=True).stdout
     assert "status: ok" not in out
     assert "stall speed       647" in out and "closed by:" in out
-    out = subprocess.run([sys.executable, "-m", "workbench.cli", "envelope", "--preset", "paper",
-                          "--max-speed", "500"], capture_output=True, text=True,
-                         check=True).stdout
+    out = haor_process("envelope", "--preset", "paper", "--max-speed", "500", check=True).stdout
     assert "sustainable speed 2239.0 m/s" in out and "paper world" in out
 
 
