@@ -193,6 +193,7 @@ def test_auto_is_sobol_only():
         parse_study(study_text('"auto"', method="montecarlo"))
 
 
+@pytest.mark.slow
 def test_cli_extend_error_exits_2(tmp_path, study_file, haor_process):
     study = study_file(study_text(64).replace("counted-ishigami", "ishigami")
                        .replace('"log10(z)"', '"log10(y)"'), "s.toml")

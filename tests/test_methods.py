@@ -674,6 +674,7 @@ def test_pce_agrees_with_sobol_method(pce_ishigami, sobol_ishigami):
     np.testing.assert_allclose(rp["ST"], rs["ST"], atol=0.02)
 
 
+@pytest.mark.slow
 def test_pce_fixed_order_is_more_accurate():
     _, _, r = run("pce", ishigami_problem(), 2048, seed=1, order=10)
     np.testing.assert_allclose(r["S1"].sel(output="y"), ISHIGAMI["S1"], atol=0.002)

@@ -109,6 +109,7 @@ def test_form_study_gives_the_same_numbers_as_the_python_call():
     assert int(ds[N.EVALUATIONS]) == res.evaluations
 
 
+@pytest.mark.slow
 def test_subset_through_the_cli_covers_the_exact_value(tmp_path, study_file, capsys):
     p, _ = exact(12.0)  # ~ 5e-5
     path = study_file(study("subset", samples=2000), "subset.toml")

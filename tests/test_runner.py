@@ -232,6 +232,7 @@ def test_failed_samples_drop_keeps_every_sample_in_archive():
     assert np.isnan(ds.sustainable_mach.values[ds.status.values == 2]).all()
 
 
+@pytest.mark.slow
 def test_cli_validate_reports_errors_without_traceback(study_file, haor_process):
     bad = study_file(HAOR.replace("samples = 512", "sampels = 512").replace(
         'distribution = "uniform"\nlow = 0.1', 'distribution = "uniform"\nlow = 0.5'), "bad.toml")

@@ -846,6 +846,7 @@ def test_uniform_bounds_property(low, high):
             parse_study(text)
 
 
+@pytest.mark.slow
 def test_validating_a_sobol_study_loads_neither_openturns_nor_chaospy():
     """Reference: the import system (a fresh process). Every validation imports the
     reliability options, whose module loads OpenTURNS and chaospy only on first use, and

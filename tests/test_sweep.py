@@ -240,6 +240,7 @@ def test_failed_cell_is_named():
     assert (dropped["status"].sel(atmosphere="us76") == 2).all()  # invalid-input
 
 
+@pytest.mark.slow
 def test_shipped_flight_table_validates_and_runs():
     study = load_study(FLIGHT_TABLE)
     assert study.method == "sweep" and study.sweep_method == "montecarlo"
