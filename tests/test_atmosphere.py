@@ -510,18 +510,12 @@ def test_state_is_frozen_and_input_not_aliased():
     assert st.altitude[0] == 10e3
 
 
-def test_pchip_coefficients_are_scipys():
-    """Reference: ``scipy.interpolate.PchipInterpolator`` (its ``c``), on the AFGL profiles'
-    tables and on random data with flat stretches, sign changes and overshooting ends."""
+def test_profile_tables_hold_scipys_pchip_of_the_logs():
+    """Reference: ``scipy.interpolate.PchipInterpolator`` (its ``c``) of ln p, ln rho, ln n
+    and ln n_O3 of every AFGL profile, recomputed here from the CSV tables."""
     from scipy.interpolate import PchipInterpolator
 
-    from workbench.atmosphere.profiles import pchip_coefficients
-
-    rng = np.random.default_rng(11)
-    x = np.cumsum(rng.uniform(0.1, 2.0, 40))
-    y = np.column_stack([rng.normal(size=40), np.round(rng.normal(size=40)),
-                         np.r_[0.0, 5.0, -1.0, rng.normal(size=37)], np.sin(x)])
-    for name in PROFILES:  # the tables the evaluator holds: ln p, ln rho, ln n, ln n_O3
+    for name in PROFILES:
         raw = np.loadtxt(DATA / f"afgl1986_{name.replace('-', '_')}.csv", delimiter=",",
                          skiprows=1)
         n = raw[:, 3] * 1e6
@@ -530,7 +524,3 @@ def test_pchip_coefficients_are_scipys():
                                        n * raw[:, 5] * 1e-6]))
         ref = PchipInterpolator(raw[:, 0] * 1e3, logs, axis=0).c.transpose(2, 0, 1)
         assert np.array_equal(get_atmosphere(name).table.coefficients, ref), name
-    for xs, ys in [(x, y), (x[:3], y[:3])]:
-        ref = PchipInterpolator(xs, ys, axis=0).c
-        got = pchip_coefficients(xs, ys)
-        assert got.shape == ref.shape and np.array_equal(got, ref)

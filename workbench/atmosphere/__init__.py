@@ -30,8 +30,8 @@ Interpolation
 -------------
 Between the AFGL levels, pressure, density, air number density and ozone number density are
 interpolated in **log space** with a monotone cubic Hermite (PCHIP, Fritsch-Butland;
-:func:`~workbench.atmosphere.profiles.pchip_coefficients`, the pieces of
-:class:`scipy.interpolate.PchipInterpolator` bit for bit): ``x(h) = exp(P[ln x](h))``.
+the pieces of
+:class:`scipy.interpolate.PchipInterpolator`): ``x(h) = exp(P[ln x](h))``.
 These quantities fall nearly exponentially with altitude, so ln x is close to linear and
 the interpolant is accurate even across the coarse 5 km levels above 50 km; PCHIP never overshoots (no spurious ozone
 maxima between levels) and, unlike linear interpolation of ln rho, it is C^1, so the density

@@ -456,44 +456,11 @@ class Atmosphere:
         return self._rows(h_m, rows=(7,))[1][7]
 
 
-def pchip_coefficients(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Cubic pieces ``c[k, i, q]`` (of ``(h - x_i)^(3-k)``) of the monotone piecewise-cubic
-    Hermite interpolant (PCHIP) of the columns ``y[:, q]`` at the increasing ``x``.
-
-    Slopes (Fritsch & Butland, SIAM J. Sci. Stat. Comput. 5, 300, 1984; Moler, *Numerical
-    Computing with MATLAB*, 2004, sec. 3.4), with ``h_i = x_{i+1} - x_i`` and secants
-    ``m_i = (y_{i+1} - y_i) / h_i``: at an interior point ``d_i = 0`` where ``m_{i-1}`` and
-    ``m_i`` differ in sign or either is 0, else the weighted harmonic mean
-    ``(w1 + w2) / d_i = w1 / m_{i-1} + w2 / m_i`` with ``w1 = 2 h_i + h_{i-1}``,
-    ``w2 = h_i + 2 h_{i-1}``; at an end the one-sided three-point slope
-    ``((2 h_0 + h_1) m_0 - h_0 m_1) / (h_0 + h_1)``, set to 0 if its sign is not m_0's and to
-    ``3 m_0`` if m_0 and m_1 differ in sign and it exceeds ``3 |m_0|``. The Hermite cubic of
-    each interval: ``c = [t / h, (m - d_i) / h - t, d_i, y_i]`` with
-    ``t = (d_i + d_{i+1} - 2 m) / h``. The same arithmetic as
-    ``scipy.interpolate.PchipInterpolator`` (whose import costs 0.17 s of a run);
-    ``tests/test_atmosphere.py`` checks that the coefficients are its bits."""
-    h = np.diff(x)[:, None]
-    m = np.diff(y, axis=0) / h
-    sign = np.sign(m)
-    flat = (sign[1:] != sign[:-1]) | (m[1:] == 0) | (m[:-1] == 0)
-    w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        harmonic = (w1 / m[:-1] + w2 / m[1:]) / (w1 + w2)
-    d = np.zeros_like(y)
-    d[1:-1] = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, harmonic))
-    for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], m[0], m[1])),
-                                  (-1, (h[-1], h[-2], m[-1], m[-2]))):
-        slope = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
-        wrong_sign = np.sign(slope) != np.sign(m0)
-        overshoot = (np.sign(m0) != np.sign(m1)) & (np.abs(slope) > 3.0 * np.abs(m0))
-        d[end] = np.where(wrong_sign, 0.0, np.where(overshoot, 3.0 * m0, slope))
-    t = (d[:-1] + d[1:] - 2 * m) / h
-    return np.stack([t / h, (m - d[:-1]) / h - t, d[:-1], y[:-1]])
-
-
 def _afgl_table(name: str) -> AtmosphereTable:
     """The :class:`AtmosphereTable` of an AFGL 1986 profile (module docstring for the SI
-    conversion; the PCHIP pieces of :func:`pchip_coefficients`)."""
+    conversion; the PCHIP pieces of :class:`scipy.interpolate.PchipInterpolator`)."""
+    from scipy.interpolate import PchipInterpolator
+
     table = np.loadtxt(io.StringIO(_read_profile_text(_profile_filename(name))), delimiter=",",
                        skiprows=1)
     # AFGL-TR-86-0110 table 1 columns: z [km], p [mb], t [K], n [cm^-3], H2O, O3 [ppmv], ...
@@ -503,7 +470,8 @@ def _afgl_table(name: str) -> AtmosphereTable:
     ozone = number_density * table[:, 5] * 1e-6  # ppmv -> number density
     density = number_density * constants.MOLAR_MASS_AIR / constants.AVOGADRO
     log_values = np.log(np.vstack([pressure, density, number_density, ozone]))
-    coefficients = np.ascontiguousarray(pchip_coefficients(z_m, log_values.T).transpose(2, 0, 1))
+    pieces = PchipInterpolator(z_m, log_values.T, axis=0).c  # (4, levels - 1, quantity)
+    coefficients = np.ascontiguousarray(pieces.transpose(2, 0, 1))
     return AtmosphereTable(name, KIND_PPOLY, np.ascontiguousarray(z_m), coefficients,
                            np.ascontiguousarray(table[:, 2]), np.zeros((4, 1)), np.zeros(5),
                            (float(z_m[0]), float(z_m[-1])))
