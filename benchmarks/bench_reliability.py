@@ -21,7 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-import chaospy
 import numpy as np
 from scipy import stats
 
@@ -63,7 +62,7 @@ def table() -> None:
     t0 = time.perf_counter()
     p_mc, lo, hi = T._crude_mc_sum_lognormal(10.2)
     t_mc = time.perf_counter() - t0
-    marg = [(f"x{i}", chaospy.LogNormal(0.0, 0.5)) for i in range(3)]
+    marg = [(f"x{i}", T.family("lognormal", mu=0.0, sigma=0.5)) for i in range(3)]
     r = subset(lambda x: x.sum(axis=1), marg, Event("y", 10.2, ">="), n_per_level=4000, seed=3)
     _row("subset, sum of 3 lognormals >= 10.2", f"crude MC 1e7: {p_mc:.4e} [{lo:.4e}, {hi:.4e}] "
          f"({t_mc:.1f} s)", f"{r.probability:.4e} [{r.probability_low:.4e}, {r.probability_high:.4e}]",
@@ -119,8 +118,8 @@ def coverage(seeds: int) -> None:
 
 
 def haor() -> None:
-    marg = [("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, T.HAOR_SIGMA)),
-            ("efficiency", chaospy.Uniform(0.5, 0.95)), ("ozone_scale", chaospy.Uniform(0.74, 1.41))]
+    marg = [("drag_coefficient", T.family("lognormal", mu=T.HAOR_MU, sigma=T.HAOR_SIGMA)),
+            ("efficiency", T.family("uniform", low=0.5, high=0.95)), ("ozone_scale", T.family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     for method in (form, sorm):
         t0 = time.perf_counter()
@@ -133,7 +132,7 @@ def haor() -> None:
 
     # A wide drag prior (sigma = 1.5): P ~ 1e-16, within subset simulation's reach.
     sigma = 1.5
-    marg[0] = ("drag_coefficient", chaospy.LogNormal(T.HAOR_MU, sigma))
+    marg[0] = ("drag_coefficient", T.family("lognormal", mu=T.HAOR_MU, sigma=sigma))
     ref = T.haor_reference_log10(40, sigma=sigma)
     f = form(T.haor_model, marg, ev)
     s = sorm(T.haor_model, marg, ev)

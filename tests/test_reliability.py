@@ -37,8 +37,13 @@ S = np.array([2.0, 0.5, 1.0, 0.1])
 BETA = 4.0
 
 
+def family(name, **params):
+    """The workbench distribution family ``name`` with ``params`` (a reliability marginal)."""
+    return ParameterSpec("x", name, params).family
+
+
 def linear_marginals():
-    return [(f"x{i}", chaospy.Normal(M[i], S[i])) for i in range(len(A))]
+    return [(f"x{i}", family("normal", mean=M[i], std=S[i])) for i in range(len(A))]
 
 
 def linear_model(x):
@@ -50,7 +55,7 @@ U_STAR = BETA * A / np.linalg.norm(A)
 
 
 def standard_normals(d):
-    return [(f"u{i}", chaospy.Normal(0.0, 1.0)) for i in range(d)]
+    return [(f"u{i}", family("normal", mean=0.0, std=1.0)) for i in range(d)]
 
 
 # ---------------------------------------------------------------- FORM
@@ -165,7 +170,7 @@ def test_subset_against_crude_monte_carlo_1e4():
     (N = 4000 per level, p0 = 0.1) must contain it in its own 95 % interval."""
     t = 10.2
     p_mc, lo_mc, hi_mc = _crude_mc_sum_lognormal(t)
-    marg = [(f"x{i}", chaospy.LogNormal(0.0, 0.5)) for i in range(3)]
+    marg = [(f"x{i}", family("lognormal", mu=0.0, sigma=0.5)) for i in range(3)]
     res = subset(lambda x: x.sum(axis=1), marg, Event("y", t, ">="), n_per_level=4000, seed=3)
     assert res.converged, res.message
     assert res.probability_low <= p_mc <= res.probability_high, (res.summary(), p_mc)
@@ -269,7 +274,7 @@ def test_marginal_conversion_preserves_cdf_and_quantiles(spec):
     Above 0.999 OpenTURNS' normal/lognormal quantile (not chaospy/scipy's) loses digits near
     p = 1 (1e-11 at 1 - 1e-6, 3e-9 at 1 - 1e-10), so the upper tail is checked by the CDF."""
     cd = make_distribution(spec)
-    for od in (to_openturns(cd), to_openturns(spec)):
+    for od in (spec.family.openturns(), to_openturns(spec)):
         x = np.asarray(cd.inv(P_GRID), dtype=float)
         cdf_ot = np.array(od.computeCDF(x.reshape(-1, 1))).ravel()
         np.testing.assert_allclose(cdf_ot, np.asarray(cd.cdf(x)), rtol=0, atol=1e-12)
@@ -282,7 +287,7 @@ def test_problem_and_pairs_give_the_same_joint_distribution():
     """Reference: the workbench Problem's own marginals (same specs, two routes)."""
     pb = Problem(tuple(SPECS))
     j1 = joint_distribution(pb)
-    j2 = joint_distribution(list(zip(pb.names, pb.marginals)))
+    j2 = joint_distribution(list(zip(pb.names, pb.families)))
     assert list(j1.getDescription()) == list(pb.names)
     pts = np.array(pb.transform(np.full((1, len(SPECS)), 0.3)))
     assert j1.computePDF(pts[0].tolist()) == pytest.approx(j2.computePDF(pts[0].tolist()), rel=1e-12)
@@ -292,7 +297,10 @@ def test_problem_and_pairs_give_the_same_joint_distribution():
 
 
 def test_unsupported_marginal_names_the_families():
-    with pytest.raises(ValueError, match=r"marginals\[0\].*Exponential.*supported"):
+    """A chaospy distribution is refused (its parameters are not public): the message
+    names the families and OpenTURNS."""
+    with pytest.raises(ValueError, match=r"marginals\[0\].*workbench distribution family.*"
+                                         r"normal.*OpenTURNS"):
         form(linear_model, [("x", chaospy.Exponential(1.0))], LINEAR_EVENT)
 
 
@@ -324,7 +332,7 @@ def test_same_seed_same_numbers():
     (lambda: form(linear_model, linear_marginals(), LINEAR_EVENT, solver="newton"), "solver"),
     (lambda: form(linear_model, linear_marginals(), LINEAR_EVENT, start=[0.0]), "start"),
     (lambda: form(linear_model, linear_marginals(), "y >= 3"), "event"),
-    (lambda: form(linear_model, [("x", chaospy.Normal()), ("x", chaospy.Normal())], LINEAR_EVENT),
+    (lambda: form(linear_model, [("x", family("normal", mean=0.0, std=1.0)), ("x", family("normal", mean=0.0, std=1.0))], LINEAR_EVENT),
      "duplicate"),
     (lambda: subset(linear_model, linear_marginals(), LINEAR_EVENT, n_per_level=1005), "n_per_level"),
     (lambda: subset(linear_model, linear_marginals(), LINEAR_EVENT, conditional_probability=0.9),
@@ -412,8 +420,8 @@ def test_haor_required_ozone_scale_rare_event():
     -369.18. Measured: FORM -368.45 (beta 41.08, 360 evaluations; tolerance 1 decade), SORM
     Breitung -369.20 (tolerance 0.1 decade). Design point: C_D0 = 1.38e-6, efficiency 0.9445,
     ozone_scale 1.4019 (drag importance 0.994)."""
-    marg = [("drag_coefficient", chaospy.LogNormal(HAOR_MU, HAOR_SIGMA)),
-            ("efficiency", chaospy.Uniform(0.5, 0.95)), ("ozone_scale", chaospy.Uniform(0.74, 1.41))]
+    marg = [("drag_coefficient", family("lognormal", mu=HAOR_MU, sigma=HAOR_SIGMA)),
+            ("efficiency", family("uniform", low=0.5, high=0.95)), ("ozone_scale", family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     f = form(haor_model, marg, ev)
     s = sorm(haor_model, marg, ev)
@@ -436,8 +444,8 @@ def test_haor_wide_drag_prior_subset_simulation():
     (N = 2000, 18 levels, 36 000 evaluations; samples with C_D0 > 10 leave the registry's
     range and count as outside the event). Tolerance: one decade each, 0.1 for SORM."""
     sigma = 1.5
-    marg = [("drag_coefficient", chaospy.LogNormal(HAOR_MU, sigma)),
-            ("efficiency", chaospy.Uniform(0.5, 0.95)), ("ozone_scale", chaospy.Uniform(0.74, 1.41))]
+    marg = [("drag_coefficient", family("lognormal", mu=HAOR_MU, sigma=sigma)),
+            ("efficiency", family("uniform", low=0.5, high=0.95)), ("ozone_scale", family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     ref = haor_reference_log10(sigma=sigma)
     f = form(haor_model, marg, ev)

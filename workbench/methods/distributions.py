@@ -68,8 +68,9 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from workbench.messages import fmt, issue
 
-if TYPE_CHECKING:  # chaospy is imported where a distribution object is asked for
+if TYPE_CHECKING:  # chaospy and OpenTURNS are imported where a distribution is asked for
     import chaospy
+    import openturns
 
 __all__ = [
     "FAMILIES",
@@ -116,6 +117,11 @@ class Family(BaseModel):
         """Return the :mod:`chaospy` distribution."""
         raise NotImplementedError
 
+    def openturns(self) -> openturns.Distribution:
+        """Return the equal :mod:`openturns` distribution (the same parameters; the
+        reliability methods' marginal)."""
+        raise NotImplementedError
+
     def ppf(self, u: np.ndarray) -> np.ndarray:
         """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``.
 
@@ -145,6 +151,12 @@ class Uniform(Family):
 
         return chaospy.Uniform(self.low, self.high)
 
+    def openturns(self):
+        """Return ``openturns.Uniform(low, high)``."""
+        import openturns as ot
+
+        return ot.Uniform(self.low, self.high)
+
     def ppf(self, u):
         """x = (2u - 1) s + c, s = (b - a)/2, c = a + (b - a)/2: chaospy's U(-1, 1) scaled
         to [a, b] (``LowerUpperDistribution``)."""
@@ -166,6 +178,12 @@ class LogUniform(Family):
 
         return chaospy.LogUniform(math.log(self.low), math.log(self.high))
 
+    def openturns(self):
+        """Return ``openturns.LogUniform(ln low, ln high)``."""
+        import openturns as ot
+
+        return ot.LogUniform(math.log(self.low), math.log(self.high))
+
     def ppf(self, u):
         """x = e^(u (ln b - ln a) + ln a), within [e^ln a, e^ln b] (chaospy ``log_uniform``)."""
         lo, up = np.atleast_1d(math.log(self.low)), np.atleast_1d(math.log(self.high))
@@ -185,6 +203,12 @@ class Normal(Family):
         import chaospy
 
         return chaospy.Normal(self.mean, self.std)
+
+    def openturns(self):
+        """Return ``openturns.Normal(mean, std)``."""
+        import openturns as ot
+
+        return ot.Normal(self.mean, self.std)
 
     def ppf(self, u):
         """x = mu + sigma Phi^{-1}(u) (``scipy.special.ndtri``), Phi^{-1} within +-8.22 as
@@ -218,6 +242,12 @@ class TruncNormal(Family):
 
         return chaospy.TruncNormal(self.low, self.high, self.mean, self.std)
 
+    def openturns(self):
+        """Return ``openturns.TruncatedNormal(mean, std, low, high)``."""
+        import openturns as ot
+
+        return ot.TruncatedNormal(self.mean, self.std, self.low, self.high)
+
     def ppf(self, u):
         """x = mu + sigma Phi^{-1}(Phi(a') + u (Phi(b') - Phi(a'))), a' = (low - mu)/sigma,
         b' = (high - mu)/sigma (``ndtr``, ``ndtri``; chaospy ``trunc_normal``)."""
@@ -243,6 +273,12 @@ class LogNormal(Family):
         import chaospy
 
         return chaospy.LogNormal(self.mu, self.sigma)
+
+    def openturns(self):
+        """Return ``openturns.LogNormal(mu, sigma, 0)``."""
+        import openturns as ot
+
+        return ot.LogNormal(self.mu, self.sigma, 0.0)
 
     def ppf(self, u):
         """x = e^mu e^(sigma Phi^{-1}(u)) (``ndtri``), within [0, e^(6.37 sigma) e^mu] as in
@@ -283,6 +319,12 @@ class Triangular(Family):
 
         return chaospy.Triangle(self.low, self.mode, self.high)
 
+    def openturns(self):
+        """Return ``openturns.Triangular(low, mode, high)``."""
+        import openturns as ot
+
+        return ot.Triangular(self.low, self.mode, self.high)
+
     def ppf(self, u):
         """With c = (mode - low)/(high - low): t = sqrt(u c) for u < c, else
         1 - sqrt(1 - c - u (1 - c)); x = low + (high - low) t (chaospy ``triangle``)."""
@@ -307,6 +349,12 @@ class Beta(Family):
         import chaospy
 
         return chaospy.Beta(self.alpha, self.beta, self.low, self.high)
+
+    def openturns(self):
+        """Return ``openturns.Beta(alpha, beta, low, high)``."""
+        import openturns as ot
+
+        return ot.Beta(self.alpha, self.beta, self.low, self.high)
 
     def ppf(self, u):
         """x = low + (high - low) I^{-1}_u(alpha, beta) (``scipy.special.betaincinv``)."""
@@ -414,6 +462,10 @@ class Choice(Family):
     def chaospy(self):
         """Refuse: a categorical input has no continuous distribution (no PCE, no FORM)."""
         raise ValueError("a choice (categorical input) has no continuous distribution")
+
+    def openturns(self):
+        """Refuse, as :meth:`chaospy`."""
+        return self.chaospy()
 
     def ppf(self, u):
         """The codes of :meth:`quantile` (a categorical input has no continuous inverse)."""

@@ -3,8 +3,10 @@ and importance factors (conventions, verification and sources: ``docs/reliabilit
 
 Every method has the call shape ``method(model, marginals, event, *, seed, ...) ->
 ReliabilityResult``: ``model`` is a vectorised ``f(X (n, d)) -> y (n,)`` that OpenTURNS
-calls on whole blocks of points; ``marginals`` a list of ``(name, chaospy distribution)``
-pairs or a :class:`~workbench.methods.distributions.Problem`; ``event`` an :class:`Event`,
+calls on whole blocks of points; ``marginals`` a
+:class:`~workbench.methods.distributions.Problem` or a list of ``(name, marginal)`` pairs, a
+marginal being a workbench distribution family or an OpenTURNS distribution
+(:func:`to_openturns`); ``event`` an :class:`Event`,
 whose limit state is ``g = threshold - y`` (``>=``, ``>``) or ``g = y - threshold`` (``<=``,
 ``<``), the event being ``g <= 0``. Standard space is OpenTURNS' iso-probabilistic
 transformation (``u_i = Phi^-1(F_i(x_i))`` for independent inputs); importance factors are
@@ -14,9 +16,10 @@ outside the event). Each call seeds OpenTURNS' global generator: same seed, same
 
 Examples
 --------
->>> import chaospy
+>>> from workbench.methods.distributions import Problem
 >>> from workbench.methods.reliability import Event, form
->>> marginals = [("x1", chaospy.Normal(0, 1)), ("x2", chaospy.Normal(0, 1))]
+>>> marginals = Problem.from_dict({"x1": ("normal", {"mean": 0, "std": 1}),
+...                                "x2": ("normal", {"mean": 0, "std": 1})})
 >>> res = form(lambda x: x[:, 0] + x[:, 1], marginals, Event("y", 3 * 2 ** 0.5, ">="))
 >>> round(res.reliability_index, 6)
 3.0
@@ -25,14 +28,10 @@ Examples
 from __future__ import annotations
 
 import functools
-import importlib.util
-import inspect
 import math
 import numbers
-import re
-import sys
 from dataclasses import dataclass, field
-from typing import Annotated, Callable, Literal, Sequence
+from typing import TYPE_CHECKING, Annotated, Callable, Literal, Sequence
 
 import numpy as np
 import xarray as xr
@@ -42,27 +41,11 @@ from workbench import names as N
 from workbench.messages import about
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
-from .distributions import ParameterSpec, Problem, make_distribution, unknown_name_message
+from .distributions import FAMILIES, Family, ParameterSpec, Problem, unknown_name_message
 
+if TYPE_CHECKING:  # imported where it is used: every study validation imports this module
+    import openturns as ot
 
-def _lazy(name: str):
-    """Module ``name``, loaded on its first attribute access (:class:`importlib.util.LazyLoader`).
-
-    OpenTURNS and chaospy cost ~0.8 s to import; every study validation imports this module
-    (for the options below), and only a reliability run needs them.
-    """
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.find_spec(name)
-    spec.loader = importlib.util.LazyLoader(spec.loader)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-ot = _lazy("openturns")
-chaospy = _lazy("chaospy")
 
 __all__ = ["DIRECTIONS", "SOLVERS", "SORM_FORMULAS", "Event", "FailedEvaluationError",
            "ReliabilityResult", "to_openturns", "joint_distribution", "form", "sorm", "subset",
@@ -139,6 +122,8 @@ class Event:
 
     def operator(self) -> ot.ComparisonOperator:
         """Return the OpenTURNS comparison operator of the direction."""
+        import openturns as ot
+
         return ot.ComparisonOperator(getattr(ot, DIRECTIONS[self.direction])())
 
     def limit_state(self, y) -> np.ndarray:
@@ -247,98 +232,44 @@ class ReliabilityResult:
         return "\n".join(lines)
 
 
-# Marginals: chaospy -> OpenTURNS
-_NUMBER = re.compile(r"^(?:np\.)?(?:float\d*|int\d*)?\(?\s*([-+0-9.eEinfa]+)\s*\)?$")
+# Marginals: the workbench's families -> OpenTURNS
+def to_openturns(marginal) -> ot.Distribution:
+    """Return the OpenTURNS distribution of a marginal: a workbench distribution family
+    (:class:`~workbench.methods.distributions.Family`, by :meth:`Family.openturns`) or a
+    :class:`ParameterSpec` (its family); an OpenTURNS distribution is returned as it is.
 
-
-def _chaospy_args(dist: chaospy.Distribution) -> dict[str, float]:
-    """The constructor arguments of a chaospy distribution, by name, from its repr args."""
-    cls = type(dist)
-    try:
-        params = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-        raw = list(dist._repr_args)
-    except (AttributeError, TypeError, ValueError):
-        raise ValueError(f"marginal {dist!r}: cannot read the parameters of a "
-                         f"{cls.__name__}") from None
-    out: dict[str, float] = {}
-    for i, item in enumerate(raw):
-        if isinstance(item, str) and "=" in item:
-            key, text = item.split("=", 1)
-        elif i >= len(params):
-            raise ValueError(f"marginal {dist!r}: unexpected parameter {item!r}")
-        else:
-            key, text = params[i], item
-        if isinstance(item, numbers.Real) and not isinstance(item, bool):
-            value = float(item)
-        else:
-            m = _NUMBER.match(str(text).strip())
-            if not m:
-                raise ValueError(f"marginal {dist!r}: parameter {key} = {text!r} is not a number "
-                                 "(only scalar, non-composed chaospy distributions are supported)")
-            value = float(m.group(1))
-        out[key.strip()] = value
-    return out
-
-
-_CHECK_P = np.array([1e-6, 1e-3, 0.05, 0.25, 0.5, 0.75, 0.95, 0.999, 1 - 1e-6])
-
-#: chaospy family -> its OpenTURNS equal, from chaospy's arguments by name (``g(name, default)``).
-_TO_OPENTURNS = {
-    "Uniform": lambda g: ot.Uniform(g("lower", 0.0), g("upper", 1.0)),
-    "LogUniform": lambda g: ot.LogUniform(g("lower", 0.0), g("upper", 1.0)),
-    "Normal": lambda g: ot.Normal(g("mu", 0.0), g("sigma", 1.0)),
-    "TruncNormal": lambda g: ot.TruncatedNormal(g("mu", 0.0), g("sigma", 1.0), g("lower", -1.0),
-                                                g("upper", 1.0)),
-    "LogNormal": lambda g: ot.LogNormal(g("mu", 0.0) + math.log(g("scale", 1.0)), g("sigma", 1.0),
-                                        g("shift", 0.0)),
-    "Triangle": lambda g: ot.Triangular(g("lower", -1.0), g("midpoint", 0.0), g("upper", 1.0)),
-    "Beta": lambda g: ot.Beta(g("alpha"), g("beta"), g("lower", 0.0), g("upper", 1.0)),
-}
-
-
-def to_openturns(dist) -> ot.Distribution:
-    """Return the OpenTURNS distribution equal to a chaospy marginal (or a ParameterSpec).
-
-    The workbench's families (Uniform, LogUniform, Normal, TruncNormal, LogNormal, Triangle,
-    Beta) have the same parameters in both libraries except chaospy's ``LogNormal(mu, sigma,
-    shift, scale)`` = OpenTURNS' ``LogNormal(mu + ln scale, sigma, shift)``. Raises
-    ``ValueError`` for another family, or a conversion whose quantiles differ from chaospy's
-    by more than 1e-9 of its range at 1e-6 ... 1 - 1e-6.
+    Raises
+    ------
+    ValueError
+        Anything else (a chaospy distribution among them: its parameters are not public).
     """
-    if isinstance(dist, ParameterSpec):
-        dist = make_distribution(dist)
-    if not isinstance(dist, chaospy.Distribution):
-        raise ValueError(f"marginal must be a chaospy distribution, got {type(dist).__name__}")
-    name = type(dist).__name__
-    if name not in _TO_OPENTURNS:
-        raise ValueError(f"marginal {dist!r}: {name} has no OpenTURNS conversion; supported: "
-                         f"{', '.join(_TO_OPENTURNS)} (the workbench's distribution families)")
-    args = _chaospy_args(dist)
-    if name == "LogNormal" and args.get("scale", 1.0) <= 0:
-        raise ValueError(f"marginal {dist!r}: LogNormal scale must be > 0")
-    out = _TO_OPENTURNS[name](args.get)
-    q_ot = np.array(out.computeQuantile(_CHECK_P)).ravel()
-    q_cp = np.asarray(dist.inv(_CHECK_P), dtype=float).ravel()
-    err = np.max(np.abs(q_ot - q_cp)) / max(float(np.ptp(q_ot)), 1e-300)
-    if not err <= 1e-9:
-        raise ValueError(f"marginal {dist!r}: the OpenTURNS conversion {out} differs from it "
-                         f"(quantile error {err:.2g} of its range); please report this")
-    return out
+    import openturns as ot
+
+    if isinstance(marginal, ParameterSpec):
+        marginal = marginal.family
+    if isinstance(marginal, Family):
+        return marginal.openturns()
+    if isinstance(marginal, (ot.Distribution, ot.DistributionImplementation)):
+        return marginal
+    raise ValueError(f"marginal {marginal!r} must be a workbench distribution family "
+                     "(e.g. ParameterSpec(\"x\", \"normal\", {\"mean\": 0, \"std\": 1}).family; "
+                     f"families: {', '.join(FAMILIES)}) or an OpenTURNS distribution, "
+                     f"not a {type(marginal).__name__}")
 
 
 def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
-    """Names and OpenTURNS marginals of a Problem or of ``(name, chaospy)`` pairs, checked."""
+    """Names and OpenTURNS marginals of a Problem or of ``(name, marginal)`` pairs, checked."""
     if isinstance(marginals, Problem):
         return marginals.names, [to_openturns(p) for p in marginals.parameters]
     if isinstance(marginals, (str, bytes)) or not isinstance(marginals, Sequence):
-        raise ValueError("marginals must be a list of (name, chaospy distribution) pairs or a "
+        raise ValueError("marginals must be a list of (name, marginal) pairs or a "
                          f"Problem, got {type(marginals).__name__}")
     if len(marginals) == 0:
-        raise ValueError("marginals is empty: give at least one (name, chaospy distribution) pair")
+        raise ValueError("marginals is empty: give at least one (name, marginal) pair")
     names, dists = [], []
     for i, item in enumerate(marginals):
         if not (isinstance(item, (tuple, list)) and len(item) == 2):
-            raise ValueError(f"marginals[{i}] must be a (name, chaospy distribution) pair, "
+            raise ValueError(f"marginals[{i}] must be a (name, marginal) pair, "
                              f"got {item!r}")
         name, dist = item
         if not isinstance(name, str) or not name:
@@ -355,13 +286,15 @@ def _marginals(marginals) -> tuple[tuple[str, ...], list[ot.Distribution]]:
 
 
 def joint_distribution(marginals) -> ot.Distribution:
-    """Return the OpenTURNS joint distribution of ``(name, chaospy)`` pairs or a Problem: the
+    """Return the OpenTURNS joint distribution of ``(name, marginal)`` pairs or a Problem: the
     marginals described by their names, independent or with the ``NormalCopula`` of the
     Problem's :class:`Dependence` (the Gaussian copula of :meth:`Problem.transform`)."""
     return _joint(marginals, *_marginals(marginals))
 
 
 def _joint(marginals, names, dists) -> ot.Distribution:
+    import openturns as ot
+
     joint = ot.JointDistribution(dists)
     joint.setDescription(list(names))
     if isinstance(marginals, Problem) and marginals.dependence is not None:  # [dependence]
@@ -395,6 +328,8 @@ class _Model:
 
     def __init__(self, model: Callable, event: Event, on_failure: str,
                  dists: Sequence[ot.Distribution]):
+        import openturns as ot
+
         if not callable(model):
             raise ValueError(f"model must be a callable f(X: (n, d) array) -> (n,) array, got "
                              f"{type(model).__name__}")
@@ -516,6 +451,8 @@ def _check_int(name: str, value, low: int) -> int:
 
 def _setup(model, marginals, event, on_failure, seed):
     """Check the common arguments, seed OpenTURNS; the names, joint, model and event."""
+    import openturns as ot
+
     if not isinstance(event, Event):
         raise ValueError("event must be an Event(output, threshold, direction), got "
                          f"{type(event).__name__}")
@@ -540,6 +477,8 @@ def _factors(u: np.ndarray) -> np.ndarray:
 # FORM / SORM
 def _solver(name: str, max_iterations: int, tolerance: float,
             constraint_tolerance: float) -> ot.OptimizationAlgorithm:
+    import openturns as ot
+
     if name not in SOLVERS:
         raise ValueError("solver: " + unknown_name_message("solver", name, SOLVERS))
     algo = getattr(ot, name)()
@@ -557,6 +496,8 @@ def _solver(name: str, max_iterations: int, tolerance: float,
 
 def _start(joint: ot.Distribution, names, start) -> ot.Point:
     """The physical starting point: ``start``, checked, or every marginal's median."""
+    import openturns as ot
+
     d = len(names)
     if start is None:  # the origin of standard space
         return ot.Point([joint.getMarginal(i).computeQuantile(0.5)[0] for i in range(d)])
@@ -591,6 +532,8 @@ def _value_at(wrapped: _Model, x: np.ndarray, method: str, names, where: str, ad
 def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
                 max_iterations, tolerance, limit_state_tolerance, formula="breitung"):
     """FORM or SORM (OpenTURNS), the design point checked on the limit state."""
+    import openturns as ot
+
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     x0 = _start(joint, names, start)
     tolerance = _check_positive("tolerance", tolerance, 1.0)
@@ -781,6 +724,8 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
     ignores the correlation between levels: ``docs/reliability.md``); the design point is
     the event sample nearest the origin.
     """
+    import openturns as ot
+
     p0 = float(conditional_probability)
     if not 0.0 < p0 <= 0.5:
         raise ValueError("conditional_probability must be in (0, 0.5], got "
@@ -889,6 +834,8 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     u*)``: ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``, with the normal (CLT) 95 % interval of this
     mean clipped at 0. The other arguments and the errors are those of :func:`form`.
     """
+    import openturns as ot
+
     n = _check_int("n", n, 2)
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     d = len(names)
