@@ -134,8 +134,6 @@ def main(argv=None):
     n_eval = ds.sizes["sample"]
     a = ds.attrs
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    # the process that writes a large run's inputs while it evaluates (archive.InputsFirst)
-    child = resource.getrusage(resource.RUSAGE_CHILDREN)
     kind = "trajectory, 4 inputs" if args.trajectory else "steady, 8 inputs"
     print(f"Sobol' study ({kind}), N = {args.n}: {n_eval:,} evaluations, "
           f"{args.resamples} bootstrap resamples, workers = {args.workers or 'in-process'}")
@@ -147,9 +145,6 @@ def main(argv=None):
     # CPU time of this process (every thread): the number to compare when other work shares
     # the cores and wall times vary by tens of percent.
     print(f"  cpu       {cpu:8.3f} s   (load average {os.getloadavg()[0]:.1f})")
-    if child.ru_maxrss:
-        print(f"  inputs    {child.ru_utime + child.ru_stime:8.3f} s CPU in the process writing "
-              f"the inputs (peak RSS {child.ru_maxrss / 1024:,.0f} MB)")
     if args.trajectory:
         # the engine's own rate on the same rows: one call of the model, no chunks
         t = time.perf_counter()

@@ -395,29 +395,6 @@ def _archive_content(path):
     return out
 
 
-def test_inputs_written_while_the_run_evaluates_make_the_same_archive(tmp_path, monkeypatch):
-    # A large run's input matrix is written into the archive's file by another process
-    # during the evaluation (archive.InputsFirst); a small run writes it after the rest.
-    # Both archives hold the same variables, bit for bit, with the same HDF5 chunks (made
-    # smaller than the run's chunks here, so that they have to be chosen the same way).
-    from workbench import archive
-
-    monkeypatch.setattr(archive, "_HDF5_CHUNK_BYTES", 2**12)
-    study = parse_study(HAOR)
-    after = tmp_path / "after.nc"
-    workbench.run_study(study, output=after, chunk_size=1000).close()
-    started = []
-    real = runner.InputsFirst
-    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
-    monkeypatch.setattr(runner, "InputsFirst", lambda *a, **k: started.append(1) or real(*a, **k))
-    first = tmp_path / "first.nc"
-    ds = workbench.run_study(study, output=first, chunk_size=1000)
-    assert started == [1]
-    assert _archive_content(first) == _archive_content(after)
-    xr.testing.assert_identical(ds.drop_attrs(), workbench.open_archive(after).drop_attrs())
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "first.nc"]
-
-
 def test_rows_read_into_memory_or_streamed_make_the_same_archive(tmp_path, monkeypatch):
     # A small run's rows are read from the chunk files into memory (no dask graph); above
     # WRITE_IN_MEMORY_BYTES they stay lazy and are streamed chunk by chunk. Reference: the
@@ -488,58 +465,13 @@ def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collecto
     assert not archive._UNCLOSED
 
 
-class _FullDisk:
-    """A design whose rows cannot be written (for the process of InputsFirst)."""
-
-    names = ("a", "b")
-    n_samples = 100
-
-    def value_rows(self, start, stop):
-        raise OSError(28, "No space left on device")
-
-
-def test_inputs_first_raises_what_its_process_met_and_leaves_no_file(tmp_path):
-    from workbench.archive import InputsFirst
-
-    with InputsFirst(tmp_path / "a.nc", _FullDisk(), ["1", "1"], 50) as early:
-        with pytest.raises(OSError, match="No space left") as info:
-            early.join()
-    assert info.value.errno == 28
-    assert not list(tmp_path.iterdir())  # the temporary file is gone
-
-
-def test_a_run_whose_inputs_process_fails_writes_them_itself(tmp_path, monkeypatch):
-    from workbench import archive
-
-    study = parse_study(HAOR)
-    after = tmp_path / "after.nc"
-    workbench.run_study(study, output=after, chunk_size=1000).close()
-    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
-    monkeypatch.setattr(archive, "_INPUTS_PROCESS", "import sys; sys.exit(3)")
-    out = tmp_path / "h.nc"
-    with pytest.warns(RuntimeWarning, match="ended with code 3.*writing them after the rest"):
-        workbench.run_study(study, output=out, chunk_size=1000).close()
-    assert _archive_content(out) == _archive_content(after)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["after.nc", "h.nc"]
-
-
-def test_a_failed_run_stops_the_inputs_process_and_leaves_no_file(tmp_path, monkeypatch):
-    processes = []
-    real = runner.InputsFirst
-
-    def spy(*a, **k):
-        processes.append(real(*a, **k))
-        return processes[-1]
-    monkeypatch.setattr(runner, "INPUTS_FIRST_BYTES", 0)
-    monkeypatch.setattr(runner, "InputsFirst", spy)
-
+def test_a_failed_analysis_leaves_no_archive_and_no_temporary_file(tmp_path, monkeypatch):
     def broken(*a, **k):
         raise RuntimeError("the analysis broke")
     monkeypatch.setattr(runner, "_assemble", broken)
     out = tmp_path / "h.nc"
     with pytest.raises(RuntimeError, match="the analysis broke"):
         workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
-    assert len(processes) == 1 and processes[0]._process.poll() is not None
     assert not out.exists() and not list(tmp_path.glob(".h.nc*"))
 
 

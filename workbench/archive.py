@@ -17,7 +17,6 @@ import os
 import shutil
 import stat
 import tempfile
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +25,7 @@ import xarray as xr
 from workbench.names import (INPUT_PARAMETER, INPUTS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE,
                              input_name)
 
-__all__ = ["write_archive", "InputsFirst", "open_archive", "provenance", "check_output_path",
+__all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
            "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
 
 #: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
@@ -353,8 +352,7 @@ def check_overwrite(path: str | os.PathLike, study_hash: str, study_name: str,
 
 
 def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
-                  compression: dict | None = None, early: "InputsFirst | None" = None,
-                  block_rows: int | None = None) -> Path:
+                  compression: dict | None = None, block_rows: int | None = None) -> Path:
     """Write ``ds`` to ``path`` as compressed NetCDF4, atomically.
 
     Parameters
@@ -370,11 +368,6 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     compression : dict, optional
         netCDF4 compression keys of every numeric variable (default :data:`COMPRESSION`;
         ``benchmarks/bench_archive.py`` compares the choices).
-    early : InputsFirst, optional
-        The temporary file into which the input matrix is already being written (by
-        :class:`InputsFirst`, while the run evaluated): the rest is added to it, and the
-        matrix of ``ds`` is not written again. Should that process have failed, the matrix
-        is written here after the rest, as without it, with a ``RuntimeWarning``.
     block_rows : int, optional
         The rows of the blocks the run was evaluated in: variables along ``sample`` in
         memory get the HDF5 chunks of variables streamed block by block (:func:`_hdf5_chunks`).
@@ -388,16 +381,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
     ds = cf_conform(_clean_attrs(ds))
     ds, inputs = _take_inputs(ds)
     units = ds[PARAMETER_UNITS].values if PARAMETER_UNITS in ds.coords else None
-    if early is not None:
-        try:
-            early.join()  # the inputs are in its file: the rest is added to it
-            tmp, inputs = early.tmp, None
-        except (OSError, RuntimeError) as exc:  # written here instead, into a file of our own
-            warnings.warn(f"the process writing the archive's inputs failed ({exc}); writing "
-                          "them after the rest instead", RuntimeWarning, stacklevel=2)
-            early = None
-    if early is None:
-        tmp = _temporary(path)
+    tmp = _temporary(path)
     try:
         # Variables backed by chunk files (dask) are read and written one chunk at a time.
         try:
@@ -405,7 +389,7 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
             for name in ds.dims:  # CF 2.5.1: coordinate variables have no missing values
                 if name in ds.variables:
                     encoding.setdefault(name, {})["_FillValue"] = None
-            _write_variables(ds, tmp, encoding, append=early is not None)
+            _write_variables(ds, tmp, encoding)
             if inputs is not None or final_attrs is not None:
                 with _nc_file(tmp, mode="a") as nc:
                     if inputs is not None:
@@ -433,131 +417,6 @@ def _temporary(path: Path) -> str:
     os.close(fd)
     os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
     return tmp
-
-
-#: A run whose input matrix holds more bytes than this has it written by
-#: :class:`InputsFirst` while it evaluates (smaller ones: not worth starting a process).
-INPUTS_FIRST_BYTES = 64 * 2**20
-
-
-class InputsFirst:
-    """The input matrix of a run written into its archive's temporary file by another
-    process while the run evaluates and analyses; :func:`write_archive` (``early=``) then
-    adds the rest to the same file and renames it.
-
-    The inputs are most of an archive's bytes (8 of the 9 numbers of a row of a Sobol' run
-    with 8 inputs) and their compression was a serial tail after the analysis (zlib inside
-    HDF5: 7.7 s of a 2^20-sample run). The process computes the rows from the design
-    (:meth:`workbench.methods.Design.value_rows`, the rows the chunks are evaluated on, bit
-    for bit) and writes them as :func:`_write_inputs` would, on whatever core the run leaves
-    free. A process, not a thread: netCDF-C and HDF5 are not thread-safe, and a file that
-    xarray or netCDF4 closes from the garbage collector would call into HDF5 from another
-    thread.
-
-    A context manager: leaving it without the archive written (an error, Ctrl-C) stops the
-    process and removes the temporary file, so no half-written archive stays.
-
-    Parameters
-    ----------
-    path : path-like
-        The archive's path (:func:`check_output_path` is applied).
-    design : workbench.methods.Design
-        The run's design (pickled to the process).
-    units : sequence of str
-        Every input's ``units``.
-    chunk_rows : int
-        Rows of the run's chunks (the HDF5 chunks divide them, as :func:`_hdf5_chunks`).
-    compression : dict, optional
-        As for :func:`write_archive`.
-    """
-
-    def __init__(self, path, design, units, chunk_rows: int, compression=None) -> None:
-        import pickle
-        import subprocess
-        import sys
-
-        self.path = check_output_path(path)
-        self.tmp = _temporary(self.path)
-        rows = _chunk_rows(int(chunk_rows), 8)  # one float64 per row of each input variable
-        work = pickle.dumps((self.tmp, design, list(units), rows, compression))
-        # a fresh interpreter (not multiprocessing: no __main__ to re-import, no fork of a
-        # process with threads) that finds the modules this one imported, on its sys.path
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-        self._stderr = tempfile.TemporaryFile()  # a file: a full pipe cannot block it
-        self._process = subprocess.Popen(
-            [sys.executable, "-c", _INPUTS_PROCESS], stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE, stderr=self._stderr, env=env)
-        try:
-            self._process.stdin.write(work)
-            self._process.stdin.close()
-        except OSError:  # it died at once: join() says why
-            pass
-
-    def join(self) -> None:
-        """Wait for the inputs to be written; raise what the process raised (an ``OSError``
-        with its errno, or a ``RuntimeError`` with its message)."""
-        import pickle
-
-        out = self._process.stdout.read()
-        self._process.wait()
-        try:
-            error = pickle.loads(out)
-        except Exception:  # ended without its word (killed, or no interpreter)
-            self._stderr.seek(0)
-            said = self._stderr.read().decode(errors="replace").strip()[-400:]
-            error = (None, f"the process writing the inputs ended with code "
-                           f"{self._process.returncode}: {said}")
-        if error is not None:
-            code, message = error
-            raise OSError(code, message) if code else RuntimeError(message)
-
-    def __enter__(self) -> "InputsFirst":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._process.poll() is None:
-            self._process.kill()
-        self._process.wait()
-        self._process.stdout.close()
-        self._stderr.close()
-        if os.path.exists(self.tmp):  # not renamed into the archive: nothing stays
-            os.unlink(self.tmp)
-
-
-#: What :class:`InputsFirst`'s interpreter runs: Ctrl-C is the run's (which stops it).
-_INPUTS_PROCESS = ("import signal; signal.signal(signal.SIGINT, signal.SIG_IGN); "
-                   "from workbench.archive import _write_design_inputs; _write_design_inputs()")
-
-
-def _write_design_inputs() -> None:
-    """The work of :class:`InputsFirst`'s process: read the pickled work from stdin, write
-    the design's rows, ~32 MB at a time (whole HDF5 chunks), into a new NetCDF4 file, and
-    pickle ``None`` or ``(errno, message)`` to stdout."""
-    import pickle
-    import sys
-
-    run = os.getppid()
-    try:
-        import netCDF4
-
-        tmp, design, units, hdf5_rows, compression = pickle.load(sys.stdin.buffer)
-        n, d = design.n_samples, len(design.names)
-        with netCDF4.Dataset(tmp, mode="w", format="NETCDF4") as nc:
-            nc.createDimension("sample", n)
-            variables = _input_variables(nc, design.names, units, np.dtype(float),
-                                         (hdf5_rows,), compression)
-            group = max(1, (32 * 2**20) // (8 * d * hdf5_rows)) * hdf5_rows
-            for start in range(0, n, group):
-                if os.getppid() != run:  # the run was killed: its file is not wanted
-                    break
-                _put_rows(variables, start, design.value_rows(start, min(start + group, n)))
-        if os.getppid() != run:
-            os.unlink(tmp)
-        result = None
-    except BaseException as exc:  # told to the run, which raises it
-        result = (getattr(exc, "errno", None), f"{type(exc).__name__}: {exc}")
-    sys.stdout.buffer.write(pickle.dumps(result))
-    sys.stdout.flush()
 
 
 def _umask() -> int:
@@ -669,27 +528,17 @@ def _one_chunk_at_a_time(lazy: bool):
     return dask.config.set(scheduler=dask.get)
 
 
-def _write_variables(ds: xr.Dataset, path: str, encoding: dict, append: bool = False) -> None:
-    """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding`` (``append``: add
-    it to the file there).
-
-    Data in memory, and results backed by chunk files up to :data:`WRITE_IN_MEMORY_BYTES`
-    (loaded first), go through xarray's store directly (``Dataset.dump_to_store``: the
-    file ``to_netcdf`` writes, byte for byte);
-    ``to_netcdf`` (and ``NetCDF4DataStore.open``) ask dask which scheduler is active and so
-    import ``dask.distributed`` (0.2 s of a small run). Larger results are streamed by
-    ``to_netcdf``."""
+def _write_variables(ds: xr.Dataset, path: str, encoding: dict) -> None:
+    """Write ``ds`` to a new NetCDF4 file at ``path`` with its ``encoding``
+    (``Dataset.to_netcdf``): results backed by chunk files up to
+    :data:`WRITE_IN_MEMORY_BYTES` are loaded first and written in one pass, larger ones
+    are streamed one chunk file at a time."""
     lazy = any(v.chunks is not None for v in ds.variables.values())
-    if lazy and ds.nbytes > WRITE_IN_MEMORY_BYTES:
+    if lazy and ds.nbytes <= WRITE_IN_MEMORY_BYTES:
         with _one_chunk_at_a_time(True):
-            ds.to_netcdf(path, mode="a" if append else "w", format="NETCDF4", engine="netcdf4",
-                         encoding=encoding)
-        return
+            ds, lazy = ds.load(), False
     with _one_chunk_at_a_time(lazy):
-        ds = ds.load()
-    # a store over an open file takes xarray's netCDF/HDF5 lock without asking dask
-    with _nc_file(path, mode="a" if append else "w", format="NETCDF4") as nc:
-        ds.dump_to_store(xr.backends.NetCDF4DataStore(nc), encoding=encoding)
+        ds.to_netcdf(path, mode="w", format="NETCDF4", engine="netcdf4", encoding=encoding)
 
 
 def _write_inputs(nc, inputs: xr.DataArray, units, compression: dict | None,

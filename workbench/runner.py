@@ -5,7 +5,6 @@ Chunks, checkpoints, resume and memory: ``docs/running.md``; the archive: ``docs
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import os
@@ -19,8 +18,7 @@ import xarray as xr
 from workbench import execution as ex
 from workbench import names as N
 from workbench import registry
-from workbench.archive import (INPUTS_FIRST_BYTES, WRITE_IN_MEMORY_BYTES, InputsFirst,
-                               archive_study, cf_conform, check_overwrite, open_archive,
+from workbench.archive import (WRITE_IN_MEMORY_BYTES, archive_study, cf_conform, check_overwrite, open_archive,
                                provenance, write_archive)
 from workbench.execution import DEFAULT_CHUNK_SIZE, RunInterrupted
 from workbench.methods import ParameterSpec, Problem, get_method
@@ -112,7 +110,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
     chunk = ex.choose_chunk_size(model, study.fixed, design, design.names, outputs,
                                  study.execution.get("chunk_size"), log)
     execution = _placement(study, model, design, outputs, log)
-    with ex.output_target(output, log) as target, contextlib.ExitStack() as stack:
+    with ex.output_target(output, log) as target:
         old_rows = 0 if extend is None else _check_extendable(target, given, study)
         ex.check_target(target, study, overwrite or output is None or extend is not None, cost)
         key = ex.evaluation_hash(model, study.fixed, design.names, design.n_samples, outputs)
@@ -126,10 +124,6 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                                               log, breaks=breaks)
             if old_rows:
                 _seed_checkpoint(checkpoint, target, study, old_rows)
-            if k == 0:  # the inputs go to the archive's file while the run evaluates
-                early = _inputs_first(output, target, model, design, stages, checkpoint)
-                if early is not None:
-                    stack.enter_context(early)
             reused += ex.execute(model, study.fixed, design.names, outputs, stage, checkpoint,
                                  execution=execution, quiet=quiet, log=log)
             computed += rows - checkpoint.reused_rows
@@ -156,21 +150,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         if old_rows:
             ds.attrs[N.EXTENDED_FROM] = int(old_rows // (design.n_samples // design.n))
         return ex.finish(ds, output, target, checkpoint, log, t0, t_analyse,
-                         lazy_above=IN_MEMORY_RESULT_BYTES, early=early,
-                         block_rows=checkpoint.chunk_size)
-
-
-def _inputs_first(output, target: Path, model, design, stages, checkpoint):
-    """The input matrix written into the archive's file by another process while the run
-    evaluates (:class:`workbench.archive.InputsFirst`), for a run with an ``output``, one
-    stage (the design is the final one) and inputs above
-    :data:`~workbench.archive.INPUTS_FIRST_BYTES`; else None (:func:`write_archive` writes
-    them after the rest)."""
-    if output is None or len(stages) > 1 or (
-            8 * design.n_samples * len(design.names) <= INPUTS_FIRST_BYTES):
-        return None
-    return InputsFirst(target, design, [model.unit(p) for p in design.names],
-                       checkpoint.slices[0].stop - checkpoint.slices[0].start)
+                         lazy_above=IN_MEMORY_RESULT_BYTES, block_rows=checkpoint.chunk_size)
 
 
 def _policy(study: Study) -> dict:

@@ -24,16 +24,15 @@ def check_target(target: Path, study, overwrite: bool, cost=None) -> None:
 
 
 def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float | None = None,
-           lazy_above: int | None = None, early=None, block_rows=None):
+           lazy_above: int | None = None, block_rows=None):
     """Write the archive ``ds`` (with an ``output``), remove the checkpoint ``keeper``, log
     the summary line; return the archive: the written one with ``lazy_above`` (opened lazily
     when its variables hold more bytes), else ``ds`` computed in memory.
 
     The wall time is one number in the file, the Dataset and the log; with ``t_analysed``
     the write's own time (``timing_write_s``) too. A failed write keeps the checkpoint and
-    says so (:meth:`Checkpoint.kept`). ``early``: the :class:`workbench.archive.InputsFirst`
-    already writing into the archive's file; ``block_rows``: the rows of the run's chunks
-    (both for :func:`~workbench.archive.write_archive`).
+    says so (:meth:`Checkpoint.kept`). ``block_rows``: the rows of the run's chunks (for
+    :func:`~workbench.archive.write_archive`).
     """
     times = {}
 
@@ -46,7 +45,7 @@ def finish(ds, output, target: Path, keeper, log, t0: float, t_analysed: float |
 
     if output is not None:  # chunk-backed variables stream into the file
         try:
-            write_archive(ds, target, final_attrs=final, early=early, block_rows=block_rows)
+            write_archive(ds, target, final_attrs=final, block_rows=block_rows)
         except OSError as exc:
             raise keeper.kept(exc, "writing the archive") from None
         if lazy_above is not None:
