@@ -119,7 +119,8 @@ def coverage(seeds: int) -> None:
 
 def haor() -> None:
     marg = [("drag_coefficient", T.family("lognormal", mu=T.HAOR_MU, sigma=T.HAOR_SIGMA)),
-            ("efficiency", T.family("uniform", low=0.5, high=0.95)), ("ozone_scale", T.family("uniform", low=0.74, high=1.41))]
+            ("efficiency", T.family("uniform", low=0.5, high=0.95)),
+            ("ozone_scale", T.family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     for method in (form, sorm):
         t0 = time.perf_counter()

@@ -332,7 +332,8 @@ def test_same_seed_same_numbers():
     (lambda: form(linear_model, linear_marginals(), LINEAR_EVENT, solver="newton"), "solver"),
     (lambda: form(linear_model, linear_marginals(), LINEAR_EVENT, start=[0.0]), "start"),
     (lambda: form(linear_model, linear_marginals(), "y >= 3"), "event"),
-    (lambda: form(linear_model, [("x", family("normal", mean=0.0, std=1.0)), ("x", family("normal", mean=0.0, std=1.0))], LINEAR_EVENT),
+    (lambda: form(linear_model, [("x", family("normal", mean=0.0, std=1.0)),
+                                 ("x", family("normal", mean=0.0, std=1.0))], LINEAR_EVENT),
      "duplicate"),
     (lambda: subset(linear_model, linear_marginals(), LINEAR_EVENT, n_per_level=1005), "n_per_level"),
     (lambda: subset(linear_model, linear_marginals(), LINEAR_EVENT, conditional_probability=0.9),
@@ -421,7 +422,8 @@ def test_haor_required_ozone_scale_rare_event():
     Breitung -369.20 (tolerance 0.1 decade). Design point: C_D0 = 1.38e-6, efficiency 0.9445,
     ozone_scale 1.4019 (drag importance 0.994)."""
     marg = [("drag_coefficient", family("lognormal", mu=HAOR_MU, sigma=HAOR_SIGMA)),
-            ("efficiency", family("uniform", low=0.5, high=0.95)), ("ozone_scale", family("uniform", low=0.74, high=1.41))]
+            ("efficiency", family("uniform", low=0.5, high=0.95)),
+            ("ozone_scale", family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     f = form(haor_model, marg, ev)
     s = sorm(haor_model, marg, ev)
@@ -445,7 +447,8 @@ def test_haor_wide_drag_prior_subset_simulation():
     range and count as outside the event). Tolerance: one decade each, 0.1 for SORM."""
     sigma = 1.5
     marg = [("drag_coefficient", family("lognormal", mu=HAOR_MU, sigma=sigma)),
-            ("efficiency", family("uniform", low=0.5, high=0.95)), ("ozone_scale", family("uniform", low=0.74, high=1.41))]
+            ("efficiency", family("uniform", low=0.5, high=0.95)),
+            ("ozone_scale", family("uniform", low=0.74, high=1.41))]
     ev = Event("required_ozone_scale", 1.0, "<=")
     ref = haor_reference_log10(sigma=sigma)
     f = form(haor_model, marg, ev)
