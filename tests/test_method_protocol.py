@@ -129,6 +129,7 @@ def test_methods_from_entry_points_load_only_when_named(monkeypatch):
         get_method("broken")
 
 
+@pytest.mark.slow
 def test_show_imports_no_executor_and_no_method(tmp_path):
     """``haor show`` reads an archive: it loads neither the execution layer nor a method."""
     out = tmp_path / "q.nc"

@@ -476,6 +476,16 @@ def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collecto
     assert not archive._UNCLOSED
 
 
+def test_a_failed_analysis_leaves_no_archive_and_no_temporary_file(tmp_path, monkeypatch):
+    def broken(*a, **k):
+        raise RuntimeError("the analysis broke")
+    monkeypatch.setattr(runner.StageKeeper, "dataset", broken)
+    out = tmp_path / "h.nc"
+    with pytest.raises(RuntimeError, match="the analysis broke"):
+        workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
+    assert not out.exists() and not list(tmp_path.glob(".h.nc*"))
+
+
 def test_count_statuses_agrees_with_a_direct_count():
     from collections import Counter
 

@@ -5,7 +5,6 @@ Chunks, checkpoints, resume and memory: ``docs/running.md``; the archive: ``docs
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import os

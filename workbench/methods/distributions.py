@@ -10,10 +10,8 @@ the points to input values through the inverse CDF of each input's marginal dist
 
 so one distribution story holds for Sobol', Morris, FAST, PCE and Monte Carlo alike (the
 complaint in SALib issue #274). The marginals are :mod:`chaospy` distributions, which also
-give the orthonormal polynomials of the PCE; the inverse CDF of every family
-(:meth:`Family.ppf`) is evaluated with numpy and :mod:`scipy.special` in the same arithmetic
-as chaospy's ``inv`` (its layers of shift, scale and bounds; ``tests/test_methods.py`` checks
-the two agree bit for bit), so sampling imports neither chaospy nor ``scipy.stats``.
+give the orthonormal polynomials of the PCE and the inverse CDF of every family
+(:meth:`Family.ppf`, chaospy's ``inv``).
 
 Families and parameters (``DISTRIBUTIONS``):
 
@@ -68,8 +66,9 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from workbench.messages import fmt, issue
 
-if TYPE_CHECKING:  # chaospy is imported where a distribution object is asked for
+if TYPE_CHECKING:  # chaospy and OpenTURNS are imported where a distribution is asked for
     import chaospy
+    import openturns
 
 __all__ = [
     "FAMILIES",
@@ -116,11 +115,13 @@ class Family(BaseModel):
         """Return the :mod:`chaospy` distribution."""
         raise NotImplementedError
 
-    def ppf(self, u: np.ndarray) -> np.ndarray:
-        """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``.
+    def openturns(self) -> openturns.Distribution:
+        """Return the equal :mod:`openturns` distribution (the same parameters; the
+        reliability methods' marginal)."""
+        raise NotImplementedError
 
-        The families override it with the same arithmetic in numpy and
-        :mod:`scipy.special` (no chaospy import)."""
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``."""
         return np.asarray(self.chaospy().inv(np.asarray(u, dtype=float)), dtype=float)
 
     def support(self) -> tuple[float, float]:
@@ -145,12 +146,11 @@ class Uniform(Family):
 
         return chaospy.Uniform(self.low, self.high)
 
-    def ppf(self, u):
-        """x = (2u - 1) s + c, s = (b - a)/2, c = a + (b - a)/2: chaospy's U(-1, 1) scaled
-        to [a, b] (``LowerUpperDistribution``)."""
-        scale, shift = _lower_upper(self.low, self.high, -1.0, 1.0)
-        return _clipped((2 * np.asarray(u, dtype=float) - 1) * scale + shift,
-                        -1.0 * scale + shift, 1.0 * scale + shift)
+    def openturns(self):
+        """Return ``openturns.Uniform(low, high)``."""
+        import openturns as ot
+
+        return ot.Uniform(self.low, self.high)
 
 
 class LogUniform(Family):
@@ -166,11 +166,11 @@ class LogUniform(Family):
 
         return chaospy.LogUniform(math.log(self.low), math.log(self.high))
 
-    def ppf(self, u):
-        """x = e^(u (ln b - ln a) + ln a), within [e^ln a, e^ln b] (chaospy ``log_uniform``)."""
-        lo, up = np.atleast_1d(math.log(self.low)), np.atleast_1d(math.log(self.high))
-        return _clipped(np.e ** (np.asarray(u, dtype=float) * (up - lo) + lo), np.e ** lo,
-                        np.e ** up)
+    def openturns(self):
+        """Return ``openturns.LogUniform(ln low, ln high)``."""
+        import openturns as ot
+
+        return ot.LogUniform(math.log(self.low), math.log(self.high))
 
 
 class Normal(Family):
@@ -186,14 +186,11 @@ class Normal(Family):
 
         return chaospy.Normal(self.mean, self.std)
 
-    def ppf(self, u):
-        """x = mu + sigma Phi^{-1}(u) (``scipy.special.ndtri``), Phi^{-1} within +-8.22 as
-        in chaospy."""
-        from scipy.special import ndtri
+    def openturns(self):
+        """Return ``openturns.Normal(mean, std)``."""
+        import openturns as ot
 
-        z = _clipped(ndtri(np.asarray(u, dtype=float)), -_NORMAL_BOUND, _NORMAL_BOUND)
-        return _clipped(z * self.std + self.mean, -_NORMAL_BOUND * self.std + self.mean,
-                        _NORMAL_BOUND * self.std + self.mean)
+        return ot.Normal(self.mean, self.std)
 
     def support(self):
         """Return ``(-inf, inf)``."""
@@ -218,17 +215,11 @@ class TruncNormal(Family):
 
         return chaospy.TruncNormal(self.low, self.high, self.mean, self.std)
 
-    def ppf(self, u):
-        """x = mu + sigma Phi^{-1}(Phi(a') + u (Phi(b') - Phi(a'))), a' = (low - mu)/sigma,
-        b' = (high - mu)/sigma (``ndtr``, ``ndtri``; chaospy ``trunc_normal``)."""
-        from scipy.special import ndtr, ndtri
+    def openturns(self):
+        """Return ``openturns.TruncatedNormal(mean, std, low, high)``."""
+        import openturns as ot
 
-        mu, sigma = self.mean, self.std
-        a, b = ndtr((self.low - mu) / sigma), ndtr((self.high - mu) / sigma)
-        x = ndtri((b - a) * np.asarray(u, dtype=float) + a) * sigma + mu
-        lower = max(self.low, -_NORMAL_BOUND * sigma + mu)
-        upper = min(self.high, _NORMAL_BOUND * sigma + mu)
-        return _clipped(x, lower, upper)
+        return ot.TruncatedNormal(self.mean, self.std, self.low, self.high)
 
 
 class LogNormal(Family):
@@ -244,15 +235,11 @@ class LogNormal(Family):
 
         return chaospy.LogNormal(self.mu, self.sigma)
 
-    def ppf(self, u):
-        """x = e^mu e^(sigma Phi^{-1}(u)) (``ndtri``), within [0, e^(6.37 sigma) e^mu] as in
-        chaospy's ``log_normal`` scaled by e^mu."""
-        from scipy.special import ndtri
+    def openturns(self):
+        """Return ``openturns.LogNormal(mu, sigma, 0)``."""
+        import openturns as ot
 
-        a, scale = np.atleast_1d(self.sigma), np.atleast_1d(np.e ** self.mu)
-        top = np.e ** (a * 6.37)
-        x = _clipped(np.e ** (a * ndtri(np.asarray(u, dtype=float))), 0.0, top)
-        return _clipped(x * scale, 0.0, top * scale)
+        return ot.LogNormal(self.mu, self.sigma, 0.0)
 
     def support(self):
         """Return ``(0, inf)``."""
@@ -283,14 +270,11 @@ class Triangular(Family):
 
         return chaospy.Triangle(self.low, self.mode, self.high)
 
-    def ppf(self, u):
-        """With c = (mode - low)/(high - low): t = sqrt(u c) for u < c, else
-        1 - sqrt(1 - c - u (1 - c)); x = low + (high - low) t (chaospy ``triangle``)."""
-        q = np.asarray(u, dtype=float)
-        c = (self.mode - self.low) * 1.0 / (self.high - self.low)
-        t = np.where(q < c, np.sqrt(q * c), 1 - np.sqrt(1 - c - q * (1 - c)))
-        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
-        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
+    def openturns(self):
+        """Return ``openturns.Triangular(low, mode, high)``."""
+        import openturns as ot
+
+        return ot.Triangular(self.low, self.mode, self.high)
 
 
 class Beta(Family):
@@ -308,32 +292,11 @@ class Beta(Family):
 
         return chaospy.Beta(self.alpha, self.beta, self.low, self.high)
 
-    def ppf(self, u):
-        """x = low + (high - low) I^{-1}_u(alpha, beta) (``scipy.special.betaincinv``)."""
-        from scipy.special import betaincinv
+    def openturns(self):
+        """Return ``openturns.Beta(alpha, beta, low, high)``."""
+        import openturns as ot
 
-        t = betaincinv(self.alpha, self.beta, np.asarray(u, dtype=float))
-        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
-        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
-
-
-#: chaospy's bounds of the standard normal (``normal._lower``/``_upper``), which clip its
-#: inverse CDF.
-_NORMAL_BOUND = 8.22
-
-
-def _lower_upper(low: float, high: float, low0: float, high0: float):
-    """(scale, shift) mapping a standard family on [low0, high0] to [low, high], in chaospy's
-    ``LowerUpperDistribution`` arithmetic."""
-    span = np.atleast_1d(high) - np.atleast_1d(low)
-    return span / (high0 - low0), np.atleast_1d(low) - low0 * span / (high0 - low0)
-
-
-def _clipped(x: np.ndarray, lower, upper) -> np.ndarray:
-    """``x`` with values below ``lower`` or above ``upper`` replaced by them (chaospy's
-    bounds step of ``inv``)."""
-    x = np.where(x < lower, lower, x)
-    return np.where(x > upper, upper, x)
+        return ot.Beta(self.alpha, self.beta, self.low, self.high)
 
 
 def _choice_values(value):
@@ -414,6 +377,10 @@ class Choice(Family):
     def chaospy(self):
         """Refuse: a categorical input has no continuous distribution (no PCE, no FORM)."""
         raise ValueError("a choice (categorical input) has no continuous distribution")
+
+    def openturns(self):
+        """Refuse, as :meth:`chaospy`."""
+        return self.chaospy()
 
     def ppf(self, u):
         """The codes of :meth:`quantile` (a categorical input has no continuous inverse)."""
