@@ -276,7 +276,7 @@ def _sample(c, i):
             _at(c.nozzle_efficiency, i))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _objective(what, model, relief, v, p):
     """0: T - D [N]; 1: T/D [-]; 2: minus the balancing ozone scale [-]; all at speed v in
     level flight, for the sample whose values are ``p`` (:func:`_sample`)."""
