@@ -68,6 +68,13 @@ _GRID_POINTS = 24
 #: Kernel status code -> registry status name.
 ENVELOPE_STATUS = ("ok", "no-equilibrium", "lift-limited", "beyond-search-range")
 _OK, _NO_EQ, _LIFT, _BEYOND = range(4)
+#: The objectives of :func:`_objective` (T - D, T/D, minus the balancing scale), and the
+#: ``margins`` flag of a tabulation of T - D alone. numpy scalars, not Python constants: numba
+#: compiles a function once for every distinct constant argument (``Literal[int](1)``) but
+#: once for all values of an int64 or a bool, and each of those copies of the search, with
+#: the thrust models inlined in it, costs seconds of the kernels' first compilation.
+_EXCESS, _RATIO, _SCALE = (np.int64(k) for k in range(3))
+_ROW_0_ONLY = np.bool_(False)
 
 gravity = ufunc(eq.gravity, 1)
 gravity.__doc__ = "g(h) = g0 (R/(R+h))^2 [m/s^2] of geometric altitude h [m] (ufunc)."
@@ -276,7 +283,7 @@ def _sample(c, i):
             _at(c.nozzle_efficiency, i))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _objective(what, model, relief, v, p):
     """0: T - D [N]; 1: T/D [-]; 2: minus the balancing ozone scale [-]; all at speed v in
     level flight, for the sample whose values are ``p`` (:func:`_sample`)."""
@@ -367,19 +374,29 @@ def _golden_max(what, model, relief, lo, hi, p):
     invphi = 0.6180339887498949
     x1 = hi - invphi * (hi - lo)
     x2 = lo + invphi * (hi - lo)
-    f1 = _objective(what, model, relief, x1, p)
-    f2 = _objective(what, model, relief, x2, p)
-    for _ in range(200):
-        if hi - lo <= 1e-10 * hi:
+    f1 = f2 = math.nan
+    new = 1  # the point whose value the next evaluation gives: x1 (1) or x2 (2)
+    # f(x1), f(x2), then up to 200 steps, each a narrowing and one new value: one call site
+    # of the inline objective (each call site is a copy that numba types and compiles)
+    for k in range(202):
+        f = _objective(what, model, relief, x1 if new == 1 else x2, p)
+        if new == 1:
+            f1 = f
+        else:
+            f2 = f
+        if k == 0:
+            new = 2
+            continue
+        if k == 201 or hi - lo <= 1e-10 * hi:
             break
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - invphi * (hi - lo)
-            f1 = _objective(what, model, relief, x1, p)
+            new = 1
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + invphi * (hi - lo)
-            f2 = _objective(what, model, relief, x2, p)
+            new = 2
     return (x1, f1) if f1 > f2 else (x2, f2)
 
 
@@ -464,7 +481,7 @@ def _edges(model, relief, lo, p, g, ex):
     rise = (yp - ym) ** 2 / (8.0 * (2.0 * y0 - ym - yp)) if curv < 0.0 else math.inf
     if y0 + 2.0 * rise + 1e-12 * abs(y0) < 0.0:
         return _NO_EQ, math.nan, 0.0
-    v_pk, f_pk = _golden_max(0, model, relief, g[peak - 1], g[peak + 1], p)
+    v_pk, f_pk = _golden_max(_EXCESS, model, relief, g[peak - 1], g[peak + 1], p)
     if f_pk < 0.0:
         return _NO_EQ, math.nan, 0.0
     v_max, v_min = _illinois_pair(model, relief, v_pk, g[peak + 1], f_pk, yp, g[peak - 1],
@@ -531,17 +548,17 @@ def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
                     out[0, i] = v_max
                     out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
                 if margins:
-                    v_best, td = _grid_max(1, model, relief, p, g, tab[1])
+                    v_best, td = _grid_max(_RATIO, model, relief, p, g, tab[1])
                     out[3, i] = v_best
                     out[4, i] = td
-                    _v, neg_scale = _grid_max(2, model, relief, p, g, tab[2])
+                    _v, neg_scale = _grid_max(_SCALE, model, relief, p, g, tab[2])
                     out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
             elif margins:
                 out[5, i] = math.inf
             top = min(lo, v_hi)  # below the stall speed: is T >= D where lift is not enough?
             if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
                                                                   top) < 0.0:
-                _tabulate(model, relief, False, p, _grid(v_lo, top, g), tab)
+                _tabulate(model, relief, _ROW_0_ONLY, p, _grid(v_lo, top, g), tab)
                 below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
                 if below != _NO_EQ:
                     code = _LIFT
