@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import numba
 from numba import njit, prange
 
 from workbench.physics import constants
@@ -325,13 +324,10 @@ def _rows(table: AtmosphereTable, h: np.ndarray, gradients: bool) -> np.ndarray:
     if h.size > 1 and (h == h[0]).all():
         h = h[:1]
     out = np.empty((9, h.size))
-    threads = numba.get_num_threads()
-    if h.size < _PARALLEL_FROM:  # waking the other threads would cost more than the rows
-        numba.set_num_threads(1)
-    try:
-        _evaluate(table.args(), np.ascontiguousarray(h), out, gradients)
-    finally:
-        numba.set_num_threads(threads)
+    # waking the other threads would cost more than the rows (and a process that evaluates
+    # no more does not compile the threaded kernel)
+    kernel = _evaluate if h.size >= _PARALLEL_FROM else _evaluate_serial
+    kernel(table.args(), np.ascontiguousarray(h), out, gradients)
     return out
 
 
@@ -341,25 +337,39 @@ def _rows(table: AtmosphereTable, h: np.ndarray, gradients: bool) -> np.ndarray:
 _PARALLEL_FROM = 4096
 
 
-@njit(cache=True, error_model="numpy", parallel=True)
-def _evaluate(tab, h, out, gradients):
-    """Rows of ``out`` (9, N) at the altitudes ``h`` (N,): T, p, rho, n, n_O3, the three
+@njit(cache=True, error_model="numpy")
+def _evaluate_at(tab, h, out, gradients, j):
+    """Column j of ``out`` (9, N) at the altitude ``h[j]``: T, p, rho, n, n_O3, the three
     gradients of :func:`profile_gradients` (NaN unless ``gradients``) and the speed of
     sound."""
+    temp, p, rho, n, n_o3, _seg = profile_state(tab, h[j], 0)
+    d_rho, d_o3, d_t = math.nan, math.nan, math.nan
+    if gradients:
+        d_rho, d_o3, d_t = profile_gradients(tab, h[j])
+    out[8, j] = speed_of_sound(temp)
+    out[0, j] = temp
+    out[1, j] = p
+    out[2, j] = rho
+    out[3, j] = n
+    out[4, j] = n_o3
+    out[5, j] = d_rho
+    out[6, j] = d_o3
+    out[7, j] = d_t
+
+
+@njit(cache=True, error_model="numpy", parallel=True)
+def _evaluate(tab, h, out, gradients):
+    """Rows of ``out`` (9, N) at the altitudes ``h`` (N,) (:func:`_evaluate_at`), across
+    threads."""
     for j in prange(h.shape[0]):
-        temp, p, rho, n, n_o3, _seg = profile_state(tab, h[j], 0)
-        d_rho, d_o3, d_t = math.nan, math.nan, math.nan
-        if gradients:
-            d_rho, d_o3, d_t = profile_gradients(tab, h[j])
-        out[8, j] = speed_of_sound(temp)
-        out[0, j] = temp
-        out[1, j] = p
-        out[2, j] = rho
-        out[3, j] = n
-        out[4, j] = n_o3
-        out[5, j] = d_rho
-        out[6, j] = d_o3
-        out[7, j] = d_t
+        _evaluate_at(tab, h, out, gradients, j)
+
+
+@njit(cache=True, error_model="numpy")
+def _evaluate_serial(tab, h, out, gradients):
+    """:func:`_evaluate` in the calling thread (fewer than :data:`_PARALLEL_FROM` altitudes)."""
+    for j in range(h.shape[0]):
+        _evaluate_at(tab, h, out, gradients, j)
 
 
 # --------------------------------------------------------------------------------------------

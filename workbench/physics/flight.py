@@ -260,8 +260,9 @@ def envelope(cond: FlightCondition, margins: bool = True) -> Envelope:
     n, cols = cond.columns()
     out = np.empty((6, n))
     status = np.empty(n, dtype=np.int8)
-    _envelope_kernel(cond.thrust_code, bool(cond.centrifugal_relief), bool(margins), cols,
-                     SPEED_SEARCH_RANGE[0], SPEED_SEARCH_RANGE[1], out, status)
+    kernel = _envelope_kernel if n >= PARALLEL_FROM else _envelope_serial
+    kernel(cond.thrust_code, bool(cond.centrifugal_relief), bool(margins), cols,
+           SPEED_SEARCH_RANGE[0], SPEED_SEARCH_RANGE[1], out, status)
     return Envelope(out[0], out[1], out[2], out[3], out[4], out[5], status)
 
 
@@ -316,15 +317,20 @@ def _tabulate(model, relief, margins, p, g, tab):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _illinois_step(model, relief, a, b, fa, fb, side, prev, p):
-    """One Illinois (modified regula falsi) iteration on the bracket [a, b] of a root of
-    T - D: returns the new (a, b, fa, fb, side), the iterate x and whether to stop there
-    (x moved by less than 1e-12 relative from ``prev``, the bracket is that narrow, or
-    f(x) = 0)."""
+def _illinois_point(a, b, fa, fb):
+    """The next iterate of an Illinois (modified regula falsi) search on the bracket [a, b]
+    of a root of T - D: the secant point, or the midpoint where that leaves the bracket."""
     x = (a * fb - b * fa) / (fb - fa)
     if not (x >= min(a, b) and x <= max(a, b)):
         x = 0.5 * (a + b)
-    fx = _objective(0, model, relief, x, p)
+    return x
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _illinois_update(a, b, fa, fb, side, prev, x, fx):
+    """The rest of the Illinois iteration whose iterate is x (:func:`_illinois_point`) and
+    f(x) = fx: returns the new (a, b, fa, fb, side), x and whether to stop there (x moved
+    by less than 1e-12 relative from ``prev``, the bracket is that narrow, or f(x) = 0)."""
     if (fx > 0.0) == (fa > 0.0):
         if side == 1:
             fb *= 0.5
@@ -347,7 +353,7 @@ def _illinois(model, relief, a, b, fa, fb, p):
 @njit(cache=True, error_model="numpy")
 def _illinois_pair(model, relief, a1, b1, fa1, fb1, a2, b2, fa2, fb2, p):
     """The Illinois roots of T - D in [a1, b1] and in [a2, b2] (f(a) f(b) <= 0 on each), in
-    one loop of :func:`_illinois_step` (at most 100 iterations each): the searches are
+    one loop (at most 100 iterations each): the searches are
     latency-bound chains of divisions and square roots, and the processor overlaps two
     independent chains."""
     done1 = fa1 == 0.0 or fb1 == 0.0  # an end is the root
@@ -359,12 +365,24 @@ def _illinois_pair(model, relief, a1, b1, fa1, fb1, a2, b2, fa2, fb2, p):
     for _ in range(100):
         if done1 and done2:
             break
+        n1 = _illinois_point(a1, b1, fa1, fb1)
+        n2 = _illinois_point(a2, b2, fa2, fb2)
+        f1 = f2 = math.nan
+        # both values at one call site of the inline objective (each call site is a copy
+        # that numba types and compiles), in a loop of two that LLVM unrolls
+        for j in range(2):
+            if not (done2 if j else done1):
+                f = _objective(_EXCESS, model, relief, n2 if j else n1, p)
+                if j:
+                    f2 = f
+                else:
+                    f1 = f
         if not done1:
-            a1, b1, fa1, fb1, side1, x1, done1 = _illinois_step(model, relief, a1, b1, fa1,
-                                                                fb1, side1, x1, p)
+            a1, b1, fa1, fb1, side1, x1, done1 = _illinois_update(a1, b1, fa1, fb1, side1, x1,
+                                                                  n1, f1)
         if not done2:
-            a2, b2, fa2, fb2, side2, x2, done2 = _illinois_step(model, relief, a2, b2, fa2,
-                                                                fb2, side2, x2, p)
+            a2, b2, fa2, fb2, side2, x2, done2 = _illinois_update(a2, b2, fa2, fb2, side2, x2,
+                                                                  n2, f2)
     return x1, x2
 
 
@@ -517,49 +535,68 @@ def _excess_bound(model, relief, p, lo, hi):
 
 #: Samples per parallel task of the envelope kernel, which share its scratch arrays.
 _BLOCK = 64
+#: Fewer samples than this are evaluated in the calling thread (:func:`_envelope_serial`):
+#: at ~2.6 microseconds per sample the threads would save at most ~20 ms on 2 cores, and a
+#: process that never evaluates more does not compile the threaded kernel at all (numba's
+#: parallel lowering is a few seconds of the first run's compilation). Same numbers either way.
+PARALLEL_FROM = 16384
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def _envelope_kernel(model, relief, margins, c, v_lo, v_hi, out, status):
     """Envelope and margins of every sample of the :data:`Columns` ``c``, a block of
-    :data:`_BLOCK` samples per thread, one after another (see :func:`envelope`).
+    :data:`_BLOCK` samples per thread (:func:`_envelope_block`; see :func:`envelope`).
 
     ``out`` rows: max speed, min speed, stall speed, best speed, max T/D, required scale.
     """
     n = out.shape[1]
     for block in prange((n + _BLOCK - 1) // _BLOCK):
-        g = np.empty(_GRID_POINTS)  # scratch of the block's samples: the grid, objectives
-        tab = np.empty((3, _GRID_POINTS))
-        for i in range(block * _BLOCK, min(n, (block + 1) * _BLOCK)):
-            v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
-                                     _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
-                                     relief)
-            p = _sample(c, i)
-            lo = max(v_stall, v_lo)
-            for r in range(6):
-                out[r, i] = math.nan
-            out[2, i] = v_stall
-            out[0, i] = 0.0
-            code = _NO_EQ
-            if lo < v_hi:
-                _tabulate(model, relief, margins, p, _grid(lo, v_hi, g), tab)
-                code, v_min, v_max = _edges(model, relief, lo, p, g, tab[0])
-                if code != _NO_EQ:
-                    out[0, i] = v_max
-                    out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
-                if margins:
-                    v_best, td = _grid_max(_RATIO, model, relief, p, g, tab[1])
-                    out[3, i] = v_best
-                    out[4, i] = td
-                    _v, neg_scale = _grid_max(_SCALE, model, relief, p, g, tab[2])
-                    out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
-            elif margins:
-                out[5, i] = math.inf
-            top = min(lo, v_hi)  # below the stall speed: is T >= D where lift is not enough?
-            if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
-                                                                  top) < 0.0:
-                _tabulate(model, relief, _ROW_0_ONLY, p, _grid(v_lo, top, g), tab)
-                below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
-                if below != _NO_EQ:
-                    code = _LIFT
-            status[i] = code
+        _envelope_block(model, relief, margins, c, v_lo, v_hi, out, status, block * _BLOCK,
+                        min(n, (block + 1) * _BLOCK))
+
+
+@njit(cache=True, error_model="numpy")
+def _envelope_serial(model, relief, margins, c, v_lo, v_hi, out, status):
+    """:func:`_envelope_kernel` in the calling thread, every sample one after another."""
+    _envelope_block(model, relief, margins, c, v_lo, v_hi, out, status, 0, out.shape[1])
+
+
+@njit(cache=True, error_model="numpy")
+def _envelope_block(model, relief, margins, c, v_lo, v_hi, out, status, start, stop):
+    """Samples ``start`` to ``stop`` (excluded) of :func:`_envelope_kernel`, one after
+    another, sharing scratch arrays (the grid and the objectives)."""
+    g = np.empty(_GRID_POINTS)
+    tab = np.empty((3, _GRID_POINTS))
+    for i in range(start, stop):
+        v_stall = eq.stall_speed(_at(c.mass, i), _at(c.altitude, i), _at(c.density, i),
+                                 _at(c.reference_area, i), _at(c.max_lift_coefficient, i),
+                                 relief)
+        p = _sample(c, i)
+        lo = max(v_stall, v_lo)
+        for r in range(6):
+            out[r, i] = math.nan
+        out[2, i] = v_stall
+        out[0, i] = 0.0
+        code = _NO_EQ
+        if lo < v_hi:
+            _tabulate(model, relief, margins, p, _grid(lo, v_hi, g), tab)
+            code, v_min, v_max = _edges(model, relief, lo, p, g, tab[0])
+            if code != _NO_EQ:
+                out[0, i] = v_max
+                out[1, i] = v_min if lo > v_lo else (0.0 if v_min == lo else v_min)
+            if margins:
+                v_best, td = _grid_max(_RATIO, model, relief, p, g, tab[1])
+                out[3, i] = v_best
+                out[4, i] = td
+                _v, neg_scale = _grid_max(_SCALE, model, relief, p, g, tab[2])
+                out[5, i] = -neg_scale if -neg_scale <= eq.MAX_OZONE_SCALE else math.inf
+        elif margins:
+            out[5, i] = math.inf
+        top = min(lo, v_hi)  # below the stall speed: is T >= D where lift is not enough?
+        if code == _NO_EQ and lo > v_lo and not _excess_bound(model, relief, p, v_lo,
+                                                              top) < 0.0:
+            _tabulate(model, relief, _ROW_0_ONLY, p, _grid(v_lo, top, g), tab)
+            below, _a, _b = _edges(model, relief, v_lo, p, g, tab[0])
+            if below != _NO_EQ:
+                code = _LIFT
+        status[i] = code
