@@ -7,13 +7,19 @@ it, so after one of those changed (an edit, an upgrade over an old ``__pycache__
 would load the old kernel and run the old physics. On first import this package therefore
 compares the hash of all those sources with the one stamped beside their caches and, when
 they differ, removes the caches of these modules (:func:`drop_stale_caches`): they are
-compiled again once. Caches that numba keeps elsewhere (``NUMBA_CACHE_DIR``, or a user
-cache for a read-only install) are not checked.
+compiled again once. With ``NUMBA_CACHE_DIR`` set, numba keeps the caches in a folder of it
+per source folder instead of ``__pycache__``; the stamp and the check follow them there (and
+leave ``__pycache__`` alone). A user cache for a read-only install is not checked.
+
+:func:`kernels_need_compiling` and :func:`compile_notice` tell a front end, before the first
+call, whether this machine still has to compile the kernels a run calls, and about how long
+that takes (the one line the CLI prints before its progress bar).
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
 from pathlib import Path
 
@@ -27,11 +33,25 @@ JIT_SOURCES = tuple(_HERE / f"{m}.py" for m in ("constants", "equations", "lanes
 STAMP = "haor-jit-sources.sha256"
 
 
-def drop_stale_caches(sources, stamp: Path) -> bool:
-    """Remove the numba caches (``<module>.*.nbi`` / ``.nbc`` in ``__pycache__``) of every
-    module of ``sources`` unless ``stamp`` holds the SHA-256 of the sources' contents; then
-    write it there. Returns whether caches were dropped. A folder that cannot be written
-    is left as it is (numba then caches elsewhere)."""
+def cache_folder(source_dir, cache_dir=None) -> Path:
+    """The folder where numba keeps the caches of the modules of ``source_dir``: its
+    ``__pycache__``, or with ``cache_dir`` (``NUMBA_CACHE_DIR``) numba's subfolder of it for
+    that source folder, ``<folder name>_<SHA-1 of its absolute path>`` (numba's
+    ``UserProvidedCacheLocator``, computed here so that importing this package does not
+    import numba)."""
+    source_dir = Path(source_dir)
+    if not cache_dir:
+        return source_dir / "__pycache__"
+    full = os.path.dirname(os.path.abspath(source_dir / "x.py"))
+    return Path(cache_dir) / f"{os.path.basename(full)}_{hashlib.sha1(full.encode()).hexdigest()}"
+
+
+def drop_stale_caches(sources, stamp: Path, cache_dir=None) -> bool:
+    """Remove the numba caches (``<module>.*.nbi`` / ``.nbc`` in ``__pycache__``, or in the
+    folders of ``cache_dir`` that numba uses for ``NUMBA_CACHE_DIR``: :func:`cache_folder`)
+    of every module of ``sources`` unless ``stamp`` holds the SHA-256 of the sources'
+    contents; then write it there. Returns whether caches were dropped. A folder that cannot
+    be written is left as it is (numba then caches elsewhere)."""
     digest = hashlib.sha256()
     for path in sources:
         digest.update(Path(path).name.encode() + b"\0" + Path(path).read_bytes() + b"\0")
@@ -42,8 +62,9 @@ def drop_stale_caches(sources, stamp: Path) -> bool:
     except OSError:  # no stamp yet
         pass
     try:
-        for folder in {Path(p).parent / "__pycache__" for p in sources}:
-            modules = {Path(p).stem for p in sources if Path(p).parent == folder.parent}
+        for parent in {Path(p).parent for p in sources}:
+            folder = cache_folder(parent, cache_dir)
+            modules = {Path(p).stem for p in sources if Path(p).parent == parent}
             if folder.is_dir():
                 for cache in folder.iterdir():
                     if cache.suffix in (".nbi", ".nbc") and cache.name.split(".")[0] in modules:
@@ -57,4 +78,62 @@ def drop_stale_caches(sources, stamp: Path) -> bool:
     return True
 
 
-drop_stale_caches(JIT_SOURCES, _HERE / "__pycache__" / STAMP)
+_CACHE_DIR = os.environ.get("NUMBA_CACHE_DIR") or None
+drop_stale_caches(JIT_SOURCES, cache_folder(_HERE, _CACHE_DIR) / STAMP, _CACHE_DIR)
+
+
+# ---- first run: is there anything to compile? ---------------------------------------------
+#: The compiled entry points a kind of run calls (module, dispatcher), and the CPU seconds
+#: their first compilation took on the 2-core reference machine with empty caches
+#: (``benchmarks/bench_first_run.py``: the cold quick start's CPU time minus the warm one's,
+#: split between the kernels as ``numba``'s compile times were). The callees of an entry
+#: point are compiled with it and cached with it, so its own cache entry tells.
+KERNELS = {
+    "steady": ((("workbench.physics.flight", "_envelope_serial"), 10.0),
+               (("workbench.atmosphere.profiles", "_evaluate_serial"), 2.5)),
+}
+
+
+def _cached(module: str, name: str) -> bool:
+    """Whether numba's cache holds a compilation of ``module.name`` for this machine (its CPU
+    and target) and for the function's current bytecode. Reads numba's cache index through
+    numba's own (private) cache objects; if those change, answers True (nothing said)."""
+    try:
+        dispatcher = getattr(importlib.import_module(module), name)
+        cache = dispatcher._cache
+        codegen = dispatcher.targetctx.codegen()
+        index = cache._cache_file._load_index()
+        return any(cache._index_key(key[0], codegen) == key for key in index)
+    except Exception:  # noqa: BLE001 -- an unknown numba: do not claim a compilation
+        return True
+
+
+def kernels_need_compiling(kinds=("steady",)) -> bool:
+    """Whether a run of these kinds (keys of :data:`KERNELS`; a steady study: ``"steady"``)
+    compiles physics kernels first, i.e. some entry point it calls has no cache entry for
+    this machine yet (a fresh install, a new ``NUMBA_CACHE_DIR``, a numba upgrade, an edit
+    of a physics source). Cheap: reads numba's cache index files, compiles nothing."""
+    return compile_estimate_s(kinds) > 0.0
+
+
+def compile_estimate_s(kinds=("steady",)) -> float:
+    """About how long [s, wall] compiling the kernels of ``kinds`` that are not cached takes
+    here (0 when all are cached): the reference CPU seconds of :data:`KERNELS`, stretched by
+    the load when the cores are busy (numba compiles on one thread, which gets a share of
+    ``cores / (load + 1)`` of a core then)."""
+    seconds = sum(cost for kind in kinds for (module, name), cost in KERNELS[kind]
+                  if not _cached(module, name))
+    if seconds and hasattr(os, "getloadavg"):
+        cores = os.cpu_count() or 1
+        seconds *= max(1.0, (os.getloadavg()[0] + 1.0) / cores)
+    return seconds
+
+
+def compile_notice(kinds=("steady",)) -> str | None:
+    """The line a front end prints before the first call when kernels must be compiled
+    (``"compiling the physics kernels for this machine, once: about 15 s"``), else None."""
+    seconds = compile_estimate_s(kinds)
+    if not seconds:
+        return None
+    about = max(5, 5 * round(seconds / 5))
+    return f"compiling the physics kernels for this machine, once: about {about} s"

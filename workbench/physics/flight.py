@@ -25,7 +25,9 @@ Statuses: ``ok``; ``lift-limited`` (T >= D only at speeds where C_L > C_L,max);
 ``no-equilibrium`` (T < D at every speed); ``beyond-search-range`` (T >= D still at the top of
 :data:`SPEED_SEARCH_RANGE`).
 
-Search (vectorised over samples: one compiled kernel, blocks of samples across threads):
+Search (vectorised over samples: one compiled loop body, :func:`_envelope_block`, run over
+blocks of samples across threads, or in the calling thread below :data:`PARALLEL_FROM`
+samples):
 each function of v is tabulated on 24 log-spaced speeds from max(v_stall, 1 m/s) to 2e4 m/s;
 sign changes of T - D are refined by the Illinois method to 1e-12 relative (both edges in one
 loop, :func:`_illinois_pair`); maxima (of T - D where the grid never shows T >= D, of T/D,
