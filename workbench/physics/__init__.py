@@ -69,7 +69,7 @@ def drop_stale_caches(sources, stamp: Path, cache_dir=None) -> bool:
                 for cache in folder.iterdir():
                     if cache.suffix in (".nbi", ".nbc") and cache.name.split(".")[0] in modules:
                         cache.unlink(missing_ok=True)
-        stamp.parent.mkdir(exist_ok=True)
+        stamp.parent.mkdir(parents=True, exist_ok=True)
         tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
         tmp.write_text(current + "\n")
         os.replace(tmp, stamp)
