@@ -118,14 +118,14 @@ def kernels_need_compiling(kinds=("steady",)) -> bool:
 
 def compile_estimate_s(kinds=("steady",)) -> float:
     """About how long [s, wall] compiling the kernels of ``kinds`` that are not cached takes
-    here (0 when all are cached): the reference CPU seconds of :data:`KERNELS`, stretched by
-    the load when the cores are busy (numba compiles on one thread, which gets a share of
-    ``cores / (load + 1)`` of a core then)."""
+    here (0 when all are cached): the reference CPU seconds of :data:`KERNELS`, stretched
+    when the cores are busy by sqrt(load / cores) (numba compiles on one thread; the square
+    root fits the cold quick starts measured at loads 3.6-5.3 on 2 cores: 1.3-1.6 times
+    the CPU time)."""
     seconds = sum(cost for kind in kinds for (module, name), cost in KERNELS[kind]
                   if not _cached(module, name))
     if seconds and hasattr(os, "getloadavg"):
-        cores = os.cpu_count() or 1
-        seconds *= max(1.0, (os.getloadavg()[0] + 1.0) / cores)
+        seconds *= max(1.0, (os.getloadavg()[0] / (os.cpu_count() or 1)) ** 0.5)
     return seconds
 
 
