@@ -89,7 +89,7 @@ drop_stale_caches(JIT_SOURCES, cache_folder(_HERE, _CACHE_DIR) / STAMP, _CACHE_D
 #: split between the kernels as ``numba``'s compile times were). The callees of an entry
 #: point are compiled with it and cached with it, so its own cache entry tells.
 KERNELS = {
-    "steady": ((("workbench.physics.flight", "_envelope_serial"), 10.0),
+    "steady": ((("workbench.physics.flight", "_envelope_serial"), 12.5),
                (("workbench.atmosphere.profiles", "_evaluate_serial"), 2.5)),
 }
 

@@ -394,29 +394,19 @@ def _golden_max(what, model, relief, lo, hi, p):
     invphi = 0.6180339887498949
     x1 = hi - invphi * (hi - lo)
     x2 = lo + invphi * (hi - lo)
-    f1 = f2 = math.nan
-    new = 1  # the point whose value the next evaluation gives: x1 (1) or x2 (2)
-    # f(x1), f(x2), then up to 200 steps, each a narrowing and one new value: one call site
-    # of the inline objective (each call site is a copy that numba types and compiles)
-    for k in range(202):
-        f = _objective(what, model, relief, x1 if new == 1 else x2, p)
-        if new == 1:
-            f1 = f
-        else:
-            f2 = f
-        if k == 0:
-            new = 2
-            continue
-        if k == 201 or hi - lo <= 1e-10 * hi:
+    f1 = _objective(what, model, relief, x1, p)
+    f2 = _objective(what, model, relief, x2, p)
+    for _ in range(200):
+        if hi - lo <= 1e-10 * hi:
             break
         if f1 > f2:
             hi, x2, f2 = x2, x1, f1
             x1 = hi - invphi * (hi - lo)
-            new = 1
+            f1 = _objective(what, model, relief, x1, p)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + invphi * (hi - lo)
-            new = 2
+            f2 = _objective(what, model, relief, x2, p)
     return (x1, f1) if f1 > f2 else (x2, f2)
 
 
