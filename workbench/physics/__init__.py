@@ -109,7 +109,8 @@ def _cached(module: str, name: str) -> bool:
 
 
 def kernels_need_compiling(kinds=("steady",)) -> bool:
-    """Whether a run of these kinds (keys of :data:`KERNELS`; a steady study: ``"steady"``)
+    """Whether a run of these kinds (keys of :data:`KERNELS`, a steady study ``"steady"``;
+    a kind not listed there counts as nothing to compile)
     compiles physics kernels first, i.e. some entry point it calls has no cache entry for
     this machine yet (a fresh install, a new ``NUMBA_CACHE_DIR``, a numba upgrade, an edit
     of a physics source). Cheap: reads numba's cache index files, compiles nothing."""
@@ -122,7 +123,7 @@ def compile_estimate_s(kinds=("steady",)) -> float:
     when the cores are busy by sqrt(load / cores) (numba compiles on one thread; the square
     root fits the cold quick starts measured at loads 3.6-5.3 on 2 cores: 1.3-1.6 times
     the CPU time)."""
-    seconds = sum(cost for kind in kinds for (module, name), cost in KERNELS[kind]
+    seconds = sum(cost for kind in kinds for (module, name), cost in KERNELS.get(kind, ())
                   if not _cached(module, name))
     if seconds and hasattr(os, "getloadavg"):
         seconds *= max(1.0, (os.getloadavg()[0] / (os.cpu_count() or 1)) ** 0.5)
