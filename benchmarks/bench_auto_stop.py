@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 
 from workbench.methods import sobol
-from workbench.verification import ishigami, ishigami_indices, ishigami_problem
+from workbench.models.analytic import ishigami, ishigami_indices, ishigami_problem
 
 
 def main() -> None:

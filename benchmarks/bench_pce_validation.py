@@ -30,7 +30,7 @@ import numpy as np
 
 from workbench.methods import Problem, pce
 from workbench.methods.distributions import ParameterSpec
-from workbench.verification import ishigami, ishigami_problem, sobol_g, sobol_g_problem
+from workbench.models.analytic import ishigami, ishigami_problem, sobol_g, sobol_g_problem
 
 G_A = (0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0)
 SIGMA = 0.5

@@ -5,7 +5,7 @@ Run:  python benchmarks/bench_sobol_coverage.py [--seeds 200] [--n 512 2048]
 
 For every seed the Ishigami function is analysed with ``workbench.methods.sobol`` (first and
 total order, 95 % intervals) and each index's interval is checked against the analytic value
-(``workbench.verification.ishigami_indices``). Per index and N it reports
+(``workbench.models.analytic.ishigami_indices``). Per index and N it reports
 
 * ``coverage``: the share of seeds whose interval holds the analytic value;
 * ``width ratio``: the mean half-width over the seeds divided by 1.96 x the index's RMSE
@@ -27,7 +27,7 @@ import warnings
 import numpy as np
 
 from workbench.methods import sobol
-from workbench.verification import ishigami, ishigami_indices, ishigami_problem
+from workbench.models.analytic import ishigami, ishigami_indices, ishigami_problem
 
 COVERAGE = (0.92, 0.98)
 MAX_WIDTH_RATIO = 1.5

@@ -117,7 +117,7 @@ def main(argv=None):
     study = parse_study(text.format(n=args.n, resamples=args.resamples), source="bench")
     t_validate = time.perf_counter() - t0
     if args.trajectory:  # load the compiled engine once (numba's cache), timed apart
-        from workbench.execution import evaluate_rows, model_outputs
+        from workbench.run.execution import evaluate_rows, model_outputs
 
         t = time.perf_counter()
         design = study.design()

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from workbench import open_archive, parse_study, run_study
-from workbench.execution import hard_only
+from workbench.run.execution import hard_only
 from workbench.methods import sobol
 
 STUDY = Path(__file__).resolve().parents[1] / "studies" / "trajectory_paper_fig3.toml"

@@ -29,7 +29,7 @@ and run ``haor run cantilever.toml`` from any folder.
 
 
 from workbench.models import FunctionModel
-from workbench.registry import Input, Output
+from workbench.specs import Input, Output
 
 __all__ = ["cantilever", "INPUTS", "OUTPUTS", "MODEL", "register"]
 

@@ -23,8 +23,8 @@ from compliance_checker import suite
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench.archive import CONVENTIONS, cf_conform
-from workbench.names import INPUT_PARAMETER, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, input_name
-from workbench.runner import run_study
+from workbench.archive.names import INPUT_PARAMETER, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, input_name
+from workbench.run.driver import run_study
 from workbench.study import parse_study
 
 STEADY = ('outputs = ["sustainable_mach", "log10(thrust_to_drag)"]\n'

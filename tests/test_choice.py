@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import workbench
-from workbench import registry
+from workbench.haor import registry
 from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.models import get_model
 from workbench.study import parse_study

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
-from workbench import plots
+from workbench.report import figures as plots
 from workbench.archive import open_archive
 from workbench.cli import main
-from workbench.names import conf_name, series_name
+from workbench.archive.names import conf_name, series_name
 
 ROOT = Path(__file__).resolve().parents[1]
 

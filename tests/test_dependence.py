@@ -208,7 +208,7 @@ def test_shapley_effects_of_a_gaussian_linear_model(rho):
 def test_shapley_without_dependence_is_goda_on_independent_inputs():
     # Ishigami (independent): the Shapley effect is the first-order index plus shares of
     # the interactions; x1-x3 interact only with each other: Sh = (V1 + V13/2, V2, V13/2) / V
-    from workbench.verification import ishigami, ishigami_problem
+    from workbench.models.analytic import ishigami, ishigami_problem
     a, b = 7.0, 0.1
     v1 = 0.5 * (1 + b * math.pi**4 / 5) ** 2
     v2 = a**2 / 8
@@ -224,14 +224,14 @@ def test_shapley_without_dependence_is_goda_on_independent_inputs():
 
 
 def test_shapley_study_runs_with_show_table():
-    from workbench.tables import render_text, sections
+    from workbench.report.tables import render_text, sections
 
     ds = workbench.run_study(parse_study(_study(method="shapley", samples=200)))
     assert ds["shapley"].dims == ("output", "parameter")
     assert float(ds["shapley"].sum()) == pytest.approx(1.0)
     text = render_text(sections(ds))
     assert "Shapley effects" in text and "x1, x3 dependent (Gaussian copula)" in text
-    from workbench import plots
+    from workbench.report import figures as plots
 
     fig = dict(plots.applicable(ds))["shapley_effects"](ds)
     heights = [bar.get_height() for bar in fig.axes[0].patches]

@@ -66,7 +66,7 @@ def _same(a, b):
 def test_local_cluster_two_workers_is_bit_identical(serial, tmp_path, monkeypatch):
     """--workers is honoured (the chunks go to a local dask cluster, even for a short run of
     a model that uses every core itself) and gives the same numbers."""
-    from workbench.execution import executor
+    from workbench.run.execution import executor
 
     sent = []
     real = executor._dask_chunks
@@ -96,7 +96,7 @@ def test_killed_worker_is_survived(serial, tmp_path):
         import os
         import time
 
-        from workbench.execution import executor
+        from workbench.run.execution import executor
 
         real = executor.evaluate_rows
 

@@ -15,13 +15,14 @@ import pytest
 import xarray as xr
 
 from helpers import uniform
-from workbench import models, runner
-from workbench.execution.checkpoint import ChunkSlices
+from workbench import models
+from workbench.run import driver as runner
+from workbench.run.execution.checkpoint import ChunkSlices
 from workbench.methods import sobol
-from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, EXTENDED_FROM,
+from workbench.archive.names import (AUTO_CONVERGED, AUTO_TARGET, EXTENDED_FROM,
                              MAX_HALFWIDTH_CONVERGENCE, convergence_name)
 from workbench.study import StudyError, parse_study
-from workbench.verification import ishigami, ishigami_problem
+from workbench.models.analytic import ishigami, ishigami_problem
 
 ROWS = {"n": 0, "stop_after": None}
 
@@ -203,7 +204,7 @@ def test_cli_extend_error_exits_2(tmp_path, study_file, haor_process):
 
 
 def test_convergence_figure_shows_the_stages_and_the_target(tmp_path):
-    from workbench.plots import indices
+    from workbench.report.figures import indices
 
     text = study_text('"auto"', "target_halfwidth = 0.001\nmax_samples = 128")
     ds = quiet_run(parse_study(text), tmp_path / "auto.nc")

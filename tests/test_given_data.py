@@ -15,8 +15,8 @@ from workbench.cli import main
 from workbench.methods import ParameterSpec, Problem, get_method
 from workbench.methods._design import derived_seed
 from workbench.methods.given_data import salib_problem
-from workbench.runner import analyse_archive
-from workbench.verification import ishigami, ishigami_problem
+from workbench.run.analyse import analyse_archive
+from workbench.models.analytic import ishigami, ishigami_problem
 
 PI = math.pi
 

@@ -15,7 +15,7 @@ import pytest
 import workbench
 from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench import cli
-from workbench.execution import executor
+from workbench.run.execution import executor
 from workbench.study import StudyError, parse_study
 
 TINY = textwrap.dedent("""
@@ -134,7 +134,7 @@ def test_hdf_error_during_the_archive_write_says_disk_space(tiny, tmp_path, haor
                                                             monkeypatch):
     import shutil
 
-    from workbench import archive
+    from workbench.archive import io as archive
 
     full = []
 
@@ -173,9 +173,9 @@ def test_report_into_an_existing_file_is_refused(tmp_path, haor):
 ])
 def test_envelope_table_arguments_are_checked_before_any_evaluation(haor, monkeypatch,
                                                                     args, words):
-    import workbench.core
+    import workbench.haor.evaluate
 
-    monkeypatch.setattr(workbench.core, "evaluate",
+    monkeypatch.setattr(workbench.haor.evaluate, "evaluate",
                         lambda *a, **k: pytest.fail("evaluated before checking"))
     code, _, err = haor("envelope", *args)
     one_line_error(code, err, *words)
@@ -222,7 +222,7 @@ def test_an_unreachable_scheduler_is_one_line_within_seconds(tiny, tmp_path, hao
 
 def test_the_scheduler_comes_from_the_environment(tiny, tmp_path, haor, monkeypatch,
                                                   no_evaluation):
-    from workbench.runner import scheduler_address
+    from workbench.run.driver import scheduler_address
 
     monkeypatch.setenv("HAOR_SCHEDULER_TIMEOUT", "1")
     address = f"tcp://127.0.0.1:{_free_port()}"
@@ -307,7 +307,7 @@ def test_a_run_that_cannot_fit_the_disk_is_refused_before_computing(tiny, tmp_pa
 
 
 def test_chunk_slices_are_lazy():
-    from workbench.execution.checkpoint import ChunkSlices
+    from workbench.run.execution.checkpoint import ChunkSlices
 
     slices = ChunkSlices(2**40, 65536)
     assert len(slices) == 2**24
@@ -388,7 +388,7 @@ def test_a_stale_lock_of_a_dead_process_is_taken_over(tiny, tmp_path, haor):
     _lock(out, gone.pid)
     code, _, err = haor("run", tiny, "-o", out)
     assert code == 0, err
-    assert f"taking over the lock" in err and f"process {gone.pid}" in err
+    assert "taking over the lock" in err and f"process {gone.pid}" in err
     assert out.exists() and not (tmp_path / "o.nc.lock").exists()
 
 
@@ -436,7 +436,7 @@ def test_archives_get_the_users_normal_file_mode(tmp_path):
 
 
 def test_the_summary_of_a_resume_counts_reused_and_computed(tmp_path, monkeypatch, capsys):
-    from workbench.execution import assemble
+    from workbench.run.execution import assemble
 
     study = parse_study(TINY.replace("samples = 16", "samples = 64"))  # 256 rows
     out = tmp_path / "o.nc"
@@ -560,7 +560,7 @@ def test_tables_fit_100_columns_unless_wide(haor, command, monkeypatch):
     assert code == 0
     assert max(len(line) for line in out.splitlines()) <= 100, command
     if command == "parameters":
-        for name in workbench.registry.INPUTS:  # nothing lost to the wrapping
+        for name in workbench.haor.registry.INPUTS:  # nothing lost to the wrapping
             assert name in out
         code, wide, _ = haor(command, "--wide")
         assert max(len(line) for line in wide.splitlines()) > 100
@@ -592,7 +592,7 @@ def test_a_lognormal_whose_tail_outside_the_range_is_negligible_is_accepted_and_
     with pytest.warns(UserWarning, match="capture_area_m2: lognormal.*probability 0.*accepted"):
         study = parse_study(text)
     ds = workbench.run_study(study)
-    assert (ds["status"] != workbench.registry.STATUS["invalid-input"]).all()
+    assert (ds["status"] != workbench.specs.STATUS["invalid-input"]).all()
     with pytest.raises(StudyError, match="outside the range is .*more than the 1e-09 accepted"):
         parse_study(text.replace("sigma = 0.2", "sigma = 2.5"))
 
@@ -705,7 +705,7 @@ def test_a_sweep_that_cannot_fit_the_disk_is_refused_before_computing(tmp_path, 
 
 
 def test_a_sweep_in_small_chunks_gives_the_same_numbers(tmp_path, monkeypatch):
-    from workbench.runner import run_sweep
+    from workbench.run.driver import run_sweep
 
     whole = run_sweep(parse_study(SWEEP))  # 2 groups of 2 x 8 rows: one chunk each
     assert whole.attrs["chunk_size"] == executor.DEFAULT_CHUNK_SIZE

@@ -38,7 +38,7 @@ STUDY = textwrap.dedent("""
 GATED_CLI = textwrap.dedent("""
     import os, sys, time
     from workbench import cli
-    from workbench.execution import executor
+    from workbench.run.execution import executor
     real, calls = executor.evaluate_rows, []
     def gated(*args, **kwargs):
         calls.append(1)

@@ -14,9 +14,9 @@ import warnings
 import numpy as np
 import pytest
 
-from workbench.methods import Design, sobol
+from workbench.methods import sobol
 from workbench.methods._design import sobol_unit_points
-from workbench.verification import (ishigami, ishigami_indices, ishigami_problem, sobol_g,
+from workbench.models.analytic import (ishigami, ishigami_indices, ishigami_problem, sobol_g,
                                     sobol_g_problem)
 
 ISHIGAMI = ishigami_indices()
@@ -402,7 +402,7 @@ def test_failures_that_depend_on_an_input_are_detected_and_reported(method, n):
     instead of [0.5, 0.5] (issue 12); the archive says the failures depend on x1 and that
     the indices are conditional on success."""
     from workbench.methods import get_method
-    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+    from workbench.archive.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
 
     m = get_method(method)
     d = quiet(m.sample, additive_problem(), n, 3)
@@ -420,7 +420,7 @@ def test_failures_that_depend_on_an_input_are_detected_and_reported(method, n):
 
 def test_failures_independent_of_the_inputs_are_not_flagged():
     from workbench.methods import montecarlo
-    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+    from workbench.archive.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
 
     d = montecarlo.sample(additive_problem(), 2048, 1)
     y = d.values.sum(axis=1)
@@ -431,7 +431,7 @@ def test_failures_independent_of_the_inputs_are_not_flagged():
 
 
 def test_failure_dependence_in_the_summary_tables():
-    from workbench import tables
+    from workbench.report import tables
     from workbench.methods import sobol as sb
 
     d = sb.sample(additive_problem(), 256, 2)
@@ -447,7 +447,7 @@ def test_failure_dependence_in_the_summary_tables():
 
 
 def test_streamed_sobol_says_the_failure_test_was_not_run(monkeypatch):
-    from workbench.names import FAILURE_DEPENDENCE
+    from workbench.archive.names import FAILURE_DEPENDENCE
 
     d = sobol.sample(additive_problem(), 256, 2)
     y = d.values.sum(axis=1)
@@ -458,7 +458,7 @@ def test_streamed_sobol_says_the_failure_test_was_not_run(monkeypatch):
 
 
 def test_summary_says_when_intervals_are_missing_or_not_calibrated():
-    from workbench import tables
+    from workbench.report import tables
     from workbench.methods import fast
 
     d = fast.sample(ishigami_problem(), 130, 0)

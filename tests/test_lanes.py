@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from workbench.core import resolve_inputs
+from workbench.haor.evaluate import resolve_inputs
 from workbench.physics import lanes, motion
 from workbench.physics import trajectory as tr
 

@@ -16,9 +16,8 @@ import pytest
 from workbench import evaluate
 from workbench.atmosphere import get_atmosphere
 from workbench.physics import flight, linear
-from workbench.physics import trajectory as tr
 from workbench.physics.constants import OZONE_ENERGY_PER_MOLECULE
-from workbench.registry import STATUS
+from workbench.specs import STATUS
 
 NAMES = {v: k for k, v in STATUS.items()}
 H, V, M = 30e3, 2000.0, 20.0

@@ -147,6 +147,6 @@ def test_show_imports_no_executor_and_no_method(tmp_path):
                          timeout=300, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     loaded = eval(res.stdout.split("MODULES", 1)[1])
-    assert not [m for m in loaded if m.startswith(("workbench.methods", "workbench.execution",
-                                                   "workbench.runner"))], loaded
+    assert not [m for m in loaded if m.startswith(("workbench.methods", "workbench.run.execution",
+                                                   "workbench.run.driver"))], loaded
     assert len(loaded) <= 15, loaded

@@ -28,7 +28,7 @@ from workbench.methods import (
     sobol,
     support,
 )
-from workbench.verification import (ishigami, ishigami_indices, ishigami_problem, sobol_g,
+from workbench.models.analytic import (ishigami, ishigami_indices, ishigami_problem, sobol_g,
                                     sobol_g_indices, sobol_g_problem)
 
 ISHIGAMI = ishigami_indices()

@@ -17,9 +17,9 @@ import workbench
 from helpers import uniform, y_study
 from workbench.models import (FunctionModel, Model, get_model, model_names, register_model,
                               unregister_model)
-from workbench.registry import STATUS, Input, Output
+from workbench.specs import STATUS, Input, Output
 from workbench.study import StudyError, parse_study
-from workbench.verification import ishigami
+from workbench.models.analytic import ishigami
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
@@ -49,8 +49,8 @@ def test_built_in_models_are_three_instances_of_one_protocol():
     for name in ("haor", "ishigami", "sobol-g"):
         assert isinstance(get_model(name), Model)
     haor = get_model("haor")
-    assert haor.inputs() is workbench.registry.INPUTS
-    assert haor.outputs() is workbench.registry.OUTPUTS
+    assert haor.inputs() is workbench.haor.registry.INPUTS
+    assert haor.outputs() is workbench.haor.registry.OUTPUTS
     assert haor.unit("altitude_km") == "km" and haor.is_setting("atmosphere")
     with pytest.raises(ValueError, match="unknown model 'ishigam'.*did you mean 'ishigami'"):
         get_model("ishigam")
@@ -66,7 +66,7 @@ def test_verification_models_honour_fixed_inputs():
         "montecarlo", 32, 'name = "sobol-g"\na = [0.0, 1.0, 9.0]\nx2 = 0.25',
         x1=(0, 1), x3=(0, 1))))
     x = g["inputs"].values
-    expected = workbench.verification.sobol_g(
+    expected = workbench.models.analytic.sobol_g(
         np.stack([x[:, 0], np.full(32, 0.25), x[:, 1]], axis=1), [0.0, 1.0, 9.0])
     np.testing.assert_array_equal(g["y"].values, expected)
 
@@ -124,7 +124,7 @@ def test_user_model_statuses_instead_of_exceptions():
 
 
 def test_study_file_cannot_import_a_module():
-    for name in ("os.path:join", "os", "workbench.core:evaluate", "examples.cantilever"):
+    for name in ("os.path:join", "os", "workbench.haor.evaluate:evaluate", "examples.cantilever"):
         with pytest.raises(StudyError, match="unknown model"):
             parse_study('[study]\nname = "a"\nmethod = "sobol"\nsamples = 8\noutputs = ["y"]\n'
                         f'[model]\nname = "{name}"\n' + uniform(x=(0, 1)))

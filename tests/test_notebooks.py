@@ -16,7 +16,7 @@ import pytest
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
-from workbench import registry  # noqa: E402
+from workbench.haor import registry  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
@@ -51,7 +51,7 @@ def test_notebook_is_stored_without_outputs(name):
 def test_notebook_executes(name):
     if name in NEEDS_TRAJECTORIES and "trajectory_damping" not in registry.OUTPUTS:
         pytest.skip("needs the trajectory engine: 'trajectory_damping' is not in "
-                    "workbench.registry.OUTPUTS yet")
+                    "workbench.haor.registry.OUTPUTS yet")
     nb = _read(name)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(

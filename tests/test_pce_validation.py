@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from helpers import uniform
-from workbench import runner
+from workbench.run import driver as runner
 from workbench.methods import Design, pce
-from workbench.names import PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
+from workbench.archive.names import PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
 from workbench.study import StudyError, parse_study
-from workbench.verification import ishigami, ishigami_problem
+from workbench.models.analytic import ishigami, ishigami_problem
 
 
 def _ishigami_y(values):

@@ -1,4 +1,4 @@
-"""Figures of ``workbench.plots``: each function on a real archive (small studies run here)
+"""Figures of ``workbench.report.figures``: each function on a real archive (small studies run here)
 or on a synthetic Dataset (trajectories, time-resolved indices, flight tables).
 
 Every test checks that the axes hold data and carry labels with units, and compares one
@@ -21,9 +21,9 @@ from matplotlib.figure import Figure
 
 from helpers import (ALTITUDES, ATMOSPHERES, DRAG_AND_EFFICIENCY, flight_dataset, ishigami_study,
                      uniform)
-from workbench import plots
+from workbench.report import figures as plots
 from workbench.methods import ParameterSpec, Problem, sobol
-from workbench.runner import run_study
+from workbench.run.driver import run_study
 from workbench.study import parse_study
 
 HAOR_CURVE = textwrap.dedent("""\
@@ -160,7 +160,7 @@ def test_morris_points(morris_ds):
 
 
 def test_convergence_is_stored_by_the_run(sobol_ds, tmp_path_factory):
-    from workbench.names import conf_name, convergence_name
+    from workbench.archive.names import conf_name, convergence_name
 
     conv = sobol_ds
     assert conv.n_base.values.tolist() == [8, 16, 32, 64, 128]

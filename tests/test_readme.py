@@ -56,7 +56,7 @@ def test_fig3_paragraph_numbers():
     assert round(float(burnout.excess_thrust[0])) == 1
     # the vehicle's weight m g0 in the paper world (not a restatement of 20 kg x g0)
     from workbench.physics.constants import G0
-    from workbench.registry import preset_defaults
+    from workbench.haor.registry import preset_defaults
 
     assert round(preset_defaults("paper")["mass_kg"] * G0) == 196
     assert "~1 N on a 196 N vehicle" in PROSE

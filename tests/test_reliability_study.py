@@ -14,9 +14,9 @@ import pytest
 from scipy import stats
 
 import workbench
-from workbench import names as N
+from workbench.archive import names as N
 from workbench.cli import main
-from workbench.execution import RunInterrupted
+from workbench.run.execution import RunInterrupted
 from workbench.methods import METHODS, get_method
 from workbench.study import StudyError, parse_study
 
@@ -157,7 +157,7 @@ def test_failed_evaluations_follow_on_failure():
     ds = workbench.run_study(parse_study(study("subset", samples=1000,
                                                extra='on_failure = "outside"\n')))
     assert int(ds[N.FAILED_EVALUATIONS]) > 0
-    assert (ds["status"].values == workbench.registry.STATUS["non-finite"]).sum() == \
+    assert (ds["status"].values == workbench.specs.STATUS["non-finite"]).sum() == \
         int(ds[N.FAILED_EVALUATIONS])
 
 

@@ -20,9 +20,9 @@ import pytest
 from matplotlib import image as mpimg
 
 from helpers import flight_dataset, ishigami_study
-from workbench import plots
+from workbench.report import figures as plots
 from workbench.cli import main
-from workbench.report import write_report
+from workbench.report.html import write_report
 
 DESCRIPTION = "Which input drives <b>y</b> & why?"
 

@@ -13,12 +13,12 @@ import xarray as xr
 
 import workbench
 from helpers import DRAG_AND_EFFICIENCY, uniform
-from workbench import runner
-from workbench import execution
-from workbench.execution import executor
+from workbench.run import driver as runner
+from workbench.run import execution
+from workbench.run.execution import executor
 from workbench.methods import FailedSamplesError
 from workbench.study import parse_study
-from workbench.verification import ishigami_indices
+from workbench.models.analytic import ishigami_indices
 
 ISHIGAMI = textwrap.dedent("""
     # Ishigami verification study
@@ -410,8 +410,8 @@ def test_rows_read_into_memory_or_streamed_make_the_same_archive(tmp_path, monke
     # WRITE_IN_MEMORY_BYTES they stay lazy and are streamed chunk by chunk. Reference: the
     # streamed archive, bit for bit, with the same HDF5 chunks (smaller than the run's
     # chunks here, so that both must divide the run's 1000-row chunks the same way).
-    from workbench import archive
-    from workbench.execution import output
+    from workbench.archive import io as archive
+    from workbench.run.execution import output
 
     monkeypatch.setattr(archive, "_HDF5_CHUNK_BYTES", 2**12)
     lazy = []
@@ -454,7 +454,7 @@ def test_an_unclosed_lazy_archive_is_closed_by_the_next_open_not_by_the_collecto
     # closed is therefore kept by the collector, and closed by the next open.
     import gc
 
-    from workbench import archive
+    from workbench.archive import io as archive
 
     out = tmp_path / "u.nc"
     workbench.run_study(parse_study(HAOR), output=out).close()
@@ -489,7 +489,7 @@ def test_a_failed_analysis_leaves_no_archive_and_no_temporary_file(tmp_path, mon
 def test_count_statuses_agrees_with_a_direct_count():
     from collections import Counter
 
-    from workbench.registry import count_statuses
+    from workbench.specs import count_statuses
 
     codes = np.random.default_rng(1).integers(0, 9, size=(10007,)).astype(np.int8)
     assert count_statuses(codes, block=1000) == dict(sorted(Counter(codes.tolist()).items()))
@@ -500,7 +500,7 @@ def test_count_statuses_agrees_with_a_direct_count():
 def test_hdf5_chunks_divide_the_blocks_or_stay_near_one_megabyte():
     import dask.array as da
 
-    from workbench.archive import _hdf5_chunks
+    from workbench.archive.io import _hdf5_chunks
 
     def var(rows, width, total):
         return xr.Variable(("sample", "x"), da.zeros((total, width), chunks=(rows, width)))

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from workbench import evaluate
 from workbench.physics import flight
 from workbench.physics.constants import EARTH_RADIUS, G0
-from workbench.registry import STATUS
+from workbench.specs import STATUS
 
 PAPER = dict(preset="paper", energy_density=33.532, air_density=0.01204, efficiency=0.9,
              drag_coefficient=0.001, thrust="paper")
@@ -233,7 +233,7 @@ def test_chunking_does_not_change_results():
     inputs = dict(PAPER, energy_density=rng.uniform(20, 40, n),
                   induced_drag_factor=rng.uniform(0.05, 0.5, n), reference_area_m2=0.5,
                   capture_area_m2=0.5)
-    from workbench.core import flight_condition, local_atmosphere, resolve_inputs
+    from workbench.haor.evaluate import flight_condition, local_atmosphere, resolve_inputs
     x = resolve_inputs(inputs)
     h = x["altitude_km"] * 1e3
     cond = flight_condition(x, local_atmosphere("us-standard", h, h, 1.0,
@@ -383,7 +383,7 @@ def test_below_stall_proof_bounds_a_dense_scan_and_keeps_the_statuses(thrust, re
     # T < D there (D convex in v^2, least at the minimum-drag speed; T non-decreasing in v).
     # Reference: a dense scan of T - D on 4001 log-spaced speeds from 1 m/s to 20 km/s and at
     # the stall speed.
-    from workbench.core import flight_condition, local_atmosphere, resolve_inputs
+    from workbench.haor.evaluate import flight_condition, local_atmosphere, resolve_inputs
 
     rng = np.random.default_rng(5)
     n = 400

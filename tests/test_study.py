@@ -580,7 +580,7 @@ def test_output_tables_are_keyed_by_archive_variable_names():
 
 
 def test_variable_names_match_the_runner():
-    runner = pytest.importorskip("workbench.runner")
+    runner = pytest.importorskip("workbench.run.driver")
     for label in ("sustainable_mach", "log10(thrust_to_drag)", "log10(y)"):
         assert OutputSpec.parse(label).variable == runner.variable_name(label)
 

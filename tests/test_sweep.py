@@ -18,9 +18,9 @@ import pytest
 import workbench
 from workbench.methods import FailedSamplesError
 from workbench.study import load_study, parse_study
-from workbench.summary import summarize
+from workbench.report.text import summarize
 from workbench.methods.sweep import sweep_cells
-from workbench.runner import run_sweep
+from workbench.run.driver import run_sweep
 
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 FLIGHT_TABLE = STUDIES / "flight_table.toml"
@@ -265,8 +265,8 @@ def test_run_sweep_rejects_other_methods():
 
 
 def test_interrupted_sweep_resumes_and_fresh_discards(tmp_path, monkeypatch, capsys):
-    from workbench import runner
-    from workbench.execution import executor
+    from workbench.run import driver as runner
+    from workbench.run.execution import executor
 
     study = parse_study(WITH_PARAMETERS)
     reference = run_sweep(study)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import workbench
-from workbench.summary import summarize
-from workbench.tables import render_html, sections
+from workbench.report.text import summarize
+from workbench.report.tables import render_html, sections
 
 STEADY = textwrap.dedent("""\
     [study]

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from workbench import evaluate
-from workbench.atmosphere import ATMOSPHERES, get_atmosphere
-from workbench.core import resolve_inputs
+from workbench.atmosphere import get_atmosphere
+from workbench.haor.evaluate import resolve_inputs
 from workbench.atmosphere import AtmosphereTable
 from workbench.physics import flight
 from workbench.physics import trajectory as tr
 from workbench.physics.constants import G0
-from workbench.registry import STATUS
+from workbench.specs import STATUS
 
 PAPER = dict(energy_density=33.532, air_density=0.01204)  # the paper's eq. 23 inputs
 PAPER_WORLD = dict(preset="paper")  # evaluate(): the paper's inputs, thrust and drag polar

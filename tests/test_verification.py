@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from workbench.verification import (
+from workbench.models.analytic import (
     ishigami,
     ishigami_indices,
     ishigami_problem,

@@ -16,14 +16,14 @@ from importlib import import_module
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "evaluate": "workbench.core",
+    "evaluate": "workbench.haor.evaluate",
     "load_study": "workbench.study",
     "parse_study": "workbench.study",
-    "run_study": "workbench.runner",
-    "analyse_archive": "workbench.runner",
+    "run_study": "workbench.run.driver",
+    "analyse_archive": "workbench.run.analyse",
     "open_archive": "workbench.archive",
     "write_archive": "workbench.archive",
-    "run_sweep": "workbench.runner",
+    "run_sweep": "workbench.run.driver",
     "register_model": "workbench.models",
     "get_model": "workbench.models",
     "register_method": "workbench.methods",

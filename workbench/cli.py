@@ -19,7 +19,8 @@ import threading
 import warnings
 from pathlib import Path
 
-from workbench import registry
+from workbench.haor import registry
+from workbench.specs import Input, STATUS, STATUS_MEANINGS
 
 __all__ = ["main"]
 
@@ -33,7 +34,7 @@ def _table(rows, headers, wide: bool = True, below: bool = False) -> str:
     (never the first) are narrowed and their cells wrapped, and with ``below`` the last
     column (a long meaning) is printed wrapped under its row instead."""
     width = TABLE_WIDTH
-    from workbench.tables import Table, text_table
+    from workbench.report.tables import Table, text_table
 
     rows = [tuple(str(c) for c in r) for r in rows]
     headers = tuple(headers)
@@ -84,7 +85,7 @@ def _cmd_outputs(args) -> int:
     print(_table(rows, ("name", "units", "dims", "group", "meaning"), wide=args.wide,
                  below=True))
     print("\nsample status codes:")
-    print(_table([(v, k, registry.STATUS_MEANINGS[k]) for k, v in registry.STATUS.items()],
+    print(_table([(v, k, STATUS_MEANINGS[k]) for k, v in STATUS.items()],
                  ("code", "status", "meaning"), wide=args.wide))
     return 0
 
@@ -106,7 +107,7 @@ def _cmd_models(args) -> int:
     return 0
 
 
-def _input_value(spec: registry.Input, text: str):
+def _input_value(spec: Input, text: str):
     if isinstance(spec.default, bool):
         if text.lower() in ("true", "1", "yes", "on"):
             return True
@@ -123,7 +124,7 @@ def _input_value(spec: registry.Input, text: str):
 
 def _cmd_envelope(args) -> int:
     from workbench.archive import check_output_path, provenance, write_archive
-    from workbench.core import evaluate
+    from workbench.haor.evaluate import evaluate
 
     speeds = _envelope_speeds(args.max_speed, args.speed_step)  # checked before any work
     if args.output:
@@ -136,7 +137,7 @@ def _cmd_envelope(args) -> int:
                "energy_density", "specific_energy", "density", "excess_thrust_curve"]
     ds = evaluate(outputs, curve_speeds=speeds, **inputs)
     code = int(ds.status[0])
-    label = next(k for k, v in registry.STATUS.items() if v == code)
+    label = next(k for k, v in STATUS.items() if v == code)
     world = registry.preset_defaults(inputs.get("preset", "realistic"))
     settings = {k: inputs.get(k, world[k]) for k in ("atmosphere", "thrust", "altitude_km")}
     v = {name: float(ds[name][0]) for name in outputs[:-1]}
@@ -149,7 +150,7 @@ def _cmd_envelope(args) -> int:
           f"({v['specific_energy']:.4g} J/kg of air)")
     print(f"  stall speed       {v['stall_speed']:.1f} m/s = Mach {v['stall_speed'] / a:.3f}"
           + ("  (no lift limit)" if v["stall_speed"] == 0 else "  (C_L = C_L,max)"))
-    print(f"  status: {label}: {registry.STATUS_MEANINGS[label]}")
+    print(f"  status: {label}: {STATUS_MEANINGS[label]}")
     print(f"  sustainable speed {v['sustainable_speed']:.1f} m/s = Mach "
           f"{v['sustainable_mach']:.3f}")
     print(f"  minimum speed     {v['min_speed']:.1f} m/s = Mach {v['min_mach']:.3f}")
@@ -217,9 +218,9 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from workbench.runner import default_output_path, run_study
+    from workbench.run.driver import default_output_path, run_study
     from workbench.study import load_study
-    from workbench.summary import summarize
+    from workbench.report.text import summarize
 
     study = load_study(args.study)
     overrides = {k: v for k, v in (("chunk_size", args.chunk_size), ("workers", args.workers),
@@ -250,8 +251,8 @@ def _option_values(items) -> dict:
 
 
 def _cmd_analyse(args) -> int:
-    from workbench.runner import analyse_archive, default_analysis_path
-    from workbench.summary import summarize
+    from workbench.run.analyse import analyse_archive, default_analysis_path
+    from workbench.report.text import summarize
 
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
     with analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
@@ -278,7 +279,7 @@ def _open_workbench_archive(path: str):
 
 
 def _cmd_show(args) -> int:
-    from workbench.summary import summarize
+    from workbench.report.text import summarize
 
     with _open_workbench_archive(args.archive) as ds:  # closed here, not by the collector
         print(summarize(ds))
@@ -287,7 +288,7 @@ def _cmd_show(args) -> int:
 
 def _cmd_report(args) -> int:
     from workbench.archive import writable_ancestor
-    from workbench.report import write_report
+    from workbench.report.html import write_report
 
     out = Path(args.output) if args.output else Path(args.archive).with_suffix("")
     if os.path.lexists(out) and not out.is_dir():  # checked before the archive is read

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import difflib
 import math
 from typing import Any
 
@@ -70,3 +71,15 @@ def size_text(n: float) -> str:
         if abs(n) < 1000 or unit == "EB":
             return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.3g} {unit}"
         n /= 1000
+
+
+def nearest(name: str, valid) -> str:
+    """Return the valid name nearest to ``name`` (difflib, cutoff 0.5), or ``""``."""
+    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return close[0] if close else ""
+
+
+def suggest(name: str, valid) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
+    close = nearest(name, valid)
+    return f" (did you mean {close!r}?)" if close else ""

@@ -39,7 +39,7 @@ values with :meth:`Problem.transform`, and analyses plain arrays of outputs.
 Examples
 --------
 >>> from workbench.methods import Problem, get_method
->>> from workbench.verification import ishigami, ishigami_problem
+>>> from workbench.models.analytic import ishigami, ishigami_problem
 >>> sobol = get_method("sobol")
 >>> design = sobol.sample(ishigami_problem(), 1024, seed=1)
 >>> y = ishigami(**design.inputs())

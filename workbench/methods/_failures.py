@@ -197,7 +197,7 @@ def add_failure_dependence(ds, design: Design, failed: Mapping[str, np.ndarray],
     """Add ``failure_ks_pvalue (output, parameter)`` and the ``failure_dependence`` attribute
     to the result ``ds`` of ``design`` (in place); ``failed`` maps every output to its
     failed rows, ``None`` (nothing failed) or a note (not tested)."""
-    from workbench.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
+    from workbench.archive.names import FAILURE_DEPENDENCE, FAILURE_PVALUE
 
     names = [str(o) for o in ds["output"].values]
     d = design.problem.num_vars

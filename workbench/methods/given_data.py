@@ -47,7 +47,7 @@ import xarray as xr
 from pydantic import Field
 
 from workbench.messages import about
-from workbench.names import DELTA, FIRST_ORDER, PAWN_STATISTICS, conf_name, pawn_name
+from workbench.archive.names import DELTA, FIRST_ORDER, PAWN_STATISTICS, conf_name, pawn_name
 
 from ._design import (INDEX, ConfLevel, Design, MethodOptions, Resamples, base_dataset,
                       check_design, check_int, check_problem, check_seed, derived_seed,

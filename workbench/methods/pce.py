@@ -73,7 +73,7 @@ from ._design import (AS_OUTPUT, INDEX, Design, base_dataset, check_design, chec
 from ._failures import add_failure_dependence, clean_outputs
 from .distributions import Problem
 from workbench.messages import about
-from workbench.names import PCE_N_VALIDATION, PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
+from workbench.archive.names import PCE_N_VALIDATION, PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION
 
 __all__ = ["Options", "OPTIONS", "sample", "analyse", "n_evaluations", "predict"]
 

@@ -91,7 +91,7 @@ class Evaluated:
         The analysed outputs by archive variable name (an array, or a column that reads the
         checkpoint's chunk files by slices).
     status : array-like of int8
-        The hard status of every row (0 = ok; :func:`workbench.execution.hard_only`).
+        The hard status of every row (0 = ok; :func:`workbench.run.execution.hard_only`).
     series : callable, optional
         ``series() -> {output: DataArray (sample, time)}``: the stored time series, read on
         demand (time-resolved indices).

@@ -40,7 +40,7 @@ import numpy as np
 import xarray as xr
 from pydantic import Field
 
-from workbench import names as N
+from workbench.archive import names as N
 from workbench.messages import about
 
 from ._design import Finite, MethodOptions, check_int, put, resolve_options
@@ -926,7 +926,7 @@ class ImportanceSamplingOptions(FormOptions):
 @dataclass(frozen=True)
 class StudyMethod:
     """A reliability method as an *adaptive* study method (``workbench.methods.RELIABILITY``):
-    OpenTURNS asks for blocks of points as it goes (:mod:`workbench.execution.adaptive`).
+    OpenTURNS asks for blocks of points as it goes (:mod:`workbench.run.execution.adaptive`).
     ``samples`` says what ``[study] samples`` means for it ("" when it takes none)."""
 
     name: str

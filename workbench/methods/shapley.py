@@ -52,7 +52,7 @@ import numpy as np
 import xarray as xr
 
 from workbench.messages import about
-from workbench.names import SHAPLEY, SHAPLEY_VARIANCE, conf_name
+from workbench.archive.names import SHAPLEY, SHAPLEY_VARIANCE, conf_name
 
 from ._design import (INDEX, ConfLevel, Design, MethodOptions, base_dataset,
                       check_design, check_int, check_problem, check_seed, put, resolve_options)

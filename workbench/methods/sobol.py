@@ -868,11 +868,11 @@ def time_resolved(design: Design, series: Mapping, status=None, *,
     xarray.Dataset
         ``S1_series``, ``S1_series_conf``, ``ST_series``, ``ST_series_conf`` (series,
         parameter, time) and ``n_effective_series(series, time)``; names from
-        :mod:`workbench.names`.
+        :mod:`workbench.archive.names`.
     """
     import dask
 
-    from workbench.names import N_EFFECTIVE_SERIES, conf_name, series_name
+    from workbench.archive.names import N_EFFECTIVE_SERIES, conf_name, series_name
 
     design = check_design(design, METHOD)
     vectorised = not per_column and n_replicates(design.options, design.n) > 1
@@ -936,9 +936,9 @@ def convergence(design: Design, outputs: Mapping, status=None, *, on_failure: st
     xarray.Dataset
         ``S1_convergence``, ``S1_convergence_conf``, ``ST_convergence``,
         ``ST_convergence_conf`` (n_base, output, parameter) and ``n_effective_convergence
-        (n_base, output)``; coordinate ``n_base`` = N'. Names from :mod:`workbench.names`.
+        (n_base, output)``; coordinate ``n_base`` = N'. Names from :mod:`workbench.archive.names`.
     """
-    from workbench.names import conf_name, convergence_name
+    from workbench.archive.names import conf_name, convergence_name
 
     design = check_design(design, METHOD)
     sizes = base_sizes(design.n, halvings, min_base) if sizes is None else [int(k) for k in sizes]
@@ -975,7 +975,7 @@ def max_halfwidth(result: xr.Dataset) -> float:
     :func:`analyse`; an undefined index (NaN) is skipped, a NaN half-width of a defined
     index counts as infinite. The stopping rule of ``samples = "auto"``.
     """
-    from workbench.names import conf_name
+    from workbench.archive.names import conf_name
 
     widest = 0.0
     for index in ("S1", "ST", "S2"):
@@ -1028,7 +1028,7 @@ class SobolMethod(DesignMethod):
 
     def finish(self, plan: "SobolPlan", ds: xr.Dataset, analysis: xr.Dataset,
                rows) -> xr.Dataset:
-        from workbench import names as N
+        from workbench.archive import names as N
 
         design = plan.design
         if design.n_samples <= IN_MEMORY_ROWS:  # the indices against N'
@@ -1075,7 +1075,7 @@ class SobolPlan(DesignPlan):
         return [n for n, _ in self.stages[:len(self.widths)]] if self.widths else None
 
     def run_attrs(self) -> dict:
-        from workbench import names as N
+        from workbench.archive import names as N
 
         if not self.auto:
             return {}

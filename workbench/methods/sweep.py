@@ -19,7 +19,7 @@ import warnings
 import numpy as np
 import xarray as xr
 
-from workbench.names import variable_name
+from workbench.archive.names import variable_name
 
 from ._design import Design, MethodOptions
 from ._failures import FailedSamplesError

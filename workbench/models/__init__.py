@@ -17,7 +17,7 @@ from importlib.metadata import entry_points
 from workbench.models.base import Model, function_status
 from workbench.models.function import FunctionModel, Ishigami, SobolG
 from workbench.models.haor import HaorModel
-from workbench.registry import suggest
+from workbench.messages import suggest
 
 __all__ = ["Model", "FunctionModel", "register_model", "unregister_model", "get_model",
            "model_names", "function_status", "ENTRY_POINT_GROUP", "DEFAULT_MODEL"]

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from workbench import registry
-from workbench.registry import Input, Output
+from workbench.specs import STATUS
+from workbench.specs import Input, Output
 
 __all__ = ["Model", "function_status"]
 
@@ -138,7 +138,7 @@ def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndar
     invalid = np.zeros(n, dtype=bool)
     for name in inputs.keys() & columns.keys():
         invalid |= inputs[name].violations(columns[name])
-    status = np.where(invalid, registry.STATUS["invalid-input"], registry.STATUS["ok"])
+    status = np.where(invalid, STATUS["invalid-input"], STATUS["ok"])
     out = {}
     for name, spec in outputs.items():
         if name not in results:
@@ -147,7 +147,7 @@ def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndar
         y = np.array(np.broadcast_to(np.asarray(results[name], dtype=float), (n,)))
         y[invalid] = np.nan
         if not spec.nan_is_valid:
-            status = np.where((status == 0) & ~np.isfinite(y), registry.STATUS["non-finite"],
+            status = np.where((status == 0) & ~np.isfinite(y), STATUS["non-finite"],
                               status)
         out[name] = y
     out["status"] = status.astype(np.int8)

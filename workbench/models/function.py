@@ -9,9 +9,9 @@ from typing import Annotated, Callable
 import numpy as np
 from pydantic import Field
 
-from workbench import verification
+from workbench.models import analytic as verification
 from workbench.models.base import Model, function_status
-from workbench.registry import Input, Output
+from workbench.specs import Input, Output
 
 __all__ = ["FunctionModel", "Ishigami", "SobolG", "as_inputs", "as_outputs"]
 
@@ -32,7 +32,7 @@ def as_inputs(inputs) -> dict[str, Input]:
         try:
             low, high = (float(v) for v in spec)
         except (TypeError, ValueError):
-            raise ValueError(f"input {name!r}: give (low, high) or a workbench.registry.Input, "
+            raise ValueError(f"input {name!r}: give (low, high) or a workbench.specs.Input, "
                              f"not {spec!r}") from None
         if not low < high:
             raise ValueError(f"input {name!r}: low {low:g} must be below high {high:g}")

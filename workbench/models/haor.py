@@ -1,11 +1,11 @@
-"""The HAOR physics core as a model: :func:`workbench.core.evaluate` over
-:mod:`workbench.registry`'s inputs and outputs."""
+"""The HAOR physics core as a model: :func:`workbench.haor.evaluate.evaluate` over
+:mod:`workbench.haor.registry`'s inputs and outputs."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from workbench import registry
+from workbench.haor import registry
 from workbench.models.base import Model
 
 __all__ = ["HaorModel"]
@@ -19,7 +19,7 @@ class HaorModel(Model):
     """
 
     name = "haor"
-    description = "the HAOR physics core (workbench.core.evaluate)"
+    description = "the HAOR physics core (workbench.haor.evaluate.evaluate)"
     uses_all_cores = True  # the envelope and trajectory kernels run one sample per thread
     event_meaning = "for it to fly"
     coords = {"time": {"units": "s", "long_name": "time since burnout"},
@@ -58,7 +58,7 @@ class HaorModel(Model):
         return out
 
     def evaluate(self, n, inputs, outputs, settings):
-        """Evaluate with :func:`workbench.core.evaluate` (invalid inputs flagged, not raised).
+        """Evaluate with :func:`workbench.haor.evaluate.evaluate` (invalid inputs flagged, not raised).
 
         A categorical input sampled per row arrives as codes (indices into its choices); the
         rows sharing a value are evaluated in one call each and put back in row order."""
@@ -83,8 +83,8 @@ class HaorModel(Model):
 
     @staticmethod
     def _evaluate(inputs, outputs, settings):
-        """One call of :func:`workbench.core.evaluate_arrays`, as model outputs."""
-        from workbench.core import evaluate_arrays
+        """One call of :func:`workbench.haor.evaluate.evaluate_arrays`, as model outputs."""
+        from workbench.haor.evaluate import evaluate_arrays
 
         extra = {k: v for k, v in settings.items() if v is not None}
         data_vars, coords = evaluate_arrays(list(outputs), on_invalid="flag", **extra, **inputs)

@@ -6,7 +6,7 @@ too: the same source gives every number. Arrays broadcast against each other (``
 against ``(1, m)`` gives ``(n, m)``); nothing loops in Python; scalars give numpy scalars.
 
 Validation is deliberately minimal (values are range-checked at the boundary,
-``workbench/core.py``): out-of-domain values propagate as ``nan`` so the caller can turn them
+``workbench/haor/evaluate.py``): out-of-domain values propagate as ``nan`` so the caller can turn them
 into per-sample status codes.
 
 Models

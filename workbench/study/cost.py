@@ -21,7 +21,11 @@ from workbench.methods import get_method
 from workbench.study.errors import StudyError, StudyIssue
 
 __all__ = ["Cost", "estimate", "check", "limits", "physical_memory", "size_text",
-           "MAX_EVALUATIONS", "MAX_ARCHIVE_BYTES", "ROW_BYTES"]
+           "MAX_EVALUATIONS", "MAX_ARCHIVE_BYTES", "ROW_BYTES", "DEFAULT_CHUNK_SIZE"]
+
+#: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
+#: so 2^16 rows keep a chunk below 100 MB; trajectories chunk further inside.
+DEFAULT_CHUNK_SIZE = 65536
 
 #: Default limit on a run's evaluations.
 MAX_EVALUATIONS = 10**11
@@ -115,8 +119,6 @@ def estimate(study, chunk_rows: int | None = None) -> Cost:
     chunk_rows : int, optional
         Rows per chunk (default: the study's ``chunk_size``, else the default chunk size).
     """
-    from workbench.execution.executor import DEFAULT_CHUNK_SIZE
-
     evaluations = int(study.n_evaluations())
     model = study.model_object()
     outputs = [o.name for o in study.outputs] + list(study.store)

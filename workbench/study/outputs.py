@@ -8,8 +8,8 @@ from typing import Literal
 
 import numpy as np
 
-from workbench.names import variable_name
-from workbench.registry import suggest
+from workbench.archive.names import variable_name
+from workbench.messages import suggest
 
 __all__ = ["OutputSpec", "is_transform_call"]
 

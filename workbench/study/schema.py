@@ -31,8 +31,9 @@ from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, Di
                                              Family, Number, choice_refusal, correlation_issues,
                                              dependence_refusal)
 from workbench.models import DEFAULT_MODEL, get_model, model_names
-from workbench.names import variable_name
-from workbench.registry import Input, Output, nearest, suggest
+from workbench.archive.names import variable_name
+from workbench.specs import Input, Output
+from workbench.messages import nearest, suggest
 from workbench.study.errors import StudyError, StudyIssue
 from workbench.study.outputs import OutputSpec, is_transform_call
 

@@ -1,7 +1,7 @@
 """Figures of the reliability methods: importance factors and subset-simulation levels.
 
 They draw what a reliability archive holds (``docs/archive.md``, names from
-:mod:`workbench.names`); nothing is re-estimated.
+:mod:`workbench.archive.names`); nothing is re-estimated.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench import names as N
+from workbench.archive import names as N
 
 from ._base import new_figure
 

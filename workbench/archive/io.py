@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from workbench.names import (INPUT_PARAMETER, INPUTS, INPUTS_ATTRS, OUTPUT_UNITS,
+from workbench.archive.names import (INPUT_PARAMETER, INPUTS, INPUTS_ATTRS, OUTPUT_UNITS,
                              PARAMETER_UNITS, UNITS_NOTE, input_name)
 
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
@@ -574,7 +574,7 @@ def _put_rows(variables, start: int, block: np.ndarray) -> None:
 
 
 def _input_variables(nc, params, units, dtype, chunks, compression: dict | None) -> list:
-    """Create one variable (sample) per input (:func:`workbench.names.input_name`), each
+    """Create one variable (sample) per input (:func:`workbench.archive.names.input_name`), each
     with its own ``units`` and the name of its input; return them in ``params``' order."""
     keys = dict(COMPRESSION if compression is None else compression)
     variables = []

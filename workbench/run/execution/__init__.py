@@ -1,6 +1,6 @@
 """Execution: design rows -> checkpointed chunks -> archive variables.
 
-The one public layer that :func:`workbench.runner.run_study` and
+The one public layer that :func:`workbench.run.driver.run_study` and
 :func:`workbench.sweep.run_sweep` are built on:
 
 * :mod:`.checkpoint`: :class:`Checkpoint` (the finished chunks beside the output) and its
@@ -14,20 +14,20 @@ The one public layer that :func:`workbench.runner.run_study` and
   attributes.
 """
 
-from workbench.execution.assemble import (INPUTS_ATTRS, label_output_coord, logger,
+from workbench.run.execution.assemble import (INPUTS_ATTRS, label_output_coord, logger,
                                           model_outputs, output_attrs, parameter_coords,
                                           row_variables, stored_attrs, study_attrs,
                                           summary_line)
-from workbench.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
+from workbench.run.execution.checkpoint import (Checkpoint, atomic_write_text, evaluation_hash,
                                             load_member, output_target, run_lock)
-from workbench.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
+from workbench.run.execution.chunks import (ChunkColumn, chunk_hard_status, chunk_output,
                                         chunk_array, chunk_status, chunked, hard_only,
                                         row_status)
-from workbench.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE,
+from workbench.run.execution.executor import (CHUNK_OUTPUT_BYTES, DEFAULT_CHUNK_SIZE,
                                           RunInterrupted, choose_chunk_size,
                                           default_chunk_size, evaluate_chunk,
                                           evaluate_rows, execute, n_rows_of, rows_of)
-from workbench.execution.output import (archive_attrs, check_disk, check_target, design_attrs,
+from workbench.run.execution.output import (archive_attrs, check_disk, check_target, design_attrs,
                                         finish)
 
 __all__ = ["Checkpoint", "check_disk", "check_target", "finish", "evaluation_hash",

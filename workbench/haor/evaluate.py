@@ -13,7 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from workbench import registry
+from workbench.haor import registry
+from workbench.specs import Input, STATUS, status_attrs
+from workbench import messages
 from workbench.atmosphere.profiles import get_atmosphere, local_state
 from workbench.physics import flight
 
@@ -57,7 +59,7 @@ def resolve_inputs(inputs: Mapping[str, object], on_invalid: str = "raise") -> R
     -----
     The numbers are read-only arrays of length n; a value shared by every sample is one
     number broadcast to n (stride 0, not copied). Inputs not given take their default in the world of the ``preset`` input
-    (:func:`workbench.registry.preset_defaults`): the realistic defaults, or the paper's
+    (:func:`workbench.haor.registry.preset_defaults`): the realistic defaults, or the paper's
     values with ``preset="paper"``. An explicit ``lift_coefficient`` larger in magnitude
     than ``max_lift_coefficient`` is out of range too.
 
@@ -149,7 +151,7 @@ def _described(value) -> str:
     return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
 
 
-def _as_numbers(spec: registry.Input, value) -> np.ndarray:
+def _as_numbers(spec: Input, value) -> np.ndarray:
     """Return a numeric input as a float array, refusing what is not a real number.
 
     Booleans, strings, bytes, complex numbers, dates and object arrays are refused (numpy
@@ -172,7 +174,7 @@ def _as_numbers(spec: registry.Input, value) -> np.ndarray:
     return arr.astype(float)
 
 
-def _check_setting(spec: registry.Input, value):
+def _check_setting(spec: Input, value):
     if isinstance(spec.default, bool):
         if not isinstance(value, (bool, np.bool_)):
             raise ValueError(f"input {spec.name!r}: expected true or false (a bool), got "
@@ -183,11 +185,11 @@ def _check_setting(spec: registry.Input, value):
                          f"({spec.range_text()}), got {_described(value)}")
     if value not in spec.choices:
         raise ValueError(f"input {spec.name!r}: {value!r} is not {spec.range_text()}"
-                         f"{registry.suggest(value, spec.choices)}")
+                         f"{messages.suggest(value, spec.choices)}")
     return value
 
 
-def _range_message(spec: registry.Input, arr: np.ndarray, bad: np.ndarray) -> str:
+def _range_message(spec: Input, arr: np.ndarray, bad: np.ndarray) -> str:
     """The refusal of out-of-range values: the value itself for a scalar (``inf``, ``nan``),
     else the extent of the offending values, infinite ones included."""
     where = f"{spec.range_text()} {spec.units}".rstrip()
@@ -280,7 +282,7 @@ def evaluate(outputs: Iterable[str], *, on_invalid: str = "raise", curve_speeds=
     xarray.Dataset
         One variable per requested output (dims ``sample`` and, for curves, ``speed``; for
         trajectory time series, ``time`` in seconds), with ``units`` and ``long_name``; and
-        ``status(sample)`` (CF flags, ``registry.STATUS``). Envelope and margin outputs set
+        ``status(sample)`` (CF flags, ``STATUS``). Envelope and margin outputs set
         ``no-equilibrium`` / ``lift-limited`` / ``beyond-search-range``, and
         ``insufficient-ozone`` where ``required_ozone_scale`` is inf. Trajectory outputs set
         ``crashed`` / ``escaped`` / ``diverged`` (and ``no-oscillation`` when a damping,
@@ -315,7 +317,7 @@ def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_
     specs = [registry.get_output(name) for name in outputs]
     x = resolve_inputs(inputs, on_invalid=on_invalid)
     n = x.n
-    status = np.where(x.invalid, registry.STATUS["invalid-input"], registry.STATUS["ok"])
+    status = np.where(x.invalid, STATUS["invalid-input"], STATUS["ok"])
     status = status.astype(np.int8)
     names = {s.name for s in specs}
     results: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
@@ -354,7 +356,7 @@ def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_
             results[name] = (("sample",), values[name])
         if "required_ozone_scale" in names:  # the more specific reason first
             _mark(status, np.isinf(env.required_ozone_scale), "insufficient-ozone")
-        codes = np.array([registry.STATUS[k] for k in flight.ENVELOPE_STATUS], dtype=np.int8)
+        codes = np.array([STATUS[k] for k in flight.ENVELOPE_STATUS], dtype=np.int8)
         _mark(status, env.status != 0, codes[env.status])
 
     coords = {"sample": ("sample", np.arange(n), {"long_name": "sample (row of the inputs)"})}
@@ -397,8 +399,8 @@ def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_
     for spec in specs:
         dims, values = results[spec.name]
         if dims == ("sample",) and not spec.nan_is_valid:
-            bad = ~np.isfinite(values) & (status == registry.STATUS["ok"])
-            status[bad] = registry.STATUS["non-finite"]
+            bad = ~np.isfinite(values) & (status == STATUS["ok"])
+            status[bad] = STATUS["non-finite"]
 
     data_vars = {}
     for spec in specs:
@@ -406,15 +408,15 @@ def evaluate_arrays(outputs: Iterable[str], *, on_invalid: str = "raise", curve_
         values = np.where(x.invalid.reshape((-1,) + (1,) * (len(dims) - 1)), np.nan, values)
         data_vars[spec.name] = (dims, values,
                                 {"units": spec.units, "long_name": spec.long_name})
-    data_vars["status"] = (("sample",), status, registry.status_attrs())
+    data_vars["status"] = (("sample",), status, status_attrs())
     return data_vars, coords
 
 
 def _mark(status: np.ndarray, where: np.ndarray, label) -> None:
     """Set ``status`` to ``label`` where ``where`` and the sample is still ``ok`` (the first
     failure of a sample is the one reported). ``label``: a status name, an array of names,
-    or an array of ``registry.STATUS`` codes."""
-    hit = np.broadcast_to(where, status.shape) & (status == registry.STATUS["ok"])
+    or an array of ``STATUS`` codes."""
+    hit = np.broadcast_to(where, status.shape) & (status == STATUS["ok"])
     if not hit.any():
         return
     label = np.asarray(label)
@@ -423,7 +425,7 @@ def _mark(status: np.ndarray, where: np.ndarray, label) -> None:
         return
     labels = np.broadcast_to(label.astype(str), status.shape)
     for name in np.unique(labels[hit]):  # a loop over status names, not samples
-        status[hit & (labels == name)] = registry.STATUS[str(name)]
+        status[hit & (labels == name)] = STATUS[str(name)]
 
 
 def _simulate(x: ResolvedInputs, store: tuple[str, ...]):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from workbench.names import (AUTO_CONVERGED, AUTO_TARGET, DELTA, MAX_HALFWIDTH_CONVERGENCE,
+from workbench.archive.names import (AUTO_CONVERGED, AUTO_TARGET, DELTA, MAX_HALFWIDTH_CONVERGENCE,
                              SHAPLEY, conf_name, convergence_name, pawn_name, series_name)
 
 from ._base import (annotate_cells, conf_level, label, method, new_figure, output_label,

@@ -4,7 +4,7 @@ Every function takes an archive :class:`xarray.Dataset` (plus optional selection
 returns a :class:`matplotlib.figure.Figure`, built without :mod:`matplotlib.pyplot` (no
 backend, nothing to close); none shows or writes anything (the report does the I/O). Axis
 labels come from the ``long_name`` and ``units`` attributes. The plots know nothing of the
-physics and compute no analysis: they draw what the archive holds (:mod:`workbench.names`).
+physics and compute no analysis: they draw what the archive holds (:mod:`workbench.archive.names`).
 
 ===========================  ==============================================================
 function                     applies to
@@ -28,7 +28,7 @@ function                     applies to
 Examples
 --------
 >>> import workbench
->>> from workbench import plots
+>>> from workbench.report import figures as plots
 >>> ds = workbench.open_archive("out.nc")                       # doctest: +SKIP
 >>> for name, func in plots.applicable(ds):                     # doctest: +SKIP
 ...     func(ds).savefig(f"{name}.png")
@@ -46,7 +46,7 @@ from .distributions import (altitude_fan, distributions, exceedance_rows, excess
 from .indices import (convergence, given_data_indices, morris, pce_validation, second_order,
                       shapley_effects, sobol_indices, sobol_time_series)
 from .reliability import importance_factors, subset_levels
-from workbench.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD, SHAPLEY,
+from workbench.archive.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD, SHAPLEY,
                              convergence_name, pawn_name, series_name)
 
 __all__ = ["applicable", "conf_level", "sobol_indices", "given_data_indices", "shapley_effects",

@@ -1,6 +1,6 @@
 """The archive's variables and attributes, shared by runs and sweeps.
 
-Names come from :mod:`workbench.names`; units and long names from the model's declared
+Names come from :mod:`workbench.archive.names`; units and long names from the model's declared
 inputs and outputs (:class:`workbench.models.Model`).
 """
 
@@ -11,8 +11,8 @@ import sys
 
 import xarray as xr
 
-from workbench import registry
-from workbench.names import (INPUTS, INPUTS_ATTRS, OUTPUT_UNITS, PARAMETER_UNITS, UNITS_NOTE, stored_name,
+from workbench.specs import STATUS, count_statuses, status_attrs
+from workbench.archive.names import (INPUTS, INPUTS_ATTRS, OUTPUT_UNITS, PARAMETER_UNITS, stored_name,
                              variable_name)
 
 __all__ = ["output_attrs", "stored_attrs", "parameter_coords", "study_attrs", "row_variables",
@@ -93,7 +93,7 @@ def row_variables(study, model, *, outputs, stored, coord, status, dims=("sample
                 coords[dim] = (dim, values, model.coords.get(dim, {}))
         variables[name] = stored_name(name, taken)
         data[variables[name]] = (dims + extra_dims, stored(name), attrs)
-    data["status"] = (dims, status, registry.status_attrs())
+    data["status"] = (dims, status, status_attrs())
     return data, coords, variables
 
 
@@ -144,8 +144,8 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
         Seconds of the whole run.
     """
     n = int(ds.attrs["n_evaluations"])
-    counts = registry.count_statuses(ds["status"])
-    names = {v: k for k, v in registry.STATUS.items()}
+    counts = count_statuses(ds["status"])
+    names = {v: k for k, v in STATUS.items()}
     failed = ", ".join(f"{names.get(c, c)}: {k}" for c, k in counts.items() if c != 0)
     t_eval = max(float(ds.attrs.get("timing_evaluate_s", wall)), 1e-9)
     reused = int(ds.attrs.get("evaluations_reused", 0))

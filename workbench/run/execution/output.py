@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from workbench.archive import check_overwrite, open_archive, provenance, write_archive
-from workbench.execution.assemble import study_attrs, summary_line
+from workbench.run.execution.assemble import study_attrs, summary_line
 
 __all__ = ["check_target", "check_disk", "archive_attrs", "design_attrs", "finish"]
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench import registry
-from workbench.execution.checkpoint import load_member
+from workbench.specs import HARD_FAILURES, STATUS
+from workbench.run.execution.checkpoint import load_member
 
 __all__ = ["ANALYSED_MEMBER", "ChunkColumn", "chunk_array", "chunked", "chunk_output",
            "chunk_status", "chunk_hard_status", "hard_only", "row_status"]
@@ -79,7 +79,7 @@ def row_status(status, analysed) -> np.ndarray:
     the ``analysed`` outputs (arrays shaped like ``status``) becomes ``non-finite``."""
     status = np.asarray(status).astype(np.int8)
     for values in analysed:
-        status[~np.isfinite(values) & (status == registry.STATUS["ok"])] = registry.STATUS[
+        status[~np.isfinite(values) & (status == STATUS["ok"])] = STATUS[
             "non-finite"]
     return status
 
@@ -92,7 +92,7 @@ def chunk_hard_status(path: str, specs) -> np.ndarray:
 def hard_only(status) -> np.ndarray:
     """Return status codes with every code but the hard failures set to 0."""
     status = np.asarray(status)
-    hard = [registry.STATUS[k] for k in registry.HARD_FAILURES]
+    hard = [STATUS[k] for k in HARD_FAILURES]
     return np.where(np.isin(status, hard), status, 0).astype(np.int8)
 
 

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from workbench import registry
-from workbench.tables import Table, escape as _e, html_table, render_html, sections
+from workbench import specs
+from workbench.report.tables import Table, escape as _e, html_table, render_html, sections
 
 __all__ = ["write_report", "render_page", "status_counts"]
 
@@ -77,16 +77,16 @@ _CAPTIONS = {
 
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
     """``(code, meaning, count)`` of the sample statuses, from the CF flag attributes (else
-    :data:`workbench.registry.STATUS`)."""
+    :data:`workbench.specs.STATUS`)."""
     if "status" not in ds:
         return []
     values, meanings = (ds["status"].attrs.get(k) for k in ("flag_values", "flag_meanings"))
     if values is not None and meanings:
         names = dict(zip((int(v) for v in np.atleast_1d(values)), str(meanings).split()))
     else:
-        names = {v: k.replace("-", "_") for k, v in registry.STATUS.items()}
+        names = {v: k.replace("-", "_") for k, v in specs.STATUS.items()}
     return [(code, names.get(code, f"code {code}"), n)
-            for code, n in registry.count_statuses(ds["status"]).items()]
+            for code, n in specs.count_statuses(ds["status"]).items()]
 
 
 def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) -> str:
@@ -134,7 +134,7 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     body["indices"].append(render_html(sections(ds))
                            or "<p>no analysed outputs in this archive</p>")
     try:
-        from workbench.summary import summarize
+        from workbench.report.text import summarize
 
         body["summary"].append(f"<pre>{_e(summarize(ds))}</pre>")
     except Exception as exc:  # noqa: BLE001 - the summary is a convenience here
@@ -155,10 +155,10 @@ def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
     """Write every applicable figure as PNG and the self-contained HTML report.
 
     The folder ``out_dir`` (created if missing) receives ``<name>.png`` for every figure of
-    :func:`workbench.plots.applicable` and ``report.html``, whose path is returned. A figure
+    :func:`workbench.report.figures.applicable` and ``report.html``, whose path is returned. A figure
     that fails is left out with a warning and a note on the page.
     """
-    from workbench import plots
+    from workbench.report import figures as plots
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

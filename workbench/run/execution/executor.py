@@ -1,7 +1,7 @@
 """Evaluating a run's rows chunk by chunk: locally or on dask, behind one :func:`execute`.
 
 Rows are split into fixed chunks; every finished chunk is saved in a
-:class:`~workbench.execution.Checkpoint` at once, so an interrupted run resumes and no more
+:class:`~workbench.run.execution.Checkpoint` at once, so an interrupted run resumes and no more
 than the chunks in flight are in memory. Every sample's arithmetic is independent of the
 chunk it lands in, so results are identical bit for bit whatever the chunk size, the number
 of workers or the interruptions.
@@ -15,21 +15,18 @@ retried by dask; results are saved as they arrive.
 from __future__ import annotations
 
 import sys
-import time
 import warnings
 
 import numpy as np
 
 from workbench.methods import Design
+from workbench.study.cost import DEFAULT_CHUNK_SIZE
 from workbench.models import get_model
 
 __all__ = ["execute", "evaluate_rows", "evaluate_chunk", "default_chunk_size",
-           "timed_chunk_size", "choose_chunk_size", "RunInterrupted", "DEFAULT_CHUNK_SIZE",
+           "choose_chunk_size", "RunInterrupted", "DEFAULT_CHUNK_SIZE",
            "CHUNK_OUTPUT_BYTES"]
 
-#: Rows per chunk when the study does not say: steady outputs need ~1 kB per row in flight,
-#: so 2^16 rows keep a chunk below 100 MB; trajectories chunk further inside.
-DEFAULT_CHUNK_SIZE = 65536
 
 #: Output bytes per chunk that :func:`default_chunk_size` aims at for wide rows (stored
 #: curves and time series).

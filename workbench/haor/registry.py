@@ -1,4 +1,4 @@
-"""The single registry of every model input, output and per-sample status code.
+"""The HAOR model's registry: every input and output it declares (:mod:`workbench.specs`).
 
 Everything the user can set (``workbench.evaluate``, the ``haor`` command line, study files) is
 declared here once: units, default, valid range, meaning (``haor parameters``, ``haor
@@ -9,99 +9,21 @@ given explicitly overrides it.
 
 from __future__ import annotations
 
-import difflib
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 from workbench.atmosphere import ATMOSPHERES, DEFAULT_ATMOSPHERE
+from workbench.messages import suggest
+from workbench.specs import Input, Output
 
-__all__ = ["Input", "Output", "INPUTS", "OUTPUTS", "STATUS", "STATUS_MEANINGS", "THRUST_MODELS",
-           "DYNAMICS", "PRESETS", "preset_defaults", "suggest", "nearest", "get_input",
-           "get_output", "status_attrs"]
+__all__ = ["INPUTS", "OUTPUTS", "THRUST_MODELS", "DYNAMICS", "PRESETS", "preset_defaults",
+           "get_input", "get_output"]
 
 THRUST_MODELS = ("paper", "energy", "ramjet")
 #: Worlds an evaluation can start from (``preset`` input): "realistic" is the registry's
 #: defaults, "paper" overrides them with :data:`PRESETS` ``["paper"]``.
 PRESET_NAMES = ("realistic", "paper")
 DYNAMICS = ("point-mass", "rigid-body")
-
-
-@dataclass(frozen=True)
-class Input:
-    """One model input: its name (``evaluate`` keyword, study-file key), UDUNITS ``units``
-    (``"1"`` dimensionless, ``""`` a setting), ``default`` (``None``: computed by the model, as
-    NaN in arrays), one-line ``description``, valid range ``low``-``high`` (``low_open`` /
-    ``high_open``: exclusive), a setting's ``choices`` and the model part (``group``:
-    ``"steady"``, ``"trajectory"``, ``"rigid-body"``) that uses it."""
-
-    name: str
-    units: str
-    default: float | str | bool | None
-    description: str
-    low: float = -math.inf
-    high: float = math.inf
-    low_open: bool = False
-    high_open: bool = False
-    choices: tuple[str, ...] | None = None
-    group: str = "steady"
-
-    @property
-    def is_setting(self) -> bool:
-        """True for string or boolean settings (not sampled as numbers)."""
-        return self.choices is not None or isinstance(self.default, bool)
-
-    @property
-    def optional(self) -> bool:
-        """True when ``None``/NaN is allowed and means "computed by the model"."""
-        return self.default is None
-
-    def range_text(self) -> str:
-        """Human-readable valid range, e.g. ``(0, 1]`` or ``one of 'paper', 'energy'``."""
-        if self.choices is not None:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if isinstance(self.default, bool):
-            return "true or false"
-        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}" \
-               f"{')' if self.high_open else ']'}"
-
-    def violations(self, values: np.ndarray) -> np.ndarray:
-        """Boolean mask of values outside the valid range (NaN allowed only if optional)."""
-        import numpy as np
-
-        v = np.asarray(values, dtype=float)
-        with np.errstate(invalid="ignore"):
-            bad_low = v <= self.low if self.low_open else v < self.low
-            bad_high = v >= self.high if self.high_open else v > self.high
-        nan = np.isnan(v)
-        bad = (bad_low | bad_high) & ~nan
-        if not self.optional:
-            bad |= nan
-        return bad
-
-    def bounds_hold(self, low: float, high: float) -> tuple[bool, bool]:
-        """Whether ``low`` respects the lower bound and ``high`` the upper one."""
-        return (bool(low > self.low if self.low_open else low >= self.low),
-                bool(high < self.high if self.high_open else high <= self.high))
-
-    def contains_interval(self, low: float, high: float) -> bool:
-        """True when the closed interval [low, high] lies inside the valid range."""
-        return all(self.bounds_hold(low, high))
-
-
-@dataclass(frozen=True)
-class Output:
-    """One model output: ``name``, ``units``, ``long_name`` and ``description`` as stored in
-    the archive, ``dims`` besides ``sample`` (``("speed",)`` curves, ``("time",)`` series),
-    the model part (``group``) that computes it, and ``nan_is_valid``: NaN is a legitimate
-    value (no minimum speed without an envelope), not a failure."""
-
-    name: str
-    units: str
-    long_name: str
-    description: str
-    dims: tuple[str, ...] = field(default=())
-    group: str = "steady"
-    nan_is_valid: bool = False
 
 
 def _in_group(group: str, specs: list) -> list:
@@ -374,80 +296,6 @@ _OUTPUTS = _in_group("atmosphere", [
 
 #: Every output of the HAOR model, by name.
 OUTPUTS: dict[str, Output] = {o.name: o for o in _OUTPUTS}
-
-#: Per-sample statuses and their meanings; a status's code (CF flag_values / flag_meanings) is
-#: its position here, so new statuses go at the end (archives hold the codes).
-STATUS_MEANINGS: dict[str, str] = {
-    "ok": "evaluated normally",
-    "no-equilibrium": "thrust < drag at every lift-feasible level-flight speed: sustainable "
-                      "speed is 0",
-    "invalid-input": "an input was outside its valid range",
-    "non-finite": "an output was NaN or infinite",
-    "beyond-search-range": "thrust >= drag still at the top of the speed search range",
-    "no-oscillation": "fewer than 3 altitude extrema: no damping ratio",
-    "crashed": "the trajectory reached the ground",
-    "escaped": "the trajectory rose above 120 km",
-    "diverged": "the trajectory state became non-finite",
-    "lift-limited": "thrust >= drag only at speeds where level flight needs C_L > C_L,max",
-    "insufficient-ozone": "no ozone multiplier up to 1e6 gives thrust >= drag at a "
-                          "lift-feasible speed (required_ozone_scale = inf)",
-    "above-max-lift": "level flight at the requested speed (mach, speed) needs C_L > C_L,max: "
-                      "drag, trim C_L and T/D there describe no real flight",
-}
-
-#: Per-sample status codes, ``{status: code}``.
-STATUS: dict[str, int] = {name: code for code, name in enumerate(STATUS_MEANINGS)}
-
-
-#: Statuses that invalidate a whole sample for analysis. The others describe a valid physical
-#: outcome (no equilibrium: sustainable speed 0; a crash: no damping) and are failures only
-#: for the outputs they leave undefined (NaN), which the analysers judge output by output.
-HARD_FAILURES = ("invalid-input", "diverged")
-
-
-def status_attrs() -> dict[str, object]:
-    """CF attributes for a ``status`` variable: ``flag_values`` and ``flag_meanings``."""
-    import numpy as np
-
-    return {
-        "long_name": "sample status",
-        "units": "1",
-        "flag_values": np.array(list(STATUS.values()), dtype=np.int8),
-        "flag_meanings": " ".join(k.replace("-", "_") for k in STATUS),
-    }
-
-
-def count_statuses(status, block: int = 1 << 22) -> dict[int, int]:
-    """Return the samples per status code, ``{code: count}`` sorted by code, reading
-    ``status`` (an array or a lazy DataArray) ``block`` entries of its first dimension at a
-    time."""
-    import numpy as np
-
-    counts: dict[int, int] = {}
-    n = int(np.shape(status)[0]) if np.ndim(status) else 1
-    for start in range(0, max(n, 1), block):
-        part = status[start:start + block] if np.ndim(status) else status
-        arr = np.asarray(getattr(part, "values", part)).astype(np.int64).ravel()
-        if arr.size == 0:
-            continue
-        low = int(arr.min())
-        for code, k in enumerate(np.bincount(arr - low), start=low):
-            if k:
-                counts[code] = counts.get(code, 0) + int(k)
-    return dict(sorted(counts.items()))
-
-
-def nearest(name: str, valid) -> str:
-    """Return the valid name nearest to ``name`` (difflib, cutoff 0.5), or ``""``."""
-    close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
-    return close[0] if close else ""
-
-
-def suggest(name: str, valid) -> str:
-    """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
-    close = nearest(name, valid)
-    return f" (did you mean {close!r}?)" if close else ""
-
 
 def _lookup(table: dict, kind: str, name: str, command: str):
     try:

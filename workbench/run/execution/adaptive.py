@@ -4,10 +4,10 @@ model protocol, cached by content beside the output and recorded in order.
 OpenTURNS decides the next points from the last outputs, so there is no design to chunk up
 front. Instead every block it asks for is
 
-* evaluated by :func:`~workbench.execution.evaluate_chunk` (the same model call as every
+* evaluated by :func:`~workbench.run.execution.evaluate_chunk` (the same model call as every
   chunk of the other methods: outputs and status codes),
 * saved at once in the run's checkpoint folder as ``block_<sha256 of its rows>.npz``
-  (:class:`BlockCache`, a :class:`~workbench.execution.Checkpoint` whose files are named by
+  (:class:`BlockCache`, a :class:`~workbench.run.execution.Checkpoint` whose files are named by
   content, not by position),
 * recorded in order: the archive's design rows are the points OpenTURNS asked for, in the
   order it asked (``evaluation_block`` numbers the blocks).
@@ -17,7 +17,7 @@ again replays OpenTURNS with the same seed; as long as the outputs are the same,
 the same blocks, bit for bit, and each one found in the folder is read back instead of
 evaluated (a block's key is the hash of its input rows, so a changed option that asks for
 other points simply evaluates them). The folder's manifest holds the
-:func:`~workbench.execution.evaluation_hash` of the model, its fixed inputs and the outputs: a
+:func:`~workbench.run.execution.evaluation_hash` of the model, its fixed inputs and the outputs: a
 folder of another model or other fixed inputs is refused, as for chunks.
 """
 
@@ -27,9 +27,9 @@ import hashlib
 
 import numpy as np
 
-from workbench.execution.checkpoint import Checkpoint, evaluation_hash
-from workbench.execution.chunks import hard_only, row_status
-from workbench.execution.executor import evaluate_chunk
+from workbench.run.execution.checkpoint import Checkpoint, evaluation_hash
+from workbench.run.execution.chunks import hard_only, row_status
+from workbench.run.execution.executor import evaluate_chunk
 
 __all__ = ["BlockCache", "BlockEvaluator", "block_key", "open_block_cache"]
 
@@ -117,7 +117,7 @@ class BlockEvaluator:
     def event_function(self, spec):
         """Return ``f(X) -> y``: the event's output of a block, NaN where the evaluation failed.
 
-        A hard failure status (:data:`workbench.registry.HARD_FAILURES`) or a non-finite
+        A hard failure status (:data:`workbench.specs.HARD_FAILURES`) or a non-finite
         value is a failed evaluation, which the reliability method handles by its
         ``on_failure``.
         """

@@ -1,20 +1,20 @@
 """Plain-text summaries of archives (``haor run``, ``haor show``); tables from
-:mod:`workbench.tables`."""
+:mod:`workbench.report.tables`."""
 
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
 
-from workbench import registry
-from workbench.tables import Table, number, render_text, sections, text_table
+from workbench import specs
+from workbench.report.tables import Table, number, render_text, sections, text_table
 
 __all__ = ["summarize"]
 
 
 def _status_line(ds: xr.Dataset) -> str:
-    names = {v: k for k, v in registry.STATUS.items()}
-    counts = registry.count_statuses(ds["status"])
+    names = {v: k for k, v in specs.STATUS.items()}
+    counts = specs.count_statuses(ds["status"])
     return ", ".join(f"{names.get(c, c)} {k}" for c, k in counts.items())
 
 

@@ -5,7 +5,7 @@ method's indices or statistics with their intervals; flight tables for sweeps);
 :func:`render_text` prints them (``haor run``, ``haor show``), :func:`render_html` for
 ``haor report``, every number formatted by :func:`number`. The standard deviation is the
 unbiased one (``ddof = 1``); an interval is ``[value - half-width, value + half-width]`` of
-the archive's ``*_conf`` variable (:func:`workbench.names.conf_name`).
+the archive's ``*_conf`` variable (:func:`workbench.archive.names.conf_name`).
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from workbench import names as N
-from workbench.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS, SHAPLEY,
+from workbench.archive import names as N
+from workbench.archive.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS, SHAPLEY,
                              SHAPLEY_VARIANCE, SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
                              conf_name, pawn_name)
-from workbench.plots import conf_level, exceedance_rows, flight_table_data, table_variables
+from workbench.report.figures import conf_level, exceedance_rows, flight_table_data, table_variables
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
            "number", "reliability_section", "escape", "degenerate_note"]
