@@ -150,3 +150,40 @@ def test_show_imports_no_executor_and_no_method(tmp_path):
     assert not [m for m in loaded if m.startswith(("workbench.methods", "workbench.run.execution",
                                                    "workbench.run.driver"))], loaded
     assert len(loaded) <= 15, loaded
+
+
+def test_one_run_validates_once_estimates_once_and_never_probes(monkeypatch, tmp_path):
+    """The quick start's shape: options validated once (at the study's boundary), the cost
+    estimated once, the model looked up once, and every row evaluated once, in its chunk
+    (no timing probe chooses the chunks)."""
+    import collections
+
+    from workbench.methods import _design, sobol
+    from workbench.run.execution import executor
+    from workbench.study import cost
+
+    calls = collections.Counter()
+
+    def counted(owner, name, key):
+        real = getattr(owner, name)
+
+        def spy(*a, **k):
+            calls[key] += 1
+            return real(*a, **k)
+        monkeypatch.setattr(owner, name, spy)
+
+    monkeypatch.setattr(_design, "_RESOLVED", {})
+    real_validate = sobol.Options.model_validate
+    monkeypatch.setattr(sobol.Options, "model_validate",
+                        lambda *a, **k: calls.update(["options"]) or real_validate(*a, **k))
+    counted(cost, "estimate", "cost")
+    counted(executor, "evaluate_rows", "evaluations")
+    import workbench.models
+    import workbench.study.schema as schema
+    counted(schema, "get_model", "model")
+    monkeypatch.setattr(workbench.study, "get_model",
+                        lambda name: calls.update(["model"]) or workbench.models.get_model(name))
+    study = tmp_path / "q.toml"
+    study.write_text(STUDY.replace('"plain-mean"', '"sobol"').replace("4000", "64"))
+    assert cli.main(["run", str(study), "-o", str(tmp_path / "q.nc"), "--quiet"]) == 0
+    assert calls == {"options": 1, "cost": 1, "model": 1, "evaluations": 1}

@@ -6,6 +6,7 @@ order or a layout that the sampler did not produce (SALib issues #172 and #397).
 
 from __future__ import annotations
 
+import copy
 import json
 import numbers
 import warnings
@@ -236,12 +237,30 @@ def resolve_options(method: str, options_cls: type[MethodOptions],
     if unknown:
         raise ValueError(f"{method}: {unknown_name_message('option', unknown[0], defaults)}")
     try:
-        return options_cls.model_validate(dict(options)).model_dump()
+        key = (method, options_cls, json.dumps({**defaults, **options}, sort_keys=True,
+                                                default=repr))
+    except (TypeError, ValueError):  # not JSON-able keys: validate, uncached
+        key = None
+    if key is not None and key in _RESOLVED:  # validated once (the study's boundary)
+        return copy.deepcopy(_RESOLVED[key])
+    try:
+        resolved = options_cls.model_validate(dict(options)).model_dump()
     except ValidationError as exc:
         err = exc.errors()[0]
         where = ".".join(str(k) for k in err["loc"])
         message = (err.get("ctx") or {}).get("message", err["msg"])
         raise ValueError(f"{method}: {where}: {message} (got {err.get('input')!r})") from None
+    if key is not None:
+        if len(_RESOLVED) >= 256:
+            _RESOLVED.pop(next(iter(_RESOLVED)))
+        _RESOLVED[key] = copy.deepcopy(resolved)
+    return resolved
+
+
+#: Options already validated, by (method, options model, the options as canonical JSON):
+#: what a study's validation resolved is not validated again by the sampler, the cost
+#: estimate or the analysis (scikit-learn's ``_fit_context`` does the same with a flag).
+_RESOLVED: dict = {}
 
 
 def sobol_points_arguments(method: str, options_cls, problem, n, seed, options, what: str):

@@ -7,6 +7,8 @@ outputs as registry specs and evaluates a block of rows to one array per output 
 
 from __future__ import annotations
 
+import contextlib
+
 from typing import Any
 
 import numpy as np
@@ -115,6 +117,16 @@ class Model:
         inputs = {k: v for k, v in fixed.items() if k not in self.settings}
         inputs.update({name: values[:, j] for j, name in enumerate(names)})
         return self.evaluate(values.shape[0], inputs, tuple(outputs), settings)
+
+    def compile_notice(self, outputs) -> str | None:
+        """The line a run prints before its first evaluation when the model must first
+        compile something for this machine (default: None, nothing to compile)."""
+        return None
+
+    def compile_clock(self):
+        """A context manager ``with model.compile_clock() as seconds:`` whose ``seconds()`` is
+        the time spent compiling inside it, counted apart from the evaluation (default: 0)."""
+        return contextlib.nullcontext(lambda: 0.0)
 
     def setting(self, settings: dict, name: str):
         """Return a setting's value: the study's, else the declared default."""

@@ -57,6 +57,21 @@ class HaorModel(Model):
                            "will be 0")
         return out
 
+    def compile_notice(self, outputs):
+        """``workbench.physics.compile_notice`` of the kernels these outputs call (the steady
+        envelope: its kernels are listed in ``physics.KERNELS``)."""
+        from workbench import physics
+
+        groups = {registry.OUTPUTS[o].group for o in outputs if o in registry.OUTPUTS}
+        kinds = tuple(sorted({"steady" if g in ("steady", "atmosphere") else g for g in groups}))
+        return physics.compile_notice(kinds)
+
+    def compile_clock(self):
+        """``workbench.physics.compile_timer``: numba's compilation, timed."""
+        from workbench import physics
+
+        return physics.compile_timer()
+
     def evaluate(self, n, inputs, outputs, settings):
         """Evaluate with :func:`workbench.haor.evaluate.evaluate` (invalid inputs flagged, not raised).
 

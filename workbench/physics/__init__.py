@@ -18,6 +18,8 @@ that takes (the one line the CLI prints before its progress bar).
 
 from __future__ import annotations
 
+import contextlib
+
 import hashlib
 import importlib
 import os
@@ -138,3 +140,19 @@ def compile_notice(kinds=("steady",)) -> str | None:
         return None
     about = max(5, 5 * round(seconds / 5))
     return f"compiling the physics kernels for this machine, once: about {about} s"
+
+
+@contextlib.contextmanager
+def compile_timer():
+    """Time what numba compiles inside the block: ``with compile_timer() as seconds:`` ...
+    ``seconds()`` [s, wall] (numba's ``numba:compile`` events, the outermost only; in this
+    process: dask workers compile on their own)."""
+    from numba.core import event
+
+    total = [0.0]
+
+    def add(duration: float) -> None:
+        total[0] += duration
+
+    with event.install_timer("numba:compile", add):
+        yield lambda: total[0]

@@ -102,10 +102,14 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                         study.cost)
         plan = method.plan(study, model, log, extend_rows=old_rows)
         keeper = _keeper(plan, study, model, target, fresh, log)
+        notice = model.compile_notice(ex.model_outputs(study))
+        if notice:
+            log(notice)
         t_sample = time.perf_counter()
         try:
-            while (proposal := plan.propose()) is not None:
-                plan.tell(keeper.evaluate(proposal, quiet))
+            with model.compile_clock() as compiled:
+                while (proposal := plan.propose()) is not None:
+                    plan.tell(keeper.evaluate(proposal, quiet))
         except RunInterrupted:
             raise
         except KeyboardInterrupt:
@@ -125,8 +129,10 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         t_analyse = time.perf_counter()
         ds.attrs = ex.archive_attrs(study, plan.attrs(ds), defaults=plan.defaults())
         ds = cf_conform(ds)
+        t_compile = compiled()
         ds.attrs.update({"timing_sample_s": round(t_sample - t0, 3),
-                         "timing_evaluate_s": round(t_eval - t_sample, 3),
+                         "timing_compile_s": round(t_compile, 3),
+                         "timing_evaluate_s": round(t_eval - t_sample - t_compile, 3),
                          "timing_analyse_s": round(t_analyse - t_eval, 3),
                          **keeper.counts(ds)})
         if old_rows:

@@ -102,6 +102,8 @@ class Study:
     dependence: object = None  # workbench.methods.distributions.Dependence or None
     #: The estimated cost (:func:`workbench.study.cost.check`), set once validated.
     cost: object = field(default=None, compare=False, repr=False)
+    #: The model found by the validation (:meth:`model_object`), looked up once.
+    model_impl: object = field(default=None, compare=False, repr=False)
 
     def content(self) -> dict:
         """Return the JSON-compatible content that determines the results (what :meth:`hash`
@@ -187,8 +189,9 @@ class Study:
                                                 self.samples, self.seed, **self.sample_options())
 
     def model_object(self):
-        """Return the study's model (:func:`workbench.models.get_model`)."""
-        return get_model(self.model)
+        """Return the study's model (the one its validation found; else
+        :func:`workbench.models.get_model`)."""
+        return self.model_impl if self.model_impl is not None else get_model(self.model)
 
     def method_object(self):
         """Return the study's method (:func:`workbench.methods.get_method`)."""
@@ -275,6 +278,7 @@ def _build(text: str, source: str, path: str | None) -> Study:
         store=tuple(study.store),
         options=options,
         model=ctx.model,
+        model_impl=ctx.model_obj,
         fixed=fixed,
         parameters=parameters,
         execution=doc.execution.model_dump(exclude_none=True),

@@ -156,6 +156,9 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
                 f"in {t_eval:.2f} s ({rate}; ")
     else:
         done = f"{n} evaluations in {t_eval:.2f} s ({n / t_eval:,.0f} evaluations/s; "
+    compiled = float(ds.attrs.get("timing_compile_s", 0.0))
+    if compiled >= 0.05:  # the first run on this machine: the kernels compiled apart
+        done += f"{compiled:.1f} s compiling the physics kernels, once; "
     return f"{done}{wall:.2f} s in all with the analysis); failed samples: {failed or 'none'}"
 
 
