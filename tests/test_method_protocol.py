@@ -187,3 +187,22 @@ def test_one_run_validates_once_estimates_once_and_never_probes(monkeypatch, tmp
     study.write_text(STUDY.replace('"plain-mean"', '"sobol"').replace("4000", "64"))
     assert cli.main(["run", str(study), "-o", str(tmp_path / "q.nc"), "--quiet"]) == 0
     assert calls == {"options": 1, "cost": 1, "model": 1, "evaluations": 1}
+
+
+def test_the_readme_method_example_runs():
+    """The README's "Your own method" code, as written, registers a method that a study runs
+    (reference: E[Ishigami] = 3.5, within four standard errors at N = 2000)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = text.split("## Your own method", 1)[1].split("```python", 1)[1].split("```", 1)[0]
+    try:
+        exec(compile(code, "README.md", "exec"), {})
+        ds = workbench.run_study(workbench.parse_study(
+            STUDY.replace('"plain-mean"', '"crude-mean"').replace("4000", "2000")))
+    finally:
+        workbench.methods.unregister_method("crude-mean")
+    assert ds.attrs["method"] == "crude-mean"
+    y = ds["y"].values
+    assert float(ds["mean_estimate"][0]) == pytest.approx(y.mean(), rel=1e-12)
+    assert abs(y.mean() - 3.5) < 4 * y.std(ddof=1) / np.sqrt(y.size)

@@ -73,10 +73,6 @@ class Input:
         return (bool(low > self.low if self.low_open else low >= self.low),
                 bool(high < self.high if self.high_open else high <= self.high))
 
-    def contains_interval(self, low: float, high: float) -> bool:
-        """True when the closed interval [low, high] lies inside the valid range."""
-        return all(self.bounds_hold(low, high))
-
 
 @dataclass(frozen=True)
 class Output:

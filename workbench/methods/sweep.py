@@ -120,7 +120,6 @@ class GridPlan(Plan):
         self.values = values
         self.n_rows = n_cells * self.per_cell
         self.k = -1
-        self.told = 0
         log(f"sweep over {' x '.join(f'{d} ({len(study.sweep[d])})' for d in dims)}: "
             f"{n_cells} cells in {len(self.groups)} group(s) of settings, {self.per_cell} "
             "evaluation(s) per cell" + (f" ({study.sweep_method}, common random numbers)"
@@ -137,7 +136,7 @@ class GridPlan(Plan):
         return Stage(self.values, self.names, fixed=group, group=self.k)
 
     def tell(self, evaluated) -> None:
-        self.told += 1
+        """Nothing to decide: every group is evaluated (:meth:`result` reads their rows)."""
 
     def result(self, rows) -> xr.Dataset:
         """The sweep archive from every group's rows (and the per-cell analyses)."""

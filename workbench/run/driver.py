@@ -208,7 +208,6 @@ class StageKeeper:
         self.reused += ex.execute(model, fixed, names, self.outputs, stage.design, checkpoint,
                                   execution=study.execution, quiet=quiet, log=self.log)
         self.computed += rows - checkpoint.reused_rows
-        self.rows_total = rows
         if stage.group is not None:
             parts = [checkpoint.load(i) for i in range(len(checkpoint.slices))]
             self.results.append({k: (parts[0][k] if k.startswith("coord:") else

@@ -28,7 +28,7 @@ import hashlib
 import numpy as np
 
 from workbench.run.execution.checkpoint import Checkpoint, evaluation_hash
-from workbench.run.execution.chunks import hard_only, row_status
+from workbench.run.execution.chunks import row_status
 from workbench.run.execution.executor import evaluate_chunk
 
 __all__ = ["BlockCache", "BlockEvaluator", "block_key", "open_block_cache"]
@@ -113,20 +113,6 @@ class BlockEvaluator:
         self._seen.add(key)
         self.records.append(out)
         return out
-
-    def event_function(self, spec):
-        """Return ``f(X) -> y``: the event's output of a block, NaN where the evaluation failed.
-
-        A hard failure status (:data:`workbench.specs.HARD_FAILURES`) or a non-finite
-        value is a failed evaluation, which the reliability method handles by its
-        ``on_failure``.
-        """
-        def f(x: np.ndarray) -> np.ndarray:
-            out = self(x)
-            with np.errstate(all="ignore"):
-                y = np.asarray(spec.apply(out[spec.name]), dtype=float).reshape(-1)
-            return np.where(hard_only(out["status"]) != 0, np.nan, y)
-        return f
 
     def rows(self, specs) -> dict[str, np.ndarray]:
         """Return every recorded row in order: ``input_values``, the model outputs, ``status``
