@@ -20,7 +20,7 @@ from workbench.archive import names as N
 from workbench.archive.names import (DELTA, FAILURE_PVALUE, FIRST_ORDER, PAWN_STATISTICS, SHAPLEY,
                              SHAPLEY_VARIANCE, SOURCE_ARCHIVE, SOURCE_METHOD, SOURCE_SHA256,
                              conf_name, pawn_name)
-from workbench.report.figures import conf_level, exceedance_rows, flight_table_data, table_variables
+from workbench.report.view import conf_level, exceedance_rows, flight_table_data, table_variables
 
 __all__ = ["Table", "Section", "sections", "render_text", "render_html", "html_table", "text_table",
            "number", "reliability_section", "escape", "degenerate_note"]

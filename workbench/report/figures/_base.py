@@ -4,10 +4,11 @@
 from __future__ import annotations
 
 import difflib
-import json
 
 import numpy as np
 import xarray as xr
+
+from workbench.report.view import conf_level  # noqa: F401 - the figures' shared helper
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, width: float = 8.0, row_height: float = 3.4,
@@ -47,18 +48,6 @@ def label(obj, default: str = "", *, units_default: str = "", max_len: int | Non
 def method(ds: xr.Dataset) -> str:
     """The archive's UQ method (``attrs["method"]``), or ``""``."""
     return str(ds.attrs.get("method", ""))
-
-
-def conf_level(ds: xr.Dataset) -> float:
-    """Confidence level of the archive's intervals (0.95 when not recorded)."""
-    for key in ("design_conf_level", "conf_level"):
-        if key in ds.attrs:
-            return float(ds.attrs[key])
-    try:
-        options = json.loads(ds.attrs.get("options") or "{}")
-    except (TypeError, ValueError):
-        options = {}
-    return float(options.get("conf_level", 0.95) if isinstance(options, dict) else 0.95)
 
 
 def output_names(ds: xr.Dataset, output=None) -> list[str]:
