@@ -19,6 +19,14 @@ def y_study(method: str, samples: int, model: str, **ranges) -> str:
             f'outputs = ["y"]\n[model]\n{model}\n' + uniform(**ranges))
 
 
+def haor_study(name: str, method: str, samples: int, outputs, seed: int = 1,
+               **ranges) -> str:
+    """A HAOR study of ``outputs`` over uniform inputs (default: drag and efficiency)."""
+    listed = ", ".join(f'"{o}"' for o in outputs)
+    return (f'[study]\nname = "{name}"\nmethod = "{method}"\nsamples = {samples}\n'
+            f'seed = {seed}\noutputs = [{listed}]\n' + uniform(**(ranges or DRAG_AND_EFFICIENCY)))
+
+
 def study_issues(text: str) -> dict[str, str]:
     """The issues a study text is refused with, as ``{key path: message}``."""
     import pytest

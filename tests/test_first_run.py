@@ -4,25 +4,14 @@ timing line that counts the compilation apart from the evaluation."""
 import os
 import subprocess
 import sys
-import textwrap
 
 import pytest
 
 import workbench
+from helpers import haor_study
 
-STUDY = textwrap.dedent("""\
-    [study]
-    name = "first-run"
-    method = "sobol"
-    samples = 16
-    seed = 2
-    outputs = ["log10(required_ozone_scale)"]
-
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    """)
+STUDY = haor_study("first-run", "sobol", 16, ["log10(required_ozone_scale)"], seed=2,
+                   drag_coefficient=(0.1, 0.4))
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ import pytest
 import xarray as xr
 
 import workbench
+from helpers import ishigami_study
 from workbench import cli
 from workbench.methods import Design, DesignMethod, MethodOptions, get_method
 
@@ -50,30 +51,7 @@ class PlainMean(DesignMethod):
             attrs={"interval": "normal approximation of the sample mean"})
 
 
-STUDY = textwrap.dedent("""\
-    [study]
-    name = "own-method"
-    method = "plain-mean"
-    samples = 4000
-    seed = 3
-    outputs = ["y"]
-
-    [model]
-    name = "ishigami"
-
-    [parameters.x1]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-    [parameters.x2]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-    [parameters.x3]
-    distribution = "uniform"
-    low = -3.141592653589793
-    high = 3.141592653589793
-    """)
+STUDY = ishigami_study("plain-mean", 4000, name="own-method")
 
 
 @pytest.fixture
@@ -102,11 +80,11 @@ def test_a_users_method_runs_from_a_study_file_through_the_cli(own_method, tmp_p
 
 
 def test_a_users_method_is_validated_by_its_declarations(own_method):
-    bad = STUDY.replace("samples = 4000", "samples = 1")
+    bad = ishigami_study("plain-mean", 1)
     with pytest.raises(workbench.study.StudyError, match="plain-mean: N must be"):
         workbench.parse_study(bad)
     with pytest.raises(workbench.study.StudyError, match="applies to"):
-        workbench.parse_study(STUDY.replace("seed = 3", "seed = 3\nsecond_order = true"))
+        workbench.parse_study(ishigami_study("plain-mean", 4000, "second_order = true\n"))
 
 
 def test_register_method_refuses_what_is_not_a_method():
@@ -134,7 +112,7 @@ def test_show_imports_no_executor_and_no_method(tmp_path):
     """``haor show`` reads an archive: it loads neither the execution layer nor a method."""
     out = tmp_path / "q.nc"
     study = tmp_path / "q.toml"
-    study.write_text(STUDY.replace('"plain-mean"', '"montecarlo"'))
+    study.write_text(ishigami_study("montecarlo", 4096))
     assert cli.main(["run", str(study), "-o", str(out), "--quiet"]) == 0
     code = textwrap.dedent(f"""
         import sys
@@ -184,7 +162,7 @@ def test_one_run_validates_once_estimates_once_and_never_probes(monkeypatch, tmp
     monkeypatch.setattr(workbench.study, "get_model",
                         lambda name: calls.update(["model"]) or workbench.models.get_model(name))
     study = tmp_path / "q.toml"
-    study.write_text(STUDY.replace('"plain-mean"', '"sobol"').replace("4000", "64"))
+    study.write_text(ishigami_study("sobol", 64))
     assert cli.main(["run", str(study), "-o", str(tmp_path / "q.nc"), "--quiet"]) == 0
     assert calls == {"options": 1, "cost": 1, "model": 1, "evaluations": 1}
 
@@ -199,7 +177,7 @@ def test_the_readme_method_example_runs():
     try:
         exec(compile(code, "README.md", "exec"), {})
         ds = workbench.run_study(workbench.parse_study(
-            STUDY.replace('"plain-mean"', '"crude-mean"').replace("4000", "2000")))
+            ishigami_study("crude-mean", 2000)))
     finally:
         workbench.methods.unregister_method("crude-mean")
     assert ds.attrs["method"] == "crude-mean"

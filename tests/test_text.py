@@ -7,26 +7,12 @@ import numpy as np
 import pytest
 
 import workbench
+from helpers import haor_study
 from workbench.report.text import summarize
 from workbench.report.tables import render_html, sections
 
-STEADY = textwrap.dedent("""\
-    [study]
-    name = "constant-output"
-    method = "sobol"
-    samples = 16
-    seed = 1
-    outputs = ["sustainable_mach", "log10(required_ozone_scale)"]
-
-    [parameters.drag_coefficient]
-    distribution = "uniform"
-    low = 0.1
-    high = 0.4
-    [parameters.efficiency]
-    distribution = "uniform"
-    low = 0.5
-    high = 0.95
-    """)
+STEADY = haor_study("constant-output", "sobol", 16,
+                    ["sustainable_mach", "log10(required_ozone_scale)"])
 
 
 def test_a_constant_output_is_one_line_everywhere():

@@ -83,3 +83,29 @@ def suggest(name: str, valid) -> str:
     """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
     close = nearest(name, valid)
     return f" (did you mean {close!r}?)" if close else ""
+
+
+def entry_point_object(ep, cls: type, group: str):
+    """Return what an installed entry point gives: an instance of ``cls`` (a workbench
+    ``Model`` or ``Method``), a subclass or a factory of one, named as the entry point.
+
+    Raises
+    ------
+    ValueError
+        One line naming the entry point: it failed to load, gives something else, or gives
+        an object of another name.
+    """
+    kind = cls.__name__
+    try:
+        obj = ep.load()
+        if not isinstance(obj, cls) and callable(obj):
+            obj = obj()
+    except Exception as exc:  # noqa: BLE001 - a broken package: one line naming it
+        raise ValueError(f"{kind.lower()} {ep.name!r}: its entry point {ep.value} (group "
+                         f"{group!r}) failed to load: {exc}") from None
+    if not isinstance(obj, cls):
+        raise ValueError(f"entry point {ep.name!r} ({ep.value}) of group {group!r} gives "
+                         f"{type(obj).__name__}, not a workbench {kind}")
+    if obj.name != ep.name:
+        raise ValueError(f"entry point {ep.name!r} gives a {kind.lower()} named {obj.name!r}")
+    return obj

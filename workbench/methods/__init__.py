@@ -52,6 +52,8 @@ from __future__ import annotations
 
 from importlib.metadata import entry_points
 
+from workbench.messages import entry_point_object
+
 from . import fast, montecarlo, morris, pce, shapley, sobol
 from .given_data import GIVEN_DATA
 from ._design import Design, MethodOptions
@@ -128,20 +130,8 @@ def method_names() -> tuple[str, ...]:
 
 
 def _load(ep) -> Method:
-    """The method of an entry point (a Method, a Method subclass or a factory)."""
-    try:
-        obj = ep.load()
-        if not isinstance(obj, Method) and callable(obj):
-            obj = obj()
-    except Exception as exc:  # noqa: BLE001 - a broken package: one line naming it
-        raise ValueError(f"method {ep.name!r}: its entry point {ep.value} (group "
-                         f"{ENTRY_POINT_GROUP!r}) failed to load: {exc}") from None
-    if not isinstance(obj, Method):
-        raise ValueError(f"entry point {ep.name!r} ({ep.value}) of group {ENTRY_POINT_GROUP!r} "
-                         f"gives {type(obj).__name__}, not a workbench Method")
-    if obj.name != ep.name:
-        raise ValueError(f"entry point {ep.name!r} gives a method named {obj.name!r}")
-    return obj
+    """The method of an entry point (:func:`workbench.messages.entry_point_object`)."""
+    return entry_point_object(ep, Method, ENTRY_POINT_GROUP)
 
 
 def get_method(name: str) -> Method:

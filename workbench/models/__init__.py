@@ -17,7 +17,7 @@ from importlib.metadata import entry_points
 from workbench.models.base import Model, function_status
 from workbench.models.function import FunctionModel, Ishigami, SobolG
 from workbench.models.haor import HaorModel
-from workbench.messages import suggest
+from workbench.messages import entry_point_object, suggest
 
 __all__ = ["Model", "FunctionModel", "register_model", "unregister_model", "get_model",
            "model_names", "function_status", "ENTRY_POINT_GROUP", "DEFAULT_MODEL"]
@@ -92,16 +92,8 @@ def model_names() -> tuple[str, ...]:
 
 
 def _load(ep) -> Model:
-    """The model of an entry point (a Model, a Model subclass or a factory)."""
-    obj = ep.load()
-    if not isinstance(obj, Model) and callable(obj):
-        obj = obj()
-    if not isinstance(obj, Model):
-        raise TypeError(f"entry point {ep.name!r} ({ep.value}) of group {ENTRY_POINT_GROUP!r} "
-                        f"gives {type(obj).__name__}, not a workbench Model")
-    if obj.name != ep.name:
-        raise ValueError(f"entry point {ep.name!r} gives a model named {obj.name!r}")
-    return obj
+    """The model of an entry point (:func:`workbench.messages.entry_point_object`)."""
+    return entry_point_object(ep, Model, ENTRY_POINT_GROUP)
 
 
 def get_model(name: str) -> Model:
