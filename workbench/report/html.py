@@ -1,7 +1,8 @@
 """``haor report``: every figure that applies to an archive as PNG, and one HTML page.
 
 The page is self-contained (figures embedded as base64 PNG, plain CSS, no scripts, no
-external resources): the study's question and settings, the sample status counts, the
+external resources): the study's question and settings, then its findings (the same lines
+``haor show`` prints first, :mod:`workbench.report.findings`), the sample status counts, the
 figures, the index tables with their intervals, the plain-text summary of ``haor show``,
 the study file verbatim and the provenance attributes. Every text is HTML-escaped. The
 figure functions only return Figures; here they are saved.
@@ -18,6 +19,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import specs
+from workbench.report.findings import findings
 from workbench.report.tables import Table, escape as _e, html_table, render_html, sections
 
 __all__ = ["write_report", "render_page", "status_counts"]
@@ -44,6 +46,11 @@ figure img { max-width: 100%; height: auto; border: 1px solid #e5e5e5; }
 figcaption { color: #444; font-size: 0.9em; }
 nav ul { columns: 2; }
 .warn { color: #8a1c1c; }
+section.findings { background: #f4f8fc; border-left: 4px solid #1f5f9f; padding: 0.4em 1em;
+                   margin: 1em 0 1.5em 0; }
+section.findings h2 { border: none; margin-top: 0.4em; }
+section.findings dt { font-weight: 600; margin-top: 0.4em; }
+section.findings dd { margin-left: 1.2em; }
 div.scroll { overflow-x: auto; }
 """
 
@@ -102,8 +109,9 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
         ("method", "method {}"), ("model", "model {}"), ("samples", "N = {}"),
         ("n_evaluations", "{} evaluations"), ("seed", "seed {}"), ("created", "created {}"))
         if key in a)
-    nav = [("samples", "Samples"), ("figures", "Figures"), ("indices", "Index tables"),
-           ("summary", "Text summary"), ("study", "Study file"), ("provenance", "Provenance")]
+    nav = [("findings", "Findings"), ("samples", "Samples"), ("figures", "Figures"),
+           ("indices", "Index tables"), ("summary", "Text summary"), ("study", "Study file"),
+           ("provenance", "Provenance")]
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{_e(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
@@ -112,6 +120,7 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
         out.append(f"<p><strong>{_e(desc)}</strong></p>")
     if meta_line:
         out.append(f'<p class="meta">{_e(meta_line)}</p>')
+    out += _findings_html(ds)  # the answer first, before the contents
     out.append("<nav><ul>" + "".join(f'<li><a href="#{k}">{_e(v)}</a></li>'
                                       for k, v in nav) + "</ul></nav>")
     body = {key: [f'<h2 id="{key}">{heading}</h2>'] for key, heading in nav}
@@ -147,8 +156,20 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     rows = [(k, ", ".join(str(x) for x in v.tolist()) if isinstance(v, np.ndarray) else v)
             for k, v in a.items() if k != "study_text"]
     body["provenance"].append(html_table(Table("", ("attribute", "value"), rows)))
-    out += [line for key, _ in nav for line in body[key]] + ["</body>", "</html>"]
+    out += [line for key, _ in nav[1:] for line in body[key]] + ["</body>", "</html>"]
     return "\n".join(out) + "\n"
+
+
+def _findings_html(ds: xr.Dataset) -> list[str]:
+    """The findings section: one definition per kind of finding, each line escaped."""
+    parts = findings(ds).by_kind()
+    if not parts:
+        return ['<section class="findings"><h2 id="findings">Findings</h2>'
+                "<p>no findings: not a study archive</p></section>"]
+    items = [f"<dt>{_e(label)}</dt>" + "".join(f"<dd>{_e(t)}</dd>" for t in texts)
+             for label, texts in parts]
+    return ['<section class="findings"><h2 id="findings">Findings</h2>',
+            f"<dl>{''.join(items)}</dl>", "</section>"]
 
 
 def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:

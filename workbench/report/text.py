@@ -7,9 +7,10 @@ import numpy as np
 import xarray as xr
 
 from workbench import specs
+from workbench.report.findings import findings
 from workbench.report.tables import Table, number, render_text, sections, text_table
 
-__all__ = ["summarize"]
+__all__ = ["summarize", "findings_text"]
 
 
 def _status_line(ds: xr.Dataset) -> str:
@@ -18,8 +19,16 @@ def _status_line(ds: xr.Dataset) -> str:
     return ", ".join(f"{names.get(c, c)} {k}" for c, k in counts.items())
 
 
+def findings_text(ds: xr.Dataset) -> str:
+    """The findings of an archive as text: ``findings:`` and one indented line per finding
+    (:func:`workbench.report.findings.findings`); ``""`` when it has none."""
+    lines = findings(ds).lines()
+    return "\n".join(["findings:", *(f"  {line}" for line in lines)]) if lines else ""
+
+
 def summarize(ds: xr.Dataset) -> str:
-    """Text summary of an archive: the run, sample statuses and the result tables.
+    """Text summary of an archive: its findings first, then the run, sample statuses and
+    the result tables.
 
     Parameters
     ----------
@@ -52,7 +61,10 @@ def summarize(ds: xr.Dataset) -> str:
             lines.append(f"  effective N after dropping failed samples: {eff}")
     if "status" in ds:
         lines.insert(2, f"  samples: {_status_line(ds)}")
-    return "\n".join(lines) + ("\n" + render_text(parts) if (parts := sections(ds)) else "")
+    found = findings_text(ds)
+    head = f"{lines[0]}\n{found}\n" if found else f"{lines[0]}\n"
+    return head + "\n".join(lines[1:]) + ("\n" + render_text(parts) if (parts := sections(ds))
+                                          else "")
 
 
 def _summarize_plain(ds: xr.Dataset) -> str:
