@@ -55,14 +55,17 @@ div.scroll { overflow-x: auto; }
 """
 
 _CAPTIONS = {
-    "sobol_indices": "First- (S1) and total-order (ST) indices per input; whiskers: the "
-                     "half-width of the confidence interval where the method gives one.",
+    "sobol_indices": "First- (S1, hatched) and total-order (ST, solid) indices per input, "
+                     "one colour per input in every figure; whiskers: the half-width of the "
+                     "confidence interval where the method gives one. Look at the tallest ST "
+                     "bars (what decides the output) and at ST well above S1 (interactions).",
     "given_data_indices": "Moment-independent indices per input: Borgonovo's delta (whiskers: "
                           "SALib's bootstrap half-width) or the PAWN median (no interval).",
     "second_order": "Second-order indices S2 of every input pair.",
     "morris": "Morris screening: sigma against mu* per input, with the interval of mu*.",
     "convergence": "S1 and ST re-estimated on the first N' base samples of this archive's "
-                   "Saltelli design (bands: confidence intervals).",
+                   "Saltelli design (bands: confidence intervals). Look at whether the lines "
+                   "have flattened and the bands narrowed by the largest N'.",
     "pce_validation": "Leave-one-out PCE prediction against the evaluated output at every "
                       "design point; Q2 in the title.",
     "distributions": "Histogram and empirical CDF of every analysed output, with the declared "
@@ -80,6 +83,27 @@ _CAPTIONS = {
                      "probability reached after it, annotated with the conditional "
                      "probabilities P(F_k | F_k-1); whisker: the 95 % interval.",
 }
+
+
+def _caption(ds: xr.Dataset, name: str) -> str:
+    """The figure's caption: what it shows and what to look at, the outputs it draws by long
+    name and units, and the outputs left out as constant or failed (one sentence each)."""
+    from workbench.report.tables import degenerate_note
+
+    text = _CAPTIONS.get(name, "")
+    outs = [str(o) for o in ds["output"].values] if "output" in ds.coords else []
+    if name in ("sobol_indices", "given_data_indices", "shapley_effects", "second_order",
+                "morris", "convergence", "pce_validation", "distributions"):
+        skipped = [(o, degenerate_note(ds, o)) for o in outs if degenerate_note(ds, o)]
+        drawn = [o for o in outs if o in ds and not degenerate_note(ds, o)]
+        if drawn:
+            text += " Outputs: " + "; ".join(
+                f"{ds[o].attrs.get('long_name', o)}"
+                + (f" [{ds[o].attrs['units']}]" if ds[o].attrs.get("units") not in (None, "", "1")
+                   else "") + f" ({ds[o].attrs.get('label', o)})" for o in drawn) + "."
+        text += "".join(f" Not drawn: {ds[o].attrs.get('label', o)}, {note}." for o, note in
+                        skipped)
+    return text
 
 
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
@@ -135,7 +159,7 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
             data = base64.b64encode(png).decode("ascii")
             shown = [f'<img alt="{_e(name)}" src="data:image/png;base64,{data}">',
                      f"<figcaption><strong>{_e(name)}</strong>: "
-                     f"{_e(_CAPTIONS.get(name, ''))}</figcaption>"]
+                     f"{_e(_caption(ds, name))}</figcaption>"]
         else:
             shown = [f'<figcaption class="warn"><strong>{_e(name)}</strong>: not drawn '
                      f"({_e(note)})</figcaption>"]

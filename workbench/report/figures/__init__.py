@@ -40,7 +40,7 @@ from typing import Callable
 
 import xarray as xr
 
-from ._base import conf_level, method
+from ._base import conf_level, input_colors, is_degenerate, method
 from .distributions import (altitude_fan, distributions, exceedance_rows, excess_thrust_band,
                             flight_table, flight_table_data, percentile_band, table_variables)
 from .indices import (convergence, given_data_indices, morris, pce_validation, second_order,
@@ -49,7 +49,7 @@ from .reliability import importance_factors, subset_levels
 from workbench.archive.names import (DELTA, FIRST_ORDER, IMPORTANCE_FACTOR, LEVEL_THRESHOLD, SHAPLEY,
                              convergence_name, pawn_name, series_name)
 
-__all__ = ["applicable", "conf_level", "sobol_indices", "given_data_indices", "shapley_effects",
+__all__ = ["applicable", "conf_level", "input_colors", "is_degenerate", "sobol_indices", "given_data_indices", "shapley_effects",
            "second_order", "morris", "convergence", "pce_validation", "distributions",
            "excess_thrust_band", "altitude_fan", "sobol_time_series", "flight_table",
            "flight_table_data", "exceedance_rows", "percentile_band", "importance_factors",
@@ -67,6 +67,17 @@ def _is_flight_table(ds: xr.Dataset) -> bool:
     return True
 
 
+def _drawable(ds: xr.Dataset, index: str) -> bool:
+    """Whether some analysed output has a finite ``index`` and is not degenerate."""
+    from ._base import drawable_outputs
+
+    try:
+        drawable_outputs(ds, None, index)
+    except ValueError:
+        return False
+    return True
+
+
 def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
     """The figures that apply to an archive (or flight table), by its method and variables.
 
@@ -78,15 +89,18 @@ def applicable(ds: xr.Dataset) -> list[tuple[str, Callable]]:
     pp = ("output", "parameter")
     d = lambda name: tuple(ds[name].dims) if name in ds.data_vars else None  # noqa: E731
     rules = [
-        (sobol_indices, d(FIRST_ORDER) == pp and d("ST") in (pp, None)),
+        (sobol_indices, d(FIRST_ORDER) == pp and d("ST") in (pp, None)
+         and _drawable(ds, FIRST_ORDER)),
         (given_data_indices, pp in (d(DELTA), d(pawn_name("median")))),
         (shapley_effects, d(SHAPLEY) == pp),
         (second_order, d("S2") == (*pp, "parameter_j")),
         (morris, d("mu_star") == pp == d("sigma")),
-        (convergence, d(convergence_name("S1")) == ("n_base", *pp) and ds.sizes["n_base"] >= 2),
+        (convergence, d(convergence_name("S1")) == ("n_base", *pp) and ds.sizes["n_base"] >= 2
+         and _drawable(ds, convergence_name("ST"))),
         (pce_validation, d("pce_loo_prediction") == ("output", "design_sample")),
         (distributions, method(ds) != "morris" and "output" in ds.coords
-         and any(d(str(o)) == ("sample",) for o in ds["output"].values)),
+         and any(d(str(o)) == ("sample",) and not is_degenerate(ds, str(o))
+                 for o in ds["output"].values)),
         (excess_thrust_band, set(d("excess_thrust_curve") or ()) == {"sample", "speed"}),
         (altitude_fan, set(d("altitude_km") or ()) == {"sample", "time"}),
         (sobol_time_series, (d(series_name("S1")), d(series_name("ST"))) != (None, None)),

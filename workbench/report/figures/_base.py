@@ -89,8 +89,16 @@ def output_label(ds: xr.Dataset, out: str) -> str:
 
 
 def output_title(ds: xr.Dataset, out: str) -> str:
-    """Short title of an analysed output: the study label (``log10(thrust_to_drag)``)."""
-    return str(ds[out].attrs.get("label", out)) if out in ds else out
+    """Title of an analysed output: its long name and units, then the study label in
+    parentheses (``log10 of thrust-to-drag ratio (log10(thrust_to_drag))``)."""
+    if out not in ds:
+        return out
+    lab = str(ds[out].attrs.get("label", out))
+    long = ds[out].attrs.get("long_name")
+    if not long:
+        return lab
+    u = units(ds[out])
+    return f"{long}{f' [{u}]' if u not in ('', '1') else ''} ({lab})"
 
 
 def finite(values) -> np.ndarray:
@@ -118,3 +126,71 @@ def annotate_cells(ax, grid: np.ndarray, text, dark) -> None:
     for i, j in zip(*np.nonzero(np.isfinite(grid))):
         ax.text(j, i, text(i, j), ha="center", va="center", fontsize="small",
                 color="white" if dark(grid[i, j]) else "black")
+
+
+#: The qualitative palette of the inputs (matplotlib's tab10, then tab20's light shades).
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
+           "#7f7f7f", "#bcbd22", "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896",
+           "#c5b0d5", "#c49c94", "#f7b6d2", "#c7c7c7", "#dbdb8d", "#9edae5")
+
+
+def input_colors(ds: xr.Dataset) -> dict[str, str]:
+    """One colour per uncertain input, by its position in ``ds.parameter``: the same input
+    has the same colour in every figure of an archive (bars, lines, bands, points)."""
+    if "parameter" not in ds.coords:
+        return {}
+    return {str(p): PALETTE[i % len(PALETTE)] for i, p in enumerate(ds["parameter"].values)}
+
+
+def is_degenerate(ds: xr.Dataset, out: str) -> bool:
+    """True for a sampled output with nothing to draw: no finite sample, or the same value
+    in every sample (the report says so in one sentence instead of a panel)."""
+    if out not in ds.data_vars or tuple(ds[out].dims) != ("sample",):
+        return False
+    v = np.asarray(ds[out].values, dtype=float)
+    fv = v[np.isfinite(v)]
+    return bool(v.size and (not fv.size or (fv.size == v.size and v.size > 1
+                                            and np.all(fv == fv[0]))))
+
+
+def drawable_outputs(ds: xr.Dataset, output=None, index: str | None = None) -> list[str]:
+    """:func:`output_names` without the degenerate outputs (:func:`is_degenerate`) and, with
+    ``index``, without those whose ``index`` variable is NaN throughout; ``ValueError`` when
+    none is left."""
+    outs = [o for o in output_names(ds, output) if not is_degenerate(ds, o)]
+    if index is not None and index in ds:
+        outs = [o for o in outs if np.isfinite(ds[index].sel(output=o).values.astype(float)).any()]
+    if not outs:
+        raise ValueError("no analysed output to draw: every one is constant or failed in "
+                         "every sample")
+    return outs
+
+
+def outside_legend(ax, **kwargs) -> None:
+    """A legend to the right of the axes, off the data (constrained layout makes room)."""
+    kwargs.setdefault("fontsize", "small")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
+
+
+def wrap(text: str, width: int = 60) -> str:
+    """``text`` wrapped at ``width`` characters (titles that would run past their axes)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(str(text), width)) or str(text)
+
+
+def tick_labels(names, width: int = 14) -> list[str]:
+    """Input names as tick labels, broken at underscores into lines of at most ``width``
+    characters (``induced_drag_factor`` -> ``induced_drag\\nfactor``)."""
+    out = []
+    for name in names:
+        lines, line = [], ""
+        for part in str(name).split("_"):
+            joined = f"{line}_{part}" if line else part
+            if line and len(joined) > width:
+                lines.append(line + "_")
+                line = part
+            else:
+                line = joined
+        out.append("\n".join([*lines, line]))
+    return out

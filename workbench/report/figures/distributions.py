@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from ._base import (annotate_cells, conf_level, finite, label, new_figure, output_label,
-                    output_names, output_title, sample_values, tick)
+from ._base import (annotate_cells, conf_level, drawable_outputs, finite, label, new_figure,
+                    output_label, output_title, outside_legend, sample_values, tick, wrap)
 
 __all__ = ["distributions", "excess_thrust_band", "altitude_fan", "flight_table",
            "flight_table_data", "table_variables", "percentile_band", "exceedance_rows"]
@@ -37,8 +37,8 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
     ``P(Y > t)`` with its Wilson interval on the ECDF at ``1 - P``, and the quantiles with
     their order-statistic intervals.
     """
-    outs = output_names(ds, output)
-    fig, axes = new_figure(len(outs), 2, width=10.0)
+    outs = drawable_outputs(ds, output)
+    fig, axes = new_figure(len(outs), 2, width=11.0)
     level = conf_level(ds)
     for (ax_h, ax_e), out in zip(axes, outs):
         y = finite(ds[out].values)
@@ -53,8 +53,8 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
         u = str(ds[out].attrs.get("units", "1") or "1")
         ax_h.set_ylabel("probability density [1]" if u == "1" else
                         f"probability density [1/({u})]")
-        ax_h.set_title(f"{title}: histogram ({y.size} of {int(ds[out].size)} samples finite)",
-                       fontsize="medium")
+        ax_h.set_title(wrap(f"{title}: histogram ({y.size} of {int(ds[out].size)} samples "
+                            "finite)", 45), fontsize="medium")
         xs = np.sort(y)
         ps = np.arange(1, xs.size + 1) / xs.size
         ax_e.step(np.r_[xs[0], xs], np.r_[0.0, ps], where="post", color="#1f77b4", lw=1.5,
@@ -62,7 +62,7 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
         ax_e.set_xlabel(lab)
         ax_e.set_ylabel("P(Y <= y) [1]")
         ax_e.set_ylim(-0.02, 1.02)
-        ax_e.set_title(f"{title}: empirical CDF", fontsize="medium")
+        ax_e.set_title(wrap(f"{title}: empirical CDF", 45), fontsize="medium")
         for k, (t, p, lo, hi) in enumerate(exceedance_rows(ds, out)):
             for ax in (ax_h, ax_e):
                 ax.axvline(t, color="#d62728", ls="--", lw=1.0)
@@ -84,7 +84,7 @@ def distributions(ds: xr.Dataset, output=None, *, bins="auto"):
                           xerr=[np.maximum(qv - lo, 0), np.maximum(hi - qv, 0)],
                           fmt="s", color="0.2", ms=4, capsize=3,
                           label=f"quantiles, {level:g} interval")
-        ax_e.legend(fontsize="x-small", loc="lower right")
+        outside_legend(ax_e, fontsize="x-small")
         for ax in (ax_h, ax_e):
             ax.grid(alpha=0.3)
     return fig
@@ -144,7 +144,7 @@ def excess_thrust_band(ds: xr.Dataset, variable: str = "excess_thrust_curve", *,
         ax.set_yscale(yscale)
     elif top > 0:
         ax.set_yscale("symlog", linthresh=max(0.01 * top, 1e-12))
-    ax.legend(fontsize="small", loc="lower left")
+    outside_legend(ax)
     ax.grid(alpha=0.3)
     return fig
 
@@ -181,7 +181,7 @@ def altitude_fan(ds: xr.Dataset, variable: str = "altitude_km", *,
     ax.set_ylabel(label(ds[variable], variable))
     ax.set_title(f"{ds[variable].attrs.get('long_name', variable)}: percentiles over "
                  f"{values.shape[0]} samples (paper's Fig. 3)", fontsize="medium")
-    ax.legend(fontsize="small", loc="best")
+    outside_legend(ax)
     ax.grid(alpha=0.3)
     return fig
 

@@ -16,8 +16,9 @@ import xarray as xr
 from workbench.archive.names import (AUTO_CONVERGED, AUTO_TARGET, DELTA, MAX_HALFWIDTH_CONVERGENCE,
                              SHAPLEY, conf_name, convergence_name, pawn_name, series_name)
 
-from ._base import (annotate_cells, conf_level, label, method, new_figure, output_label,
-                    output_names, output_title, units)
+from ._base import (annotate_cells, conf_level, drawable_outputs, input_colors, label, method,
+                    new_figure, output_label, output_title, outside_legend, tick_labels, units,
+                    wrap)
 
 __all__ = ["sobol_indices", "shapley_effects", "second_order", "morris", "convergence",
            "pce_validation", "sobol_time_series", "given_data_indices"]
@@ -65,31 +66,44 @@ def given_data_indices(ds: xr.Dataset, output=None):
 
 def _index_bars(ds: xr.Dataset, output, bars, ylabel: str, title: str):
     """Side-by-side bars per parameter of ``bars`` = [(variable, colour, label)], with the
-    ``*_conf`` half-widths as whiskers where the archive has them."""
-    outs = output_names(ds, output)
+    ``*_conf`` half-widths as whiskers where the archive has them.
+
+    Each bar has its input's colour (:func:`input_colors`, the same in every figure); the
+    kinds of bar are told apart by hatching (the first of two hatched and lighter), shown in
+    a legend beside the axes. Outputs that are constant or failed everywhere are left out.
+    """
+    from matplotlib.patches import Patch
+
+    outs = drawable_outputs(ds, output, bars[0][0])
     params = [str(p) for p in ds["parameter"].values]
-    fig, axes = new_figure(len(outs), 1)
+    colors = [input_colors(ds)[p] for p in params]
+    fig, axes = new_figure(len(outs), 1, width=max(8.0, 1.1 * len(params) + 3.5))
     x = np.arange(len(params))
     w = 0.76 / len(bars)
     level = conf_level(ds)
+    styles = [{"alpha": 0.45, "hatch": "///"}, {"alpha": 0.95, "hatch": None}] \
+        if len(bars) == 2 else [{"alpha": 0.9, "hatch": None}]
     for ax, out in zip(axes[:, 0], outs):
-        for k, (name, color, text) in enumerate(bars):
+        handles = []
+        for k, (name, _color, text) in enumerate(bars):
             vals = ds[name].sel(output=out).transpose("parameter").values.astype(float)
             conf = None
             if conf_name(name) in ds:
                 conf = ds[conf_name(name)].sel(output=out).transpose("parameter").values
                 text = f"{text}, ± {level:g} interval"
             ax.bar(x + (k - (len(bars) - 1) / 2) * w, np.nan_to_num(vals), w, yerr=conf,
-                   capsize=3, color=color, alpha=0.85, label=text,
-                   error_kw={"elinewidth": 1.0, "ecolor": "0.2"})
+                   capsize=3, color=colors, edgecolor="0.25", linewidth=0.6, label=text,
+                   error_kw={"elinewidth": 1.0, "ecolor": "0.2"}, **styles[k])
+            handles.append(Patch(facecolor="0.6", edgecolor="0.25", label=text, **styles[k]))
         ax.axhline(0.0, color="0.3", lw=0.8)
-        ax.set_xticks(x, params)
+        ax.set_xticks(x, tick_labels(params), fontsize="small")
         ax.set_xlabel("uncertain input parameter")
         ax.set_ylabel(f"{ylabel} [{_index_units(ds, bars[0][0])}]")
         by = f" ({method(ds)})" if method(ds) else ""
-        ax.set_title(f"{output_title(ds, out)}: {title}{by}")
+        ax.set_title(wrap(f"{output_title(ds, out)}: {title}{by}", 70), fontsize="medium")
         ax.set_ylim(min(0.0, ax.get_ylim()[0]), max(1.05, ax.get_ylim()[1]))
-        ax.legend(fontsize="small", loc="upper right")
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                  borderaxespad=0.0, fontsize="small")
         ax.grid(axis="y", alpha=0.3)
     return fig
 
@@ -103,7 +117,7 @@ def second_order(ds: xr.Dataset, output=None):
     if "S2" not in ds:
         raise ValueError("the archive has no second-order indices S2 (run sobol with "
                          "second_order = true, or pce)")
-    outs = output_names(ds, output)
+    outs = drawable_outputs(ds, output, "S2")
     params = [str(p) for p in ds["parameter"].values]
     d = len(params)
     fig, axes = new_figure(1, len(outs), width=max(4.5, 4.2 * len(outs)),
@@ -118,11 +132,12 @@ def second_order(ds: xr.Dataset, output=None):
         annotate_cells(ax, s2, lambda i, j: f"{s2[i, j]:.3f}" + (
             f"\n± {conf[i, j]:.3f}" if conf is not None and np.isfinite(conf[i, j]) else ""),
             lambda v: abs(v) > 0.6 * vmax)
-        ax.set_xticks(np.arange(d), params, rotation=30, ha="right")
-        ax.set_yticks(np.arange(d), params)
+        ax.set_xticks(np.arange(d), params, rotation=45, ha="right", rotation_mode="anchor",
+                      fontsize="small")
+        ax.set_yticks(np.arange(d), params, fontsize="small")
         ax.set_xlabel("uncertain input parameter j")
         ax.set_ylabel("uncertain input parameter i")
-        ax.set_title(f"{output_title(ds, out)}: S2")
+        ax.set_title(wrap(f"{output_title(ds, out)}: S2", 40), fontsize="medium")
         fig.colorbar(im, ax=ax, label=f"second-order Sobol' index [{_index_units(ds, 'S2')}]",
                      shrink=0.85)
     return fig
@@ -135,16 +150,18 @@ def morris(ds: xr.Dataset, output=None):
     almost linearly, above 1 its effect is strongly non-linear or interacting (Garcia
     Sanchez et al. 2014). The first collection of each axes holds ``(mu_star, sigma)``.
     """
-    outs = output_names(ds, output)
+    outs = drawable_outputs(ds, output, "mu_star")
     params = [str(p) for p in ds["parameter"].values]
-    fig, axes = new_figure(len(outs), 1, width=7.0, row_height=4.2)
+    colors = input_colors(ds)
+    fig, axes = new_figure(len(outs), 1, width=9.0, row_height=4.2)
     level = conf_level(ds)
     for ax, out in zip(axes[:, 0], outs):
         mu_star = ds["mu_star"].sel(output=out).transpose("parameter").values.astype(float)
         sigma = ds["sigma"].sel(output=out).transpose("parameter").values.astype(float)
         xerr = (ds["mu_star_conf"].sel(output=out).transpose("parameter").values
                 if "mu_star_conf" in ds else None)
-        ax.scatter(mu_star, sigma, s=36, color=_S1_COLOR, zorder=3, label="inputs")
+        ax.scatter(mu_star, sigma, s=36, c=[colors[p] for p in params], zorder=3,
+                   edgecolors="0.2", linewidths=0.5, label="inputs (colour: input)")
         if xerr is not None:
             ax.errorbar(mu_star, sigma, xerr=xerr, fmt="none", ecolor="0.4", capsize=3,
                         lw=1.0, label=f"{level:g} interval of mu*")
@@ -163,8 +180,8 @@ def morris(ds: xr.Dataset, output=None):
         per = f"{out_units} per unit input quantile" if out_units else "per unit input quantile"
         ax.set_xlabel(f"mu*, mean |elementary effect| [{per}]")
         ax.set_ylabel(f"sigma of the effects [{per}]")
-        ax.set_title(f"{output_title(ds, out)}: Morris screening")
-        ax.legend(fontsize="x-small", loc="upper left")
+        ax.set_title(wrap(f"{output_title(ds, out)}: Morris screening", 60), fontsize="medium")
+        outside_legend(ax, fontsize="x-small")
         ax.grid(alpha=0.3)
     return fig
 
@@ -172,13 +189,14 @@ def morris(ds: xr.Dataset, output=None):
 def _lines_with_bands(ax, x, res: xr.Dataset, var: str, sel: dict, dim: str, *fmt, **line_kw):
     """One line per parameter of ``res[var].sel(sel)`` along ``dim`` against ``x``, and its
     ``*_conf`` half-width (where stored) as a band."""
-    for i, p in enumerate(str(p) for p in res["parameter"].values):
+    colors = input_colors(res)
+    for p in (str(p) for p in res["parameter"].values):
         at = {**sel, "parameter": p}
         v = res[var].sel(at).transpose(dim).values.astype(float)
-        ax.plot(x, v, *fmt, color=f"C{i % 10}", label=p, **line_kw)
+        ax.plot(x, v, *fmt, color=colors[p], label=p, **line_kw)
         if conf_name(var) in res:
             c = res[conf_name(var)].sel(at).transpose(dim).values.astype(float)
-            ax.fill_between(x, v - c, v + c, color=f"C{i % 10}", alpha=0.15, lw=0)
+            ax.fill_between(x, v - c, v + c, color=colors[p], alpha=0.15, lw=0)
 
 
 def convergence(ds: xr.Dataset, output=None):
@@ -192,7 +210,9 @@ def convergence(ds: xr.Dataset, output=None):
     if convergence_name("S1") not in ds:
         raise ValueError(f"not a Sobol' archive with indices against N' (no "
                          f"{convergence_name('S1')}; method {ds.attrs.get('method', '?')!r})")
-    conv = ds.sel(output=output_names(ds, output))
+    from matplotlib.ticker import FixedLocator, NullLocator
+
+    conv = ds.sel(output=drawable_outputs(ds, output, convergence_name("ST")))
     outs = [str(o) for o in conv["output"].values]
     n = conv["n_base"].values
     fig, axes = new_figure(len(outs), 2, width=10.0, sharey="row")
@@ -203,15 +223,16 @@ def convergence(ds: xr.Dataset, output=None):
             _lines_with_bands(ax, n, conv, convergence_name(name), {"output": out}, "n_base",
                               "o-", ms=4)
             ax.set_xscale("log", base=2)
-            ax.set_xticks(n, [str(int(k)) for k in n])
-            ax.minorticks_off()
+            ax.xaxis.set_major_locator(FixedLocator(n))
+            ax.xaxis.set_minor_locator(NullLocator())
+            ax.set_xticks(n, [str(int(k)) for k in n], fontsize="small")
             ax.axhline(0.0, color="0.3", lw=0.8)
             ax.set_xlabel("base samples N' [1]")
             ax.set_ylabel(f"{name} [{_index_units(ds, name)}]")
-            ax.set_title(f"{output_title(ds, out)}: {name} against N' "
-                         f"(band: {level:g} interval)", fontsize="medium")
+            ax.set_title(wrap(f"{output_title(ds, out)}: {name} against N' "
+                              f"(band: {level:g} interval)", 50), fontsize="medium")
             ax.grid(alpha=0.3)
-        axes[row, 1].legend(fontsize="small", loc="best")
+        outside_legend(axes[row, 1])
         if MAX_HALFWIDTH_CONVERGENCE in ds and AUTO_TARGET in ds.attrs:
             _auto_stages(ds, axes[row, 0], n)
     return fig
@@ -226,7 +247,8 @@ def _auto_stages(ds: xr.Dataset, ax, n) -> None:
     twin.axhline(target, color="k", ls="--", lw=0.9, label=f"target {target:g}")
     twin.set_yscale("log")
     twin.set_ylabel("widest half-width [1]")
-    twin.legend(fontsize="small", loc="upper right")
+    twin.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.25),
+                borderaxespad=0.0)
     met = "met" if int(ds.attrs.get(AUTO_CONVERGED, 0)) else "not met: stopped at max_samples"
     ax.set_title(f"{ax.get_title()}\nsamples = \"auto\": target {met} at N = {int(n[-1])}",
                  fontsize="medium")
@@ -241,8 +263,8 @@ def pce_validation(ds: xr.Dataset, output=None):
     """
     if "pce_loo_prediction" not in ds:
         raise ValueError("the archive has no PCE leave-one-out predictions (method pce)")
-    outs = output_names(ds, output)
-    fig, axes = new_figure(1, len(outs), width=max(4.8, 4.6 * len(outs)), row_height=4.6)
+    outs = drawable_outputs(ds, output, "pce_loo_prediction")
+    fig, axes = new_figure(1, len(outs), width=max(4.8, 4.6 * len(outs)), row_height=4.8)
     for ax, out in zip(axes[0], outs):
         pred = ds["pce_loo_prediction"].sel(output=out).values.astype(float)
         y = ds[out].values.astype(float)
@@ -259,9 +281,11 @@ def pce_validation(ds: xr.Dataset, output=None):
         ax.set_ylabel(f"leave-one-out PCE prediction [{units(ds[out]) or '-'}]")
         q2 = float(ds["pce_q2"].sel(output=out)) if "pce_q2" in ds else np.nan
         order = f", order {int(ds['pce_order'].sel(output=out))}" if "pce_order" in ds else ""
-        ax.set_title(f"{output_title(ds, out)}: Q2 = {q2:.4f}{order}")
+        ax.set_title(wrap(f"{output_title(ds, out)}: Q2 = {q2:.4f}{order}", 40),
+                     fontsize="medium")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(fontsize="small", loc="upper left")
+        ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.18),
+                  ncols=2, borderaxespad=0.0)
         ax.grid(alpha=0.3)
     return fig
 
@@ -291,9 +315,9 @@ def sobol_time_series(ds: xr.Dataset, series=None, *, indices=("S1", "ST")):
                               lw=1.5)
             ax.set_ylim(-0.05, 1.05)
             what = ds[name].attrs.get("long_name", name) if name in ds else name
-            ax.set_title(f"{key} of {what}", fontsize="medium")
+            ax.set_title(wrap(f"{key} of {what}", 45), fontsize="medium")
             ax.set_ylabel(f"{key} [{units(res[series_name(key)], '1')}]")
             ax.set_xlabel(label(t, "time"))
             ax.grid(alpha=0.3)
-        axes[r, -1].legend(fontsize="small", loc="best")
+        outside_legend(axes[r, -1])
     return fig

@@ -57,7 +57,7 @@ def subset_levels(ds: xr.Dataset):
                    label="event threshold")
     ax.set_xlabel("level k")
     ax.set_ylabel(str(ds.attrs.get("event_output", "output")))
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     ax = axes[0, 1]
     ax.semilogy(level, cumulative, "o-", label="P(F_k)")
     for k, p, c in zip(level, cumulative, conditional):
@@ -69,6 +69,6 @@ def subset_levels(ds: xr.Dataset):
                     fmt="none", color="k", capsize=4, label="95 % interval")
     ax.set_xlabel("level k (annotated: P(F_k | F_k-1))")
     ax.set_ylabel("probability")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     fig.suptitle(f"subset simulation of P({ds.attrs.get('event', '')})")
     return fig
