@@ -86,7 +86,10 @@ def test_applicable_by_method(sobol_ds, morris_ds, fast_ds, pce_ds, mc_ds, curve
     assert names(pce_ds) == ["sobol_indices", "second_order", "pce_validation",
                              "distributions"]
     assert names(mc_ds) == ["distributions"]
-    assert names(curve_ds) == ["distributions", "excess_thrust_band"]
+    # sustainable_mach is 0 in every sample of the realistic world: a constant output gets
+    # one sentence (the findings, the tables, the caption), no histogram of a single value
+    assert (curve_ds.sustainable_mach == 0).all()
+    assert names(curve_ds) == ["excess_thrust_band"]
     assert [n for n, _ in plots.applicable(fan_dataset())] == ["altitude_fan"]
     assert [n for n, _ in plots.applicable(flight_dataset())] == ["flight_table"]
     for name, func in plots.applicable(sobol_ds):

@@ -34,7 +34,8 @@ def test_a_constant_output_is_one_line_everywhere():
     assert (ds["sustainable_mach"].values == 0).all()  # real ozone: nothing flies
     assert np.isnan(ds["S1"].sel(output="sustainable_mach")).all()  # the archive keeps NaN
     text = summarize(ds)
-    part = text.split("sustainable_mach:", 1)[1].split("log10(required_ozone_scale):")[0]
+    # its table section (the findings above say the same in their "main numbers")
+    part = text.split("\nsustainable_mach:\n", 1)[1].split("log10(required_ozone_scale):")[0]
     assert part.strip() == ("0 in every sample (64 of 64): a constant output, so its indices "
                             "are undefined (NaN in the archive)")
     # the other output keeps its tables
@@ -76,3 +77,4 @@ def test_an_output_that_failed_in_every_sample_is_one_line(monkeypatch):
     assert ("broken:\n  no finite value in any of the 64 samples (every sample failed): no "
             "statistics and no indices") in text
     assert "nan" not in text.split("broken:", 1)[1]
+    assert "nan" not in text.split("\nbroken:\n", 1)[0]  # nor in the findings

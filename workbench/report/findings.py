@@ -113,8 +113,8 @@ def num(x: float, digits: int = 2) -> str:
         return "0" if x == 0 else str(x)
     if not 1e-3 <= abs(x) < 1e5:
         return f"{x:.{digits - 1}e}"
-    decimals = max(0, digits - 1 - math.floor(math.log10(abs(x))))
-    return f"{round(x, decimals):.{decimals}f}"
+    place = digits - 1 - math.floor(math.log10(abs(x)))
+    return f"{round(x, place):.{max(0, place)}f}"
 
 
 def _label(ds: xr.Dataset, out: str) -> str:
@@ -254,6 +254,8 @@ def _montecarlo_lines(ds: xr.Dataset, out: str, f: Findings, headline: bool) -> 
     """The mean with its interval and each exceedance probability with its Wilson interval."""
     from workbench.report.figures import exceedance_rows
 
+    if degenerate_note(ds, out):  # one sentence already says it all
+        return
     if "mean" in ds and tuple(ds["mean"].dims) == ("output",):
         m = float(ds["mean"].sel(output=out))
         c = float(ds[conf_name("mean")].sel(output=out)) if conf_name("mean") in ds else np.nan
@@ -445,18 +447,21 @@ def findings(ds: xr.Dataset) -> Findings:
         The verdict, main numbers, what decides them and what they rest on; empty for a
         Dataset that is not a study archive.
     """
-    method = str(ds.attrs.get("method", ""))
-    if method in N.RELIABILITY and N.PROBABILITY in ds:
+    kind = str(ds.attrs.get("method", ""))
+    if kind in N.RELIABILITY and N.PROBABILITY in ds:
         return _reliability(ds)
-    if method == "sweep" or ("output" not in ds.coords and "sustainable_mach" in ds.data_vars):
+    if "sweep_dims" in ds.attrs or ("output" not in ds.coords
+                                    and "sustainable_mach" in ds.data_vars):
         return _sweep(ds)
     f = Findings()
-    if not method:
+    if not kind:
         return f
     f.add("verdict", _status_verdict(ds), _status_is_news(ds))
     main = _main_output(ds)
+    # sample statistics (Monte Carlo): their mean and exceedances are the headline numbers
+    statistics = "mean" in ds.data_vars and tuple(ds["mean"].dims) == ("output",)
     short = ", ".join([s for s in (_short_range(ds, o) for o in _outputs(ds)) if s][:3])
-    f.add("numbers", short, method != "montecarlo", shown=False)
+    f.add("numbers", short, not statistics, shown=False)
     for out in _outputs(ds):
         f.add("numbers", _range_line(ds, out))
         _montecarlo_lines(ds, out, f, headline=out == main)

@@ -281,7 +281,7 @@ def pce_validation(ds: xr.Dataset, output=None):
         ax.set_ylabel(f"leave-one-out PCE prediction [{units(ds[out]) or '-'}]")
         q2 = float(ds["pce_q2"].sel(output=out)) if "pce_q2" in ds else np.nan
         order = f", order {int(ds['pce_order'].sel(output=out))}" if "pce_order" in ds else ""
-        ax.set_title(wrap(f"{output_title(ds, out)}: Q2 = {q2:.4f}{order}", 40),
+        ax.set_title(f"{wrap(output_title(ds, out), 40)}\nQ2 = {q2:.4f}{order}",
                      fontsize="medium")
         ax.set_aspect("equal", adjustable="datalim")
         ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.18),
