@@ -16,6 +16,7 @@ import pytest
 
 from helpers import DRAG_AND_EFFICIENCY, uniform
 from workbench.report import figures as plots
+from workbench.report.findings import findings
 from workbench.archive import open_archive
 from workbench.cli import main
 from workbench.archive.names import conf_name, series_name
@@ -132,6 +133,9 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, study_file, monkeypat
     assert main(["show", str(nc)]) == 0
     shown = capsys.readouterr().out
     assert f"study contract-{method}-{kind}" in shown
+    found = findings(ds)  # the answer first: findings right under the header, before the tables
+    assert found.lines() and found.headline()
+    assert shown.splitlines()[1] == "findings:" and shown.splitlines()[2] == f"  {found.lines()[0]}"
     for out in ds["output"].values:
         assert str(ds[str(out)].attrs.get("label", out)) in shown
 
@@ -141,6 +145,7 @@ def test_cli_run_then_every_reader(method, kind, tmp_path, study_file, monkeypat
     page = (tmp_path / "report" / "report.html").read_text()
     assert page.count("<img ") == len(figures)
     assert "no analysed outputs" not in page
+    assert page.index('id="findings"') < page.index('id="figures"')
     assert np.isfinite(ds["status"].values).all()
     if method == "montecarlo":  # a given-data method on the rows of this archive, no model run
         assert main(["analyse", str(nc), "--method", "pawn", "--option", "slides=4"]) == 0
@@ -208,6 +213,7 @@ def test_cli_reliability_run_then_every_reader(method, kind, tmp_path, study_fil
     assert main(["show", str(nc)]) == 0
     shown = capsys.readouterr().out
     assert f"P({ds.attrs['event']})" in shown and "what must be true" in shown
+    assert shown.splitlines()[1] == "findings:" and "verdict: P(" in shown.splitlines()[2]
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         assert main(["report", str(nc), "-o", str(tmp_path / "report")]) == 0
