@@ -1,7 +1,8 @@
 """``haor report``: every figure that applies to an archive as PNG, and one HTML page.
 
 The page is self-contained (figures embedded as base64 PNG, plain CSS, no scripts, no
-external resources): the study's question and settings, the sample status counts, the
+external resources): the study's question and settings, then its findings (the same lines
+``haor show`` prints first, :mod:`workbench.report.findings`), the sample status counts, the
 figures, the index tables with their intervals, the plain-text summary of ``haor show``,
 the study file verbatim and the provenance attributes. Every text is HTML-escaped. The
 figure functions only return Figures; here they are saved.
@@ -18,6 +19,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import specs
+from workbench.report.findings import findings
 from workbench.report.tables import Table, escape as _e, html_table, render_html, sections
 
 __all__ = ["write_report", "render_page", "status_counts"]
@@ -44,18 +46,26 @@ figure img { max-width: 100%; height: auto; border: 1px solid #e5e5e5; }
 figcaption { color: #444; font-size: 0.9em; }
 nav ul { columns: 2; }
 .warn { color: #8a1c1c; }
+section.findings { background: #f4f8fc; border-left: 4px solid #1f5f9f; padding: 0.4em 1em;
+                   margin: 1em 0 1.5em 0; }
+section.findings h2 { border: none; margin-top: 0.4em; }
+section.findings dt { font-weight: 600; margin-top: 0.4em; }
+section.findings dd { margin-left: 1.2em; }
 div.scroll { overflow-x: auto; }
 """
 
 _CAPTIONS = {
-    "sobol_indices": "First- (S1) and total-order (ST) indices per input; whiskers: the "
-                     "half-width of the confidence interval where the method gives one.",
+    "sobol_indices": "First- (S1, hatched) and total-order (ST, solid) indices per input, "
+                     "one colour per input in every figure; whiskers: the half-width of the "
+                     "confidence interval where the method gives one. Look at the tallest ST "
+                     "bars (what decides the output) and at ST well above S1 (interactions).",
     "given_data_indices": "Moment-independent indices per input: Borgonovo's delta (whiskers: "
                           "SALib's bootstrap half-width) or the PAWN median (no interval).",
     "second_order": "Second-order indices S2 of every input pair.",
     "morris": "Morris screening: sigma against mu* per input, with the interval of mu*.",
     "convergence": "S1 and ST re-estimated on the first N' base samples of this archive's "
-                   "Saltelli design (bands: confidence intervals).",
+                   "Saltelli design (bands: confidence intervals). Look at whether the lines "
+                   "have flattened and the bands narrowed by the largest N'.",
     "pce_validation": "Leave-one-out PCE prediction against the evaluated output at every "
                       "design point; Q2 in the title.",
     "distributions": "Histogram and empirical CDF of every analysed output, with the declared "
@@ -73,6 +83,27 @@ _CAPTIONS = {
                      "probability reached after it, annotated with the conditional "
                      "probabilities P(F_k | F_k-1); whisker: the 95 % interval.",
 }
+
+
+def _caption(ds: xr.Dataset, name: str) -> str:
+    """The figure's caption: what it shows and what to look at, the outputs it draws by long
+    name and units, and the outputs left out as constant or failed (one sentence each)."""
+    from workbench.report.tables import degenerate_note
+
+    text = _CAPTIONS.get(name, "")
+    outs = [str(o) for o in ds["output"].values] if "output" in ds.coords else []
+    if name in ("sobol_indices", "given_data_indices", "shapley_effects", "second_order",
+                "morris", "convergence", "pce_validation", "distributions"):
+        skipped = [(o, degenerate_note(ds, o)) for o in outs if degenerate_note(ds, o)]
+        drawn = [o for o in outs if o in ds and not degenerate_note(ds, o)]
+        if drawn:
+            text += " Outputs: " + "; ".join(
+                f"{ds[o].attrs.get('long_name', o)}"
+                + (f" [{ds[o].attrs['units']}]" if ds[o].attrs.get("units") not in (None, "", "1")
+                   else "") + f" ({ds[o].attrs.get('label', o)})" for o in drawn) + "."
+        text += "".join(f" Not drawn: {ds[o].attrs.get('label', o)}, {note}." for o, note in
+                        skipped)
+    return text
 
 
 def status_counts(ds: xr.Dataset) -> list[tuple[int, str, int]]:
@@ -102,8 +133,9 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
         ("method", "method {}"), ("model", "model {}"), ("samples", "N = {}"),
         ("n_evaluations", "{} evaluations"), ("seed", "seed {}"), ("created", "created {}"))
         if key in a)
-    nav = [("samples", "Samples"), ("figures", "Figures"), ("indices", "Index tables"),
-           ("summary", "Text summary"), ("study", "Study file"), ("provenance", "Provenance")]
+    nav = [("findings", "Findings"), ("samples", "Samples"), ("figures", "Figures"),
+           ("indices", "Index tables"), ("summary", "Text summary"), ("study", "Study file"),
+           ("provenance", "Provenance")]
     out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
            f"<title>{_e(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
@@ -112,6 +144,7 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
         out.append(f"<p><strong>{_e(desc)}</strong></p>")
     if meta_line:
         out.append(f'<p class="meta">{_e(meta_line)}</p>')
+    out += _findings_html(ds)  # the answer first, before the contents
     out.append("<nav><ul>" + "".join(f'<li><a href="#{k}">{_e(v)}</a></li>'
                                       for k, v in nav) + "</ul></nav>")
     body = {key: [f'<h2 id="{key}">{heading}</h2>'] for key, heading in nav}
@@ -126,7 +159,7 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
             data = base64.b64encode(png).decode("ascii")
             shown = [f'<img alt="{_e(name)}" src="data:image/png;base64,{data}">',
                      f"<figcaption><strong>{_e(name)}</strong>: "
-                     f"{_e(_CAPTIONS.get(name, ''))}</figcaption>"]
+                     f"{_e(_caption(ds, name))}</figcaption>"]
         else:
             shown = [f'<figcaption class="warn"><strong>{_e(name)}</strong>: not drawn '
                      f"({_e(note)})</figcaption>"]
@@ -147,8 +180,20 @@ def render_page(ds: xr.Dataset, figures: list[tuple[str, bytes | None, str]]) ->
     rows = [(k, ", ".join(str(x) for x in v.tolist()) if isinstance(v, np.ndarray) else v)
             for k, v in a.items() if k != "study_text"]
     body["provenance"].append(html_table(Table("", ("attribute", "value"), rows)))
-    out += [line for key, _ in nav for line in body[key]] + ["</body>", "</html>"]
+    out += [line for key, _ in nav[1:] for line in body[key]] + ["</body>", "</html>"]
     return "\n".join(out) + "\n"
+
+
+def _findings_html(ds: xr.Dataset) -> list[str]:
+    """The findings section: one definition per kind of finding, each line escaped."""
+    parts = findings(ds).by_kind()
+    if not parts:
+        return ['<section class="findings"><h2 id="findings">Findings</h2>'
+                "<p>no findings: not a study archive</p></section>"]
+    items = [f"<dt>{_e(label)}</dt>" + "".join(f"<dd>{_e(t)}</dd>" for t in texts)
+             for label, texts in parts]
+    return ['<section class="findings"><h2 id="findings">Findings</h2>',
+            f"<dl>{''.join(items)}</dl>", "</section>"]
 
 
 def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
