@@ -252,7 +252,7 @@ def _decides(ds: xr.Dataset, out: str, *, top: int = 5, intervals: bool = True) 
 
 def _montecarlo_lines(ds: xr.Dataset, out: str, f: Findings, headline: bool) -> None:
     """The mean with its interval and each exceedance probability with its Wilson interval."""
-    from workbench.report.figures import exceedance_rows
+    from workbench.report.view import exceedance_rows
 
     if degenerate_note(ds, out):  # one sentence already says it all
         return
@@ -389,7 +389,7 @@ def _log10_sf(beta: float) -> float:
 
 
 def _sweep(ds: xr.Dataset) -> Findings:
-    from workbench.report.figures import flight_table_data, table_variables
+    from workbench.report.view import flight_table_data, table_variables
 
     f = Findings()
     if "status" in ds:
