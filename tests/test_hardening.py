@@ -418,8 +418,10 @@ def test_stale_temporary_files_of_this_output_are_removed(tiny, tmp_path, haor):
     stale = [tmp_path / ".o.nc.abcd1234.tmp", tmp_path / "o.nc.partial" / "chunk_000000.npz.tmp"]
     other = tmp_path / ".other.nc.abcd1234.tmp"  # another output's: kept
     (tmp_path / "o.nc.partial").mkdir()
-    for path in stale + [other]:
-        path.write_bytes(b"half")
+    # what a killed run leaves: half a netCDF/HDF5 archive, half a chunk (a zip file)
+    stale[0].write_bytes(b"\x89HDF\r\n\x1a\nhalf")
+    stale[1].write_bytes(b"PK\x03\x04half")
+    other.write_bytes(b"\x89HDF\r\n\x1a\nhalf")
     code, _, err = haor("run", tiny, "-o", out)
     assert code == 0, err
     assert "removed 2 temporary file(s)" in err

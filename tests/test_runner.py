@@ -329,7 +329,8 @@ def test_a_lazy_result_keeps_reading_its_own_file_after_the_path_is_overwritten(
     first.close()
 
 
-def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_refused(tmp_path, monkeypatch):
+def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_recomputed_alone(
+        tmp_path, monkeypatch):
     study = parse_study(HAOR)
     out = tmp_path / "t.nc"
     _interrupt_after(monkeypatch, 2)
@@ -343,9 +344,21 @@ def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_refused(tmp_path,
         workbench.methods.Problem(tuple(study.parameters)), 512, 11, num_resamples=200)
     assert np.array_equal(saved["input_values"], design.values[1000:2000])
     saved["input_values"] = saved["input_values"] * (1 + 1e-15)
-    np.savez(chunk, **saved)
-    with pytest.raises(ValueError, match="chunk 1 was evaluated on other input values.*--fresh"):
-        workbench.run_study(study, output=out, chunk_size=1000)
+    np.savez(chunk, **saved)  # its stamp no longer matches what it holds (issue 30)
+    calls = []
+    real = execution.executor.evaluate_rows
+
+    def spy(model, fixed, names, values, outputs):
+        calls.append(values.shape[0])
+        return real(model, fixed, names, values, outputs)
+    monkeypatch.setattr(execution.executor, "evaluate_rows", spy)
+    ds = workbench.run_study(study, output=out, chunk_size=1000)
+    monkeypatch.undo()
+    assert ds.attrs["chunks_reused"] == 1  # chunk 0 kept; chunk 1 recomputed with the rest
+    assert ds.attrs["evaluations_reused"] == 1000 and sum(calls) == len(design.values) - 1000
+    fresh = workbench.run_study(study, output=tmp_path / "f.nc", chunk_size=1000)
+    for name in ("inputs", "sustainable_mach", "S1"):
+        assert np.array_equal(ds[name].values, fresh[name].values, equal_nan=True), name
 
 
 def test_default_chunk_size_bounds_the_bytes_of_wide_rows():
