@@ -20,7 +20,7 @@ __all__ = ["variable_name", "conf_name", "series_name", "convergence_name", "sto
            "INPUT_PARAMETER", "input_name", "INPUTS_ATTRS", "PARAMETER_UNITS", "OUTPUT_UNITS", "UNITS_NOTE",
            "SHAPLEY", "SHAPLEY_VARIANCE", "PCE_Q2", "PCE_Q2_FIXED_BASIS", "PCE_Q2_VALIDATION",
            "PCE_N_VALIDATION", "MAX_HALFWIDTH_CONVERGENCE", "AUTO_TARGET", "AUTO_CONVERGED",
-           "EXTENDED_FROM"]
+           "EXTENDED_FROM", "RESERVED", "is_reserved"]
 
 #: Suffix of a confidence half-width variable.
 CONF_SUFFIX = "_conf"
@@ -188,3 +188,46 @@ SHAPLEY_VARIANCE = "shapley_variance"
 #: ``units_note`` says where the units are) and ``parameter_units`` holds every input's.
 INPUTS_ATTRS = {"long_name": "uncertain input values of every sample",
                 UNITS_NOTE: f"the units of each input: coordinate {PARAMETER_UNITS}"}
+
+
+#: The archive's own variables, coordinates and dimensions, as the methods write them (and
+#: their ``_conf``, ``_convergence`` and ``_series`` forms): a model output or stored output
+#: may not be named like one (:func:`is_reserved`), or it would replace it in the archive.
+RESERVED = frozenset({
+    # every run: rows, their status and inputs, the coordinates
+    "sample", "output", "parameter", "parameter_j", "status", INPUTS, PARAMETER_UNITS,
+    OUTPUT_UNITS, UNITS_NOTE, "n_effective", "n_failed", "n_base", FAILURE_PVALUE,
+    FAILURE_DEPENDENCE, N_EFFECTIVE_SERIES, "time", "speed", "design_sample", "term",
+    # indices and statistics
+    FIRST_ORDER, "ST", "S2", "mu", "mu_star", "sigma", "mean", "std", "quantile",
+    "quantile_value", "quantile_low", "quantile_high", DELTA, SHAPLEY, SHAPLEY_VARIANCE,
+    *(pawn_name(s) for s in PAWN_STATISTICS),
+    "pce_coefficients", "pce_loo_prediction", "pce_mean", "pce_variance", "pce_multi_index",
+    "pce_n_terms", "pce_order", PCE_Q2, PCE_Q2_FIXED_BASIS, PCE_Q2_VALIDATION,
+    PCE_N_VALIDATION, MAX_HALFWIDTH_CONVERGENCE,
+    # reliability
+    PROBABILITY, PROBABILITY_LOW, PROBABILITY_HIGH, LOG10_PROBABILITY, RELIABILITY_INDEX,
+    COEFFICIENT_OF_VARIATION, EVALUATIONS, FAILED_EVALUATIONS, CONVERGED, DESIGN_POINT,
+    DESIGN_POINT_STANDARD, IMPORTANCE_FACTOR, PARAMETER_MEDIAN, LEVEL, LEVEL_THRESHOLD,
+    LEVEL_PROBABILITY, LEVEL_CONDITIONAL_PROBABILITY, EVALUATION_BLOCK,
+})
+
+
+def is_reserved(name: str, parameters=()) -> bool:
+    """Return whether ``name`` (an archive variable name) is one of the archive's own.
+
+    Parameters
+    ----------
+    name : str
+        The variable an output would get (:func:`variable_name` of its label, or a stored
+        output's name).
+    parameters : iterable of str
+        The study's uncertain inputs (each is the file variable :func:`input_name`).
+    """
+    stem = name
+    for suffix in (CONF_SUFFIX, CONVERGENCE_SUFFIX, SERIES_SUFFIX, CONF_SUFFIX):
+        if stem.endswith(suffix) and stem != suffix:
+            stem = stem[:-len(suffix)]
+    if name in RESERVED or stem in RESERVED:
+        return True
+    return name in {input_name(p) for p in parameters}

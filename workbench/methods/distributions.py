@@ -221,6 +221,34 @@ class TruncNormal(Family):
 
         return ot.TruncatedNormal(self.mean, self.std, self.low, self.high)
 
+    #: The probes of :meth:`checks`: the inverse CDF at these levels must land in the window.
+    _PROBES = (1e-12, 1e-3, 0.5, 1 - 1e-3, 1 - 1e-12)
+
+    def checks(self):
+        """Also: a window the parent normal reaches, whose samples fall inside it.
+
+        Far in the parent's tail (a window 10^6 standard deviations from the mean) the
+        normal's CDF is 0 or 1 in double precision at both ends, and the inverse CDF
+        returns values outside the window; such a prior is refused, not sampled wrong.
+        """
+        yield from super().checks()
+        if not self.low < self.high:
+            return
+        from scipy.special import ndtr
+
+        a, b = (self.low - self.mean) / self.std, (self.high - self.mean) / self.std
+        with np.errstate(all="ignore"):
+            mass = float(ndtr(b) - ndtr(a)) if b <= 0 else float(ndtr(-a) - ndtr(-b))
+            x = self.ppf(np.array(self._PROBES)) if mass > 0 else np.array([np.nan])
+        if not (np.all(np.isfinite(x)) and np.all((x >= self.low) & (x <= self.high))):
+            side = "above" if a > 0 else "below"
+            z = min(abs(a), abs(b))
+            yield "mean", (f"the window [{fmt(self.low)}, {fmt(self.high)}] lies {z:.3g} "
+                           f"standard deviations {side} the mean {fmt(self.mean)}: the "
+                           "normal has no probability there in double precision, and its "
+                           "samples would fall outside the window; move mean closer, widen "
+                           "std, or use uniform(low, high)")
+
 
 class LogNormal(Family):
     """``lognormal(mu, sigma)`` of ln X, support (0, inf)."""
@@ -327,12 +355,28 @@ class Choice(Family):
 
     def checks(self):
         """Also: unique values, one weight per value, values among the levels."""
-        seen = [v for i, v in enumerate(self.values) if v in self.values[:i]]
-        if seen:
-            yield "values", f"{seen[0]!r} is listed twice"
+        seen: set = set()
+        for v in self.values:  # linear: a set, not a scan of the values before
+            if v in seen:
+                yield "values", f"{v!r} is listed twice"
+                break
+            seen.add(v)
         if self.weights is not None and len(self.weights) != len(self.values):
             yield "weights", (f"needs one weight per value ({len(self.values)}), got "
                               f"{len(self.weights)}")
+        elif self.weights is not None:
+            w = np.asarray(self.weights, dtype=float)
+            with np.errstate(all="ignore"):
+                total = float(w.sum())
+                p = w / total
+            if not np.isfinite(total):
+                yield "weights", (f"sum to more than the largest float ({fmt(total)}): only "
+                                  "their ratios count, so scale them down (e.g. [1, 1])")
+            elif not np.all(p > 0):
+                k = int(np.argmin(p))
+                yield "weights", (f"weight {fmt(w[k])} of {self.values[k]!r} is 0 once "
+                                  f"normalised by their sum {fmt(total)}: that value would "
+                                  "never be drawn; remove it or give it a larger weight")
         if self.levels is not None:
             bad = [v for v in self.values if v not in self.levels]
             if bad:

@@ -92,15 +92,31 @@ def model_names() -> tuple[str, ...]:
 
 
 def _load(ep) -> Model:
-    """The model of an entry point (a Model, a Model subclass or a factory)."""
-    obj = ep.load()
-    if not isinstance(obj, Model) and callable(obj):
-        obj = obj()
+    """The model of an entry point (a Model, a Model subclass or a factory).
+
+    Raises
+    ------
+    ValueError
+        One line naming the entry point and what went wrong (an import that fails, a
+        missing attribute, a factory that raises, an object that is not a Model, another
+        name), whatever the package raised.
+    """
+    where = f"model {ep.name!r}: its entry point {ep.value} (group {ENTRY_POINT_GROUP!r})"
+    try:
+        obj = ep.load()
+        if not isinstance(obj, Model) and callable(obj):
+            obj = obj()
+    except Exception as exc:  # noqa: BLE001 - a broken package: one line naming it
+        reason = str(exc).splitlines()[0] if str(exc) else ""
+        raise ValueError(f"{where} failed to load ({type(exc).__name__}: {reason}): fix or "
+                         "reinstall the package that provides it, or choose another model"
+                         ) from None
     if not isinstance(obj, Model):
-        raise TypeError(f"entry point {ep.name!r} ({ep.value}) of group {ENTRY_POINT_GROUP!r} "
-                        f"gives {type(obj).__name__}, not a workbench Model")
+        raise ValueError(f"{where} gives {type(obj).__name__}, not a workbench Model (a "
+                         "Model, a Model subclass or a factory returning one): fix the "
+                         "package that provides it, or choose another model")
     if obj.name != ep.name:
-        raise ValueError(f"entry point {ep.name!r} gives a model named {obj.name!r}")
+        raise ValueError(f"{where} gives a model named {obj.name!r}: the names must match")
     return obj
 
 

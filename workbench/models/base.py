@@ -14,7 +14,16 @@ import numpy as np
 from workbench.specs import STATUS
 from workbench.specs import Input, Output
 
-__all__ = ["Model", "function_status"]
+__all__ = ["Model", "ModelError", "function_status", "checked_output"]
+
+
+class OutputError(ValueError):
+    """An output a function model returned is not one real value per row."""
+
+
+class ModelError(RuntimeError):
+    """A model raised while evaluating a block of rows (the message names the model, the
+    rows and what it raised)."""
 
 
 class Model:
@@ -114,7 +123,17 @@ class Model:
         settings = {k: v for k, v in fixed.items() if k in self.settings}
         inputs = {k: v for k, v in fixed.items() if k not in self.settings}
         inputs.update({name: values[:, j] for j, name in enumerate(names)})
-        return self.evaluate(values.shape[0], inputs, tuple(outputs), settings)
+        try:
+            return self.evaluate(values.shape[0], inputs, tuple(outputs), settings)
+        except (ModelError, MemoryError):
+            raise
+        except OutputError as exc:
+            raise ModelError(f"model {self.name!r}: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - a user's model: one line naming it
+            reason = str(exc).splitlines()[0] if str(exc) else ""
+            raise ModelError(f"model {self.name!r} raised {type(exc).__name__} on a block of "
+                             f"{values.shape[0]} rows" + (f": {reason}" if reason else "")
+                             ) from None
 
     def setting(self, settings: dict, name: str):
         """Return a setting's value: the study's, else the declared default."""
@@ -144,7 +163,7 @@ def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndar
         if name not in results:
             raise ValueError(f"the model returned no output {name!r} "
                              f"(it returned {', '.join(results) or 'nothing'})")
-        y = np.array(np.broadcast_to(np.asarray(results[name], dtype=float), (n,)))
+        y = checked_output(results[name], name, n)
         y[invalid] = np.nan
         if not spec.nan_is_valid:
             status = np.where((status == 0) & ~np.isfinite(y), STATUS["non-finite"],
@@ -152,3 +171,35 @@ def function_status(n: int, inputs: dict[str, Input], columns: dict[str, np.ndar
         out[name] = y
     out["status"] = status.astype(np.int8)
     return out
+
+
+def checked_output(value, name: str, n: int) -> np.ndarray:
+    """Return a function model's output as ``n`` floats, or say what is wrong with it.
+
+    Parameters
+    ----------
+    value : array_like
+        What the function returned for the output.
+    name : str
+        The output (named in the message).
+    n : int
+        Rows of the block: exactly one real value per row is expected.
+
+    Raises
+    ------
+    OutputError
+        A ``ValueError``: not numbers, complex numbers, or not one value per row (a scalar or a shorter
+        array is not broadcast: it would give every row the same or a wrong value).
+    """
+    a = np.asarray(value)
+    if np.iscomplexobj(a):
+        raise OutputError(f"output {name!r} is complex ({a.dtype}): return real numbers "
+                         "(e.g. its .real or np.abs of it)")
+    if a.dtype.kind not in "biuf":
+        raise OutputError(f"output {name!r} holds {a.dtype} values, not numbers: return a "
+                         "float array")
+    if a.shape != (n,):
+        raise OutputError(f"output {name!r} has shape {a.shape}, but the block has {n} rows: "
+                         f"return one value per row, shape ({n},) (np.full(n, value) for a "
+                         "constant)")
+    return np.array(a, dtype=float)

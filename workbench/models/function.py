@@ -62,7 +62,9 @@ class FunctionModel(Model):
         The name studies use (``[model] name = "..."``).
     function : callable
         ``function(**columns) -> dict[str, ndarray]``: one 1-D array per input in (fixed
-        inputs broadcast to the block's rows), one 1-D array (or scalar) per output out;
+        inputs broadcast to the block's rows), one 1-D array of real numbers per output
+        out, one value per row (a scalar, a shorter array or complex numbers are refused,
+        naming the output: :func:`~workbench.models.base.checked_output`);
         picklable (a module-level function) to run on dask workers. Rows with an input
         out of range get ``invalid-input`` and NaN outputs (:func:`function_status`).
     inputs : dict

@@ -85,7 +85,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
         Ctrl-C; finished chunks are kept for a resume.
     """
     if not isinstance(study, Study):
-        study = load_study(study)
+        study = load_study(_study_path(study, "run_study"))
     study = study.with_overrides(chunk_size=chunk_size, workers=workers,
                                  scheduler=scheduler_address(scheduler, workers))
     given = study
@@ -102,6 +102,7 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
                         study.cost)
         plan = method.plan(study, model, log, extend_rows=old_rows)
         keeper = _keeper(plan, study, model, target, fresh, log)
+        keeper.persistent = output is not None  # else the checkpoint is removed at the end
         t_sample = time.perf_counter()
         try:
             while (proposal := plan.propose()) is not None:
@@ -133,6 +134,31 @@ def run_study(study: Study | str | os.PathLike, output: str | os.PathLike | None
             ds.attrs[N.EXTENDED_FROM] = int(old_rows // (plan.design.n_samples // plan.design.n))
         return ex.finish(ds, output, target, keeper, log, t0, t_analyse,
                          lazy_above=IN_MEMORY_RESULT_BYTES, block_rows=keeper.block_rows)
+
+
+def _study_path(study, caller: str):
+    """Return ``study`` as the path of a study file, or say what to give instead.
+
+    Raises
+    ------
+    TypeError
+        Not a Study, a str or an ``os.PathLike`` (a dict, an int: read as a file
+        descriptor by ``open``), or a str that is TOML text rather than a path.
+    """
+    if isinstance(study, (bytes, bytearray)):
+        study = bytes(study).decode("utf-8", "replace")
+    if isinstance(study, str):
+        if "\n" in study or ("=" in study and "[" in study):
+            raise TypeError(f"{caller}: given TOML text, not a path: parse it first, "
+                            f"{caller}(workbench.parse_study(text), ...)")
+        return study
+    if isinstance(study, os.PathLike):
+        return study
+    raise TypeError(f"{caller} takes a Study (workbench.load_study(path) or "
+                    f"workbench.parse_study(text)) or the path of a study file, not "
+                    f"{type(study).__name__}" + (": a dict is not a study; write it as TOML and "
+                                                  "use parse_study" if isinstance(study, dict)
+                                                  else ""))
 
 
 def _keeper(plan, study, model, target, fresh, log):
@@ -277,7 +303,19 @@ class StageKeeper:
                               "the same command again to resume")
 
     def failed(self, exc):
-        return exc
+        """Return the error of a failed evaluation: a model that raised becomes one line
+        (ValueError) saying that the finished chunks are kept."""
+        from workbench.models.base import ModelError
+
+        if not isinstance(exc, ModelError) or (self.root or self.checkpoint) is None:
+            return exc
+        folder = self.dir
+        saved = sum(1 for _ in Path(folder).glob("**/chunk_*.npz")) if Path(folder).is_dir() \
+            else 0
+        if not saved or not getattr(self, "persistent", False):
+            return ValueError(f"{exc}: fix the model and run again")
+        return ValueError(f"{exc}; the {saved} finished chunk(s) are kept in {folder}: fix the "
+                          "model and run the same command again to resume")
 
     def kept(self, exc, doing):
         return (self.root or self.checkpoint).kept(exc, doing)
@@ -486,7 +524,7 @@ def run_sweep(study: Study | str, output=None, *, fresh: bool = False, quiet: bo
         then ``sample`` / ``output`` / ... as in a run archive (``docs/archive.md``).
     """
     if not isinstance(study, Study):
-        study = load_study(study)
+        study = load_study(_study_path(study, "run_sweep"))
     if not study.method_object().delegates:
         raise ValueError(f"run_sweep needs a study with method = \"sweep\", got {study.method!r};"
                          " use workbench.run_study")

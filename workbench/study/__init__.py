@@ -207,8 +207,15 @@ def _json_default(value):
 def parse_study(text: str, source: str = "<string>") -> Study:
     """Validate a study given as TOML text (``source``: its name in messages).
 
-    Raises :class:`StudyError` with every problem found, at once.
+    Raises :class:`StudyError` with every problem found, at once; ``TypeError`` when
+    ``text`` is not a str (a path: use :func:`load_study`).
     """
+    if isinstance(text, (bytes, bytearray)):
+        text = bytes(text).decode("utf-8-sig", "replace")
+    if not isinstance(text, str):
+        hint = " (a path: use workbench.load_study(path))" if isinstance(text, PathLike) else ""
+        raise TypeError(f"parse_study takes the TOML text of a study as a str, not "
+                        f"{type(text).__name__}{hint}")
     return _build(text, source, None)
 
 
@@ -218,6 +225,9 @@ def load_study(path: str | PathLike) -> Study:
     Raises :class:`StudyError` when the file cannot be read, is not UTF-8 or not TOML, or is
     not a valid study (every problem found, at once).
     """
+    if not isinstance(path, (str, PathLike)):
+        raise TypeError(f"load_study takes the path of a study file (str or os.PathLike), not "
+                        f"{type(path).__name__} (TOML text: use workbench.parse_study(text))")
     source = str(path)
 
     def error(message: str) -> StudyError:

@@ -31,7 +31,7 @@ from workbench.methods.distributions import (DISTRIBUTIONS, FAMILIES, Choice, Di
                                              Family, Number, choice_refusal, correlation_issues,
                                              dependence_refusal)
 from workbench.models import DEFAULT_MODEL, get_model, model_names
-from workbench.archive.names import variable_name
+from workbench.archive.names import is_reserved, variable_name
 from workbench.specs import Input, Output
 from workbench.messages import nearest, suggest
 from workbench.study.errors import StudyError, StudyIssue
@@ -116,6 +116,14 @@ def method_options(methods: dict | None = None) -> dict[str, dict]:
     return {name: dict(m.OPTIONS) for name, m in (methods or _methods()).items()}
 
 
+class _BrokenEntryPoint(Exception):
+    """An installed model or method named by the study fails to load (``key``: where)."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key, self.message = key, message
+
+
 def _peek(raw: dict) -> _Context:
     """Read the raw values every section's validation depends on, defensively."""
     study, model, params, sweep = (raw[k] if isinstance(raw.get(k), dict) else {}
@@ -124,7 +132,10 @@ def _peek(raw: dict) -> _Context:
     options = method_options(methods)
     method = study.get("method")
     if isinstance(method, str) and method not in methods and method in method_names():
-        get_method(method)  # an installed method that fails to load: its own message
+        try:
+            get_method(method)  # an installed method that fails to load: its own message
+        except ValueError as exc:
+            raise _BrokenEntryPoint("study.method", str(exc).splitlines()[0]) from None
     method = method if isinstance(method, str) and method in options else None
     analysis, known = method, method is not None
     if method is not None and methods[method].delegates:
@@ -136,7 +147,10 @@ def _peek(raw: dict) -> _Context:
         else:
             analysis, known = None, False
     name = model.get("name", DEFAULT_MODEL)
-    found = get_model(name) if isinstance(name, str) and name in model_names() else None
+    try:
+        found = get_model(name) if isinstance(name, str) and name in model_names() else None
+    except ValueError as exc:
+        raise _BrokenEntryPoint("model.name", str(exc).splitlines()[0]) from None
     outputs = study.get("outputs")
     return _Context(
         model_obj=found,
@@ -354,6 +368,7 @@ def _check_output(label: str, info: ValidationInfo) -> str:
             near = f"{spec.transform}({near})"
         guess = f" (did you mean {near!r}?)" if near else ""
         raise issue(f"unknown output {spec.name!r}{guess}{_ctx(info).model_obj.outputs_hint()}")
+    _not_reserved(variable_name(label), f"output {label!r}", info)
     dims = outputs[spec.name].dims
     if dims:
         raise issue(f"{spec.name} has extra dimensions {dims} (not one value per sample), so it "
@@ -370,7 +385,17 @@ def _check_store(name: str, info: ValidationInfo) -> str:
         if is_transform_call(name):
             raise issue(f"store takes plain output names (stored as computed), got {name!r}")
         raise issue(f"unknown output {name!r}{suggest(name, outputs)}")
+    _not_reserved(name, f"stored output {name!r}", info)
     return name
+
+
+def _not_reserved(var: str, what: str, info: ValidationInfo) -> None:
+    """Refuse an output whose archive variable ``var`` is one of the archive's own."""
+    if is_reserved(var, _ctx(info).uncertain):
+        raise issue(f"{what} would be the archive variable {var!r}, which the archive uses "
+                    "for its own results (workbench.archive.names.RESERVED, input_<name>): "
+                    "rename the output in the model (register_model(..., outputs=[...])) so "
+                    "that it does not replace them")
 
 
 def _check_labels_table(what: str, required: bool):
@@ -934,7 +959,17 @@ def validate_document(raw: dict, source: str) -> Validated:
 
     Raises :class:`StudyError` with one :class:`StudyIssue` per problem, in file order.
     """
-    ctx = _peek(raw)
+    _check_bounds(raw, source)
+    try:
+        ctx = _peek(raw)
+    except _BrokenEntryPoint as exc:  # an installed model or method that fails to load
+        raise StudyError(source, [StudyIssue(exc.key, exc.message)]) from None
+    if ctx.inputs is not None and len(ctx.inputs) > MAX_INPUTS:
+        key = "model" if len(ctx.uncertain) <= MAX_INPUTS else "parameters"
+        raise StudyError(source, [StudyIssue(key, (
+            f"the study has {len(ctx.inputs)} inputs for the {ctx.model_obj.name} model; at "
+            f"most {MAX_INPUTS} are supported (validation, designs and the archive grow with "
+            "them): study fewer inputs at once, fixing the others"))])
     schema = document_schema(ctx.model_obj, tuple((ctx.inputs or {}).values()), _options_key())
     try:
         document = schema.model_validate(raw, context={"study": ctx})
@@ -946,6 +981,53 @@ def validate_document(raw: dict, source: str) -> Validated:
     # raised outside the handler: no pydantic error as its context, which tblib's pickling
     # (installed by dask) would pickle and fail to unpickle
     raise StudyError(source, issues)
+
+
+#: Most inputs (uncertain, fixed or swept, or a model's, e.g. Sobol' G's ``len(a)``) a study
+#: may have, and most values in one list of a study file: beyond them validation, designs
+#: and archives would take minutes and gigabytes for what is surely a mistake.
+MAX_INPUTS = 1000
+MAX_LIST_LENGTH = 10_000
+
+#: Integers must fit a signed 64-bit integer: the archive stores them as int64 (a seed of
+#: 2^64 would pass and then crash the archive write after every evaluation).
+INT64_MAX = 2**63 - 1
+
+
+def _check_bounds(raw: dict, source: str) -> None:
+    """Refuse integers beyond int64 and lists longer than :data:`MAX_LIST_LENGTH`, at their
+    key, in one pass over the document (linear in its size, before any schema is built).
+
+    Raises
+    ------
+    StudyError
+        Naming each key (at most ten).
+    """
+    issues = []
+    stack = [("", raw)]
+    while stack and len(issues) < 10:
+        path, value = stack.pop()
+        if isinstance(value, bool):
+            continue
+        if isinstance(value, int):
+            if not -INT64_MAX - 1 <= value <= INT64_MAX:
+                digits = len(str(abs(value)))
+                issues.append(StudyIssue(path, (
+                    f"integer of {digits} digits ({'-' if value < 0 else ''}>= 2^63) does not "
+                    f"fit in 64 bits, which the archive stores integers as; use a value "
+                    f"between -2^63 and 2^63 - 1 = {INT64_MAX}")))
+        elif isinstance(value, list):
+            if len(value) > MAX_LIST_LENGTH:
+                issues.append(StudyIssue(path, (
+                    f"a list of {len(value)} values; at most {MAX_LIST_LENGTH} are accepted "
+                    f"(and at most {MAX_INPUTS} inputs): a study file lists a few values")))
+                continue
+            stack.extend((f"{path}[{i}]", v) for i, v in enumerate(value))
+        elif isinstance(value, dict):
+            stack.extend((f"{path}.{k}" if path else str(k), v) for k, v in value.items())
+    if issues:
+        issues.sort(key=lambda i: _file_position(raw, i.path))
+        raise StudyError(source, issues)
 
 
 def _file_position(raw: dict, path: str) -> tuple[int, int]:
