@@ -21,9 +21,10 @@ class OutputError(ValueError):
     """An output a function model returned is not one real value per row."""
 
 
-class ModelError(RuntimeError):
+class ModelError(RuntimeError, ValueError):
     """A model raised while evaluating a block of rows (the message names the model, the
-    rows and what it raised)."""
+    rows and what it raised). A ``RuntimeError`` (the runner keeps the finished chunks and
+    says so) and a ``ValueError`` (what a bad model's results always were)."""
 
 
 class Model:

@@ -964,6 +964,13 @@ def validate_document(raw: dict, source: str) -> Validated:
         ctx = _peek(raw)
     except _BrokenEntryPoint as exc:  # an installed model or method that fails to load
         raise StudyError(source, [StudyIssue(exc.key, exc.message)]) from None
+    for key, names in (("parameters", ctx.uncertain), ("model", ctx.fixed),
+                       ("sweep", ctx.swept)):
+        if len(names) > MAX_INPUTS:
+            raise StudyError(source, [StudyIssue(key, (
+                f"[{key}] has {len(names)} inputs; at most {MAX_INPUTS} are supported "
+                "(validation, designs and the archive grow with them): study fewer inputs "
+                "at once, fixing the others"))])
     if ctx.inputs is not None and len(ctx.inputs) > MAX_INPUTS:
         key = "model" if len(ctx.uncertain) <= MAX_INPUTS else "parameters"
         raise StudyError(source, [StudyIssue(key, (
