@@ -14,6 +14,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -182,3 +183,74 @@ def test_the_serialiser_round_trips_the_shipped_studies(path):
     doc = tomllib.loads(path.read_text())
     assert tomllib.loads(to_toml(doc)) == doc
     assert parse_study(to_toml(doc)).hash() == load_study(path).hash()
+
+
+# ---------------------------------------------------------------------------------------
+# user models' outputs (issue 30): whatever a function returns for an output, a run either
+# archives exactly one real value per row or says, in one line naming the model and the
+# output, what is wrong; never broadcast, truncated or a traceback.
+# ---------------------------------------------------------------------------------------
+
+#: How a fuzzed function builds an output for a block of ``n`` rows.
+OUTPUT_KINDS = st.one_of(
+    st.tuples(st.just("rows"), st.sampled_from(["float64", "float32", "int64", "int8",
+                                                 "bool", "complex128", "U3", "object"])),
+    st.tuples(st.just("length"), st.integers(-3, 3)),  # n + k values
+    st.tuples(st.just("scalar"), st.floats(allow_nan=True, allow_infinity=True)),
+    st.tuples(st.just("wide"), st.integers(1, 3)),
+    st.tuples(st.just("nan_rows"), st.floats(0.0, 1.0)),
+    st.tuples(st.just("none"), st.none()),
+)
+
+
+def _fuzzed_output(kind, n, x):
+    tag, arg = kind
+    if tag == "rows":
+        return (x * 10).astype(arg) if arg != "object" else np.array(list(x), dtype=object)
+    if tag == "length":
+        return np.resize(x, max(n + arg, 0))
+    if tag == "scalar":
+        return arg
+    if tag == "wide":
+        return np.stack([x] * arg, axis=1) if arg > 1 else x[:, None]
+    if tag == "nan_rows":
+        return np.where(x < arg, np.nan, x)
+    return None
+
+
+@pytest.mark.slow
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@given(OUTPUT_KINDS)
+def test_fuzzed_user_model_outputs_are_archived_exactly_or_refused_in_one_line(kind):
+    from workbench.models import register_model, unregister_model
+
+    def model(x, z):
+        return {"y": _fuzzed_output(kind, len(x), x)}
+
+    register_model("fuzzy", model, {"x": (0.0, 1.0), "z": (0.0, 1.0)}, ["y"])
+    text = ('[study]\nname = "fz"\nmethod = "montecarlo"\nsamples = 32\noutputs = ["y"]\n'
+            'on_failure = "drop"\n[model]\nname = "fuzzy"\n[parameters.x]\n'
+            'distribution = "uniform"\nlow = 0.0\nhigh = 1.0\n[parameters.z]\n'
+            'distribution = "uniform"\nlow = 0.0\nhigh = 1.0\n')
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                ds = workbench.run_study(parse_study(text))
+            except FailedSamplesError:
+                event("every sample failed")
+                return
+            except ValueError as exc:
+                message = str(exc)
+                assert "\n" not in message and "model 'fuzzy'" in message, message
+                assert "'y'" in message or "raised" in message, message
+                event(f"refused: {kind[0]}")
+                return
+        x = ds["inputs"].sel(parameter="x").values
+        expected = np.asarray(_fuzzed_output(kind, len(x), x), dtype=float)
+        assert expected.shape == x.shape  # only one value per row is ever archived
+        y = ds["y"].values
+        assert np.array_equal(y[np.isfinite(expected)], expected[np.isfinite(expected)])
+        event(f"archived: {kind[0]}")
+    finally:
+        unregister_model("fuzzy")
