@@ -360,9 +360,8 @@ class TestCleanupOnlyWhatWeMade:
         gone.wait()
         out = tmp_path / "o.nc"
         lock = tmp_path / "o.nc.lock"
-        lock.write_text(json.dumps({"pid": gone.pid, "host": os.uname().nodename,
-                                    "started": "2026-01-01T00:00:00"}))
         import socket
+
         lock.write_text(json.dumps({"pid": gone.pid, "host": socket.gethostname(),
                                     "started": "2026-01-01T00:00:00"}))
         script = textwrap.dedent(f"""
