@@ -5,6 +5,11 @@ One rule decides whether saved chunks may be reused: the **evaluation hash**
 (which every chunk file keeps and which are compared chunk by chunk). Analysis-only changes
 (failure policy, bootstrap resamples, thresholds, PCE order, ...) do not enter it, so they
 reuse every chunk, for runs and sweeps alike.
+
+Every chunk file also proves itself: it carries a stamp (:func:`chunk_stamp`: the evaluation
+hash, its place in the run, the SHA-256 of its design rows and of all its arrays) that must
+be the one this run would give it, so a lost or edited ``manifest.json`` costs only
+recomputation, and a damaged chunk is recomputed alone.
 """
 
 from __future__ import annotations
