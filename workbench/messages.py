@@ -96,16 +96,21 @@ def entry_point_object(ep, cls: type, group: str):
         an object of another name.
     """
     kind = cls.__name__
+    where = f"{kind.lower()} {ep.name!r}: its entry point {ep.value} (group {group!r})"
     try:
         obj = ep.load()
         if not isinstance(obj, cls) and callable(obj):
             obj = obj()
     except Exception as exc:  # noqa: BLE001 - a broken package: one line naming it
-        raise ValueError(f"{kind.lower()} {ep.name!r}: its entry point {ep.value} (group "
-                         f"{group!r}) failed to load: {exc}") from None
+        reason = str(exc).splitlines()[0] if str(exc) else ""
+        raise ValueError(f"{where} failed to load ({type(exc).__name__}: {reason}): fix or "
+                         f"reinstall the package that provides it, or choose another "
+                         f"{kind.lower()}") from None
     if not isinstance(obj, cls):
-        raise ValueError(f"entry point {ep.name!r} ({ep.value}) of group {group!r} gives "
-                         f"{type(obj).__name__}, not a workbench {kind}")
+        raise ValueError(f"{where} gives {type(obj).__name__}, not a workbench {kind} (a "
+                         f"{kind}, a {kind} subclass or a factory returning one): fix the "
+                         f"package that provides it, or choose another {kind.lower()}")
     if obj.name != ep.name:
-        raise ValueError(f"entry point {ep.name!r} gives a {kind.lower()} named {obj.name!r}")
+        raise ValueError(f"{where} gives a {kind.lower()} named {obj.name!r}: the names must "
+                         "match")
     return obj
