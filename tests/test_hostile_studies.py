@@ -73,8 +73,8 @@ HAOR = textwrap.dedent("""
 
 
 def _ishi(**fixed) -> str:
-    text = ISHI + "".join(f"[parameters.x3]\ndistribution = \"uniform\"\nlow = -3.0\n"
-                          f"high = 3.0\n" for _ in [0])
+    text = ISHI + "".join("[parameters.x3]\ndistribution = \"uniform\"\nlow = -3.0\n"
+                          "high = 3.0\n" for _ in [0])
     for key, value in fixed.items():
         text = text.replace(f"{key} = 7.0", f"{key} = {value}")
     return text

@@ -281,8 +281,6 @@ def _rests_on(ds: xr.Dataset, f: Findings) -> None:
         fixed = json.loads(a.get("fixed_inputs") or "{}")
     except (TypeError, ValueError):
         fixed = {}
-    if isinstance(fixed, dict) and a.get("model") == "haor":
-        fixed.setdefault("preset", "realistic (the default)")
     if fixed:
         f.add("rests on", "fixed inputs: " + ", ".join(f"{k} = {v:g}" if isinstance(v, float)
                                                       else f"{k} = {v}"
