@@ -100,16 +100,41 @@ PPF_CASES = [s for s, _ in FAMILIES] + [
 
 
 @pytest.mark.parametrize("spec", PPF_CASES, ids=[str(s) for s in PPF_CASES])
-def test_transform_is_chaospys_inverse_cdf(spec):
-    """Reference: chaospy's ``inv`` of the marginal, bit for bit, at the clipped cube edges
-    as well."""
+def test_fast_inverse_cdf_equals_chaospy(spec):
+    """The numpy / scipy.special inverse CDF (no chaospy import) is chaospy's ``inv`` bit for
+    bit (the tolerance the brief asks, 1e-12 relative, is checked first), through
+    ``Problem.transform`` too, at the clipped cube edges as well."""
     from workbench.methods.distributions import UNIT_EPS
 
     u = np.random.default_rng(3).random(20000)
     u = np.clip(np.concatenate([u, [0.0, UNIT_EPS, 0.25, 0.5, 1.0 - UNIT_EPS, 1.0]]),
                 UNIT_EPS, 1.0 - UNIT_EPS)
     ref = np.asarray(make_distribution(spec).inv(u))
+    got = spec.family.ppf(u)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=0.0)
+    assert np.array_equal(got, ref)
     assert np.array_equal(Problem((spec,)).transform(u[:, None])[:, 0], ref)
+
+
+def test_sampling_and_sobol_analysis_import_no_chaospy():
+    """A design's inverse CDFs need no chaospy: a fresh process samples, analyses and lists
+    what it imported."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from workbench.methods import sobol\n"
+            "from workbench.methods.distributions import ParameterSpec, Problem\n"
+            "specs = [ParameterSpec(f'x{i}', d, p) for i, (d, p) in enumerate(["
+            "('uniform', {'low': 0, 'high': 1}), ('lognormal', {'mu': 0, 'sigma': 1}),"
+            "('truncnormal', {'mean': 0, 'std': 1, 'low': -1, 'high': 2}),"
+            "('beta', {'alpha': 2, 'beta': 3, 'low': 0, 'high': 1})])]\n"
+            "d = sobol.sample(Problem(tuple(specs)), 64, 5)\n"
+            "sobol.analyse(d, {'y': np.sin(d.values[:, 0]) + 7 * d.values[:, 1] ** 2})\n"
+            "print(sorted(m for m in ('chaospy',) if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.parametrize("d", [1, 5, 41])

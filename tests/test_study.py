@@ -851,7 +851,7 @@ def test_uniform_bounds_property(low, high):
 @pytest.mark.slow
 def test_validating_a_sobol_study_loads_neither_openturns_nor_chaospy():
     """Reference: the import system (a fresh process). Every validation imports the
-    reliability options, whose module imports OpenTURNS only inside its functions, and
+    reliability options, whose module loads OpenTURNS and chaospy only on first use, and
     ``scipy.special`` (0.2-0.3 s of ``haor validate``) only in the functions that use it."""
     import subprocess
     import sys

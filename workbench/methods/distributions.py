@@ -10,8 +10,10 @@ the points to input values through the inverse CDF of each input's marginal dist
 
 so one distribution story holds for Sobol', Morris, FAST, PCE and Monte Carlo alike (the
 complaint in SALib issue #274). The marginals are :mod:`chaospy` distributions, which also
-give the orthonormal polynomials of the PCE and the inverse CDF of every family
-(:meth:`Family.ppf`, chaospy's ``inv``).
+give the orthonormal polynomials of the PCE; the inverse CDF of every family
+(:meth:`Family.ppf`) is evaluated with numpy and :mod:`scipy.special` in the same arithmetic
+as chaospy's ``inv`` (its layers of shift, scale and bounds; ``tests/test_methods.py`` checks
+the two agree bit for bit), so sampling imports neither chaospy nor ``scipy.stats``.
 
 Families and parameters (``DISTRIBUTIONS``):
 
@@ -121,7 +123,10 @@ class Family(BaseModel):
         raise NotImplementedError
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
-        """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``."""
+        """Inverse CDF :math:`F^{-1}(u)` of ``u`` in (0, 1) (vectorised): chaospy's ``inv``.
+
+        The families override it with the same arithmetic in numpy and
+        :mod:`scipy.special` (no chaospy import)."""
         return np.asarray(self.chaospy().inv(np.asarray(u, dtype=float)), dtype=float)
 
     def support(self) -> tuple[float, float]:
@@ -152,6 +157,13 @@ class Uniform(Family):
 
         return ot.Uniform(self.low, self.high)
 
+    def ppf(self, u):
+        """x = (2u - 1) s + c, s = (b - a)/2, c = a + (b - a)/2: chaospy's U(-1, 1) scaled
+        to [a, b] (``LowerUpperDistribution``)."""
+        scale, shift = _lower_upper(self.low, self.high, -1.0, 1.0)
+        return _clipped((2 * np.asarray(u, dtype=float) - 1) * scale + shift,
+                        -1.0 * scale + shift, 1.0 * scale + shift)
+
 
 class LogUniform(Family):
     """``loguniform(low, high)``: ln X uniform on [ln low, ln high], ``0 < low``."""
@@ -172,6 +184,12 @@ class LogUniform(Family):
 
         return ot.LogUniform(math.log(self.low), math.log(self.high))
 
+    def ppf(self, u):
+        """x = e^(u (ln b - ln a) + ln a), within [e^ln a, e^ln b] (chaospy ``log_uniform``)."""
+        lo, up = np.atleast_1d(math.log(self.low)), np.atleast_1d(math.log(self.high))
+        return _clipped(np.e ** (np.asarray(u, dtype=float) * (up - lo) + lo), np.e ** lo,
+                        np.e ** up)
+
 
 class Normal(Family):
     """``normal(mean, std)``: N(mean, std^2), support (-inf, inf)."""
@@ -191,6 +209,15 @@ class Normal(Family):
         import openturns as ot
 
         return ot.Normal(self.mean, self.std)
+
+    def ppf(self, u):
+        """x = mu + sigma Phi^{-1}(u) (``scipy.special.ndtri``), Phi^{-1} within +-8.22 as
+        in chaospy."""
+        from scipy.special import ndtri
+
+        z = _clipped(ndtri(np.asarray(u, dtype=float)), -_NORMAL_BOUND, _NORMAL_BOUND)
+        return _clipped(z * self.std + self.mean, -_NORMAL_BOUND * self.std + self.mean,
+                        _NORMAL_BOUND * self.std + self.mean)
 
     def support(self):
         """Return ``(-inf, inf)``."""
@@ -249,6 +276,18 @@ class TruncNormal(Family):
                            "samples would fall outside the window; move mean closer, widen "
                            "std, or use uniform(low, high)")
 
+    def ppf(self, u):
+        """x = mu + sigma Phi^{-1}(Phi(a') + u (Phi(b') - Phi(a'))), a' = (low - mu)/sigma,
+        b' = (high - mu)/sigma (``ndtr``, ``ndtri``; chaospy ``trunc_normal``)."""
+        from scipy.special import ndtr, ndtri
+
+        mu, sigma = self.mean, self.std
+        a, b = ndtr((self.low - mu) / sigma), ndtr((self.high - mu) / sigma)
+        x = ndtri((b - a) * np.asarray(u, dtype=float) + a) * sigma + mu
+        lower = max(self.low, -_NORMAL_BOUND * sigma + mu)
+        upper = min(self.high, _NORMAL_BOUND * sigma + mu)
+        return _clipped(x, lower, upper)
+
 
 class LogNormal(Family):
     """``lognormal(mu, sigma)`` of ln X, support (0, inf)."""
@@ -268,6 +307,16 @@ class LogNormal(Family):
         import openturns as ot
 
         return ot.LogNormal(self.mu, self.sigma, 0.0)
+
+    def ppf(self, u):
+        """x = e^mu e^(sigma Phi^{-1}(u)) (``ndtri``), within [0, e^(6.37 sigma) e^mu] as in
+        chaospy's ``log_normal`` scaled by e^mu."""
+        from scipy.special import ndtri
+
+        a, scale = np.atleast_1d(self.sigma), np.atleast_1d(np.e ** self.mu)
+        top = np.e ** (a * 6.37)
+        x = _clipped(np.e ** (a * ndtri(np.asarray(u, dtype=float))), 0.0, top)
+        return _clipped(x * scale, 0.0, top * scale)
 
     def support(self):
         """Return ``(0, inf)``."""
@@ -304,6 +353,15 @@ class Triangular(Family):
 
         return ot.Triangular(self.low, self.mode, self.high)
 
+    def ppf(self, u):
+        """With c = (mode - low)/(high - low): t = sqrt(u c) for u < c, else
+        1 - sqrt(1 - c - u (1 - c)); x = low + (high - low) t (chaospy ``triangle``)."""
+        q = np.asarray(u, dtype=float)
+        c = (self.mode - self.low) * 1.0 / (self.high - self.low)
+        t = np.where(q < c, np.sqrt(q * c), 1 - np.sqrt(1 - c - q * (1 - c)))
+        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
+        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
+
 
 class Beta(Family):
     """``beta(alpha, beta, low, high)``: ``low + (high - low) B``, B ~ Beta(alpha, beta)."""
@@ -325,6 +383,33 @@ class Beta(Family):
         import openturns as ot
 
         return ot.Beta(self.alpha, self.beta, self.low, self.high)
+
+    def ppf(self, u):
+        """x = low + (high - low) I^{-1}_u(alpha, beta) (``scipy.special.betaincinv``)."""
+        from scipy.special import betaincinv
+
+        t = betaincinv(self.alpha, self.beta, np.asarray(u, dtype=float))
+        scale, shift = _lower_upper(self.low, self.high, 0.0, 1.0)
+        return _clipped(t * scale + shift, 0.0 * scale + shift, 1.0 * scale + shift)
+
+
+#: chaospy's bounds of the standard normal (``normal._lower``/``_upper``), which clip its
+#: inverse CDF.
+_NORMAL_BOUND = 8.22
+
+
+def _lower_upper(low: float, high: float, low0: float, high0: float):
+    """(scale, shift) mapping a standard family on [low0, high0] to [low, high], in chaospy's
+    ``LowerUpperDistribution`` arithmetic."""
+    span = np.atleast_1d(high) - np.atleast_1d(low)
+    return span / (high0 - low0), np.atleast_1d(low) - low0 * span / (high0 - low0)
+
+
+def _clipped(x: np.ndarray, lower, upper) -> np.ndarray:
+    """``x`` with values below ``lower`` or above ``upper`` replaced by them (chaospy's
+    bounds step of ``inv``)."""
+    x = np.where(x < lower, lower, x)
+    return np.where(x > upper, upper, x)
 
 
 def _choice_values(value):
