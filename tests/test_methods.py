@@ -116,9 +116,10 @@ def test_fast_inverse_cdf_equals_chaospy(spec):
     assert np.array_equal(Problem((spec,)).transform(u[:, None])[:, 0], ref)
 
 
-def test_sampling_and_sobol_analysis_import_no_chaospy():
-    """A design's inverse CDFs need no chaospy: a fresh process samples, analyses and lists
-    what it imported."""
+def test_sampling_and_sobol_analysis_import_neither_chaospy_nor_scipy_stats():
+    """A design's inverse CDFs need no chaospy; the Sobol' points and the intervals' t and
+    normal quantiles no ``scipy.stats`` (0.4-0.6 s of a small run): a fresh process samples,
+    analyses and lists what it imported."""
     import subprocess
     import sys
 
@@ -131,24 +132,65 @@ def test_sampling_and_sobol_analysis_import_no_chaospy():
             "('beta', {'alpha': 2, 'beta': 3, 'low': 0, 'high': 1})])]\n"
             "d = sobol.sample(Problem(tuple(specs)), 64, 5)\n"
             "sobol.analyse(d, {'y': np.sin(d.values[:, 0]) + 7 * d.values[:, 1] ** 2})\n"
-            "print(sorted(m for m in ('chaospy',) if m in sys.modules))\n")
+            "print(sorted(m for m in ('chaospy', 'scipy.stats') if m in sys.modules))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]"
 
 
-@pytest.mark.parametrize("d", [1, 5, 41])
-def test_sobol_points_of_any_block_are_those_of_the_whole_sequence(d):
-    """Reference: the first points of the same sequence drawn at once (the blocks of a
-    design are fast-forwarded to their first row)."""
+@pytest.mark.parametrize("d", [1, 2, 5, 16, 41, 2048])
+def test_sobol_points_equal_scipy_qmc_sobol(d):
+    """Reference: ``scipy.stats.qmc.Sobol(d, scramble=True, seed=s)`` fast-forwarded to
+    ``start``; the workbench's numpy generator (no ``scipy.stats`` import) gives the same
+    bits for any block, across the 2^10 and 2^20 boundaries of its XOR tables too."""
+    from scipy.stats import qmc
+
     from workbench.methods._design import sobol_unit_points
 
-    for seed in (7, 20261213):
-        whole = sobol_unit_points(d, 3000, seed)
-        for start, n in [(0, 1), (5, 2000), (1020, 20), (2990, 10), (11, 0)]:
-            assert np.array_equal(sobol_unit_points(d, n, seed, start), whole[start:start + n])
+    for seed, start, n in [(1, 0, 1), (7, 0, 1024), (20261213, 5, 3000), (3, 1020, 20),
+                           (4, 2 ** 20 - 7, 30), (99, 2 ** 20 + 3, 500), (8, 11, 0)]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            engine = qmc.Sobol(d, scramble=True, seed=seed)
+            if start:
+                engine.fast_forward(start)
+            ref = engine.random(n)
+        got = sobol_unit_points(d, n, seed, start)
+        assert got.shape == ref.shape and np.array_equal(got, ref), (seed, start, n)
     with pytest.raises(ValueError, match=r"at most 2\*\*30 distinct Sobol"):
         sobol_unit_points(d, 8, 1, 2 ** 30 - 4)
+
+
+def test_the_shipped_direction_numbers_are_scipys():
+    """The deliberate deviation's data (docs/performance.md): the shipped Joe & Kuo table is
+    the one scipy's ``qmc.Sobol`` uses, for every shipped dimension."""
+    import scipy.stats  # noqa: F401 - scipy's own copy, read here as the reference only
+    from pathlib import Path
+
+    from workbench.methods import _design
+
+    ours = np.load(Path(_design.__file__).with_name("sobol_direction_numbers.npz"))
+    theirs = np.load(Path(scipy.stats.__file__).with_name("_sobol_direction_numbers.npz"))
+    n = _design.SHIPPED_DIMENSIONS
+    assert ours["poly"].shape == (n,) and ours["vinit"].shape == (n, 18)
+    assert np.array_equal(ours["poly"], theirs["poly"][:n])
+    assert np.array_equal(ours["vinit"], theirs["vinit"][:n])
+
+
+def test_sobol_points_beyond_the_shipped_dimensions_come_from_scipy(monkeypatch):
+    """Reference: scipy's engine. Beyond the shipped direction numbers (or without them) the
+    generator calls ``scipy.stats.qmc.Sobol``: the same points, not an error."""
+    from workbench.methods import _design
+
+    got = _design.sobol_unit_points(3, 40, 11, 5)
+    monkeypatch.setattr(_design, "_direction_numbers", lambda d: None)
+    _design._xor_tables.cache_clear()
+    try:
+        assert _design._xor_tables(3, 11) is None  # the numpy path is off
+        fallback = _design.sobol_unit_points(3, 40, 11, 5)
+    finally:
+        _design._xor_tables.cache_clear()
+    assert np.array_equal(fallback, got)
 
 
 def test_transform_is_finite_at_the_cube_edges_and_respects_support():

@@ -7,6 +7,7 @@ order or a layout that the sampler did not produce (SALib issues #172 and #397).
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import numbers
 import warnings
@@ -302,24 +303,118 @@ def warn_not_power_of_two(method: str, n: int, what: str) -> None:
 
 SOBOL_BITS = 30  # scipy.stats.qmc.Sobol's default: points are integers / 2^30
 
+#: Dimensions of the shipped direction numbers: a Saltelli design of up to 1023 inputs
+#: (2d columns; the study schema's limit is 1000 inputs).
+SHIPPED_DIMENSIONS = 2048
+_TABLE_BITS = 10  # gray(k) is looked up 10 bits at a time (three tables of 1024 rows)
+
+
+@functools.lru_cache(maxsize=8)
+def _direction_numbers(d: int) -> np.ndarray | None:
+    """Return the Sobol' direction numbers ``v[j, b]`` (dimension j, bit b, scaled to
+    ``SOBOL_BITS`` bits), or None when the data are not found.
+
+    The primitive polynomials and initial numbers are Joe & Kuo's D(6) set
+    (``new-joe-kuo-6.21201``; S. Joe and F. Y. Kuo, SIAM J. Sci. Comput. 30, 2635, 2008), for
+    the first :data:`SHIPPED_DIMENSIONS` dimensions, shipped with the workbench
+    (``sobol_direction_numbers.npz``, the table scipy's ``qmc.Sobol`` uses; beyond them
+    scipy's engine is called). The remaining numbers follow Bratley & Fox's recurrence (ACM
+    TOMS 14, 88, 1988, Sec. 2): ``m_k = 2 a_1 m_{k-1} ^ 4 a_2 m_{k-2} ^ ... ^ 2^s m_{k-s} ^
+    m_{k-s}``, then ``v[j, b] = m_b 2^(bits-1-b)``."""
+    if d > SHIPPED_DIMENSIONS:
+        return None
+    from pathlib import Path
+
+    with np.load(Path(__file__).with_name("sobol_direction_numbers.npz")) as data:
+        poly, vinit = data["poly"][:d].astype(np.int64), data["vinit"][:d].astype(np.int64)
+    if len(poly) < d:
+        return None
+    v = np.zeros((d, SOBOL_BITS), np.int64)
+    v[0] = 1
+    for j in range(1, d):
+        s = int(poly[j]).bit_length() - 1
+        v[j, :s] = vinit[j, :s]
+        for b in range(s, SOBOL_BITS):
+            m = v[j, b - s] ^ (v[j, b - s] << s)
+            for k in range(1, s):
+                if (poly[j] >> (s - k)) & 1:
+                    m ^= v[j, b - k] << k
+            v[j, b] = m
+    v <<= np.arange(SOBOL_BITS - 1, -1, -1)
+    v.flags.writeable = False  # cached: shared by every call
+    return v
+
+
+def _scrambled(v: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Return Matousek's linear matrix scramble and digital shift of the direction numbers
+    ``v`` (LMS + shift; J. Matousek, J. Complexity 14, 527, 1998).
+
+    Bit q (from the most significant) of a scrambled number is ``sum_r L[q, r] v_r mod 2``
+    with L a random unit lower-triangular bit matrix per dimension; the shift is a random
+    integer XOR-ed into every point. The random bits are drawn in scipy's order (the shift's
+    ``d x bits``, then the ``d x bits x bits`` matrices), so the points equal
+    ``scipy.stats.qmc.Sobol(d, scramble=True, rng=rng)``'s."""
+    d, bits = v.shape
+    shift = rng.integers(2, size=(d, bits), dtype=np.uint32).astype(np.int64) @ (
+        np.int64(1) << np.arange(bits))
+    lower = np.tril(rng.integers(2, size=(d, bits, bits), dtype=np.uint32)).astype(np.int64)
+    lower[:, np.arange(bits), np.arange(bits)] = 1
+    msb_first = np.arange(bits - 1, -1, -1)
+    v_bits = (v[:, :, None] >> msb_first) & 1                      # (dim, column, bit q)
+    new_bits = np.einsum("dqr,dcr->dcq", lower, v_bits) & 1
+    return (new_bits << msb_first).sum(axis=2), shift
+
 
 def sobol_unit_points(d: int, n: int, seed: int, start: int = 0) -> np.ndarray:
     """Return points ``start .. start + n - 1`` of the scrambled Sobol' sequence of
-    ``scipy.stats.qmc.Sobol(d, scramble=True, seed=seed)`` (Joe & Kuo's direction numbers,
-    Matousek's linear matrix scramble and digital shift), fast-forwarded to ``start``: any
-    block holds the same points as the whole sequence."""
-    from scipy.stats import qmc
+    ``scipy.stats.qmc.Sobol(d, scramble=True, seed=seed)``, bit for bit.
 
+    Point k is ``(shift ^ XOR of the scrambled v[:, b] over the bits b of gray(k)) / 2^30``
+    with ``gray(k) = k ^ (k >> 1)`` (Antonov & Saleev's Gray-code order, the order scipy
+    draws them in), so any block is computed at once: three tables of the XORs over 10 bits
+    of gray(k) each, three gathers. Computed with numpy, without importing
+    ``scipy.stats``; scipy's own engine is used if its data file is missing.
+    ``tests/test_methods.py`` compares the two."""
     if start + n > 2 ** SOBOL_BITS:
         raise ValueError(f"at most 2**{SOBOL_BITS} distinct Sobol' points can be generated; "
                          f"points {start} to {start + n - 1} were asked for")
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
-        # seed=, not rng=: scipy draws the scramble from default_rng(seed) only for seed=
-        engine = qmc.Sobol(d, scramble=True, seed=seed)
-        if start:
-            engine.fast_forward(start)
-        return engine.random(n)
+    scrambled = _xor_tables(d, seed) if d else None
+    if scrambled is None:               # scipy's engine (and its error for d > 21201)
+        from scipy.stats import qmc
+
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*balance properties of Sobol.*")
+            engine = qmc.Sobol(d, scramble=True, seed=seed)
+            if start:
+                engine.fast_forward(start)
+            return engine.random(n)
+    tables, shift = scrambled
+    gray = np.arange(start, start + n, dtype=np.int64)
+    gray ^= gray >> 1
+    points = np.broadcast_to(shift, (n, d)).copy()
+    for b, table in zip(range(0, SOBOL_BITS, _TABLE_BITS), tables):
+        points ^= table[(gray >> b) & ((1 << _TABLE_BITS) - 1)]
+    return points * (1.0 / 2 ** SOBOL_BITS)
+
+
+@functools.lru_cache(maxsize=64)
+def _xor_tables(d: int, seed: int) -> tuple[tuple[np.ndarray, ...], np.ndarray] | None:
+    """The scrambled sequence of ``(d, seed)`` as XOR tables: for each group of
+    ``_TABLE_BITS`` bits of gray(k), ``t[g] = XOR of the scrambled v[:, b]`` over the set
+    bits b of g, built by doubling (``t[2^b + g] = t[g] ^ v[:, b]``); and the shift. None
+    without the direction numbers."""
+    v = _direction_numbers(d)
+    if v is None:
+        return None
+    sv, shift = _scrambled(v, np.random.default_rng(seed))
+    tables = []
+    for b in range(0, SOBOL_BITS, _TABLE_BITS):
+        table = np.zeros((1, d), np.uint32)
+        for column in sv[:, b:b + _TABLE_BITS].T.astype(np.uint32):
+            table = np.concatenate([table, table ^ column])
+        table.flags.writeable = False
+        tables.append(table)
+    return tuple(tables), shift.astype(np.uint32)
 
 
 @dataclass(frozen=True)
