@@ -99,8 +99,9 @@ def test_form_far_tail_does_not_underflow():
 
 
 def test_model_is_called_in_blocks():
-    """Reference: the call shapes themselves. A FORM gradient is one block of 2d points; a
-    subset-simulation Markov step one block of p0 N points (the number of chains)."""
+    """Reference: the call shapes themselves. A FORM gradient is one block of 2d points, the
+    check of a design point one block of 2 d^2 + 1; a subset-simulation Markov step one block
+    of p0 N points (the number of chains)."""
     sizes = []
 
     def model(x):
@@ -108,7 +109,8 @@ def test_model_is_called_in_blocks():
         return linear_model(x)
 
     res = form(model, linear_marginals(), LINEAR_EVENT)
-    assert 2 * len(A) in sizes and max(sizes) == 2 * len(A)
+    d = len(A)
+    assert 2 * d in sizes and set(sizes) <= {1, 2 * d, 2 * d * d + 1}
     assert sum(sizes) == res.evaluations
     sizes.clear()
     res = subset(model, linear_marginals(), Event("y", 2.0 * np.linalg.norm(A), ">="),

@@ -176,6 +176,9 @@ class ReliabilityResult:
     level_probabilities: np.ndarray | None = None
     level_conditional_probabilities: np.ndarray | None = None
     details: dict = field(default_factory=dict)
+    #: One line when the result must not be trusted as it stands ("" otherwise), naming a
+    #: method that does not need what failed (stored as the archive's ``reliability_warning``).
+    warning: str = ""
 
     def to_dataset(self) -> xr.Dataset:
         """Return the result as an :class:`xarray.Dataset` with the archive's variable names
@@ -213,9 +216,15 @@ class ReliabilityResult:
             put(ds, N.LEVEL_CONDITIONAL_PROBABILITY, (N.LEVEL,),
                 self.level_conditional_probabilities, "1",
                 "conditional probability P(F_k | F_k-1) per subset level")
+        if "design_point_checks_passed" in self.details:
+            put(ds, DESIGN_POINT_CHECKED, (), np.int8(self.details["design_point_checks_passed"]),
+                "1", "1 if the design point passed the optimality checks (on the limit state, "
+                "gradient parallel to it, a minimum of the distance)")
         ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
                         event_direction=self.event.direction,
                         event_threshold=self.event.threshold, message=self.message)
+        if self.warning:
+            ds.attrs["reliability_warning"] = self.warning
         return ds
 
     def summary(self) -> str:
@@ -227,6 +236,8 @@ class ReliabilityResult:
                  f"{self.reliability_index:.4f}, {self.evaluations} evaluations"
                  f" ({self.failed_evaluations} failed)",
                  f"  converged: {self.converged} ({self.message})"]
+        if self.warning:
+            lines.append(f"  WARNING: {self.warning}")
         if np.all(np.isfinite(self.design_point_physical)):
             lines.append("  design point (what must be true):")
             for i, name in enumerate(self.names):
@@ -534,11 +545,14 @@ def _value_at(wrapped: _Model, x: np.ndarray, method: str, names, where: str, ad
 
 
 def _analytical(method, model, marginals, event, start, solver, seed, on_failure,
-                max_iterations, tolerance, limit_state_tolerance, formula="breitung"):
-    """FORM or SORM (OpenTURNS), the design point checked on the limit state."""
-    import openturns as ot
-
+                max_iterations, tolerance, limit_state_tolerance, formula="breitung",
+                starts="axes"):
+    """FORM or SORM (OpenTURNS) from the median, then the design-point search and checks
+    (:func:`_search_design_points`): further starts, optimality checks, the system's
+    probability from every design point found."""
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
+    if starts not in STARTS:
+        raise ValueError("starts: " + unknown_name_message("starts", starts, STARTS))
     x0 = _start(joint, names, start)
     tolerance = _check_positive("tolerance", tolerance, 1.0)
     y_ref = _value_at(wrapped, np.array(x0, dtype=float), method, names, "starting point",
@@ -547,9 +561,33 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
     if limit_state_tolerance is None:
         limit_state_tolerance = 1e-8 * max(1.0, g_ref)
     limit_state_tolerance = _check_positive("limit_state_tolerance", limit_state_tolerance)
-    algo = _solver(solver, _check_int("max_iterations", max_iterations, 1), tolerance,
-                   limit_state_tolerance)
-    algo.setStartingPoint(x0)  # OpenTURNS: the starting point is given in physical space
+    max_iterations = _check_int("max_iterations", max_iterations, 1)
+    run = functools.partial(_one_run, joint=joint, names=names, wrapped=wrapped,
+                            ot_event=ot_event, event=event, solver=solver,
+                            max_iterations=max_iterations, tolerance=tolerance,
+                            limit_state_tolerance=limit_state_tolerance, g_ref=g_ref,
+                            formula=formula)
+    try:
+        primary = run(method, x0)
+    except RuntimeError as exc:  # e.g. a zero gradient at the median: restart elsewhere
+        if starts == "median" or isinstance(exc, FailedEvaluationError) \
+                or wrapped.error is not None:
+            raise
+        primary = exc
+    primary_y = float(event.limit_state(y_ref))
+    if isinstance(primary, ReliabilityResult):
+        primary.details["limit_state_at_start"] = primary_y
+    return _search_design_points(method, primary, run, joint, names, wrapped, event, starts,
+                                 formula)
+
+
+def _one_run(method, x0, *, joint, names, wrapped, ot_event, event, solver, max_iterations,
+             tolerance, limit_state_tolerance, g_ref, formula):
+    """One OpenTURNS FORM/SORM run from the physical start ``x0``: its result."""
+    import openturns as ot
+
+    algo = _solver(solver, max_iterations, tolerance, limit_state_tolerance)
+    algo.setStartingPoint(ot.Point(np.asarray(x0, dtype=float).tolist()))
     analysis = (ot.FORM if method == "form" else ot.SORM)(algo, ot_event)
     try:
         wrapped.run(analysis.run)
@@ -573,7 +611,6 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
     hit_limit = n_iter >= algo.getMaximumIterationNumber()
     details = {"hasofer_index": beta, "solver": solver, "iterations": n_iter,
                "limit_state_at_design_point": g_star,
-               "limit_state_at_start": float(event.limit_state(y_ref)),
                "origin_in_event": origin_in, "start": np.array(x0, dtype=float)}
     # scipy.special here, not at the top: every study validation imports this module, and
     # scipy.special took 0.2-0.3 s of `haor validate`
@@ -606,6 +643,225 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
         importance_factors=_factors(u_star) if beta > 0 else _nan(len(names)),
         coefficient_of_variation=math.nan, converged=converged,
         message=message + _failed_note(wrapped), details=details)
+
+
+#: FORM's starts: ``"axes"`` the median and ``2 d`` points on the axes of standard space
+#: (radius ``beta`` of the median's run, clipped to [1, 6]); ``"median"`` the median only.
+STARTS: tuple[str, ...] = ("axes", "median")
+_CHECK_STEP = 1e-3  # standard-space finite-difference step of the design-point checks
+_PARALLEL_TOLERANCE = 1e-3  # largest 1 - cos(u*, -grad g) of a design point
+_AXIS_RADIUS = (1.0, 6.0)
+#: Archive variable: 1 if the reported design point passed the optimality checks.
+DESIGN_POINT_CHECKED = "design_point_checks_passed"
+NO_DESIGN_POINT_METHOD = "subset"  # the method named when FORM's checks fail
+
+
+def _check_point(wrapped: _Model, inverse, event: Event, u: np.ndarray) -> dict:
+    """The optimality conditions of a design point ``u`` (standard space), from one block of
+    ``2 d^2 + 1`` points (centred differences, step ``_CHECK_STEP``): the gradient of ``g``
+    parallel to ``u`` (and not zero), and ``u`` a minimum of ``|u|`` on ``g = 0``: every main
+    curvature ``kappa_i`` of the limit state with ``1 + beta kappa_i > 0`` (a saddle or a
+    kink has one below 0). Returns ``ok``, ``reasons``, ``cos``, ``curvatures``."""
+    import openturns as ot
+
+    d, h = len(u), _CHECK_STEP
+    axial = np.tile(u, (2 * d, 1))
+    k = np.arange(2 * d)
+    axial[k, k // 2] += np.tile([h, -h], d)
+    ii, jj = np.triu_indices(d, 1)
+    pi, pj = np.repeat(ii, 4), np.repeat(jj, 4)
+    pairs = np.tile(u, (len(pi), 1))
+    k = np.arange(len(pi))
+    pairs[k, pi] += np.tile([h, h, -h, -h], len(ii))
+    pairs[k, pj] += np.tile([h, -h, h, -h], len(ii))
+    U = np.vstack([u[None, :], axial, pairs])
+    X = np.array(inverse(ot.Sample(U)), dtype=float)
+    failed = wrapped.failed
+    try:
+        y = wrapped._block(X).reshape(-1)
+    except FailedEvaluationError:
+        wrapped.error = None
+        return {"ok": False, "reasons": ["the model failed next to the point"], "cos": math.nan,
+                "curvatures": np.array([])}
+    if wrapped.failed > failed:
+        return {"ok": False, "reasons": ["the model failed next to the point"], "cos": math.nan,
+                "curvatures": np.array([])}
+    g = event.limit_state(y)
+    ga, gp = g[1:2 * d + 1].reshape(d, 2), g[2 * d + 1:].reshape(-1, 4)
+    grad = (ga[:, 0] - ga[:, 1]) / (2 * h)
+    hess = np.diag((ga[:, 0] - 2 * g[0] + ga[:, 1]) / h**2)
+    hess[ii, jj] = hess[jj, ii] = (gp[:, 0] - gp[:, 1] - gp[:, 2] + gp[:, 3]) / (4 * h * h)
+    beta, norm = float(np.linalg.norm(u)), float(np.linalg.norm(grad))
+    reasons = []
+    if not norm > 1e-12 * max(1.0, abs(float(g[0]))):
+        return {"ok": False, "reasons": ["zero gradient of the limit state"], "cos": math.nan,
+                "curvatures": np.array([])}
+    alpha = -grad / norm
+    cos = float(alpha @ u / beta) if beta > 0 else 1.0
+    if 1.0 - cos > _PARALLEL_TOLERANCE:
+        reasons.append("the gradient is not parallel to the point (angle "
+                       f"{math.degrees(math.acos(max(-1.0, min(1.0, cos)))):.2g} degrees)")
+    proj = np.eye(d) - np.outer(alpha, alpha)
+    w, v = np.linalg.eigh(proj @ hess @ proj / norm)
+    curv = np.sort(np.delete(w, int(np.argmax(np.abs(v.T @ alpha)))))
+    if curv.size and not float(np.min(1.0 + beta * curv)) > 0:
+        reasons.append("not a minimum of the distance (1 + beta kappa = "
+                       f"{float(np.min(1.0 + beta * curv)):.3g} <= 0: a saddle or a kink)")
+    return {"ok": not reasons, "reasons": reasons, "cos": cos, "curvatures": curv}
+
+
+def _series_probability(log10_p: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
+    """``P(union of the half-spaces)`` of design points ``u`` (k, d) whose own probabilities
+    are ``10^log10_p``: Ditlevsen's bounds (1979) with the bivariate normal of the FORM
+    planes (correlation ``alpha_j . alpha_k``). Returns ``(log10 upper, upper, lower)``; the
+    upper bound is reported. Below 1e-250 the pairwise terms are left out (the upper bound
+    stays one)."""
+    import openturns as ot
+
+    order = np.argsort(-log10_p)
+    lp, u = log10_p[order], u[order]
+    beta = np.linalg.norm(u, axis=1)
+    alpha = u / beta[:, None]
+    top = float(lp[0])
+    p = 10.0 ** (lp - top)  # scaled by the largest
+    upper, lower = float(p[0]), float(p[0])
+    for k in range(1, len(lp)):
+        joint = np.zeros(k)
+        if top > -250:
+            for j in range(k):
+                rho = float(np.clip(alpha[j] @ alpha[k], -0.999999, 0.999999))
+                biv = ot.Normal([0.0, 0.0], [1.0, 1.0], ot.CorrelationMatrix(2, [1, rho, rho, 1]))
+                joint[j] = min(float(biv.computeCDF([-beta[j], -beta[k]])) / 10.0**top,
+                               p[j], p[k])
+        upper += p[k] - float(joint.max())
+        lower += max(0.0, p[k] - float(joint.sum()))
+    log10_upper = top + math.log10(upper)
+    return log10_upper, 10.0**log10_upper, 10.0**top * lower
+
+
+def _search_design_points(method, primary, run, joint, names, wrapped, event, starts, formula):
+    """Further FORM starts, the optimality checks of every distinct point found and the
+    system's probability from every design point that passes them (``docs/reliability.md``).
+
+    ``primary`` is the median's result (or the exception it raised, e.g. a zero gradient).
+    """
+    from scipy.special import log_ndtr
+
+    d = len(names)
+    candidates = [("median", primary)]
+    if isinstance(primary, ReliabilityResult) and primary.details["origin_in_event"]:
+        primary.details["design_point_checks"] = "not done: the medians are in the event"
+        return primary
+    if starts == "axes":
+        beta0 = primary.details["hasofer_index"] if isinstance(primary, ReliabilityResult) \
+            else 3.0
+        radius = min(max(beta0, _AXIS_RADIUS[0]), _AXIS_RADIUS[1])
+        inverse = joint.getInverseIsoProbabilisticTransformation()
+        directions = [(f"{'+' if sign > 0 else '-'}{names[i]}", sign * np.eye(d)[i])
+                      for i in range(d) for sign in (1.0, -1.0)]
+        if d <= 3:  # and the diagonals, cheap in few dimensions
+            directions += [(f"{names[i]}{'+' if a > 0 else '-'}{names[j]}{'+' if b > 0 else '-'}",
+                            (a * np.eye(d)[i] + b * np.eye(d)[j]) / math.sqrt(2.0))
+                           for i in range(d) for j in range(i + 1, d)
+                           for a in (1.0, -1.0) for b in (1.0, -1.0)]
+        for name, direction in directions:
+            if True:
+                u0 = radius * direction
+                label = f"start {radius:.3g} sd along {name}"
+                try:
+                    x0 = np.array(inverse(u0.tolist()), dtype=float)
+                    candidates.append((label, run("form", x0)))
+                except RuntimeError as exc:  # a failed start is recorded, not fatal
+                    if wrapped.error is not None and \
+                            not isinstance(wrapped.error, FailedEvaluationError):
+                        raise
+                    wrapped.error = None
+                    candidates.append((label, exc))
+    found = [(label, r) for label, r in candidates if isinstance(r, ReliabilityResult)
+             and r.converged and not r.details["origin_in_event"]]
+    if not found:
+        if isinstance(primary, ReliabilityResult):
+            primary.converged = False
+            primary.warning = (f"{method.upper()}: no start reached a design point on the limit "
+                               f"state: P is unreliable; use {NO_DESIGN_POINT_METHOD} (needs no "
+                               "design point)")
+            return primary
+        raise primary
+    inverse = joint.getInverseIsoProbabilisticTransformation()
+    distinct: list[dict] = []
+    for label, r in found:
+        u = r.design_point_standard
+        beta = float(np.linalg.norm(u))
+        if any(np.linalg.norm(u - q["u"]) <= 1e-2 * max(1.0, beta) for q in distinct):
+            continue
+        check = _check_point(wrapped, inverse, event, u)
+        distinct.append({"u": u, "beta": beta, "start": label, "result": r, **check})
+    valid = [q for q in distinct if q["ok"]]
+    rejected = [q for q in distinct if not q["ok"]]
+    head = primary if isinstance(primary, ReliabilityResult) else found[0][1]
+    details = dict(head.details)
+    details.update({
+        "starts": len(candidates),
+        "start_failures": [f"{label}: {str(r).splitlines()[0][:160]}" for label, r in candidates
+                           if not isinstance(r, ReliabilityResult)],
+        "design_points_standard": np.array([q["u"] for q in valid]).reshape(-1, d),
+        "design_point_betas": np.array([q["beta"] for q in valid]),
+        "design_point_curvatures": [q["curvatures"] for q in valid],
+        "rejected_points_standard": np.array([q["u"] for q in rejected]).reshape(-1, d),
+        "rejected_point_reasons": ["; ".join(q["reasons"]) for q in rejected],
+        "single_start_probability": (primary.probability
+                                     if isinstance(primary, ReliabilityResult) else math.nan),
+    })
+    if not valid:
+        best = min(distinct, key=lambda q: q["beta"])
+        res = primary if isinstance(primary, ReliabilityResult) else best["result"]
+        res.details = details
+        res.details["design_point_checks_passed"] = False
+        res.converged = False
+        res.warning = (f"{method.upper()}: the design point fails its optimality checks ("
+                       f"{'; '.join(best['reasons'])}): P may be wrong by orders of magnitude; "
+                       f"use {NO_DESIGN_POINT_METHOD} (needs no design point)")
+        res.evaluations, res.failed_evaluations = wrapped.evaluations, wrapped.failed
+        return res
+    valid.sort(key=lambda q: q["beta"])
+    best = valid[0]
+    res = best["result"]
+    details["design_point_checks_passed"] = True
+    lp_form = np.array([float(log_ndtr(-q["beta"])) / _LN10 for q in valid])
+    single = (len(valid) == 1 and isinstance(primary, ReliabilityResult)
+              and res is primary and method == "form")
+    if method == "sorm" and len(valid) == 1 and res is primary:
+        single = True  # OpenTURNS' SORM at the median's design point, as before
+    if method == "sorm" and not single:
+        lp = np.array([lf - 0.5 * float(np.sum(np.log1p(q["beta"] * q["curvatures"]))) / _LN10
+                       for lf, q in zip(lp_form, valid)])
+    else:
+        lp = lp_form
+    log10_p, p_upper, p_lower = _series_probability(lp, np.array([q["u"] for q in valid]))
+    details.update({"system_probability_upper": p_upper, "system_probability_lower": p_lower,
+                    "design_points": len(valid)})
+    if not single:
+        res = ReliabilityResult(**{**res.__dict__})
+        res.method = method
+        res.probability, res.log10_probability = 10.0**log10_p, log10_p
+        res.reliability_index = _index_from_log10(log10_p)
+    res.details = details
+    res.converged = True
+    res.evaluations, res.failed_evaluations = wrapped.evaluations, wrapped.failed
+    notes = []
+    if len(valid) > 1:
+        betas = ", ".join(f"{q['beta']:.3g}" for q in valid)
+        notes.append(f"{len(valid)} design points (beta {betas}): "
+                     f"P from all of them (series system, Ditlevsen's upper bound; "
+                     f"{'Breitung per point' if method == 'sorm' else 'first order'})")
+    if rejected:
+        notes.append(f"{len(rejected)} other stationary point(s) rejected ("
+                     f"{rejected[0]['reasons'][0]})")
+    if not isinstance(primary, ReliabilityResult):
+        notes.append(f"the median start failed ({str(primary).splitlines()[0][:100]}); "
+                     "restarted from the axes")
+    res.message = "; ".join(["design point(s) checked"] + notes) + _failed_note(wrapped)
+    return res
 
 
 def _sorm_probability(res, formula, beta, origin_in, log10_form, details):
@@ -648,8 +904,8 @@ def _index_from_log10(log10_p: float) -> float:
 
 def form(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
          seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
-         tolerance: float = 1e-10, limit_state_tolerance: float | None = None
-         ) -> ReliabilityResult:
+         tolerance: float = 1e-10, limit_state_tolerance: float | None = None,
+         starts: str = "axes") -> ReliabilityResult:
     """First-order reliability method (OpenTURNS ``FORM``).
 
     Finds the design point ``u*`` (the point of the event closest to the origin of standard
@@ -676,22 +932,31 @@ def form(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     limit_state_tolerance : float, optional
         Largest ``|g|`` accepted at the design point (default ``1e-8 max(1, |g(start)|)``);
         raise it for a model known only to some precision (an inner root-finding, an ODE).
+    starts : {"axes", "median"}
+        ``"axes"`` (default): besides the median, ``2 d`` starts on the axes of standard
+        space at radius ``beta`` (of the median's run, clipped to [1, 6]; 3 if it failed, e.g.
+        on a zero gradient); every distinct point reached is checked (one block of ``2 d^2 +
+        1`` points: on the limit state, gradient parallel to it, ``1 + beta kappa_i > 0``)
+        and ``P`` is the series-system probability of all that pass (Ditlevsen's upper
+        bound; ``details``: ``design_points_standard``, ``design_point_betas``,
+        ``rejected_point_reasons``, ``single_start_probability``). ``"median"``: one run.
 
     Returns
     -------
     ReliabilityResult
         NaN interval; ``converged`` False if the solver stopped off the limit state or at
-        ``max_iterations``. Bad arguments raise ``ValueError`` (naming them), a solver that
+        ``max_iterations``, or if no point passes the checks (then ``warning`` says so and
+        names subset simulation). Bad arguments raise ``ValueError`` (naming them), a solver that
         stops off the limit state by more than ``limit_state_tolerance`` ``RuntimeError``.
     """
     return _analytical("form", model, marginals, event, start, solver, seed, on_failure,
-                       max_iterations, tolerance, limit_state_tolerance)
+                       max_iterations, tolerance, limit_state_tolerance, starts=starts)
 
 
 def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = "AbdoRackwitz",
          seed: int = 0, on_failure: str = "error", max_iterations: int = 100,
          tolerance: float = 1e-10, limit_state_tolerance: float | None = None,
-         formula: str = "breitung") -> ReliabilityResult:
+         formula: str = "breitung", starts: str = "axes") -> ReliabilityResult:
     """Second-order reliability method (OpenTURNS ``SORM``).
 
     FORM's design point, the main curvatures ``kappa_i`` of the limit state there (a
@@ -704,7 +969,7 @@ def sorm(model: Callable, marginals, event: Event, *, start=None, solver: str = 
     if formula not in SORM_FORMULAS:
         raise ValueError("formula: " + unknown_name_message("formula", formula, SORM_FORMULAS))
     return _analytical("sorm", model, marginals, event, start, solver, seed, on_failure,
-                       max_iterations, tolerance, limit_state_tolerance, formula)
+                       max_iterations, tolerance, limit_state_tolerance, formula, starts)
 
 
 # Simulation: subset and importance sampling
@@ -828,67 +1093,109 @@ def subset(model: Callable, marginals, event: Event, *, n_per_level: int = 10000
 
 
 def importance_sampling(model: Callable, marginals, event: Event, *, design_point,
-                        n: int = 10000, seed: int = 0, on_failure: str = "error"
-                        ) -> ReliabilityResult:
-    """Importance sampling around a design point (OpenTURNS ``ProbabilitySimulationAlgorithm``
-    with an ``ImportanceSamplingExperiment``).
+                        n: int = 10000, seed: int = 0, on_failure: str = "error",
+                        defensive: float = 0.1) -> ReliabilityResult:
+    """Importance sampling around every design point found, with a defensive component.
 
-    ``n`` points (one block) of ``N(u*, I)`` in standard space around ``design_point`` (the
-    physical point, array_like (d,), or a FORM/SORM result), weighted by ``phi(u) / phi(u -
-    u*)``: ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``, with the normal (CLT) 95 % interval of this
-    mean clipped at 0. The other arguments and the errors are those of :func:`form`.
+    ``n`` points (one block) drawn i.i.d. in standard space from the mixture
+    ``q(u) = lambda phi(u) + (1 - lambda) sum_k pi_k phi(u - u*_k)`` (Hesterberg's 1995
+    defensive mixture, ``lambda`` = ``defensive``; ``pi_k`` proportional to each design point's
+    ``Phi(-beta_k)``), weighted by ``phi(u) / q(u)`` (in logarithms: valid far below the
+    double range): ``P = 1/n sum_i 1{g(u_i) <= 0} w_i``, with the normal (CLT) 95 % interval
+    of this mean clipped at 0 (its coverage: ``docs/reliability.md``).
+
+    Parameters
+    ----------
+    design_point : ReliabilityResult or array_like (d,) or (k, d)
+        A FORM/SORM result (all its ``details["design_points_standard"]``, else its design
+        point) or physical design point(s).
+    n : int
+        Points drawn (one block of the model).
+    defensive : float in [0, 1)
+        Share of the draws from the input distribution itself (bounds every weight by
+        ``1 / defensive``).
+
+    The other arguments and the errors are those of :func:`form`. Draws use
+    ``numpy.random.default_rng(seed)``: same seed, same block.
     """
     import openturns as ot
+    from scipy.special import log_ndtr, logsumexp
 
     n = _check_int("n", n, 2)
+    if not (isinstance(defensive, numbers.Real) and 0.0 <= defensive < 1.0):
+        raise ValueError(f"defensive must be in [0, 1), got {defensive!r}")
     names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
     d = len(names)
+    to_standard = joint.getIsoProbabilisticTransformation()
+    checked, centres = True, None
     if isinstance(design_point, ReliabilityResult):
+        checked = bool(design_point.details.get("design_point_checks_passed", True))
+        many = design_point.details.get("design_points_standard")
+        if many is not None and np.size(many) and checked:
+            centres = np.asarray(many, dtype=float).reshape(-1, d)
         design_point = design_point.design_point_physical
     x_star = np.asarray(design_point, dtype=float)
-    if x_star.shape != (d,) or not np.all(np.isfinite(x_star)):
-        raise ValueError(f"design_point must be {d} finite input values ({', '.join(names)}), "
-                         f"got {design_point!r}")
-    to_standard = joint.getIsoProbabilisticTransformation()
-    u_star = np.array(to_standard(x_star.tolist()), dtype=float)
-    if not np.all(np.isfinite(u_star)):
-        raise ValueError("design_point: a coordinate is at or beyond its distribution's bounds")
-    instrumental = ot.Normal(u_star.tolist(), [1.0] * d, ot.CorrelationMatrix(d))
-    algo = ot.ProbabilitySimulationAlgorithm(ot.StandardEvent(ot_event),
-                                             ot.ImportanceSamplingExperiment(instrumental))
-    algo.setBlockSize(n)
-    algo.setMaximumOuterSampling(1)
-    algo.setMaximumCoefficientOfVariation(-1.0)
-    wrapped.run(algo.run)
-    p = float(algo.getResult().getProbabilityEstimate())
-    # OpenTURNS' variance estimate is p^2-sized and underflows to 0 below P ~ 1e-160: the
-    # weights are recomputed in logarithms from the block evaluated, log w = -u.u* + |u*|^2/2,
-    # and the coefficient of variation and log10 P taken from their scaled values.
-    x, y = wrapped.last
-    u = np.array(to_standard(ot.Sample(x)), dtype=float)
-    log_terms = np.where(event.occurs(y), -u @ u_star + 0.5 * float(u_star @ u_star), -np.inf)
+    if x_star.ndim == 1:
+        x_star = x_star[None, :]
+    if x_star.ndim != 2 or x_star.shape[1] != d or not np.all(np.isfinite(x_star)):
+        raise ValueError(f"design_point must be {d} finite input values ({', '.join(names)}) "
+                         f"or rows of them, got {design_point!r}")
+    if centres is None:
+        centres = np.array(to_standard(ot.Sample(x_star)), dtype=float).reshape(-1, d)
+        if not np.all(np.isfinite(centres)):
+            raise ValueError("design_point: a coordinate is at or beyond its distribution's "
+                             "bounds")
+    beta = np.linalg.norm(centres, axis=1)
+    log_pi = np.array([float(log_ndtr(-b)) for b in beta])
+    log_pi -= logsumexp(log_pi)
+    share = np.concatenate([[defensive], (1.0 - defensive) * np.exp(log_pi)])
+    rng = np.random.default_rng(seed)
+    comp = rng.choice(len(share), size=n, p=share / share.sum())
+    all_centres = np.vstack([np.zeros((1, d)), centres])
+    u = rng.standard_normal((n, d)) + all_centres[comp]
+    x = np.array(joint.getInverseIsoProbabilisticTransformation()(ot.Sample(u)), dtype=float)
+    y = wrapped._block(x).reshape(-1)
+    # log w = log phi(u) - log q(u) = -log(lambda + (1-lambda) sum_k pi_k e^{u.u_k - |u_k|^2/2})
+    with np.errstate(divide="ignore"):
+        logs = np.column_stack([np.full(n, math.log(defensive) if defensive > 0 else -np.inf),
+                                math.log1p(-defensive) + log_pi[None, :] + u @ centres.T
+                                - 0.5 * beta[None, :] ** 2])
+    log_terms = np.where(event.occurs(y), -logsumexp(logs, axis=1), -np.inf)
     if np.isfinite(log_terms).any():
         top = float(log_terms.max())
         scaled = np.exp(log_terms - top)
         log10_p = (top + math.log(float(scaled.mean()))) / _LN10
         cv = float(scaled.std(ddof=1) / (scaled.mean() * math.sqrt(n)))
-        p = p if p > 0 else 10.0 ** log10_p
+        p = 10.0 ** log10_p
     else:
-        log10_p, cv = -math.inf, math.nan
+        p, log10_p, cv = 0.0, -math.inf, math.nan
     sd = p * cv if math.isfinite(cv) else 0.0
-    message = f"{n} samples around the design point"
+    k = len(centres)
+    message = (f"{n} samples from a mixture around {k} design point(s) and a {defensive:g} "
+               "defensive share of the input distribution")
+    warning = ""
     if p == 0:
         message += "; no sample in the event (check the design point)"
+    if not checked:
+        warning = ("importance sampling around a point that fails FORM's optimality checks: "
+                   f"its interval may not cover; use {NO_DESIGN_POINT_METHOD} (needs no design "
+                   "point)")
+    nearest = int(np.argmin(beta))
+    u_star = centres[nearest]
+    x_near = np.array(joint.getInverseIsoProbabilisticTransformation()(u_star.tolist()),
+                      dtype=float)
     return ReliabilityResult(
         method="importance_sampling", event=event, names=names, probability=p,
         probability_low=max(0.0, p - _Z95 * sd), probability_high=p + _Z95 * sd,
         log10_probability=log10_p,
         reliability_index=_index_from_log10(log10_p) if math.isfinite(log10_p) else math.inf,
         evaluations=wrapped.evaluations, failed_evaluations=wrapped.failed,
-        design_point_physical=x_star, design_point_standard=u_star,
+        design_point_physical=x_near, design_point_standard=u_star,
         importance_factors=_factors(u_star), coefficient_of_variation=cv,
         converged=bool(math.isfinite(log10_p)), message=message + _failed_note(wrapped),
-        details={"n": n, "standard_deviation": sd})
+        warning=warning,
+        details={"n": n, "standard_deviation": sd, "defensive": float(defensive),
+                 "centres_standard": centres, "hits": int(np.isfinite(log_terms).sum())})
 
 
 # Study methods: [study] method = "form" | "sorm" | "subset" | "importance_sampling"
@@ -902,6 +1209,7 @@ class FormOptions(MethodOptions):
     max_iterations: Annotated[int, Field(ge=1)] = 100
     tolerance: Annotated[Finite, Field(gt=0, lt=1)] = 1e-10
     limit_state_tolerance: _Positive | None = None
+    starts: Literal[STARTS] = "axes"
 
 
 class SormOptions(FormOptions):
@@ -919,8 +1227,10 @@ class SubsetOptions(MethodOptions):
 
 
 class ImportanceSamplingOptions(FormOptions):
-    """Options of importance sampling: those of the FORM run that finds its design point
-    (``samples`` is the number of points drawn around it)."""
+    """Options of importance sampling: those of the FORM run that finds its design points
+    (``samples`` is the number of points drawn around them) and the defensive share."""
+
+    defensive: Annotated[Finite, Field(ge=0, lt=1)] = 0.1
 
 
 @dataclass(frozen=True)
@@ -976,14 +1286,18 @@ class StudyMethod:
                           conditional_probability=o["conditional_probability"],
                           max_evaluations=o["max_levels"] * samples,
                           proposal_range=o["proposal_range"], **common)
+        defensive = o.pop("defensive")
         start = form(model, problem, event, **common, **o)
-        res = importance_sampling(model, problem, event, design_point=start, n=samples, **common)
+        res = importance_sampling(model, problem, event, design_point=start, n=samples,
+                                  defensive=defensive, **common)
         res.evaluations += start.evaluations
         res.failed_evaluations += start.failed_evaluations
         res.message += (f"; centred on FORM's design point (beta = "
                         f"{start.reliability_index:.4g}, {start.evaluations} evaluations"
                         + ("" if start.converged else f", FORM: {start.message}") + ")")
+        res.warning = res.warning or start.warning
         res.details["form_reliability_index"] = start.reliability_index
+        res.details["form_design_points"] = int(start.details.get("design_points", 1))
         res.details["form_evaluations"] = start.evaluations
         return res
 
