@@ -251,7 +251,10 @@ def reliability_section(ds: xr.Dataset) -> Section:
     """
     low, high = float(ds[N.PROBABILITY_LOW]), float(ds[N.PROBABILITY_HIGH])
     interval = f"[{number(low)}, {number(high)}]" if np.isfinite(low) else \
-        "none: an approximation (importance_sampling gives one)"
+        ("none: an approximation (subset gives one without a design point)"
+         if ds.attrs.get("reliability_warning") else
+         "none: an approximation (subset, or importance_sampling around the checked design "
+         "points, gives one)")
     failed = int(ds[N.FAILED_EVALUATIONS])
     rows = [("probability", number(ds[N.PROBABILITY]), interval),
             ("log10 probability", number(ds[N.LOG10_PROBABILITY]), ""),
@@ -261,7 +264,9 @@ def reliability_section(ds: xr.Dataset) -> Section:
     event = str(ds.attrs.get("event", ""))
     section = Section(f"P({event})", notes=[
         f"{ds.attrs.get('method')}: {'converged' if int(ds[N.CONVERGED]) else 'NOT converged'}"
-        f" ({ds.attrs.get('message', '')})"])
+        f" ({ds.attrs.get('message', '')})"]
+        + ([f"WARNING: {ds.attrs['reliability_warning']}"] if ds.attrs.get("reliability_warning")
+           else []))
     section.tables.append(Table("the event's probability (95 % interval)",
                                 ("quantity", "value", "interval / note"), rows, (1,)))
     units = [str(u) for u in ds["parameter_units"].values] if "parameter_units" in ds.coords \

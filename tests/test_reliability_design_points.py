@@ -1,0 +1,134 @@
+"""FORM that knows when it is wrong, and importance sampling over every design point (issue
+26): the multi-design-point cases of the issue, each against an independent reference (an
+exact formula, or crude Monte Carlo written here with numpy)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from workbench.methods.distributions import Problem
+from workbench.methods.reliability import (DESIGN_POINT_CHECKED, Event, form,
+                                           importance_sampling, sorm)
+
+SQRT2 = math.sqrt(2.0)
+
+
+def normals(d):
+    return Problem.from_dict({f"u{i}": ("normal", {"mean": 0.0, "std": 1.0}) for i in range(d)})
+
+
+def four_branch(x):
+    """Waarts' four-branch series system (otbenchmark's FourBranchSerialSystemReliability)."""
+    x1, x2 = x[:, 0], x[:, 1]
+    return np.minimum.reduce([3 + 0.1 * (x1 - x2) ** 2 - (x1 + x2) / SQRT2,
+                              3 + 0.1 * (x1 - x2) ** 2 + (x1 + x2) / SQRT2,
+                              x1 - x2 + 7 / SQRT2, x2 - x1 + 7 / SQRT2])
+
+
+FOUR_EVENT = Event("g", 0.0, "<=")
+#: max of 5 standard normals >= t with P = 1 - Phi(t)^5 = 1e-7 exactly
+T5 = float(stats.norm.isf(1.0 - (1.0 - 1e-7) ** 0.2))
+MAX5_EVENT = Event("m", T5, ">=")
+LN_EVENT = Event("s", 75.0, ">=")  # sum of 10 LogNormal(0, 1)
+
+
+def crude_mc(g_le_0, d, n, seed, chunk=10**6):
+    """Crude Monte Carlo of P(event) over standard normals, in chunks: (p, 95 % half width)."""
+    rng = np.random.default_rng(seed)
+    hits = sum(int(np.count_nonzero(g_le_0(rng.standard_normal((chunk, d)))))
+               for _ in range(n // chunk))
+    p = hits / n
+    return p, 1.96 * math.sqrt(p * (1 - p) / n)
+
+
+@pytest.fixture(scope="module")
+def four_reference():
+    return crude_mc(lambda u: four_branch(u) <= 0, 2, 4 * 10**6, 1)
+
+
+def test_four_branch_zero_gradient_at_the_median_restarts_and_finds_four_design_points(
+        four_reference):
+    """Reference: crude MC 4e6 (P = 2.22e-3, otbenchmark 0.00222); the four branches' nearest
+    points are analytic (beta 3, 3, 3.5, 3.5). The default solver meets a zero gradient at the
+    median (OpenTURNS raised it before); Cobyla from the median alone found one branch."""
+    p_ref, half = four_reference
+    assert abs(p_ref - 2.22e-3) < half + 3e-5
+    for solver in ("AbdoRackwitz", "Cobyla"):
+        r = form(four_branch, normals(2), FOUR_EVENT, solver=solver)
+        assert r.converged and r.details["design_points"] == 4
+        assert np.allclose(np.sort(r.details["design_point_betas"]), [3, 3, 3.5, 3.5], atol=1e-4)
+        # first order over the curved branches: +43 %; the Ditlevsen bounds bracket the FORM sum
+        assert 1.2 < r.probability / p_ref < 1.6
+    single = form(four_branch, normals(2), FOUR_EVENT, solver="Cobyla", starts="median")
+    assert single.probability / p_ref < 0.7  # the issue's -39 %: one branch of four
+    s = sorm(four_branch, normals(2), FOUR_EVENT)
+    assert abs(s.probability / p_ref - 1) < 0.05  # Breitung per design point
+
+
+def test_max_of_five_normals_exact_with_five_design_points():
+    """Reference: P(max U_i >= t) = 1 - Phi(t)^5 = 1e-7 exactly. FORM from the median stops at
+    the kink (t, ..., t) (5.95e-35, 27 orders too low); the check rejects it and the axes find
+    the five design points t e_i."""
+    r = form(lambda x: x.max(axis=1), normals(5), MAX5_EVENT)
+    assert r.converged and r.details["design_points"] == 5
+    assert abs(r.probability / 1e-7 - 1) < 1e-6
+    assert r.details["single_start_probability"] < 1e-30
+    assert any("not a minimum" in why for why in r.details["rejected_point_reasons"])
+    q = importance_sampling(lambda x: x.max(axis=1), normals(5), MAX5_EVENT, design_point=r,
+                            n=4000, seed=3)
+    assert q.probability_low <= 1e-7 <= q.probability_high
+    assert q.coefficient_of_variation < 0.1 and not q.warning
+
+
+def test_a_point_that_fails_the_checks_says_so_in_one_line_and_names_subset():
+    """Reference: the kink (t, ..., t) of the max of 5 is no minimum of the distance (its
+    finite-difference curvature is ~ -1/(2h)); alone (starts = "median") it is refused."""
+    r = form(lambda x: x.max(axis=1), normals(5), MAX5_EVENT, starts="median")
+    assert not r.converged and r.details[DESIGN_POINT_CHECKED] is False
+    assert "subset" in r.warning and "\n" not in r.warning
+    ds = r.to_dataset()
+    assert int(ds[DESIGN_POINT_CHECKED]) == 0 and "subset" in ds.attrs["reliability_warning"]
+    q = importance_sampling(lambda x: x.max(axis=1), normals(5), MAX5_EVENT, design_point=r,
+                            n=200, seed=0)
+    assert "subset" in q.warning
+
+
+def test_the_checks_pass_on_a_linear_limit_state_and_keep_its_exact_result():
+    """Reference: Phi(-beta) of a linear limit state (one design point, no curvature)."""
+    a = np.array([1.0, 2.0, -0.5])
+    beta = 3.5
+    r = form(lambda x: x @ a, normals(3), Event("y", beta * np.linalg.norm(a), ">="))
+    assert r.details["design_points"] == 1 and r.details[DESIGN_POINT_CHECKED] is True
+    assert abs(r.probability / stats.norm.sf(beta) - 1) < 1e-8
+    assert np.allclose(r.details["design_point_curvatures"][0], 0.0, atol=1e-5)
+
+
+def test_importance_sampling_mixture_covers_the_four_branch_reference(four_reference):
+    """Reference: crude MC 4e6. The mixture over the 4 design points plus a 0.1 defensive
+    share; 20 seeds (the benchmark uses 50): >= 16 intervals contain the reference."""
+    p_ref, _ = four_reference
+    r = form(four_branch, normals(2), FOUR_EVENT)
+    res = [importance_sampling(four_branch, normals(2), FOUR_EVENT, design_point=r, n=2000,
+                               seed=s) for s in range(20)]
+    covered = sum(q.probability_low <= p_ref <= q.probability_high for q in res)
+    assert covered >= 16
+    assert abs(np.mean([q.probability for q in res]) / p_ref - 1) < 0.03
+
+
+@pytest.mark.slow
+def test_sum_of_ten_lognormals_saddle_detected_and_ten_design_points():
+    """Reference: crude MC 1e7 of sum exp(U_i) >= 75 (about 2.1e-4). FORM from the median
+    stops at the diagonal saddle (6.6e-12 at a threshold of 85: orders too low); the checks
+    reject it and the axes give 10 design points; importance sampling covers."""
+    p_ref, half = crude_mc(lambda u: np.exp(u).sum(axis=1) >= 75.0, 10, 10**7, 2)
+    model = lambda x: np.exp(x).sum(axis=1)  # noqa: E731
+    r = form(model, normals(10), LN_EVENT)
+    assert r.details["design_points"] == 10
+    assert r.details["single_start_probability"] < 1e-2 * p_ref
+    assert 0.2 < r.probability / p_ref < 1.0  # first order on curved branches: low
+    q = importance_sampling(model, normals(10), LN_EVENT, design_point=r, n=4000, seed=1)
+    assert q.probability_low - half <= p_ref <= q.probability_high + half
