@@ -1,6 +1,6 @@
 """Benchmark and coverage studies of the reliability methods (workbench.methods.reliability).
 
-Run:  python benchmarks/bench_reliability.py [--seeds 50] [--only table,coverage,haor]
+Run:  python benchmarks/bench_reliability.py [--seeds 50] [--only table,coverage,haor,multi]
 
 * ``table``: the verification cases of tests/test_reliability.py with their measured numbers
   (the table of docs/reliability.md);
@@ -8,6 +8,12 @@ Run:  python benchmarks/bench_reliability.py [--seeds 50] [--only table,coverage
   (chi-square tail P = 1e-8, N = 4000) and of importance sampling (linear, P = Phi(-4),
   n = 2000) contain the exact value, and the empirical against the reported coefficient of
   variation;
+* ``multi``: the validation table of issue 26 -- the multi-design-point cases (four-branch
+  series system, max of 5 normals, sum of 10 lognormals) and otbenchmark's reliability
+  problems where installed (``pip install otbenchmark``): FORM from the median alone
+  (``starts="median"``) and with the design-point search, SORM, and the bias and interval
+  coverage of importance sampling (mixture) and subset simulation over ``--seeds`` seeds;
+  references from exact formulas or 10^7 crude Monte Carlo (numpy);
 * ``haor``: the realistic HAOR event required_ozone_scale <= 1 with FORM, SORM and the
   conditional-quadrature reference (two grids), and with a wide drag prior (lognormal
   sigma = 1.5, P ~ 1e-16) where subset simulation can reach the event too.
@@ -150,6 +156,65 @@ def haor() -> None:
           f"{sub.failed_evaluations} failed evaluations)", flush=True)
 
 
+def multi(seeds: int) -> None:
+    """The validation table of docs/reliability.md (issue 26)."""
+    import test_reliability_design_points as D
+
+    cases = [("four-branch series system", D.four_branch, 2, D.FOUR_EVENT,
+              D.crude_mc(lambda u: D.four_branch(u) <= 0, 2, 10**7, 7)[0], "crude MC 1e7"),
+             ("max of 5 normals", lambda x: x.max(axis=1), 5, D.MAX5_EVENT, 1e-7, "exact"),
+             ("sum of 10 LN(0,1) >= 75", lambda x: np.exp(x).sum(axis=1), 10, D.LN_EVENT,
+              D.crude_mc(lambda u: np.exp(u).sum(axis=1) >= 75.0, 10, 10**7, 8)[0],
+              "crude MC 1e7")]
+    try:
+        import openturns as ot
+
+        if not hasattr(ot, "ComposedDistribution"):  # otbenchmark 0.2.1 predates its rename
+            ot.ComposedDistribution = ot.JointDistribution
+        import otbenchmark as otb
+
+        for prob in (otb.RminusSReliability(), otb.FourBranchSerialSystemReliability(),
+                     otb.ReliabilityProblem8(), otb.ReliabilityProblem22()):
+            ev = prob.getEvent()
+            g = ev.getFunction() if hasattr(ev, "getFunction") else \
+                ev.getAntecedent().getFunction()
+            dist = ev.getAntecedent().getDistribution()
+            op = ev.getOperator().getImplementation().getClassName()
+            direction = {"Less": "<", "LessOrEqual": "<=", "Greater": ">",
+                         "GreaterOrEqual": ">="}[op]
+            marg = [(f"x{i}", dist.getMarginal(i)) for i in range(dist.getDimension())]
+            model = (lambda gg: lambda x: np.array(gg(x), dtype=float).ravel())(g)
+            cases.append((f"otbenchmark {prob.getName()}", model, marg,
+                          Event("g", float(ev.getThreshold()), direction),
+                          float(prob.getProbability()), "otbenchmark"))
+    except ImportError:
+        print("(otbenchmark not installed: its problems skipped)")
+    print("| case | reference | FORM median only | FORM searched (design points) | SORM | "
+          "IS mixture mean/ref, coverage | subset mean/ref, coverage |")
+    print("|---|---|---|---|---|---|---|")
+    for name, model, d, event, ref, src in cases:
+        marg = D.normals(d) if isinstance(d, int) else d
+        try:
+            f0 = f"{form(model, marg, event, starts='median').probability:.3g}"
+        except Exception as exc:  # noqa: BLE001 - the table reports it
+            f0 = f"error ({type(exc).__name__})"
+        f1 = form(model, marg, event)
+        s1 = sorm(model, marg, event)
+        ip, ic = [], 0
+        sp, sc = [], 0
+        for seed in range(seeds):
+            q = importance_sampling(model, marg, event, design_point=f1, n=4000, seed=seed)
+            ip.append(q.probability)
+            ic += q.probability_low <= ref <= q.probability_high
+            r = subset(model, marg, event, n_per_level=2000, seed=seed)
+            sp.append(r.probability)
+            sc += r.probability_low <= ref <= r.probability_high
+        print(f"| {name} | {ref:.4g} ({src}) | {f0} | {f1.probability:.4g} "
+              f"({f1.details.get('design_points', '?')}) | {s1.probability:.4g} | "
+              f"{np.mean(ip) / ref:.3f}, {ic / seeds:.0%} | {np.mean(sp) / ref:.3f}, "
+              f"{sc / seeds:.0%} |", flush=True)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", type=int, default=50)
@@ -160,6 +225,8 @@ def main(argv=None) -> None:
         table()
     if "coverage" in parts:
         coverage(args.seeds)
+    if "multi" in parts:
+        multi(args.seeds)
     if "haor" in parts:
         haor()
 

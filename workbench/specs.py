@@ -34,6 +34,11 @@ class Input:
     high_open: bool = False
     choices: tuple[str, ...] | None = None
     group: str = "steady"
+    #: The range physics allows (``None``: no bound stated beyond the valid range) and its
+    #: source; reliability results flag design-point coordinates outside it.
+    physical_low: float | None = None
+    physical_high: float | None = None
+    physical_source: str = ""
 
     @property
     def is_setting(self) -> bool:

@@ -55,9 +55,15 @@ _STEADY_INPUTS = [
     Input("efficiency", "1", 0.9,
           "'energy' thrust: component efficiency relative to the ideal ram (Brayton) cycle, "
           "whose own efficiency 1 - T0/Tt0 is applied on top; 'paper' thrust: the paper's flat "
-          "overall efficiency (0.9)", low=0.0, high=1.0),
+          "overall efficiency (0.9)", low=0.0, high=1.0,
+          physical_low=0.0, physical_high=1.0,
+          physical_source="an efficiency relative to the ideal ram cycle is at most 1 "
+                          "(docs/physics.md section 4)"),
     Input("ozone_scale", "1", 1.0, "Multiplier on the profile's ozone number density",
-          low=0.0, high=1000.0),
+          low=0.0, high=1000.0,
+          physical_low=0.0, physical_high=2.8,
+          physical_source="the largest AFGL 1986 ozone density at 30 km (3.54e12 cm^-3) is "
+                          "1.41 x us-standard's 2.51e12; margin x 2 (physics notes section 1)"),
     Input("energy_density", "J/m^3", None,
           "Paper mode: ozone energy density at altitude_km (paper: 33.532); scales with the "
           "profile's shape elsewhere; ozone_scale does not apply to it", low=0.0, high=1e6,
@@ -68,15 +74,27 @@ _STEADY_INPUTS = [
     Input("drag_coefficient", "1", 0.3,
           "Zero-lift drag coefficient C_D0 on reference_area_m2 (default 0.3: Fleeman's "
           "slender-body correlations at Mach 4-6, 0.25-0.35; paper's C_x: 0.001)",
-          low=0.0, high=10.0),
+          low=0.0, high=10.0,
+          physical_low=0.02,
+          physical_source="skin friction alone gives C_D0 >= 0.02-0.06 on the cross-section "
+                          "(C_f 0.6-1.5e-3 x S_wet/S_ref 40; optimistic floor 0.02: physics "
+                          "notes section 4, docs/physics.md section 5)"),
     Input("induced_drag_factor", "1", 0.5,
           "Induced-drag factor k in C_D = C_D0 + k C_L^2 (default 0.5 = 1/C_N_alpha for a "
           "slender body, docs/physics.md section 6; paper: 0, i.e. eq. 23)",
-          low=0.0, high=100.0),
+          low=0.0, high=100.0,
+          physical_low=0.1,
+          physical_source="k = 1/C_N_alpha: slender-body theory gives C_N_alpha = 2 per "
+                          "radian; at most 10 per radian with crossflow lift and fins (our "
+                          "margin of x 5; docs/physics.md section 6)"),
     Input("max_lift_coefficient", "1", 1.0,
           "Largest usable lift coefficient C_L,max on reference_area_m2 (default 1.0: "
           "slender body of fineness 10 near alpha = 10 deg, Jorgensen NASA TR R-474 / "
-          "Fleeman ch. 2; inf: no limit, the paper)", low=0.0, high=math.inf, low_open=True),
+          "Fleeman ch. 2; inf: no limit, the paper)", low=0.0, high=math.inf, low_open=True,
+          physical_high=3.0,
+          physical_source="Jorgensen's slender body gives 0.94 at 10 deg; C_N of a body with "
+                          "fins stays below ~3 on the cross-section before stall (our margin; "
+                          "docs/physics.md section 5)"),
     Input("mass_kg", "kg", 20.0, "Vehicle mass (paper: 20 kg)", low=0.0, high=1e6,
           low_open=True),
     Input("reference_area_m2", "m^2", 0.05,
@@ -88,9 +106,13 @@ _STEADY_INPUTS = [
           "Ramjet inlet total-pressure recovery pi_d (default: MIL-E-5008B schedule of Mach)",
           low=0.0, high=1.0, low_open=True),
     Input("combustion_efficiency", "1", 1.0,
-          "Ramjet: fraction of the ozone heat added to the flow", low=0.0, high=1.0),
+          "Ramjet: fraction of the ozone heat added to the flow", low=0.0, high=1.0,
+          physical_low=0.0, physical_high=1.0,
+          physical_source="an efficiency is at most 1"),
     Input("nozzle_efficiency", "1", 1.0, "Ramjet: nozzle kinetic-energy efficiency",
-          low=0.0, high=1.0),
+          low=0.0, high=1.0,
+          physical_low=0.0, physical_high=1.0,
+          physical_source="an efficiency is at most 1"),
     Input("centrifugal_relief", "", True,
           "Level flight needs L = m (g - v^2/(R+h)); false: L = m g (flat Earth)"),
 ]

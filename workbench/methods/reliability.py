@@ -1403,6 +1403,9 @@ class ReliabilityPlan(Plan):
             "long_name": "median of each input (the origin of standard space)",
             N.UNITS_NOTE: f"the units of each input: coordinate {N.PARAMETER_UNITS}"})
         self.meaning = rows.model.event_meaning
+        note = _physical_check(ds, rows.model, list(problem.names))
+        if note:
+            self.analysis_attrs["physical_bounds_note"] = note
         return ds
 
     def attrs(self, ds) -> dict:
@@ -1413,6 +1416,45 @@ class ReliabilityPlan(Plan):
                 "reliability_details": details,
                 **({"event_meaning": self.meaning} if self.meaning else {}),
                 **({} if self.study.samples is None else {"samples": int(self.study.samples)})}
+
+
+#: Archive variable: 1 where the design point's coordinate lies in the range physics allows.
+PHYSICALLY_POSSIBLE = "design_point_physically_possible"
+
+
+def _physical_check(ds: xr.Dataset, model, names: list[str]) -> str:
+    """Flag the design point's coordinates outside the range physics allows (the model's
+    ``Input.physical_low``/``physical_high``): adds :data:`PHYSICALLY_POSSIBLE` along
+    ``parameter`` to ``ds`` and returns one line naming them ("" if none is outside or no
+    input declares a physical range)."""
+    try:
+        specs = model.inputs(names=names)
+    except Exception:  # noqa: BLE001 - a model without declared inputs: nothing to check
+        return ""
+    point = np.asarray(ds[N.DESIGN_POINT].values, dtype=float)
+    flags, outside, declared = [], [], False
+    for name, x in zip(names, point):
+        spec = specs.get(name) if isinstance(specs, dict) else None
+        lo = getattr(spec, "physical_low", None)
+        hi = getattr(spec, "physical_high", None)
+        declared |= lo is not None or hi is not None
+        ok = not math.isfinite(x) or ((lo is None or x >= lo) and (hi is None or x <= hi))
+        flags.append(ok)
+        if not ok:
+            bound = f">= {lo:g}" if lo is not None and x < lo else f"<= {hi:g}"
+            outside.append(f"{name} = {x:.3g} (physics: {bound})")
+    if not declared:
+        return ""
+    ds[PHYSICALLY_POSSIBLE] = (("parameter",), np.array(flags, dtype=np.int8), {
+        "long_name": "1 if the design point's coordinate lies in the range physics allows",
+        "units": "1", "sources": " | ".join(f"{n}: {getattr(specs.get(n), 'physical_source', '')}"
+                                            for n in names if getattr(specs.get(n),
+                                                                      "physical_source", ""))})
+    if not outside:
+        return ""
+    return ("the design point is physically impossible: " + ", ".join(outside)
+            + f" ({PHYSICALLY_POSSIBLE}: sources); the probability is set by the priors' "
+            "tails, not by physics")
 
 
 class ReliabilityMethod(Method):

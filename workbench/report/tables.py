@@ -265,8 +265,8 @@ def reliability_section(ds: xr.Dataset) -> Section:
     section = Section(f"P({event})", notes=[
         f"{ds.attrs.get('method')}: {'converged' if int(ds[N.CONVERGED]) else 'NOT converged'}"
         f" ({ds.attrs.get('message', '')})"]
-        + ([f"WARNING: {ds.attrs['reliability_warning']}"] if ds.attrs.get("reliability_warning")
-           else []))
+        + [f"WARNING: {ds.attrs[k]}" for k in ("reliability_warning", "physical_bounds_note")
+           if ds.attrs.get(k)])
     section.tables.append(Table("the event's probability (95 % interval)",
                                 ("quantity", "value", "interval / note"), rows, (1,)))
     units = [str(u) for u in ds["parameter_units"].values] if "parameter_units" in ds.coords \
