@@ -132,3 +132,26 @@ def test_sum_of_ten_lognormals_saddle_detected_and_ten_design_points():
     assert 0.2 < r.probability / p_ref < 1.0  # first order on curved branches: low
     q = importance_sampling(model, normals(10), LN_EVENT, design_point=r, n=4000, seed=1)
     assert q.probability_low - half <= p_ref <= q.probability_high + half
+
+
+def test_otbenchmark_four_branch_reference_when_installed():
+    """Reference: otbenchmark's FourBranchSerialSystemReliability probability (0.0022228),
+    its own event and distribution taken as they are (skipped without otbenchmark)."""
+    import openturns as ot
+
+    if not hasattr(ot, "ComposedDistribution"):  # otbenchmark 0.2.1 predates the rename
+        ot.ComposedDistribution = ot.JointDistribution
+    otb = pytest.importorskip("otbenchmark")
+    prob = otb.FourBranchSerialSystemReliability()
+    ev = prob.getEvent()
+    g = ev.getFunction()
+    dist = ev.getAntecedent().getDistribution()
+    marg = [(f"x{i}", dist.getMarginal(i)) for i in range(dist.getDimension())]
+    event = Event("g", float(ev.getThreshold()), "<")
+    model = lambda x: np.array(g(x), dtype=float).ravel()  # noqa: E731
+    ref = float(prob.getProbability())
+    s = sorm(model, marg, event)
+    assert s.details["design_points"] == 4 and abs(s.probability / ref - 1) < 0.05
+    f = form(model, marg, event)
+    q = importance_sampling(model, marg, event, design_point=f, n=4000, seed=2)
+    assert q.probability_low <= ref <= q.probability_high

@@ -571,8 +571,8 @@ def _analytical(method, model, marginals, event, start, solver, seed, on_failure
         primary = run(method, x0)
     except RuntimeError as exc:  # e.g. a zero gradient at the median: restart elsewhere
         if starts == "median" or isinstance(exc, FailedEvaluationError) \
-                or wrapped.error is not None:
-            raise
+                or wrapped.error is not None or "gradient" not in str(exc):
+            raise  # only a zero gradient is restarted: a limit state out of reach stays one
         primary = exc
     primary_y = float(event.limit_state(y_ref))
     if isinstance(primary, ReliabilityResult):
@@ -1124,7 +1124,7 @@ def importance_sampling(model: Callable, marginals, event: Event, *, design_poin
     n = _check_int("n", n, 2)
     if not (isinstance(defensive, numbers.Real) and 0.0 <= defensive < 1.0):
         raise ValueError(f"defensive must be in [0, 1), got {defensive!r}")
-    names, joint, wrapped, ot_event = _setup(model, marginals, event, on_failure, seed)
+    names, joint, wrapped, _ = _setup(model, marginals, event, on_failure, seed)
     d = len(names)
     to_standard = joint.getIsoProbabilisticTransformation()
     checked, centres = True, None
