@@ -155,3 +155,61 @@ def test_otbenchmark_four_branch_reference_when_installed():
     f = form(model, marg, event)
     q = importance_sampling(model, marg, event, design_point=f, n=4000, seed=2)
     assert q.probability_low <= ref <= q.probability_high
+
+
+class _Declared:
+    """A model whose inputs declare physical ranges (what the HAOR registry does)."""
+
+    def __init__(self, specs):
+        self.specs = specs
+
+    def inputs(self, settings=None, names=()):
+        return self.specs
+
+
+def _specs():
+    from workbench.specs import Input
+
+    return {"u0": Input("u0", "1", 0.0, "x", physical_low=-2.0, physical_high=2.0,
+                        physical_source="a stated bound"),
+            "u1": Input("u1", "1", 0.0, "y")}
+
+
+def test_design_point_outside_the_physical_range_is_flagged():
+    """Reference: the linear limit state u0 + u1 >= 4 sqrt 2 has its design point at
+    u0 = u1 = 2 sqrt 2 = 2.83 (analytic, beta = 4), outside the declared range |u0| <= 2."""
+    from workbench.methods.reliability import PHYSICALLY_POSSIBLE, _physical_check
+
+    r = form(lambda x: x[:, 0] + x[:, 1], normals(2), Event("y", 4 * SQRT2, ">="))
+    ds = r.to_dataset()
+    note = _physical_check(ds, _Declared(_specs()), ["u0", "u1"])
+    assert ds[PHYSICALLY_POSSIBLE].values.tolist() == [0, 1]
+    assert note.startswith("the design point is physically impossible: u0 = 2.83 "
+                           "(physics: <= 2)")
+    assert "\n" not in note
+
+
+def test_an_event_outside_the_physical_box_gets_p_zero_with_its_evidence():
+    """Reference: in the box u0 in [-2, 2] (physics), u1 in the prior's extreme quantiles
+    (+-6.1 for Problem.transform's epsilon), the largest u0 + 0.1 u1 is 2 + 0.1 u1_max < 3,
+    so the event u0 + 0.1 u1 >= 3 is impossible there: P = 0, best point (2, u1_max);
+    and u0 + 0.1 u1 >= 2.5 is possible: the tail probability stays."""
+    from workbench.methods.reliability import _physical_box, _physical_verdict
+
+    model = lambda x: x[:, 0] + 0.1 * x[:, 1]  # noqa: E731
+    box = _physical_box(_Declared(_specs()), normals(2))
+    assert box[0][0] == -2.0 and box[1][0] == 2.0 and 5.5 < box[1][1] < 8.5
+    for threshold, impossible in ((3.0, True), (2.1, False)):
+        event = Event("y", threshold, ">=")
+        r = form(model, normals(2), event)
+        tail = r.probability
+        _physical_verdict(r, model, event, *box)
+        best = r.details["physical_box"]["best_point"]
+        assert np.allclose(best, [2.0, box[1][1]], atol=1e-6)
+        assert math.isclose(r.details["physical_box"]["best_limit_state"],
+                            threshold - 2.0 - 0.1 * box[1][1], abs_tol=1e-9)
+        if impossible:
+            assert r.probability == 0 and r.details["tail_probability"] == tail
+            assert r.warning.startswith("P = 0 within physics")
+        else:
+            assert r.probability == tail and not r.warning

@@ -223,6 +223,14 @@ class ReliabilityResult:
         ds.attrs.update(method=self.method, event=str(self.event), event_output=self.event.output,
                         event_direction=self.event.direction,
                         event_threshold=self.event.threshold, message=self.message)
+        box = self.details.get("physical_box")
+        if box is not None:
+            put(ds, "physical_box_best_point", ("parameter",), box["best_point"], "",
+                "the point of the physically possible box nearest the event (smallest limit "
+                "state found)")
+            put(ds, "physical_box_best_limit_state", (), box["best_limit_state"], "",
+                "smallest limit state found in the physically possible box (> 0: the event "
+                "is physically impossible, P = 0)")
         if self.warning:
             ds.attrs["reliability_warning"] = self.warning
         return ds
@@ -1337,8 +1345,8 @@ class ReliabilityPlan(Plan):
 
     proposes = Block
 
-    def __init__(self, method: "ReliabilityMethod", study):
-        self.method, self.study = method, study
+    def __init__(self, method: "ReliabilityMethod", study, model=None):
+        self.method, self.study, self.model = method, study, model
         self.event = Event(**study.options["event"])
         self.variable = N.variable_name(self.event.output)
         self.requests: queue.SimpleQueue = queue.SimpleQueue()
@@ -1360,9 +1368,13 @@ class ReliabilityPlan(Plan):
         study = self.study
         options = {k: v for k, v in study.sample_options().items() if k != "event"}
         try:
+            problem = problem_of(study)
             result = self.method.inner.run(
-                self._function, problem_of(study), self.event, seed=study.seed,
+                self._function, problem, self.event, seed=study.seed,
                 on_failure=study.options["on_failure"], samples=study.samples, **options)
+            box = _physical_box(self.model, problem)
+            if box is not None:
+                _physical_verdict(result, self._function, self.event, *box)
         except BaseException as exc:  # noqa: BLE001 - handed to the driving thread
             self.requests.put(("error", exc))
         else:
@@ -1457,6 +1469,88 @@ def _physical_check(ds: xr.Dataset, model, names: list[str]) -> str:
             "tails, not by physics")
 
 
+def _physical_box(model, problem: Problem):
+    """The physically possible box of the study's inputs: each input's physical range
+    (``Input.physical_low``/``physical_high``) within its prior's support; where physics
+    states no bound, the prior's extreme quantile (``Problem.transform`` of 0 or 1, clipped
+    by its epsilon). ``None`` if the model declares no physical range for any of them or the
+    box is empty."""
+    try:
+        specs = model.inputs(names=list(problem.names))
+    except Exception:  # noqa: BLE001 - a model without declared inputs
+        return None
+    edges = problem.transform(np.array([[0.0] * problem.num_vars,
+                                        [1.0] * problem.num_vars]))
+    lo, hi, declared = edges[0].copy(), edges[1].copy(), False
+    for i, (name, param) in enumerate(zip(problem.names, problem.parameters)):
+        spec = specs.get(name) if isinstance(specs, dict) else None
+        a, b = getattr(spec, "physical_low", None), getattr(spec, "physical_high", None)
+        declared |= a is not None or b is not None
+        support = to_openturns(param).getRange()
+        s_lo, s_hi = support.getLowerBound()[0], support.getUpperBound()[0]
+        lo[i] = max(a, s_lo) if a is not None else lo[i]
+        hi[i] = min(b, s_hi) if b is not None else hi[i]
+    if not declared or not np.all(lo < hi):
+        return None
+    return lo, hi
+
+
+def _physical_verdict(result: ReliabilityResult, function, event: Event, lo, hi) -> None:
+    """Minimise the limit state ``g`` over the physical box ``[lo, hi]`` (the best of its
+    ``2^d`` corners, ``d <= 10``, then L-BFGS-B with centred-difference gradients, one block
+    of ``2 d + 1`` points per step, through ``function``); if ``g > 0`` everywhere found, the
+    event is physically impossible: ``result`` becomes ``P = 0`` with that evidence (the
+    tail probability kept in ``details``). The minimum is local: evidence, not a proof."""
+    import itertools
+
+    from scipy.optimize import minimize
+
+    d = len(lo)
+    width = hi - lo
+    big = 1e6 * max(1.0, abs(event.threshold))
+
+    def g_of(x):
+        y = np.asarray(function(np.asarray(x, dtype=float)), dtype=float).reshape(-1)
+        g = event.limit_state(y)
+        return np.where(np.isfinite(g), g, big)
+
+    corners = (np.array(list(itertools.product((0.0, 1.0), repeat=d))) if d <= 10
+               else np.full((1, d), 0.5))
+    gc = g_of(lo + corners * width)
+    z0 = corners[int(np.argmin(gc))]
+    h = 1e-4
+
+    def fun(z):
+        z = np.clip(z, 0.0, 1.0)
+        up, down = np.minimum(z + h, 1.0), np.maximum(z - h, 0.0)
+        pts = np.vstack([z, np.tile(z, (d, 1)) + np.diag(up - z),
+                         np.tile(z, (d, 1)) + np.diag(down - z)])
+        g = g_of(lo + pts * width)
+        return float(g[0]), (g[1:d + 1] - g[d + 1:]) / np.maximum(up - down, 1e-300)
+
+    opt = minimize(fun, z0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * d,
+                   options={"maxiter": 50})
+    z = np.clip(opt.x, 0.0, 1.0)
+    g_best = float(opt.fun) if opt.fun <= gc.min() else float(gc.min())
+    if opt.fun > gc.min():
+        z = z0
+    best = lo + z * width
+    result.details["physical_box"] = {"low": lo, "high": hi, "best_point": best,
+                                      "best_limit_state": g_best,
+                                      "best_corner_limit_state": float(gc.min())}
+    if g_best > 0:
+        result.details["tail_probability"] = result.probability
+        point = ", ".join(f"{n} = {v:.3g}" for n, v in zip(result.names, best))
+        result.warning = (
+            f"P = 0 within physics: the event needs {event.output} {event.direction} "
+            f"{event.threshold:g} but its best value in the physically possible box is "
+            f"{event.threshold + (g_best if not event.upper else -g_best):.4g} (at {point}); "
+            f"the tail probability {result.probability:.3g} rests on impossible inputs"
+            + (f"; {result.warning}" if result.warning else ""))
+        result.probability = result.probability_low = result.probability_high = 0.0
+        result.log10_probability, result.reliability_index = -math.inf, math.inf
+
+
 class ReliabilityMethod(Method):
     """A reliability method (:class:`StudyMethod`) on the method protocol: it needs an
     ``[event]``, proposes :class:`~workbench.methods.protocol.Block` s one after another and
@@ -1476,7 +1570,7 @@ class ReliabilityMethod(Method):
         return self.inner.n_evaluations(num_vars, n, **options)
 
     def plan(self, study, model, log=lambda msg: None, extend_rows=0) -> ReliabilityPlan:
-        return ReliabilityPlan(self, study)
+        return ReliabilityPlan(self, study, model)
 
 
 #: The reliability methods on the method protocol, by name.
