@@ -1511,6 +1511,8 @@ def _physical_verdict(result: ReliabilityResult, function, event: Event, lo, hi)
 
     def g_of(x):
         y = np.asarray(function(np.asarray(x, dtype=float)), dtype=float).reshape(-1)
+        result.evaluations += len(y)  # every point the verdict asks for is counted
+        result.failed_evaluations += int(np.count_nonzero(~np.isfinite(y)))
         g = event.limit_state(y)
         return np.where(np.isfinite(g), g, big)
 
