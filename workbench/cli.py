@@ -20,6 +20,7 @@ import warnings
 from pathlib import Path
 
 from workbench.haor import registry
+from workbench.messages import terminal_text
 from workbench.specs import Input, STATUS, STATUS_MEANINGS
 
 __all__ = ["main"]
@@ -27,6 +28,13 @@ __all__ = ["main"]
 
 #: Width that ``haor parameters`` and ``haor outputs`` fit (``--wide``: no limit).
 TABLE_WIDTH = 100
+
+
+def say(text: object = "", file=None) -> None:
+    """Print ``text`` (to ``file``, default stdout) through
+    :func:`workbench.messages.terminal_text`: every line the command prints goes through
+    here, so text from a study file or an archive cannot drive the terminal."""
+    print(terminal_text(text), file=sys.stdout if file is None else file)
 
 
 def _table(rows, headers, wide: bool = True, below: bool = False) -> str:
@@ -71,21 +79,21 @@ def _cmd_parameters(args) -> int:
     shown = lambda v: "(model)" if v is None else v  # noqa: E731
     rows = [(spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
              spec.range_text(), spec.group, spec.description) for spec in registry.INPUTS.values()]
-    print(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning"),
+    say(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning"),
                  wide=args.wide, below=True))
     note = ("default: the realistic world; paper: preset = \"paper\" (explicit inputs override "
             "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
-    print("\n" + (note if args.wide else textwrap.fill(note, TABLE_WIDTH)))
+    say("\n" + (note if args.wide else textwrap.fill(note, TABLE_WIDTH)))
     return 0
 
 
 def _cmd_outputs(args) -> int:
     rows = [(o.name, o.units, ",".join(("sample",) + o.dims), o.group, o.description)
             for o in registry.OUTPUTS.values()]
-    print(_table(rows, ("name", "units", "dims", "group", "meaning"), wide=args.wide,
+    say(_table(rows, ("name", "units", "dims", "group", "meaning"), wide=args.wide,
                  below=True))
-    print("\nsample status codes:")
-    print(_table([(v, k, STATUS_MEANINGS[k]) for k, v in STATUS.items()],
+    say("\nsample status codes:")
+    say(_table([(v, k, STATUS_MEANINGS[k]) for k, v in STATUS.items()],
                  ("code", "status", "meaning"), wide=args.wide))
     return 0
 
@@ -103,7 +111,7 @@ def _cmd_models(args) -> int:
         rows.append((name, len(model.inputs()), ", ".join(model.outputs())
                      if len(model.outputs()) <= 4 else f"{len(model.outputs())} outputs",
                      model.description))
-    print(_table(rows, ("name", "inputs", "outputs", "meaning"), wide=args.wide))
+    say(_table(rows, ("name", "inputs", "outputs", "meaning"), wide=args.wide))
     return 0
 
 
@@ -142,30 +150,30 @@ def _cmd_envelope(args) -> int:
     settings = {k: inputs.get(k, world[k]) for k in ("atmosphere", "thrust", "altitude_km")}
     v = {name: float(ds[name][0]) for name in outputs[:-1]}
     a = v["speed_of_sound"]
-    print(f"HAOR level-flight envelope: atmosphere {settings['atmosphere']}, "
+    say(f"HAOR level-flight envelope: atmosphere {settings['atmosphere']}, "
           f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}', "
           f"{world['preset']} world")
-    print(f"  air density {v['density']:.5g} kg/m^3, speed of sound {a:.1f} m/s")
-    print(f"  ozone energy density {v['energy_density']:.4g} J/m^3 "
+    say(f"  air density {v['density']:.5g} kg/m^3, speed of sound {a:.1f} m/s")
+    say(f"  ozone energy density {v['energy_density']:.4g} J/m^3 "
           f"({v['specific_energy']:.4g} J/kg of air)")
-    print(f"  stall speed       {v['stall_speed']:.1f} m/s = Mach {v['stall_speed'] / a:.3f}"
+    say(f"  stall speed       {v['stall_speed']:.1f} m/s = Mach {v['stall_speed'] / a:.3f}"
           + ("  (no lift limit)" if v["stall_speed"] == 0 else "  (C_L = C_L,max)"))
-    print(f"  status: {label}: {STATUS_MEANINGS[label]}")
-    print(f"  sustainable speed {v['sustainable_speed']:.1f} m/s = Mach "
+    say(f"  status: {label}: {STATUS_MEANINGS[label]}")
+    say(f"  sustainable speed {v['sustainable_speed']:.1f} m/s = Mach "
           f"{v['sustainable_mach']:.3f}")
-    print(f"  minimum speed     {v['min_speed']:.1f} m/s = Mach {v['min_mach']:.3f}")
-    print(f"  closed by: {_envelope_limits(label, v)}")
-    print(f"  best thrust/drag  {v['max_thrust_to_drag']:.4g} at Mach {v['best_mach']:.3f}; "
+    say(f"  minimum speed     {v['min_speed']:.1f} m/s = Mach {v['min_mach']:.3f}")
+    say(f"  closed by: {_envelope_limits(label, v)}")
+    say(f"  best thrust/drag  {v['max_thrust_to_drag']:.4g} at Mach {v['best_mach']:.3f}; "
           f"level flight needs {v['required_ozone_scale']:.4g} x this ozone")
     rows = [(f"{s:.0f}", f"{s / a:.2f}", f"{c:.4g}")
             for s, c in zip(speeds, ds.excess_thrust_curve[0].values)]
-    print("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
-    print(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
+    say("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
+    say(_table(rows, ("speed m/s", "Mach", "T - D [N]")))
     if args.output:
         ds.attrs.update({"title": "HAOR level-flight envelope", "inputs": repr(inputs),
                          "history": "created by `haor envelope`", **provenance()})
         write_archive(ds, args.output)
-        print(f"\nwrote {args.output}")
+        say(f"\nwrote {args.output}")
     return 0
 
 
@@ -209,11 +217,11 @@ def _cmd_validate(args) -> int:
     from workbench.study import cost, load_study
 
     study = load_study(args.study)
-    print(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
+    say(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
           f"outputs {', '.join(o.label for o in study.outputs)})")
     estimate = cost.check(study)
     if estimate is not None:
-        print(f"  estimated cost: {estimate.text()}")
+        say(f"  estimated cost: {estimate.text()}")
     return 0
 
 
@@ -228,7 +236,7 @@ def _cmd_run(args) -> int:
     out = Path(args.output) if args.output else default_output_path(args.study, study)
     with run_study(study, output=out, fresh=args.fresh, quiet=args.quiet,
                    overwrite=args.overwrite, extend=args.extend, **overrides) as ds:
-        print(f"{summarize(ds)}\n\nwrote {out}")
+        say(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
@@ -257,7 +265,7 @@ def _cmd_analyse(args) -> int:
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
     with analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
                          **_option_values(args.option)) as ds:
-        print(f"{summarize(ds)}\n\nwrote {out}")
+        say(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
 
@@ -282,7 +290,7 @@ def _cmd_show(args) -> int:
     from workbench.report.text import summarize
 
     with _open_workbench_archive(args.archive) as ds:  # closed here, not by the collector
-        print(summarize(ds))
+        say(summarize(ds))
     return 0
 
 
@@ -296,7 +304,7 @@ def _cmd_report(args) -> int:
                          "existing folder with -o")
     writable_ancestor((out, *out.parents), f"report folder {str(out)!r}")
     with _open_workbench_archive(args.archive) as ds:
-        print(f"wrote {write_report(ds, out)}")
+        say(f"wrote {write_report(ds, out)}")
     return 0
 
 
@@ -379,7 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of the ``haor`` console script."""
     args = build_parser().parse_args(argv)
-    warnings.formatwarning = lambda message, *a, **k: f"haor: warning: {message}\n"
+    warnings.formatwarning = lambda message, *a, **k: (
+        f"haor: warning: {terminal_text(message)}\n")
     terminated = []
 
     def on_sigterm(signum, frame):  # what batch schedulers send before they kill a job
@@ -395,23 +404,23 @@ def main(argv=None) -> int:
             text = "terminated (SIGTERM)"
         elif terminated:
             text = f"terminated (SIGTERM): {text.removeprefix('interrupted: ')}"
-        print(f"\nhaor: {text}", file=sys.stderr)
+        say(f"\nhaor: {text}", file=sys.stderr)
         return 128 + signal.SIGTERM if terminated else 130
     except BrokenPipeError:  # output piped into `head` and friends
         sys.stderr.close()
         return 0
     except ValueError as exc:
-        print(f"haor: error: {exc}", file=sys.stderr)
+        say(f"haor: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"haor: error: {os_error_message(exc)}", file=sys.stderr)
+        say(f"haor: error: {os_error_message(exc)}", file=sys.stderr)
         return 2
     except RecursionError:
-        print("haor: error: the input is nested too deeply to be read (a runaway [[[...]]] "
+        say("haor: error: the input is nested too deeply to be read (a runaway [[[...]]] "
               "or {a = {b = ...}}?): flatten it", file=sys.stderr)
         return 2
     except MemoryError:
-        print("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
+        say("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
               "(haor validate shows the study's estimated cost)", file=sys.stderr)
         return 2
     finally:

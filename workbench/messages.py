@@ -9,7 +9,7 @@ from typing import Any
 
 from pydantic_core import PydanticCustomError
 
-__all__ = ["fmt", "issue", "no_repeats", "OptionError", "about"]
+__all__ = ["fmt", "issue", "no_repeats", "OptionError", "about", "terminal_text"]
 
 
 def fmt(x: float) -> str:
@@ -83,3 +83,31 @@ def suggest(name: str, valid) -> str:
     """Return ``" (did you mean 'x'?)"`` for the nearest valid name, or ``""``."""
     close = nearest(name, valid)
     return f" (did you mean {close!r}?)" if close else ""
+
+
+#: Characters a terminal may act on, shown escaped by :func:`terminal_text`: the C0 controls
+#: but newline and tab (ESC starts CSI and OSC sequences: clear the screen, set the title,
+#: write the clipboard with OSC 52; CR overwrites a line), DEL, the C1 controls (U+0080 to
+#: U+009F: CSI and OSC in one character), and the Unicode bidirectional overrides and
+#: isolates, which reorder what is displayed.
+_TERMINAL_UNSAFE = {c: f"\\x{c:02x}" for c in (*range(0x20), 0x7F, *range(0x80, 0xA0))
+                    if c not in (0x0A, 0x09)}
+_TERMINAL_UNSAFE.update({c: f"\\u{c:04x}" for c in (*range(0x202A, 0x202F),
+                                                    *range(0x2066, 0x206A))})
+
+
+def terminal_text(text: object) -> str:
+    """Return ``str(text)`` safe to print on a terminal: control characters shown escaped.
+
+    Every piece of text the command line prints that may come from a study file or an
+    archive (names, descriptions, attributes, paths, error messages quoting them) passes
+    through here, so that a crafted file cannot clear the screen, set the window title,
+    write the clipboard (OSC 52) or hide text. Newlines and tabs are kept; everything in
+    :data:`_TERMINAL_UNSAFE` becomes its escape (ESC is shown as ``\\x1b``).
+
+    Examples
+    --------
+    >>> terminal_text("ok\\x1b]52;c;ZXZpbA==\\x07")
+    'ok\\\\x1b]52;c;ZXZpbA==\\\\x07'
+    """
+    return str(text).translate(_TERMINAL_UNSAFE)

@@ -7,6 +7,7 @@ import numpy as np
 import xarray as xr
 
 from workbench import specs
+from workbench.messages import terminal_text
 from workbench.report.tables import Table, number, render_text, sections, text_table
 
 __all__ = ["summarize"]
@@ -26,7 +27,18 @@ def summarize(ds: xr.Dataset) -> str:
     ds : xarray.Dataset
         An archive written by ``haor run`` (or returned by ``run_study``), a sweep archive,
         or any Dataset (then its variables are listed).
+
+    Returns
+    -------
+    str
+        The summary, safe to print: every text from the archive (names, description,
+        attributes, labels) passes through :func:`workbench.messages.terminal_text`.
     """
+    return terminal_text(_summarize(ds))
+
+
+def _summarize(ds: xr.Dataset) -> str:
+    """The summary of :func:`summarize`, before its control characters are escaped."""
     if "method" not in ds.attrs and "sustainable_mach" not in ds.data_vars:
         return _summarize_plain(ds)
     a = ds.attrs

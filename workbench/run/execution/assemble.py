@@ -11,6 +11,7 @@ import sys
 
 import xarray as xr
 
+from workbench.messages import terminal_text
 from workbench.specs import STATUS, count_statuses, status_attrs
 from workbench.archive.names import (INPUTS, INPUTS_ATTRS, OUTPUT_UNITS, PARAMETER_UNITS, stored_name,
                              variable_name)
@@ -160,8 +161,10 @@ def summary_line(ds: xr.Dataset, wall: float) -> str:
 
 
 def logger(quiet: bool):
-    """Return ``log(message)``: to stderr, or nothing when ``quiet``."""
+    """Return ``log(message)``: to stderr (control characters escaped:
+    :func:`workbench.messages.terminal_text`, as paths may hold any), or nothing when
+    ``quiet``."""
     def log(msg):
         if not quiet:
-            print(msg, file=sys.stderr)
+            print(terminal_text(msg), file=sys.stderr)
     return log
