@@ -7,13 +7,17 @@ chunk it lands in, so results are identical bit for bit whatever the chunk size,
 of workers or the interruptions.
 
 By default chunks run in this process (the physics core uses both cores itself). With
-``workers=N`` a ``dask.distributed.LocalCluster`` of N worker processes is started; with
+``workers=N`` a ``dask.distributed.LocalCluster`` of N worker processes is started, which
+only this process can reach (TLS with a certificate of its own, :func:`local_cluster`) and
+whose processes never import from the current folder (:func:`_safe_import_path`); with
 ``scheduler="tcp://host:port"`` the chunks go to an existing dask cluster. Lost chunks are
 retried by dask; results are saved as they arrive.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
 import warnings
 
@@ -253,8 +257,6 @@ def connect(address: str):
         Within :data:`SCHEDULER_TIMEOUT_S` seconds when nothing answers there, naming the
         address and what to check.
     """
-    import os
-
     from dask.distributed import Client
 
     try:
@@ -278,8 +280,6 @@ def connect(address: str):
 
 def available_cores() -> int:
     """Return the cores this process may use (its CPU affinity, else ``os.cpu_count()``)."""
-    import os
-
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
@@ -299,63 +299,112 @@ def capped_workers(n: int, log=lambda msg: None) -> int:
 
 def _dask_chunks(execution, source, slices, todo, args, checkpoint, log):
     """Evaluate the chunks ``todo`` on dask, saving each as it arrives; yields its index."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client
 
     scheduler = execution.get("scheduler")
-    cluster = None
-    if scheduler:
-        client = connect(scheduler)
-        log(f"dask: sending chunks to {scheduler}")
-    else:
-        n = capped_workers(int(execution["workers"]), log)
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-        log(f"dask: local cluster with {n} workers")
-    try:
-        # A generated design is a recipe of under a kilobyte: every task carries it and
-        # generates its own rows. Held rows are sliced and sent.
-        generated = isinstance(source, Design) and source.generated_rows
+    with contextlib.ExitStack() as stack:  # closed in reverse: client, cluster, environment
+        if scheduler:
+            client = stack.enter_context(connect(scheduler))
+            log(f"dask: sending chunks to {scheduler}")
+        else:
+            n = capped_workers(int(execution["workers"]), log)
+            stack.enter_context(_safe_import_path())
+            client = stack.enter_context(Client(stack.enter_context(local_cluster(n))))
+            log(f"dask: local cluster with {n} workers (TLS, on 127.0.0.1)")
+        yield from _dask_results(client, source, slices, todo, args, checkpoint)
 
-        def submit(i):
-            s = slices[i]
-            task_source = source if generated else rows_of(source, s)
-            return client.submit(evaluate_chunk, *args, task_source, s.start, s.stop,
-                                 key=f"haor-chunk-{checkpoint.dir.name}-{i}", retries=3,
-                                 pure=False)
 
-        # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
-        # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
-        # order and are saved at once, so memory does not grow with the number of chunks.
-        pending = iter(todo)
-        futures = {}
-        queue = as_completed()
+def _dask_results(client, source, slices, todo, args, checkpoint):
+    """Submit the chunks ``todo`` to ``client``, saving each as it arrives; yields its index."""
+    from dask.distributed import as_completed
 
-        def top_up():
-            window = 4 * max(1, sum(client.nthreads().values()))
-            while len(futures) < window:
-                j = next(pending, None)
-                if j is None:
-                    return
-                fut = submit(j)
-                futures[fut] = j
-                queue.add(fut)
+    # A generated design is a recipe of under a kilobyte: every task carries it and
+    # generates its own rows. Held rows are sliced and sent.
+    generated = isinstance(source, Design) and source.generated_rows
 
+    def submit(i):
+        s = slices[i]
+        task_source = source if generated else rows_of(source, s)
+        return client.submit(evaluate_chunk, *args, task_source, s.start, s.stop,
+                             key=f"haor-chunk-{checkpoint.dir.name}-{i}", retries=3,
+                             pure=False)
+
+    # A bounded window of chunks in flight, 4 per worker thread (recounted as workers
+    # join or leave, e.g. an adaptive dask-jobqueue cluster): results arrive in any
+    # order and are saved at once, so memory does not grow with the number of chunks.
+    pending = iter(todo)
+    futures = {}
+    queue = as_completed()
+
+    def top_up():
+        window = 4 * max(1, sum(client.nthreads().values()))
+        while len(futures) < window:
+            j = next(pending, None)
+            if j is None:
+                return
+            fut = submit(j)
+            futures[fut] = j
+            queue.add(fut)
+
+    top_up()
+    for fut in queue:
+        i = futures.pop(fut)
+        result = fut.result()
+        if generated and not np.array_equal(result["input_values"],
+                                            rows_of(source, slices[i])):
+            raise RuntimeError(
+                f"a dask worker generated other input values for chunk {i} than this "
+                "machine does: the workers' numpy/scipy/chaospy versions differ from the "
+                "driver's; install the same environment on every worker")
+        checkpoint.save(i, result)
+        fut.release()
+        yield i
         top_up()
-        for fut in queue:
-            i = futures.pop(fut)
-            result = fut.result()
-            if generated and not np.array_equal(result["input_values"],
-                                                rows_of(source, slices[i])):
-                raise RuntimeError(
-                    f"a dask worker generated other input values for chunk {i} than this "
-                    "machine does: the workers' numpy/scipy/chaospy versions differ from the "
-                    "driver's; install the same environment on every worker")
-            checkpoint.save(i, result)
-            fut.release()
-            yield i
-            top_up()
+
+
+def local_cluster(n: int):
+    """Start the local dask cluster of ``--workers N``, reachable only by this process.
+
+    Anyone on the machine can connect to a port on 127.0.0.1, and a dask client runs any
+    code in the workers: so the scheduler, the nanny and worker processes talk TLS with a
+    self-signed certificate made for this cluster alone and held only in memory
+    (``Security.temporary()``, dask's own recipe; it travels to the spawned workers through
+    their start-up pipe, never a file), ``require_encryption`` is set, and every
+    listener is bound to 127.0.0.1. A client without that certificate is refused at the
+    handshake (``tests/test_hostile_io.py``). Start it inside :func:`_safe_import_path`.
+
+    Parameters
+    ----------
+    n : int
+        Worker processes, one thread each.
+
+    Returns
+    -------
+    distributed.LocalCluster
+    """
+    from dask.distributed import LocalCluster, Security
+
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                        dashboard_address=None, host="127.0.0.1", protocol="tls://",
+                        security=Security.temporary())
+
+
+@contextlib.contextmanager
+def _safe_import_path():
+    """Make the Python processes started inside never import from the current folder.
+
+    dask's workers are started by ``multiprocessing`` as ``python -c ...``, which puts the
+    current folder first on ``sys.path`` before the child imports anything: a planted
+    ``multiprocessing/`` or ``workbench/`` package there would run as the user. Inside this
+    context ``PYTHONSAFEPATH=1`` (Python 3.11's ``-P``) is in the environment that child
+    processes inherit; the previous value is restored after.
+    """
+    previous = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        yield
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if previous is None:
+            os.environ.pop("PYTHONSAFEPATH", None)
+        else:
+            os.environ["PYTHONSAFEPATH"] = previous

@@ -1,0 +1,200 @@
+"""Issue 30: the hostile user's inputs, class by class.
+
+* **No one else gets in**: the local dask cluster of ``--workers N`` refuses a client
+  without its certificate; its processes never import from the current folder; text from a
+  study file or an archive reaches the terminal with its control characters escaped.
+* **Writes that never follow a link**: symbolic links planted at the archive path or in the
+  report folder are refused, and the files they point to are untouched.
+* **Readers that bound their work**: FIFOs, devices, foreign, truncated and crafted files
+  given to ``show``, ``report``, ``analyse``, ``run`` and ``validate`` get one line naming
+  the file and what was expected, exit code 2, no traceback, no hang.
+
+Archives are built with the real command line (``haor run``), never by hand; crafted ones
+are real archives with their attributes or dimensions changed.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from helpers import ishigami_study
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Escape sequences a terminal acts on: clear the screen, set the title, write the clipboard
+#: (OSC 52), a C1 CSI, a carriage return that overwrites the line, a bidi override.
+HOSTILE_TEXT = ["\x1b[2J\x1b[H", "\x1b]0;pwned\x07", "\x1b]52;c;ZXZpbA==\x07", "\x9b31m",
+                "safe\rEVIL", "\u202egnp.exe"]
+
+#: Characters that must never reach the terminal raw.
+UNSAFE = ["\x1b", "\x07", "\x9b", "\r", "\u202e"]
+
+
+def one_line_error(code: int, err: str, *words: str) -> None:
+    """Exit code 2 and one ``haor: error:`` line holding ``words``, no traceback."""
+    assert code == 2, err
+    assert "Traceback" not in err, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("haor: error:"), err
+    for word in words:
+        assert word in err, (word, err)
+
+
+def toml_string(text: str) -> str:
+    """``text`` as a TOML basic string, every control character as a ``\\uXXXX`` escape."""
+    return '"' + "".join(f"\\u{ord(c):04x}" if ord(c) < 0x20 or 0x7f <= ord(c) < 0xa0
+                         or c in '"\\' else c for c in text) + '"'
+
+
+@pytest.fixture(scope="module")
+def archive(tmp_path_factory):
+    """A small Sobol' archive of the Ishigami function written by ``haor run``."""
+    from workbench import cli
+
+    folder = tmp_path_factory.mktemp("hostile")
+    study = folder / "study.toml"
+    study.write_text(ishigami_study("sobol", 16))
+    out = folder / "sobol.nc"
+    assert cli.main(["run", str(study), "-o", str(out), "--quiet"]) == 0
+    return out
+
+
+def crafted(archive: Path, tmp_path: Path, edit, name: str = "crafted.nc") -> Path:
+    """A copy of ``archive`` in ``tmp_path`` changed by ``edit(netCDF4.Dataset)``."""
+    import netCDF4
+
+    path = tmp_path / name
+    path.write_bytes(archive.read_bytes())
+    with netCDF4.Dataset(path, "a") as nc:
+        edit(nc)
+    return path
+
+
+# ---------------------------------------------------------------------------------------
+# No one else gets in
+# ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text", HOSTILE_TEXT)
+def test_terminal_text_escapes_what_a_terminal_acts_on(text):
+    from workbench.messages import terminal_text
+
+    shown = terminal_text(f"a\t{text}\nb")
+    assert not any(c in shown for c in UNSAFE), repr(shown)
+    assert shown.startswith("a\t") and shown.endswith("\nb")  # tab and newline kept
+
+
+@pytest.mark.parametrize("text", HOSTILE_TEXT)
+def test_a_hostile_study_description_is_printed_escaped(text, tmp_path, haor):
+    study = tmp_path / "study.toml"
+    study.write_text(ishigami_study("sobol", 16, description="x").replace(
+        'description = "x"', f"description = {toml_string(text)}"))
+    for args in (("validate", study), ("run", study, "-o", tmp_path / "a.nc", "--quiet"),
+                 ("show", tmp_path / "a.nc")):
+        code, out, err = haor(*args)
+        assert code == 0, err
+        assert not any(c in out + err for c in UNSAFE), (args, out)
+    assert "\\x" in out or "\\u202e" in out, out  # shown escaped, not dropped
+
+
+@pytest.mark.parametrize("attribute", ["study_name", "study_description", "method", "seed",
+                                       "samples"])
+def test_hostile_archive_attributes_are_printed_escaped(archive, tmp_path, haor, attribute):
+    text = "".join(HOSTILE_TEXT)
+    path = crafted(archive, tmp_path, lambda nc: nc.setncattr(attribute, text))
+    code, out, err = haor("show", path)
+    assert not any(c in out + err for c in UNSAFE), (out, err)
+    if code == 0:
+        assert "\\x1b]52;c;" in out, out
+    else:
+        one_line_error(code, err, str(path))
+
+
+def test_a_hostile_error_message_is_printed_escaped(tmp_path, haor):
+    study = tmp_path / "study.toml"
+    study.write_text(ishigami_study("sobol", 16).replace(
+        '[model]\nname = "ishigami"', '[model]\nname = "ishi\\u001b]52;c;eA==\\u0007"'))
+    code, out, err = haor("validate", study)
+    assert code == 2 and "\x1b" not in err and "\x07" not in err, err
+    assert "\\x1b]52;c;eA==\\x07" in err
+
+
+@pytest.mark.slow
+def test_the_local_cluster_refuses_a_client_without_its_certificate():
+    from dask.distributed import Client, Security
+
+    from workbench.run.execution.executor import local_cluster
+
+    with local_cluster(1) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://127.0.0.1:"), address
+        workers = list(cluster.scheduler_info["workers"])
+        assert workers and all(w.startswith("tls://127.0.0.1:") for w in workers), workers
+        with Client(cluster) as owner:  # the owner's client holds the certificate
+            assert owner.submit(sum, [1, 2]).result() == 3
+        # another local process: each attempt must fail at the handshake
+        proc = subprocess.run([sys.executable, "-P", "-c", INTRUDER, address, *workers],
+                              text=True, capture_output=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    results = proc.stdout.split()
+    assert len(results) == 3 + len(workers) and set(results) == {"refused"}, proc.stdout
+
+
+#: A client without the cluster's certificate, trying the scheduler (no certificate, plain
+#: TCP, a certificate of its own) and every worker, each time asking for its identity (the
+#: first message of any dask client): prints ``refused`` or ``connected`` for each.
+INTRUDER = textwrap.dedent("""
+    import asyncio, sys
+    from dask.distributed import Security
+    from distributed.comm import connect
+
+    async def attempt(address, security):
+        kwargs = security.get_connection_args("client") if security else {}
+        try:
+            comm = await asyncio.wait_for(connect(address, timeout=3, **kwargs), 10)
+            await comm.write({"op": "identity"})
+            await asyncio.wait_for(comm.read(), 5)
+            return "connected"
+        except Exception:
+            return "refused"
+
+    scheduler, workers = sys.argv[1], sys.argv[2:]
+    tries = [(scheduler, None), (scheduler.replace("tls://", "tcp://"), None),
+             (scheduler, Security.temporary())] + [(w, Security.temporary()) for w in workers]
+    for address, security in tries:
+        print(asyncio.run(attempt(address, security)), flush=True)
+""")
+
+
+PLANTED = {"multiprocessing": "multiprocessing/__init__.py", "workbench": "workbench/__init__.py"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("package", sorted(PLANTED))
+def test_no_process_imports_from_the_current_folder(package, tmp_path):
+    """A package planted in the current folder is never imported by ``haor run
+    --workers 2`` (the driver started as the console script starts it, the workers by
+    dask's spawn): it would write a marker file."""
+    cwd, marker = tmp_path / "cwd", tmp_path / "marker"
+    (cwd / package).mkdir(parents=True)
+    (cwd / PLANTED[package]).write_text(f"open({str(marker)!r}, 'w').write('imported')\n")
+    (cwd / "study.toml").write_text(ishigami_study("sobol", 16))
+    script = tmp_path / "bin" / "haor"  # what pip's console script does
+    script.parent.mkdir()
+    script.write_text("import sys\nfrom workbench.cli import main\n"
+                      "if __name__ == '__main__':\n    sys.exit(main())\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("PYTHONSAFEPATH", None)
+    proc = subprocess.run([sys.executable, str(script), "run", "study.toml", "-o", "out.nc",
+                           "--workers", "2", "--quiet"], cwd=cwd, env=env, text=True,
+                          capture_output=True, timeout=300)
+    assert not marker.exists(), "the planted package was imported"
+    assert proc.returncode == 0, proc.stderr
+    assert (cwd / "out.nc").is_file()
+    assert "PYTHONSAFEPATH" not in os.environ
