@@ -8,9 +8,11 @@ with exit code 2, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import itertools
 import math
+import numbers
 import os
 import signal
 import sys
@@ -213,10 +215,26 @@ def _envelope_limits(label: str, v: dict) -> str:
     return f"below: {low}; above: thrust = drag"
 
 
+def _study_file(path: str) -> str:
+    """``path``, refused in one line when it exists and is not a regular file: a FIFO would
+    block the read forever, a device never end (checked from ``stat``, never opened)."""
+    import stat
+
+    with contextlib.suppress(OSError):  # a missing file: the study loader says so
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a folder" if stat.S_ISDIR(mode)
+                    else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                    else "not a regular file")
+            raise ValueError(f"{path} is {kind}, not a study file: give the path of a TOML "
+                             "study file (e.g. studies/paper_eq23.toml)")
+    return path
+
+
 def _cmd_validate(args) -> int:
     from workbench.study import cost, load_study
 
-    study = load_study(args.study)
+    study = load_study(_study_file(args.study))
     say(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
           f"outputs {', '.join(o.label for o in study.outputs)})")
     estimate = cost.check(study)
@@ -230,7 +248,7 @@ def _cmd_run(args) -> int:
     from workbench.study import load_study
     from workbench.report.text import summarize
 
-    study = load_study(args.study)
+    study = load_study(_study_file(args.study))
     overrides = {k: v for k, v in (("chunk_size", args.chunk_size), ("workers", args.workers),
                                    ("scheduler", args.scheduler)) if v is not None}
     out = Path(args.output) if args.output else default_output_path(args.study, study)
@@ -263,8 +281,9 @@ def _cmd_analyse(args) -> int:
     from workbench.report.text import summarize
 
     out = Path(args.output) if args.output else default_analysis_path(args.archive, args.method)
-    with analyse_archive(args.archive, args.method, out, overwrite=args.overwrite,
-                         **_option_values(args.option)) as ds:
+    options = _option_values(args.option)
+    with _reading(args.archive, str(out), values=False), analyse_archive(
+            args.archive, args.method, out, overwrite=args.overwrite, **options) as ds:
         say(f"{summarize(ds)}\n\nwrote {out}")
     return 0
 
@@ -283,14 +302,58 @@ def _open_workbench_archive(path: str):
         raise ValueError(f"{path} is a NetCDF file but not a workbench archive (it has no "
                          "workbench_version attribute): give an archive written by haor run "
                          "(or haor envelope -o)")
+    for key in _INTEGER_ATTRS:
+        value = ds.attrs.get(key)
+        if value is not None and not isinstance(value, numbers.Integral):
+            ds.close()
+            raise ValueError(f"{path}: attribute {key!r} is {terminal_text(repr(value))[:60]}, "
+                             "not an integer (the file was edited or not written by haor "
+                             "run): give an archive written by haor run")
     return ds
+
+
+#: Global attributes of an archive that are integers when haor run writes them.
+_INTEGER_ATTRS = ("samples", "seed", "n_evaluations", "n_cells")
+
+#: Errors of a library reading a file it does not understand; any of them raised while an
+#: archive is read is reported as that file being malformed (:func:`_reading`).
+_READ_ERRORS = (KeyError, TypeError, IndexError, AttributeError, RuntimeError, OverflowError,
+                ValueError, OSError)
+
+
+@contextlib.contextmanager
+def _reading(path: str, output: str | None = None, values: bool = True):
+    """Report any error of reading the archive ``path`` as one line naming the file.
+
+    Inside, a file the libraries cannot read (a malformed or foreign NetCDF, a truncated
+    HDF5 file, an attribute of the wrong type) raises whatever netCDF4, xarray or numpy
+    raise; here it becomes a ``ValueError`` naming the file, the reason and what was
+    expected. A ``ValueError`` that already names the file or the ``output`` being written
+    (the workbench's own checks), every ``ValueError`` unless ``values`` (``haor analyse``,
+    whose options raise them) and an operating-system error with a real errno (a full disk
+    while writing) pass unchanged.
+    """
+    try:
+        yield
+    except _READ_ERRORS as exc:
+        if isinstance(exc, ValueError) and (not values or any(
+                str(p) in str(exc) for p in (path, output) if p is not None)):
+            raise
+        if isinstance(exc, FileNotFoundError) or (
+                isinstance(exc, OSError) and (exc.errno or 0) > 0):
+            raise
+        reason = (str(exc).splitlines() or [""])[0][:200] or type(exc).__name__
+        raise ValueError(f"{path} cannot be read as a workbench archive ({type(exc).__name__}: "
+                         f"{reason}): the file is malformed, truncated or foreign; give an "
+                         "archive written by haor run") from None
 
 
 def _cmd_show(args) -> int:
     from workbench.report.text import summarize
 
-    with _open_workbench_archive(args.archive) as ds:  # closed here, not by the collector
-        say(summarize(ds))
+    with _reading(args.archive), _open_workbench_archive(args.archive) as ds:
+        text = summarize(ds)  # the archive is closed here, not by the garbage collector
+    say(text)
     return 0
 
 
@@ -303,8 +366,9 @@ def _cmd_report(args) -> int:
         raise ValueError(f"report folder {str(out)!r} exists and is not a folder: give a new or "
                          "existing folder with -o")
     writable_ancestor((out, *out.parents), f"report folder {str(out)!r}")
-    with _open_workbench_archive(args.archive) as ds:
-        say(f"wrote {write_report(ds, out)}")
+    with _reading(args.archive, str(out)), _open_workbench_archive(args.archive) as ds:
+        page = write_report(ds, out)
+    say(f"wrote {page}")
     return 0
 
 

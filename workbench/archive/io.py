@@ -26,7 +26,9 @@ from workbench.archive.names import (INPUT_PARAMETER, INPUTS, INPUTS_ATTRS, OUTP
                              PARAMETER_UNITS, UNITS_NOTE, input_name)
 
 __all__ = ["write_archive", "open_archive", "provenance", "check_output_path",
-           "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "CONVENTIONS"]
+           "check_overwrite", "archive_study", "cf_conform", "writable_ancestor", "write_file",
+           "refuse_special", "check_archive_file", "check_declared_sizes", "available_memory",
+           "CONVENTIONS"]
 
 #: The conventions archives follow (checked with the IOOS compliance checker, tests/test_cf.py).
 CONVENTIONS = "CF-1.8"
@@ -398,25 +400,96 @@ def write_archive(ds: xr.Dataset, path: str | os.PathLike, final_attrs=None, *,
                     if final_attrs is not None:
                         for key, value in _clean_attrs(xr.Dataset(attrs=final_attrs())).attrs.items():
                             nc.setncattr(key, value)
-            with open(tmp, "rb") as fh:
-                os.fsync(fh.fileno())
+            fd = os.open(tmp, os.O_RDONLY | os.O_NOFOLLOW)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
         except (OSError, RuntimeError) as exc:
             raise _write_error(exc, path, tmp) from None
+        check_output_path(path)  # a link planted during the run: refused, not replaced
         os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
+        if os.path.lexists(tmp):
             os.unlink(tmp)
         raise
     return path
 
 
 def _temporary(path: Path) -> str:
-    """A new, empty temporary file beside ``path`` (hidden, with the user's normal mode)."""
+    """A new, empty temporary file beside ``path`` (hidden, with the user's normal mode).
+
+    ``tempfile.mkstemp`` creates it with ``O_CREAT | O_EXCL | O_NOFOLLOW`` under a random
+    name: never an existing file, never through a symbolic link; its mode is set on the
+    open descriptor, not by name.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # the user's normal mode (0644 under umask 022)
+    finally:
+        os.close(fd)
     return tmp
+
+
+def write_file(path: str | os.PathLike, data: bytes, what: str = "file") -> Path:
+    """Write ``data`` to ``path`` as a new file, never through a symbolic link.
+
+    The bytes go to a new temporary file in the same folder (:func:`_temporary`: created
+    exclusively, never following a link), are flushed to disk, and the temporary file is
+    renamed over ``path`` (``os.replace``, atomic; it replaces a name, never writes into
+    what a name points to). A ``path`` that exists and is not a regular file (a symbolic
+    link, a FIFO, a folder) is refused before anything is written.
+
+    Parameters
+    ----------
+    path : path-like
+        The file to create or replace.
+    data : bytes
+    what : str
+        What the file is, for the message (``"report file"``).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    ValueError
+        ``path`` exists and is not a regular file, naming it and what to do.
+    """
+    path = Path(path)
+    refuse_special(path, what)
+    tmp = _temporary(path)
+    try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW)
+        with open(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        refuse_special(path, what)  # planted meanwhile: still only a name replaced
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def refuse_special(path: str | os.PathLike, what: str) -> None:
+    """Refuse ``path`` when it exists and is not a regular file (not following a link).
+
+    Raises
+    ------
+    ValueError
+        ``what`` and the path, what it is (a symbolic link, a FIFO, ...) and what to do.
+    """
+    if os.path.lexists(path):
+        mode = os.lstat(path).st_mode
+        if not stat.S_ISREG(mode):
+            kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
+            raise ValueError(f"{what} {str(path)!r} exists and is {kind}: the workbench "
+                             "never writes through it; remove it or choose another path (-o)")
 
 
 def _umask() -> int:
@@ -489,19 +562,154 @@ def open_archive(path: str | os.PathLike, *, lazy: bool = False) -> xr.Dataset:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no archive at {path}")
+    check_archive_file(path)
     try:
+        store = _OwnFile(path)
+        try:
+            check_declared_sizes(store._value, path, lazy=lazy)
+        except BaseException:
+            store.close()
+            raise
         # cache=False: a column read into the matrix is not kept a second time
-        ds = xr.open_dataset(xr.backends.NetCDF4DataStore(_OwnFile(path)), cache=lazy)
+        ds = xr.open_dataset(xr.backends.NetCDF4DataStore(store), cache=lazy)
         if not lazy:
             with ds:  # closed here, under the HDF5 lock
                 out = _join_inputs(ds, lazy=False).load()  # the matrix filled column by column
         else:
             out = ds
     except OSError as exc:
-        raise ValueError(f"{path} is not a NetCDF archive ({exc})") from None
+        raise ValueError(f"{path} is not a NetCDF archive ({exc}): {_EXPECTED}") from None
     if "status" in out and "flag_values" in out["status"].attrs:
         out["status"].attrs["flag_values"] = np.asarray(out["status"].attrs["flag_values"])
     return _join_inputs(out, lazy)
+
+
+#: What a reader expects, ending its messages about a file that is not that.
+_EXPECTED = "give an archive written by haor run (or haor envelope -o)"
+
+#: The signatures a NetCDF file starts with: netCDF-4 (HDF5, possibly after a user block of
+#: 512, 1024, 2048, ... bytes) and the classic formats (CDF-1, CDF-2, CDF-5).
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_CLASSIC_SIGNATURES = (b"CDF\x01", b"CDF\x02", b"CDF\x05")
+
+#: Largest ratio of a variable's declared size to the bytes of the file that holds it:
+#: deflate compresses at most 1032:1, and the workbench writes every value it declares.
+_MAX_COMPRESSION = 1100
+
+
+def check_archive_file(path: str | os.PathLike) -> None:
+    """Refuse what cannot be an archive before it is opened by the NetCDF library.
+
+    A path that is not a regular file (a FIFO, whose open would block forever, a device, a
+    folder, a socket) is refused from its ``stat`` alone, without opening it; a regular file
+    must start with a NetCDF signature (:data:`_HDF5_SIGNATURE`, :data:`_CLASSIC_SIGNATURES`).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, what it is and what was expected.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot be read ({exc.strerror}): {_EXPECTED}") from None
+    if not stat.S_ISREG(mode):
+        kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
+        raise ValueError(f"{path} is {kind}, not an archive file: {_EXPECTED}")
+    size = os.stat(path).st_size
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+        offsets = [512 << k for k in range(12) if (512 << k) + 8 <= size]
+        found = head == _HDF5_SIGNATURE or head[:4] in _CLASSIC_SIGNATURES
+        for offset in offsets if not found else ():
+            fh.seek(offset)
+            if fh.read(8) == _HDF5_SIGNATURE:
+                found = True
+                break
+    if not found:
+        raise ValueError(f"{path} is not a NetCDF archive ({size} bytes without the NetCDF or "
+                         f"HDF5 signature; empty, truncated at the start, or another "
+                         f"format): {_EXPECTED}")
+
+
+def available_memory() -> int:
+    """Return the bytes this process may still allocate: the memory the system reports
+    available (``psutil``, else ``/proc`` via ``os.sysconf``), at most the soft address-space
+    limit (``ulimit -v``)."""
+    try:
+        import psutil
+
+        free = int(psutil.virtual_memory().available)
+    except Exception:  # noqa: BLE001 - psutil missing or unsupported
+        try:
+            free = int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+        except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+            free = 2**63
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    except (ImportError, OSError, ValueError):  # pragma: no cover - not POSIX
+        soft = -1
+    return min(free, soft) if soft > 0 else free
+
+
+def check_declared_sizes(nc, path: str | os.PathLike, lazy: bool = False) -> None:
+    """Refuse an open NetCDF file whose variables the workbench cannot read, before reading.
+
+    Checked from the file's metadata alone: every variable holds numbers or strings (no
+    compound, variable-length or enum type, which the workbench never writes); no variable
+    declares more bytes (its dimensions times its item size) than the file could hold
+    (:data:`_MAX_COMPRESSION` times its size: truncated or crafted) or than this process may
+    allocate (:func:`available_memory`); and, when the whole file is to be read
+    (``lazy=False``), all of them together fit that memory.
+
+    Parameters
+    ----------
+    nc : netCDF4.Dataset
+    path : path-like
+        The file, for the messages.
+    lazy : bool
+        Variables are read one at a time when used (``haor show``, ``report``).
+
+    Raises
+    ------
+    ValueError
+        Naming the file, the variable, its declared size and what was expected.
+    """
+    import netCDF4
+
+    file_bytes = os.stat(path).st_size
+    memory = available_memory()
+    total = 0
+    for name, var in nc.variables.items():
+        kind = var.datatype
+        dtype = var.dtype
+        if isinstance(kind, (netCDF4.CompoundType, netCDF4.EnumType)) or (
+                isinstance(kind, netCDF4.VLType) and dtype is not str) or (
+                dtype is not str and (dtype.fields is not None or dtype.kind not in "fiub")):
+            what = ("a compound type" if isinstance(kind, netCDF4.CompoundType) else
+                    "an enum type" if isinstance(kind, netCDF4.EnumType) else
+                    "a variable-length type" if isinstance(kind, netCDF4.VLType) else
+                    f"the type {dtype}")
+            raise ValueError(f"{path}: variable {name!r} has {what}, not numbers or text (a "
+                             f"NetCDF or HDF5 file the workbench did not write): {_EXPECTED}")
+        count = math.prod(int(n) for n in var.shape)
+        nbytes = count * (8 if dtype is str else dtype.itemsize)
+        total += nbytes
+        shape = " x ".join(f"{d} = {n}" for d, n in zip(var.dimensions, var.shape))
+        if nbytes > _MAX_COMPRESSION * file_bytes + 2**20:
+            raise ValueError(f"{path}: variable {name!r} declares {_size(nbytes)} ({shape}) "
+                             f"in a file of {_size(file_bytes)}: truncated or crafted, the "
+                             f"workbench writes every value it declares; {_EXPECTED}")
+        if nbytes > memory:
+            raise ValueError(f"{path}: variable {name!r} declares {_size(nbytes)} ({shape}), "
+                             f"more than the {_size(memory)} of memory available: read it "
+                             "on a machine with more memory")
+    if not lazy and total > memory:
+        raise ValueError(f"{path}: its variables declare {_size(total)}, more than the "
+                         f"{_size(memory)} of memory available to read it whole: read it on "
+                         "a machine with more memory")
 
 
 def _take_inputs(ds: xr.Dataset) -> tuple[xr.Dataset, xr.DataArray | None]:

@@ -157,25 +157,45 @@ def write_report(ds: xr.Dataset, out_dir: str | os.PathLike) -> Path:
     The folder ``out_dir`` (created if missing) receives ``<name>.png`` for every figure of
     :func:`workbench.report.figures.applicable` and ``report.html``, whose path is returned. A figure
     that fails is left out with a warning and a note on the page.
+
+    Every file is written new and renamed into place (:func:`workbench.archive.write_file`),
+    never through a symbolic link: a report folder that is a link, or a member of it that
+    is a link or not a regular file, is refused before anything is drawn, so a link planted
+    there cannot make the report overwrite a file elsewhere.
+
+    Raises
+    ------
+    ValueError
+        The folder or one of the report's files is a symbolic link or not a regular file.
     """
+    import io
+
+    from workbench.archive import refuse_special, write_file
     from workbench.report import figures as plots
 
     out_dir = Path(out_dir)
+    if out_dir.is_symlink():
+        raise ValueError(f"report folder {str(out_dir)!r} is a symbolic link: the report "
+                         "never writes through one; give the real folder with -o")
     out_dir.mkdir(parents=True, exist_ok=True)
+    applicable = list(plots.applicable(ds))
+    for member in [PAGE, *(f"{name}.png" for name, _ in applicable)]:
+        refuse_special(out_dir / member, "report file")  # before any figure is drawn
     figures: list[tuple[str, bytes | None, str]] = []
-    for name, func in plots.applicable(ds):
+    for name, func in applicable:
         path = out_dir / f"{name}.png"
         try:
-            func(ds).savefig(path, dpi=DPI, format="png")
+            buffer = io.BytesIO()
+            func(ds).savefig(buffer, dpi=DPI, format="png")
         except Exception as exc:  # noqa: BLE001 - reported on the page and as a warning
             warnings.warn(f"haor report: figure {name!r} failed: {exc}", RuntimeWarning,
                           stacklevel=2)
-            path.unlink(missing_ok=True)
+            path.unlink(missing_ok=True)  # last report's figure: a regular file (checked)
             figures.append((name, None, f"{type(exc).__name__}: {exc}"))
         else:
-            figures.append((name, path.read_bytes(), ""))
+            png = buffer.getvalue()
+            write_file(path, png, "report file")
+            figures.append((name, png, ""))
     page = out_dir / PAGE
-    tmp = page.with_name(page.name + ".tmp")
-    tmp.write_text(render_page(ds, figures), encoding="utf-8")
-    os.replace(tmp, page)
+    write_file(page, render_page(ds, figures).encode("utf-8"), "report file")
     return page
