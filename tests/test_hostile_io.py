@@ -198,3 +198,251 @@ def test_no_process_imports_from_the_current_folder(package, tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (cwd / "out.nc").is_file()
     assert "PYTHONSAFEPATH" not in os.environ
+
+
+# ---------------------------------------------------------------------------------------
+# Writes that never follow a link or touch what they did not create
+# ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("member", ["report.html", "sobol_indices.png", "convergence.png"])
+def test_a_link_planted_in_the_report_folder_is_refused(archive, tmp_path, haor, member):
+    outside = tmp_path / "precious.txt"
+    outside.write_text("keep me")
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / member).symlink_to(outside)
+    code, _, err = haor("report", archive, "-o", out)
+    one_line_error(code, err, member, "symbolic link")
+    assert outside.read_text() == "keep me"
+    assert sorted(p.name for p in out.iterdir()) == [member]  # nothing drawn, nothing left
+
+
+def test_a_report_folder_that_is_a_link_is_refused(archive, tmp_path, haor):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (tmp_path / "report").symlink_to(elsewhere)
+    code, _, err = haor("report", archive, "-o", tmp_path / "report")
+    one_line_error(code, err, "report", "symbolic link")
+    assert list(elsewhere.iterdir()) == []
+
+
+def test_a_fifo_in_the_report_folder_is_refused_without_blocking(archive, tmp_path, haor):
+    out = tmp_path / "report"
+    out.mkdir()
+    os.mkfifo(out / "report.html")
+    with alarm(30):
+        code, _, err = haor("report", archive, "-o", out)
+    one_line_error(code, err, "report.html", "FIFO")
+
+
+def test_the_report_replaces_its_own_regular_files(archive, tmp_path, haor):
+    out = tmp_path / "report"
+    assert haor("report", archive, "-o", out)[0] == 0
+    first = {p.name: p.stat().st_ino for p in out.iterdir()}
+    assert "report.html" in first and "sobol_indices.png" in first
+    assert haor("report", archive, "-o", out)[0] == 0
+    second = {p.name: p.stat().st_ino for p in out.iterdir()}
+    assert second.keys() == first.keys()  # no temporary file left behind
+    assert all(second[k] != first[k] for k in first)  # each one new, renamed into place
+
+
+@pytest.mark.parametrize("target", ["file", "folder", "missing"])
+def test_a_link_at_the_archive_path_is_refused(tmp_path, haor, target):
+    outside = tmp_path / "outside"
+    if target == "file":
+        outside.write_text("keep me")
+    elif target == "folder":
+        outside.mkdir()
+    study = tmp_path / "study.toml"
+    study.write_text(ishigami_study("sobol", 16))
+    link = tmp_path / "out.nc"
+    link.symlink_to(outside)
+    code, _, err = haor("run", study, "-o", link, "--quiet")
+    one_line_error(code, err, "out.nc", "symbolic link")
+    assert link.is_symlink()
+    if target == "file":
+        assert outside.read_text() == "keep me"
+    elif target == "folder":
+        assert list(outside.iterdir()) == []
+    else:
+        assert not outside.exists()
+
+
+def test_a_link_planted_at_the_archive_path_during_the_run_is_refused(tmp_path, haor,
+                                                                       monkeypatch):
+    from workbench.archive import io
+
+    outside = tmp_path / "outside"
+    outside.write_text("keep me")
+    link = tmp_path / "out.nc"
+    write = io._write_variables
+
+    def plant_then_write(*args, **kwargs):  # an attacker, while the archive is written
+        link.symlink_to(outside)
+        return write(*args, **kwargs)
+
+    monkeypatch.setattr(io, "_write_variables", plant_then_write)
+    study = tmp_path / "study.toml"
+    study.write_text(ishigami_study("sobol", 16))
+    code, _, err = haor("run", study, "-o", link, "--quiet")
+    one_line_error(code, err, "out.nc", "symbolic link")
+    assert outside.read_text() == "keep me" and link.is_symlink()
+    assert not list(tmp_path.glob(".out.nc.*.tmp"))  # its temporary file removed
+
+
+def test_write_file_never_writes_through_a_link(tmp_path):
+    from workbench.archive import write_file
+
+    outside = tmp_path / "outside"
+    outside.write_text("keep me")
+    (tmp_path / "f").symlink_to(outside)
+    with pytest.raises(ValueError, match="symbolic link"):
+        write_file(tmp_path / "f", b"evil", "report file")
+    assert outside.read_text() == "keep me"
+    write_file(tmp_path / "g", b"data")
+    assert (tmp_path / "g").read_bytes() == b"data"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f", "g", "outside"]
+
+
+# ---------------------------------------------------------------------------------------
+# Readers that bound their work
+# ---------------------------------------------------------------------------------------
+
+class alarm:
+    """Fail instead of hanging: SIGALRM after ``seconds`` interrupts a blocked open."""
+
+    def __init__(self, seconds: int):
+        self.seconds = seconds
+
+    def __enter__(self):
+        import signal
+
+        def hung(signum, frame):
+            raise AssertionError(f"still blocked after {self.seconds} s")
+        self.previous = signal.signal(signal.SIGALRM, hung)
+        signal.alarm(self.seconds)
+
+    def __exit__(self, *exc):
+        import signal
+
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, self.previous)
+
+
+READERS = [("show",), ("report", "-o", "{tmp}/report"),
+           ("analyse", "--method", "delta", "-o", "{tmp}/analysis.nc")]
+
+
+def reader_args(command: tuple, path: Path, tmp_path: Path) -> list[str]:
+    return [command[0], str(path), *(a.format(tmp=tmp_path) for a in command[1:])]
+
+
+@pytest.mark.parametrize("command", READERS, ids=lambda c: c[0])
+@pytest.mark.parametrize("kind", ["fifo", "device", "folder"])
+def test_a_reader_refuses_a_file_that_is_not_regular_without_opening_it(command, kind,
+                                                                         tmp_path, haor):
+    path = {"device": Path("/dev/zero"), "folder": tmp_path / "folder.nc"}.get(
+        kind, tmp_path / "fifo.nc")
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "folder":
+        path.mkdir()
+    with alarm(30):
+        code, _, err = haor(*reader_args(command, path, tmp_path))
+    one_line_error(code, err, str(path), {"fifo": "FIFO", "device": "device",
+                                          "folder": "directory"}[kind])
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_a_fifo_as_the_study_file_is_refused_without_blocking(command, tmp_path, haor):
+    os.mkfifo(tmp_path / "study.toml")
+    with alarm(30):
+        code, _, err = haor(command, tmp_path / "study.toml")
+    one_line_error(code, err, "study.toml", "FIFO", "not a study file")
+
+
+def _huge_dimension(nc):
+    nc.createDimension("rows", 10**12)
+    nc.createVariable("big", "f8", ("rows",), chunksizes=(1024,))
+
+
+def _huge_unlimited(nc):
+    nc.createDimension("rows", None)
+    nc.createVariable("big", "f8", ("rows",))[10**12 - 1] = 1.0  # one chunk written
+
+
+def _compound(nc):
+    pair = nc.createCompoundType(np.dtype([("a", "f8"), ("b", "i4")]), "pair")
+    nc.createVariable("pairs", pair, ("sample",))
+
+
+def _vlen(nc):
+    ragged = nc.createVLType(np.float64, "ragged_t")
+    nc.createVariable("ragged", ragged, ("sample",))
+
+
+#: Real archives changed one way each: (edit of the netCDF4.Dataset, words of the message).
+CRAFTED = {
+    "10^12 rows": (_huge_dimension, ["'big'", "8 TB", "truncated or crafted"]),
+    "10^12 unlimited rows": (_huge_unlimited, ["'big'", "8 TB", "truncated or crafted"]),
+    "compound type": (_compound, ["'pairs'", "compound type"]),
+    "variable-length type": (_vlen, ["'ragged'", "variable-length type"]),
+    "no workbench_version": (lambda nc: nc.delncattr("workbench_version"),
+                             ["workbench_version"]),
+    "samples an array": (lambda nc: nc.setncattr("samples", np.arange(3)),
+                         ["'samples'", "not an integer"]),
+    "samples a text": (lambda nc: nc.setncattr("samples", "16; rm -rf"),
+                       ["'samples'", "not an integer"]),
+    "seed a float": (lambda nc: nc.setncattr("seed", 7.5), ["'seed'", "not an integer"]),
+}
+
+
+@pytest.mark.parametrize("command", READERS[:2], ids=lambda c: c[0])
+@pytest.mark.parametrize("case", sorted(CRAFTED))
+def test_a_crafted_archive_is_one_line_naming_the_file(archive, tmp_path, haor, command, case):
+    edit, words = CRAFTED[case]
+    path = crafted(archive, tmp_path, edit)
+    assert path.stat().st_size < 200_000  # what a reader must not trust
+    with alarm(60):
+        code, _, err = haor(*reader_args(command, path, tmp_path))
+    one_line_error(code, err, str(path), *words)
+    assert not (tmp_path / "report").exists()
+
+
+@pytest.mark.parametrize("case", ["10^12 rows", "compound type", "variable-length type"])
+def test_analyse_refuses_a_crafted_archive_before_reading(archive, tmp_path, haor, case):
+    edit, words = CRAFTED[case]
+    path = crafted(archive, tmp_path, edit)
+    with alarm(60):
+        code, _, err = haor(*reader_args(READERS[2], path, tmp_path))
+    one_line_error(code, err, str(path), *words)
+    assert not (tmp_path / "analysis.nc").exists()
+
+
+@pytest.mark.parametrize("command", READERS, ids=lambda c: c[0])
+@pytest.mark.parametrize("cut", [0, 7, 4096, 0.5, 0.9])
+def test_a_truncated_archive_is_one_line_naming_the_file(archive, tmp_path, haor, command, cut):
+    data = archive.read_bytes()
+    path = tmp_path / "truncated.nc"
+    path.write_bytes(data[:int(cut * len(data)) if isinstance(cut, float) else cut])
+    with alarm(60):
+        code, _, err = haor(*reader_args(command, path, tmp_path))
+    one_line_error(code, err, str(path))
+
+
+def test_a_variable_larger_than_memory_is_refused(archive, tmp_path, monkeypatch, haor):
+    from workbench.archive import io
+
+    monkeypatch.setattr(io, "available_memory", lambda: 100)  # a tight ulimit -v
+    code, _, err = haor("show", archive)
+    one_line_error(code, err, str(archive), "of memory available", "more memory")
+    assert "samples" not in err  # not the advice of a run
+
+
+def test_declared_sizes_pass_for_real_archives(archive):
+    import netCDF4
+
+    from workbench.archive import check_declared_sizes
+
+    with netCDF4.Dataset(archive) as nc:
+        check_declared_sizes(nc, archive, lazy=False)
