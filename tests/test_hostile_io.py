@@ -127,7 +127,7 @@ def test_a_hostile_error_message_is_printed_escaped(tmp_path, haor):
 
 @pytest.mark.slow
 def test_the_local_cluster_refuses_a_client_without_its_certificate():
-    from dask.distributed import Client, Security
+    from dask.distributed import Client
 
     from workbench.run.execution.executor import local_cluster
 
@@ -446,3 +446,15 @@ def test_declared_sizes_pass_for_real_archives(archive):
 
     with netCDF4.Dataset(archive) as nc:
         check_declared_sizes(nc, archive, lazy=False)
+
+
+def test_out_of_memory_while_reading_names_the_archive_not_the_study(archive, monkeypatch,
+                                                                      haor):
+    from workbench.report import text
+
+    def exhausted(ds):
+        raise MemoryError
+    monkeypatch.setattr(text, "summarize", exhausted)
+    code, _, err = haor("show", archive)
+    one_line_error(code, err, str(archive), "more memory")
+    assert "samples" not in err

@@ -82,7 +82,7 @@ def _cmd_parameters(args) -> int:
     rows = [(spec.name, spec.units or "-", shown(spec.default), shown(paper[spec.name]),
              spec.range_text(), spec.group, spec.description) for spec in registry.INPUTS.values()]
     say(_table(rows, ("name", "units", "default", "paper", "valid", "group", "meaning"),
-                 wide=args.wide, below=True))
+               wide=args.wide, below=True))
     note = ("default: the realistic world; paper: preset = \"paper\" (explicit inputs override "
             "either). 'energy' thrust: efficiency is relative to the ideal ram cycle.")
     say("\n" + (note if args.wide else textwrap.fill(note, TABLE_WIDTH)))
@@ -93,10 +93,10 @@ def _cmd_outputs(args) -> int:
     rows = [(o.name, o.units, ",".join(("sample",) + o.dims), o.group, o.description)
             for o in registry.OUTPUTS.values()]
     say(_table(rows, ("name", "units", "dims", "group", "meaning"), wide=args.wide,
-                 below=True))
+               below=True))
     say("\nsample status codes:")
     say(_table([(v, k, STATUS_MEANINGS[k]) for k, v in STATUS.items()],
-                 ("code", "status", "meaning"), wide=args.wide))
+               ("code", "status", "meaning"), wide=args.wide))
     return 0
 
 
@@ -153,20 +153,20 @@ def _cmd_envelope(args) -> int:
     v = {name: float(ds[name][0]) for name in outputs[:-1]}
     a = v["speed_of_sound"]
     say(f"HAOR level-flight envelope: atmosphere {settings['atmosphere']}, "
-          f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}', "
-          f"{world['preset']} world")
+        f"{settings['altitude_km']:g} km, thrust model '{settings['thrust']}', "
+        f"{world['preset']} world")
     say(f"  air density {v['density']:.5g} kg/m^3, speed of sound {a:.1f} m/s")
     say(f"  ozone energy density {v['energy_density']:.4g} J/m^3 "
-          f"({v['specific_energy']:.4g} J/kg of air)")
+        f"({v['specific_energy']:.4g} J/kg of air)")
     say(f"  stall speed       {v['stall_speed']:.1f} m/s = Mach {v['stall_speed'] / a:.3f}"
-          + ("  (no lift limit)" if v["stall_speed"] == 0 else "  (C_L = C_L,max)"))
+        + ("  (no lift limit)" if v["stall_speed"] == 0 else "  (C_L = C_L,max)"))
     say(f"  status: {label}: {STATUS_MEANINGS[label]}")
     say(f"  sustainable speed {v['sustainable_speed']:.1f} m/s = Mach "
-          f"{v['sustainable_mach']:.3f}")
+        f"{v['sustainable_mach']:.3f}")
     say(f"  minimum speed     {v['min_speed']:.1f} m/s = Mach {v['min_mach']:.3f}")
     say(f"  closed by: {_envelope_limits(label, v)}")
     say(f"  best thrust/drag  {v['max_thrust_to_drag']:.4g} at Mach {v['best_mach']:.3f}; "
-          f"level flight needs {v['required_ozone_scale']:.4g} x this ozone")
+        f"level flight needs {v['required_ozone_scale']:.4g} x this ozone")
     rows = [(f"{s:.0f}", f"{s / a:.2f}", f"{c:.4g}")
             for s, c in zip(speeds, ds.excess_thrust_curve[0].values)]
     say("\nexcess thrust T - D in level flight (the paper's Fig. 4):")
@@ -236,7 +236,7 @@ def _cmd_validate(args) -> int:
 
     study = load_study(_study_file(args.study))
     say(f"{args.study}: ok ({study.method}, {len(study.parameters)} uncertain inputs, "
-          f"outputs {', '.join(o.label for o in study.outputs)})")
+        f"outputs {', '.join(o.label for o in study.outputs)})")
     estimate = cost.check(study)
     if estimate is not None:
         say(f"  estimated cost: {estimate.text()}")
@@ -481,11 +481,15 @@ def main(argv=None) -> int:
         return 2
     except RecursionError:
         say("haor: error: the input is nested too deeply to be read (a runaway [[[...]]] "
-              "or {a = {b = ...}}?): flatten it", file=sys.stderr)
+            "or {a = {b = ...}}?): flatten it", file=sys.stderr)
         return 2
     except MemoryError:
-        say("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
-              "(haor validate shows the study's estimated cost)", file=sys.stderr)
+        if getattr(args, "archive", None) is not None:  # show, report, analyse: a reader
+            say(f"haor: error: out of memory reading {args.archive}: read it on a machine "
+                "with more memory (or a higher ulimit -v)", file=sys.stderr)
+        else:
+            say("haor: error: out of memory: lower [study] samples or [execution] chunk_size "
+                "(haor validate shows the study's estimated cost)", file=sys.stderr)
         return 2
     finally:
         _set_sigterm(previous)
