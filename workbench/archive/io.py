@@ -616,8 +616,14 @@ def check_archive_file(path: str | os.PathLike) -> None:
     if not stat.S_ISREG(mode):
         kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
         raise ValueError(f"{path} is {kind}, not an archive file: {_EXPECTED}")
-    size = os.stat(path).st_size
-    with open(path, "rb") as fh:
+    # opened without blocking (a FIFO swapped in after the stat) and checked again
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
+        raise ValueError(f"{path} is not a regular file, not an archive file: {_EXPECTED}")
+    size = info.st_size
+    with open(fd, "rb") as fh:
         head = fh.read(8)
         offsets = [512 << k for k in range(12) if (512 << k) + 8 <= size]
         found = head == _HDF5_SIGNATURE or head[:4] in _CLASSIC_SIGNATURES
