@@ -188,6 +188,8 @@ class StageKeeper:
         self.reused = self.computed = 0
         self.results: list = []
         self.evaluated = None
+        self.stored: dict = {}  # stored output -> archive variable, set by dataset()
+        self.persistent = False  # the checkpoint outlives the run (an output was given)
 
     @property
     def dir(self):
@@ -195,7 +197,8 @@ class StageKeeper:
 
     @property
     def block_rows(self) -> int:
-        return self.checkpoint.chunk_size
+        """Rows per chunk (the archive's HDF5 chunks divide them)."""
+        return (self.root or self.checkpoint).chunk_size
 
     def _chunk(self, stage) -> int:
         fixed = {**self.study.fixed, **stage.fixed}
@@ -291,17 +294,14 @@ class StageKeeper:
 
     def series(self, ds: xr.Dataset) -> dict:
         """The stored time series of ``ds``, by output name."""
-        return {name: ds[var] for name, var in getattr(self, "stored", {}).items()
+        return {name: ds[var] for name, var in self.stored.items()
                 if ex.stored_attrs(self.model, name)[0] == ("time",)}
 
     def counts(self, ds) -> dict:
         n = int(ds.attrs["n_evaluations"])
-        return {"chunks_reused": self.reused, "chunk_size": self.dir_chunk(),
+        return {"chunks_reused": self.reused, "chunk_size": self.block_rows,
                 "evaluations_reused": int(n - self.computed),
                 "evaluations_computed": int(self.computed)}
-
-    def dir_chunk(self) -> int:
-        return (self.root or self.checkpoint).chunk_size
 
     def interrupted(self):
         return RunInterrupted(f"interrupted: the finished chunks are saved in {self.dir}; run "
@@ -317,7 +317,7 @@ class StageKeeper:
         folder = self.dir
         saved = sum(1 for _ in Path(folder).glob("**/chunk_*.npz")) if Path(folder).is_dir() \
             else 0
-        if not saved or not getattr(self, "persistent", False):
+        if not saved or not self.persistent:
             return ValueError(f"{exc}: fix the model and run again")
         return ValueError(f"{exc}; the {saved} finished chunk(s) are kept in {folder}: fix the "
                           "model and run the same command again to resume")
