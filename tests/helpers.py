@@ -84,3 +84,20 @@ def flight_dataset(quantiles=True):
     return xr.Dataset(
         {"sustainable_mach": (("atmosphere", "altitude_km", "quantile"), data, attrs)},
         coords={**coords, "quantile": [0.05, 0.5, 0.95]})
+
+
+def interrupt_after(monkeypatch, k):
+    """Ctrl-C after ``k`` chunks have been evaluated (``executor.evaluate_rows`` patched)."""
+    from workbench.run.execution import executor
+
+    real = executor.evaluate_rows
+    calls = {"n": 0}
+
+    def flaky(*args, **kwargs):
+        if calls["n"] >= k:
+            raise KeyboardInterrupt
+        calls["n"] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(executor, "evaluate_rows", flaky)
+    return calls

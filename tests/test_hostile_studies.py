@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 import workbench
-from helpers import DRAG_AND_EFFICIENCY, ISHIGAMI, uniform
+from helpers import DRAG_AND_EFFICIENCY, ISHIGAMI, interrupt_after, uniform
 from workbench.models import register_model, unregister_model
 from workbench.run import driver as runner
 from workbench.run.execution import executor
@@ -80,20 +80,6 @@ def _ishi(**fixed) -> str:
     return text
 
 
-def _interrupt_after(monkeypatch, k):
-    """Ctrl-C after ``k`` chunks have been evaluated."""
-    real = executor.evaluate_rows
-    calls = {"n": 0}
-
-    def flaky(*args, **kwargs):
-        if calls["n"] >= k:
-            raise KeyboardInterrupt
-        calls["n"] += 1
-        return real(*args, **kwargs)
-    monkeypatch.setattr(executor, "evaluate_rows", flaky)
-    return calls
-
-
 def _counting(monkeypatch):
     """Count the rows evaluated from now on."""
     real = executor.evaluate_rows
@@ -113,7 +99,7 @@ def _same(a, b, names=("inputs", "y", "S1", "ST", "status")):
 
 def _half_run(monkeypatch, study, out, k=2, chunk=16):
     """Interrupt ``study`` after ``k`` chunks of ``chunk`` rows: its partial folder."""
-    _interrupt_after(monkeypatch, k)
+    interrupt_after(monkeypatch, k)
     with pytest.raises(runner.RunInterrupted):
         workbench.run_study(study, output=out, chunk_size=chunk)
     monkeypatch.undo()

@@ -12,10 +12,9 @@ import pytest
 import xarray as xr
 
 import workbench
-from helpers import DRAG_AND_EFFICIENCY, uniform
+from helpers import DRAG_AND_EFFICIENCY, interrupt_after, uniform
 from workbench.run import driver as runner
 from workbench.run import execution
-from workbench.run.execution import executor
 from workbench.methods import FailedSamplesError
 from workbench.study import parse_study
 from workbench.models.analytic import ishigami_indices
@@ -147,25 +146,11 @@ def test_pce_and_sobol_agree_on_haor_study():
             assert np.all(np.abs(p - s) <= half + 0.01), (out, idx, s, p, half)
 
 
-def _interrupt_after(monkeypatch, k):
-    real = executor.evaluate_rows
-    calls = {"n": 0}
-
-    def flaky(*args, **kwargs):
-        if calls["n"] >= k:
-            raise KeyboardInterrupt
-        calls["n"] += 1
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(executor, "evaluate_rows", flaky)
-    return calls
-
-
 def test_interrupt_and_resume_reuses_chunks(tmp_path, monkeypatch, capsys):
     study = parse_study(HAOR)
     out = tmp_path / "r.nc"
     reference = workbench.run_study(study, chunk_size=1000)
-    _interrupt_after(monkeypatch, 2)
+    interrupt_after(monkeypatch, 2)
     with pytest.raises(runner.RunInterrupted, match="2 of 4 chunks are saved"):
         workbench.run_study(study, output=out, chunk_size=1000, quiet=False)
     assert not out.exists()  # never a half-written archive
@@ -182,7 +167,7 @@ def test_interrupt_and_resume_reuses_chunks(tmp_path, monkeypatch, capsys):
 
 def test_changed_study_refuses_checkpoint_and_fresh_discards(tmp_path, monkeypatch):
     out = tmp_path / "c.nc"
-    _interrupt_after(monkeypatch, 1)
+    interrupt_after(monkeypatch, 1)
     with pytest.raises(runner.RunInterrupted):
         workbench.run_study(parse_study(HAOR), output=out, chunk_size=1000)
     monkeypatch.undo()
@@ -333,7 +318,7 @@ def test_chunk_files_keep_their_inputs_and_a_tampered_chunk_is_recomputed_alone(
         tmp_path, monkeypatch):
     study = parse_study(HAOR)
     out = tmp_path / "t.nc"
-    _interrupt_after(monkeypatch, 2)
+    interrupt_after(monkeypatch, 2)
     with pytest.raises(runner.RunInterrupted):
         workbench.run_study(study, output=out, chunk_size=1000)
     monkeypatch.undo()

@@ -183,7 +183,7 @@ def _cmd_envelope(args) -> int:
 MAX_ENVELOPE_ROWS = 10_000
 
 
-def _envelope_speeds(max_speed: float, step: float) -> np.ndarray:
+def _envelope_speeds(max_speed: float, step: float) -> "numpy.ndarray":
     """The speeds of the excess-thrust table, refusing a step or range that makes no table."""
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"--speed-step must be a positive number of m/s, got {step:g}; "

@@ -197,12 +197,8 @@ def check_output_path(path: str | os.PathLike) -> Path:
         Naming the path, what it is, and what to do.
     """
     path = Path(path)
-    if os.path.lexists(path):
-        mode = os.lstat(path).st_mode
-        if not stat.S_ISREG(mode):
-            kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
-            raise ValueError(f"output {str(path)!r} exists and is {kind}: an archive would "
-                             "replace it; give the path of a (new or existing) regular file")
+    refuse_special(path, "output", "an archive would replace it; give the path of a (new or "
+                                   "existing) regular file")
     parent = writable_ancestor(path.parents, f"output {str(path)!r}")
     limit = _name_max(parent)
     # the longest name made from it: ".<name>.XXXXXXXX.tmp" and "<name>.partial"
@@ -476,7 +472,9 @@ def write_file(path: str | os.PathLike, data: bytes, what: str = "file") -> Path
     return path
 
 
-def refuse_special(path: str | os.PathLike, what: str) -> None:
+def refuse_special(path: str | os.PathLike, what: str,
+                   advice: str = "the workbench never writes through it; remove it or "
+                                 "choose another path (-o)") -> None:
     """Refuse ``path`` when it exists and is not a regular file (not following a link).
 
     Raises
@@ -488,8 +486,7 @@ def refuse_special(path: str | os.PathLike, what: str) -> None:
         mode = os.lstat(path).st_mode
         if not stat.S_ISREG(mode):
             kind = next((k for test, k in _KINDS if test(mode)), "not a regular file")
-            raise ValueError(f"{what} {str(path)!r} exists and is {kind}: the workbench "
-                             "never writes through it; remove it or choose another path (-o)")
+            raise ValueError(f"{what} {str(path)!r} exists and is {kind}: {advice}")
 
 
 def _umask() -> int:

@@ -164,15 +164,22 @@ def _status_verdict(ds: xr.Dataset) -> str:
     return head + "; ".join(parts)
 
 
-def _range_line(ds: xr.Dataset, out: str) -> str:
-    """The output's range and median over its finite samples (log10 outputs also as powers)."""
+def _finite_samples(ds: xr.Dataset, out: str):
+    """``(finite samples, "")`` of a sampled output, ``(None, note)`` for one with nothing to
+    analyse (:func:`~workbench.report.tables.degenerate_note`), ``(None, "")`` for one
+    without samples."""
     v = _sampled(ds, out)
     if v is None:
-        return ""
+        return None, ""
     note = degenerate_note(ds, out)
-    if note:
-        return f"{_label(ds, out)}: {note}"
-    fv = v[np.isfinite(v)]
+    return (None, note) if note else (v[np.isfinite(v)], "")
+
+
+def _range_line(ds: xr.Dataset, out: str) -> str:
+    """The output's range and median over its finite samples (log10 outputs also as powers)."""
+    fv, note = _finite_samples(ds, out)
+    if fv is None:
+        return f"{_label(ds, out)}: {note}" if note else ""
     lo, med, hi = float(fv.min()), float(np.median(fv)), float(fv.max())
     u = _units(ds, out)
     text = (f"{_long(ds, out)}: {num(lo, 3)} to {num(hi, 3)}{u} over {fv.size} samples "
@@ -185,13 +192,9 @@ def _range_line(ds: xr.Dataset, out: str) -> str:
 
 def _short_range(ds: xr.Dataset, out: str) -> str:
     """The headline form of :func:`_range_line`."""
-    v = _sampled(ds, out)
-    if v is None:
-        return ""
-    note = degenerate_note(ds, out)
-    if note:
-        return f"{_label(ds, out)} {note.split(':')[0]}"
-    fv = v[np.isfinite(v)]
+    fv, note = _finite_samples(ds, out)
+    if fv is None:
+        return f"{_label(ds, out)} {note.split(':')[0]}" if note else ""
     lo, hi = float(fv.min()), float(fv.max())
     if _label(ds, out).startswith("log10("):
         return f"{_label(ds, out)[len('log10('):-1]} 10^{lo:.1f}-10^{hi:.1f}"
