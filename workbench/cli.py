@@ -20,10 +20,14 @@ import textwrap
 import threading
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from workbench.haor import registry
 from workbench.messages import terminal_text
 from workbench.specs import Input, STATUS, STATUS_MEANINGS
+
+if TYPE_CHECKING:  # annotations only: the command line imports numpy where it uses it
+    import numpy as np
 
 __all__ = ["main"]
 
@@ -183,7 +187,7 @@ def _cmd_envelope(args) -> int:
 MAX_ENVELOPE_ROWS = 10_000
 
 
-def _envelope_speeds(max_speed: float, step: float) -> "numpy.ndarray":
+def _envelope_speeds(max_speed: float, step: float) -> np.ndarray:
     """The speeds of the excess-thrust table, refusing a step or range that makes no table."""
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"--speed-step must be a positive number of m/s, got {step:g}; "
